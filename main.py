@@ -1,0 +1,59 @@
+"""Command line of the rehabilitation training game.
+
+    python main.py play --headless --exercise rectangle --subject S1 --profile paper --out DIR
+    python main.py simulate --subject S1 --profile paper --out DIR
+    python main.py evaluate inertial --out DIR [--json FILE]
+    python main.py bench --json
+
+Each subcommand lives in its subsystem's module, which provides ``add_arguments(parser)``
+and ``run(args) -> int``; heavy imports (pybullet, pygame) happen inside ``run`` so that
+``--help`` stays fast.
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+# subcommand -> (module, one-line help)
+SUBCOMMANDS: dict[str, tuple[str, str]] = {
+    "play": ("game.cli_play", "play an exercise session (interactive, or --headless)"),
+    "simulate": ("tracking.sim.cli", "record a simulated session: sensors and ground truth"),
+    "record": ("tracking.sources.cli_record", "record any sensor source to a folder"),
+    "publish": ("tracking.sources.cli_publish", "publish the virtual patient's sensors as live LSL streams"),
+    "evaluate": ("tracking.evaluation.cli", "regenerate the papers' tables and figures"),
+    "report": ("game.cli_report", "rebuild a session's report from its files"),
+    "bench": ("bench", "measure speed and memory; prints JSON figures"),
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="main.py",
+        description="Training game with biofeedback for upper-limb rehabilitation robots.",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name, (module_name, help_text) in SUBCOMMANDS.items():
+        module = importlib.import_module(module_name)
+        p = sub.add_parser(name, help=help_text, description=(module.__doc__ or help_text).strip().splitlines()[0])
+        module.add_arguments(p)
+        p.set_defaults(_run=module.run)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "_run", None):
+        parser.print_help()
+        return 2
+    try:
+        return int(args._run(args) or 0)
+    except (ValueError, FileNotFoundError, KeyError) as exc:
+        # Bad input: say what and where, without a traceback.
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""Tracking subsystem: sensor interface (hal), sources, virtual patient, estimators."""

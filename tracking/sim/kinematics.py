@@ -1,0 +1,95 @@
+"""The true motion of the virtual patient, as arrays over a time vector.
+
+This is the contract between the patient model (``tracking.sim.patient``), which produces
+the motion, and the sensor models (``tracking.sim.imu``, ``tracking.sim.cable_robot``,
+the exoskeleton and cameras), which turn it into readings, and the evaluation, which
+compares estimates against it.
+
+All positions in the robot frame R (metres; y forward, z up). Rotation matrices map
+segment coordinates to R coordinates (columns are the segment axes expressed in R).
+Every array's first axis is time, matching ``t``.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+from typing import Protocol
+
+import numpy as np
+
+
+@dataclass
+class BodyKinematics:
+    """True kinematics at times t (N,), s.
+
+    shoulder: (N, 3) gleno-humeral joint centre. elbow: (N, 3) elbow joint centre (on the
+    flexion axis). wrist: (N, 3) wrist joint centre. hand: (N, 3) the point that traces
+    the exercise path (palm centre).
+    trunk_rot: (N, 3, 3) thorax frame (x right, y forward, z up when upright).
+    scapula_rot: (N, 3, 3) frame of the acromion / shoulder girdle (thorax frame moved by
+    girdle elevation and protraction): the frame the GH angles are referred to.
+    acromion: (N, 3) acromion landmark (on the shoulder girdle, above the GH centre).
+    upper_arm_rot: (N, 3, 3) segment frame A: x_A along the humerus pointing to the elbow,
+    z_A along the elbow flexion axis, y_A = z_A x x_A (in the arm plane, towards the forearm).
+    forearm_rot: (N, 3, 3) forearm frame F: x_F from elbow to wrist, z_F = elbow flexion
+    axis before pronation; pronation rotates y_F, z_F about x_F.
+    hand_rot: (N, 3, 3) hand frame.
+    trunk_angles: (N, 3) rad, hip flexion (forward +), lateral bend (towards arm side +),
+    axial rotation (towards arm side +).
+    girdle_angles: (N, 2) rad, shoulder-girdle elevation (+ up) and protraction (+ forward).
+    elbow_flexion: (N,) rad, 0 = straight arm. pronation: (N,) rad. wrist_angles: (N, 2) rad
+    (flexion, radial/ulnar deviation).
+    phase: (N,) cycles of the exercise path completed (cycle k spans [k, k+1)).
+    compensation: (N,) 0..1, how much the trunk and girdle carry the hand (behaviour level).
+    """
+
+    t: np.ndarray
+    shoulder: np.ndarray
+    elbow: np.ndarray
+    wrist: np.ndarray
+    hand: np.ndarray
+    trunk_rot: np.ndarray
+    scapula_rot: np.ndarray
+    acromion: np.ndarray
+    upper_arm_rot: np.ndarray
+    forearm_rot: np.ndarray
+    hand_rot: np.ndarray
+    trunk_angles: np.ndarray
+    girdle_angles: np.ndarray
+    elbow_flexion: np.ndarray
+    pronation: np.ndarray
+    wrist_angles: np.ndarray
+    phase: np.ndarray
+    compensation: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+    def select(self, index) -> "BodyKinematics":
+        """The same kinematics at a subset of samples (any numpy index along time)."""
+        return BodyKinematics(**{f.name: getattr(self, f.name)[index] for f in fields(self)})
+
+
+@dataclass(frozen=True)
+class Cycle:
+    """One motion cycle of the truth: [t_start, t_end) s, behaviour label ("proper",
+    "compensatory" or "transition") and the truth verdict of the therapist's rule
+    applied to the true shoulder (fraction of the cycle outside the tolerance)."""
+
+    index: int
+    t_start: float
+    t_end: float
+    label: str
+    fraction_outside: float
+    max_displacement: float
+
+
+class PatientMotion(Protocol):
+    """A scripted virtual patient: a smooth motion defined for any time in [0, duration]."""
+
+    duration: float
+    arm_side: str
+    nominal_shoulder: np.ndarray  # (3,) upright shoulder position set at calibration
+
+    def evaluate(self, t: np.ndarray) -> BodyKinematics: ...
+
+    def cycles(self) -> list[Cycle]: ...

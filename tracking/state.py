@@ -1,0 +1,117 @@
+"""Tracking state: what every estimator publishes and the game reads.
+
+The game never names a tracking method: it asks ``make_tracker(source.info)`` for the
+estimator that fits the source's robot kind and reads only ``TrackingState``.
+Ground truth, when a simulation has it, travels beside the state, never inside it.
+"""
+from __future__ import annotations
+
+import importlib
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+
+from tracking.hal import Sample, SourceInfo
+
+# Status values, from best to worst.
+CONVERGING = "converging"  # estimator running, but not yet trustworthy (e.g. heading unknown)
+OK = "ok"
+DEGRADED = "degraded"  # running on partial data (a stream lost, a marker unseen); see flags
+LOST = "lost"  # no usable estimate
+
+# Flag vocabulary (TrackingState.flags): short machine-readable reasons, shown by the game.
+FLAG_MESSAGES = {
+    "imu_lost": "IMU sensor lost",
+    "robot_lost": "robot position lost",
+    "exo_lost": "exoskeleton encoders lost",
+    "camera_lost": "camera stream lost",
+    "marker_m0_unseen": "camera cannot see shoulder marker",
+    "marker_m1_unseen": "camera cannot see upper-arm marker",
+    "invalid_sample": "invalid sensor sample rejected",
+    "time_jump": "sensor time jumped",
+    "heading_reestimating": "re-estimating heading",
+    "rope_slack": "robot rope slack",
+}
+
+
+@dataclass(frozen=True)
+class TrackingState:
+    """One estimate of the arm, robot frame R (metres, radians).
+
+    shoulder, elbow, hand: (3,) positions. nominal_shoulder: (3,) the position set at
+    calibration (tolerance centre for compensation detection).
+    upper_arm_quat: (4,) [w, x, y, z] orientation of the upper-arm segment frame A in R
+    (x_A along the humerus, pointing to the elbow).
+    elbow_angle: rad, angle between upper-arm and forearm axes (0 = straight arm).
+    gh_angles: (3,) rad, gleno-humeral angles (YXZ, see tracking.optical) where known.
+    heading_offset: rad, estimated heading offset between IMU reference and robot frame.
+    status: CONVERGING, OK, DEGRADED or LOST; flags: reasons (keys of FLAG_MESSAGES).
+    """
+
+    t: float
+    shoulder: np.ndarray | None
+    elbow: np.ndarray | None
+    hand: np.ndarray | None
+    nominal_shoulder: np.ndarray | None = None
+    upper_arm_quat: np.ndarray | None = None
+    elbow_angle: float | None = None
+    gh_angles: np.ndarray | None = None
+    heading_offset: float | None = None
+    status: str = CONVERGING
+    flags: tuple[str, ...] = ()
+    convergence: float = 0.0  # 0..1 progress towards OK, for the calibration scene
+
+    @property
+    def shoulder_displacement(self) -> float | None:
+        """Distance of the estimated shoulder from the nominal position, m."""
+        if self.shoulder is None or self.nominal_shoulder is None:
+            return None
+        return float(np.linalg.norm(self.shoulder - self.nominal_shoulder))
+
+    @property
+    def usable(self) -> bool:
+        """True when the shoulder estimate may be judged (scored, classified)."""
+        return self.status in (OK, DEGRADED) and self.shoulder is not None and "imu_lost" not in self.flags
+
+    def messages(self) -> list[str]:
+        return [FLAG_MESSAGES.get(f, f) for f in self.flags]
+
+
+class Tracker(Protocol):
+    """An online estimator. ``push`` consumes one sample and returns a new state when it
+    publishes one (else None); ``state`` is the latest published state (or None)."""
+
+    state: TrackingState | None
+
+    def push(self, sample: Sample) -> TrackingState | None: ...
+
+
+# Which estimator serves which robot kind, and the named variants ("method") of each.
+# Values are "module:factory"; factories take (info, settings, **options).
+TRACKERS: dict[str, dict[str, str]] = {
+    "end-effector": {
+        "default": "tracking.inertial.tracker:make_inertial_tracker",
+        "published": "tracking.inertial.tracker:make_published_tracker",
+        "conventional": "tracking.conventional:make_conventional_tracker",
+    },
+    "exoskeleton": {
+        "default": "tracking.optical.tracker:make_optical_tracker",
+        "paper": "tracking.optical.tracker:make_paper_tracker",
+        "exoskeleton-angles": "tracking.optical.tracker:make_exoskeleton_angle_tracker",
+    },
+}
+
+
+def make_tracker(info: SourceInfo, settings: Any = None, method: str = "default", **options) -> Tracker:
+    """The estimator for the source's robot kind. ``settings`` carries the therapist's
+    thresholds and the patient's lengths (``game.settings.PatientSettings`` or None for
+    defaults); ``method`` selects a variant listed in TRACKERS."""
+    variants = TRACKERS.get(info.robot_kind)
+    if variants is None:
+        raise ValueError(f"no tracker for robot kind {info.robot_kind!r}; known: {sorted(TRACKERS)}")
+    if method not in variants:
+        raise ValueError(f"tracker method {method!r} for {info.robot_kind}: expected one of {sorted(variants)}")
+    module_name, factory_name = variants[method].split(":")
+    factory = getattr(importlib.import_module(module_name), factory_name)
+    return factory(info, settings, **options)
