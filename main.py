@@ -27,6 +27,12 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
 }
 
 
+# `python main.py` with no arguments: the embedded default job, a whole headless session
+# of the scripted virtual patient on the suitcase rectangle.
+DEFAULT_ARGV = ["play", "--headless", "--exercise", "rectangle", "--subject", "S1",
+                "--profile", "paper", "--out", "runs/latest"]
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="main.py",
@@ -42,6 +48,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    if argv is None:
+        argv = sys.argv[1:]
+    if not argv:
+        print("main.py: no command given, running the default: " + " ".join(DEFAULT_ARGV), file=sys.stderr)
+        argv = list(DEFAULT_ARGV)
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "_run", None):
@@ -49,7 +60,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     try:
         return int(args._run(args) or 0)
-    except (ValueError, FileNotFoundError, KeyError) as exc:
+    except (ValueError, FileNotFoundError) as exc:
         # Bad input: say what and where, without a traceback.
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -1,0 +1,273 @@
+"""The exercise being played: path following, cycle bookkeeping and scoring.
+
+An ``Exercise`` consumes the tracker's ``TrackingState`` s in time order. Cycles and their
+verdicts come from the compensation judge (``tracking.compensation``: cycles segmented
+from the measured hand's progress along the path, the therapist's rule applied to the
+estimated shoulder); the exercise adds the scores of each cycle (path accuracy, pace,
+smoothness, points), keeps the biofeedback state for the indicator (``game.feedback``),
+the target ring moving at the level's pace, and the banner text of the last verdict.
+
+Positions in the robot frame R (m), times in s.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, replace
+from typing import Any, Callable
+
+import numpy as np
+
+from game import difficulty as diff
+from game import scoring
+from game.feedback import ShoulderFeedback, allowed_time
+from tracking.paths import Path
+from tracking.state import TrackingState
+
+BANNER_S = 3.5  # how long a verdict banner stays up, s
+TRAIL_S = 2.0  # hand trail shown in the path view, s
+
+
+def session_path(level, nominal_shoulder: np.ndarray, arm_side: str, centre: np.ndarray | None = None) -> Path:
+    """The level's path in R for this session.
+
+    centre: (3,) m, the path centre as measured at set-up (the suitcase located in the
+    robot frame, Sec. 4.2 of Passon et al. 2020), when known. Else it follows from the
+    nominal shoulder (3,) m by inverting ``Level.place`` (path centre ``placement.forward``
+    in front, ``placement.lateral`` beside, ``placement.below`` below the shoulder)."""
+    side = 1.0 if arm_side == "right" else -1.0
+    if centre is None:
+        pl = level.placement
+        centre = np.asarray(nominal_shoulder, dtype=float) + np.array([side * pl["lateral"], pl["forward"],
+                                                                        -pl["below"]])
+        off = level.geometry.get("centre_offset", [0.0, 0.0])
+        centre = centre - np.array([side * off[0], off[1], 0.0])  # make_path adds the offset back
+    return level.make_path(np.asarray(centre, dtype=float), side)
+
+
+def palm_estimate(wrist_cuff: np.ndarray | None, elbow: np.ndarray | None, cuff_to_palm: float) -> np.ndarray | None:
+    """Palm centre (3,) m: the wrist cuff extended along the forearm axis (elbow to wrist
+    cuff) by ``cuff_to_palm`` m (a straight wrist). The wrist cuff itself without an elbow."""
+    if wrist_cuff is None:
+        return None
+    w = np.asarray(wrist_cuff, dtype=float)
+    if elbow is None or cuff_to_palm == 0.0:
+        return w
+    u = w - np.asarray(elbow, dtype=float)
+    n = float(np.linalg.norm(u))
+    return w if n < 1e-6 else w + (cuff_to_palm / n) * u
+
+
+@dataclass
+class CycleResult:
+    """One judged cycle with its scores (times s, distances m, scores 0..1)."""
+
+    index: int
+    t_start: float
+    t_end: float
+    verdict: str
+    reason: str
+    time_outside_s: float
+    fraction_outside: float
+    max_displacement_m: float
+    mean_path_distance_m: float
+    accuracy: float
+    pace: float
+    normalized_jerk: float
+    smoothness: float
+    points: int
+    truth_label: str | None = None
+    truth_fraction_outside: float | None = None
+    truth_max_displacement_m: float | None = None
+
+    @property
+    def proper(self) -> bool:
+        return self.verdict == "proper"
+
+    def banner(self) -> tuple[str, str]:
+        """(headline, detail) for the verdict banner."""
+        if self.verdict == "unjudged":
+            return (f"Cycle {self.index}: not judged  +{self.points}", self.reason)
+        if self.proper:
+            return (f"Cycle {self.index}: PROPER  +{self.points}",
+                    f"shoulder stayed in place (max {100 * self.max_displacement_m:.0f} cm)")
+        return (f"Cycle {self.index}: COMPENSATORY  +{self.points}", self.reason)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def verdict_reason(verdict: str, time_outside_s: float, fraction: float, max_d: float, cyclic: bool,
+                   tolerance: float, allowed_fraction: float, allowed_s: float) -> str:
+    """Why a cycle was judged as it was, in words (cm, s, %)."""
+    if verdict == "proper":
+        return f"shoulder within {100 * tolerance:.0f} cm"
+    if cyclic:
+        return (f"shoulder up to {100 * max_d:.0f} cm away, outside {100 * fraction:.0f} % of the cycle "
+                f"({time_outside_s:.1f} s; allowed {100 * allowed_fraction:.0f} %)")
+    return (f"shoulder up to {100 * max_d:.0f} cm away, outside for {time_outside_s:.1f} s "
+            f"(allowed {allowed_s:.1f} s)")
+
+
+def _get(obj: Any, names: tuple[str, ...], default=None):
+    for n in names:
+        v = obj.get(n) if isinstance(obj, dict) else getattr(obj, n, None)
+        if v is not None:
+            return v
+    return default
+
+
+class Exercise:
+    """Play state of one level for one patient.
+
+    level: ``tracking.level.Level``. path: the session's path (``session_path``).
+    settings: ``game.settings.PatientSettings`` (thresholds, difficulty).
+    judge: an object with ``push(state) -> list of cycle verdicts`` (default: the
+    compensation judge of ``tracking.compensation`` for this path and these thresholds).
+    """
+
+    def __init__(self, level, path: Path, settings, judge: Any = None,
+                 judge_factory: Callable | None = None):
+        self.level = level
+        self.path = path
+        self.settings = settings
+        self.cyclic = bool(getattr(path, "cyclic", True))
+        self.hand: np.ndarray | None = None  # latest palm estimate
+        d = int(settings.difficulty)
+        self.target_cycle_s = level.cycle_time * diff.pace_factor(d)
+        self.band = level.tolerance_band * diff.band_factor(d)
+        self.tolerance = settings.tolerance_m
+        if judge is None:
+            judge = (judge_factory or default_judge)(path, settings)
+        self.judge = judge
+        self.feedback = ShoulderFeedback(self.tolerance, self._allowed_s(self.target_cycle_s))
+        self.results: list[CycleResult] = []
+        self.t0: float | None = None
+        self.t_now = 0.0
+        self.cycle_start: float | None = None
+        self._t: list[float] = []
+        self._hand: list[np.ndarray] = []
+        self._banner_until = -math.inf
+        ideal_t = np.linspace(0.0, self.target_cycle_s, 200)
+        ideal = path.point_at(ideal_t / self.target_cycle_s)
+        self.nj_reference = scoring.normalized_jerk(ideal_t, ideal)
+        self.last_state: TrackingState | None = None
+        self._lead_in = True
+
+    def _allowed_s(self, expected_cycle_s: float) -> float:
+        s = self.settings
+        return allowed_time(self.cyclic, s.fraction_outside, expected_cycle_s, s.time_outside_s)
+
+    # -- progress ------------------------------------------------------------------------
+    @property
+    def score(self) -> int:
+        return sum(r.points for r in self.results)
+
+    @property
+    def proper_share(self) -> float | None:
+        return None if not self.results else sum(r.proper for r in self.results) / len(self.results)
+
+    def finished(self) -> bool:
+        """True once the planned cycles are done, or the planned duration has passed."""
+        if self.level.duration is not None and self.t0 is not None:
+            return self.t_now - self.t0 >= self.level.duration
+        return self.level.cycles is not None and len(self.results) >= self.level.cycles
+
+    def elapsed(self) -> float:
+        return 0.0 if self.t0 is None else self.t_now - self.t0
+
+    def target_point(self) -> np.ndarray:
+        """Where the hand should be now: the ring moves along the path at the target pace,
+        restarting with each cycle the judge starts."""
+        start = self.cycle_start if self.cycle_start is not None else (self.t0 or 0.0)
+        phase = min((self.t_now - start) / self.target_cycle_s, 0.999)
+        if not self.cyclic:
+            phase += len(self.results)
+        return self.path.point_at(phase)
+
+    def trail(self) -> np.ndarray | None:
+        if not self._t:
+            return None
+        k = int(np.searchsorted(np.asarray(self._t[-200:]), self.t_now - TRAIL_S))
+        return np.asarray(self._hand[-200:][k:])
+
+    def banner(self) -> CycleResult | None:
+        """The cycle whose verdict is on show, or None."""
+        return self.results[-1] if self.results and self.t_now < self._banner_until else None
+
+    # -- update ----------------------------------------------------------------------------
+    def update(self, state: TrackingState) -> list[CycleResult]:
+        """Consume one state; returns the cycles completed with it."""
+        if self.t0 is None:
+            self.t0 = state.t
+        self.t_now = state.t
+        self.last_state = state
+        palm = palm_estimate(state.hand, state.elbow, self.settings.cuff_to_palm_m)
+        if palm is not None and not np.all(np.isfinite(palm)):
+            palm = None
+        self.hand = palm
+        if palm is not None:
+            self._t.append(state.t)
+            self._hand.append(palm)
+        disp = None
+        if state.usable and state.nominal_shoulder is not None:
+            disp = np.asarray(state.shoulder) - np.asarray(state.nominal_shoulder)
+        self.feedback.update(state.t, disp)
+        out = self.judge.push(state, wrist=palm)
+        done = []
+        for v in (out if isinstance(out, (list, tuple)) else () if out is None else (out,)):
+            if self._lead_in:
+                # the judge's first cycle runs from wherever the hand was when play began
+                # to the first cycle boundary: a lead-in, neither scored nor counted
+                self._lead_in = False
+                self.cycle_start = float(_get(v, ("t_end",)))
+                continue
+            done.append(self._complete(v))
+        return done
+
+    def _complete(self, v: Any) -> CycleResult:
+        t_start = float(_get(v, ("t_start",)))
+        t_end = float(_get(v, ("t_end",)))
+        verdict = str(_get(v, ("verdict", "label")))
+        t_out = float(_get(v, ("time_outside", "time_outside_s"), 0.0))
+        frac = float(_get(v, ("fraction_outside",), t_out / max(t_end - t_start, 1e-9)))
+        max_d = float(_get(v, ("max_displacement", "max_displacement_m"), math.nan))
+        t = np.asarray(self._t)
+        i0, i1 = np.searchsorted(t, [t_start, t_end])
+        hand = np.asarray(self._hand[i0:i1]).reshape(-1, 3)
+        if len(hand):
+            mean_d, acc = scoring.path_accuracy(self.path.distance(hand), self.band)
+            nj = scoring.normalized_jerk(t[i0:i1], hand)
+        else:
+            mean_d, acc, nj = math.nan, 0.0, math.nan
+        pace = scoring.pace_score(t_end - t_start, self.target_cycle_s) if self.cyclic else 1.0
+        smooth = scoring.smoothness_score(nj, self.nj_reference)
+        proper = verdict != "compensatory"  # "unjudged" cycles (no estimate) are not penalised
+        s = self.settings
+        reason = _get(v, ("reason",)) or verdict_reason(verdict, t_out, frac, max_d, self.cyclic, self.tolerance,
+                                                        s.fraction_outside, s.time_outside_s)
+        result = CycleResult(
+            index=len(self.results) + 1, t_start=t_start, t_end=t_end, verdict=verdict, reason=reason,
+            time_outside_s=t_out, fraction_outside=frac, max_displacement_m=max_d, mean_path_distance_m=mean_d,
+            accuracy=acc, pace=pace, normalized_jerk=nj, smoothness=smooth,
+            points=scoring.cycle_points(acc, pace, smooth, proper))
+        self.results.append(result)
+        self._banner_until = self.t_now + BANNER_S
+        self.cycle_start = t_end
+        self.feedback.new_cycle()
+        if self.cyclic:
+            self.feedback.allowed_s = self._allowed_s(t_end - t_start)
+        # drop hand samples older than the finished cycle (keep the trail)
+        keep = int(np.searchsorted(t, min(t_end, self.t_now - TRAIL_S)))
+        del self._t[:keep], self._hand[:keep]
+        return result
+
+    def with_truth(self, result: CycleResult, truth_cycle) -> CycleResult:
+        return replace(result, truth_label=truth_cycle.label, truth_fraction_outside=truth_cycle.fraction_outside,
+                       truth_max_displacement_m=truth_cycle.max_displacement)
+
+
+def default_judge(path: Path, settings):
+    """The compensation judge of ``tracking.compensation`` for this path and settings."""
+    from tracking import compensation
+
+    return compensation.CycleJudge(settings.thresholds(), path)

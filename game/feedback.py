@@ -1,0 +1,74 @@
+"""Real-time state of the biofeedback indicator (Sec. 3.4, Figure 5 of Passon et al. 2020).
+
+The shoulder is *outside* when its distance from the nominal position exceeds the
+tolerance. The indicator's strong warning (orange background) is on once the shoulder
+has been outside longer than the allowed time: either in one continuous stretch, or
+summed over the current cycle (then the cycle is already bound to be judged
+compensatory by the fraction rule, and the warning stays on until the cycle ends).
+For cyclic exercises the allowed time is the allowed fraction times the expected cycle
+duration ("a percentage of the current cycle duration", Sec. 3.4); for non-cyclic ones
+it is the therapist's allowed time.
+
+This is the display rule only; the verdict of a cycle is the compensation judge's
+(``tracking.compensation``). Times in s, distances in m.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+def allowed_time(cyclic: bool, fraction: float, expected_cycle_s: float, time_outside_s: float) -> float:
+    """Seconds outside after which the warning turns on."""
+    return fraction * expected_cycle_s if cyclic else time_outside_s
+
+
+@dataclass
+class ShoulderFeedback:
+    """Integrates time outside the tolerance from successive (t, displacement) updates.
+
+    tolerance: m. allowed_s: s (see ``allowed_time``).
+    """
+
+    tolerance: float
+    allowed_s: float
+    t_last: float | None = None
+    outside_since: float | None = None
+    cycle_outside_s: float = 0.0
+    displacement: np.ndarray | None = None
+
+    def update(self, t: float, displacement: np.ndarray | None) -> None:
+        """displacement: shoulder - nominal shoulder (3,) m, or None (no usable estimate:
+        the time does not count as outside)."""
+        dt = 0.0 if self.t_last is None else max(0.0, t - self.t_last)
+        was_outside = self.outside_since is not None
+        self.t_last = t
+        self.displacement = None if displacement is None else np.asarray(displacement, dtype=float)
+        if was_outside:
+            self.cycle_outside_s += dt
+        if self.displacement is not None and float(np.linalg.norm(self.displacement)) > self.tolerance:
+            if self.outside_since is None:
+                self.outside_since = t
+        else:
+            self.outside_since = None
+
+    def new_cycle(self) -> None:
+        self.cycle_outside_s = 0.0
+
+    @property
+    def distance(self) -> float | None:
+        return None if self.displacement is None else float(np.linalg.norm(self.displacement))
+
+    @property
+    def inside(self) -> bool:
+        return self.outside_since is None
+
+    @property
+    def continuous_outside_s(self) -> float:
+        return 0.0 if self.outside_since is None or self.t_last is None else self.t_last - self.outside_since
+
+    @property
+    def warning(self) -> bool:
+        """Orange background (Figure 5)."""
+        return self.continuous_outside_s > self.allowed_s or self.cycle_outside_s > self.allowed_s

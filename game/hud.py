@@ -1,0 +1,260 @@
+"""Heads-up display (pygame): score bar, biofeedback indicator, verdict banner, status.
+
+The biofeedback indicator follows Figure 5 and Sec. 3.4 of Passon et al. 2020: the
+tolerated shoulder region is a grey circle around the nominal shoulder position (top
+view, x right, y forward = up on screen); the current shoulder is a smaller dot, green
+while inside and blue outside; the indicator's background turns orange once the
+shoulder has been outside longer than the configured time. Shape and text say the same
+as the colours (a round dot inside, an arrow-head pointing away outside, the words
+"INSIDE" / "OUTSIDE" / "MOVE SHOULDER BACK" and a warning sign), so it reads without
+colour vision. The displacement is written in centimetres beside it.
+
+Drawing functions read their arguments and never change game state. Positions in m,
+drawn in px.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+import pygame
+
+# colours (RGB)
+BG = (24, 28, 36)
+PANEL = (44, 50, 62)
+TEXT = (240, 240, 240)
+MUTED = (170, 176, 190)
+GREY_CIRCLE = (150, 150, 150)
+GREEN = (40, 200, 80)
+BLUE = (40, 110, 255)
+ORANGE = (255, 140, 0)
+RED = (220, 50, 50)
+YELLOW = (255, 215, 0)
+PATH = (120, 130, 150)
+BAND = (60, 68, 84)
+HAND = (255, 255, 255)
+
+SIZE = (1280, 720)
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Screen regions of the play scene, px."""
+
+    top: pygame.Rect
+    path: pygame.Rect
+    view3d: pygame.Rect
+    indicator: pygame.Rect
+    readout: pygame.Rect
+    banner: pygame.Rect
+    status: pygame.Rect
+
+
+def layout(size: tuple[int, int] = SIZE) -> Layout:
+    w, h = size
+    top_h = 76
+    right_w = 440
+    ind = 300
+    return Layout(
+        top=pygame.Rect(0, 0, w, top_h),
+        path=pygame.Rect(0, top_h, w - right_w, h - top_h),
+        view3d=pygame.Rect(w - right_w, top_h, right_w, h - top_h - ind - 20),
+        indicator=pygame.Rect(w - ind - 10, h - ind - 10, ind, ind),
+        readout=pygame.Rect(w - right_w, h - ind - 10, right_w - ind - 20, ind),
+        banner=pygame.Rect(20, top_h + 12, w - right_w - 40, 96),
+        status=pygame.Rect(0, h - 56, w - right_w, 56),
+    )
+
+
+@lru_cache(maxsize=16)
+def font(size: int, bold: bool = False) -> pygame.font.Font:
+    if not pygame.font.get_init():
+        pygame.font.init()
+    f = pygame.font.Font(None, size)
+    f.set_bold(bold)
+    return f
+
+
+def text(surface: pygame.Surface, s: str, pos: tuple[int, int], size: int = 36, color=TEXT,
+         anchor: str = "topleft", bold: bool = False) -> pygame.Rect:
+    img = font(size, bold).render(s, True, color)
+    r = img.get_rect(**{anchor: pos})
+    surface.blit(img, r)
+    return r
+
+
+# -- biofeedback indicator (Figure 5) -------------------------------------------------
+def indicator_geometry(rect: pygame.Rect, tolerance_m: float) -> tuple[tuple[int, int], int, float]:
+    """(centre px, tolerance radius px, scale px/m) of the indicator inside rect."""
+    radius = int(rect.width * 0.27)
+    return rect.center, radius, radius / tolerance_m
+
+
+def shoulder_to_px(rect: pygame.Rect, tolerance_m: float, displacement_xy: np.ndarray) -> tuple[tuple[float, float], bool]:
+    """Screen position of a horizontal displacement (x right, y forward, m) and whether it
+    had to be clamped to the indicator's edge."""
+    (cx, cy), _, scale = indicator_geometry(rect, tolerance_m)
+    px = np.array([displacement_xy[0] * scale, -displacement_xy[1] * scale])
+    limit = rect.width / 2 - 22
+    n = float(np.hypot(*px))
+    clamped = n > limit
+    if clamped:
+        px *= limit / n
+    return (cx + px[0], cy + px[1]), clamped
+
+
+def draw_indicator(surface: pygame.Surface, rect: pygame.Rect, displacement: np.ndarray | None,
+                   tolerance_m: float, warning: bool) -> None:
+    """The Figure 5 indicator. displacement: (3,) shoulder - nominal shoulder, robot frame,
+    m, or None when there is no usable estimate."""
+    pygame.draw.rect(surface, ORANGE if warning else PANEL, rect, border_radius=18)
+    pygame.draw.rect(surface, TEXT if warning else MUTED, rect, width=3, border_radius=18)
+    (cx, cy), radius, _ = indicator_geometry(rect, tolerance_m)
+    pygame.draw.circle(surface, GREY_CIRCLE, (cx, cy), radius)
+    pygame.draw.line(surface, PANEL, (cx - 10, cy), (cx + 10, cy), 2)
+    pygame.draw.line(surface, PANEL, (cx, cy - 10), (cx, cy + 10), 2)
+    if warning:
+        _warning_sign(surface, (rect.left + 34, rect.top + 34), 22)
+        text(surface, "MOVE SHOULDER BACK", (rect.centerx, rect.bottom - 14), 30, (0, 0, 0), "midbottom", bold=True)
+    if displacement is None:
+        text(surface, "no shoulder estimate", (rect.centerx, rect.top + 14), 26, TEXT, "midtop")
+        return
+    d = float(np.linalg.norm(displacement))
+    inside = d <= tolerance_m
+    (x, y), clamped = shoulder_to_px(rect, tolerance_m, np.asarray(displacement[:2]))
+    if inside:
+        pygame.draw.circle(surface, GREEN, (int(x), int(y)), 15)
+        pygame.draw.circle(surface, (0, 0, 0), (int(x), int(y)), 15, 2)
+    else:
+        # arrow head pointing away from the centre: shape, not only colour
+        ang = math.atan2(y - cy, x - cx)
+        tip = (x + 20 * math.cos(ang), y + 20 * math.sin(ang))
+        left = (x + 14 * math.cos(ang + 2.4), y + 14 * math.sin(ang + 2.4))
+        right = (x + 14 * math.cos(ang - 2.4), y + 14 * math.sin(ang - 2.4))
+        pygame.draw.polygon(surface, BLUE, [tip, left, right])
+        pygame.draw.polygon(surface, (255, 255, 255), [tip, left, right], 2)
+    label = "INSIDE" if inside else "OUTSIDE"
+    if not warning:
+        text(surface, label, (rect.centerx, rect.top + 12), 30, GREEN if inside else (120, 170, 255), "midtop", bold=True)
+    else:
+        text(surface, label, (rect.centerx, rect.top + 12), 30, (0, 0, 0), "midtop", bold=True)
+
+
+def _warning_sign(surface: pygame.Surface, centre: tuple[int, int], r: int) -> None:
+    cx, cy = centre
+    pts = [(cx, cy - r), (cx - r, cy + r * 0.8), (cx + r, cy + r * 0.8)]
+    pygame.draw.polygon(surface, (0, 0, 0), pts)
+    text(surface, "!", (cx, cy + 4), 40, ORANGE, "center", bold=True)
+
+
+def draw_readout(surface: pygame.Surface, rect: pygame.Rect, displacement_m: float | None,
+                 tolerance_m: float, outside_s: float, allowed_s: float) -> None:
+    """The displacement in cm beside the indicator, with the tolerance and time outside."""
+    x = rect.right - 8
+    text(surface, "shoulder", (x, rect.top + 10), 30, MUTED, "topright")
+    value = "--" if displacement_m is None else f"{100 * displacement_m:.1f} cm"
+    col = TEXT if displacement_m is None or displacement_m <= tolerance_m else (120, 170, 255)
+    text(surface, value, (x, rect.top + 42), 56, col, "topright", bold=True)
+    text(surface, f"limit {100 * tolerance_m:.0f} cm", (x, rect.top + 100), 30, MUTED, "topright")
+    text(surface, "outside", (x, rect.top + 160), 30, MUTED, "topright")
+    text(surface, f"{outside_s:.1f} s", (x, rect.top + 190), 48, ORANGE if outside_s > allowed_s else TEXT,
+         "topright", bold=True)
+    text(surface, f"allowed {allowed_s:.1f} s", (x, rect.top + 238), 30, MUTED, "topright")
+
+
+# -- bars and banners -------------------------------------------------------------------
+def draw_top_bar(surface: pygame.Surface, rect: pygame.Rect, title: str, cycle_text: str, score: int,
+                 elapsed_s: float, proper_share: float | None) -> None:
+    pygame.draw.rect(surface, PANEL, rect)
+    text(surface, title, (20, rect.centery), 44, TEXT, "midleft", bold=True)
+    text(surface, cycle_text, (rect.width * 0.36, rect.centery), 40, TEXT, "midleft")
+    share = "--" if proper_share is None else f"{100 * proper_share:.0f} %"
+    text(surface, f"proper {share}", (rect.width * 0.58, rect.centery), 40, TEXT, "midleft")
+    text(surface, f"score {score}", (rect.width * 0.78, rect.centery), 44, YELLOW, "midleft", bold=True)
+    m, s = divmod(int(elapsed_s), 60)
+    text(surface, f"{m}:{s:02d}", (rect.right - 16, rect.centery), 40, MUTED, "midright")
+
+
+def draw_banner(surface: pygame.Surface, rect: pygame.Rect, headline: str, detail: str, proper: bool) -> None:
+    """The per-cycle verdict: green with a tick for proper, orange with a cross and the
+    reason for compensatory."""
+    colour = GREEN if proper else ORANGE
+    pygame.draw.rect(surface, colour, rect, border_radius=14)
+    cx, cy = rect.left + 46, rect.centery
+    if proper:
+        pygame.draw.lines(surface, (0, 0, 0), False, [(cx - 18, cy), (cx - 5, cy + 14), (cx + 20, cy - 16)], 7)
+    else:
+        pygame.draw.line(surface, (0, 0, 0), (cx - 16, cy - 16), (cx + 16, cy + 16), 7)
+        pygame.draw.line(surface, (0, 0, 0), (cx - 16, cy + 16), (cx + 16, cy - 16), 7)
+    text(surface, headline, (rect.left + 86, rect.top + 12), 46, (0, 0, 0), bold=True)
+    text(surface, detail, (rect.left + 86, rect.top + 56), 30, (0, 0, 0))
+
+
+def draw_status(surface: pygame.Surface, rect: pygame.Rect, messages: list[str]) -> None:
+    """Tracking problems ("IMU sensor lost", "camera cannot see shoulder marker")."""
+    if not messages:
+        return
+    pygame.draw.rect(surface, RED, rect)
+    _warning_sign(surface, (rect.left + 32, rect.centery), 18)
+    text(surface, "  |  ".join(messages), (rect.left + 64, rect.centery), 36, TEXT, "midleft", bold=True)
+
+
+# -- the path seen from above -------------------------------------------------------------
+@dataclass(frozen=True)
+class PathProjection:
+    """Maps table-plane points (x, y) m to pixels of a rect, fitted around the path."""
+
+    origin: tuple[float, float]
+    scale: float
+    rect: pygame.Rect
+
+    @classmethod
+    def fit(cls, rect: pygame.Rect, points_xy: np.ndarray, margin_px: int = 90) -> "PathProjection":
+        lo, hi = points_xy.min(axis=0), points_xy.max(axis=0)
+        span = np.maximum(hi - lo, 1e-3)
+        scale = float(min((rect.width - 2 * margin_px) / span[0], (rect.height - 2 * margin_px - 90) / span[1]))
+        mid = (lo + hi) / 2
+        return cls((float(mid[0]), float(mid[1])), scale, rect)
+
+    def __call__(self, xy: np.ndarray) -> np.ndarray:
+        xy = np.asarray(xy, dtype=float)
+        px = np.empty(xy.shape)
+        px[..., 0] = self.rect.centerx + (xy[..., 0] - self.origin[0]) * self.scale
+        px[..., 1] = self.rect.centery + 45 - (xy[..., 1] - self.origin[1]) * self.scale
+        return px
+
+
+def draw_path_view(surface: pygame.Surface, proj: PathProjection, path_xy: np.ndarray, band_m: float,
+                   hand_xy: np.ndarray | None, target_xy: np.ndarray | None, trail_xy: np.ndarray | None,
+                   start_xy: np.ndarray | None = None) -> None:
+    """Top view of the exercise: the path with its tolerance band, the target moving at
+    the level's pace (yellow ring) and the hand (white dot with its recent trail)."""
+    pts = proj(path_xy).astype(int).tolist()
+    band_px = max(2, int(2 * band_m * proj.scale))
+    pygame.draw.lines(surface, BAND, False, pts, band_px)
+    for p in pts[:: max(1, len(pts) // 60)]:
+        pygame.draw.circle(surface, BAND, p, band_px // 2)
+    pygame.draw.lines(surface, PATH, False, pts, 5)
+    if start_xy is not None:
+        s = proj(start_xy).astype(int)
+        pygame.draw.rect(surface, TEXT, pygame.Rect(s[0] - 9, s[1] - 9, 18, 18), 3)
+        text(surface, "start", (s[0] + 14, s[1] + 10), 28, MUTED)
+    if trail_xy is not None and len(trail_xy) > 1:
+        pygame.draw.lines(surface, (200, 200, 255), False, proj(trail_xy).astype(int).tolist(), 2)
+    if target_xy is not None:
+        t = proj(target_xy).astype(int)
+        pygame.draw.circle(surface, YELLOW, t, 22, 5)
+    if hand_xy is not None:
+        h = proj(hand_xy).astype(int)
+        pygame.draw.circle(surface, HAND, h, 13)
+        pygame.draw.circle(surface, (0, 0, 0), h, 13, 2)
+
+
+def draw_legend(surface: pygame.Surface, rect: pygame.Rect) -> None:
+    y = rect.bottom - 40
+    pygame.draw.circle(surface, YELLOW, (rect.left + 30, y), 12, 4)
+    text(surface, "follow the ring", (rect.left + 50, y), 30, MUTED, "midleft")
+    pygame.draw.circle(surface, HAND, (rect.left + 270, y), 10)
+    text(surface, "your hand", (rect.left + 288, y), 30, MUTED, "midleft")

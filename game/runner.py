@@ -1,0 +1,220 @@
+"""One session of the game, without any drawing: source -> tracker -> calibration -> exercise.
+
+``SessionRunner.advance_to(t)`` pulls every sample up to game time ``t`` (s since the
+source's first sample) from the source, pushes it into the tracker (from
+``tracking.state.make_tracker``; the game never names a tracking method) and hands each
+published ``TrackingState`` to the calibration, then to the exercise. Drawing reads the
+runner and never changes it. In simulation, the source's ``truth`` (if any) is recorded
+beside the estimates (CSV columns, the truth label of each cycle), never used by the game.
+
+Times in s, positions in m (robot frame R).
+"""
+from __future__ import annotations
+
+import dataclasses
+import datetime as _dt
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from game import difficulty as diff
+from game import session as sess
+from game.calibration import Calibration
+from game.exercise import CycleResult, Exercise, session_path
+from tracking.state import TrackingState, make_tracker
+
+
+def path_centre_from_info(info) -> np.ndarray | None:
+    """The path centre measured at set-up, if the source reports it
+    (``params`` ``path_centre_x_m``, ``path_centre_y_m``, ``path_centre_z_m``)."""
+    keys = ("path_centre_x_m", "path_centre_y_m", "path_centre_z_m")
+    if all(k in info.params for k in keys):
+        return np.array([info.params[k] for k in keys], dtype=float)
+    return None
+
+
+class SessionRunner:
+    """source: a SensorSource. settings: PatientSettings. level: tracking.level.Level.
+    out_dir: where tracking.csv and session.json go (None: nothing written).
+    tracker: an already made tracker (tests); default ``make_tracker(source.info, settings)``.
+    judge_factory: (path, settings) -> judge, default the compensation judge.
+    source_meta: what to record about the source (kind, subject, profile, seed)."""
+
+    def __init__(self, source, settings, level, out_dir: str | Path | None = None, tracker=None,
+                 judge_factory=None, source_meta: dict | None = None, hold_s: float | None = None,
+                 path_centre=None):
+        self.source = source
+        self.info = source.info
+        self.settings = settings
+        self.level = level
+        self.tracker = tracker if tracker is not None else make_tracker(self.info, settings)
+        self.judge_factory = judge_factory
+        self.path_centre = path_centre_from_info(self.info) if path_centre is None else np.asarray(path_centre)
+        self.source_meta = dict(source_meta or {})
+        self.truth = getattr(source, "truth", None)
+        self._it = iter(source)
+        self._pending = None
+        self.exhausted = False
+        self.t_first: float | None = None
+        self.state: TrackingState | None = None
+        nominal = None if self.info.nominal_shoulder is None else np.asarray(self.info.nominal_shoulder)
+        self.calibration = Calibration(nominal, **({} if hold_s is None else {"hold_s": hold_s}))
+        self.exercise: Exercise | None = None
+        self.events: list[tuple[str, Any]] = []  # ("verdict", CycleResult), ("play", t), ... since last read
+        self.out_dir = None if out_dir is None else Path(out_dir)
+        self.log = None if self.out_dir is None else sess.TrackingLog(self.out_dir / sess.CSV_NAME)
+        self.t_game = 0.0
+        self.t_play: float | None = None
+        self.screens: list[dict] = []
+        self.created = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+        self._truth_cache = None
+
+    # -- phases --------------------------------------------------------------------------
+    @property
+    def phase(self) -> str:
+        if self.exercise is None:
+            return "calibration"
+        return "done" if self.finished else "play"
+
+    @property
+    def finished(self) -> bool:
+        return self.exhausted or (self.exercise is not None and self.exercise.finished())
+
+    def start_play(self) -> None:
+        """Calibration done: build the session's path and the exercise."""
+        nominal = self.calibration.nominal
+        if nominal is None:
+            raise ValueError("SessionRunner.start_play: the nominal shoulder position is not set (calibrate first)")
+        path = session_path(self.level, nominal, self.info.arm_side, self.path_centre)
+        self.exercise = Exercise(self.level, path, self.settings, judge_factory=self.judge_factory)
+        self.t_play = self.t_game
+        self.events.append(("play", self.t_game))
+
+    # -- time ----------------------------------------------------------------------------
+    def advance_to(self, t_game: float) -> None:
+        """Consume the samples up to game time t_game (s since the first sample)."""
+        self.t_game = t_game
+        while not self.exhausted:
+            s = self._pending
+            if s is None:
+                try:
+                    s = next(self._it)
+                except StopIteration:
+                    self.exhausted = True
+                    break
+            if self.t_first is None:
+                self.t_first = s.t
+            if s.t - self.t_first > t_game:
+                self._pending = s
+                break
+            self._pending = None
+            st = self.tracker.push(s)
+            if st is not None:
+                self._on_state(st)
+            if self.exercise is not None and self.exercise.finished():
+                break
+
+    def _on_state(self, st: TrackingState) -> None:
+        nominal = self.calibration.nominal
+        if nominal is not None and (st.nominal_shoulder is None or not np.array_equal(st.nominal_shoulder, nominal)):
+            st = dataclasses.replace(st, nominal_shoulder=nominal)
+        self.state = st
+        if self.exercise is None:
+            self.calibration.update(st)
+            if self.calibration.done:
+                self.start_play()
+            cycle = 0
+        else:
+            for r in self.exercise.update(st):
+                r = self._label(r)
+                self.events.append(("verdict", r))
+            cycle = len(self.exercise.results) + 1
+        if self.log is not None:
+            fb = self.exercise.feedback if self.exercise is not None else None
+            d = st.shoulder_displacement if st.usable else None
+            tol = self.settings.tolerance_m
+            self.log.add(st, d, inside=(d is None or d <= tol), warning=bool(fb and fb.warning),
+                         cycle=cycle, truth_shoulder=self._truth_at(st.t))
+
+    def _truth_at(self, t: float) -> np.ndarray | None:
+        if self.truth is None:
+            return None
+        if self._truth_cache is None:
+            self._truth_cache = (np.asarray(self.truth.t), np.asarray(self.truth.shoulder))
+        tt, sh = self._truth_cache
+        i = int(np.searchsorted(tt, t))
+        if i <= 0:
+            return sh[0]
+        if i >= len(tt):
+            return sh[-1]
+        w = (t - tt[i - 1]) / (tt[i] - tt[i - 1])
+        return sh[i - 1] + w * (sh[i] - sh[i - 1])
+
+    def _label(self, r: CycleResult) -> CycleResult:
+        if self.truth is None or not getattr(self.truth, "cycles", None):
+            return r
+        c = sess.match_truth(r.t_start, r.t_end, self.truth.cycles)
+        if c is None:
+            return r
+        labelled = self.exercise.with_truth(r, c)
+        self.exercise.results[-1 if self.exercise.results[-1] is r else self.exercise.results.index(r)] = labelled
+        return labelled
+
+    def pop_events(self) -> list[tuple[str, Any]]:
+        ev, self.events = self.events, []
+        return ev
+
+    # -- the record ------------------------------------------------------------------------
+    def summary(self) -> dict:
+        """The content of session.json."""
+        ex = self.exercise
+        cycles = [r.to_dict() for r in ex.results] if ex is not None else []
+        rate = diff.success_rate(cycles)
+        before = int(self.settings.difficulty)
+        after = diff.next_difficulty(before, rate, self.settings.difficulty_override)
+        return {
+            "format": sess.FORMAT,
+            "created": self.created,
+            "patient": self.settings.name,
+            "settings": self.settings.to_dict(),
+            "level": {"name": self.level.name, "title": self.level.title, "kind": self.level.kind,
+                      "file": self.level.source, "cycle_time_s": self.level.cycle_time,
+                      "target_cycle_s": None if ex is None else ex.target_cycle_s,
+                      "path_band_m": None if ex is None else ex.band},
+            "source": {**self.source_meta, "info": self.info.to_dict()},
+            "nominal_shoulder": None if self.calibration.nominal is None else self.calibration.nominal.tolist(),
+            "calibration_s": self.t_play,
+            "duration_s": 0.0 if ex is None else ex.elapsed(),
+            "cycles": cycles,
+            "counts": sess.counts(cycles),
+            "score": 0 if ex is None else ex.score,
+            "success_rate": rate,
+            "difficulty": {"before": before, "after": after, "override": self.settings.difficulty_override},
+            "screens": self.screens,
+        }
+
+    def close(self) -> dict:
+        """Write session.json (and flush tracking.csv); returns the summary."""
+        data = self.summary()
+        if self.log is not None:
+            self.log.close()
+        if self.out_dir is not None:
+            sess.write_json_atomic(self.out_dir / sess.JSON_NAME, data)
+        try:
+            self.source.close()
+        except Exception:  # a source failing to close must not lose the session
+            pass
+        return data
+
+
+def history_entry(data: dict, folder: str | Path | None) -> dict:
+    """One line of the patient's history (history.jsonl) from a session summary."""
+    c = data["counts"]
+    return {"created": data["created"], "level": data["level"]["name"], "cycles": c["cycles"],
+            "proper": c["proper"], "compensatory": c["compensatory"], "score": data["score"],
+            "success_rate": data["success_rate"], "difficulty": data["difficulty"]["before"],
+            "folder": None if folder is None else str(folder),
+            "proper_share": (c["proper"] / c["cycles"]) if c["cycles"] else None,
+            "duration_s": data["duration_s"] if math.isfinite(data["duration_s"]) else None}

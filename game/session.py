@@ -1,0 +1,187 @@
+"""Session files: ``session.json`` and ``tracking.csv`` in one session folder.
+
+session.json (format "rehab-game-session/1"): the settings used, the level, the source,
+per-cycle records (times s, verdict, reason, time outside s, fraction outside, maximal
+displacement m, scores, points; in simulation the truth label beside each verdict), the
+counts, the total score, the difficulty before/after, and the screenshots taken.
+
+tracking.csv: one row per published TrackingState: t s, status, flags ("|"-joined),
+shoulder / nominal / elbow / hand xyz in the robot frame (m), displacement m, inside,
+warning, cycle index; in simulation the true shoulder xyz beside it (truth_* columns,
+never used by the game).
+"""
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import tempfile
+from pathlib import Path
+from typing import Any, Iterable
+
+import numpy as np
+
+FORMAT = "rehab-game-session/1"
+CSV_NAME = "tracking.csv"
+JSON_NAME = "session.json"
+CSV_COLUMNS = (
+    ["t", "status", "flags"]
+    + [f"shoulder_{a}" for a in "xyz"] + [f"nominal_{a}" for a in "xyz"]
+    + [f"elbow_{a}" for a in "xyz"] + [f"hand_{a}" for a in "xyz"]
+    + ["displacement", "inside", "warning", "cycle"]
+    + [f"truth_shoulder_{a}" for a in "xyz"] + ["truth_displacement"]
+)
+
+
+def _xyz(v) -> list[float]:
+    return [math.nan] * 3 if v is None else [float(x) for x in v]
+
+
+class TrackingLog:
+    """Streams TrackingState rows into tracking.csv (buffered)."""
+
+    def __init__(self, path: str | os.PathLike, flush_every: int = 2000):
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._fh = open(self.path, "w", newline="", encoding="utf-8")
+        self._writer = csv.writer(self._fh)
+        self._writer.writerow(CSV_COLUMNS)
+        self._rows: list[list] = []
+        self.flush_every = flush_every
+
+    def add(self, state, displacement: float | None, inside: bool, warning: bool, cycle: int,
+            truth_shoulder: np.ndarray | None = None) -> None:
+        truth_d = math.nan
+        if truth_shoulder is not None and state.nominal_shoulder is not None:
+            truth_d = float(np.linalg.norm(np.asarray(truth_shoulder) - state.nominal_shoulder))
+        row = ([f"{state.t:.4f}", state.status, "|".join(state.flags)]
+               + _xyz(state.shoulder) + _xyz(state.nominal_shoulder) + _xyz(state.elbow) + _xyz(state.hand)
+               + [math.nan if displacement is None else displacement, int(inside), int(warning), cycle]
+               + _xyz(truth_shoulder) + [truth_d])
+        self._rows.append(row)
+        if len(self._rows) >= self.flush_every:
+            self.flush()
+
+    def flush(self) -> None:
+        self._writer.writerows([[_fmt(v) for v in r] for r in self._rows])
+        self._rows.clear()
+        self._fh.flush()
+
+    def close(self) -> None:
+        if not self._fh.closed:
+            self.flush()
+            self._fh.close()
+
+
+def _fmt(v: Any) -> Any:
+    if isinstance(v, float):
+        return "" if math.isnan(v) else f"{v:.5f}"
+    return v
+
+
+def read_tracking_csv(path: str | os.PathLike) -> dict[str, np.ndarray]:
+    """Columns of tracking.csv as arrays (numbers as float with NaN for empty cells,
+    status and flags as str arrays)."""
+    path = Path(path)
+    with open(path, newline="", encoding="utf-8") as fh:
+        reader = csv.reader(fh)
+        try:
+            header = next(reader)
+        except StopIteration:
+            raise ValueError(f"{path}: empty file, expected the header {CSV_COLUMNS[:3]}...") from None
+        missing = [c for c in ("t", "shoulder_x", "displacement") if c not in header]
+        if missing:
+            raise ValueError(f"{path}: missing column(s) {missing}")
+        rows = list(reader)
+    cols: dict[str, np.ndarray] = {}
+    for j, name in enumerate(header):
+        values = [r[j] if j < len(r) else "" for r in rows]
+        if name in ("status", "flags"):
+            cols[name] = np.array(values, dtype=str)
+        else:
+            try:
+                cols[name] = np.array([float(v) if v != "" else math.nan for v in values])
+            except ValueError as exc:
+                raise ValueError(f"{path}: column {name!r}: not a number ({exc})") from None
+    return cols
+
+
+def write_json_atomic(path: str | os.PathLike, data: dict) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
+    with os.fdopen(fd, "w", encoding="utf-8") as fh:
+        json.dump(_jsonable(data), fh, indent=2)
+        fh.write("\n")
+    os.replace(tmp, path)
+    return path
+
+
+def _jsonable(v: Any) -> Any:
+    if isinstance(v, dict):
+        return {str(k): _jsonable(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_jsonable(x) for x in v]
+    if isinstance(v, np.ndarray):
+        return _jsonable(v.tolist())
+    if isinstance(v, (np.floating, float)):
+        f = float(v)
+        return None if not math.isfinite(f) else f
+    if isinstance(v, np.integer):
+        return int(v)
+    if isinstance(v, np.bool_):
+        return bool(v)
+    return v
+
+
+def read_session(folder: str | os.PathLike) -> dict:
+    path = Path(folder) / JSON_NAME
+    if not path.exists():
+        raise FileNotFoundError(f"{path}: no session.json in this folder")
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{path}: not valid JSON ({exc})") from None
+    if data.get("format") != FORMAT:
+        raise ValueError(f"{path}: field 'format': expected {FORMAT!r}, got {data.get('format')!r}")
+    for key in ("cycles", "counts", "settings"):
+        if key not in data:
+            raise ValueError(f"{path}: missing field {key!r}")
+    return data
+
+
+def counts(cycles: Iterable[dict]) -> dict:
+    """Verdict counts, and in simulation the truth counts and the agreement."""
+    cycles = list(cycles)
+    out: dict[str, Any] = {
+        "cycles": len(cycles),
+        "proper": sum(c["verdict"] == "proper" for c in cycles),
+        "compensatory": sum(c["verdict"] == "compensatory" for c in cycles),
+    }
+    labelled = [c for c in cycles if c.get("truth_label")]
+    if labelled:
+        truth = {k: sum(c["truth_label"] == k for c in labelled) for k in ("proper", "compensatory", "transition")}
+        judged = [c for c in labelled if c["truth_label"] in ("proper", "compensatory")]
+        out["truth"] = truth
+        out["agreement"] = {
+            "judged_against_truth": len(judged),
+            "correct": sum(c["verdict"] == c["truth_label"] for c in judged),
+            "transition_proper": sum(c["truth_label"] == "transition" and c["verdict"] == "proper" for c in labelled),
+            "transition_compensatory": sum(c["truth_label"] == "transition" and c["verdict"] == "compensatory"
+                                           for c in labelled),
+        }
+    return out
+
+
+def match_truth(t_start: float, t_end: float, truth_cycles: list) -> Any | None:
+    """The truth cycle (``tracking.sim.kinematics.Cycle``) overlapping [t_start, t_end)
+    the most, or None when none overlaps by at least half of it."""
+    best, best_overlap = None, 0.0
+    for c in truth_cycles:
+        overlap = min(t_end, c.t_end) - max(t_start, c.t_start)
+        if overlap > best_overlap:
+            best, best_overlap = c, overlap
+    if best is None or best_overlap < 0.5 * (t_end - t_start):
+        return None
+    return best

@@ -1,0 +1,290 @@
+"""Therapist settings and patient profiles: load, validate, save (TOML, one file a patient).
+
+A patient's profile lives in ``<data_dir>/patients/<safe name>/settings.toml``; the
+patient's session history beside it in ``history.jsonl``. The data folder is chosen with
+``--data-dir``; the default is ``$XDG_DATA_HOME/rehab-game`` (``~/.local/share/rehab-game``).
+
+Units: SI inside (m, s, fractions 0..1); the TOML file stores the same SI values with the
+unit in the key name (``tolerance_m``). The settings scene shows cm.
+
+Invalid values are refused with ``SettingsError`` naming the file, the field and the
+allowed range; saving writes a temporary file and renames it over the old one
+(``os.replace``), so a crash never leaves a half-written profile, and an invalid profile is
+never written at all. ``load_or_keep`` returns the previous valid settings on error.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import re
+import tempfile
+import tomllib
+import unicodedata
+from dataclasses import asdict, dataclass, field, fields, replace
+from pathlib import Path
+from typing import Any
+
+from tracking.hal import ARM_SIDES, ROBOT_KINDS
+
+DIFFICULTY_MIN, DIFFICULTY_MAX = 1, 10
+
+
+class SettingsError(ValueError):
+    """A settings value or file is invalid; the message names the file and the field."""
+
+
+# field -> (min, max) for numbers; allowed values for strings.
+NUMERIC_RANGES: dict[str, tuple[float, float]] = {
+    "tolerance_m": (0.02, 0.30),  # Sec. 3.4: 0.10 m
+    "fraction_outside": (0.0, 1.0),  # Sec. 3.4: 0.20 of a cycle
+    "time_outside_s": (0.0, 10.0),  # non-cyclic exercises
+    "upper_arm_length_m": (0.15, 0.45),  # Sec. 4.2: 0.28-0.33 m
+    "sensor_to_elbow_m": (0.0, 0.30),  # upper-arm IMU to elbow along the humerus
+    "cuff_to_palm_m": (0.0, 0.20),  # wrist cuff to palm centre, along the forearm
+    "difficulty": (DIFFICULTY_MIN, DIFFICULTY_MAX),
+}
+CHOICES: dict[str, tuple[str, ...]] = {
+    "robot_kind": ROBOT_KINDS,
+    "arm_side": ARM_SIDES,
+}
+
+
+@dataclass(frozen=True)
+class PatientSettings:
+    """One patient's profile and the therapist's thresholds (SI units).
+
+    tolerance_m: radius of the tolerated shoulder region around the nominal position, m.
+    fraction_outside: share of a cycle the shoulder may spend outside (cyclic exercises).
+    time_outside_s: time the shoulder may spend outside during one movement (non-cyclic).
+    upper_arm_length_m: l_A of Eq. 12 (the therapist's tape measurement). sensor_to_elbow_m:
+    distance from the upper-arm IMU to the elbow along the humerus. Both None = use the
+    values the device reports (``SourceInfo.params``); None is written to TOML by omission.
+    cuff_to_palm_m: from the robot's wrist cuff to the palm centre (the point that traces
+    the path) along the forearm axis, m.
+    exercise_plan: level names played in order. difficulty: 1..10 (adapted between
+    sessions unless difficulty_override is set by the therapist).
+    """
+
+    name: str = "guest"
+    tolerance_m: float = 0.10
+    fraction_outside: float = 0.20
+    time_outside_s: float = 1.0
+    robot_kind: str = "end-effector"
+    arm_side: str = "right"
+    upper_arm_length_m: float | None = None
+    sensor_to_elbow_m: float | None = None
+    cuff_to_palm_m: float = 0.08
+    exercise_plan: tuple[str, ...] = ("rectangle",)
+    difficulty: int = 5
+    difficulty_override: bool = False
+
+    # -- the therapist's rule, in the form the compensation judge takes --------------
+    def thresholds(self):
+        """``tracking.compensation.CompensationThresholds`` for these settings."""
+        from tracking.compensation import CompensationThresholds
+
+        return CompensationThresholds(radius=self.tolerance_m, fraction_outside=self.fraction_outside,
+                                      time_outside=self.time_outside_s)
+
+    def to_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        d["exercise_plan"] = list(self.exercise_plan)
+        return d
+
+
+def validate(values: dict[str, Any], where: str = "settings") -> PatientSettings:
+    """A PatientSettings from a dict of raw values; unknown or invalid fields raise
+    SettingsError("<where>: field '<f>': ... allowed ...")."""
+    known = {f.name: f for f in fields(PatientSettings)}
+    defaults = PatientSettings()
+    out: dict[str, Any] = {}
+    for key, value in values.items():
+        if key not in known:
+            raise SettingsError(f"{where}: unknown field {key!r}; known fields: {', '.join(known)}")
+        out[key] = _check_field(key, value, where)
+    merged = {**asdict(defaults), **out}
+    merged["exercise_plan"] = tuple(merged["exercise_plan"])
+    return PatientSettings(**merged)
+
+
+OPTIONAL = ("upper_arm_length_m", "sensor_to_elbow_m")
+
+
+def _check_field(key: str, value: Any, where: str) -> Any:
+    if value is None and key in OPTIONAL:
+        return None
+    if key in NUMERIC_RANGES:
+        lo, hi = NUMERIC_RANGES[key]
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise SettingsError(f"{where}: field {key!r}: expected a number in [{lo:g}, {hi:g}], got {value!r}")
+        if not lo <= value <= hi:
+            raise SettingsError(f"{where}: field {key!r}: {value!r} is outside the allowed range [{lo:g}, {hi:g}]")
+        if key == "difficulty":
+            if int(value) != value:
+                raise SettingsError(f"{where}: field 'difficulty': expected an integer in [{lo}, {hi}], got {value!r}")
+            return int(value)
+        return float(value)
+    if key in CHOICES:
+        if value not in CHOICES[key]:
+            raise SettingsError(f"{where}: field {key!r}: expected one of {list(CHOICES[key])}, got {value!r}")
+        return value
+    if key == "name":
+        if not isinstance(value, str) or not value.strip():
+            raise SettingsError(f"{where}: field 'name': expected a non-empty text, got {value!r}")
+        return value.strip()
+    if key == "exercise_plan":
+        if isinstance(value, str):
+            value = [value]
+        if not isinstance(value, (list, tuple)) or not value or not all(isinstance(v, str) and v for v in value):
+            raise SettingsError(f"{where}: field 'exercise_plan': expected a non-empty list of level names, got {value!r}")
+        return tuple(value)
+    if key == "difficulty_override":
+        if not isinstance(value, bool):
+            raise SettingsError(f"{where}: field 'difficulty_override': expected true or false, got {value!r}")
+        return value
+    raise SettingsError(f"{where}: unknown field {key!r}")  # pragma: no cover (guarded above)
+
+
+def with_value(settings: PatientSettings, key: str, value: Any, where: str = "settings") -> PatientSettings:
+    """A copy of ``settings`` with one field changed (validated)."""
+    return replace(settings, **{key: _check_field(key, value, where)})
+
+
+# -- file names ---------------------------------------------------------------------
+def safe_name(patient: str) -> str:
+    """A file-system-safe folder name for a patient's display name.
+
+    ASCII letters, digits, '-' and '_' only (accents folded, everything else '-'), at most
+    40 characters, plus an 8-hex hash of the full name, so that different names never share
+    a folder and no name reaches outside the data folder ("../x" -> "x-<hash>")."""
+    if not isinstance(patient, str) or not patient.strip():
+        raise SettingsError("patient name: expected a non-empty text")
+    folded = unicodedata.normalize("NFKD", patient.strip()).encode("ascii", "ignore").decode()
+    slug = re.sub(r"[^A-Za-z0-9_-]+", "-", folded).strip("-_").lower()[:40] or "patient"
+    digest = hashlib.sha1(patient.strip().encode("utf-8")).hexdigest()[:8]
+    return f"{slug}-{digest}"
+
+
+def default_data_dir() -> Path:
+    """``$XDG_DATA_HOME/rehab-game``, else ``~/.local/share/rehab-game``."""
+    base = os.environ.get("XDG_DATA_HOME") or os.path.join(os.path.expanduser("~"), ".local", "share")
+    return Path(base) / "rehab-game"
+
+
+# -- TOML ---------------------------------------------------------------------------
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, float)):
+        return repr(v)
+    if isinstance(v, str):
+        return json.dumps(v, ensure_ascii=False)  # a JSON string is a valid TOML basic string
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise TypeError(f"cannot write {type(v).__name__} to TOML")
+
+
+def dumps(settings: PatientSettings) -> str:
+    lines = ["# Patient profile and therapist thresholds (SI units: m, s, fractions 0..1)"]
+    lines += [f"{k} = {_toml_value(v)}" for k, v in settings.to_dict().items() if v is not None]
+    return "\n".join(lines) + "\n"
+
+
+def load_file(path: str | os.PathLike) -> PatientSettings:
+    """Read and validate one settings TOML; errors name the file and the field."""
+    path = Path(path)
+    try:
+        with open(path, "rb") as fh:
+            raw = tomllib.load(fh)
+    except tomllib.TOMLDecodeError as exc:
+        raise SettingsError(f"{path}: not valid TOML ({exc})") from None
+    return validate(raw, where=str(path))
+
+
+def save_file(settings: PatientSettings, path: str | os.PathLike) -> Path:
+    """Validate, then write atomically (temporary file in the same folder + os.replace)."""
+    path = Path(path)
+    validate(settings.to_dict(), where=str(path))  # never write an invalid profile
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(dumps(settings))
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+def load_or_keep(path: str | os.PathLike, previous: PatientSettings) -> tuple[PatientSettings, str | None]:
+    """(settings, None) when the file is valid, else (previous, error message)."""
+    try:
+        return load_file(path), None
+    except (SettingsError, OSError) as exc:
+        return previous, str(exc)
+
+
+@dataclass
+class SettingsStore:
+    """The patients' profiles in one data folder."""
+
+    data_dir: Path = field(default_factory=default_data_dir)
+
+    def __post_init__(self) -> None:
+        self.data_dir = Path(self.data_dir).expanduser()
+
+    def patient_dir(self, patient: str) -> Path:
+        return self.data_dir / "patients" / safe_name(patient)
+
+    def settings_path(self, patient: str) -> Path:
+        return self.patient_dir(patient) / "settings.toml"
+
+    def history_path(self, patient: str) -> Path:
+        return self.patient_dir(patient) / "history.jsonl"
+
+    def patients(self) -> list[str]:
+        """Display names of the stored patients (sorted); unreadable profiles are skipped."""
+        root = self.data_dir / "patients"
+        names = []
+        for p in sorted(root.glob("*/settings.toml")) if root.is_dir() else []:
+            try:
+                names.append(load_file(p).name)
+            except (SettingsError, OSError):
+                continue
+        return sorted(names, key=str.lower)
+
+    def load(self, patient: str) -> PatientSettings:
+        """The stored profile, or defaults with this name when there is none yet."""
+        path = self.settings_path(patient)
+        if not path.exists():
+            return PatientSettings(name=patient.strip())
+        return load_file(path)
+
+    def save(self, settings: PatientSettings) -> Path:
+        return save_file(settings, self.settings_path(settings.name))
+
+    def history(self, patient: str) -> list[dict]:
+        """Summaries of the patient's past sessions, oldest first."""
+        path = self.history_path(patient)
+        if not path.exists():
+            return []
+        out = []
+        for n, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
+            if line.strip():
+                try:
+                    out.append(json.loads(line))
+                except json.JSONDecodeError as exc:
+                    raise SettingsError(f"{path}: line {n}: not valid JSON ({exc})") from None
+        return out
+
+    def append_history(self, patient: str, summary: dict) -> None:
+        path = self.history_path(patient)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with open(path, "a", encoding="utf-8") as fh:
+            fh.write(json.dumps(summary, sort_keys=True) + "\n")

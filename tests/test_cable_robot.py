@@ -1,0 +1,141 @@
+"""Cable robot: Eq. 13, rope geometry round trips, exact elbow without faults, fault statistics."""
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from tracking.sim.analytic_motion import AnalyticMotion
+from tracking.sim.cable_robot import (PROXIMAL, WRIST, cuff_attachment_points, direction_change_times,
+                                      direction_from_tilt, elbow_from_cuffs, ends_from_ropes, outlet_positions,
+                                      rope_measurements, simulate_robot, tilt_angles)
+from tracking.sim.sensor_config import SensorConfig
+
+IDEAL = SensorConfig.ideal().robot
+T = np.arange(1, 3001) / 25.0  # 120 s at 25 Hz
+
+
+def robot_with(**on):
+    cfg = IDEAL
+    for name in on:
+        cfg = replace(cfg, **{name: replace(getattr(cfg, name), enabled=True)})
+    return cfg
+
+
+def test_eq13_extrapolates_the_cuff_line():
+    w = np.array([[0.3, 0.4, 0.1]])
+    p = np.array([[0.3, 0.2, 0.1]])
+    assert np.allclose(elbow_from_cuffs(w, p, 0.07), [[0.3, 0.13, 0.1]])
+    # scale-free in the cuff distance, exact for points on a line
+    rng = np.random.default_rng(0)
+    e, u = rng.normal(size=(50, 3)), rng.normal(size=(50, 3))
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    assert np.allclose(elbow_from_cuffs(e + 0.25 * u, e + 0.06 * u, 0.06), e)
+
+
+def test_tilt_angles_round_trip_and_convention():
+    rng = np.random.default_rng(1)
+    u = rng.normal(size=(200, 3))
+    u[:, 2] = -np.abs(u[:, 2]) - 0.2
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    assert np.allclose(direction_from_tilt(tilt_angles(u)), u)
+    down_right = np.array([np.sin(0.3), 0.0, -np.cos(0.3)])
+    assert np.allclose(tilt_angles(down_right), [0.3, 0.0])
+    outlets = np.array([[0.0, 0.4, 0.7], [0.2, 0.1, 0.7]])
+    ends = outlets + 0.8 * u[:20].reshape(10, 2, 3)
+    L, d = rope_measurements(outlets, ends)
+    assert np.allclose(L, 0.8) and np.allclose(ends_from_ropes(outlets, L, d), ends)
+
+
+def test_outlets_are_above_the_shoulder_and_mirrored_for_the_left_arm():
+    sh = np.array([0.2, 0.0, 1.1])
+    right, left = outlet_positions(IDEAL, sh, "right"), outlet_positions(IDEAL, sh, "left")
+    assert (right[:, 2] > sh[2] + 0.5).all()
+    assert np.allclose(right[:, 0] - sh[0], -(left[:, 0] - sh[0])) and np.allclose(right[:, 1:], left[:, 1:])
+
+
+@pytest.mark.parametrize("side", ["right", "left"])
+def test_without_faults_cuffs_and_eq13_elbow_are_exact(side):
+    m = AnalyticMotion(duration=121.0, arm_side=side)
+    r = simulate_robot(m, T, IDEAL, side, seed=0)
+    kin = m.evaluate(T)
+    assert np.abs(r.elbow - kin.elbow).max() < 1e-3  # acceptance: within 1 mm
+    assert np.abs(r.elbow - kin.elbow).max() < 1e-9  # in fact exact
+    assert np.allclose(np.stack([r.wrist, r.proximal], 1), r.true_cuffs, atol=1e-12)
+    # attachment points on the forearm axis at the configured distances
+    cuffs = cuff_attachment_points(kin, IDEAL)
+    assert np.allclose(np.linalg.norm(cuffs[:, PROXIMAL] - kin.elbow, axis=1), IDEAL.cuff_to_elbow_m)
+    assert np.allclose(np.linalg.norm(cuffs[:, WRIST] - kin.wrist, axis=1), IDEAL.wrist_cuff_to_wrist_m)
+    assert len(r.oscillation_events) == 0 and r.slack == []
+
+
+def test_rope_noise_gives_about_5_mm_cuff_error():
+    m = AnalyticMotion(duration=121.0)
+    r = simulate_robot(m, T, robot_with(noise=True), "right", seed=3)
+    err = np.linalg.norm(np.stack([r.wrist, r.proximal], 1) - r.true_cuffs, axis=2)
+    rms = np.sqrt((err**2).mean(axis=0))
+    assert ((rms > 0.004) & (rms < 0.0065)).all(), rms
+    lengths, _ = rope_measurements(r.outlets, r.true_cuffs)
+    assert np.allclose((r.lengths - lengths).std(axis=0), IDEAL.noise.length_std_m, rtol=0.1)
+
+
+def test_direction_changes_are_the_jerk_peaks_of_corner_strokes():
+    # rectangle-like motion: minimum-jerk strokes of 1.2 s between corners
+    t = np.arange(0, 2400) / 100.0
+    tau = (t % 1.2) / 1.2
+    s = tau**3 * (10 - 15 * tau + 6 * tau**2)
+    k = (t // 1.2).astype(int) % 4
+    corners = np.array([[0, 0, 0], [0, 0.3, 0], [-0.4, 0.3, 0], [-0.4, 0, 0], [0, 0, 0]], float)
+    hand = corners[k] + s[:, None] * (corners[k + 1] - corners[k])
+    ev = direction_change_times(t[::4], hand[::4], IDEAL.oscillation.trigger_jerk_m_s3, 0.1, 0.5)
+    assert len(ev) == 19  # every corner after the start
+    assert np.abs((ev + 0.6) % 1.2 - 0.6).max() <= 0.041
+    # a smooth circle has no turns
+    circ = 0.2 * np.stack([np.cos(t), np.sin(t), 0 * t], -1)
+    assert len(direction_change_times(t[::4], circ[::4], 0.0, 0.1, 0.5)) == 0
+
+
+def test_rope_oscillation_about_1_cm_at_2_hz_decaying():
+    m = AnalyticMotion(duration=121.0)
+    cfg = replace(robot_with(oscillation=True), oscillation=replace(IDEAL.oscillation, enabled=True,
+                                                                    trigger_jerk_m_s3=0.1,
+                                                                    trigger_max_speed_m_s=10.0))
+    r = simulate_robot(m, T, cfg, "right", seed=5)
+    assert len(r.oscillation_events) >= 20
+    err = np.linalg.norm(np.stack([r.wrist, r.proximal], 1) - r.true_cuffs, axis=2)
+    t0 = r.oscillation_events[3]
+    i0 = np.searchsorted(T, t0)
+    window = err[i0:i0 + 25, WRIST]
+    assert 0.005 < window.max() < 0.016  # about 1 cm
+    late = err[i0 + 50:i0 + 75, WRIST] if r.oscillation_events[4] > t0 + 3 else None
+    if late is not None:
+        assert late.max() < 0.3 * window.max()  # decayed after 2 s
+    # swing frequency about 2 Hz: zero crossings of one displacement component
+    d = (r.wrist - r.true_cuffs[:, WRIST])[i0:i0 + 25]
+    c = d[:, np.abs(d).max(axis=0).argmax()]
+    crossings = np.count_nonzero(np.diff(np.sign(c[1:])) != 0)
+    assert 2 <= crossings <= 5  # 1 s of a ~2 Hz swing: about 4 zero crossings
+    # perpendicular to the rope: the rope-length error stays small
+    lengths, _ = rope_measurements(r.outlets, r.true_cuffs)
+    assert np.abs(r.lengths - lengths).max() < 0.003
+
+
+def test_slack_bursts_lengthen_one_rope_briefly():
+    m = AnalyticMotion(duration=601.0)
+    t = np.arange(1, 15001) / 25.0
+    r = simulate_robot(m, t, robot_with(slack=True), "right", seed=2)
+    assert 1 <= len(r.slack) <= 15  # 0.5 per minute over 10 min
+    lengths, _ = rope_measurements(r.outlets, r.true_cuffs)
+    excess = r.lengths - lengths
+    assert excess.min() >= 0 and 0.015 < excess.max() <= 0.0401
+    t0, rope = r.slack[0]
+    i0, i1 = np.searchsorted(t, [t0, t0 + 0.5])
+    assert excess[i0:i1, rope].max() > 0.015 and excess[i1 + 1:i1 + 20, rope].max() < 1e-12 or len(r.slack) > 1
+
+
+def test_same_seed_same_robot_readings():
+    m = AnalyticMotion(duration=31.0)
+    t = T[:750]
+    cfg = SensorConfig().robot
+    a, b = simulate_robot(m, t, cfg, "right", 8), simulate_robot(m, t, cfg, "right", 8)
+    assert np.array_equal(a.elbow, b.elbow) and np.array_equal(a.deflection, b.deflection)
+    assert not np.allclose(a.elbow, simulate_robot(m, t, cfg, "right", 9).elbow)

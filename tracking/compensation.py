@@ -1,0 +1,251 @@
+"""Compensation detection: motion cycles from measured data and the therapist's rule
+(Passon et al. 2020, section 3.4 and 4.3.5).
+
+Cycles are segmented from the hand's progress along the exercise path, measured by the
+robot's wrist cuff (never the simulation's truth): the progress (phase in [0, 1)) is
+unwrapped online and a cycle ends each time it passes the next whole number. For the
+non-cyclic reaching exercise a cycle (one reach, out and back) ends when the hand is
+back near the start after having gone out.
+
+The rule: a cycle is compensatory when the estimated shoulder is farther than
+``radius`` (10 cm) from the nominal position for more than ``fraction_outside`` (20 %) of
+the cycle; for non-cyclic exercises, when it stays outside longer than ``time_outside``
+(1 s) at a stretch. Thresholds come from ``CompensationThresholds``, which the game's
+settings embed. Only samples whose state is ``usable`` count; a cycle with less than
+``min_usable`` of its time usable gets the verdict "unjudged".
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from typing import Any, Callable
+
+import numpy as np
+
+PROPER = "proper"
+COMPENSATORY = "compensatory"
+UNJUDGED = "unjudged"
+
+
+@dataclass(frozen=True)
+class CompensationThresholds:
+    """The therapist's thresholds. radius: m; fraction_outside: 0..1 of a cycle;
+    time_outside: s (non-cyclic exercises); min_usable: 0..1 of a cycle with estimates."""
+
+    radius: float = 0.10
+    fraction_outside: float = 0.20
+    time_outside: float = 1.0
+    min_usable: float = 0.5
+
+    def __post_init__(self) -> None:
+        checks = (("radius", 0.005, 1.0), ("fraction_outside", 0.0, 1.0), ("time_outside", 0.0, 600.0),
+                  ("min_usable", 0.0, 1.0))
+        for name, lo, hi in checks:
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not lo <= v <= hi:
+                raise ValueError(f"CompensationThresholds.{name}: expected a number in [{lo}, {hi}], got {v!r}")
+
+    @classmethod
+    def from_any(cls, obj: Any) -> "CompensationThresholds":
+        """From None (defaults), an instance, a dict or any object with the same attribute
+        names (e.g. ``tracking.level.Thresholds``)."""
+        if obj is None:
+            return cls()
+        if isinstance(obj, cls):
+            return obj
+        get = obj.get if isinstance(obj, dict) else (lambda k, d=None: getattr(obj, k, d))
+        kw = {k: get(k) for k in ("radius", "fraction_outside", "time_outside", "min_usable") if get(k) is not None}
+        return cls(**kw)
+
+
+@dataclass(frozen=True)
+class CycleVerdict:
+    """The verdict of one cycle. Times s; fraction_outside of the usable time; time_outside:
+    total s outside; longest_outside: longest stretch outside, s; max_displacement: m."""
+
+    index: int
+    t_start: float
+    t_end: float
+    verdict: str
+    fraction_outside: float
+    time_outside: float
+    longest_outside: float
+    max_displacement: float
+    usable_fraction: float
+    reason: str
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def sample_durations(t: np.ndarray, t_end: float | None = None) -> np.ndarray:
+    """Time each sample stands for (s): the gap to the next sample, the last one up to
+    t_end (or the median gap)."""
+    t = np.asarray(t, dtype=float)
+    if len(t) == 0:
+        return t
+    d = np.diff(t)
+    last = (t_end - t[-1]) if t_end is not None and t_end > t[-1] else (np.median(d) if len(d) else 0.0)
+    return np.append(d, last)
+
+
+def longest_run(mask: np.ndarray, dt: np.ndarray) -> float:
+    """Longest duration (s) of consecutive True samples."""
+    if not mask.any():
+        return 0.0
+    m = np.concatenate([[False], mask, [False]]).astype(np.int8)
+    starts = np.flatnonzero(np.diff(m) == 1)
+    ends = np.flatnonzero(np.diff(m) == -1)
+    c = np.concatenate([[0.0], np.cumsum(dt)])
+    return float(np.max(c[ends] - c[starts]))
+
+
+def judge_cycle(t: np.ndarray, displacement: np.ndarray, thresholds: CompensationThresholds, cyclic: bool = True,
+                index: int = 0, t_start: float | None = None, t_end: float | None = None) -> CycleVerdict:
+    """The rule on one cycle. t (N,) s; displacement (N,) m of the estimated shoulder from
+    the nominal one, NaN where no usable estimate exists."""
+    t = np.asarray(t, dtype=float)
+    disp = np.asarray(displacement, dtype=float)
+    t0 = float(t[0]) if t_start is None and len(t) else float(t_start or 0.0)
+    t1 = float(t[-1]) if t_end is None and len(t) else float(t_end or t0)
+    dt = sample_durations(t, t1)
+    usable = np.isfinite(disp)
+    total = float(dt.sum())
+    usable_t = float(dt[usable].sum())
+    usable_fraction = usable_t / total if total > 0 else 0.0
+    outside = usable & (np.where(usable, disp, 0.0) > thresholds.radius)
+    time_out = float(dt[outside].sum())
+    frac = time_out / usable_t if usable_t > 0 else 0.0
+    longest = longest_run(outside, dt)
+    maxd = float(np.nanmax(disp)) if usable.any() else float("nan")
+    r_cm = thresholds.radius * 100
+    if usable_fraction < thresholds.min_usable or usable_t <= 0:
+        verdict, reason = UNJUDGED, f"shoulder estimate available for only {usable_fraction:.0%} of the cycle"
+    elif cyclic:
+        comp = frac > thresholds.fraction_outside
+        verdict = COMPENSATORY if comp else PROPER
+        reason = (f"shoulder beyond {r_cm:.0f} cm for {frac:.0%} of the cycle "
+                  f"({'more' if comp else 'not more'} than the allowed {thresholds.fraction_outside:.0%}; "
+                  f"up to {maxd * 100:.1f} cm)")
+    else:
+        comp = longest > thresholds.time_outside
+        verdict = COMPENSATORY if comp else PROPER
+        reason = (f"shoulder beyond {r_cm:.0f} cm for {longest:.1f} s at a stretch "
+                  f"({'longer' if comp else 'not longer'} than the allowed {thresholds.time_outside:.1f} s; "
+                  f"up to {maxd * 100:.1f} cm)")
+    return CycleVerdict(index, t0, t1, verdict, frac, time_out, longest, maxd, usable_fraction, reason)
+
+
+class CycleSegmenter:
+    """Online cycle boundaries from the progress (phase in [0, 1)) along the path.
+
+    cyclic: the phase is unwrapped (steps wrapped into [-0.5, 0.5)) and a cycle ends when
+    the unwrapped phase first exceeds the next whole number (noise around a boundary
+    cannot end a cycle twice). Non-cyclic (reaching, phase 0 at the start, 0.5 at the
+    target): a cycle ends when the phase falls below ``home`` after having exceeded ``out``.
+    """
+
+    def __init__(self, cyclic: bool = True, home: float = 0.08, out: float = 0.35, min_cycle_s: float = 1.0):
+        self.cyclic = cyclic
+        self.home, self.out = home, out
+        self.min_cycle_s = min_cycle_s
+        self.reset()
+
+    def reset(self) -> None:
+        self._last: float | None = None
+        self._cum = 0.0
+        self._done = 0  # whole cycles completed
+        self._went_out = False
+        self._t_boundary: float | None = None
+
+    def push(self, t: float, phase: float) -> bool:
+        """True when a cycle ended at this sample."""
+        if not math.isfinite(phase):
+            return False
+        if self._t_boundary is None:
+            self._t_boundary = t
+        if self.cyclic:
+            if self._last is None:
+                self._cum = (phase + 0.5) % 1.0 - 0.5  # start near 0 (just before or after it)
+            else:
+                self._cum += (phase - self._last + 0.5) % 1.0 - 0.5
+            self._last = phase
+            if self._cum >= self._done + 1 and t - self._t_boundary >= self.min_cycle_s:
+                self._done = int(math.floor(self._cum))
+                self._t_boundary = t
+                return True
+            return False
+        self._last = phase
+        if phase > self.out:
+            self._went_out = True
+        elif self._went_out and phase < self.home and t - self._t_boundary >= self.min_cycle_s:
+            self._went_out = False
+            self._t_boundary = t
+            return True
+        return False
+
+
+class CycleJudge:
+    """Feed it every TrackingState (and the robot's wrist cuff position, default
+    ``state.hand``); it emits a CycleVerdict when a cycle ends.
+
+    path: an object with ``progress(points (N, 3)) -> (N,)`` and ``cyclic`` (the paths of
+    ``tracking.paths``), or give ``progress`` (a callable) and ``cyclic`` directly.
+    ``verdicts`` lists all verdicts so far; ``time_outside_now`` is the current stretch
+    outside the tolerance (s), for the biofeedback indicator.
+    """
+
+    def __init__(self, thresholds: Any = None, path: Any = None, *, progress: Callable | None = None,
+                 cyclic: bool | None = None, min_cycle_s: float = 1.0):
+        self.thresholds = CompensationThresholds.from_any(thresholds)
+        if progress is None:
+            if path is None:
+                raise ValueError("CycleJudge: give a path (with progress()) or a progress callable")
+            progress = path.progress
+        self._progress = progress
+        self.cyclic = bool(getattr(path, "cyclic", True) if cyclic is None else cyclic)
+        self.segmenter = CycleSegmenter(self.cyclic, min_cycle_s=min_cycle_s)
+        self.verdicts: list[CycleVerdict] = []
+        self._t: list[float] = []
+        self._d: list[float] = []
+        self._t_start: float | None = None
+        self._out_since: float | None = None
+        self.time_outside_now = 0.0
+
+    def push(self, state, wrist=None) -> CycleVerdict | None:
+        t = float(state.t)
+        w = state.hand if wrist is None else wrist
+        d = state.shoulder_displacement if state.usable else None
+        d = float("nan") if d is None else float(d)
+        if math.isfinite(d) and d > self.thresholds.radius:
+            self._out_since = t if self._out_since is None else self._out_since
+            self.time_outside_now = t - self._out_since
+        else:
+            self._out_since = None
+            self.time_outside_now = 0.0
+        if self._t_start is None:
+            self._t_start = t
+        ended = False
+        if w is not None and np.all(np.isfinite(w)):
+            phase = float(self._progress(np.asarray(w, dtype=float).reshape(1, 3))[0])
+            ended = self.segmenter.push(t, phase)
+        if ended and self._t:
+            v = judge_cycle(np.array(self._t), np.array(self._d), self.thresholds, self.cyclic,
+                            index=len(self.verdicts), t_start=self._t_start, t_end=t)
+            self.verdicts.append(v)
+            self._t, self._d = [t], [d]
+            self._t_start = t
+            return v
+        self._t.append(t)
+        self._d.append(d)
+        return None
+
+    def finish(self, t_end: float | None = None) -> CycleVerdict | None:
+        """Judge the incomplete last cycle (e.g. at the end of a non-cyclic session)."""
+        if len(self._t) < 2:
+            return None
+        v = judge_cycle(np.array(self._t), np.array(self._d), self.thresholds, self.cyclic,
+                        index=len(self.verdicts), t_start=self._t_start, t_end=t_end)
+        self.verdicts.append(v)
+        self._t, self._d = [], []
+        return v

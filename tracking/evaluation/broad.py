@@ -1,0 +1,172 @@
+"""Heading-offset estimation on a real BROAD trial (Laidig et al. 2021, doi:10.3390/data6070072).
+
+    python main.py evaluate broad FILE.hdf5 [--rotate-deg D] [--json OUT] [--method default|published]
+
+The trial's optical position of the IMU's rigid body, resampled to 25 Hz and rotated about
+the vertical by D degrees, plays the robot's joint measurement with zero lever arm (the
+"joint" is the sensor itself). The online inertial tracker runs over the IMU samples (its
+6-D VQF orientation) and these robot samples; its heading offset is compared with the
+true offset between the 6-D reference frame and the rotated optical frame, known from the
+optical orientation: q_RI = Rz(D) q_opt q_6D^-1. Reported over the windows with
+considerable motion that the estimator accepted (the offset it applies from that moment
+on, against the truth at that moment); windows without horizontal excitation are counted
+as skipped. ``inclination_rmse_deg``: angle between the vertical seen by the 6-D filter
+and by the optical reference, in the sensor frame, over the movement samples.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from tracking.hal import ImuSample, RobotSample, SourceInfo
+from tracking.inertial.quat import quat_conj, quat_from_yaw, quat_mul, quat_rotate, quat_yaw, wrap_angle
+
+ROBOT_RATE = 25.0
+MAX_GAP_S = 0.2  # optical gaps longer than this produce no robot samples
+
+
+def load_broad(path: str | Path) -> dict:
+    """The fields of a BROAD HDF5 trial as arrays, with a time vector (s)."""
+    import h5py
+
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"BROAD trial {path}: no such file")
+    try:
+        f = h5py.File(path, "r")
+    except OSError as e:
+        raise ValueError(f"BROAD trial {path}: not a readable HDF5 file ({e})") from None
+    with f:
+        need = ("imu_gyr", "imu_acc", "opt_quat", "opt_pos", "movement")
+        missing = [k for k in need if k not in f]
+        if missing:
+            raise ValueError(f"BROAD trial {path}: missing datasets {missing} (expected {list(need)})")
+        if "sampling_rate" not in f.attrs:
+            raise ValueError(f"BROAD trial {path}: missing root attribute 'sampling_rate'")
+        d = {k: np.asarray(f[k][:]) for k in need}
+        rate = float(f.attrs["sampling_rate"])
+    n = len(d["imu_gyr"])
+    for k, width in (("imu_gyr", 3), ("imu_acc", 3), ("opt_quat", 4), ("opt_pos", 3)):
+        if d[k].shape != (n, width):
+            raise ValueError(f"BROAD trial {path}: dataset {k!r} has shape {d[k].shape}, expected ({n}, {width})")
+    if not (math.isfinite(rate) and rate > 0):
+        raise ValueError(f"BROAD trial {path}: sampling_rate {rate!r} is not a positive rate")
+    if not (np.isfinite(d["imu_gyr"]).all() and np.isfinite(d["imu_acc"]).all()):
+        raise ValueError(f"BROAD trial {path}: IMU data contain NaN/inf")
+    d["movement"] = d["movement"].astype(bool).reshape(n)
+    d["rate"] = rate
+    d["t"] = np.arange(n) / rate
+    return d
+
+
+def robot_from_optical(t: np.ndarray, pos: np.ndarray, rotate: float, rate: float = ROBOT_RATE):
+    """Optical positions resampled to ``rate`` over the valid (non-NaN) rows and rotated
+    about z by ``rotate`` rad: (t_robot (M,), p (M, 3)); no samples inside gaps > MAX_GAP_S."""
+    ok = np.isfinite(pos).all(axis=1)
+    tv, pv = t[ok], pos[ok]
+    tr = np.arange(math.ceil(tv[0] * rate), math.floor(tv[-1] * rate) + 1) / rate
+    p = np.column_stack([np.interp(tr, tv, pv[:, k]) for k in range(3)])
+    j = np.searchsorted(tv, tr)
+    gap = tv[np.clip(j, 0, len(tv) - 1)] - tv[np.clip(j - 1, 0, len(tv) - 1)]
+    keep = gap <= MAX_GAP_S
+    c, s = math.cos(rotate), math.sin(rotate)
+    rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    return tr[keep], p[keep] @ rot.T
+
+
+def evaluate_trial(data: dict, rotate_deg: float = 0.0, method: str = "default") -> dict:
+    """Run the tracker over one loaded trial; the figures as a dict (degrees)."""
+    from tracking.inertial.orientation import orientation_batch
+    from tracking.inertial.tracker import make_inertial_tracker, make_published_tracker
+
+    rot = math.radians(rotate_deg)
+    t = data["t"]
+    tr, pr = robot_from_optical(t, data["opt_pos"], rot)
+    info = SourceInfo("end-effector", "right", {"imu": data["rate"], "robot": ROBOT_RATE}, name="BROAD",
+                      params={"imu_to_elbow_m": 0.0})
+    make = make_published_tracker if method == "published" else make_inertial_tracker
+    tracker = make(info, None, sensor_to_elbow=0.0, upper_arm_length=0.0, diagnostics=True, time_jump_s=1e9)
+    gyr, acc = data["imu_gyr"], data["imu_acc"]
+    imu = [ImuSample(tt, g, a) for tt, g, a in zip(t.tolist(), gyr, acc)]
+    rob = [RobotSample(tt, p, p, p) for tt, p in zip(tr.tolist(), pr)]
+    from tracking.hal import merge_in_time_order
+
+    for s in merge_in_time_order(imu, rob):
+        tracker.push(s)
+    diag = tracker.diag.arrays()
+
+    # truth at the published states: q_RI = Rz(D) q_opt q_6D^-1 (q_6D: the tracker's latest
+    # quaternion, from the IMU sample at or before the state's time; q_opt from that sample)
+    ts = diag["t"]
+    idx = np.clip(np.searchsorted(t, ts + 1e-9, side="right") - 1, 0, len(t) - 1)
+    q_opt = data["opt_quat"][idx]
+    ok = np.isfinite(q_opt).all(axis=1) & np.isfinite(diag["quat"]).all(axis=1)
+    q_RI = quat_mul(quat_from_yaw(rot), quat_mul(q_opt[ok], quat_conj(diag["quat"][ok])))
+    t_ok = ts[ok]
+    true_delta = np.unwrap(quat_yaw(q_RI))
+
+    mov = data["movement"]
+    t_mov0, t_mov1 = t[mov][0], t[mov][-1]
+    errs, skipped, verdicts = [], 0, {}
+    for w in tracker.windows:
+        verdicts[w.verdict] = verdicts.get(w.verdict, 0) + 1
+        if not (t_mov0 <= w.t <= t_mov1):
+            continue
+        if w.verdict == "accepted" and w.offset is not None:
+            truth = float(np.interp(w.t, t_ok, true_delta))
+            errs.append(math.degrees(float(wrap_angle(w.offset - truth))))
+        elif w.verdict in ("low_excitation", "incoherent", "no_motion", "outlier"):
+            skipped += 1
+    errs = np.abs(np.array(errs))
+
+    # inclination: the vertical in sensor coordinates, 6-D (same filter, batch) vs optical
+    q6 = orientation_batch(gyr, acc, data["rate"])
+    z = np.array([0.0, 0.0, 1.0])
+    sel = np.isfinite(data["opt_quat"]).all(axis=1) & mov
+    z6 = quat_rotate(quat_conj(q6[sel]), z)
+    zo = quat_rotate(quat_conj(data["opt_quat"][sel]), z)
+    incl = np.degrees(np.arccos(np.clip(np.sum(z6 * zo, axis=1), -1.0, 1.0)))
+    # time-based error of the applied offset over the movement phase
+    applied = diag["offset"][ok]
+    in_mov = (t_ok >= t_mov0) & (t_ok <= t_mov1) & np.isfinite(applied)
+    tb = np.abs(np.degrees(wrap_angle(applied[in_mov] - true_delta[in_mov])))
+    drift = np.polyfit(t_ok[in_mov], true_delta[in_mov], 1)[0] if in_mov.sum() > 2 else float("nan")
+    return {
+        "trial": str(data.get("name", "")),
+        "method": method,
+        "rotate_deg": rotate_deg,
+        "heading_error_deg": {"median": _pct(errs, 50), "p90": _pct(errs, 90), "max": _pct(errs, 100)},
+        "windows": int(len(errs)),
+        "windows_skipped": int(skipped),
+        "window_verdicts": verdicts,
+        "time_based_heading_error_deg": {"median": _pct(tb, 50), "p90": _pct(tb, 90)},
+        "inclination_rmse_deg": float(np.sqrt(np.mean(incl ** 2))) if len(incl) else None,
+        "true_drift_deg_s": float(np.degrees(drift)),
+    }
+
+
+def _pct(x: np.ndarray, q: float):
+    return float(np.percentile(x, q)) if len(x) else None
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("file", metavar="FILE.hdf5", help="a BROAD trial (HDF5)")
+    p.add_argument("--rotate-deg", type=float, default=0.0, help="rotate the optical frame about z by D degrees")
+    p.add_argument("--method", choices=("default", "published"), default="default", help="heading estimator variant")
+    p.add_argument("--json", metavar="OUT", help="write the figures as JSON to OUT")
+
+
+def run(args: argparse.Namespace) -> int:
+    data = load_broad(args.file)
+    data["name"] = Path(args.file).stem
+    res = evaluate_trial(data, args.rotate_deg, args.method)
+    text = json.dumps(res, indent=2)
+    if args.json:
+        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.json).write_text(text + "\n")
+    print(text)
+    return 0

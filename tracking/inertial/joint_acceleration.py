@@ -1,0 +1,78 @@
+"""Joint acceleration from the upper-arm IMU and from the robot (section 3.2.1).
+
+IMU side: the specific force at the elbow from the sensor's specific force, angular rate
+and angular acceleration (Eq. 1), rotated into the IMU reference frame I with gravity
+removed (Eq. 2). Robot side: the second time derivative of the elbow position.
+Both are then low-passed (5th-order Butterworth, 0.5 Hz by default) before they are compared.
+
+Frames: ``acc``, ``gyr`` and ``p_E`` in the sensor/segment frame A; the quaternion maps A to I.
+Units: m/s^2, rad/s, rad/s^2, m, s.
+"""
+from __future__ import annotations
+
+from functools import lru_cache
+
+import numpy as np
+from scipy import signal
+
+from tracking.inertial.quat import quat_rotate
+
+GRAVITY = 9.81  # m/s^2, Eq. 2
+
+
+@lru_cache(maxsize=64)
+def butter_lowpass(cutoff_hz: float, fs_hz: float, order: int = 5) -> np.ndarray:
+    """Second-order sections of a Butterworth low-pass (cached per design)."""
+    if not (0 < cutoff_hz < fs_hz / 2):
+        raise ValueError(f"low-pass cutoff {cutoff_hz} Hz: expected 0 < cutoff < fs/2 = {fs_hz / 2} Hz")
+    return signal.butter(order, cutoff_hz, btype="low", fs=fs_hz, output="sos")
+
+
+def lowpass(x: np.ndarray, fs_hz: float, cutoff_hz: float, order: int = 5, zero_phase: bool = False) -> np.ndarray:
+    """Butterworth low-pass along axis 0. Causal (``sosfilt``, started in the steady state
+    of the mean of the first half period of the cutoff, so neither an offset nor one noisy
+    edge value starts a transient) or zero-phase (``sosfiltfilt``)."""
+    x = np.asarray(x, dtype=float)
+    sos = butter_lowpass(float(cutoff_hz), float(fs_hz), int(order))
+    if zero_phase:
+        padlen = min(x.shape[0] - 1, 3 * (2 * len(sos) + 1))
+        return signal.sosfiltfilt(sos, x, axis=0, padlen=padlen)
+    zi = signal.sosfilt_zi(sos)  # (n_sections, 2), steady state for a unit step
+    x0 = x[: max(1, int(0.5 * fs_hz / cutoff_hz))].mean(axis=0)
+    zi = zi[:, :, None] * x0[None, None, :] if x.ndim == 2 else zi * x0
+    y, _ = signal.sosfilt(sos, x, axis=0, zi=zi)
+    return y
+
+
+def angular_acceleration(gyr: np.ndarray, fs_hz: float, cutoff_hz: float = 2.5, order: int = 5) -> np.ndarray:
+    """d/dt of the low-passed angular rate (section 3.2.1): zero-phase Butterworth at
+    ``cutoff_hz`` (so it stays in phase with the specific force of Eq. 1), then central
+    differences. gyr (N, 3) rad/s sampled at fs_hz -> (N, 3) rad/s^2."""
+    w = lowpass(gyr, fs_hz, cutoff_hz, order, zero_phase=True)
+    return np.gradient(w, 1.0 / fs_hz, axis=0)
+
+
+def joint_specific_force(acc: np.ndarray, gyr: np.ndarray, gyr_dot: np.ndarray, p_E: np.ndarray) -> np.ndarray:
+    """Eq. 1: specific force at the joint, frame A.
+
+    a_E = a_A + [w]x^2 p_E + [w_dot]x p_E = a_A + w x (w x p_E) + w_dot x p_E.
+    acc, gyr, gyr_dot: (N, 3); p_E: (3,) position of the joint relative to the sensor, m.
+    """
+    p_E = np.broadcast_to(np.asarray(p_E, dtype=float), np.shape(acc))
+    return acc + np.cross(gyr, np.cross(gyr, p_E)) + np.cross(gyr_dot, p_E)
+
+
+def joint_acceleration(quat_IA: np.ndarray, f_E: np.ndarray) -> np.ndarray:
+    """Eq. 2: joint acceleration in the IMU reference frame I, gravity removed.
+    quat_IA (N, 4) maps A to I; f_E (N, 3) specific force in A."""
+    a = quat_rotate(quat_IA, f_E)
+    a[..., 2] -= GRAVITY
+    return a
+
+
+def second_derivative(t: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """Second time derivative of positions p (N, 3) sampled at times t (N,), by central
+    differences on the actual time vector (the robot's samples need not be equidistant)."""
+    t = np.asarray(t, dtype=float)
+    v = np.gradient(p, t, axis=0)
+    return np.gradient(v, t, axis=0)

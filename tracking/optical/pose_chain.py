@@ -1,0 +1,86 @@
+"""The pose chain of section 3.3 (Eq. 6-10), batched over leading axes.
+
+Frames: E = exoskeleton base = robot frame R (metres; y forward, z up). ``T_a^b`` maps
+frame-a coordinates to frame-b coordinates (4x4). The upper-arm frame P of the paper
+(Fig. 9) has z_P along the humerus from the GH centre to the elbow; x_P, y_P as the GH
+reference frame G at zero GH angles (see ``tracking.optical.gh_angles``). The project's
+segment frame A (``BodyKinematics.upper_arm_rot``: x_A along the humerus) is the same frame
+with its axes renamed: ``R_A = R_P[:, [2, 0, 1]]``.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from tracking.optical.gh_angles import gh_angles
+from tracking.optical.se3 import inv_T, make_T
+
+
+def camera_in_exo(T_link_E: np.ndarray, T_cam_link: np.ndarray) -> np.ndarray:
+    """T_r^E = T_l^E T_r^l (Eq. 6): camera pose from the link's forward kinematics and
+    the camera-to-link calibration."""
+    return T_link_E @ T_cam_link
+
+
+def marker_in_exo(T_cam_E: np.ndarray, T_marker_cam: np.ndarray) -> np.ndarray:
+    """T_m^E = T_r^E T_m^r (Eq. 7)."""
+    return T_cam_E @ T_marker_cam
+
+
+def joint_from_marker(T_marker_E: np.ndarray, T_joint_marker: np.ndarray) -> np.ndarray:
+    """T_G^E = T_m0^E T_G^m0 (Eq. 8) and T_elw^E = T_m1^E T_elw^m1 (Eq. 9)."""
+    return T_marker_E @ T_joint_marker
+
+
+def arm_pose(p_gh: np.ndarray, p_elbow: np.ndarray, R_m1_E: np.ndarray, R_arm_m1: np.ndarray) -> np.ndarray:
+    """Upper-arm pose T_arm^E (section 3.3.4, steps 3-5).
+
+    Direction z_P from the GH centre to the elbow (the paper's V_arm, reversed so that
+    z_P points distally); origin at the midpoint of the two centres (step 3b); the
+    rotation about z_P from marker m1 (step 4c): the arm's x axis as m1 carries it
+    (R_m1^E R_arm^m1 e_x, with R_arm^m1 the marker-to-arm mounting rotation) projected
+    onto the plane normal to z_P.
+    p_gh, p_elbow: (..., 3) m in E; R_m1_E: (..., 3, 3); R_arm_m1: (3, 3) or (..., 3, 3).
+    """
+    v = p_elbow - p_gh
+    z = v / np.linalg.norm(v, axis=-1, keepdims=True)
+    x_ref = (R_m1_E @ R_arm_m1)[..., :, 0]
+    x = x_ref - np.sum(x_ref * z, -1, keepdims=True) * z
+    x /= np.linalg.norm(x, axis=-1, keepdims=True)
+    y = np.cross(z, x)
+    R = np.stack([x, y, z], -1)
+    return make_T(R, 0.5 * (p_gh + p_elbow))
+
+
+def refer_to_acromion(T_m0_E: np.ndarray, T_arm_E: np.ndarray) -> np.ndarray:
+    """T_arm^m0 = (T_m0^E)^-1 T_arm^E (Eq. 10)."""
+    return inv_T(T_m0_E) @ T_arm_E
+
+
+def gh_reference(T_m0_E: np.ndarray, T_G_m0: np.ndarray) -> np.ndarray:
+    """T_G^E: the GH joint CS (origin at the GH centre, axes of the GH reference frame)."""
+    return T_m0_E @ T_G_m0
+
+
+def arm_gh_angles(T_m0_E: np.ndarray, T_G_m0: np.ndarray, T_arm_E: np.ndarray) -> np.ndarray:
+    """GH angles (..., 3) rad (YXZ) of the arm referred to the acromion marker (Eq. 10)."""
+    R_G = (T_m0_E @ T_G_m0)[..., :3, :3]
+    return gh_angles(R_G, T_arm_E[..., :3, :3])
+
+
+def segment_rot_from_paper(R_P: np.ndarray) -> np.ndarray:
+    """Project segment frame A (x_A along the humerus) from the paper's arm frame P."""
+    return R_P[..., :, [2, 0, 1]]
+
+
+def paper_rot_from_segment(R_A: np.ndarray) -> np.ndarray:
+    """The paper's arm frame P (z_P along the humerus) from the segment frame A."""
+    return R_A[..., :, [1, 2, 0]]
+
+
+def arm_errors(T_arm_m0_true: np.ndarray, T_arm_m0_est: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per-sample position error (m) and orientation error (rad) of the arm pose in the m0
+    frame (section 3.4.2): ||p - p~|| and ||log(R R~^-1)||, the norm of the exponential map."""
+    dp = np.linalg.norm(T_arm_m0_true[..., :3, 3] - T_arm_m0_est[..., :3, 3], axis=-1)
+    Rerr = T_arm_m0_true[..., :3, :3] @ np.swapaxes(T_arm_m0_est[..., :3, :3], -1, -2)
+    tr = np.clip((np.trace(Rerr, axis1=-2, axis2=-1) - 1.0) / 2.0, -1.0, 1.0)
+    return dp, np.arccos(tr)

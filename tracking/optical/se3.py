@@ -1,0 +1,111 @@
+"""Small rigid-transform helpers (batched over leading axes).
+
+Homogeneous transforms ``T`` are (..., 4, 4) arrays mapping child coordinates to parent
+coordinates: ``p_parent = T[:3, :3] @ p_child + T[:3, 3]`` (metres). Rotation matrices
+are (..., 3, 3) with the child's axes as columns. Quaternions are [w, x, y, z].
+"""
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+
+def make_T(R: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """Transform(s) from rotation(s) (..., 3, 3) and translation(s) (..., 3)."""
+    R = np.asarray(R, float)
+    p = np.asarray(p, float)
+    shape = np.broadcast_shapes(R.shape[:-2], p.shape[:-1])
+    T = np.zeros(shape + (4, 4))
+    T[..., :3, :3] = R
+    T[..., :3, 3] = p
+    T[..., 3, 3] = 1.0
+    return T
+
+
+def inv_T(T: np.ndarray) -> np.ndarray:
+    """Inverse of rigid transform(s) (..., 4, 4)."""
+    R = T[..., :3, :3]
+    Rt = np.swapaxes(R, -1, -2)
+    return make_T(Rt, -np.einsum("...ij,...j->...i", Rt, T[..., :3, 3]))
+
+
+def apply_T(T: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """Transform point(s) p (..., 3) by T (..., 4, 4)."""
+    return np.einsum("...ij,...j->...i", T[..., :3, :3], p) + T[..., :3, 3]
+
+
+def rot_x(a) -> np.ndarray:
+    """Rotation(s) about x by angle(s) a, rad."""
+    a = np.asarray(a, float)
+    c, s = np.cos(a), np.sin(a)
+    o, z = np.ones_like(a), np.zeros_like(a)
+    return np.stack([np.stack([o, z, z], -1), np.stack([z, c, -s], -1), np.stack([z, s, c], -1)], -2)
+
+
+def rot_y(a) -> np.ndarray:
+    """Rotation(s) about y by angle(s) a, rad."""
+    a = np.asarray(a, float)
+    c, s = np.cos(a), np.sin(a)
+    o, z = np.ones_like(a), np.zeros_like(a)
+    return np.stack([np.stack([c, z, s], -1), np.stack([z, o, z], -1), np.stack([-s, z, c], -1)], -2)
+
+
+def rot_z(a) -> np.ndarray:
+    """Rotation(s) about z by angle(s) a, rad."""
+    a = np.asarray(a, float)
+    c, s = np.cos(a), np.sin(a)
+    o, z = np.ones_like(a), np.zeros_like(a)
+    return np.stack([np.stack([c, -s, z], -1), np.stack([s, c, z], -1), np.stack([z, z, o], -1)], -2)
+
+
+def rot_axis(axis: np.ndarray, a) -> np.ndarray:
+    """Rotation(s) by angle(s) a (rad) about the unit axis (3,) (Rodrigues)."""
+    k = np.asarray(axis, float) / np.linalg.norm(axis)
+    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    a = np.asarray(a, float)[..., None, None]
+    return np.eye(3) + np.sin(a) * K + (1 - np.cos(a)) * (K @ K)
+
+
+def rotvec(R: np.ndarray) -> np.ndarray:
+    """Exponential-map coordinates (rotation vector, rad) of rotation(s) (..., 3, 3)."""
+    R = np.asarray(R, float)
+    flat = R.reshape(-1, 3, 3)
+    return Rotation.from_matrix(flat).as_rotvec().reshape(R.shape[:-2] + (3,))
+
+
+def rotation_angle(R: np.ndarray) -> np.ndarray:
+    """Angle (rad) of rotation(s) (..., 3, 3): the norm of the exponential map."""
+    tr = np.clip((np.trace(R, axis1=-2, axis2=-1) - 1.0) / 2.0, -1.0, 1.0)
+    return np.arccos(tr)
+
+
+def nearest_rotation(M: np.ndarray) -> np.ndarray:
+    """Closest rotation matrix (Frobenius) to M (..., 3, 3), by SVD with det = +1."""
+    U, _, Vt = np.linalg.svd(M)
+    d = np.sign(np.linalg.det(U @ Vt))
+    D = np.ones(M.shape[:-2] + (3,))
+    D[..., 2] = d
+    return (U * D[..., None, :]) @ Vt
+
+
+def quat_from_R(R: np.ndarray) -> np.ndarray:
+    """Quaternion(s) [w, x, y, z] of rotation(s) (..., 3, 3)."""
+    R = np.asarray(R, float)
+    q = Rotation.from_matrix(R.reshape(-1, 3, 3)).as_quat(scalar_first=True)
+    return q.reshape(R.shape[:-2] + (4,))
+
+
+def R_from_quat(q: np.ndarray) -> np.ndarray:
+    """Rotation matrix(es) of quaternion(s) [w, x, y, z] (..., 4)."""
+    q = np.asarray(q, float)
+    return Rotation.from_quat(q.reshape(-1, 4), scalar_first=True).as_matrix().reshape(q.shape[:-1] + (3, 3))
+
+
+def quat_xyzw_from_R(R: np.ndarray) -> list[float]:
+    """PyBullet's quaternion order [x, y, z, w] of one rotation (3, 3)."""
+    return list(Rotation.from_matrix(np.asarray(R, float)).as_quat())
+
+
+def R_from_quat_xyzw(q) -> np.ndarray:
+    """Rotation matrix of one PyBullet quaternion [x, y, z, w]."""
+    return Rotation.from_quat(np.asarray(q, float)).as_matrix()

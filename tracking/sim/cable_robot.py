@@ -1,0 +1,211 @@
+"""The cable robot (like Diego, Tyromotion): two ropes to forearm cuffs, 25 Hz readings.
+
+Two retractable ropes run from fixed outlets above the workspace to a cuff at the wrist
+and a cuff close to the elbow (Passon et al. 2020, section 4.1). The drives measure each
+rope's length, a spherical shell at each outlet measures the rope's two deflection angles;
+together they give the rope end points (the cuff positions p_W, p_P), and the elbow follows
+by extrapolating the line between the cuffs (Eq. 13).
+
+Geometry (robot frame R, x right, y forward, z up, m): outlets at
+``nominal shoulder + RobotConfig.outlet_*_m`` (x mirrored for a left arm), by default 0.70 m
+above the shoulder. The rope attachment points lie on the forearm axis (elbow centre to
+wrist centre): p_P at l_p = ``cuff_to_elbow_m`` from the elbow, p_W
+``wrist_cuff_to_wrist_m`` before the wrist centre, so Eq. 13 is exact without faults.
+
+Deflection angles (our convention for ``RobotSample.deflection``): per rope the two tilt
+angles of the rope direction u (outlet to cuff) from the downward vertical,
+alpha = atan2(u_x, -u_z) (sideways, about y) and beta = atan2(u_y, -u_z) (forwards, about
+x); u is parallel to (tan alpha, tan beta, -1). Valid while the cuff is below its outlet.
+
+Faults (``sensor_config.RobotConfig``), all realised in the raw lengths and angles: white
+length and angle noise; a decaying swing of the rope end after each sudden change of the
+hand's direction of motion (peaks of its jerk, e.g. the rectangle's corners);
+occasional slack bursts (excess paid-out length).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.signal import find_peaks
+
+from tracking.sim.kinematics import BodyKinematics, PatientMotion
+from tracking.sim.sensor_config import RobotConfig, fault_rng
+
+WRIST, PROXIMAL = 0, 1  # rope order in every (…, 2, …) array
+
+
+# ----------------------------------------------------------------------------- pure geometry
+
+
+def normalize(v: np.ndarray) -> np.ndarray:
+    """v / |v| along the last axis."""
+    return v / np.linalg.norm(v, axis=-1, keepdims=True)
+
+
+def elbow_from_cuffs(wrist: np.ndarray, proximal: np.ndarray, l_p: float) -> np.ndarray:
+    """Elbow position (..., 3) from the wrist and proximal cuff positions (..., 3), m:
+    the line from the wrist cuff through the proximal cuff, extended by l_p (m)."""
+    return l_p * normalize(proximal - wrist) + proximal  # Eq. 13
+
+
+def tilt_angles(u: np.ndarray) -> np.ndarray:
+    """Deflection angles (..., 2) rad (alpha, beta) of rope directions u (..., 3) from the
+    downward vertical: alpha = atan2(u_x, -u_z), beta = atan2(u_y, -u_z)."""
+    return np.stack([np.arctan2(u[..., 0], -u[..., 2]), np.arctan2(u[..., 1], -u[..., 2])], -1)
+
+
+def direction_from_tilt(angles: np.ndarray) -> np.ndarray:
+    """Unit rope directions (..., 3) from deflection angles (..., 2) rad (inverse of tilt_angles)."""
+    tx, ty = np.tan(angles[..., 0]), np.tan(angles[..., 1])
+    return normalize(np.stack([tx, ty, -np.ones_like(tx)], -1))
+
+
+def rope_measurements(outlets: np.ndarray, ends: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Ideal rope lengths (N, 2) m and deflection angles (N, 2, 2) rad for rope end points
+    ends (N, 2, 3) and outlets (2, 3), robot frame."""
+    d = ends - outlets
+    length = np.linalg.norm(d, axis=-1)
+    return length, tilt_angles(d / length[..., None])
+
+
+def ends_from_ropes(outlets: np.ndarray, lengths: np.ndarray, deflection: np.ndarray) -> np.ndarray:
+    """Rope end points (N, 2, 3) m from lengths (N, 2) m and deflection angles (N, 2, 2) rad."""
+    return outlets + lengths[..., None] * direction_from_tilt(deflection)
+
+
+def cuff_attachment_points(kin: BodyKinematics, cfg: RobotConfig) -> np.ndarray:
+    """True rope attachment points (N, 2, 3) (wrist cuff, proximal cuff) on the forearm axis."""
+    axis = normalize(kin.wrist - kin.elbow)
+    wrist_cuff = kin.wrist - cfg.wrist_cuff_to_wrist_m * axis
+    proximal = kin.elbow + cfg.cuff_to_elbow_m * axis
+    return np.stack([wrist_cuff, proximal], 1)
+
+
+def outlet_positions(cfg: RobotConfig, nominal_shoulder: np.ndarray, arm_side: str) -> np.ndarray:
+    """Outlet positions (2, 3) (wrist rope, proximal rope) in R, m."""
+    mirror = np.array([-1.0 if arm_side == "left" else 1.0, 1.0, 1.0])
+    rel = np.array([cfg.outlet_wrist_m, cfg.outlet_proximal_m], dtype=float) * mirror
+    return np.asarray(nominal_shoulder, dtype=float) + rel
+
+
+# ----------------------------------------------------------------------------- faults
+
+
+def direction_change_times(t: np.ndarray, hand: np.ndarray, trigger_jerk: float, max_speed: float,
+                           min_interval: float) -> np.ndarray:
+    """Times (K,) s of sudden changes of direction: peaks of the hand's jerk magnitude
+    (from positions hand (N, 3) at times t (N,), by repeated central differences) above
+    trigger_jerk m/s^3 where the hand is nearly still (speed below max_speed m/s: a turn,
+    not the middle of a stroke), at least min_interval s apart (none within 3 samples of
+    either end, where the differences are one-sided)."""
+    if len(t) < 7:
+        return np.zeros(0)
+    vel = np.gradient(hand, t, axis=0)
+    jerk = np.gradient(np.gradient(vel, t, axis=0), t, axis=0)
+    dt = float(np.median(np.diff(t)))
+    peaks, _ = find_peaks(np.linalg.norm(jerk, axis=1), height=trigger_jerk,
+                          distance=max(1, int(round(min_interval / dt))))
+    peaks = peaks[(peaks >= 3) & (peaks < len(t) - 3)]
+    peaks = peaks[np.linalg.norm(vel[peaks], axis=1) < max_speed]
+    return t[peaks]
+
+
+def oscillation_offsets(t: np.ndarray, events: np.ndarray, rope_dirs: np.ndarray, cfg, rng) -> np.ndarray:
+    """Apparent rope-end displacements (N, 2, 3) m from rope swings started at ``events``
+    (K,) s: per event and rope A exp(-(t-t0)/tau) sin(2 pi f (t-t0)) e, e a random unit
+    vector perpendicular to the rope direction at t0 (``rope_dirs`` (N, 2, 3) at t),
+    A ~ amplitude_m * U(0.7, 1.3), f ~ freq_hz * U(0.9, 1.1). Loops over events only."""
+    out = np.zeros((len(t), 2, 3))
+    span = 6.0 * cfg.decay_s
+    for t0 in events:
+        i0, i1 = np.searchsorted(t, [t0, t0 + span])
+        if i1 <= i0:
+            continue
+        s = t[i0:i1] - t0
+        for rope in (WRIST, PROXIMAL):
+            u = rope_dirs[i0, rope]
+            e = rng.normal(size=3)
+            e -= u * (e @ u)
+            e /= np.linalg.norm(e)
+            amp = cfg.amplitude_m * rng.uniform(0.7, 1.3)
+            f = cfg.freq_hz * rng.uniform(0.9, 1.1)
+            out[i0:i1, rope] += (amp * np.exp(-s / cfg.decay_s) * np.sin(2 * np.pi * f * s))[:, None] * e
+    return out
+
+
+def slack_bursts(duration: float, cfg, rng) -> list[tuple[float, int]]:
+    """Slack bursts (start time s, rope index) of one session: Poisson times at rate_per_min."""
+    k = rng.poisson(cfg.rate_per_min * duration / 60.0)
+    starts = np.sort(rng.uniform(0.0, max(duration - cfg.duration_s, 0.0), k))
+    ropes = rng.integers(0, 2, k)
+    return [(float(s), int(r)) for s, r in zip(starts, ropes)]
+
+
+def slack_excess(t: np.ndarray, bursts: list[tuple[float, int]], cfg) -> np.ndarray:
+    """Excess measured rope length (N, 2) m of slack bursts: a raised cosine of peak
+    amplitude_m over duration_s from each burst's start."""
+    out = np.zeros((len(t), 2))
+    for t0, rope in bursts:
+        i0, i1 = np.searchsorted(t, [t0, t0 + cfg.duration_s])
+        s = (t[i0:i1] - t0) / cfg.duration_s
+        out[i0:i1, rope] += cfg.amplitude_m * 0.5 * (1.0 - np.cos(2 * np.pi * s))
+    return out
+
+
+# ----------------------------------------------------------------------------- the robot
+
+
+@dataclass
+class RobotData:
+    """Simulated cable-robot readings of one session at times t (N,), s; robot frame, m.
+
+    lengths (N, 2) m, deflection (N, 2, 2) rad: raw measurements with faults (wrist rope,
+    proximal rope). wrist, proximal: (N, 3) cuff positions computed from them; elbow: (N, 3)
+    by Eq. 13. true_cuffs: (N, 2, 3) the true attachment points. outlets: (2, 3).
+    oscillation_events: (K,) s; slack: [(t0, rope)]: the fault realisation (truth).
+    """
+
+    t: np.ndarray
+    lengths: np.ndarray
+    deflection: np.ndarray
+    wrist: np.ndarray
+    proximal: np.ndarray
+    elbow: np.ndarray
+    true_cuffs: np.ndarray
+    outlets: np.ndarray
+    oscillation_events: np.ndarray
+    slack: list
+
+
+def simulate_robot(motion: PatientMotion, t: np.ndarray, cfg: RobotConfig, arm_side: str, seed: int,
+                   kin: BodyKinematics | None = None) -> RobotData:
+    """Readings of the cable robot at times t (N,) s (kin: the motion at t, if already evaluated)."""
+    t = np.asarray(t, dtype=float)
+    n = len(t)
+    if kin is None:
+        kin = motion.evaluate(t)
+    outlets = outlet_positions(cfg, motion.nominal_shoulder, arm_side)
+    cuffs = cuff_attachment_points(kin, cfg)
+    ends = cuffs
+    events = np.zeros(0)
+    if cfg.oscillation.enabled:
+        oc = cfg.oscillation
+        events = direction_change_times(t, kin.hand, oc.trigger_jerk_m_s3, oc.trigger_max_speed_m_s,
+                                        oc.min_interval_s)
+        ends = ends + oscillation_offsets(t, events, normalize(cuffs - outlets), oc,
+                                          fault_rng(seed, "robot.oscillation"))
+    lengths, deflection = rope_measurements(outlets, ends)
+    bursts: list = []
+    if cfg.slack.enabled:
+        duration = float(t[-1]) if n else 0.0
+        bursts = slack_bursts(duration, cfg.slack, fault_rng(seed, "robot.slack"))
+        lengths = lengths + slack_excess(t, bursts, cfg.slack)
+    if cfg.noise.enabled:
+        rng = fault_rng(seed, "robot.noise")
+        lengths = lengths + rng.normal(0.0, cfg.noise.length_std_m, (n, 2))
+        deflection = deflection + rng.normal(0.0, np.deg2rad(cfg.noise.deflection_std_deg), (n, 2, 2))
+    measured = ends_from_ropes(outlets, lengths, deflection)
+    wrist, proximal = measured[:, WRIST], measured[:, PROXIMAL]
+    elbow = elbow_from_cuffs(wrist, proximal, cfg.cuff_to_elbow_m)
+    return RobotData(t, lengths, deflection, wrist, proximal, elbow, cuffs, outlets, events, bursts)

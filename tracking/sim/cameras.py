@@ -1,0 +1,159 @@
+"""Simulated RGB-D cameras (Table 1 of Cortes et al.): PyBullet TinyRenderer images with
+metric depth and the faults of low-cost RGB-D sensors.
+
+Rendering: ``p.getCameraImage`` with ``renderer=p.ER_TINY_RENDERER`` (CPU, works in
+``p.DIRECT``); the OpenGL depth buffer b in [0, 1] is linearised to metric depth along the
+optical axis, z = f n / (f - (f - n) b), with near n and far f of the projection matrix
+(``linearise_depth``).
+
+Depth-noise model (``DepthNoise``; defaults after the short-range structured-light and
+time-of-flight sensors the paper names, SR300 / DS525 / pico):
+  - per-pixel noise of standard deviation sigma(z) = sigma_ref (z / z_ref)^2, with
+    sigma_ref = 1 mm at z_ref = 0.2 m (grows with the square of the distance); split
+    into an independent part (60 % of the variance) and a spatially correlated part
+    (Gaussian-smoothed, correlation length 2.5 px: 40 %), so that averaging over a blob
+    does not beat it down as 1/sqrt(n);
+  - a per-frame offset common to the image of 0.3 sigma(z) (temperature / exposure drift);
+  - quantisation to 1 mm (the depth unit of 16-bit millimetre depth maps);
+  - no reading (0) outside the sensing range 0.05-0.3 m and at depth discontinuities of
+    more than 1 cm to a neighbour (flying-pixel filter of real sensors).
+Colour model (``ColorNoise``): optical blur (Gaussian, sigma 0.7 px), a per-frame gain
+of 1 +- 8 % and white-balance jitter of +- 3 % per channel, additive pixel noise of 3
+grey levels, rounding to 8 bit. Light: a directional light fixed in the world with
+ambient, diffuse and specular terms (shadows off for speed).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from tracking.optical.camera_model import CameraIntrinsics
+
+NEAR, FAR = 0.02, 1.5  # m, OpenGL clip planes (the sensing range is applied after)
+
+
+@dataclass(frozen=True)
+class DepthNoise:
+    sigma_ref: float = 0.001
+    z_ref: float = 0.2
+    correlated_fraction: float = 0.4
+    correlation_px: float = 2.5
+    frame_offset: float = 0.3
+    quantum: float = 0.001
+    edge_jump: float = 0.01
+
+    def sigma(self, z: np.ndarray) -> np.ndarray:
+        """Per-pixel standard deviation (m) at depth z (m)."""
+        return self.sigma_ref * (np.asarray(z) / self.z_ref) ** 2
+
+
+@dataclass(frozen=True)
+class ColorNoise:
+    blur_px: float = 0.7
+    gain_sd: float = 0.08
+    white_balance_sd: float = 0.03
+    pixel_sd: float = 3.0
+
+
+PERFECT_DEPTH = DepthNoise(sigma_ref=0.0, frame_offset=0.0, quantum=0.0, edge_jump=np.inf)
+PERFECT_COLOR = ColorNoise(blur_px=0.0, gain_sd=0.0, white_balance_sd=0.0, pixel_sd=0.0)
+
+
+def view_matrix(T_cam: np.ndarray) -> list[float]:
+    """OpenGL view matrix (column-major, 16) of a camera at pose T_cam (4, 4) in the world,
+    camera frame C: x right, y down, z along the optical axis."""
+    import pybullet as p
+
+    eye = T_cam[:3, 3]
+    return p.computeViewMatrix(list(eye), list(eye + T_cam[:3, 2]), list(-T_cam[:3, 1]))
+
+
+def projection_matrix(intr: CameraIntrinsics) -> list[float]:
+    import pybullet as p
+
+    return p.computeProjectionMatrixFOV(intr.fov_deg, intr.width / intr.height, NEAR, FAR)
+
+
+def linearise_depth(buffer: np.ndarray, near: float = NEAR, far: float = FAR) -> np.ndarray:
+    """Metric depth (m, along the optical axis) from the OpenGL depth buffer in [0, 1]."""
+    b = np.asarray(buffer, np.float64)
+    return far * near / (far - (far - near) * b)
+
+
+def add_depth_noise(z: np.ndarray, intr: CameraIntrinsics, model: DepthNoise, rng: np.random.Generator) -> np.ndarray:
+    """Noisy depth image (float32, m, 0 = no reading) from true metric depth z (H, W)."""
+    z = np.asarray(z, np.float64)
+    sig = model.sigma(z)
+    if model.sigma_ref > 0:
+        white = rng.standard_normal(z.shape)
+        corr = cv2.GaussianBlur(rng.standard_normal(z.shape), (0, 0), model.correlation_px)
+        corr /= max(np.std(corr), 1e-9)
+        noise = np.sqrt(1 - model.correlated_fraction) * white + np.sqrt(model.correlated_fraction) * corr
+        zn = z + sig * noise + model.frame_offset * sig * rng.standard_normal()
+    else:
+        zn = z.copy()
+    if model.quantum > 0:
+        zn = np.round(zn / model.quantum) * model.quantum
+    bad = (z < intr.depth_min) | (z > intr.depth_max)
+    if np.isfinite(model.edge_jump):
+        jump = np.zeros(z.shape, bool)
+        dv = np.abs(np.diff(z, axis=0)) > model.edge_jump
+        du = np.abs(np.diff(z, axis=1)) > model.edge_jump
+        jump[1:] |= dv
+        jump[:-1] |= dv
+        jump[:, 1:] |= du
+        jump[:, :-1] |= du
+        bad |= jump
+    zn[bad] = 0.0
+    return zn.astype(np.float32)
+
+
+def add_color_noise(rgb: np.ndarray, model: ColorNoise, rng: np.random.Generator) -> np.ndarray:
+    """Noisy uint8 RGB image (H, W, 3) from the rendered one."""
+    if model == PERFECT_COLOR:
+        return np.ascontiguousarray(rgb)
+    img = rgb.astype(np.float32)
+    if model.blur_px > 0:
+        img = cv2.GaussianBlur(img, (0, 0), model.blur_px)
+    gain = (1.0 + model.gain_sd * rng.standard_normal()) * (1.0 + model.white_balance_sd * rng.standard_normal(3))
+    img = img * gain.astype(np.float32)
+    if model.pixel_sd > 0:
+        img += model.pixel_sd * rng.standard_normal(img.shape).astype(np.float32)
+    return np.clip(np.rint(img), 0, 255).astype(np.uint8)
+
+
+@dataclass
+class SimCamera:
+    """One simulated RGB-D camera: intrinsics, noise models, its own random stream."""
+
+    intr: CameraIntrinsics
+    depth_noise: DepthNoise = DepthNoise()
+    color_noise: ColorNoise = ColorNoise()
+    seed: int = 0
+    light_direction: tuple[float, float, float] = (0.4, -0.3, 1.0)
+
+    def __post_init__(self) -> None:
+        self.rng = np.random.default_rng(self.seed)
+        self._proj = projection_matrix(self.intr)
+
+    def render_true(self, client: int, T_cam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Noise-free render at camera pose T_cam (4, 4) in the world: RGB (H, W, 3) uint8
+        and metric depth (H, W) float64 (m; the far plane where nothing is seen)."""
+        import pybullet as p
+
+        W, H = self.intr.width, self.intr.height
+        _, _, rgba, buf, _ = p.getCameraImage(
+            W, H, view_matrix(T_cam), self._proj, renderer=p.ER_TINY_RENDERER, shadow=0,
+            lightDirection=list(self.light_direction), lightColor=[1.0, 1.0, 1.0], lightAmbientCoeff=0.45,
+            lightDiffuseCoeff=0.55, lightSpecularCoeff=0.15, flags=p.ER_NO_SEGMENTATION_MASK,
+            physicsClientId=client)
+        rgb = np.asarray(rgba, np.uint8).reshape(H, W, 4)[:, :, :3]
+        z = linearise_depth(np.asarray(buf, np.float64).reshape(H, W))
+        return rgb, z
+
+    def render(self, client: int, T_cam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Render with the sensor's faults: RGB uint8 (H, W, 3), depth float32 (H, W) m."""
+        rgb, z = self.render_true(client, T_cam)
+        return add_color_noise(rgb, self.color_noise, self.rng), add_depth_noise(z, self.intr, self.depth_noise, self.rng)

@@ -1,0 +1,60 @@
+"""simulate: record a simulated session (IMU + cable robot samples, and the ground truth).
+
+    python main.py simulate --subject S1 --profile paper --out DIR [--duration S] [--seed N]
+        [--subject-file F] [--sensor-file F] [--level rectangle] [--arm left|right]
+
+Writes a recording (``tracking.sources.recorder``: DIR/header.json, DIR/imu.csv,
+DIR/robot.csv) and the truth beside it (``tracking.sim.truth``: DIR/truth/samples.csv,
+DIR/truth/cycles.csv, DIR/truth/header.json), then prints a one-line summary.
+"""
+from __future__ import annotations
+
+import argparse
+import time
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--subject", default="S1", help="shipped subject S1..S5 (default S1)")
+    p.add_argument("--subject-file", metavar="FILE", help="subject TOML file (overrides --subject)")
+    p.add_argument("--profile", default="paper",
+                   help="behaviour: proper, compensatory, transition, static-lean, paper (default)")
+    p.add_argument("--level", default="rectangle", help="level name or TOML file (default rectangle)")
+    p.add_argument("--arm", choices=("right", "left"), default=None, help="arm side (default: the subject's)")
+    p.add_argument("--duration", type=float, default=None, metavar="S",
+                   help="session length in s (default: the profile's; the profile's phases are scaled)")
+    p.add_argument("--seed", type=int, default=0, help="random seed of patient and sensors (default 0)")
+    p.add_argument("--sensor-file", metavar="FILE",
+                   help="sensor TOML file (see assets/sensors/default.toml; every field optional)")
+    p.add_argument("--out", required=True, metavar="DIR", help="recording folder to create (must not hold one)")
+
+
+def summary_line(source, counts: dict, wall_s: float) -> str:
+    """One line: duration, samples per stream, cycles by label, median shoulder displacement."""
+    from tracking.sim.truth import cycle_label_counts
+
+    tr = source.truth
+    labels = ", ".join(f"{k} {v}" for k, v in cycle_label_counts(tr.cycles).items()) or "none"
+    samples = ", ".join(f"{k} {v}" for k, v in counts.items())
+    dur = float(tr.t[-1] - tr.t[0]) if len(tr.t) else 0.0
+    disp = 100.0 * float(sorted(tr.shoulder_displacement)[len(tr.t) // 2]) if len(tr.t) else float("nan")
+    return (f"simulated {dur:.1f} s ({source.info.name}, {source.info.arm_side} arm): samples {samples}; "
+            f"cycles {len(tr.cycles)} ({labels}); median shoulder displacement {disp:.1f} cm; "
+            f"{dur / max(wall_s, 1e-9):.0f}x real time")
+
+
+def run(args: argparse.Namespace) -> int:
+    from tracking.sim.truth import write_truth
+    from tracking.sources.recorder import record
+    from tracking.sources.simulated import SimulatedSource
+
+    t0 = time.perf_counter()
+    if args.seed < 0:
+        raise ValueError(f"--seed: expected a non-negative integer, got {args.seed}")
+    source = SimulatedSource(subject=args.subject_file or args.subject, profile=args.profile, level=args.level,
+                             seed=args.seed, sensors=args.sensor_file, duration=args.duration, arm_side=args.arm)
+    try:
+        result = record(source, args.out, truth_writer=lambda out: write_truth(source.truth, out))
+    finally:
+        source.close()
+    print(summary_line(source, result["samples"], time.perf_counter() - t0))
+    return 0

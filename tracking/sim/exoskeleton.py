@@ -1,0 +1,316 @@
+"""An Armeo-Spring-like exoskeleton: kinematic chain, URDF, fitting to a patient, and
+the cuff-constrained posture that follows the simulated arm.
+
+No kinematic table of the Armeo Spring is published; this chain is our own assumption,
+shaped after the device (Cortes et al. section 3.2.2: revolute joints with encoders and
+prismatic length adjustments). Right arm; base frame axes = robot frame axes (x right,
+y forward, z up); at all joint values 0 the device is in its fitting posture (humerus
+hanging, elbow at 90 deg, forearm forward).
+
+==  ===========  =========  ======  =====================  ==============================
+ #  joint        type       parent  origin in parent (m)   axis (joint frame)
+==  ===========  =========  ======  =====================  ==============================
+ 1  sh_abd1      revolute   base    (0, 0, 0)              z: shoulder abduction, part 1
+ 2  sh_abd2      revolute   l1      (0, 0.12, 0)           z: shoulder abduction, part 2
+ 3  sh_flex      revolute   l2      (0, 0.02, -0.06)       x: shoulder flexion (elevation)
+ 4  sh_rot       revolute   l3      (0, 0, 0)              -z: rotation about the arm bar
+ 5  ua_length    prismatic  l4      (0, 0, 0)              -z: upper-arm length (per patient)
+ 6  elbow        revolute   l5      (0, 0, 0)              x: elbow flexion
+ 7  fa_length    prismatic  l6      (0, 0, 0)              y: forearm length (per patient)
+ 8  fa_rot       revolute   l7      (0, 0, 0)              y: forearm pronation/supination
+ 9  wrist        revolute   l8      (0, 0.03, 0)           x: wrist flexion
+==  ===========  =========  ======  =====================  ==============================
+
+Fitting to a patient (``fit_exoskeleton``): the base is placed at GH + (0.07, -0.15, 0.10)
+m of the fitting posture, so the flexion axis runs 7 cm lateral, 1 cm behind and 4 cm
+above the GH centre, and the bars run 7 cm lateral of the humerus and forearm; the
+upper-arm length is set so the exoskeleton's elbow axis sits 1.2 cm above and 1 cm
+behind the patient's (axes parallel but not aligned: the kinematic mismatch). Cuffs: one
+on the upper-arm bar (link l5) at 60 % of the humerus, one on the forearm bar (l7) at 75 %
+of the forearm. Camera r0 sits on the base link l0 above the acromion marker, camera r1
+on link l5 (the paper's l8: the link near the elbow) 13 cm lateral of the upper-arm marker.
+
+Posture (``follow_arm``): the five revolute joints sh_abd1..elbow minimise, per sample,
+the cuff residuals (Levenberg-Marquardt, vectorised over all samples): upper-arm cuff
+position (perpendicular to the humerus stiff, 2 mm; along it the cuff slides, 20 mm),
+orientation (2 deg; roll about the humerus 3.5 deg, soft tissue), forearm cuff position
+(4 mm perpendicular, 30 mm sliding). fa_rot and wrist copy the patient's pronation and
+wrist flexion. Encoders: 4096 counts per turn; length scales read to 1 mm.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from tracking.optical.se3 import inv_T, make_T, rot_axis
+
+ASSET_URDF = Path(__file__).resolve().parents[2] / "assets" / "exoskeleton" / "armeo_like.urdf"
+ENCODER_COUNTS = 4096
+LENGTH_RESOLUTION = 0.001
+
+
+@dataclass(frozen=True)
+class Joint:
+    name: str
+    kind: str  # "revolute" or "prismatic"
+    parent: str
+    child: str
+    origin: tuple[float, float, float]
+    axis: tuple[float, float, float]
+
+
+CHAIN: tuple[Joint, ...] = (
+    Joint("sh_abd1", "revolute", "l0", "l1", (0.0, 0.0, 0.0), (0.0, 0.0, 1.0)),
+    Joint("sh_abd2", "revolute", "l1", "l2", (0.0, 0.12, 0.0), (0.0, 0.0, 1.0)),
+    Joint("sh_flex", "revolute", "l2", "l3", (0.0, 0.02, -0.06), (1.0, 0.0, 0.0)),
+    Joint("sh_rot", "revolute", "l3", "l4", (0.0, 0.0, 0.0), (0.0, 0.0, -1.0)),
+    Joint("ua_length", "prismatic", "l4", "l5", (0.0, 0.0, 0.0), (0.0, 0.0, -1.0)),
+    Joint("elbow", "revolute", "l5", "l6", (0.0, 0.0, 0.0), (1.0, 0.0, 0.0)),
+    Joint("fa_length", "prismatic", "l6", "l7", (0.0, 0.0, 0.0), (0.0, 1.0, 0.0)),
+    Joint("fa_rot", "revolute", "l7", "l8", (0.0, 0.0, 0.0), (0.0, 1.0, 0.0)),
+    Joint("wrist", "revolute", "l8", "l9", (0.0, 0.03, 0.0), (1.0, 0.0, 0.0)),
+)
+JOINT_NAMES = tuple(j.name for j in CHAIN)
+LINK_NAMES = ("l0",) + tuple(j.child for j in CHAIN)
+FREE = (0, 1, 2, 3, 5)  # joints solved by the cuff constraints
+CAMERA_LINKS = {"r0": "l0", "r1": "l5"}
+UPPER_ARM_LINK = "l5"
+FOREARM_LINK = "l7"
+
+BASE_OFFSET = np.array([0.07, -0.15, 0.10])  # base - GH centre in the fitting posture
+ELBOW_MISALIGN_UP = 0.012
+UA_CUFF_FRACTION = 0.6
+FA_CUFF_FRACTION = 0.75
+
+
+def fk(q: np.ndarray, upto: str = "l9") -> dict[str, np.ndarray]:
+    """Forward kinematics in the base frame: link frames T_l^base (N, 4, 4) for every link
+    up to ``upto``, joint values q (N, 9) (rad / m)."""
+    q = np.atleast_2d(np.asarray(q, float))
+    N = q.shape[0]
+    T = {"l0": np.broadcast_to(np.eye(4), (N, 4, 4))}
+    for i, j in enumerate(CHAIN):
+        origin = make_T(np.eye(3), np.array(j.origin))
+        if j.kind == "revolute":
+            Jt = make_T(rot_axis(np.array(j.axis), q[:, i]), np.zeros(3))
+        else:
+            Jt = make_T(np.eye(3), q[:, i, None] * np.array(j.axis))
+        T[j.child] = T[j.parent] @ origin @ Jt
+        if j.child == upto:
+            break
+    return T
+
+
+@dataclass
+class ExoFit:
+    """The exoskeleton fitted to one patient. base: (3,) base position in R, m.
+    lengths: (ua_length, fa_length) m. T_ucuff_l5, T_fcuff_l7: cuff frames in their links.
+    T_cam_link_nominal / _true: camera mounts by design and as built (mount error)."""
+
+    base: np.ndarray
+    lengths: tuple[float, float]
+    T_ucuff: np.ndarray
+    T_fcuff: np.ndarray
+    T_cam_link_nominal: dict[str, np.ndarray]
+    T_cam_link_true: dict[str, np.ndarray] = field(default_factory=dict)
+
+    @property
+    def T_base(self) -> np.ndarray:
+        return make_T(np.eye(3), self.base)
+
+    def q_full(self, q_free: np.ndarray, pronation: np.ndarray, wrist: np.ndarray) -> np.ndarray:
+        """Full joint vector (N, 9) from the solved joints (N, 5) and the copied ones."""
+        N = q_free.shape[0]
+        q = np.zeros((N, 9))
+        q[:, list(FREE)] = q_free
+        q[:, 4] = self.lengths[0]
+        q[:, 6] = self.lengths[1]
+        q[:, 7] = pronation
+        q[:, 8] = wrist
+        return q
+
+    def link_poses(self, q: np.ndarray, upto: str = "l9") -> dict[str, np.ndarray]:
+        """Link frames in R (N, 4, 4)."""
+        return {k: self.T_base @ v for k, v in fk(q, upto).items()}
+
+
+def upper_cuff_human(kin, fraction: float = UA_CUFF_FRACTION, length: float | None = None) -> np.ndarray:
+    """Upper-arm cuff frame on the patient (N, 4, 4): on the humerus axis at ``fraction`` of
+    its length, axes of the segment frame A."""
+    L = np.linalg.norm(kin.elbow - kin.shoulder, axis=-1)[:, None] if length is None else length
+    return make_T(kin.upper_arm_rot, kin.shoulder + fraction * L * kin.upper_arm_rot[:, :, 0])
+
+
+def forearm_cuff_human(kin, fraction: float = FA_CUFF_FRACTION) -> np.ndarray:
+    """Forearm cuff point on the patient (N, 3) at ``fraction`` from elbow to wrist."""
+    return kin.elbow + fraction * (kin.wrist - kin.elbow)
+
+
+def _mount_error(seed: int, trans: float, rot_deg: float) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    axis = rng.normal(size=3)
+    d = rng.normal(size=3)
+    return make_T(rot_axis(axis, np.radians(rot_deg)), trans * d / np.linalg.norm(d))
+
+
+def camera_poses_at_rest(rest, markers) -> dict[str, np.ndarray]:
+    """Design poses (4, 4) of r0 and r1 in R at the fitting posture: r0 0.16 m above the
+    acromion marker looking down; r1 0.13 m lateral of the upper-arm marker looking at it.
+    ``markers``: {"m0": T (1,4,4), "m1": T (1,4,4)} marker poses at rest."""
+    T0 = markers["m0"][0]
+    T1 = markers["m1"][0]
+    R0 = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])  # columns x_C, y_C, z_C
+    cam0 = make_T(R0, T0[:3, 3] + np.array([0.0, 0.0, 0.16]))
+    RA = rest.upper_arm_rot[0]
+    R1 = np.stack([RA[:, 0], -RA[:, 1], -RA[:, 2]], -1)
+    cam1 = make_T(R1, T1[:3, 3] + 0.13 * RA[:, 2])
+    return {"r0": cam0, "r1": cam1}
+
+
+def fit_exoskeleton(rest, marker_poses_rest: dict[str, np.ndarray], upper_arm_length: float,
+                    forearm_length: float, mount_seed: int = 7, mount_trans: float = 0.002,
+                    mount_rot_deg: float = 1.0) -> ExoFit:
+    """Fit the device to the patient in the fitting posture ``rest`` (BodyKinematics, one
+    sample): base placement, length scales, cuff frames, camera mounts (design, and as
+    built with a mounting error of ``mount_trans`` m and ``mount_rot_deg`` deg)."""
+    base = rest.shoulder[0] + BASE_OFFSET
+    j3_z = base[2] + CHAIN[1].origin[2] + CHAIN[2].origin[2]
+    ua = round((j3_z - (rest.elbow[0, 2] + ELBOW_MISALIGN_UP)) / LENGTH_RESOLUTION) * LENGTH_RESOLUTION
+    fa = round((0.85 * forearm_length) / LENGTH_RESOLUTION) * LENGTH_RESOLUTION
+    fit = ExoFit(base, (ua, fa), np.eye(4), np.eye(4), {})
+    q0 = fit.q_full(np.zeros((1, 5)), np.zeros(1), np.zeros(1))
+    links = fit.link_poses(q0)
+    fit.T_ucuff = (inv_T(links[UPPER_ARM_LINK]) @ upper_cuff_human(rest))[0]
+    fcuff = forearm_cuff_human(rest)
+    fit.T_fcuff = (inv_T(links[FOREARM_LINK]) @ make_T(np.eye(3), fcuff))[0]
+    cams = camera_poses_at_rest(rest, marker_poses_rest)
+    for i, (cam, link) in enumerate(CAMERA_LINKS.items()):
+        nominal = (inv_T(links[link]) @ cams[cam])[0]
+        fit.T_cam_link_nominal[cam] = nominal
+        fit.T_cam_link_true[cam] = nominal @ _mount_error(mount_seed + i, mount_trans, mount_rot_deg)
+    return fit
+
+
+def _vee_skew(M: np.ndarray) -> np.ndarray:
+    """Small-angle rotation vector of M (..., 3, 3): vee((M - M^T) / 2)."""
+    return 0.5 * np.stack([M[..., 2, 1] - M[..., 1, 2], M[..., 0, 2] - M[..., 2, 0], M[..., 1, 0] - M[..., 0, 1]], -1)
+
+
+# stiffness scales of the cuff residuals (m, rad)
+W_UA_PERP, W_UA_SLIDE, W_UA_ROT, W_UA_ROLL = 0.002, 0.02, np.radians(2.0), np.radians(3.5)
+W_FA_PERP, W_FA_SLIDE = 0.004, 0.03
+
+
+def cuff_residuals(fit: ExoFit, q: np.ndarray, ucuff: np.ndarray, fcuff: np.ndarray) -> np.ndarray:
+    """Weighted cuff residuals (N, 9) of joint values q (N, 9) against the patient's cuff
+    frames ucuff (N, 4, 4) and forearm cuff points fcuff (N, 3)."""
+    links = fit.link_poses(q, upto=FOREARM_LINK)
+    Tu = links[UPPER_ARM_LINK] @ fit.T_ucuff
+    Rh = ucuff[:, :3, :3]
+    dp = np.einsum("nji,nj->ni", Rh, Tu[:, :3, 3] - ucuff[:, :3, 3])  # in the humerus frame
+    dr = _vee_skew(np.swapaxes(Rh, -1, -2) @ Tu[:, :3, :3])
+    pf = (links[FOREARM_LINK] @ fit.T_fcuff)[:, :3, 3]
+    # forearm axis of the patient, from the cuff frames: use the link's y axis direction
+    fa_axis = links[FOREARM_LINK][:, :3, 1]
+    df = pf - fcuff
+    along = np.sum(df * fa_axis, -1, keepdims=True)
+    perp = df - along * fa_axis
+    return np.concatenate([
+        dp[:, :1] / W_UA_SLIDE, dp[:, 1:] / W_UA_PERP,
+        dr[:, :1] / W_UA_ROLL, dr[:, 1:] / W_UA_ROT,
+        along / W_FA_SLIDE, perp / W_FA_PERP], -1)
+
+
+def follow_arm(fit: ExoFit, kin, iterations: int = 12, q_init: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Exoskeleton posture (N, 9) that best satisfies the cuffs for the arm ``kin``
+    (BodyKinematics), and the final weighted residual norms (N,). Levenberg-Marquardt,
+    vectorised over samples, forward-difference Jacobian."""
+    ucuff = upper_cuff_human(kin)
+    fcuff = forearm_cuff_human(kin)
+    N = len(kin.t)
+    x = np.zeros((N, 5)) if q_init is None else np.asarray(q_init, float)[:, list(FREE)].copy()
+    if q_init is None:  # rough start: the patient's own angles
+        from tracking.optical.gh_angles import matrix_to_yxz
+        x[:, 2] = np.arccos(np.clip(-kin.upper_arm_rot[:, 2, 0], -1, 1))
+        x[:, 4] = kin.elbow_flexion - np.pi / 2
+    lam = np.full(N, 1e-3)
+
+    def res(xx):
+        return cuff_residuals(fit, fit.q_full(xx, kin.pronation, kin.wrist_angles[:, 0]), ucuff, fcuff)
+
+    r = res(x)
+    cost = np.sum(r ** 2, -1)
+    h = 1e-6
+    for _ in range(iterations):
+        J = np.stack([(res(x + h * np.eye(5)[k]) - r) / h for k in range(5)], -1)  # (N, 9, 5)
+        JtJ = np.einsum("nik,nil->nkl", J, J)
+        g = np.einsum("nik,ni->nk", J, r)
+        A = JtJ + lam[:, None, None] * (np.eye(5) + np.eye(5) * np.diagonal(JtJ, axis1=1, axis2=2)[:, None, :])
+        dx = -np.linalg.solve(A, g[..., None])[..., 0]
+        x_new = x + dx
+        r_new = res(x_new)
+        c_new = np.sum(r_new ** 2, -1)
+        better = c_new < cost
+        x = np.where(better[:, None], x_new, x)
+        r = np.where(better[:, None], r_new, r)
+        cost = np.where(better, c_new, cost)
+        lam = np.where(better, lam * 0.3, lam * 10.0)
+    return fit.q_full(x, kin.pronation, kin.wrist_angles[:, 0]), np.sqrt(cost)
+
+
+def quantise(q: np.ndarray) -> np.ndarray:
+    """Encoder readings (N, 9): revolute joints to 2 pi / ENCODER_COUNTS, lengths to
+    LENGTH_RESOLUTION."""
+    out = np.array(q, float)
+    for i, j in enumerate(CHAIN):
+        step = 2 * np.pi / ENCODER_COUNTS if j.kind == "revolute" else LENGTH_RESOLUTION
+        out[..., i] = np.round(out[..., i] / step) * step
+    return out
+
+
+# ---- URDF ---------------------------------------------------------------------------
+
+_GREY = "0.22 0.24 0.27 1"
+_VISUALS = {
+    "l0": [("box", (0.05, 0.05, 0.05), (0.0, 0.0, 0.03))],
+    "l1": [("box", (0.025, 0.12, 0.02), (0.0, 0.06, 0.0))],
+    "l2": [("box", (0.025, 0.03, 0.07), (0.0, 0.01, -0.03))],
+    "l3": [("box", (0.03, 0.03, 0.03), (0.0, 0.0, 0.0))],
+    "l4": [("box", (0.02, 0.02, 0.14), (0.0, 0.0, -0.07))],
+    "l5": [("box", (0.018, 0.018, 0.12), (0.0, 0.0, 0.06))],
+    "l6": [("box", (0.018, 0.12, 0.018), (0.0, 0.06, 0.0))],
+    "l7": [("box", (0.016, 0.08, 0.016), (0.0, -0.04, 0.0))],
+    "l8": [("box", (0.02, 0.02, 0.02), (0.0, 0.0, 0.0))],
+    "l9": [("box", (0.03, 0.06, 0.03), (0.0, 0.03, -0.02))],
+}
+
+
+def urdf_text() -> str:
+    """The URDF of the chain (base link l0 at the base frame; visual bars only)."""
+    out = ['<?xml version="1.0"?>', '<robot name="armeo_like">',
+           f'  <material name="grey"><color rgba="{_GREY}"/></material>']
+    for link in LINK_NAMES:
+        out.append(f'  <link name="{link}">')
+        out.append('    <inertial><mass value="0.1"/><inertia ixx="1e-4" iyy="1e-4" izz="1e-4" ixy="0" ixz="0" iyz="0"/></inertial>')
+        for kind, size, xyz in _VISUALS[link]:
+            out.append(f'    <visual><origin xyz="{xyz[0]} {xyz[1]} {xyz[2]}"/>'
+                       f'<geometry><box size="{size[0]} {size[1]} {size[2]}"/></geometry>'
+                       f'<material name="grey"/></visual>')
+        out.append('  </link>')
+    for j in CHAIN:
+        lim = '<limit lower="-3.2" upper="3.2" effort="10" velocity="10"/>' if j.kind == "revolute" \
+            else '<limit lower="0" upper="0.6" effort="10" velocity="1"/>'
+        out.append(f'  <joint name="{j.name}" type="{j.kind}"><parent link="{j.parent}"/><child link="{j.child}"/>'
+                   f'<origin xyz="{j.origin[0]} {j.origin[1]} {j.origin[2]}" rpy="0 0 0"/>'
+                   f'<axis xyz="{j.axis[0]} {j.axis[1]} {j.axis[2]}"/>{lim}</joint>')
+    out.append('</robot>')
+    return "\n".join(out) + "\n"
+
+
+def write_urdf(path: Path = ASSET_URDF) -> Path:
+    """Write the URDF asset (the shipped one is generated by this function)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(urdf_text())
+    return path

@@ -1,0 +1,120 @@
+"""Behaviour profiles of the virtual patient: how much the trunk and shoulder girdle carry
+the hand over time, and the parameters of the natural variation.
+
+The compensation level lambda(t) in [0, 1] is piecewise constant over the profile's
+segments and ramps with a minimum-jerk blend (C2) through "transition" segments. The
+shoulder's displacement from its nominal (upright) position is (``tracking.sim.patient``)
+
+    d(t) = (1 - lambda) * [sat(sway(t)) + excursions(t)] + lambda * comp(t)
+
+- sway: a slow postural offset, a small synergy with the hand (``sway_gain`` x the hand's
+  offset from the path centre) and faster noise, softly saturated at ``sway_limit``
+  (tanh on the magnitude, smooth); healthy subjects move the shoulder ~4 cm
+  (Cirstea and Levin 2000, cited by Passon et al. 2020 section 3.4);
+- excursions: now and then (``excursion_rate`` per cycle) a brief sin^4 bump towards
+  the hand's target over ``excursion_duration`` s, sized so that the displacement peaks
+  at ``excursion_peak`` (11 cm), taking the shoulder briefly above 10 cm ("even healthy subjects sometimes temporarily exceed this limit");
+- comp: a lean of ``comp_lean`` m towards the path centre (varying per cycle by
+  ``comp_lean_sd``) plus ``comp_gain`` x the hand's horizontal offset from the path centre
+  (the trunk and girdle carry the hand towards the target), plus noise: mean ~14 cm,
+  10-30 cm (Passon et al. 2020, Fig. 7 and section 4.3).
+
+Cycle time: ``proper_cycle_time`` (4.6 s) blended to ``comp_cycle_time`` (5.4 s) with
+lambda (Passon et al. 2020, section 4.3), times (1 + e(t)), e a smooth random function
+with standard deviation ``cycle_time_sd`` limited to +-``cycle_time_max``.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+LABELS = ("proper", "transition", "compensatory")
+
+
+@dataclass(frozen=True)
+class Segment:
+    """A stretch of the session: label, duration s, compensation level at its start and
+    end (equal except in transitions)."""
+
+    label: str
+    duration: float
+    lam_start: float
+    lam_end: float
+
+
+@dataclass(frozen=True)
+class Profile:
+    """A behaviour profile (segments in time order plus variation parameters; SI units)."""
+
+    name: str
+    segments: tuple[Segment, ...]
+    proper_cycle_time: float = 4.6
+    comp_cycle_time: float = 5.4
+    cycle_time_sd: float = 0.05
+    cycle_time_max: float = 0.10
+    start_ramp: float = 1.5          # s from rest to full pace at the start
+    path_jitter: float = 0.008       # m, sd of the path's landmark positions per cycle
+    path_jitter_max: float = 0.018   # m, limit of the same
+    sway_offset_sd: float = 0.032   # m, slow postural offset (per horizontal axis)
+    sway_noise_sd: float = 0.008     # m, faster sway noise
+    sway_gain: float = 0.10          # shoulder follows the hand by this fraction (proper)
+    sway_limit: float = 0.055        # m, soft saturation of the proper sway
+    excursion_rate: float = 0.2      # brief excursions per cycle (proper)
+    excursion_peak: float = 0.11     # m, shoulder displacement at the excursion's peak
+    excursion_duration: float = 1.0  # s
+    excursion_max: float = 0.07      # m, limit of the bump's amplitude (keeps accelerations < 3 m/s^2)
+    comp_lean: float = 0.15          # m, lean towards the path centre when compensating
+    comp_lean_sd: float = 0.008      # m, per-cycle variation of the lean
+    comp_gain: float = 0.65          # shoulder follows the hand by this fraction (compensating)
+    comp_noise_sd: float = 0.006     # m
+    comp_keep_away: float = 0.55     # shoulder-palm distance kept >= this x arm length
+    wrist_sd_deg: float = 4.0        # natural variation of the hand's orientation
+    swivel_sd_deg: float = 5.0       # natural variation of the elbow swivel
+
+    @property
+    def duration(self) -> float:
+        return float(sum(s.duration for s in self.segments))
+
+    def scaled(self, duration: float) -> "Profile":
+        """The same profile with its segments stretched to ``duration`` s in all."""
+        if not duration > 0:
+            raise ValueError(f"profile {self.name!r}: duration: expected > 0 s, got {duration!r}")
+        k = duration / self.duration
+        return replace(self, segments=tuple(replace(s, duration=s.duration * k) for s in self.segments))
+
+
+def _cycles(n: float, lam: float) -> float:
+    """Duration (s) of n cycles at compensation level lam (nominal cycle times)."""
+    return n * (4.6 + lam * (5.4 - 4.6))
+
+
+PROFILES: dict[str, Profile] = {
+    "proper": Profile("proper", (Segment("proper", 120.0, 0.0, 0.0),)),
+    "compensatory": Profile("compensatory", (Segment("compensatory", 120.0, 1.0, 1.0),)),
+    "transition": Profile("transition", (Segment("proper", 30.0, 0.0, 0.0),
+                                          Segment("transition", 90.0, 0.0, 1.0),
+                                          Segment("compensatory", 30.0, 1.0, 1.0))),
+    # a compensatory posture held for minutes: trunk flexed, shoulder ~15 cm forward,
+    # the hand keeps moving but the trunk no longer follows it
+    "static-lean": Profile("static-lean", (Segment("proper", 20.0, 0.0, 0.0),
+                                           Segment("transition", 10.0, 0.0, 1.0),
+                                           Segment("compensatory", 210.0, 1.0, 1.0)),
+                           comp_lean=0.15, comp_gain=0.04, comp_lean_sd=0.004, comp_noise_sd=0.004),
+    # the paper's trial (Passon et al. 2020, section 4.2/4.3): ~46 proper cycles, a slow
+    # transition (~14 cycles), ~36 compensatory cycles; about 8 minutes
+    "paper": Profile("paper", (Segment("proper", _cycles(46, 0.0), 0.0, 0.0),
+                               Segment("transition", _cycles(14, 0.5), 0.0, 1.0),
+                               Segment("compensatory", _cycles(36, 1.0), 1.0, 1.0))),
+}
+
+
+def list_profiles() -> list[str]:
+    return list(PROFILES)
+
+
+def get_profile(profile: str | Profile) -> Profile:
+    """A profile by name (see PROFILES) or the Profile itself."""
+    if isinstance(profile, Profile):
+        return profile
+    if profile not in PROFILES:
+        raise ValueError(f"unknown profile {profile!r}: expected one of {list_profiles()}")
+    return PROFILES[profile]

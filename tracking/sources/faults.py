@@ -1,0 +1,244 @@
+"""Fault injection: a source wrapper that makes any sensor source misbehave like real
+sensors do, for tests and for the device emulator (``publish --faults FILE``).
+
+``FaultySource(source, faults, seed)`` yields the wrapped source's samples with the faults
+applied; ``timed()`` yields (true time, sample) pairs, the true time being when the sample
+is to be sent (the emulator paces by it, so a timestamp jump does not stall it).
+``injected`` logs every fault applied: (true time, stream key, kind).
+
+Fault kinds (each ``Fault`` acts on samples of one stream key, or "*" for all, whose true
+time lies in [start, end)):
+
+- ``drop``: samples dropped with ``probability`` (1 = a burst of consecutive drops);
+- ``nan`` / ``inf``: values replaced by NaN / +inf with ``probability`` (IMU: gyr and acc;
+  robot: cuff and elbow positions; exo: joints; camera: depth);
+- ``duplicate``: the sample is sent twice (same time stamp, same values);
+- ``out_of_order``: the sample is sent after the next sample of its stream;
+- ``time_jump``: sample times shifted by ``value`` s (end = inf: the clock stays jumped);
+- ``stall``: the stream is silent over the window; with ``backlog`` the held samples
+  are all sent when it ends (their old time stamps), else they are lost;
+- ``rope_slack``: robot rope ``rope`` (0 wrist, 1 proximal, -1 both) pays out ``value``
+  m of excess length: the rope length grows and the cuff computed from it moves along the
+  rope direction (the deflection angles, ``tracking.sim.cable_robot``), the elbow with it;
+- ``marker_unseen``: camera frames blanked (rgb black, depth 0): no marker is visible.
+
+A fault file (TOML) lists them::
+
+    seed = 1
+    [[fault]]
+    kind = "stall"
+    stream = "imu"
+    start = 20.0
+    duration = 5.0      # or: end = 25.0
+"""
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Iterable, Iterator
+
+import numpy as np
+
+from tracking.hal import CameraFrame, ExoSample, ImuSample, RobotSample, Sample
+
+FAULT_KINDS = ("drop", "nan", "inf", "duplicate", "out_of_order", "time_jump", "stall", "rope_slack",
+               "marker_unseen")
+_ONLY = {"rope_slack": RobotSample, "marker_unseen": CameraFrame}
+
+
+@dataclass(frozen=True)
+class Fault:
+    """One fault over the true-time window [start, end) s of stream ``stream``.
+
+    probability: share of the window's samples hit (drop, nan, inf, duplicate,
+    out_of_order). value: the time_jump offset (s) or the rope_slack excess length (m).
+    backlog: stall only: send the held samples when the stall ends. rope: rope_slack only."""
+
+    kind: str
+    stream: str = "*"
+    start: float = 0.0
+    end: float = math.inf
+    probability: float = 1.0
+    value: float = 0.0
+    backlog: bool = False
+    rope: int = -1
+
+    def __post_init__(self) -> None:
+        if self.kind not in FAULT_KINDS:
+            raise ValueError(f"Fault.kind: expected one of {FAULT_KINDS}, got {self.kind!r}")
+        if not (self.end > self.start):
+            raise ValueError(f"Fault({self.kind}): expected end > start, got [{self.start}, {self.end})")
+        if not 0.0 <= self.probability <= 1.0:
+            raise ValueError(f"Fault({self.kind}).probability: expected 0..1, got {self.probability}")
+        if self.rope not in (-1, 0, 1):
+            raise ValueError(f"Fault({self.kind}).rope: expected -1 (both), 0 (wrist) or 1 (proximal), got {self.rope}")
+        if self.kind == "time_jump" and not math.isfinite(self.value):
+            raise ValueError(f"Fault(time_jump).value: expected a finite offset in s, got {self.value}")
+
+    def applies(self, key: str, sample: Sample, t_true: float) -> bool:
+        if self.stream not in ("*", key, sample.stream):
+            return False
+        only = _ONLY.get(self.kind)
+        return (only is None or isinstance(sample, only)) and self.start <= t_true < self.end
+
+
+def load_faults(path: str | Path) -> tuple[list[Fault], int]:
+    """Faults and seed from a TOML fault file; errors name the file and the entry."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise FileNotFoundError(f"{path}: fault file not found") from None
+    except tomllib.TOMLDecodeError as e:
+        raise ValueError(f"{path}: not valid TOML ({e})") from None
+    seed = data.get("seed", 0)
+    if not isinstance(seed, int) or seed < 0:
+        raise ValueError(f"{path}: seed: expected a non-negative integer, got {seed!r}")
+    unknown = set(data) - {"seed", "fault"}
+    if unknown:
+        raise ValueError(f"{path}: unknown keys {sorted(unknown)}; expected 'seed' and [[fault]] tables")
+    faults = []
+    fields = {"kind", "stream", "start", "end", "duration", "probability", "value", "backlog", "rope"}
+    for i, entry in enumerate(data.get("fault", [])):
+        where = f"{path}: fault[{i}]"
+        if not isinstance(entry, dict):
+            raise ValueError(f"{where}: expected a [[fault]] table")
+        bad = set(entry) - fields
+        if bad:
+            raise ValueError(f"{where}: unknown keys {sorted(bad)}; expected some of {sorted(fields)}")
+        kw = dict(entry)
+        if "duration" in kw:
+            if "end" in kw:
+                raise ValueError(f"{where}: give 'end' or 'duration', not both")
+            kw["end"] = float(kw.get("start", 0.0)) + float(kw.pop("duration"))
+        try:
+            faults.append(Fault(**kw))
+        except (TypeError, ValueError) as e:
+            raise ValueError(f"{where}: {e}") from None
+    return faults, seed
+
+
+def _key(sample: Sample) -> str:
+    return f"{sample.stream}_{sample.camera_id}" if isinstance(sample, CameraFrame) else sample.stream
+
+
+def non_finite(sample: Sample, value: float) -> Sample:
+    """The sample with its measured values replaced by ``value`` (NaN or inf)."""
+    if isinstance(sample, ImuSample):
+        return replace(sample, gyr=np.full(3, value), acc=np.full(3, value))
+    if isinstance(sample, RobotSample):
+        return replace(sample, wrist_cuff=np.full(3, value), proximal_cuff=np.full(3, value),
+                       elbow=np.full(3, value))
+    if isinstance(sample, ExoSample):
+        return replace(sample, joints=np.full(np.shape(sample.joints), value))
+    return replace(sample, depth=np.full(np.shape(sample.depth), value, dtype=np.float32))
+
+
+def rope_slack(sample: RobotSample, excess: float, rope: int, cuff_to_elbow: float | None) -> RobotSample:
+    """A robot sample with ``excess`` m of slack on rope ``rope`` (-1 both): the measured
+    length grows and the cuff computed from it moves by ``excess`` along the rope's
+    direction (from its deflection angles; straight down when the sample has none); the
+    elbow follows Eq. 13 with ``cuff_to_elbow`` (l_p, m), or moves with the proximal cuff."""
+    from tracking.sim.cable_robot import direction_from_tilt, elbow_from_cuffs
+
+    ropes = (0, 1) if rope == -1 else (rope,)
+    cuffs = [np.array(sample.wrist_cuff, float), np.array(sample.proximal_cuff, float)]
+    lengths = None if sample.rope_length is None else np.array(sample.rope_length, float)
+    for r in ropes:
+        u = np.array([0.0, 0.0, -1.0]) if sample.deflection is None else \
+            direction_from_tilt(np.asarray(sample.deflection, float)[r])
+        cuffs[r] = cuffs[r] + excess * u
+        if lengths is not None:
+            lengths[r] += excess
+    if cuff_to_elbow is not None:
+        elbow = elbow_from_cuffs(cuffs[0], cuffs[1], cuff_to_elbow)  # Eq. 13
+    else:
+        elbow = np.asarray(sample.elbow, float) + (cuffs[1] - sample.proximal_cuff)
+    return replace(sample, wrist_cuff=cuffs[0], proximal_cuff=cuffs[1], elbow=elbow, rope_length=lengths)
+
+
+def blank_frame(frame: CameraFrame) -> CameraFrame:
+    """The frame of a camera that sees nothing: black rgb, depth 0 (no reading)."""
+    return replace(frame, rgb=np.zeros_like(frame.rgb), depth=np.zeros_like(frame.depth))
+
+
+class FaultySource:
+    """``source`` with ``faults`` injected (deterministic for a seed). ``info`` and other
+    attributes (``truth``, ...) are those of the wrapped source."""
+
+    def __init__(self, source, faults: Iterable[Fault], seed: int = 0):
+        self.source = source
+        self.info = source.info
+        self.faults = list(faults)
+        self.seed = seed
+        self.injected: list[tuple[float, str, str]] = []
+
+    def __getattr__(self, name: str):
+        if name in ("source", "info", "faults", "seed", "injected"):
+            raise AttributeError(name)
+        return getattr(self.source, name)
+
+    def timed(self) -> Iterator[tuple[float, Sample]]:
+        """(true time, sample) in the order the faulty device would send them."""
+        rng = np.random.default_rng(self.seed)
+        l_p = self.info.params.get("cuff_to_elbow_m")
+        held: dict[int, list[tuple[float, Sample]]] = {}  # stall index -> held samples
+        swapped: dict[str, Sample] = {}  # stream key -> sample waiting to go after the next one
+        log = self.injected
+        t_true = 0.0
+        for sample in self.source:
+            t_true = float(sample.t)
+            # stalls that ended: their backlog goes out now
+            for i in [i for i in held if t_true >= self.faults[i].end]:
+                for item in held.pop(i):
+                    yield t_true, item[1]
+            key = _key(sample)
+            out: Sample | None = sample
+            copies = 1
+            for i, f in enumerate(self.faults):
+                if out is None or not f.applies(key, sample, t_true):
+                    continue
+                hit = f.probability >= 1.0 or rng.random() < f.probability
+                if not hit:
+                    continue
+                log.append((t_true, key, f.kind))
+                if f.kind == "drop":
+                    out = None
+                elif f.kind == "stall":
+                    if f.backlog:
+                        held.setdefault(i, []).append((t_true, out))
+                    out = None
+                elif f.kind == "nan":
+                    out = non_finite(out, math.nan)
+                elif f.kind == "inf":
+                    out = non_finite(out, math.inf)
+                elif f.kind == "duplicate":
+                    copies = 2
+                elif f.kind == "time_jump":
+                    out = replace(out, t=out.t + f.value)
+                elif f.kind == "rope_slack":
+                    out = rope_slack(out, f.value, f.rope, l_p)
+                elif f.kind == "marker_unseen":
+                    out = blank_frame(out)
+                elif f.kind == "out_of_order" and key not in swapped:
+                    swapped[key] = out
+                    out = None
+            if out is None:
+                continue
+            for _ in range(copies):
+                yield t_true, out
+            if key in swapped and swapped[key] is not out:
+                yield t_true, swapped.pop(key)
+        for items in held.values():  # the source ended during a stall or a swap
+            for _, s in items:
+                yield t_true, s
+        for s in swapped.values():
+            yield t_true, s
+
+    def __iter__(self) -> Iterator[Sample]:
+        return (s for _, s in self.timed())
+
+    def close(self) -> None:
+        self.source.close()

@@ -1,0 +1,312 @@
+"""Recorder: writes any sensor source to a recording folder while it runs.
+
+The format (``rehab-recording``, version 1) is documented in ``docs/recording-format.md``:
+
+- ``header.json``: format name and version, creation time (UTC, ISO 8601), the source's
+  ``SourceInfo.to_dict()``, and per stream its sample type, file(s), columns and units.
+  It is rewritten atomically (temporary file + ``os.replace``) whenever a stream appears.
+- one CSV per stream (``imu.csv``, ``robot.csv``, ``exo.csv``): a first line of column
+  names, then one line per sample. Column ``seq`` numbers the samples of the whole
+  recording in the order the source yielded them (the replay order); ``t`` is the sample
+  time in s as the source gave it. Floats are written with ``repr`` (shortest string that
+  reads back to the identical double); a value a sample does not carry (a robot without
+  rope lengths) is an empty field.
+- per camera ``camera_<id>.bin`` (frames appended: rgb (H, W, 3) uint8, then depth
+  (H, W) float32 little-endian, metres) with an index ``camera_<id>.csv``
+  (seq, t, offset, height, width); the index line is written after the frame's bytes.
+
+Writes are streamed: files are flushed to the operating system at least every
+``FLUSH_INTERVAL_S`` of sensor time (and of wall-clock time), and fsync'ed at most every
+``FSYNC_INTERVAL_S`` of wall-clock time, so a process killed with SIGKILL loses at most
+the last ``FLUSH_INTERVAL_S`` of samples (a torn last line, which the replay drops).
+"""
+from __future__ import annotations
+
+import datetime as _dt
+import json
+import math
+import os
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Iterator
+
+import numpy as np
+
+from tracking.hal import CameraFrame, ExoSample, ImuSample, RobotSample, Sample, SensorSource, SourceInfo
+
+FORMAT_NAME = "rehab-recording"
+FORMAT_VERSION = 1
+HEADER_FILE = "header.json"
+
+FLUSH_INTERVAL_S = 0.5  # sensor (and wall-clock) seconds between flushes to the OS
+FSYNC_INTERVAL_S = 1.0  # wall-clock seconds between fsyncs (power-loss safety)
+
+IMU_COLUMNS = ("seq", "t", "gyr_x", "gyr_y", "gyr_z", "acc_x", "acc_y", "acc_z")
+IMU_UNITS = ("1", "s", "rad/s", "rad/s", "rad/s", "m/s^2", "m/s^2", "m/s^2")
+
+ROBOT_COLUMNS = ("seq", "t",
+                 "wrist_x", "wrist_y", "wrist_z",
+                 "proximal_x", "proximal_y", "proximal_z",
+                 "elbow_x", "elbow_y", "elbow_z",
+                 "rope_len_wrist", "rope_len_proximal",
+                 "defl_wrist_az", "defl_wrist_el", "defl_proximal_az", "defl_proximal_el")
+ROBOT_UNITS = ("1", "s") + ("m",) * 9 + ("m", "m") + ("rad",) * 4
+# Optional groups: all fields empty when the sample carries None.
+ROBOT_OPTIONAL = {"rope_length": ROBOT_COLUMNS[11:13], "deflection": ROBOT_COLUMNS[13:17]}
+
+CAMERA_COLUMNS = ("seq", "t", "offset", "height", "width")
+CAMERA_UNITS = ("1", "s", "byte", "px", "px")
+CAMERA_LAYOUT = "rgb (height, width, 3) uint8 row-major, then depth (height, width) float32 little-endian, m"
+
+
+def stream_key(sample: Sample) -> str:
+    """The recording's name of the sample's stream: the sample's ``stream`` field, and
+    for camera frames ``<stream>_<camera_id>`` (one file pair per camera)."""
+    if isinstance(sample, CameraFrame):
+        return f"{sample.stream}_{sample.camera_id}"
+    return sample.stream
+
+
+def exo_columns(info: SourceInfo, n_joints: int) -> tuple[str, ...]:
+    """Columns of an exo stream: seq, t, then the joint names of ``info.exo_joints``
+    (or j0, j1, ... when the source names none)."""
+    names = tuple(info.exo_joints) if len(info.exo_joints) == n_joints else tuple(f"j{i}" for i in range(n_joints))
+    return ("seq", "t") + names
+
+
+def _vec(value, shape: tuple[int, ...], what: str) -> list[float]:
+    a = np.asarray(value, dtype=np.float64)
+    if a.shape != shape:
+        raise ValueError(f"recorder: {what}: expected shape {shape}, got {a.shape}")
+    return a.reshape(-1).tolist()
+
+
+def _fmt(values: list) -> str:
+    # repr(float) is the shortest text that reads back to the identical double.
+    return ",".join("" if v is None else repr(v) for v in values)
+
+
+@dataclass
+class _StreamFile:
+    key: str
+    kind: str  # sample type name
+    csv: object  # text file
+    columns: tuple[str, ...]
+    data: object = None  # binary file (cameras)
+    offset: int = 0
+    n_joints: int = 0
+    stream: str = ""
+    camera_id: str = ""
+
+
+class Recorder:
+    """Streams samples into a recording folder (created; must be empty or new).
+
+    ``write(sample)`` appends one sample; ``close()`` flushes, fsyncs and closes
+    (idempotent). Usable as a context manager.
+    """
+
+    def __init__(self, out_dir: str | os.PathLike, info: SourceInfo):
+        self.out_dir = Path(out_dir)
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        if (self.out_dir / HEADER_FILE).exists():
+            raise ValueError(f"recorder: {self.out_dir / HEADER_FILE} exists: refusing to overwrite a recording")
+        self.info = info
+        self._created = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="milliseconds")
+        self._streams: dict[str, _StreamFile] = {}
+        self._seq = 0
+        self._max_t = -math.inf
+        self._flush_t = -math.inf
+        self._flush_wall = time.monotonic()
+        self._fsync_wall = time.monotonic()
+        self._closed = False
+        self._write_header()
+
+    # -- header ------------------------------------------------------------------------
+    def _stream_entry(self, sf: _StreamFile) -> dict:
+        entry: dict = {"type": sf.kind, "stream": sf.stream, "file": Path(sf.csv.name).name,
+                       "columns": list(sf.columns)}
+        if sf.kind == "ImuSample":
+            entry["units"] = list(IMU_UNITS)
+        elif sf.kind == "RobotSample":
+            entry["units"] = list(ROBOT_UNITS)
+        elif sf.kind == "ExoSample":
+            entry["units"] = ["1", "s"] + ["rad or m (see the device)"] * sf.n_joints
+        else:
+            entry["units"] = list(CAMERA_UNITS)
+            entry["camera_id"] = sf.camera_id
+            entry["data_file"] = Path(sf.data.name).name
+            entry["layout"] = CAMERA_LAYOUT
+        return entry
+
+    def _write_header(self) -> None:
+        header = {
+            "format": FORMAT_NAME,
+            "version": FORMAT_VERSION,
+            "created": self._created,
+            "source": self.info.to_dict(),
+            "streams": {key: self._stream_entry(sf) for key, sf in self._streams.items()},
+        }
+        tmp = self.out_dir / (HEADER_FILE + ".tmp")
+        with open(tmp, "w", encoding="utf-8") as f:
+            json.dump(header, f, indent=2)
+            f.write("\n")
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, self.out_dir / HEADER_FILE)
+
+    def _open_stream(self, sample: Sample) -> _StreamFile:
+        key = stream_key(sample)
+        if not key or "/" in key or key.startswith("."):
+            raise ValueError(f"recorder: stream name {key!r} is not usable as a file name")
+        kind = type(sample).__name__
+        if isinstance(sample, ImuSample):
+            columns, n_joints = IMU_COLUMNS, 0
+        elif isinstance(sample, RobotSample):
+            columns, n_joints = ROBOT_COLUMNS, 0
+        elif isinstance(sample, ExoSample):
+            n_joints = int(np.asarray(sample.joints).size)
+            columns = exo_columns(self.info, n_joints)
+        elif isinstance(sample, CameraFrame):
+            columns, n_joints = CAMERA_COLUMNS, 0
+        else:
+            raise ValueError(f"recorder: unknown sample type {kind}")
+        csv = open(self.out_dir / f"{key}.csv", "w", encoding="utf-8", newline="\n")
+        csv.write(",".join(columns) + "\n")
+        data = open(self.out_dir / f"{key}.bin", "wb") if isinstance(sample, CameraFrame) else None
+        sf = _StreamFile(key, kind, csv, columns, data, 0, n_joints, sample.stream,
+                         getattr(sample, "camera_id", ""))
+        self._streams[key] = sf
+        csv.flush()
+        self._write_header()
+        return sf
+
+    # -- writing -----------------------------------------------------------------------
+    def write(self, sample: Sample) -> None:
+        """Append one sample (any type of tracking.hal) to its stream's file."""
+        if self._closed:
+            raise ValueError(f"recorder: {self.out_dir} is closed")
+        key = stream_key(sample)
+        sf = self._streams.get(key)
+        if sf is None:
+            sf = self._open_stream(sample)
+        elif sf.kind != type(sample).__name__:
+            raise ValueError(f"recorder: stream {key!r} holds {sf.kind}, got a {type(sample).__name__}")
+        t = float(sample.t)
+        row: list = [self._seq, t]
+        if isinstance(sample, ImuSample):
+            row += _vec(sample.gyr, (3,), f"{key}.gyr") + _vec(sample.acc, (3,), f"{key}.acc")
+        elif isinstance(sample, RobotSample):
+            row += _vec(sample.wrist_cuff, (3,), f"{key}.wrist_cuff")
+            row += _vec(sample.proximal_cuff, (3,), f"{key}.proximal_cuff")
+            row += _vec(sample.elbow, (3,), f"{key}.elbow")
+            row += [None] * 2 if sample.rope_length is None else _vec(sample.rope_length, (2,), f"{key}.rope_length")
+            row += [None] * 4 if sample.deflection is None else _vec(sample.deflection, (2, 2), f"{key}.deflection")
+        elif isinstance(sample, ExoSample):
+            row += _vec(sample.joints, (sf.n_joints,), f"{key}.joints")
+        else:
+            self._write_frame(sf, sample, row)
+        sf.csv.write(_fmt(row) + "\n")
+        self._seq += 1
+        if math.isfinite(t):
+            self._max_t = max(self._max_t, t)
+        self._maybe_flush()
+
+    def _write_frame(self, sf: _StreamFile, frame: CameraFrame, row: list) -> None:
+        rgb = np.asarray(frame.rgb)
+        depth = np.asarray(frame.depth)
+        if rgb.dtype != np.uint8 or rgb.ndim != 3 or rgb.shape[2] != 3:
+            raise ValueError(f"recorder: {sf.key}.rgb: expected (H, W, 3) uint8, got {rgb.shape} {rgb.dtype}")
+        if depth.shape != rgb.shape[:2]:
+            raise ValueError(f"recorder: {sf.key}.depth: expected shape {rgb.shape[:2]}, got {depth.shape}")
+        blob = np.ascontiguousarray(rgb).tobytes() + np.ascontiguousarray(depth, dtype="<f4").tobytes()
+        sf.data.write(blob)
+        row += [sf.offset, rgb.shape[0], rgb.shape[1]]
+        sf.offset += len(blob)
+
+    def _maybe_flush(self) -> None:
+        wall = time.monotonic()
+        if self._max_t - self._flush_t >= FLUSH_INTERVAL_S or wall - self._flush_wall >= FLUSH_INTERVAL_S:
+            self.flush(fsync=wall - self._fsync_wall >= FSYNC_INTERVAL_S)
+
+    def flush(self, fsync: bool = True) -> None:
+        """Hand every written byte to the OS (and to the disk when ``fsync``)."""
+        for sf in self._streams.values():
+            for f in (sf.data, sf.csv):  # frame bytes before their index lines
+                if f is not None:
+                    f.flush()
+                    if fsync:
+                        os.fsync(f.fileno())
+        self._flush_t = self._max_t
+        self._flush_wall = time.monotonic()
+        if fsync:
+            self._fsync_wall = self._flush_wall
+
+    def close(self) -> None:
+        if self._closed:
+            return
+        self.flush(fsync=True)
+        for sf in self._streams.values():
+            sf.csv.close()
+            if sf.data is not None:
+                sf.data.close()
+        self._closed = True
+
+    def __enter__(self) -> "Recorder":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def record(source: SensorSource, out_dir: str | os.PathLike,
+           truth_writer: Callable[[Path], None] | None = None,
+           duration: float | None = None) -> dict:
+    """Record ``source`` into ``out_dir`` until it ends (or ``duration`` s of sensor time
+    past its first sample). ``truth_writer(out_dir)``, when given, is called first (a
+    simulation knows its whole truth up front, so a killed recording keeps it).
+    Returns a summary: samples per stream key, first and last sample time."""
+    out = Path(out_dir)
+    counts: dict[str, int] = {}
+    t_first = t_last = None
+    with Recorder(out, source.info) as rec:
+        if truth_writer is not None:
+            truth_writer(out)
+        for sample in source:
+            if t_first is None:
+                t_first = sample.t
+            if duration is not None and sample.t - t_first > duration:
+                break
+            rec.write(sample)
+            key = stream_key(sample)
+            counts[key] = counts.get(key, 0) + 1
+            t_last = sample.t
+    return {"out": str(out), "samples": counts, "t_first": t_first, "t_last": t_last}
+
+
+class TeeSource:
+    """A source that yields the samples of ``source`` unchanged and records each one to
+    ``out_dir`` as it passes (the game records its sessions through it).
+
+    Other attributes (``truth``, ``health``, ...) are those of the wrapped source."""
+
+    def __init__(self, source: SensorSource, out_dir: str | os.PathLike):
+        self.source = source
+        self.info = source.info
+        self.recorder = Recorder(out_dir, source.info)
+
+    def __iter__(self) -> Iterator[Sample]:
+        for sample in self.source:
+            self.recorder.write(sample)
+            yield sample
+
+    def __getattr__(self, name: str):
+        # only called for attributes TeeSource does not have itself
+        if name in ("source", "info", "recorder"):
+            raise AttributeError(name)
+        return getattr(self.source, name)
+
+    def close(self) -> None:
+        self.recorder.close()
+        self.source.close()

@@ -1,0 +1,259 @@
+"""Replay source: reads a recording folder (``tracking.sources.recorder``) back.
+
+The samples come out in the order the recorded source yielded them (column ``seq``),
+which for a well-behaved source is time order; a recording of a faulty source replays
+its faults (repeated or reordered timestamps) exactly as they happened.
+
+Compatibility rule (``docs/recording-format.md``): this reader reads every format version
+up to ``FORMAT_VERSION`` and refuses newer ones with a clear error. Columns are found by
+name, so columns or streams added later without a version change are ignored by older
+readers; a change of meaning, unit or layout of an existing column raises the version.
+
+Errors: a torn last line (no final newline, what a SIGKILL mid-write leaves) is dropped
+with a ``TornRecordingWarning``; any other defect (bad header, unknown version, bad field,
+wrong field count, decreasing ``seq``, frame index past the data) raises ``ValueError``
+naming the file, the line and what was expected. Everything is checked when the source
+is opened, so a game never stops half-way through a corrupt file.
+"""
+from __future__ import annotations
+
+import heapq
+import json
+import os
+import warnings
+from pathlib import Path
+from typing import Iterator
+
+import numpy as np
+
+from tracking.hal import CameraFrame, ExoSample, ImuSample, RobotSample, Sample, SourceInfo
+from tracking.sources.recorder import (CAMERA_COLUMNS, FORMAT_NAME, FORMAT_VERSION, HEADER_FILE, IMU_COLUMNS,
+                                       ROBOT_COLUMNS, ROBOT_OPTIONAL)
+
+
+class TornRecordingWarning(UserWarning):
+    """The last line of a recording file was cut off (the recorder was killed)."""
+
+
+SAMPLE_TYPE_NAMES = ("ImuSample", "RobotSample", "ExoSample", "CameraFrame")
+
+
+def read_table(path: Path, required: tuple[str, ...], optional: tuple[str, ...] = (),
+               integer: tuple[str, ...] = ()) -> dict[str, np.ndarray]:
+    """Read one recording CSV into float64 columns by name.
+
+    required: columns that must be present and non-empty on every line. optional:
+    columns that may be empty (read as NaN; ``<name>__empty`` holds the boolean mask).
+    integer: required columns that must hold integers. The first line names the columns
+    (extra ones are ignored); ``seq`` must increase strictly. A last line without a final
+    newline is dropped with a TornRecordingWarning."""
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as e:
+        raise ValueError(f"{path}: not a text file ({e})") from None
+    lines = text.split("\n")
+    if lines[-1] != "":
+        warnings.warn(f"{path}:{len(lines)}: last line is incomplete (torn write); dropped", TornRecordingWarning,
+                      stacklevel=3)
+    lines.pop()
+    if not lines:
+        raise ValueError(f"{path}:1: expected a line of column names {','.join(required)}, got an empty file")
+    names = lines[0].split(",")
+    missing = [c for c in required + optional if c not in names]
+    if missing:
+        raise ValueError(f"{path}:1: expected columns {','.join(required + optional)}; missing {','.join(missing)}")
+    rows = [line.split(",") for line in lines[1:]]
+    n = len(names)
+    lens = np.fromiter(map(len, rows), dtype=np.int64, count=len(rows))
+    bad = np.flatnonzero(lens != n)
+    if bad.size:
+        i = int(bad[0])
+        raise ValueError(f"{path}:{i + 2}: expected {n} fields ({','.join(names)}), got {lens[i]}")
+    cells = np.array(rows, dtype=str).reshape(len(rows), n)
+    out: dict[str, np.ndarray] = {}
+    for name in required + optional:
+        col = cells[:, names.index(name)]
+        empty = col == ""
+        if empty.any():
+            if name not in optional:
+                i = int(np.flatnonzero(empty)[0])
+                raise ValueError(f"{path}:{i + 2}: field {name!r}: expected a number, got an empty field")
+            col = np.where(empty, "nan", col)
+            out[name + "__empty"] = empty
+        try:
+            values = col.astype(np.float64)
+        except ValueError:
+            for i, tok in enumerate(col.tolist()):
+                try:
+                    float(tok)
+                except ValueError:
+                    raise ValueError(f"{path}:{i + 2}: field {name!r}: expected a number, got {tok!r}") from None
+            raise
+        if name in integer:
+            nonint = ~(np.isfinite(values) & (values == np.round(values)))
+            if nonint.any():
+                i = int(np.flatnonzero(nonint)[0])
+                raise ValueError(f"{path}:{i + 2}: field {name!r}: expected an integer, got {str(col[i])!r}")
+        out[name] = values
+    if "seq" in out and len(out["seq"]) > 1:
+        dec = np.flatnonzero(np.diff(out["seq"]) <= 0)
+        if dec.size:
+            i = int(dec[0]) + 1
+            raise ValueError(f"{path}:{i + 2}: field 'seq': expected a sample number above "
+                             f"{int(out['seq'][i - 1])}, got {int(out['seq'][i])} (lines out of order or corrupt)")
+    return out
+
+
+def _read_header(root: Path) -> dict:
+    hpath = root / HEADER_FILE
+    if not root.is_dir():
+        raise FileNotFoundError(f"{root}: no such recording folder")
+    if not hpath.exists():
+        raise ValueError(f"{hpath}: missing: {root} is not a recording (expected a {HEADER_FILE})")
+    try:
+        header = json.loads(hpath.read_text(encoding="utf-8"))
+    except (json.JSONDecodeError, UnicodeDecodeError) as e:
+        raise ValueError(f"{hpath}: not valid JSON ({e})") from None
+    if not isinstance(header, dict) or header.get("format") != FORMAT_NAME:
+        got = header.get("format") if isinstance(header, dict) else type(header).__name__
+        raise ValueError(f"{hpath}: field 'format': expected {FORMAT_NAME!r}, got {got!r}")
+    version = header.get("version")
+    if not isinstance(version, int) or isinstance(version, bool) or version < 1:
+        raise ValueError(f"{hpath}: field 'version': expected a positive integer, got {version!r}")
+    if version > FORMAT_VERSION:
+        raise ValueError(f"{hpath}: recording format version {version} is newer than this program reads "
+                         f"(up to {FORMAT_VERSION}); update the program to replay it")
+    streams = header.get("streams")
+    if not isinstance(streams, dict):
+        raise ValueError(f"{hpath}: field 'streams': expected an object of stream entries, got {streams!r}")
+    for key, entry in streams.items():
+        if not isinstance(entry, dict) or entry.get("type") not in SAMPLE_TYPE_NAMES or "file" not in entry:
+            raise ValueError(f"{hpath}: streams[{key!r}]: expected an entry with 'type' in {SAMPLE_TYPE_NAMES} "
+                             f"and 'file', got {entry!r}")
+        if entry["type"] == "CameraFrame" and "data_file" not in entry:
+            raise ValueError(f"{hpath}: streams[{key!r}]: camera stream without 'data_file'")
+    return header
+
+
+def _file(root: Path, entry: dict, field: str, key: str) -> Path:
+    name = str(entry[field])
+    path = root / name
+    if Path(name).name != name or not path.is_file():
+        raise ValueError(f"{root / HEADER_FILE}: streams[{key!r}].{field}: {name!r} is missing from the recording")
+    return path
+
+
+class _Stream:
+    """One recorded stream, parsed and checked; yields (seq, sample)."""
+
+    def __init__(self, root: Path, key: str, entry: dict, info: SourceInfo):
+        self.key = key
+        self.kind = entry["type"]
+        self.name = str(entry.get("stream", key))
+        self.path = _file(root, entry, "file", key)
+        if self.kind == "ImuSample":
+            self.cols = read_table(self.path, IMU_COLUMNS, integer=("seq",))
+        elif self.kind == "RobotSample":
+            opt = ROBOT_OPTIONAL["rope_length"] + ROBOT_OPTIONAL["deflection"]
+            self.cols = read_table(self.path, ROBOT_COLUMNS[:11], opt, integer=("seq",))
+            for group, names in ROBOT_OPTIONAL.items():
+                masks = np.stack([self.cols.get(n + "__empty", np.zeros(len(self.cols["seq"]), bool)) for n in names])
+                mixed = np.flatnonzero(masks.any(axis=0) & ~masks.all(axis=0))
+                if mixed.size:
+                    raise ValueError(f"{self.path}:{int(mixed[0]) + 2}: {group} fields {','.join(names)}: expected "
+                                     f"all numbers or all empty")
+                self.cols[group + "__none"] = masks[0]
+        elif self.kind == "ExoSample":
+            names = tuple(entry.get("columns", ()))[2:]
+            if not names:
+                raise ValueError(f"{root / HEADER_FILE}: streams[{key!r}].columns: expected seq,t and joint names")
+            self.joint_names = names
+            self.cols = read_table(self.path, ("seq", "t") + names, integer=("seq",))
+        else:
+            self.cols = read_table(self.path, CAMERA_COLUMNS, integer=("seq", "offset", "height", "width"))
+            self.camera_id = str(entry.get("camera_id", key.split("_", 1)[-1]))
+            self.data_path = _file(root, entry, "data_file", key)
+            self._check_frames()
+
+    def _check_frames(self) -> None:
+        off = self.cols["offset"].astype(np.int64)
+        h = self.cols["height"].astype(np.int64)
+        w = self.cols["width"].astype(np.int64)
+        if (h <= 0).any() or (w <= 0).any():
+            i = int(np.flatnonzero((h <= 0) | (w <= 0))[0])
+            raise ValueError(f"{self.path}:{i + 2}: expected a positive frame size, got {h[i]}x{w[i]}")
+        size = h * w * 7  # 3 bytes rgb + 4 bytes depth per pixel
+        expected = np.concatenate([[0], np.cumsum(size)[:-1]])
+        bad = np.flatnonzero(off != expected)
+        if bad.size:
+            i = int(bad[0])
+            raise ValueError(f"{self.path}:{i + 2}: field 'offset': expected {expected[i]} "
+                             f"(frames are stored back to back), got {off[i]}")
+        end = off + size
+        have = os.path.getsize(self.data_path)
+        torn = np.flatnonzero(end > have)
+        if torn.size:
+            warnings.warn(f"{self.data_path}: {torn.size} last frame(s) cut off (torn write); dropped",
+                          TornRecordingWarning, stacklevel=3)
+            keep = slice(0, int(torn[0]))
+            self.cols = {k: v[keep] for k, v in self.cols.items()}
+        self.size = size[: len(self.cols["seq"])]
+
+    def __len__(self) -> int:
+        return len(self.cols["seq"])
+
+    def __iter__(self) -> Iterator[tuple[int, Sample]]:
+        c = self.cols
+        seq = c["seq"].astype(np.int64).tolist()
+        t = c["t"].tolist()
+        name = self.name
+        if self.kind == "ImuSample":
+            gyr = np.column_stack([c["gyr_x"], c["gyr_y"], c["gyr_z"]])
+            acc = np.column_stack([c["acc_x"], c["acc_y"], c["acc_z"]])
+            for i in range(len(seq)):
+                yield seq[i], ImuSample(t[i], gyr[i].copy(), acc[i].copy(), stream=name)
+        elif self.kind == "RobotSample":
+            pos = np.column_stack([c[n] for n in ROBOT_COLUMNS[2:11]]).reshape(-1, 3, 3)
+            rope = np.column_stack([c[n] for n in ROBOT_OPTIONAL["rope_length"]])
+            defl = np.column_stack([c[n] for n in ROBOT_OPTIONAL["deflection"]]).reshape(-1, 2, 2)
+            no_rope, no_defl = c["rope_length__none"], c["deflection__none"]
+            for i in range(len(seq)):
+                p = pos[i].copy()
+                yield seq[i], RobotSample(t[i], p[0], p[1], p[2],
+                                          None if no_rope[i] else rope[i].copy(),
+                                          None if no_defl[i] else defl[i].copy(), stream=name)
+        elif self.kind == "ExoSample":
+            joints = np.column_stack([c[n] for n in self.joint_names])
+            for i in range(len(seq)):
+                yield seq[i], ExoSample(t[i], joints[i].copy(), stream=name)
+        else:
+            off = c["offset"].astype(np.int64).tolist()
+            h = c["height"].astype(np.int64).tolist()
+            w = c["width"].astype(np.int64).tolist()
+            with open(self.data_path, "rb") as f:
+                for i in range(len(seq)):
+                    f.seek(off[i])
+                    n_rgb = h[i] * w[i] * 3
+                    blob = f.read(n_rgb + h[i] * w[i] * 4)
+                    rgb = np.frombuffer(blob[:n_rgb], dtype=np.uint8).reshape(h[i], w[i], 3).copy()
+                    depth = np.frombuffer(blob[n_rgb:], dtype="<f4").reshape(h[i], w[i]).astype(np.float32)
+                    yield seq[i], CameraFrame(t[i], self.camera_id, rgb, depth, stream=name)
+
+
+class ReplaySource:
+    """SensorSource over a recording folder. ``info`` is the recorded SourceInfo;
+    ``header`` the parsed header.json; ``counts`` the samples per stream key."""
+
+    def __init__(self, path: str | os.PathLike):
+        self.path = Path(path)
+        self.header = _read_header(self.path)
+        self.info = SourceInfo.from_dict(self.header.get("source", {}), where=str(self.path / HEADER_FILE))
+        self._streams = [_Stream(self.path, key, entry, self.info) for key, entry in self.header["streams"].items()]
+        self.counts = {s.key: len(s) for s in self._streams}
+
+    def __iter__(self) -> Iterator[Sample]:
+        for _, sample in heapq.merge(*self._streams, key=lambda item: item[0]):
+            yield sample
+
+    def close(self) -> None:
+        pass

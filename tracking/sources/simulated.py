@@ -1,0 +1,190 @@
+"""The simulated sensor source: the virtual patient on the cable robot with an upper-arm IMU.
+
+``SimulatedSource`` implements ``tracking.hal.SensorSource``. On construction it builds the
+patient's motion (``tracking.sim.patient.make_patient_motion``) and computes every sensor
+reading of the session at once, vectorised (``tracking.sim.imu``, ``tracking.sim.cable_robot``);
+iterating then yields ``ImuSample`` (100 Hz) and ``RobotSample`` (25 Hz) merged in time
+order. The same arguments (seed included) give identical samples.
+
+Ground truth travels beside the samples in ``source.truth`` (``tracking.sim.truth.Truth``),
+never inside them. ``info.nominal_shoulder`` is what the robot measured at calibration (the
+true nominal shoulder plus the calibration error of ``SensorConfig.calibration``), and
+``info.params`` holds what the set-up knows: ``cuff_to_elbow_m`` (l_p of Eq. 13),
+``imu_to_elbow_m`` (the nominal sensor-to-elbow distance along the humerus),
+``upper_arm_length_m`` (l_A of Eq. 12, as measured), ``imu_rate_hz``, ``robot_rate_hz``.
+"""
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Iterator
+
+import numpy as np
+
+from tracking.hal import ImuSample, RobotSample, Sample, SourceInfo, merge_in_time_order
+from tracking.sim.cable_robot import RobotData, simulate_robot
+from tracking.sim.imu import ImuData, simulate_imu
+from tracking.sim.kinematics import PatientMotion
+from tracking.sim.sensor_config import SensorConfig, fault_rng, load_sensor_config
+from tracking.sim.truth import Truth, truth_from_kinematics
+
+
+@dataclass(frozen=True)
+class SimArrays:
+    """The raw sensor arrays of a session (read-only), for fast vectorised evaluation.
+
+    t_imu (N,) s; gyr (N, 3) rad/s; acc (N, 3) m/s^2 (sensor frame).
+    t_robot (M,) s; wrist, proximal, elbow (M, 3) m (robot frame); rope_length (M, 2) m;
+    deflection (M, 2, 2) rad."""
+
+    t_imu: np.ndarray
+    gyr: np.ndarray
+    acc: np.ndarray
+    t_robot: np.ndarray
+    wrist: np.ndarray
+    proximal: np.ndarray
+    elbow: np.ndarray
+    rope_length: np.ndarray
+    deflection: np.ndarray
+
+
+def sample_times(duration: float, rate: float, margin: float) -> np.ndarray:
+    """Sample times k / rate, k = 1, 2, ..., keeping t - margin >= 0 and t + margin <= duration."""
+    k_max = int(np.floor((duration - margin) * rate + 1e-9))
+    t = np.arange(1, k_max + 1, dtype=float) / rate
+    return t[t - margin >= 0.0]
+
+
+def _readonly(a: np.ndarray) -> np.ndarray:
+    a = np.ascontiguousarray(a)
+    a.flags.writeable = False
+    return a
+
+
+class SimulatedSource:
+    """The virtual patient's sensors as a SensorSource (robot kind "end-effector").
+
+    subject: a shipped subject name ("S1".."S5"), a subject TOML path or a ``Subject``.
+    profile: behaviour profile ("proper", "compensatory", "transition", "static-lean",
+    "paper"). level: a level name or file (default "rectangle"). seed: the session seed
+    (patient variation and, unless ``sensors.seed`` is set, the sensor faults).
+    sensors: a ``SensorConfig``, a sensor TOML path, or None (defaults).
+    duration: s (default: the profile's). arm_side: "right"/"left" (default: the subject's).
+    motion: a ready ``PatientMotion`` to use instead of building one (tests: AnalyticMotion).
+    """
+
+    def __init__(self, subject: Any = "S1", profile: str = "paper", level: Any = "rectangle", seed: int = 0,
+                 sensors: SensorConfig | str | Path | None = None, duration: float | None = None,
+                 arm_side: str | None = None, motion: PatientMotion | None = None):
+        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+            raise ValueError(f"SimulatedSource: seed: expected a non-negative integer, got {seed!r}")
+        if arm_side is not None and arm_side not in ("right", "left"):
+            raise ValueError(f"SimulatedSource: arm_side: expected 'right' or 'left', got {arm_side!r}")
+        if duration is not None and not (isinstance(duration, (int, float)) and duration > 0.1):
+            raise ValueError(f"SimulatedSource: duration: expected a number of seconds > 0.1, got {duration!r}")
+        if isinstance(sensors, SensorConfig):
+            cfg = sensors.validate("SimulatedSource: sensors")
+        else:
+            cfg = load_sensor_config(sensors)
+        self.config = cfg
+        self.seed = int(seed)
+        self.sensor_seed = int(cfg.seed) if cfg.seed is not None else self.seed
+        subject_name = getattr(subject, "name", str(subject))
+        if motion is None:
+            from tracking.sim.patient import make_patient_motion
+            from tracking.sim.subject import Subject, load_subject
+
+            subj = subject if isinstance(subject, Subject) else load_subject(subject, arm_side)
+            if arm_side is not None and subj.arm_side != arm_side:
+                subj = subj.with_side(arm_side)
+            motion = make_patient_motion(subj, profile, level, self.seed, duration)
+        self.motion = motion
+        side = motion.arm_side
+        total = float(motion.duration if duration is None else min(duration, motion.duration))
+        h = cfg.imu.diff_step_s
+        t_imu = sample_times(total, cfg.imu.rate_hz, h)
+        t_robot = sample_times(total, cfg.robot.rate_hz, h)
+        if len(t_imu) < 2 or len(t_robot) < 2:
+            raise ValueError(f"SimulatedSource: duration {total} s is too short for any samples")
+
+        imu: ImuData = simulate_imu(motion, t_imu, cfg.imu, side, self.sensor_seed)
+        # Robot times are usually a subset of the IMU times: reuse the evaluated motion there.
+        idx = np.searchsorted(t_imu, t_robot)
+        idx = np.clip(idx, 0, len(t_imu) - 1)
+        if np.array_equal(t_imu[idx], t_robot):
+            kin_r = imu.kin.select(idx)
+        else:
+            kin_r = motion.evaluate(t_robot)
+        robot: RobotData = simulate_robot(motion, t_robot, cfg.robot, side, self.sensor_seed, kin=kin_r)
+        self._imu, self._robot = imu, robot
+
+        true_nominal = np.asarray(motion.nominal_shoulder, dtype=float)
+        cal = cfg.calibration
+        nominal = true_nominal.copy()
+        l_a = float(np.median(np.linalg.norm(imu.kin.elbow - imu.kin.shoulder, axis=1)))
+        if cal.enabled:
+            rng = fault_rng(self.sensor_seed, "calibration")
+            nominal = nominal + rng.normal(0.0, cal.nominal_shoulder_noise_m / np.sqrt(3.0), 3)
+            l_a += cal.upper_arm_length_error_m
+        params = {
+            "cuff_to_elbow_m": cfg.robot.cuff_to_elbow_m,
+            "imu_to_elbow_m": cfg.imu.imu_to_elbow_m,
+            "upper_arm_length_m": l_a,
+            "imu_rate_hz": cfg.imu.rate_hz,
+            "robot_rate_hz": cfg.robot.rate_hz,
+        }
+        self.info = SourceInfo(
+            robot_kind="end-effector", arm_side=side,
+            rates={"imu": float(cfg.imu.rate_hz), "robot": float(cfg.robot.rate_hz)},
+            name=f"simulated {subject_name}/{profile}/{getattr(level, 'name', level)} seed {self.seed}",
+            params=params, nominal_shoulder=tuple(float(v) for v in nominal),
+        )
+        meta = {
+            "subject": subject_name, "profile": profile, "level": str(getattr(level, "name", level)),
+            "seed": self.seed, "sensor_seed": self.sensor_seed, "arm_side": side, "duration": total,
+            "calibrated_nominal_shoulder": nominal.tolist(),
+            "imu": imu.realisation.to_dict(),
+            "robot": {"outlets_m": robot.outlets.tolist(),
+                      "oscillation_events_s": robot.oscillation_events.tolist(),
+                      "slack_bursts": [[t0, rope] for t0, rope in robot.slack]},
+            "sensor_config": dataclasses.asdict(cfg),
+        }
+        self.truth: Truth = truth_from_kinematics(imu.kin, imu.sensor_rot, motion.cycles(), true_nominal, meta)
+        self._arrays = SimArrays(
+            _readonly(t_imu), _readonly(imu.gyr), _readonly(imu.acc), _readonly(t_robot),
+            _readonly(robot.wrist), _readonly(robot.proximal), _readonly(robot.elbow),
+            _readonly(robot.lengths), _readonly(robot.deflection))
+        self._closed = False
+
+    # -- access ---------------------------------------------------------------------------
+    def arrays(self) -> SimArrays:
+        """The session's raw sensor arrays (read-only views; no per-sample objects)."""
+        return self._arrays
+
+    @property
+    def imu_data(self) -> ImuData:
+        """The IMU simulation with its truth (ideal readings, sensor pose, realised faults)."""
+        return self._imu
+
+    @property
+    def robot_data(self) -> RobotData:
+        """The cable-robot simulation with its truth (true cuffs, outlets, fault events)."""
+        return self._robot
+
+    def imu_samples(self) -> Iterator[ImuSample]:
+        a = self._arrays
+        return (ImuSample(t, g, f) for t, g, f in zip(a.t_imu.tolist(), a.gyr, a.acc))
+
+    def robot_samples(self) -> Iterator[RobotSample]:
+        a = self._arrays
+        return (RobotSample(t, w, p, e, L, d) for t, w, p, e, L, d in
+                zip(a.t_robot.tolist(), a.wrist, a.proximal, a.elbow, a.rope_length, a.deflection))
+
+    def __iter__(self) -> Iterator[Sample]:
+        if self._closed:
+            raise ValueError("SimulatedSource: iterated after close()")
+        return merge_in_time_order(self.imu_samples(), self.robot_samples())
+
+    def close(self) -> None:
+        self._closed = True

@@ -1,0 +1,195 @@
+"""Simulated exoskeleton source: the virtual patient in the Armeo-like exoskeleton, with
+the two RGB-D cameras of Cortes et al. (Appendix A 3(b)).
+
+Yields, merged in time order, ``ExoSample``s (encoder readings, ``SourceInfo.exo_joints``
+order) at 66.6 Hz and ``CameraFrame``s of r0 and r1 at the same rate. The cameras are
+not synchronised with the encoders: each frame's exposure (its time stamp ``t``) lies
+``camera_offset_s`` after the encoder sample (default half a period, 7.5 ms), as with
+free-running USB cameras. The scene is rendered at the frame's time with the true
+exoskeleton posture and the true (as-built) camera mounts.
+
+``.truth`` (``OpticalTruth``) holds the ground truth; it never enters ``info``.
+``info.params`` carries what the device and its set-up know by design: the camera
+intrinsics, the exoskeleton base position, the design camera mounts and marker fixations
+(``tracking.optical.calibration.OpticalCalibration.to_params``).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Iterator
+
+import numpy as np
+
+from tracking.hal import CameraFrame, ExoSample, SourceInfo
+from tracking.optical.calibration import OpticalCalibration
+from tracking.optical.camera_model import CameraIntrinsics
+from tracking.optical.markers import DEFAULT_MARKER, MarkerGeometry
+from tracking.optical.se3 import inv_T, make_T
+from tracking.sim.cameras import ColorNoise, DepthNoise, SimCamera
+from tracking.sim.exoskeleton import (CAMERA_LINKS, JOINT_NAMES, ExoFit, UPPER_ARM_LINK, fit_exoskeleton,
+                                      follow_arm, quantise)
+from tracking.sim.kinematics import BodyKinematics
+from tracking.sim.markers import joint_frames, marker_poses, true_mounts
+from tracking.sim.optical_movements import RATE_HZ, get_dataset, movement, rest_kinematics
+
+CAMERAS = ("r0", "r1")
+
+
+@dataclass
+class OpticalTruth:
+    """Ground truth at the camera frames' times (arrays over frames, robot frame R = E).
+
+    t: (N,) s. kin: BodyKinematics. gh: (N, 3) rad, true GH angles (YXZ).
+    markers: {"m0", "m1"} -> (N, 4, 4) T_m^E. joints: {"G", "elw", "arm"} -> (N, 4, 4).
+    cameras: {"r0", "r1"} -> (N, 4, 4) T_r^E. q: (N, 9) true exoskeleton joints.
+    mounts: T_G_m0, T_elw_m1, T_arm_m1 (4, 4). cam_link: true T_r^l (4, 4).
+    t_exo, q_exo: encoder sample times and true joint values. fit: the exoskeleton fit.
+    """
+
+    t: np.ndarray
+    kin: BodyKinematics
+    gh: np.ndarray
+    markers: dict
+    joints: dict
+    cameras: dict
+    q: np.ndarray
+    mounts: dict
+    cam_link: dict
+    t_exo: np.ndarray
+    q_exo: np.ndarray
+    fit: ExoFit
+
+    @property
+    def T_arm_m0(self) -> np.ndarray:
+        """True arm pose in the m0 frame (Eq. 10), (N, 4, 4)."""
+        return inv_T(self.markers["m0"]) @ self.joints["arm"]
+
+
+def design_calibration(fit: ExoFit, mounts: dict, rest_markers: dict, rest_joints: dict) -> OpticalCalibration:
+    """What the set-up knows by design: nominal camera mounts, the marker fixations (the
+    paper's assumption of known T_G^m0 and T_elw^m1), and for the exoskeleton-angle
+    baseline the fitting-posture relation of link l5 to the arm."""
+    from tracking.sim.exoskeleton import fk
+
+    q0 = fit.q_full(np.zeros((1, 5)), np.zeros(1), np.zeros(1))
+    T_l5 = fit.link_poses(q0)[UPPER_ARM_LINK][0]
+    return OpticalCalibration(
+        T_cam_link={k: v.copy() for k, v in fit.T_cam_link_nominal.items()},
+        T_G_m0=mounts["T_G_m0"], T_elw_m1=mounts["T_elw_m1"], T_arm_m1=mounts["T_arm_m1"],
+        T_arm_l5=inv_T(T_l5) @ rest_joints["arm"][0], T_G_E_rest=rest_joints["G"][0],
+        T_m0_E_rest=rest_markers["m0"][0], exo_base=fit.base.copy())
+
+
+class SimulatedExoSource:
+    """The virtual patient in the exoskeleton performing one dataset (Table 2).
+
+    dataset: "SAbAd", "SFE", "SIR", "COMB" or "CAL". subject: a Subject or a name
+    ("S1".."S5"). samples: number of encoder samples (default: the dataset's).
+    camera_offset_s: exposure time of each frame after its encoder sample, s, in
+    [0, 1/66.6). depth_noise, color_noise: sensor fault models (tracking.sim.cameras).
+    marker_shift: optional {"m0" or "m1": (3,) m} shift of a marker on the body, in the
+    GH CS (m0) or elbow CS (m1), applied to the rendered marker (section 3.5's drift).
+    """
+
+    def __init__(self, dataset: str = "COMB", subject="S1", samples: int | None = None, seed: int = 0,
+                 camera_offset_s: float = 0.5 / RATE_HZ, depth_noise: DepthNoise = DepthNoise(),
+                 color_noise: ColorNoise = ColorNoise(), intrinsics: CameraIntrinsics = CameraIntrinsics(),
+                 geometry: MarkerGeometry = DEFAULT_MARKER, marker_shift: dict | None = None):
+        from tracking.sim.subject import Subject, load_subject
+
+        self.subject = subject if isinstance(subject, Subject) else load_subject(subject)
+        if self.subject.arm_side != "right":
+            raise ValueError(f"simulated exoskeleton: only the right arm is modelled, subject "
+                             f"{self.subject.name!r} has arm_side {self.subject.arm_side!r}")
+        if not 0.0 <= camera_offset_s < 1.0 / RATE_HZ:
+            raise ValueError(f"camera_offset_s: expected a value in [0, {1.0 / RATE_HZ:.4f}) s, got {camera_offset_s}")
+        self.dataset = get_dataset(dataset)
+        n = samples if samples is not None else self.dataset.samples
+        self.intr = intrinsics
+        self.geometry = geometry
+        s = self.subject
+        t_exo = np.arange(n) / RATE_HZ
+        t_cam = t_exo + camera_offset_s
+        kin_exo, _ = movement(s, self.dataset, t_exo)
+        kin_cam, gh_cam = movement(s, self.dataset, t_cam)
+        rest = rest_kinematics(s)
+        rest_markers = marker_poses(rest, s.upper_arm_length)
+        fit = fit_exoskeleton(rest, rest_markers, s.upper_arm_length, s.forearm_length)
+        q_exo, _ = follow_arm(fit, kin_exo)
+        q_cam, _ = follow_arm(fit, kin_cam, q_init=q_exo)
+        self.encoders = quantise(q_exo)
+        mounts = true_mounts(rest, s.upper_arm_length)
+        markers = marker_poses(kin_cam, s.upper_arm_length)
+        joints = joint_frames(kin_cam)
+        links = fit.link_poses(q_cam, upto=UPPER_ARM_LINK)
+        cams = {c: links[CAMERA_LINKS[c]] @ fit.T_cam_link_true[c] for c in CAMERAS}
+        self.truth = OpticalTruth(t_cam, kin_cam, gh_cam, markers, joints, cams, q_cam, mounts,
+                                  dict(fit.T_cam_link_true), t_exo, q_exo, fit)
+        self.rendered_markers = dict(markers)
+        for name, shift in (marker_shift or {}).items():
+            frame = joints["G"] if name == "m0" else joints["elw"]
+            d = np.einsum("nij,j->ni", frame[:, :3, :3], np.asarray(shift, float))
+            T = markers[name].copy()
+            T[:, :3, 3] += d
+            self.rendered_markers[name] = T
+        self.design = design_calibration(fit, mounts, rest_markers, joint_frames(rest))
+        params = intrinsics.to_params()
+        params.update(self.design.to_params())
+        self.info = SourceInfo("exoskeleton", "right", {"exo": RATE_HZ, "camera": RATE_HZ},
+                               name=f"simulated-exo:{self.dataset.name}:{s.name}", exo_joints=JOINT_NAMES,
+                               cameras=CAMERAS, params=params,
+                               nominal_shoulder=tuple(float(v) for v in rest.shoulder[0]))
+        self.cameras = {c: SimCamera(intrinsics, depth_noise, color_noise, seed=seed * 10 + i)
+                        for i, c in enumerate(CAMERAS)}
+        self._scene = None
+
+    def scene(self):
+        if self._scene is None:
+            from tracking.sim.optical_scene import OpticalScene
+
+            self._scene = OpticalScene(self.subject, self.truth.fit, self.geometry)
+        return self._scene
+
+    def render_frame(self, i: int) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        """RGB and depth of both cameras at frame i."""
+        sc = self.scene()
+        sc.set_pose(self.truth.kin, i, self.rendered_markers, self.truth.q[i])
+        return {c: self.cameras[c].render(sc.client, self.truth.cameras[c][i]) for c in CAMERAS}
+
+    def __iter__(self) -> Iterator:
+        tr = self.truth
+        for i in range(len(tr.t_exo)):
+            yield ExoSample(float(tr.t_exo[i]), self.encoders[i].copy())
+            for c, (rgb, depth) in self.render_frame(i).items():
+                yield CameraFrame(float(tr.t[i]), c, rgb, depth)
+
+    def calibration_object_frames(self, camera_id: str, n: int = 20, distance: float = 0.15):
+        """Frames of the calibration object (a marker of the same design) held by a fixture
+        at a known pose T_obj^l in the camera's link frame, ``distance`` m in front of the
+        camera's design pose, facing it; the patient is out of the device. Returns
+        (list of CameraFrame, T_obj^l (4, 4))."""
+        fit = self.truth.fit
+        link = CAMERA_LINKS[camera_id]
+        T_obj_cam = make_T(np.diag([1.0, -1.0, -1.0]), np.array([0.0, 0.0, distance]))
+        T_obj_link = fit.T_cam_link_nominal[camera_id] @ T_obj_cam
+        q0 = fit.q_full(np.zeros((1, 5)), np.zeros(1), np.zeros(1))
+        T_link = fit.link_poses(q0)[link][0]
+        sc = self.scene()
+        sc.set_exo(q0[0])
+        sc.show_calibration_object(T_link @ T_obj_link)
+        T_cam = T_link @ fit.T_cam_link_true[camera_id]
+        frames = []
+        for k in range(n):
+            rgb, depth = self.cameras[camera_id].render(sc.client, T_cam)
+            frames.append(CameraFrame(k / RATE_HZ, camera_id, rgb, depth))
+        sc.show_calibration_object(None)
+        return frames, T_obj_link
+
+    def close(self) -> None:
+        if self._scene is not None:
+            self._scene.close()
+            self._scene = None
+
+
+def make_simulated_exo_source(dataset: str = "COMB", subject="S1", **kw) -> SimulatedExoSource:
+    return SimulatedExoSource(dataset, subject, **kw)
