@@ -27,21 +27,20 @@ BANNER_S = 3.5  # how long a verdict banner stays up, s
 TRAIL_S = 2.0  # hand trail shown in the path view, s
 
 
-def session_path(level, nominal_shoulder: np.ndarray, arm_side: str, centre: np.ndarray | None = None) -> Path:
+def session_path(level, nominal_shoulder: np.ndarray | None, arm_side: str, centre: np.ndarray | None = None,
+                 arm_length: float | None = None) -> Path:
     """The level's path in R for this session.
 
     centre: (3,) m, the path centre as measured at set-up (the suitcase located in the
     robot frame, Sec. 4.2 of Passon et al. 2020), when known. Else it follows from the
-    nominal shoulder (3,) m by inverting ``Level.place`` (path centre ``placement.forward``
-    in front, ``placement.lateral`` beside, ``placement.below`` below the shoulder)."""
+    nominal shoulder (3,) m as ``Level.path_from_shoulder`` places it (the inverse of
+    ``Level.place``; arm_length m scales the placement, None = the level's reference arm)."""
     side = 1.0 if arm_side == "right" else -1.0
     if centre is None:
-        pl = level.placement
-        centre = np.asarray(nominal_shoulder, dtype=float) + np.array([side * pl["lateral"], pl["forward"],
-                                                                        -pl["below"]])
-        off = level.geometry.get("centre_offset", [0.0, 0.0])
-        centre = centre - np.array([side * off[0], off[1], 0.0])  # make_path adds the offset back
-    return level.make_path(np.asarray(centre, dtype=float), side)
+        return level.path_from_shoulder(nominal_shoulder, side, arm_length)
+    off = level.geometry.get("centre_offset", [0.0, 0.0])
+    base = np.asarray(centre, dtype=float) - np.array([side * off[0], off[1], 0.0])
+    return level.make_path(base, side)  # make_path adds the level's centre_offset
 
 
 def palm_estimate(wrist_cuff: np.ndarray | None, elbow: np.ndarray | None, cuff_to_palm: float) -> np.ndarray | None:

@@ -1,13 +1,13 @@
 """Real-time state of the biofeedback indicator (Sec. 3.4, Figure 5 of Passon et al. 2020).
 
 The shoulder is *outside* when its distance from the nominal position exceeds the
-tolerance. The indicator's strong warning (orange background) is on once the shoulder
-has been outside longer than the allowed time: either in one continuous stretch, or
-summed over the current cycle (then the cycle is already bound to be judged
-compensatory by the fraction rule, and the warning stays on until the cycle ends).
-For cyclic exercises the allowed time is the allowed fraction times the expected cycle
-duration ("a percentage of the current cycle duration", Sec. 3.4); for non-cyclic ones
-it is the therapist's allowed time.
+tolerance. The indicator's strong warning (orange background) is on while the shoulder
+is outside and has been so, without a break, for longer than the allowed time ("if that
+condition is fulfilled for longer than a short user-defined duration", Sec. 3.4). For
+cyclic exercises the allowed time is the allowed fraction times the expected cycle
+duration ("a percentage of the current cycle duration", Sec. 3.4: the previous cycle's
+duration, at first the level's target); for non-cyclic ones it is the therapist's allowed
+time. The time outside summed over the current cycle is kept for the display.
 
 This is the display rule only; the verdict of a cycle is the compensation judge's
 (``tracking.compensation``). Times in s, distances in m.
@@ -71,4 +71,4 @@ class ShoulderFeedback:
     @property
     def warning(self) -> bool:
         """Orange background (Figure 5)."""
-        return self.continuous_outside_s > self.allowed_s or self.cycle_outside_s > self.allowed_s
+        return self.continuous_outside_s > self.allowed_s

@@ -55,16 +55,18 @@ class Layout:
 def layout(size: tuple[int, int] = SIZE) -> Layout:
     w, h = size
     top_h = 76
-    right_w = 440
+    view_w = 440
     ind = 300
+    readout_w = 230
+    path_w = w - ind - readout_w - 20
     return Layout(
         top=pygame.Rect(0, 0, w, top_h),
-        path=pygame.Rect(0, top_h, w - right_w, h - top_h),
-        view3d=pygame.Rect(w - right_w, top_h, right_w, h - top_h - ind - 20),
+        path=pygame.Rect(0, top_h, path_w, h - top_h),
+        view3d=pygame.Rect(w - view_w, top_h, view_w, h - top_h - ind - 20),
         indicator=pygame.Rect(w - ind - 10, h - ind - 10, ind, ind),
-        readout=pygame.Rect(w - right_w, h - ind - 10, right_w - ind - 20, ind),
-        banner=pygame.Rect(20, top_h + 12, w - right_w - 40, 96),
-        status=pygame.Rect(0, h - 56, w - right_w, 56),
+        readout=pygame.Rect(path_w, h - ind - 10, readout_w, ind),
+        banner=pygame.Rect(16, top_h + 10, w - view_w - 32, 96),
+        status=pygame.Rect(0, h - 56, path_w, 56),
     )
 
 
@@ -85,24 +87,39 @@ def text(surface: pygame.Surface, s: str, pos: tuple[int, int], size: int = 36, 
     return r
 
 
+def fit_text(surface: pygame.Surface, s: str, pos: tuple[int, int], width: int, size: int = 32, color=TEXT,
+             anchor: str = "topleft") -> pygame.Rect:
+    """Text shrunk (down to 60 % of size) to fit ``width`` px."""
+    while size > 18 and font(size).size(s)[0] > width:
+        size -= 2
+    return text(surface, s, pos, size, color, anchor)
+
+
 # -- biofeedback indicator (Figure 5) -------------------------------------------------
 def indicator_geometry(rect: pygame.Rect, tolerance_m: float) -> tuple[tuple[int, int], int, float]:
     """(centre px, tolerance radius px, scale px/m) of the indicator inside rect."""
-    radius = int(rect.width * 0.27)
+    radius = int(rect.width * 0.2)
     return rect.center, radius, radius / tolerance_m
 
 
-def shoulder_to_px(rect: pygame.Rect, tolerance_m: float, displacement_xy: np.ndarray) -> tuple[tuple[float, float], bool]:
-    """Screen position of a horizontal displacement (x right, y forward, m) and whether it
-    had to be clamped to the indicator's edge."""
+def shoulder_to_px(rect: pygame.Rect, tolerance_m: float, displacement: np.ndarray) -> tuple[tuple[float, float], bool]:
+    """Screen position of the shoulder dot for a displacement (3,) m (robot frame), and
+    whether it had to be clamped to the indicator's edge.
+
+    Top view: the direction is the horizontal direction of the displacement (x right, y
+    forward = up on screen; straight up when it is purely vertical), the distance from
+    the centre is the full 3-D distance, so the dot is outside the grey circle exactly
+    when the shoulder is outside the tolerance sphere."""
     (cx, cy), _, scale = indicator_geometry(rect, tolerance_m)
-    px = np.array([displacement_xy[0] * scale, -displacement_xy[1] * scale])
+    d = np.asarray(displacement, dtype=float)
+    dist = float(np.linalg.norm(d))
+    h = float(np.hypot(d[0], d[1]))
+    direction = np.array([d[0], -d[1]]) / h if h > 1e-4 else np.array([0.0, -1.0])
+    r = dist * scale
     limit = rect.width / 2 - 22
-    n = float(np.hypot(*px))
-    clamped = n > limit
-    if clamped:
-        px *= limit / n
-    return (cx + px[0], cy + px[1]), clamped
+    clamped = r > limit
+    r = min(r, limit)
+    return (cx + r * direction[0], cy + r * direction[1]), clamped
 
 
 def draw_indicator(surface: pygame.Surface, rect: pygame.Rect, displacement: np.ndarray | None,
@@ -117,13 +134,16 @@ def draw_indicator(surface: pygame.Surface, rect: pygame.Rect, displacement: np.
     pygame.draw.line(surface, PANEL, (cx, cy - 10), (cx, cy + 10), 2)
     if warning:
         _warning_sign(surface, (rect.left + 34, rect.top + 34), 22)
-        text(surface, "MOVE SHOULDER BACK", (rect.centerx, rect.bottom - 14), 30, (0, 0, 0), "midbottom", bold=True)
+        _warning_sign(surface, (rect.right - 34, rect.top + 34), 22)
+        text(surface, "MOVE SHOULDER BACK", (rect.centerx, rect.bottom - 12), 32, (0, 0, 0), "midbottom", bold=True)
+    else:
+        text(surface, "shoulder (top view)", (rect.centerx, rect.bottom - 12), 26, MUTED, "midbottom")
     if displacement is None:
-        text(surface, "no shoulder estimate", (rect.centerx, rect.top + 14), 26, TEXT, "midtop")
+        text(surface, "no shoulder estimate", (rect.centerx, rect.top + 14), 28, TEXT, "midtop")
         return
     d = float(np.linalg.norm(displacement))
     inside = d <= tolerance_m
-    (x, y), clamped = shoulder_to_px(rect, tolerance_m, np.asarray(displacement[:2]))
+    (x, y), clamped = shoulder_to_px(rect, tolerance_m, np.asarray(displacement))
     if inside:
         pygame.draw.circle(surface, GREEN, (int(x), int(y)), 15)
         pygame.draw.circle(surface, (0, 0, 0), (int(x), int(y)), 15, 2)
@@ -135,11 +155,6 @@ def draw_indicator(surface: pygame.Surface, rect: pygame.Rect, displacement: np.
         right = (x + 14 * math.cos(ang - 2.4), y + 14 * math.sin(ang - 2.4))
         pygame.draw.polygon(surface, BLUE, [tip, left, right])
         pygame.draw.polygon(surface, (255, 255, 255), [tip, left, right], 2)
-    label = "INSIDE" if inside else "OUTSIDE"
-    if not warning:
-        text(surface, label, (rect.centerx, rect.top + 12), 30, GREEN if inside else (120, 170, 255), "midtop", bold=True)
-    else:
-        text(surface, label, (rect.centerx, rect.top + 12), 30, (0, 0, 0), "midtop", bold=True)
 
 
 def _warning_sign(surface: pygame.Surface, centre: tuple[int, int], r: int) -> None:
@@ -151,17 +166,23 @@ def _warning_sign(surface: pygame.Surface, centre: tuple[int, int], r: int) -> N
 
 def draw_readout(surface: pygame.Surface, rect: pygame.Rect, displacement_m: float | None,
                  tolerance_m: float, outside_s: float, allowed_s: float) -> None:
-    """The displacement in cm beside the indicator, with the tolerance and time outside."""
+    """The displacement in cm beside the indicator (with INSIDE / OUTSIDE in words), the
+    tolerance, and the time outside against the allowed time."""
     x = rect.right - 8
-    text(surface, "shoulder", (x, rect.top + 10), 30, MUTED, "topright")
+    inside = displacement_m is not None and displacement_m <= tolerance_m
+    if displacement_m is None:
+        text(surface, "shoulder ?", (x, rect.top + 6), 36, MUTED, "topright", bold=True)
+    else:
+        text(surface, "INSIDE" if inside else "OUTSIDE", (x, rect.top + 6), 40, GREEN if inside else (120, 170, 255),
+             "topright", bold=True)
     value = "--" if displacement_m is None else f"{100 * displacement_m:.1f} cm"
-    col = TEXT if displacement_m is None or displacement_m <= tolerance_m else (120, 170, 255)
-    text(surface, value, (x, rect.top + 42), 56, col, "topright", bold=True)
-    text(surface, f"limit {100 * tolerance_m:.0f} cm", (x, rect.top + 100), 30, MUTED, "topright")
-    text(surface, "outside", (x, rect.top + 160), 30, MUTED, "topright")
+    col = TEXT if displacement_m is None or inside else (120, 170, 255)
+    text(surface, value, (x, rect.top + 48), 56, col, "topright", bold=True)
+    text(surface, f"limit {100 * tolerance_m:.0f} cm", (x, rect.top + 102), 30, MUTED, "topright")
+    text(surface, "outside, this cycle", (x, rect.top + 160), 30, MUTED, "topright")
     text(surface, f"{outside_s:.1f} s", (x, rect.top + 190), 48, ORANGE if outside_s > allowed_s else TEXT,
          "topright", bold=True)
-    text(surface, f"allowed {allowed_s:.1f} s", (x, rect.top + 238), 30, MUTED, "topright")
+    text(surface, f"warning after {allowed_s:.1f} s", (x, rect.top + 238), 30, MUTED, "topright")
 
 
 # -- bars and banners -------------------------------------------------------------------
@@ -189,7 +210,7 @@ def draw_banner(surface: pygame.Surface, rect: pygame.Rect, headline: str, detai
         pygame.draw.line(surface, (0, 0, 0), (cx - 16, cy - 16), (cx + 16, cy + 16), 7)
         pygame.draw.line(surface, (0, 0, 0), (cx - 16, cy + 16), (cx + 16, cy - 16), 7)
     text(surface, headline, (rect.left + 86, rect.top + 12), 46, (0, 0, 0), bold=True)
-    text(surface, detail, (rect.left + 86, rect.top + 56), 30, (0, 0, 0))
+    fit_text(surface, detail, (rect.left + 86, rect.top + 56), rect.right - rect.left - 100, 32, (0, 0, 0))
 
 
 def draw_status(surface: pygame.Surface, rect: pygame.Rect, messages: list[str]) -> None:
@@ -226,21 +247,32 @@ class PathProjection:
         return px
 
 
-def draw_path_view(surface: pygame.Surface, proj: PathProjection, path_xy: np.ndarray, band_m: float,
-                   hand_xy: np.ndarray | None, target_xy: np.ndarray | None, trail_xy: np.ndarray | None,
-                   start_xy: np.ndarray | None = None) -> None:
-    """Top view of the exercise: the path with its tolerance band, the target moving at
-    the level's pace (yellow ring) and the hand (white dot with its recent trail)."""
-    pts = proj(path_xy).astype(int).tolist()
-    band_px = max(2, int(2 * band_m * proj.scale))
-    pygame.draw.lines(surface, BAND, False, pts, band_px)
-    for p in pts[:: max(1, len(pts) // 60)]:
-        pygame.draw.circle(surface, BAND, p, band_px // 2)
-    pygame.draw.lines(surface, PATH, False, pts, 5)
+def path_layer(proj: PathProjection, path_xy: np.ndarray, band_m: float,
+               start_xy: np.ndarray | None = None) -> pygame.Surface:
+    """The static part of the path view (drawn once): the tolerance band as a soft wide
+    stroke, the path line and the start mark."""
+    rect = proj.rect
+    layer = pygame.Surface(rect.size)
+    layer.fill(BG)
+    off = np.array(rect.topleft)
+    dense = np.concatenate([np.linspace(a, b, 12, endpoint=False) for a, b in zip(path_xy[:-1], path_xy[1:])])
+    band_px = max(2, int(band_m * proj.scale))
+    for p in (proj(dense) - off).astype(int).tolist():
+        pygame.draw.circle(layer, BAND, p, band_px)
+    pts = (proj(path_xy) - off).astype(int).tolist()
+    pygame.draw.lines(layer, PATH, False, pts, 6)
     if start_xy is not None:
-        s = proj(start_xy).astype(int)
-        pygame.draw.rect(surface, TEXT, pygame.Rect(s[0] - 9, s[1] - 9, 18, 18), 3)
-        text(surface, "start", (s[0] + 14, s[1] + 10), 28, MUTED)
+        s = (proj(start_xy) - off).astype(int)
+        pygame.draw.rect(layer, TEXT, pygame.Rect(s[0] - 10, s[1] - 10, 20, 20), 4)
+        text(layer, "start", (s[0] + 16, s[1] + 12), 30, TEXT)
+    return layer
+
+
+def draw_path_view(surface: pygame.Surface, proj: PathProjection, layer: pygame.Surface,
+                   hand_xy: np.ndarray | None, target_xy: np.ndarray | None, trail_xy: np.ndarray | None) -> None:
+    """Top view of the exercise: the static layer (path, band, start), the target moving at
+    the level's pace (yellow ring) and the hand (white dot with its recent trail)."""
+    surface.blit(layer, proj.rect.topleft)
     if trail_xy is not None and len(trail_xy) > 1:
         pygame.draw.lines(surface, (200, 200, 255), False, proj(trail_xy).astype(int).tolist(), 2)
     if target_xy is not None:
@@ -250,6 +282,14 @@ def draw_path_view(surface: pygame.Surface, proj: PathProjection, path_xy: np.nd
         h = proj(hand_xy).astype(int)
         pygame.draw.circle(surface, HAND, h, 13)
         pygame.draw.circle(surface, (0, 0, 0), h, 13, 2)
+
+
+def smooth_trail(points: np.ndarray, n: int = 5) -> np.ndarray:
+    """Moving average over n samples (display only: the cuffs' rope jitter is not the hand's)."""
+    if points is None or len(points) < n:
+        return points
+    c = np.cumsum(np.vstack([np.zeros((1, points.shape[1])), points]), axis=0)
+    return (c[n:] - c[:-n]) / n
 
 
 def draw_legend(surface: pygame.Surface, rect: pygame.Rect) -> None:

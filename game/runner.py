@@ -39,18 +39,23 @@ class SessionRunner:
     """source: a SensorSource. settings: PatientSettings. level: tracking.level.Level.
     out_dir: where tracking.csv and session.json go (None: nothing written).
     tracker: an already made tracker (tests); default ``make_tracker(source.info, settings)``.
+    play_duration: s of play after calibration (None: the level's cycles or duration).
+    until_source_ends: play until the source has no more samples (a scripted virtual
+    patient's whole session), ignoring the level's cycles or duration.
     judge_factory: (path, settings) -> judge, default the compensation judge.
     source_meta: what to record about the source (kind, subject, profile, seed)."""
 
     def __init__(self, source, settings, level, out_dir: str | Path | None = None, tracker=None,
                  judge_factory=None, source_meta: dict | None = None, hold_s: float | None = None,
-                 path_centre=None):
+                 path_centre=None, play_duration: float | None = None, until_source_ends: bool = False):
         self.source = source
         self.info = source.info
         self.settings = settings
         self.level = level
         self.tracker = tracker if tracker is not None else make_tracker(self.info, settings)
         self.judge_factory = judge_factory
+        self.play_duration = play_duration
+        self.until_source_ends = until_source_ends  # the scripted virtual patient sets the session's length
         self.path_centre = path_centre_from_info(self.info) if path_centre is None else np.asarray(path_centre)
         self.source_meta = dict(source_meta or {})
         self.truth = getattr(source, "truth", None)
@@ -80,7 +85,15 @@ class SessionRunner:
 
     @property
     def finished(self) -> bool:
-        return self.exhausted or (self.exercise is not None and self.exercise.finished())
+        return self.exhausted or self._play_done()
+
+    def _play_done(self) -> bool:
+        ex = self.exercise
+        if ex is None:
+            return False
+        if self.play_duration is not None:
+            return ex.elapsed() >= self.play_duration
+        return False if self.until_source_ends else ex.finished()
 
     def start_play(self) -> None:
         """Calibration done: build the session's path and the exercise."""
@@ -113,7 +126,7 @@ class SessionRunner:
             st = self.tracker.push(s)
             if st is not None:
                 self._on_state(st)
-            if self.exercise is not None and self.exercise.finished():
+            if self._play_done():
                 break
 
     def _on_state(self, st: TrackingState) -> None:

@@ -11,7 +11,8 @@ import numpy as np
 from scipy.signal import savgol_filter
 
 JERK_RATE_HZ = 50.0  # uniform resampling rate for the jerk estimate
-JERK_WINDOW_S = 0.3  # Savitzky-Golay window (5th-order polynomial, exact for minimum-jerk strokes)
+JERK_WINDOW_S = 0.8  # Savitzky-Golay window: 5th-order polynomial (exact for minimum-jerk strokes),
+#                     long enough to average out 25 Hz cuff noise and ~2 Hz rope oscillation
 MIN_JERK_NJ = math.sqrt(360.0)  # normalised jerk of a minimum-jerk point-to-point stroke
 
 WEIGHTS = {"accuracy": 0.5, "pace": 0.25, "smoothness": 0.25}

@@ -6,8 +6,8 @@ import pytest
 
 from tracking.sim.analytic_motion import AnalyticMotion
 from tracking.sim.cable_robot import (PROXIMAL, WRIST, cuff_attachment_points, direction_change_times,
-                                      direction_from_tilt, elbow_from_cuffs, ends_from_ropes, outlet_positions,
-                                      rope_measurements, simulate_robot, tilt_angles)
+                                      direction_from_tilt, elbow_from_cuffs, ends_from_ropes, oscillation_offsets,
+                                      outlet_positions, rope_measurements, simulate_robot, tilt_angles)
 from tracking.sim.sensor_config import SensorConfig
 
 IDEAL = SensorConfig.ideal().robot
@@ -95,26 +95,31 @@ def test_direction_changes_are_the_jerk_peaks_of_corner_strokes():
 
 
 def test_rope_oscillation_about_1_cm_at_2_hz_decaying():
+    t = np.arange(0, 250) / 25.0
+    dirs = np.broadcast_to(np.array([0.0, 0.0, -1.0]), (len(t), 2, 3))
+    osc = IDEAL.oscillation
+    amps, freqs = [], []
+    for seed in range(10):
+        d = oscillation_offsets(t, np.array([2.0]), dirs, osc, np.random.default_rng(seed))
+        assert np.abs(d[t < 2.0]).max() == 0.0 and np.abs(d[:, :, 2]).max() < 1e-15  # perpendicular
+        mag = np.linalg.norm(d[:, WRIST], axis=1)
+        amps.append(mag.max())
+        assert mag[(t > 4.0)].max() < 0.03 * mag.max()  # decayed 2 s later
+        c = d[(t >= 2.0) & (t < 4.0), WRIST] @ (d[np.argmax(mag), WRIST] / mag.max())
+        freqs.append(np.count_nonzero(np.diff(np.sign(c[1:])) != 0) / 2 / 2.0)
+    assert 0.008 < np.mean(amps) < 0.012 and max(amps) < 0.0135  # about 1 cm
+    assert 1.5 <= np.mean(freqs) <= 2.5  # about 2 Hz
+
+
+def test_rope_oscillation_in_the_robot_readings():
     m = AnalyticMotion(duration=121.0)
-    cfg = replace(robot_with(oscillation=True), oscillation=replace(IDEAL.oscillation, enabled=True,
-                                                                    trigger_jerk_m_s3=0.1,
-                                                                    trigger_max_speed_m_s=10.0))
+    cfg = replace(IDEAL, oscillation=replace(IDEAL.oscillation, enabled=True, trigger_jerk_m_s3=0.1,
+                                             trigger_max_speed_m_s=10.0))
     r = simulate_robot(m, T, cfg, "right", seed=5)
     assert len(r.oscillation_events) >= 20
     err = np.linalg.norm(np.stack([r.wrist, r.proximal], 1) - r.true_cuffs, axis=2)
-    t0 = r.oscillation_events[3]
-    i0 = np.searchsorted(T, t0)
-    window = err[i0:i0 + 25, WRIST]
-    assert 0.005 < window.max() < 0.016  # about 1 cm
-    late = err[i0 + 50:i0 + 75, WRIST] if r.oscillation_events[4] > t0 + 3 else None
-    if late is not None:
-        assert late.max() < 0.3 * window.max()  # decayed after 2 s
-    # swing frequency about 2 Hz: zero crossings of one displacement component
-    d = (r.wrist - r.true_cuffs[:, WRIST])[i0:i0 + 25]
-    c = d[:, np.abs(d).max(axis=0).argmax()]
-    crossings = np.count_nonzero(np.diff(np.sign(c[1:])) != 0)
-    assert 2 <= crossings <= 5  # 1 s of a ~2 Hz swing: about 4 zero crossings
-    # perpendicular to the rope: the rope-length error stays small
+    assert 0.005 < err.max() < 0.03 and err[T < r.oscillation_events[0]].max() < 1e-12
+    # the swing is lateral to the rope: the rope lengths barely change
     lengths, _ = rope_measurements(r.outlets, r.true_cuffs)
     assert np.abs(r.lengths - lengths).max() < 0.003
 
@@ -127,9 +132,11 @@ def test_slack_bursts_lengthen_one_rope_briefly():
     lengths, _ = rope_measurements(r.outlets, r.true_cuffs)
     excess = r.lengths - lengths
     assert excess.min() >= 0 and 0.015 < excess.max() <= 0.0401
-    t0, rope = r.slack[0]
-    i0, i1 = np.searchsorted(t, [t0, t0 + 0.5])
-    assert excess[i0:i1, rope].max() > 0.015 and excess[i1 + 1:i1 + 20, rope].max() < 1e-12 or len(r.slack) > 1
+    inside = np.zeros_like(excess, dtype=bool)
+    for t0, rope in r.slack:
+        inside[(t >= t0) & (t <= t0 + 0.5), rope] = True
+    assert np.abs(excess[~inside]).max() < 1e-12  # only during the bursts, only on their rope
+    assert all(excess[(t >= t0) & (t <= t0 + 0.5), rope].max() > 0.015 for t0, rope in r.slack)
 
 
 def test_same_seed_same_robot_readings():

@@ -4,8 +4,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from tracking.sim.sensor_config import (SensorConfig, describe_fields, fault_rng, load_sensor_config,
-                                        set_faults)
+from tracking.sim.sensor_config import (SensorConfig, default_toml_text, describe_fields, fault_rng,
+                                        load_sensor_config, set_faults)
 
 
 def test_defaults_are_the_issue_magnitudes():
@@ -74,6 +74,7 @@ def test_shipped_default_file_equals_the_defaults():
     from pathlib import Path
     path = Path(__file__).resolve().parent.parent / "assets" / "sensors" / "default.toml"
     assert load_sensor_config(path) == SensorConfig()
+    assert path.read_text() == default_toml_text()  # regenerate with default_toml_text() after a change
 
 
 def test_fault_streams_are_deterministic_and_independent():

@@ -44,7 +44,7 @@ def test_accelerometer_on_the_patient_with_soft_tissue(motion):
     a = (p[0] - 2 * p[1] + p[2]) / (H * H)
     f = np.einsum("nji,nj->ni", d.sensor_rot, a - GRAVITY)
     assert np.abs(d.acc - f).max() < 1e-3
-    # the sensor really moves: accelerations beyond gravity, rotation beyond 10 deg
+    # the sensor really moves: specific force departs from gravity
     assert np.abs(np.linalg.norm(d.acc, axis=1) - 9.81).max() > 0.3
 
 

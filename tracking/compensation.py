@@ -193,10 +193,15 @@ class CycleJudge:
     ``tracking.paths``), or give ``progress`` (a callable) and ``cyclic`` directly.
     ``verdicts`` lists all verdicts so far; ``time_outside_now`` is the current stretch
     outside the tolerance (s), for the biofeedback indicator.
+
+    accept_converging: also judge with shoulder estimates published while the heading is
+    still converging (status CONVERGING, estimate defined); else only ``state.usable``
+    states count. Either way states without a shoulder, with ``imu_lost`` or LOST do not.
     """
 
     def __init__(self, thresholds: Any = None, path: Any = None, *, progress: Callable | None = None,
-                 cyclic: bool | None = None, min_cycle_s: float = 1.0):
+                 cyclic: bool | None = None, min_cycle_s: float = 1.0, accept_converging: bool = True):
+        self.accept_converging = bool(accept_converging)
         self.thresholds = CompensationThresholds.from_any(thresholds)
         if progress is None:
             if path is None:
@@ -215,7 +220,7 @@ class CycleJudge:
     def push(self, state, wrist=None) -> CycleVerdict | None:
         t = float(state.t)
         w = state.hand if wrist is None else wrist
-        d = state.shoulder_displacement if state.usable else None
+        d = state.shoulder_displacement if self._usable(state) else None
         d = float("nan") if d is None else float(d)
         if math.isfinite(d) and d > self.thresholds.radius:
             self._out_since = t if self._out_since is None else self._out_since
@@ -239,6 +244,11 @@ class CycleJudge:
         self._t.append(t)
         self._d.append(d)
         return None
+
+    def _usable(self, state) -> bool:
+        if not self.accept_converging:
+            return bool(state.usable)
+        return state.shoulder is not None and state.status != "lost" and "imu_lost" not in state.flags
 
     def finish(self, t_end: float | None = None) -> CycleVerdict | None:
         """Judge the incomplete last cycle (e.g. at the end of a non-cyclic session)."""

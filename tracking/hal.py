@@ -51,8 +51,9 @@ class RobotSample:
     wrist_cuff, proximal_cuff: rope end points at the wrist and the proximal forearm cuff.
     elbow: elbow position extrapolated from the cuffs (Eq. 13 of Passon et al. 2020).
     rope_length: (2,) m, wrist rope then proximal rope, as the drives measure them.
-    deflection: (2, 2) rad, per rope the two deflection angles at the outlet (azimuth,
-    elevation), as the spherical shells measure them.
+    deflection: (2, 2) rad, per rope the two deflection angles at the outlet as the spherical
+    shells measure them: the rope's tilt from straight down, sideways (about y) then forwards
+    (about x); see ``tracking.sim.cable_robot.direction_from_tilt``.
     """
 
     t: float

@@ -126,14 +126,30 @@ class Level:
             return g["width"], g["depth"]
         return 2 * g["radius"], 2 * g["radius"]
 
+    def shoulder_to_path(self, side: float = 1.0, arm_length: float | None = None) -> np.ndarray:
+        """(3,) m: vector from the nominal shoulder to the path's base centre (before
+        ``geometry.centre_offset``) in R: ``k [side*lateral, forward, -below]``, the
+        placement offsets scaled by k = arm_length / placement.reference_arm (k = 1 when either is
+        missing or 0). arm_length: upper arm + forearm + hand, m."""
+        pl = self.placement
+        k = arm_length / pl["reference_arm"] if arm_length and pl["reference_arm"] > 0 else 1.0
+        return k * np.array([side * pl["lateral"], pl["forward"], -pl["below"]])
+
+    def path_from_shoulder(self, nominal_shoulder, side: float = 1.0, arm_length: float | None = None) -> Path:
+        """The level's path for a patient whose nominal shoulder (3,) m in R was measured at
+        calibration: the inverse of ``place`` (same path as ``place(subject).path`` when
+        arm_length is the subject's)."""
+        base = np.asarray(nominal_shoulder, dtype=float) + self.shoulder_to_path(side, arm_length)
+        return self.make_path(base, side)
+
     def place(self, subject) -> Placement:
         """Place table, box, path and chair for ``subject`` (tracking.sim.subject.Subject).
 
         The path centre lies on the table's centre line; the patient sits so that the
         upright shoulder is ``placement.forward`` behind, ``placement.lateral`` beside and
         ``placement.below`` above the path centre (all scaled by the subject's arm length
-        / ``placement.reference_arm``). Raises ValueError when the box would
-        not fit between table and path height.
+        / ``placement.reference_arm``, see ``shoulder_to_path``). Raises ValueError when
+        the box would not fit between table and path height.
         """
         from tracking.sim.arm_ik import girdle_points
 
@@ -144,11 +160,10 @@ class Level:
         shoulder_up = girdle_points(subject, np.zeros(3), np.zeros((1, 3)), np.zeros((1, 2)))["shoulder"][0]
         hip_z = subject.hip_height
         shoulder_z = hip_z + shoulder_up[2]
-        pl = self.placement
         arm = subject.upper_arm_length + subject.forearm_length + subject.hand_length
-        k = arm / pl["reference_arm"] if pl["reference_arm"] > 0 else 1.0
-        path_z = shoulder_z - k * pl["below"]
-        nominal = np.array([-side * k * pl["lateral"], path_y - k * pl["forward"], shoulder_z])
+        to_path = self.shoulder_to_path(side, arm)
+        path_z = shoulder_z + to_path[2]
+        nominal = np.array([0.0 - to_path[0], path_y - to_path[1], shoulder_z])
         hip = nominal - np.array([shoulder_up[0], shoulder_up[1], 0.0])
         hip[2] = hip_z
         box_top = path_z - tb["hand_clearance"]

@@ -212,6 +212,20 @@ class CirclePath(Path):
     def key_phases(self) -> np.ndarray:
         return np.linspace(0.0, 1.0, 8, endpoint=False)
 
+    def _nearest(self, points, planar: bool):
+        """Exact: the nearest circle point lies along the horizontal ray from the centre."""
+        q = np.atleast_2d(np.asarray(points, dtype=float))
+        if q.shape[-1] != 3:
+            raise ValueError(f"path points: expected shape (N, 3), got {q.shape}")
+        u = self.side * (q[:, 0] - self.centre[0])
+        v = q[:, 1] - self.centre[1]
+        phase = ((np.arctan2(v, u) + 0.5 * np.pi) / (2.0 * np.pi)) % 1.0
+        return phase, self.point_at(phase)
+
+    @property
+    def length(self) -> float:
+        return 2.0 * np.pi * self.radius
+
 
 class FigureEightPath(Path):
     """Lemniscate of Gerono of full extents ``width`` (x) and ``depth`` (y), m."""

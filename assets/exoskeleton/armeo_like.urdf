@@ -7,11 +7,11 @@
   </link>
   <link name="l1">
     <inertial><mass value="0.1"/><inertia ixx="1e-4" iyy="1e-4" izz="1e-4" ixy="0" ixz="0" iyz="0"/></inertial>
-    <visual><origin xyz="0.0 0.06 0.0"/><geometry><box size="0.025 0.12 0.02"/></geometry><material name="grey"/></visual>
+    <visual><origin xyz="0.0275 0.0 0.0"/><geometry><box size="0.075 0.025 0.02"/></geometry><material name="grey"/></visual>
   </link>
   <link name="l2">
     <inertial><mass value="0.1"/><inertia ixx="1e-4" iyy="1e-4" izz="1e-4" ixy="0" ixz="0" iyz="0"/></inertial>
-    <visual><origin xyz="0.0 0.01 -0.03"/><geometry><box size="0.025 0.03 0.07"/></geometry><material name="grey"/></visual>
+    <visual><origin xyz="0.0 0.0 -0.1025"/><geometry><box size="0.02 0.02 0.205"/></geometry><material name="grey"/></visual>
   </link>
   <link name="l3">
     <inertial><mass value="0.1"/><inertia ixx="1e-4" iyy="1e-4" izz="1e-4" ixy="0" ixz="0" iyz="0"/></inertial>
@@ -42,8 +42,8 @@
     <visual><origin xyz="0.0 0.03 -0.02"/><geometry><box size="0.03 0.06 0.03"/></geometry><material name="grey"/></visual>
   </link>
   <joint name="sh_abd1" type="revolute"><parent link="l0"/><child link="l1"/><origin xyz="0.0 0.0 0.0" rpy="0 0 0"/><axis xyz="0.0 0.0 1.0"/><limit lower="-3.2" upper="3.2" effort="10" velocity="10"/></joint>
-  <joint name="sh_abd2" type="revolute"><parent link="l1"/><child link="l2"/><origin xyz="0.0 0.12 0.0" rpy="0 0 0"/><axis xyz="0.0 0.0 1.0"/><limit lower="-3.2" upper="3.2" effort="10" velocity="10"/></joint>
-  <joint name="sh_flex" type="revolute"><parent link="l2"/><child link="l3"/><origin xyz="0.0 0.02 -0.06" rpy="0 0 0"/><axis xyz="1.0 0.0 0.0"/><limit lower="-3.2" upper="3.2" effort="10" velocity="10"/></joint>
+  <joint name="sh_abd2" type="revolute"><parent link="l1"/><child link="l2"/><origin xyz="0.055 0.0 0.0" rpy="0 0 0"/><axis xyz="0.0 0.0 1.0"/><limit lower="-3.2" upper="3.2" effort="10" velocity="10"/></joint>
+  <joint name="sh_flex" type="revolute"><parent link="l2"/><child link="l3"/><origin xyz="0.0 0.0 -0.205" rpy="0 0 0"/><axis xyz="1.0 0.0 0.0"/><limit lower="-3.2" upper="3.2" effort="10" velocity="10"/></joint>
   <joint name="sh_rot" type="revolute"><parent link="l3"/><child link="l4"/><origin xyz="0.0 0.0 0.0" rpy="0 0 0"/><axis xyz="0.0 0.0 -1.0"/><limit lower="-3.2" upper="3.2" effort="10" velocity="10"/></joint>
   <joint name="ua_length" type="prismatic"><parent link="l4"/><child link="l5"/><origin xyz="0.0 0.0 0.0" rpy="0 0 0"/><axis xyz="0.0 0.0 -1.0"/><limit lower="0" upper="0.6" effort="10" velocity="1"/></joint>
   <joint name="elbow" type="revolute"><parent link="l5"/><child link="l6"/><origin xyz="0.0 0.0 0.0" rpy="0 0 0"/><axis xyz="1.0 0.0 0.0"/><limit lower="-3.2" upper="3.2" effort="10" velocity="10"/></joint>

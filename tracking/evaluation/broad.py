@@ -124,7 +124,7 @@ def evaluate_trial(data: dict, rotate_deg: float = 0.0, method: str = "default")
     errs = np.abs(np.array(errs))
 
     # inclination: the vertical in sensor coordinates, 6-D (same filter, batch) vs optical
-    q6 = orientation_batch(gyr, acc, data["rate"])
+    q6 = orientation_batch(gyr, acc, data["rate"], **tracker._orient_kw)
     z = np.array([0.0, 0.0, 1.0])
     sel = np.isfinite(data["opt_quat"]).all(axis=1) & mov
     z6 = quat_rotate(quat_conj(q6[sel]), z)

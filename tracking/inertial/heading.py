@@ -26,6 +26,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from scipy.signal import detrend
 
+from tracking.inertial.joint_acceleration import group_delay
 from tracking.inertial.quat import wrap_angle
 
 TWO_PI = 2.0 * math.pi
@@ -115,7 +116,9 @@ class HeadingParams:
     first_window_s: float = 20.0  # the first update needs this much data
     drift: bool = False  # estimate the drift rate of the offset and extrapolate to now
     rate_history_s: float = 60.0  # estimates used for the drift rate
-    max_rate_deg_s: float = 2.0  # drift rates beyond this are clipped
+    rate_min_window_s: float = 20.0  # only estimates of windows this long feed the drift rate
+    max_rate_deg_s: float = 1.0  # drift rates beyond this are clipped (MEMS gyroscopes after
+    # the 6-D filter's bias estimation: 0.1-0.8 deg/s, paper section 4.3)
     max_extrapolation_s: float = 30.0  # extrapolate the drift at most this long
     detrend: str = "none"  # "none", "mean" or "linear": removed from both signals over the window
     # (the 6-D filter's slowly varying inclination error leaks gravity into a_I)
@@ -123,6 +126,13 @@ class HeadingParams:
     min_coherence: float = 0.0  # 0..1, |(B, C)| / (|a_h| |p_h|): the signals must agree
     outlier_deg: float = math.inf  # converged: reject estimates this far from the prediction
     reconverge_after: int = 3  # consecutive rejected estimates that restart the convergence
+    tau_acc: float = 3.0  # s, accelerometer time constant of the 6-D filter (VQF default 3 s);
+    # longer values keep the motion's accelerations out of the inclination, whose errors
+    # would otherwise leak gravity into a_I in step with the motion and bias delta
+    bias_sigma_init_dps: float | None = None  # deg/s, VQF's initial bias uncertainty (None: VQF's
+    # 0.5 deg/s); larger values let the motion bias estimation converge within seconds
+    lag_compensation: bool = False  # refer each estimate to the window centre minus the
+    # group delay of the causal 0.5-Hz low-pass (the drifting offset is seen delayed)
 
     def __post_init__(self) -> None:
         if self.solver not in ("grid", "closed"):
@@ -145,15 +155,19 @@ class HeadingParams:
 
 PUBLISHED = HeadingParams()
 DEFAULT = HeadingParams(
-    solver="closed",
-    first_window_s=8.0,
-    drift=True,
-    converge_count=3,
-    converge_tol_deg=3.0,
+    solver="closed",  # exact minimiser of Eq. 4 instead of the 1-deg grid
+    step_s=4.0,  # updates every 4 s
+    first_window_s=8.0,  # first estimate after 8 s of data (two 4-s sub-windows, both moving)
+    converge_count=3,  # converged after three successive estimates ...
+    converge_tol_deg=3.0,  # ... agreeing within 3 deg (after drift compensation)
+    drift=True,  # drift rate from the estimates, extrapolated to now
+    rate_min_window_s=12.0,
+    lag_compensation=True,
     detrend="linear",
     min_horizontal_acc=0.02,
     min_coherence=0.5,
     outlier_deg=10.0,
+    bias_sigma_init_dps=2.0,
 )
 
 
@@ -209,12 +223,13 @@ class HeadingEstimator:
     while undefined): held constant (published) or extrapolated with the drift rate (default).
     """
 
-    def __init__(self, params: HeadingParams = DEFAULT):
+    def __init__(self, params: HeadingParams = DEFAULT, fs_robot: float = 25.0):
         self.p = params
+        self.fs_robot = float(fs_robot)
         self.reset()
 
     def reset(self) -> None:
-        self.history: list[tuple[float, float]] = []  # (t_ref, unwrapped estimate)
+        self.history: list[tuple[float, float, float]] = []  # (t_ref, unwrapped estimate, window length)
         self.converged = False
         self.run = 0  # trailing estimates that agree with each other
         self.rejected = 0
@@ -318,14 +333,16 @@ class HeadingEstimator:
                 res.verdict, res.estimate, res.t_ref = "outlier", est, t_ref
                 res.converged = self.converged
                 return res
+        if p.lag_compensation and not p.zero_phase:
+            t_ref -= group_delay(p.acc_cutoff_hz, self.fs_robot, p.filter_order)
         self.rejected = 0
-        self._accept(t_ref, est)
+        self._accept(t_ref, est, length)
         res.verdict, res.estimate, res.t_ref = "accepted", est, t_ref
         res.offset = self.offset(t_now)
         res.converged = self.converged
         return res
 
-    def _accept(self, t_ref: float, est: float) -> None:
+    def _accept(self, t_ref: float, est: float, length: float) -> None:
         p = self.p
         deg = math.pi / 180.0
         prev = self.history[-1] if self.history else None
@@ -334,7 +351,7 @@ class HeadingEstimator:
             self.run = self.run + 1 if abs(step) <= p.converge_tol_deg * deg else 1
         else:
             self.run = 1
-        self.history.append((t_ref, est))
+        self.history.append((t_ref, est, length))
         if len(self.history) > 64:
             del self.history[:-64]
         if not self.converged and self.run >= p.converge_count:
@@ -345,7 +362,9 @@ class HeadingEstimator:
         p = self.p
         if not p.drift:
             return _Fit(t_ref, est, 0.0, t_ref)
-        h = np.array([x for x in self.history if x[0] >= t_ref - p.rate_history_s])
+        # by default only full-length windows: the short start-up windows are the noisiest
+        h = np.array([x[:2] for x in self.history
+                      if x[0] >= t_ref - p.rate_history_s and x[2] >= p.rate_min_window_s - 1e-6]).reshape(-1, 2)
         rate = self._fit.rate if self._fit is not None else 0.0
         if len(h) >= 3 and h[-1, 0] - h[0, 0] >= 10.0:
             tt = h[:, 0] - t_ref

@@ -44,6 +44,17 @@ def lowpass(x: np.ndarray, fs_hz: float, cutoff_hz: float, order: int = 5, zero_
     return y
 
 
+@lru_cache(maxsize=64)
+def group_delay(cutoff_hz: float, fs_hz: float, order: int = 5, f_hz: float = 0.2) -> float:
+    """Group delay (s) of the causal Butterworth low-pass at frequency f_hz (the band of
+    the arm's motion): -d(phase)/d(omega) by a central difference of the response."""
+    sos = butter_lowpass(float(cutoff_hz), float(fs_hz), int(order))
+    df = 1e-3 * f_hz
+    _, h = signal.sosfreqz(sos, worN=[f_hz - df, f_hz + df], fs=fs_hz)
+    dphi = np.angle(h[1] / h[0])
+    return float(-dphi / (2 * np.pi * 2 * df))
+
+
 def angular_acceleration(gyr: np.ndarray, fs_hz: float, cutoff_hz: float = 2.5, order: int = 5) -> np.ndarray:
     """d/dt of the low-passed angular rate (section 3.2.1): zero-phase Butterworth at
     ``cutoff_hz`` (so it stays in phase with the specific force of Eq. 1), then central

@@ -20,13 +20,15 @@ class OrientationFilter:
     in the sensor frame; ``quat`` is the latest estimate (S to I)."""
 
     def __init__(self, rate_hz: float, rest_bias: bool = True, motion_bias: bool = True,
-                 tau_acc: float | None = None):
+                 tau_acc: float | None = None, bias_sigma_init_dps: float | None = None):
         if not (rate_hz > 0 and np.isfinite(rate_hz)):
             raise ValueError(f"OrientationFilter: IMU rate must be a positive number of Hz, got {rate_hz!r}")
         self.ts = 1.0 / float(rate_hz)
         self._kw = dict(restBiasEstEnabled=bool(rest_bias), motionBiasEstEnabled=bool(motion_bias))
         if tau_acc is not None:
             self._kw["tauAcc"] = float(tau_acc)
+        if bias_sigma_init_dps is not None:
+            self._kw["biasSigmaInit"] = float(bias_sigma_init_dps)
         self._vqf = VQF(self.ts, **self._kw)
         self.update = self._vqf.update  # (gyr (3,), acc (3,)) -> None; hot path, no wrapper
         self.get_quat = self._vqf.getQuat6D
@@ -52,10 +54,9 @@ class OrientationFilter:
             self._vqf.setBiasEstimate(bias, -1.0)
 
 
-def orientation_batch(gyr: np.ndarray, acc: np.ndarray, rate_hz: float, rest_bias: bool = True,
-                      motion_bias: bool = True) -> np.ndarray:
-    """The same filter over whole arrays (N, 3) -> (N, 4) quaternions (offline analyses)."""
-    kw = dict(restBiasEstEnabled=bool(rest_bias), motionBiasEstEnabled=bool(motion_bias))
-    v = VQF(1.0 / float(rate_hz), **kw)
+def orientation_batch(gyr: np.ndarray, acc: np.ndarray, rate_hz: float, **options) -> np.ndarray:
+    """The same filter (same options as OrientationFilter) over whole arrays (N, 3) ->
+    (N, 4) quaternions (offline analyses)."""
+    v = OrientationFilter(rate_hz, **options)._vqf
     out = v.updateBatch(np.ascontiguousarray(gyr, dtype=float), np.ascontiguousarray(acc, dtype=float))
     return out["quat6D"]

@@ -82,6 +82,7 @@ class InertialTracker:
     def __init__(self, info: SourceInfo, settings: Any = None, heading: HeadingParams = DEFAULT, *,
                  upper_arm_length: float | None = None, sensor_to_elbow: float | None = None,
                  nominal_shoulder=None, quat_SA=None, rest_bias: bool = True, motion_bias: bool = True,
+                 tau_acc: float | None = None,
                  lost_timeout_s: float = 0.3, time_jump_s: float = 5.0, flag_hold_s: float = 1.0,
                  diagnostics: bool = False):
         self.info = info
@@ -106,9 +107,11 @@ class InertialTracker:
         self.lost_timeout_s = float(lost_timeout_s)
         self.time_jump_s = float(time_jump_s)
         self.flag_hold_s = float(flag_hold_s)
-        self._orient_kw = dict(rest_bias=rest_bias, motion_bias=motion_bias)
+        self._orient_kw = dict(rest_bias=rest_bias, motion_bias=motion_bias,
+                               tau_acc=heading.tau_acc if tau_acc is None else tau_acc,
+                               bias_sigma_init_dps=heading.bias_sigma_init_dps)
         self.orientation = OrientationFilter(self.fs_imu, **self._orient_kw)
-        self.heading = HeadingEstimator(heading)
+        self.heading = HeadingEstimator(heading, self.fs_robot)
         keep_s = heading.window_s + heading.settle_s + 2 * heading.step_s
         self._imu = SampleBuffer(int(keep_s * self.fs_imu) + 16, {"gyr": (3,), "acc": (3,), "quat": (4,)})
         self._rob = SampleBuffer(int(keep_s * self.fs_robot) + 16, {"elbow": (3,)})
@@ -214,7 +217,7 @@ class InertialTracker:
         self._t_last = t if self._t_last is None or t > self._t_last else self._t_last
         self._last_robot = s
         if self._next_update is None:
-            self._next_update = t + self.params.step_s
+            self._next_update = t + self.params.first_window_s  # first update, then every step_s
         elif t >= self._next_update:
             self._update_heading(t)
             while self._next_update <= t:

@@ -2,7 +2,9 @@
 
 Camera frame C (OpenCV convention): x to the right in the image, y down, z along the
 optical axis (depth), metres. Pixel (u, v): u column from the left, v row from the top;
-integer coordinates are pixel centres, so the optical axis pierces (W/2 - 0.5, H/2 - 0.5).
+integer coordinates are pixel centres. The principal point (cx, cy) is a property of the
+sensor; for the simulated one (PyBullet TinyRenderer's pixel grid) it was measured as
+(W/2, H/2 - 1) = (64, 63) at 128x128 (``tests/test_cameras_render.py`` checks it).
 """
 from __future__ import annotations
 
@@ -30,11 +32,11 @@ class CameraIntrinsics:
 
     @property
     def cx(self) -> float:
-        return self.width / 2.0 - 0.5
+        return self.width / 2.0
 
     @property
     def cy(self) -> float:
-        return self.height / 2.0 - 0.5
+        return self.height / 2.0 - 1.0
 
     @property
     def K(self) -> np.ndarray:

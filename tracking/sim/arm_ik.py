@@ -24,31 +24,47 @@ Chain (see docs/virtual-patient.md):
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 MIN_ELBOW_FLEXION = np.deg2rad(15.0)  # keep the arm off full extension: frames defined
 MAX_ELBOW_FLEXION = np.deg2rad(150.0)
 
 
+def _rot(a, i: int, j: int) -> np.ndarray:
+    """(N, 3, 3) rotations by angles a (N,) in the plane of axes i -> j."""
+    a = np.asarray(a, dtype=float)
+    c, s = np.cos(a), np.sin(a)
+    out = np.zeros(a.shape + (3, 3))
+    k = 3 - i - j
+    out[..., k, k] = 1.0
+    out[..., i, i] = c
+    out[..., j, j] = c
+    out[..., i, j] = -s
+    out[..., j, i] = s
+    return out
+
+
 def rot_x(a) -> np.ndarray:
     """(N, 3, 3) rotations about x by angles a (N,), rad."""
-    a = np.asarray(a, dtype=float)
-    c, s, o, z = np.cos(a), np.sin(a), np.ones_like(a), np.zeros_like(a)
-    return np.stack([np.stack([o, z, z], -1), np.stack([z, c, -s], -1), np.stack([z, s, c], -1)], -2)
+    return _rot(a, 1, 2)
 
 
 def rot_y(a) -> np.ndarray:
     """(N, 3, 3) rotations about y by angles a (N,), rad."""
-    a = np.asarray(a, dtype=float)
-    c, s, o, z = np.cos(a), np.sin(a), np.ones_like(a), np.zeros_like(a)
-    return np.stack([np.stack([c, z, s], -1), np.stack([z, o, z], -1), np.stack([-s, z, c], -1)], -2)
+    return _rot(a, 2, 0)
 
 
 def rot_z(a) -> np.ndarray:
     """(N, 3, 3) rotations about z by angles a (N,), rad."""
-    a = np.asarray(a, dtype=float)
-    c, s, o, z = np.cos(a), np.sin(a), np.ones_like(a), np.zeros_like(a)
-    return np.stack([np.stack([c, -s, z], -1), np.stack([s, c, z], -1), np.stack([z, z, o], -1)], -2)
+    return _rot(a, 0, 1)
+
+
+def euler_xyz(rot: np.ndarray) -> np.ndarray:
+    """Angles (N, 3) (a, b, c) with rot = Rx(a) Ry(b) Rz(c) (intrinsic x-y-z), rad;
+    b in [-pi/2, pi/2]."""
+    a = np.arctan2(-rot[:, 1, 2], rot[:, 2, 2])
+    b = np.arctan2(rot[:, 0, 2], np.hypot(rot[:, 1, 2], rot[:, 2, 2]))
+    c = np.arctan2(-rot[:, 0, 1], rot[:, 0, 0])
+    return np.stack([a, b, c], axis=-1)
 
 
 def normalize(v: np.ndarray) -> np.ndarray:
@@ -181,7 +197,7 @@ def wrist_angles_from_frames(forearm0_rot: np.ndarray, hand_rot: np.ndarray, sid
     Returns (pronation (N,), wrist_angles (N,2) = (flexion, deviation), forearm_rot F
     (N,3,3)), rad."""
     rel = np.einsum("nji,njk->nik", forearm0_rot, hand_rot)
-    eul = Rotation.from_matrix(rel).as_euler("XYZ")  # intrinsic x, then y, then z
+    eul = euler_xyz(rel)  # intrinsic x, then y, then z
     pronation = -side * eul[:, 0]
     wrist = np.stack([side * eul[:, 1], eul[:, 2]], axis=-1)
     forearm = forearm0_rot @ rot_x(-side * pronation)
@@ -203,14 +219,16 @@ def elbow_swivel_direction(trunk_rot: np.ndarray, side: float, outward: float = 
 
 
 def solve_arm(subject, shoulder: np.ndarray, hand: np.ndarray, fingers: np.ndarray,
-              palm_up_hint: np.ndarray, swivel_dir: np.ndarray, swivel_angle=0.0) -> dict:
+              palm_up_hint: np.ndarray, swivel_dir: np.ndarray, swivel_angle=0.0,
+              with_wrist: bool = True) -> dict:
     """Arm posture that puts the palm centre at ``hand`` (N,3) with the fingers along
     ``fingers`` (N,3) and the palm facing away from ``palm_up_hint``.
 
     Two-link IK GH -> elbow -> wrist (the wrist target is ``hand - hand_length x_H``),
     then pronation and wrist angles from the relative forearm-hand rotation.
-    Returns dict: elbow, wrist, hand (reached palm centre), upper_arm_rot, forearm_rot,
-    hand_rot, elbow_flexion, pronation, wrist_angles.
+    Returns dict: elbow, wrist, hand (reached palm centre), upper_arm_rot, forearm0_rot,
+    hand_rot, elbow_flexion and (with_wrist, the costly part) forearm_rot, pronation,
+    wrist_angles.
     """
     side = subject.side_sign
     rh = hand_frame(fingers, palm_up_hint, side)
@@ -218,7 +236,8 @@ def solve_arm(subject, shoulder: np.ndarray, hand: np.ndarray, fingers: np.ndarr
     elbow, wrist, _ = two_link_ik(shoulder, wrist_target, subject.upper_arm_length, subject.forearm_length,
                                   swivel_dir, swivel_angle)
     ra, rf0, flexion = arm_frames(shoulder, elbow, wrist)
-    pron, wr, rf = wrist_angles_from_frames(rf0, rh, side)
-    palm = wrist + subject.hand_length * rh[:, :, 0]
-    return {"elbow": elbow, "wrist": wrist, "hand": palm, "upper_arm_rot": ra, "forearm_rot": rf,
-            "forearm0_rot": rf0, "hand_rot": rh, "elbow_flexion": flexion, "pronation": pron, "wrist_angles": wr}
+    out = {"elbow": elbow, "wrist": wrist, "hand": wrist + subject.hand_length * rh[:, :, 0],
+           "upper_arm_rot": ra, "forearm0_rot": rf0, "hand_rot": rh, "elbow_flexion": flexion}
+    if with_wrist:
+        out["pronation"], out["wrist_angles"], out["forearm_rot"] = wrist_angles_from_frames(rf0, rh, side)
+    return out

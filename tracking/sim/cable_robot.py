@@ -113,9 +113,10 @@ def direction_change_times(t: np.ndarray, hand: np.ndarray, trigger_jerk: float,
 
 def oscillation_offsets(t: np.ndarray, events: np.ndarray, rope_dirs: np.ndarray, cfg, rng) -> np.ndarray:
     """Apparent rope-end displacements (N, 2, 3) m from rope swings started at ``events``
-    (K,) s: per event and rope A exp(-(t-t0)/tau) sin(2 pi f (t-t0)) e, e a random unit
+    (K,) s: per event and rope c exp(-(t-t0)/tau) sin(2 pi f (t-t0)) e, e a random unit
     vector perpendicular to the rope direction at t0 (``rope_dirs`` (N, 2, 3) at t),
-    A ~ amplitude_m * U(0.7, 1.3), f ~ freq_hz * U(0.9, 1.1). Loops over events only."""
+    f ~ freq_hz * U(0.9, 1.1), c = A exp(1 / (4 f tau)) so that the first swing peaks at
+    about A ~ amplitude_m * U(0.7, 1.3). Loops over events only."""
     out = np.zeros((len(t), 2, 3))
     span = 6.0 * cfg.decay_s
     for t0 in events:
@@ -128,8 +129,9 @@ def oscillation_offsets(t: np.ndarray, events: np.ndarray, rope_dirs: np.ndarray
             e = rng.normal(size=3)
             e -= u * (e @ u)
             e /= np.linalg.norm(e)
-            amp = cfg.amplitude_m * rng.uniform(0.7, 1.3)
             f = cfg.freq_hz * rng.uniform(0.9, 1.1)
+            # scaled so that the first (largest) swing peaks at about A
+            amp = cfg.amplitude_m * rng.uniform(0.7, 1.3) * np.exp(1.0 / (4.0 * f * cfg.decay_s))
             out[i0:i1, rope] += (amp * np.exp(-s / cfg.decay_s) * np.sin(2 * np.pi * f * s))[:, None] * e
     return out
 

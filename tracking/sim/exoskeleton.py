@@ -11,8 +11,8 @@ hanging, elbow at 90 deg, forearm forward).
  #  joint        type       parent  origin in parent (m)   axis (joint frame)
 ==  ===========  =========  ======  =====================  ==============================
  1  sh_abd1      revolute   base    (0, 0, 0)              z: shoulder abduction, part 1
- 2  sh_abd2      revolute   l1      (0, 0.12, 0)           z: shoulder abduction, part 2
- 3  sh_flex      revolute   l2      (0, 0.02, -0.06)       x: shoulder flexion (elevation)
+ 2  sh_abd2      revolute   l1      (0.055, 0, 0)          z: shoulder abduction, part 2
+ 3  sh_flex      revolute   l2      (0, 0, -0.205)         x: shoulder flexion (elevation)
  4  sh_rot       revolute   l3      (0, 0, 0)              -z: rotation about the arm bar
  5  ua_length    prismatic  l4      (0, 0, 0)              -z: upper-arm length (per patient)
  6  elbow        revolute   l5      (0, 0, 0)              x: elbow flexion
@@ -21,18 +21,18 @@ hanging, elbow at 90 deg, forearm forward).
  9  wrist        revolute   l8      (0, 0.03, 0)           x: wrist flexion
 ==  ===========  =========  ======  =====================  ==============================
 
-Fitting to a patient (``fit_exoskeleton``): the base is placed at GH + (0.07, -0.15, 0.10)
-m of the fitting posture, so the flexion axis runs 7 cm lateral, 1 cm behind and 4 cm
-above the GH centre, and the bars run 7 cm lateral of the humerus and forearm; the
-upper-arm length is set so the exoskeleton's elbow axis sits 1.2 cm above and 1 cm
+Fitting to a patient (``fit_exoskeleton``): the base is placed at GH + (0.015, -0.02, 0.22)
+m of the fitting posture: the first vertical axis passes 2.5 cm from the GH centre, the
+flexion axis runs 7 cm lateral, 2 cm behind and 1.5 cm above it, and the bars run 7 cm lateral of the humerus and forearm; the
+upper-arm length is set so the exoskeleton's elbow axis sits 1.2 cm above and 2 cm
 behind the patient's (axes parallel but not aligned: the kinematic mismatch). Cuffs: one
 on the upper-arm bar (link l5) at 60 % of the humerus, one on the forearm bar (l7) at 75 %
 of the forearm. Camera r0 sits on the base link l0 above the acromion marker, camera r1
-on link l5 (the paper's l8: the link near the elbow) 13 cm lateral of the upper-arm marker.
+on link l5 (the paper's l8: the link near the elbow) 15 cm from the upper-arm marker.
 
 Posture (``follow_arm``): the five revolute joints sh_abd1..elbow minimise, per sample,
 the cuff residuals (Levenberg-Marquardt, vectorised over all samples): upper-arm cuff
-position (perpendicular to the humerus stiff, 2 mm; along it the cuff slides, 20 mm),
+position (perpendicular to the humerus stiff, 2 mm; along it the cuff slides, 10 mm),
 orientation (2 deg; roll about the humerus 3.5 deg, soft tissue), forearm cuff position
 (4 mm perpendicular, 30 mm sliding). fa_rot and wrist copy the patient's pronation and
 wrist flexion. Encoders: 4096 counts per turn; length scales read to 1 mm.
@@ -63,8 +63,8 @@ class Joint:
 
 CHAIN: tuple[Joint, ...] = (
     Joint("sh_abd1", "revolute", "l0", "l1", (0.0, 0.0, 0.0), (0.0, 0.0, 1.0)),
-    Joint("sh_abd2", "revolute", "l1", "l2", (0.0, 0.12, 0.0), (0.0, 0.0, 1.0)),
-    Joint("sh_flex", "revolute", "l2", "l3", (0.0, 0.02, -0.06), (1.0, 0.0, 0.0)),
+    Joint("sh_abd2", "revolute", "l1", "l2", (0.055, 0.0, 0.0), (0.0, 0.0, 1.0)),
+    Joint("sh_flex", "revolute", "l2", "l3", (0.0, 0.0, -0.205), (1.0, 0.0, 0.0)),
     Joint("sh_rot", "revolute", "l3", "l4", (0.0, 0.0, 0.0), (0.0, 0.0, -1.0)),
     Joint("ua_length", "prismatic", "l4", "l5", (0.0, 0.0, 0.0), (0.0, 0.0, -1.0)),
     Joint("elbow", "revolute", "l5", "l6", (0.0, 0.0, 0.0), (1.0, 0.0, 0.0)),
@@ -79,8 +79,9 @@ CAMERA_LINKS = {"r0": "l0", "r1": "l5"}
 UPPER_ARM_LINK = "l5"
 FOREARM_LINK = "l7"
 
-BASE_OFFSET = np.array([0.07, -0.15, 0.10])  # base - GH centre in the fitting posture
+BASE_OFFSET = np.array([0.015, -0.02, 0.22])  # base - GH centre in the fitting posture
 ELBOW_MISALIGN_UP = 0.012
+R0_DISTANCE, R1_DISTANCE = 0.16, 0.15  # m, camera to marker in the working posture
 UA_CUFF_FRACTION = 0.6
 FA_CUFF_FRACTION = 0.75
 
@@ -157,24 +158,25 @@ def _mount_error(seed: int, trans: float, rot_deg: float) -> np.ndarray:
 
 def camera_poses_at_rest(rest, markers) -> dict[str, np.ndarray]:
     """Design poses (4, 4) of r0 and r1 in R at the fitting posture: r0 0.16 m above the
-    acromion marker looking down; r1 0.13 m lateral of the upper-arm marker looking at it.
+    acromion marker looking down; r1 0.15 m in front of the upper-arm marker looking at it.
     ``markers``: {"m0": T (1,4,4), "m1": T (1,4,4)} marker poses at rest."""
     T0 = markers["m0"][0]
     T1 = markers["m1"][0]
     R0 = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])  # columns x_C, y_C, z_C
-    cam0 = make_T(R0, T0[:3, 3] + np.array([0.0, 0.0, 0.16]))
-    RA = rest.upper_arm_rot[0]
-    R1 = np.stack([RA[:, 0], -RA[:, 1], -RA[:, 2]], -1)
-    cam1 = make_T(R1, T1[:3, 3] + 0.13 * RA[:, 2])
+    cam0 = make_T(R0, T0[:3, 3] + np.array([0.0, 0.0, R0_DISTANCE]))
+    RM = T1[:3, :3]
+    R1 = np.stack([RM[:, 0], -RM[:, 1], -RM[:, 2]], -1)
+    cam1 = make_T(R1, T1[:3, 3] + R1_DISTANCE * RM[:, 2])
     return {"r0": cam0, "r1": cam1}
 
 
-def fit_exoskeleton(rest, marker_poses_rest: dict[str, np.ndarray], upper_arm_length: float,
-                    forearm_length: float, mount_seed: int = 7, mount_trans: float = 0.002,
-                    mount_rot_deg: float = 1.0) -> ExoFit:
+def fit_exoskeleton(rest, upper_arm_length: float, forearm_length: float, working=None, working_markers=None,
+                    mount_seed: int = 7, mount_trans: float = 0.002, mount_rot_deg: float = 1.0) -> ExoFit:
     """Fit the device to the patient in the fitting posture ``rest`` (BodyKinematics, one
-    sample): base placement, length scales, cuff frames, camera mounts (design, and as
-    built with a mounting error of ``mount_trans`` m and ``mount_rot_deg`` deg)."""
+    sample): base placement, length scales, cuff frames; then the camera mounts, set up
+    so that each camera sees its marker centred in the working posture ``working`` (one
+    sample, markers ``working_markers``; default: the fitting posture), by design, and
+    as built with a mounting error of ``mount_trans`` m and ``mount_rot_deg`` deg."""
     base = rest.shoulder[0] + BASE_OFFSET
     j3_z = base[2] + CHAIN[1].origin[2] + CHAIN[2].origin[2]
     ua = round((j3_z - (rest.elbow[0, 2] + ELBOW_MISALIGN_UP)) / LENGTH_RESOLUTION) * LENGTH_RESOLUTION
@@ -185,7 +187,13 @@ def fit_exoskeleton(rest, marker_poses_rest: dict[str, np.ndarray], upper_arm_le
     fit.T_ucuff = (inv_T(links[UPPER_ARM_LINK]) @ upper_cuff_human(rest))[0]
     fcuff = forearm_cuff_human(rest)
     fit.T_fcuff = (inv_T(links[FOREARM_LINK]) @ make_T(np.eye(3), fcuff))[0]
-    cams = camera_poses_at_rest(rest, marker_poses_rest)
+    if working is None:
+        from tracking.sim.markers import marker_poses
+
+        working, working_markers = rest, marker_poses(rest, upper_arm_length)
+    qw, _ = follow_arm(fit, working)
+    links = fit.link_poses(qw)
+    cams = camera_poses_at_rest(working, working_markers)
     for i, (cam, link) in enumerate(CAMERA_LINKS.items()):
         nominal = (inv_T(links[link]) @ cams[cam])[0]
         fit.T_cam_link_nominal[cam] = nominal
@@ -199,7 +207,7 @@ def _vee_skew(M: np.ndarray) -> np.ndarray:
 
 
 # stiffness scales of the cuff residuals (m, rad)
-W_UA_PERP, W_UA_SLIDE, W_UA_ROT, W_UA_ROLL = 0.002, 0.02, np.radians(2.0), np.radians(3.5)
+W_UA_PERP, W_UA_SLIDE, W_UA_ROT, W_UA_ROLL = 0.002, 0.01, np.radians(2.0), np.radians(3.5)
 W_FA_PERP, W_FA_SLIDE = 0.004, 0.03
 
 
@@ -223,6 +231,23 @@ def cuff_residuals(fit: ExoFit, q: np.ndarray, ucuff: np.ndarray, fcuff: np.ndar
         along / W_FA_SLIDE, perp / W_FA_PERP], -1)
 
 
+def initial_guess(kin) -> np.ndarray:
+    """Free joints (N, 5) that align the upper-arm bar with the humerus: yaw psi = abd1 + abd2
+    and pitch theta (flex) from the humerus direction d = x_A, bar direction
+    Rz(psi) Rx(theta) (0, 0, -1) = (-sin psi sin theta, cos psi sin theta, -cos theta);
+    roll (sh_rot) turning the exoskeleton's elbow axis onto the patient's z_A; elbow =
+    flexion - 90 deg (the fitting posture's zero); abd1 = 0."""
+    from tracking.optical.se3 import rot_x, rot_z
+
+    d = kin.upper_arm_rot[:, :, 0]
+    theta = np.arccos(np.clip(-d[:, 2], -1.0, 1.0))
+    psi = np.arctan2(-d[:, 0], d[:, 1])
+    R3 = rot_z(psi) @ rot_x(theta)
+    v = np.einsum("nji,nj->ni", R3, kin.upper_arm_rot[:, :, 2])
+    roll = np.arctan2(-v[:, 1], v[:, 0])
+    return np.stack([np.zeros_like(psi), psi, theta, roll, kin.elbow_flexion - np.pi / 2], -1)
+
+
 def follow_arm(fit: ExoFit, kin, iterations: int = 12, q_init: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Exoskeleton posture (N, 9) that best satisfies the cuffs for the arm ``kin``
     (BodyKinematics), and the final weighted residual norms (N,). Levenberg-Marquardt,
@@ -230,11 +255,7 @@ def follow_arm(fit: ExoFit, kin, iterations: int = 12, q_init: np.ndarray | None
     ucuff = upper_cuff_human(kin)
     fcuff = forearm_cuff_human(kin)
     N = len(kin.t)
-    x = np.zeros((N, 5)) if q_init is None else np.asarray(q_init, float)[:, list(FREE)].copy()
-    if q_init is None:  # rough start: the patient's own angles
-        from tracking.optical.gh_angles import matrix_to_yxz
-        x[:, 2] = np.arccos(np.clip(-kin.upper_arm_rot[:, 2, 0], -1, 1))
-        x[:, 4] = kin.elbow_flexion - np.pi / 2
+    x = initial_guess(kin) if q_init is None else np.asarray(q_init, float)[:, list(FREE)].copy()
     lam = np.full(N, 1e-3)
 
     def res(xx):
@@ -275,8 +296,8 @@ def quantise(q: np.ndarray) -> np.ndarray:
 _GREY = "0.22 0.24 0.27 1"
 _VISUALS = {
     "l0": [("box", (0.05, 0.05, 0.05), (0.0, 0.0, 0.03))],
-    "l1": [("box", (0.025, 0.12, 0.02), (0.0, 0.06, 0.0))],
-    "l2": [("box", (0.025, 0.03, 0.07), (0.0, 0.01, -0.03))],
+    "l1": [("box", (0.075, 0.025, 0.02), (0.0275, 0.0, 0.0))],
+    "l2": [("box", (0.02, 0.02, 0.205), (0.0, 0.0, -0.1025))],
     "l3": [("box", (0.03, 0.03, 0.03), (0.0, 0.0, 0.0))],
     "l4": [("box", (0.02, 0.02, 0.14), (0.0, 0.0, -0.07))],
     "l5": [("box", (0.018, 0.018, 0.12), (0.0, 0.0, 0.06))],

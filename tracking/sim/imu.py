@@ -233,23 +233,45 @@ class ImuData:
     trajectory: SensorTrajectory
 
 
-def simulate_imu(motion: PatientMotion, t: np.ndarray, cfg: ImuConfig, arm_side: str, seed: int) -> ImuData:
+def segment_speed(t: np.ndarray, R: np.ndarray) -> np.ndarray:
+    """Angular speed (N,) rad/s of orientations R (N, 3, 3) sampled at times t (N,), from
+    the relative rotations of the neighbouring samples (one-sided at the ends)."""
+    if len(t) < 2:
+        return np.zeros(len(t))
+    i0 = np.concatenate([[0], np.arange(len(t) - 2), [len(t) - 2]])
+    i1 = np.concatenate([[1], np.arange(2, len(t)), [len(t) - 1]])
+    rel = np.swapaxes(R[i0], -1, -2) @ R[i1]
+    return np.linalg.norm(so3_log(rel), axis=-1) / (t[i1] - t[i0])
+
+
+CHUNK = 4096  # samples per evaluation of the motion at t -+ h (bounds the memory)
+
+
+def simulate_imu(motion: PatientMotion, t: np.ndarray, cfg: ImuConfig, arm_side: str, seed: int,
+                 kin: BodyKinematics | None = None) -> ImuData:
     """Readings of the upper-arm IMU at times t (N,) s, vectorised: the motion is evaluated
-    once at t - h, t, t + h (t +- h must lie inside the motion's time range)."""
+    at t (or ``kin``, the motion already evaluated at t) and, in chunks of CHUNK samples,
+    at t - h and t + h (t +- h must lie inside the motion's time range)."""
     t = np.asarray(t, dtype=float)
     n, h = len(t), cfg.diff_step_s
+    if n < 2 or not (np.diff(t) > 0).all():
+        raise ValueError(f"simulate_imu: t: expected at least 2 increasing sample times, got {n}")
     real = draw_imu_realisation(cfg, arm_side, seed)
-    kin3 = motion.evaluate(np.concatenate([t - h, t, t + h]))
-    km, k0, kp = (kin3.select(slice(i * n, (i + 1) * n)) for i in range(3))
+    k0 = motion.evaluate(t) if kin is None else kin
     env = None
     if real.soft_on:
-        arm_rate = angular_rate_central(km.upper_arm_rot, kp.upper_arm_rot, h)
-        env = soft_tissue_envelope(t, np.linalg.norm(arm_rate, axis=1), cfg.soft_tissue)
+        env = soft_tissue_envelope(t, segment_speed(t, k0.upper_arm_rot), cfg.soft_tissue)
     traj = SensorTrajectory(motion, real, cfg, env)
-    poses = [traj.pose_from_kin(k) for k in (km, k0, kp)]
-    (Rm, pm), (R0, p0), (Rp, pp) = poses
-    gyr_true = angular_rate_central(Rm, Rp, h)
-    acc_true = specific_force(R0, pm, p0, pp, h)
+    R0, p0 = traj.pose_from_kin(k0)
+    gyr_true, acc_true = np.empty((n, 3)), np.empty((n, 3))
+    for i in range(0, n, CHUNK):
+        sl = slice(i, min(i + CHUNK, n))
+        tc = t[sl]
+        k2 = motion.evaluate(np.concatenate([tc - h, tc + h]))
+        Rm, pm = traj.pose_from_kin(k2.select(slice(0, len(tc))))
+        Rp, pp = traj.pose_from_kin(k2.select(slice(len(tc), 2 * len(tc))))
+        gyr_true[sl] = angular_rate_central(Rm, Rp, h)
+        acc_true[sl] = specific_force(R0[sl], pm, p0[sl], pp, h)
     gyr = gyr_true + real.gyro_bias
     acc = acc_true.copy()
     if cfg.gyro_noise.enabled:

@@ -4,9 +4,10 @@ marker-to-joint transforms, and their PyBullet visual bodies.
 m0 (acromion, Appendix A 3(a)ii): the plate lies 15 mm above the acromion landmark on a
 small fixation, face up; x_m0 = forward (y_S), y_m0 = medial (-x_S), z_m0 = up (z_S) of
 the shoulder-girdle frame S.
-m1 (distal upper arm, 3(a)iii): on a cuff-like fixation on the lateral side of the
-humerus, 60 mm above the elbow centre, 12 mm off the skin of an arm of radius 45 mm;
-axes of the segment frame A (x along the humerus, z lateral = the face normal).
+m1 (distal upper arm, 3(a)iii): on a cuff-like fixation on the antero-lateral side of
+the humerus (45 deg from lateral towards the forearm, clear of the exoskeleton bar that
+runs postero-laterally), 60 mm above the elbow centre, 12 mm off the skin of an arm of
+radius 45 mm; x_m1 = x_A (along the humerus), z_m1 = the face normal (y_A + z_A)/sqrt 2.
 
 Joint coordinate systems (Fig. 12): GH CS = the GH reference frame G at the GH centre
 (X forward, Y lateral, Z down); elbow CS at the elbow centre with Y along the humerus
@@ -18,13 +19,14 @@ import numpy as np
 
 from tracking.optical.markers import DEFAULT_MARKER, MarkerGeometry
 from tracking.optical.pose_chain import paper_rot_from_segment
-from tracking.optical.se3 import inv_T, make_T, quat_xyzw_from_R
+from tracking.optical.se3 import inv_T, make_T, quat_xyzw_from_R, rot_x
 from tracking.sim.optical_movements import gh_reference_rot
 
 ARM_RADIUS = 0.045
 M0_STANDOFF = 0.015
 M1_ABOVE_ELBOW = 0.06
 M1_STANDOFF = 0.012
+M1_ANGLE = -np.pi / 4  # rotation of m1 about the humerus from the lateral side
 R_M0_S = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])  # columns: m0 axes in S
 
 
@@ -33,8 +35,9 @@ def marker_poses(kin, upper_arm_length: float) -> dict[str, np.ndarray]:
     RS = kin.scapula_rot
     T0 = make_T(RS @ R_M0_S, kin.acromion + M0_STANDOFF * RS[:, :, 2])
     RA = kin.upper_arm_rot
-    p1 = kin.shoulder + (upper_arm_length - M1_ABOVE_ELBOW) * RA[:, :, 0] + (ARM_RADIUS + M1_STANDOFF) * RA[:, :, 2]
-    T1 = make_T(RA, p1)
+    R1 = RA @ rot_x(M1_ANGLE)
+    p1 = kin.shoulder + (upper_arm_length - M1_ABOVE_ELBOW) * RA[:, :, 0] + (ARM_RADIUS + M1_STANDOFF) * R1[:, :, 2]
+    T1 = make_T(R1, p1)
     return {"m0": T0, "m1": T1}
 
 
@@ -57,17 +60,30 @@ def true_mounts(kin, upper_arm_length: float) -> dict[str, np.ndarray]:
             "T_arm_m1": (inv_T(m["m1"]) @ j["arm"])[0]}
 
 
+def disk_mesh(radius: float, n: int = 24, height: float = 5e-5):
+    """A flat disk (triangle fan of n segments) ``height`` m above the plate, normal +z:
+    (vertices, indices, normals) for ``p.createVisualShape(p.GEOM_MESH, ...)``. (PyBullet's
+    GEOM_CYLINDER visual renders as a dome in TinyRenderer, 1 mm proud of the plate.)"""
+    a = np.linspace(0.0, 2 * np.pi, n, endpoint=False)
+    verts = [[0.0, 0.0, height]] + [[radius * np.cos(t), radius * np.sin(t), height] for t in a]
+    idx = []
+    for i in range(n):
+        idx += [0, 1 + i, 1 + (i + 1) % n]
+    return verts, idx, [[0.0, 0.0, 1.0]] * (n + 1)
+
+
 def create_marker_body(client: int, geometry: MarkerGeometry = DEFAULT_MARKER,
                        plate_rgba=(0.93, 0.93, 0.9, 1.0)) -> int:
     """A marker as a PyBullet multibody of visual shapes only (mass 0): a plate whose
-    face is the marker frame's z = 0 plane, four flat disks 0.1 mm proud of it. Returns
+    face is the marker frame's z = 0 plane, four flat disks 0.05 mm proud of it. Returns
     the body id; place it with ``place_body``."""
     import pybullet as p
 
     half = geometry.plate_side / 2.0
     plate = p.createVisualShape(p.GEOM_BOX, halfExtents=[half, half, 0.0015], rgbaColor=list(plate_rgba),
                                 visualFramePosition=[0, 0, -0.0015], physicsClientId=client)
-    disks = [p.createVisualShape(p.GEOM_CYLINDER, radius=geometry.disk_radius, length=0.0002,
+    verts, idx, normals = disk_mesh(geometry.disk_radius)
+    disks = [p.createVisualShape(p.GEOM_MESH, vertices=verts, indices=idx, normals=normals,
                                  rgbaColor=list(c) + [1.0], physicsClientId=client) for c in geometry.colors]
     pts = geometry.model_points()
     n = len(disks)

@@ -14,7 +14,7 @@ dataset    amplitude (deg)      samples  base posture (alpha, beta, gamma) deg
 SAbAd      (6, 31, 10)          1000     (65, 0, 0): horizontal ab-/adduction
 SFE        (31, 8, 1)           1000     (45, 0, 0): flexion-extension
 SIR        (3, 3, 34)           1000     (45, 0, 0): internal-external rotation
-COMB       (40, 90, 60)         2000     (50, 0, 0): all three
+COMB       (40, 90, 60)         2000     (50, -10, 0): all three
 CAL        (30, 60, 40)         400      (45, 0, 0): calibration movement
 =========  ===================  =======  ======================================
 
@@ -60,7 +60,7 @@ DATASETS: dict[str, OpticalDataset] = {
     "SAbAd": OpticalDataset("SAbAd", (6.0, 31.0, 10.0), 1000, (65.0, 0.0, 0.0), (5.0, 5.0, 5.0), (1.2, 0.0, 0.6)),
     "SFE": OpticalDataset("SFE", (31.0, 8.0, 1.0), 1000, (45.0, 0.0, 0.0), (5.0, 5.0, 5.0), (0.0, 1.0, 0.5)),
     "SIR": OpticalDataset("SIR", (3.0, 3.0, 34.0), 1000, (45.0, 0.0, 0.0), (5.0, 5.0, 5.0), (0.8, 1.6, 0.0)),
-    "COMB": OpticalDataset("COMB", (40.0, 90.0, 60.0), 2000, (50.0, 0.0, 0.0), (9.3, 7.1, 5.9), (0.0, 0.0, 0.0)),
+    "COMB": OpticalDataset("COMB", (40.0, 90.0, 60.0), 2000, (50.0, -10.0, 0.0), (9.3, 7.1, 5.9), (0.0, 0.0, 0.0)),
     "CAL": OpticalDataset("CAL", (30.0, 60.0, 40.0), 400, (45.0, 0.0, 0.0), (3.0, 2.1, 1.7), (0.0, 0.0, 0.0)),
 }
 TABLE2 = ("SAbAd", "SFE", "SIR", "COMB")
@@ -143,6 +143,15 @@ def rest_kinematics(subject) -> BodyKinematics:
     angles 0), elbow at 90 deg, forearm forward. The exoskeleton is fitted to it."""
     z = np.zeros((1, 3))
     return body_kinematics(subject, np.zeros(1), z, z, np.zeros((1, 2)), np.full(1, np.pi / 2),
+                           np.zeros(1), np.zeros((1, 2)))
+
+
+def working_kinematics(subject) -> BodyKinematics:
+    """The working posture the cameras are set up in (one sample): upright, GH angles
+    (45, 0, 0) deg, elbow at 85 deg."""
+    z = np.zeros((1, 3))
+    gh = np.radians([[45.0, 0.0, 0.0]])
+    return body_kinematics(subject, np.zeros(1), gh, z, np.zeros((1, 2)), np.radians([85.0]),
                            np.zeros(1), np.zeros((1, 2)))
 
 

@@ -41,7 +41,7 @@ TRUTH_RATE = 100.0  # Hz, grid on which cycles() applies the truth rule
 PAD = 30.0  # s, the motion is defined this long beyond ``duration`` (then it holds)
 # least-norm weights of (flexion, bend, axial, elevation, protraction): stiffer joints
 # contribute less to the shoulder displacement
-GIRDLE_WEIGHTS = np.array([1.0, 3.0, 1.2, 3.0, 0.4])
+GIRDLE_WEIGHTS = np.array([1.0, 3.0, 1.2, 5.0, 0.4])
 
 
 class SmoothRandom:
@@ -156,7 +156,10 @@ class ScriptedPatient:
         self._swivel_noise = SmoothRandom(rng, t0, t1, 1.5, np.deg2rad(p.swivel_sd_deg), 1,
                                           limit=np.deg2rad(3 * p.swivel_sd_deg))
         centre = self.path.centre
-        lean_dir = np.array([centre[0] - self.nominal_shoulder[0], centre[1] - self.nominal_shoulder[1], 0.0])
+        if p.comp_lean_dir is None:
+            lean_dir = np.array([centre[0] - self.nominal_shoulder[0], centre[1] - self.nominal_shoulder[1], 0.0])
+        else:
+            lean_dir = self._local_to_r(np.asarray(p.comp_lean_dir, dtype=float))
         self._lean_dir = lean_dir / np.linalg.norm(lean_dir)
         jac = arm_ik.girdle_jacobian(subject)
         winv = np.diag(1.0 / GIRDLE_WEIGHTS)
@@ -229,12 +232,13 @@ class ScriptedPatient:
         rel = hand - self.path.centre
         rel[:, 2] = 0.0
         comp = self._comp_lean(t) * self._lean_dir + p.comp_gain * rel + self._local_to_r(self._comp_noise(t))
-        # a leaning patient keeps the hand at a working distance (elbow not jammed):
-        # the shoulder stays >= keep_away from the hand (smooth, radially)
+        # a leaning patient keeps the hand at a working distance (elbow not jammed): the
+        # shoulder stays >= keep_away from the hand horizontally (smooth, radially)
         v = self.nominal_shoulder + comp - hand
+        v[:, 2] = 0.0
         r = np.linalg.norm(v, axis=1)
         r_new = arm_ik.smooth_clamp(r, self._keep_away, np.inf, knee=0.03)
-        comp = hand + v * (r_new / r)[:, None] - self.nominal_shoulder
+        comp = comp + v * (r_new / r - 1.0)[:, None]
         start = minimum_jerk(t / p.start_ramp)[:, None]
         return start * ((1.0 - lam)[:, None] * proper + lam[:, None] * comp)
 
@@ -263,7 +267,7 @@ class ScriptedPatient:
         hint = arm_ik.normalize(np.stack([side * palm_n[:, 0], palm_n[:, 1], np.ones_like(t)], axis=-1))
         f1 = hand - shoulder
         f1[:, 2] = 0.0
-        arm1 = arm_ik.solve_arm(s, shoulder, hand, f1, hint, swivel_dir, swivel)
+        arm1 = arm_ik.solve_arm(s, shoulder, hand, f1, hint, swivel_dir, swivel, with_wrist=False)
         xf = arm1["forearm0_rot"][:, :, 0]
         f2 = arm_ik.normalize(xf * np.array([1.0, 1.0, 0.5])) + self._local_to_r(self._wrist_noise(t))
         arm = arm_ik.solve_arm(s, shoulder, hand, f2, hint, swivel_dir, swivel)

@@ -14,10 +14,11 @@ shoulder's displacement from its nominal (upright) position is (``tracking.sim.p
 - excursions: now and then (``excursion_rate`` per cycle) a brief sin^4 bump towards
   the hand's target over ``excursion_duration`` s, sized so that the displacement peaks
   at ``excursion_peak`` (11 cm), taking the shoulder briefly above 10 cm ("even healthy subjects sometimes temporarily exceed this limit");
-- comp: a lean of ``comp_lean`` m towards the path centre (varying per cycle by
-  ``comp_lean_sd``) plus ``comp_gain`` x the hand's horizontal offset from the path centre
-  (the trunk and girdle carry the hand towards the target), plus noise: mean ~14 cm,
-  10-30 cm (Passon et al. 2020, Fig. 7 and section 4.3).
+- comp: a lean of ``comp_lean`` m towards the path centre (or along ``comp_lean_dir``;
+  varying per cycle by ``comp_lean_sd``) plus ``comp_gain`` x the hand's horizontal offset
+  from the path centre (the trunk and girdle carry the hand towards the target), plus
+  noise, with the shoulder kept >= ``comp_keep_away`` x arm length from the palm
+  horizontally (smoothly): mean ~14 cm, 10-30 cm (Passon et al. 2020, Fig. 7, section 4.3).
 
 Cycle time: ``proper_cycle_time`` (4.6 s) blended to ``comp_cycle_time`` (5.4 s) with
 lambda (Passon et al. 2020, section 4.3), times (1 + e(t)), e a smooth random function
@@ -63,10 +64,11 @@ class Profile:
     excursion_duration: float = 1.0  # s
     excursion_max: float = 0.07      # m, limit of the bump's amplitude (keeps accelerations < 3 m/s^2)
     comp_lean: float = 0.15          # m, lean towards the path centre when compensating
+    comp_lean_dir: tuple[float, float, float] | None = None  # lean direction (u = side*x, y, z); None: to the path centre
     comp_lean_sd: float = 0.008      # m, per-cycle variation of the lean
     comp_gain: float = 0.65          # shoulder follows the hand by this fraction (compensating)
     comp_noise_sd: float = 0.006     # m
-    comp_keep_away: float = 0.55     # shoulder-palm distance kept >= this x arm length
+    comp_keep_away: float = 0.45     # horizontal shoulder-palm distance kept >= this x arm length
     wrist_sd_deg: float = 4.0        # natural variation of the hand's orientation
     swivel_sd_deg: float = 5.0       # natural variation of the elbow swivel
 
@@ -93,12 +95,14 @@ PROFILES: dict[str, Profile] = {
     "transition": Profile("transition", (Segment("proper", 30.0, 0.0, 0.0),
                                           Segment("transition", 90.0, 0.0, 1.0),
                                           Segment("compensatory", 30.0, 1.0, 1.0))),
-    # a compensatory posture held for minutes: trunk flexed, shoulder ~15 cm forward,
-    # the hand keeps moving but the trunk no longer follows it
+    # a compensatory posture held for minutes: trunk flexed and bent towards the other
+    # side, shoulder ~15 cm from nominal (~11 cm forward, ~10 cm medially); the hand keeps
+    # moving but the trunk no longer follows it
     "static-lean": Profile("static-lean", (Segment("proper", 20.0, 0.0, 0.0),
                                            Segment("transition", 10.0, 0.0, 1.0),
                                            Segment("compensatory", 210.0, 1.0, 1.0)),
-                           comp_lean=0.15, comp_gain=0.04, comp_lean_sd=0.004, comp_noise_sd=0.004),
+                           comp_lean=0.15, comp_lean_dir=(-0.65, 0.75, -0.1), comp_gain=0.04,
+                           comp_lean_sd=0.004, comp_noise_sd=0.004, comp_keep_away=0.25),
     # the paper's trial (Passon et al. 2020, section 4.2/4.3): ~46 proper cycles, a slow
     # transition (~14 cycles), ~36 compensatory cycles; about 8 minutes
     "paper": Profile("paper", (Segment("proper", _cycles(46, 0.0), 0.0, 0.0),

@@ -154,12 +154,13 @@ class RopeOscillationConfig:
     (the corners of the rectangle, where one minimum-jerk stroke ends and the next begins
     in a new direction; the rectangle level's corners reach 5-13 m/s^3), starts, on each rope, a
     decaying lateral swing of the rope end
-    ``A exp(-(t - t0)/decay_s) sin(2 pi f (t - t0))`` perpendicular to the rope, with A drawn
-    in amplitude_m * [0.7, 1.3] and f in freq_hz * [0.9, 1.1]. Default about 1 cm at about
-    2 Hz (issue 2), decaying within about a second."""
+    ``c exp(-(t - t0)/decay_s) sin(2 pi f (t - t0))`` perpendicular to the rope, f drawn in
+    freq_hz * [0.9, 1.1] and c such that the first swing peaks at A, drawn in
+    amplitude_m * [0.7, 1.3]. Default about 1 cm at about 2 Hz (issue 2), decaying within
+    about a second."""
 
     enabled: bool = _switch()
-    amplitude_m: float = _f(0.01, "swing amplitude of the rope end, m")
+    amplitude_m: float = _f(0.01, "peak swing of the rope end, m")
     freq_hz: float = _f(2.0, "swing frequency, Hz", lo_open=True)
     decay_s: float = _f(0.5, "decay time constant, s", lo_open=True)
     trigger_jerk_m_s3: float = _f(4.0, "hand jerk peak that triggers a swing, m/s^3")
@@ -360,3 +361,29 @@ def fault_rng(seed: int, name: str) -> np.random.Generator:
     """The random stream of one named fault ("imu.gyro_bias", ...) for a seed: independent
     of every other fault's stream, so switching one fault leaves the others unchanged."""
     return np.random.default_rng(np.random.SeedSequence(entropy=int(seed), spawn_key=(zlib.crc32(name.encode()),)))
+
+
+def default_toml_text() -> str:
+    """The text of ``assets/sensors/default.toml``: every field with its default and doc."""
+    def fmt(v):
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, tuple):
+            return "[" + ", ".join(repr(float(x)) for x in v) + "]"
+        return repr(v)
+
+    out = ["# Default sensor models of the simulated session (issue 2; Passon et al. 2020).",
+           "# Every field is optional in a --sensor-file; this file lists them all with their defaults.",
+           "# Documentation: docs/sensors.md; definitions: tracking/sim/sensor_config.py.",
+           "",
+           "# seed = 0                           # sensor random seed; default: the session seed (--seed)"]
+    table = None
+    for name, value, doc in describe_fields():
+        if name == "seed":
+            continue
+        tbl, key = name.rsplit(".", 1)
+        if tbl != table:
+            out += ["", f"[{tbl}]"]
+            table = tbl
+        out.append(f"{key} = {fmt(value)}".ljust(37) + f" # {doc}")
+    return "\n".join(out) + "\n"

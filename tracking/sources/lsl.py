@@ -13,8 +13,12 @@ recovering by itself when the stream comes back.
 
 Stream health, for trackers and the game: ``health()`` -> {stream key: "waiting" | "ok"
 | "lost"}, and ``events``: the list of ``StreamStatus(t, stream, status)`` transitions,
-t on the samples' clock. Sample times are seconds since the session's clock origin (the
-device stream's ``rehab/clock_origin`` when it publishes one, else the first sample).
+t on the samples' clock. Sample times are seconds since the session's time 0: the device
+stream's ``rehab/clock_origin`` when it publishes one, else the time stamp of the
+``session-start`` marker (the emulator's way), else the first sample.
+
+The iteration blocks until samples are ready and ends on the ``session-end`` marker or
+after ``end_after`` s of silence of every stream; ``poll()`` never blocks.
 """
 from __future__ import annotations
 
@@ -200,9 +204,10 @@ class LslPublisher:
         self.push_event(F.EVENT_START, t0)
 
     def wait_for_consumers(self, timeout: float) -> bool:
-        """Wait until every declared outlet has a consumer (or timeout, s)."""
+        """Wait until every declared outlet (and the markers outlet) has a consumer, or
+        timeout s."""
         deadline = time.monotonic() + timeout
-        for outlet, _, _ in self._outlets.values():
+        for outlet in [o for o, _, _ in self._outlets.values()] + [self._events]:
             if not outlet.wait_for_consumers(max(0.0, deadline - time.monotonic())):
                 return False
         return True
@@ -583,7 +588,7 @@ def timed_samples(source) -> Iterator[tuple[float, Sample]]:
     return ((s.t, s) for s in source)
 
 
-def publish_realtime(source, publisher: LslPublisher, t0: float, stop=None, lookahead: int = 4000) -> dict:
+def publish_realtime(source, publisher: LslPublisher, t0: float, stop=None, lookahead: int = 256) -> dict:
     """Push the samples of ``source`` through ``publisher`` in real time: the sample of
     true time t leaves at local_clock() = t0 + t with LSL time stamp t0 + sample.t.
 

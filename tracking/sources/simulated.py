@@ -11,6 +11,7 @@ never inside them. ``info.nominal_shoulder`` is what the robot measured at calib
 true nominal shoulder plus the calibration error of ``SensorConfig.calibration``), and
 ``info.params`` holds what the set-up knows: ``cuff_to_elbow_m`` (l_p of Eq. 13),
 ``imu_to_elbow_m`` (the nominal sensor-to-elbow distance along the humerus),
+``imu_lateral_offset_m`` (the nominal sensor origin lateral of the humerus axis),
 ``upper_arm_length_m`` (l_A of Eq. 12, as measured), ``imu_rate_hz``, ``robot_rate_hz``.
 """
 from __future__ import annotations
@@ -91,7 +92,11 @@ class SimulatedSource:
         self.seed = int(seed)
         self.sensor_seed = int(cfg.seed) if cfg.seed is not None else self.seed
         subject_name = getattr(subject, "name", str(subject))
-        if motion is None:
+        level_name = str(getattr(level, "name", level))
+        profile_name = str(getattr(profile, "name", profile))
+        if motion is not None:  # a ready motion: name it by its type, not by the unused arguments
+            subject_name, profile_name, level_name = type(motion).__name__, "custom", "custom"
+        else:
             from tracking.sim.patient import make_patient_motion
             from tracking.sim.subject import Subject, load_subject
 
@@ -130,6 +135,7 @@ class SimulatedSource:
         params = {
             "cuff_to_elbow_m": cfg.robot.cuff_to_elbow_m,
             "imu_to_elbow_m": cfg.imu.imu_to_elbow_m,
+            "imu_lateral_offset_m": cfg.imu.lateral_offset_m,
             "upper_arm_length_m": l_a,
             "imu_rate_hz": cfg.imu.rate_hz,
             "robot_rate_hz": cfg.robot.rate_hz,
@@ -137,11 +143,11 @@ class SimulatedSource:
         self.info = SourceInfo(
             robot_kind="end-effector", arm_side=side,
             rates={"imu": float(cfg.imu.rate_hz), "robot": float(cfg.robot.rate_hz)},
-            name=f"simulated {subject_name}/{profile}/{getattr(level, 'name', level)} seed {self.seed}",
+            name=f"simulated {subject_name}/{profile_name}/{level_name} seed {self.seed}",
             params=params, nominal_shoulder=tuple(float(v) for v in nominal),
         )
         meta = {
-            "subject": subject_name, "profile": profile, "level": str(getattr(level, "name", level)),
+            "subject": subject_name, "profile": profile_name, "level": level_name,
             "seed": self.seed, "sensor_seed": self.sensor_seed, "arm_side": side, "duration": total,
             "calibrated_nominal_shoulder": nominal.tolist(),
             "imu": imu.realisation.to_dict(),

@@ -30,7 +30,7 @@ from tracking.sim.exoskeleton import (CAMERA_LINKS, JOINT_NAMES, ExoFit, UPPER_A
                                       follow_arm, quantise)
 from tracking.sim.kinematics import BodyKinematics
 from tracking.sim.markers import joint_frames, marker_poses, true_mounts
-from tracking.sim.optical_movements import RATE_HZ, get_dataset, movement, rest_kinematics
+from tracking.sim.optical_movements import RATE_HZ, get_dataset, movement, rest_kinematics, working_kinematics
 
 CAMERAS = ("r0", "r1")
 
@@ -44,6 +44,7 @@ class OpticalTruth:
     cameras: {"r0", "r1"} -> (N, 4, 4) T_r^E. q: (N, 9) true exoskeleton joints.
     mounts: T_G_m0, T_elw_m1, T_arm_m1 (4, 4). cam_link: true T_r^l (4, 4).
     t_exo, q_exo: encoder sample times and true joint values. fit: the exoskeleton fit.
+    exo_markers, exo_joints: markers and joint CSs at the encoder sample times.
     """
 
     t: np.ndarray
@@ -58,6 +59,8 @@ class OpticalTruth:
     t_exo: np.ndarray
     q_exo: np.ndarray
     fit: ExoFit
+    exo_markers: dict
+    exo_joints: dict
 
     @property
     def T_arm_m0(self) -> np.ndarray:
@@ -114,7 +117,9 @@ class SimulatedExoSource:
         kin_cam, gh_cam = movement(s, self.dataset, t_cam)
         rest = rest_kinematics(s)
         rest_markers = marker_poses(rest, s.upper_arm_length)
-        fit = fit_exoskeleton(rest, rest_markers, s.upper_arm_length, s.forearm_length)
+        work = working_kinematics(s)
+        fit = fit_exoskeleton(rest, s.upper_arm_length, s.forearm_length, work,
+                              marker_poses(work, s.upper_arm_length))
         q_exo, _ = follow_arm(fit, kin_exo)
         q_cam, _ = follow_arm(fit, kin_cam, q_init=q_exo)
         self.encoders = quantise(q_exo)
@@ -124,7 +129,8 @@ class SimulatedExoSource:
         links = fit.link_poses(q_cam, upto=UPPER_ARM_LINK)
         cams = {c: links[CAMERA_LINKS[c]] @ fit.T_cam_link_true[c] for c in CAMERAS}
         self.truth = OpticalTruth(t_cam, kin_cam, gh_cam, markers, joints, cams, q_cam, mounts,
-                                  dict(fit.T_cam_link_true), t_exo, q_exo, fit)
+                                  dict(fit.T_cam_link_true), t_exo, q_exo, fit,
+                                  marker_poses(kin_exo, s.upper_arm_length), joint_frames(kin_exo))
         self.rendered_markers = dict(markers)
         for name, shift in (marker_shift or {}).items():
             frame = joints["G"] if name == "m0" else joints["elw"]

@@ -1,0 +1,224 @@
+"""The game application: window, scenes, the fixed-step loop, and the session life cycle.
+
+``GameApp`` owns the pygame surface, the patient's settings (``game.settings``), the
+current scene and, while a session runs, its ``SessionRunner``. One ``frame()``
+handles the pending pygame events, advances the game in fixed steps and draws.
+Interactive play starts in the start scene; headless play (``run_headless``) goes
+straight to calibration and play and advances the game time as fast as possible,
+drawing only when a screenshot is due.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any, Callable
+
+import pygame
+
+from game import hud
+from game.loop import Clock, FixedStepLoop, ManualClock, MonotonicClock
+from game.settings import PatientSettings, SettingsError, SettingsStore, default_data_dir
+
+STEP_MS = 10
+
+
+@dataclass
+class PlayConfig:
+    """What to play. source: ["sim"] | ["replay", PATH] | ["lsl"]; duration: s of play
+    (None = the level's); out: session folder (None = a new folder in the data dir)."""
+
+    exercise: str = "rectangle"
+    subject: str = "S1"
+    subject_file: str | None = None
+    profile: str = "paper"
+    seed: int = 0
+    arm: str | None = None
+    sensor_file: str | None = None
+    source: list[str] = field(default_factory=lambda: ["sim"])
+    duration: float | None = None
+    out: str | None = None
+    data_dir: str | None = None
+    patient: str | None = None
+    headless: bool = False
+    view3d: bool = True
+    screenshot_every_s: float = 10.0
+    size: tuple[int, int] = hud.SIZE
+    extra: dict = field(default_factory=dict)  # further source options (lsl names, faults)
+
+
+class GameApp:
+    def __init__(self, config: PlayConfig, clock: Clock | None = None, surface: pygame.Surface | None = None):
+        self.config = config
+        if config.headless:
+            os.environ["SDL_VIDEODRIVER"] = "dummy"
+            os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
+        pygame.display.init()
+        pygame.font.init()
+        if surface is None:
+            flags = 0
+            surface = pygame.display.set_mode(config.size, flags)
+            pygame.display.set_caption("Rehabilitation training game")
+        self.screen = surface
+        self.clock = clock or (ManualClock() if config.headless else MonotonicClock())
+        self.loop = FixedStepLoop(self.clock, STEP_MS)
+        self.store = SettingsStore(Path(config.data_dir) if config.data_dir else default_data_dir())
+        self.settings = PatientSettings()
+        self.settings_error: str | None = None
+        if config.patient:
+            self.settings = self.store.load(config.patient)  # a bad file raises SettingsError (file, field)
+        self.exercise_name = config.exercise
+        self.runner = None
+        self.last_session: dict | None = None
+        self.last_session_dir: Path | None = None
+        self.running = True
+        self.view3d = None
+        self.scene = None
+        self._view3d_failed = None
+
+    # -- scenes ---------------------------------------------------------------------------
+    def set_scene(self, scene) -> None:
+        self.scene = scene
+        self.loop.reset_timing()
+
+    def frame(self) -> int:
+        """Handle events, run the due fixed steps, draw and flip. Returns the steps run."""
+        for event in pygame.event.get():
+            if event.type == pygame.QUIT:
+                self.quit()
+                continue
+            self.scene.handle(event)
+        steps = self.loop.frame(self.scene.update, lambda: self.scene.draw(self.screen))
+        pygame.display.flip()
+        return steps
+
+    def quit(self) -> None:
+        if self.runner is not None and self.runner.exercise is not None:
+            self.finish_session()
+        self.running = False
+
+    # -- 3-D view ---------------------------------------------------------------------------
+    def get_view3d(self):
+        """The 3-D view, built on first use (None when switched off or unavailable)."""
+        if not self.config.view3d or self._view3d_failed:
+            return None
+        if self.view3d is None:
+            try:
+                from game.view3d import View3D
+
+                self.view3d = View3D(hud.layout(self.config.size).view3d.size)
+            except Exception as exc:  # no body model yet / pybullet problem: play without it
+                self._view3d_failed = f"3-D view off: {exc}"
+                return None
+        return self.view3d
+
+    def avatar_subject(self):
+        """The body model the 3-D view shows: the virtual patient's subject, else a
+        mid-sized default (S3) on the device's arm side."""
+        from tracking.sim.subject import load_subject
+
+        info = self.runner.info if self.runner is not None else None
+        name = self.config.subject_file or (self.config.subject if self.config.source[0] == "sim" else "S3")
+        subject = load_subject(name)
+        if info is not None and subject.arm_side != info.arm_side:
+            subject = subject.with_side(info.arm_side)
+        return subject
+
+    def setup_view3d(self) -> None:
+        """Build the 3-D scene for the running session (after calibration)."""
+        view = self.get_view3d()
+        r = self.runner
+        if view is None or r is None or r.exercise is None:
+            return
+        try:
+            view.setup(self.avatar_subject(), r.level, r.exercise.path.centre, r.calibration.nominal,
+                       r.info.robot_kind, r.info.params.get("cuff_to_elbow_m", 0.07))
+        except Exception as exc:  # the game plays on without its 3-D view
+            self._view3d_failed = f"3-D view off: {exc}"
+            print(f"warning: {self._view3d_failed}")
+
+    # -- sessions -----------------------------------------------------------------------------
+    def level(self):
+        from tracking.level import load_level
+
+        return load_level(self.exercise_name)
+
+    def session_dir(self) -> Path:
+        if self.config.out:
+            return Path(self.config.out)
+        import datetime as dt
+
+        stamp = dt.datetime.now().strftime("%Y%m%d-%H%M%S")
+        return self.store.patient_dir(self.settings.name) / "sessions" / f"{stamp}-{self.exercise_name}"
+
+    def start_session(self) -> None:
+        """Open the source, make the tracker and the runner (calibration starts)."""
+        from game.runner import SessionRunner
+        from game.sources import open_game_source
+
+        level = self.level()
+        source, meta, path_centre = open_game_source(self.config, level)
+        out = self.session_dir()
+        (out / "screens").mkdir(parents=True, exist_ok=True)
+        for old in (out / "screens").glob("*.png"):  # screenshots of an earlier session in this folder
+            old.unlink()
+        settings = self.settings
+        if source.info.robot_kind != settings.robot_kind or source.info.arm_side != settings.arm_side:
+            # the device is what it is: follow it, and record it in the session's settings
+            settings = replace(settings, robot_kind=source.info.robot_kind, arm_side=source.info.arm_side)
+        self.runner = SessionRunner(source, settings, level, out_dir=out, source_meta=meta, path_centre=path_centre,
+                                    play_duration=self.config.duration,
+                                    until_source_ends=self.config.headless and meta["kind"] == "sim")
+        self.runner_t0_ms = self.loop.game_ms
+        self.last_session_dir = out
+        if self.view3d is not None:
+            self.view3d.reset()
+
+    def advance_runner(self) -> None:
+        """Bring the runner to the current game time."""
+        if self.runner is not None:
+            self.runner.advance_to((self.loop.game_ms - self.runner_t0_ms) / 1000.0)
+
+    def finish_session(self) -> dict:
+        """Write session.json, the report and the history; adapt the difficulty."""
+        from game import report
+        from game.runner import history_entry
+
+        runner = self.runner
+        data = runner.close()
+        out = runner.out_dir
+        try:
+            report.build_report(out)
+        except Exception as exc:  # the session files are written; a report problem must not lose them
+            print(f"warning: report not written: {exc}")
+        if self.config.patient or self.settings.name != "guest":
+            self.store.append_history(self.settings.name, history_entry(data, out))
+            after = data["difficulty"]["after"]
+            if after != self.settings.difficulty:
+                self.settings = replace(self.settings, difficulty=after)
+                try:
+                    self.store.save(self.settings)
+                except (SettingsError, OSError) as exc:
+                    print(f"warning: settings not saved: {exc}")
+        self.last_session = data
+        self.runner = None
+        return data
+
+
+def run_headless(config: PlayConfig, max_game_s: float = 7200.0) -> dict:
+    """Play one whole session without a screen, as fast as possible; returns session.json."""
+    from game.scenes.calibration import CalibrationScene
+
+    app = GameApp(replace(config, headless=True))
+    app.start_session()
+    app.set_scene(CalibrationScene(app))
+    steps_max = int(max_game_s * 1000 / STEP_MS)
+    for _ in range(steps_max):
+        app.loop.run_steps(1, app.scene.update)  # the scene may change within a step
+        if app.last_session is not None:
+            break
+    if app.last_session is None and app.runner is not None:
+        app.finish_session()
+    pygame.display.quit()
+    return app.last_session

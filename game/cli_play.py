@@ -1,0 +1,91 @@
+"""Play an exercise session: interactive, or --headless with the scripted virtual patient.
+
+    python main.py play --headless --exercise rectangle --subject S1 --profile paper --out DIR
+    python main.py play                      # interactive window (mouse = hand target, Space held = lean)
+    python main.py play --source replay DIR  # follow a recording; --source lsl for live streams
+
+Headless runs as fast as possible (SDL dummy video driver, PyBullet DIRECT), saves
+screenshots into DIR/screens/ every --screenshot-every seconds of play and at each
+compensatory verdict, writes DIR/session.json, DIR/tracking.csv and DIR/report/, and
+exits 0. --duration SECONDS ends the play early (calibration comes before it).
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+
+
+def default_args() -> list[str]:
+    """The argv of ``python main.py`` without arguments: a whole headless paper session."""
+    return ["play", "--headless", "--exercise", "rectangle", "--subject", "S1", "--profile", "paper",
+            "--out", "runs/latest"]
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--headless", action="store_true",
+                   help="no window: play the whole session with the scripted virtual patient, as fast as possible")
+    p.add_argument("--exercise", default="rectangle", help="level name (levels/*.toml) or a level file")
+    p.add_argument("--subject", default="S1", help="virtual patient S1..S5 (default S1)")
+    p.add_argument("--subject-file", metavar="FILE", default=None, help="virtual patient from a subject TOML file")
+    p.add_argument("--profile", default="paper",
+                   help="virtual patient's behaviour: proper, compensatory, transition, static-lean, paper")
+    p.add_argument("--seed", type=int, default=0, help="random seed of the virtual patient (default 0)")
+    p.add_argument("--arm", choices=("right", "left"), default=None, help="arm side (default: the subject's)")
+    p.add_argument("--sensor-file", metavar="FILE", default=None, help="sensor model TOML for the virtual patient")
+    p.add_argument("--out", metavar="DIR", default=None,
+                   help="session folder (default: a new folder under the patient's data folder)")
+    p.add_argument("--duration", type=float, default=None, metavar="S", help="end the play after S seconds")
+    p.add_argument("--data-dir", metavar="D", default=None,
+                   help="patients' settings and history (default ~/.local/share/rehab-game)")
+    p.add_argument("--patient", metavar="NAME", default=None, help="patient whose settings and history are used")
+    p.add_argument("--no-3d", action="store_true", help="switch the 3-D view off")
+    p.add_argument("--screenshot-every", type=float, default=10.0, metavar="S",
+                   help="headless: a screenshot every S seconds of play (default 10)")
+    from tracking.sources.select import add_source_arguments
+
+    add_source_arguments(p)
+
+
+def config_from_args(args: argparse.Namespace):
+    from game.app import PlayConfig
+
+    if args.duration is not None and not args.duration > 0:
+        raise ValueError(f"--duration: expected a positive number of seconds, got {args.duration}")
+    if not args.screenshot_every > 0:
+        raise ValueError(f"--screenshot-every: expected a positive number of seconds, got {args.screenshot_every}")
+    extra = {k: getattr(args, k) for k in ("lsl_name", "lsl_source_id", "lsl_timeout", "faults") if hasattr(args, k)}
+    return PlayConfig(exercise=args.exercise, subject=args.subject, subject_file=args.subject_file,
+                      profile=args.profile, seed=args.seed, arm=args.arm, sensor_file=args.sensor_file,
+                      source=list(args.source), duration=args.duration, out=args.out, data_dir=args.data_dir,
+                      patient=args.patient, headless=args.headless, view3d=not args.no_3d,
+                      screenshot_every_s=args.screenshot_every, extra=extra)
+
+
+def run(args: argparse.Namespace) -> int:
+    config = config_from_args(args)
+    if config.headless:
+        os.environ["SDL_VIDEODRIVER"] = "dummy"
+        os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
+        os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
+        from game.app import run_headless
+
+        if config.out is None:
+            config.out = os.path.join("runs", "latest")
+        data = run_headless(config)
+        c = data["counts"]
+        line = (f"play: {data['level']['name']} {c['cycles']} cycles ({c['proper']} proper, "
+                f"{c['compensatory']} compensatory), score {data['score']}, "
+                f"{len(data['screens'])} screenshots -> {config.out}")
+        if "agreement" in c:
+            a = c["agreement"]
+            line += f"; verdict = truth in {a['correct']}/{a['judged_against_truth']}"
+        print(line)
+        return 0
+    from game.interactive import run_interactive
+
+    return run_interactive(config)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(run(argparse.ArgumentParser().parse_args()))

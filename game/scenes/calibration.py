@@ -1,0 +1,67 @@
+"""Calibration scene: "sit upright and hold still" (nominal shoulder set), then "keep
+moving" until the tracker's heading has converged, with the progress shown. Play starts
+by itself when calibration is done; Esc goes back to the start scene."""
+from __future__ import annotations
+
+import pygame
+
+from game import hud
+from game.scenes.base import Scene, title
+
+
+class CalibrationScene(Scene):
+    name = "calibration"
+
+    def on_event(self, event) -> None:
+        if event.type == pygame.KEYDOWN and event.key == pygame.K_ESCAPE and not self.app.config.headless:
+            runner = self.app.runner
+            self.app.runner = None
+            if runner is not None:
+                runner.source.close()
+                if runner.log is not None:
+                    runner.log.close()
+            from game.scenes.start import StartScene
+
+            self.app.set_scene(StartScene(self.app))
+
+    def update(self, dt_ms: int) -> None:
+        app = self.app
+        app.advance_runner()
+        r = app.runner
+        if r is None:
+            return
+        if r.exercise is not None:
+            from game.scenes.play import PlayScene
+
+            app.set_scene(PlayScene(app))
+        elif r.exhausted:
+            raise ValueError(f"calibration: the source ended after {r.t_game:.0f} s before tracking converged")
+
+    def draw(self, surface: pygame.Surface) -> None:
+        r = self.app.runner
+        title(surface, "Calibration", "Esc: back to the start")
+        if r is None:
+            return
+        cal = r.calibration
+        steps = [("1", "Sit upright and hold still", "the shoulder's home position is set"),
+                 ("2", "Keep moving your hand along the path", "until tracking is ready")]
+        active = 0 if cal.step == "hold" else 1
+        for i, (num, head, sub) in enumerate(steps):
+            y = 170 + i * 150
+            col = hud.TEXT if i == active else hud.MUTED
+            mark = ">" if i == active else ("OK" if i < active else " ")
+            hud.text(surface, mark, (60, y), 56, hud.YELLOW if i == active else hud.GREEN, bold=True)
+            hud.text(surface, f"{num}. {head}", (140, y), 56, col, bold=i == active)
+            hud.text(surface, sub, (140, y + 58), 36, hud.MUTED)
+        bar = pygame.Rect(140, 500, 900, 48)
+        pygame.draw.rect(surface, hud.PANEL, bar, border_radius=10)
+        fill = bar.copy()
+        fill.width = int(bar.width * cal.progress)
+        pygame.draw.rect(surface, hud.GREEN if active else hud.YELLOW, fill, border_radius=10)
+        pygame.draw.rect(surface, hud.MUTED, bar, 3, border_radius=10)
+        hud.text(surface, f"{100 * cal.progress:.0f} %", (bar.right + 20, bar.centery), 44, hud.TEXT, "midleft", True)
+        st = r.state
+        if st is not None:
+            hud.text(surface, f"tracking: {st.status}   t = {r.t_game:.0f} s", (140, 570), 32, hud.MUTED)
+            hud.draw_status(surface, pygame.Rect(0, surface.get_height() - 56, surface.get_width(), 56),
+                            st.messages())

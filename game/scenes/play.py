@@ -1,0 +1,129 @@
+"""Play scene: the exercise with score, biofeedback indicator, verdict banner and 3-D view.
+
+Keys: P or Space pause, Esc ends the session (results), F12 saves a screenshot. In
+headless runs screenshots go to ``<session>/screens/`` every ``screenshot_every_s`` of
+play and at each compensatory verdict (the screen is drawn only then).
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pygame
+
+from game import hud
+from game.scenes.base import Scene
+
+
+class PlayScene(Scene):
+    name = "play"
+
+    def __init__(self, app):
+        super().__init__(app)
+        self.layout = hud.layout(app.screen.get_size())
+        ex = app.runner.exercise
+        pts = ex.path.polyline(256)
+        self.proj = hud.PathProjection.fit(self.layout.path, pts[:, :2])
+        self.path_layer = hud.path_layer(self.proj, pts[:, :2], ex.band,
+                                         ex.path.point_at(0.0)[:2])
+        self.next_shot = 0.0
+        self.shots_dir = Path(app.runner.out_dir) / "screens" if app.runner.out_dir else None
+        app.setup_view3d()
+
+    # -- input --------------------------------------------------------------------------
+    def on_event(self, event) -> None:
+        if event.type != pygame.KEYDOWN:
+            return
+        if event.key in (pygame.K_p, pygame.K_SPACE):
+            from game.scenes.pause import PauseScene
+
+            self.app.set_scene(PauseScene(self.app, self))
+        elif event.key == pygame.K_ESCAPE:
+            self.end()
+        elif event.key == pygame.K_F12:
+            self.screenshot("manual")
+
+    # -- time ---------------------------------------------------------------------------
+    def update(self, dt_ms: int) -> None:
+        app = self.app
+        runner = app.runner
+        if runner is None:
+            return
+        app.advance_runner()
+        headless = app.config.headless
+        for kind, item in runner.pop_events():
+            if kind == "verdict" and item.verdict == "compensatory" and headless:
+                self.screenshot("compensatory", item)
+        ex = runner.exercise
+        if headless and ex is not None and ex.elapsed() >= self.next_shot:
+            self.screenshot("interval")
+            self.next_shot += app.config.screenshot_every_s
+        if runner.finished:
+            self.end()
+
+    def end(self) -> None:
+        app = self.app
+        if app.runner is None:
+            return
+        app.finish_session()
+        if not app.config.headless:
+            from game.scenes.results import ResultsScene
+
+            app.set_scene(ResultsScene(app))
+
+    def screenshot(self, reason: str, cycle=None) -> Path | None:
+        runner = self.app.runner
+        if self.shots_dir is None or runner is None or runner.exercise is None:
+            return None
+        self.draw(self.app.screen)
+        ex = runner.exercise
+        t = ex.elapsed()
+        name = f"{reason}_{len(runner.screens):03d}_{t:07.1f}s.png"
+        self.shots_dir.mkdir(parents=True, exist_ok=True)
+        pygame.image.save(self.app.screen, str(self.shots_dir / name))
+        fb = ex.feedback
+        runner.screens.append({
+            "file": f"screens/{name}", "reason": reason, "t_play": t, "t": ex.t_now,
+            "cycle": None if cycle is None else cycle.index, "warning": fb.warning, "inside": fb.inside,
+            "displacement_m": fb.distance, "indicator_rect": list(self.layout.indicator),
+        })
+        return self.shots_dir / name
+
+    # -- drawing ----------------------------------------------------------------------------
+    def draw(self, surface: pygame.Surface) -> None:
+        runner = self.app.runner
+        if runner is None or runner.exercise is None:
+            return
+        ex = runner.exercise
+        lay = self.layout
+        st = runner.state
+        surface.fill(hud.BG)
+        level = ex.level
+        open_ended = runner.until_source_ends or runner.play_duration is not None
+        word = "cycle" if ex.cyclic else "reach"
+        if open_ended:
+            cyc = f"{word} {len(ex.results) + 1}"
+        elif level.duration is None:
+            cyc = f"{word} {min(len(ex.results) + 1, level.cycles)} / {level.cycles}"
+        else:
+            cyc = f"{word} {len(ex.results) + 1}   {max(0.0, level.duration - ex.elapsed()):.0f} s left"
+        hud.draw_top_bar(surface, lay.top, level.title, cyc, ex.score, ex.elapsed(), ex.proper_share)
+        trail = hud.smooth_trail(ex.trail())
+        hand = None if trail is None or not len(trail) else trail[-1]
+        hud.draw_path_view(surface, self.proj, self.path_layer, None if hand is None else hand[:2],
+                           ex.target_point()[:2], None if trail is None else trail[:, :2])
+        hud.draw_legend(surface, lay.path)
+        view = self.app.get_view3d()
+        if view is not None:
+            img = view.surface(st, ex, runner.calibration.nominal, fresh=self.app.config.headless)
+            surface.blit(img, lay.view3d)
+            pygame.draw.rect(surface, hud.MUTED, lay.view3d, 2)
+        fb = ex.feedback
+        hud.draw_indicator(surface, lay.indicator, fb.displacement, ex.tolerance, fb.warning)
+        hud.draw_readout(surface, lay.readout, fb.distance, ex.tolerance, fb.cycle_outside_s, fb.allowed_s)
+        shown = ex.banner()
+        if shown is not None:
+            head, detail = shown.banner()
+            hud.draw_banner(surface, lay.banner, head, detail, shown.verdict != "compensatory")
+        if st is not None:
+            hud.draw_status(surface, lay.status, st.messages())

@@ -1,0 +1,242 @@
+"""Therapist settings scene: edit the patient's thresholds and profile, then save.
+
+Keys: Up/Down choose a field, Left/Right (or click - / +) change it by one step, Enter
+type a value (in the units shown), Ctrl+S or F2 save, L reload from the file, Esc back
+(unsaved changes are dropped). A value out of range is refused with a message naming
+the field and the allowed range; the previous valid value stays. Saving is atomic.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import pygame
+
+from game import hud
+from game.scenes.base import Button, Scene, message, title
+from game.settings import CHOICES, NUMERIC_RANGES, SettingsError, load_or_keep, with_value
+
+
+@dataclass(frozen=True)
+class Field:
+    key: str
+    label: str
+    unit: str = ""
+    scale: float = 1.0  # display = SI x scale
+    step: float = 1.0  # in display units
+    decimals: int = 0
+
+
+FIELDS = (
+    Field("tolerance_m", "Shoulder tolerance radius", "cm", 100.0, 1.0),
+    Field("fraction_outside", "Allowed share of a cycle outside", "%", 100.0, 5.0),
+    Field("time_outside_s", "Allowed time outside (reaching)", "s", 1.0, 0.1, 1),
+    Field("robot_kind", "Robot kind"),
+    Field("arm_side", "Arm side"),
+    Field("upper_arm_length_m", "Upper-arm length", "cm", 100.0, 0.5, 1),
+    Field("sensor_to_elbow_m", "Sensor to elbow", "cm", 100.0, 0.5, 1),
+    Field("cuff_to_palm_m", "Wrist cuff to palm centre", "cm", 100.0, 0.5, 1),
+    Field("exercise_plan", "Exercise plan"),
+    Field("difficulty", "Difficulty (1-10)", "", 1.0, 1.0),
+    Field("difficulty_override", "Difficulty set by therapist"),
+)
+ROW_H = 40
+TOP = 130
+
+
+def display_value(f: Field, v) -> str:
+    if v is None:
+        return "from device"
+    if isinstance(v, bool):
+        return "yes" if v else "no (adapts)"
+    if isinstance(v, (tuple, list)):
+        return ", ".join(v)
+    if isinstance(v, (int, float)) and f.key in NUMERIC_RANGES:
+        return f"{v * f.scale:.{f.decimals}f} {f.unit}".strip()
+    return str(v)
+
+
+def range_text(f: Field) -> str:
+    lo, hi = NUMERIC_RANGES[f.key]
+    return f"{lo * f.scale:.{f.decimals}f} to {hi * f.scale:.{f.decimals}f} {f.unit}".strip()
+
+
+class SettingsScene(Scene):
+    name = "settings"
+
+    def __init__(self, app):
+        super().__init__(app)
+        self.draft = app.settings
+        self.row = 0
+        self.typing: str | None = None
+        self.msg, self.msg_error = "", False
+        w, h = app.screen.get_size()
+        self.buttons = [
+            Button(pygame.Rect(40, h - 90, 330, 66), "Save", self.save, pygame.K_F2, "F2"),
+            Button(pygame.Rect(390, h - 90, 330, 66), "Reload file", self.reload, pygame.K_l, "L"),
+            Button(pygame.Rect(w - 370, h - 90, 330, 66), "Back", self.back, pygame.K_ESCAPE, "Esc"),
+        ]
+        for i, _ in enumerate(FIELDS):
+            y = TOP + i * ROW_H
+            self.buttons.append(Button(pygame.Rect(940, y + 2, 60, ROW_H - 6), "-", self._stepper(i, -1)))
+            self.buttons.append(Button(pygame.Rect(1010, y + 2, 60, ROW_H - 6), "+", self._stepper(i, +1)))
+
+    def _stepper(self, i: int, d: int):
+        def act():
+            self.row = i
+            self.step(d)
+        return act
+
+    # -- input ---------------------------------------------------------------------------
+    def handle(self, event) -> None:
+        if self.typing is not None:
+            self._type(event)
+            return
+        if event.type == pygame.KEYDOWN and event.key == pygame.K_s and event.mod & pygame.KMOD_CTRL:
+            self.save()
+            return
+        if event.type == pygame.MOUSEBUTTONDOWN and event.button == 1:
+            x, y = event.pos
+            i = (y - TOP) // ROW_H
+            if 0 <= i < len(FIELDS) and x < 930:
+                self.row = int(i)
+                return
+        super().handle(event)
+
+    def on_event(self, event) -> None:
+        if event.type != pygame.KEYDOWN:
+            return
+        if event.key == pygame.K_UP:
+            self.row = (self.row - 1) % len(FIELDS)
+        elif event.key == pygame.K_DOWN:
+            self.row = (self.row + 1) % len(FIELDS)
+        elif event.key == pygame.K_LEFT:
+            self.step(-1)
+        elif event.key == pygame.K_RIGHT:
+            self.step(+1)
+        elif event.key == pygame.K_RETURN:
+            f = FIELDS[self.row]
+            if f.key in CHOICES or f.key == "difficulty_override":
+                self.step(+1)
+            else:
+                self.typing = ""
+
+    def _type(self, event) -> None:
+        if event.type != pygame.KEYDOWN:
+            return
+        if event.key == pygame.K_ESCAPE:
+            self.typing = None
+        elif event.key == pygame.K_RETURN:
+            text, self.typing = self.typing.strip(), None
+            self.set_text(text)
+        elif event.key == pygame.K_BACKSPACE:
+            self.typing = self.typing[:-1]
+        elif event.unicode and event.unicode.isprintable() and len(self.typing) < 60:
+            self.typing += event.unicode
+
+    # -- editing ---------------------------------------------------------------------------
+    def _apply(self, key: str, value) -> bool:
+        f = next(f for f in FIELDS if f.key == key)
+        try:
+            self.draft = with_value(self.draft, key, value)
+        except SettingsError:
+            if key in NUMERIC_RANGES and isinstance(value, (int, float)):
+                shown = f"{value * f.scale:.{f.decimals}f} {f.unit}".strip()
+                self.msg = f"{f.label}: {shown} is outside the allowed range {range_text(f)}"
+            else:
+                self.msg = f"{f.label}: {value!r} is not allowed"
+            self.msg_error = True
+            return False
+        self.msg = ""
+        return True
+
+    def set_text(self, text: str) -> None:
+        f = FIELDS[self.row]
+        if f.key == "exercise_plan":
+            from tracking.level import list_levels
+
+            names = [n.strip() for n in text.split(",") if n.strip()]
+            bad = [n for n in names if n not in list_levels()]
+            if bad or not names:
+                self.msg, self.msg_error = (f"{f.label}: unknown level(s) {bad or text!r}; "
+                                            f"allowed: {', '.join(list_levels())}"), True
+                return
+            self._apply(f.key, names)
+            return
+        try:
+            shown = float(text.replace(",", "."))
+        except ValueError:
+            self.msg, self.msg_error = f"{f.label}: {text!r} is not a number ({range_text(f)})", True
+            return
+        value = shown / f.scale
+        if f.key == "difficulty":
+            value = int(round(value)) if float(value).is_integer() else value
+        self._apply(f.key, value)
+
+    def step(self, d: int) -> None:
+        f = FIELDS[self.row]
+        v = getattr(self.draft, f.key)
+        if f.key in CHOICES:
+            opts = CHOICES[f.key]
+            self._apply(f.key, opts[(opts.index(v) + d) % len(opts)])
+        elif f.key == "difficulty_override":
+            self._apply(f.key, not v)
+        elif f.key == "exercise_plan":
+            from tracking.level import list_levels
+
+            names = list_levels()
+            cur = v[0] if v and v[0] in names else names[0]
+            self._apply(f.key, [names[(names.index(cur) + d) % len(names)]])
+        else:
+            if v is None:
+                lo, hi = NUMERIC_RANGES[f.key]
+                v = round((lo + hi) / 2, 3)
+            new = round(v * f.scale + d * f.step, 6) / f.scale
+            if f.key == "difficulty":
+                new = int(round(new))
+            self._apply(f.key, new)
+
+    def save(self) -> None:
+        try:
+            path = self.app.store.save(self.draft)
+        except (SettingsError, OSError) as exc:
+            self.msg, self.msg_error = str(exc), True  # the stored file and app settings stay as they were
+            return
+        self.app.settings = self.draft
+        self.msg, self.msg_error = f"saved {path}", False
+
+    def reload(self) -> None:
+        path = self.app.store.settings_path(self.app.settings.name)
+        if not path.exists():
+            self.msg, self.msg_error = f"{path}: not saved yet", True
+            return
+        settings, err = load_or_keep(path, self.app.settings)
+        self.app.settings = settings
+        self.draft = settings
+        self.msg, self.msg_error = (err, True) if err else (f"loaded {path}", False)
+
+    def back(self) -> None:
+        from game.scenes.start import StartScene
+
+        self.app.set_scene(StartScene(self.app))
+
+    # -- drawing ---------------------------------------------------------------------------
+    def draw(self, surface: pygame.Surface) -> None:
+        title(surface, "Therapist settings", f"patient {self.draft.name}   (Up/Down field, Left/Right change, "
+                                             "Enter type, F2 save)")
+        for i, f in enumerate(FIELDS):
+            y = TOP + i * ROW_H
+            row = pygame.Rect(30, y, 900, ROW_H - 4)
+            if i == self.row:
+                pygame.draw.rect(surface, hud.PANEL, row, border_radius=8)
+                pygame.draw.rect(surface, hud.YELLOW, row, 3, border_radius=8)
+            hud.text(surface, f.label, (row.left + 14, row.centery), 36, hud.TEXT, "midleft")
+            if i == self.row and self.typing is not None:
+                val = self.typing + "_  " + f.unit
+                col = hud.YELLOW
+            else:
+                val = display_value(f, getattr(self.draft, f.key))
+                col = hud.TEXT if getattr(self.draft, f.key) == getattr(self.app.settings, f.key) else hud.YELLOW
+            hud.text(surface, val, (row.right - 14, row.centery), 38, col, "midright", bold=True)
+        self.draw_buttons(surface)
+        if self.msg:
+            message(surface, self.msg, self.msg_error, y=surface.get_height() - 150)

@@ -1,0 +1,167 @@
+"""Start scene: choose the patient and the exercise, then start (calibration), open the
+therapist settings, or look at the results.
+
+Keys: Up/Down patient, Left/Right exercise, N new patient (type the name, Enter),
+Enter start, S settings, R results, Esc quit. Everything is also clickable.
+A patient or level file with a wrong value shows its error (file and field) and the
+previous valid choice stays in force.
+"""
+from __future__ import annotations
+
+import pygame
+
+from game import hud
+from game.scenes.base import Button, Scene, message, title
+from game.settings import PatientSettings, SettingsError, load_or_keep
+
+
+class StartScene(Scene):
+    name = "start"
+
+    def __init__(self, app):
+        super().__init__(app)
+        from tracking.level import list_levels
+
+        self.levels = list_levels()
+        self.patients = app.store.patients()
+        if app.settings.name not in self.patients:
+            self.patients.insert(0, app.settings.name)
+        self.msg, self.msg_error = "", False
+        self.typing: str | None = None
+        w, h = app.screen.get_size()
+        self.buttons = [
+            Button(pygame.Rect(40, h - 100, 300, 70), "Start", self.start, pygame.K_RETURN, "Enter"),
+            Button(pygame.Rect(360, h - 100, 300, 70), "Settings", self.open_settings, pygame.K_s, "S"),
+            Button(pygame.Rect(680, h - 100, 280, 70), "Results", self.open_results, pygame.K_r, "R"),
+            Button(pygame.Rect(980, h - 100, 260, 70), "Quit", self.app.quit, pygame.K_ESCAPE, "Esc"),
+            Button(pygame.Rect(1000, 190, 240, 60), "New patient", self.new_patient, pygame.K_n, "N"),
+            Button(pygame.Rect(40, 430, 70, 70), "<", lambda: self.step_level(-1)),
+            Button(pygame.Rect(860, 430, 70, 70), ">", lambda: self.step_level(+1)),
+        ]
+
+    # -- actions ---------------------------------------------------------------------------
+    def handle(self, event) -> None:
+        if self.typing is not None:
+            self._type(event)
+            return
+        super().handle(event)
+
+    def on_event(self, event) -> None:
+        if event.type == pygame.KEYDOWN:
+            if event.key == pygame.K_UP:
+                self.step_patient(-1)
+            elif event.key == pygame.K_DOWN:
+                self.step_patient(+1)
+            elif event.key == pygame.K_LEFT:
+                self.step_level(-1)
+            elif event.key == pygame.K_RIGHT:
+                self.step_level(+1)
+
+    def _type(self, event) -> None:
+        if event.type != pygame.KEYDOWN:
+            return
+        if event.key == pygame.K_ESCAPE:
+            self.typing = None
+        elif event.key == pygame.K_RETURN:
+            name, self.typing = self.typing.strip(), None
+            if not name:
+                return
+            try:
+                settings = self.app.store.load(name)
+                self.app.store.save(settings)
+            except (SettingsError, OSError) as exc:
+                self.msg, self.msg_error = str(exc), True
+                return
+            self.app.settings = settings
+            if name not in self.patients:
+                self.patients.append(name)
+            self.msg, self.msg_error = f"patient {name} ready", False
+        elif event.key == pygame.K_BACKSPACE:
+            self.typing = self.typing[:-1]
+        elif event.unicode and event.unicode.isprintable() and len(self.typing) < 40:
+            self.typing += event.unicode
+
+    def new_patient(self) -> None:
+        self.typing = ""
+
+    def step_patient(self, d: int) -> None:
+        if not self.patients:
+            return
+        i = self.patients.index(self.app.settings.name) if self.app.settings.name in self.patients else 0
+        name = self.patients[(i + d) % len(self.patients)]
+        path = self.app.store.settings_path(name)
+        if not path.exists():
+            self.app.settings = PatientSettings(name=name)
+            return
+        settings, err = load_or_keep(path, self.app.settings)
+        self.app.settings = settings
+        self.msg, self.msg_error = (err, True) if err else (f"patient {name}", False)
+
+    def step_level(self, d: int) -> None:
+        from tracking.level import load_level
+
+        names = self.levels
+        i = names.index(self.app.exercise_name) if self.app.exercise_name in names else 0
+        name = names[(i + d) % len(names)]
+        try:
+            load_level(name)
+        except (ValueError, FileNotFoundError) as exc:
+            self.msg, self.msg_error = str(exc), True  # keep the previous level
+            return
+        self.app.exercise_name = name
+        self.msg = ""
+
+    def start(self) -> None:
+        from game.scenes.calibration import CalibrationScene
+
+        try:
+            self.app.start_session()
+        except (ValueError, FileNotFoundError, OSError) as exc:
+            self.msg, self.msg_error = str(exc), True
+            return
+        self.app.set_scene(CalibrationScene(self.app))
+
+    def open_settings(self) -> None:
+        from game.scenes.settings_scene import SettingsScene
+
+        self.app.set_scene(SettingsScene(self.app))
+
+    def open_results(self) -> None:
+        from game.scenes.results import ResultsScene
+
+        self.app.set_scene(ResultsScene(self.app))
+
+    # -- drawing ---------------------------------------------------------------------------
+    def draw(self, surface: pygame.Surface) -> None:
+        title(surface, "Rehabilitation training", "choose the patient and the exercise")
+        s = self.app.settings
+        hud.text(surface, "Patient", (40, 160), 40, hud.MUTED)
+        hud.text(surface, "Up / Down", (40, 200), 28, hud.MUTED)
+        if self.typing is not None:
+            box = pygame.Rect(240, 180, 700, 70)
+            pygame.draw.rect(surface, hud.PANEL, box, border_radius=10)
+            pygame.draw.rect(surface, hud.YELLOW, box, 3, border_radius=10)
+            hud.text(surface, self.typing + "_", (box.left + 16, box.centery), 52, hud.TEXT, "midleft")
+            hud.text(surface, "type the name, Enter to create, Esc to cancel", (240, 260), 30, hud.MUTED)
+        else:
+            hud.text(surface, s.name, (240, 176), 72, hud.TEXT, bold=True)
+            hud.text(surface, f"{s.robot_kind}, {s.arm_side} arm, tolerance {100 * s.tolerance_m:.0f} cm, "
+                              f"difficulty {s.difficulty}", (240, 250), 32, hud.MUTED)
+        hud.text(surface, "Exercise", (40, 380), 40, hud.MUTED)
+        hud.text(surface, "Left / Right", (130, 385), 28, hud.MUTED)
+        try:
+            from tracking.level import load_level
+
+            lvl = load_level(self.app.exercise_name)
+            label, sub = lvl.title, (f"{lvl.cycles} cycles" if lvl.cycles and not lvl.duration
+                                     else f"{lvl.duration:.0f} s")
+        except (ValueError, FileNotFoundError):
+            label, sub = self.app.exercise_name, "cannot be loaded"
+        hud.text(surface, label, (485, 465), 64, hud.YELLOW, "center", bold=True)
+        hud.text(surface, sub, (485, 520), 32, hud.MUTED, "center")
+        src = " ".join(self.app.config.source)
+        if src == "sim":
+            src = f"virtual patient {self.app.config.subject} ({self.app.config.profile})"
+        hud.text(surface, f"source: {src}", (40, 560), 32, hud.MUTED)
+        message(surface, self.msg, self.msg_error, y=300 if self.typing is None else 320)
+        self.draw_buttons(surface)

@@ -1,0 +1,46 @@
+"""The game's sensor source, from the play options (``--source sim | replay PATH | lsl``).
+
+The source itself comes from ``tracking.sources.select.open_source``. For the virtual
+patient the game also knows the set-up: where the suitcase (the path) stands in the
+robot frame, as the therapist measures it when the robot is calibrated to the box
+(Sec. 4.2 of Passon et al. 2020); for other sources the path is placed from the
+nominal shoulder (``game.exercise.session_path``) unless the source reports it.
+
+The simulated session lasts the play time plus ``CALIBRATION_ALLOWANCE_S`` (the
+calibration before play: hold still, then move until the heading has converged).
+"""
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+CALIBRATION_ALLOWANCE_S = 75.0
+
+
+def source_namespace(config, level) -> argparse.Namespace:
+    duration = None
+    if config.duration is not None:
+        duration = float(config.duration) + CALIBRATION_ALLOWANCE_S
+    return argparse.Namespace(level=level.source or level.name, exercise=level.name, subject=config.subject,
+                              subject_file=config.subject_file, profile=config.profile, seed=config.seed,
+                              sensor_file=config.sensor_file, duration=duration, arm=config.arm, **config.extra)
+
+
+def open_game_source(config, level):
+    """(source, meta for session.json, path centre (3,) m in R or None)."""
+    from tracking.sources.select import open_source, parse_source_spec
+
+    kind, path = parse_source_spec(config.source)
+    source = open_source(config.source, source_namespace(config, level))
+    meta = {"kind": kind}
+    centre = None
+    if kind == "replay":
+        meta["path"] = path
+    if kind == "sim":
+        meta.update(subject=config.subject_file or config.subject, profile=config.profile, seed=config.seed)
+        motion = getattr(source, "motion", None)
+        placement = getattr(motion, "placement", None)
+        if placement is not None:
+            centre = np.asarray(placement.path.centre, dtype=float)
+    return source, meta, centre

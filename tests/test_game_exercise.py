@@ -1,0 +1,96 @@
+"""Exercise and session runner on scripted states: cycle bookkeeping, verdicts from the
+compensation judge, scores, the lead-in, session files."""
+import json
+
+import numpy as np
+import pytest
+
+from game.exercise import palm_estimate, session_path
+from game.runner import SessionRunner
+from game.settings import PatientSettings
+from test_game_fakes import NOMINAL, scripted
+from tracking.level import load_level
+from tracking.sim.subject import load_subject
+
+
+def run(tmp_path, **kw):
+    source, tracker, level, t_play = scripted(**kw)
+    r = SessionRunner(source, PatientSettings(), level, out_dir=tmp_path, tracker=tracker, hold_s=0.5)
+    t = 0.0
+    while not r.finished:
+        t += 0.01
+        r.advance_to(t)
+    return r, r.close(), t_play
+
+
+def test_verdicts_scores_and_lead_in(tmp_path):
+    r, data, t_play = run(tmp_path, displacements=(0.03, 0.15, 0.03, 0.16))
+    verdicts = [c["verdict"] for c in data["cycles"]]
+    # the first (lead-in) boundary is at phase 0 right after play started: 4 full cycles follow
+    assert verdicts == ["proper", "compensatory", "proper", "compensatory"]
+    comp = data["cycles"][1]
+    assert comp["fraction_outside"] == pytest.approx(0.6, abs=0.05)
+    assert comp["max_displacement_m"] == pytest.approx(0.15, abs=1e-6)
+    assert "60%" in comp["reason"] or "60 %" in comp["reason"] or "beyond" in comp["reason"]
+    for c in data["cycles"]:
+        assert c["t_end"] - c["t_start"] == pytest.approx(4.6, abs=0.1)
+        assert c["accuracy"] == pytest.approx(1.0)  # the hand is exactly on the path
+        assert c["pace"] > 0.95
+    proper_pts = [c["points"] for c in data["cycles"] if c["verdict"] == "proper"]
+    comp_pts = [c["points"] for c in data["cycles"] if c["verdict"] == "compensatory"]
+    assert min(proper_pts) > max(comp_pts)
+    assert data["counts"] == {"cycles": 4, "proper": 2, "compensatory": 2}
+    assert data["score"] == sum(c["points"] for c in data["cycles"])
+    saved = json.loads((tmp_path / "session.json").read_text())
+    assert saved["counts"] == data["counts"] and saved["format"] == "rehab-game-session/1"
+    assert r.calibration.nominal is not None and np.allclose(r.calibration.nominal, NOMINAL)
+
+
+def test_tracking_csv_has_one_row_per_state(tmp_path):
+    from game.session import read_tracking_csv
+
+    r, data, _ = run(tmp_path, displacements=(0.03, 0.15))
+    cols = read_tracking_csv(tmp_path / "tracking.csv")
+    assert len(cols["t"]) > 250 and np.all(np.diff(cols["t"]) > 0)
+    outside = cols["displacement"] > 0.10
+    assert outside.any() and np.all(cols["inside"][outside] == 0)
+    assert np.nanmax(cols["displacement"]) == pytest.approx(0.15, abs=1e-4)
+
+
+def test_warning_only_in_the_compensatory_cycle(tmp_path):
+    from game.session import read_tracking_csv
+
+    r, data, _ = run(tmp_path, displacements=(0.03, 0.15, 0.03))
+    cols = read_tracking_csv(tmp_path / "tracking.csv")
+    c1 = data["cycles"][1]
+    in_comp = (cols["t"] >= c1["t_start"]) & (cols["t"] < c1["t_end"])
+    assert cols["warning"][in_comp].any()
+    assert not cols["warning"][~in_comp].any()
+
+
+def test_reaching_uses_the_time_rule(tmp_path):
+    # reaching: out and back is a cycle; 0.6 of 3 s outside = 1.8 s at a stretch > 1 s
+    r, data, _ = run(tmp_path, level_name="reaching", displacements=(0.03, 0.15, 0.03), cycle_s=3.0,
+                     outside_share=0.6)
+    v = [c["verdict"] for c in data["cycles"]]
+    assert "compensatory" in v and v.count("compensatory") == 1
+    comp = next(c for c in data["cycles"] if c["verdict"] == "compensatory")
+    assert comp["time_outside_s"] == pytest.approx(1.8, abs=0.1)
+
+
+@pytest.mark.parametrize("level_name", ["rectangle", "circle", "figure8", "reaching"])
+def test_session_path_inverts_level_placement(level_name):
+    level = load_level(level_name)
+    subject = load_subject("S2")
+    placement = level.place(subject)
+    arm = subject.upper_arm_length + subject.forearm_length + subject.hand_length
+    path = session_path(level, placement.nominal_shoulder, subject.arm_side, arm_length=arm)
+    assert np.allclose(path.centre, placement.path.centre)
+    assert np.allclose(session_path(level, None, "right", placement.path.centre).centre, placement.path.centre)
+
+
+def test_palm_estimate_extends_the_forearm():
+    palm = palm_estimate(np.array([0.0, 0.3, 0.8]), np.array([0.0, 0.0, 0.8]), 0.08)
+    assert np.allclose(palm, [0.0, 0.38, 0.8])
+    assert np.allclose(palm_estimate(np.array([1.0, 2, 3]), None, 0.08), [1, 2, 3])
+    assert palm_estimate(None, None, 0.08) is None

@@ -1,0 +1,66 @@
+"""Scores against analytic cases: normalised jerk of a minimum-jerk stroke, pace, path
+accuracy, points; difficulty adaptation."""
+import math
+
+import numpy as np
+import pytest
+
+from game import difficulty as diff
+from game import scoring
+
+
+def min_jerk_stroke(T: float, L: float, rate: float = 100.0):
+    t = np.arange(0.0, T + 1e-9, 1.0 / rate)
+    tau = t / T
+    x = L * (10 * tau**3 - 15 * tau**4 + 6 * tau**5)
+    return t, np.column_stack([x, 0.5 * x, np.zeros_like(x)])
+
+
+@pytest.mark.parametrize("T,L", [(1.5, 0.2), (3.0, 0.45), (2.0, 0.05)])
+def test_normalized_jerk_of_minimum_jerk_stroke_is_sqrt_360(T, L):
+    t, pos = min_jerk_stroke(T, L)
+    assert scoring.normalized_jerk(t, pos) == pytest.approx(math.sqrt(360.0), rel=2e-3)
+
+
+def test_normalized_jerk_grows_with_tremor():
+    t, pos = min_jerk_stroke(2.0, 0.3)
+    shaky = pos + 0.004 * np.sin(2 * np.pi * 4.0 * t)[:, None]
+    assert scoring.normalized_jerk(t, shaky) > 3 * scoring.normalized_jerk(t, pos)
+    assert math.isnan(scoring.normalized_jerk(t[:10], pos[:10]))
+
+
+def test_pace_score():
+    assert scoring.pace_score(4.6, 4.6) == 1.0
+    assert scoring.pace_score(9.2, 4.6) == 0.0
+    assert scoring.pace_score(2.3, 4.6) == 0.0
+    assert scoring.pace_score(4.6 * math.sqrt(2), 4.6) == pytest.approx(0.5)
+    assert scoring.pace_score(0.0, 4.6) == 0.0
+
+
+def test_path_accuracy():
+    mean, share = scoring.path_accuracy(np.array([0.01, 0.02, 0.06, np.nan]), 0.05)
+    assert mean == pytest.approx(0.03) and share == pytest.approx(2 / 3)
+    assert scoring.path_accuracy(np.array([np.nan]), 0.05)[1] == 0.0
+
+
+def test_cycle_points_and_smoothness():
+    assert scoring.cycle_points(1, 1, 1, True) == 100
+    assert scoring.cycle_points(1, 1, 1, False) == 50
+    assert scoring.cycle_points(0.5, 0, 0, True) == 25
+    assert scoring.smoothness_score(100.0, 50.0) == 0.5
+    assert scoring.smoothness_score(10.0, 50.0) == 1.0
+    assert scoring.smoothness_score(math.nan, 50.0) == 0.0
+
+
+def test_difficulty_adaptation_and_override():
+    good = [{"verdict": "proper", "accuracy": 0.9}] * 9 + [{"verdict": "compensatory", "accuracy": 0.9}]
+    bad = [{"verdict": "compensatory", "accuracy": 0.9}] * 6 + [{"verdict": "proper", "accuracy": 0.9}] * 4
+    assert diff.success_rate(good) == 0.9
+    assert diff.next_difficulty(5, diff.success_rate(good), False) == 6
+    assert diff.next_difficulty(5, diff.success_rate(bad), False) == 4
+    assert diff.next_difficulty(5, 0.6, False) == 5
+    assert diff.next_difficulty(5, 0.9, True) == 5  # therapist override
+    assert diff.next_difficulty(10, 1.0, False) == 10 and diff.next_difficulty(1, 0.0, False) == 1
+    assert diff.success_rate([]) is None
+    assert diff.pace_factor(5) == 1.0 and diff.band_factor(5) == 1.0
+    assert diff.pace_factor(10) < 1.0 < diff.pace_factor(1)

@@ -1,0 +1,97 @@
+"""The biofeedback indicator (Figure 5) read back from the pixels."""
+import numpy as np
+import pygame
+import pytest
+
+from game import hud
+
+
+@pytest.fixture(scope="module")
+def surface():
+    pygame.display.init()
+    pygame.font.init()
+    return pygame.Surface(hud.SIZE)
+
+
+def draw(surface, disp, warning, tol=0.10):
+    rect = hud.layout().indicator
+    surface.fill((0, 0, 0))
+    hud.draw_indicator(surface, rect, None if disp is None else np.array(disp, dtype=float), tol, warning)
+    return rect
+
+
+def near(c, ref, tol=40):
+    return all(abs(int(a) - int(b)) <= tol for a, b in zip(c[:3], ref))
+
+
+def test_background_orange_only_with_warning(surface):
+    rect = draw(surface, [0.0, 0.15, 0.0], warning=True)
+    assert near(surface.get_at((rect.left + 8, rect.centery)), hud.ORANGE, 5)
+    rect = draw(surface, [0.0, 0.15, 0.0], warning=False)
+    assert near(surface.get_at((rect.left + 8, rect.centery)), hud.PANEL, 5)
+
+
+def test_grey_tolerance_circle_and_dot_colours(surface):
+    rect = draw(surface, [0.05, 0.0, 0.0], warning=False)
+    (cx, cy), r, scale = hud.indicator_geometry(rect, 0.10)
+    assert near(surface.get_at((cx - r // 2, cy)), hud.GREY_CIRCLE, 5)  # grey circle around the centre
+    assert near(surface.get_at((int(cx + 0.05 * scale), cy)), hud.GREEN, 5)  # dot right of centre: x to the right
+    rect = draw(surface, [0.0, 0.13, 0.0], warning=False)
+    (x, y), clamped = hud.shoulder_to_px(rect, 0.10, np.array([0.0, 0.13, 0.0]))
+    assert not clamped and y < cy  # forward = up on screen
+    assert near(surface.get_at((int(x), int(y) + 2)), hud.BLUE, 5)
+
+
+def test_dot_distance_is_the_3d_distance(surface):
+    rect = hud.layout().indicator
+    (cx, cy), r, scale = hud.indicator_geometry(rect, 0.10)
+    (x, y), _ = hud.shoulder_to_px(rect, 0.10, np.array([0.03, 0.0, -0.12]))
+    assert np.hypot(x - cx, y - cy) == pytest.approx(np.linalg.norm([0.03, 0, -0.12]) * scale)
+    assert x > cx and y == pytest.approx(cy)
+    (x, y), clamped = hud.shoulder_to_px(rect, 0.10, np.array([0.0, 0.0, -0.5]))
+    assert clamped and x == pytest.approx(cx) and y < cy
+
+
+def test_outside_is_an_arrow_not_a_disc(surface):
+    """Shape as well as colour: the outside marker is a triangle pointing away."""
+    disp = np.array([0.0, 0.14, 0.0])
+    rect = draw(surface, disp, warning=False)
+    (x, y), _ = hud.shoulder_to_px(rect, 0.10, disp)
+    # a disc of radius 15 would cover 12 px to the side of its centre; the arrow head does not
+    assert not near(surface.get_at((int(x) + 12, int(y) + 6)), hud.BLUE, 30)
+    rect = draw(surface, [0.0, 0.05, 0.0], warning=False)
+    (x, y), _ = hud.shoulder_to_px(rect, 0.10, np.array([0.0, 0.05, 0.0]))
+    assert near(surface.get_at((int(x) + 10, int(y))), hud.GREEN, 5)
+
+
+def test_no_estimate_draws_no_dot(surface):
+    rect = draw(surface, None, warning=False)
+    (cx, cy), r, _ = hud.indicator_geometry(rect, 0.10)
+    px = pygame.surfarray.array3d(surface)[cx - r:cx + r, cy - r:cy + r]
+    green = np.all(np.abs(px.astype(int) - hud.GREEN) < 10, axis=-1)
+    assert not green.any()
+
+
+def test_readout_and_banner_render(surface):
+    surface.fill((0, 0, 0))
+    lay = hud.layout()
+    hud.draw_readout(surface, lay.readout, 0.123, 0.10, 1.5, 0.9)
+    hud.draw_banner(surface, lay.banner, "Cycle 3: COMPENSATORY", "x" * 400, proper=False)
+    assert near(surface.get_at((lay.banner.right - 5, lay.banner.centery)), hud.ORANGE, 5)
+    # long detail text is shrunk to the banner, never drawn over the 3-D view
+    assert surface.get_at((lay.banner.right + 5, lay.banner.centery))[:3] == (0, 0, 0)
+
+
+def test_path_projection_keeps_aspect_and_fits():
+    rect = hud.layout().path
+    pts = np.array([[0.0, 0.0], [0.36, 0.0], [0.36, 0.22], [0.0, 0.22]])
+    proj = hud.PathProjection.fit(rect, pts)
+    px = proj(pts)
+    assert rect.contains(pygame.Rect(px[:, 0].min(), px[:, 1].min(), np.ptp(px[:, 0]), np.ptp(px[:, 1])))
+    assert np.ptp(px[:, 0]) / np.ptp(px[:, 1]) == pytest.approx(0.36 / 0.22)
+    assert px[2, 1] < px[1, 1]  # forward is up
+
+
+def test_smooth_trail():
+    pts = np.column_stack([np.arange(10.0), np.zeros(10)])
+    assert np.allclose(hud.smooth_trail(pts, 5)[:, 0], np.arange(2.0, 8.0))

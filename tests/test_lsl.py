@@ -1,0 +1,245 @@
+"""Live LSL streams over this machine's loopback: format round trip, metadata checks,
+lost and recovered streams, the emulator command, and a live recording killed with SIGKILL.
+Each test publishes a short session (1-3 s) under its own session id."""
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+import uuid
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tracking.hal import CameraFrame, ExoSample, ImuSample, RobotSample
+from tracking.sources.faults import Fault, FaultySource
+from tracking.sources.lsl import LslPublisher, LslSource, publish_realtime
+from tracking.sources.synthetic import SyntheticSource, synthetic_info
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _session(tag):
+    return f"test-{tag}-{uuid.uuid4().hex[:8]}"
+
+
+class Publishing:
+    """Publish ``source`` in real time from a thread once a receiver is connected."""
+
+    def __init__(self, source, session, wait=10.0, start_delay=0.1):
+        self.source, self.session = source, session
+        self.publisher = LslPublisher(source.info, session=session)
+        first = {}
+        for s in source:
+            first.setdefault((type(s), getattr(s, "camera_id", "")), s)
+        for s in first.values():
+            self.publisher.declare(s)
+        self.wait, self.start_delay = wait, start_delay
+        self.result, self.last_t = None, None
+        self.stop = threading.Event()
+        self._lsl_push, self.publisher.push = self.publisher.push, self._push
+        self.thread = threading.Thread(target=self._run, daemon=True)
+        self.thread.start()
+
+    def _progress(self):
+        return self.source.timed() if hasattr(self.source, "timed") else ((s.t, s) for s in self.source)
+
+    def _push(self, sample, stamp):
+        self._lsl_push(sample, stamp)
+        self.last_t = sample.t  # the time of the latest sample actually sent
+
+    def _run(self):
+        self.publisher.wait_for_consumers(self.wait)
+        t0 = self.publisher.pylsl.local_clock() + self.start_delay
+
+        class _Timed:  # publish_realtime reads timed() when the source has it
+            timed = self._progress
+
+        self.result = publish_realtime(_Timed(), self.publisher, t0, stop=self.stop)
+        self.publisher.close()
+
+    def join(self):
+        self.thread.join(30)
+
+
+def _receive(session, **kw):
+    src = LslSource(source_id=session, timeout=kw.pop("timeout", 10.0), **kw)
+    samples = list(src)
+    src.close()
+    return src, samples
+
+
+def test_round_trip_over_loopback_keeps_values_order_and_metadata():
+    info = synthetic_info("exoskeleton", cameras=("r0", "r1"), exo=True, robot=False, arm_side="left")
+    sent = list(SyntheticSource(1.5, info))
+    session = _session("rt")
+    pub = Publishing(SyntheticSource(1.5, info), session)
+    src, got = _receive(session)
+    pub.join()
+    assert pub.result["pushed"] == len(sent) == len(got)
+    assert src.info.robot_kind == "exoskeleton" and src.info.arm_side == "left"
+    assert src.info.exo_joints == info.exo_joints and sorted(src.info.cameras) == ["r0", "r1"]
+    assert src.info.params == info.params and src.info.nominal_shoulder == info.nominal_shoulder
+    assert src.info.rates == {"imu": 100.0, "exo": 50.0, "camera_r0": 10.0, "camera_r1": 10.0}
+    times = [s.t for s in got]
+    assert times == sorted(times) and src.stats["late"] == 0
+    by_key = {(type(s), getattr(s, "camera_id", ""), round(s.t, 6)): s for s in sent}
+    for g in got:
+        o = by_key[(type(g), getattr(g, "camera_id", ""), round(g.t, 6))]
+        assert abs(g.t - o.t) < 1e-9
+        if isinstance(g, ImuSample):
+            assert np.array_equal(g.gyr, o.gyr) and np.array_equal(g.acc, o.acc)
+        elif isinstance(g, ExoSample):
+            assert np.array_equal(g.joints, o.joints)
+        else:
+            assert np.array_equal(g.rgb, o.rgb) and g.rgb.dtype == np.uint8
+            np.testing.assert_allclose(g.depth, o.depth, atol=0.51e-6)  # micrometre channels
+    assert [e.status for e in src.events if e.stream == "imu"][0] == "ok"
+
+
+def test_robot_stream_round_trip_keeps_absent_rope_data_absent():
+    info = synthetic_info()
+    sent = [s for s in SyntheticSource(1.0, info) if isinstance(s, RobotSample)]
+    session = _session("robot")
+    pub = Publishing(SyntheticSource(1.0, info), session)
+    src, got = _receive(session)
+    pub.join()
+    got = [s for s in got if isinstance(s, RobotSample)]
+    assert len(got) == len(sent) == 25
+    for g, o in zip(got, sent):
+        assert (g.rope_length is None) == (o.rope_length is None)
+        assert np.array_equal(g.elbow, o.elbow) and np.array_equal(g.wrist_cuff, o.wrist_cuff)
+        if o.deflection is not None:
+            assert np.array_equal(g.deflection, o.deflection)
+
+
+def test_metadata_mismatches_are_refused_saying_what_was_expected():
+    info = synthetic_info(arm_side="left")
+    session = _session("meta")
+    pub = LslPublisher(info, session=session)
+    for s in SyntheticSource(0.1, info):
+        pub.declare(s)
+    with pytest.raises(ValueError, match=r"arm side: expected 'right', got 'left'"):
+        LslSource(source_id=session, arm_side="right", timeout=3.0)
+    with pytest.raises(ValueError, match=r"no device stream of type 'Exoskeleton'"):
+        LslSource(source_id=session, robot_kind="exoskeleton", timeout=0.5)
+    other = LslPublisher(info, session=session + "-b")
+    for s in SyntheticSource(0.1, info):
+        other.declare(s)
+    with pytest.raises(ValueError, match=r"found 2 device streams.*select it"):
+        LslSource(source_id=session, timeout=3.0)
+    pub.close(), other.close()
+
+
+def test_a_device_stream_with_wrong_channels_or_no_imu_is_refused():
+    import pylsl
+
+    session = _session("bad")
+    sinfo = pylsl.StreamInfo(f"{session}-robot", "EndEffector", 15, 25.0, pylsl.cf_double64, f"{session}/robot")
+    chans = sinfo.desc().append_child("channels")
+    for i in range(15):
+        chans.append_child("channel").append_child_value("label", f"ch{i}").append_child_value("unit", "m")
+    rehab = sinfo.desc().append_child("rehab")
+    for k, v in {"format": "rehab-lsl", "version": "1", "robot_kind": "end-effector", "arm_side": "right"}.items():
+        rehab.append_child_value(k, v)
+    outlet = pylsl.StreamOutlet(sinfo)
+    with pytest.raises(ValueError, match=r"no stream of type 'IMU' beside it"):
+        LslSource(source_id=session, timeout=0.5)
+    imu = pylsl.StreamInfo(f"{session}-imu", "IMU", 6, 100.0, pylsl.cf_double64, f"{session}/imu")
+    imu.desc().append_child("rehab").append_child_value("format", "rehab-lsl").append_child_value("version", "1")
+    imu_outlet = pylsl.StreamOutlet(imu)
+    with pytest.raises(ValueError, match=r"channel labels: expected \['wrist_x'"):
+        LslSource(source_id=session, timeout=3.0)
+    del outlet, imu_outlet
+
+
+def test_imu_stream_silent_is_marked_lost_and_recovers_and_the_tracker_says_so():
+    from tracking.sources.simulated import SimulatedSource
+    from tracking.state import make_tracker
+
+    sim = SimulatedSource("S1", "proper", seed=2, duration=3.0)
+    session = _session("stall")
+    pub = Publishing(FaultySource(sim, [Fault("stall", "imu", 1.0, 2.0)]), session)
+    src = LslSource(source_id=session, timeout=10.0)
+    tracker = make_tracker(src.info)
+    states, robot_during = [], 0
+    for s in src:
+        robot_during += isinstance(s, RobotSample) and 1.0 <= s.t < 2.0
+        st = tracker.push(s)
+        if st is not None:
+            states.append(st)
+    src.close()
+    pub.join()
+    imu_events = [(e.t, e.status) for e in src.events if e.stream == "imu"]
+    lost = [t for t, status in imu_events if status == "lost"]
+    back = [t for t, status in imu_events if status == "ok" and t > 1.5]
+    assert lost and 1.0 < lost[0] <= 1.5  # the source says so within 0.5 s of the silence
+    assert back and 2.0 <= back[0] <= 2.3  # and recovers by itself
+    assert robot_during == 25  # the robot stream went on meanwhile
+    flagged = [st.t for st in states if "imu_lost" in st.flags]
+    assert flagged and 1.0 < flagged[0] <= 1.5
+    assert any(st.t >= 2.0 and "imu_lost" not in st.flags for st in states if st.t <= 3.0)
+
+
+def test_emulator_command_publishes_the_virtual_patient_and_writes_truth(tmp_path):
+    from tracking.sources.simulated import SimulatedSource
+
+    session = _session("emu")
+    code = ("import sys, argparse; from tracking.sources import cli_publish as m; p = argparse.ArgumentParser(); "
+            "m.add_arguments(p); sys.exit(m.run(p.parse_args(sys.argv[1:])))")
+    proc = subprocess.Popen([sys.executable, "-c", code, "--subject", "S2", "--profile", "compensatory",
+                             "--duration", "1.5", "--seed", "3", "--out", str(tmp_path / "emu"),
+                             "--session", session, "--wait", "20"],
+                            cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)}, stdout=subprocess.PIPE, text=True)
+    try:
+        src, got = _receive(session, timeout=20.0)
+    finally:
+        out, _ = proc.communicate(timeout=30)
+    assert proc.returncode == 0, out
+    sim = SimulatedSource("S2", "compensatory", seed=3, duration=1.5)
+    sent = list(sim)
+    assert src.info.params == sim.info.params and src.info.nominal_shoulder == sim.info.nominal_shoulder
+    assert len(got) == len(sent)
+    by_key = {(type(s), round(s.t, 6)): s for s in sent}  # (equal times may swap: stamps carry ~1e-13 s)
+    for g in got:
+        o = by_key[(type(g), round(g.t, 6))]
+        assert abs(g.t - o.t) < 1e-9
+        if isinstance(g, ImuSample):
+            assert np.array_equal(g.gyr, o.gyr) and np.array_equal(g.acc, o.acc)
+        else:
+            assert np.array_equal(g.elbow, o.elbow) and np.array_equal(g.rope_length, o.rope_length)
+    assert (tmp_path / "emu" / "truth" / "cycles.csv").exists() and (tmp_path / "emu" / "publish.json").exists()
+    assert f"session {session} done" in out
+
+
+_LIVE_RECORDER = ("import sys, argparse; from tracking.sources import cli_record as m; p = argparse.ArgumentParser(); "
+                  "m.add_arguments(p); sys.exit(m.run(p.parse_args(sys.argv[1:])))")
+
+
+def test_live_recording_killed_with_sigkill_reads_back_up_to_its_last_second(tmp_path):
+    from tracking.sources.replay import ReplaySource, TornRecordingWarning
+
+    info = synthetic_info()
+    session = _session("kill")
+    pub = Publishing(SyntheticSource(30.0, info), session)
+    out = tmp_path / "live"
+    proc = subprocess.Popen([sys.executable, "-c", _LIVE_RECORDER, "--source", "lsl", "--lsl-source-id", session,
+                             "--out", str(out)], cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)})
+    deadline = time.monotonic() + 30
+    while (pub.last_t or 0.0) < 2.0 and time.monotonic() < deadline:
+        time.sleep(0.01)
+    t_kill = pub.last_t
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    pub.stop.set()
+    pub.join()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", TornRecordingWarning)
+        back = list(ReplaySource(out))
+    assert t_kill is not None and t_kill >= 2.0
+    last = {type(s): s.t for s in back}
+    assert set(last) == {ImuSample, RobotSample}
+    assert all(t >= t_kill - 1.0 for t in last.values()), (last, t_kill)

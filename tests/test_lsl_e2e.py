@@ -1,0 +1,67 @@
+"""End to end over loopback: the device emulator in one process, the headless game with
+``--source lsl`` in another; every judged cycle's verdict matches the truth the emulator
+wrote. Real time (about 1.5 min each), so marked slow: ``python -m pytest -m slow``."""
+import json
+import os
+import subprocess
+import sys
+import uuid
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+ENV = {**os.environ, "PYTHONPATH": str(ROOT), "SDL_VIDEODRIVER": "dummy", "SDL_AUDIODRIVER": "dummy"}
+
+
+def _overlap(a0, a1, b0, b1):
+    return min(a1, b1) - max(a0, b0)
+
+
+def _live_session(tmp_path, duration, faults=None):
+    session = f"e2e-{uuid.uuid4().hex[:8]}"
+    emu_dir, game_dir = tmp_path / "emu", tmp_path / "game"
+    publish = [sys.executable, "main.py", "publish", "--subject", "S1", "--profile", "paper", "--duration",
+               str(duration), "--out", str(emu_dir), "--session", session, "--wait", "60"]
+    if faults:
+        (tmp_path / "faults.toml").write_text(faults)
+        publish += ["--faults", str(tmp_path / "faults.toml")]
+    emulator = subprocess.Popen(publish, cwd=ROOT, env=ENV, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        game = subprocess.run([sys.executable, "main.py", "play", "--headless", "--no-3d", "--source", "lsl",
+                               "--lsl-source-id", session, "--lsl-timeout", "30", "--out", str(game_dir)],
+                              cwd=ROOT, env=ENV, capture_output=True, text=True, timeout=duration + 120)
+    finally:
+        emu_out, _ = emulator.communicate(timeout=duration + 120)
+    assert game.returncode == 0, game.stderr[-2000:]
+    assert emulator.returncode == 0, emu_out[-2000:]
+    from tracking.sim.truth import read_truth
+
+    return json.loads((game_dir / "session.json").read_text()), read_truth(emu_dir)
+
+
+@pytest.mark.slow
+def test_live_game_verdicts_match_the_emulators_truth(tmp_path):
+    session, truth = _live_session(tmp_path, 90.0)
+    judged = {"proper": 0, "compensatory": 0}
+    for c in session["cycles"]:
+        if c["verdict"] not in judged:
+            continue
+        best = max(truth.cycles, key=lambda k: _overlap(k.t_start, k.t_end, c["t_start"], c["t_end"]))
+        assert _overlap(best.t_start, best.t_end, c["t_start"], c["t_end"]) > 0.5 * (c["t_end"] - c["t_start"])
+        if best.label == "transition":
+            continue  # either verdict is right while the compensation grows
+        assert c["verdict"] == best.label, (c, best)
+        judged[c["verdict"]] += 1
+    assert judged["proper"] >= 3 and judged["compensatory"] >= 3, judged
+
+
+@pytest.mark.slow
+def test_live_game_with_the_imu_stalled_for_5_s_judges_no_cycle_it_could_not_see(tmp_path):
+    stall = (40.0, 45.0)
+    session, truth = _live_session(tmp_path, 90.0, faults=f'[[fault]]\nkind = "stall"\nstream = "imu"\n'
+                                                           f'start = {stall[0]}\nend = {stall[1]}\n')
+    blind = [c for c in session["cycles"] if _overlap(c["t_start"], c["t_end"], *stall) > 0]
+    assert blind and all(c["verdict"] == "unjudged" for c in blind), blind
+    later = [c for c in session["cycles"] if c["t_start"] > stall[1] + 10.0]
+    assert any(c["verdict"] in ("proper", "compensatory") for c in later)  # tracking came back

@@ -1,0 +1,74 @@
+"""Exoskeleton forward kinematics for the pose chain (section 3.3.2): link poses computed
+by PyBullet from the URDF asset and the encoder values, and the camera poses from the
+camera-to-link calibration (Eq. 6).
+
+The URDF (``assets/exoskeleton/armeo_like.urdf``) is the device description; joint
+values come in the order of ``SourceInfo.exo_joints`` and are matched to the URDF's joints
+by name. Its base link sits at ``exo_base`` (m, robot frame) with the robot frame's axes.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from tracking.optical.pose_chain import camera_in_exo
+from tracking.optical.se3 import R_from_quat_xyzw, make_T
+
+URDF = Path(__file__).resolve().parents[2] / "assets" / "exoskeleton" / "armeo_like.urdf"
+CAMERA_LINKS = {"r0": "l0", "r1": "l5"}  # the link each camera is mounted on
+UPPER_ARM_LINK = "l5"
+HAND_LINK = "l9"
+
+
+class ExoKinematics:
+    """PyBullet forward kinematics of the exoskeleton (own ``p.DIRECT`` client)."""
+
+    def __init__(self, joint_names: tuple[str, ...], exo_base: np.ndarray, urdf: Path = URDF):
+        import pybullet as p
+
+        if not Path(urdf).exists():
+            raise FileNotFoundError(f"{urdf}: exoskeleton URDF not found")
+        self.client = p.connect(p.DIRECT)
+        self.body = p.loadURDF(str(urdf), basePosition=[float(v) for v in exo_base], useFixedBase=True,
+                               physicsClientId=self.client)
+        index = {}
+        self.link_index = {p.getBodyInfo(self.body, physicsClientId=self.client)[0].decode(): -1}
+        for j in range(p.getNumJoints(self.body, physicsClientId=self.client)):
+            info = p.getJointInfo(self.body, j, physicsClientId=self.client)
+            index[info[1].decode()] = j
+            self.link_index[info[12].decode()] = j
+        missing = [n for n in joint_names if n not in index]
+        if missing:
+            raise ValueError(f"SourceInfo.exo_joints: joints {missing} are not in {urdf} (has {sorted(index)})")
+        self.joint_index = [index[n] for n in joint_names]
+        self.base = make_T(np.eye(3), np.asarray(exo_base, float))
+
+    def link_poses(self, q: np.ndarray, links: tuple[str, ...]) -> dict[str, np.ndarray]:
+        """T_l^E (4, 4) of the named links for joint values q (len(joint_names),)."""
+        import pybullet as p
+
+        c = self.client
+        for j, v in zip(self.joint_index, q):
+            p.resetJointState(self.body, j, float(v), physicsClientId=c)
+        out = {}
+        for name in links:
+            li = self.link_index[name]
+            if li < 0:
+                out[name] = self.base.copy()
+                continue
+            st = p.getLinkState(self.body, li, computeForwardKinematics=True, physicsClientId=c)
+            out[name] = make_T(R_from_quat_xyzw(st[5]), np.array(st[4]))
+        return out
+
+    def camera_poses(self, q: np.ndarray, T_cam_link: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """T_r^E of every camera (Eq. 6)."""
+        links = self.link_poses(q, tuple(CAMERA_LINKS[c] for c in T_cam_link))
+        return {c: camera_in_exo(links[CAMERA_LINKS[c]], T) for c, T in T_cam_link.items()}
+
+    def close(self) -> None:
+        import pybullet as p
+
+        if self.client is not None and p.isConnected(self.client):
+            p.disconnect(self.client)
+        self.client = None

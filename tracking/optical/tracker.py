@@ -1,0 +1,261 @@
+"""Online optical-exoskeleton tracker (section 3.3): encoder samples and the two cameras'
+frames in, one ``TrackingState`` per pair of frames out.
+
+Per frame pair: marker poses in the cameras (``detector``: "improved" (default), "paper"
+or "pnp", the RGB-only variant), the camera poses from PyBullet forward kinematics of the
+encoder values (Eq. 6), markers in E (Eq. 7), GH and elbow centres (Eq. 8-9), the arm pose
+(section 3.3.4) and the GH angles referred to the acromion marker (Eq. 10).
+
+Timing (``sync``): the paper pairs each frame with the latest encoder sample ("hold");
+the improved tracker extrapolates the encoder values linearly from the last two samples
+to the frame's exposure time ("extrapolate"), removing the lag of unsynchronised cameras.
+
+Published state (robot frame R = exoskeleton base frame E, m, rad): shoulder = GH centre,
+elbow = elbow centre, hand = the exoskeleton handle (link l9), upper_arm_quat = segment
+frame A, elbow_angle = exoskeleton elbow reading + 90 deg (its zero is the fitting
+posture), gh_angles (YXZ). A marker not seen: m0 -> its last pose is held (the acromion
+moves little) with flag ``marker_m0_unseen`` and status DEGRADED (LOST if never seen); m1
+-> no arm estimate this frame, ``marker_m1_unseen``, DEGRADED with the shoulder only.
+
+``make_exoskeleton_angle_tracker``: the prevailing approach the paper criticises: the
+arm pose read off the exoskeleton's upper-arm link (its fitting-posture offset applied),
+referred to a fixed shoulder girdle (the fitting posture's).
+"""
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from tracking.hal import CameraFrame, ExoSample, Sample, SourceInfo
+from tracking.optical.calibration import OpticalCalibration
+from tracking.optical.camera_model import CameraIntrinsics
+from tracking.optical.kinematics import CAMERA_LINKS, HAND_LINK, UPPER_ARM_LINK, ExoKinematics
+from tracking.optical.markers import DETECTORS, MarkerPose
+from tracking.optical.pnp import detect_marker_pnp
+from tracking.optical.pose_chain import (arm_gh_angles, arm_pose, joint_from_marker, marker_in_exo,
+                                         segment_rot_from_paper)
+from tracking.optical.se3 import quat_from_R
+from tracking.optical.smoothing import PoseAlphaBeta
+from tracking.state import DEGRADED, LOST, OK, TrackingState
+
+ALL_DETECTORS = dict(DETECTORS, pnp=detect_marker_pnp)
+
+
+@dataclass
+class FrameEstimate:
+    """Everything the pose chain computed for one frame pair (None where not available)."""
+
+    t: float
+    T_m0_E: np.ndarray | None
+    T_m1_E: np.ndarray | None
+    T_arm_E: np.ndarray | None
+    gh: np.ndarray | None
+    status0: str
+    status1: str
+
+
+def _check_info(info: SourceInfo, need_cameras: bool = True) -> None:
+    if info.robot_kind != "exoskeleton":
+        raise ValueError(f"optical tracker: source {info.name!r} is a {info.robot_kind!r} robot, expected an exoskeleton")
+    if not info.exo_joints:
+        raise ValueError(f"optical tracker: source {info.name!r} reports no exo_joints")
+    if need_cameras and not {"r0", "r1"} <= set(info.cameras):
+        raise ValueError(f"optical tracker: source {info.name!r} has cameras {info.cameras}, expected r0 and r1")
+
+
+class _ExoJoints:
+    """The last two encoder samples; joint values at any time by hold or extrapolation."""
+
+    def __init__(self, n: int, sync: str):
+        if sync not in ("hold", "extrapolate"):
+            raise ValueError(f"sync: expected 'hold' or 'extrapolate', got {sync!r}")
+        self.n, self.sync = n, sync
+        self.hist: deque = deque(maxlen=2)
+
+    def push(self, s: ExoSample) -> bool:
+        q = np.asarray(s.joints, float)
+        if q.shape != (self.n,) or not np.all(np.isfinite(q)):
+            return False
+        if self.hist and s.t <= self.hist[-1][0]:
+            return False
+        self.hist.append((s.t, q))
+        return True
+
+    def at(self, t: float) -> np.ndarray | None:
+        if not self.hist:
+            return None
+        t1, q1 = self.hist[-1]
+        if self.sync == "hold" or len(self.hist) < 2:
+            return q1
+        t0, q0 = self.hist[0]
+        return q1 + (q1 - q0) * (t - t1) / (t1 - t0)
+
+
+class OpticalTracker:
+    """The optical-exoskeleton estimator; see the module docstring.
+
+    options: detector ("improved" | "paper" | "pnp"), sync ("extrapolate" | "hold"),
+    smoothing (alpha-beta filter of each marker pose in its camera frame; default: on
+    except for the paper's detector),
+    calibration (OpticalCalibration, a JSON path, or None for the source's design values),
+    keep_history (bool: keep a FrameEstimate per frame pair in ``history``)."""
+
+    def __init__(self, info: SourceInfo, settings=None, detector: str = "improved", sync: str = "extrapolate",
+                 calibration=None, keep_history: bool = False, smoothing: bool | None = None):
+        _check_info(info)
+        if detector not in ALL_DETECTORS:
+            raise ValueError(f"detector: expected one of {sorted(ALL_DETECTORS)}, got {detector!r}")
+        self.info = info
+        self.detect = ALL_DETECTORS[detector]
+        self.intr = CameraIntrinsics.from_params(info.params)
+        if isinstance(calibration, (str, bytes)) or hasattr(calibration, "__fspath__"):
+            calibration = OpticalCalibration.load(calibration)
+        self.cal = calibration or OpticalCalibration.from_params(info.params)
+        self.kin = ExoKinematics(info.exo_joints, self.cal.exo_base)
+        self.joints = _ExoJoints(len(info.exo_joints), sync)
+        self.elbow_index = info.exo_joints.index("elbow") if "elbow" in info.exo_joints else None
+        self.pending: dict[str, tuple[float, MarkerPose]] = {}
+        if smoothing is None:
+            smoothing = detector != "paper"
+        self.smoothers = {c: PoseAlphaBeta() for c in ("r0", "r1")} if smoothing else None
+        self.half_period = 0.5 / info.rates.get("camera", 66.6)
+        self.last_m0: np.ndarray | None = None
+        self.nominal = None if info.nominal_shoulder is None else np.asarray(info.nominal_shoulder, float)
+        self.keep_history = keep_history
+        self.history: list[FrameEstimate] = []
+        self.state: TrackingState | None = None
+        self._flags: set[str] = set()
+
+    def push(self, sample: Sample) -> TrackingState | None:
+        if isinstance(sample, ExoSample):
+            if not self.joints.push(sample):
+                self._flags.add("invalid_sample")
+            return None
+        if not isinstance(sample, CameraFrame) or sample.camera_id not in ("r0", "r1"):
+            return None
+        pose = self.detect(sample.rgb, sample.depth, self.intr)
+        if self.smoothers is not None:
+            f = self.smoothers[sample.camera_id]
+            if pose.T is None:
+                f.reset()
+            else:
+                pose.T = f.update(sample.t, pose.T)
+        self.pending[sample.camera_id] = (sample.t, pose)
+        if len(self.pending) < 2:
+            return None
+        (t0, p0), (t1, p1) = self.pending["r0"], self.pending["r1"]
+        if abs(t0 - t1) > self.half_period:  # frames of different exposures: keep the newer one
+            older = "r0" if t0 < t1 else "r1"
+            del self.pending[older]
+            return None
+        self.pending.clear()
+        self.state = self._estimate(max(t0, t1), p0, p1)
+        return self.state
+
+    def _estimate(self, t: float, p0: MarkerPose, p1: MarkerPose) -> TrackingState:
+        flags = set(self._flags)
+        self._flags.clear()
+        q = self.joints.at(t)
+        if q is None:
+            return TrackingState(t, None, None, None, self.nominal, status=LOST, flags=tuple(sorted(flags | {"exo_lost"})))
+        links = self.kin.link_poses(q, ("l0", UPPER_ARM_LINK, HAND_LINK))
+        cams = {c: links[CAMERA_LINKS[c]] @ self.cal.T_cam_link[c] for c in ("r0", "r1")}  # Eq. 6
+        T_m0 = marker_in_exo(cams["r0"], p0.T) if p0.T is not None else None  # Eq. 7
+        T_m1 = marker_in_exo(cams["r1"], p1.T) if p1.T is not None else None
+        if T_m0 is None:
+            flags.add("marker_m0_unseen")
+            T_m0 = self.last_m0
+        else:
+            self.last_m0 = T_m0
+        if T_m1 is None:
+            flags.add("marker_m1_unseen")
+        hand = links[HAND_LINK][:3, 3].copy()
+        status = DEGRADED if flags & {"marker_m0_unseen", "marker_m1_unseen"} else OK
+        if T_m0 is None:
+            self._record(t, None, T_m1, None, None, p0.status, p1.status)
+            return TrackingState(t, None, None, hand, self.nominal, status=LOST, flags=tuple(sorted(flags)))
+        p_gh = joint_from_marker(T_m0, self.cal.T_G_m0)[:3, 3]  # Eq. 8
+        if self.nominal is None:
+            self.nominal = p_gh.copy()
+        if T_m1 is None:
+            self._record(t, T_m0, None, None, None, p0.status, p1.status)
+            return TrackingState(t, p_gh, None, hand, self.nominal, status=status, flags=tuple(sorted(flags)))
+        p_elw = joint_from_marker(T_m1, self.cal.T_elw_m1)[:3, 3]  # Eq. 9
+        T_arm = arm_pose(p_gh, p_elw, T_m1[:3, :3], self.cal.T_arm_m1[:3, :3])
+        gh = arm_gh_angles(T_m0, self.cal.T_G_m0, T_arm)  # Eq. 10, YXZ
+        self._record(t, T_m0, T_m1, T_arm, gh, p0.status, p1.status)
+        elbow_angle = None if self.elbow_index is None else float(q[self.elbow_index] + np.pi / 2)
+        return TrackingState(t, p_gh, p_elw, hand, self.nominal,
+                             upper_arm_quat=quat_from_R(segment_rot_from_paper(T_arm[:3, :3])),
+                             elbow_angle=elbow_angle, gh_angles=gh, status=status, flags=tuple(sorted(flags)),
+                             convergence=1.0)
+
+    def _record(self, *args) -> None:
+        if self.keep_history:
+            self.history.append(FrameEstimate(*args))
+
+    def close(self) -> None:
+        self.kin.close()
+
+
+class ExoskeletonAngleTracker:
+    """Baseline: the arm pose read off the exoskeleton's encoders alone (no cameras)."""
+
+    def __init__(self, info: SourceInfo, settings=None, calibration=None, keep_history: bool = False):
+        _check_info(info, need_cameras=False)
+        self.info = info
+        self.cal = calibration or OpticalCalibration.from_params(info.params, cameras=())
+        self.kin = ExoKinematics(info.exo_joints, self.cal.exo_base)
+        self.n = len(info.exo_joints)
+        self.elbow_index = info.exo_joints.index("elbow") if "elbow" in info.exo_joints else None
+        # half the humerus length: arm-frame origin (midpoint) to the elbow centre
+        self.half_length = float(np.linalg.norm(self.cal.T_arm_m1[:3, 3] - self.cal.T_elw_m1[:3, 3]))
+        self.R_G = self.cal.T_G_E_rest[:3, :3]
+        self.nominal = self.cal.T_G_E_rest[:3, 3].copy()
+        self.keep_history = keep_history
+        self.history: list[FrameEstimate] = []
+        self.state: TrackingState | None = None
+
+    def push(self, sample: Sample) -> TrackingState | None:
+        if not isinstance(sample, ExoSample):
+            return None
+        q = np.asarray(sample.joints, float)
+        if q.shape != (self.n,) or not np.all(np.isfinite(q)):
+            self.state = TrackingState(sample.t, None, None, None, self.nominal, status=LOST, flags=("invalid_sample",))
+            return self.state
+        links = self.kin.link_poses(q, (UPPER_ARM_LINK, HAND_LINK))
+        T_arm = links[UPPER_ARM_LINK] @ self.cal.T_arm_l5
+        z = T_arm[:3, 2]
+        shoulder = T_arm[:3, 3] - self.half_length * z
+        elbow = T_arm[:3, 3] + self.half_length * z
+        gh = arm_gh_angles(np.eye(4), self.cal.T_G_E_rest, T_arm)
+        if self.keep_history:
+            self.history.append(FrameEstimate(sample.t, self.cal.T_m0_E_rest, None, T_arm, gh, "exo", "exo"))
+        elbow_angle = None if self.elbow_index is None else float(q[self.elbow_index] + np.pi / 2)
+        self.state = TrackingState(sample.t, shoulder, elbow, links[HAND_LINK][:3, 3].copy(), self.nominal,
+                                   upper_arm_quat=quat_from_R(segment_rot_from_paper(T_arm[:3, :3])),
+                                   elbow_angle=elbow_angle, gh_angles=gh, status=OK, convergence=1.0)
+        return self.state
+
+    def close(self) -> None:
+        self.kin.close()
+
+
+def make_optical_tracker(info: SourceInfo, settings=None, **options) -> OpticalTracker:
+    """The improved pipeline (sub-pixel blobs, plate-plane depth, Kabsch, encoder
+    extrapolation to the exposure time). Options as ``OpticalTracker``."""
+    return OpticalTracker(info, settings, **options)
+
+
+def make_paper_tracker(info: SourceInfo, settings=None, **options) -> OpticalTracker:
+    """The paper's pipeline: bounding-box centres, one depth pixel, Eq. 4-5, latest encoder sample."""
+    options.setdefault("detector", "paper")
+    options.setdefault("sync", "hold")
+    return OpticalTracker(info, settings, **options)
+
+
+def make_exoskeleton_angle_tracker(info: SourceInfo, settings=None, **options) -> ExoskeletonAngleTracker:
+    """Baseline: GH angles from the exoskeleton joints alone."""
+    return ExoskeletonAngleTracker(info, settings, **options)

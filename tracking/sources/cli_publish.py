@@ -1,0 +1,113 @@
+"""publish: the device emulator: the virtual patient's sensors as live LSL streams, in real time.
+
+    python main.py publish --subject S1 --profile paper [--duration S] --out DIR [--faults FILE]
+        [--session ID] [--wait S]
+
+Publishes the streams of docs/lsl-streams.md (IMU, EndEffector, and a Markers stream with
+"session-start" / "session-end"), named ``<session>-<stream>`` with source ids
+``<session>/<stream>``; receivers select them with ``--lsl-source-id <session>``. The truth
+of the session goes to DIR/truth/ (``tracking.sim.truth``) and DIR/publish.json says the
+session id, the faults and, when publishing ends, what was injected. Sample times of the
+receivers equal the truth's times (the session-start marker carries the clock origin).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import sys
+import threading
+from dataclasses import asdict
+from pathlib import Path
+
+from tracking.sources.select import add_sim_arguments
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    add_sim_arguments(p)
+    p.add_argument("--duration", type=float, default=None, metavar="S",
+                   help="session length in s (default: the profile's)")
+    p.add_argument("--out", required=True, metavar="DIR", help="folder for the truth and publish.json")
+    p.add_argument("--faults", metavar="FILE", default=None,
+                   help="inject the sensor faults of FILE (TOML, see tracking/sources/faults.py)")
+    p.add_argument("--session", default=None, metavar="ID",
+                   help="session id: prefix of the stream names and source ids (default: random)")
+    p.add_argument("--wait", type=float, default=10.0, metavar="S",
+                   help="wait up to S s for a receiver on every stream before starting (default 10; 0: start now)")
+
+
+def _write_json(path: Path, data: dict) -> None:
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    with open(tmp, "w", encoding="utf-8") as f:
+        json.dump(data, f, indent=2)
+        f.write("\n")
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def fault_dict(fault) -> dict:
+    """A Fault as JSON-safe fields (an open end as null)."""
+    return {k: (None if isinstance(v, float) and v == float("inf") else v) for k, v in asdict(fault).items()}
+
+
+def first_samples(source, horizon_s: float = 2.0) -> list:
+    """The first sample of every stream key of ``source`` within ``horizon_s`` of sensor
+    time (to declare the outlets, with the camera frame sizes, before publishing)."""
+    seen: dict[str, object] = {}
+    t_first = None
+    for s in source:
+        key = f"{s.stream}_{s.camera_id}" if hasattr(s, "camera_id") else s.stream
+        seen.setdefault(key, s)
+        t_first = s.t if t_first is None else t_first
+        if s.t - t_first > horizon_s:
+            break
+    return list(seen.values())
+
+
+def run(args: argparse.Namespace) -> int:
+    from tracking.sim.truth import write_truth
+    from tracking.sources.faults import FaultySource, load_faults
+    from tracking.sources.lsl import LslPublisher, publish_realtime
+    from tracking.sources.simulated import SimulatedSource
+
+    if args.seed < 0:
+        raise ValueError(f"--seed: expected a non-negative integer, got {args.seed}")
+    out = Path(args.out)
+    faults, fault_seed = load_faults(args.faults) if args.faults else ([], 0)
+    sim = SimulatedSource(subject=args.subject_file or args.subject, profile=args.profile, level=args.level,
+                          seed=args.seed, sensors=args.sensor_file, duration=args.duration, arm_side=args.arm)
+    out.mkdir(parents=True, exist_ok=True)
+    write_truth(sim.truth, out)
+    source = FaultySource(sim, faults, fault_seed) if faults else sim
+    publisher = LslPublisher(sim.info, session=args.session)
+    for sample in first_samples(source):
+        publisher.declare(sample)
+    record = {"format": "rehab-publish", "version": 1, "session": publisher.session,
+              "source": sim.info.to_dict(), "faults_file": args.faults,
+              "faults": [fault_dict(f) for f in faults], "fault_seed": fault_seed}
+    _write_json(out / "publish.json", record)
+    stop = threading.Event()
+    signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    print(f"publish: session {publisher.session}: {sim.info.name}; waiting up to {args.wait:g} s for receivers",
+          flush=True)
+    if args.wait > 0:
+        publisher.wait_for_consumers(args.wait)
+    t0 = publisher.pylsl.local_clock() + 0.2
+    print(f"publish: session {publisher.session} started ({sim.truth.t[-1]:.1f} s)", flush=True)
+    try:
+        result = publish_realtime(source, publisher, t0, stop=stop)
+    except KeyboardInterrupt:
+        result = {"pushed": None, "worst_late_s": None, "interrupted": True}
+    finally:
+        publisher.close()
+        source.close()
+    record.update({"clock_origin_local": t0, "result": result,
+                   "injected": [list(x) for x in getattr(source, "injected", [])]})
+    _write_json(out / "publish.json", record)
+    n_faults = len(record["injected"])
+    print(f"publish: session {publisher.session} done: {result['pushed']} samples pushed, "
+          f"worst lateness {1000 * (result['worst_late_s'] or 0):.1f} ms, {n_faults} faults injected; truth in {out}",
+          file=sys.stdout, flush=True)
+    return 0

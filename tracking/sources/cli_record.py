@@ -1,0 +1,58 @@
+"""record: record any sensor source (sim, a replay, live LSL streams) to a recording folder.
+
+    python main.py record --source lsl --out DIR [--duration S] [--lsl-source-id ID]
+    python main.py record --source sim --subject S1 --profile proper --duration 60 --out DIR
+    python main.py record --source replay OLD_DIR --out DIR
+
+The folder is in the format of docs/recording-format.md (replay it with
+``--source replay DIR``); a simulated source's truth is written beside it (DIR/truth/).
+Writes are streamed: killed at any moment, the recording reads back up to its last second.
+"""
+from __future__ import annotations
+
+import argparse
+import time
+
+from tracking.sources.select import add_sim_arguments, add_source_arguments
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    add_source_arguments(p, default="lsl")
+    add_sim_arguments(p)
+    p.add_argument("--duration", type=float, default=None, metavar="S",
+                   help="record at most S seconds of sensor time (default: until the source ends)")
+    p.add_argument("--out", required=True, metavar="DIR", help="recording folder to create (must not hold one)")
+
+
+def run(args: argparse.Namespace) -> int:
+    from tracking.sources.lsl import stream_health
+    from tracking.sources.recorder import record
+    from tracking.sources.select import open_source
+
+    if args.duration is not None and not args.duration > 0:
+        raise ValueError(f"--duration: expected a positive number of seconds, got {args.duration}")
+    wall = time.perf_counter()
+    source = open_source(args.source, args)
+    truth_writer = None
+    if getattr(source, "truth", None) is not None:
+        from tracking.sim.truth import write_truth
+
+        truth_writer = lambda out: write_truth(source.truth, out)  # noqa: E731
+    try:
+        result = record(source, args.out, truth_writer=truth_writer, duration=args.duration)
+    except KeyboardInterrupt:
+        result = None
+    finally:
+        source.close()
+    wall = time.perf_counter() - wall
+    if result is None:
+        print(f"recording stopped; {args.out} holds what was recorded")
+        return 0
+    samples = ", ".join(f"{k} {v}" for k, v in result["samples"].items()) or "none"
+    span = 0.0 if result["t_first"] is None else result["t_last"] - result["t_first"]
+    lost = [f"{e.stream} {e.status} at {e.t:.2f} s" for e in getattr(source, "events", []) if e.status == "lost"]
+    health = stream_health(source)
+    print(f"recorded {span:.1f} s of {source.info.robot_kind} sensors ({source.info.name}) to {args.out}: "
+          f"samples {samples}; {wall:.1f} s wall" + (f"; stream events: {', '.join(lost)}" if lost else "")
+          + (f"; health at end {health}" if health else ""))
+    return 0
