@@ -98,6 +98,12 @@ class GameApp:
             self.finish_session()
         self.running = False
 
+    def close(self) -> None:
+        """Release the 3-D view (and its render process)."""
+        if self.view3d is not None:
+            self.view3d.close()
+            self.view3d = None
+
     # -- 3-D view ---------------------------------------------------------------------------
     def get_view3d(self):
         """The 3-D view, built on first use (None when switched off or unavailable)."""
@@ -107,7 +113,8 @@ class GameApp:
             try:
                 from game.view3d import View3D
 
-                self.view3d = View3D(hud.layout(self.config.size).view3d.size)
+                self.view3d = View3D(hud.layout(self.config.size).view3d.size,
+                                     mode="inline" if self.config.headless else "process")
             except Exception as exc:  # no body model yet / pybullet problem: play without it
                 self._view3d_failed = f"3-D view off: {exc}"
                 return None
@@ -220,5 +227,6 @@ def run_headless(config: PlayConfig, max_game_s: float = 7200.0) -> dict:
             break
     if app.last_session is None and app.runner is not None:
         app.finish_session()
+    app.close()
     pygame.display.quit()
     return app.last_session

@@ -82,14 +82,14 @@ class CycleResult:
     def proper(self) -> bool:
         return self.verdict == "proper"
 
-    def banner(self) -> tuple[str, str]:
-        """(headline, detail) for the verdict banner."""
+    def banner(self, word: str = "Cycle") -> tuple[str, str]:
+        """(headline, detail) for the verdict banner; word: "Cycle" or "Reach"."""
         if self.verdict == "unjudged":
-            return (f"Cycle {self.index}: not judged  +{self.points}", self.reason)
+            return (f"{word} {self.index}: not judged  +{self.points}", self.reason)
         if self.proper:
-            return (f"Cycle {self.index}: PROPER  +{self.points}",
+            return (f"{word} {self.index}: PROPER  +{self.points}",
                     f"shoulder stayed in place (max {100 * self.max_displacement_m:.0f} cm)")
-        return (f"Cycle {self.index}: COMPENSATORY  +{self.points}", self.reason)
+        return (f"{word} {self.index}: COMPENSATORY  +{self.points}", self.reason)
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -151,6 +151,8 @@ class Exercise:
         self.nj_reference = scoring.normalized_jerk(ideal_t, ideal)
         self.last_state: TrackingState | None = None
         self._lead_in = True
+        self.next_target = 0  # reaching: the target of the next reach (after the last one reached)
+        self._reached: int | None = None
 
     def _allowed_s(self, expected_cycle_s: float) -> float:
         s = self.settings
@@ -180,7 +182,7 @@ class Exercise:
         start = self.cycle_start if self.cycle_start is not None else (self.t0 or 0.0)
         phase = min((self.t_now - start) / self.target_cycle_s, 0.999)
         if not self.cyclic:
-            phase += len(self.results)
+            phase += self.next_target
         return self.path.point_at(phase)
 
     def trail(self) -> np.ndarray | None:
@@ -204,6 +206,8 @@ class Exercise:
         if palm is not None and not np.all(np.isfinite(palm)):
             palm = None
         self.hand = palm
+        if not self.cyclic and palm is not None:
+            self._track_target(palm)
         if palm is not None:
             self._t.append(state.t)
             self._hand.append(palm)
@@ -219,9 +223,18 @@ class Exercise:
                 # to the first cycle boundary: a lead-in, neither scored nor counted
                 self._lead_in = False
                 self.cycle_start = float(_get(v, ("t_end",)))
+                if self._reached is not None:
+                    self.next_target = (self._reached + 1) % self.path.n_targets
+                    self._reached = None
                 continue
             done.append(self._complete(v))
         return done
+
+    def _track_target(self, palm: np.ndarray) -> None:
+        """Reaching: remember which target the hand went out to (beyond half the radius)."""
+        rel = palm[:2] - self.path.centre[:2]
+        if float(np.hypot(*rel)) > 0.5 * self.path.radius:
+            self._reached = int(self.path.target_index(palm.reshape(1, 3))[0])
 
     def _complete(self, v: Any) -> CycleResult:
         t_start = float(_get(v, ("t_start",)))
@@ -252,6 +265,9 @@ class Exercise:
         self.results.append(result)
         self._banner_until = self.t_now + BANNER_S
         self.cycle_start = t_end
+        if self._reached is not None:
+            self.next_target = (self._reached + 1) % self.path.n_targets
+            self._reached = None
         self.feedback.new_cycle()
         if self.cyclic:
             self.feedback.allowed_s = self._allowed_s(t_end - t_start)
@@ -266,7 +282,10 @@ class Exercise:
 
 
 def default_judge(path: Path, settings):
-    """The compensation judge of ``tracking.compensation`` for this path and settings."""
+    """The compensation judge of ``tracking.compensation`` for this path and settings, fed
+    with the game's continuity-tracking progress (``game.progress``)."""
+    from game.progress import progress_for
     from tracking import compensation
 
-    return compensation.CycleJudge(settings.thresholds(), path)
+    return compensation.CycleJudge(settings.thresholds(), path, progress=progress_for(path),
+                                   cyclic=bool(getattr(path, "cyclic", True)))

@@ -14,5 +14,6 @@ def run_interactive(config) -> int:
     while app.running:
         app.frame()
         tick.tick(60)
+    app.close()
     pygame.quit()
     return 0

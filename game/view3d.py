@@ -1,19 +1,23 @@
 """The 3-D view: the PyBullet scene rendered into the game window.
 
-A private ``p.DIRECT`` PyBullet client holds the patient's body model, the table, the
-suitcase and the path (``tracking.sim.body.PatientBody``). Each refresh poses the avatar
-from the TrackingState (``game.avatar``) and renders with PyBullet's TinyRenderer; the
-robot (the cable robot's two ropes from their outlets to the forearm cuffs) is drawn on
-top by projecting its 3-D points with the same camera matrices.
+A PyBullet ``p.DIRECT`` client holds the patient's body model, the table, the suitcase and
+the path (``tracking.sim.body.PatientBody``). Each refresh poses the avatar from the
+TrackingState (``game.avatar``) and renders it with PyBullet's TinyRenderer; the robot
+(the cable robot's two ropes from their outlets to the forearm cuffs) is drawn on top by
+projecting its 3-D points with the same camera matrices (``project``).
 
-Rendering costs several milliseconds, so the view refreshes at most ``max_hz`` times a
-second and at a resolution that keeps the frame within budget (``render_scale`` is
-lowered when a render takes longer than ``budget_ms``); between refreshes the last
-image is shown. ``--no-3d`` switches the view off.
+Rendering takes several milliseconds and holds the interpreter, so by default it runs in
+a worker process (``mode="process"``): the game sends the pose, keeps drawing its frames,
+and shows the newest finished image; refreshes are limited to ``max_hz``. That keeps the
+game's own frames short whatever the renderer costs. ``mode="inline"`` renders in the
+game's process (fallback, and tests). Headless screenshots wait for a fresh image.
+``--no-3d`` switches the view off.
 """
 from __future__ import annotations
 
+import multiprocessing as mp
 import time
+from dataclasses import replace
 
 import numpy as np
 import pygame
@@ -23,6 +27,7 @@ from game.avatar import AvatarPoser
 from game.exercise import palm_estimate
 
 ROPE = (30, 30, 30)
+FOV_DEG = 45.0
 
 
 def project(points: np.ndarray, view: list[float], proj: list[float], size: tuple[int, int]) -> np.ndarray:
@@ -33,120 +38,244 @@ def project(points: np.ndarray, view: list[float], proj: list[float], size: tupl
     pts = np.atleast_2d(points)
     clip = (p @ v @ np.c_[pts, np.ones(len(pts))].T).T
     w = clip[:, 3:4]
-    ndc = np.where(w > 1e-9, clip[:, :3] / np.where(w > 1e-9, w, 1.0), np.nan)
+    ok = w > 1e-9
+    ndc = np.where(ok, clip[:, :3] / np.where(ok, w, 1.0), np.nan)
     return np.stack([(ndc[:, 0] + 1) * 0.5 * size[0], (1 - ndc[:, 1]) * 0.5 * size[1]], axis=1)
 
 
-class View3D:
-    """size: (w, h) px of the view in the window."""
+def scene_placement(subject, level, path_centre: np.ndarray, hip: np.ndarray, nominal: np.ndarray):
+    """``level.place(subject)`` moved so that its path is the session's (centre
+    ``path_centre`` (3,) m) and the avatar sits at ``hip`` (3,) m."""
+    placement = level.place(subject)
+    shift = np.asarray(path_centre, dtype=float) - placement.path.centre
+    off = level.geometry.get("centre_offset", [0.0, 0.0])
+    base = np.asarray(path_centre, dtype=float) - np.array([subject.side_sign * off[0], off[1], 0.0])
+    return replace(placement, table_centre=placement.table_centre + shift, box_centre=placement.box_centre + shift,
+                   path=level.make_path(base, subject.side_sign), hip=np.asarray(hip, dtype=float),
+                   nominal_shoulder=np.asarray(nominal, dtype=float))
 
-    def __init__(self, size: tuple[int, int], max_hz: float = 20.0, budget_ms: float = 8.0,
-                 render_scale: float = 0.7):
+
+class Renderer:
+    """The PyBullet side: body, scene and camera; ``render(pose, w, h)`` -> (rgb bytes,
+    view, proj). Lives in the worker process (or inline)."""
+
+    def __init__(self, subject, level_source: str, path_centre, hip, nominal, eye, target):
         import pybullet as p
 
+        from tracking.level import load_level
+        from tracking.sim.body import PatientBody
+
         self.p = p
+        self.client = p.connect(p.DIRECT)
+        level = load_level(level_source)
+        placement = scene_placement(subject, level, path_centre, hip, nominal)
+        self.body = PatientBody(subject, placement, client=self.client)
+        self.eye, self.target = list(map(float, eye)), list(map(float, target))
+
+    def render(self, pose: dict, w: int, h: int):
+        from types import SimpleNamespace
+
+        p = self.p
+        self.body.pose(SimpleNamespace(**pose), 0)
+        view = p.computeViewMatrix(self.eye, self.target, [0, 0, 1])
+        proj = p.computeProjectionMatrixFOV(FOV_DEG, w / h, 0.05, 10.0)
+        img = p.getCameraImage(w, h, view, proj, renderer=p.ER_TINY_RENDERER, shadow=0,
+                               flags=p.ER_NO_SEGMENTATION_MASK, physicsClientId=self.client)
+        rgba = np.reshape(np.asarray(img[2], dtype=np.uint8), (h, w, 4))
+        return np.ascontiguousarray(rgba[:, :, :3]).tobytes(), list(view), list(proj)
+
+    def close(self) -> None:
+        self.body.close()
+        self.p.disconnect(self.client)
+
+
+def _worker(conn) -> None:  # pragma: no cover (runs in the child process)
+    renderer = None
+    while True:
+        try:
+            msg = conn.recv()
+        except EOFError:
+            break
+        kind = msg[0]
+        if kind == "setup":
+            if renderer is not None:
+                renderer.close()
+            try:
+                renderer = Renderer(*msg[1])
+                conn.send(("ready", None))
+            except Exception as exc:  # report instead of dying silently
+                renderer = None
+                conn.send(("error", repr(exc)))
+        elif kind == "render" and renderer is not None:
+            req, pose, w, h = msg[1]
+            t0 = time.perf_counter()
+            data = renderer.render(pose, w, h)
+            conn.send(("image", (req, w, h, *data, 1000 * (time.perf_counter() - t0))))
+        elif kind == "close":
+            break
+    if renderer is not None:
+        renderer.close()
+
+
+class View3D:
+    """size: (w, h) px of the view in the window. mode: "process" or "inline"."""
+
+    def __init__(self, size: tuple[int, int], max_hz: float = 20.0, render_scale: float = 0.75,
+                 mode: str = "process"):
         self.size = (int(size[0]), int(size[1]))
         self.max_hz = max_hz
-        self.budget_ms = budget_ms
         self.render_scale = render_scale
-        self.client = p.connect(p.DIRECT)
-        self.body = None
-        self.poser = None
-        self.key = None
-        self._image: pygame.Surface | None = None
-        self._last_render = -1e9
+        self.mode = mode
         self.render_ms: list[float] = []
-        self.robot_kind = "end-effector"
+        self.key = None
+        self.poser = None
+        self._renderer = None
+        self._conn = None
+        self._proc = None
+        self._image: pygame.Surface | None = None
+        self._last_request = -1e9
+        self._in_flight: dict[int, np.ndarray | None] = {}
+        self._req = 0
         self.outlets = None
+        self.robot_kind = "end-effector"
         self.cuff_to_elbow = 0.07
+        self.error: str | None = None
 
-    # -- scene --------------------------------------------------------------------------
+    # -- set-up -----------------------------------------------------------------------------
     def reset(self) -> None:
         self._image = None
-        self._last_render = -1e9
+        self._last_request = -1e9
 
     def setup(self, subject, level, path_centre: np.ndarray, nominal: np.ndarray, robot_kind: str,
               cuff_to_elbow: float = 0.07) -> None:
-        """Build the body, table, suitcase and path for this session (once per set-up)."""
-        from tracking.sim.body import PatientBody
+        """Build body, table, suitcase and path for this session (again only when changed)."""
         from tracking.sim.sensor_config import RobotConfig
 
-        key = (subject.name, subject.arm_side, level.name, tuple(np.round(path_centre, 4)), tuple(np.round(nominal, 4)))
-        if key == self.key:
-            return
-        if self.body is not None:
-            self.p.resetSimulation(physicsClientId=self.client)
-        placement = level.place(subject)
-        shift = np.asarray(path_centre, dtype=float) - placement.path.centre
-        from dataclasses import replace
-
-        placement = replace(placement, table_centre=placement.table_centre + shift,
-                            box_centre=placement.box_centre + shift,
-                            path=level.make_path(placement.path.centre + shift
-                                                 - _offset(level, subject.side_sign), subject.side_sign),
-                            hip=placement.hip + shift, nominal_shoulder=np.asarray(nominal, dtype=float))
-        self.body = PatientBody(subject, placement, client=self.client)
+        nominal = np.asarray(nominal, dtype=float)
+        key = (subject.name, subject.arm_side, level.source, tuple(np.round(path_centre, 4)), tuple(np.round(nominal, 4)))
         self.poser = AvatarPoser(subject, nominal)
-        self.p.resetBasePositionAndOrientation(self.body.body, list(map(float, self.poser.hip)), [0, 0, 0, 1],
-                                               physicsClientId=self.client)
+        side = subject.side_sign
+        cfg = RobotConfig()
+        self.outlets = nominal + np.array([cfg.outlet_wrist_m, cfg.outlet_proximal_m]) * np.array([side, 1.0, 1.0])
+        self.target = 0.5 * (np.asarray(path_centre) + nominal)
+        self.eye = self.target + np.array([1.35 * side, 0.75, 0.75])
         self.robot_kind = robot_kind
         self.cuff_to_elbow = cuff_to_elbow
-        side = subject.side_sign
-        mirror = np.array([side, 1.0, 1.0])
-        cfg = RobotConfig()
-        self.outlets = np.asarray(nominal) + np.array([cfg.outlet_wrist_m, cfg.outlet_proximal_m]) * mirror
-        tgt = 0.5 * (np.asarray(path_centre) + np.asarray(nominal))
-        self.target = tgt
-        self.eye = tgt + np.array([1.35 * side, 0.75, 0.75])
-        self.key = key
         self.reset()
+        if key == self.key:
+            return
+        args = (subject, level.source or level.name, np.asarray(path_centre, dtype=float), self.poser.hip, nominal,
+                self.eye, self.target)
+        if self.mode == "process":
+            try:
+                self._start_worker()
+                self._conn.send(("setup", args))
+                kind, detail = self._conn.recv()
+                if kind != "ready":
+                    raise RuntimeError(detail)
+            except Exception as exc:
+                self.error = f"render process failed ({exc}); rendering inline"
+                self._stop_worker()
+                self.mode = "inline"
+        if self.mode == "inline":
+            if self._renderer is not None:
+                self._renderer.close()
+            self._renderer = Renderer(*args)
+        self.key = key
+
+    def _start_worker(self) -> None:
+        if self._proc is not None and self._proc.is_alive():
+            return
+        ctx = mp.get_context("spawn")
+        parent, child = ctx.Pipe()
+        self._proc = ctx.Process(target=_worker, args=(child,), daemon=True, name="view3d-render")
+        self._proc.start()
+        self._conn = parent
+
+    def _stop_worker(self) -> None:
+        if self._conn is not None:
+            try:
+                self._conn.send(("close", None))
+            except (OSError, BrokenPipeError):
+                pass
+            self._conn.close()
+            self._conn = None
+        if self._proc is not None:
+            self._proc.join(timeout=2.0)
+            if self._proc.is_alive():
+                self._proc.terminate()
+            self._proc = None
 
     # -- drawing ---------------------------------------------------------------------------
-    def surface(self, state, exercise, nominal, fresh: bool = False) -> pygame.Surface:
-        """The view as a surface of ``size``; re-rendered when due (or ``fresh``)."""
-        now = time.perf_counter()
-        due = fresh or self._image is None or now - self._last_render >= 1.0 / self.max_hz
-        if due and self.body is not None:
-            t0 = time.perf_counter()
-            self._image = self._render(state, exercise)
-            ms = 1000 * (time.perf_counter() - t0)
-            self.render_ms.append(ms)
-            if ms > self.budget_ms and self.render_scale > 0.35:
-                self.render_scale *= 0.85
-            self._last_render = now
-        if self._image is None:
-            img = pygame.Surface(self.size)
-            img.fill(hud.PANEL)
-            hud.text(img, "3-D view", (self.size[0] // 2, self.size[1] // 2), 36, hud.MUTED, "center")
-            return img
-        return self._image
-
-    def _render(self, state, exercise) -> pygame.Surface:
-        p, c = self.p, self.client
+    def _pose(self, state, exercise) -> dict:
         palm = None if exercise is None else exercise.hand
         shoulder = elbow = None
         if state is not None:
             elbow = state.elbow
             if state.usable:
                 shoulder = state.shoulder
-        if palm is None and state is not None:
-            palm = palm_estimate(state.hand, state.elbow, 0.08)
+            if palm is None:
+                palm = palm_estimate(state.hand, state.elbow, 0.08)
         kin = self.poser.pose(shoulder, elbow, palm)
-        self.body.pose(kin, 0)
+        keys = ("trunk_angles", "girdle_angles", "elbow_flexion", "pronation", "wrist_angles", "scapula_rot",
+                "upper_arm_rot")
+        return {k: np.asarray(getattr(kin, k)) for k in keys}
+
+    def _ropes(self, state) -> np.ndarray | None:
+        if self.robot_kind != "end-effector" or state is None or state.hand is None or self.outlets is None:
+            return None
+        wrist = np.asarray(state.hand, dtype=float)
+        prox = wrist
+        if state.elbow is not None:
+            u = wrist - np.asarray(state.elbow, dtype=float)
+            n = float(np.linalg.norm(u))
+            if n > 1e-6:
+                prox = np.asarray(state.elbow) + self.cuff_to_elbow * u / n
+        return np.vstack([self.outlets, wrist, prox])
+
+    def surface(self, state, exercise, nominal=None, fresh: bool = False) -> pygame.Surface:
+        """The view (a surface of ``size``): the newest rendered image; a new render is
+        requested when due (``fresh``: wait for an image of this very state)."""
+        if self.key is None:
+            return self._placeholder()
+        now = time.perf_counter()
         w = max(64, int(self.size[0] * self.render_scale))
         h = max(48, int(self.size[1] * self.render_scale))
-        view = p.computeViewMatrix(list(map(float, self.eye)), list(map(float, self.target)), [0, 0, 1])
-        proj = p.computeProjectionMatrixFOV(45, w / h, 0.05, 10.0)
-        img = p.getCameraImage(w, h, view, proj, renderer=p.ER_TINY_RENDERER, shadow=0,
-                               flags=p.ER_NO_SEGMENTATION_MASK, physicsClientId=c)
-        rgb = np.reshape(np.asarray(img[2], dtype=np.uint8), (h, w, 4))[:, :, :3]
-        surf = pygame.image.frombuffer(np.ascontiguousarray(rgb).tobytes(), (w, h), "RGB")
-        surf = pygame.transform.scale(surf, self.size)
-        if self.robot_kind == "end-effector" and state is not None and state.hand is not None and self.outlets is not None:
-            wrist = np.asarray(state.hand)
-            prox = wrist if state.elbow is None else np.asarray(state.elbow) + self.cuff_to_elbow * _unit(
-                wrist - np.asarray(state.elbow))
-            pts = project(np.vstack([self.outlets, wrist, prox]), view, proj, self.size)
+        if self.mode == "inline":
+            if fresh or self._image is None or now - self._last_request >= 1.0 / self.max_hz:
+                t0 = time.perf_counter()
+                rgb, view, proj = self._renderer.render(self._pose(state, exercise), w, h)
+                self.render_ms.append(1000 * (time.perf_counter() - t0))
+                self._image = self._to_surface(rgb, w, h, view, proj, self._ropes(state))
+                self._last_request = now
+        else:
+            self._collect(block=False)
+            if fresh or (not self._in_flight and now - self._last_request >= 1.0 / self.max_hz):
+                self._req += 1
+                self._in_flight[self._req] = self._ropes(state)
+                self._conn.send(("render", (self._req, self._pose(state, exercise), w, h)))
+                self._last_request = now
+                if fresh:
+                    while self._req in self._in_flight:
+                        self._collect(block=True)
+        return self._image if self._image is not None else self._placeholder()
+
+    def _collect(self, block: bool) -> None:
+        while self._conn is not None and (block or self._conn.poll()):
+            kind, payload = self._conn.recv()
+            if kind != "image":
+                continue
+            req, w, h, rgb, view, proj, ms = payload
+            ropes = self._in_flight.pop(req, None)
+            self.render_ms.append(ms)
+            self._image = self._to_surface(rgb, w, h, view, proj, ropes)
+            if block:
+                return
+
+    def _to_surface(self, rgb: bytes, w: int, h: int, view, proj, ropes) -> pygame.Surface:
+        surf = pygame.transform.scale(pygame.image.frombuffer(rgb, (w, h), "RGB"), self.size)
+        if ropes is not None:
+            pts = project(ropes, view, proj, self.size)
             if np.all(np.isfinite(pts)):
                 pygame.draw.line(surf, ROPE, pts[0], pts[2], 3)
                 pygame.draw.line(surf, ROPE, pts[1], pts[3], 3)
@@ -155,17 +284,15 @@ class View3D:
         hud.text(surf, "3-D view (what the tracker sees)", (8, 6), 26, (20, 20, 20))
         return surf
 
+    def _placeholder(self) -> pygame.Surface:
+        img = pygame.Surface(self.size)
+        img.fill(hud.PANEL)
+        hud.text(img, "3-D view", (self.size[0] // 2, self.size[1] // 2), 36, hud.MUTED, "center")
+        return img
+
     def close(self) -> None:
-        if self.client is not None:
-            self.p.disconnect(self.client)
-            self.client = None
-
-
-def _unit(v: np.ndarray) -> np.ndarray:
-    n = float(np.linalg.norm(v))
-    return v / n if n > 1e-9 else v
-
-
-def _offset(level, side: float) -> np.ndarray:
-    off = level.geometry.get("centre_offset", [0.0, 0.0])
-    return np.array([side * off[0], off[1], 0.0])
+        self._stop_worker()
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        self.key = None

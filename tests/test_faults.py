@@ -172,3 +172,14 @@ def test_imu_stall_of_5_s_is_reported_within_half_a_second_and_tracking_resumes(
     back = [s for s in states if s.t >= 13.0 and "imu_lost" not in s.flags]
     assert back and back[0].t <= 14.0  # running again, re-estimating the heading it lost
     assert back[0].status == "ok" or "heading_reestimating" in back[0].flags
+
+
+def test_optical_tracker_says_the_camera_cannot_see_the_marker_and_recovers():
+    from tracking.sources.simulated_exo import SimulatedExoSource
+
+    exo = SimulatedExoSource("COMB", "S1", samples=40)
+    states = _run_tracker(FaultySource(exo, [Fault("marker_unseen", "*", 0.2, 0.4)]))
+    during = [s for s in states if 0.25 <= s.t < 0.4]
+    assert during and all({"marker_m0_unseen", "marker_m1_unseen"} & set(s.flags) for s in during)
+    assert all(s.status != "ok" for s in during)
+    assert any(s.status == "ok" and not s.flags for s in states if s.t >= 0.45)

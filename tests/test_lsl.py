@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tracking.hal import CameraFrame, ExoSample, ImuSample, RobotSample
+from tracking.hal import ExoSample, ImuSample, RobotSample
 from tracking.sources.faults import Fault, FaultySource
 from tracking.sources.lsl import LslPublisher, LslSource, publish_realtime
 from tracking.sources.synthetic import SyntheticSource, synthetic_info
@@ -74,16 +74,16 @@ def _receive(session, **kw):
 
 def test_round_trip_over_loopback_keeps_values_order_and_metadata():
     info = synthetic_info("exoskeleton", cameras=("r0", "r1"), exo=True, robot=False, arm_side="left")
-    sent = list(SyntheticSource(1.5, info))
+    sent = list(SyntheticSource(1.0, info))
     session = _session("rt")
-    pub = Publishing(SyntheticSource(1.5, info), session)
+    pub = Publishing(SyntheticSource(1.0, info), session)
     src, got = _receive(session)
     pub.join()
     assert pub.result["pushed"] == len(sent) == len(got)
     assert src.info.robot_kind == "exoskeleton" and src.info.arm_side == "left"
     assert src.info.exo_joints == info.exo_joints and sorted(src.info.cameras) == ["r0", "r1"]
     assert src.info.params == info.params and src.info.nominal_shoulder == info.nominal_shoulder
-    assert src.info.rates == {"imu": 100.0, "exo": 50.0, "camera_r0": 10.0, "camera_r1": 10.0}
+    assert src.info.rates == {"imu": 100.0, "exo": 50.0, "camera": 10.0}
     times = [s.t for s in got]
     assert times == sorted(times) and src.stats["late"] == 0
     by_key = {(type(s), getattr(s, "camera_id", ""), round(s.t, 6)): s for s in sent}
@@ -102,13 +102,13 @@ def test_round_trip_over_loopback_keeps_values_order_and_metadata():
 
 def test_robot_stream_round_trip_keeps_absent_rope_data_absent():
     info = synthetic_info()
-    sent = [s for s in SyntheticSource(1.0, info) if isinstance(s, RobotSample)]
+    sent = [s for s in SyntheticSource(0.6, info) if isinstance(s, RobotSample)]
     session = _session("robot")
-    pub = Publishing(SyntheticSource(1.0, info), session)
+    pub = Publishing(SyntheticSource(0.6, info), session)
     src, got = _receive(session)
     pub.join()
     got = [s for s in got if isinstance(s, RobotSample)]
-    assert len(got) == len(sent) == 25
+    assert len(got) == len(sent) == 15
     for g, o in zip(got, sent):
         assert (g.rope_length is None) == (o.rope_length is None)
         assert np.array_equal(g.elbow, o.elbow) and np.array_equal(g.wrist_cuff, o.wrist_cuff)
@@ -160,14 +160,14 @@ def test_imu_stream_silent_is_marked_lost_and_recovers_and_the_tracker_says_so()
     from tracking.sources.simulated import SimulatedSource
     from tracking.state import make_tracker
 
-    sim = SimulatedSource("S1", "proper", seed=2, duration=3.0)
+    sim = SimulatedSource("S1", "proper", seed=2, duration=2.4)
     session = _session("stall")
-    pub = Publishing(FaultySource(sim, [Fault("stall", "imu", 1.0, 2.0)]), session)
+    pub = Publishing(FaultySource(sim, [Fault("stall", "imu", 0.8, 1.6)]), session)
     src = LslSource(source_id=session, timeout=10.0)
     tracker = make_tracker(src.info)
     states, robot_during = [], 0
     for s in src:
-        robot_during += isinstance(s, RobotSample) and 1.0 <= s.t < 2.0
+        robot_during += isinstance(s, RobotSample) and 0.8 <= round(s.t, 6) < 1.6
         st = tracker.push(s)
         if st is not None:
             states.append(st)
@@ -175,13 +175,13 @@ def test_imu_stream_silent_is_marked_lost_and_recovers_and_the_tracker_says_so()
     pub.join()
     imu_events = [(e.t, e.status) for e in src.events if e.stream == "imu"]
     lost = [t for t, status in imu_events if status == "lost"]
-    back = [t for t, status in imu_events if status == "ok" and t > 1.5]
-    assert lost and 1.0 < lost[0] <= 1.5  # the source says so within 0.5 s of the silence
-    assert back and 2.0 <= back[0] <= 2.3  # and recovers by itself
-    assert robot_during == 25  # the robot stream went on meanwhile
+    back = [t for t, status in imu_events if status == "ok" and t > 1.3]
+    assert lost and 0.8 < lost[0] <= 1.3  # the source says so within 0.5 s of the silence
+    assert back and 1.6 <= back[0] <= 1.9  # and recovers by itself
+    assert robot_during == 20  # the robot stream went on meanwhile
     flagged = [st.t for st in states if "imu_lost" in st.flags]
-    assert flagged and 1.0 < flagged[0] <= 1.5
-    assert any(st.t >= 2.0 and "imu_lost" not in st.flags for st in states if st.t <= 3.0)
+    assert flagged and 0.8 < flagged[0] <= 1.3
+    assert any(st.t >= 1.6 and "imu_lost" not in st.flags for st in states if st.t <= 2.4)
 
 
 def test_emulator_command_publishes_the_virtual_patient_and_writes_truth(tmp_path):
@@ -191,7 +191,7 @@ def test_emulator_command_publishes_the_virtual_patient_and_writes_truth(tmp_pat
     code = ("import sys, argparse; from tracking.sources import cli_publish as m; p = argparse.ArgumentParser(); "
             "m.add_arguments(p); sys.exit(m.run(p.parse_args(sys.argv[1:])))")
     proc = subprocess.Popen([sys.executable, "-c", code, "--subject", "S2", "--profile", "compensatory",
-                             "--duration", "1.5", "--seed", "3", "--out", str(tmp_path / "emu"),
+                             "--duration", "1.0", "--seed", "3", "--out", str(tmp_path / "emu"),
                              "--session", session, "--wait", "20"],
                             cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)}, stdout=subprocess.PIPE, text=True)
     try:
@@ -199,7 +199,7 @@ def test_emulator_command_publishes_the_virtual_patient_and_writes_truth(tmp_pat
     finally:
         out, _ = proc.communicate(timeout=30)
     assert proc.returncode == 0, out
-    sim = SimulatedSource("S2", "compensatory", seed=3, duration=1.5)
+    sim = SimulatedSource("S2", "compensatory", seed=3, duration=1.0)
     sent = list(sim)
     assert src.info.params == sim.info.params and src.info.nominal_shoulder == sim.info.nominal_shoulder
     assert len(got) == len(sent)
@@ -243,3 +243,24 @@ def test_live_recording_killed_with_sigkill_reads_back_up_to_its_last_second(tmp
     last = {type(s): s.t for s in back}
     assert set(last) == {ImuSample, RobotSample}
     assert all(t >= t_kill - 1.0 for t in last.values()), (last, t_kill)
+
+
+def test_faulty_device_streams_arrive_as_sent_per_stream():
+    info = synthetic_info()
+    faults = [Fault("duplicate", "imu", 0.2, 0.3), Fault("out_of_order", "robot", 0.3, 0.7, probability=0.5),
+              Fault("time_jump", "imu", 0.5, 0.6, value=-0.25), Fault("nan", "robot", 0.1, 0.2),
+              Fault("drop", "imu", 0.7, 0.8)]
+    expected = list(FaultySource(SyntheticSource(1.0, info), faults, seed=3))
+    session = _session("faulty")
+    pub = Publishing(FaultySource(SyntheticSource(1.0, info), faults, seed=3), session)
+    src, got = _receive(session)
+    pub.join()
+    for kind in (ImuSample, RobotSample):
+        sent_k = [s for s in expected if isinstance(s, kind)]
+        got_k = [s for s in got if isinstance(s, kind)]
+        assert len(got_k) == len(sent_k)
+        assert np.allclose([s.t for s in got_k], [s.t for s in sent_k], atol=1e-9, rtol=0)  # same order
+        a = [s.gyr if kind is ImuSample else s.elbow for s in got_k]
+        b = [s.gyr if kind is ImuSample else s.elbow for s in sent_k]
+        assert np.array_equal(np.array(a), np.array(b), equal_nan=True)
+    assert sum(np.isnan(s.elbow).all() for s in got if isinstance(s, RobotSample)) == 2

@@ -40,9 +40,9 @@ def _live_session(tmp_path, duration, faults=None):
     return json.loads((game_dir / "session.json").read_text()), read_truth(emu_dir)
 
 
-@pytest.mark.slow
-def test_live_game_verdicts_match_the_emulators_truth(tmp_path):
-    session, truth = _live_session(tmp_path, 90.0)
+def _check_verdicts(session, truth) -> dict:
+    """Every judged cycle's verdict equals the label of the truth cycle it covers
+    (transition cycles excepted); returns the judged counts."""
     judged = {"proper": 0, "compensatory": 0}
     for c in session["cycles"]:
         if c["verdict"] not in judged:
@@ -53,6 +53,13 @@ def test_live_game_verdicts_match_the_emulators_truth(tmp_path):
             continue  # either verdict is right while the compensation grows
         assert c["verdict"] == best.label, (c, best)
         judged[c["verdict"]] += 1
+    return judged
+
+
+@pytest.mark.slow
+def test_live_game_verdicts_match_the_emulators_truth(tmp_path):
+    session, truth = _live_session(tmp_path, 90.0)
+    judged = _check_verdicts(session, truth)
     assert judged["proper"] >= 3 and judged["compensatory"] >= 3, judged
 
 
@@ -61,7 +68,11 @@ def test_live_game_with_the_imu_stalled_for_5_s_judges_no_cycle_it_could_not_see
     stall = (40.0, 45.0)
     session, truth = _live_session(tmp_path, 90.0, faults=f'[[fault]]\nkind = "stall"\nstream = "imu"\n'
                                                            f'start = {stall[0]}\nend = {stall[1]}\n')
-    blind = [c for c in session["cycles"] if _overlap(c["t_start"], c["t_end"], *stall) > 0]
+    # a cycle the game saw for less than half its time (min_usable) is not judged, not guessed
+    blind = [c for c in session["cycles"]
+             if _overlap(c["t_start"], c["t_end"], *stall) > 0.5 * (c["t_end"] - c["t_start"])]
     assert blind and all(c["verdict"] == "unjudged" for c in blind), blind
+    assert all("available for only" in c["reason"] for c in session["cycles"] if c["verdict"] == "unjudged")
     later = [c for c in session["cycles"] if c["t_start"] > stall[1] + 10.0]
     assert any(c["verdict"] in ("proper", "compensatory") for c in later)  # tracking came back
+    _check_verdicts(session, truth)  # and what was judged is right

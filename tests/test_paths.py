@@ -49,7 +49,11 @@ def test_rectangle_hand_stops_at_corners_and_is_c2():
 
 def test_minimum_jerk_inverse_round_trip():
     tau = np.linspace(0, 1, 1001)
-    np.testing.assert_allclose(minimum_jerk_inverse(minimum_jerk(tau)), tau, atol=1e-9)
+    back = minimum_jerk_inverse(minimum_jerk(tau))
+    np.testing.assert_allclose(minimum_jerk(back), minimum_jerk(tau), atol=1e-14)
+    # tau itself is ill-conditioned only at the flat ends (s ~ tau^3)
+    np.testing.assert_allclose(back, tau, atol=1e-5)
+    np.testing.assert_allclose(back[50:-50], tau[50:-50], atol=1e-12)
 
 
 @pytest.mark.parametrize("path", [RectanglePath(C, 0.36, 0.22), CirclePath(C, 0.12),

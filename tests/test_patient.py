@@ -166,3 +166,25 @@ def test_other_levels(level):
     assert np.max(m.path.distance(k.hand)) < 0.03
     cyc = m.cycles()
     assert len(cyc) >= 8 and all(isinstance(c, Cycle) for c in cyc)
+
+
+def test_five_subjects_paper_trials_give_400_cycles_all_classified_by_the_truth_rule():
+    n = {"proper": 0, "compensatory": 0}
+    for s in SUBJECTS:
+        for c in make_patient_motion(s, "paper", "rectangle", seed=0).cycles():
+            if c.label in n:
+                n[c.label] += 1
+                assert (c.fraction_outside > 0.2) == (c.label == "compensatory"), (s, c)
+    assert n["proper"] + n["compensatory"] >= 400 and n["proper"] >= 200 and n["compensatory"] >= 150, n
+
+
+def test_duration_ends_early_or_holds_the_last_segment():
+    early = make_patient_motion("S1", "paper", "rectangle", seed=0, duration=70.0)
+    assert early.duration == 70.0 and {c.label for c in early.cycles()} == {"proper"}
+    assert len(early.cycles()) >= 13
+    long = make_patient_motion("S1", "compensatory", "rectangle", seed=0, duration=200.0)
+    cyc = long.cycles()
+    assert cyc[-1].t_end <= 200.0 and cyc[-1].t_end > 190.0 and all(c.label == "compensatory" for c in cyc)
+    assert min(c.fraction_outside for c in cyc) > 0.2
+    with pytest.raises(ValueError, match="duration"):
+        make_patient_motion("S1", "proper", "rectangle", duration=-1.0)

@@ -124,3 +124,11 @@ def test_rotations_and_euler_round_trip():
     np.testing.assert_allclose(arm_ik.rot_z(np.array([np.pi / 2]))[0] @ [1, 0, 0], [0, 1, 0], atol=1e-15)
     np.testing.assert_allclose(arm_ik.rot_x(np.array([np.pi / 2]))[0] @ [0, 1, 0], [0, 0, 1], atol=1e-15)
     np.testing.assert_allclose(arm_ik.rot_y(np.array([np.pi / 2]))[0] @ [0, 0, 1], [1, 0, 0], atol=1e-15)
+
+
+def test_closed_form_rotations_equal_products():
+    rng = np.random.default_rng(4)
+    a, b, c = rng.uniform(-3, 3, (3, 200))
+    np.testing.assert_allclose(arm_ik.xyz_matrix(a, b, c), arm_ik.rot_x(a) @ arm_ik.rot_y(b) @ arm_ik.rot_z(c),
+                               atol=1e-14)
+    np.testing.assert_allclose(arm_ik.zy_matrix(a, b), arm_ik.rot_z(a) @ arm_ik.rot_y(b), atol=1e-14)

@@ -32,6 +32,9 @@ def test_subject_file_fields_optional_over_defaults(tmp_path):
     p.write_text("height = 1.70\n")
     s = load_subject(p)
     assert s.name == "me" and s.upper_arm_length == pytest.approx(0.186 * 1.7)
+    p.write_text("seat_height = 0.5\n")  # no height: starts from S3
+    s = load_subject(p)
+    assert s.height == 1.75 and s.upper_arm_length == 0.305 and s.seat_height == 0.5
 
 
 @pytest.mark.parametrize("text, field", [
@@ -39,7 +42,7 @@ def test_subject_file_fields_optional_over_defaults(tmp_path):
     ("height = 1.7\nupper_arm_length = 0.9\n", "upper_arm_length"),
     ('height = 1.7\narm_side = "middle"\n', "arm_side"),
     ("height = 1.7\nwingspan = 2\n", "wingspan"),
-    ("upper_arm_length = 0.3\n", "height"),
+    ('base = "S7"\n', "base"),
     ('height = "tall"\n', "height"),
 ])
 def test_invalid_subject_file_names_file_and_field(tmp_path, text, field):
@@ -53,3 +56,8 @@ def test_invalid_subject_file_names_file_and_field(tmp_path, text, field):
 def test_unknown_subject_name():
     with pytest.raises(ValueError, match="unknown subject"):
         load_subject("S9")
+
+
+def test_subject_dict_round_trip():
+    s = load_subject("S4", arm_side="left")
+    assert Subject(**s.to_dict()) == s

@@ -227,3 +227,38 @@ def test_bad_headers_and_future_versions_are_refused(recording, tmp_path):
         ReplaySource(recording)
     with pytest.raises(ValueError, match="not a recording"):
         ReplaySource(tmp_path)
+
+
+# A version-1 recording written out by hand: it must stay readable by every later reader.
+_V1_HEADER = """{"format": "rehab-recording", "version": 1, "created": "2026-12-12T08:00:00.000+00:00",
+ "source": {"robot_kind": "end-effector", "arm_side": "right", "rates": {"imu": 100.0, "robot": 25.0},
+            "name": "v1", "exo_joints": [], "cameras": ["r0"], "params": {"cuff_to_elbow_m": 0.07},
+            "nominal_shoulder": [0.1, -0.2, 1.1]},
+ "streams": {"imu": {"type": "ImuSample", "stream": "imu", "file": "imu.csv"},
+             "robot": {"type": "RobotSample", "stream": "robot", "file": "robot.csv"},
+             "camera_r0": {"type": "CameraFrame", "stream": "camera", "camera_id": "r0",
+                           "file": "camera_r0.csv", "data_file": "camera_r0.bin"}}}
+"""
+_V1_IMU = "seq,t,gyr_x,gyr_y,gyr_z,acc_x,acc_y,acc_z,temperature\n0,0.0,0.1,0.2,0.30000000000000004,0,0,9.81,21.5\n" \
+          "2,0.01,nan,-inf,1e-300,0,0,9.81,21.5\n"
+_V1_ROBOT = ("seq,t,wrist_x,wrist_y,wrist_z,proximal_x,proximal_y,proximal_z,elbow_x,elbow_y,elbow_z,"
+             "rope_len_wrist,rope_len_proximal,defl_wrist_az,defl_wrist_el,defl_proximal_az,defl_proximal_el\n"
+             "1,0.0,1,2,3,4,5,6,7,8,9,,,,,,\n")
+_V1_CAMERA = "seq,t,offset,height,width\n3,0.02,0,1,2\n"
+
+
+def test_a_version_1_recording_written_by_hand_stays_readable(tmp_path):
+    (tmp_path / "header.json").write_text(_V1_HEADER)
+    (tmp_path / "imu.csv").write_text(_V1_IMU)
+    (tmp_path / "robot.csv").write_text(_V1_ROBOT)
+    (tmp_path / "camera_r0.csv").write_text(_V1_CAMERA)
+    rgb = np.array([[[1, 2, 3], [4, 5, 6]]], np.uint8)
+    depth = np.array([[0.5, 0.0]], "<f4")
+    (tmp_path / "camera_r0.bin").write_bytes(rgb.tobytes() + depth.tobytes())
+    src = ReplaySource(tmp_path)
+    assert src.info.nominal_shoulder == (0.1, -0.2, 1.1) and src.info.params == {"cuff_to_elbow_m": 0.07}
+    imu0, robot, imu1, frame = list(src)  # in seq order; the unknown 'temperature' column is ignored
+    assert imu0.gyr[2] == 0.1 + 0.2 and imu0.acc[2] == 9.81
+    assert np.isnan(imu1.gyr[0]) and imu1.gyr[1] == -np.inf and imu1.gyr[2] == 1e-300
+    assert robot.rope_length is None and robot.deflection is None and robot.elbow.tolist() == [7, 8, 9]
+    assert frame.camera_id == "r0" and np.array_equal(frame.rgb, rgb) and np.array_equal(frame.depth, depth)

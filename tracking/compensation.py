@@ -185,12 +185,64 @@ class CycleSegmenter:
         return False
 
 
+class PathProgress:
+    """Continuous progress (cycles, unwrapped) of measured hand points along a path.
+
+    The path (``point_at(phase)``, ``cyclic``; reaching: ``n_targets`` cycles per period) is
+    sampled densely once; each new point is matched to the nearest path sample within a
+    window around the previous match that reaches further forward than back, so crossings
+    (figure eight) and out-and-back strokes (reaching) keep their phase. When the local
+    match is poor (> ``reacquire_m``) and a far better one exists elsewhere, it re-acquires
+    globally. Horizontal distances (the path is horizontal). ``__call__(point) -> phase``.
+    """
+
+    def __init__(self, path, samples_per_cycle: int = 256, back: float = 0.05, ahead: float = 0.25,
+                 reacquire_m: float = 0.08):
+        period = int(getattr(path, "n_targets", 1)) if not getattr(path, "cyclic", True) else 1
+        self.n = int(samples_per_cycle)
+        self.total = self.n * period
+        self.points = np.asarray(path.point_at(np.arange(self.total) / self.n), dtype=float)[:, :2]
+        self.back, self.ahead = int(round(back * self.n)), int(round(ahead * self.n))
+        self.reacquire_m = reacquire_m
+        self._idx: int | None = None
+        self._cum = 0.0
+
+    def reset(self) -> None:
+        self._idx = None
+        self._cum = 0.0
+
+    def __call__(self, point) -> float:
+        q = np.asarray(point, dtype=float).reshape(-1)[:2]
+        if self._idx is None:
+            d = np.sum((self.points - q) ** 2, axis=1)
+            self._idx = int(np.argmin(d))
+            self._cum = self._idx / self.n
+            return self._cum
+        cand = (self._idx + np.arange(-self.back, self.ahead + 1)) % self.total
+        d = np.sum((self.points[cand] - q) ** 2, axis=1)
+        k = int(np.argmin(d))
+        new = int(cand[k])
+        if d[k] > self.reacquire_m ** 2:
+            dg = np.sum((self.points - q) ** 2, axis=1)
+            g = int(np.argmin(dg))
+            if dg[g] < 0.25 * d[k]:
+                new = g
+        step = (new - self._idx + self.total // 2) % self.total - self.total // 2
+        self._idx = new
+        self._cum += step / self.n
+        return self._cum
+
+
 class CycleJudge:
     """Feed it every TrackingState (and the robot's wrist cuff position, default
     ``state.hand``); it emits a CycleVerdict when a cycle ends.
 
-    path: an object with ``progress(points (N, 3)) -> (N,)`` and ``cyclic`` (the paths of
-    ``tracking.paths``), or give ``progress`` (a callable) and ``cyclic`` directly.
+    The hand point is extrapolated ``hand_offset`` (m, default 0.10: wrist cuff to palm
+    centre) beyond the wrist cuff along the forearm (elbow to wrist cuff), as the path is
+    traced by the palm. path: a path of ``tracking.paths`` (``point_at``, ``cyclic``): its
+    progress is followed continuously (``PathProgress``) and a cycle ends at each whole
+    cycle; or give ``progress`` (a callable points (N, 3) -> phase in [0, 1)) and ``cyclic``
+    (segmented by ``CycleSegmenter``).
     ``verdicts`` lists all verdicts so far; ``time_outside_now`` is the current stretch
     outside the tolerance (s), for the biofeedback indicator.
 
@@ -200,16 +252,25 @@ class CycleJudge:
     """
 
     def __init__(self, thresholds: Any = None, path: Any = None, *, progress: Callable | None = None,
-                 cyclic: bool | None = None, min_cycle_s: float = 1.0, accept_converging: bool = True):
+                 cyclic: bool | None = None, min_cycle_s: float = 1.0, accept_converging: bool = True,
+                 hand_offset: float = 0.10):
         self.accept_converging = bool(accept_converging)
         self.thresholds = CompensationThresholds.from_any(thresholds)
+        self.hand_offset = float(hand_offset)
+        self.min_cycle_s = float(min_cycle_s)
+        self.cyclic = bool(getattr(path, "cyclic", True) if cyclic is None else cyclic)
+        self._follow: PathProgress | None = None
         if progress is None:
             if path is None:
-                raise ValueError("CycleJudge: give a path (with progress()) or a progress callable")
-            progress = path.progress
+                raise ValueError("CycleJudge: give a path (with point_at() or progress()) or a progress callable")
+            if hasattr(path, "point_at"):
+                self._follow = PathProgress(path)
+            else:
+                progress = path.progress
         self._progress = progress
-        self.cyclic = bool(getattr(path, "cyclic", True) if cyclic is None else cyclic)
         self.segmenter = CycleSegmenter(self.cyclic, min_cycle_s=min_cycle_s)
+        self._done: int | None = None
+        self._t_boundary: float | None = None
         self.verdicts: list[CycleVerdict] = []
         self._t: list[float] = []
         self._d: list[float] = []
@@ -232,8 +293,17 @@ class CycleJudge:
             self._t_start = t
         ended = False
         if w is not None and np.all(np.isfinite(w)):
-            phase = float(self._progress(np.asarray(w, dtype=float).reshape(1, 3))[0])
-            ended = self.segmenter.push(t, phase)
+            point = np.asarray(w, dtype=float)
+            e = state.elbow
+            if self.hand_offset and e is not None and np.all(np.isfinite(e)):
+                axis = point - e
+                n = float(np.linalg.norm(axis))
+                if n > 1e-6:
+                    point = point + axis * (self.hand_offset / n)
+            if self._follow is not None:
+                ended = self._follow_push(t, self._follow(point))
+            else:
+                ended = self.segmenter.push(t, float(self._progress(point.reshape(1, 3))[0]))
         if ended and self._t:
             v = judge_cycle(np.array(self._t), np.array(self._d), self.thresholds, self.cyclic,
                             index=len(self.verdicts), t_start=self._t_start, t_end=t)
@@ -244,6 +314,18 @@ class CycleJudge:
         self._t.append(t)
         self._d.append(d)
         return None
+
+    def _follow_push(self, t: float, cum: float) -> bool:
+        """A cycle ends when the continuous progress first passes the next whole cycle."""
+        if self._done is None:
+            self._done = int(math.floor(cum + 0.02))  # starting just before a boundary counts as at it
+            self._t_boundary = t
+            return False
+        if cum >= self._done + 1 and t - self._t_boundary >= self.min_cycle_s:
+            self._done = int(math.floor(cum))
+            self._t_boundary = t
+            return True
+        return False
 
     def _usable(self, state) -> bool:
         if not self.accept_converging:

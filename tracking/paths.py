@@ -33,25 +33,15 @@ def minimum_jerk(tau: np.ndarray) -> np.ndarray:
 
 
 def minimum_jerk_inverse(s: np.ndarray) -> np.ndarray:
-    """tau in [0, 1] with minimum_jerk(tau) = s (Newton from the bisection-free start)."""
+    """tau in [0, 1] with minimum_jerk(tau) = s (vectorised bisection to machine
+    precision in s; tau is ill-conditioned at the flat ends, ~1e-5 within 1e-5 of 0 or 1)."""
     s = np.clip(np.asarray(s, dtype=float), 0.0, 1.0)
-    tau = s.copy()
-    for _ in range(40):  # safeguarded Newton; converges to 1e-15 in < 15 steps
-        f = minimum_jerk(tau) - s
-        df = 30.0 * tau**2 * (1.0 - tau) ** 2
-        step = np.where(df > 1e-12, f / np.maximum(df, 1e-12), 0.0)
-        tau = np.clip(tau - step, 0.0, 1.0)
-    # bisection polish for the flat ends, where Newton is slow
     lo, hi = np.zeros_like(s), np.ones_like(s)
-    bad = np.abs(minimum_jerk(tau) - s) > 1e-13
-    if np.any(bad):
-        lo, hi, sb = lo[bad], hi[bad], s[bad]
-        for _ in range(60):
-            mid = 0.5 * (lo + hi)
-            up = minimum_jerk(mid) < sb
-            lo, hi = np.where(up, mid, lo), np.where(up, hi, mid)
-        tau[bad] = 0.5 * (lo + hi)
-    return tau
+    for _ in range(52):  # minimum_jerk is monotone on [0, 1]
+        mid = 0.5 * (lo + hi)
+        below = minimum_jerk(mid) < s
+        lo, hi = np.where(below, mid, lo), np.where(below, hi, mid)
+    return 0.5 * (lo + hi)
 
 
 class Path:

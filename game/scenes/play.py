@@ -84,7 +84,7 @@ class PlayScene(Scene):
         fb = ex.feedback
         runner.screens.append({
             "file": f"screens/{name}", "reason": reason, "t_play": t, "t": ex.t_now,
-            "cycle": None if cycle is None else cycle.index, "warning": fb.warning, "inside": fb.inside,
+            "cycle": None if cycle is None else cycle.index, "warning": fb.warning, "inside": fb.inside, "allowed_s": fb.allowed_s,
             "displacement_m": fb.distance, "indicator_rect": list(self.layout.indicator),
         })
         return self.shots_dir / name
@@ -123,7 +123,7 @@ class PlayScene(Scene):
         hud.draw_readout(surface, lay.readout, fb.distance, ex.tolerance, fb.cycle_outside_s, fb.allowed_s)
         shown = ex.banner()
         if shown is not None:
-            head, detail = shown.banner()
+            head, detail = shown.banner("Cycle" if ex.cyclic else "Reach")
             hud.draw_banner(surface, lay.banner, head, detail, shown.verdict != "compensatory")
         if st is not None:
             hud.draw_status(surface, lay.status, st.messages())

@@ -120,9 +120,11 @@ def _variant_result(states, tracker, truth, verdicts, t_run: float) -> dict:
     sh = np.array([s.shoulder if s.shoulder is not None else nan3 for s in states])
     ea = np.array([s.elbow_angle if s.elbow_angle is not None else np.nan for s in states], dtype=float)
     ok = np.array([s.status == "ok" and s.shoulder is not None for s in states])
+    sh_true = truth.interpolate(t, "shoulder")
     res = {
         "t": t, "ok": ok, "t_run": t_run,
-        "shoulder_err": M.position_error(sh, truth.interpolate(t, "shoulder")),
+        "shoulder_err": M.position_error(sh, sh_true),
+        "displacement_err": _displacement_error(t, sh, sh_true, ok),
         "elbow_err": M.angle_error(ea, truth.interpolate(t, "elbow_angle")),
         "displacement": np.linalg.norm(sh - np.asarray(states[0].nominal_shoulder), axis=1)
         if states and states[0].nominal_shoulder is not None else np.full(len(t), np.nan),
@@ -141,6 +143,21 @@ def _variant_result(states, tracker, truth, verdicts, t_run: float) -> dict:
         for wr in tracker.windows:
             res["windows"][wr.verdict] = res["windows"].get(wr.verdict, 0) + 1
     return res
+
+
+def _displacement_error(t, est, true, ok, first_s: float = 30.0) -> np.ndarray:
+    """The paper's shoulder error (section 4.3.3): the difference between the estimated and
+    the true displacement from each one's own nominal position, m. The estimate's nominal
+    position is its median over the first ``first_s`` of usable states (the calibration
+    posture, measured with the same parameters); the true one the true shoulder's median
+    over the same samples."""
+    idx = np.flatnonzero(ok)
+    if not len(idx):
+        return np.full(len(t), np.nan)
+    first = idx[t[idx] <= t[idx[0]] + first_s]
+    nom_est = np.median(est[first], axis=0)
+    nom_true = np.median(true[first], axis=0)
+    return M.position_error(est - nom_est, true - nom_true)
 
 
 # ----------------------------------------------------------------------------- aggregation
@@ -270,6 +287,15 @@ def _subject_figures(r, conf, unjudged, conf_p, unjudged_p, conf_c) -> dict:
     return out
 
 
+def _unwrap(x: np.ndarray) -> np.ndarray:
+    """np.unwrap over the finite values, NaN kept."""
+    x = np.asarray(x, dtype=float)
+    out = np.full_like(x, np.nan)
+    m = np.isfinite(x)
+    out[m] = np.unwrap(x[m])
+    return out
+
+
 def _cycle_table(r: dict) -> list[dict]:
     """Per truth cycle: label and the cycle medians of Fig. 12 (cm, deg)."""
     cyc = _cycles(r)
@@ -280,7 +306,7 @@ def _cycle_table(r: dict) -> list[dict]:
         "hybrid_shoulder_cm": M.per_cycle_medians(d["t"], dm, cyc) * 100,
         "published_shoulder_cm": M.per_cycle_medians(p["t"], pm, cyc) * 100,
         "conventional_shoulder_cm": M.per_cycle_medians(c["t"], c["shoulder_err"], cyc) * 100,
-        "heading_est_deg": np.degrees(M.per_cycle_medians(d["t"], np.unwrap(np.nan_to_num(d["heading_est"])), cyc)),
+        "heading_est_deg": np.degrees(M.per_cycle_medians(d["t"], _unwrap(d["heading_est"]), cyc)),
         "heading_true_deg": np.degrees(M.per_cycle_medians(d["t"], np.unwrap(d["heading_true"]), cyc)),
         "heading_abs_err_deg": np.degrees(M.per_cycle_medians(d["t"], np.where(d["ok"], d["heading_err"], np.nan), cyc)),
         "published_heading_abs_err_deg": np.degrees(
@@ -321,13 +347,15 @@ def _sensitivity(results: list[dict]) -> dict:
     for name in SENSITIVITY:
         if name not in results[0]["variants"]:
             continue
-        ch = {"median_shoulder_cm": [], "p95_shoulder_cm": [], "median_elbow_deg": [], "p95_elbow_deg": []}
+        ch = {"median_shoulder_cm": [], "p95_shoulder_cm": [], "median_elbow_deg": [], "p95_elbow_deg": [],
+              "median_displacement_cm": [], "p95_displacement_cm": []}
         for r in results:
             base, var = r["variants"]["default"], r["variants"][name]
             lab_b, lab_v = M.labels_at(base["t"], _cycles(r)), M.labels_at(var["t"], _cycles(r))
             mb = base["ok"] & np.isin(lab_b, LABELS)
             mv = var["ok"] & np.isin(lab_v, LABELS)
-            for key, field, scale in (("shoulder_cm", "shoulder_err", 100.0), ("elbow_deg", "elbow_err", 180 / math.pi)):
+            for key, field, scale in (("shoulder_cm", "shoulder_err", 100.0), ("elbow_deg", "elbow_err", 180 / math.pi),
+                                      ("displacement_cm", "displacement_err", 100.0)):
                 ch["median_" + key].append((M.nanmedian(var[field][mv]) - M.nanmedian(base[field][mb])) * scale)
                 ch["p95_" + key].append((M.nanpercentile(var[field][mv], 95) - M.nanpercentile(base[field][mb], 95)) * scale)
         out[name] = {k: round(float(np.mean(v)), 3) for k, v in ch.items()}
@@ -408,14 +436,17 @@ def write_outputs(out: Path, results: list[dict], summary: dict) -> None:
 
     md.append("\n## Section 4.3.3: sensitivity (default tracker; change against the nominal parameters, "
               "mean over subjects)\n")
-    rows = [[k, v["what"], v["median_shoulder_cm"], v["p95_shoulder_cm"], v["median_elbow_deg"], v["p95_elbow_deg"]]
+    rows = [[k, v["what"], v["median_shoulder_cm"], v["p95_shoulder_cm"], v["median_displacement_cm"],
+             v["p95_displacement_cm"], v["median_elbow_deg"], v["p95_elbow_deg"]]
             for k, v in d["sensitivity"].items()]
-    md.append(_md_table(["variant", "what", "d median shoulder cm", "d p95 shoulder cm", "d median elbow deg",
-                         "d p95 elbow deg"], rows))
-    _csv(out / "sensitivity.csv", ["variant", "what", "d_median_shoulder_cm", "d_p95_shoulder_cm", "d_median_elbow_deg",
+    md.append(_md_table(["variant", "what", "d median shoulder cm", "d p95 shoulder cm", "d median displ. cm",
+                         "d p95 displ. cm", "d median elbow deg", "d p95 elbow deg"], rows))
+    _csv(out / "sensitivity.csv", ["variant", "what", "d_median_shoulder_cm", "d_p95_shoulder_cm",
+                                    "d_median_displacement_cm", "d_p95_displacement_cm", "d_median_elbow_deg",
                                     "d_p95_elbow_deg"], rows)
-    md.append("\nThe shoulder error here is the absolute position error, so a wrong upper-arm length shifts it "
-              "directly (the paper measured displacements from a nominal position computed with the same length).\n")
+    md.append("\n'shoulder': the absolute position error, which a wrong upper-arm length shifts directly; "
+              "'displ.': the paper's definition, the error of the displacement from each one's own nominal "
+              "position (the estimate's: its median over the first 30 s of converged states).\n")
 
     md.append("\n## Section 4.3.4: long-time stability (hybrid, cycle medians, proper and compensatory)\n")
     rows = [[s, v["trend_cm_per_min"], v["cycles_below_5cm"], v["cycle_median_p95_cm"], v["cycles_heading_below_5deg"]]
@@ -482,7 +513,7 @@ def _figures(out: Path, results: list[dict], cyc_rows: list[dict]) -> None:
     for a, r in zip(ax[:, 0], results):
         for name, c in (("default", "tab:green"), ("published", "tab:purple")):
             v = r["variants"][name]
-            a.plot(v["t"], np.degrees(np.unwrap(np.nan_to_num(v["heading_est"]))), color=c, lw=1, label=name)
+            a.plot(v["t"], np.degrees(_unwrap(v["heading_est"])), color=c, lw=1, label=name)
         v = r["variants"]["default"]
         a.plot(v["t"], np.degrees(np.unwrap(v["heading_true"])), "k--", lw=0.8, label="true")
         a.set_ylabel(f"{r['subject']} offset (deg)")

@@ -67,3 +67,29 @@ def segment_quat_from_axes(x_A: np.ndarray, x_C: np.ndarray) -> np.ndarray | Non
     z = z / nz
     y = np.cross(z, x)
     return quat_from_matrix(np.column_stack([x, y, z]))
+
+
+def pose_scalar(delta: float, q_IS, q_SA=None) -> tuple[np.ndarray, tuple[float, float, float]]:
+    """Eq. 9-10 and x_A for ONE sample with Python floats (the tracker's per-sample hot
+    path; numpy's small-array overhead would dominate): returns (q_RA (4,), x_A in R)."""
+    import math
+
+    w, x, y, z = (float(v) for v in q_IS)
+    if q_SA is not None:
+        a, b, c, d = (float(v) for v in q_SA)
+        w, x, y, z = (w * a - x * b - y * c - z * d, w * b + x * a + y * d - z * c,
+                      w * c - x * d + y * a + z * b, w * d + x * c - y * b + z * a)
+    cz, sz = math.cos(0.5 * delta), math.sin(0.5 * delta)  # Eq. 9: [cz, 0, 0, sz]
+    qw, qx, qy, qz = cz * w - sz * z, cz * x - sz * y, cz * y + sz * x, cz * z + sz * w  # Eq. 10
+    x_A = (1.0 - 2.0 * (qy * qy + qz * qz), 2.0 * (qx * qy + qw * qz), 2.0 * (qx * qz - qw * qy))
+    return np.array([qw, qx, qy, qz]), x_A
+
+
+def elbow_angle_scalar(x_A, x_C) -> float:
+    """Eq. 11 for one sample with Python floats (x_C need not be normalised)."""
+    import math
+
+    ax, ay, az = x_A
+    cx, cy, cz = (float(v) for v in x_C)
+    crx, cry, crz = ay * cz - az * cy, az * cx - ax * cz, ax * cy - ay * cx
+    return math.atan2(math.sqrt(crx * crx + cry * cry + crz * crz), ax * cx + ay * cy + az * cz)

@@ -6,7 +6,7 @@ Pieces:
 
 - the disagreement and its cost over a window (Eq. 3-4). With ``a`` the IMU joint
   acceleration (frame I) and ``p`` the robot's joint acceleration (frame R), both low-passed,
-  ``c(delta) = A - 2 (B cos delta + C sin delta)`` with ``A = sum |a|^2 + |p|^2``,
+  ``c(delta) = A - 2 (B cos delta + C sin delta)`` with ``A = sum |a|^2 + |p|^2 - 2 a_z p_z``,
   ``B = sum(a_x p_x + a_y p_y)`` and ``C = sum(a_x p_y - a_y p_x)``: three sums per window
   give the cost on any grid (vectorised), and its exact minimiser is ``atan2(C, B)``;
 - the grid optimisation optdelta (Eq. 5) and the two-step / one-step updates (Eq. 6-8);
@@ -39,11 +39,11 @@ def cost_coefficients(a_I: np.ndarray, p_R: np.ndarray) -> tuple[float, float, f
 
     a_I: (N, 3) IMU joint acceleration in frame I; p_R: (N, 3) robot joint acceleration
     in frame R (m/s^2). Derivation: |Rz(d) a - p|^2 = |a|^2 + |p|^2 - 2 p . Rz(d) a and
-    p . Rz(d) a = cos d (a_x p_x + a_y p_y) + sin d (a_x p_y - a_y p_x).
+    p . Rz(d) a = a_z p_z + cos d (a_x p_x + a_y p_y) + sin d (a_x p_y - a_y p_x).
     """
     ax, ay = a_I[:, 0], a_I[:, 1]
     px, py = p_R[:, 0], p_R[:, 1]
-    A = float(np.sum(a_I * a_I) + np.sum(p_R * p_R))
+    A = float(np.sum(a_I * a_I) + np.sum(p_R * p_R) - 2.0 * np.dot(a_I[:, 2], p_R[:, 2]))
     B = float(np.dot(ax, px) + np.dot(ay, py))
     C = float(np.dot(ax, py) - np.dot(ay, px))
     return A, B, C
@@ -161,6 +161,7 @@ DEFAULT = HeadingParams(
     converge_count=3,  # converged after three successive estimates ...
     converge_tol_deg=3.0,  # ... agreeing within 3 deg (after drift compensation)
     drift=True,  # drift rate from the estimates, extrapolated to now
+    rate_history_s=40.0,  # the drift rate changes as the 6-D filter's bias estimate settles
     rate_min_window_s=12.0,
     lag_compensation=True,
     detrend="linear",

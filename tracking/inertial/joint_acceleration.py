@@ -28,6 +28,11 @@ def butter_lowpass(cutoff_hz: float, fs_hz: float, order: int = 5) -> np.ndarray
     return signal.butter(order, cutoff_hz, btype="low", fs=fs_hz, output="sos")
 
 
+@lru_cache(maxsize=64)
+def _lowpass_zi(cutoff_hz: float, fs_hz: float, order: int) -> np.ndarray:
+    return signal.sosfilt_zi(butter_lowpass(cutoff_hz, fs_hz, order))
+
+
 def lowpass(x: np.ndarray, fs_hz: float, cutoff_hz: float, order: int = 5, zero_phase: bool = False) -> np.ndarray:
     """Butterworth low-pass along axis 0. Causal (``sosfilt``, started in the steady state
     of the mean of the first half period of the cutoff, so neither an offset nor one noisy
@@ -37,7 +42,7 @@ def lowpass(x: np.ndarray, fs_hz: float, cutoff_hz: float, order: int = 5, zero_
     if zero_phase:
         padlen = min(x.shape[0] - 1, 3 * (2 * len(sos) + 1))
         return signal.sosfiltfilt(sos, x, axis=0, padlen=padlen)
-    zi = signal.sosfilt_zi(sos)  # (n_sections, 2), steady state for a unit step
+    zi = _lowpass_zi(float(cutoff_hz), float(fs_hz), int(order))  # (n_sections, 2), unit-step steady state
     x0 = x[: max(1, int(0.5 * fs_hz / cutoff_hz))].mean(axis=0)
     zi = zi[:, :, None] * x0[None, None, :] if x.ndim == 2 else zi * x0
     y, _ = signal.sosfilt(sos, x, axis=0, zi=zi)

@@ -276,16 +276,15 @@ class InertialTracker:
         delta = self.heading.offset(t)
         q_RA = x_A = shoulder = angle = None
         if delta is not None and not imu_lost and self._quat is not None:
-            q_RA = arm.upper_arm_quat(delta, self._quat, self.quat_SA)  # Eq. 9-10
-            x_A = quat_rotate(q_RA, arm.X_AXIS)
+            q_RA, x_A = arm.pose_scalar(delta, self._quat, self.quat_SA)  # Eq. 9-10
         elbow = hand = None
         if s is not None:
             elbow = s.elbow
             hand = s.wrist_cuff
             if x_A is not None:
-                shoulder = elbow - x_A * self.upper_arm_length  # Eq. 12
-                x_C = s.wrist_cuff - s.proximal_cuff
-                angle = float(np.arctan2(np.linalg.norm(np.cross(x_A, x_C)), np.dot(x_A, x_C)))  # Eq. 11
+                l_A = self.upper_arm_length
+                shoulder = np.array([elbow[0] - x_A[0] * l_A, elbow[1] - x_A[1] * l_A, elbow[2] - x_A[2] * l_A])  # Eq. 12
+                angle = arm.elbow_angle_scalar(x_A, s.wrist_cuff - s.proximal_cuff)  # Eq. 11
         if imu_lost or robot_lost:
             status = DEGRADED
         elif self.heading.converged:

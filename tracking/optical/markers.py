@@ -38,6 +38,8 @@ MERGED_DISK = "merged_disk"
 CLIPPED_DISK = "clipped_disk"
 OUT_OF_RANGE = "out_of_range"
 BAD_GEOMETRY = "bad_geometry"
+PARTIAL_DISK = "partial_disk"
+OCCLUDED_PLATE = "occluded_plate"
 
 
 @dataclass(frozen=True)
@@ -110,26 +112,36 @@ def extract_blobs(masks: list[np.ndarray], min_area: int = 3) -> Blobs:
     """Blob extraction (step 1b) and disk centres (step 1c): connected components of each
     colour mask; exactly one component of at least ``min_area`` px per colour is required
     (none: MISSING_DISK; several: MERGED_DISK, an ambiguous colour); a blob touching the
-    image border is CLIPPED_DISK."""
+    image border is CLIPPED_DISK. One labelling pass over the union of the masks; each
+    component takes the colour of its pixels."""
     n = len(masks)
     found = np.zeros(n, bool)
     bbox_centre = np.zeros((n, 2), int)
     centroid = np.full((n, 2), np.nan)
     area = np.zeros(n)
     bbox = np.zeros((n, 4), int)
+    colour = np.zeros(masks[0].shape, np.uint8)
+    for j, m in enumerate(masks):
+        colour[m > 0] = j + 1
+    count, labels, stats, cents = cv2.connectedComponentsWithStats((colour > 0).view(np.uint8), connectivity=8)
+    H, W = colour.shape
     status = OK
-    for j, mask in enumerate(masks):
-        count, _, stats, cents = cv2.connectedComponentsWithStats(mask, connectivity=8)
-        big = [i for i in range(1, count) if stats[i, cv2.CC_STAT_AREA] >= min_area]
-        if len(big) == 0:
+    per_colour: list[list[int]] = [[] for _ in range(n)]
+    for i in range(1, count):
+        if stats[i, cv2.CC_STAT_AREA] < min_area:
+            continue
+        x, y, w, h, _ = stats[i]
+        k = int(np.bincount(colour[y:y + h, x:x + w][labels[y:y + h, x:x + w] == i], minlength=n + 1)[1:].argmax())
+        per_colour[k].append(i)
+    for j, comps in enumerate(per_colour):
+        if len(comps) == 0:
             status = status if status != OK else MISSING_DISK
             continue
-        if len(big) > 1:
+        if len(comps) > 1:
             status = status if status != OK else MERGED_DISK
             continue
-        i = big[0]
+        i = comps[0]
         x, y, w, h, a = stats[i]
-        H, W = mask.shape
         if x == 0 or y == 0 or x + w >= W or y + h >= H:
             status = status if status != OK else CLIPPED_DISK
             continue
@@ -142,15 +154,20 @@ def extract_blobs(masks: list[np.ndarray], min_area: int = 3) -> Blobs:
 
 
 def check_blob_sizes(blobs: Blobs, z: np.ndarray, intr: CameraIntrinsics,
-                     geometry: MarkerGeometry = DEFAULT_MARKER, lo: float = 0.3, hi: float = 2.0) -> str:
+                     geometry: MarkerGeometry = DEFAULT_MARKER, lo: float = 0.3, hi: float = 2.0,
+                     consistency: float = 0.8) -> str:
     """A disk seen at depth z (m) covers about pi (r f / z)^2 cos(tilt) px. More than ``hi``
     times that: MERGED_DISK; less than ``lo`` times (a disk mostly occluded, or seen too
-    obliquely): MISSING_DISK. Returns OK or the failure."""
+    obliquely): MISSING_DISK. The four disks of one marker look alike: one smaller than
+    ``consistency`` x their median area is partly occluded (its centre would be biased):
+    PARTIAL_DISK. Returns OK or the failure."""
     expected = np.pi * (geometry.disk_radius * intr.f / z) ** 2
     if np.any(blobs.area > hi * expected + 4.0):
         return MERGED_DISK
     if np.any(blobs.area < lo * expected):
         return MISSING_DISK
+    if np.min(blobs.area) < consistency * np.median(blobs.area):
+        return PARTIAL_DISK
     return OK
 
 
@@ -219,29 +236,40 @@ def detect_marker_paper(rgb: np.ndarray, depth: np.ndarray, intr: CameraIntrinsi
     return MarkerPose(frame_from_points_paper(P), OK, points=P, residual=rms, blobs=blobs)
 
 
-def fit_plane(points: np.ndarray, reject: float = 3.0) -> tuple[np.ndarray, np.ndarray]:
-    """Least-squares plane through points (n, 3): (unit normal, centroid); one refit after
-    dropping points farther than ``reject`` x 1.4826 MAD from the first plane."""
-    c = points.mean(0)
-    n = np.linalg.svd(points - c, full_matrices=False)[2][2]
-    r = (points - c) @ n
-    mad = 1.4826 * np.median(np.abs(r - np.median(r))) + 1e-6
-    keep = np.abs(r) < reject * mad
-    if keep.sum() >= 3 and not keep.all():
+def fit_plane(points: np.ndarray, reject: float = 3.5, refits: int = 2,
+              far: float = 0.004) -> tuple[np.ndarray, np.ndarray, float]:
+    """Least-squares plane through points (n, 3): (unit normal, centroid, fraction of the
+    points within ``far`` m of it). Refitted ``refits`` times on the points within
+    ``reject`` robust standard deviations (1.4826 x the median absolute deviation, at
+    least 0.2 mm) of the previous plane, so that an occluding edge in front of the plate
+    does not tilt it."""
+    keep = np.ones(len(points), bool)
+    for k in range(refits + 1):
         c = points[keep].mean(0)
-        n = np.linalg.svd(points[keep] - c, full_matrices=False)[2][2]
-    return n, c
+        n = np.linalg.eigh(np.cov((points[keep] - c).T))[1][:, 0]
+        if k == refits:
+            break
+        r = (points - c) @ n
+        sigma = max(1.4826 * np.median(np.abs(r - np.median(r))), 2e-4)
+        new = np.abs(r - np.median(r)) < reject * sigma
+        if new.sum() < 3 or np.array_equal(new, keep):
+            break
+        keep = new
+    return n, c, float(np.mean(np.abs((points - c) @ n) < far))
 
 
-def plate_pixels(centroids: np.ndarray, shape: tuple[int, int], grow: float = 1.3) -> tuple[np.ndarray, np.ndarray]:
+def plate_pixels(centroids: np.ndarray, shape: tuple[int, int], grow: float = 1.45) -> tuple[np.ndarray, np.ndarray]:
     """Pixel coordinates (rows v, cols u) inside the quadrilateral of the four disk
     centroids (order k0, k1, k3, k2 around the square) grown by ``grow`` about its centre."""
     quad = centroids[[0, 1, 3, 2]]
     c = quad.mean(0)
     quad = c + grow * (quad - c)
-    mask = np.zeros(shape, np.uint8)
-    cv2.fillConvexPoly(mask, np.rint(quad * 16).astype(np.int32), 1, lineType=cv2.LINE_8, shift=4)
-    return np.nonzero(mask)
+    lo = np.maximum(np.floor(quad.min(0)).astype(int), 0)
+    hi = np.minimum(np.ceil(quad.max(0)).astype(int) + 1, np.array([shape[1], shape[0]]))
+    mask = np.zeros((max(hi[1] - lo[1], 1), max(hi[0] - lo[0], 1)), np.uint8)
+    cv2.fillConvexPoly(mask, np.rint((quad - lo) * 16).astype(np.int32), 1, lineType=cv2.LINE_8, shift=4)
+    vv, uu = np.nonzero(mask)
+    return vv + lo[1], uu + lo[0]
 
 
 def detect_marker_improved(rgb: np.ndarray, depth: np.ndarray, intr: CameraIntrinsics,
@@ -256,8 +284,12 @@ def detect_marker_improved(rgb: np.ndarray, depth: np.ndarray, intr: CameraIntri
     valid = _valid_depth(z, intr)
     if valid.sum() < 20:
         return MarkerPose(None, OUT_OF_RANGE, blobs=blobs)
+    if valid.mean() < 0.8:  # much of the plate without depth: an edge in front of it
+        return MarkerPose(None, OCCLUDED_PLATE, blobs=blobs)
     rays = intr.rays(np.stack([uu[valid], vv[valid]], -1).astype(float))
-    n, c = fit_plane(rays * z[valid, None])
+    n, c, inliers = fit_plane(rays * z[valid, None])
+    if inliers < 0.95:  # something other than the plate in front of it
+        return MarkerPose(None, OCCLUDED_PLATE, blobs=blobs)
     d_rays = intr.rays(blobs.centroid)
     s = (c @ n) / (d_rays @ n)  # ray-plane intersection
     P = d_rays * s[:, None]

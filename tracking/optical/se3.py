@@ -88,9 +88,36 @@ def nearest_rotation(M: np.ndarray) -> np.ndarray:
     return (U * D[..., None, :]) @ Vt
 
 
+def exp_so3(w: np.ndarray) -> np.ndarray:
+    """Rotation matrix of one rotation vector w (3,) rad (Rodrigues)."""
+    th = float(np.linalg.norm(w))
+    if th < 1e-12:
+        return np.eye(3)
+    k = w / th
+    K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    return np.eye(3) + np.sin(th) * K + (1.0 - np.cos(th)) * (K @ K)
+
+
+def log_so3(R: np.ndarray) -> np.ndarray:
+    """Rotation vector (3,) rad of one rotation matrix R (3, 3), angle below pi."""
+    c = np.clip((R[0, 0] + R[1, 1] + R[2, 2] - 1.0) / 2.0, -1.0, 1.0)
+    th = np.arccos(c)
+    v = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    if th < 1e-8:
+        return 0.5 * v
+    if th > np.pi - 1e-6:
+        return rotvec(R)
+    return th / (2.0 * np.sin(th)) * v
+
+
 def quat_from_R(R: np.ndarray) -> np.ndarray:
     """Quaternion(s) [w, x, y, z] of rotation(s) (..., 3, 3)."""
     R = np.asarray(R, float)
+    if R.shape == (3, 3):
+        w = 0.5 * np.sqrt(max(1.0 + R[0, 0] + R[1, 1] + R[2, 2], 0.0))
+        if w > 0.1:
+            q = np.array([w, (R[2, 1] - R[1, 2]) / (4 * w), (R[0, 2] - R[2, 0]) / (4 * w), (R[1, 0] - R[0, 1]) / (4 * w)])
+            return q / np.linalg.norm(q)
     q = Rotation.from_matrix(R.reshape(-1, 3, 3)).as_quat(scalar_first=True)
     return q.reshape(R.shape[:-2] + (4,))
 

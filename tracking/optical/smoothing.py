@@ -10,9 +10,8 @@ than ``max_gap`` s or an innovation beyond ``gate_m`` / ``gate_rad``.
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
-from tracking.optical.se3 import make_T
+from tracking.optical.se3 import exp_so3, log_so3, make_T
 
 
 class PoseAlphaBeta:
@@ -29,22 +28,22 @@ class PoseAlphaBeta:
 
     def update(self, t: float, T: np.ndarray) -> np.ndarray:
         """Filtered pose (4, 4) after the measurement T (4, 4) at time t (s)."""
-        p_m, R_m = T[:3, 3], Rotation.from_matrix(T[:3, :3])
+        p_m, R_m = T[:3, 3], T[:3, :3]
         if self.t is None or t - self.t > self.max_gap or t <= self.t:
             self.t, self.p, self.R = t, p_m.copy(), R_m
             self.v, self.w = np.zeros(3), np.zeros(3)
             return T.copy()
         dt = t - self.t
         p_pred = self.p + self.v * dt
-        R_pred = Rotation.from_rotvec(self.w * dt) * self.R
+        R_pred = exp_so3(self.w * dt) @ self.R
         e_p = p_m - p_pred
-        e_r = (R_m * R_pred.inv()).as_rotvec()
+        e_r = log_so3(R_m @ R_pred.T)
         if np.linalg.norm(e_p) > self.gate_m or np.linalg.norm(e_r) > self.gate_rad:
             self.t = None
             return self.update(t, T)
         self.p = p_pred + self.alpha * e_p
         self.v = self.v + self.beta / dt * e_p
-        self.R = Rotation.from_rotvec(self.alpha * e_r) * R_pred
+        self.R = exp_so3(self.alpha * e_r) @ R_pred
         self.w = self.w + self.beta / dt * e_r
         self.t = t
-        return make_T(self.R.as_matrix(), self.p)
+        return make_T(self.R, self.p)

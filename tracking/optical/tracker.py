@@ -119,7 +119,8 @@ class OpticalTracker:
         self.pending: dict[str, tuple[float, MarkerPose]] = {}
         if smoothing is None:
             smoothing = detector != "paper"
-        self.smoothers = {c: PoseAlphaBeta() for c in ("r0", "r1")} if smoothing else None
+        # r0 is fixed to the base and the acromion moves slowly: stronger smoothing there
+        self.smoothers = {"r0": PoseAlphaBeta(alpha=0.15, beta=0.02), "r1": PoseAlphaBeta(alpha=0.3)} if smoothing else None
         self.half_period = 0.5 / info.rates.get("camera", 66.6)
         self.last_m0: np.ndarray | None = None
         self.nominal = None if info.nominal_shoulder is None else np.asarray(info.nominal_shoulder, float)

@@ -79,18 +79,50 @@ def apply(rot: np.ndarray, v: np.ndarray) -> np.ndarray:
     return np.einsum("nij,nj->ni", rot, v)
 
 
+def xyz_matrix(a, b, c) -> np.ndarray:
+    """(N, 3, 3) Rx(a) Ry(b) Rz(c) in closed form (angles (N,), rad)."""
+    ca, sa, cb, sb, cc, sc = np.cos(a), np.sin(a), np.cos(b), np.sin(b), np.cos(c), np.sin(c)
+    out = np.empty(np.shape(a) + (3, 3))
+    out[..., 0, 0] = cb * cc
+    out[..., 0, 1] = -cb * sc
+    out[..., 0, 2] = sb
+    out[..., 1, 0] = ca * sc + sa * sb * cc
+    out[..., 1, 1] = ca * cc - sa * sb * sc
+    out[..., 1, 2] = -sa * cb
+    out[..., 2, 0] = sa * sc - ca * sb * cc
+    out[..., 2, 1] = sa * cc + ca * sb * sc
+    out[..., 2, 2] = ca * cb
+    return out
+
+
+def zy_matrix(a, b) -> np.ndarray:
+    """(N, 3, 3) Rz(a) Ry(b) in closed form (angles (N,), rad)."""
+    ca, sa, cb, sb = np.cos(a), np.sin(a), np.cos(b), np.sin(b)
+    out = np.empty(np.shape(a) + (3, 3))
+    out[..., 0, 0] = ca * cb
+    out[..., 0, 1] = -sa
+    out[..., 0, 2] = ca * sb
+    out[..., 1, 0] = sa * cb
+    out[..., 1, 1] = ca
+    out[..., 1, 2] = sa * sb
+    out[..., 2, 0] = -sb
+    out[..., 2, 1] = 0.0
+    out[..., 2, 2] = cb
+    return out
+
+
 def trunk_rotation(trunk_angles: np.ndarray, side: float) -> np.ndarray:
     """Thorax frame R_T (N,3,3) from trunk_angles (N,3) = (hip flexion, lateral bend,
-    axial rotation), rad; identity when upright."""
+    axial rotation), rad; identity when upright: Rx(-flexion) Ry(side bend) Rz(-side axial)."""
     a = np.asarray(trunk_angles, dtype=float)
-    return rot_x(-a[:, 0]) @ rot_y(side * a[:, 1]) @ rot_z(-side * a[:, 2])
+    return xyz_matrix(-a[:, 0], side * a[:, 1], -side * a[:, 2])
 
 
 def girdle_rotation(trunk_rot: np.ndarray, girdle_angles: np.ndarray, side: float) -> np.ndarray:
     """Shoulder-girdle (scapula / acromion) frame R_S (N,3,3) from girdle_angles (N,2) =
-    (elevation, protraction), rad."""
+    (elevation, protraction), rad: R_T Rz(side protraction) Ry(-side elevation)."""
     g = np.asarray(girdle_angles, dtype=float)
-    return trunk_rot @ rot_z(side * g[:, 1]) @ rot_y(-side * g[:, 0])
+    return trunk_rot @ zy_matrix(side * g[:, 1], -side * g[:, 0])
 
 
 def girdle_points(subject, hip: np.ndarray, trunk_angles: np.ndarray, girdle_angles: np.ndarray) -> dict:

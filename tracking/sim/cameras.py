@@ -10,9 +10,9 @@ Depth-noise model (``DepthNoise``; defaults after the short-range structured-lig
 time-of-flight sensors the paper names, SR300 / DS525 / pico):
   - per-pixel noise of standard deviation sigma(z) = sigma_ref (z / z_ref)^2, with
     sigma_ref = 1 mm at z_ref = 0.2 m (grows with the square of the distance); split
-    into an independent part (60 % of the variance) and a spatially correlated part
-    (Gaussian-smoothed, correlation length 2.5 px: 40 %), so that averaging over a blob
-    does not beat it down as 1/sqrt(n);
+    into an independent part (75 % of the variance) and a spatially correlated part
+    (Gaussian-smoothed white noise, 1.5 px: 25 %, the footprint of the sensors' matching
+    windows), so that averaging over a blob does not beat it down as 1/sqrt(n);
   - a per-frame offset common to the image of 0.3 sigma(z) (temperature / exposure drift);
   - quantisation to 1 mm (the depth unit of 16-bit millimetre depth maps);
   - no reading (0) outside the sensing range 0.05-0.3 m and at depth discontinuities of
@@ -20,7 +20,9 @@ time-of-flight sensors the paper names, SR300 / DS525 / pico):
 Colour model (``ColorNoise``): optical blur (Gaussian, sigma 0.7 px), a per-frame gain
 of 1 +- 8 % and white-balance jitter of +- 3 % per channel, additive pixel noise of 3
 grey levels, rounding to 8 bit. Light: a directional light fixed in the world with
-ambient, diffuse and specular terms (shadows off for speed).
+ambient, diffuse and specular terms (shadows off for speed). For speed, the unit noise
+images come from banks of 24 precomputed images per camera (a random member, randomly
+flipped, per frame).
 """
 from __future__ import annotations
 
@@ -38,8 +40,8 @@ NEAR, FAR = 0.02, 1.5  # m, OpenGL clip planes (the sensing range is applied aft
 class DepthNoise:
     sigma_ref: float = 0.001
     z_ref: float = 0.2
-    correlated_fraction: float = 0.4
-    correlation_px: float = 2.5
+    correlated_fraction: float = 0.25
+    correlation_px: float = 1.5
     frame_offset: float = 0.3
     quantum: float = 0.001
     edge_jump: float = 0.01
@@ -82,21 +84,28 @@ def linearise_depth(buffer: np.ndarray, near: float = NEAR, far: float = FAR) ->
     return far * near / (far - (far - near) * b)
 
 
-def add_depth_noise(z: np.ndarray, intr: CameraIntrinsics, model: DepthNoise, rng: np.random.Generator) -> np.ndarray:
-    """Noisy depth image (float32, m, 0 = no reading) from true metric depth z (H, W)."""
+def unit_depth_noise(shape: tuple[int, int], model: DepthNoise, rng: np.random.Generator) -> np.ndarray:
+    """One unit-variance noise image (H, W): white and spatially correlated parts mixed."""
+    white = rng.standard_normal(shape)
+    corr = cv2.GaussianBlur(rng.standard_normal(shape), (0, 0), model.correlation_px)
+    corr /= max(np.std(corr), 1e-9)
+    return np.sqrt(1 - model.correlated_fraction) * white + np.sqrt(model.correlated_fraction) * corr
+
+
+def add_depth_noise(z: np.ndarray, intr: CameraIntrinsics, model: DepthNoise, rng: np.random.Generator,
+                    unit_noise: np.ndarray | None = None) -> np.ndarray:
+    """Noisy depth image (float32, m, 0 = no reading) from true metric depth z (H, W).
+    ``unit_noise``: a precomputed ``unit_depth_noise`` image (else drawn here)."""
     z = np.asarray(z, np.float64)
     sig = model.sigma(z)
     if model.sigma_ref > 0:
-        white = rng.standard_normal(z.shape)
-        corr = cv2.GaussianBlur(rng.standard_normal(z.shape), (0, 0), model.correlation_px)
-        corr /= max(np.std(corr), 1e-9)
-        noise = np.sqrt(1 - model.correlated_fraction) * white + np.sqrt(model.correlated_fraction) * corr
+        noise = unit_depth_noise(z.shape, model, rng) if unit_noise is None else unit_noise
         zn = z + sig * noise + model.frame_offset * sig * rng.standard_normal()
     else:
         zn = z.copy()
     if model.quantum > 0:
         zn = np.round(zn / model.quantum) * model.quantum
-    bad = (z < intr.depth_min) | (z > intr.depth_max)
+    bad = (z < intr.depth_min) | (z > intr.depth_max) | (zn < intr.depth_min) | (zn > intr.depth_max)
     if np.isfinite(model.edge_jump):
         jump = np.zeros(z.shape, bool)
         dv = np.abs(np.diff(z, axis=0)) > model.edge_jump
@@ -110,18 +119,21 @@ def add_depth_noise(z: np.ndarray, intr: CameraIntrinsics, model: DepthNoise, rn
     return zn.astype(np.float32)
 
 
-def add_color_noise(rgb: np.ndarray, model: ColorNoise, rng: np.random.Generator) -> np.ndarray:
-    """Noisy uint8 RGB image (H, W, 3) from the rendered one."""
+def add_color_noise(rgb: np.ndarray, model: ColorNoise, rng: np.random.Generator,
+                    unit_noise: np.ndarray | None = None) -> np.ndarray:
+    """Noisy uint8 RGB image (H, W, 3) from the rendered one. ``unit_noise``: a
+    precomputed standard-normal float32 image (H, W, 3) (else drawn here)."""
     if model == PERFECT_COLOR:
         return np.ascontiguousarray(rgb)
-    img = rgb.astype(np.float32)
+    img = np.ascontiguousarray(rgb).astype(np.float32)
     if model.blur_px > 0:
         img = cv2.GaussianBlur(img, (0, 0), model.blur_px)
     gain = (1.0 + model.gain_sd * rng.standard_normal()) * (1.0 + model.white_balance_sd * rng.standard_normal(3))
-    img = img * gain.astype(np.float32)
+    img *= gain.astype(np.float32)
     if model.pixel_sd > 0:
-        img += model.pixel_sd * rng.standard_normal(img.shape).astype(np.float32)
-    return np.clip(np.rint(img), 0, 255).astype(np.uint8)
+        noise = rng.standard_normal(img.shape).astype(np.float32) if unit_noise is None else unit_noise
+        img += model.pixel_sd * noise
+    return np.clip(img + 0.5, 0, 255).astype(np.uint8)
 
 
 @dataclass
@@ -134,9 +146,28 @@ class SimCamera:
     seed: int = 0
     light_direction: tuple[float, float, float] = (0.4, -0.3, 1.0)
 
+    bank_size: int = 24
+
     def __post_init__(self) -> None:
         self.rng = np.random.default_rng(self.seed)
         self._proj = projection_matrix(self.intr)
+        self._depth_bank = self._color_bank = None
+
+    def _noise(self):
+        """Unit noise images drawn from banks precomputed once (speed): a random member,
+        randomly flipped, per frame, for depth and for colour independently."""
+        shape = (self.intr.height, self.intr.width)
+        if self._depth_bank is None:
+            self._depth_bank = np.stack([unit_depth_noise(shape, self.depth_noise, self.rng)
+                                         for _ in range(self.bank_size)]).astype(np.float32)
+            self._color_bank = self.rng.standard_normal((self.bank_size,) + shape + (3,)).astype(np.float32)
+        i, j, f = self.rng.integers(self.bank_size), self.rng.integers(self.bank_size), self.rng.integers(4)
+        d, c = self._depth_bank[i], self._color_bank[j]
+        if f & 1:
+            d, c = d[::-1], c[::-1]
+        if f & 2:
+            d, c = d[:, ::-1], c[:, ::-1]
+        return d, c
 
     def render_true(self, client: int, T_cam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Noise-free render at camera pose T_cam (4, 4) in the world: RGB (H, W, 3) uint8
@@ -156,4 +187,6 @@ class SimCamera:
     def render(self, client: int, T_cam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Render with the sensor's faults: RGB uint8 (H, W, 3), depth float32 (H, W) m."""
         rgb, z = self.render_true(client, T_cam)
-        return add_color_noise(rgb, self.color_noise, self.rng), add_depth_noise(z, self.intr, self.depth_noise, self.rng)
+        d, c = self._noise()
+        return (add_color_noise(rgb, self.color_noise, self.rng, c),
+                add_depth_noise(z, self.intr, self.depth_noise, self.rng, d))

@@ -106,9 +106,12 @@ class _Excursions:
 class ScriptedPatient:
     """A PatientMotion: see the module docstring. Build with ``make_patient_motion``."""
 
-    def __init__(self, subject: Subject, profile: Profile, level: Level, seed: int = 0):
+    def __init__(self, subject: Subject, profile: Profile, level: Level, seed: int = 0,
+                 duration: float | None = None):
         self.subject, self.profile, self.level, self.seed = subject, profile, level, int(seed)
-        self.duration = profile.duration
+        if duration is not None and not (isinstance(duration, (int, float)) and duration > 0):
+            raise ValueError(f"patient motion: duration: expected a positive number of seconds, got {duration!r}")
+        self.duration = float(profile.duration if duration is None else duration)
         self.arm_side = subject.arm_side
         self.side = subject.side_sign
         self.placement: Placement = level.place(subject)
@@ -117,42 +120,56 @@ class ScriptedPatient:
         self.nominal_shoulder = self.placement.nominal_shoulder.copy()
         # one random stream per (seed, subject): subjects differ, arm sides mirror
         rng = np.random.default_rng([self.seed, zlib.crc32(subject.name.encode("utf-8"))])
-        arm = subject.upper_arm_length + subject.forearm_length + subject.hand_length
-        self._keep_away = profile.comp_keep_away * arm
-        t0, t1 = -2.0, self.duration + PAD
-        p = profile
-        pace_scale = level.cycle_time / 4.6 if level.kind != "rectangle" else 1.0
-        self._pace_scale = pace_scale
+        self._t_range = (-2.0, self.duration + PAD)
+        self._build_phase(rng)
+        self._build_path_variation(rng)
+        self._build_posture(rng)
+        self._excursions = _Excursions(np.zeros(0), np.zeros((0, 3)), profile.excursion_duration)
+        self._starts = self._cycle_start_times()
+        self._excursions = self._build_excursions(rng)
+        self._truth = None
 
-        # 1. phase: exact integral of a quintic pace spline
+    def _build_phase(self, rng) -> None:
+        """1. phase: the exact integral of a quintic pace spline (cycles per second)."""
+        p = self.profile
+        t0, t1 = self._t_range
+        # the profile's cycle times are for the paper's rectangle at the level's pace 4.6 s;
+        # other levels scale them by their target pace
+        pace_scale = self.level.cycle_time / p.proper_cycle_time
         jitter = SmoothRandom(rng, t0, t1, p.proper_cycle_time, p.cycle_time_sd, limit=p.cycle_time_max)
         grid = np.arange(t0, t1 + 0.05, 0.05)
         lam = compensation_level(p, grid)
         period = pace_scale * (p.proper_cycle_time + lam * (p.comp_cycle_time - p.proper_cycle_time))
         ramp = minimum_jerk(grid / p.start_ramp)
-        pace = ramp * (1.0 + jitter(grid)[:, 0]) / period
-        self._pace = make_interp_spline(grid, pace, k=5)
+        self._pace: BSpline = make_interp_spline(grid, ramp * (1.0 + jitter(grid)[:, 0]) / period, k=5)
         self._phase_spline: BSpline = self._pace.antiderivative()
         self._phase0 = float(self._phase_spline(0.0))
         self._t_range = (grid[0], grid[-1])
-        n_cycles = int(np.ceil(self._phase(np.array([t1]))[0])) + 2
 
-        # 2. path variation in phase (table coordinates u = side * x, v, z)
-        kp = self.path.key_phases()
-        knots = (np.arange(-1, n_cycles + 1)[:, None] + kp[None, :]).ravel()
+    def _build_path_variation(self, rng) -> None:
+        """2. a smooth random offset of the hand target in phase, knots at the path's
+        landmarks of every cycle (table coordinates u = side * x, v, z)."""
+        p = self.profile
+        n_cycles = int(np.ceil(self._phase(np.array([self._t_range[1]]))[0])) + 2
+        knots = (np.arange(-1, n_cycles + 1)[:, None] + self.path.key_phases()[None, :]).ravel()
         vals = rng.standard_normal((len(knots), 3)) * np.array([p.path_jitter, p.path_jitter, 0.3 * p.path_jitter])
         vals = p.path_jitter_max * np.tanh(vals / p.path_jitter_max)
         self._path_offset = make_interp_spline(knots, vals, k=5)
         self._path_knots = (knots[0], knots[-1])
 
-        # 3. shoulder displacement ingredients (local coords: u = side * x)
+    def _build_posture(self, rng) -> None:
+        """3./4. random ingredients of the shoulder displacement, hand orientation and
+        elbow swivel (local coords u = side * x), the lean direction and the girdle inverse."""
+        p, s = self.profile, self.subject
+        t0, t1 = self._t_range
         self._sway_offset = SmoothRandom(rng, t0, t1, 8.0, [p.sway_offset_sd, p.sway_offset_sd, 0.3 * p.sway_offset_sd], 3)
         self._sway_noise = SmoothRandom(rng, t0, t1, 0.7, [p.sway_noise_sd, p.sway_noise_sd, 0.5 * p.sway_noise_sd], 3)
         self._comp_lean = SmoothRandom(rng, t0, t1, p.comp_cycle_time, p.comp_lean_sd, 1,
                                        limit=2.5 * p.comp_lean_sd, mean=p.comp_lean)
         self._comp_noise = SmoothRandom(rng, t0, t1, 0.7, [p.comp_noise_sd, p.comp_noise_sd, 0.5 * p.comp_noise_sd], 3)
-        self._wrist_noise = SmoothRandom(rng, t0, t1, 1.0, np.deg2rad(p.wrist_sd_deg), 3, limit=np.deg2rad(3 * p.wrist_sd_deg))
-        self._palm_noise = SmoothRandom(rng, t0, t1, 1.3, np.deg2rad(p.wrist_sd_deg), 2, limit=np.deg2rad(3 * p.wrist_sd_deg))
+        wrist_sd, wrist_max = np.deg2rad(p.wrist_sd_deg), np.deg2rad(3 * p.wrist_sd_deg)
+        self._wrist_noise = SmoothRandom(rng, t0, t1, 1.0, wrist_sd, 3, limit=wrist_max)
+        self._palm_noise = SmoothRandom(rng, t0, t1, 1.3, wrist_sd, 2, limit=wrist_max)
         self._swivel_noise = SmoothRandom(rng, t0, t1, 1.5, np.deg2rad(p.swivel_sd_deg), 1,
                                           limit=np.deg2rad(3 * p.swivel_sd_deg))
         centre = self.path.centre
@@ -161,19 +178,23 @@ class ScriptedPatient:
         else:
             lean_dir = self._local_to_r(np.asarray(p.comp_lean_dir, dtype=float))
         self._lean_dir = lean_dir / np.linalg.norm(lean_dir)
-        jac = arm_ik.girdle_jacobian(subject)
+        self._mean_reach = float(np.linalg.norm((centre - self.nominal_shoulder)[:2]))
+        self._keep_away = p.comp_keep_away * (s.upper_arm_length + s.forearm_length + s.hand_length)
+        jac = arm_ik.girdle_jacobian(s)
         winv = np.diag(1.0 / GIRDLE_WEIGHTS)
         self._girdle_inverse = winv @ jac.T @ np.linalg.inv(jac @ winv @ jac.T)  # (5, 3)
 
-        # excursions: brief bumps in proper movement, at most one per cycle, spaced
-        self._excursions = _Excursions(np.zeros(0), np.zeros((0, 3)), p.excursion_duration)
-        cycle_starts = self._cycle_start_times()
+    def _build_excursions(self, rng) -> _Excursions:
+        """Brief excursions of the proper movement: with probability excursion_rate per
+        cycle (never in two cycles in a row) a bump towards the hand's target (or along the
+        sway when that already points there), sized so that the displacement peaks at
+        ~excursion_peak, amplitude at most excursion_max."""
+        p = self.profile
+        starts = self._starts
         centres, vectors, last = [], [], -10
-        for k in range(len(cycle_starts) - 1):
+        for k in range(len(starts) - 1):
             if rng.random() < p.excursion_rate and k - last >= 2:
-                tc = cycle_starts[k] + rng.uniform(0.25, 0.75) * (cycle_starts[k + 1] - cycle_starts[k])
-                # a brief lean towards the hand's target (or along the sway when that already
-                # points there), sized to peak at excursion_peak, amplitude limited
+                tc = starts[k] + rng.uniform(0.25, 0.75) * (starts[k + 1] - starts[k])
                 base = self._proper_sway(np.array([tc]))[0]
                 u = self._hand_target(self._phase(np.array([tc])))[0] - self.nominal_shoulder
                 u[2] = 0.0
@@ -186,9 +207,9 @@ class ScriptedPatient:
                 centres.append(tc)
                 vectors.append(amp * u)
                 last = k
-        if centres:
-            self._excursions = _Excursions(np.array(centres), np.array(vectors), p.excursion_duration)
-        self._truth = None
+        if not centres:
+            return _Excursions(np.zeros(0), np.zeros((0, 3)), p.excursion_duration)
+        return _Excursions(np.array(centres), np.array(vectors), p.excursion_duration)
 
     # ---- time laws -----------------------------------------------------------------------
     def _phase(self, t: np.ndarray) -> np.ndarray:
@@ -234,10 +255,13 @@ class ScriptedPatient:
         comp = self._comp_lean(t) * self._lean_dir + p.comp_gain * rel + self._local_to_r(self._comp_noise(t))
         # a leaning patient keeps the hand at a working distance (elbow not jammed): the
         # shoulder stays >= keep_away from the hand horizontally (smooth, radially)
+        # (less when the target is near, more when it is far: the elbow still works a little)
         v = self.nominal_shoulder + comp - hand
         v[:, 2] = 0.0
         r = np.linalg.norm(v, axis=1)
-        r_new = arm_ik.smooth_clamp(r, self._keep_away, np.inf, knee=0.03)
+        reach = np.linalg.norm((hand - self.nominal_shoulder)[:, :2], axis=1) - self._mean_reach
+        r_min = self._keep_away + p.comp_keep_gain * reach
+        r_new = r_min + arm_ik.smooth_clamp(r - r_min, 0.0, np.inf, knee=0.03)
         comp = comp + v * (r_new / r - 1.0)[:, None]
         start = minimum_jerk(t / p.start_ramp)[:, None]
         return start * ((1.0 - lam)[:, None] * proper + lam[:, None] * comp)
@@ -291,9 +315,8 @@ class ScriptedPatient:
         return self._truth
 
     def cycle_times(self) -> np.ndarray:
-        """Start times of the complete cycles plus the end of the last, s."""
-        starts = self._cycle_start_times()
-        return starts[starts <= self.duration + 1e-9]
+        """Start times of the complete cycles in [0, duration] plus the end of the last, s."""
+        return self._starts[self._starts <= self.duration + 1e-9]
 
     def fractions_outside(self, radius: float) -> np.ndarray:
         """Per complete cycle, the fraction of the cycle's time with |S - S_nom| > radius."""
@@ -302,6 +325,14 @@ class ScriptedPatient:
         idx = np.searchsorted(t, b)
         out = disp > radius
         return np.array([out[i:j].mean() for i, j in zip(idx[:-1], idx[1:])])
+
+    def summary(self) -> dict:
+        """Plain description for headers and one-line summaries (SI units)."""
+        labels = [c.label for c in self.cycles()]
+        return {"subject": self.subject.to_dict(), "profile": self.profile.name, "level": self.level.name,
+                "seed": self.seed, "duration_s": self.duration, "arm_side": self.arm_side,
+                "nominal_shoulder": [float(v) for v in self.nominal_shoulder],
+                "cycles": {lab: labels.count(lab) for lab in ("proper", "transition", "compensatory")}}
 
     def cycles(self, radius: float = 0.10) -> list[Cycle]:
         """The complete cycles in [0, duration] with label (from the compensation level:
@@ -324,11 +355,11 @@ class ScriptedPatient:
 def make_patient_motion(subject: Subject | str, profile: Profile | str, level: Level | str = "rectangle",
                         seed: int = 0, duration: float | None = None) -> ScriptedPatient:
     """The virtual patient for a subject (Subject or name/file), a behaviour profile (name
-    or Profile, see tracking.sim.profiles) and a level (Level or name/file); ``duration``
-    (s) stretches the profile's segments (default: the profile's own duration)."""
+    or Profile, see tracking.sim.profiles) and a level (Level or name/file).
+
+    duration: s, the session length (default: the profile's own). Shorter ends the session
+    early (the first 70 s of ``paper`` are proper movement); longer holds the last
+    segment's behaviour."""
     subj = load_subject(subject) if isinstance(subject, str) else subject
-    prof = get_profile(profile)
-    if duration is not None:
-        prof = prof.scaled(float(duration))
     lvl = load_level(level) if isinstance(level, str) else level
-    return ScriptedPatient(subj, prof, lvl, seed)
+    return ScriptedPatient(subj, get_profile(profile), lvl, seed, duration)

@@ -26,7 +26,7 @@ with standard deviation ``cycle_time_sd`` limited to +-``cycle_time_max``.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass
 
 LABELS = ("proper", "transition", "compensatory")
 
@@ -63,25 +63,19 @@ class Profile:
     excursion_peak: float = 0.11     # m, shoulder displacement at the excursion's peak
     excursion_duration: float = 1.0  # s
     excursion_max: float = 0.07      # m, limit of the bump's amplitude (keeps accelerations < 3 m/s^2)
-    comp_lean: float = 0.15          # m, lean towards the path centre when compensating
+    comp_lean: float = 0.18          # m, lean towards the path centre when compensating
     comp_lean_dir: tuple[float, float, float] | None = None  # lean direction (u = side*x, y, z); None: to the path centre
     comp_lean_sd: float = 0.008      # m, per-cycle variation of the lean
-    comp_gain: float = 0.65          # shoulder follows the hand by this fraction (compensating)
+    comp_gain: float = 0.70          # shoulder follows the hand by this fraction (compensating)
     comp_noise_sd: float = 0.006     # m
-    comp_keep_away: float = 0.45     # horizontal shoulder-palm distance kept >= this x arm length
+    comp_keep_away: float = 0.40     # horizontal shoulder-palm distance kept >= this x arm length
+    comp_keep_gain: float = 0.3      # ... plus this x the target's extra reach beyond the path centre's
     wrist_sd_deg: float = 4.0        # natural variation of the hand's orientation
     swivel_sd_deg: float = 5.0       # natural variation of the elbow swivel
 
     @property
     def duration(self) -> float:
         return float(sum(s.duration for s in self.segments))
-
-    def scaled(self, duration: float) -> "Profile":
-        """The same profile with its segments stretched to ``duration`` s in all."""
-        if not duration > 0:
-            raise ValueError(f"profile {self.name!r}: duration: expected > 0 s, got {duration!r}")
-        k = duration / self.duration
-        return replace(self, segments=tuple(replace(s, duration=s.duration * k) for s in self.segments))
 
 
 def _cycles(n: float, lam: float) -> float:
@@ -102,7 +96,7 @@ PROFILES: dict[str, Profile] = {
                                            Segment("transition", 10.0, 0.0, 1.0),
                                            Segment("compensatory", 210.0, 1.0, 1.0)),
                            comp_lean=0.15, comp_lean_dir=(-0.65, 0.75, -0.1), comp_gain=0.04,
-                           comp_lean_sd=0.004, comp_noise_sd=0.004, comp_keep_away=0.25),
+                           comp_lean_sd=0.004, comp_noise_sd=0.004, comp_keep_away=0.25, comp_keep_gain=0.0),
     # the paper's trial (Passon et al. 2020, section 4.2/4.3): ~46 proper cycles, a slow
     # transition (~14 cycles), ~36 compensatory cycles; about 8 minutes
     "paper": Profile("paper", (Segment("proper", _cycles(46, 0.0), 0.0, 0.0),

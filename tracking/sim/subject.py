@@ -64,6 +64,7 @@ RANGES: dict[str, tuple[float, float]] = {
     "hip_above_seat": (0.03, 0.20),
 }
 ARM_SIDES = ("right", "left")
+DEFAULT_BASE = "S3"  # subject a file without height or base starts from
 
 
 @dataclass(frozen=True)
@@ -125,6 +126,10 @@ class Subject:
     def with_side(self, arm_side: str) -> "Subject":
         return replace(self, arm_side=arm_side)
 
+    def to_dict(self) -> dict:
+        """All fields (m), e.g. for a recording's header; ``Subject(**d)`` restores it."""
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
 
 def subject_defaults(height: float) -> dict[str, float]:
     """Default lengths (m) for body height ``height`` (m), Winter (2009) Fig. 4.1."""
@@ -165,8 +170,9 @@ def list_subjects() -> list[str]:
 def load_subject(name_or_path: str | Path, arm_side: str | None = None) -> Subject:
     """A shipped subject by name ("S1".."S5") or a subject TOML file.
 
-    Every field is optional except ``height`` (a file may instead name ``base = "S3"`` to
-    start from a shipped subject). ``arm_side`` overrides the file's side.
+    Every field of a file is optional: unset fields come from ``base`` (a shipped subject,
+    default "S3" when the file gives no ``height``) or, with a ``height`` and no base, from
+    the anthropometric table. ``arm_side`` overrides the file's side.
     Raises ValueError naming the file and the field on bad input.
     """
     text = str(name_or_path)
@@ -183,8 +189,8 @@ def load_subject(name_or_path: str | Path, arm_side: str | None = None) -> Subje
         raise ValueError(f"{path}: not valid TOML ({exc})") from None
     data = dict(data.get("subject", data))
     base: dict = {}
-    if "base" in data:
-        base_name = data.pop("base")
+    if "base" in data or "height" not in data:
+        base_name = data.pop("base", DEFAULT_BASE)
         if not isinstance(base_name, str) or base_name not in list_subjects():
             raise ValueError(f"{path}: field 'base': expected one of {list_subjects()}, got {base_name!r}")
         base = dict(tomllib.loads((ASSETS_SUBJECTS / f"{base_name}.toml").read_text(encoding="utf-8")))
@@ -196,8 +202,6 @@ def load_subject(name_or_path: str | Path, arm_side: str | None = None) -> Subje
     merged.setdefault("name", path.stem)
     if arm_side is not None:
         merged["arm_side"] = arm_side
-    if "height" not in merged:
-        raise ValueError(f"{path}: field 'height': missing (body height in m, in [1.2, 2.2])")
     for key, value in merged.items():
         if key in RANGES and (isinstance(value, bool) or not isinstance(value, (int, float))):
             lo, hi = RANGES[key]

@@ -33,6 +33,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="inject the sensor faults of FILE (TOML, see tracking/sources/faults.py)")
     p.add_argument("--session", default=None, metavar="ID",
                    help="session id: prefix of the stream names and source ids (default: random)")
+    p.add_argument("--device", choices=("end-effector", "exoskeleton"), default="end-effector",
+                   help="end-effector: cable robot + upper-arm IMU (default); exoskeleton: encoders + two RGB-D "
+                        "cameras (renders 2 x 66.6 frames/s: about real time on a slow machine)")
+    p.add_argument("--dataset", default="COMB", help="exoskeleton: movement dataset SAbAd, SFE, SIR, COMB (default), CAL")
     p.add_argument("--wait", type=float, default=10.0, metavar="S",
                    help="wait up to S s for a receiver on every stream before starting (default 10; 0: start now)")
 
@@ -76,10 +80,20 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--seed: expected a non-negative integer, got {args.seed}")
     out = Path(args.out)
     faults, fault_seed = load_faults(args.faults) if args.faults else ([], 0)
-    sim = SimulatedSource(subject=args.subject_file or args.subject, profile=args.profile, level=args.level,
-                          seed=args.seed, sensors=args.sensor_file, duration=args.duration, arm_side=args.arm)
     out.mkdir(parents=True, exist_ok=True)
-    write_truth(sim.truth, out)
+    if args.device == "exoskeleton":
+        from tracking.sim.optical_movements import RATE_HZ
+        from tracking.sources.simulated_exo import SimulatedExoSource
+
+        samples = None if args.duration is None else max(2, int(round(args.duration * RATE_HZ)))
+        sim = SimulatedExoSource(args.dataset, subject=args.subject_file or args.subject, samples=samples,
+                                 seed=args.seed)
+        duration = float(sim.truth.t_exo[-1])  # (no truth file format for the optical truth yet)
+    else:
+        sim = SimulatedSource(subject=args.subject_file or args.subject, profile=args.profile, level=args.level,
+                              seed=args.seed, sensors=args.sensor_file, duration=args.duration, arm_side=args.arm)
+        write_truth(sim.truth, out)
+        duration = float(sim.truth.t[-1])
     source = FaultySource(sim, faults, fault_seed) if faults else sim
     publisher = LslPublisher(sim.info, session=args.session)
     for sample in first_samples(source):
@@ -95,7 +109,7 @@ def run(args: argparse.Namespace) -> int:
     if args.wait > 0:
         publisher.wait_for_consumers(args.wait)
     t0 = publisher.pylsl.local_clock() + 0.2
-    print(f"publish: session {publisher.session} started ({sim.truth.t[-1]:.1f} s)", flush=True)
+    print(f"publish: session {publisher.session} started ({duration:.1f} s)", flush=True)
     try:
         result = publish_realtime(source, publisher, t0, stop=stop)
     except KeyboardInterrupt:

@@ -17,7 +17,7 @@ from tracking.sources.select import add_sim_arguments, add_source_arguments
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    add_source_arguments(p, default="lsl")
+    add_source_arguments(p, default="lsl", record_option=False)
     add_sim_arguments(p)
     p.add_argument("--duration", type=float, default=None, metavar="S",
                    help="record at most S seconds of sensor time (default: until the source ends)")

@@ -176,8 +176,8 @@ class FaultySource:
         self.injected: list[tuple[float, str, str]] = []
 
     def __getattr__(self, name: str):
-        if name in ("source", "info", "faults", "seed", "injected"):
-            raise AttributeError(name)
+        if name in ("source", "info", "faults", "seed", "injected", "poll"):
+            raise AttributeError(name)  # (poll would bypass the faults)
         return getattr(self.source, name)
 
     def timed(self) -> Iterator[tuple[float, Sample]]:

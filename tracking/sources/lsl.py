@@ -39,6 +39,7 @@ from tracking.sources import lsl_format as F
 PROMISE_FRACTION = 0.9  # a stream at rate f that last sent t sends nothing before t + 0.9/f
 TIME_CORRECTION_REFRESH_S = 5.0
 START_MARKER_REPEAT_S = 1.0  # the emulator repeats its session-start marker this often
+END_GRACE_S = 0.2  # after the session-end marker, samples still in flight may arrive this long
 ORIGIN_WAIT_S = 1.5  # how long samples wait for a session-start marker before the first sample sets t = 0
 
 
@@ -171,8 +172,10 @@ class LslPublisher:
             if self.clock_origin is not None:
                 rehab.append_child_value("clock_origin", repr(float(self.clock_origin)))
             params = rehab.append_child("params")
-            for k, v in self.info.params.items():
-                params.append_child_value(k, repr(float(v)))
+            for k, v in self.info.params.items():  # names need not be XML names: name/value pairs
+                param = params.append_child("param")
+                param.append_child_value("name", str(k))
+                param.append_child_value("value", repr(float(v)))
         max_buf = 5 if isinstance(sample, CameraFrame) else self.max_buffered_s
         self._outlets[key] = (pylsl.StreamOutlet(sinfo, 0, max_buf), spec.lsl_type, shape)
 
@@ -253,7 +256,16 @@ def _desc_fields(elem) -> dict[str, str]:
     return out
 
 
-def _channels(desc, key: str) -> tuple[list[str], list[str]]:
+def _params(elem) -> dict[str, str]:
+    out = {}
+    param = elem.child("param")
+    while not param.empty():
+        out[param.child_value("name")] = param.child_value("value")
+        param = param.next_sibling("param")
+    return out
+
+
+def _channels(desc) -> tuple[list[str], list[str]]:
     labels, units = [], []
     ch = desc.child("channels").child("channel")
     while not ch.empty():
@@ -285,6 +297,7 @@ class LslSource:
         self.pylsl = _pylsl()
         self.name_prefix, self.source_id_prefix = name, source_id
         self.max_wait, self.end_after, self.poll_interval = max_wait, end_after, poll_interval
+        self.timeout = timeout
         self.events: list[StreamStatus] = []
         self.stats = {"late": 0, "received": 0}
         self._origin: float | None = None
@@ -363,7 +376,7 @@ class LslSource:
         dev_rehab = dev_full.desc().child("rehab")
         md = _desc_fields(dev_rehab)
         self._check_format(md, where)
-        dev = F.parse_device_metadata(md, _desc_fields(dev_rehab.child("params")), where)
+        dev = F.parse_device_metadata(md, _params(dev_rehab.child("params")), where)
         if F.DEVICE_TYPES[dev_full.type()] != dev["robot_kind"]:
             raise ValueError(f"{where}: rehab/robot_kind: a stream of type {dev_full.type()!r} must say "
                              f"{F.DEVICE_TYPES[dev_full.type()]!r}, got {dev['robot_kind']!r}")
@@ -387,7 +400,7 @@ class LslSource:
             rate = full.nominal_srate()
             if not rate > 0:
                 raise ValueError(f"{w}: nominal rate: expected a regular rate > 0 Hz, got {rate}")
-            labels, units = _channels(full.desc(), w)
+            labels, units = _channels(full.desc())
             numeric = pylsl.cf_int32 if lsl_type == F.TYPE_CAMERA else pylsl.cf_double64
             if full.channel_format() not in (numeric, pylsl.cf_float32) or \
                     (lsl_type == F.TYPE_CAMERA and full.channel_format() != pylsl.cf_int32):
@@ -417,7 +430,8 @@ class LslSource:
                 cameras.append(camera_id)
             F.check_channels(spec, full.channel_count(), labels, units, w)
             key = f"{stream}_{camera_id}" if camera_id else stream
-            rates[key if camera_id else stream] = rate
+            if rates.setdefault(stream, rate) != rate:
+                rates[key] = rate  # a camera at another rate than its siblings
             self._inlets.append(_Inlet(key, stream, lsl_type, rate, inlet, full.name(), camera_id=camera_id,
                                        shape=shape, max_chunk=8 if camera_id else 256,
                                        lost_after=F.lost_after(rate)))
@@ -439,7 +453,8 @@ class LslSource:
         if self._clock_origin is not None:
             self._origin = self._clock_origin + self._device_tc
         return SourceInfo(dev["robot_kind"], dev["arm_side"], rates, name=dev_full.name(), exo_joints=exo_joints,
-                          cameras=tuple(cameras), params=dev["params"], nominal_shoulder=dev["nominal_shoulder"])
+                          cameras=tuple(dev["cameras"]) or tuple(sorted(cameras)), params=dev["params"],
+                          nominal_shoulder=dev["nominal_shoulder"])
 
     @staticmethod
     def _check_format(md: dict, where: str) -> None:
@@ -477,7 +492,10 @@ class LslSource:
                 except Exception:  # no fresh estimate yet (stream silent): keep the last one
                     pass
         for st in self._inlets:
-            rows, ts = st.inlet.pull_chunk(timeout=0.0, max_samples=st.max_chunk, as_numpy=True)
+            try:
+                rows, ts = st.inlet.pull_chunk(timeout=0.0, max_samples=st.max_chunk, as_numpy=True)
+            except self.pylsl.LostError:  # an outlet without source id vanished: it stays lost
+                rows, ts = None, ()
             if len(ts) == 0:
                 if st.status != "lost" and now - st.last_arrival > st.lost_after:
                     self._set_status(st, "lost", now)
@@ -552,10 +570,12 @@ class LslSource:
         """The session-end marker arrived (and its grace time passed), or every stream has
         been silent for end_after s."""
         now = self.pylsl.local_clock()
-        if self._ended_at is not None and now - self._ended_at > 0.3:
+        if self._ended_at is not None and now - self._ended_at > END_GRACE_S:
             return not any(st.queue for st in self._inlets)
         if self.end_after is not None:
-            return all(now - st.last_arrival > self.end_after for st in self._inlets)
+            # before the first sample, wait at least the resolve timeout for the device to start
+            silence = self.end_after if self._first_arrival is not None else max(self.end_after, self.timeout)
+            return all(now - st.last_arrival > silence for st in self._inlets)
         return False
 
     def __iter__(self) -> Iterator[Sample]:

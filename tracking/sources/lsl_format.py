@@ -183,7 +183,7 @@ def parse_device_metadata(md: dict[str, str], params: dict[str, str], where: str
         try:
             out_params[k] = float(v)
         except ValueError:
-            raise ValueError(f"{where}: rehab/params/{k}: expected a number, got {v!r}") from None
+            raise ValueError(f"{where}: rehab/params/param {k!r}: expected a number, got {v!r}") from None
     origin = None
     if md.get("clock_origin"):
         try:

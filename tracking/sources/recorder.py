@@ -301,6 +301,13 @@ class TeeSource:
             self.recorder.write(sample)
             yield sample
 
+    def poll(self) -> list[Sample]:
+        """For live sources with a non-blocking ``poll()``: the polled samples, recorded."""
+        samples = self.source.poll()
+        for sample in samples:
+            self.recorder.write(sample)
+        return samples
+
     def __getattr__(self, name: str):
         # only called for attributes TeeSource does not have itself
         if name in ("source", "info", "recorder"):

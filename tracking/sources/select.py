@@ -4,7 +4,8 @@ Used by ``play``, ``record`` and ``evaluate``: ``add_source_arguments(parser)`` 
 options, ``open_source(args.source, args)`` returns the SensorSource. Simulation
 options are read from ``args`` where the command defines them (subject, subject_file,
 profile, level or exercise, seed, sensor_file, duration, arm), with the simulator's
-defaults otherwise. ``--faults FILE`` wraps any source in a ``FaultySource``.
+defaults otherwise. ``--faults FILE`` wraps any source in a ``FaultySource``, ``--record
+DIR`` (outermost) in a ``TeeSource`` recording what the consumer gets.
 """
 from __future__ import annotations
 
@@ -14,7 +15,7 @@ from typing import Sequence
 SOURCE_KINDS = ("sim", "replay", "lsl")
 
 
-def add_source_arguments(p: argparse.ArgumentParser, default: str = "sim") -> None:
+def add_source_arguments(p: argparse.ArgumentParser, default: str = "sim", record_option: bool = True) -> None:
     p.add_argument("--source", nargs="+", default=[default], metavar="KIND",
                    help="sensor source: sim (the virtual patient), replay PATH (a recording), "
                         f"lsl (live LSL streams); default {default}")
@@ -26,6 +27,10 @@ def add_source_arguments(p: argparse.ArgumentParser, default: str = "sim") -> No
                    help="lsl: seconds to wait for the streams (default 10)")
     p.add_argument("--faults", metavar="FILE", default=None,
                    help="inject the sensor faults listed in FILE (TOML, see tracking/sources/faults.py)")
+    if record_option:
+        p.add_argument("--record", metavar="DIR", default=None,
+                       help="also record the sensor samples to the recording folder DIR while they are used "
+                            "(docs/recording-format.md; survives a crash up to its last second)")
 
 
 def add_sim_arguments(p: argparse.ArgumentParser) -> None:
@@ -82,4 +87,9 @@ def open_source(spec: str | Sequence[str], args: argparse.Namespace | None = Non
 
         faults, seed = load_faults(faults_file)
         source = FaultySource(source, faults, seed)
+    record_dir = getattr(args, "record", None)
+    if record_dir:
+        from tracking.sources.recorder import TeeSource
+
+        source = TeeSource(source, record_dir)
     return source

@@ -1,0 +1,79 @@
+"""Speed figures of the game (``python main.py bench``).
+
+- ``game_frame_ms_p99``: 99th percentile of the wall time of one frame of the play scene
+  at 1280x720 (events, fixed steps of the session, HUD with the indicator, 3-D view,
+  flip) with the dummy video driver, frames paced at 60 per second as in interactive play
+  (the 3-D view refreshes at its own rate, so some frames render it and some do not).
+- ``game_frame_ms_median`` and ``game_view3d_render_ms_median`` beside it.
+- ``headless_session_x_realtime``: simulated seconds (calibration + play) of a headless
+  session per wall-clock second, everything included (virtual patient, tracker, game,
+  screenshots, session files and report).
+"""
+from __future__ import annotations
+
+import os
+import tempfile
+import time
+
+
+def _frame_times(n_frames: int) -> tuple[list[float], list[float]]:
+    os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
+    os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
+    import pygame
+
+    from game.app import GameApp, PlayConfig
+    from game.loop import MonotonicClock
+    from game.scenes.calibration import CalibrationScene
+
+    with tempfile.TemporaryDirectory() as tmp:
+        app = GameApp(PlayConfig(profile="paper", out=os.path.join(tmp, "s"), data_dir=os.path.join(tmp, "d")),
+                      clock=MonotonicClock())
+        app.start_session()
+        app.set_scene(CalibrationScene(app))
+        while app.scene.name != "play":  # calibration as fast as possible
+            app.loop.run_steps(1, app.scene.update)
+        app.loop.reset_timing()
+        app.frame()
+        times = []
+        period = 1.0 / 60.0
+        next_t = time.perf_counter()
+        for _ in range(n_frames):
+            t0 = time.perf_counter()
+            app.frame()
+            times.append(1000.0 * (time.perf_counter() - t0))
+            next_t += period
+            delay = next_t - time.perf_counter()
+            if delay > 0:
+                time.sleep(delay)
+        render = list(app.view3d.render_ms) if app.view3d is not None else []
+        mode = app.view3d.mode if app.view3d is not None else None
+        app.runner.close()
+        app.close()
+        pygame.display.quit()
+    return times, render, mode
+
+
+def _headless_ratio(quick: bool) -> float:
+    from game.app import PlayConfig, run_headless
+
+    with tempfile.TemporaryDirectory() as tmp:
+        cfg = PlayConfig(profile="proper" if quick else "paper", duration=30.0 if quick else None,
+                         out=os.path.join(tmp, "s"), data_dir=os.path.join(tmp, "d"), headless=True)
+        t0 = time.perf_counter()
+        data = run_headless(cfg)
+        wall = time.perf_counter() - t0
+    simulated = (data["calibration_s"] or 0.0) + data["duration_s"]
+    return simulated / wall
+
+
+def bench_figures(quick: bool = False) -> dict:
+    import numpy as np
+
+    times, render, mode = _frame_times(240 if quick else 900)
+    return {
+        "game_frame_ms_p99": round(float(np.percentile(times, 99)), 2),
+        "game_frame_ms_median": round(float(np.median(times)), 2),
+        "game_view3d_render_ms_median": round(float(np.median(render)), 2) if render else None,
+        "game_view3d_mode": mode,
+        "headless_session_x_realtime": round(_headless_ratio(quick), 1),
+    }

@@ -1,0 +1,189 @@
+"""The virtual patient driven live: the mouse moves the hand target, a held key makes the
+trunk and shoulder girdle carry the hand (compensation), so a person can play without
+hardware and watch the biofeedback.
+
+``LiveMotion`` is the scripted virtual patient (``tracking.sim.patient.ScriptedPatient``,
+profile ``proper``) whose hand target and compensation level come from the game's input
+instead of a script. The input (a target point on the table, a lean switch) arrives once
+per game step; it is smoothed by three cascaded first-order lags (time constant
+``TAU_S``: a hand does not jump) and interpolated by a quintic spline over the last
+seconds, so the motion is C2 and the sensor models may differentiate it.
+
+``LivePatientSource`` is a SensorSource: it turns the motion into IMU (100 Hz) and cable
+robot (25 Hz) readings with the foundation's sensor models, a short chunk at a time, as
+the game asks for samples. Beyond the newest input the target is held. There is no
+truth table (no scripted cycles).
+
+Robot frame R, metres, seconds.
+"""
+from __future__ import annotations
+
+from typing import Iterator
+
+import numpy as np
+from scipy.interpolate import make_interp_spline
+
+from tracking.hal import ImuSample, RobotSample, SourceInfo, merge_in_time_order
+from tracking.sim.patient import ScriptedPatient
+from tracking.sim.profiles import get_profile
+
+TAU_S = 0.12  # s, each of the three smoothing lags of the hand target
+LEAN_TAU_S = 0.4  # s, the same for the compensation level
+SPLINE_S = 3.0  # s of input history in the interpolating spline
+CHUNK_S = 0.1  # s of sensor readings computed at a time (at most)
+HOLD_S = 0.06  # s past the newest input the spline extrapolates
+MIN_CHUNK_S = 0.05  # s, the shortest chunk (per-chunk costs of the sensor models)
+LONG = 7200.0  # s, the motion's nominal duration (the session ends when the game says so)
+
+
+class LiveMotion(ScriptedPatient):
+    """subject: ``Subject``; level: ``Level``. Inputs by ``push_input``."""
+
+    def __init__(self, subject, level, seed: int = 0):
+        self._ready = False  # the scripted time laws serve while the parent builds itself
+        super().__init__(subject, get_profile("proper"), level, seed, duration=LONG)
+        start = self.path.point_at(0.0)
+        self._t_in = [0.0]
+        self._states = [np.concatenate([np.tile(start, 3), np.zeros(3)])]  # 3 hand lags, 3 lean lags
+        self._target = start.copy()
+        self._lean = 0.0
+        self._spline = None
+        self._spline_end = -np.inf
+        self._ready = True
+
+    def push_input(self, t: float, target: np.ndarray | None, lean: bool) -> None:
+        """The game's input at time t s: hand target (3,) m in R (None: keep) and lean."""
+        if target is not None:
+            self._target = np.asarray(target, dtype=float)
+        self._lean = 1.0 if lean else 0.0
+        t_last = self._t_in[-1]
+        dt = t - t_last
+        if dt <= 0:
+            return
+        x = self._states[-1].copy()
+        for k in range(3):  # hand: three lags in cascade
+            src = self._target if k == 0 else x[3 * (k - 1):3 * k]
+            x[3 * k:3 * k + 3] += (src - x[3 * k:3 * k + 3]) * min(1.0, dt / TAU_S)
+        a = min(1.0, dt / LEAN_TAU_S)
+        x[9] += (self._lean - x[9]) * a
+        x[10] += (x[9] - x[10]) * a
+        x[11] += (x[10] - x[11]) * a
+        self._t_in.append(t)
+        self._states.append(x)
+        keep = int(SPLINE_S / max(dt, 1e-3)) + 8
+        if len(self._t_in) > 4 * keep:
+            del self._t_in[:-keep], self._states[:-keep]
+
+    def _ensure_spline(self) -> None:
+        if self._spline_end == self._t_in[-1]:
+            return
+        t = np.asarray(self._t_in[-int(SPLINE_S * 100) - 8:])
+        x = np.asarray(self._states[-len(t):])
+        if len(t) < 6:  # too short for a quintic: hold
+            t = np.concatenate([t[0] - 0.05 * np.arange(6 - len(t), 0, -1), t])
+            x = np.vstack([np.repeat(x[:1], 6 - len(x), axis=0), x])
+        self._spline = make_interp_spline(t, x, k=5)
+        self._spline_range = (t[0], t[-1])
+        self._spline_end = self._t_in[-1]
+
+    def _live(self, t: np.ndarray) -> np.ndarray:
+        """Smoothed input at times t; up to HOLD_S past the newest input the spline is
+        extrapolated (smooth), beyond that held."""
+        self._ensure_spline()
+        lo, hi = self._spline_range
+        return self._spline(np.clip(t, lo, hi + HOLD_S))
+
+    @property
+    def t_input(self) -> float:
+        return self._t_in[-1]
+
+    # the scripted patient's time laws, replaced by the live input
+    def _phase(self, t: np.ndarray) -> np.ndarray:
+        if not self._ready:
+            return super()._phase(t)
+        return np.asarray(t, dtype=float)  # the "phase" handed to _hand_target is the time
+
+    def _hand_target(self, phase: np.ndarray) -> np.ndarray:
+        if not self._ready:
+            return super()._hand_target(phase)
+        return self._live(phase)[:, 6:9]
+
+    def displacement_target(self, t: np.ndarray, hand: np.ndarray, lam: np.ndarray) -> np.ndarray:
+        if not self._ready:
+            return super().displacement_target(t, hand, lam)
+        lean = np.clip(self._live(t)[:, 11], 0.0, 1.0)
+        return super().displacement_target(t, hand, lean)
+
+    def evaluate(self, t):
+        kin = super().evaluate(t)
+        kin.phase = np.full(len(kin.t), np.nan)  # no scripted cycles
+        return kin
+
+    def cycles(self):
+        return []
+
+
+class LivePatientSource:
+    """The live virtual patient's sensors (robot kind "end-effector")."""
+
+    def __init__(self, subject="S1", level="rectangle", seed: int = 0, arm_side: str | None = None):
+        from tracking.level import load_level
+        from tracking.sim.sensor_config import load_sensor_config
+        from tracking.sim.subject import Subject, load_subject
+
+        subj = subject if isinstance(subject, Subject) else load_subject(subject, arm_side)
+        lvl = load_level(level) if isinstance(level, str) else level
+        self.motion = LiveMotion(subj, lvl, seed)
+        self.cfg = load_sensor_config(None)
+        self.seed = int(seed)
+        self.truth = None
+        l_a = float(subj.upper_arm_length)
+        self.info = SourceInfo(
+            robot_kind="end-effector", arm_side=subj.arm_side,
+            rates={"imu": float(self.cfg.imu.rate_hz), "robot": float(self.cfg.robot.rate_hz)},
+            name=f"live virtual patient {subj.name}",
+            params={"cuff_to_elbow_m": self.cfg.robot.cuff_to_elbow_m, "imu_to_elbow_m": self.cfg.imu.imu_to_elbow_m,
+                    "upper_arm_length_m": l_a, "imu_rate_hz": self.cfg.imu.rate_hz,
+                    "robot_rate_hz": self.cfg.robot.rate_hz},
+            nominal_shoulder=tuple(float(v) for v in self.motion.nominal_shoulder))
+        self._closed = False
+
+    @property
+    def path(self):
+        return self.motion.path
+
+    def push_input(self, t: float, target: np.ndarray | None, lean: bool) -> None:
+        self.motion.push_input(t, target, lean)
+
+    def _chunks(self) -> Iterator:
+        from tracking.sim.cable_robot import simulate_robot
+        from tracking.sim.imu import simulate_imu
+
+        cfg = self.cfg
+        side = self.motion.arm_side
+        fi, fr = cfg.imu.rate_hz, cfg.robot.rate_hz
+        k_imu, k_rob = 1, 1
+        t0 = 0.0
+        while not self._closed:
+            # up to the newest input, but at least MIN_CHUNK_S (the spline extrapolates that far)
+            t1 = min(t0 + CHUNK_S, max(self.motion.t_input, t0 + MIN_CHUNK_S))
+            ti = np.arange(k_imu, int(np.floor(t1 * fi + 1e-9)) + 1) / fi
+            tr = np.arange(k_rob, int(np.floor(t1 * fr + 1e-9)) + 1) / fr
+            k_imu += len(ti)
+            k_rob += len(tr)
+            streams = []
+            if len(ti):
+                imu = simulate_imu(self.motion, ti, cfg.imu, side, self.seed)
+                streams.append([ImuSample(t, g, a) for t, g, a in zip(ti.tolist(), imu.gyr, imu.acc)])
+            if len(tr):
+                rob = simulate_robot(self.motion, tr, cfg.robot, side, self.seed)
+                streams.append([RobotSample(t, w, p, e, L, d) for t, w, p, e, L, d in
+                                zip(tr.tolist(), rob.wrist, rob.proximal, rob.elbow, rob.lengths, rob.deflection)])
+            yield from merge_in_time_order(*streams)
+            t0 = t1
+
+    def __iter__(self) -> Iterator:
+        return self._chunks()
+
+    def close(self) -> None:
+        self._closed = True

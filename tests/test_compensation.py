@@ -1,0 +1,144 @@
+"""Cycle segmentation from measured progress and the proper/compensatory rule."""
+import math
+
+import numpy as np
+import pytest
+
+from tracking.compensation import (COMPENSATORY, PROPER, UNJUDGED, CompensationThresholds, CycleJudge, CycleSegmenter,
+                                   judge_cycle, longest_run)
+from tracking.state import CONVERGING, OK, TrackingState
+
+NOM = np.array([0.0, -0.2, 1.0])
+
+
+def _disp(t, outside_windows, inside=0.04, outside=0.14):
+    d = np.full(len(t), inside)
+    for a, b in outside_windows:
+        d[(t >= a) & (t < b)] = outside
+    return d
+
+
+@pytest.mark.parametrize("fraction,expected", [(0.19, PROPER), (0.21, COMPENSATORY)])
+def test_a_cycle_just_under_and_just_over_the_20_percent_line(fraction, expected):
+    t = np.arange(0, 5.0, 0.04)  # 125 samples of 40 ms
+    d = _disp(t, [(1.0, 1.0 + 5.0 * fraction)])
+    v = judge_cycle(t, d, CompensationThresholds(), cyclic=True, t_start=0.0, t_end=5.0)
+    assert v.verdict == expected
+    assert v.fraction_outside == pytest.approx(fraction, abs=0.01)
+    assert v.max_displacement == pytest.approx(0.14)
+    assert "20%" in v.reason
+
+
+def test_the_time_rule_for_non_cyclic_exercises():
+    t = np.arange(0, 6.0, 0.04)
+    th = CompensationThresholds(time_outside=1.0)
+    # three short excursions of 0.8 s (40 % of the time outside in total, never 1 s at a stretch)
+    d = _disp(t, [(0.4, 1.2), (2.0, 2.8), (4.0, 4.8)])
+    v = judge_cycle(t, d, th, cyclic=False)
+    assert v.verdict == PROPER and v.longest_outside == pytest.approx(0.8, abs=0.05)
+    assert v.time_outside == pytest.approx(2.4, abs=0.1)
+    d = _disp(t, [(2.0, 3.2)])
+    v = judge_cycle(t, d, th, cyclic=False)
+    assert v.verdict == COMPENSATORY and v.longest_outside == pytest.approx(1.2, abs=0.05)
+    # the same excursions judged as a cycle: 40 % > 20 %
+    assert judge_cycle(t, _disp(t, [(0.4, 1.2), (2.0, 2.8), (4.0, 4.8)]), th).verdict == COMPENSATORY
+
+
+def test_missing_estimates_do_not_count_and_too_few_give_unjudged():
+    t = np.arange(0, 5.0, 0.04)
+    d = _disp(t, [(0.0, 1.5)])
+    d[t > 2.5] = np.nan  # half the cycle without estimates: 1.5 s of 2.5 s outside
+    v = judge_cycle(t, d, CompensationThresholds(), t_start=0.0, t_end=5.0)
+    assert v.usable_fraction == pytest.approx(0.5, abs=0.02)
+    assert v.fraction_outside == pytest.approx(0.6, abs=0.02)
+    d[t > 2.0] = np.nan
+    assert judge_cycle(t, d, CompensationThresholds(), t_start=0.0, t_end=5.0).verdict == UNJUDGED
+
+
+def test_longest_run():
+    m = np.array([0, 1, 1, 0, 1, 1, 1, 0], dtype=bool)
+    assert longest_run(m, np.full(8, 0.5)) == pytest.approx(1.5)
+    assert longest_run(np.zeros(3, dtype=bool), np.ones(3)) == 0.0
+
+
+def test_thresholds_validate_and_convert():
+    with pytest.raises(ValueError, match="radius"):
+        CompensationThresholds(radius=-0.1)
+    with pytest.raises(ValueError, match="fraction_outside"):
+        CompensationThresholds(fraction_outside=1.5)
+
+    class LevelThresholds:
+        radius = 0.12
+        fraction_outside = 0.3
+        time_outside = 2.0
+
+    th = CompensationThresholds.from_any(LevelThresholds())
+    assert (th.radius, th.fraction_outside, th.time_outside) == (0.12, 0.3, 2.0)
+    assert CompensationThresholds.from_any({"radius": 0.08}).radius == 0.08
+    assert CompensationThresholds.from_any(None) == CompensationThresholds()
+
+
+def test_segmenter_counts_each_cycle_once_despite_noise():
+    t = np.arange(0, 30, 0.04)
+    phase = (t / 5.0 + 0.01 * np.sin(40 * t)) % 1.0  # 6 cycles with jitter at every boundary
+    seg = CycleSegmenter(cyclic=True)
+    ends = [tt for tt, p in zip(t, phase) if seg.push(tt, p)]
+    assert len(ends) == 5
+    assert np.allclose(ends, [5, 10, 15, 20, 25], atol=0.1)
+    # starting just before the start point (phase 0.98) does not end a cycle at once
+    seg = CycleSegmenter(cyclic=True)
+    ends = [tt for tt, p in zip(t, (phase - 0.02) % 1.0) if seg.push(tt, p)]
+    assert len(ends) == 5 and ends[0] > 4.0
+
+
+def test_segmenter_for_reaching():
+    t = np.arange(0, 11, 0.04)
+    phase = 0.5 * np.abs(np.sin(np.pi * t / 3.0))  # out (0.5) and back (0) every 3 s
+    seg = CycleSegmenter(cyclic=False)
+    ends = [tt for tt, p in zip(t, phase) if seg.push(tt, p)]
+    assert len(ends) == 3
+
+
+class _CirclePath:
+    cyclic = True
+
+    def progress(self, pts):
+        return (np.arctan2(pts[:, 1], pts[:, 0]) / (2 * np.pi)) % 1.0
+
+
+def _state(t, disp, status=OK):
+    sh = NOM + np.array([disp, 0.0, 0.0])
+    return TrackingState(t=t, shoulder=sh, elbow=sh, hand=None, nominal_shoulder=NOM, status=status)
+
+
+def test_cycle_judge_online_with_states_and_wrist_positions():
+    judge = CycleJudge(CompensationThresholds(), _CirclePath())
+    out = []
+    for k, t in enumerate(np.arange(0, 20.2, 0.04)):
+        phase = t / 5.0
+        wrist = np.array([math.cos(2 * np.pi * phase), math.sin(2 * np.pi * phase), 0.8])
+        cycle = int(phase)
+        # cycle 0 and 2 proper (2 cm), cycle 1 compensatory for 50 % of the time, cycle 3 15 %
+        frac = {0: 0.0, 1: 0.5, 2: 0.0, 3: 0.15}.get(cycle, 0.0)
+        disp = 0.13 if (phase - cycle) < frac else 0.02
+        v = judge.push(_state(t, disp), wrist)
+        if v is not None:
+            out.append(v)
+    assert [v.verdict for v in out] == [PROPER, COMPENSATORY, PROPER, PROPER]
+    assert out[1].fraction_outside == pytest.approx(0.5, abs=0.02)
+    assert out[1].t_start == pytest.approx(5.0, abs=0.05) and out[1].t_end == pytest.approx(10.0, abs=0.05)
+    assert judge.verdicts == out
+
+
+def test_cycle_judge_converging_states_and_the_time_outside_indicator():
+    judge = CycleJudge(None, _CirclePath(), accept_converging=False)
+    for t in np.arange(0, 5.2, 0.04):
+        ph = t / 5.0
+        judge.push(_state(t, 0.2, status=CONVERGING), np.array([math.cos(2 * np.pi * ph), math.sin(2 * np.pi * ph), 0]))
+    assert judge.verdicts and judge.verdicts[0].verdict == UNJUDGED
+    judge = CycleJudge(None, _CirclePath())
+    for t in np.arange(0, 1.5, 0.04):
+        judge.push(_state(t, 0.2), np.array([1.0, 0.0, 0.0]))
+    assert judge.time_outside_now == pytest.approx(1.48, abs=0.05)
+    with pytest.raises(ValueError, match="progress"):
+        CycleJudge()

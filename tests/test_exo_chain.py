@@ -1,0 +1,70 @@
+"""The Armeo-like exoskeleton: chain, URDF, PyBullet forward kinematics, cuff-following
+posture and encoders."""
+import numpy as np
+import pytest
+
+from tracking.optical.kinematics import ExoKinematics
+from tracking.sim.exoskeleton import (ASSET_URDF, CHAIN, ENCODER_COUNTS, JOINT_NAMES, fit_exoskeleton, fk,
+                                      follow_arm, quantise, upper_cuff_human, urdf_text)
+from tracking.sim.optical_movements import movement, rest_kinematics
+from tracking.sim.subject import load_subject
+
+
+@pytest.fixture(scope="module")
+def fitted():
+    s = load_subject("S1")
+    rest = rest_kinematics(s)
+    return s, rest, fit_exoskeleton(rest, s.upper_arm_length, s.forearm_length)
+
+
+def test_shipped_urdf_is_generated_from_the_chain():
+    assert ASSET_URDF.read_text() == urdf_text()
+
+
+def test_numpy_forward_kinematics_matches_pybullet_on_the_urdf(fitted):
+    _, _, fit = fitted
+    ek = ExoKinematics(JOINT_NAMES, fit.base)
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        q = rng.uniform(-1.0, 1.0, len(CHAIN))
+        q[4], q[6] = 0.3, 0.2
+        ref = fit.link_poses(q[None])
+        got = ek.link_poses(q, ("l0", "l3", "l5", "l9"))
+        for name, T in got.items():
+            assert np.allclose(T, ref[name][0], atol=1e-6), name
+    ek.close()
+
+
+def test_fitting_posture_satisfies_the_cuffs_exactly(fitted):
+    _, rest, fit = fitted
+    q, res = follow_arm(fit, rest)
+    assert res[0] < 1e-6 and np.allclose(q[0, [0, 1, 2, 3, 5]], 0.0, atol=1e-6)
+
+
+def test_posture_follows_the_arm_but_its_angles_are_not_the_patients(fitted):
+    s, _, fit = fitted
+    t = np.arange(0, 6.0, 0.05)
+    kin, gh = movement(s, "SFE", t)
+    q, res = follow_arm(fit, kin)
+    L = fit.link_poses(q)
+    cuff_exo = (L["l5"] @ fit.T_ucuff)[:, :3, 3]
+    gap = np.linalg.norm(cuff_exo - upper_cuff_human(kin)[:, :3, 3], axis=1)
+    assert np.max(gap) < 0.04  # the strap holds within a few cm (it slides along the arm)
+    # the flexion encoder tracks the GH flexion but not exactly (misaligned axes, girdle motion)
+    err = np.degrees(q[:, 2] - gh[:, 0])
+    assert np.corrcoef(q[:, 2], gh[:, 0])[0, 1] > 0.95 and np.max(np.abs(err)) > 1.0
+
+
+def test_encoders_are_quantised():
+    q = np.array([[0.123456, 0.5, 1.0, -0.2, 0.30049, 0.1, 0.2, 0.0, 0.0]])
+    out = quantise(q)
+    step = 2 * np.pi / ENCODER_COUNTS
+    assert np.allclose(out[0, 0] / step, np.round(out[0, 0] / step)) and abs(out[0, 0] - q[0, 0]) <= step / 2
+    assert out[0, 4] == pytest.approx(0.300)
+
+
+def test_forward_kinematics_of_the_first_joint_is_a_yaw():
+    q = np.zeros((1, 9))
+    q[0, 0] = np.pi / 2
+    T = fk(q, upto="l2")["l2"][0]
+    assert np.allclose(T[:3, 3], [0.0, 0.055, 0.0], atol=1e-12)  # l1's 5.5 cm arm turned to +y

@@ -1,0 +1,167 @@
+"""Headless sessions with the scripted virtual patient: verdicts against the truth labels,
+counts in session.json, and the orange warning read from the screenshots' pixels.
+
+Short (30 s of play) sessions are fast tests; whole sessions are marked slow."""
+import json
+from pathlib import Path
+
+import numpy as np
+import pygame
+import pytest
+
+import main
+from game import hud
+from game.session import read_tracking_csv
+
+TOL = 0.10
+
+
+def play(tmp_path, exercise="rectangle", profile="paper", duration=None, extra=(), every=5):
+    out = tmp_path / f"{exercise}_{profile}"
+    argv = ["play", "--headless", "--exercise", exercise, "--subject", "S1", "--profile", profile,
+            "--out", str(out), "--screenshot-every", str(every)] + list(extra)
+    if duration is not None:
+        argv += ["--duration", str(duration)]
+    assert main.main(argv) == 0
+    data = json.loads((out / "session.json").read_text())
+    return out, data
+
+
+def check_verdicts(data):
+    """Every cycle labelled proper/compensatory by the truth has that verdict; the counts match."""
+    cycles = data["cycles"]
+    judged = [c for c in cycles if c["truth_label"] in ("proper", "compensatory")]
+    assert judged, "no cycle matched to the truth"
+    wrong = [(c["index"], c["verdict"], c["truth_label"]) for c in judged if c["verdict"] != c["truth_label"]]
+    assert not wrong
+    c = data["counts"]
+    assert c["cycles"] == len(cycles)
+    assert c["proper"] == sum(x["verdict"] == "proper" for x in cycles)
+    assert c["compensatory"] == sum(x["verdict"] == "compensatory" for x in cycles)
+    assert c["agreement"]["correct"] == c["agreement"]["judged_against_truth"] == len(judged)
+    assert data["score"] == sum(x["points"] for x in cycles)
+
+
+def indicator_is_orange(png: Path, rect) -> bool:
+    img = pygame.image.load(str(png))
+    x, y = rect[0] + 8, rect[1] + rect[3] // 2
+    return all(abs(a - b) <= 6 for a, b in zip(img.get_at((x, y))[:3], hud.ORANGE))
+
+
+def classify_screens(out: Path, data):
+    """(screens that must show the warning, screens that must not), from the TRUE shoulder:
+    outside by 1.5 cm for the allowed time + 0.4 s before the shot / inside by 3 cm for the
+    3 s before it."""
+    cols = read_tracking_csv(out / "tracking.csv")
+    t, d = cols["t"], cols["truth_displacement"]
+    must, must_not = [], []
+    for s in data["screens"]:
+        w_out = (t > s["t"] - s["allowed_s"] - 0.4) & (t <= s["t"])
+        w_in = (t > s["t"] - 3.0) & (t <= s["t"])
+        if w_out.any() and np.all(d[w_out] > TOL + 0.015):
+            must.append(s)
+        elif w_in.any() and np.all(d[w_in] < TOL - 0.03):
+            must_not.append(s)
+    return must, must_not
+
+
+def check_screens(out, data, expect_warning: bool, expect_calm: bool):
+    must, must_not = classify_screens(out, data)
+    if expect_warning:
+        assert must, "no screenshot in a clearly compensatory stretch"
+    if expect_calm:
+        assert must_not, "no screenshot in a clearly proper stretch"
+    for s in must:
+        assert indicator_is_orange(out / s["file"], s["indicator_rect"]), s
+        assert s["warning"]
+    for s in must_not:
+        assert not indicator_is_orange(out / s["file"], s["indicator_rect"]), s
+        assert not s["warning"]
+    for s in data["screens"]:  # the pixels say what the game state said
+        assert indicator_is_orange(out / s["file"], s["indicator_rect"]) == s["warning"]
+        assert (out / s["file"]).exists()
+
+
+def test_short_compensatory_session(tmp_path):
+    out, data = play(tmp_path, profile="compensatory", duration=30)
+    check_verdicts(data)
+    assert data["counts"]["compensatory"] >= 3 and data["counts"]["proper"] == 0
+    check_screens(out, data, expect_warning=True, expect_calm=False)
+    assert any(s["reason"] == "compensatory" for s in data["screens"])  # a shot at each compensatory verdict
+    assert sum(s["reason"] == "compensatory" for s in data["screens"]) == data["counts"]["compensatory"]
+    assert (out / "report" / "summary.png").exists()
+
+
+def test_short_proper_session(tmp_path):
+    out, data = play(tmp_path, profile="proper", duration=30, extra=["--no-3d"])
+    check_verdicts(data)
+    assert data["counts"]["proper"] >= 4 and data["counts"]["compensatory"] == 0
+    check_screens(out, data, expect_warning=False, expect_calm=True)
+    assert data["duration_s"] == pytest.approx(30.0, abs=0.1)
+
+
+def test_default_command_is_the_paper_session():
+    from game.cli_play import default_args
+
+    args = main.build_parser().parse_args(default_args())
+    assert (args.headless, args.exercise, args.subject, args.profile, args.out) == (
+        True, "rectangle", "S1", "paper", "runs/latest")
+
+
+def test_bad_patient_file_is_an_error_naming_file_and_field(tmp_path, capsys):
+    from game.settings import SettingsStore
+
+    store = SettingsStore(tmp_path / "d")
+    p = store.settings_path("Kim")
+    p.parent.mkdir(parents=True)
+    p.write_text('name = "Kim"\nfraction_outside = 3\n')
+    rc = main.main(["play", "--headless", "--data-dir", str(tmp_path / "d"), "--patient", "Kim",
+                    "--out", str(tmp_path / "o"), "--duration", "5"])
+    err = capsys.readouterr().err
+    assert rc == 2 and str(p) in err and "fraction_outside" in err
+
+
+@pytest.mark.slow
+def test_paper_session(tmp_path):
+    out, data = play(tmp_path, profile="paper")
+    check_verdicts(data)
+    c = data["counts"]
+    assert c["truth"]["proper"] >= 30 and c["truth"]["compensatory"] >= 30
+    check_screens(out, data, expect_warning=True, expect_calm=True)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("exercise", ["circle", "figure8"])
+@pytest.mark.parametrize("profile", ["proper", "compensatory"])
+def test_closed_paths(tmp_path, exercise, profile):
+    out, data = play(tmp_path, exercise=exercise, profile=profile, every=2)
+    check_verdicts(data)
+    assert data["counts"]["cycles"] >= 10
+    check_screens(out, data, expect_warning=profile == "compensatory", expect_calm=profile == "proper")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("profile", ["proper", "compensatory"])
+def test_reaching_with_its_time_rule(tmp_path, profile):
+    """Each reach is judged by the time rule (outside longer than 1 s at a stretch). The
+    verdict equals the rule applied to the TRUE shoulder wherever the truth is clear
+    (its longest stretch outside is not within 0.3 s of the limit)."""
+    from tracking.compensation import CompensationThresholds, judge_cycle
+
+    out, data = play(tmp_path, exercise="reaching", profile=profile)
+    cols = read_tracking_csv(out / "tracking.csv")
+    th = CompensationThresholds()
+    clear = 0
+    assert data["counts"]["cycles"] >= 15
+    for c in data["cycles"]:
+        m = (cols["t"] >= c["t_start"]) & (cols["t"] < c["t_end"])
+        truth = judge_cycle(cols["t"][m], cols["truth_displacement"][m], th, cyclic=False)
+        if abs(truth.longest_outside - th.time_outside) < 0.3:
+            continue
+        clear += 1
+        assert c["verdict"] == truth.verdict, (c["index"], c["reason"], truth.reason)
+    assert clear >= 10
+    if profile == "compensatory":
+        assert data["counts"]["compensatory"] >= 5
+    else:
+        assert data["counts"]["compensatory"] == 0

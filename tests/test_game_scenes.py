@@ -1,0 +1,157 @@
+"""The interactive scenes driven by posted pygame events (keyboard and mouse) with a
+manual clock: start, settings edit and save, calibration, play, pause, results."""
+import pygame
+import pytest
+
+from game.app import GameApp, PlayConfig
+from game.loop import ManualClock
+from game.settings import load_file
+
+
+def post_key(app, key, unicode="", mod=0):
+    pygame.event.post(pygame.event.Event(pygame.KEYDOWN, key=key, unicode=unicode, mod=mod, scancode=0))
+    app.frame()
+
+
+def type_text(app, s):
+    for ch in s:
+        post_key(app, pygame.key.key_code(ch) if ch.isalnum() else 0, unicode=ch)
+
+
+def click(app, pos):
+    pygame.event.post(pygame.event.Event(pygame.MOUSEBUTTONDOWN, button=1, pos=pos))
+    app.frame()
+
+
+def run_for(app, ms, step_ms=1000):
+    for _ in range(ms // step_ms):
+        app.clock.advance(step_ms)
+        app.frame()
+
+
+@pytest.fixture()
+def app(tmp_path):
+    clock = ManualClock()
+    a = GameApp(PlayConfig(profile="proper", duration=15.0, data_dir=str(tmp_path / "data"),
+                           out=str(tmp_path / "session"), view3d=False), clock=clock)
+    a.loop.max_steps_per_frame = 1000
+    from game.scenes.start import StartScene
+
+    a.set_scene(StartScene(a))
+    a.frame()
+    yield a
+    pygame.display.quit()
+
+
+def test_start_settings_calibration_play_pause_results(app, tmp_path):
+    # start: a new patient
+    post_key(app, pygame.K_n)
+    type_text(app, "Tester")
+    post_key(app, pygame.K_RETURN)
+    assert app.settings.name == "Tester"
+    path = app.store.settings_path("Tester")
+    assert path.exists()
+
+    # settings: change the allowed fraction with the arrow keys, refuse a bad tolerance, save
+    post_key(app, pygame.K_s)
+    assert app.scene.name == "settings"
+    post_key(app, pygame.K_DOWN)  # row 1: fraction outside
+    post_key(app, pygame.K_RIGHT)
+    assert app.scene.draft.fraction_outside == pytest.approx(0.25)
+    post_key(app, pygame.K_UP)  # row 0: tolerance
+    post_key(app, pygame.K_RETURN)
+    type_text(app, "40")
+    post_key(app, pygame.K_RETURN)
+    assert app.scene.msg_error and "Shoulder tolerance radius" in app.scene.msg and "2 to 30 cm" in app.scene.msg
+    assert app.scene.draft.tolerance_m == 0.10  # the previous valid value stays
+    post_key(app, pygame.K_RETURN)
+    type_text(app, "8")
+    post_key(app, pygame.K_RETURN)
+    assert app.scene.draft.tolerance_m == pytest.approx(0.08)
+    post_key(app, pygame.K_s, mod=pygame.KMOD_CTRL)
+    assert not app.scene.msg_error
+    assert load_file(path).tolerance_m == pytest.approx(0.08) and load_file(path).fraction_outside == pytest.approx(0.25)
+
+    # a bad file on disk: reloading names file and field, the game keeps the previous settings
+    text = path.read_text().replace("tolerance_m = 0.08", "tolerance_m = 2.0")
+    path.write_text(text)
+    post_key(app, pygame.K_l)
+    assert app.scene.msg_error and str(path) in app.scene.msg and "tolerance_m" in app.scene.msg
+    assert app.settings.tolerance_m == pytest.approx(0.08)
+    post_key(app, pygame.K_ESCAPE)
+    assert app.scene.name == "start"
+
+    # start -> calibration (hold still, then keep moving) -> play
+    post_key(app, pygame.K_RETURN)
+    assert app.scene.name == "calibration"
+    run_for(app, 2000)
+    assert app.runner.calibration.step == "hold"
+    run_for(app, 3000)
+    assert app.runner.calibration.step == "move"
+    for _ in range(90):
+        if app.scene.name == "play":
+            break
+        run_for(app, 1000)
+    assert app.scene.name == "play" and app.runner.exercise is not None
+
+    # pause: the session's time stands still
+    run_for(app, 3000)
+    t_before = app.runner.t_game
+    post_key(app, pygame.K_p)
+    assert app.scene.name == "pause"
+    run_for(app, 5000)
+    assert app.runner.t_game == t_before
+    post_key(app, pygame.K_SPACE)
+    assert app.scene.name == "play"
+
+    # play to the end (15 s) -> results with the history
+    for _ in range(30):
+        if app.scene.name == "results":
+            break
+        run_for(app, 1000)
+    assert app.scene.name == "results"
+    data = app.last_session
+    assert data["counts"]["cycles"] >= 1 and data["settings"]["tolerance_m"] == pytest.approx(0.08)
+    assert (tmp_path / "session" / "session.json").exists()
+    assert (tmp_path / "session" / "report" / "summary.png").exists()
+    assert len(app.store.history("Tester")) == 1
+    post_key(app, pygame.K_RETURN)
+    assert app.scene.name == "start"
+
+
+def test_mouse_opens_settings_and_steps_values(app):
+    from game.scenes.settings_scene import FIELDS
+
+    settings_button = next(b for b in app.scene.buttons if b.label == "Settings")
+    click(app, settings_button.rect.center)
+    assert app.scene.name == "settings"
+    plus = [b for b in app.scene.buttons if b.label == "+"]
+    click(app, plus[FIELDS.index(next(f for f in FIELDS if f.key == "difficulty"))].rect.center)
+    assert app.scene.draft.difficulty == app.settings.difficulty + 1
+    for _ in range(12):  # past the top of the range: refused with the range named
+        click(app, plus[9].rect.center)
+    assert app.scene.draft.difficulty == 10 and "1 to 10" in app.scene.msg
+    back = next(b for b in app.scene.buttons if b.label == "Back")
+    click(app, back.rect.center)
+    assert app.scene.name == "start" and app.settings.difficulty == 5  # not saved: unchanged
+
+
+def test_bad_level_keeps_the_previous_exercise(app, tmp_path, monkeypatch):
+    import tracking.level as level_mod
+
+    bad = tmp_path / "levels"
+    bad.mkdir()
+    for name in level_mod.list_levels():
+        (bad / f"{name}.toml").write_text((level_mod.LEVELS_DIR / f"{name}.toml").read_text())
+    (bad / "circle.toml").write_text((level_mod.LEVELS_DIR / "circle.toml").read_text()
+                                     .replace("cycle_time = ", "cycle_time = -1 #"))
+    monkeypatch.setattr(level_mod, "LEVELS_DIR", bad)
+    from game.scenes.start import StartScene
+
+    app.set_scene(StartScene(app))
+    assert app.exercise_name == "rectangle"
+    post_key(app, pygame.K_LEFT)  # alphabetical order: circle, figure8, reaching, rectangle
+    post_key(app, pygame.K_LEFT)
+    post_key(app, pygame.K_LEFT)  # -> circle: refused
+    assert app.scene.msg_error and "circle.toml" in app.scene.msg and "cycle_time" in app.scene.msg
+    assert app.exercise_name == "figure8"

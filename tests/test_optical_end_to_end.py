@@ -1,0 +1,94 @@
+"""A short movement through the simulated exoskeleton source and the trackers, against
+the simulation's truth."""
+import numpy as np
+import pytest
+
+from tracking.hal import CameraFrame, ExoSample, ListSource
+from tracking.optical.pose_chain import arm_errors, refer_to_acromion
+from tracking.state import DEGRADED, make_tracker
+
+
+@pytest.fixture(scope="module")
+def run():
+    from tracking.sources.simulated_exo import SimulatedExoSource
+
+    src = SimulatedExoSource("SFE", samples=45, seed=1)
+    samples = list(src)
+    yield src, samples
+    src.close()
+
+
+def test_source_streams_are_time_ordered_and_typed(run):
+    src, samples = run
+    assert src.info.robot_kind == "exoskeleton" and src.info.cameras == ("r0", "r1")
+    t = [s.t for s in samples]
+    assert t == sorted(t)
+    frames = [s for s in samples if isinstance(s, CameraFrame)]
+    exo = [s for s in samples if isinstance(s, ExoSample)]
+    assert len(frames) == 90 and len(exo) == 45
+    f = frames[0]
+    assert f.rgb.shape == (128, 128, 3) and f.rgb.dtype == np.uint8 and f.depth.dtype == np.float32
+    assert exo[0].joints.shape == (len(src.info.exo_joints),)
+    assert 0.05 <= np.min(f.depth[f.depth > 0]) and np.max(f.depth) <= 0.3
+
+
+def _history_errors(src, trk, samples):
+    for s in samples:
+        trk.push(s)
+    tr = src.truth
+    H = trk.history
+    idx = [i for i, h in enumerate(H) if h.T_arm_E is not None]
+    dp, da = arm_errors(refer_to_acromion(tr.markers["m0"][idx], tr.joints["arm"][idx]),
+                        refer_to_acromion(np.stack([H[i].T_m0_E for i in idx]), np.stack([H[i].T_arm_E for i in idx])))
+    gh = np.stack([H[i].gh for i in idx])
+    return idx, dp, da, gh
+
+
+def test_improved_tracker_follows_the_truth(run):
+    src, samples = run
+    cal = src.design.with_(T_cam_link=dict(src.truth.cam_link))
+    trk = make_tracker(src.info, calibration=cal, keep_history=True)
+    idx, dp, da, gh = _history_errors(src, trk, samples)
+    assert len(idx) >= 40
+    assert np.sqrt(np.mean(dp ** 2)) < 2e-3 and np.degrees(np.sqrt(np.mean(da ** 2))) < 1.0
+    assert np.degrees(np.max(np.abs(gh - src.truth.gh[idx]))) < 3.0
+    st = trk.state
+    assert st.usable and np.linalg.norm(st.shoulder - src.truth.kin.shoulder[-1]) < 3e-3
+    assert np.isclose(np.linalg.norm(st.upper_arm_quat), 1.0)
+    trk.close()
+
+
+def test_exoskeleton_angles_are_clearly_worse_than_the_optical_estimate(run):
+    src, samples = run
+    trk = make_tracker(src.info, method="exoskeleton-angles", keep_history=True)
+    for s in samples:
+        trk.push(s)
+    tr = src.truth
+    T_arm = np.stack([h.T_arm_E for h in trk.history])
+    _, da = arm_errors(refer_to_acromion(tr.exo_markers["m0"], tr.exo_joints["arm"]),
+                       refer_to_acromion(np.stack([h.T_m0_E for h in trk.history]), T_arm))
+    assert np.degrees(np.sqrt(np.mean(da ** 2))) > 2.0
+    trk.close()
+
+
+def test_unseen_marker_is_flagged_never_a_wrong_pose(run):
+    src, samples = run
+    blank = []
+    for s in samples[:90]:
+        if isinstance(s, CameraFrame) and s.camera_id == "r1" and s.t > 0.2:
+            s = CameraFrame(s.t, s.camera_id, np.full_like(s.rgb, 200), s.depth)
+        blank.append(s)
+    trk = make_tracker(src.info, method="paper")
+    states = [st for st in map(trk.push, ListSource(src.info, blank)) if st is not None]
+    late = [st for st in states if st.t > 0.2]
+    assert late and all("marker_m1_unseen" in st.flags and st.status == DEGRADED for st in late)
+    assert all(st.elbow is None and st.gh_angles is None and st.shoulder is not None for st in late)
+    trk.close()
+
+
+def test_tracker_rejects_a_source_of_the_wrong_kind():
+    from tracking.hal import SourceInfo
+    from tracking.optical.tracker import OpticalTracker
+
+    with pytest.raises(ValueError, match="exoskeleton"):
+        OpticalTracker(SourceInfo("end-effector", "right", {"imu": 100.0}))

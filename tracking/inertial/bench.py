@@ -1,0 +1,67 @@
+"""Speed figures of the inertial-robotic tracker for ``python main.py bench``.
+
+- ``heading_update_ms``: one heading update over a 20-s window, both grids of Eq. 6-7
+  (the published two-step update) including the window's signal processing (Eq. 1-2, the
+  low-pass filters, the second derivative, the cost sums), median over repeats;
+  ``heading_update_ms_default``: the same for the default (closed-form) update.
+- ``tracker_x_realtime``: the whole online default tracker (VQF per IMU sample, buffers,
+  the heading updates, one TrackingState per robot sample) over pre-built samples of the
+  virtual patient: sensor seconds per wall-clock second.
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+
+def _session(duration: float):
+    try:
+        from tracking.sources.simulated import SimulatedSource
+
+        src = SimulatedSource("S1", "paper", seed=0, duration=duration)
+        return src.info, list(src)
+    except Exception:  # the virtual patient unavailable: the analytic arm
+        from tracking.inertial.synthetic import synthetic_session
+
+        info, samples, _ = synthetic_session(duration, gyro_bias=(0.005, -0.004, 0.006), gyro_noise=0.005,
+                                             acc_noise=0.05, pos_noise=0.003)
+        return info, samples
+
+
+def bench_figures(quick: bool = False) -> dict:
+    from tracking.inertial.heading import DEFAULT, PUBLISHED
+    from tracking.inertial.tracker import make_inertial_tracker
+
+    duration = 60.0 if quick else 240.0
+    info, samples = _session(duration)
+    figures = {}
+
+    # the whole tracker, online
+    tr = make_inertial_tracker(info)
+    t0 = time.perf_counter()
+    push = tr.push
+    for s in samples:
+        push(s)
+    wall = time.perf_counter() - t0
+    figures["tracker_x_realtime"] = round(samples[-1].t / wall, 1)
+
+    # one heading update over a full window (data of the run above, 20 s + settling)
+    for key, params in (("heading_update_ms", PUBLISHED), ("heading_update_ms_default", DEFAULT)):
+        trp = make_inertial_tracker(info, heading=params)
+        for s in samples:
+            if s.t > 40.0:
+                break
+            trp.push(s)
+        t_now = trp._t_rob
+        reps = 20 if quick else 100
+        times = []
+        for _ in range(reps):
+            trp.heading.reset()
+            trp.heading.t_data_start = 0.0
+            t1 = time.perf_counter()
+            sig = trp.window_signals(t_now)
+            trp.heading.update(t_now, *sig)
+            times.append(time.perf_counter() - t1)
+        figures[key] = round(1000.0 * float(np.median(times)), 3)
+    return figures

@@ -1,0 +1,36 @@
+"""Speed figures of the optical-exoskeleton tracking, for ``python main.py bench``.
+
+optical_frame_ms: detection and pose (both 128x128 frames, the improved pipeline with
+forward kinematics and the pose chain), per frame pair, rendering excluded.
+optical_x_realtime: the whole online loop at 66.6 Hz (simulation of the patient and the
+exoskeleton, TinyRenderer images of both cameras with their noise, tracking), simulated
+seconds per wall-clock second.
+"""
+from __future__ import annotations
+
+import time
+
+
+def bench_figures(quick: bool = False) -> dict:
+    from tracking.optical.tracker import make_optical_tracker
+    from tracking.sources.simulated_exo import SimulatedExoSource
+
+    n = 100 if quick else 400
+    t0 = time.perf_counter()
+    src = SimulatedExoSource("COMB", samples=n, seed=0)
+    trk = make_optical_tracker(src.info)
+    samples = []
+    for s in src:
+        trk.push(s)
+        samples.append(s)
+    loop = time.perf_counter() - t0
+    trk.close()
+    trk = make_optical_tracker(src.info)
+    t1 = time.perf_counter()
+    for s in samples:
+        trk.push(s)
+    track = time.perf_counter() - t1
+    trk.close()
+    src.close()
+    duration = n / 66.6
+    return {"optical_frame_ms": round(1000 * track / n, 3), "optical_x_realtime": round(duration / loop, 2)}
