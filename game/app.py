@@ -42,6 +42,7 @@ class PlayConfig:
     data_dir: str | None = None
     patient: str | None = None
     headless: bool = False
+    scripted: bool = False  # interactive with --source sim: the scripted patient instead of the mouse
     view3d: bool = True
     screenshot_every_s: float = 10.0
     size: tuple[int, int] = hud.SIZE
@@ -182,10 +183,20 @@ class GameApp:
         if self.view3d is not None:
             self.view3d.reset()
 
-    def advance_runner(self) -> None:
-        """Bring the runner to the current game time."""
-        if self.runner is not None:
-            self.runner.advance_to((self.loop.game_ms - self.runner_t0_ms) / 1000.0)
+    def runner_time(self) -> float:
+        """The running session's time, s (what the next advance_runner brings it to)."""
+        return (self.loop.game_ms + STEP_MS - self.runner_t0_ms) / 1000.0
+
+    def advance_runner(self, target=None, lean: bool = False) -> None:
+        """Bring the runner to the current game time. A live virtual patient first gets
+        the player's input (hand target (3,) m in R or None, lean)."""
+        if self.runner is None:
+            return
+        t = self.runner_time()
+        push = getattr(self.runner.source, "push_input", None)
+        if push is not None:
+            push(t + (self.runner.t_first or 0.0), target, lean)
+        self.runner.advance_to(t)
 
     def finish_session(self) -> dict:
         """Write session.json, the report and the history; adapt the difficulty."""

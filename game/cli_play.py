@@ -40,6 +40,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="patients' settings and history (default ~/.local/share/rehab-game)")
     p.add_argument("--patient", metavar="NAME", default=None, help="patient whose settings and history are used")
     p.add_argument("--no-3d", action="store_true", help="switch the 3-D view off")
+    p.add_argument("--scripted", action="store_true",
+                   help="interactive with --source sim: watch the scripted patient (--profile) instead of "
+                        "moving it with the mouse")
     p.add_argument("--screenshot-every", type=float, default=10.0, metavar="S",
                    help="headless: a screenshot every S seconds of play (default 10)")
     from tracking.sources.select import add_source_arguments
@@ -58,7 +61,7 @@ def config_from_args(args: argparse.Namespace):
     return PlayConfig(exercise=args.exercise, subject=args.subject, subject_file=args.subject_file,
                       profile=args.profile, seed=args.seed, arm=args.arm, sensor_file=args.sensor_file,
                       source=list(args.source), duration=args.duration, out=args.out, data_dir=args.data_dir,
-                      patient=args.patient, headless=args.headless, view3d=not args.no_3d,
+                      patient=args.patient, headless=args.headless, view3d=not args.no_3d, scripted=args.scripted,
                       screenshot_every_s=args.screenshot_every, extra=extra)
 
 

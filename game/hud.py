@@ -239,6 +239,12 @@ class PathProjection:
         mid = (lo + hi) / 2
         return cls((float(mid[0]), float(mid[1])), scale, rect)
 
+    def inverse(self, px: np.ndarray) -> np.ndarray:
+        """Table-plane point (x, y) m of a pixel position."""
+        px = np.asarray(px, dtype=float)
+        return np.array([self.origin[0] + (px[0] - self.rect.centerx) / self.scale,
+                         self.origin[1] - (px[1] - self.rect.centery - 45) / self.scale])
+
     def __call__(self, xy: np.ndarray) -> np.ndarray:
         xy = np.asarray(xy, dtype=float)
         px = np.empty(xy.shape)

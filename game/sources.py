@@ -6,6 +6,10 @@ robot frame, as the therapist measures it when the robot is calibrated to the bo
 (Sec. 4.2 of Passon et al. 2020); for other sources the path is placed from the
 nominal shoulder (``game.exercise.session_path``) unless the source reports it.
 
+Interactive play with ``--source sim`` drives the virtual patient live
+(``game.live_patient``: the mouse moves the hand, a held Shift key leans the trunk);
+``--scripted`` plays the scripted profile instead, as headless runs do.
+
 The simulated session lasts the play time plus ``CALIBRATION_ALLOWANCE_S`` (the
 calibration before play: hold still, then move until the heading has converged).
 """
@@ -32,6 +36,13 @@ def open_game_source(config, level):
     from tracking.sources.select import open_source, parse_source_spec
 
     kind, path = parse_source_spec(config.source)
+    if kind == "sim" and not config.headless and not config.scripted:
+        # interactive play with the virtual patient: the mouse moves its hand
+        from game.live_patient import LivePatientSource
+
+        source = LivePatientSource(config.subject_file or config.subject, level, config.seed, config.arm)
+        meta = {"kind": "live", "subject": config.subject_file or config.subject, "seed": config.seed}
+        return source, meta, np.asarray(source.path.centre, dtype=float)
     source = open_source(config.source, source_namespace(config, level))
     meta = {"kind": kind}
     centre = None

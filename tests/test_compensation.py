@@ -142,3 +142,24 @@ def test_cycle_judge_converging_states_and_the_time_outside_indicator():
     assert judge.time_outside_now == pytest.approx(1.48, abs=0.05)
     with pytest.raises(ValueError, match="progress"):
         CycleJudge()
+
+
+@pytest.mark.parametrize("kind", ["figure8", "reaching", "rectangle"])
+def test_path_progress_follows_crossings_and_out_and_back_strokes(kind):
+    from tracking.compensation import PathProgress
+    from tracking.paths import FigureEightPath, ReachingPath, RectanglePath
+
+    centre = [0.0, 0.4, 0.8]
+    path = {"figure8": lambda: FigureEightPath(centre, 0.36, 0.2), "reaching": lambda: ReachingPath(centre, 0.13, 8),
+            "rectangle": lambda: RectanglePath(centre, 0.36, 0.22)}[kind]()
+    rng = np.random.default_rng(0)
+    t = np.arange(0, 40.0, 0.04)
+    phase = t / 4.0  # ten cycles
+    pts = path.point_at(phase) + rng.normal(0, 0.005, (len(t), 3))
+    follow = PathProgress(path)
+    cum = np.array([follow(p) for p in pts])
+    assert np.max(np.abs(cum - phase)[t > 0.5]) < 0.15  # geometry cannot time the slow corners finely
+    # the judge ends ten cycles... minus the last, which ends at 40 s
+    judge = CycleJudge(None, path, hand_offset=0.0)
+    ends = [v.t_end for k, p in enumerate(pts) if (v := judge.push(_state(t[k], 0.02), p)) is not None]
+    assert len(ends) == 9 and np.allclose(ends, 4.0 * np.arange(1, 10), atol=0.4)

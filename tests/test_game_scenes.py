@@ -29,6 +29,21 @@ def run_for(app, ms, step_ms=1000):
         app.frame()
 
 
+def trace_with_mouse(app, seconds, cycle_s=4.6, step_ms=100):
+    """Move the mouse along the path in the play scene (the live virtual patient's hand follows)."""
+    scene = app.scene
+    path = app.runner.exercise.path
+    for _ in range(int(seconds * 1000) // step_ms):
+        if app.scene is not scene:
+            return
+        phase = app.runner.t_game / cycle_s
+        px = scene.proj(path.point_at(phase)[:2])
+        pygame.event.post(pygame.event.Event(pygame.MOUSEMOTION, pos=(int(px[0]), int(px[1])), rel=(0, 0),
+                                             buttons=(0, 0, 0)))
+        app.clock.advance(step_ms)
+        app.frame()
+
+
 @pytest.fixture()
 def app(tmp_path):
     clock = ManualClock()
@@ -95,7 +110,7 @@ def test_start_settings_calibration_play_pause_results(app, tmp_path):
     assert app.scene.name == "play" and app.runner.exercise is not None
 
     # pause: the session's time stands still
-    run_for(app, 3000)
+    trace_with_mouse(app, 3.0)
     t_before = app.runner.t_game
     post_key(app, pygame.K_p)
     assert app.scene.name == "pause"
@@ -105,10 +120,7 @@ def test_start_settings_calibration_play_pause_results(app, tmp_path):
     assert app.scene.name == "play"
 
     # play to the end (15 s) -> results with the history
-    for _ in range(30):
-        if app.scene.name == "results":
-            break
-        run_for(app, 1000)
+    trace_with_mouse(app, 20.0)
     assert app.scene.name == "results"
     data = app.last_session
     assert data["counts"]["cycles"] >= 1 and data["settings"]["tolerance_m"] == pytest.approx(0.08)
@@ -117,6 +129,28 @@ def test_start_settings_calibration_play_pause_results(app, tmp_path):
     assert len(app.store.history("Tester")) == 1
     post_key(app, pygame.K_RETURN)
     assert app.scene.name == "start"
+
+
+def test_live_virtual_patient_follows_mouse_and_leans_with_shift(app):
+    post_key(app, pygame.K_RETURN)
+    for _ in range(90):
+        if app.scene.name == "play":
+            break
+        run_for(app, 1000)
+    assert app.scene.name == "play"
+    app.runner.play_duration = None
+    trace_with_mouse(app, 10.0)  # lead-in and a proper cycle
+    n_before = len(app.runner.exercise.results)
+    assert n_before >= 1 and all(r.verdict == "proper" for r in app.runner.exercise.results)
+    pygame.event.post(pygame.event.Event(pygame.KEYDOWN, key=pygame.K_LSHIFT, unicode="", mod=0, scancode=0))
+    trace_with_mouse(app, 3.0)
+    assert app.runner.exercise.feedback.warning  # leaning: the shoulder left the tolerance for long
+    trace_with_mouse(app, 7.0)
+    pygame.event.post(pygame.event.Event(pygame.KEYUP, key=pygame.K_LSHIFT, unicode="", mod=0, scancode=0))
+    verdicts = [r.verdict for r in app.runner.exercise.results[n_before:]]
+    assert "compensatory" in verdicts
+    trace_with_mouse(app, 6.0)
+    assert not app.runner.exercise.feedback.warning
 
 
 def test_mouse_opens_settings_and_steps_values(app):

@@ -214,8 +214,9 @@ class PathProgress:
     def __call__(self, point) -> float:
         q = np.asarray(point, dtype=float).reshape(-1)[:2]
         if self._idx is None:
-            d = np.sum((self.points - q) ** 2, axis=1)
-            self._idx = int(np.argmin(d))
+            # the nearest sample; among near-ties (a crossing, the reaching home) the earliest phase
+            d = np.sqrt(np.sum((self.points - q) ** 2, axis=1))
+            self._idx = int(np.flatnonzero(d <= d.min() + 0.01)[0])
             self._cum = self._idx / self.n
             return self._cum
         cand = (self._idx + np.arange(-self.back, self.ahead + 1)) % self.total

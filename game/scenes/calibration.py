@@ -26,7 +26,12 @@ class CalibrationScene(Scene):
 
     def update(self, dt_ms: int) -> None:
         app = self.app
-        app.advance_runner()
+        r = app.runner
+        target = None
+        if r is not None and hasattr(r.source, "push_input"):
+            # the live virtual patient moves along the path by itself while calibrating
+            target = r.source.path.point_at(app.runner_time() / r.level.cycle_time)
+        app.advance_runner(target)
         r = app.runner
         if r is None:
             return

@@ -29,9 +29,19 @@ class PlayScene(Scene):
         self.next_shot = 0.0
         self.shots_dir = Path(app.runner.out_dir) / "screens" if app.runner.out_dir else None
         app.setup_view3d()
+        self.live = hasattr(app.runner.source, "push_input")
+        self.mouse: tuple[int, int] | None = None
+        self.lean = False
+        self.hand_z = float(ex.path.centre[2])
 
     # -- input --------------------------------------------------------------------------
     def on_event(self, event) -> None:
+        if event.type == pygame.MOUSEMOTION:
+            self.mouse = event.pos
+            return
+        if event.type in (pygame.KEYDOWN, pygame.KEYUP) and event.key in (pygame.K_LSHIFT, pygame.K_RSHIFT):
+            self.lean = event.type == pygame.KEYDOWN  # held: the virtual patient leans with the trunk
+            return
         if event.type != pygame.KEYDOWN:
             return
         if event.key in (pygame.K_p, pygame.K_SPACE):
@@ -49,7 +59,7 @@ class PlayScene(Scene):
         runner = app.runner
         if runner is None:
             return
-        app.advance_runner()
+        app.advance_runner(self.hand_target(), self.lean)
         headless = app.config.headless
         for kind, item in runner.pop_events():
             if kind == "verdict" and item.verdict == "compensatory" and headless:
@@ -60,6 +70,13 @@ class PlayScene(Scene):
             self.next_shot += app.config.screenshot_every_s
         if runner.finished:
             self.end()
+
+    def hand_target(self) -> np.ndarray | None:
+        """The live virtual patient's hand target: the mouse on the table (top view)."""
+        if not self.live or self.mouse is None or not self.layout.path.collidepoint(self.mouse):
+            return None
+        x, y = self.proj.inverse(np.asarray(self.mouse, dtype=float))
+        return np.array([x, y, self.hand_z])
 
     def end(self) -> None:
         app = self.app
@@ -125,5 +142,8 @@ class PlayScene(Scene):
         if shown is not None:
             head, detail = shown.banner("Cycle" if ex.cyclic else "Reach")
             hud.draw_banner(surface, lay.banner, head, detail, shown.verdict != "compensatory")
+        if self.live:
+            hud.text(surface, "mouse: move the hand    hold Shift: lean with the trunk",
+                     (lay.path.left + 20, lay.path.bottom - 80), 30, hud.MUTED)
         if st is not None:
             hud.draw_status(surface, lay.status, st.messages())
