@@ -4,7 +4,11 @@
   at 1280x720 (events, fixed steps of the session, HUD with the indicator, 3-D view,
   flip) with the dummy video driver, frames paced at 60 per second as in interactive play
   (the 3-D view refreshes at its own rate, so some frames render it and some do not).
-- ``game_frame_ms_median`` and ``game_view3d_render_ms_median`` beside it.
+  The source is the scripted virtual patient (as a recording or live device would be:
+  samples arrive, the game does not compute them).
+- ``game_frame_ms_median`` and ``game_view3d_render_ms_median`` beside it;
+  ``game_frame_ms_p99_live_patient``: the same with the mouse-driven virtual patient,
+  whose sensor models run inside the game's frames.
 - ``headless_session_x_realtime``: simulated seconds (calibration + play) of a headless
   session per wall-clock second, everything included (virtual patient, tracker, game,
   screenshots, session files and report).
@@ -16,7 +20,9 @@ import tempfile
 import time
 
 
-def _frame_times(n_frames: int) -> tuple[list[float], list[float]]:
+def _frame_times(n_frames: int, live: bool = False) -> tuple[list[float], list[float], str | None]:
+    """Frame times (ms) of the play scene; live: the mouse-driven virtual patient as source
+    (its sensor models run in the game's process), else the scripted one."""
     os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
     os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
     import pygame
@@ -26,8 +32,8 @@ def _frame_times(n_frames: int) -> tuple[list[float], list[float]]:
     from game.scenes.calibration import CalibrationScene
 
     with tempfile.TemporaryDirectory() as tmp:
-        app = GameApp(PlayConfig(profile="paper", out=os.path.join(tmp, "s"), data_dir=os.path.join(tmp, "d")),
-                      clock=MonotonicClock())
+        app = GameApp(PlayConfig(profile="paper", out=os.path.join(tmp, "s"), data_dir=os.path.join(tmp, "d"),
+                                 scripted=not live), clock=MonotonicClock())
         app.start_session()
         app.set_scene(CalibrationScene(app))
         while app.scene.name != "play":  # calibration as fast as possible
@@ -70,9 +76,11 @@ def bench_figures(quick: bool = False) -> dict:
     import numpy as np
 
     times, render, mode = _frame_times(240 if quick else 900)
+    live, _, _ = _frame_times(240 if quick else 600, live=True)
     return {
         "game_frame_ms_p99": round(float(np.percentile(times, 99)), 2),
         "game_frame_ms_median": round(float(np.median(times)), 2),
+        "game_frame_ms_p99_live_patient": round(float(np.percentile(live, 99)), 2),
         "game_view3d_render_ms_median": round(float(np.median(render)), 2) if render else None,
         "game_view3d_mode": mode,
         "headless_session_x_realtime": round(_headless_ratio(quick), 1),

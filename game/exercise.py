@@ -282,10 +282,8 @@ class Exercise:
 
 
 def default_judge(path: Path, settings):
-    """The compensation judge of ``tracking.compensation`` for this path and settings, fed
-    with the game's continuity-tracking progress (``game.progress``)."""
-    from game.progress import progress_for
+    """The compensation judge of ``tracking.compensation`` for this path and settings (it
+    follows the palm's progress along the path continuously, ``PathProgress``)."""
     from tracking import compensation
 
-    return compensation.CycleJudge(settings.thresholds(), path, progress=progress_for(path),
-                                   cyclic=bool(getattr(path, "cyclic", True)))
+    return compensation.CycleJudge(settings.thresholds(), path)

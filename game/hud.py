@@ -79,9 +79,14 @@ def font(size: int, bold: bool = False) -> pygame.font.Font:
     return f
 
 
+@lru_cache(maxsize=1024)
+def _rendered(s: str, size: int, color: tuple, bold: bool) -> pygame.Surface:
+    return font(size, bold).render(s, True, color)
+
+
 def text(surface: pygame.Surface, s: str, pos: tuple[int, int], size: int = 36, color=TEXT,
          anchor: str = "topleft", bold: bool = False) -> pygame.Rect:
-    img = font(size, bold).render(s, True, color)
+    img = _rendered(s, size, tuple(color), bold)
     r = img.get_rect(**{anchor: pos})
     surface.blit(img, r)
     return r

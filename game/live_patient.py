@@ -12,12 +12,14 @@ seconds, so the motion is C2 and the sensor models may differentiate it.
 ``LivePatientSource`` is a SensorSource: it turns the motion into IMU (100 Hz) and cable
 robot (25 Hz) readings with the foundation's sensor models, a short chunk at a time, as
 the game asks for samples. Beyond the newest input the target is held. There is no
-truth table (no scripted cycles).
+truth table (no scripted cycles). The IMU has every default fault except soft-tissue
+motion (its envelope is a spline over the whole trajectory: too slow per chunk).
 
 Robot frame R, metres, seconds.
 """
 from __future__ import annotations
 
+from dataclasses import replace as dc_replace
 from typing import Iterator
 
 import numpy as np
@@ -134,7 +136,10 @@ class LivePatientSource:
         subj = subject if isinstance(subject, Subject) else load_subject(subject, arm_side)
         lvl = load_level(level) if isinstance(level, str) else level
         self.motion = LiveMotion(subj, lvl, seed)
-        self.cfg = load_sensor_config(None)
+        cfg = load_sensor_config(None)
+        # the soft-tissue envelope needs a spline over the whole trajectory; a few ms per
+        # chunk live, so the live patient's IMU goes without it (all other faults stay)
+        self.cfg = dc_replace(cfg, imu=dc_replace(cfg.imu, soft_tissue=dc_replace(cfg.imu.soft_tissue, enabled=False)))
         self.seed = int(seed)
         self.truth = None
         l_a = float(subj.upper_arm_length)
@@ -176,7 +181,12 @@ class LivePatientSource:
                 imu = simulate_imu(self.motion, ti, cfg.imu, side, self.seed)
                 streams.append([ImuSample(t, g, a) for t, g, a in zip(ti.tolist(), imu.gyr, imu.acc)])
             if len(tr):
-                rob = simulate_robot(self.motion, tr, cfg.robot, side, self.seed)
+                kin = None
+                if len(ti):  # robot times are IMU times: reuse the motion evaluated there
+                    idx = np.clip(np.searchsorted(ti, tr - 1e-9), 0, len(ti) - 1)
+                    if np.allclose(ti[idx], tr, atol=1e-9):
+                        kin = imu.kin.select(idx)
+                rob = simulate_robot(self.motion, tr, cfg.robot, side, self.seed, kin=kin)
                 streams.append([RobotSample(t, w, p, e, L, d) for t, w, p, e, L, d in
                                 zip(tr.tolist(), rob.wrist, rob.proximal, rob.elbow, rob.lengths, rob.deflection)])
             yield from merge_in_time_order(*streams)

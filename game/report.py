@@ -140,19 +140,22 @@ def build_report(folder: str | os.PathLike) -> list[Path]:
     # one page (A4 portrait)
     fig = plt.figure(figsize=(8.27, 11.69), dpi=100)
     fig.text(0.05, 0.975, "Training session report", fontsize=18, weight="bold", va="top")
-    for i, line in enumerate(summary_lines(data)):
-        fig.text(0.05, 0.945 - 0.018 * i, line, fontsize=7.5, va="top")
-    ax1 = fig.add_axes([0.08, 0.52, 0.5, 0.33])
+    import textwrap
+
+    wrapped = [w for line in summary_lines(data) for w in textwrap.wrap(line, 105)]
+    for i, line in enumerate(wrapped[:7]):
+        fig.text(0.05, 0.948 - 0.0145 * i, line, fontsize=8, va="top")
+    ax1 = fig.add_axes([0.08, 0.50, 0.5, 0.33])
     plot_top_view(ax1, data, cols)
-    ax_txt = fig.add_axes([0.62, 0.52, 0.35, 0.33])
+    ax_txt = fig.add_axes([0.62, 0.50, 0.35, 0.33])
     ax_txt.axis("off")
     rows = [f"{c['index']:>3} {c['verdict'][:4]:>5} {100 * (c.get('fraction_outside') or 0):4.0f}% "
             f"{100 * (c.get('max_displacement_m') or 0):4.1f}cm {c['points']:>3}"
             + (f" ({c['truth_label'][:4]})" if c.get("truth_label") else "") for c in data["cycles"][:40]]
-    ax_txt.text(0, 1, "cyc verdict  out  max  pts\n" + "\n".join(rows), family="monospace", fontsize=6, va="top")
-    ax2 = fig.add_axes([0.08, 0.29, 0.86, 0.17])
+    ax_txt.text(0, 1, "cyc verdict  out  max  pts\n" + "\n".join(rows), family="monospace", fontsize=6.5, va="top")
+    ax2 = fig.add_axes([0.08, 0.275, 0.86, 0.17])
     plot_displacement(ax2, data, cols)
-    ax3 = fig.add_axes([0.08, 0.05, 0.80, 0.17])
+    ax3 = fig.add_axes([0.08, 0.045, 0.80, 0.16])
     plot_scores(ax3, data)
     fig.savefig(out / "summary.png")
     plt.close(fig)

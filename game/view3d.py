@@ -90,6 +90,12 @@ class Renderer:
 
 
 def _worker(conn) -> None:  # pragma: no cover (runs in the child process)
+    import os
+
+    try:
+        os.nice(10)  # the game's own frames come first; the view refreshes when there is time
+    except OSError:
+        pass
     renderer = None
     while True:
         try:
@@ -110,7 +116,10 @@ def _worker(conn) -> None:  # pragma: no cover (runs in the child process)
             req, pose, w, h = msg[1]
             t0 = time.perf_counter()
             data = renderer.render(pose, w, h)
-            conn.send(("image", (req, w, h, *data, 1000 * (time.perf_counter() - t0))))
+            try:
+                conn.send(("image", (req, w, h, *data, 1000 * (time.perf_counter() - t0))))
+            except (BrokenPipeError, OSError):  # the game closed the view meanwhile
+                break
         elif kind == "close":
             break
     if renderer is not None:

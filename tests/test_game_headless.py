@@ -144,24 +144,47 @@ def test_closed_paths(tmp_path, exercise, profile):
 @pytest.mark.parametrize("profile", ["proper", "compensatory"])
 def test_reaching_with_its_time_rule(tmp_path, profile):
     """Each reach is judged by the time rule (outside longer than 1 s at a stretch). The
-    verdict equals the rule applied to the TRUE shoulder wherever the truth is clear
-    (its longest stretch outside is not within 0.3 s of the limit)."""
+    verdict equals the rule applied to the TRUE shoulder wherever the truth is clear: the
+    true shoulder beyond tolerance + 3 cm for more than 1.3 s at a stretch (compensatory),
+    or never beyond tolerance - 3 cm for 0.7 s (proper); the estimate's error is a few cm."""
     from tracking.compensation import CompensationThresholds, judge_cycle
 
     out, data = play(tmp_path, exercise="reaching", profile=profile)
     cols = read_tracking_csv(out / "tracking.csv")
     th = CompensationThresholds()
+    wide, narrow = CompensationThresholds(radius=th.radius + 0.03), CompensationThresholds(radius=th.radius - 0.03)
     clear = 0
     assert data["counts"]["cycles"] >= 15
     for c in data["cycles"]:
         m = (cols["t"] >= c["t_start"]) & (cols["t"] < c["t_end"])
-        truth = judge_cycle(cols["t"][m], cols["truth_displacement"][m], th, cyclic=False)
-        if abs(truth.longest_outside - th.time_outside) < 0.3:
+        t, d = cols["t"][m], cols["truth_displacement"][m]
+        if judge_cycle(t, d, wide, cyclic=False).longest_outside > th.time_outside + 0.3:
+            expected = "compensatory"
+        elif judge_cycle(t, d, narrow, cyclic=False).longest_outside < th.time_outside - 0.3:
+            expected = "proper"
+        else:
             continue
         clear += 1
-        assert c["verdict"] == truth.verdict, (c["index"], c["reason"], truth.reason)
+        assert c["verdict"] == expected, (c["index"], c["reason"])
     assert clear >= 10
     if profile == "compensatory":
         assert data["counts"]["compensatory"] >= 5
     else:
         assert data["counts"]["compensatory"] == 0
+
+
+def test_headless_replay_of_a_recording(tmp_path):
+    """With a recording as source the game just follows it (no truth, no scripted length)."""
+    from tracking.sources.recorder import record
+    from tracking.sources.simulated import SimulatedSource
+
+    rec = tmp_path / "rec"
+    record(SimulatedSource("S2", "compensatory", "rectangle", seed=3, duration=90.0), rec)
+    out = tmp_path / "replayed"
+    assert main.main(["play", "--headless", "--source", "replay", str(rec), "--duration", "25",
+                      "--out", str(out), "--no-3d"]) == 0
+    data = json.loads((out / "session.json").read_text())
+    assert data["source"]["kind"] == "replay" and "truth" not in data["counts"]
+    assert data["counts"]["cycles"] >= 3
+    assert data["counts"]["compensatory"] == data["counts"]["cycles"]
+    assert data["duration_s"] == pytest.approx(25.0, abs=0.1)

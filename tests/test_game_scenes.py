@@ -44,17 +44,33 @@ def trace_with_mouse(app, seconds, cycle_s=4.6, step_ms=100):
         app.frame()
 
 
-@pytest.fixture()
-def app(tmp_path):
+def make_app(tmp_path, scripted: bool):
     clock = ManualClock()
     a = GameApp(PlayConfig(profile="proper", duration=15.0, data_dir=str(tmp_path / "data"),
-                           out=str(tmp_path / "session"), view3d=False), clock=clock)
+                           out=str(tmp_path / "session"), view3d=False, scripted=scripted), clock=clock)
     a.loop.max_steps_per_frame = 1000
     from game.scenes.start import StartScene
 
     a.set_scene(StartScene(a))
     a.frame()
+    return a
+
+
+@pytest.fixture()
+def app(tmp_path):
+    """The game with the scripted virtual patient (profile proper) as source."""
+    a = make_app(tmp_path, scripted=True)
     yield a
+    a.close()
+    pygame.display.quit()
+
+
+@pytest.fixture()
+def live_app(tmp_path):
+    """The game with the live virtual patient (mouse and Shift key)."""
+    a = make_app(tmp_path, scripted=False)
+    yield a
+    a.close()
     pygame.display.quit()
 
 
@@ -131,7 +147,8 @@ def test_start_settings_calibration_play_pause_results(app, tmp_path):
     assert app.scene.name == "start"
 
 
-def test_live_virtual_patient_follows_mouse_and_leans_with_shift(app):
+def test_live_virtual_patient_follows_mouse_and_leans_with_shift(live_app):
+    app = live_app
     post_key(app, pygame.K_RETURN)
     for _ in range(90):
         if app.scene.name == "play":
@@ -143,9 +160,9 @@ def test_live_virtual_patient_follows_mouse_and_leans_with_shift(app):
     n_before = len(app.runner.exercise.results)
     assert n_before >= 1 and all(r.verdict == "proper" for r in app.runner.exercise.results)
     pygame.event.post(pygame.event.Event(pygame.KEYDOWN, key=pygame.K_LSHIFT, unicode="", mod=0, scancode=0))
-    trace_with_mouse(app, 3.0)
+    trace_with_mouse(app, 4.5)
     assert app.runner.exercise.feedback.warning  # leaning: the shoulder left the tolerance for long
-    trace_with_mouse(app, 7.0)
+    trace_with_mouse(app, 6.0)
     pygame.event.post(pygame.event.Event(pygame.KEYUP, key=pygame.K_LSHIFT, unicode="", mod=0, scancode=0))
     verdicts = [r.verdict for r in app.runner.exercise.results[n_before:]]
     assert "compensatory" in verdicts

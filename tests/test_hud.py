@@ -95,3 +95,20 @@ def test_path_projection_keeps_aspect_and_fits():
 def test_smooth_trail():
     pts = np.column_stack([np.arange(10.0), np.zeros(10)])
     assert np.allclose(hud.smooth_trail(pts, 5)[:, 0], np.arange(2.0, 8.0))
+
+
+def test_status_bar_shows_tracking_problems(surface):
+    from tracking.state import DEGRADED, TrackingState
+
+    st = TrackingState(t=1.0, shoulder=None, elbow=None, hand=None, status=DEGRADED,
+                       flags=("imu_lost", "marker_m0_unseen"))
+    assert st.messages() == ["IMU sensor lost", "camera cannot see shoulder marker"]
+    rect = hud.layout().status
+    surface.fill((0, 0, 0))
+    hud.draw_status(surface, rect, st.messages())
+    assert near(surface.get_at((rect.right - 4, rect.centery)), hud.RED, 5)
+    px = pygame.surfarray.array3d(surface)[rect.left + 64:rect.right, rect.top:rect.bottom]
+    assert (px.min(axis=-1) > 200).sum() > 300  # white text on the red bar
+    surface.fill((0, 0, 0))
+    hud.draw_status(surface, rect, [])
+    assert surface.get_at((rect.right - 4, rect.centery))[:3] == (0, 0, 0)

@@ -1,5 +1,4 @@
 """The online inertial tracker: end to end against truth, status, flags and stream faults."""
-import math
 
 import numpy as np
 import pytest
@@ -139,3 +138,16 @@ def test_simulated_patient_short_run_against_truth(profile):
         assert np.median(cerr) > 0.08 > np.median(err)  # the baseline fails, the hybrid does not
     else:
         assert np.median(cerr) < 0.08
+
+
+def test_after_a_rest_the_default_converges_soon_after_the_motion_starts():
+    from tracking.inertial.synthetic import SyntheticArm
+
+    info, samples, _ = synthetic_session(90.0, arm=SyntheticArm(start_delay=30.0), gyro_bias=(0.004, -0.006, 0.008),
+                                         gyro_noise=0.005, acc_noise=0.05, pos_noise=0.002)
+    t_ok = {}
+    for name, make in (("default", make_inertial_tracker), ("published", make_published_tracker)):
+        states = _run(make(info), samples)
+        assert all(s.status == CONVERGING for s in states if s.t < 30.0)  # no estimate from the rest
+        t_ok[name] = next(s.t for s in states if s.status == OK) - 30.0
+    assert t_ok["default"] <= 20.0 < 25.0 <= t_ok["published"]

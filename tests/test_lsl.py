@@ -156,23 +156,34 @@ def test_a_device_stream_with_wrong_channels_or_no_imu_is_refused():
     del outlet, imu_outlet
 
 
-def test_imu_stream_silent_is_marked_lost_and_recovers_and_the_tracker_says_so():
-    from tracking.sources.simulated import SimulatedSource
+def _states(source):
     from tracking.state import make_tracker
+
+    tracker = make_tracker(source.info)
+    return [st for st in map(tracker.push, source) if st is not None]
+
+
+def test_imu_stream_silent_is_marked_lost_and_recovers_and_the_tracker_says_so(tmp_path):
+    from tracking.sources.recorder import TeeSource
+    from tracking.sources.replay import ReplaySource
+    from tracking.sources.simulated import SimulatedSource
 
     sim = SimulatedSource("S1", "proper", seed=2, duration=2.4)
     session = _session("stall")
     pub = Publishing(FaultySource(sim, [Fault("stall", "imu", 0.8, 1.6)]), session)
     src = LslSource(source_id=session, timeout=10.0)
-    tracker = make_tracker(src.info)
-    states, robot_during = [], 0
-    for s in src:
-        robot_during += isinstance(s, RobotSample) and 0.8 <= round(s.t, 6) < 1.6
-        st = tracker.push(s)
-        if st is not None:
-            states.append(st)
-    src.close()
+    tee = TeeSource(src, tmp_path / "live")  # the live session, recorded as it is used
+    states = _states(tee)
+    tee.close()
     pub.join()
+    replayed = ReplaySource(tmp_path / "live")
+    robot_during = sum(isinstance(s, RobotSample) and 0.8 <= round(s.t, 6) < 1.6 for s in replayed)
+    # replayed later, the recording gives the very same tracking
+    again = _states(replayed)
+    assert len(again) == len(states) and all(
+        a.t == b.t and a.flags == b.flags and a.status == b.status
+        and (a.shoulder is None and b.shoulder is None or np.array_equal(a.shoulder, b.shoulder))
+        for a, b in zip(states, again))
     imu_events = [(e.t, e.status) for e in src.events if e.stream == "imu"]
     lost = [t for t, status in imu_events if status == "lost"]
     back = [t for t, status in imu_events if status == "ok" and t > 1.3]

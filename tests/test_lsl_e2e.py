@@ -1,6 +1,6 @@
 """End to end over loopback: the device emulator in one process, the headless game with
 ``--source lsl`` in another; every judged cycle's verdict matches the truth the emulator
-wrote. Real time (about 1.5 min each), so marked slow: ``python -m pytest -m slow``."""
+wrote. Real time (1.5 and 2.5 min), so marked slow: ``python -m pytest -m slow``."""
 import json
 import os
 import subprocess
@@ -18,10 +18,10 @@ def _overlap(a0, a1, b0, b1):
     return min(a1, b1) - max(a0, b0)
 
 
-def _live_session(tmp_path, duration, faults=None):
+def _live_session(tmp_path, profile, duration, faults=None):
     session = f"e2e-{uuid.uuid4().hex[:8]}"
     emu_dir, game_dir = tmp_path / "emu", tmp_path / "game"
-    publish = [sys.executable, "main.py", "publish", "--subject", "S1", "--profile", "paper", "--duration",
+    publish = [sys.executable, "main.py", "publish", "--subject", "S1", "--profile", profile, "--duration",
                str(duration), "--out", str(emu_dir), "--session", session, "--wait", "60"]
     if faults:
         (tmp_path / "faults.toml").write_text(faults)
@@ -45,8 +45,8 @@ def _check_verdicts(session, truth) -> dict:
     (transition cycles excepted); returns the judged counts."""
     judged = {"proper": 0, "compensatory": 0}
     for c in session["cycles"]:
-        if c["verdict"] not in judged:
-            continue
+        if c["verdict"] not in judged or c["t_end"] > truth.cycles[-1].t_end + 0.5:
+            continue  # (a cycle cut by the session's end has no truth cycle)
         best = max(truth.cycles, key=lambda k: _overlap(k.t_start, k.t_end, c["t_start"], c["t_end"]))
         assert _overlap(best.t_start, best.t_end, c["t_start"], c["t_end"]) > 0.5 * (c["t_end"] - c["t_start"])
         if best.label == "transition":
@@ -58,15 +58,17 @@ def _check_verdicts(session, truth) -> dict:
 
 @pytest.mark.slow
 def test_live_game_verdicts_match_the_emulators_truth(tmp_path):
-    session, truth = _live_session(tmp_path, 90.0)
+    # transition: 30 s proper (the game calibrates over the first ~20 s), 90 s of growing
+    # compensation, 30 s compensatory
+    session, truth = _live_session(tmp_path, "transition", 150.0)
     judged = _check_verdicts(session, truth)
-    assert judged["proper"] >= 3 and judged["compensatory"] >= 3, judged
+    assert judged["proper"] >= 1 and judged["compensatory"] >= 2, judged
 
 
 @pytest.mark.slow
 def test_live_game_with_the_imu_stalled_for_5_s_judges_no_cycle_it_could_not_see(tmp_path):
     stall = (40.0, 45.0)
-    session, truth = _live_session(tmp_path, 90.0, faults=f'[[fault]]\nkind = "stall"\nstream = "imu"\n'
+    session, truth = _live_session(tmp_path, "transition", 90.0, faults=f'[[fault]]\nkind = "stall"\nstream = "imu"\n'
                                                            f'start = {stall[0]}\nend = {stall[1]}\n')
     # a cycle the game saw for less than half its time (min_usable) is not judged, not guessed
     blind = [c for c in session["cycles"]

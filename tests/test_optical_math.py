@@ -117,3 +117,14 @@ def test_relative_sensitivity_of_linear_and_quadratic_errors():
     # backward differences of F = q^2: ((q_i^2 - q_{i-1}^2) / q_i^2) / ((q_i - q_{i-1}) / q_i)
     S_sq = relative_sensitivity(q, q ** 2)
     assert np.allclose(S_sq[1:], (q[1:] + q[:-1]) / q[1:])
+
+
+def test_pybullet_quaternion_conversion_matches_scipy():
+    from tracking.optical.se3 import R_from_quat_xyzw, exp_so3, log_so3, quat_from_R
+
+    R = Rotation.random(5, random_state=8)
+    for r in R:
+        assert np.allclose(R_from_quat_xyzw(r.as_quat()), r.as_matrix(), atol=1e-12)
+        assert np.allclose(exp_so3(log_so3(r.as_matrix())), r.as_matrix(), atol=1e-9)
+        q = quat_from_R(r.as_matrix())
+        assert np.allclose(Rotation.from_quat(q, scalar_first=True).as_matrix(), r.as_matrix(), atol=1e-9)

@@ -46,3 +46,23 @@ def test_replay_with_faults_and_record_opens_the_wrapped_source(tmp_path):
     assert len(nan_imu) == 50 and min(s.t for s in nan_imu) == 0.5
     again = list(ReplaySource(tmp_path / "again"))  # what the consumer got, faults included
     assert len(again) == len(seen) and sum(isinstance(s, ImuSample) and np.isnan(s.gyr).all() for s in again) == 50
+
+
+def test_record_command_keeps_the_simulation_truth_and_replay_offers_it(tmp_path):
+    from tracking.sources import cli_record
+
+    p = argparse.ArgumentParser()
+    cli_record.add_arguments(p)
+    assert cli_record.run(p.parse_args(["--source", "sim", "--profile", "compensatory", "--duration", "8",
+                                        "--out", str(tmp_path / "sim")])) == 0
+    first = ReplaySource(tmp_path / "sim")
+    from tracking.sources.simulated import SimulatedSource
+
+    sim = SimulatedSource("S1", "compensatory", duration=8.0)
+    assert first.truth is not None and first.truth.cycles == sim.truth.cycles
+    assert np.array_equal(first.truth.shoulder, sim.truth.shoulder)
+    assert cli_record.run(p.parse_args(["--source", "replay", str(tmp_path / "sim"), "--out",
+                                        str(tmp_path / "copy")])) == 0
+    copy = ReplaySource(tmp_path / "copy")
+    assert copy.counts == first.counts and np.array_equal(copy.truth.t, first.truth.t)
+    assert ReplaySource(tmp_path / "sim").info == copy.info

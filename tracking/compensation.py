@@ -193,17 +193,19 @@ class PathProgress:
     window around the previous match that reaches further forward than back, so crossings
     (figure eight) and out-and-back strokes (reaching) keep their phase. When the local
     match is poor (> ``reacquire_m``) and a far better one exists elsewhere, it re-acquires
-    globally. Horizontal distances (the path is horizontal). ``__call__(point) -> phase``.
+    globally (closed paths only; a reaching session starts at home with the first target). Horizontal distances (the path is horizontal). ``__call__(point) -> phase``.
     """
 
     def __init__(self, path, samples_per_cycle: int = 256, back: float = 0.05, ahead: float = 0.25,
-                 reacquire_m: float = 0.08):
-        period = int(getattr(path, "n_targets", 1)) if not getattr(path, "cyclic", True) else 1
+                 reacquire_m: float = 0.08, tie_m: float = 0.01):
+        self.cyclic = bool(getattr(path, "cyclic", True))
+        period = int(getattr(path, "n_targets", 1)) if not self.cyclic else 1
         self.n = int(samples_per_cycle)
         self.total = self.n * period
         self.points = np.asarray(path.point_at(np.arange(self.total) / self.n), dtype=float)[:, :2]
         self.back, self.ahead = int(round(back * self.n)), int(round(ahead * self.n))
         self.reacquire_m = reacquire_m
+        self.tie_m = tie_m
         self._idx: int | None = None
         self._cum = 0.0
 
@@ -214,19 +216,25 @@ class PathProgress:
     def __call__(self, point) -> float:
         q = np.asarray(point, dtype=float).reshape(-1)[:2]
         if self._idx is None:
-            # the nearest sample; among near-ties (a crossing, the reaching home) the earliest phase
+            if not self.cyclic:  # a reaching session starts at home with the first target
+                self._idx = 0
+                self._cum = 0.0
+                return self._cum
+            # the nearest sample; among near-ties (a crossing) the earliest phase
             d = np.sqrt(np.sum((self.points - q) ** 2, axis=1))
             self._idx = int(np.flatnonzero(d <= d.min() + 0.01)[0])
             self._cum = self._idx / self.n
             return self._cum
         cand = (self._idx + np.arange(-self.back, self.ahead + 1)) % self.total
-        d = np.sum((self.points[cand] - q) ** 2, axis=1)
-        k = int(np.argmin(d))
+        d = np.sqrt(np.sum((self.points[cand] - q) ** 2, axis=1))
+        # the most forward of the near-best matches: where strokes overlap (out and back),
+        # the motion goes on in phase
+        k = int(np.flatnonzero(d <= d.min() + self.tie_m)[-1])
         new = int(cand[k])
-        if d[k] > self.reacquire_m ** 2:
-            dg = np.sum((self.points - q) ** 2, axis=1)
+        if self.cyclic and d[k] > self.reacquire_m:  # (reaching: the strokes all meet at home)
+            dg = np.sqrt(np.sum((self.points - q) ** 2, axis=1))
             g = int(np.argmin(dg))
-            if dg[g] < 0.25 * d[k]:
+            if dg[g] < 0.5 * d[k]:
                 new = g
         step = (new - self._idx + self.total // 2) % self.total - self.total // 2
         self._idx = new
@@ -238,9 +246,10 @@ class CycleJudge:
     """Feed it every TrackingState (and the robot's wrist cuff position, default
     ``state.hand``); it emits a CycleVerdict when a cycle ends.
 
-    The hand point is extrapolated ``hand_offset`` (m, default 0.10: wrist cuff to palm
-    centre) beyond the wrist cuff along the forearm (elbow to wrist cuff), as the path is
-    traced by the palm. path: a path of ``tracking.paths`` (``point_at``, ``cyclic``): its
+    ``push(state, wrist=None)``: the point followed along the path is ``wrist`` when given
+    (used as is, e.g. the game's palm estimate), else the palm estimated from the state:
+    ``state.hand`` (the robot's wrist cuff) extrapolated ``hand_offset`` (m, default 0.10:
+    wrist cuff to palm centre) along the forearm (elbow to wrist cuff). path: a path of ``tracking.paths`` (``point_at``, ``cyclic``): its
     progress is followed continuously (``PathProgress``) and a cycle ends at each whole
     cycle; or give ``progress`` (a callable points (N, 3) -> phase in [0, 1)) and ``cyclic``
     (segmented by ``CycleSegmenter``).
@@ -282,6 +291,7 @@ class CycleJudge:
     def push(self, state, wrist=None) -> CycleVerdict | None:
         t = float(state.t)
         w = state.hand if wrist is None else wrist
+        extrapolate = wrist is None
         d = state.shoulder_displacement if self._usable(state) else None
         d = float("nan") if d is None else float(d)
         if math.isfinite(d) and d > self.thresholds.radius:
@@ -296,7 +306,7 @@ class CycleJudge:
         if w is not None and np.all(np.isfinite(w)):
             point = np.asarray(w, dtype=float)
             e = state.elbow
-            if self.hand_offset and e is not None and np.all(np.isfinite(e)):
+            if extrapolate and self.hand_offset and e is not None and np.all(np.isfinite(e)):
                 axis = point - e
                 n = float(np.linalg.norm(axis))
                 if n > 1e-6:

@@ -65,6 +65,9 @@ class CalibrationScene(Scene):
         pygame.draw.rect(surface, hud.GREEN if active else hud.YELLOW, fill, border_radius=10)
         pygame.draw.rect(surface, hud.MUTED, bar, 3, border_radius=10)
         hud.text(surface, f"{100 * cal.progress:.0f} %", (bar.right + 20, bar.centery), 44, hud.TEXT, "midleft", True)
+        if hasattr(r.source, "push_input"):
+            hud.text(surface, "(the virtual patient moves by itself while tracking converges)", (140, 420), 32,
+                     hud.MUTED)
         st = r.state
         if st is not None:
             hud.text(surface, f"tracking: {st.status}   t = {r.t_game:.0f} s", (140, 570), 32, hud.MUTED)

@@ -143,7 +143,7 @@ class PlayScene(Scene):
             head, detail = shown.banner("Cycle" if ex.cyclic else "Reach")
             hud.draw_banner(surface, lay.banner, head, detail, shown.verdict != "compensatory")
         if self.live:
-            hud.text(surface, "mouse: move the hand    hold Shift: lean with the trunk",
-                     (lay.path.left + 20, lay.path.bottom - 80), 30, hud.MUTED)
+            hud.text(surface, "mouse: hand   hold Shift: lean", (lay.path.left + 420, lay.path.bottom - 40), 30,
+                     hud.MUTED, "midleft")
         if st is not None:
             hud.draw_status(surface, lay.status, st.messages())

@@ -69,7 +69,8 @@ class ResultsScene(Scene):
 
     def _history_chart(self, surface, rect) -> None:
         pygame.draw.rect(surface, hud.PANEL, rect, border_radius=12)
-        hud.text(surface, "history: score (bars), proper % (dots)", (rect.left + 14, rect.top + 10), 30, hud.TEXT)
+        hud.text(surface, "history: score (bars), proper % (dots), session # and difficulty",
+                 (rect.left + 14, rect.top + 10), 26, hud.TEXT)
         hist = self.history[-12:]
         if not hist:
             hud.text(surface, self.error or "no earlier sessions", (rect.left + 14, rect.top + 60), 30, hud.MUTED)
@@ -84,4 +85,5 @@ class ResultsScene(Scene):
             share = h.get("proper_share")
             if share is not None:
                 pygame.draw.circle(surface, hud.GREEN, (bar.centerx, inner.bottom - int(inner.height * share)), 7)
-            hud.text(surface, str(h.get("difficulty", "")), (bar.centerx, inner.bottom + 6), 24, hud.MUTED, "midtop")
+            hud.text(surface, f"#{len(self.history) - len(hist) + i + 1} d{h.get('difficulty', '?')}",
+                     (bar.centerx, inner.bottom + 6), 24, hud.MUTED, "midtop")

@@ -136,7 +136,7 @@ class StartScene(Scene):
         title(surface, "Rehabilitation training", "choose the patient and the exercise")
         s = self.app.settings
         hud.text(surface, "Patient", (40, 160), 40, hud.MUTED)
-        hud.text(surface, "Up / Down", (40, 200), 28, hud.MUTED)
+        hud.text(surface, "Up / Down", (40, 204), 28, hud.MUTED)
         if self.typing is not None:
             box = pygame.Rect(240, 180, 700, 70)
             pygame.draw.rect(surface, hud.PANEL, box, border_radius=10)
@@ -148,7 +148,7 @@ class StartScene(Scene):
             hud.text(surface, f"{s.robot_kind}, {s.arm_side} arm, tolerance {100 * s.tolerance_m:.0f} cm, "
                               f"difficulty {s.difficulty}", (240, 250), 32, hud.MUTED)
         hud.text(surface, "Exercise", (40, 380), 40, hud.MUTED)
-        hud.text(surface, "Left / Right", (130, 385), 28, hud.MUTED)
+        hud.text(surface, "Left / Right", (210, 392), 28, hud.MUTED)
         try:
             from tracking.level import load_level
 

@@ -512,12 +512,13 @@ def _figures(out: Path, results: list[dict], cyc_rows: list[dict]) -> None:
     fig, ax = plt.subplots(len(results), 1, figsize=(11, 2.2 * len(results)), squeeze=False)
     for a, r in zip(ax[:, 0], results):
         for name, c in (("default", "tab:green"), ("published", "tab:purple")):
+            # each variant's own 6-D frame (their filter settings differ): its estimate and its truth
             v = r["variants"][name]
-            a.plot(v["t"], np.degrees(_unwrap(v["heading_est"])), color=c, lw=1, label=name)
-        v = r["variants"]["default"]
-        a.plot(v["t"], np.degrees(np.unwrap(v["heading_true"])), "k--", lw=0.8, label="true")
+            a.plot(v["t"], np.degrees(_unwrap(v["heading_est"])), color=c, lw=1, label=f"{name} estimate")
+            a.plot(v["t"], np.degrees(np.unwrap(v["heading_true"])), "--", color="k" if name == "default" else "0.5",
+                   lw=0.8, label=f"{name} true")
         a.set_ylabel(f"{r['subject']} offset (deg)")
-        a.legend(loc="upper left", fontsize=7, ncol=3)
+        a.legend(loc="upper left", fontsize=7, ncol=4)
     ax[-1, 0].set_xlabel("time (s)")
     fig.tight_layout()
     fig.savefig(out / "heading.png", dpi=100)

@@ -21,7 +21,7 @@ All angles inside are radians; the parameter fields ending in ``_deg`` are degre
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.signal import detrend
@@ -287,7 +287,14 @@ class HeadingEstimator:
         n_moving = int(moving.sum())
         res = WindowResult(t_now, "no_motion", moving=n_moving, n_sub=n_sub, converged=self.converged)
         if n_moving < math.ceil(p.moving_fraction * n_sub - 1e-9):
-            return res  # the estimate holds
+            # before convergence, a short window may start where the motion started (after a
+            # rest) when that is allowed (first_window_s < window_s): the trailing moving part
+            run = 0
+            while run < n_sub and moving[n_sub - 1 - run]:
+                run += 1
+            if self.converged or p.first_window_s >= p.window_s or run * p.sub_window_s + 1e-6 < p.first_window_s:
+                return res  # the estimate holds
+            length = run * p.sub_window_s
 
         sel = t > t_now - length
         tw, a, r = t[sel], a_I[sel], p_R[sel]

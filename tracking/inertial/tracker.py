@@ -33,7 +33,6 @@ from tracking.inertial.heading import DEFAULT, PUBLISHED, HeadingEstimator, Head
 from tracking.inertial.joint_acceleration import (angular_acceleration, joint_acceleration,
                                                    joint_specific_force, lowpass, second_derivative)
 from tracking.inertial.orientation import OrientationFilter
-from tracking.inertial.quat import quat_from_yaw, quat_mul, quat_rotate
 from tracking.state import CONVERGING, DEGRADED, OK, TrackingState
 
 DEFAULT_UPPER_ARM_LENGTH = 0.30  # m, when neither settings nor the source give one
@@ -256,6 +255,8 @@ class InertialTracker:
         else:
             res = self.heading.update(t_now, *sig)
         self.windows.append(res)
+        if len(self.windows) > 20000:  # hours of updates: keep the recent ones
+            del self.windows[:10000]
         if self.heading.converged:
             self._reestimating = False
 

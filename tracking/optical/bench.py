@@ -4,7 +4,8 @@ optical_frame_ms: detection and pose (both 128x128 frames, the improved pipeline
 forward kinematics and the pose chain), per frame pair, rendering excluded.
 optical_x_realtime: the whole online loop at 66.6 Hz (simulation of the patient and the
 exoskeleton, TinyRenderer images of both cameras with their noise, tracking), simulated
-seconds per wall-clock second.
+seconds per wall-clock second. The ``_cpu`` variants divide by this process's CPU time
+instead, which stays meaningful on a machine shared with other jobs.
 """
 from __future__ import annotations
 
@@ -16,6 +17,7 @@ def bench_figures(quick: bool = False) -> dict:
     from tracking.sources.simulated_exo import SimulatedExoSource
 
     n = 100 if quick else 400
+    c0 = time.process_time()
     t0 = time.perf_counter()
     src = SimulatedExoSource("COMB", samples=n, seed=0)
     trk = make_optical_tracker(src.info)
@@ -24,13 +26,17 @@ def bench_figures(quick: bool = False) -> dict:
         trk.push(s)
         samples.append(s)
     loop = time.perf_counter() - t0
+    loop_cpu = time.process_time() - c0
     trk.close()
     trk = make_optical_tracker(src.info)
+    c1 = time.process_time()
     t1 = time.perf_counter()
     for s in samples:
         trk.push(s)
     track = time.perf_counter() - t1
+    track_cpu = time.process_time() - c1
     trk.close()
     src.close()
     duration = n / 66.6
-    return {"optical_frame_ms": round(1000 * track / n, 3), "optical_x_realtime": round(duration / loop, 2)}
+    return {"optical_frame_ms": round(1000 * track / n, 3), "optical_x_realtime": round(duration / loop, 2),
+            "optical_frame_ms_cpu": round(1000 * track_cpu / n, 3), "optical_x_realtime_cpu": round(duration / loop_cpu, 2)}

@@ -121,9 +121,9 @@ def extract_blobs(masks: list[np.ndarray], min_area: int = 3) -> Blobs:
     area = np.zeros(n)
     bbox = np.zeros((n, 4), int)
     colour = np.zeros(masks[0].shape, np.uint8)
-    for j, m in enumerate(masks):
-        colour[m > 0] = j + 1
-    count, labels, stats, cents = cv2.connectedComponentsWithStats((colour > 0).view(np.uint8), connectivity=8)
+    for j, m in enumerate(masks):  # masks are 0 / 255: (255 & (j + 1)) = j + 1
+        colour = cv2.max(colour, cv2.bitwise_and(m, j + 1))
+    count, labels, stats, cents = cv2.connectedComponentsWithStats(colour, connectivity=8)
     H, W = colour.shape
     status = OK
     per_colour: list[list[int]] = [[] for _ in range(n)]
@@ -171,11 +171,14 @@ def check_blob_sizes(blobs: Blobs, z: np.ndarray, intr: CameraIntrinsics,
     return OK
 
 
+_PAIRS = np.triu_indices(4, 1)
+
+
 def check_geometry(points: np.ndarray, geometry: MarkerGeometry = DEFAULT_MARKER, tol: float = 0.003) -> tuple[str, float]:
     """The six pairwise distances of the four 3-D disk centres against the model's (m).
     Returns (OK or BAD_GEOMETRY, RMS distance error)."""
     model = geometry.model_points()
-    i, j = np.triu_indices(4, 1)
+    i, j = _PAIRS
     err = np.linalg.norm(points[i] - points[j], axis=-1) - np.linalg.norm(model[i] - model[j], axis=-1)
     rms = float(np.sqrt(np.mean(err ** 2)))
     return (OK if np.all(np.abs(err) < tol) else BAD_GEOMETRY), rms
@@ -236,26 +239,32 @@ def detect_marker_paper(rgb: np.ndarray, depth: np.ndarray, intr: CameraIntrinsi
     return MarkerPose(frame_from_points_paper(P), OK, points=P, residual=rms, blobs=blobs)
 
 
-def fit_plane(points: np.ndarray, reject: float = 3.5, refits: int = 2,
+def fit_plane(xy: np.ndarray, z: np.ndarray, reject: float = 3.5, refits: int = 1,
               far: float = 0.004) -> tuple[np.ndarray, np.ndarray, float]:
-    """Least-squares plane through points (n, 3): (unit normal, centroid, fraction of the
-    points within ``far`` m of it). Refitted ``refits`` times on the points within
-    ``reject`` robust standard deviations (1.4826 x the median absolute deviation, at
-    least 0.2 mm) of the previous plane, so that an occluding edge in front of the plate
-    does not tilt it."""
-    keep = np.ones(len(points), bool)
+    """Least-squares plane through depth pixels: xy (n, 2) normalised image coordinates
+    ((u - cx) / f, (v - cy) / f), z (n,) depth, m. A plane n.P = d through P = z (x, y, 1)
+    satisfies 1 / z = (n_x x + n_y y + n_z) / d, linear in (x, y): solved by least squares,
+    refitted ``refits`` times on the pixels within ``reject`` robust standard deviations
+    (1.4826 x the median absolute depth residual, at least 0.2 mm), so that an occluding edge
+    in front of the plate does not tilt it. Returns (unit normal, a point of the plane,
+    fraction of the pixels within ``far`` m of it)."""
+    A = np.column_stack([xy, np.ones(len(z))])
+    b = 1.0 / z
+    keep = np.ones(len(z), bool)
     for k in range(refits + 1):
-        c = points[keep].mean(0)
-        n = np.linalg.eigh(np.cov((points[keep] - c).T))[1][:, 0]
+        Ak = A[keep]
+        theta = np.linalg.solve(Ak.T @ Ak, Ak.T @ b[keep])
+        r = (A @ theta - b) * z * z  # depth residual, m (first order)
         if k == refits:
             break
-        r = (points - c) @ n
-        sigma = max(1.4826 * np.median(np.abs(r - np.median(r))), 2e-4)
-        new = np.abs(r - np.median(r)) < reject * sigma
+        sigma = max(1.4826 * np.median(np.abs(r)), 2e-4)
+        new = np.abs(r) < reject * sigma
         if new.sum() < 3 or np.array_equal(new, keep):
             break
         keep = new
-    return n, c, float(np.mean(np.abs((points - c) @ n) < far))
+    norm = np.linalg.norm(theta)
+    n = theta / norm
+    return n, n / norm, float(np.mean(np.abs(r) < far))
 
 
 def plate_pixels(centroids: np.ndarray, shape: tuple[int, int], grow: float = 1.45) -> tuple[np.ndarray, np.ndarray]:
@@ -286,8 +295,8 @@ def detect_marker_improved(rgb: np.ndarray, depth: np.ndarray, intr: CameraIntri
         return MarkerPose(None, OUT_OF_RANGE, blobs=blobs)
     if valid.mean() < 0.8:  # much of the plate without depth: an edge in front of it
         return MarkerPose(None, OCCLUDED_PLATE, blobs=blobs)
-    rays = intr.rays(np.stack([uu[valid], vv[valid]], -1).astype(float))
-    n, c, inliers = fit_plane(rays * z[valid, None])
+    xy = np.column_stack([(uu[valid] - intr.cx) / intr.f, (vv[valid] - intr.cy) / intr.f])
+    n, c, inliers = fit_plane(xy, z[valid])
     if inliers < 0.95:  # something other than the plate in front of it
         return MarkerPose(None, OCCLUDED_PLATE, blobs=blobs)
     d_rays = intr.rays(blobs.centroid)

@@ -134,5 +134,8 @@ def quat_xyzw_from_R(R: np.ndarray) -> list[float]:
 
 
 def R_from_quat_xyzw(q) -> np.ndarray:
-    """Rotation matrix of one PyBullet quaternion [x, y, z, w]."""
-    return Rotation.from_quat(np.asarray(q, float)).as_matrix()
+    """Rotation matrix of one PyBullet quaternion [x, y, z, w] (unit)."""
+    x, y, z, w = q
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])

@@ -61,6 +61,9 @@ def _check_info(info: SourceInfo, need_cameras: bool = True) -> None:
         raise ValueError(f"optical tracker: source {info.name!r} is a {info.robot_kind!r} robot, expected an exoskeleton")
     if not info.exo_joints:
         raise ValueError(f"optical tracker: source {info.name!r} reports no exo_joints")
+    if info.arm_side != "right":  # frames, marker mounts and the exoskeleton are right-handed
+        raise ValueError(f"optical tracker: source {info.name!r}: arm_side {info.arm_side!r} is not supported "
+                         f"(only the right arm is modelled)")
     if need_cameras and not {"r0", "r1"} <= set(info.cameras):
         raise ValueError(f"optical tracker: source {info.name!r} has cameras {info.cameras}, expected r0 and r1")
 

@@ -19,6 +19,29 @@ SHIRT = (0.42, 0.43, 0.40, 1.0)
 FAR_AWAY = make_T(np.eye(3), np.array([0.0, 0.0, -50.0]))
 
 
+def lowpoly_capsule(radius: float, length: float, segments: int = 14, rings: int = 4):
+    """A capsule along z (cylinder of ``length`` between hemispheres of ``radius``) as a
+    coarse triangle mesh: (vertices, indices, normals). TinyRenderer's cost grows with the
+    triangle count; PyBullet's built-in spheres and capsules are finely tessellated."""
+    verts, normals = [], []
+    phis = np.linspace(0.0, np.pi / 2, rings + 1)
+    # rings from the bottom pole to the top pole: lower hemisphere, then upper
+    levels = [(-length / 2, -np.cos(p), np.sin(p)) for p in phis] + [(length / 2, np.sin(p), np.cos(p)) for p in phis]
+    th = np.linspace(0.0, 2 * np.pi, segments, endpoint=False)
+    for zc, nz, rho in levels:
+        for t in th:
+            n = np.array([rho * np.cos(t), rho * np.sin(t), nz])
+            verts.append(list(n * radius + np.array([0.0, 0.0, zc])))
+            normals.append(list(n))
+    idx = []
+    for a in range(len(levels) - 1):
+        for k in range(segments):
+            i0, i1 = a * segments + k, a * segments + (k + 1) % segments
+            j0, j1 = i0 + segments, i1 + segments
+            idx += [i0, i1, j1, i0, j1, j0]
+    return verts, idx, normals
+
+
 class _BodyVisuals:
     def __init__(self, client: int, subject):
         import pybullet as p
@@ -30,10 +53,15 @@ class _BodyVisuals:
         self.client = client
         self.s = subject
         self.trunk = body(p.GEOM_BOX, SHIRT, halfExtents=[0.14, 0.09, subject.trunk_length / 2])
-        self.head = body(p.GEOM_SPHERE, SKIN, radius=0.09)
-        self.shoulder = body(p.GEOM_SPHERE, SHIRT, radius=ARM_RADIUS)
-        self.upper = body(p.GEOM_CAPSULE, SKIN, radius=ARM_RADIUS, length=subject.upper_arm_length - 0.05)
-        self.fore = body(p.GEOM_CAPSULE, SKIN, radius=0.035, length=subject.forearm_length - 0.04)
+        v, i, n = lowpoly_capsule(0.09, 0.0, 10, 3)
+        self.head = body(p.GEOM_MESH, SKIN, vertices=v, indices=i, normals=n)
+        def capsule(rgba, radius, length):
+            v, i, n = lowpoly_capsule(radius, length)
+            return body(p.GEOM_MESH, rgba, vertices=v, indices=i, normals=n)
+
+        self.shoulder = capsule(SHIRT, ARM_RADIUS, 0.0)
+        self.upper = capsule(SKIN, ARM_RADIUS, subject.upper_arm_length - 0.05)
+        self.fore = capsule(SKIN, 0.035, subject.forearm_length - 0.04)
         self.hand = body(p.GEOM_BOX, SKIN, halfExtents=[0.045, 0.02, 0.04])
 
     def place(self, kin, i: int) -> None:

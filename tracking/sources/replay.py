@@ -251,6 +251,16 @@ class ReplaySource:
         self._streams = [_Stream(self.path, key, entry, self.info) for key, entry in self.header["streams"].items()]
         self.counts = {s.key: len(s) for s in self._streams}
 
+    @property
+    def truth(self):
+        """The simulation's ground truth when the recording holds one (``DIR/truth/``, as
+        ``simulate`` and ``record --source sim`` write it), else None. Never in the samples."""
+        if not hasattr(self, "_truth"):
+            from tracking.sim.truth import TRUTH_DIR, read_truth
+
+            self._truth = read_truth(self.path) if (self.path / TRUTH_DIR / "header.json").is_file() else None
+        return self._truth
+
     def __iter__(self) -> Iterator[Sample]:
         for _, sample in heapq.merge(*self._streams, key=lambda item: item[0]):
             yield sample
