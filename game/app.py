@@ -166,8 +166,8 @@ class GameApp:
         from game.sources import open_game_source
 
         level = self.level()
-        source, meta, path_centre = open_game_source(self.config, level)
         out = self.session_dir()
+        source, meta, path_centre = open_game_source(self.config, level)
         (out / "screens").mkdir(parents=True, exist_ok=True)
         for old in (out / "screens").glob("*.png"):  # screenshots of an earlier session in this folder
             old.unlink()

@@ -57,7 +57,8 @@ def config_from_args(args: argparse.Namespace):
         raise ValueError(f"--duration: expected a positive number of seconds, got {args.duration}")
     if not args.screenshot_every > 0:
         raise ValueError(f"--screenshot-every: expected a positive number of seconds, got {args.screenshot_every}")
-    extra = {k: getattr(args, k) for k in ("lsl_name", "lsl_source_id", "lsl_timeout", "faults") if hasattr(args, k)}
+    extra = {k: getattr(args, k) for k in ("lsl_name", "lsl_source_id", "lsl_timeout", "faults", "record")
+             if hasattr(args, k)}
     return PlayConfig(exercise=args.exercise, subject=args.subject, subject_file=args.subject_file,
                       profile=args.profile, seed=args.seed, arm=args.arm, sensor_file=args.sensor_file,
                       source=list(args.source), duration=args.duration, out=args.out, data_dir=args.data_dir,

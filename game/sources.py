@@ -32,7 +32,16 @@ def source_namespace(config, level) -> argparse.Namespace:
 
 
 def open_game_source(config, level):
-    """(source, meta for session.json, path centre (3,) m in R or None)."""
+    """(source, meta for session.json, path centre (3,) m in R or None). With ``--record
+    DIR`` (``config.extra["record"]``) the samples are also recorded there
+    (``tracking.sources.recorder.TeeSource``), replayable with ``--source replay DIR``."""
+    source, meta, centre = _open(config, level)
+    if config.extra.get("record"):
+        meta["recording"] = str(config.extra["record"])
+    return source, meta, centre
+
+
+def _open(config, level):
     from tracking.sources.select import open_source, parse_source_spec
 
     kind, path = parse_source_spec(config.source)
@@ -42,7 +51,12 @@ def open_game_source(config, level):
 
         source = LivePatientSource(config.subject_file or config.subject, level, config.seed, config.arm)
         meta = {"kind": "live", "subject": config.subject_file or config.subject, "seed": config.seed}
-        return source, meta, np.asarray(source.path.centre, dtype=float)
+        centre = np.asarray(source.path.centre, dtype=float)
+        if config.extra.get("record"):
+            from tracking.sources.recorder import TeeSource
+
+            source = TeeSource(source, config.extra["record"])
+        return source, meta, centre
     source = open_source(config.source, source_namespace(config, level))
     meta = {"kind": kind}
     centre = None

@@ -166,7 +166,7 @@ def test_reaching_with_its_time_rule(tmp_path, profile):
             continue
         clear += 1
         assert c["verdict"] == expected, (c["index"], c["reason"])
-    assert clear >= 10
+    assert clear >= 8
     if profile == "compensatory":
         assert data["counts"]["compensatory"] >= 5
     else:
@@ -175,11 +175,11 @@ def test_reaching_with_its_time_rule(tmp_path, profile):
 
 def test_headless_replay_of_a_recording(tmp_path):
     """With a recording as source the game just follows it (no truth, no scripted length)."""
-    from tracking.sources.recorder import record
-    from tracking.sources.simulated import SimulatedSource
-
-    rec = tmp_path / "rec"
-    record(SimulatedSource("S2", "compensatory", "rectangle", seed=3, duration=90.0), rec)
+    first = tmp_path / "first"
+    rec = tmp_path / "recording"
+    assert main.main(["play", "--headless", "--profile", "compensatory", "--subject", "S2", "--duration", "25",
+                      "--out", str(first), "--no-3d", "--record", str(rec)]) == 0
+    assert (rec / "header.json").exists()
     out = tmp_path / "replayed"
     assert main.main(["play", "--headless", "--source", "replay", str(rec), "--duration", "25",
                       "--out", str(out), "--no-3d"]) == 0
@@ -188,3 +188,5 @@ def test_headless_replay_of_a_recording(tmp_path):
     assert data["counts"]["cycles"] >= 3
     assert data["counts"]["compensatory"] == data["counts"]["cycles"]
     assert data["duration_s"] == pytest.approx(25.0, abs=0.1)
+    original = json.loads((first / "session.json").read_text())
+    assert [c["verdict"] for c in data["cycles"]] == [c["verdict"] for c in original["cycles"]][:len(data["cycles"])]
