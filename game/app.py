@@ -9,12 +9,9 @@ drawing only when a screenshot is due.
 """
 from __future__ import annotations
 
-import argparse
 import os
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any, Callable
-
 import pygame
 
 from game import hud
@@ -67,9 +64,11 @@ class GameApp:
         self.store = SettingsStore(Path(config.data_dir) if config.data_dir else default_data_dir())
         self.settings = PatientSettings()
         self.settings_error: str | None = None
+        self.exercise_name = config.exercise
         if config.patient:
             self.settings = self.store.load(config.patient)  # a bad file raises SettingsError (file, field)
-        self.exercise_name = config.exercise
+            if not config.headless:
+                self.follow_plan()
         self.runner = None
         self.last_session: dict | None = None
         self.last_session_dir: Path | None = None
@@ -121,6 +120,19 @@ class GameApp:
                 return None
         return self.view3d
 
+    def follow_plan(self, after: str | None = None) -> None:
+        """Choose the exercise from the patient's plan: its first level, or the one after
+        ``after`` (cyclically). Unknown names in the plan are skipped."""
+        from tracking.level import list_levels
+
+        plan = [n for n in self.settings.exercise_plan if n in list_levels()]
+        if not plan:
+            return
+        if after in plan:
+            self.exercise_name = plan[(plan.index(after) + 1) % len(plan)]
+        else:
+            self.exercise_name = plan[0]
+
     def avatar_subject(self):
         """The body model the 3-D view shows: the virtual patient's subject, else a
         mid-sized default (S3) on the device's arm side."""
@@ -167,7 +179,9 @@ class GameApp:
 
         level = self.level()
         out = self.session_dir()
-        source, meta, path_centre = open_game_source(self.config, level)
+        # the virtual patient uses the arm the therapist set for this patient (unless --arm)
+        cfg = self.config if self.config.arm else replace(self.config, arm=self.settings.arm_side)
+        source, meta, path_centre = open_game_source(cfg, level)
         (out / "screens").mkdir(parents=True, exist_ok=True)
         for old in (out / "screens").glob("*.png"):  # screenshots of an earlier session in this folder
             old.unlink()
@@ -177,7 +191,8 @@ class GameApp:
             settings = replace(settings, robot_kind=source.info.robot_kind, arm_side=source.info.arm_side)
         self.runner = SessionRunner(source, settings, level, out_dir=out, source_meta=meta, path_centre=path_centre,
                                     play_duration=self.config.duration,
-                                    until_source_ends=self.config.headless and meta["kind"] == "sim")
+                                    until_source_ends=self.config.headless and meta["kind"] == "sim",
+                                    live_poll=meta["kind"] == "lsl")
         self.runner_t0_ms = self.loop.game_ms
         self.last_session_dir = out
         if self.view3d is not None:
@@ -221,6 +236,8 @@ class GameApp:
                     print(f"warning: settings not saved: {exc}")
         self.last_session = data
         self.runner = None
+        if not self.config.headless:
+            self.follow_plan(after=self.exercise_name)
         return data
 
 

@@ -67,6 +67,7 @@ def config_from_args(args: argparse.Namespace):
 
 
 def run(args: argparse.Namespace) -> int:
+    os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
     config = config_from_args(args)
     if config.headless:
         os.environ["SDL_VIDEODRIVER"] = "dummy"

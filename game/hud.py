@@ -70,12 +70,20 @@ def layout(size: tuple[int, int] = SIZE) -> Layout:
     )
 
 
-@lru_cache(maxsize=16)
+_FONTS: dict[tuple[int, bool], pygame.font.Font] = {}
+
+
 def font(size: int, bold: bool = False) -> pygame.font.Font:
+    """The default font at ``size`` px (cached; the cache is dropped when pygame's font
+    module was shut down and has to start again)."""
     if not pygame.font.get_init():
         pygame.font.init()
-    f = pygame.font.Font(None, size)
-    f.set_bold(bold)
+        _FONTS.clear()
+        _rendered.cache_clear()
+    f = _FONTS.get((size, bold))
+    if f is None:
+        f = _FONTS[(size, bold)] = pygame.font.Font(None, size)
+        f.set_bold(bold)
     return f
 
 

@@ -42,12 +42,15 @@ class SessionRunner:
     play_duration: s of play after calibration (None: the level's cycles or duration).
     until_source_ends: play until the source has no more samples (a scripted virtual
     patient's whole session), ignoring the level's cycles or duration.
+    live_poll: the source is live (LSL): each advance takes what ``source.poll()`` has
+    now, without blocking, whatever the game time; it is exhausted once ``source.ended``.
     judge_factory: (path, settings) -> judge, default the compensation judge.
     source_meta: what to record about the source (kind, subject, profile, seed)."""
 
     def __init__(self, source, settings, level, out_dir: str | Path | None = None, tracker=None,
                  judge_factory=None, source_meta: dict | None = None, hold_s: float | None = None,
-                 path_centre=None, play_duration: float | None = None, until_source_ends: bool = False):
+                 path_centre=None, play_duration: float | None = None, until_source_ends: bool = False,
+                 live_poll: bool = False):
         self.source = source
         self.info = source.info
         self.settings = settings
@@ -59,7 +62,8 @@ class SessionRunner:
         self.path_centre = path_centre_from_info(self.info) if path_centre is None else np.asarray(path_centre)
         self.source_meta = dict(source_meta or {})
         self.truth = getattr(source, "truth", None)
-        self._it = iter(source)
+        self.live_poll = bool(live_poll and hasattr(source, "poll"))
+        self._it = None if self.live_poll else iter(source)
         self._pending = None
         self.exhausted = False
         self.t_first: float | None = None
@@ -109,6 +113,9 @@ class SessionRunner:
     def advance_to(self, t_game: float) -> None:
         """Consume the samples up to game time t_game (s since the first sample)."""
         self.t_game = t_game
+        if self.live_poll:
+            self._advance_live()
+            return
         while not self.exhausted:
             s = self._pending
             if s is None:
@@ -128,6 +135,18 @@ class SessionRunner:
                 self._on_state(st)
             if self._play_done():
                 break
+
+    def _advance_live(self) -> None:
+        for s in self.source.poll():
+            if self.t_first is None:
+                self.t_first = s.t
+            st = self.tracker.push(s)
+            if st is not None:
+                self._on_state(st)
+            if self._play_done():
+                return
+        if getattr(self.source, "ended", False):
+            self.exhausted = True
 
     def _on_state(self, st: TrackingState) -> None:
         nominal = self.calibration.nominal
@@ -155,7 +174,14 @@ class SessionRunner:
         if self.truth is None:
             return None
         if self._truth_cache is None:
-            self._truth_cache = (np.asarray(self.truth.t), np.asarray(self.truth.shoulder))
+            # the inertial simulation's Truth has .shoulder, the exoskeleton's .kin.shoulder
+            sh = getattr(self.truth, "shoulder", None)
+            if sh is None:
+                sh = getattr(getattr(self.truth, "kin", None), "shoulder", None)
+            if sh is None:
+                self.truth = None
+                return None
+            self._truth_cache = (np.asarray(self.truth.t), np.asarray(sh))
         tt, sh = self._truth_cache
         i = int(np.searchsorted(tt, t))
         if i <= 0:
@@ -166,7 +192,7 @@ class SessionRunner:
         return sh[i - 1] + w * (sh[i] - sh[i - 1])
 
     def _label(self, r: CycleResult) -> CycleResult:
-        if self.truth is None or not getattr(self.truth, "cycles", None):
+        if self.truth is None or not isinstance(getattr(self.truth, "cycles", None), list) or not self.truth.cycles:
             return r
         c = sess.match_truth(r.t_start, r.t_end, self.truth.cycles)
         if c is None:

@@ -41,7 +41,7 @@ def _xyz(v) -> list[float]:
 class TrackingLog:
     """Streams TrackingState rows into tracking.csv (buffered)."""
 
-    def __init__(self, path: str | os.PathLike, flush_every: int = 2000):
+    def __init__(self, path: str | os.PathLike, flush_every: int = 250):
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._fh = open(self.path, "w", newline="", encoding="utf-8")

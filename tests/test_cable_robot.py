@@ -146,3 +146,17 @@ def test_same_seed_same_robot_readings():
     a, b = simulate_robot(m, t, cfg, "right", 8), simulate_robot(m, t, cfg, "right", 8)
     assert np.array_equal(a.elbow, b.elbow) and np.array_equal(a.deflection, b.deflection)
     assert not np.allclose(a.elbow, simulate_robot(m, t, cfg, "right", 9).elbow)
+
+
+def test_slack_bursts_are_a_poisson_process_in_time_order():
+    from tracking.sim.cable_robot import slack_bursts
+    from tracking.sim.sensor_config import RopeSlackConfig, fault_rng
+
+    cfg = RopeSlackConfig(rate_per_min=2.0)
+    long = slack_bursts(3600.0, cfg, fault_rng(7, "robot.slack"))
+    short = slack_bursts(600.0, cfg, fault_rng(7, "robot.slack"))
+    assert short == long[: len(short)] and long[len(short)][0] > 600.0 - cfg.duration_s  # a prefix
+    assert 90 <= len(long) <= 150  # 120 expected in an hour
+    gaps = np.diff([0.0] + [b[0] for b in long])
+    assert np.mean(gaps) == pytest.approx(30.0, rel=0.2) and {b[1] for b in long} == {0, 1}
+    assert slack_bursts(600.0, RopeSlackConfig(rate_per_min=0.0), fault_rng(7, "robot.slack")) == []

@@ -50,6 +50,7 @@ def test_without_nominal_shoulder_and_lost_robot_and_bad_samples():
     tr.nominal_shoulder = np.array([0.0, 0.0, 1.0])
     assert tr.push(_robot(0.08, np.array([0.0, 0.0, 0.7]), [0.0, 1.0, 0.0])).status == OK
     assert tr.push(RobotSample(0.12, np.zeros(3), np.zeros(3), np.array([np.nan, 0, 0]))) is None
+    assert tr.push(RobotSample(0.13, np.zeros(3), np.zeros(3), np.zeros(2))) is None  # wrong shape: rejected
     st = tr.push(_robot(0.16, np.array([0.0, 0.0, 0.7]), [0.0, 1.0, 0.0]))
     assert "invalid_sample" in st.flags
     lost = [tr.push(ImuSample(0.16 + 0.01 * k, np.zeros(3), np.array([0, 0, 9.81]))) for k in range(1, 60)]

@@ -94,3 +94,62 @@ def test_palm_estimate_extends_the_forearm():
     assert np.allclose(palm, [0.0, 0.38, 0.8])
     assert np.allclose(palm_estimate(np.array([1.0, 2, 3]), None, 0.08), [1, 2, 3])
     assert palm_estimate(None, None, 0.08) is None
+
+
+@pytest.mark.slow
+def test_exoskeleton_source_runs_through_the_game(tmp_path):
+    """The second robot kind: the optical tracker comes from make_tracker(info); the
+    nominal shoulder is the device's; the game calibrates and plays (the exoskeleton
+    datasets do not trace a level path, so no cycle is expected)."""
+    from tracking.sources.simulated_exo import SimulatedExoSource
+
+    src = SimulatedExoSource("COMB", "S1", samples=66 * 6)
+    r = SessionRunner(src, PatientSettings(robot_kind="exoskeleton"), load_level("rectangle"), out_dir=tmp_path,
+                      hold_s=1.0)
+    t = 0.0
+    while not r.finished:
+        t += 0.05
+        r.advance_to(t)
+    data = r.close()
+    assert r.calibration.done and data["source"]["info"]["robot_kind"] == "exoskeleton"
+    from game.session import read_tracking_csv
+
+    cols = read_tracking_csv(tmp_path / "tracking.csv")
+    ok = cols["status"] == "ok"
+    assert ok.sum() > 100
+    err = np.linalg.norm(np.column_stack([cols[f"shoulder_{a}"] - cols[f"truth_shoulder_{a}"] for a in "xyz"]), axis=1)
+    assert np.nanmedian(err[ok]) < 0.05
+
+
+def test_live_polled_source_is_followed_without_blocking(tmp_path):
+    """A live source (LSL): whatever poll() has now is consumed, the game never waits."""
+    source, tracker, level, _ = scripted(displacements=(0.03, 0.15, 0.03))
+    samples = list(source)
+
+    class Polled:
+        info = source.info
+        ended = False
+
+        def __init__(self):
+            self.i = 0
+
+        def poll(self):
+            out = samples[self.i:self.i + 7]  # whatever arrived since the last frame
+            self.i += 7
+            Polled.ended = self.i >= len(samples)
+            return out
+
+        def __iter__(self):  # pragma: no cover - must not be used for a live source
+            raise AssertionError("iterated a live source")
+
+        def close(self):
+            pass
+
+    r = SessionRunner(Polled(), PatientSettings(), level, out_dir=tmp_path, tracker=tracker, hold_s=0.5,
+                      live_poll=True)
+    for _ in range(10_000):
+        r.advance_to(0.0)  # game time is irrelevant for a live source
+        if r.finished:
+            break
+    data = r.close()
+    assert [c["verdict"] for c in data["cycles"]] == ["proper", "compensatory", "proper"]

@@ -144,29 +144,27 @@ def test_closed_paths(tmp_path, exercise, profile):
 @pytest.mark.parametrize("profile", ["proper", "compensatory"])
 def test_reaching_with_its_time_rule(tmp_path, profile):
     """Each reach is judged by the time rule (outside longer than 1 s at a stretch). The
-    verdict equals the rule applied to the TRUE shoulder wherever the truth is clear: the
-    true shoulder beyond tolerance + 3 cm for more than 1.3 s at a stretch (compensatory),
-    or never beyond tolerance - 3 cm for 0.7 s (proper); the estimate's error is a few cm."""
+    verdict equals the rule applied to the TRUE shoulder in at least 90 % of the reaches,
+    and in all where the truth is clear: the true shoulder beyond tolerance + 3 cm for more
+    than 1.3 s at a stretch (compensatory), or never beyond tolerance - 3 cm for 0.7 s
+    (proper); the estimate's error is a few cm."""
     from tracking.compensation import CompensationThresholds, judge_cycle
 
     out, data = play(tmp_path, exercise="reaching", profile=profile)
     cols = read_tracking_csv(out / "tracking.csv")
     th = CompensationThresholds()
     wide, narrow = CompensationThresholds(radius=th.radius + 0.03), CompensationThresholds(radius=th.radius - 0.03)
-    clear = 0
+    agree = 0
     assert data["counts"]["cycles"] >= 15
     for c in data["cycles"]:
         m = (cols["t"] >= c["t_start"]) & (cols["t"] < c["t_end"])
         t, d = cols["t"][m], cols["truth_displacement"][m]
+        agree += c["verdict"] == judge_cycle(t, d, th, cyclic=False).verdict
         if judge_cycle(t, d, wide, cyclic=False).longest_outside > th.time_outside + 0.3:
-            expected = "compensatory"
+            assert c["verdict"] == "compensatory", (c["index"], c["reason"])
         elif judge_cycle(t, d, narrow, cyclic=False).longest_outside < th.time_outside - 0.3:
-            expected = "proper"
-        else:
-            continue
-        clear += 1
-        assert c["verdict"] == expected, (c["index"], c["reason"])
-    assert clear >= 8
+            assert c["verdict"] == "proper", (c["index"], c["reason"])
+    assert agree >= 0.9 * len(data["cycles"])
     if profile == "compensatory":
         assert data["counts"]["compensatory"] >= 5
     else:

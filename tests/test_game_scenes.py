@@ -206,3 +206,31 @@ def test_bad_level_keeps_the_previous_exercise(app, tmp_path, monkeypatch):
     post_key(app, pygame.K_LEFT)  # -> circle: refused
     assert app.scene.msg_error and "circle.toml" in app.scene.msg and "cycle_time" in app.scene.msg
     assert app.exercise_name == "figure8"
+
+
+def test_patient_choice_follows_the_exercise_plan(app):
+    from game.settings import PatientSettings
+
+    app.store.save(PatientSettings(name="Ada", exercise_plan=("figure8", "circle")))
+    from game.scenes.start import StartScene
+
+    app.set_scene(StartScene(app))
+    for _ in range(3):
+        if app.settings.name == "Ada":
+            break
+        post_key(app, pygame.K_DOWN)
+    assert app.settings.name == "Ada" and app.exercise_name == "figure8"
+    app.follow_plan(after="figure8")
+    assert app.exercise_name == "circle"
+    app.follow_plan(after="circle")
+    assert app.exercise_name == "figure8"
+
+
+def test_interactive_entry_point_quits_on_window_close(tmp_path):
+    from game.interactive import run_interactive
+
+    pygame.display.init()
+    pygame.event.post(pygame.event.Event(pygame.QUIT))
+    cfg = PlayConfig(data_dir=str(tmp_path / "d"), view3d=False)
+    # run_interactive opens the window, handles the queued QUIT in its first frame, returns
+    assert run_interactive(cfg) == 0

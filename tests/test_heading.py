@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from tracking.inertial.heading import (DEFAULT, PUBLISHED, HeadingEstimator, HeadingParams, closed_form_delta, cost,
-                                       cost_coefficients, cost_direct, moving_subwindows, one_step, optdelta, two_step)
+                                       cost_coefficients, cost_direct, enclosing_radius, leaves_sphere,
+                                       moving_subwindows, one_step, optdelta, two_step)
 
 DEG = math.pi / 180
 
@@ -61,6 +62,26 @@ def test_moving_subwindows_use_a_10cm_sphere():
         pos[m, 0] = amp * np.sin(2 * np.pi * t[m] / 4.0)
     moving = moving_subwindows(t, pos, 20.0, 5, 4.0, 0.10)
     assert list(moving) == [False, False, True, False, True]
+
+
+def test_considerable_motion_means_no_10cm_sphere_holds_the_points():
+    # 99 samples at rest and one 9 cm away fit in a 10-cm sphere (centred between them),
+    # although the farthest point is 8.9 cm from their mean
+    p = np.zeros((100, 3))
+    p[0, 0] = 0.09
+    assert enclosing_radius(p) == pytest.approx(0.045)
+    assert not leaves_sphere(p, 0.10)
+    p[0, 0] = 0.11
+    assert leaves_sphere(p, 0.10)
+    # the vertices of a regular tetrahedron of circumradius r (and points inside): radius r,
+    # larger than half the largest distance (the lower bound), so the exact test decides
+    r = 0.054
+    tet = r * np.array([[1, 1, 1], [1, -1, -1], [-1, 1, -1], [-1, -1, 1]]) / math.sqrt(3)
+    pts = np.vstack([tet, 0.3 * np.random.default_rng(0).uniform(-r, r, (40, 3))]) + [0.2, 0.5, 0.9]
+    assert enclosing_radius(pts) == pytest.approx(r, rel=1e-9)
+    assert leaves_sphere(pts, 0.10) and not leaves_sphere(pts, 0.11)
+    edge = np.linalg.norm(tet[:, None] - tet[None], axis=-1).max()
+    assert edge / 2 < 0.05 < r  # half the edge (the set's diameter) is inside the tolerance
 
 
 def _feed(est: HeadingEstimator, delta_fn, t_end, step, moving=True, horizontal=True, t0=0.0):

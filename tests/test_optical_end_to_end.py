@@ -92,3 +92,14 @@ def test_tracker_rejects_a_source_of_the_wrong_kind():
 
     with pytest.raises(ValueError, match="exoskeleton"):
         OpticalTracker(SourceInfo("end-effector", "right", {"imu": 100.0}))
+
+
+def test_parallel_rendering_gives_the_same_stream():
+    from tracking.sources.simulated_exo import SimulatedExoSource
+
+    serial = list(SimulatedExoSource("SIR", samples=6, seed=4))
+    parallel = list(SimulatedExoSource("SIR", samples=6, seed=4, parallel_render=True))
+    assert [(type(s), s.t) for s in serial] == [(type(s), s.t) for s in parallel]
+    for a, b in zip(serial, parallel):
+        if isinstance(a, CameraFrame):
+            assert a.camera_id == b.camera_id and np.array_equal(a.rgb, b.rgb) and np.array_equal(a.depth, b.depth)

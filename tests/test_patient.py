@@ -182,6 +182,12 @@ def test_duration_ends_early_or_holds_the_last_segment():
     early = make_patient_motion("S1", "paper", "rectangle", seed=0, duration=70.0)
     assert early.duration == 70.0 and {c.label for c in early.cycles()} == {"proper"}
     assert len(early.cycles()) >= 13
+    # the same session, ended early: identical motion and cycles up to 70 s
+    whole = make_patient_motion("S1", "paper", "rectangle", seed=0)
+    t = np.linspace(0.0, 70.0, 701)
+    a, b = early.evaluate(t), whole.evaluate(t)
+    assert np.array_equal(a.shoulder, b.shoulder) and np.array_equal(a.hand, b.hand)
+    assert [c.t_end for c in early.cycles()] == [c.t_end for c in whole.cycles()[: len(early.cycles())]]
     long = make_patient_motion("S1", "compensatory", "rectangle", seed=0, duration=200.0)
     cyc = long.cycles()
     assert cyc[-1].t_end <= 200.0 and cyc[-1].t_end > 190.0 and all(c.label == "compensatory" for c in cyc)

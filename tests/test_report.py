@@ -1,7 +1,4 @@
 """The session report, rebuilt from the files (python main.py report DIR)."""
-import json
-
-import numpy as np
 import pytest
 
 import main

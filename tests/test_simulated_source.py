@@ -20,7 +20,8 @@ def test_is_a_sensor_source_with_end_effector_info(source):
     assert info.robot_kind == "end-effector" and info.arm_side == "right"
     assert info.rates == {"imu": 100.0, "robot": 25.0}
     assert info.params["cuff_to_elbow_m"] == 0.07 and info.params["imu_to_elbow_m"] == 0.15
-    assert info.params["upper_arm_length_m"] == pytest.approx(0.30)
+    # l_A as a therapist measures it with a tape: the true 0.30 m plus a few cm at most, never exactly
+    assert 0.0 < abs(info.params["upper_arm_length_m"] - 0.30) < 0.03
     # calibrated nominal shoulder: the true one plus a few mm of calibration error
     err = np.linalg.norm(np.array(info.nominal_shoulder) - source.truth.nominal_shoulder)
     assert 0 < err < 0.02
@@ -67,9 +68,10 @@ def test_same_seed_identical_samples_other_seed_different():
         else:
             assert np.array_equal(x.elbow, y.elbow) and np.array_equal(x.deflection, y.deflection)
     assert not np.allclose(a.arrays().gyr, c.arrays().gyr)
-    # the sensors' own seed overrides the session seed
+    # the sensors' own seed overrides the one derived from the session seed and the subject
     from dataclasses import replace
-    d = SimulatedSource(motion=m, seed=5, sensors=replace(SensorConfig(), seed=4))
+    d = SimulatedSource(motion=m, seed=5, sensors=replace(SensorConfig(), seed=a.sensor_seed))
+    assert d.sensor_seed == a.sensor_seed != c.sensor_seed
     assert np.array_equal(a.arrays().gyr, d.arrays().gyr)
 
 
@@ -116,3 +118,41 @@ def test_truth_reader_names_the_broken_file(source, tmp_path):
     (folder / "cycles.csv").unlink()
     with pytest.raises(FileNotFoundError, match="cycles.csv"):
         read_truth(folder)
+
+
+def test_upper_arm_length_carries_the_tape_error_and_subjects_get_their_own_sensors():
+    from dataclasses import replace
+
+    from tracking.sim.sensor_config import SensorConfig
+
+    srcs = {name: SimulatedSource(name, "proper", seed=0, duration=2.0) for name in ("S1", "S2", "S4")}
+    for src in srcs.values():
+        true_l = np.median(np.linalg.norm(src.truth.elbow - src.truth.shoulder, axis=1))
+        err = src.info.params["upper_arm_length_m"] - true_l
+        assert 0.0 < abs(err) <= 0.03 + 1e-9  # 1 cm sd, limited to 3 sd
+    # one seed, three subjects: three IMUs with their own bias (as their motions differ)
+    biases = [tuple(s.imu_data.realisation.gyro_bias) for s in srcs.values()]
+    assert len(set(biases)) == 3
+    # calibration errors off: l_A is the true length; a fixed error adds exactly
+    cfg = SensorConfig()
+    ideal = SimulatedSource("S2", "proper", seed=0, duration=2.0,
+                            sensors=replace(cfg, calibration=replace(cfg.calibration, enabled=False)))
+    assert ideal.info.params["upper_arm_length_m"] == pytest.approx(0.295, abs=1e-9)
+    fixed = SimulatedSource("S2", "proper", seed=0, duration=2.0, sensors=replace(
+        cfg, calibration=replace(cfg.calibration, upper_arm_length_sd_m=0.0, upper_arm_length_error_m=0.025)))
+    assert fixed.info.params["upper_arm_length_m"] == pytest.approx(0.32, abs=1e-9)
+
+
+def test_a_shorter_duration_ends_the_same_session_early():
+    short = SimulatedSource("S3", "paper", seed=4, duration=30.0)
+    long = SimulatedSource("S3", "paper", seed=4, duration=45.0)
+    a, b = short.arrays(), long.arrays()
+    n = len(a.t_robot)
+    assert np.array_equal(a.t_robot, b.t_robot[:n])
+    # the patient's motion and the robot's faults (noise, swings, slack) are the same
+    assert np.array_equal(short.truth.interpolate(a.t_robot, "shoulder"), long.truth.interpolate(a.t_robot, "shoulder"))
+    np.testing.assert_allclose(a.elbow[: n - 25], b.elbow[: n - 25], atol=1e-12)
+    # the IMU too, but for the soft-tissue envelope's smoothing near the shorter end
+    m = a.t_imu < 25.0
+    np.testing.assert_allclose(a.gyr[m], b.gyr[: m.sum()], atol=1e-9)
+    assert short.info.params == long.info.params and short.info.nominal_shoulder == long.info.nominal_shoulder

@@ -47,7 +47,8 @@ class ConventionalTracker:
             return None
         if isinstance(sample, RobotSample):
             e, w, p = sample.elbow, sample.wrist_cuff, sample.proximal_cuff
-            if not math.isfinite(float(e.sum() + w.sum() + p.sum())):
+            if (np.shape(e) != (3,) or np.shape(w) != (3,) or np.shape(p) != (3,)
+                    or not math.isfinite(float(e.sum() + w.sum() + p.sum()))):
                 self._invalid_until = t + self.flag_hold_s
                 return None
             if self._t_rob is not None and t <= self._t_rob:

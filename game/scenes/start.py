@@ -96,6 +96,8 @@ class StartScene(Scene):
         settings, err = load_or_keep(path, self.app.settings)
         self.app.settings = settings
         self.msg, self.msg_error = (err, True) if err else (f"patient {name}", False)
+        if not err:
+            self.app.follow_plan()
 
     def step_level(self, d: int) -> None:
         from tracking.level import load_level

@@ -20,7 +20,8 @@ Sensitivity (section 3.5, Table 3/4): marker m0 translated along +X, -Y, +Z of t
 is applied as its equivalent error in T_G^m0 / T_elw^m1 (the estimate from a moved marker
 with the unchanged transform) on the improved pipeline's marker poses; images are not
 re-rendered, so the paper's second-order perspective effects (its Figs. 14-17 (b), q5)
-are absent. S = d ln F / d ln q by backward differences on the grid (Eq. 11).
+are absent there. A check re-renders SFE with each marker really moved by 20 mm
+(``rendered_drift_check``) and lists both in table6.md. S = d ln F / d ln q by backward differences on the grid (Eq. 11).
 
 Writes into DIR: results.json, table5.md, table6.md, sensitivity.csv, fig13_boxplots.png,
 fig14_SAbAd.png .. fig17_COMB.png.
@@ -192,6 +193,38 @@ def sensitivity(res: dict, cal) -> dict:
     return out
 
 
+def rendered_drift_check(name: str, subject, cal, seed: int, samples: int, q: float = 0.02) -> dict:
+    """The drift of section 3.5 with the marker really moved in the rendered scene (the
+    article's procedure, perspective effects included), for each q_j at one level: arm
+    position / orientation RMS of the improved pipeline, truth referred to the moved m0."""
+    from tracking.optical.pose_chain import arm_errors, refer_to_acromion
+    from tracking.optical.tracker import make_optical_tracker
+    from tracking.sources.simulated_exo import SimulatedExoSource
+
+    out = {}
+    for qn, (marker, axis) in Q_AXES.items():
+        src = SimulatedExoSource(name, subject, samples=samples, seed=seed, marker_shift={marker: q * axis})
+        trk = make_optical_tracker(src.info, calibration=cal, keep_history=True)
+        for smp in src:
+            trk.push(smp)
+        H, tr = trk.history, src.truth
+        idx = [i for i, h in enumerate(H) if h.T_arm_E is not None]
+        statuses = sorted({f"{h.status0}/{h.status1}" for h in H if h.T_arm_E is None})
+        if not idx:
+            out[qn] = {"e_pos_mm": float("nan"), "e_ori_deg": float("nan"), "frames": 0, "failures": statuses}
+            trk.close()
+            src.close()
+            continue
+        true = refer_to_acromion(src.rendered_markers["m0"][idx], tr.joints["arm"][idx])
+        est = refer_to_acromion(np.stack([H[i].T_m0_E for i in idx]), np.stack([H[i].T_arm_E for i in idx]))
+        dp, da = arm_errors(true, est)
+        out[qn] = {"e_pos_mm": 1000 * rms(dp), "e_ori_deg": float(np.degrees(rms(da))), "frames": len(idx),
+                   "failures": statuses}
+        trk.close()
+        src.close()
+    return out
+
+
 def relative_sensitivity(q: np.ndarray, F: np.ndarray) -> np.ndarray:
     """S = d ln F / d ln q (Eq. 11) by backward differences; NaN at the first level."""
     S = np.full(len(q), np.nan)
@@ -294,7 +327,19 @@ def evaluate(out: Path, subject: str = "S1", seed: int = 0, quick: bool = False,
         sens[name] = sensitivity(results[name], cal)
         ideal[name] = run_dataset(name, subject, cal, cal_gh, seed, 300 if quick else 500, ideal=True)["paper"]
         log(f"{name}: {results[name]['frames']} frames in {results[name]['wall_s']:.1f} s")
+    check = rendered_drift_check("SFE", subject, cal, seed, 200 if quick else 400)
+    log(f"rendered drift check (SFE, 20 mm): {check}")
     write_tables(out, results, cal_report, ideal)
+    with open(out / "table6.md", "a") as f:
+        f.write("\nDrift of 20 mm with the marker moved in the rendered scene (SFE, improved pipeline) "
+                "vs the equivalent transform error used for Figs. 14-17:\n\n"
+                "| q | rendered: position mm | rendered: orientation deg | transform error: position mm | transform error: orientation deg | rendered frames (failures) |\n"
+                "|---|---|---|---|---|---|\n")
+        for qn, d in check.items():
+            f.write(f"| {qn} | {d['e_pos_mm']:.2f} | {d['e_ori_deg']:.2f} | {1000 * sens['SFE'][qn]['e_pos_m'][-1]:.2f} | "
+                    f"{np.degrees(sens['SFE'][qn]['e_ori_rad'][-1]):.2f} | {d['frames']} ({', '.join(d['failures']) or '-'}) |\n")
+        f.write("\nA marker moved 20 mm along +Z of the GH CS (q3) or -X / -Z of the elbow CS (q4, q6) sinks "
+                "into the simulated body and is not seen: only the transform-error version exists for those.\n")
     figures(out, results, sens)
     with open(out / "sensitivity.csv", "w") as f:
         f.write("dataset,q,q_mm,e_pos_mm,e_ori_deg,S_pos,S_ori\n")
@@ -325,6 +370,7 @@ def evaluate(out: Path, subject: str = "S1", seed: int = 0, quick: bool = False,
             "arm_position_rms_mm": float(np.mean([rms(np.asarray(ideal[n]["e_pos"]) * 1000) for n in ideal])),
             "arm_orientation_rms_deg": float(np.mean([rms(np.degrees(ideal[n]["e_ori"])) for n in ideal]))},
         "calibration": cal_report,
+        "drift20mm_rendered_check_SFE": check,
         "quick": quick,
         "wall_s": time.perf_counter() - t0,
     }

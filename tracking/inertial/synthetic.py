@@ -16,26 +16,9 @@ import numpy as np
 
 from tracking.hal import ImuSample, RobotSample, SourceInfo
 from tracking.inertial.quat import quat_from_matrix
+from tracking.sim.arm_ik import rot_x, rot_y, rot_z
 
 G = np.array([0.0, 0.0, -9.81])
-
-
-def _rz(a):
-    c, s = np.cos(a), np.sin(a)
-    z, o = np.zeros_like(a), np.ones_like(a)
-    return np.stack([np.stack([c, -s, z], -1), np.stack([s, c, z], -1), np.stack([z, z, o], -1)], -2)
-
-
-def _ry(a):
-    c, s = np.cos(a), np.sin(a)
-    z, o = np.zeros_like(a), np.ones_like(a)
-    return np.stack([np.stack([c, z, s], -1), np.stack([z, o, z], -1), np.stack([-s, z, c], -1)], -2)
-
-
-def _rx(a):
-    c, s = np.cos(a), np.sin(a)
-    z, o = np.zeros_like(a), np.ones_like(a)
-    return np.stack([np.stack([o, z, z], -1), np.stack([z, c, -s], -1), np.stack([z, s, c], -1)], -2)
 
 
 @dataclass
@@ -65,7 +48,7 @@ class SyntheticArm:
         psi = self.yaw0 + ramp * self.yaw_amp * np.sin(w)
         th = self.pitch0 + ramp * self.pitch_amp * np.sin(2 * w + 0.7)
         ph = ramp * self.roll_amp * np.sin(w + 1.3)
-        return _rz(psi) @ _ry(th) @ _rx(ph)
+        return rot_z(psi) @ rot_y(th) @ rot_x(ph)
 
     def shoulder_pos(self, t):
         ramp, w = self._phase(t)

@@ -6,6 +6,8 @@ optical_x_realtime: the whole online loop at 66.6 Hz (simulation of the patient 
 exoskeleton, TinyRenderer images of both cameras with their noise, tracking), simulated
 seconds per wall-clock second. The ``_cpu`` variants divide by this process's CPU time
 instead, which stays meaningful on a machine shared with other jobs.
+optical_x_realtime_parallel: the same loop with r1 rendered in a second process
+(``SimulatedExoSource(parallel_render=True)``); it gains only where a second core is free.
 """
 from __future__ import annotations
 
@@ -38,5 +40,14 @@ def bench_figures(quick: bool = False) -> dict:
     trk.close()
     src.close()
     duration = n / 66.6
+    t2 = time.perf_counter()
+    src = SimulatedExoSource("COMB", samples=n, seed=0, parallel_render=True)
+    trk = make_optical_tracker(src.info)
+    for s in src:
+        trk.push(s)
+    loop_par = time.perf_counter() - t2
+    trk.close()
+    src.close()
     return {"optical_frame_ms": round(1000 * track / n, 3), "optical_x_realtime": round(duration / loop, 2),
-            "optical_frame_ms_cpu": round(1000 * track_cpu / n, 3), "optical_x_realtime_cpu": round(duration / loop_cpu, 2)}
+            "optical_frame_ms_cpu": round(1000 * track_cpu / n, 3), "optical_x_realtime_cpu": round(duration / loop_cpu, 2),
+            "optical_x_realtime_parallel": round(duration / loop_par, 2)}

@@ -130,7 +130,8 @@ def R_from_quat(q: np.ndarray) -> np.ndarray:
 
 def quat_xyzw_from_R(R: np.ndarray) -> list[float]:
     """PyBullet's quaternion order [x, y, z, w] of one rotation (3, 3)."""
-    return list(Rotation.from_matrix(np.asarray(R, float)).as_quat())
+    w, x, y, z = quat_from_R(np.asarray(R, float))
+    return [float(x), float(y), float(z), float(w)]
 
 
 def R_from_quat_xyzw(q) -> np.ndarray:

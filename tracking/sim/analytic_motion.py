@@ -13,31 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from tracking.sim.arm_ik import rot_x, rot_z
 from tracking.sim.kinematics import BodyKinematics, Cycle
-
-
-def rot_x(a: np.ndarray) -> np.ndarray:
-    """(N, 3, 3) rotations about x by angles a (N,), rad."""
-    a = np.asarray(a, dtype=float)
-    c, s = np.cos(a), np.sin(a)
-    o, z = np.ones_like(a), np.zeros_like(a)
-    return np.stack([np.stack([o, z, z], -1), np.stack([z, c, -s], -1), np.stack([z, s, c], -1)], -2)
-
-
-def rot_y(a: np.ndarray) -> np.ndarray:
-    """(N, 3, 3) rotations about y by angles a (N,), rad."""
-    a = np.asarray(a, dtype=float)
-    c, s = np.cos(a), np.sin(a)
-    o, z = np.ones_like(a), np.zeros_like(a)
-    return np.stack([np.stack([c, z, s], -1), np.stack([z, o, z], -1), np.stack([-s, z, c], -1)], -2)
-
-
-def rot_z(a: np.ndarray) -> np.ndarray:
-    """(N, 3, 3) rotations about z by angles a (N,), rad."""
-    a = np.asarray(a, dtype=float)
-    c, s = np.cos(a), np.sin(a)
-    o, z = np.ones_like(a), np.zeros_like(a)
-    return np.stack([np.stack([c, -s, z], -1), np.stack([s, c, z], -1), np.stack([z, z, o], -1)], -2)
 
 
 # Upper-arm frame at rest for a right arm: columns x_A = -z_R, y_A = y_R, z_A = x_R.

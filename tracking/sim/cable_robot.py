@@ -137,11 +137,18 @@ def oscillation_offsets(t: np.ndarray, events: np.ndarray, rope_dirs: np.ndarray
 
 
 def slack_bursts(duration: float, cfg, rng) -> list[tuple[float, int]]:
-    """Slack bursts (start time s, rope index) of one session: Poisson times at rate_per_min."""
-    k = rng.poisson(cfg.rate_per_min * duration / 60.0)
-    starts = np.sort(rng.uniform(0.0, max(duration - cfg.duration_s, 0.0), k))
-    ropes = rng.integers(0, 2, k)
-    return [(float(s), int(r)) for s, r in zip(starts, ropes)]
+    """Slack bursts (start time s, rope index) of one session: a Poisson process at
+    rate_per_min, drawn in time order (exponential gaps), so a shorter session holds
+    exactly the first bursts of a longer one with the same seed."""
+    rate = cfg.rate_per_min / 60.0
+    out: list[tuple[float, int]] = []
+    t0 = 0.0
+    while rate > 0:
+        t0 += float(rng.exponential(1.0 / rate))
+        if t0 > duration - cfg.duration_s:
+            break
+        out.append((t0, int(rng.integers(0, 2))))
+    return out
 
 
 def slack_excess(t: np.ndarray, bursts: list[tuple[float, int]], cfg) -> np.ndarray:
@@ -204,9 +211,10 @@ def simulate_robot(motion: PatientMotion, t: np.ndarray, cfg: RobotConfig, arm_s
         bursts = slack_bursts(duration, cfg.slack, fault_rng(seed, "robot.slack"))
         lengths = lengths + slack_excess(t, bursts, cfg.slack)
     if cfg.noise.enabled:
-        rng = fault_rng(seed, "robot.noise")
-        lengths = lengths + rng.normal(0.0, cfg.noise.length_std_m, (n, 2))
-        deflection = deflection + rng.normal(0.0, np.deg2rad(cfg.noise.deflection_std_deg), (n, 2, 2))
+        # one stream per quantity: a shorter session's noise is the prefix of a longer one's
+        lengths = lengths + fault_rng(seed, "robot.noise.length").normal(0.0, cfg.noise.length_std_m, (n, 2))
+        deflection = deflection + fault_rng(seed, "robot.noise.deflection").normal(
+            0.0, np.deg2rad(cfg.noise.deflection_std_deg), (n, 2, 2))
     measured = ends_from_ropes(outlets, lengths, deflection)
     wrist, proximal = measured[:, WRIST], measured[:, PROXIMAL]
     elbow = elbow_from_cuffs(wrist, proximal, cfg.cuff_to_elbow_m)

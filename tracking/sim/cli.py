@@ -21,7 +21,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--level", default="rectangle", help="level name or TOML file (default rectangle)")
     p.add_argument("--arm", choices=("right", "left"), default=None, help="arm side (default: the subject's)")
     p.add_argument("--duration", type=float, default=None, metavar="S",
-                   help="session length in s (default: the profile's; the profile's phases are scaled)")
+                   help="end the session after S seconds (default: the profile's whole length); the "
+                        "first S seconds are those of the whole session with the same seed")
     p.add_argument("--seed", type=int, default=0, help="random seed of patient and sensors (default 0)")
     p.add_argument("--sensor-file", metavar="FILE",
                    help="sensor TOML file (see assets/sensors/default.toml; every field optional)")

@@ -120,7 +120,9 @@ class ScriptedPatient:
         self.nominal_shoulder = self.placement.nominal_shoulder.copy()
         # one random stream per (seed, subject): subjects differ, arm sides mirror
         rng = np.random.default_rng([self.seed, zlib.crc32(subject.name.encode("utf-8"))])
-        self._t_range = (-2.0, self.duration + PAD)
+        # the random ingredients always span the whole profile (or the longer session), so a
+        # shorter ``duration`` ends the same session early instead of drawing another one
+        self._t_range = (-2.0, max(self.duration, profile.duration) + PAD)
         self._build_phase(rng)
         self._build_path_variation(rng)
         self._build_posture(rng)

@@ -214,12 +214,16 @@ class CalibrationConfig:
 
     Nominal shoulder: the therapist holds a rope end onto the shoulder joint (paper
     section 4.1); the robot reports that point with Gaussian error of
-    ``nominal_shoulder_noise_m`` RMS (3-D). Upper-arm length l_A of Eq. 12: measured with a
-    tape, error ``upper_arm_length_error_m`` (a fixed offset)."""
+    ``nominal_shoulder_noise_m`` RMS (3-D). Upper-arm length l_A of Eq. 12: measured by the
+    therapist with a tape ("measured manually", section 4.3.3) between skin landmarks
+    (acromion to lateral epicondyle), not between the joint centres: a Gaussian error of
+    ``upper_arm_length_sd_m`` (default 1 cm, drawn once per session, limited to 3 sd) plus
+    a fixed ``upper_arm_length_error_m`` (default 0; for sensitivity studies)."""
 
     enabled: bool = _switch("calibration errors switched on")
     nominal_shoulder_noise_m: float = _f(0.005, "RMS 3-D error of the calibrated nominal shoulder, m")
-    upper_arm_length_error_m: float = _f(0.0, "error of the reported upper-arm length, m", lo=None)
+    upper_arm_length_sd_m: float = _f(0.01, "standard deviation of the tape-measured upper-arm length, m")
+    upper_arm_length_error_m: float = _f(0.0, "fixed error of the reported upper-arm length, m", lo=None)
 
 
 @dataclass(frozen=True)

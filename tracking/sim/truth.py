@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from tracking.inertial.quat import quat_from_matrix
 from tracking.sim.kinematics import BodyKinematics, Cycle
 
 TRUTH_FORMAT = "rehab-truth"
@@ -56,7 +57,7 @@ CYCLE_COLUMNS = ("index", "t_start", "t_end", "label", "fraction_outside", "max_
 def matrix_to_quat(R: np.ndarray) -> np.ndarray:
     """Quaternions (N, 4) [w, x, y, z] of rotation matrices (N, 3, 3), sign made continuous
     along time (w >= 0 at the first sample)."""
-    q = Rotation.from_matrix(R).as_quat(scalar_first=True)
+    q = quat_from_matrix(R)
     if len(q):
         flip = np.einsum("ij,ij->i", q[1:], q[:-1]) < 0
         sign = np.concatenate([[1.0 if q[0, 0] >= 0 else -1.0], np.where(flip, -1.0, 1.0)])

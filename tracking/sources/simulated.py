@@ -12,11 +12,13 @@ true nominal shoulder plus the calibration error of ``SensorConfig.calibration``
 ``info.params`` holds what the set-up knows: ``cuff_to_elbow_m`` (l_p of Eq. 13),
 ``imu_to_elbow_m`` (the nominal sensor-to-elbow distance along the humerus),
 ``imu_lateral_offset_m`` (the nominal sensor origin lateral of the humerus axis),
-``upper_arm_length_m`` (l_A of Eq. 12, as measured), ``imu_rate_hz``, ``robot_rate_hz``.
+``upper_arm_length_m`` (l_A of Eq. 12, as the therapist measured it: the true length plus
+the tape error of ``SensorConfig.calibration``), ``imu_rate_hz``, ``robot_rate_hz``.
 """
 from __future__ import annotations
 
 import dataclasses
+import zlib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterator
@@ -57,6 +59,14 @@ def sample_times(duration: float, rate: float, margin: float) -> np.ndarray:
     return t[t - margin >= 0.0]
 
 
+def session_sensor_seed(seed: int, subject_name: str) -> int:
+    """The sensors' seed of a session without ``SensorConfig.seed``: derived from the session
+    seed and the subject's name, so that the subjects of one seed wear sensors with different
+    fault realisations (gyroscope bias, misalignment, ...), as the patient's variation differs."""
+    ss = np.random.SeedSequence([int(seed), zlib.crc32(str(subject_name).encode("utf-8"))])
+    return int(ss.generate_state(1, np.uint32)[0])
+
+
 def _readonly(a: np.ndarray) -> np.ndarray:
     a = np.ascontiguousarray(a)
     a.flags.writeable = False
@@ -69,9 +79,10 @@ class SimulatedSource:
     subject: a shipped subject name ("S1".."S5"), a subject TOML path or a ``Subject``.
     profile: behaviour profile ("proper", "compensatory", "transition", "static-lean",
     "paper"). level: a level name or file (default "rectangle"). seed: the session seed
-    (patient variation and, unless ``sensors.seed`` is set, the sensor faults).
+    (patient variation and, unless ``sensors.seed`` is set, the sensor faults, drawn from
+    the seed and the subject's name: ``session_sensor_seed``).
     sensors: a ``SensorConfig``, a sensor TOML path, or None (defaults).
-    duration: s (default: the profile's). arm_side: "right"/"left" (default: the subject's).
+    duration: s (default: the profile's); a shorter one ends the same session early. arm_side: "right"/"left" (default: the subject's).
     motion: a ready ``PatientMotion`` to use instead of building one (tests: AnalyticMotion).
     """
 
@@ -90,7 +101,6 @@ class SimulatedSource:
             cfg = load_sensor_config(sensors)
         self.config = cfg
         self.seed = int(seed)
-        self.sensor_seed = int(cfg.seed) if cfg.seed is not None else self.seed
         subject_name = getattr(subject, "name", str(subject))
         level_name = str(getattr(level, "name", level))
         profile_name = str(getattr(profile, "name", profile))
@@ -105,6 +115,7 @@ class SimulatedSource:
                 subj = subj.with_side(arm_side)
             motion = make_patient_motion(subj, profile, level, self.seed, duration)
         self.motion = motion
+        self.sensor_seed = int(cfg.seed) if cfg.seed is not None else session_sensor_seed(self.seed, subject_name)
         side = motion.arm_side
         total = float(motion.duration if duration is None else min(duration, motion.duration))
         h = cfg.imu.diff_step_s
@@ -127,11 +138,13 @@ class SimulatedSource:
         true_nominal = np.asarray(motion.nominal_shoulder, dtype=float)
         cal = cfg.calibration
         nominal = true_nominal.copy()
+        # the true l_A (the gleno-humeral joint is spherical: |elbow - shoulder| is constant)
         l_a = float(np.median(np.linalg.norm(imu.kin.elbow - imu.kin.shoulder, axis=1)))
         if cal.enabled:
             rng = fault_rng(self.sensor_seed, "calibration")
             nominal = nominal + rng.normal(0.0, cal.nominal_shoulder_noise_m / np.sqrt(3.0), 3)
-            l_a += cal.upper_arm_length_error_m
+            tape = float(fault_rng(self.sensor_seed, "calibration.upper_arm_length").normal())
+            l_a += cal.upper_arm_length_sd_m * float(np.clip(tape, -3.0, 3.0)) + cal.upper_arm_length_error_m
         params = {
             "cuff_to_elbow_m": cfg.robot.cuff_to_elbow_m,
             "imu_to_elbow_m": cfg.imu.imu_to_elbow_m,

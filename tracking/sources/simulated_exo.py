@@ -92,13 +92,19 @@ class SimulatedExoSource:
     [0, 1/66.6). depth_noise, color_noise: sensor fault models (tracking.sim.cameras).
     marker_shift: optional {"m0" or "m1": (3,) m} shift of a marker on the body, in the
     GH CS (m0) or elbow CS (m1), applied to the rendered marker (section 3.5's drift).
+    parallel_render: render r1 in a forked worker process while this one renders r0
+    (same images as serial rendering; uses a second core).
     """
 
     def __init__(self, dataset: str = "COMB", subject="S1", samples: int | None = None, seed: int = 0,
                  camera_offset_s: float = 0.5 / RATE_HZ, depth_noise: DepthNoise = DepthNoise(),
                  color_noise: ColorNoise = ColorNoise(), intrinsics: CameraIntrinsics = CameraIntrinsics(),
-                 geometry: MarkerGeometry = DEFAULT_MARKER, marker_shift: dict | None = None):
+                 geometry: MarkerGeometry = DEFAULT_MARKER, marker_shift: dict | None = None,
+                 parallel_render: bool = False):
         from tracking.sim.subject import Subject, load_subject
+
+        self.parallel_render = parallel_render
+        self._worker = None
 
         self.subject = subject if isinstance(subject, Subject) else load_subject(subject)
         if self.subject.arm_side != "right":
@@ -162,12 +168,49 @@ class SimulatedExoSource:
         sc.set_pose(self.truth.kin, i, self.rendered_markers, self.truth.q[i])
         return {c: self.cameras[c].render(sc.client, self.truth.cameras[c][i]) for c in CAMERAS}
 
+    def render_camera(self, camera_id: str, i: int) -> tuple[np.ndarray, np.ndarray]:
+        """RGB and depth of one camera at frame i (each camera has its own noise stream, so
+        the images do not depend on which process renders them)."""
+        sc = self.scene()
+        sc.set_pose(self.truth.kin, i, self.rendered_markers, self.truth.q[i])
+        return self.cameras[camera_id].render(sc.client, self.truth.cameras[camera_id][i])
+
     def __iter__(self) -> Iterator:
         tr = self.truth
-        for i in range(len(tr.t_exo)):
-            yield ExoSample(float(tr.t_exo[i]), self.encoders[i].copy())
-            for c, (rgb, depth) in self.render_frame(i).items():
-                yield CameraFrame(float(tr.t[i]), c, rgb, depth)
+        n = len(tr.t_exo)
+        if self.parallel_render:
+            frames_r1 = self._start_worker("r1", n)
+        try:
+            for i in range(n):
+                yield ExoSample(float(tr.t_exo[i]), self.encoders[i].copy())
+                if self.parallel_render:
+                    rgb0, d0 = self.render_camera("r0", i)
+                    rgb1, d1 = frames_r1.get(timeout=60)
+                    yield CameraFrame(float(tr.t[i]), "r0", rgb0, d0)
+                    yield CameraFrame(float(tr.t[i]), "r1", rgb1, d1)
+                else:
+                    for c, (rgb, depth) in self.render_frame(i).items():
+                        yield CameraFrame(float(tr.t[i]), c, rgb, depth)
+        finally:
+            self._stop_worker()
+
+    def _start_worker(self, camera_id: str, n: int):
+        """Render ``camera_id`` in a forked process (its own PyBullet client) while this one
+        renders the other camera: the two TinyRenderer images of a frame in parallel."""
+        import multiprocessing as mp
+
+        ctx = mp.get_context("fork")
+        queue = ctx.Queue(maxsize=8)
+        self._worker = ctx.Process(target=_render_worker, args=(self, camera_id, n, queue), daemon=True)
+        self._worker.start()
+        return queue
+
+    def _stop_worker(self) -> None:
+        if self._worker is not None:
+            if self._worker.is_alive():
+                self._worker.terminate()
+            self._worker.join(timeout=5)
+            self._worker = None
 
     def calibration_object_frames(self, camera_id: str, n: int = 20, distance: float = 0.15):
         """Frames of the calibration object (a marker of the same design) held by a fixture
@@ -192,9 +235,17 @@ class SimulatedExoSource:
         return frames, T_obj_link
 
     def close(self) -> None:
+        self._stop_worker()
         if self._scene is not None:
             self._scene.close()
             self._scene = None
+
+
+def _render_worker(source: SimulatedExoSource, camera_id: str, n: int, queue) -> None:
+    source._scene = None  # the parent's PyBullet client is not ours: make a new one
+    source.parallel_render = False
+    for i in range(n):
+        queue.put(source.render_camera(camera_id, i))
 
 
 def make_simulated_exo_source(dataset: str = "COMB", subject="S1", **kw) -> SimulatedExoSource:
