@@ -44,13 +44,13 @@ File layout (all lengths m)::
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path as FsPath
 
 import numpy as np
 
 from tracking.paths import CirclePath, FigureEightPath, Path, ReachingPath, RectanglePath
+from tracking.tomlfiles import read_named_toml
 
 LEVELS_DIR = FsPath(__file__).resolve().parents[1] / "levels"
 KINDS = ("rectangle", "circle", "figure8", "reaching")
@@ -295,16 +295,5 @@ def list_levels() -> list[str]:
 
 def load_level(name_or_path: str | FsPath) -> Level:
     """A shipped level by name (``levels/<name>.toml``) or any level TOML file."""
-    text = str(name_or_path)
-    path = FsPath(text)
-    if not path.suffix and not path.exists():
-        path = LEVELS_DIR / f"{text}.toml"
-        if not path.exists():
-            raise ValueError(f"unknown level {text!r}: expected one of {list_levels()} or a .toml file")
-    if not path.exists():
-        raise FileNotFoundError(f"{path}: level file not found")
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        raise ValueError(f"{path}: not valid TOML ({exc})") from None
+    path, data = read_named_toml(name_or_path, LEVELS_DIR, "level", list_levels)
     return parse_level(data, str(path), default_name=path.stem)

@@ -29,9 +29,10 @@ metres. A subject file (TOML) may set any field; unset fields take the defaults 
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, fields, replace
 from pathlib import Path
+
+from tracking.tomlfiles import read_named_toml
 
 ASSETS_SUBJECTS = Path(__file__).resolve().parents[2] / "assets" / "subjects"
 
@@ -175,25 +176,14 @@ def load_subject(name_or_path: str | Path, arm_side: str | None = None) -> Subje
     the anthropometric table. ``arm_side`` overrides the file's side.
     Raises ValueError naming the file and the field on bad input.
     """
-    text = str(name_or_path)
-    path = Path(text)
-    if not path.suffix and not path.exists():
-        path = ASSETS_SUBJECTS / f"{text}.toml"
-        if not path.exists():
-            raise ValueError(f"unknown subject {text!r}: expected one of {list_subjects()} or a .toml file")
-    if not path.exists():
-        raise FileNotFoundError(f"{path}: subject file not found")
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        raise ValueError(f"{path}: not valid TOML ({exc})") from None
+    path, data = read_named_toml(name_or_path, ASSETS_SUBJECTS, "subject", list_subjects)
     data = dict(data.get("subject", data))
     base: dict = {}
     if "base" in data or "height" not in data:
         base_name = data.pop("base", DEFAULT_BASE)
         if not isinstance(base_name, str) or base_name not in list_subjects():
             raise ValueError(f"{path}: field 'base': expected one of {list_subjects()}, got {base_name!r}")
-        base = dict(tomllib.loads((ASSETS_SUBJECTS / f"{base_name}.toml").read_text(encoding="utf-8")))
+        base = dict(read_named_toml(base_name, ASSETS_SUBJECTS, "subject", list_subjects)[1])
     known = {f.name for f in fields(Subject)}
     for key in data:
         if key not in known:
