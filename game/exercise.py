@@ -251,7 +251,7 @@ class Exercise:
             nj = scoring.normalized_jerk(t[i0:i1], hand)
         else:
             mean_d, acc, nj = math.nan, 0.0, math.nan
-        pace = scoring.pace_score(t_end - t_start, self.target_cycle_s) if self.cyclic else 1.0
+        pace = scoring.pace_score(t_end - t_start, self.target_cycle_s)  # reaching: s per reach
         smooth = scoring.smoothness_score(nj, self.nj_reference)
         proper = verdict != "compensatory"  # "unjudged" cycles (no estimate) are not penalised
         s = self.settings

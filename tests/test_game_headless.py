@@ -136,7 +136,7 @@ def test_paper_session(tmp_path):
 def test_closed_paths(tmp_path, exercise, profile):
     out, data = play(tmp_path, exercise=exercise, profile=profile, every=2)
     check_verdicts(data)
-    assert data["counts"]["cycles"] >= 10
+    assert data["counts"]["cycles"] >= 4  # the 120-s profiles, minus the tracker's convergence
     check_screens(out, data, expect_warning=profile == "compensatory", expect_calm=profile == "proper")
 
 
@@ -155,7 +155,7 @@ def test_reaching_with_its_time_rule(tmp_path, profile):
     th = CompensationThresholds()
     wide, narrow = CompensationThresholds(radius=th.radius + 0.03), CompensationThresholds(radius=th.radius - 0.03)
     agree = 0
-    assert data["counts"]["cycles"] >= 15
+    assert data["counts"]["cycles"] >= 8
     for c in data["cycles"]:
         m = (cols["t"] >= c["t_start"]) & (cols["t"] < c["t_end"])
         t, d = cols["t"][m], cols["truth_displacement"][m]

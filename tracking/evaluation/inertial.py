@@ -169,12 +169,14 @@ class Pooled:
     shoulder: dict
     elbow: dict
     heading: dict
+    displacement: dict
 
 
 def _pool(results: list[dict], variant: str, hybrid: bool) -> Pooled:
     sh = {l: [] for l in LABELS}
     el = {l: [] for l in LABELS}
     hd = {l: [] for l in LABELS}
+    dp = {l: [] for l in LABELS}
     for r in results:
         v = r["variants"][variant]
         lab = M.labels_at(v["t"], _cycles(r))
@@ -183,10 +185,11 @@ def _pool(results: list[dict], variant: str, hybrid: bool) -> Pooled:
             m = use & (lab == l)
             sh[l].append(v["shoulder_err"][m])
             el[l].append(v["elbow_err"][m])
+            dp[l].append(v["displacement_err"][m])
             if "heading_err" in v:
                 hd[l].append(v["heading_err"][m])
     cat = lambda d: {k: np.concatenate(x) if x else np.zeros(0) for k, x in d.items()}
-    return Pooled(cat(sh), cat(el), cat(hd))
+    return Pooled(cat(sh), cat(el), cat(hd), cat(dp))
 
 
 @dataclass
@@ -251,6 +254,10 @@ def summarise(results: list[dict]) -> dict:
         "cycles": int(sum(sum(row.values()) for row in conf_total.values())),
     }
     details = {
+        # the paper's definition (section 4.3.3): error of the displacement from each one's own
+        # nominal position, which a wrong upper-arm length shifts only indirectly
+        "displacement_error_cm": {name: {l: M.cm(M.nanmedian(p.displacement[l])) for l in LABELS}
+                                  for name, p in (("default", hyb), ("published", pub), ("conventional", con))},
         "per_subject": per_subject,
         "unjudged_cycles": unjudged,
         "first_convergence_s_published": round(float(np.nanmax(conv_times_pub)), 2),
@@ -399,6 +406,14 @@ def write_outputs(out: Path, results: list[dict], summary: dict) -> None:
         md.append(f"## {title} (median, {unit})\n")
         md.append(_md_table(["movement", "method", f"median {unit}", f"paper {unit}"], rows))
         _csv(out / f"table{1 if 'shoulder' in key else 2}.csv", ["movement", "method", "median", "paper"], rows)
+    rows = [[l] + [d["displacement_error_cm"][name][l] for name in ("conventional", "default", "published")]
+            + [paper["shoulder_error_cm"][l][0], paper["shoulder_error_cm"][l][1]] for l in LABELS]
+    md.append("## Table 1 with the paper's error definition: shoulder displacement error (median, cm)\n")
+    md.append("Each method's displacement from its own nominal position against the true one's (the "
+              "hybrid's nominal: its median over the first 30 s of converged states); unlike the absolute "
+              "error above, the tape error of the upper-arm length cancels mostly.\n\n")
+    md.append(_md_table(["movement", "conventional", "hybrid (default)", "hybrid (published)", "paper conv.",
+                         "paper hyb."], rows))
     md.append("## Heading-offset error (median absolute, deg)\n")
     rows = [[l, h["heading_error_deg"][l], h["published"]["heading_error_deg"][l], {"proper": 1.4, "compensatory": 2.7}[l]]
             for l in LABELS]

@@ -15,7 +15,7 @@ import time
 def bench_figures(quick: bool = False) -> dict:
     from tracking.sources.simulated import SimulatedSource
 
-    duration = 120.0 if quick else None  # quick: the paper profile compressed to 2 min
+    duration = 120.0 if quick else None  # quick: the first 2 min of the paper session
     t0 = time.perf_counter()
     source = SimulatedSource(subject="S1", profile="paper", level="rectangle", seed=0, duration=duration)
     t_build = time.perf_counter() - t0
