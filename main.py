@@ -27,12 +27,6 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
 }
 
 
-# `python main.py` with no arguments: the embedded default job, a whole headless session
-# of the scripted virtual patient on the suitcase rectangle.
-DEFAULT_ARGV = ["play", "--headless", "--exercise", "rectangle", "--subject", "S1",
-                "--profile", "paper", "--out", "runs/latest"]
-
-
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="main.py",
@@ -51,8 +45,10 @@ def main(argv: list[str] | None = None) -> int:
     if argv is None:
         argv = sys.argv[1:]
     if not argv:
-        print("main.py: no command given, running the default: " + " ".join(DEFAULT_ARGV), file=sys.stderr)
-        argv = list(DEFAULT_ARGV)
+        # The embedded default job: a whole headless session of the scripted virtual patient.
+        from game.cli_play import default_args
+        argv = default_args()
+        print("main.py: no command given, running: main.py " + " ".join(argv), file=sys.stderr)
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "_run", None):
