@@ -181,6 +181,9 @@ class GameApp:
         out = self.session_dir()
         # the virtual patient uses the arm the therapist set for this patient (unless --arm)
         cfg = self.config if self.config.arm else replace(self.config, arm=self.settings.arm_side)
+        if cfg.source and cfg.source[0] == "lsl" and not cfg.extra.get("record"):
+            # a live session keeps what it received (replayable, survives a crash): OUT/sensors
+            cfg = replace(cfg, extra={**cfg.extra, "record": str(out / "sensors")})
         source, meta, path_centre = open_game_source(cfg, level)
         (out / "screens").mkdir(parents=True, exist_ok=True)
         for old in (out / "screens").glob("*.png"):  # screenshots of an earlier session in this folder

@@ -20,6 +20,7 @@ import numpy as np
 from game import difficulty as diff
 from game import scoring
 from game.feedback import ShoulderFeedback, allowed_time
+from game.settings import DEFAULT_CUFF_TO_PALM_M
 from tracking.paths import Path
 from tracking.state import TrackingState
 
@@ -131,6 +132,7 @@ class Exercise:
         self.settings = settings
         self.cyclic = bool(getattr(path, "cyclic", True))
         self.hand: np.ndarray | None = None  # latest palm estimate
+        self.cuff_to_palm = DEFAULT_CUFF_TO_PALM_M if settings.cuff_to_palm_m is None else settings.cuff_to_palm_m
         d = int(settings.difficulty)
         self.target_cycle_s = level.cycle_time * diff.pace_factor(d)
         self.band = level.tolerance_band * diff.band_factor(d)
@@ -202,7 +204,7 @@ class Exercise:
             self.t0 = state.t
         self.t_now = state.t
         self.last_state = state
-        palm = palm_estimate(state.hand, state.elbow, self.settings.cuff_to_palm_m)
+        palm = palm_estimate(state.hand, state.elbow, self.cuff_to_palm)
         if palm is not None and not np.all(np.isfinite(palm)):
             palm = None
         self.hand = palm

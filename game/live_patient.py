@@ -15,6 +15,11 @@ the game asks for samples. Beyond the newest input the target is held. There is 
 truth table (no scripted cycles). The IMU has every default fault except soft-tissue
 motion (its envelope is a spline over the whole trajectory: too slow per chunk).
 
+What the set-up reports (``info.nominal_shoulder``, ``params["upper_arm_length_m"]``) is
+measured with the calibration errors of ``SensorConfig.calibration``, drawn exactly as
+``tracking.sources.simulated.SimulatedSource`` draws them (``measured_setup``): the tracker
+never gets the true shoulder or the true upper-arm length.
+
 Robot frame R, metres, seconds.
 """
 from __future__ import annotations
@@ -36,6 +41,24 @@ CHUNK_S = 0.1  # s of sensor readings computed at a time (at most)
 HOLD_S = 0.06  # s past the newest input the spline extrapolates
 MIN_CHUNK_S = 0.05  # s, the shortest chunk (per-chunk costs of the sensor models)
 LONG = 7200.0  # s, the motion's nominal duration (the session ends when the game says so)
+
+
+def measured_setup(true_nominal: np.ndarray, true_upper_arm: float, cal, sensor_seed: int) -> tuple[np.ndarray, float]:
+    """(nominal shoulder (3,) m, upper-arm length m) as the set-up measures them:
+    the true values plus the errors of ``cal`` (``tracking.sim.sensor_config.CalibrationConfig``):
+    the nominal shoulder with Gaussian noise of ``nominal_shoulder_noise_m`` RMS (3-D), the
+    tape-measured l_A (Eq. 12) with ``upper_arm_length_sd_m`` x a draw limited to 3 sd plus
+    ``upper_arm_length_error_m``. The same random streams (``fault_rng``) as SimulatedSource."""
+    from tracking.sim.sensor_config import fault_rng
+
+    nominal = np.asarray(true_nominal, dtype=float).copy()
+    l_a = float(true_upper_arm)
+    if cal.enabled:
+        rng = fault_rng(sensor_seed, "calibration")
+        nominal = nominal + rng.normal(0.0, cal.nominal_shoulder_noise_m / np.sqrt(3.0), 3)
+        tape = float(fault_rng(sensor_seed, "calibration.upper_arm_length").normal())
+        l_a += cal.upper_arm_length_sd_m * float(np.clip(tape, -3.0, 3.0)) + cal.upper_arm_length_error_m
+    return nominal, l_a
 
 
 class LiveMotion(ScriptedPatient):
@@ -142,7 +165,12 @@ class LivePatientSource:
         self.cfg = dc_replace(cfg, imu=dc_replace(cfg.imu, soft_tissue=dc_replace(cfg.imu.soft_tissue, enabled=False)))
         self.seed = int(seed)
         self.truth = None
-        l_a = float(subj.upper_arm_length)
+        from tracking.sources.simulated import session_sensor_seed
+
+        self.sensor_seed = int(cfg.seed) if cfg.seed is not None else session_sensor_seed(self.seed, subj.name)
+        # the set-up's measurements (with their errors), never the truth
+        nominal, l_a = measured_setup(self.motion.nominal_shoulder, float(subj.upper_arm_length), cfg.calibration,
+                                      self.sensor_seed)
         self.info = SourceInfo(
             robot_kind="end-effector", arm_side=subj.arm_side,
             rates={"imu": float(self.cfg.imu.rate_hz), "robot": float(self.cfg.robot.rate_hz)},
@@ -150,7 +178,7 @@ class LivePatientSource:
             params={"cuff_to_elbow_m": self.cfg.robot.cuff_to_elbow_m, "imu_to_elbow_m": self.cfg.imu.imu_to_elbow_m,
                     "upper_arm_length_m": l_a, "imu_rate_hz": self.cfg.imu.rate_hz,
                     "robot_rate_hz": self.cfg.robot.rate_hz},
-            nominal_shoulder=tuple(float(v) for v in self.motion.nominal_shoulder))
+            nominal_shoulder=tuple(float(v) for v in nominal))
         self._closed = False
 
     @property
@@ -178,7 +206,7 @@ class LivePatientSource:
             k_rob += len(tr)
             streams = []
             if len(ti):
-                imu = simulate_imu(self.motion, ti, cfg.imu, side, self.seed)
+                imu = simulate_imu(self.motion, ti, cfg.imu, side, self.sensor_seed)
                 streams.append([ImuSample(t, g, a) for t, g, a in zip(ti.tolist(), imu.gyr, imu.acc)])
             if len(tr):
                 kin = None
@@ -186,7 +214,7 @@ class LivePatientSource:
                     idx = np.clip(np.searchsorted(ti, tr - 1e-9), 0, len(ti) - 1)
                     if np.allclose(ti[idx], tr, atol=1e-9):
                         kin = imu.kin.select(idx)
-                rob = simulate_robot(self.motion, tr, cfg.robot, side, self.seed, kin=kin)
+                rob = simulate_robot(self.motion, tr, cfg.robot, side, self.sensor_seed, kin=kin)
                 streams.append([RobotSample(t, w, p, e, L, d) for t, w, p, e, L, d in
                                 zip(tr.tolist(), rob.wrist, rob.proximal, rob.elbow, rob.lengths, rob.deflection)])
             yield from merge_in_time_order(*streams)

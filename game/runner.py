@@ -23,6 +23,7 @@ from game import difficulty as diff
 from game import session as sess
 from game.calibration import Calibration
 from game.exercise import CycleResult, Exercise, session_path
+from game.settings import resolve_device_values
 from tracking.state import TrackingState, make_tracker
 
 
@@ -53,7 +54,8 @@ class SessionRunner:
                  live_poll: bool = False):
         self.source = source
         self.info = source.info
-        self.settings = settings
+        # what the therapist left open comes from the device (cuff_to_palm_m); recorded as used
+        self.settings = resolve_device_values(settings, self.info)
         self.level = level
         self.tracker = tracker if tracker is not None else make_tracker(self.info, settings)
         self.judge_factory = judge_factory

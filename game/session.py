@@ -16,7 +16,6 @@ import csv
 import json
 import math
 import os
-import tempfile
 from pathlib import Path
 from typing import Any, Iterable
 
@@ -108,14 +107,10 @@ def read_tracking_csv(path: str | os.PathLike) -> dict[str, np.ndarray]:
 
 
 def write_json_atomic(path: str | os.PathLike, data: dict) -> Path:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
-    with os.fdopen(fd, "w", encoding="utf-8") as fh:
-        json.dump(_jsonable(data), fh, indent=2)
-        fh.write("\n")
-    os.replace(tmp, path)
-    return path
+    """Write ``data`` as JSON atomically (temporary file, fsync, os.replace)."""
+    from game.atomic import write_text_atomic
+
+    return write_text_atomic(path, json.dumps(_jsonable(data), indent=2) + "\n")
 
 
 def _jsonable(v: Any) -> Any:

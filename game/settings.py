@@ -19,7 +19,6 @@ import json
 import math
 import os
 import re
-import tempfile
 import tomllib
 import unicodedata
 from dataclasses import asdict, dataclass, field, fields, replace
@@ -62,7 +61,8 @@ class PatientSettings:
     distance from the upper-arm IMU to the elbow along the humerus. Both None = use the
     values the device reports (``SourceInfo.params``); None is written to TOML by omission.
     cuff_to_palm_m: from the robot's wrist cuff to the palm centre (the point that traces
-    the path) along the forearm axis, m.
+    the path) along the forearm axis, m; None = the device's ``params["cuff_to_palm_m"]``
+    when it reports one, else ``DEFAULT_CUFF_TO_PALM_M`` (``resolve_device_values``).
     exercise_plan: level names played in order. difficulty: 1..10 (adapted between
     sessions unless difficulty_override is set by the therapist).
     """
@@ -75,7 +75,7 @@ class PatientSettings:
     arm_side: str = "right"
     upper_arm_length_m: float | None = None
     sensor_to_elbow_m: float | None = None
-    cuff_to_palm_m: float = 0.08
+    cuff_to_palm_m: float | None = None
     exercise_plan: tuple[str, ...] = ("rectangle",)
     difficulty: int = 5
     difficulty_override: bool = False
@@ -109,7 +109,24 @@ def validate(values: dict[str, Any], where: str = "settings") -> PatientSettings
     return PatientSettings(**merged)
 
 
-OPTIONAL = ("upper_arm_length_m", "sensor_to_elbow_m")
+OPTIONAL = ("upper_arm_length_m", "sensor_to_elbow_m", "cuff_to_palm_m")
+
+# wrist cuff to palm centre, m, when neither therapist nor device says: the cable robot's
+# wrist cuff sits 3 cm before the wrist centre (tracking.sim RobotConfig.wrist_cuff_to_wrist_m)
+# and the palm centre 6.9-8.3 cm beyond it (subjects S1-S5: 0.4 of the hand length)
+DEFAULT_CUFF_TO_PALM_M = 0.10
+
+
+def resolve_device_values(settings: "PatientSettings", info) -> "PatientSettings":
+    """The settings a session uses with the device ``info`` (``tracking.hal.SourceInfo``):
+    a ``cuff_to_palm_m`` left open (None) becomes the device's ``params["cuff_to_palm_m"]``
+    or ``DEFAULT_CUFF_TO_PALM_M``. (upper_arm_length_m / sensor_to_elbow_m stay None: the
+    tracker reads those from ``info.params`` itself.)"""
+    if settings.cuff_to_palm_m is not None:
+        return settings
+    params = getattr(info, "params", None) or {}
+    value = params.get("cuff_to_palm_m", DEFAULT_CUFF_TO_PALM_M)
+    return replace(settings, cuff_to_palm_m=_check_field("cuff_to_palm_m", float(value), "device params"))
 
 
 def _check_field(key: str, value: Any, where: str) -> Any:
@@ -207,18 +224,9 @@ def save_file(settings: PatientSettings, path: str | os.PathLike) -> Path:
     """Validate, then write atomically (temporary file in the same folder + os.replace)."""
     path = Path(path)
     validate(settings.to_dict(), where=str(path))  # never write an invalid profile
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(dumps(settings))
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    from game.atomic import write_text_atomic
+
+    write_text_atomic(path, dumps(settings))
     return path
 
 

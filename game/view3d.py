@@ -25,6 +25,7 @@ import pygame
 from game import hud
 from game.avatar import AvatarPoser
 from game.exercise import palm_estimate
+from game.settings import DEFAULT_CUFF_TO_PALM_M
 
 ROPE = (30, 30, 30)
 FOV_DEG = 45.0
@@ -224,7 +225,7 @@ class View3D:
             if state.usable:
                 shoulder = state.shoulder
             if palm is None:
-                palm = palm_estimate(state.hand, state.elbow, 0.08)
+                palm = palm_estimate(state.hand, state.elbow, DEFAULT_CUFF_TO_PALM_M)
         kin = self.poser.pose(shoulder, elbow, palm)
         keys = ("trunk_angles", "girdle_angles", "elbow_flexion", "pronation", "wrist_angles", "scapula_rot",
                 "upper_arm_rot")

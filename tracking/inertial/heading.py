@@ -309,6 +309,16 @@ class HeadingEstimator:
         self.rejected = 0
         self._fit: _Fit | None = None
         self.t_data_start: float | None = None
+        self.rebasing = False
+
+    def rebase(self) -> None:
+        """The IMU frame was re-anchored after a gap (``tracking.inertial.reanchor``): the
+        estimate is kept (and extrapolated with its drift rate), but it may have stepped by
+        the re-anchoring error. The next accepted window that disagrees with the prediction
+        by more than ``converge_tol_deg`` is not an outlier: its difference shifts the whole
+        history (so the drift rate is kept) and the estimate continues from it."""
+        if self._fit is not None:
+            self.rebasing = True
 
     # ------------------------------------------------------------------ state
     @property
@@ -405,7 +415,14 @@ class HeadingEstimator:
             est = two_step(coeffs, p.coarse_step_deg * deg, p.fine_halfwidth_deg * deg, p.fine_step_deg * deg)
         if pred is not None:
             est = pred + float(wrap_angle(est - pred))  # unwrap next to the prediction
-            if self.converged and abs(est - pred) > p.outlier_deg * deg:
+            if self.rebasing:
+                self.rebasing = False
+                shift = est - pred
+                if abs(shift) > p.converge_tol_deg * deg:
+                    self.history = [(tr, e + shift, n) for tr, e, n in self.history]
+                    self._fit = replace(self._fit, delta0=self._fit.delta0 + shift)
+                    pred = est
+            elif self.converged and abs(est - pred) > p.outlier_deg * deg:
                 self.rejected += 1
                 if self.rejected >= p.reconverge_after:
                     self.converged = False

@@ -53,6 +53,18 @@ class OrientationFilter:
         if keep_bias:
             self._vqf.setBiasEstimate(bias, -1.0)
 
+    def reset_to(self, quat_IS: np.ndarray, keep_bias: bool = True) -> None:
+        """Restart the filter at the orientation ``quat_IS`` (S to I, [w, x, y, z]; after a
+        gap, ``tracking.inertial.reanchor``), keeping the bias estimate: VQF's gyroscope
+        strapdown quaternion is set to it and its accelerometer correction cleared, so the
+        6-D quaternion equals ``quat_IS`` and the accelerometer corrects it from there."""
+        self.reset(keep_bias=keep_bias)
+        q = np.asarray(quat_IS, dtype=float)
+        state = self._vqf.state
+        state["gyrQuat"] = q / np.linalg.norm(q)
+        state["accQuat"] = np.array([1.0, 0.0, 0.0, 0.0])
+        self._vqf.state = state
+
 
 def orientation_batch(gyr: np.ndarray, acc: np.ndarray, rate_hz: float, **options) -> np.ndarray:
     """The same filter (same options as OrientationFilter) over whole arrays (N, 3) ->

@@ -11,9 +11,22 @@ Status: CONVERGING until the heading offset has converged (``convergence`` 0..1)
 DEGRADED with ``imu_lost`` / ``robot_lost`` when a stream has been silent for more than
 ``lost_timeout_s`` (0.3 s). NaN/inf samples are rejected (flag ``invalid_sample``),
 samples whose time runs backwards are rejected (``time_jump``); a jump of more than
-``time_jump_s`` either way restarts the tracker. After an IMU loss the orientation filter
-restarts (keeping its bias estimate) and the heading is estimated afresh
-(``heading_reestimating``).
+``time_jump_s`` either way restarts the tracker. Robot samples whose cuff distance leaves
+its running median by more than 1.5 cm are rejected (``rope_slack``, see
+``tracking.inertial.slack``): they feed neither the heading window nor the published elbow
+(the state has no elbow and no shoulder then, status DEGRADED).
+
+After an IMU gap (silent for more than ``lost_timeout_s``) the rule is:
+
+- gap up to ``bridge_gap_s`` (30 s, the drift extrapolation limit of the heading estimator):
+  the heading estimate is kept and extrapolated with its drift rate; the orientation filter
+  restarts (keeping its bias) re-anchored in the old frame I: inclination from the first
+  accelerometer sample, heading from the robot's arm pose with the last shoulder estimate
+  (``tracking.inertial.reanchor``). Status is OK again with the first sample back; the
+  heading is re-estimated in the background (flag ``heading_reestimating`` until the next
+  accepted window, which absorbs the re-anchoring error: ``HeadingEstimator.rebase``);
+- longer gaps, or no shoulder estimate to re-anchor with: the heading is estimated afresh
+  (status CONVERGING, ``heading_reestimating``), as after a time jump.
 
 The heading offset is applied causally: a state at time t uses only the estimate computed
 from samples up to t (held, or extrapolated with the estimated drift rate in the default).
@@ -33,6 +46,8 @@ from tracking.inertial.heading import DEFAULT, PUBLISHED, HeadingEstimator, Head
 from tracking.inertial.joint_acceleration import (angular_acceleration, joint_acceleration,
                                                    joint_specific_force, lowpass, second_derivative)
 from tracking.inertial.orientation import OrientationFilter
+from tracking.inertial.reanchor import arm_pose_from_robot, reanchored_quat
+from tracking.inertial.slack import RopeSlackDetector
 from tracking.state import CONVERGING, DEGRADED, OK, TrackingState
 
 DEFAULT_UPPER_ARM_LENGTH = 0.30  # m, when neither settings nor the source give one
@@ -83,6 +98,7 @@ class InertialTracker:
                  nominal_shoulder=None, quat_SA=None, rest_bias: bool = True, motion_bias: bool = True,
                  tau_acc: float | None = None,
                  lost_timeout_s: float = 0.3, time_jump_s: float = 5.0, flag_hold_s: float = 1.0,
+                 bridge_gap_s: float = 30.0, slack_tolerance_m: float | None = 0.015,
                  diagnostics: bool = False):
         self.info = info
         rates = info.rates
@@ -106,6 +122,8 @@ class InertialTracker:
         self.lost_timeout_s = float(lost_timeout_s)
         self.time_jump_s = float(time_jump_s)
         self.flag_hold_s = float(flag_hold_s)
+        self.bridge_gap_s = float(bridge_gap_s)
+        self.slack = None if slack_tolerance_m is None else RopeSlackDetector(slack_tolerance_m)
         self._orient_kw = dict(rest_bias=rest_bias, motion_bias=motion_bias,
                                tau_acc=heading.tau_acc if tau_acc is None else tau_acc,
                                bias_sigma_init_dps=heading.bias_sigma_init_dps)
@@ -128,7 +146,9 @@ class InertialTracker:
         self._flag_until: dict[str, float] = {}
         self._reestimating = False
         self._last_robot: RobotSample | None = None
+        self._last_shoulder: np.ndarray | None = None  # newest shoulder estimate (re-anchoring)
         self._t_pub = -math.inf
+        self.gaps: list[tuple[float, float, str]] = []  # IMU gaps: (t back, gap s, "bridged"|"restarted")
 
     # ------------------------------------------------------------------ input
     def push(self, sample) -> TrackingState | None:
@@ -179,15 +199,10 @@ class InertialTracker:
     def _push_imu(self, t: float, gyr: np.ndarray, acc: np.ndarray) -> TrackingState | None:
         if self._t_imu is not None:
             if t <= self._t_imu:
-                self._flag("time_jump", t)
+                self._flag("time_jump", max(t, self._t_last))  # held from now, not from the stale stamp
                 return None
             if t - self._t_imu > self.lost_timeout_s:
-                # the orientation missed the rotation during the gap: start afresh
-                self.orientation.reset(keep_bias=True)
-                self._imu.clear()
-                self._rob.clear()
-                self.heading.reset()
-                self._reestimating = True
+                self._after_imu_gap(t, t - self._t_imu, acc)
         self.orientation.update(gyr, acc)
         q = self.orientation.get_quat()
         i = self._imu.append_row(t)
@@ -206,10 +221,14 @@ class InertialTracker:
         t = s.t
         if self._t_rob is not None:
             if t <= self._t_rob:
-                self._flag("time_jump", t)
+                self._flag("time_jump", max(t, self._t_last))
                 return None
-            if t - self._t_rob > self.lost_timeout_s:
-                self._rob.clear()  # the window's second derivative must not span the gap
+        if self.slack is not None and self.slack.check(t, s.wrist_cuff, s.proximal_cuff):
+            self._flag("rope_slack", t)
+            self._t_last = max(t, self._t_last) if self._t_last is not None else t
+            return self._publish(t, s, slack=True)
+        if self._t_rob is not None and t - self._t_rob > self.lost_timeout_s:
+            self._rob.clear()  # the window's second derivative must not span the gap
         i = self._rob.append_row(t)
         self._rob.data["elbow"][i] = s.elbow
         self._t_rob = t
@@ -222,6 +241,28 @@ class InertialTracker:
             while self._next_update <= t:
                 self._next_update += self.params.step_s
         return self._publish(t, s)
+
+    def _after_imu_gap(self, t: float, gap: float, acc: np.ndarray) -> None:
+        """The IMU is back after ``gap`` s: re-anchor the orientation and keep the heading
+        (gap <= bridge_gap_s and a shoulder estimate to anchor with), else start afresh."""
+        self._imu.clear()
+        self._rob.clear()
+        self._reestimating = True
+        q = None
+        r = self._last_robot
+        if (gap <= self.bridge_gap_s and self.heading.defined and r is not None
+                and t - r.t <= self.lost_timeout_s and math.isfinite(float(np.sum(acc))) and np.any(acc)):
+            shoulder = self._last_shoulder if self._last_shoulder is not None else self.nominal_shoulder
+            q_RA = None if shoulder is None else arm_pose_from_robot(r.elbow, r.wrist_cuff, r.proximal_cuff, shoulder)
+            if q_RA is not None:
+                q = reanchored_quat(acc, q_RA, self.heading.offset(t), self.quat_SA)
+        if q is not None:
+            self.orientation.reset_to(q, keep_bias=True)
+            self.heading.rebase()
+        else:
+            self.orientation.reset(keep_bias=True)
+            self.heading.reset()
+        self.gaps.append((t, gap, "bridged" if q is not None else "restarted"))
 
     # ------------------------------------------------------------------ heading window
     def window_signals(self, t_now: float):
@@ -257,11 +298,11 @@ class InertialTracker:
         self.windows.append(res)
         if len(self.windows) > 20000:  # hours of updates: keep the recent ones
             del self.windows[:10000]
-        if self.heading.converged:
+        if self.heading.converged and res.verdict == "accepted":
             self._reestimating = False
 
     # ------------------------------------------------------------------ output
-    def _publish(self, t: float, s: RobotSample | None) -> TrackingState:
+    def _publish(self, t: float, s: RobotSample | None, slack: bool = False) -> TrackingState:
         flags = []
         imu_lost = self._t_imu is None or t - self._t_imu > self.lost_timeout_s
         robot_lost = s is None
@@ -272,21 +313,23 @@ class InertialTracker:
         for name, until in self._flag_until.items():
             if t <= until:
                 flags.append(name)
-        if self._reestimating and not self.heading.converged:
+        if self._reestimating:
             flags.append("heading_reestimating")
         delta = self.heading.offset(t)
         q_RA = x_A = shoulder = angle = None
         if delta is not None and not imu_lost and self._quat is not None:
             q_RA, x_A = arm.pose_scalar(delta, self._quat, self.quat_SA)  # Eq. 9-10
         elbow = hand = None
-        if s is not None:
+        if s is not None and not slack:
             elbow = s.elbow
             hand = s.wrist_cuff
             if x_A is not None:
                 l_A = self.upper_arm_length
                 shoulder = np.array([elbow[0] - x_A[0] * l_A, elbow[1] - x_A[1] * l_A, elbow[2] - x_A[2] * l_A])  # Eq. 12
                 angle = arm.elbow_angle_scalar(x_A, s.wrist_cuff - s.proximal_cuff)  # Eq. 11
-        if imu_lost or robot_lost:
+        if shoulder is not None:
+            self._last_shoulder = shoulder
+        if imu_lost or robot_lost or slack:
             status = DEGRADED
         elif self.heading.converged:
             status = OK

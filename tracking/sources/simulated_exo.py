@@ -154,25 +154,63 @@ class SimulatedExoSource:
         self.cameras = {c: SimCamera(intrinsics, depth_noise, color_noise, seed=seed * 10 + i)
                         for i, c in enumerate(CAMERAS)}
         self._scene = None
+        self._camera_scenes = {}
+        self._part_poses = None
 
     def scene(self):
+        """The reference world (``OpticalScene``: one client with everything, the exoskeleton
+        from its URDF); used for the calibration object and as the reference render."""
         if self._scene is None:
             from tracking.sim.optical_scene import OpticalScene
 
             self._scene = OpticalScene(self.subject, self.truth.fit, self.geometry)
         return self._scene
 
+    def camera_scene(self, camera_id: str):
+        """The world of one camera (``CameraScene``): the parts that enter its view in this
+        sequence, nearest first, posed from ``part_poses`` (same images as ``scene()``)."""
+        if camera_id not in self._camera_scenes:
+            from tracking.sim.cameras import FAR, NEAR
+            from tracking.sim.optical_scene import CameraScene, part_shapes, visible_parts
+
+            poses = self.part_poses()
+            parts = visible_parts(self.truth.cameras[camera_id], poses, part_shapes(self.subject, self.geometry),
+                                  self.intr, NEAR, FAR)
+            self._camera_scenes[camera_id] = CameraScene(parts, poses, self.subject, self.geometry)
+        return self._camera_scenes[camera_id]
+
+    def part_poses(self) -> dict[str, np.ndarray]:
+        """World poses (N, 4, 4) of every rendered part at the frames' times: body parts,
+        exoskeleton bars (true joint values), markers as rendered (with ``marker_shift``)."""
+        if self._part_poses is None:
+            from tracking.sim.optical_scene import body_part_poses, exo_part_poses
+
+            tr = self.truth
+            self._part_poses = {**exo_part_poses(tr.fit, tr.q), **body_part_poses(tr.kin, self.subject),
+                                **self.rendered_markers}
+        return self._part_poses
+
+    def render_true(self, camera_id: str, i: int, reference: bool = False) -> tuple[np.ndarray, np.ndarray]:
+        """Noise-free RGB (H, W, 3) uint8 and metric depth (H, W) m of one camera at frame i,
+        from its ``camera_scene`` or (``reference``) from the reference ``scene()``."""
+        T = self.truth.cameras[camera_id][i]
+        if reference:
+            sc = self.scene()
+            sc.set_pose(self.truth.kin, i, self.rendered_markers, self.truth.q[i])
+            return self.cameras[camera_id].render_true(sc.client, T)
+        sc = self.camera_scene(camera_id)
+        sc.set_frame(i)
+        return self.cameras[camera_id].render_true(sc.client, T)
+
     def render_frame(self, i: int) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         """RGB and depth of both cameras at frame i."""
-        sc = self.scene()
-        sc.set_pose(self.truth.kin, i, self.rendered_markers, self.truth.q[i])
-        return {c: self.cameras[c].render(sc.client, self.truth.cameras[c][i]) for c in CAMERAS}
+        return {c: self.render_camera(c, i) for c in CAMERAS}
 
     def render_camera(self, camera_id: str, i: int) -> tuple[np.ndarray, np.ndarray]:
         """RGB and depth of one camera at frame i (each camera has its own noise stream, so
         the images do not depend on which process renders them)."""
-        sc = self.scene()
-        sc.set_pose(self.truth.kin, i, self.rendered_markers, self.truth.q[i])
+        sc = self.camera_scene(camera_id)
+        sc.set_frame(i)
         return self.cameras[camera_id].render(sc.client, self.truth.cameras[camera_id][i])
 
     def __iter__(self) -> Iterator:
@@ -239,10 +277,14 @@ class SimulatedExoSource:
         if self._scene is not None:
             self._scene.close()
             self._scene = None
+        for sc in self._camera_scenes.values():
+            sc.close()
+        self._camera_scenes = {}
 
 
 def _render_worker(source: SimulatedExoSource, camera_id: str, n: int, queue) -> None:
-    source._scene = None  # the parent's PyBullet client is not ours: make a new one
+    source._scene = None  # the parent's PyBullet clients are not ours: make new ones
+    source._camera_scenes = {}
     source.parallel_render = False
     for i in range(n):
         queue.put(source.render_camera(camera_id, i))
