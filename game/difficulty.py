@@ -31,11 +31,12 @@ def band_factor(d: int) -> float:
 
 
 def success_rate(cycles: list[dict]) -> float | None:
-    """Share of cycles judged proper with path accuracy >= ACCURACY_FOR_SUCCESS, or None
-    when there were no cycles. Each cycle is a session record (``verdict``, ``accuracy``)."""
+    """Share of the judged cycles (unjudged ones left out) that were proper with path
+    accuracy >= ACCURACY_FOR_SUCCESS, or None when there were none. Each cycle is a session record (``verdict``, ``accuracy``)."""
+    cycles = [c for c in cycles if c["verdict"] != "unjudged"]  # not seen: neither success nor failure
     if not cycles:
         return None
-    ok = [c["verdict"] == "proper" and c.get("accuracy", 0.0) >= ACCURACY_FOR_SUCCESS for c in cycles]
+    ok = [c["verdict"] == "proper" and (c.get("accuracy") or 0.0) >= ACCURACY_FOR_SUCCESS for c in cycles]
     return sum(ok) / len(ok)
 
 

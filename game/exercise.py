@@ -26,6 +26,22 @@ from tracking.state import TrackingState
 
 BANNER_S = 3.5  # how long a verdict banner stays up, s
 TRAIL_S = 2.0  # hand trail shown in the path view, s
+UNJUDGED = "unjudged"  # the verdict of a cycle the tracker could not see (tracking.compensation.UNJUDGED)
+
+
+# arm length (upper arm + forearm + palm centre) per upper-arm length, from the segment
+# fractions of body height (Winter, Fig. 4.1: 0.186 H, 0.146 H, palm centre at 0.4 x 0.108 H)
+ARM_PER_UPPER_ARM = (0.186 + 0.146 + 0.4 * 0.108) / 0.186
+
+
+def arm_length_estimate(settings, info) -> float | None:
+    """Arm length (m, shoulder to palm centre) for placing the path from the nominal
+    shoulder: ARM_PER_UPPER_ARM x the upper-arm length (the therapist's setting, else the
+    device's ``params["upper_arm_length_m"]``), or None when neither is known."""
+    l_a = getattr(settings, "upper_arm_length_m", None)
+    if l_a is None:
+        l_a = (getattr(info, "params", None) or {}).get("upper_arm_length_m")
+    return None if l_a is None else ARM_PER_UPPER_ARM * float(l_a)
 
 
 def session_path(level, nominal_shoulder: np.ndarray | None, arm_side: str, centre: np.ndarray | None = None,
@@ -85,8 +101,8 @@ class CycleResult:
 
     def banner(self, word: str = "Cycle") -> tuple[str, str]:
         """(headline, detail) for the verdict banner; word: "Cycle" or "Reach"."""
-        if self.verdict == "unjudged":
-            return (f"{word} {self.index}: not judged  +{self.points}", self.reason)
+        if self.verdict == UNJUDGED:
+            return (f"{word} {self.index}: NOT JUDGED", self.reason)
         if self.proper:
             return (f"{word} {self.index}: PROPER  +{self.points}",
                     f"shoulder stayed in place (max {100 * self.max_displacement_m:.0f} cm)")
@@ -167,7 +183,9 @@ class Exercise:
 
     @property
     def proper_share(self) -> float | None:
-        return None if not self.results else sum(r.proper for r in self.results) / len(self.results)
+        """Share of the judged cycles (unjudged ones left out) that were proper, or None."""
+        judged = [r for r in self.results if r.verdict != UNJUDGED]
+        return None if not judged else sum(r.proper for r in judged) / len(judged)
 
     def finished(self) -> bool:
         """True once the planned cycles are done, or the planned duration has passed."""
@@ -255,15 +273,20 @@ class Exercise:
             mean_d, acc, nj = math.nan, 0.0, math.nan
         pace = scoring.pace_score(t_end - t_start, self.target_cycle_s)  # reaching: s per reach
         smooth = scoring.smoothness_score(nj, self.nj_reference)
-        proper = verdict != "compensatory"  # "unjudged" cycles (no estimate) are not penalised
+        proper = verdict != "compensatory"
+        points = scoring.cycle_points(acc, pace, smooth, proper)
+        if verdict == UNJUDGED:
+            # the game could not see this cycle (tracker not usable for much of it):
+            # neither judged nor scored; the record keeps the reason
+            acc = pace = smooth = math.nan
+            points = 0
         s = self.settings
         reason = _get(v, ("reason",)) or verdict_reason(verdict, t_out, frac, max_d, self.cyclic, self.tolerance,
                                                         s.fraction_outside, s.time_outside_s)
         result = CycleResult(
             index=len(self.results) + 1, t_start=t_start, t_end=t_end, verdict=verdict, reason=reason,
             time_outside_s=t_out, fraction_outside=frac, max_displacement_m=max_d, mean_path_distance_m=mean_d,
-            accuracy=acc, pace=pace, normalized_jerk=nj, smoothness=smooth,
-            points=scoring.cycle_points(acc, pace, smooth, proper))
+            accuracy=acc, pace=pace, normalized_jerk=nj, smoothness=smooth, points=points)
         self.results.append(result)
         self._banner_until = self.t_now + BANNER_S
         self.cycle_start = t_end

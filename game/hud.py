@@ -100,6 +100,19 @@ def text(surface: pygame.Surface, s: str, pos: tuple[int, int], size: int = 36, 
     return r
 
 
+def label_plate(surface: pygame.Surface, s: str, pos: tuple[int, int], size: int = 30, color=TEXT,
+                plate=(20, 24, 32, 200)) -> pygame.Rect:
+    """Text on a dark translucent plate, readable over any picture (the 3-D view)."""
+    img = _rendered(s, size, tuple(color), True)
+    r = img.get_rect(topleft=pos).inflate(16, 10)
+    r.topleft = pos
+    bg = pygame.Surface(r.size, pygame.SRCALPHA)
+    pygame.draw.rect(bg, plate, bg.get_rect(), border_radius=6)
+    surface.blit(bg, r)
+    surface.blit(img, img.get_rect(center=r.center))
+    return r
+
+
 def fit_text(surface: pygame.Surface, s: str, pos: tuple[int, int], width: int, size: int = 32, color=TEXT,
              anchor: str = "topleft") -> pygame.Rect:
     """Text shrunk (down to 60 % of size) to fit ``width`` px."""

@@ -177,7 +177,9 @@ class LivePatientSource:
             name=f"live virtual patient {subj.name}",
             params={"cuff_to_elbow_m": self.cfg.robot.cuff_to_elbow_m, "imu_to_elbow_m": self.cfg.imu.imu_to_elbow_m,
                     "upper_arm_length_m": l_a, "imu_rate_hz": self.cfg.imu.rate_hz,
-                    "robot_rate_hz": self.cfg.robot.rate_hz},
+                    "robot_rate_hz": self.cfg.robot.rate_hz,
+                    # the suitcase located in the robot frame at set-up (game.runner.path_centre_from_info)
+                    **{f"path_centre_{a}_m": float(v) for a, v in zip("xyz", self.motion.path.centre)}},
             nominal_shoulder=tuple(float(v) for v in nominal))
         self._closed = False
 

@@ -8,12 +8,20 @@ Figures (into ``<session>/report/``):
 - ``displacement.png``: shoulder displacement over time with the tolerance, each cycle
   shaded by its verdict (truth label marked in simulation);
 - ``scores.png``: points, path accuracy, pace and smoothness over the cycles;
-- ``summary.png``: one page with the key numbers and the three plots.
+- ``summary.png``: one A4 page: the key numbers as tables (verdict counts, scores, and in
+  simulation the verdicts against the truth labels), then the three plots;
+- ``cycles.csv``: one row per cycle (the per-cycle records of session.json), for a
+  spreadsheet; the summary page does not list cycles one by one.
+
+Every file is written atomically (``game.atomic``): a crash leaves the old file or the new one.
 
 ``python main.py report DIR`` rebuilds them from ``session.json`` and ``tracking.csv``.
 """
 from __future__ import annotations
 
+import csv
+import io
+import math
 import os
 from pathlib import Path
 
@@ -23,10 +31,16 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from game.atomic import atomic_path, write_text_atomic  # noqa: E402
 from game.session import CSV_NAME, read_session, read_tracking_csv  # noqa: E402
 
-VERDICT_COLOURS = {"proper": "#28a745", "compensatory": "#ff8c00", None: "#888888"}
+VERDICT_COLOURS = {"proper": "#28a745", "compensatory": "#ff8c00", "unjudged": "#9e9e9e", None: "#888888"}
+TRUTH_COLOURS = {"proper": "#28a745", "compensatory": "#ff8c00", "transition": "#6f42c1"}
 FIGURES = ("shoulder_top_view.png", "displacement.png", "scores.png", "summary.png")
+CYCLES_CSV = "cycles.csv"
+CYCLE_COLUMNS = ("index", "t_start", "t_end", "verdict", "reason", "time_outside_s", "fraction_outside",
+                 "max_displacement_m", "mean_path_distance_m", "accuracy", "pace", "normalized_jerk", "smoothness",
+                 "points", "truth_label", "truth_fraction_outside", "truth_max_displacement_m")
 
 
 def _cycle_of_samples(t: np.ndarray, cycles: list[dict]) -> list[str | None]:
@@ -50,7 +64,7 @@ def plot_top_view(ax, data: dict, cols: dict) -> None:
         if m.any():
             ax.plot(d[m, 0], d[m, 1], ".", ms=1.5, color=VERDICT_COLOURS[v],
                     label={"proper": "estimate, proper cycles", "compensatory": "estimate, compensatory cycles",
-                           None: "estimate, outside cycles"}[v])
+                           None: "estimate, calibration / lead-in"}[v])
     ax.add_patch(plt.Circle((0, 0), tol, color="#999999", alpha=0.35, label=f"tolerance {tol:.0f} cm"))
     ax.plot([0], [0], "+", color="green", ms=14, mew=2)
     ax.set_aspect("equal")
@@ -64,17 +78,25 @@ def plot_displacement(ax, data: dict, cols: dict) -> None:
     tol = 100 * data["settings"]["tolerance_m"]
     for c in data["cycles"]:
         ax.axvspan(c["t_start"], c["t_end"], color=VERDICT_COLOURS.get(c["verdict"], "#888"), alpha=0.18, lw=0)
-        if c.get("truth_label"):
-            ax.text(0.5 * (c["t_start"] + c["t_end"]), 1.0, c["truth_label"][0].upper(), ha="center", va="bottom",
-                    fontsize=6, transform=ax.get_xaxis_transform(), color="#333")
+    labelled = [c for c in data["cycles"] if c.get("truth_label")]
+    for c in labelled:  # the truth label of each cycle: a strip along the top edge
+        ax.axvspan(c["t_start"], c["t_end"], ymin=0.95, ymax=1.0, color=TRUTH_COLOURS.get(c["truth_label"], "#888"),
+                   lw=0)
     ax.plot(cols["t"], 100 * cols["displacement"], lw=0.8, color="#1f4fbf", label="estimated")
     if "truth_displacement" in cols and np.isfinite(cols["truth_displacement"]).any():
         ax.plot(cols["t"], 100 * cols["truth_displacement"], lw=0.6, color="#555", alpha=0.7, label="true (simulation)")
     ax.axhline(tol, color="#d00", ls="--", lw=1, label=f"tolerance {tol:.0f} cm")
+    top = np.nanmax(100 * cols["displacement"]) if np.isfinite(cols["displacement"]).any() else tol
+    ax.set_ylim(0, 1.5 * max(top, tol))  # head room for the legend and the truth strip
     ax.set_xlabel("time [s]")
-    ax.set_ylabel("shoulder displacement [cm]")
-    ax.set_title("Displacement over time (green: proper cycle, orange: compensatory; letters: truth)")
-    ax.legend(loc="upper left", fontsize=7)
+    ax.set_ylabel("displacement [cm]")
+    ax.set_title("Shoulder displacement over time")
+    handles = [plt.Rectangle((0, 0), 1, 1, color=VERDICT_COLOURS[v], alpha=0.35, label=f"{v} cycle")
+               for v in ("proper", "compensatory", "unjudged") if any(c["verdict"] == v for c in data["cycles"])]
+    if labelled:
+        handles.append(plt.Rectangle((0, 0), 1, 1, color="#444", label="top strip: truth label"))
+    line_h, _ = ax.get_legend_handles_labels()
+    ax.legend(handles=line_h + handles, loc="upper left", fontsize=7, ncol=3, framealpha=0.9)
 
 
 def plot_scores(ax, data: dict) -> None:
@@ -87,38 +109,125 @@ def plot_scores(ax, data: dict) -> None:
            label="points")
     ax2 = ax.twinx()
     for key, style in (("accuracy", "-o"), ("pace", "-s"), ("smoothness", "-^")):
-        ax2.plot(idx, [c.get(key) for c in cyc], style, ms=3, lw=1, label=key)
+        ax2.plot(idx, [_num(c.get(key)) for c in cyc], style, ms=3, lw=1, label=key)
     ax2.set_ylim(0, 1.05)
     ax2.set_ylabel("score 0..1")
     ax.set_ylim(0, 105)
     ax.set_xlabel("cycle")
     ax.set_ylabel("points")
-    ax.set_title("Scores over cycles (bars: points, coloured by verdict)")
+    ax.set_title("Scores per cycle (bars: points, coloured by verdict)")
     ax2.legend(loc="lower right", fontsize=7)
 
 
+def _num(v) -> float:
+    return math.nan if v is None else float(v)
+
+
+def _mean(values) -> float | None:
+    v = np.array([_num(x) for x in values], dtype=float)
+    v = v[np.isfinite(v)]
+    return float(v.mean()) if len(v) else None
+
+
+def _pct(x: float | None) -> str:
+    return "-" if x is None else f"{100 * x:.0f} %"
+
+
 def summary_lines(data: dict) -> list[str]:
+    """The header lines of the summary page (patient, exercise, date; counts; thresholds)."""
     c = data["counts"]
     s = data["settings"]
-    lines = [
+    diff = data.get("difficulty", {})
+    return [
         f"Patient: {s.get('name', '?')}    Exercise: {data.get('level', {}).get('name', '?')}    "
-        f"Date: {data.get('created', '?')}",
+        f"Date: {str(data.get('created', '?')).replace('T', ' ')[:16]}",
         f"Duration {data.get('duration_s', 0):.0f} s    cycles {c['cycles']}    proper {c['proper']}    "
-        f"compensatory {c['compensatory']}    score {data.get('score', 0)}",
-        f"Thresholds: tolerance {100 * s['tolerance_m']:.0f} cm, {100 * s['fraction_outside']:.0f} % of a cycle, "
-        f"{s['time_outside_s']:.1f} s (non-cyclic)    difficulty {data.get('difficulty', {}).get('before', '?')}"
-        f" -> {data.get('difficulty', {}).get('after', '?')}",
+        f"compensatory {c['compensatory']}    unjudged {c.get('unjudged', 0)}    score {data.get('score', 0)}",
+        f"Thresholds: tolerance {100 * s['tolerance_m']:.0f} cm, outside at most {100 * s['fraction_outside']:.0f} % "
+        f"of a cycle ({s['time_outside_s']:.1f} s per reach)    difficulty {diff.get('before', '?')} -> "
+        f"{diff.get('after', '?')}",
     ]
-    if "agreement" in c:
-        a = c["agreement"]
-        lines.append(f"Simulation truth: {c['truth']}; verdict = truth in {a['correct']} of "
-                     f"{a['judged_against_truth']} proper/compensatory cycles; transition cycles judged proper "
-                     f"{a['transition_proper']}, compensatory {a['transition_compensatory']}")
-    return lines
+
+
+def results_table(data: dict) -> list[list[str]]:
+    """Rows (label, value) of the session's key numbers."""
+    cyc = data["cycles"]
+    c = data["counts"]
+    judged = [x for x in cyc if x["verdict"] != "unjudged"]
+    rows = [["cycles judged", f"{len(judged)} of {c['cycles']}"],
+            ["proper", f"{c['proper']}  ({_pct(c['proper'] / len(judged) if judged else None)})"],
+            ["compensatory", f"{c['compensatory']}"],
+            ["not judged (tracking)", f"{c.get('unjudged', 0)}"],
+            ["score (points)", f"{data.get('score', 0)}"],
+            ["success rate", _pct(data.get("success_rate"))],
+            ["path accuracy (mean)", _pct(_mean(x.get("accuracy") for x in judged))],
+            ["pace (mean)", _pct(_mean(x.get("pace") for x in judged))],
+            ["smoothness (mean)", _pct(_mean(x.get("smoothness") for x in judged))]]
+    dmax = _mean(x.get("max_displacement_m") for x in judged)
+    rows.append(["max displacement (cycle mean)", "-" if dmax is None else f"{100 * dmax:.1f} cm"])
+    lost = [e for e in data.get("stream_events", []) if e.get("status") == "lost"]
+    if data.get("stream_events") is not None and data.get("source", {}).get("kind") == "lsl":
+        rows.append(["sensor streams lost", f"{len(lost)} time(s)"])
+    return rows
+
+
+def truth_table(data: dict) -> tuple[list[str], list[list[str]]] | None:
+    """(column labels, rows): the verdicts (columns) of the cycles of each truth label
+    (rows), in simulation; None without truth labels."""
+    labelled = [x for x in data["cycles"] if x.get("truth_label")]
+    if not labelled:
+        return None
+    verdicts = ["proper", "compensatory", "unjudged"]
+    heads = ["proper", "compens.", "not judged"]
+    rows = []
+    for label in ("proper", "compensatory", "transition"):
+        of = [x for x in labelled if x["truth_label"] == label]
+        if of:
+            rows.append([label] + [str(sum(x["verdict"] == v for x in of)) for v in verdicts] + [str(len(of))])
+    return ["truth \\ verdict"] + heads + ["all"], rows
+
+
+def agreement_line(data: dict) -> str | None:
+    a = data["counts"].get("agreement")
+    if a is None:
+        return None
+    n = a["judged_against_truth"]
+    share = f" ({100 * a['correct'] / n:.0f} %)" if n else ""
+    return (f"Verdict = truth label in {a['correct']} of {n} judged proper/compensatory cycles{share}; "
+            f"transition cycles are judged either way.")
+
+
+def write_cycles_csv(path: str | os.PathLike, cycles: list[dict]) -> Path:
+    """One row per cycle (CYCLE_COLUMNS; times s, distances m, shares 0..1), atomically."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(CYCLE_COLUMNS)
+    for c in cycles:
+        w.writerow(["" if c.get(k) is None else c.get(k) for k in CYCLE_COLUMNS])
+    return write_text_atomic(path, buf.getvalue())
+
+
+def _table(ax, rows, col_labels=None, col_widths=None, fontsize=10, header_colour="#e8e8e8"):
+    ax.axis("off")
+    t = ax.table(cellText=rows, colLabels=col_labels, bbox=[0, 0, 1, 1], cellLoc="left", colWidths=col_widths,
+                 edges="horizontal")
+    t.auto_set_font_size(False)
+    t.set_fontsize(fontsize)
+    if col_labels is not None:
+        for j in range(len(col_labels)):
+            t[0, j].set_facecolor(header_colour)
+            t[0, j].set_text_props(weight="bold")
+    return t
+
+
+def _save(fig, path: Path) -> None:
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format=path.suffix.lstrip("."))
+    plt.close(fig)
 
 
 def build_report(folder: str | os.PathLike) -> list[Path]:
-    """Write the report figures of a session folder; returns their paths."""
+    """Write the report figures (and cycles.csv) of a session folder; returns the figures' paths."""
     folder = Path(folder)
     data = read_session(folder)
     csv_path = folder / CSV_NAME
@@ -127,6 +236,7 @@ def build_report(folder: str | os.PathLike) -> list[Path]:
     cols = read_tracking_csv(csv_path)
     out = folder / "report"
     out.mkdir(parents=True, exist_ok=True)
+    write_cycles_csv(out / CYCLES_CSV, data["cycles"])
     paths = []
     for name, fn, size in (("shoulder_top_view.png", lambda ax: plot_top_view(ax, data, cols), (6, 6)),
                            ("displacement.png", lambda ax: plot_displacement(ax, data, cols), (10, 4)),
@@ -134,30 +244,42 @@ def build_report(folder: str | os.PathLike) -> list[Path]:
         fig, ax = plt.subplots(figsize=size, dpi=110)
         fn(ax)
         fig.tight_layout()
-        fig.savefig(out / name)
-        plt.close(fig)
+        _save(fig, out / name)
         paths.append(out / name)
-    # one page (A4 portrait)
-    fig = plt.figure(figsize=(8.27, 11.69), dpi=100)
-    fig.text(0.05, 0.975, "Training session report", fontsize=18, weight="bold", va="top")
-    import textwrap
-
-    wrapped = [w for line in summary_lines(data) for w in textwrap.wrap(line, 105)]
-    for i, line in enumerate(wrapped[:7]):
-        fig.text(0.05, 0.948 - 0.0145 * i, line, fontsize=8, va="top")
-    ax1 = fig.add_axes([0.08, 0.50, 0.5, 0.33])
-    plot_top_view(ax1, data, cols)
-    ax_txt = fig.add_axes([0.62, 0.50, 0.35, 0.33])
-    ax_txt.axis("off")
-    rows = [f"{c['index']:>3} {c['verdict'][:4]:>5} {100 * (c.get('fraction_outside') or 0):4.0f}% "
-            f"{100 * (c.get('max_displacement_m') or 0):4.1f}cm {c['points']:>3}"
-            + (f" ({c['truth_label'][:4]})" if c.get("truth_label") else "") for c in data["cycles"][:40]]
-    ax_txt.text(0, 1, "cyc verdict  out  max  pts\n" + "\n".join(rows), family="monospace", fontsize=6.5, va="top")
-    ax2 = fig.add_axes([0.08, 0.275, 0.86, 0.17])
-    plot_displacement(ax2, data, cols)
-    ax3 = fig.add_axes([0.08, 0.045, 0.80, 0.16])
-    plot_scores(ax3, data)
-    fig.savefig(out / "summary.png")
-    plt.close(fig)
+    _save(summary_page(data, cols), out / "summary.png")
     paths.append(out / "summary.png")
     return paths
+
+
+def summary_page(data: dict, cols: dict):
+    """The one-page summary (A4 portrait): header, tables of the key numbers, three plots."""
+    fig = plt.figure(figsize=(8.27, 11.69), dpi=100)
+    fig.text(0.05, 0.975, "Training session report", fontsize=18, weight="bold", va="top")
+    for i, line in enumerate(summary_lines(data)):
+        fig.text(0.05, 0.945 - 0.017 * i, line, fontsize=9, va="top")
+    ax_res = fig.add_axes([0.05, 0.645, 0.42, 0.245])
+    _table(ax_res, results_table(data), ["Result", "Value"], [0.66, 0.34], fontsize=9)
+    truth = truth_table(data)
+    x_r = 0.53
+    if truth is not None:
+        fig.text(x_r, 0.885, "Simulation: verdicts per truth label", fontsize=10, weight="bold", va="top")
+        labels, rows = truth
+        ax_tr = fig.add_axes([x_r, 0.86 - 0.026 * (len(rows) + 1), 0.43, 0.026 * (len(rows) + 1)])
+        _table(ax_tr, rows, labels, [0.29, 0.15, 0.18, 0.24, 0.14], fontsize=8.5)
+        line = agreement_line(data)
+        if line:
+            import textwrap
+
+            fig.text(x_r, 0.84 - 0.026 * (len(rows) + 1), "\n".join(textwrap.wrap(line, 58)), fontsize=8.5,
+                     va="top")
+    fig.text(x_r, 0.66, f"Per-cycle records: report/{CYCLES_CSV}\nand session.json", fontsize=8.5, va="bottom",
+             color="#444")
+    ax1 = fig.add_axes([0.10, 0.375, 0.40, 0.225])
+    plot_top_view(ax1, data, cols)
+    ax1.set_title("Shoulder from above (relative to nominal)", fontsize=10)
+    ax1.legend(loc="upper left", bbox_to_anchor=(1.04, 1.0), fontsize=8, markerscale=6, frameon=False)
+    ax2 = fig.add_axes([0.10, 0.205, 0.85, 0.115])
+    plot_displacement(ax2, data, cols)
+    ax3 = fig.add_axes([0.10, 0.04, 0.78, 0.105])
+    plot_scores(ax3, data)
+    return fig

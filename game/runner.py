@@ -22,7 +22,7 @@ import numpy as np
 from game import difficulty as diff
 from game import session as sess
 from game.calibration import Calibration
-from game.exercise import CycleResult, Exercise, session_path
+from game.exercise import CycleResult, Exercise, arm_length_estimate, session_path
 from game.settings import resolve_device_values
 from tracking.state import TrackingState, make_tracker
 
@@ -106,7 +106,9 @@ class SessionRunner:
         nominal = self.calibration.nominal
         if nominal is None:
             raise ValueError("SessionRunner.start_play: the nominal shoulder position is not set (calibrate first)")
-        path = session_path(self.level, nominal, self.info.arm_side, self.path_centre)
+        # without a measured path centre the path is placed from the shoulder, scaled by the arm
+        arm = arm_length_estimate(self.settings, self.info) if self.path_centre is None else None
+        path = session_path(self.level, nominal, self.info.arm_side, self.path_centre, arm)
         self.exercise = Exercise(self.level, path, self.settings, judge_factory=self.judge_factory)
         self.t_play = self.t_game
         self.events.append(("play", self.t_game))
@@ -164,6 +166,9 @@ class SessionRunner:
             for r in self.exercise.update(st):
                 r = self._label(r)
                 self.events.append(("verdict", r))
+                if self.live_poll and self.out_dir is not None:
+                    # a live session cannot be played again: keep session.json current
+                    sess.write_json_atomic(self.out_dir / sess.JSON_NAME, {**self.summary(), "complete": False})
             cycle = len(self.exercise.results) + 1
         if self.log is not None:
             fb = self.exercise.feedback if self.exercise is not None else None
@@ -234,7 +239,26 @@ class SessionRunner:
             "success_rate": rate,
             "difficulty": {"before": before, "after": after, "override": self.settings.difficulty_override},
             "screens": self.screens,
+            "stream_events": self.stream_events(),
+            "complete": True,  # False in the copies a live session writes after every cycle
         }
+
+    def stream_events(self) -> list[dict]:
+        """The live source's stream transitions (``tracking.sources.lsl.StreamStatus``:
+        t s on the samples' clock, stream key, "ok"/"lost"), [] for other sources."""
+        events = getattr(self.source, "events", None)
+        if not isinstance(events, (list, tuple)):
+            return []
+        return [{"t": float(e.t), "stream": str(e.stream), "status": str(e.status)} for e in events]
+
+    def stream_problems(self) -> list[str]:
+        """HUD messages for live streams that are lost now ("IMU sensor lost", the
+        tracker's wording), [] when all are fine or the source has no stream health."""
+        from tracking.sources.lsl import stream_health
+        from tracking.state import FLAG_MESSAGES
+
+        return [FLAG_MESSAGES.get(f"{k.split('_')[0]}_lost", f"{k} stream lost")
+                for k, v in stream_health(self.source).items() if v == "lost"]
 
     def close(self) -> dict:
         """Write session.json (and flush tracking.csv); returns the summary."""

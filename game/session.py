@@ -38,16 +38,21 @@ def _xyz(v) -> list[float]:
 
 
 class TrackingLog:
-    """Streams TrackingState rows into tracking.csv (buffered)."""
+    """Streams TrackingState rows into tracking.csv, buffered: written out every
+    ``flush_every`` rows or ``flush_s`` s of state time, whichever comes first, so a
+    crash loses at most about the last second (a torn last line is possible)."""
 
-    def __init__(self, path: str | os.PathLike, flush_every: int = 250):
+    def __init__(self, path: str | os.PathLike, flush_every: int = 250, flush_s: float = 1.0):
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._fh = open(self.path, "w", newline="", encoding="utf-8")
         self._writer = csv.writer(self._fh)
         self._writer.writerow(CSV_COLUMNS)
+        self._fh.flush()
         self._rows: list[list] = []
         self.flush_every = flush_every
+        self.flush_s = flush_s
+        self._t_flushed: float | None = None
 
     def add(self, state, displacement: float | None, inside: bool, warning: bool, cycle: int,
             truth_shoulder: np.ndarray | None = None) -> None:
@@ -59,8 +64,11 @@ class TrackingLog:
                + [math.nan if displacement is None else displacement, int(inside), int(warning), cycle]
                + _xyz(truth_shoulder) + [truth_d])
         self._rows.append(row)
-        if len(self._rows) >= self.flush_every:
+        if self._t_flushed is None:
+            self._t_flushed = state.t
+        if len(self._rows) >= self.flush_every or state.t - self._t_flushed >= self.flush_s:
             self.flush()
+            self._t_flushed = state.t
 
     def flush(self) -> None:
         self._writer.writerows([[_fmt(v) for v in r] for r in self._rows])
@@ -153,14 +161,15 @@ def counts(cycles: Iterable[dict]) -> dict:
         "cycles": len(cycles),
         "proper": sum(c["verdict"] == "proper" for c in cycles),
         "compensatory": sum(c["verdict"] == "compensatory" for c in cycles),
+        "unjudged": sum(c["verdict"] == "unjudged" for c in cycles),
     }
     labelled = [c for c in cycles if c.get("truth_label")]
     if labelled:
         truth = {k: sum(c["truth_label"] == k for c in labelled) for k in ("proper", "compensatory", "transition")}
-        judged = [c for c in labelled if c["truth_label"] in ("proper", "compensatory")]
+        judged = [c for c in labelled if c["truth_label"] in ("proper", "compensatory") and c["verdict"] != "unjudged"]
         out["truth"] = truth
         out["agreement"] = {
-            "judged_against_truth": len(judged),
+            "judged_against_truth": len(judged),  # unjudged cycles are not compared
             "correct": sum(c["verdict"] == c["truth_label"] for c in judged),
             "transition_proper": sum(c["truth_label"] == "transition" and c["verdict"] == "proper" for c in labelled),
             "transition_compensatory": sum(c["truth_label"] == "transition" and c["verdict"] == "compensatory"

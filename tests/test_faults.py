@@ -129,10 +129,10 @@ def sim():
     return SimulatedSource("S1", "proper", seed=1, duration=24.0)
 
 
-def _run_tracker(source):
+def _run_tracker(source, method="default"):
     from tracking.state import make_tracker
 
-    tracker = make_tracker(source.info)
+    tracker = make_tracker(source.info, None, method)
     states = []
     for s in source:
         st = tracker.push(s)
@@ -141,27 +141,45 @@ def _run_tracker(source):
     return states
 
 
-@pytest.mark.parametrize("fault, flag", [
-    (Fault("nan", "imu", 10.0, 10.5), "invalid_sample"),
-    (Fault("inf", "robot", 10.0, 10.5), "invalid_sample"),
-    (Fault("time_jump", "imu", 10.0, 10.1, value=8.0), "time_jump"),
-    pytest.param(Fault("time_jump", "imu", 10.0, 10.1, value=-2.0), "time_jump", marks=pytest.mark.xfail(
-        reason="inertial tracker flags a backward sample with its own (past) time, so the flag's hold has "
-               "ended before the next state; reported to the tracker's owner")),
-    (Fault("out_of_order", "imu", 10.0, 11.0, probability=0.2), "time_jump"),
-    (Fault("duplicate", "robot", 10.0, 11.0), None),
-    (Fault("drop", "*", 10.0, 14.0, probability=0.3), None),
-    (Fault("drop", "robot", 10.0, 11.0), "robot_lost"),
-    (Fault("stall", "imu", 10.0, 11.0, backlog=True), "imu_lost"),
-    (Fault("rope_slack", "robot", 10.0, 11.0, value=0.08), None),
-])
-def test_tracker_carries_on_through_each_fault_and_flags_it(sim, fault, flag):
+# fault -> (flag of the inertial tracker, flag of the conventional one); None: no flag
+# required (the fault is harmless to it, e.g. IMU faults for the robot-only baseline)
+FAULT_FLAGS = [
+    (Fault("nan", "imu", 10.0, 10.5), "invalid_sample", None),
+    (Fault("nan", "robot", 10.0, 10.5), "invalid_sample", "invalid_sample"),
+    (Fault("inf", "robot", 10.0, 10.5), "invalid_sample", "invalid_sample"),
+    (Fault("time_jump", "imu", 10.0, 10.1, value=8.0), "time_jump", None),
+    (Fault("time_jump", "imu", 10.0, 10.1, value=-2.0), "time_jump", None),
+    (Fault("time_jump", "robot", 10.0, 10.1, value=8.0), "time_jump", "time_jump"),
+    (Fault("time_jump", "robot", 10.0, 10.1, value=-2.0), "time_jump", "time_jump"),
+    (Fault("out_of_order", "imu", 10.0, 11.0, probability=0.2), "time_jump", None),
+    (Fault("out_of_order", "robot", 10.0, 11.0, probability=0.3), "time_jump", "time_jump"),
+    (Fault("duplicate", "robot", 10.0, 11.0), "time_jump", "time_jump"),
+    (Fault("duplicate", "imu", 10.0, 11.0), "time_jump", None),
+    (Fault("drop", "*", 10.0, 14.0, probability=0.3), None, None),
+    (Fault("drop", "robot", 10.0, 11.0), "robot_lost", "robot_lost"),
+    (Fault("stall", "robot", 10.0, 12.0), "robot_lost", "robot_lost"),
+    (Fault("stall", "imu", 10.0, 11.0, backlog=True), "imu_lost", None),
+    (Fault("stall", "imu", 10.0, 11.0), "imu_lost", None),
+    (Fault("rope_slack", "robot", 10.0, 11.0, value=0.08), "rope_slack", "rope_slack"),
+    (Fault("rope_slack", "robot", 10.0, 10.4, value=0.03, rope=1), "rope_slack", "rope_slack"),
+]
+
+
+@pytest.mark.parametrize("method", ["default", "conventional"])
+@pytest.mark.parametrize("fault, flag, conventional_flag", FAULT_FLAGS)
+def test_tracker_carries_on_through_each_fault_and_flags_it(sim, fault, flag, conventional_flag, method):
     src = FaultySource(sim, [fault], seed=1)
-    states = _run_tracker(src)
+    states = _run_tracker(src, method)
     assert src.injected, "the fault was never applied"
     assert states[-1].t > 23.0  # it carried on to the end
-    if flag is not None:
-        assert any(flag in s.flags for s in states if 9.9 <= s.t < 13.0), flag
+    want = flag if method == "default" else conventional_flag
+    if want is not None:
+        assert any(want in s.flags for s in states if 9.9 <= s.t < 13.0), want
+    for s in states:  # whatever it publishes is finite
+        for v in (s.shoulder, s.elbow, s.hand):
+            assert v is None or np.isfinite(v).all()
+    if method == "conventional":
+        assert states[-1].status == "ok"  # recovered
 
 
 def test_imu_stall_of_5_s_is_reported_within_half_a_second_and_tracking_resumes(sim):

@@ -39,7 +39,7 @@ def test_verdicts_scores_and_lead_in(tmp_path):
     proper_pts = [c["points"] for c in data["cycles"] if c["verdict"] == "proper"]
     comp_pts = [c["points"] for c in data["cycles"] if c["verdict"] == "compensatory"]
     assert min(proper_pts) > max(comp_pts)
-    assert data["counts"] == {"cycles": 4, "proper": 2, "compensatory": 2}
+    assert data["counts"] == {"cycles": 4, "proper": 2, "compensatory": 2, "unjudged": 0}
     assert data["score"] == sum(c["points"] for c in data["cycles"])
     saved = json.loads((tmp_path / "session.json").read_text())
     assert saved["counts"] == data["counts"] and saved["format"] == "rehab-game-session/1"

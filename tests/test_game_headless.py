@@ -143,30 +143,18 @@ def test_closed_paths(tmp_path, exercise, profile):
 @pytest.mark.slow
 @pytest.mark.parametrize("profile", ["proper", "compensatory"])
 def test_reaching_with_its_time_rule(tmp_path, profile):
-    """Each reach is judged by the time rule (outside longer than 1 s at a stretch). The
-    verdict equals the rule applied to the TRUE shoulder in at least 90 % of the reaches,
-    and in all where the truth is clear: the true shoulder beyond tolerance + 3 cm for more
-    than 1.3 s at a stretch (compensatory), or never beyond tolerance - 3 cm for 0.7 s
-    (proper); the estimate's error is a few cm."""
-    from tracking.compensation import CompensationThresholds, judge_cycle
-
+    """Each reach is judged by the time rule (outside longer than 1 s at a stretch) and the
+    verdict equals the truth label of every reach: the profile keeps the true shoulder
+    beyond 13 cm for > 3 s of every compensatory reach and beyond 7 cm for < 0.5 s of every
+    proper one (tracking.sim.profiles), so the estimate's few-cm error cannot flip a verdict."""
     out, data = play(tmp_path, exercise="reaching", profile=profile)
-    cols = read_tracking_csv(out / "tracking.csv")
-    th = CompensationThresholds()
-    wide, narrow = CompensationThresholds(radius=th.radius + 0.03), CompensationThresholds(radius=th.radius - 0.03)
-    agree = 0
+    check_verdicts(data)
     assert data["counts"]["cycles"] >= 8
-    for c in data["cycles"]:
-        m = (cols["t"] >= c["t_start"]) & (cols["t"] < c["t_end"])
-        t, d = cols["t"][m], cols["truth_displacement"][m]
-        agree += c["verdict"] == judge_cycle(t, d, th, cyclic=False).verdict
-        if judge_cycle(t, d, wide, cyclic=False).longest_outside > th.time_outside + 0.3:
-            assert c["verdict"] == "compensatory", (c["index"], c["reason"])
-        elif judge_cycle(t, d, narrow, cyclic=False).longest_outside < th.time_outside - 0.3:
-            assert c["verdict"] == "proper", (c["index"], c["reason"])
-    assert agree >= 0.9 * len(data["cycles"])
+    labels = [c["truth_label"] for c in data["cycles"]]
+    assert set(labels) - {None} == {profile} and labels.count(None) <= 1  # the last reach may be cut off
     if profile == "compensatory":
-        assert data["counts"]["compensatory"] >= 5
+        assert data["counts"]["compensatory"] == data["counts"]["cycles"]
+        assert all(c["time_outside_s"] > 1.0 for c in data["cycles"])
     else:
         assert data["counts"]["compensatory"] == 0
 

@@ -68,7 +68,7 @@ def test_invalid_samples_are_rejected_and_flagged(session):
 
 
 def test_lost_streams_time_jumps_and_reestimation(session):
-    info, samples, _ = session
+    info, samples, truth = session
     tr = make_inertial_tracker(info)
     # IMU silent between 40 and 45 s; robot silent between 50 and 52 s
     kept = [s for s in samples if not (isinstance(s, ImuSample) and 40.0 < s.t < 45.0)
@@ -77,8 +77,13 @@ def test_lost_streams_time_jumps_and_reestimation(session):
     during_imu = [s for s in states if 40.5 < s.t < 44.9]
     assert during_imu and all("imu_lost" in s.flags and s.status == DEGRADED and s.shoulder is None
                               for s in during_imu)
-    after = [s for s in states if 45.1 < s.t < 49.0]
-    assert after and all("heading_reestimating" in s.flags and s.status == CONVERGING for s in after)
+    # a 5-s gap is bridged: the heading is kept (re-anchored orientation), status OK at once,
+    # re-estimated in the background
+    after = [s for s in states if 45.0 < s.t < 49.0]
+    assert after and all("heading_reestimating" in s.flags and s.status == OK for s in after)
+    assert tr.gaps[0][2] == "bridged"
+    sh_after = np.array([s.shoulder for s in after])
+    assert np.median(M.position_error(sh_after, truth["shoulder"][np.isin(truth["t_robot"], [s.t for s in after])])) < 0.03
     during_robot = [s for s in states if 50.5 < s.t < 51.9]
     assert during_robot and all("robot_lost" in s.flags and s.elbow is None for s in during_robot)
     # about one state per robot period while the robot is lost (published on IMU samples)

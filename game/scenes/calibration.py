@@ -71,5 +71,6 @@ class CalibrationScene(Scene):
         st = r.state
         if st is not None:
             hud.text(surface, f"tracking: {st.status}   t = {r.t_game:.0f} s", (140, 570), 32, hud.MUTED)
-            hud.draw_status(surface, pygame.Rect(0, surface.get_height() - 56, surface.get_width(), 56),
-                            st.messages())
+        messages = [] if st is None else st.messages()
+        messages += [m for m in r.stream_problems() if m not in messages]
+        hud.draw_status(surface, pygame.Rect(0, surface.get_height() - 56, surface.get_width(), 56), messages)

@@ -145,5 +145,6 @@ class PlayScene(Scene):
         if self.live:
             hud.text(surface, "mouse: hand   hold Shift: lean", (lay.path.left + 420, lay.path.bottom - 40), 30,
                      hud.MUTED, "midleft")
-        if st is not None:
-            hud.draw_status(surface, lay.status, st.messages())
+        messages = [] if st is None else st.messages()
+        messages += [m for m in runner.stream_problems() if m not in messages]  # live streams gone silent
+        hud.draw_status(surface, lay.status, messages)

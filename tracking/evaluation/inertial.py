@@ -2,6 +2,14 @@
 
     python main.py evaluate inertial --out DIR [--json FILE] [--subject-file F --sensor-file F]
                                      [--seed N] [--duration S] [--no-sensitivity] [--jobs N]
+    python main.py evaluate inertial --source replay REC_DIR --out DIR [--faults FILE] ...
+    python main.py evaluate inertial --source lsl --truth EMULATOR_DIR --out DIR ...
+
+``--source sim`` (default) simulates the subjects; ``--source replay DIR`` evaluates one
+recorded session (``simulate``, ``record`` or ``play --record``) against the truth stored
+with it (``DIR/truth/``), to the same figures as the live run it recorded; ``--source lsl``
+evaluates live streams (e.g. ``publish --out DIR``) against ``--truth DIR``. ``--faults
+FILE`` injects sensor faults into any of them (``tracking.sources.faults``).
 
 Runs the subjects S1..S5 through the ``paper`` profile (>= 2 min proper, a transition,
 >= 2 min compensatory) with the default sensor models, feeds every sample online to the
@@ -76,25 +84,84 @@ def _variant_trackers(info, sensitivity: bool) -> dict:
     return trackers
 
 
-def evaluate_subject(spec: dict) -> dict:
-    """Simulate one subject and run every variant over its samples. spec: subject,
-    subject_file, sensor_file, seed, duration, sensitivity, level. Returns plain arrays."""
-    from tracking.compensation import CycleJudge, CompensationThresholds
-    from tracking.sources.simulated import SimulatedSource
+def _session_path(truth, info):
+    """The exercise path of a recorded session, as the simulation placed it: the level and
+    subject named in the truth's meta (``tracking.sim.truth``)."""
+    from tracking.level import load_level
+
+    meta = truth.meta or {}
+    if "level" not in meta:
+        raise ValueError("evaluate inertial: the truth names no level (meta 'level'), so cycles cannot be segmented")
+    level = load_level(meta["level"])
+    try:
+        from tracking.sim.subject import load_subject
+
+        return level.place(load_subject(meta["subject"], meta.get("arm_side"))).path
+    except (KeyError, FileNotFoundError, ValueError):  # a subject this installation does not have
+        side = -1.0 if info.arm_side == "left" else 1.0
+        return level.path_from_shoulder(truth.nominal_shoulder, side)
+
+
+def open_session(spec: dict):
+    """(SourceInfo, samples, truth, exercise path, subject name, seconds to produce them)
+    for one session. spec: ``source`` (a ``--source`` spec; default sim), ``faults`` (fault
+    file), ``truth`` (truth folder, for live sources), and for sim: subject, subject_file,
+    sensor_file, seed, duration, level; ``lsl_*`` options for lsl."""
+    from tracking.sources.select import parse_source_spec
 
     t0 = time.perf_counter()
-    subject = spec.get("subject_file") or spec.get("subject", "S1")
-    src = SimulatedSource(subject, "paper", level=spec.get("level", "rectangle"), seed=spec.get("seed", 0),
-                          sensors=spec.get("sensor_file"), duration=spec.get("duration"))
-    t_sim = time.perf_counter() - t0
-    truth = src.truth
-    samples = list(src)
-    path = getattr(src.motion, "path", None)
-    if path is None:
-        raise ValueError("evaluate inertial: the simulated patient has no exercise path to segment cycles")
+    kind, path = parse_source_spec(spec.get("source") or "sim")
+    if kind == "sim":
+        from tracking.sources.simulated import SimulatedSource
+
+        subject = spec.get("subject_file") or spec.get("subject", "S1")
+        src = SimulatedSource(subject, "paper", level=spec.get("level", "rectangle"), seed=spec.get("seed", 0),
+                              sensors=spec.get("sensor_file"), duration=spec.get("duration"))
+        name = Path(str(subject)).stem
+        motion_path = getattr(src.motion, "path", None)
+        if motion_path is None:
+            raise ValueError("evaluate inertial: the simulated patient has no exercise path to segment cycles")
+    else:
+        from tracking.sources.select import open_source
+
+        src = open_source(spec["source"], argparse.Namespace(**{k: v for k, v in spec.items() if k != "faults"}))
+        motion_path = None
+    truth = src.truth if getattr(src, "truth", None) is not None else None
+    if spec.get("truth"):
+        from tracking.sim.truth import read_truth
+
+        truth = read_truth(spec["truth"])
+    if truth is None:
+        raise ValueError(f"evaluate inertial --source {' '.join(spec['source'])}: no truth to compare with "
+                         "(a recording holds it in DIR/truth/; for live streams give --truth DIR)")
+    if spec.get("faults"):
+        from tracking.sources.faults import FaultySource, load_faults
+
+        faults, seed = load_faults(spec["faults"])
+        src = FaultySource(src, faults, seed)
+    try:
+        samples = list(src)
+        if kind != "sim" and spec.get("duration") is not None and samples:
+            samples = [s for s in samples if s.t - samples[0].t <= spec["duration"]]
+    finally:
+        src.close()
+    if not samples:
+        raise ValueError(f"evaluate inertial: the source gave no samples ({spec.get('source')})")
+    if motion_path is None:
+        motion_path = _session_path(truth, src.info)
+        name = str((truth.meta or {}).get("subject", path or kind))
+    return src.info, samples, truth, motion_path, name, time.perf_counter() - t0
+
+
+def evaluate_subject(spec: dict) -> dict:
+    """Run every variant over one session's samples (``open_session``: a simulated subject
+    by default). Returns plain arrays."""
+    from tracking.compensation import CycleJudge, CompensationThresholds
+
+    info, samples, truth, path, name, t_sim = open_session(spec)
     cycles = [c for c in truth.cycles]
-    trackers = _variant_trackers(src.info, spec.get("sensitivity", True))
-    out = {"subject": Path(str(subject)).stem, "name": src.info.name, "t_sim": t_sim,
+    trackers = _variant_trackers(info, spec.get("sensitivity", True))
+    out = {"subject": name, "name": info.name, "t_sim": t_sim,
            "cycles": [dict(index=c.index, t_start=c.t_start, t_end=c.t_end, label=c.label,
                            fraction_outside=c.fraction_outside, max_displacement=c.max_displacement) for c in cycles],
            "duration": float(samples[-1].t), "variants": {}}
@@ -552,6 +619,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--duration", type=float, default=None, metavar="S", help="cut each session (default: whole profile)")
     p.add_argument("--no-sensitivity", action="store_true", help="skip the section 4.3.3 variants")
     p.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1), help="worker processes (default 2)")
+    from tracking.sources.select import add_source_arguments
+
+    add_source_arguments(p, default="sim", record_option=False)
+    p.add_argument("--truth", metavar="DIR", default=None,
+                   help="truth folder to compare with (DIR/truth/, as publish --out DIR writes it); default: the "
+                        "recording's own (--source replay) or the simulation's (--source sim)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -559,9 +632,17 @@ def run(args: argparse.Namespace) -> int:
         raise FileNotFoundError(f"subject file {args.subject_file}: no such file")
     if args.sensor_file and not Path(args.sensor_file).is_file():
         raise FileNotFoundError(f"sensor file {args.sensor_file}: no such file")
+    from tracking.sources.select import parse_source_spec
+
+    kind, _ = parse_source_spec(args.source)
     base = dict(sensor_file=args.sensor_file, seed=args.seed, duration=args.duration,
-                sensitivity=not args.no_sensitivity)
-    if args.subject_file:
+                sensitivity=not args.no_sensitivity, faults=args.faults, truth=args.truth)
+    if args.faults and not Path(args.faults).is_file():
+        raise FileNotFoundError(f"fault file {args.faults}: no such file")
+    if kind != "sim":
+        specs = [dict(base, source=list(args.source), lsl_name=args.lsl_name, lsl_source_id=args.lsl_source_id,
+                      lsl_timeout=args.lsl_timeout)]
+    elif args.subject_file:
         specs = [dict(base, subject_file=args.subject_file)]
     else:
         names = [s.strip() for s in args.subjects.split(",") if s.strip()]

@@ -4,11 +4,10 @@ While the IMU is silent its rotation is not integrated: when the samples come ba
 6-D filter's orientation is wrong in inclination and heading. The inclination comes back
 from the accelerometer at once; the heading (about the vertical) is not observable from
 the IMU alone. It is taken from the robot instead: the upper-arm axis x_A runs from the
-shoulder (its last estimate, which moves slowly) to the robot's elbow, and the forearm
-axis (wrist cuff minus proximal cuff) fixes the rotation about x_A (Eq. 11-12 read
-backwards). With the heading offset delta predicted through the gap, that pose expressed
-in the old frame I gives the sensor's heading in I, so the filter restarts in the frame
-the heading estimator knows: q_IS = Rz(-delta) q_RA q_SA* (Eq. 9-10 solved for q_IS).
+shoulder (predicted from the recent estimates, ``predict_shoulder``) to the robot's elbow
+(Eq. 12 read backwards). With the heading offset delta predicted through the gap, that
+axis expressed in the old frame I gives the sensor's heading in I, so the filter restarts
+in the frame the heading estimator knows (Eq. 9-10 solved for q_IS).
 
 Frames as in ``tracking.inertial.arm``: R robot, I IMU reference (z up), S sensor, A upper-arm
 segment. Quaternions [w, x, y, z]; vectors in m or unitless; angles rad.
@@ -20,7 +19,7 @@ import math
 import numpy as np
 
 from tracking.inertial.arm import segment_quat_from_axes
-from tracking.inertial.quat import quat_conj, quat_from_yaw, quat_mul, quat_to_matrix
+from tracking.inertial.quat import quat_conj, quat_from_yaw, quat_mul, quat_rotate, quat_to_matrix
 
 Z_AXIS = np.array([0.0, 0.0, 1.0])
 
@@ -49,33 +48,64 @@ def best_yaw(m: np.ndarray) -> float:
     return float(math.atan2(m[1, 0] - m[0, 1], m[0, 0] + m[1, 1]))
 
 
-def arm_pose_from_robot(elbow: np.ndarray, wrist_cuff: np.ndarray, proximal_cuff: np.ndarray,
-                        shoulder: np.ndarray) -> np.ndarray | None:
-    """q_RA of the upper arm from an assumed shoulder position and the robot's cuffs
-    (all (3,) m in R): x_A from the shoulder to the elbow, z_A = x_A x x_C (flexion axis).
-    None when the arm is (nearly) straight or the elbow sits on the shoulder."""
+MIN_HORIZONTAL = math.sin(math.radians(15.0))  # |horizontal part| of a unit x_A good for a heading
+
+
+def upper_arm_axis(elbow: np.ndarray, shoulder: np.ndarray) -> np.ndarray | None:
+    """x_A in R (unit, from the shoulder to the elbow; positions (3,) m), None when they coincide."""
     d = np.asarray(elbow, dtype=float) - np.asarray(shoulder, dtype=float)
     n = float(np.linalg.norm(d))
-    if n < 1e-3:
-        return None
-    x_A = d / n
-    x_C = np.asarray(wrist_cuff, dtype=float) - np.asarray(proximal_cuff, dtype=float)
-    x_C = x_C / max(float(np.linalg.norm(x_C)), 1e-12)
-    if float(np.linalg.norm(np.cross(x_A, x_C))) < math.sin(math.radians(10.0)):
-        return None  # straight arm: the rotation about x_A is unknown
-    return segment_quat_from_axes(x_A, x_C)
+    return None if n < 1e-3 else d / n
 
 
-def reanchored_quat(acc_S: np.ndarray, quat_RA: np.ndarray, delta: float,
-                    quat_SA: np.ndarray | None = None) -> np.ndarray:
-    """The sensor orientation q_IS to restart the 6-D filter with after a gap: inclination
-    from ``acc_S`` (sensor frame, m/s^2), heading such that the segment pose ``quat_RA``
-    (from the robot, ``arm_pose_from_robot``) seen through the heading offset ``delta``
-    (rad, rotating I onto R) holds: q_IS = Rz(psi) q_incl with psi the best yaw of
-    (Rz(-delta) q_RA q_SA*) q_incl* (Eq. 9-10 solved for q_IS)."""
-    q_RS = quat_RA if quat_SA is None else quat_mul(quat_RA, quat_conj(quat_SA))
-    q_IS_robot = quat_mul(quat_from_yaw(-delta), q_RS)
+def reanchored_quat(acc_S: np.ndarray, x_A_R: np.ndarray, delta: float, quat_SA: np.ndarray | None = None,
+                    forearm_R: np.ndarray | None = None) -> np.ndarray | None:
+    """The sensor orientation q_IS to restart the 6-D filter with after a gap, or None
+    when the arm pose cannot fix the heading.
+
+    Inclination from ``acc_S`` (sensor frame, m/s^2); heading psi such that the upper-arm
+    axis seen by the sensor, x_I = q_IS x_A(S), matches the robot's ``x_A_R`` (unit, R)
+    seen through the heading offset ``delta`` (rad, rotating I onto R): v = Rz(-delta) x_A_R
+    (Eq. 9-10 solved for q_IS), psi = the yaw from the horizontal part of q_incl x_A(S) to
+    the horizontal part of v. Only the humerus axis is used (the paper's one assumption on
+    the sensor placement), which needs the upper arm at least 15 deg off the vertical.
+    Nearer the vertical, ``forearm_R`` (the forearm axis in R, wrist cuff minus proximal cuff)
+    also fixes the rotation about the humerus (z_A = x_A x x_C, which assumes the sensor's
+    axes are the segment's); None when that is not given or the arm is straight too.
+    """
     q_incl = inclination_quat(acc_S)
-    psi = best_yaw(quat_to_matrix(q_IS_robot) @ quat_to_matrix(q_incl).T)
+    x_S = np.array([1.0, 0.0, 0.0]) if quat_SA is None else quat_rotate(quat_SA, np.array([1.0, 0.0, 0.0]))
+    u = quat_rotate(q_incl, x_S)
+    v = quat_rotate(quat_from_yaw(-delta), np.asarray(x_A_R, dtype=float))
+    if math.hypot(u[0], u[1]) >= MIN_HORIZONTAL and math.hypot(v[0], v[1]) >= MIN_HORIZONTAL:
+        psi = math.atan2(u[0] * v[1] - u[1] * v[0], u[0] * v[0] + u[1] * v[1])
+    else:
+        if forearm_R is None:
+            return None
+        x_C = np.asarray(forearm_R, dtype=float)
+        x_C = x_C / max(float(np.linalg.norm(x_C)), 1e-12)
+        if float(np.linalg.norm(np.cross(x_A_R, x_C))) < math.sin(math.radians(10.0)):
+            return None  # straight arm: the rotation about x_A is unknown
+        q_RA = segment_quat_from_axes(np.asarray(x_A_R, dtype=float), x_C)
+        q_RS = q_RA if quat_SA is None else quat_mul(q_RA, quat_conj(quat_SA))
+        q_IS_robot = quat_mul(quat_from_yaw(-delta), q_RS)
+        psi = best_yaw(quat_to_matrix(q_IS_robot) @ quat_to_matrix(q_incl).T)
     q = quat_mul(quat_from_yaw(psi), q_incl)
     return q / np.linalg.norm(q)
+
+
+def predict_shoulder(elbows: np.ndarray, shoulders: np.ndarray, elbow_now: np.ndarray,
+                     ridge_m: float = 0.02) -> np.ndarray:
+    """The shoulder (3,) m expected with the elbow at ``elbow_now`` (3,) m, from recent
+    estimates (elbows, shoulders: (N, 3) m, robot frame): the ridge-regularised linear fit
+    s = s_mean + K (e - e_mean). A patient who compensates leans with the reach, so K
+    learns the compensation; K -> 0 (the mean shoulder) when the data do not show any.
+    ridge_m: elbow spread (m) below which the fit prefers K = 0."""
+    e = np.asarray(elbows, dtype=float)
+    s = np.asarray(shoulders, dtype=float)
+    if e.ndim != 2 or e.shape[1] != 3 or e.shape != s.shape or not len(e):
+        raise ValueError(f"predict_shoulder: expected elbows and shoulders of equal shape (N, 3), got {e.shape}, {s.shape}")
+    e_mean, s_mean = e.mean(axis=0), s.mean(axis=0)
+    de = e - e_mean
+    K = np.linalg.solve(de.T @ de + len(e) * ridge_m ** 2 * np.eye(3), de.T @ (s - s_mean))  # (3, 3)
+    return s_mean + (np.asarray(elbow_now, dtype=float) - e_mean) @ K

@@ -11,7 +11,8 @@ Status: CONVERGING until the heading offset has converged (``convergence`` 0..1)
 DEGRADED with ``imu_lost`` / ``robot_lost`` when a stream has been silent for more than
 ``lost_timeout_s`` (0.3 s). NaN/inf samples are rejected (flag ``invalid_sample``),
 samples whose time runs backwards are rejected (``time_jump``); a jump of more than
-``time_jump_s`` either way restarts the tracker. Robot samples whose cuff distance leaves
+``time_jump_s`` either way is rejected as a stray, and restarts the tracker at the new clock
+once it has lasted 0.5 s (``tracking.inertial.clock``). Robot samples whose cuff distance leaves
 its running median by more than 1.5 cm are rejected (``rope_slack``, see
 ``tracking.inertial.slack``): they feed neither the heading window nor the published elbow
 (the state has no elbow and no shoulder then, status DEGRADED).
@@ -42,16 +43,18 @@ import numpy as np
 from tracking.hal import ImuSample, RobotSample, SourceInfo
 from tracking.inertial import arm
 from tracking.inertial.buffer import SampleBuffer
+from tracking.inertial.clock import JumpConfirmation
 from tracking.inertial.heading import DEFAULT, PUBLISHED, HeadingEstimator, HeadingParams, WindowResult
 from tracking.inertial.joint_acceleration import (angular_acceleration, joint_acceleration,
                                                    joint_specific_force, lowpass, second_derivative)
 from tracking.inertial.orientation import OrientationFilter
-from tracking.inertial.reanchor import arm_pose_from_robot, reanchored_quat
+from tracking.inertial.reanchor import predict_shoulder, reanchored_quat, upper_arm_axis
 from tracking.inertial.slack import RopeSlackDetector
 from tracking.state import CONVERGING, DEGRADED, OK, TrackingState
 
 DEFAULT_UPPER_ARM_LENGTH = 0.30  # m, when neither settings nor the source give one
 DEFAULT_SENSOR_TO_ELBOW = 0.15  # m, paper section 4.3.3
+ANCHOR_HISTORY_S = 20.0  # s of shoulder estimates behind the shoulder prior after an IMU gap
 
 
 def _setting(settings: Any, names: tuple[str, ...], default):
@@ -124,6 +127,7 @@ class InertialTracker:
         self.flag_hold_s = float(flag_hold_s)
         self.bridge_gap_s = float(bridge_gap_s)
         self.slack = None if slack_tolerance_m is None else RopeSlackDetector(slack_tolerance_m)
+        self._jump = JumpConfirmation(self.time_jump_s)
         self._orient_kw = dict(rest_bias=rest_bias, motion_bias=motion_bias,
                                tau_acc=heading.tau_acc if tau_acc is None else tau_acc,
                                bias_sigma_init_dps=heading.bias_sigma_init_dps)
@@ -132,6 +136,9 @@ class InertialTracker:
         keep_s = heading.window_s + heading.settle_s + 2 * heading.step_s
         self._imu = SampleBuffer(int(keep_s * self.fs_imu) + 16, {"gyr": (3,), "acc": (3,), "quat": (4,)})
         self._rob = SampleBuffer(int(keep_s * self.fs_robot) + 16, {"elbow": (3,)})
+        # every 5th estimate of the last ANCHOR_HISTORY_S: the shoulder prior after a gap
+        self._est = SampleBuffer(int(ANCHOR_HISTORY_S * self.fs_robot / 5) + 4, {"elbow": (3,), "shoulder": (3,)})
+        self._n_est = 0
         self.diag = Diagnostics([], [], [], []) if diagnostics else None
         self.state: TrackingState | None = None
         self.windows: list[WindowResult] = []
@@ -140,13 +147,13 @@ class InertialTracker:
     def _reset_clock(self) -> None:
         self._t_last = None  # newest accepted sample time of any stream
         self._t_imu = None
-        self._t_rob = None
+        self._t_rob = None  # newest robot sample (slack or not)
+        self._t_good = None  # newest robot sample that was not slack
         self._next_update = None
         self._quat = None
         self._flag_until: dict[str, float] = {}
         self._reestimating = False
         self._last_robot: RobotSample | None = None
-        self._last_shoulder: np.ndarray | None = None  # newest shoulder estimate (re-anchoring)
         self._t_pub = -math.inf
         self.gaps: list[tuple[float, float, str]] = []  # IMU gaps: (t back, gap s, "bridged"|"restarted")
 
@@ -155,7 +162,7 @@ class InertialTracker:
         """Consume one sample; return the state published for it, if any."""
         t = sample.t
         if isinstance(sample, ImuSample):
-            if not self._valid_time(t):
+            if not self._valid_time(t, self._t_imu):
                 return None
             gyr, acc = sample.gyr, sample.acc
             if gyr.shape != (3,) or acc.shape != (3,) or not math.isfinite(float(gyr.sum() + acc.sum())):
@@ -163,7 +170,7 @@ class InertialTracker:
                 return None
             return self._push_imu(t, gyr, acc)
         if isinstance(sample, RobotSample):
-            if not self._valid_time(t):
+            if not self._valid_time(t, self._t_rob):
                 return None
             e, w, p = sample.elbow, sample.wrist_cuff, sample.proximal_cuff
             if (e.shape != (3,) or w.shape != (3,) or p.shape != (3,)
@@ -173,15 +180,22 @@ class InertialTracker:
             return self._push_robot(sample)
         return None  # other sample types are not ours
 
-    def _valid_time(self, t: float) -> bool:
+    def _valid_time(self, t: float, t_own: float | None) -> bool:
+        """False to reject a sample for its time. A time more than ``time_jump_s`` ahead of
+        the newest sample, or behind its own stream's newest, is a jump: rejected as a stray
+        until it has lasted 0.5 s (``JumpConfirmation``), then the tracker restarts at it."""
         if not math.isfinite(t):
             self._flag("invalid_sample", self._t_last if self._t_last is not None else 0.0)
             return False
         if self._t_last is not None:
-            if abs(t - self._t_last) > self.time_jump_s:
-                self._restart(t)
-                self._flag("time_jump", t)
-                return True
+            if t - self._t_last > self.time_jump_s or (t_own is not None and t_own - t > self.time_jump_s):
+                if self._jump.jumped(t):
+                    self._restart(t)
+                    self._flag("time_jump", t)
+                    return True
+                self._flag("time_jump", self._t_last)
+                return False
+            self._jump.normal()
         return True
 
     def _flag(self, name: str, t: float) -> None:
@@ -193,6 +207,9 @@ class InertialTracker:
         self.orientation.reset(keep_bias=True)
         self._imu.clear()
         self._rob.clear()
+        self._est.clear()
+        if self.slack is not None:
+            self.slack.reset()
         self.heading.reset()
         self._reestimating = True
 
@@ -223,16 +240,26 @@ class InertialTracker:
             if t <= self._t_rob:
                 self._flag("time_jump", max(t, self._t_last))
                 return None
-        if self.slack is not None and self.slack.check(t, s.wrist_cuff, s.proximal_cuff):
-            self._flag("rope_slack", t)
-            self._t_last = max(t, self._t_last) if self._t_last is not None else t
-            return self._publish(t, s, slack=True)
-        if self._t_rob is not None and t - self._t_rob > self.lost_timeout_s:
-            self._rob.clear()  # the window's second derivative must not span the gap
-        i = self._rob.append_row(t)
-        self._rob.data["elbow"][i] = s.elbow
+        slack = self.slack is not None and self.slack.check(t, s.wrist_cuff, s.proximal_cuff)
+        gap = self._t_good is not None and t - self._t_good > self.lost_timeout_s
         self._t_rob = t
         self._t_last = t if self._t_last is None or t > self._t_last else self._t_last
+        if slack:
+            self._flag("rope_slack", t)
+            if not gap and len(self._rob) >= 2:
+                # keep the heading window's sampling uniform: the elbow extrapolated at constant
+                # velocity stands in for the rejected one (a short burst; a longer one is a gap)
+                tt, rows = self._rob.since(self._rob.t[self._rob.n - 2])
+                e0, e1 = rows["elbow"][-2], rows["elbow"][-1]
+                e = e1 + (e1 - e0) * ((t - tt[-1]) / max(tt[-1] - tt[-2], 1e-9))
+                k = self._rob.append_row(t)
+                self._rob.data["elbow"][k] = e
+            return self._publish(t, s, slack=True)
+        if gap:
+            self._rob.clear()  # the window's second derivative must not span the gap
+        self._t_good = t
+        i = self._rob.append_row(t)
+        self._rob.data["elbow"][i] = s.elbow
         self._last_robot = s
         if self._next_update is None:
             self._next_update = t + self.params.first_window_s  # first update, then every step_s
@@ -252,10 +279,10 @@ class InertialTracker:
         r = self._last_robot
         if (gap <= self.bridge_gap_s and self.heading.defined and r is not None
                 and t - r.t <= self.lost_timeout_s and math.isfinite(float(np.sum(acc))) and np.any(acc)):
-            shoulder = self._last_shoulder if self._last_shoulder is not None else self.nominal_shoulder
-            q_RA = None if shoulder is None else arm_pose_from_robot(r.elbow, r.wrist_cuff, r.proximal_cuff, shoulder)
-            if q_RA is not None:
-                q = reanchored_quat(acc, q_RA, self.heading.offset(t), self.quat_SA)
+            shoulder = self._shoulder_prior(r.elbow, t)
+            x_A = None if shoulder is None else upper_arm_axis(r.elbow, shoulder)
+            if x_A is not None:
+                q = reanchored_quat(acc, x_A, self.heading.offset(t), self.quat_SA, r.wrist_cuff - r.proximal_cuff)
         if q is not None:
             self.orientation.reset_to(q, keep_bias=True)
             self.heading.rebase()
@@ -263,6 +290,15 @@ class InertialTracker:
             self.orientation.reset(keep_bias=True)
             self.heading.reset()
         self.gaps.append((t, gap, "bridged" if q is not None else "restarted"))
+
+    def _shoulder_prior(self, elbow: np.ndarray, t: float) -> np.ndarray | None:
+        """Where the shoulder is expected now: the regression of the recent shoulder
+        estimates on the elbow (``predict_shoulder``), else the nominal shoulder."""
+        last = self._est.last_t
+        te, est = self._est.since(last - ANCHOR_HISTORY_S) if last is not None else ((), None)
+        if len(te) >= 10:
+            return predict_shoulder(est["elbow"], est["shoulder"], elbow)
+        return self.nominal_shoulder
 
     # ------------------------------------------------------------------ heading window
     def window_signals(self, t_now: float):
@@ -327,8 +363,12 @@ class InertialTracker:
                 l_A = self.upper_arm_length
                 shoulder = np.array([elbow[0] - x_A[0] * l_A, elbow[1] - x_A[1] * l_A, elbow[2] - x_A[2] * l_A])  # Eq. 12
                 angle = arm.elbow_angle_scalar(x_A, s.wrist_cuff - s.proximal_cuff)  # Eq. 11
-        if shoulder is not None:
-            self._last_shoulder = shoulder
+        if shoulder is not None and self.heading.converged:
+            self._n_est += 1
+            if self._n_est % 5 == 0:
+                i = self._est.append_row(t)
+                self._est.data["elbow"][i] = elbow
+                self._est.data["shoulder"][i] = shoulder
         if imu_lost or robot_lost or slack:
             status = DEGRADED
         elif self.heading.converged:

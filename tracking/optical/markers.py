@@ -23,13 +23,14 @@ never a wrong pose.
 """
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
 
 from tracking.optical.camera_model import CameraIntrinsics
-from tracking.optical.se3 import make_T, nearest_rotation
+from tracking.optical.se3 import make_T
 
 # Status values of a detection.
 OK = "ok"
@@ -94,16 +95,22 @@ class MarkerPose:
 
 def segment(rgb: np.ndarray, geometry: MarkerGeometry = DEFAULT_MARKER) -> list[np.ndarray]:
     """Colour segmentation (step 1a): one uint8 mask (H, W) per disk colour, from HSV
-    thresholds (hue ranges, saturation and value floors)."""
+    thresholds (hue ranges, saturation and value floors). The hue thresholds are applied
+    only inside the bounding rectangle of the pixels that pass the saturation and value
+    floors (common to all colours): no pixel outside it can be in any mask, so the masks
+    are those of the whole image."""
     if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype != np.uint8:
         raise ValueError(f"segment: expected an (H, W, 3) uint8 RGB image, got {rgb.shape} {rgb.dtype}")
     hsv = cv2.cvtColor(rgb, cv2.COLOR_RGB2HSV)
+    x, y, w, h = cv2.boundingRect(cv2.inRange(hsv, (0, geometry.sat_min, geometry.val_min), (255, 255, 255)))
+    roi = hsv[y:y + h, x:x + w]
     masks = []
     for ranges in geometry.hue_ranges:
-        m = None
-        for lo, hi in ranges:
-            r = cv2.inRange(hsv, (lo, geometry.sat_min, geometry.val_min), (hi, 255, 255))
-            m = r if m is None else cv2.bitwise_or(m, r)
+        m = np.zeros(hsv.shape[:2], np.uint8)
+        if w > 0 and h > 0:
+            for lo, hi in ranges:
+                r = cv2.inRange(roi, (lo, geometry.sat_min, geometry.val_min), (hi, 255, 255))
+                m[y:y + h, x:x + w] |= r
         masks.append(m)
     return masks
 
@@ -123,8 +130,14 @@ def extract_blobs(masks: list[np.ndarray], min_area: int = 3) -> Blobs:
     colour = np.zeros(masks[0].shape, np.uint8)
     for j, m in enumerate(masks):  # masks are 0 / 255: (255 & (j + 1)) = j + 1
         colour = cv2.max(colour, cv2.bitwise_and(m, j + 1))
-    count, labels, stats, cents = cv2.connectedComponentsWithStats(colour, connectivity=8)
     H, W = colour.shape
+    # label only the bounding rectangle of the coloured pixels (every component lies in it)
+    x0, y0, w0, h0 = cv2.boundingRect(colour)
+    colour = colour[y0:y0 + h0, x0:x0 + w0]
+    if colour.size:
+        count, labels, stats, cents = cv2.connectedComponentsWithStats(colour, connectivity=8)
+    else:
+        count, labels, stats, cents = 1, None, None, None
     status = OK
     per_colour: list[list[int]] = [[] for _ in range(n)]
     for i in range(1, count):
@@ -142,13 +155,14 @@ def extract_blobs(masks: list[np.ndarray], min_area: int = 3) -> Blobs:
             continue
         i = comps[0]
         x, y, w, h, a = stats[i]
+        x, y = x + x0, y + y0  # image coordinates
         if x == 0 or y == 0 or x + w >= W or y + h >= H:
             status = status if status != OK else CLIPPED_DISK
             continue
         found[j] = True
         bbox[j] = (x, y, w, h)
         bbox_centre[j] = (x + w // 2, y + h // 2)
-        centroid[j] = cents[i]
+        centroid[j] = cents[i] + (x0, y0)
         area[j] = a
     return Blobs(found, bbox_centre, centroid, area, bbox, status)
 
@@ -161,12 +175,16 @@ def check_blob_sizes(blobs: Blobs, z: np.ndarray, intr: CameraIntrinsics,
     obliquely): MISSING_DISK. The four disks of one marker look alike: one smaller than
     ``consistency`` x their median area is partly occluded (its centre would be biased):
     PARTIAL_DISK. Returns OK or the failure."""
-    expected = np.pi * (geometry.disk_radius * intr.f / z) ** 2
-    if np.any(blobs.area > hi * expected + 4.0):
+    expected = np.pi * (geometry.disk_radius * intr.f / np.asarray(z, float)) ** 2
+    area = blobs.area
+    if (area > hi * expected + 4.0).any():
         return MERGED_DISK
-    if np.any(blobs.area < lo * expected):
+    if (area < lo * expected).any():
         return MISSING_DISK
-    if np.min(blobs.area) < consistency * np.median(blobs.area):
+    s = np.sort(area)
+    n = len(s)
+    median = s[n // 2] if n % 2 else 0.5 * (s[n // 2 - 1] + s[n // 2])
+    if s[0] < consistency * median:
         return PARTIAL_DISK
     return OK
 
@@ -174,14 +192,20 @@ def check_blob_sizes(blobs: Blobs, z: np.ndarray, intr: CameraIntrinsics,
 _PAIRS = np.triu_indices(4, 1)
 
 
+@functools.lru_cache(maxsize=8)
+def _model_distances(geometry: MarkerGeometry) -> np.ndarray:
+    model = geometry.model_points()
+    i, j = _PAIRS
+    return np.sqrt(np.sum((model[i] - model[j]) ** 2, -1))
+
+
 def check_geometry(points: np.ndarray, geometry: MarkerGeometry = DEFAULT_MARKER, tol: float = 0.003) -> tuple[str, float]:
     """The six pairwise distances of the four 3-D disk centres against the model's (m).
     Returns (OK or BAD_GEOMETRY, RMS distance error)."""
-    model = geometry.model_points()
     i, j = _PAIRS
-    err = np.linalg.norm(points[i] - points[j], axis=-1) - np.linalg.norm(model[i] - model[j], axis=-1)
+    err = np.sqrt(np.sum((points[i] - points[j]) ** 2, -1)) - _model_distances(geometry)
     rms = float(np.sqrt(np.mean(err ** 2)))
-    return (OK if np.all(np.abs(err) < tol) else BAD_GEOMETRY), rms
+    return (OK if float(np.max(np.abs(err))) < tol else BAD_GEOMETRY), rms
 
 
 def frame_from_points_paper(P: np.ndarray) -> np.ndarray:
@@ -202,10 +226,15 @@ def kabsch(model: np.ndarray, points: np.ndarray) -> tuple[np.ndarray, float]:
     RMS residual (m). model, points: (n, 3)."""
     mc, pc = model.mean(0), points.mean(0)
     H = (model - mc).T @ (points - pc)
-    R = nearest_rotation(H.T)
+    U, _, Vt = np.linalg.svd(H.T)
+    if np.linalg.det(U @ Vt) < 0:  # nearest rotation, det = +1
+        U = U * np.array([1.0, 1.0, -1.0])
+    R = U @ Vt
     t = pc - R @ mc
     res = points - (model @ R.T + t)
-    return make_T(R, t), float(np.sqrt(np.mean(np.sum(res ** 2, -1))))
+    T = np.eye(4)
+    T[:3, :3], T[:3, 3] = R, t
+    return T, float(np.sqrt(np.sum(res * res) / len(points)))
 
 
 def _valid_depth(z: np.ndarray, intr: CameraIntrinsics) -> np.ndarray:
@@ -248,18 +277,21 @@ def fit_plane(xy: np.ndarray, z: np.ndarray, reject: float = 3.5, refits: int = 
     (1.4826 x the median absolute depth residual, at least 0.2 mm), so that an occluding edge
     in front of the plate does not tilt it. Returns (unit normal, a point of the plane,
     fraction of the pixels within ``far`` m of it)."""
-    A = np.column_stack([xy, np.ones(len(z))])
+    A = np.empty((len(z), 3))
+    A[:, :2] = xy
+    A[:, 2] = 1.0
     b = 1.0 / z
-    keep = np.ones(len(z), bool)
+    keep = None  # all pixels
     for k in range(refits + 1):
-        Ak = A[keep]
-        theta = np.linalg.solve(Ak.T @ Ak, Ak.T @ b[keep])
+        Ak, bk = (A, b) if keep is None else (A[keep], b[keep])
+        theta = np.linalg.solve(Ak.T @ Ak, Ak.T @ bk)
         r = (A @ theta - b) * z * z  # depth residual, m (first order)
         if k == refits:
             break
-        sigma = max(1.4826 * np.median(np.abs(r)), 2e-4)
-        new = np.abs(r) < reject * sigma
-        if new.sum() < 3 or np.array_equal(new, keep):
+        ar = np.abs(r)
+        sigma = max(1.4826 * float(np.median(ar)), 2e-4)
+        new = ar < reject * sigma
+        if new.sum() < 3 or (keep is None and new.all()) or (keep is not None and np.array_equal(new, keep)):
             break
         keep = new
     norm = np.linalg.norm(theta)

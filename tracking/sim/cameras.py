@@ -92,6 +92,20 @@ def unit_depth_noise(shape: tuple[int, int], model: DepthNoise, rng: np.random.G
     return np.sqrt(1 - model.correlated_fraction) * white + np.sqrt(model.correlated_fraction) * corr
 
 
+def depth_jumps(z: np.ndarray, jump: float) -> np.ndarray:
+    """Pixels (H, W) bool whose depth differs by more than ``jump`` m from one of their four
+    neighbours (the flying-pixel filter)."""
+    z = np.asarray(z, np.float64)
+    out = np.zeros(z.shape, bool)
+    dv = np.abs(np.diff(z, axis=0)) > jump
+    du = np.abs(np.diff(z, axis=1)) > jump
+    out[1:] |= dv
+    out[:-1] |= dv
+    out[:, 1:] |= du
+    out[:, :-1] |= du
+    return out
+
+
 def add_depth_noise(z: np.ndarray, intr: CameraIntrinsics, model: DepthNoise, rng: np.random.Generator,
                     unit_noise: np.ndarray | None = None) -> np.ndarray:
     """Noisy depth image (float32, m, 0 = no reading) from true metric depth z (H, W).
@@ -107,14 +121,7 @@ def add_depth_noise(z: np.ndarray, intr: CameraIntrinsics, model: DepthNoise, rn
         zn = np.round(zn / model.quantum) * model.quantum
     bad = (z < intr.depth_min) | (z > intr.depth_max) | (zn < intr.depth_min) | (zn > intr.depth_max)
     if np.isfinite(model.edge_jump):
-        jump = np.zeros(z.shape, bool)
-        dv = np.abs(np.diff(z, axis=0)) > model.edge_jump
-        du = np.abs(np.diff(z, axis=1)) > model.edge_jump
-        jump[1:] |= dv
-        jump[:-1] |= dv
-        jump[:, 1:] |= du
-        jump[:, :-1] |= du
-        bad |= jump
+        bad |= depth_jumps(z, model.edge_jump)
     zn[bad] = 0.0
     return zn.astype(np.float32)
 
@@ -129,11 +136,13 @@ def add_color_noise(rgb: np.ndarray, model: ColorNoise, rng: np.random.Generator
     if model.blur_px > 0:
         img = cv2.GaussianBlur(img, (0, 0), model.blur_px)
     gain = (1.0 + model.gain_sd * rng.standard_normal()) * (1.0 + model.white_balance_sd * rng.standard_normal(3))
-    img *= gain.astype(np.float32)
+    img = cv2.multiply(img, tuple(float(g) for g in gain.astype(np.float32)) + (0.0,))  # per channel
     if model.pixel_sd > 0:
         noise = rng.standard_normal(img.shape).astype(np.float32) if unit_noise is None else unit_noise
-        img += model.pixel_sd * noise
-    return np.clip(img + 0.5, 0, 255).astype(np.uint8)
+        img = cv2.scaleAdd(np.ascontiguousarray(noise, np.float32), model.pixel_sd, img)
+    np.clip(img, -0.5, 254.5, out=img)  # = clip(img + 0.5, 0, 255) - 0.5
+    img += 0.5
+    return img.astype(np.uint8)  # truncation of img + 0.5: rounding
 
 
 @dataclass
@@ -163,10 +172,9 @@ class SimCamera:
             self._color_bank = self.rng.standard_normal((self.bank_size,) + shape + (3,)).astype(np.float32)
         i, j, f = self.rng.integers(self.bank_size), self.rng.integers(self.bank_size), self.rng.integers(4)
         d, c = self._depth_bank[i], self._color_bank[j]
-        if f & 1:
-            d, c = d[::-1], c[::-1]
-        if f & 2:
-            d, c = d[:, ::-1], c[:, ::-1]
+        if f:  # bit 0: rows reversed, bit 1: columns reversed (cv2.flip codes 0, 1, -1)
+            code = {1: 0, 2: 1, 3: -1}[int(f)]
+            d, c = cv2.flip(d, code), cv2.flip(c, code)
         return d, c
 
     def render_true(self, client: int, T_cam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -180,7 +188,7 @@ class SimCamera:
             lightDirection=list(self.light_direction), lightColor=[1.0, 1.0, 1.0], lightAmbientCoeff=0.45,
             lightDiffuseCoeff=0.55, lightSpecularCoeff=0.15, flags=p.ER_NO_SEGMENTATION_MASK,
             physicsClientId=client)
-        rgb = np.asarray(rgba, np.uint8).reshape(H, W, 4)[:, :, :3]
+        rgb = cv2.cvtColor(np.asarray(rgba, np.uint8).reshape(H, W, 4), cv2.COLOR_RGBA2RGB)
         z = linearise_depth(np.asarray(buf, np.float64).reshape(H, W))
         return rgb, z
 

@@ -209,14 +209,20 @@ def in_frustum(T_cam: np.ndarray, centres: np.ndarray, radius: float, intr: Came
     return ok & (z >= near - r) & (z <= far + r)
 
 
-def visible_parts(T_cam: np.ndarray, poses: dict[str, np.ndarray], shapes: dict[str, PartShape],
-                  intr: CameraIntrinsics, near: float, far: float) -> list[str]:
-    """The parts that enter the view of camera poses T_cam (N, 4, 4) at some frame (poses:
-    name -> (N, 4, 4)), nearest first (median depth of the sphere centre over the frames
-    where the part is in view)."""
+def part_visibility(T_cam: np.ndarray, poses: dict[str, np.ndarray], shapes: dict[str, PartShape],
+                    intr: CameraIntrinsics, near: float, far: float) -> dict[str, np.ndarray]:
+    """For camera poses T_cam (N, 4, 4) and part poses (name -> (N, 4, 4)): name -> (N,)
+    bool, the frames where the part's bounding sphere reaches into the view frustum."""
+    return {name: in_frustum(T_cam, T[:, :3, 3], shapes[name].radius, intr, near, far) for name, T in poses.items()}
+
+
+def visible_parts(T_cam: np.ndarray, poses: dict[str, np.ndarray], visibility: dict[str, np.ndarray]) -> list[str]:
+    """The parts that enter the view at some frame (``part_visibility``), nearest first:
+    by the median depth of the part's centre along the optical axis of cameras T_cam
+    (N, 4, 4) over the frames where it is in view."""
     order = []
     for name, T in poses.items():
-        seen = in_frustum(T_cam, T[:, :3, 3], shapes[name].radius, intr, near, far)
+        seen = visibility[name]
         if seen.any():
             d = np.einsum("ni,ni->n", T[seen, :3, 3] - T_cam[seen, :3, 3], T_cam[seen, :3, 2])
             order.append((float(np.median(d)), name))
@@ -232,11 +238,14 @@ def pose_lists(T: np.ndarray) -> list[tuple[list[float], list[float]]]:
 class CameraScene:
     """One camera's world in its own ``p.DIRECT`` client: the given parts (names of
     ``part_shapes``) created in the given order, with their poses for every frame
-    (name -> (N, 4, 4)). ``set_frame(i)`` poses them; the camera renders
-    ``client``."""
+    (name -> (N, 4, 4)). ``set_frame(i)`` poses them; the camera renders ``client``.
+
+    ``visible`` (name -> (N,) bool, optional): frames where the part can be in the view
+    (``in_frustum``); elsewhere the part is made transparent (alpha 0), which TinyRenderer
+    skips altogether (not even its vertices are transformed)."""
 
     def __init__(self, parts: list[str], poses: dict[str, np.ndarray], subject,
-                 geometry: MarkerGeometry = DEFAULT_MARKER):
+                 geometry: MarkerGeometry = DEFAULT_MARKER, visible: dict[str, np.ndarray] | None = None):
         import pybullet as p
 
         self.client = p.connect(p.DIRECT)
@@ -244,12 +253,31 @@ class CameraScene:
         self.parts = list(parts)
         self.bodies = [shapes[n].create(self.client, subject, geometry) for n in self.parts]
         self._poses = [pose_lists(poses[n]) for n in self.parts]
+        self._visible = None if visible is None else [np.asarray(visible[n], bool) for n in self.parts]
+        self._shown = [True] * len(self.parts)
+        # (link index, rgba) of every visual shape of each body, to hide and show it
+        self._colours = [[(v[1], list(v[7])) for v in p.getVisualShapeData(b, physicsClientId=self.client)]
+                         for b in self.bodies]
+
+    def _show(self, k: int, show: bool) -> None:
+        import pybullet as p
+
+        for link, rgba in self._colours[k]:
+            p.changeVisualShape(self.bodies[k], link, rgbaColor=rgba if show else rgba[:3] + [0.0],
+                                physicsClientId=self.client)
+        self._shown[k] = show
 
     def set_frame(self, i: int) -> None:
         import pybullet as p
 
         c = self.client
-        for body, poses in zip(self.bodies, self._poses):
+        for k, (body, poses) in enumerate(zip(self.bodies, self._poses)):
+            if self._visible is not None:
+                show = bool(self._visible[k][i])
+                if show != self._shown[k]:
+                    self._show(k, show)
+                if not show:
+                    continue
             pos, quat = poses[i]
             p.resetBasePositionAndOrientation(body, pos, quat, physicsClientId=c)
 

@@ -175,13 +175,21 @@ class ScriptedPatient:
         self._swivel_noise = SmoothRandom(rng, t0, t1, 1.5, np.deg2rad(p.swivel_sd_deg), 1,
                                           limit=np.deg2rad(3 * p.swivel_sd_deg))
         centre = self.path.centre
-        if p.comp_lean_dir is None:
+        self._reaching = not bool(getattr(self.path, "cyclic", True))
+        if self._reaching and p.reach_lean_dir is not None:
+            # reaching from a home near the body: the trunk flexes forward and bends / turns
+            # medially, so the shoulder clears the hand when the target lies near the body
+            lean_dir = self._local_to_r(np.asarray(p.reach_lean_dir, dtype=float))
+        elif p.comp_lean_dir is None:
             lean_dir = np.array([centre[0] - self.nominal_shoulder[0], centre[1] - self.nominal_shoulder[1], 0.0])
         else:
             lean_dir = self._local_to_r(np.asarray(p.comp_lean_dir, dtype=float))
         self._lean_dir = lean_dir / np.linalg.norm(lean_dir)
         self._mean_reach = float(np.linalg.norm((centre - self.nominal_shoulder)[:2]))
-        self._keep_away = p.comp_keep_away * (s.upper_arm_length + s.forearm_length + s.hand_length)
+        # centre-out reaching (non-cyclic) starts every reach from a home position near the
+        # body: the leaning patient flexes the elbow more there (reach_keep_away)
+        keep = p.reach_keep_away if self._reaching else p.comp_keep_away
+        self._keep_away = keep * (s.upper_arm_length + s.forearm_length + s.hand_length)
         jac = arm_ik.girdle_jacobian(s)
         winv = np.diag(1.0 / GIRDLE_WEIGHTS)
         self._girdle_inverse = winv @ jac.T @ np.linalg.inv(jac @ winv @ jac.T)  # (5, 3)
@@ -254,6 +262,15 @@ class ScriptedPatient:
         proper = self._proper_sway(t, hand) + self._excursions(t)
         rel = hand - self.path.centre
         rel[:, 2] = 0.0
+        if self._reaching:
+            # reaching: the trunk stays flexed forward through the reach; it goes further
+            # with the hand out to a target, but does not recline when the target lies
+            # nearer the body (the hand comes back by the elbow): the part of the hand's
+            # offset against the lean is dropped, smoothly (softplus-like, C-infinity)
+            along = rel @ self._lean_dir
+            k = 0.02
+            keep = 0.5 * (along + np.sqrt(along**2 + k**2)) - along  # ~max(0, -along)
+            rel = rel + keep[:, None] * self._lean_dir
         comp = self._comp_lean(t) * self._lean_dir + p.comp_gain * rel + self._local_to_r(self._comp_noise(t))
         # a leaning patient keeps the hand at a working distance (elbow not jammed): the
         # shoulder stays >= keep_away from the hand horizontally (smooth, radially)

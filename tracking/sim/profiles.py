@@ -20,6 +20,13 @@ shoulder's displacement from its nominal (upright) position is (``tracking.sim.p
   noise, with the shoulder kept >= ``comp_keep_away`` x arm length from the palm
   horizontally (smoothly): mean ~14 cm, 10-30 cm (Passon et al. 2020, Fig. 7, section 4.3).
 
+Centre-out reaching (a non-cyclic path) starts every reach from a home position near the
+body, so there the lean goes along ``reach_lean_dir`` (forward and medially: trunk flexion
+with a lateral bend/turn away from the arm) and keeps ``reach_keep_away`` x arm length from
+the palm, and the hand's offset against the lean (a target nearer the body) does not pull
+the trunk back: every compensatory reach keeps the shoulder beyond 13 cm for > 3 s, every
+proper reach stays within 7 cm but for < 0.5 s (S1-S5, seeds 0-2).
+
 Cycle time: ``proper_cycle_time`` (4.6 s) blended to ``comp_cycle_time`` (5.4 s) with
 lambda (Passon et al. 2020, section 4.3), times (1 + e(t)), e a smooth random function
 with standard deviation ``cycle_time_sd`` limited to +-``cycle_time_max``.
@@ -70,6 +77,8 @@ class Profile:
     comp_noise_sd: float = 0.006     # m
     comp_keep_away: float = 0.40     # horizontal shoulder-palm distance kept >= this x arm length
     comp_keep_gain: float = 0.3      # ... plus this x the target's extra reach beyond the path centre's
+    reach_keep_away: float = 0.25    # the same for centre-out reaching (home near the body, elbow flexed more)
+    reach_lean_dir: tuple[float, float, float] | None = (-0.55, 0.83, -0.1)  # reaching: forward and medial (u, y, z)
     wrist_sd_deg: float = 4.0        # natural variation of the hand's orientation
     swivel_sd_deg: float = 5.0       # natural variation of the elbow swivel
 
@@ -102,6 +111,11 @@ PROFILES: dict[str, Profile] = {
     "paper": Profile("paper", (Segment("proper", _cycles(46, 0.0), 0.0, 0.0),
                                Segment("transition", _cycles(14, 0.5), 0.0, 1.0),
                                Segment("compensatory", _cycles(36, 1.0), 1.0, 1.0))),
+    # a short mixed session for demos and end-to-end tests (2 min 15 s): proper, a quick
+    # transition, compensatory (the game's calibration takes the first ~20-60 s of it)
+    "demo": Profile("demo", (Segment("proper", 60.0, 0.0, 0.0),
+                             Segment("transition", 15.0, 0.0, 1.0),
+                             Segment("compensatory", 60.0, 1.0, 1.0))),
 }
 
 

@@ -34,15 +34,16 @@ def add_source_arguments(p: argparse.ArgumentParser, default: str = "sim", recor
 
 
 def add_sim_arguments(p: argparse.ArgumentParser) -> None:
-    """The virtual patient's options (as ``simulate`` has them)."""
-    p.add_argument("--subject", default="S1", help="shipped subject S1..S5 (default S1)")
-    p.add_argument("--subject-file", metavar="FILE", help="subject TOML file (overrides --subject)")
-    p.add_argument("--profile", default="paper",
-                   help="behaviour: proper, compensatory, transition, static-lean, paper (default)")
-    p.add_argument("--level", default="rectangle", help="level name or TOML file (default rectangle)")
-    p.add_argument("--arm", choices=("right", "left"), default=None, help="arm side (default: the subject's)")
-    p.add_argument("--seed", type=int, default=0, help="random seed of patient and sensors (default 0)")
-    p.add_argument("--sensor-file", metavar="FILE", help="sensor TOML file (every field optional)")
+    """The virtual patient's options, exactly as ``simulate`` has them (taken from
+    ``tracking.sim.cli.add_arguments``, one definition for every command), without its
+    ``--duration`` and ``--out`` (each command words those itself)."""
+    from tracking.sim import cli as sim_cli
+
+    scratch = argparse.ArgumentParser(add_help=False)
+    sim_cli.add_arguments(scratch)
+    for action in scratch._actions:
+        if action.dest not in ("duration", "out"):
+            p._add_action(action)
 
 
 def parse_source_spec(spec: str | Sequence[str]) -> tuple[str, str | None]:

@@ -168,15 +168,17 @@ class SimulatedExoSource:
 
     def camera_scene(self, camera_id: str):
         """The world of one camera (``CameraScene``): the parts that enter its view in this
-        sequence, nearest first, posed from ``part_poses`` (same images as ``scene()``)."""
+        sequence, nearest first, posed from ``part_poses``, each hidden in the frames where
+        it is out of the view (same images as ``scene()``)."""
         if camera_id not in self._camera_scenes:
             from tracking.sim.cameras import FAR, NEAR
-            from tracking.sim.optical_scene import CameraScene, part_shapes, visible_parts
+            from tracking.sim.optical_scene import CameraScene, part_shapes, part_visibility, visible_parts
 
             poses = self.part_poses()
-            parts = visible_parts(self.truth.cameras[camera_id], poses, part_shapes(self.subject, self.geometry),
-                                  self.intr, NEAR, FAR)
-            self._camera_scenes[camera_id] = CameraScene(parts, poses, self.subject, self.geometry)
+            T_cam = self.truth.cameras[camera_id]
+            seen = part_visibility(T_cam, poses, part_shapes(self.subject, self.geometry), self.intr, NEAR, FAR)
+            parts = visible_parts(T_cam, poses, seen)
+            self._camera_scenes[camera_id] = CameraScene(parts, poses, self.subject, self.geometry, visible=seen)
         return self._camera_scenes[camera_id]
 
     def part_poses(self) -> dict[str, np.ndarray]:

@@ -1,0 +1,63 @@
+"""``evaluate inertial --source replay DIR``: a recorded session evaluates to exactly the
+figures of the live (simulated) run it recorded; faults and missing truth."""
+import argparse
+import json
+
+import numpy as np
+import pytest
+
+from tracking.evaluation import cli
+from tracking.evaluation.inertial import evaluate_subject, summarise
+
+SPEC = dict(subject="S3", seed=0, duration=45.0, sensitivity=False)
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory):
+    from tracking.sim.truth import write_truth
+    from tracking.sources.recorder import record
+    from tracking.sources.simulated import SimulatedSource
+
+    out = tmp_path_factory.mktemp("rec") / "session"
+    src = SimulatedSource("S3", "paper", seed=0, duration=45.0)
+    record(src, out, truth_writer=lambda d: write_truth(src.truth, d))
+    return out
+
+
+def _parse(argv):
+    p = argparse.ArgumentParser()
+    cli.add_arguments(p)
+    return p.parse_args(argv)
+
+
+def test_a_replayed_session_evaluates_to_the_live_result(recorded):
+    live = evaluate_subject(SPEC)
+    replay = evaluate_subject(dict(source=["replay", str(recorded)], sensitivity=False))
+    assert replay["subject"] == "S3" and replay["cycles"] == live["cycles"]
+    assert replay["motion_start"] == live["motion_start"]
+    for name in ("default", "published", "conventional"):
+        a, b = live["variants"][name], replay["variants"][name]
+        for key in ("t", "ok", "shoulder_err", "elbow_err"):
+            np.testing.assert_array_equal(a[key], b[key], err_msg=f"{name}.{key}")
+        assert json.dumps(a["verdicts"]) == json.dumps(b["verdicts"])  # (NaN where a cycle had no estimate)
+    assert json.dumps(summarise([replay])["headline"]) == json.dumps(summarise([live])["headline"])
+
+
+def test_cli_replay_with_faults_and_errors(recorded, tmp_path):
+    faults = tmp_path / "faults.toml"
+    faults.write_text('[[fault]]\nkind = "stall"\nstream = "imu"\nstart = 30.0\nduration = 5.0\n')
+    args = _parse(["inertial", "--source", "replay", str(recorded), "--faults", str(faults), "--out",
+                   str(tmp_path / "out"), "--json", str(tmp_path / "h.json"), "--no-sensitivity", "--jobs", "1"])
+    assert cli.run(args) == 0
+    h = json.loads((tmp_path / "h.json").read_text())
+    assert h["cycles"] >= 3 and (tmp_path / "out" / "tables.md").is_file()
+    # a recording without truth cannot be evaluated
+    from tracking.sources.recorder import record
+    from tracking.sources.replay import ReplaySource
+
+    bare = tmp_path / "bare"
+    record(ReplaySource(recorded), bare)
+    with pytest.raises(ValueError, match="no truth to compare with"):
+        cli.run(_parse(["inertial", "--source", "replay", str(bare), "--out", str(tmp_path / "o2")]))
+    with pytest.raises(ValueError, match="--source: expected one of"):
+        cli.run(_parse(["inertial", "--source", "tape", "--out", str(tmp_path / "o3")]))
