@@ -30,11 +30,14 @@ class Calibration:
     t_start: float | None = None
     nominal: np.ndarray | None = None
     progress: float = 0.0
+    t_move: float | None = None  # when step 2 ("move") began, s
+    t_last: float | None = None
     _samples: list = field(default_factory=list)
 
     def update(self, state: TrackingState) -> None:
         if self.t_start is None:
             self.t_start = state.t
+        self.t_last = state.t
         if self.step == "hold":
             if state.shoulder is not None and state.status != "lost":
                 self._samples.append(np.asarray(state.shoulder, dtype=float))
@@ -46,10 +49,16 @@ class Calibration:
                     self.nominal = np.median(np.asarray(self._samples), axis=0)
                 if self.nominal is not None:
                     self.step = "move"
+                    self.t_move = state.t
         if self.step == "move":
             self.progress = 1.0 if state.status == OK else float(np.clip(state.convergence, 0.0, 0.99))
             if state.status == OK:
                 self.step = "done"
+
+    @property
+    def moving_s(self) -> float:
+        """Seconds spent in step 2 so far (0 before it)."""
+        return 0.0 if self.t_move is None or self.t_last is None else self.t_last - self.t_move
 
     @property
     def done(self) -> bool:

@@ -29,12 +29,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--subject", default="S1", help="virtual patient S1..S5 (default S1)")
     p.add_argument("--subject-file", metavar="FILE", default=None, help="virtual patient from a subject TOML file")
     p.add_argument("--profile", default="paper",
-                   help="virtual patient's behaviour: proper, compensatory, transition, static-lean, paper")
+                   help="virtual patient's behaviour: proper, compensatory, transition, static-lean, paper, "
+                        "demo (135 s: proper, transition, compensatory)")
     p.add_argument("--seed", type=int, default=0, help="random seed of the virtual patient (default 0)")
     p.add_argument("--arm", choices=("right", "left"), default=None, help="arm side (default: the subject's)")
     p.add_argument("--sensor-file", metavar="FILE", default=None, help="sensor model TOML for the virtual patient")
     p.add_argument("--out", metavar="DIR", default=None,
-                   help="session folder (default: a new folder under the patient's data folder)")
+                   help="session folder (default: a new folder under the patient's data folder); a live "
+                        "(--source lsl) session records what it receives into DIR/sensors unless --record")
     p.add_argument("--duration", type=float, default=None, metavar="S", help="end the play after S seconds")
     p.add_argument("--data-dir", metavar="D", default=None,
                    help="patients' settings and history (default ~/.local/share/rehab-game)")
@@ -80,7 +82,8 @@ def run(args: argparse.Namespace) -> int:
         data = run_headless(config)
         c = data["counts"]
         line = (f"play: {data['level']['name']} {c['cycles']} cycles ({c['proper']} proper, "
-                f"{c['compensatory']} compensatory), score {data['score']}, "
+                f"{c['compensatory']} compensatory" + (f", {c['unjudged']} not judged" if c.get("unjudged") else "")
+                + f"), score {data['score']}, "
                 f"{len(data['screens'])} screenshots -> {config.out}")
         if "agreement" in c:
             a = c["agreement"]

@@ -94,19 +94,30 @@ class CycleResult:
     truth_label: str | None = None
     truth_fraction_outside: float | None = None
     truth_max_displacement_m: float | None = None
+    longest_outside_s: float | None = None  # longest stretch outside, s (the time rule of reaching)
 
     @property
     def proper(self) -> bool:
         return self.verdict == "proper"
 
-    def banner(self, word: str = "Cycle") -> tuple[str, str]:
-        """(headline, detail) for the verdict banner; word: "Cycle" or "Reach"."""
+    def banner(self, word: str = "Cycle", allowed_fraction: float | None = None,
+               allowed_s: float | None = None) -> tuple[str, str]:
+        """(headline, detail) for the verdict banner, short enough for large text; word:
+        "Cycle" or "Reach". With the therapist's allowed fraction (cyclic) or allowed time
+        (reaching) the detail says how far and how long the shoulder left the tolerance
+        against what is allowed; else it is the judge's reason."""
         if self.verdict == UNJUDGED:
             return (f"{word} {self.index}: NOT JUDGED", self.reason)
+        far = f"up to {100 * self.max_displacement_m:.0f} cm" if math.isfinite(self.max_displacement_m) else ""
         if self.proper:
-            return (f"{word} {self.index}: PROPER  +{self.points}",
-                    f"shoulder stayed in place (max {100 * self.max_displacement_m:.0f} cm)")
-        return (f"{word} {self.index}: COMPENSATORY  +{self.points}", self.reason)
+            return (f"{word} {self.index}: PROPER  +{self.points}", f"shoulder stayed in place ({far or 'no estimate'})")
+        head = f"{word} {self.index}: COMPENSATORY  +{self.points}"
+        if allowed_s is not None and self.longest_outside_s is not None:
+            return head, f"shoulder out {self.longest_outside_s:.1f} s at a stretch (allowed {allowed_s:.1f} s), {far}"
+        if allowed_fraction is not None:
+            return head, (f"shoulder out {100 * self.fraction_outside:.0f} % of the cycle "
+                          f"(allowed {100 * allowed_fraction:.0f} %), {far}")
+        return head, self.reason
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -286,7 +297,8 @@ class Exercise:
         result = CycleResult(
             index=len(self.results) + 1, t_start=t_start, t_end=t_end, verdict=verdict, reason=reason,
             time_outside_s=t_out, fraction_outside=frac, max_displacement_m=max_d, mean_path_distance_m=mean_d,
-            accuracy=acc, pace=pace, normalized_jerk=nj, smoothness=smooth, points=points)
+            accuracy=acc, pace=pace, normalized_jerk=nj, smoothness=smooth, points=points,
+            longest_outside_s=_get(v, ("longest_outside", "longest_outside_s")))
         self.results.append(result)
         self._banner_until = self.t_now + BANNER_S
         self.cycle_start = t_end

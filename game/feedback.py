@@ -33,21 +33,30 @@ class ShoulderFeedback:
 
     tolerance: float
     allowed_s: float
+    gap_s: float = 0.5  # s: a dropout of the estimate up to this long does not end a stretch outside
     t_last: float | None = None
+    t_seen: float | None = None  # time of the last usable displacement
     outside_since: float | None = None
     cycle_outside_s: float = 0.0
     displacement: np.ndarray | None = None
 
     def update(self, t: float, displacement: np.ndarray | None) -> None:
-        """displacement: shoulder - nominal shoulder (3,) m, or None (no usable estimate:
-        the time does not count as outside)."""
+        """displacement: shoulder - nominal shoulder (3,) m, or None (no usable estimate).
+        A dropout of at most ``gap_s`` (one unusable state: rope slack, a rejected sample)
+        neither ends nor starts a stretch outside; a longer one ends it (nobody knows where
+        the shoulder is)."""
         dt = 0.0 if self.t_last is None else max(0.0, t - self.t_last)
         was_outside = self.outside_since is not None
         self.t_last = t
         self.displacement = None if displacement is None else np.asarray(displacement, dtype=float)
         if was_outside:
             self.cycle_outside_s += dt
-        if self.displacement is not None and float(np.linalg.norm(self.displacement)) > self.tolerance:
+        if self.displacement is None:
+            if self.t_seen is None or t - self.t_seen > self.gap_s:
+                self.outside_since = None
+            return
+        self.t_seen = t
+        if float(np.linalg.norm(self.displacement)) > self.tolerance:
             if self.outside_since is None:
                 self.outside_since = t
         else:

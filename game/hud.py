@@ -193,7 +193,8 @@ def _warning_sign(surface: pygame.Surface, centre: tuple[int, int], r: int) -> N
 def draw_readout(surface: pygame.Surface, rect: pygame.Rect, displacement_m: float | None,
                  tolerance_m: float, outside_s: float, allowed_s: float) -> None:
     """The displacement in cm beside the indicator (with INSIDE / OUTSIDE in words), the
-    tolerance, and the time outside against the allowed time."""
+    tolerance, and how long the shoulder has been outside without a break (outside_s, s)
+    against the allowed time: the numbers the orange warning compares."""
     x = rect.right - 8
     inside = displacement_m is not None and displacement_m <= tolerance_m
     if displacement_m is None:
@@ -205,7 +206,7 @@ def draw_readout(surface: pygame.Surface, rect: pygame.Rect, displacement_m: flo
     col = TEXT if displacement_m is None or inside else (120, 170, 255)
     text(surface, value, (x, rect.top + 48), 56, col, "topright", bold=True)
     text(surface, f"limit {100 * tolerance_m:.0f} cm", (x, rect.top + 102), 30, MUTED, "topright")
-    text(surface, "outside, this cycle", (x, rect.top + 160), 30, MUTED, "topright")
+    text(surface, "outside for", (x, rect.top + 160), 30, MUTED, "topright")
     text(surface, f"{outside_s:.1f} s", (x, rect.top + 190), 48, ORANGE if outside_s > allowed_s else TEXT,
          "topright", bold=True)
     text(surface, f"warning after {allowed_s:.1f} s", (x, rect.top + 238), 30, MUTED, "topright")

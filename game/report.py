@@ -40,7 +40,7 @@ FIGURES = ("shoulder_top_view.png", "displacement.png", "scores.png", "summary.p
 CYCLES_CSV = "cycles.csv"
 CYCLE_COLUMNS = ("index", "t_start", "t_end", "verdict", "reason", "time_outside_s", "fraction_outside",
                  "max_displacement_m", "mean_path_distance_m", "accuracy", "pace", "normalized_jerk", "smoothness",
-                 "points", "truth_label", "truth_fraction_outside", "truth_max_displacement_m")
+                 "points", "longest_outside_s", "truth_label", "truth_fraction_outside", "truth_max_displacement_m")
 
 
 def _cycle_of_samples(t: np.ndarray, cycles: list[dict]) -> list[str | None]:

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from tracking.optical.camera_model import CameraIntrinsics
-from tracking.optical.markers import DEFAULT_MARKER, extract_blobs, segment
+from tracking.optical.markers import DEFAULT_MARKER, extract_blobs, find_blobs, segment
 from tracking.sim.cameras import FAR, NEAR, ColorNoise, SimCamera, add_color_noise, depth_jumps
 from tracking.sim.optical_scene import box_mesh, in_frustum, lowpoly_capsule
 
@@ -148,7 +148,7 @@ def _segment_full_image(rgb, geometry=DEFAULT_MARKER):
     return masks
 
 
-def test_segmentation_in_the_saturated_rectangle_equals_the_full_image():
+def test_segmentation_and_blobs_in_the_saturated_rectangle_equal_the_full_image():
     rng = np.random.default_rng(0)
     for trial in range(20):
         rgb = np.full((128, 128, 3), 200, np.uint8) + rng.integers(-20, 20, (128, 128, 3)).astype(np.uint8)
@@ -156,8 +156,13 @@ def test_segmentation_in_the_saturated_rectangle_equals_the_full_image():
             u, v = rng.integers(0, 128, 2)
             cv2.circle(rgb, (int(u), int(v)), int(rng.integers(2, 6)),
                        tuple(int(255 * x) for x in DEFAULT_MARKER.colors[rng.integers(4)]), -1)
-        for a, b in zip(segment(rgb), _segment_full_image(rgb)):
+        full = _segment_full_image(rgb)
+        for a, b in zip(segment(rgb), full):
             assert np.array_equal(a, b)
+        fast, ref = find_blobs(rgb), extract_blobs(full)
+        assert fast.status == ref.status and np.array_equal(fast.found, ref.found)
+        assert np.array_equal(fast.area, ref.area) and np.array_equal(fast.bbox, ref.bbox)
+        assert np.allclose(fast.centroid, ref.centroid, atol=1e-9, equal_nan=True)
 
 
 def test_blobs_in_the_rectangle_keep_image_coordinates():
@@ -165,12 +170,12 @@ def test_blobs_in_the_rectangle_keep_image_coordinates():
     centres = [(30, 40), (90, 41), (31, 100), (92, 99)]
     for (u, v), col in zip(centres, DEFAULT_MARKER.colors):
         cv2.circle(rgb, (u, v), 4, tuple(int(255 * x) for x in col), -1)
-    b = extract_blobs(segment(rgb))
+    b = find_blobs(rgb)
     assert b.status == "ok" and np.allclose(b.centroid, centres, atol=1e-9)
     cv2.circle(rgb, (0, 60), 4, tuple(int(255 * x) for x in DEFAULT_MARKER.colors[0]), -1)
-    assert extract_blobs(segment(rgb)).status == "merged_disk"
+    assert find_blobs(rgb).status == "merged_disk"
     rgb[:] = 210
     cv2.circle(rgb, (127, 60), 4, tuple(int(255 * x) for x in DEFAULT_MARKER.colors[0]), -1)
     for (u, v), col in zip(centres[1:], DEFAULT_MARKER.colors[1:]):
         cv2.circle(rgb, (u, v), 4, tuple(int(255 * x) for x in col), -1)
-    assert extract_blobs(segment(rgb)).status == "clipped_disk"
+    assert find_blobs(rgb).status == "clipped_disk"

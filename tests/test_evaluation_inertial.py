@@ -13,6 +13,7 @@ from tracking.evaluation.inertial import evaluate_subject, summarise, write_outp
 def test_metrics_on_analytic_cases():
     assert np.allclose(M.position_error(np.zeros((2, 3)), [[3, 4, 0], [0, 0, 1]]), [5, 1])
     assert M.angle_error(math.radians(179), math.radians(-179)) == pytest.approx(math.radians(2))
+    assert M.nanmax([1.0, np.nan, 3.0]) == 3.0 and math.isnan(M.nanmax([np.nan]))
 
     class C:
         def __init__(self, a, b, label):

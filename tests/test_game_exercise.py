@@ -153,3 +153,18 @@ def test_live_polled_source_is_followed_without_blocking(tmp_path):
             break
     data = r.close()
     assert [c["verdict"] for c in data["cycles"]] == ["proper", "compensatory", "proper"]
+
+
+def test_banner_says_how_far_and_how_long_against_the_allowed():
+    from game.exercise import CycleResult
+
+    r = CycleResult(index=4, t_start=0.0, t_end=5.0, verdict="compensatory", reason="judge's words",
+                    time_outside_s=2.1, fraction_outside=0.42, max_displacement_m=0.142, mean_path_distance_m=0.01,
+                    accuracy=1.0, pace=1.0, normalized_jerk=20.0, smoothness=1.0, points=40, longest_outside_s=1.9)
+    head, detail = r.banner("Cycle", allowed_fraction=0.2)
+    assert head == "Cycle 4: COMPENSATORY  +40"
+    assert detail == "shoulder out 42 % of the cycle (allowed 20 %), up to 14 cm"
+    assert r.banner("Reach", allowed_s=1.0)[1] == "shoulder out 1.9 s at a stretch (allowed 1.0 s), up to 14 cm"
+    assert r.banner()[1] == "judge's words"
+    u = CycleResult(**{**r.to_dict(), "verdict": "unjudged", "reason": "shoulder estimate available for only 10%"})
+    assert u.banner("Cycle", allowed_fraction=0.2) == ("Cycle 4: NOT JUDGED", "shoulder estimate available for only 10%")

@@ -34,3 +34,17 @@ def test_allowed_time():
     assert allowed_time(True, 0.2, 5.0, 1.0) == 1.0
     assert allowed_time(True, 0.2, 4.0, 3.0) == 0.8
     assert allowed_time(False, 0.2, 4.0, 3.0) == 3.0
+
+
+def test_a_brief_dropout_does_not_end_a_stretch_outside_but_a_long_one_does():
+    """One unusable state (rope slack) in the middle of a lean keeps the warning going; a
+    sensor lost for longer than gap_s ends the stretch."""
+    fb = ShoulderFeedback(tolerance=0.10, allowed_s=1.2)
+    feed(fb, 0.0, 0.8, [0.0, 0.15, 0.0])
+    fb.update(0.8, None)  # one state without a shoulder estimate
+    feed(fb, 0.84, 1.6, [0.0, 0.15, 0.0])
+    assert fb.warning and fb.continuous_outside_s > 1.5
+    feed(fb, 1.6, 2.4, None)  # lost for 0.8 s > gap_s
+    assert not fb.warning and fb.inside
+    feed(fb, 2.4, 3.0, [0.0, 0.15, 0.0])
+    assert not fb.warning and 0.5 < fb.continuous_outside_s < 0.7

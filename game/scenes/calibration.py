@@ -9,6 +9,11 @@ from game import hud
 from game.scenes.base import Scene, title
 
 
+# measured with the scripted virtual patient (profile proper, S1, seeds 0-3, all levels):
+# the heading converged 13-37 s after the hold (docs/game.md)
+MOVE_TYPICAL = "15-40 s"
+
+
 class CalibrationScene(Scene):
     name = "calibration"
 
@@ -68,6 +73,10 @@ class CalibrationScene(Scene):
         if hasattr(r.source, "push_input"):
             hud.text(surface, "(the virtual patient moves by itself while tracking converges)", (140, 420), 32,
                      hud.MUTED)
+        if cal.step == "move":
+            # the tracker's own progress may sit at 0 % for a while: show that time passes
+            hud.text(surface, f"moving for {cal.moving_s:.0f} s  (tracking is usually ready after {MOVE_TYPICAL})",
+                     (140, 460), 32, hud.TEXT)
         st = r.state
         if st is not None:
             hud.text(surface, f"tracking: {st.status}   t = {r.t_game:.0f} s", (140, 570), 32, hud.MUTED)

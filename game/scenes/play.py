@@ -137,10 +137,12 @@ class PlayScene(Scene):
             pygame.draw.rect(surface, hud.MUTED, lay.view3d, 2)
         fb = ex.feedback
         hud.draw_indicator(surface, lay.indicator, fb.displacement, ex.tolerance, fb.warning)
-        hud.draw_readout(surface, lay.readout, fb.distance, ex.tolerance, fb.cycle_outside_s, fb.allowed_s)
+        hud.draw_readout(surface, lay.readout, fb.distance, ex.tolerance, fb.continuous_outside_s, fb.allowed_s)
         shown = ex.banner()
         if shown is not None:
-            head, detail = shown.banner("Cycle" if ex.cyclic else "Reach")
+            st_ = ex.settings
+            head, detail = (shown.banner("Cycle", allowed_fraction=st_.fraction_outside) if ex.cyclic
+                            else shown.banner("Reach", allowed_s=st_.time_outside_s))
             hud.draw_banner(surface, lay.banner, head, detail, shown.verdict != "compensatory")
         if self.live:
             hud.text(surface, "mouse: hand   hold Shift: lean", (lay.path.left + 420, lay.path.bottom - 40), 30,

@@ -317,7 +317,7 @@ def summarise(results: list[dict]) -> dict:
             "heading_error_deg": heading(pub),
         },
         "confusion": conf_total,
-        "first_convergence_s": round(float(np.nanmax(conv_times)), 2),
+        "first_convergence_s": round(M.nanmax(conv_times), 2),
         "cycles": int(sum(sum(row.values()) for row in conf_total.values())),
     }
     details = {
@@ -327,7 +327,7 @@ def summarise(results: list[dict]) -> dict:
                                   for name, p in (("default", hyb), ("published", pub), ("conventional", con))},
         "per_subject": per_subject,
         "unjudged_cycles": unjudged,
-        "first_convergence_s_published": round(float(np.nanmax(conv_times_pub)), 2),
+        "first_convergence_s_published": round(M.nanmax(conv_times_pub), 2),
         "percentiles": {
             name: {l: {"shoulder_p95_cm": M.cm(M.nanpercentile(p.shoulder[l], 95)),
                        "elbow_p95_deg": M.deg(M.nanpercentile(p.elbow[l], 95)),

@@ -53,6 +53,13 @@ def nanmedian(x) -> float:
     return float(np.median(x)) if len(x) else float("nan")
 
 
+def nanmax(x) -> float:
+    """Largest finite value, NaN (without a warning) when there is none."""
+    x = np.asarray(x, dtype=float)
+    x = x[np.isfinite(x)]
+    return float(np.max(x)) if len(x) else float("nan")
+
+
 def nanpercentile(x, q: float) -> float:
     x = np.asarray(x, dtype=float)
     x = x[np.isfinite(x)]

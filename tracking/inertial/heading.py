@@ -314,9 +314,10 @@ class HeadingEstimator:
     def rebase(self) -> None:
         """The IMU frame was re-anchored after a gap (``tracking.inertial.reanchor``): the
         estimate is kept (and extrapolated with its drift rate), but it may have stepped by
-        the re-anchoring error. The next accepted window that disagrees with the prediction
-        by more than ``converge_tol_deg`` is not an outlier: its difference shifts the whole
-        history (so the drift rate is kept) and the estimate continues from it."""
+        the re-anchoring error. The next window with enough motion is therefore not tested
+        against the prediction (no outlier): its estimate replaces the history (the
+        estimates before the gap belong to the old frame), the drift rate and the
+        convergence are kept."""
         if self._fit is not None:
             self.rebasing = True
 
@@ -416,12 +417,12 @@ class HeadingEstimator:
         if pred is not None:
             est = pred + float(wrap_angle(est - pred))  # unwrap next to the prediction
             if self.rebasing:
+                # the first estimate in the re-anchored frame: the estimates before the gap were
+                # in the old frame (off by the re-anchoring error), so they go; the drift rate stays
                 self.rebasing = False
-                shift = est - pred
-                if abs(shift) > p.converge_tol_deg * deg:
-                    self.history = [(tr, e + shift, n) for tr, e, n in self.history]
-                    self._fit = replace(self._fit, delta0=self._fit.delta0 + shift)
-                    pred = est
+                self.history.clear()
+                self._fit = replace(self._fit, t0=t_ref, delta0=est, t_last=t_ref)
+                pred = est
             elif self.converged and abs(est - pred) > p.outlier_deg * deg:
                 self.rejected += 1
                 if self.rejected >= p.reconverge_after:

@@ -53,16 +53,21 @@ class OrientationFilter:
         if keep_bias:
             self._vqf.setBiasEstimate(bias, -1.0)
 
-    def reset_to(self, quat_IS: np.ndarray, keep_bias: bool = True) -> None:
-        """Restart the filter at the orientation ``quat_IS`` (S to I, [w, x, y, z]; after a
-        gap, ``tracking.inertial.reanchor``), keeping the bias estimate: VQF's gyroscope
-        strapdown quaternion is set to it and its accelerometer correction cleared, so the
-        6-D quaternion equals ``quat_IS`` and the accelerometer corrects it from there."""
-        self.reset(keep_bias=keep_bias)
+    def reset_to(self, quat_IS: np.ndarray) -> None:
+        """Restart the orientation at ``quat_IS`` (S to I, [w, x, y, z]; after a gap,
+        ``tracking.inertial.reanchor``), keeping everything the filter learnt about the
+        gyroscope (bias estimate, its covariance, the motion-bias and rest-detection states):
+        the strapdown quaternion is set to it, the accelerometer correction and its low-pass
+        cleared, so the 6-D quaternion equals ``quat_IS`` and the accelerometer corrects it
+        from there."""
         q = np.asarray(quat_IS, dtype=float)
         state = self._vqf.state
         state["gyrQuat"] = q / np.linalg.norm(q)
         state["accQuat"] = np.array([1.0, 0.0, 0.0, 0.0])
+        state["delta"] = 0.0
+        state["lastAccLp"] = np.zeros(3)
+        state["accLpState"] = np.full(6, np.nan)  # re-initialised from the next sample
+        state["lastAccCorrAngularRate"] = 0.0
         self._vqf.state = state
 
 

@@ -155,6 +155,7 @@ class InertialTracker:
         self._reestimating = False
         self._last_robot: RobotSample | None = None
         self._t_pub = -math.inf
+        self._signals_from = -math.inf  # heading windows use signals from this time on (after a gap)
         self.gaps: list[tuple[float, float, str]] = []  # IMU gaps: (t back, gap s, "bridged"|"restarted")
 
     # ------------------------------------------------------------------ input
@@ -257,6 +258,7 @@ class InertialTracker:
             return self._publish(t, s, slack=True)
         if gap:
             self._rob.clear()  # the window's second derivative must not span the gap
+            self._signals_from = max(self._signals_from, t + self.params.settle_s)
         self._t_good = t
         i = self._rob.append_row(t)
         self._rob.data["elbow"][i] = s.elbow
@@ -274,6 +276,7 @@ class InertialTracker:
         (gap <= bridge_gap_s and a shoulder estimate to anchor with), else start afresh."""
         self._imu.clear()
         self._rob.clear()
+        self._signals_from = t + self.params.settle_s
         self._reestimating = True
         q = None
         r = self._last_robot
@@ -284,7 +287,7 @@ class InertialTracker:
             if x_A is not None:
                 q = reanchored_quat(acc, x_A, self.heading.offset(t), self.quat_SA, r.wrist_cuff - r.proximal_cuff)
         if q is not None:
-            self.orientation.reset_to(q, keep_bias=True)
+            self.orientation.reset_to(q)
             self.heading.rebase()
         else:
             self.orientation.reset(keep_bias=True)
@@ -323,6 +326,11 @@ class InertialTracker:
         a_r = np.column_stack([np.interp(tr, ti, a[:, k]) for k in range(3)])
         pdd = second_derivative(tr, pos)
         pdd = lowpass(pdd, self.fs_robot, hp.acc_cutoff_hz, hp.filter_order, hp.zero_phase)
+        if tr[0] < self._signals_from:  # after a gap: the filters' start-up is not part of any window
+            keep = tr >= self._signals_from
+            tr, a_r, pdd, pos = tr[keep], a_r[keep], pdd[keep], pos[keep]
+            if len(tr) < 8:
+                return None
         return tr, a_r, pdd, pos
 
     def _update_heading(self, t_now: float) -> None:

@@ -32,6 +32,11 @@ import numpy as np
 from tracking.optical.camera_model import CameraIntrinsics
 from tracking.optical.se3 import make_T
 
+# OpenCV's thread pool costs more CPU than it saves on 128x128 images and small ROIs (and
+# the machines are shared): run OpenCV single-threaded (process-wide; only the optical
+# modules use OpenCV).
+cv2.setNumThreads(1)
+
 # Status values of a detection.
 OK = "ok"
 MISSING_DISK = "missing_disk"
@@ -93,24 +98,31 @@ class MarkerPose:
     blobs: Blobs | None = field(default=None, repr=False)
 
 
+def _check_rgb(rgb: np.ndarray) -> None:
+    if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype != np.uint8:
+        raise ValueError(f"segment: expected an (H, W, 3) uint8 RGB image, got {rgb.shape} {rgb.dtype}")
+
+
+def _saturated_rect(hsv: np.ndarray, geometry: MarkerGeometry) -> tuple[int, int, int, int]:
+    """Bounding rectangle (x, y, w, h) of the pixels that pass the saturation and value
+    floors, common to all disk colours: no pixel outside it can be in any colour mask."""
+    return cv2.boundingRect(cv2.inRange(hsv, (0, geometry.sat_min, geometry.val_min), (255, 255, 255)))
+
+
 def segment(rgb: np.ndarray, geometry: MarkerGeometry = DEFAULT_MARKER) -> list[np.ndarray]:
     """Colour segmentation (step 1a): one uint8 mask (H, W) per disk colour, from HSV
     thresholds (hue ranges, saturation and value floors). The hue thresholds are applied
-    only inside the bounding rectangle of the pixels that pass the saturation and value
-    floors (common to all colours): no pixel outside it can be in any mask, so the masks
-    are those of the whole image."""
-    if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype != np.uint8:
-        raise ValueError(f"segment: expected an (H, W, 3) uint8 RGB image, got {rgb.shape} {rgb.dtype}")
+    only inside ``_saturated_rect``, so the masks are those of the whole image."""
+    _check_rgb(rgb)
     hsv = cv2.cvtColor(rgb, cv2.COLOR_RGB2HSV)
-    x, y, w, h = cv2.boundingRect(cv2.inRange(hsv, (0, geometry.sat_min, geometry.val_min), (255, 255, 255)))
+    x, y, w, h = _saturated_rect(hsv, geometry)
     roi = hsv[y:y + h, x:x + w]
     masks = []
     for ranges in geometry.hue_ranges:
         m = np.zeros(hsv.shape[:2], np.uint8)
         if w > 0 and h > 0:
             for lo, hi in ranges:
-                r = cv2.inRange(roi, (lo, geometry.sat_min, geometry.val_min), (hi, 255, 255))
-                m[y:y + h, x:x + w] |= r
+                m[y:y + h, x:x + w] |= cv2.inRange(roi, (lo, geometry.sat_min, geometry.val_min), (hi, 255, 255))
         masks.append(m)
     return masks
 
@@ -120,32 +132,50 @@ def extract_blobs(masks: list[np.ndarray], min_area: int = 3) -> Blobs:
     colour mask; exactly one component of at least ``min_area`` px per colour is required
     (none: MISSING_DISK; several: MERGED_DISK, an ambiguous colour); a blob touching the
     image border is CLIPPED_DISK. One labelling pass over the union of the masks; each
-    component takes the colour of its pixels."""
-    n = len(masks)
+    component takes the colour of most of its pixels."""
+    colour = np.zeros(masks[0].shape, np.uint8)
+    for j, m in enumerate(masks):  # masks are 0 / 255: (255 & (j + 1)) = j + 1
+        colour = cv2.max(colour, cv2.bitwise_and(m, j + 1))
+    x0, y0, w0, h0 = cv2.boundingRect(colour)  # every component lies in it
+    return _blobs(colour[y0:y0 + h0, x0:x0 + w0], (x0, y0), colour.shape, len(masks), min_area)
+
+
+def find_blobs(rgb: np.ndarray, geometry: MarkerGeometry = DEFAULT_MARKER, min_area: int = 3) -> Blobs:
+    """``extract_blobs(segment(rgb, geometry))`` computed inside ``_saturated_rect`` only
+    (the same blobs, in image coordinates)."""
+    _check_rgb(rgb)
+    hsv = cv2.cvtColor(rgb, cv2.COLOR_RGB2HSV)
+    x, y, w, h = _saturated_rect(hsv, geometry)
+    roi = hsv[y:y + h, x:x + w]
+    colour = np.zeros((h, w), np.uint8)
+    if w > 0 and h > 0:
+        for j, ranges in enumerate(geometry.hue_ranges):
+            for lo, hi in ranges:
+                r = cv2.inRange(roi, (lo, geometry.sat_min, geometry.val_min), (hi, 255, 255))
+                colour = cv2.max(colour, cv2.bitwise_and(r, j + 1))
+    return _blobs(colour, (x, y), rgb.shape[:2], len(geometry.hue_ranges), min_area)
+
+
+def _blobs(colour: np.ndarray, origin: tuple[int, int], shape: tuple[int, int], n: int, min_area: int) -> Blobs:
+    """Blobs of the colour-index image ``colour`` (0 = none, j + 1 = disk j), a window at
+    ``origin`` (x, y) px of an image of ``shape`` (H, W)."""
     found = np.zeros(n, bool)
     bbox_centre = np.zeros((n, 2), int)
     centroid = np.full((n, 2), np.nan)
     area = np.zeros(n)
     bbox = np.zeros((n, 4), int)
-    colour = np.zeros(masks[0].shape, np.uint8)
-    for j, m in enumerate(masks):  # masks are 0 / 255: (255 & (j + 1)) = j + 1
-        colour = cv2.max(colour, cv2.bitwise_and(m, j + 1))
-    H, W = colour.shape
-    # label only the bounding rectangle of the coloured pixels (every component lies in it)
-    x0, y0, w0, h0 = cv2.boundingRect(colour)
-    colour = colour[y0:y0 + h0, x0:x0 + w0]
-    if colour.size:
-        count, labels, stats, cents = cv2.connectedComponentsWithStats(colour, connectivity=8)
-    else:
-        count, labels, stats, cents = 1, None, None, None
+    H, W = shape
+    x0, y0 = origin
     status = OK
     per_colour: list[list[int]] = [[] for _ in range(n)]
-    for i in range(1, count):
-        if stats[i, cv2.CC_STAT_AREA] < min_area:
-            continue
-        x, y, w, h, _ = stats[i]
-        k = int(np.bincount(colour[y:y + h, x:x + w][labels[y:y + h, x:x + w] == i], minlength=n + 1)[1:].argmax())
-        per_colour[k].append(i)
+    if colour.size:
+        count, labels, stats, cents = cv2.connectedComponentsWithStats(colour, connectivity=8)
+        # the colour of most of each component's pixels (ties: the lower index)
+        votes = np.bincount(labels.ravel() * (n + 1) + colour.ravel(), minlength=count * (n + 1))
+        kinds = votes.reshape(count, n + 1)[:, 1:].argmax(1)
+        for i in range(1, count):
+            if stats[i, cv2.CC_STAT_AREA] >= min_area:
+                per_colour[int(kinds[i])].append(i)
     for j, comps in enumerate(per_colour):
         if len(comps) == 0:
             status = status if status != OK else MISSING_DISK
@@ -244,7 +274,7 @@ def _valid_depth(z: np.ndarray, intr: CameraIntrinsics) -> np.ndarray:
 def detect_marker_paper(rgb: np.ndarray, depth: np.ndarray, intr: CameraIntrinsics,
                         geometry: MarkerGeometry = DEFAULT_MARKER) -> MarkerPose:
     """The paper's detector (steps 1-3, Eq. 1-5); see the module docstring."""
-    blobs = extract_blobs(segment(rgb, geometry))
+    blobs = find_blobs(rgb, geometry)
     if blobs.status != OK:
         return MarkerPose(None, blobs.status, blobs=blobs)
     H, W = depth.shape
@@ -317,7 +347,7 @@ def detect_marker_improved(rgb: np.ndarray, depth: np.ndarray, intr: CameraIntri
                            geometry: MarkerGeometry = DEFAULT_MARKER) -> MarkerPose:
     """The improved detector: sub-pixel centroids, plane fit over the plate's depth,
     ray-plane intersection, Kabsch fit; see the module docstring."""
-    blobs = extract_blobs(segment(rgb, geometry))
+    blobs = find_blobs(rgb, geometry)
     if blobs.status != OK:
         return MarkerPose(None, blobs.status, blobs=blobs)
     vv, uu = plate_pixels(blobs.centroid, depth.shape)

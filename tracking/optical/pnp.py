@@ -13,7 +13,7 @@ import numpy as np
 
 from tracking.optical.camera_model import CameraIntrinsics
 from tracking.optical.markers import (BAD_GEOMETRY, DEFAULT_MARKER, OK, OUT_OF_RANGE, MarkerGeometry, MarkerPose,
-                                      check_blob_sizes, extract_blobs, segment)
+                                      check_blob_sizes, find_blobs)
 from tracking.optical.se3 import make_T
 
 IPPE_ORDER = [3, 2, 0, 1]
@@ -22,7 +22,7 @@ IPPE_ORDER = [3, 2, 0, 1]
 def detect_marker_pnp(rgb: np.ndarray, depth: np.ndarray | None, intr: CameraIntrinsics,
                       geometry: MarkerGeometry = DEFAULT_MARKER, max_reproj_px: float = 1.5) -> MarkerPose:
     """Marker pose T_m^r from the colour image alone (``depth`` is ignored)."""
-    blobs = extract_blobs(segment(rgb, geometry))
+    blobs = find_blobs(rgb, geometry)
     if blobs.status != OK:
         return MarkerPose(None, blobs.status, blobs=blobs)
     obj = geometry.model_points()[IPPE_ORDER].astype(np.float64)

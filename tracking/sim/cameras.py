@@ -169,7 +169,7 @@ class SimCamera:
         if self._depth_bank is None:
             self._depth_bank = np.stack([unit_depth_noise(shape, self.depth_noise, self.rng)
                                          for _ in range(self.bank_size)]).astype(np.float32)
-            self._color_bank = self.rng.standard_normal((self.bank_size,) + shape + (3,)).astype(np.float32)
+            self._color_bank = self.rng.standard_normal((self.bank_size,) + shape + (3,), dtype=np.float32)
         i, j, f = self.rng.integers(self.bank_size), self.rng.integers(self.bank_size), self.rng.integers(4)
         d, c = self._depth_bank[i], self._color_bank[j]
         if f:  # bit 0: rows reversed, bit 1: columns reversed (cv2.flip codes 0, 1, -1)

@@ -79,6 +79,9 @@ CAMERA_LINKS = {"r0": "l0", "r1": "l5"}
 UPPER_ARM_LINK = "l5"
 FOREARM_LINK = "l7"
 
+_ORIGINS = tuple(make_T(np.eye(3), np.array(j.origin)) for j in CHAIN)  # joint origins in the parent
+_AXES = tuple(np.array(j.axis, float) for j in CHAIN)
+
 BASE_OFFSET = np.array([0.015, -0.02, 0.22])  # base - GH centre in the fitting posture
 ELBOW_MISALIGN_UP = 0.012
 R0_DISTANCE, R1_DISTANCE = 0.16, 0.15  # m, camera to marker in the working posture
@@ -93,12 +96,14 @@ def fk(q: np.ndarray, upto: str = "l9") -> dict[str, np.ndarray]:
     N = q.shape[0]
     T = {"l0": np.broadcast_to(np.eye(4), (N, 4, 4))}
     for i, j in enumerate(CHAIN):
-        origin = make_T(np.eye(3), np.array(j.origin))
+        Jt = np.zeros((N, 4, 4))
+        Jt[:, 3, 3] = 1.0
         if j.kind == "revolute":
-            Jt = make_T(rot_axis(np.array(j.axis), q[:, i]), np.zeros(3))
+            Jt[:, :3, :3] = rot_axis(_AXES[i], q[:, i])
         else:
-            Jt = make_T(np.eye(3), q[:, i, None] * np.array(j.axis))
-        T[j.child] = T[j.parent] @ origin @ Jt
+            Jt[:, :3, :3] = np.eye(3)
+            Jt[:, :3, 3] = q[:, i, None] * _AXES[i]
+        T[j.child] = T[j.parent] @ _ORIGINS[i] @ Jt
         if j.child == upto:
             break
     return T

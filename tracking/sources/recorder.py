@@ -18,7 +18,11 @@ The format (``rehab-recording``, version 1) is documented in ``docs/recording-fo
 Writes are streamed: files are flushed to the operating system at least every
 ``FLUSH_INTERVAL_S`` of sensor time (and of wall-clock time), and fsync'ed at most every
 ``FSYNC_INTERVAL_S`` of wall-clock time, so a process killed with SIGKILL loses at most
-the last ``FLUSH_INTERVAL_S`` of samples (a torn last line, which the replay drops).
+the last ``FLUSH_INTERVAL_S`` of samples (a torn last line, which the replay drops). A live
+consumer calls ``tick()`` (``TeeSource.poll`` does) so that the last samples before a
+stream goes silent reach the OS too, not only when the next sample comes. The header is
+replaced atomically (temporary file, fsync, ``os.replace``, fsync of the folder): a crash
+leaves the old or the new header, never a half-written one.
 """
 from __future__ import annotations
 
@@ -87,6 +91,20 @@ def _fmt(values: list) -> str:
     return ",".join("" if v is None else repr(v) for v in values)
 
 
+def _fsync_dir(path: Path) -> None:
+    """Make a rename in ``path`` durable (POSIX; a no-op where folders cannot be opened)."""
+    try:
+        fd = os.open(path, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
 @dataclass
 class _StreamFile:
     key: str
@@ -107,7 +125,7 @@ class Recorder:
     (idempotent). Usable as a context manager.
     """
 
-    def __init__(self, out_dir: str | os.PathLike, info: SourceInfo):
+    def __init__(self, out_dir: str | os.PathLike, info: SourceInfo, clock: Callable[[], float] = time.monotonic):
         self.out_dir = Path(out_dir)
         self.out_dir.mkdir(parents=True, exist_ok=True)
         if (self.out_dir / HEADER_FILE).exists():
@@ -118,8 +136,9 @@ class Recorder:
         self._seq = 0
         self._max_t = -math.inf
         self._flush_t = -math.inf
-        self._flush_wall = time.monotonic()
-        self._fsync_wall = time.monotonic()
+        self._clock = clock  # wall clock, s (injectable for tests)
+        self._flush_wall = clock()
+        self._fsync_wall = self._flush_wall
         self._closed = False
         self._write_header()
 
@@ -155,6 +174,7 @@ class Recorder:
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, self.out_dir / HEADER_FILE)
+        _fsync_dir(self.out_dir)
 
     def _open_stream(self, sample: Sample) -> _StreamFile:
         key = stream_key(sample)
@@ -225,8 +245,14 @@ class Recorder:
         row += [sf.offset, rgb.shape[0], rgb.shape[1]]
         sf.offset += len(blob)
 
+    def tick(self) -> None:
+        """Flush what is due by the wall clock even when no sample comes (a live source
+        that went silent): call it regularly, e.g. on every poll."""
+        if not self._closed:
+            self._maybe_flush()
+
     def _maybe_flush(self) -> None:
-        wall = time.monotonic()
+        wall = self._clock()
         if self._max_t - self._flush_t >= FLUSH_INTERVAL_S or wall - self._flush_wall >= FLUSH_INTERVAL_S:
             self.flush(fsync=wall - self._fsync_wall >= FSYNC_INTERVAL_S)
 
@@ -239,7 +265,7 @@ class Recorder:
                     if fsync:
                         os.fsync(f.fileno())
         self._flush_t = self._max_t
-        self._flush_wall = time.monotonic()
+        self._flush_wall = self._clock()
         if fsync:
             self._fsync_wall = self._flush_wall
 
@@ -306,6 +332,7 @@ class TeeSource:
         samples = self.source.poll()
         for sample in samples:
             self.recorder.write(sample)
+        self.recorder.tick()
         return samples
 
     def __getattr__(self, name: str):
