@@ -183,7 +183,7 @@ class GameApp:
         cfg = self.config if self.config.arm else replace(self.config, arm=self.settings.arm_side)
         if cfg.source and cfg.source[0] == "lsl" and not cfg.extra.get("record"):
             # a live session keeps what it received (replayable, survives a crash): OUT/sensors
-            cfg = replace(cfg, extra={**cfg.extra, "record": str(out / "sensors")})
+            cfg = replace(cfg, extra={**cfg.extra, "record": str(fresh_folder(out / "sensors"))})
         source, meta, path_centre = open_game_source(cfg, level)
         (out / "screens").mkdir(parents=True, exist_ok=True)
         for old in (out / "screens").glob("*.png"):  # screenshots of an earlier session in this folder
@@ -242,6 +242,16 @@ class GameApp:
         if not self.config.headless:
             self.follow_plan(after=self.exercise_name)
         return data
+
+
+def fresh_folder(path: Path) -> Path:
+    """``path``, or ``path-2``, ``path-3``, ... when a recording is already there (never
+    overwritten: a live session cannot be repeated)."""
+    k, candidate = 1, Path(path)
+    while (candidate / "header.json").exists():
+        k += 1
+        candidate = Path(f"{path}-{k}")
+    return candidate
 
 
 def run_headless(config: PlayConfig, max_game_s: float = 7200.0) -> dict:

@@ -330,3 +330,16 @@ def test_sigkilled_live_session_keeps_its_recording_up_to_the_last_second(tmp_pa
     assert {s.stream for s in samples} == {"imu", "robot"}
     ts = np.array([s.t for s in samples if s.stream == "imu"])
     assert np.all(np.diff(ts) > 0) and math.isclose(np.median(np.diff(ts)), 0.01, rel_tol=1e-6)
+
+
+def test_a_second_live_session_in_the_same_folder_records_beside_the_first(tmp_path):
+    from game.app import fresh_folder
+
+    assert fresh_folder(tmp_path / "sensors") == tmp_path / "sensors"
+    (tmp_path / "sensors").mkdir()
+    assert fresh_folder(tmp_path / "sensors") == tmp_path / "sensors"  # empty: usable
+    (tmp_path / "sensors" / "header.json").write_text("{}")
+    assert fresh_folder(tmp_path / "sensors") == tmp_path / "sensors-2"
+    (tmp_path / "sensors-2").mkdir()
+    (tmp_path / "sensors-2" / "header.json").write_text("{}")
+    assert fresh_folder(tmp_path / "sensors") == tmp_path / "sensors-3"

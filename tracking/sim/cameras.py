@@ -111,14 +111,18 @@ def add_depth_noise(z: np.ndarray, intr: CameraIntrinsics, model: DepthNoise, rn
     """Noisy depth image (float32, m, 0 = no reading) from true metric depth z (H, W).
     ``unit_noise``: a precomputed ``unit_depth_noise`` image (else drawn here)."""
     z = np.asarray(z, np.float64)
-    sig = model.sigma(z)
     if model.sigma_ref > 0:
         noise = unit_depth_noise(z.shape, model, rng) if unit_noise is None else unit_noise
-        zn = z + sig * noise + model.frame_offset * sig * rng.standard_normal()
+        sig = model.sigma(z)
+        zn = sig * noise  # per-pixel part, then the per-frame offset (in place: fewer temporaries)
+        zn += model.frame_offset * rng.standard_normal() * sig
+        zn += z
     else:
         zn = z.copy()
     if model.quantum > 0:
-        zn = np.round(zn / model.quantum) * model.quantum
+        zn /= model.quantum
+        np.round(zn, out=zn)
+        zn *= model.quantum
     bad = (z < intr.depth_min) | (z > intr.depth_max) | (zn < intr.depth_min) | (zn > intr.depth_max)
     if np.isfinite(model.edge_jump):
         bad |= depth_jumps(z, model.edge_jump)
