@@ -258,14 +258,26 @@ def run_headless(config: PlayConfig, max_game_s: float = 7200.0) -> dict:
     """Play one whole session without a screen, as fast as possible; returns session.json."""
     from game.scenes.calibration import CalibrationScene
 
-    app = GameApp(replace(config, headless=True))
+    live = bool(config.source) and config.source[0] == "lsl"
+    # a live source comes in real time: its game clock is the wall clock (the screenshots'
+    # times, the calibration time), and the loop sleeps between steps instead of spinning
+    app = GameApp(replace(config, headless=True), clock=MonotonicClock() if live else None)
     app.start_session()
     app.set_scene(CalibrationScene(app))
-    steps_max = int(max_game_s * 1000 / STEP_MS)
-    for _ in range(steps_max):
-        app.loop.run_steps(1, app.scene.update)  # the scene may change within a step
-        if app.last_session is not None:
-            break
+    if live:
+        import time
+
+        app.loop.reset_timing()
+        t_end = time.monotonic() + max_game_s
+        while app.last_session is None and time.monotonic() < t_end:
+            if app.loop.frame(lambda dt: app.scene.update(dt)) == 0:
+                time.sleep(0.002)
+    else:
+        steps_max = int(max_game_s * 1000 / STEP_MS)
+        for _ in range(steps_max):
+            app.loop.run_steps(1, app.scene.update)  # the scene may change within a step
+            if app.last_session is not None:
+                break
     if app.last_session is None and app.runner is not None:
         app.finish_session()
     app.close()

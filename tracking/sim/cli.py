@@ -13,19 +13,25 @@ import argparse
 import time
 
 
-def add_arguments(p: argparse.ArgumentParser) -> None:
+def add_patient_arguments(p: argparse.ArgumentParser) -> None:
+    """The virtual patient's options (subject, profile, level, arm, seed, sensors): one
+    definition for every command that can run the simulated source."""
     p.add_argument("--subject", default="S1", help="shipped subject S1..S5 (default S1)")
     p.add_argument("--subject-file", metavar="FILE", help="subject TOML file (overrides --subject)")
     p.add_argument("--profile", default="paper",
-                   help="behaviour: proper, compensatory, transition, static-lean, paper (default)")
+                   help="behaviour: proper, compensatory, transition, static-lean, paper (default), demo")
     p.add_argument("--level", default="rectangle", help="level name or TOML file (default rectangle)")
     p.add_argument("--arm", choices=("right", "left"), default=None, help="arm side (default: the subject's)")
-    p.add_argument("--duration", type=float, default=None, metavar="S",
-                   help="end the session after S seconds (default: the profile's whole length); the "
-                        "first S seconds are those of the whole session with the same seed")
     p.add_argument("--seed", type=int, default=0, help="random seed of patient and sensors (default 0)")
     p.add_argument("--sensor-file", metavar="FILE",
                    help="sensor TOML file (see assets/sensors/default.toml; every field optional)")
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    add_patient_arguments(p)
+    p.add_argument("--duration", type=float, default=None, metavar="S",
+                   help="end the session after S seconds (default: the profile's whole length); the "
+                        "first S seconds are those of the whole session with the same seed")
     p.add_argument("--out", required=True, metavar="DIR", help="recording folder to create (must not hold one)")
 
 

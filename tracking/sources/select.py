@@ -34,16 +34,12 @@ def add_source_arguments(p: argparse.ArgumentParser, default: str = "sim", recor
 
 
 def add_sim_arguments(p: argparse.ArgumentParser) -> None:
-    """The virtual patient's options, exactly as ``simulate`` has them (taken from
-    ``tracking.sim.cli.add_arguments``, one definition for every command), without its
-    ``--duration`` and ``--out`` (each command words those itself)."""
-    from tracking.sim import cli as sim_cli
+    """The virtual patient's options, exactly as ``simulate`` has them (one definition,
+    ``tracking.sim.cli.add_patient_arguments``), without ``--duration`` and ``--out``
+    (each command words those itself)."""
+    from tracking.sim.cli import add_patient_arguments
 
-    scratch = argparse.ArgumentParser(add_help=False)
-    sim_cli.add_arguments(scratch)
-    for action in scratch._actions:
-        if action.dest not in ("duration", "out"):
-            p._add_action(action)
+    add_patient_arguments(p)
 
 
 def parse_source_spec(spec: str | Sequence[str]) -> tuple[str, str | None]:
