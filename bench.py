@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import contextlib
 import json
+import os
 import resource
 import sys
 
@@ -29,14 +31,31 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="run only these modules of BENCH_MODULES (by last name, e.g. sim, inertial)")
 
 
+@contextlib.contextmanager
+def _stdout_to_stderr():
+    """Send everything written to stdout, by Python or by C extensions (pybullet's and
+    pygame's banners), to stderr, so that stdout carries nothing but the JSON."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    os.dup2(2, 1)
+    try:
+        yield
+    finally:
+        sys.stdout.flush()
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
 def run(args: argparse.Namespace) -> int:
+    os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
     figures: dict = {}
-    for name in BENCH_MODULES:
-        if args.only and name.split(".")[-2] not in args.only:
-            continue
-        module = importlib.import_module(name)
-        figures.update(module.bench_figures(quick=args.quick))
-        print(f"bench: {name} done", file=sys.stderr)
+    with _stdout_to_stderr():
+        for name in BENCH_MODULES:
+            if args.only and name.split(".")[-2] not in args.only:
+                continue
+            module = importlib.import_module(name)
+            figures.update(module.bench_figures(quick=args.quick))
+            print(f"bench: {name} done", file=sys.stderr)
     figures["peak_rss_mb"] = round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0, 1)
     print(json.dumps(figures, indent=2))
     return 0

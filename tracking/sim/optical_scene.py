@@ -42,7 +42,7 @@ FAR_AWAY = make_T(np.eye(3), np.array([0.0, 0.0, -50.0]))
 BODY_PARTS = ("trunk", "head", "shoulder", "upper", "fore", "hand")
 EXO_PARTS = tuple(f"exo_{link}" for link in LINK_NAMES)
 MARKER_PARTS = ("m0", "m1")
-BAR_CELL = 0.02  # m, longest cell of an exoskeleton bar mesh along its length
+BAR_CELL = 0.04  # m, longest cell of an exoskeleton bar mesh along its length
 
 
 def lowpoly_capsule(radius: float, length: float, segments: int = 14, rings: int = 4, length_cells: int = 1):
@@ -165,9 +165,9 @@ class PartShape:
         if n == "shoulder":
             return mesh(SHIRT, lowpoly_capsule(ARM_RADIUS, 0.0))
         if n == "upper":
-            return mesh(SKIN, lowpoly_capsule(ARM_RADIUS, subject.upper_arm_length - 0.05, length_cells=8))
+            return mesh(SKIN, lowpoly_capsule(ARM_RADIUS, subject.upper_arm_length - 0.05, length_cells=4))
         if n == "fore":
-            return mesh(SKIN, lowpoly_capsule(0.035, subject.forearm_length - 0.04, length_cells=8))
+            return mesh(SKIN, lowpoly_capsule(0.035, subject.forearm_length - 0.04, length_cells=4))
         if n == "hand":
             return body(p.GEOM_BOX, SKIN, halfExtents=[0.045, 0.02, 0.04])
         raise ValueError(f"scene part: unknown name {n!r}")
