@@ -179,3 +179,12 @@ def test_blobs_in_the_rectangle_keep_image_coordinates():
     for (u, v), col in zip(centres[1:], DEFAULT_MARKER.colors[1:]):
         cv2.circle(rgb, (u, v), 4, tuple(int(255 * x) for x in col), -1)
     assert find_blobs(rgb).status == "clipped_disk"
+
+
+def test_median_helper_is_the_median():
+    from tracking.optical.markers import _median
+
+    assert _median(np.array([3.0, 1.0, 2.0])) == 2.0
+    assert _median(np.array([4.0, 1.0, 3.0, 2.0])) == 2.5
+    a = np.random.default_rng(1).random(1244)
+    assert _median(a) == np.median(a)

@@ -298,6 +298,16 @@ def detect_marker_paper(rgb: np.ndarray, depth: np.ndarray, intr: CameraIntrinsi
     return MarkerPose(frame_from_points_paper(P), OK, points=P, residual=rms, blobs=blobs)
 
 
+def _median(a: np.ndarray) -> float:
+    """Median of a 1-D array (as ``np.median``, without its overhead)."""
+    n = len(a)
+    k = n // 2
+    if n % 2:
+        return float(np.partition(a, k)[k])
+    p = np.partition(a, (k - 1, k))
+    return float(0.5 * (p[k - 1] + p[k]))
+
+
 def fit_plane(xy: np.ndarray, z: np.ndarray, reject: float = 3.5, refits: int = 1,
               far: float = 0.004) -> tuple[np.ndarray, np.ndarray, float]:
     """Least-squares plane through depth pixels: xy (n, 2) normalised image coordinates
@@ -319,14 +329,14 @@ def fit_plane(xy: np.ndarray, z: np.ndarray, reject: float = 3.5, refits: int = 
         if k == refits:
             break
         ar = np.abs(r)
-        sigma = max(1.4826 * float(np.median(ar)), 2e-4)
+        sigma = max(1.4826 * _median(ar), 2e-4)
         new = ar < reject * sigma
         if new.sum() < 3 or (keep is None and new.all()) or (keep is not None and np.array_equal(new, keep)):
             break
         keep = new
     norm = np.linalg.norm(theta)
     n = theta / norm
-    return n, n / norm, float(np.mean(np.abs(r) < far))
+    return n, n / norm, np.count_nonzero(np.abs(r) < far) / len(r)
 
 
 def plate_pixels(centroids: np.ndarray, shape: tuple[int, int], grow: float = 1.45) -> tuple[np.ndarray, np.ndarray]:
