@@ -6,7 +6,27 @@ with a recording or live streams the game just follows them.
 """
 from __future__ import annotations
 
+import os
+import sys
+
 FPS = 60
+NO_DISPLAY = "no display: use --headless"
+HEADLESS_DRIVERS = ("dummy", "offscreen")
+
+
+def display_problem(env=None, driver: str | None = None) -> str | None:
+    """Why an interactive window cannot be shown, or None. env: the environment (default
+    os.environ); driver: the video driver SDL chose (``pygame.display.get_driver()``), if
+    known. Without DISPLAY / WAYLAND_DISPLAY and without an explicit SDL_VIDEODRIVER
+    there is no screen; an invisible driver (dummy, offscreen) that SDL fell back to
+    (not asked for explicitly) would run the game where nobody sees it."""
+    env = os.environ if env is None else env
+    asked = env.get("SDL_VIDEODRIVER", "").strip().lower()
+    if not asked and not env.get("DISPLAY") and not env.get("WAYLAND_DISPLAY") and sys.platform.startswith("linux"):
+        return f"{NO_DISPLAY} (neither DISPLAY nor WAYLAND_DISPLAY is set)"
+    if driver is not None and driver.lower() in HEADLESS_DRIVERS and asked not in HEADLESS_DRIVERS:
+        return f"{NO_DISPLAY} (SDL fell back to its invisible '{driver}' video driver)"
+    return None
 
 
 def run_interactive(config) -> int:
@@ -15,6 +35,14 @@ def run_interactive(config) -> int:
     from game.app import GameApp
     from game.scenes.start import StartScene
 
+    problem = display_problem()
+    if problem is None:
+        pygame.display.init()
+        problem = display_problem(driver=pygame.display.get_driver())
+    if problem is not None:
+        pygame.display.quit()
+        print(problem, file=sys.stderr)
+        return 2
     app = GameApp(config)
     app.set_scene(StartScene(app))
     tick = pygame.time.Clock()

@@ -17,7 +17,7 @@ motion (its envelope is a spline over the whole trajectory: too slow per chunk).
 
 What the set-up reports (``info.nominal_shoulder``, ``params["upper_arm_length_m"]``) is
 measured with the calibration errors of ``SensorConfig.calibration``, drawn exactly as
-``tracking.sources.simulated.SimulatedSource`` draws them (``measured_setup``): the tracker
+``tracking.sources.simulated.SimulatedSource`` draws them (``tracking.sim.calibration.measured_setup``): the tracker
 never gets the true shoulder or the true upper-arm length.
 
 Robot frame R, metres, seconds.
@@ -31,6 +31,7 @@ import numpy as np
 from scipy.interpolate import make_interp_spline
 
 from tracking.hal import ImuSample, RobotSample, SourceInfo, merge_in_time_order
+from tracking.sim.calibration import measured_setup
 from tracking.sim.patient import ScriptedPatient
 from tracking.sim.profiles import get_profile
 
@@ -41,24 +42,6 @@ CHUNK_S = 0.1  # s of sensor readings computed at a time (at most)
 HOLD_S = 0.06  # s past the newest input the spline extrapolates
 MIN_CHUNK_S = 0.05  # s, the shortest chunk (per-chunk costs of the sensor models)
 LONG = 7200.0  # s, the motion's nominal duration (the session ends when the game says so)
-
-
-def measured_setup(true_nominal: np.ndarray, true_upper_arm: float, cal, sensor_seed: int) -> tuple[np.ndarray, float]:
-    """(nominal shoulder (3,) m, upper-arm length m) as the set-up measures them:
-    the true values plus the errors of ``cal`` (``tracking.sim.sensor_config.CalibrationConfig``):
-    the nominal shoulder with Gaussian noise of ``nominal_shoulder_noise_m`` RMS (3-D), the
-    tape-measured l_A (Eq. 12) with ``upper_arm_length_sd_m`` x a draw limited to 3 sd plus
-    ``upper_arm_length_error_m``. The same random streams (``fault_rng``) as SimulatedSource."""
-    from tracking.sim.sensor_config import fault_rng
-
-    nominal = np.asarray(true_nominal, dtype=float).copy()
-    l_a = float(true_upper_arm)
-    if cal.enabled:
-        rng = fault_rng(sensor_seed, "calibration")
-        nominal = nominal + rng.normal(0.0, cal.nominal_shoulder_noise_m / np.sqrt(3.0), 3)
-        tape = float(fault_rng(sensor_seed, "calibration.upper_arm_length").normal())
-        l_a += cal.upper_arm_length_sd_m * float(np.clip(tape, -3.0, 3.0)) + cal.upper_arm_length_error_m
-    return nominal, l_a
 
 
 class LiveMotion(ScriptedPatient):

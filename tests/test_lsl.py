@@ -190,6 +190,13 @@ def test_imu_stream_silent_is_marked_lost_and_recovers_and_the_tracker_says_so(t
     assert lost and 0.8 < lost[0] <= 1.3  # the source says so within 0.5 s of the silence
     assert back and 1.6 <= back[0] <= 1.9  # and recovers by itself
     assert robot_during == 20  # the robot stream went on meanwhile
+    # the 25-Hz robot stream's first sample comes at 0.04 s, after the IMU's: it waited, it was never lost
+    robot_events = [(e.t, e.status) for e in src.events if e.stream == "robot"]
+    assert robot_events and robot_events[0][1] == "ok" and all(status == "ok" for _, status in robot_events)
+    assert imu_events[0][1] == "ok"
+    # the set-up geometry travels in the LSL metadata and the recording (item: path centre, palm offset)
+    for key in ("path_centre_x_m", "path_centre_y_m", "path_centre_z_m", "cuff_to_palm_m"):
+        assert src.info.params[key] == sim.info.params[key] == replayed.info.params[key]
     flagged = [st.t for st in states if "imu_lost" in st.flags]
     assert flagged and 0.8 < flagged[0] <= 1.3
     assert any(st.t >= 1.6 and "imu_lost" not in st.flags for st in states if st.t <= 2.4)

@@ -14,9 +14,10 @@ On disk (``write_truth`` / ``read_truth``), in ``DIR/truth/``:
 - ``header.json``: format name/version, nominal shoulder, arm side, session parameters and
   the realised sensor faults (gyroscope bias, misalignment, ...), for evaluation only.
 
-Gleno-humeral angles: intrinsic Y-X'-Z'' Euler angles (scipy "YXZ") of the upper-arm frame
-A relative to the scapula (shoulder-girdle) frame, R_rel = R_scapula^T R_A = Ry(a) Rx(b) Rz(c),
-returned as (a, b, c) rad; see ``gh_angles_yxz``.
+Gleno-humeral angles: the same quantity the optical-exoskeleton tracker publishes
+(``tracking.optical.gh_angles``: intrinsic Y-X'-Z'' Euler angles of the humerus frame P in the
+acromion frame G, Cortes et al. section 3.3.4), with G and P built from the scapula frame and
+the segment frame A; see ``gh_angles_yxz``.
 """
 from __future__ import annotations
 
@@ -25,7 +26,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from tracking.inertial.quat import quat_from_matrix
 from tracking.sim.kinematics import BodyKinematics, Cycle
@@ -65,11 +65,27 @@ def matrix_to_quat(R: np.ndarray) -> np.ndarray:
     return q
 
 
-def gh_angles_yxz(scapula_rot: np.ndarray, upper_arm_rot: np.ndarray) -> np.ndarray:
-    """Gleno-humeral angles (N, 3) rad: intrinsic YXZ Euler angles (a, b, c) of the upper-arm
-    frame relative to the scapula frame, R_scapula^T R_A = Ry(a) Rx(b) Rz(c)."""
-    rel = np.swapaxes(scapula_rot, -1, -2) @ upper_arm_rot
-    return Rotation.from_matrix(rel).as_euler("YXZ")
+# The paper's GH frames at zero angles (arm hanging, forearm forward), right arm:
+# G = scapula frame with X forward, Y lateral, Z down; P = humerus frame with X forward,
+# Y lateral, Z along the humerus to the elbow. Columns: the paper's axes in the sim's frames.
+_G_FROM_SCAPULA = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])  # (y, x, -z)
+_P_FROM_SEGMENT = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])  # (y_A, z_A, x_A)
+# A left body is the mirror of a right one: scapula M S M, segment M A diag(1, 1, -1)
+# (docs/virtual-patient.md); these maps give a left arm the angles of its mirror image.
+_MIRROR_X = np.diag([-1.0, 1.0, 1.0])
+_MIRROR_Z = np.diag([1.0, 1.0, -1.0])
+
+
+def gh_angles_yxz(scapula_rot: np.ndarray, upper_arm_rot: np.ndarray, arm_side: str = "right") -> np.ndarray:
+    """Gleno-humeral angles (N, 3) rad (flexion, horizontal adduction, internal rotation;
+    YXZ, ``tracking.optical.gh_angles``) of the segment frames A (N, 3, 3) relative to the
+    scapula frames (N, 3, 3), both in R. Mirrored arms get equal angles."""
+    from tracking.optical.gh_angles import gh_angles
+
+    g, p = _G_FROM_SCAPULA, _P_FROM_SEGMENT
+    if arm_side == "left":
+        g, p = _MIRROR_X @ g, _MIRROR_Z @ p
+    return gh_angles(scapula_rot @ g, upper_arm_rot @ p)
 
 
 def elbow_angle(upper_arm_rot: np.ndarray, elbow: np.ndarray, wrist: np.ndarray) -> np.ndarray:
@@ -122,13 +138,14 @@ class Truth:
 
 
 def truth_from_kinematics(kin: BodyKinematics, sensor_rot: np.ndarray, cycles: list[Cycle],
-                          nominal_shoulder: np.ndarray, meta: dict | None = None) -> Truth:
+                          nominal_shoulder: np.ndarray, meta: dict | None = None,
+                          arm_side: str = "right") -> Truth:
     """Truth at the times of ``kin`` (the true sensor orientation sensor_rot (N, 3, 3) at the same times)."""
     return Truth(
         t=np.asarray(kin.t, dtype=float), shoulder=kin.shoulder, elbow=kin.elbow, wrist=kin.wrist, hand=kin.hand,
         upper_arm_quat=matrix_to_quat(kin.upper_arm_rot), sensor_quat=matrix_to_quat(sensor_rot),
         elbow_angle=elbow_angle(kin.upper_arm_rot, kin.elbow, kin.wrist),
-        gh_angles=gh_angles_yxz(kin.scapula_rot, kin.upper_arm_rot),
+        gh_angles=gh_angles_yxz(kin.scapula_rot, kin.upper_arm_rot, arm_side),
         trunk_angles=kin.trunk_angles, girdle_angles=kin.girdle_angles,
         compensation=kin.compensation, phase=kin.phase,
         cycles=list(cycles), nominal_shoulder=np.asarray(nominal_shoulder, dtype=float), meta=dict(meta or {}),

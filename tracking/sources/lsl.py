@@ -9,7 +9,9 @@ arm side) and refuses a mismatch saying what was expected; maps every stream's t
 stamps into one clock with LSL's time correction; merges the streams into time order,
 waiting a bounded time (``max_wait``) for a slower stream; and marks a stream lost when
 it has been silent for ``lsl_format.lost_after(rate)`` (0.25 s for the usual rates),
-recovering by itself when the stream comes back.
+recovering by itself when the stream comes back. A stream still waiting for its first
+sample stays "waiting" (it is lost only when none came ``FIRST_SAMPLE_WAIT_S`` after the
+session's first sample).
 
 Stream health, for trackers and the game: ``health()`` -> {stream key: "waiting" | "ok"
 | "lost"}, and ``events``: the list of ``StreamStatus(t, stream, status)`` transitions,
@@ -41,6 +43,7 @@ TIME_CORRECTION_REFRESH_S = 5.0
 START_MARKER_REPEAT_S = 1.0  # the emulator repeats its session-start marker this often
 END_GRACE_S = 0.2  # after the session-end marker, samples still in flight may arrive this long
 ORIGIN_WAIT_S = 1.5  # how long samples wait for a session-start marker before the first sample sets t = 0
+FIRST_SAMPLE_WAIT_S = 2.0  # s after the session's first sample a stream still without any is lost
 
 
 LSL_LOG_LEVEL = -3  # liblsl's log verbosity: -3 fatal only (its INFO/ERR lines are noise for users)
@@ -483,6 +486,17 @@ class LslSource:
             origin = self._origin if self._origin is not None else now
             self.events.append(StreamStatus(now - origin, st.key, status))
 
+    def _silent_too_long(self, st: _Inlet, now: float) -> bool:
+        """A stream that sent samples is lost after ``lost_after`` s of silence; one still
+        waiting for its first sample only when none came ``FIRST_SAMPLE_WAIT_S`` + its
+        ``lost_after`` after the session's first sample (a 25-Hz stream's first sample comes
+        after a 100-Hz one's: it is "waiting" meanwhile, not "lost")."""
+        if st.status == "lost":
+            return False
+        if st.received == 0:
+            return self._first_arrival is not None and now - self._first_arrival > FIRST_SAMPLE_WAIT_S + st.lost_after
+        return now - st.last_arrival > st.lost_after
+
     def _pull(self, now: float) -> None:
         if now - self._tc_refreshed > TIME_CORRECTION_REFRESH_S:
             self._tc_refreshed = now
@@ -497,7 +511,7 @@ class LslSource:
             except self.pylsl.LostError:  # an outlet without source id vanished: it stays lost
                 rows, ts = None, ()
             if len(ts) == 0:
-                if st.status != "lost" and now - st.last_arrival > st.lost_after:
+                if self._silent_too_long(st, now):
                     self._set_status(st, "lost", now)
                 continue
             local = ts + st.tc  # this machine's clock; the origin is subtracted on release

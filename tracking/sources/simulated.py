@@ -13,7 +13,10 @@ true nominal shoulder plus the calibration error of ``SensorConfig.calibration``
 ``imu_to_elbow_m`` (the nominal sensor-to-elbow distance along the humerus),
 ``imu_lateral_offset_m`` (the nominal sensor origin lateral of the humerus axis),
 ``upper_arm_length_m`` (l_A of Eq. 12, as the therapist measured it: the true length plus
-the tape error of ``SensorConfig.calibration``), ``imu_rate_hz``, ``robot_rate_hz``.
+the tape error of ``SensorConfig.calibration``), ``imu_rate_hz``, ``robot_rate_hz``, and the set-up geometry of ``setup_geometry``:
+``path_centre_x_m``, ``path_centre_y_m``, ``path_centre_z_m`` (where the robot places the
+exercise path, R, m) and ``cuff_to_palm_m`` (wrist cuff to palm centre, m). The calibration
+errors are drawn by ``tracking.sim.calibration.measured_setup`` (shared with the live patient).
 """
 from __future__ import annotations
 
@@ -26,10 +29,11 @@ from typing import Any, Iterator
 import numpy as np
 
 from tracking.hal import ImuSample, RobotSample, Sample, SourceInfo, merge_in_time_order
+from tracking.sim.calibration import measured_setup
 from tracking.sim.cable_robot import RobotData, simulate_robot
 from tracking.sim.imu import ImuData, simulate_imu
 from tracking.sim.kinematics import PatientMotion
-from tracking.sim.sensor_config import SensorConfig, fault_rng, load_sensor_config
+from tracking.sim.sensor_config import SensorConfig, load_sensor_config
 from tracking.sim.truth import Truth, truth_from_kinematics
 
 
@@ -65,6 +69,23 @@ def session_sensor_seed(seed: int, subject_name: str) -> int:
     fault realisations (gyroscope bias, misalignment, ...), as the patient's variation differs."""
     ss = np.random.SeedSequence([int(seed), zlib.crc32(str(subject_name).encode("utf-8"))])
     return int(ss.generate_state(1, np.uint32)[0])
+
+
+def setup_geometry(motion: PatientMotion, cfg: SensorConfig) -> dict[str, float]:
+    """The set-up geometry the robot knows (not patient truth), as ``SourceInfo.params``:
+    ``path_centre_{x,y,z}_m`` where the robot places the exercise path (R, m) and
+    ``cuff_to_palm_m`` from the wrist cuff to the palm centre along the forearm (the cuff's
+    offset before the wrist centre, ``RobotConfig.wrist_cuff_to_wrist_m``, plus the subject's
+    hand length, wrist to palm centre), m. A motion without a path or subject (a test's
+    ``AnalyticMotion``) gives none of them."""
+    out: dict[str, float] = {}
+    path = getattr(motion, "path", None)
+    if path is not None and getattr(path, "centre", None) is not None:
+        out.update({f"path_centre_{a}_m": float(v) for a, v in zip("xyz", np.asarray(path.centre, dtype=float))})
+    hand = getattr(getattr(motion, "subject", None), "hand_length", None)
+    if hand is not None and np.isfinite(hand):
+        out["cuff_to_palm_m"] = float(cfg.robot.wrist_cuff_to_wrist_m + hand)
+    return out
 
 
 def _readonly(a: np.ndarray) -> np.ndarray:
@@ -136,15 +157,9 @@ class SimulatedSource:
         self._imu, self._robot = imu, robot
 
         true_nominal = np.asarray(motion.nominal_shoulder, dtype=float)
-        cal = cfg.calibration
-        nominal = true_nominal.copy()
         # the true l_A (the gleno-humeral joint is spherical: |elbow - shoulder| is constant)
-        l_a = float(np.median(np.linalg.norm(imu.kin.elbow - imu.kin.shoulder, axis=1)))
-        if cal.enabled:
-            rng = fault_rng(self.sensor_seed, "calibration")
-            nominal = nominal + rng.normal(0.0, cal.nominal_shoulder_noise_m / np.sqrt(3.0), 3)
-            tape = float(fault_rng(self.sensor_seed, "calibration.upper_arm_length").normal())
-            l_a += cal.upper_arm_length_sd_m * float(np.clip(tape, -3.0, 3.0)) + cal.upper_arm_length_error_m
+        l_a_true = float(np.median(np.linalg.norm(imu.kin.elbow - imu.kin.shoulder, axis=1)))
+        nominal, l_a = measured_setup(true_nominal, l_a_true, cfg.calibration, self.sensor_seed)
         params = {
             "cuff_to_elbow_m": cfg.robot.cuff_to_elbow_m,
             "imu_to_elbow_m": cfg.imu.imu_to_elbow_m,
@@ -152,6 +167,7 @@ class SimulatedSource:
             "upper_arm_length_m": l_a,
             "imu_rate_hz": cfg.imu.rate_hz,
             "robot_rate_hz": cfg.robot.rate_hz,
+            **setup_geometry(motion, cfg),
         }
         self.info = SourceInfo(
             robot_kind="end-effector", arm_side=side,
@@ -169,7 +185,8 @@ class SimulatedSource:
                       "slack_bursts": [[t0, rope] for t0, rope in robot.slack]},
             "sensor_config": dataclasses.asdict(cfg),
         }
-        self.truth: Truth = truth_from_kinematics(imu.kin, imu.sensor_rot, motion.cycles(), true_nominal, meta)
+        self.truth: Truth = truth_from_kinematics(imu.kin, imu.sensor_rot, motion.cycles(), true_nominal, meta,
+                                                         arm_side=motion.arm_side)
         self._arrays = SimArrays(
             _readonly(t_imu), _readonly(imu.gyr), _readonly(imu.acc), _readonly(t_robot),
             _readonly(robot.wrist), _readonly(robot.proximal), _readonly(robot.elbow),
