@@ -179,8 +179,11 @@ class GameApp:
 
         level = self.level()
         out = self.session_dir()
-        # the virtual patient uses the arm the therapist set for this patient (unless --arm)
-        cfg = self.config if self.config.arm else replace(self.config, arm=self.settings.arm_side)
+        # the virtual patient uses the arm the therapist set for this patient (unless --arm);
+        # without a patient (guest) the subject's own arm (a left-armed --subject-file stays left)
+        has_patient = bool(self.config.patient) or self.settings.name != "guest"
+        cfg = (self.config if self.config.arm or not has_patient
+               else replace(self.config, arm=self.settings.arm_side))
         if cfg.source and cfg.source[0] == "lsl" and not cfg.extra.get("record"):
             # a live session keeps what it received (replayable, survives a crash): OUT/sensors
             cfg = replace(cfg, extra={**cfg.extra, "record": str(fresh_folder(out / "sensors"))})

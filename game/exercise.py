@@ -95,6 +95,7 @@ class CycleResult:
     truth_fraction_outside: float | None = None
     truth_max_displacement_m: float | None = None
     longest_outside_s: float | None = None  # longest stretch outside, s (the time rule of reaching)
+    sparc: float | None = None  # spectral arc length of the low-passed hand (the smoothness score's input)
 
     @property
     def proper(self) -> bool:
@@ -175,9 +176,10 @@ class Exercise:
         self._t: list[float] = []
         self._hand: list[np.ndarray] = []
         self._banner_until = -math.inf
-        ideal_t = np.linspace(0.0, self.target_cycle_s, 200)
-        ideal = path.point_at(ideal_t / self.target_cycle_s)
+        ideal_t = np.arange(0.0, self.target_cycle_s + 1e-9, 1.0 / scoring.JERK_RATE_HZ)
+        ideal = path.point_at(ideal_t / self.target_cycle_s)  # one cycle of the ideal path at the level's pace
         self.nj_reference = scoring.normalized_jerk(ideal_t, ideal)
+        self.sparc_reference = scoring.trajectory_sparc(ideal_t, ideal)
         self.last_state: TrackingState | None = None
         self._lead_in = True
         self.next_target = 0  # reaching: the target of the next reach (after the last one reached)
@@ -280,10 +282,11 @@ class Exercise:
         if len(hand):
             mean_d, acc = scoring.path_accuracy(self.path.distance(hand), self.band)
             nj = scoring.normalized_jerk(t[i0:i1], hand)
+            spa = scoring.trajectory_sparc(t[i0:i1], hand)
         else:
-            mean_d, acc, nj = math.nan, 0.0, math.nan
+            mean_d, acc, nj, spa = math.nan, 0.0, math.nan, math.nan
         pace = scoring.pace_score(t_end - t_start, self.target_cycle_s)  # reaching: s per reach
-        smooth = scoring.smoothness_score(nj, self.nj_reference)
+        smooth = scoring.smoothness_score(spa, self.sparc_reference)
         proper = verdict != "compensatory"
         points = scoring.cycle_points(acc, pace, smooth, proper)
         if verdict == UNJUDGED:
@@ -298,7 +301,8 @@ class Exercise:
             index=len(self.results) + 1, t_start=t_start, t_end=t_end, verdict=verdict, reason=reason,
             time_outside_s=t_out, fraction_outside=frac, max_displacement_m=max_d, mean_path_distance_m=mean_d,
             accuracy=acc, pace=pace, normalized_jerk=nj, smoothness=smooth, points=points,
-            longest_outside_s=_get(v, ("longest_outside", "longest_outside_s")))
+            longest_outside_s=_get(v, ("longest_outside", "longest_outside_s")),
+            sparc=None if not math.isfinite(spa) else spa)
         self.results.append(result)
         self._banner_until = self.t_now + BANNER_S
         self.cycle_start = t_end

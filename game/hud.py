@@ -218,8 +218,8 @@ def draw_top_bar(surface: pygame.Surface, rect: pygame.Rect, title: str, cycle_t
     pygame.draw.rect(surface, PANEL, rect)
     text(surface, title, (20, rect.centery), 44, TEXT, "midleft", bold=True)
     text(surface, cycle_text, (rect.width * 0.36, rect.centery), 40, TEXT, "midleft")
-    share = "--" if proper_share is None else f"{100 * proper_share:.0f} %"
-    text(surface, f"proper {share}", (rect.width * 0.58, rect.centery), 40, TEXT, "midleft")
+    share = "proper --" if proper_share is None else f"{100 * proper_share:.0f} % proper"
+    text(surface, share, (rect.width * 0.58, rect.centery), 40, TEXT, "midleft")
     text(surface, f"score {score}", (rect.width * 0.78, rect.centery), 44, YELLOW, "midleft", bold=True)
     m, s = divmod(int(elapsed_s), 60)
     text(surface, f"{m}:{s:02d}", (rect.right - 16, rect.centery), 40, MUTED, "midright")
@@ -280,10 +280,28 @@ class PathProjection:
         return px
 
 
+def start_label_anchor(start_px: np.ndarray, path_px: np.ndarray, outer: int = 1,
+                       gap: int = 20) -> tuple[tuple[int, int], str]:
+    """Where the "start" label goes (pixel position and the text's anchor): on the outer
+    side of the start mark, away from the path's centre (where the hand comes from and
+    goes to), so the hand dot at the start never covers it. When the start is the centre
+    (reaching), below it on the arm's outer side: outer = +1 right arm, -1 left arm
+    (screen x grows to the patient's right)."""
+    d = np.asarray(start_px, float) - np.asarray(path_px, float).mean(axis=0)
+    if float(np.hypot(*d)) < 20.0:
+        d = np.array([float(outer), 1.0])
+    sx = 1 if d[0] >= 0 else -1
+    sy = 1 if d[1] >= 0 else -1
+    pos = (int(start_px[0] + sx * gap), int(start_px[1] + sy * gap))
+    anchor = ("top" if sy > 0 else "bottom") + ("left" if sx > 0 else "right")
+    return pos, anchor
+
+
 def path_layer(proj: PathProjection, path_xy: np.ndarray, band_m: float,
-               start_xy: np.ndarray | None = None) -> pygame.Surface:
+               start_xy: np.ndarray | None = None, outer: int = 1) -> pygame.Surface:
     """The static part of the path view (drawn once): the tolerance band as a soft wide
-    stroke, the path line and the start mark."""
+    stroke, the path line and the start mark (label on the outer side, see
+    ``start_label_anchor``; outer = +1 right arm, -1 left arm)."""
     rect = proj.rect
     layer = pygame.Surface(rect.size)
     layer.fill(BG)
@@ -297,7 +315,8 @@ def path_layer(proj: PathProjection, path_xy: np.ndarray, band_m: float,
     if start_xy is not None:
         s = (proj(start_xy) - off).astype(int)
         pygame.draw.rect(layer, TEXT, pygame.Rect(s[0] - 10, s[1] - 10, 20, 20), 4)
-        text(layer, "start", (s[0] + 16, s[1] + 12), 30, TEXT)
+        pos, anchor = start_label_anchor(s, np.asarray(pts, float), outer)
+        text(layer, "start", pos, 30, TEXT, anchor)
     return layer
 
 

@@ -39,7 +39,7 @@ TRUTH_COLOURS = {"proper": "#28a745", "compensatory": "#ff8c00", "transition": "
 FIGURES = ("shoulder_top_view.png", "displacement.png", "scores.png", "summary.png")
 CYCLES_CSV = "cycles.csv"
 CYCLE_COLUMNS = ("index", "t_start", "t_end", "verdict", "reason", "time_outside_s", "fraction_outside",
-                 "max_displacement_m", "mean_path_distance_m", "accuracy", "pace", "normalized_jerk", "smoothness",
+                 "max_displacement_m", "mean_path_distance_m", "accuracy", "pace", "normalized_jerk", "sparc", "smoothness",
                  "points", "longest_outside_s", "truth_label", "truth_fraction_outside", "truth_max_displacement_m")
 
 
@@ -87,16 +87,24 @@ def plot_displacement(ax, data: dict, cols: dict) -> None:
         ax.plot(cols["t"], 100 * cols["truth_displacement"], lw=0.6, color="#555", alpha=0.7, label="true (simulation)")
     ax.axhline(tol, color="#d00", ls="--", lw=1, label=f"tolerance {tol:.0f} cm")
     top = np.nanmax(100 * cols["displacement"]) if np.isfinite(cols["displacement"]).any() else tol
-    ax.set_ylim(0, 1.5 * max(top, tol))  # head room for the legend and the truth strip
+    ax.set_ylim(0, 1.15 * max(top, tol))  # head room for the truth strip
     ax.set_xlabel("time [s]")
     ax.set_ylabel("displacement [cm]")
     ax.set_title("Shoulder displacement over time")
-    handles = [plt.Rectangle((0, 0), 1, 1, color=VERDICT_COLOURS[v], alpha=0.35, label=f"{v} cycle")
-               for v in ("proper", "compensatory", "unjudged") if any(c["verdict"] == v for c in data["cycles"])]
-    if labelled:
-        handles.append(plt.Rectangle((0, 0), 1, 1, color="#444", label="top strip: truth label"))
-    line_h, _ = ax.get_legend_handles_labels()
-    ax.legend(handles=line_h + handles, loc="upper left", fontsize=7, ncol=3, framealpha=0.9)
+    ax.legend(handles=displacement_legend_handles(ax, data), loc="upper left", bbox_to_anchor=(1.01, 1.0),
+              fontsize=7, frameon=False, borderaxespad=0.0)
+
+
+def displacement_legend_handles(ax, data: dict) -> list:
+    """The displacement plot's legend entries: its lines, the cycle shading per verdict,
+    and the truth strip's colour per truth label present (transition included)."""
+    cyc = data["cycles"]
+    handles, _ = ax.get_legend_handles_labels()
+    handles += [plt.Rectangle((0, 0), 1, 1, color=VERDICT_COLOURS[v], alpha=0.35, label=f"{v} cycle (shading)")
+                for v in ("proper", "compensatory", "unjudged") if any(c["verdict"] == v for c in cyc)]
+    handles += [plt.Rectangle((0, 0), 1, 1, color=TRUTH_COLOURS[lab], label=f"truth: {lab} (top strip)")
+                for lab in TRUTH_COLOURS if any(c.get("truth_label") == lab for c in cyc)]
+    return handles
 
 
 def plot_scores(ax, data: dict) -> None:
@@ -116,7 +124,11 @@ def plot_scores(ax, data: dict) -> None:
     ax.set_xlabel("cycle")
     ax.set_ylabel("points")
     ax.set_title("Scores per cycle (bars: points, coloured by verdict)")
-    ax2.legend(loc="lower right", fontsize=7)
+    bars = [plt.Rectangle((0, 0), 1, 1, color=VERDICT_COLOURS[v], alpha=0.8, label=f"points, {v}")
+            for v in ("proper", "compensatory", "unjudged") if any(c["verdict"] == v for c in cyc)]
+    lines, _ = ax2.get_legend_handles_labels()
+    ax2.legend(handles=bars + lines, loc="upper left", bbox_to_anchor=(1.15, 1.0), fontsize=7, frameon=False,
+               borderaxespad=0.0)
 
 
 def _num(v) -> float:
@@ -238,11 +250,17 @@ def build_report(folder: str | os.PathLike) -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
     write_cycles_csv(out / CYCLES_CSV, data["cycles"])
     paths = []
+    reason = no_cycles_reason(data, cols)
     for name, fn, size in (("shoulder_top_view.png", lambda ax: plot_top_view(ax, data, cols), (6, 6)),
                            ("displacement.png", lambda ax: plot_displacement(ax, data, cols), (10, 4)),
                            ("scores.png", lambda ax: plot_scores(ax, data), (10, 4))):
         fig, ax = plt.subplots(figsize=size, dpi=110)
-        fn(ax)
+        if reason is None:
+            fn(ax)
+        else:
+            ax.axis("off")
+            ax.text(0.5, 0.5, "\n".join(__import__("textwrap").wrap(reason, 60)), ha="center", va="center",
+                    transform=ax.transAxes, fontsize=12)
         fig.tight_layout()
         _save(fig, out / name)
         paths.append(out / name)
@@ -251,8 +269,52 @@ def build_report(folder: str | os.PathLike) -> list[Path]:
     return paths
 
 
+def no_cycles_reason(data: dict, cols: dict) -> str | None:
+    """Why a session has no cycles to show ("calibration not completed: ..."), or None when
+    it has cycles."""
+    if data["cycles"]:
+        return None
+    cal = data.get("calibration") or {}
+    n = len(cols.get("t", ()))
+    span = float(cols["t"][-1] - cols["t"][0]) if n > 1 else 0.0
+    if data.get("calibration_s") is None:
+        if n == 0 and not cal.get("states"):
+            why = "the tracker published no state at all (no sensor data reached the game)"
+        elif cal.get("step") == "hold" and not data.get("nominal_shoulder"):
+            why = (f"step 1 (sit upright, hold still) did not finish: {cal.get('hold_s', span):.1f} s of the hold, "
+                   "no shoulder estimate to set the nominal position")
+        else:
+            status = cal.get("last_status") or (str(cols["status"][-1]) if n and "status" in cols else "?")
+            why = (f"step 2 (keep moving) did not finish: tracking never reported OK in "
+                   f"{cal.get('move_s', span):.1f} s (last status '{status}', progress "
+                   f"{100 * float(cal.get('progress', 0.0)):.0f} %)")
+        return f"No cycles: calibration not completed - {why}."
+    return (f"No cycles: calibration completed after {data['calibration_s']:.1f} s, but the session ended after "
+            f"{data.get('duration_s', 0.0):.1f} s of play, before the first complete cycle.")
+
+
+def no_cycles_page(data: dict, reason: str):
+    """The summary page of a session without cycles: the header and the reason."""
+    import textwrap
+
+    fig = plt.figure(figsize=(8.27, 11.69), dpi=100)
+    fig.text(0.05, 0.975, "Training session report", fontsize=18, weight="bold", va="top")
+    for i, line in enumerate(summary_lines(data)):
+        fig.text(0.05, 0.945 - 0.017 * i, line, fontsize=9, va="top")
+    fig.text(0.05, 0.84, "\n".join(textwrap.wrap(reason, 70)), fontsize=13, weight="bold", va="top",
+             color="#b35900")
+    fig.text(0.05, 0.72, "Nothing was judged or scored. Check the sensors and repeat the calibration\n"
+             "(step 1: sit upright and hold still; step 2: keep moving the hand along the path).",
+             fontsize=10, va="top")
+    return fig
+
+
 def summary_page(data: dict, cols: dict):
-    """The one-page summary (A4 portrait): header, tables of the key numbers, three plots."""
+    """The one-page summary (A4 portrait): header, tables of the key numbers, three plots
+    (a session without cycles: ``no_cycles_page``)."""
+    reason = no_cycles_reason(data, cols)
+    if reason is not None:
+        return no_cycles_page(data, reason)
     fig = plt.figure(figsize=(8.27, 11.69), dpi=100)
     fig.text(0.05, 0.975, "Training session report", fontsize=18, weight="bold", va="top")
     for i, line in enumerate(summary_lines(data)):
@@ -278,8 +340,8 @@ def summary_page(data: dict, cols: dict):
     plot_top_view(ax1, data, cols)
     ax1.set_title("Shoulder from above (relative to nominal)", fontsize=10)
     ax1.legend(loc="upper left", bbox_to_anchor=(1.04, 1.0), fontsize=8, markerscale=6, frameon=False)
-    ax2 = fig.add_axes([0.10, 0.205, 0.85, 0.115])
+    ax2 = fig.add_axes([0.08, 0.205, 0.64, 0.115])
     plot_displacement(ax2, data, cols)
-    ax3 = fig.add_axes([0.10, 0.04, 0.78, 0.105])
+    ax3 = fig.add_axes([0.08, 0.04, 0.58, 0.105])
     plot_scores(ax3, data)
     return fig

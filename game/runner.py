@@ -232,6 +232,7 @@ class SessionRunner:
             "source": {**self.source_meta, "info": self.info.to_dict()},
             "nominal_shoulder": None if self.calibration.nominal is None else self.calibration.nominal.tolist(),
             "calibration_s": self.t_play,
+            "calibration": self.calibration_record(),
             "duration_s": 0.0 if ex is None else ex.elapsed(),
             "cycles": cycles,
             "counts": sess.counts(cycles),
@@ -242,6 +243,16 @@ class SessionRunner:
             "stream_events": self.stream_events(),
             "complete": True,  # False in the copies a live session writes after every cycle
         }
+
+    def calibration_record(self) -> dict:
+        """How far the calibration got: step ("hold", "move", "done"), progress 0..1,
+        s spent holding still / moving (step 2), the last tracker status."""
+        c = self.calibration
+        held = 0.0 if c.t_start is None else ((c.t_move if c.t_move is not None else c.t_last) - c.t_start)
+        return {"step": c.step, "progress": float(c.progress), "hold_s": float(held), "move_s": float(c.moving_s),
+                "states": c.t_start is not None,
+                "nominal_from_device": c.nominal_from_device is not None,
+                "last_status": None if self.state is None else self.state.status}
 
     def stream_events(self) -> list[dict]:
         """The live source's stream transitions (``tracking.sources.lsl.StreamStatus``:

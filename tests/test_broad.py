@@ -47,6 +47,22 @@ def test_known_rotation_recovered_on_a_slice(data):
     assert res["heading_error_deg"]["median"] < 0.75
     assert res["heading_error_deg"]["p90"] < 1.5
     assert res["inclination_rmse_deg"] < 1.0
+    # the counts describe one set of windows (those in the movement phase) and add up
+    assert res["windows"] + res["windows_skipped"] + res["windows_accepted_unscored"] == res["windows_evaluated"]
+    assert sum(res["window_verdicts"].values()) == res["windows_evaluated"]
+    assert res["window_verdicts"].get("accepted", 0) >= res["windows"]
+
+
+def test_window_counts_add_up_and_keep_outside_updates_apart():
+    from tracking.evaluation.broad import window_counts
+    from tracking.inertial.heading import WindowResult
+
+    ws = [WindowResult(2.0, "no_motion"), WindowResult(10.0, "accepted", offset=None),
+          WindowResult(14.0, "accepted", offset=0.1), WindowResult(18.0, "low_excitation"),
+          WindowResult(22.0, "accepted", offset=0.2), WindowResult(40.0, "accepted", offset=0.2)]
+    c = window_counts(ws, 5.0, 30.0)
+    assert c == {"windows": 2, "windows_skipped": 1, "windows_accepted_unscored": 1, "windows_evaluated": 4,
+                 "window_verdicts": {"accepted": 3, "low_excitation": 1}, "windows_outside_movement": 2}
 
 
 def test_windows_without_horizontal_excitation_are_skipped(data):

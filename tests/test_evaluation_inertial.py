@@ -72,3 +72,19 @@ def test_cli_dispatch_and_missing_files(tmp_path):
         cli.run(args)
     with pytest.raises(ValueError, match="study"):
         cli.run(argparse.Namespace(study=None))
+
+
+def test_to_json_is_strict_json_with_null_for_non_finite_and_numpy_values():
+    import json
+
+    from tracking.evaluation.metrics import to_json
+
+    obj = {"a": np.float64("nan"), "b": [np.inf, -np.inf, np.float32(1.5)], "c": np.arange(3),
+           "d": (np.int64(4), np.bool_(True)), 5: {"e": np.array([[np.nan, 2.0]])}, "f": None, "g": "x"}
+    text = to_json(obj)
+    assert "NaN" not in text and "Infinity" not in text
+    back = json.loads(text, parse_constant=lambda c: pytest.fail(f"non-strict token {c}"))
+    assert back == {"a": None, "b": [None, None, 1.5], "c": [0, 1, 2], "d": [4, True], "5": {"e": [[None, 2.0]]},
+                    "f": None, "g": "x"}
+    with pytest.raises(TypeError, match="cannot write a object"):
+        to_json({"x": object()})

@@ -58,7 +58,8 @@ def classify_screens(out: Path, data):
     for s in data["screens"]:
         w_out = (t > s["t"] - s["allowed_s"] - 0.4) & (t <= s["t"])
         w_in = (t > s["t"] - 3.0) & (t <= s["t"])
-        if w_out.any() and np.all(d[w_out] > TOL + 0.015):
+        played = s["t_play"] >= s["allowed_s"] + 0.4  # the warning counts only from the start of play
+        if played and w_out.any() and np.all(d[w_out] > TOL + 0.015):
             must.append(s)
         elif w_in.any() and np.all(d[w_in] < TOL - 0.03):
             must_not.append(s)

@@ -47,9 +47,47 @@ def test_cycle_points_and_smoothness():
     assert scoring.cycle_points(1, 1, 1, True) == 100
     assert scoring.cycle_points(1, 1, 1, False) == 50
     assert scoring.cycle_points(0.5, 0, 0, True) == 25
-    assert scoring.smoothness_score(100.0, 50.0) == 0.5
-    assert scoring.smoothness_score(10.0, 50.0) == 1.0
-    assert scoring.smoothness_score(math.nan, 50.0) == 0.0
+    assert scoring.smoothness_score(-4.0, -2.0) == 0.5
+    assert scoring.smoothness_score(-1.5, -2.0) == 1.0
+    assert scoring.smoothness_score(math.nan, -2.0) == 0.0
+
+
+def gaussian_sparc(a: float = math.log(1.0 / scoring.SPARC_AMP_TH)) -> float:
+    """SPARC of a Gaussian speed profile, analytically: its spectrum exp(-2 pi^2 s^2 f^2)
+    falls to the threshold at f_c, so in normalised frequency w = f/f_c it is exp(-a w^2),
+    a = ln(1/threshold); SPARC = -int_0^1 sqrt(1 + (2 a w exp(-a w^2))^2) dw."""
+    from scipy.integrate import quad
+
+    return -quad(lambda w: math.sqrt(1.0 + (2 * a * w * math.exp(-a * w * w)) ** 2), 0.0, 1.0)[0]
+
+
+def test_sparc_of_gaussian_speed_profile_matches_the_analytic_arc_length():
+    rate = 50.0
+    t = np.arange(0.0, 8.0, 1.0 / rate)
+    speed = np.exp(-0.5 * ((t - 4.0) / 0.25) ** 2)  # f_c = 1.57 Hz, well below 10 Hz
+    assert scoring.sparc(speed, rate) == pytest.approx(gaussian_sparc(), abs=0.01)
+    assert math.isnan(scoring.sparc(np.zeros(100), rate))
+
+
+def circle(t, T, phase_of_t, r=0.12):
+    ph = phase_of_t(t / T)
+    return np.column_stack([r * np.cos(2 * np.pi * ph), r * np.sin(2 * np.pi * ph), np.zeros_like(t)])
+
+
+def test_trajectory_sparc_ignores_sensor_noise_but_sees_stop_and_go():
+    """Constant-speed circle = the level's ideal: score 1, also with 3-mm white noise on
+    every sample (the cuffs' noise that made the normalised jerk useless); stopping four
+    times per cycle lowers the score clearly."""
+    T = 5.0
+    t = np.arange(0.0, T, 0.02)
+    ideal = circle(t, T, lambda p: p)
+    ref = scoring.trajectory_sparc(t, ideal)
+    noisy = ideal + np.random.default_rng(1).normal(0.0, 0.003, ideal.shape)
+    stop_go = circle(t, T, lambda p: p - np.sin(8 * np.pi * p) / (8 * np.pi))  # speed 0 four times
+    assert scoring.smoothness_score(scoring.trajectory_sparc(t, noisy), ref) > 0.97
+    assert scoring.normalized_jerk(t, noisy) > 5 * scoring.normalized_jerk(t, ideal)  # what went wrong before
+    assert scoring.smoothness_score(scoring.trajectory_sparc(t, stop_go), ref) < 0.85
+    assert math.isnan(scoring.trajectory_sparc(t[:20], ideal[:20]))
 
 
 def test_difficulty_adaptation_and_override():

@@ -29,7 +29,8 @@ def _live_session(tmp_path, profile, duration, faults=None):
     emulator = subprocess.Popen(publish, cwd=ROOT, env=ENV, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
         game = subprocess.run([sys.executable, "main.py", "play", "--headless", "--no-3d", "--source", "lsl",
-                               "--lsl-source-id", session, "--lsl-timeout", "30", "--out", str(game_dir)],
+                               "--lsl-source-id", session, "--lsl-timeout", "30", "--out", str(game_dir),
+                               "--duration", str(duration)],  # live play would run the level's cycles
                               cwd=ROOT, env=ENV, capture_output=True, text=True, timeout=duration + 120)
     finally:
         emu_out, _ = emulator.communicate(timeout=duration + 120)

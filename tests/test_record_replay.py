@@ -262,3 +262,31 @@ def test_a_version_1_recording_written_by_hand_stays_readable(tmp_path):
     assert np.isnan(imu1.gyr[0]) and imu1.gyr[1] == -np.inf and imu1.gyr[2] == 1e-300
     assert robot.rope_length is None and robot.deflection is None and robot.elbow.tolist() == [7, 8, 9]
     assert frame.camera_id == "r0" and np.array_equal(frame.rgb, rgb) and np.array_equal(frame.depth, depth)
+
+
+def test_torn_warning_is_shown_as_one_line_naming_the_file(recording):
+    from tracking.sources.replay import format_warning
+
+    path = str(recording / "imu.csv")
+    shown = format_warning(f"{path}:101: last line is incomplete (torn write); dropped", TornRecordingWarning,
+                           "/x/tracking/sources/replay.py", 251, "self._streams = [...]")
+    assert shown == f"warning: {path}:101: last line is incomplete (torn write); dropped\n"
+    other = format_warning("careful", UserWarning, "/x/y.py", 3, "a = 1")
+    assert "y.py:3: UserWarning: careful" in other
+
+
+def test_record_summary_gives_each_streams_span_and_flags_one_that_stopped_early(tmp_path):
+    from tracking.sources.recorder import streams_stopped_early
+
+    faults = tmp_path / "faults.toml"
+    faults.write_text('[[fault]]\nkind = "stall"\nstream = "imu"\nstart = 1.0\nend = 100.0\n')
+    out = subprocess.run([sys.executable, "main.py", "record", "--source", "sim", "--subject", "S1", "--profile",
+                          "proper", "--duration", "3", "--faults", str(faults), "--out", str(tmp_path / "rec")],
+                         cwd=Path(__file__).resolve().parent.parent, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert "imu 99 samples over 1.0 s (0.01-0.99 s)" in out.stdout
+    assert "robot 74 samples over 2.9 s (0.04-2.96 s)" in out.stdout
+    assert "warning: stream imu stopped early: its last sample at 0.99 s is 2.0 s before" in out.stderr
+    assert "robot" not in out.stderr
+    assert streams_stopped_early({"imu": (0.0, 30.0), "robot": (0.0, 60.0)}) == {"imu": 30.0}
+    assert streams_stopped_early({"imu": (0.0, 59.5), "robot": (0.0, 60.0)}) == {}

@@ -87,3 +87,23 @@ def test_fault_streams_are_deterministic_and_independent():
 def test_config_is_frozen():
     with pytest.raises(dataclasses.FrozenInstanceError):
         SensorConfig().imu.rate_hz = 50.0
+
+
+def test_measured_setup_adds_the_configured_errors_with_their_own_streams():
+    from tracking.sim.calibration import measured_setup
+    from tracking.sim.sensor_config import CalibrationConfig
+
+    true = np.array([0.1, -0.2, 0.9])
+    bias_only = CalibrationConfig(nominal_shoulder_noise_m=0.0, upper_arm_length_sd_m=0.0, upper_arm_length_error_m=0.02)
+    nominal, l_a = measured_setup(true, 0.30, bias_only, 11)
+    assert np.array_equal(nominal, true) and l_a == pytest.approx(0.32, abs=1e-15)
+    cal = CalibrationConfig()
+    nominal, l_a = measured_setup(true, 0.30, cal, 11)
+    draw = fault_rng(11, "calibration").normal(0.0, 0.005 / np.sqrt(3.0), 3)
+    tape = np.clip(fault_rng(11, "calibration.upper_arm_length").normal(), -3, 3)
+    np.testing.assert_allclose(nominal, true + draw, atol=1e-15)
+    assert l_a == pytest.approx(0.30 + 0.01 * tape, abs=1e-15)
+    errs = np.array([measured_setup(true, 0.3, cal, s)[0] - true for s in range(400)])
+    assert np.sqrt(np.mean(np.sum(errs ** 2, axis=1))) == pytest.approx(0.005, rel=0.1)  # 5 mm RMS (3-D)
+    with pytest.raises(ValueError, match="true_nominal: expected shape"):
+        measured_setup(np.zeros(2), 0.3, cal, 1)

@@ -156,3 +156,25 @@ def test_a_shorter_duration_ends_the_same_session_early():
     m = a.t_imu < 25.0
     np.testing.assert_allclose(a.gyr[m], b.gyr[: m.sum()], atol=1e-9)
     assert short.info.params == long.info.params and short.info.nominal_shoulder == long.info.nominal_shoulder
+
+
+def test_params_carry_the_setup_geometry_through_record_and_replay(tmp_path):
+    from tracking.sim.subject import load_subject
+    from tracking.sources.recorder import record
+    from tracking.sources.replay import ReplaySource
+
+    src = SimulatedSource("S2", "proper", seed=3, duration=0.5)
+    p = src.info.params
+    centre = np.asarray(src.motion.path.centre)
+    assert [p["path_centre_x_m"], p["path_centre_y_m"], p["path_centre_z_m"]] == centre.tolist()
+    hand = load_subject("S2").hand_length
+    assert p["cuff_to_palm_m"] == pytest.approx(src.config.robot.wrist_cuff_to_wrist_m + hand, abs=1e-12)
+    assert 0.09 < p["cuff_to_palm_m"] < 0.12  # 3 cm cuff offset + 0.4 x the hand of a ~1.7 m subject
+    record(src, tmp_path / "rec")
+    back = ReplaySource(tmp_path / "rec")
+    assert back.info.params == p
+
+
+def test_a_motion_without_path_or_subject_gives_no_setup_geometry():
+    src = SimulatedSource(motion=AnalyticMotion(duration=2.0), duration=0.5)
+    assert not any(k.startswith("path_centre") or k == "cuff_to_palm_m" for k in src.info.params)

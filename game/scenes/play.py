@@ -25,7 +25,8 @@ class PlayScene(Scene):
         pts = ex.path.polyline(256)
         self.proj = hud.PathProjection.fit(self.layout.path, pts[:, :2])
         self.path_layer = hud.path_layer(self.proj, pts[:, :2], ex.band,
-                                         ex.path.point_at(0.0)[:2])
+                                         ex.path.point_at(0.0)[:2],
+                                         outer=-1 if app.runner.info.arm_side == "left" else 1)
         self.next_shot = 0.0
         self.shots_dir = Path(app.runner.out_dir) / "screens" if app.runner.out_dir else None
         app.setup_view3d()
@@ -65,7 +66,8 @@ class PlayScene(Scene):
             if kind == "verdict" and item.verdict == "compensatory" and headless:
                 self.screenshot("compensatory", item)
         ex = runner.exercise
-        if headless and ex is not None and ex.elapsed() >= self.next_shot:
+        # (the first once the exercise has its first state: the indicator shows the shoulder)
+        if headless and ex is not None and ex.t0 is not None and ex.elapsed() >= self.next_shot:
             self.screenshot("interval")
             self.next_shot += app.config.screenshot_every_s
         if runner.finished:
@@ -89,19 +91,26 @@ class PlayScene(Scene):
             app.set_scene(ResultsScene(app))
 
     def screenshot(self, reason: str, cycle=None) -> Path | None:
+        """Save the screen as ``<reason>_cycle<NN>_t<session time>s.png``: NN is the cycle
+        the verdict is about (compensatory) or the cycle in progress (interval, manual);
+        the time is the session time (s on the samples' clock, since the source's first
+        sample: the clock of session.json's cycles ``t_start``/``t_end`` and screens ``t``)."""
         runner = self.app.runner
         if self.shots_dir is None or runner is None or runner.exercise is None:
             return None
         self.draw(self.app.screen)
         ex = runner.exercise
-        t = ex.elapsed()
-        name = f"{reason}_{len(runner.screens):03d}_{t:07.1f}s.png"
+        n = cycle.index if cycle is not None else len(ex.results) + 1
+        t = session_time(runner)
+        name = f"{reason}_cycle{n:02d}_t{t:06.1f}s.png"
         self.shots_dir.mkdir(parents=True, exist_ok=True)
         pygame.image.save(self.app.screen, str(self.shots_dir / name))
         fb = ex.feedback
         runner.screens.append({
-            "file": f"screens/{name}", "reason": reason, "t_play": t, "t": ex.t_now,
-            "cycle": None if cycle is None else cycle.index, "warning": fb.warning, "inside": fb.inside, "allowed_s": fb.allowed_s,
+            "file": f"screens/{name}", "reason": reason, "t": t, "t_play": ex.elapsed(),
+            "cycle": n, "cycle_judged": cycle is not None,
+            "warning": fb.warning, "inside": fb.inside, "allowed_s": fb.allowed_s,
+            "outside_s": fb.continuous_outside_s,
             "displacement_m": fb.distance, "indicator_rect": list(self.layout.indicator),
         })
         return self.shots_dir / name
@@ -150,3 +159,15 @@ class PlayScene(Scene):
         messages = [] if st is None else st.messages()
         messages += [m for m in runner.stream_problems() if m not in messages]  # live streams gone silent
         hud.draw_status(surface, lay.status, messages)
+
+
+def session_time(runner) -> float:
+    """The session's current time, s on the samples' clock (the clock of the cycles'
+    ``t_start``/``t_end``): the last TrackingState's time, before any state the game
+    time plus the first sample's time."""
+    ex = runner.exercise
+    if ex is not None and ex.t0 is not None:
+        return float(ex.t_now)
+    if runner.state is not None:
+        return float(runner.state.t)
+    return float(runner.t_game + (runner.t_first or 0.0))

@@ -10,18 +10,22 @@ true offset between the 6-D reference frame and the rotated optical frame, known
 optical orientation: q_RI = Rz(D) q_opt q_6D^-1. Reported over the windows with
 considerable motion that the estimator accepted (the offset it applies from that moment
 on, against the truth at that moment); windows without horizontal excitation are counted
-as skipped. ``inclination_rmse_deg``: angle between the vertical seen by the 6-D filter
+as skipped. A window is one heading update (every ``step_s``); the counts
+(``window_counts``) are over the updates inside the movement phase of the trial:
+``windows`` (scored) + ``windows_skipped`` + ``windows_accepted_unscored`` =
+``windows_evaluated`` = the sum of ``window_verdicts``; updates outside it are
+``windows_outside_movement``. ``inclination_rmse_deg``: angle between the vertical seen by the 6-D filter
 and by the optical reference, in the sensor frame, over the movement samples.
 """
 from __future__ import annotations
 
 import argparse
-import json
 import math
 from pathlib import Path
 
 import numpy as np
 
+from tracking.evaluation.metrics import to_json
 from tracking.hal import ImuSample, RobotSample, SourceInfo
 from tracking.inertial.quat import quat_conj, quat_from_yaw, quat_mul, quat_rotate, quat_yaw, wrap_angle
 
@@ -78,6 +82,35 @@ def robot_from_optical(t: np.ndarray, pos: np.ndarray, rotate: float, rate: floa
     return tr[keep], p[keep] @ rot.T
 
 
+SKIPPED_VERDICTS = ("low_excitation", "incoherent", "no_motion", "outlier", "short")
+
+
+def window_counts(windows, t0: float, t1: float) -> dict:
+    """How the heading updates (``WindowResult``, one every ``step_s``) of a trial count.
+
+    A window is one heading update; only the updates at a time t in the movement phase
+    [t0, t1] s are evaluated. Of these: ``windows`` are the accepted ones with an applied
+    offset (the scored ones), ``windows_skipped`` those the estimator set aside
+    (``SKIPPED_VERDICTS``), ``windows_accepted_unscored`` accepted ones before the first
+    applied offset; the three add up to ``windows_evaluated`` = the sum of
+    ``window_verdicts`` (per verdict, movement phase only). The updates before or after the
+    movement phase are counted apart in ``windows_outside_movement``."""
+    inside = [w for w in windows if t0 <= w.t <= t1]
+    verdicts: dict[str, int] = {}
+    for w in inside:
+        verdicts[w.verdict] = verdicts.get(w.verdict, 0) + 1
+    scored = sum(w.verdict == "accepted" and w.offset is not None for w in inside)
+    skipped = sum(w.verdict in SKIPPED_VERDICTS for w in inside)
+    return {
+        "windows": int(scored),
+        "windows_skipped": int(skipped),
+        "windows_accepted_unscored": int(len(inside) - scored - skipped),
+        "windows_evaluated": len(inside),
+        "window_verdicts": verdicts,
+        "windows_outside_movement": len(windows) - len(inside),
+    }
+
+
 def evaluate_trial(data: dict, rotate_deg: float = 0.0, method: str = "default") -> dict:
     """Run the tracker over one loaded trial; the figures as a dict (degrees)."""
     from tracking.inertial.orientation import orientation_batch
@@ -111,17 +144,10 @@ def evaluate_trial(data: dict, rotate_deg: float = 0.0, method: str = "default")
 
     mov = data["movement"]
     t_mov0, t_mov1 = t[mov][0], t[mov][-1]
-    errs, skipped, verdicts = [], 0, {}
-    for w in tracker.windows:
-        verdicts[w.verdict] = verdicts.get(w.verdict, 0) + 1
-        if not (t_mov0 <= w.t <= t_mov1):
-            continue
-        if w.verdict == "accepted" and w.offset is not None:
-            truth = float(np.interp(w.t, t_ok, true_delta))
-            errs.append(math.degrees(float(wrap_angle(w.offset - truth))))
-        elif w.verdict in ("low_excitation", "incoherent", "no_motion", "outlier"):
-            skipped += 1
-    errs = np.abs(np.array(errs))
+    counts = window_counts(tracker.windows, t_mov0, t_mov1)
+    scored = [w for w in tracker.windows if t_mov0 <= w.t <= t_mov1 and w.verdict == "accepted" and w.offset is not None]
+    errs = np.array([math.degrees(float(wrap_angle(w.offset - np.interp(w.t, t_ok, true_delta)))) for w in scored])
+    errs = np.abs(errs)
 
     # inclination: the vertical in sensor coordinates, 6-D (same filter, batch) vs optical
     q6 = orientation_batch(gyr, acc, data["rate"], **tracker._orient_kw)
@@ -140,9 +166,7 @@ def evaluate_trial(data: dict, rotate_deg: float = 0.0, method: str = "default")
         "method": method,
         "rotate_deg": rotate_deg,
         "heading_error_deg": {"median": _pct(errs, 50), "p90": _pct(errs, 90), "max": _pct(errs, 100)},
-        "windows": int(len(errs)),
-        "windows_skipped": int(skipped),
-        "window_verdicts": verdicts,
+        **counts,
         "time_based_heading_error_deg": {"median": _pct(tb, 50), "p90": _pct(tb, 90)},
         "inclination_rmse_deg": float(np.sqrt(np.mean(incl ** 2))) if len(incl) else None,
         "true_drift_deg_s": float(np.degrees(drift)),
@@ -164,7 +188,7 @@ def run(args: argparse.Namespace) -> int:
     data = load_broad(args.file)
     data["name"] = Path(args.file).stem
     res = evaluate_trial(data, args.rotate_deg, args.method)
-    text = json.dumps(res, indent=2)
+    text = to_json(res)
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
         Path(args.json).write_text(text + "\n")

@@ -35,7 +35,6 @@ the tracker's own 6-D frame and R. Outputs in DIR: ``*.md`` tables, ``*.csv``, `
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import sys
@@ -545,7 +544,7 @@ def write_outputs(out: Path, results: list[dict], summary: dict) -> None:
     if cyc_rows:
         _csv(out / "cycles.csv", list(cyc_rows[0]), [list(x.values()) for x in cyc_rows])
     _figures(out, results, cyc_rows)
-    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=float) + "\n")
+    (out / "summary.json").write_text(M.to_json(summary) + "\n")
 
 
 def _figures(out: Path, results: list[dict], cyc_rows: list[dict]) -> None:
@@ -563,19 +562,29 @@ def _figures(out: Path, results: list[dict], cyc_rows: list[dict]) -> None:
         f = lambda k: np.array([x[k] if x[k] != "" else np.nan for x in rows], dtype=float)
         est, tru = f("heading_est_deg"), f("heading_true_deg")
         ax[0, 0].plot(idx, tru, "k-", lw=1)
-        ax[0, 0].plot(idx, est, ".", color="tab:green", ms=4)
         ax[1, 0].plot(idx, f("conventional_shoulder_cm"), "-", color="tab:orange", lw=1)
         for l, c in colours.items():
-            m = np.array([x["label"] == l for x in rows])
+            m = np.array([x["label"] == l for x in rows], dtype=bool)
+            ax[0, 0].plot(idx[m], est[m], ".", color=c, ms=4)
             ax[1, 0].plot(idx[m], f("hybrid_shoulder_cm")[m], ".", color=c, ms=4)
         ax[0, 0].axvline(x0 - 0.5, color="0.8")
         ax[1, 0].axvline(x0 - 0.5, color="0.8")
-        ax[0, 0].text(x0 + 1, 0.95, r["subject"], transform=ax[0, 0].get_xaxis_transform(), va="top")
+        # the subject's name above the panel (inside it the curves would run over it)
+        ax[0, 0].text(x0 + 0.5 * max(len(rows) - 1, 0), 1.01, r["subject"], transform=ax[0, 0].get_xaxis_transform(),
+                      ha="center", va="bottom", fontsize=9)
         x0 += len(rows)
     ax[0, 0].set_ylabel("heading offset (deg)\nline: true, dots: estimate")
     ax[1, 0].set_ylabel("shoulder error (cm)\ndots: hybrid, line: conventional")
     ax[1, 0].set_xlabel("cycle (all subjects, in order)")
-    ax[0, 0].set_title("Figure 12: cycle medians (dots coloured by label below)")
+    ax[0, 0].set_title("Figure 12: cycle medians, dots coloured by the cycle's true label", pad=16)
+    from matplotlib.lines import Line2D
+
+    handles = [Line2D([], [], ls="", marker=".", ms=8, color=colours[l], label=l)
+               for l in ("proper", "transition", "compensatory")]
+    handles += [Line2D([], [], color="k", lw=1, label="true heading offset"),
+                Line2D([], [], color="tab:orange", lw=1, label="conventional shoulder error")]
+    fig.legend(handles=handles, loc="upper center", ncol=len(handles), fontsize=8, frameon=False,
+               bbox_to_anchor=(0.5, 1.0))
     sel = [x for x in cyc_rows if x["label"] in LABELS]
     g = lambda k, l: np.array([x[k] for x in sel if x["label"] == l and x[k] != ""], dtype=float)
     data = [g("heading_abs_err_deg", l) for l in LABELS] + [g("published_heading_abs_err_deg", l) for l in LABELS]
@@ -586,12 +595,12 @@ def _figures(out: Path, results: list[dict], cyc_rows: list[dict]) -> None:
     ax[1, 1].violinplot([x if len(x) else [np.nan] for x in data], showmedians=True)
     ax[1, 1].set_xticks([1, 2, 3, 4], ["hyb.\nprop", "hyb.\ncomp", "conv.\nprop", "conv.\ncomp"])
     ax[1, 1].set_ylabel("shoulder error (cm)")
-    fig.tight_layout()
+    fig.tight_layout(rect=(0.0, 0.0, 1.0, 0.96))
     fig.savefig(out / "fig12.png", dpi=110)
     plt.close(fig)
 
     # heading offset over time, one subject per row
-    fig, ax = plt.subplots(len(results), 1, figsize=(11, 2.2 * len(results)), squeeze=False)
+    fig, ax = plt.subplots(len(results), 1, figsize=(11, 1.2 + 2.2 * len(results)), squeeze=False)
     for a, r in zip(ax[:, 0], results):
         for name, c in (("default", "tab:green"), ("published", "tab:purple")):
             # each variant's own 6-D frame (their filter settings differ): its estimate and its truth
@@ -602,6 +611,11 @@ def _figures(out: Path, results: list[dict], cyc_rows: list[dict]) -> None:
         a.set_ylabel(f"{r['subject']} offset (deg)")
         a.legend(loc="upper left", fontsize=7, ncol=4)
     ax[-1, 0].set_xlabel("time (s)")
+    ax[0, 0].set_title("Heading offset over time, each variant against its own truth\n"
+                       "default and published run their 6-D filters with different settings (accelerometer\n"
+                       "time constant, initial gyroscope-bias uncertainty): each has its own 6-D frame I, so their\n"
+                       "true offsets (\"default true\", \"published true\") differ as the two frames drift apart",
+                       fontsize=9)
     fig.tight_layout()
     fig.savefig(out / "heading.png", dpi=100)
     plt.close(fig)
@@ -654,9 +668,9 @@ def run(args: argparse.Namespace) -> int:
     write_outputs(out, results, summary)
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(json.dumps(summary["headline"], indent=2) + "\n")
-    print(json.dumps(summary["headline"], indent=2))
-    print(f"evaluate inertial: {len(results)} subjects in {time.perf_counter() - t0:.0f} s; tables in {out}/tables.md",
+        Path(args.json).write_text(M.to_json(summary["headline"]) + "\n")
+    print(M.to_json(summary["headline"]))
+    print(f"evaluate inertial: {len(results)} subject{'' if len(results) == 1 else 's'} in {time.perf_counter() - t0:.0f} s; tables in {out}/tables.md",
           file=sys.stderr)
     return 0
 

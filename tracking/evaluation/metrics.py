@@ -105,3 +105,34 @@ def cm(x: float) -> float:
 
 def deg(x: float) -> float:
     return round(math.degrees(x), 2) if math.isfinite(x) else float("nan")
+
+
+def json_ready(obj):
+    """``obj`` with every value JSON can hold strictly: numpy scalars as Python numbers,
+    numpy arrays, tuples and sets as lists, dict keys as strings, and non-finite floats
+    (NaN, +-inf) as None (JSON null). Raises TypeError naming the type of anything else."""
+    if isinstance(obj, dict):
+        return {str(k): json_ready(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple, set, frozenset)):
+        return [json_ready(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return json_ready(obj.tolist())
+    if isinstance(obj, (bool, np.bool_)):
+        return bool(obj)
+    if isinstance(obj, (int, np.integer)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        return float(obj) if math.isfinite(obj) else None
+    if obj is None or isinstance(obj, str):
+        return obj
+    if hasattr(obj, "__fspath__"):
+        return str(obj)
+    raise TypeError(f"to_json: cannot write a {type(obj).__name__} as JSON: {obj!r:.80}")
+
+
+def to_json(obj, indent: int | None = 2) -> str:
+    """Strict JSON text of ``obj`` (``json_ready``): NaN/inf become null, never the
+    non-standard ``NaN``/``Infinity`` tokens (``allow_nan=False`` guards it)."""
+    import json
+
+    return json.dumps(json_ready(obj), indent=indent, allow_nan=False)

@@ -3,11 +3,15 @@
 Homogeneous transforms ``T`` are (..., 4, 4) arrays mapping child coordinates to parent
 coordinates: ``p_parent = T[:3, :3] @ p_child + T[:3, 3]`` (metres). Rotation matrices
 are (..., 3, 3) with the child's axes as columns. Quaternions are [w, x, y, z].
+The rotation math itself (rot_x/y/z, rot_axis, exp/log, quaternions) lives in
+``tracking.rotations``; the names here are kept as aliases for existing callers.
 """
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial.transform import Rotation
+
+from tracking.rotations import (quat_from_matrix, quat_to_matrix, rot_axis, rot_x, rot_y, rot_z,  # noqa: F401
+                                 rotation_angle, so3_exp, so3_log)
 
 
 def make_T(R: np.ndarray, p: np.ndarray) -> np.ndarray:
@@ -34,51 +38,6 @@ def apply_T(T: np.ndarray, p: np.ndarray) -> np.ndarray:
     return np.einsum("...ij,...j->...i", T[..., :3, :3], p) + T[..., :3, 3]
 
 
-def rot_x(a) -> np.ndarray:
-    """Rotation(s) about x by angle(s) a, rad."""
-    a = np.asarray(a, float)
-    c, s = np.cos(a), np.sin(a)
-    o, z = np.ones_like(a), np.zeros_like(a)
-    return np.stack([np.stack([o, z, z], -1), np.stack([z, c, -s], -1), np.stack([z, s, c], -1)], -2)
-
-
-def rot_y(a) -> np.ndarray:
-    """Rotation(s) about y by angle(s) a, rad."""
-    a = np.asarray(a, float)
-    c, s = np.cos(a), np.sin(a)
-    o, z = np.ones_like(a), np.zeros_like(a)
-    return np.stack([np.stack([c, z, s], -1), np.stack([z, o, z], -1), np.stack([-s, z, c], -1)], -2)
-
-
-def rot_z(a) -> np.ndarray:
-    """Rotation(s) about z by angle(s) a, rad."""
-    a = np.asarray(a, float)
-    c, s = np.cos(a), np.sin(a)
-    o, z = np.ones_like(a), np.zeros_like(a)
-    return np.stack([np.stack([c, -s, z], -1), np.stack([s, c, z], -1), np.stack([z, z, o], -1)], -2)
-
-
-def rot_axis(axis: np.ndarray, a) -> np.ndarray:
-    """Rotation(s) by angle(s) a (rad) about the unit axis (3,) (Rodrigues)."""
-    k = np.asarray(axis, float) / np.linalg.norm(axis)
-    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
-    a = np.asarray(a, float)[..., None, None]
-    return np.eye(3) + np.sin(a) * K + (1 - np.cos(a)) * (K @ K)
-
-
-def rotvec(R: np.ndarray) -> np.ndarray:
-    """Exponential-map coordinates (rotation vector, rad) of rotation(s) (..., 3, 3)."""
-    R = np.asarray(R, float)
-    flat = R.reshape(-1, 3, 3)
-    return Rotation.from_matrix(flat).as_rotvec().reshape(R.shape[:-2] + (3,))
-
-
-def rotation_angle(R: np.ndarray) -> np.ndarray:
-    """Angle (rad) of rotation(s) (..., 3, 3): the norm of the exponential map."""
-    tr = np.clip((np.trace(R, axis1=-2, axis2=-1) - 1.0) / 2.0, -1.0, 1.0)
-    return np.arccos(tr)
-
-
 def nearest_rotation(M: np.ndarray) -> np.ndarray:
     """Closest rotation matrix (Frobenius) to M (..., 3, 3), by SVD with det = +1."""
     U, _, Vt = np.linalg.svd(M)
@@ -88,44 +47,22 @@ def nearest_rotation(M: np.ndarray) -> np.ndarray:
     return (U * D[..., None, :]) @ Vt
 
 
-def exp_so3(w: np.ndarray) -> np.ndarray:
-    """Rotation matrix of one rotation vector w (3,) rad (Rodrigues)."""
-    th = float(np.linalg.norm(w))
-    if th < 1e-12:
-        return np.eye(3)
-    k = w / th
-    K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
-    return np.eye(3) + np.sin(th) * K + (1.0 - np.cos(th)) * (K @ K)
-
-
-def log_so3(R: np.ndarray) -> np.ndarray:
-    """Rotation vector (3,) rad of one rotation matrix R (3, 3), angle below pi."""
-    c = np.clip((R[0, 0] + R[1, 1] + R[2, 2] - 1.0) / 2.0, -1.0, 1.0)
-    th = np.arccos(c)
-    v = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-    if th < 1e-8:
-        return 0.5 * v
-    if th > np.pi - 1e-6:
-        return rotvec(R)
-    return th / (2.0 * np.sin(th)) * v
+# so(3) <-> SO(3) under this module's historical names (one implementation: tracking.rotations)
+exp_so3 = so3_exp
+log_so3 = so3_log
+rotvec = so3_log
+R_from_quat = quat_to_matrix
 
 
 def quat_from_R(R: np.ndarray) -> np.ndarray:
-    """Quaternion(s) [w, x, y, z] of rotation(s) (..., 3, 3)."""
-    R = np.asarray(R, float)
-    if R.shape == (3, 3):
-        w = 0.5 * np.sqrt(max(1.0 + R[0, 0] + R[1, 1] + R[2, 2], 0.0))
-        if w > 0.1:
-            q = np.array([w, (R[2, 1] - R[1, 2]) / (4 * w), (R[0, 2] - R[2, 0]) / (4 * w), (R[1, 0] - R[0, 1]) / (4 * w)])
-            return q / np.linalg.norm(q)
-    q = Rotation.from_matrix(R.reshape(-1, 3, 3)).as_quat(scalar_first=True)
-    return q.reshape(R.shape[:-2] + (4,))
+    """Quaternion(s) [w, x, y, z] of rotation(s) (..., 3, 3) (``rotations.quat_from_matrix``).
 
-
-def R_from_quat(q: np.ndarray) -> np.ndarray:
-    """Rotation matrix(es) of quaternion(s) [w, x, y, z] (..., 4)."""
-    q = np.asarray(q, float)
-    return Rotation.from_quat(q.reshape(-1, 4), scalar_first=True).as_matrix().reshape(q.shape[:-1] + (3, 3))
+    Hemisphere: a single matrix (3, 3) whose |w| > 0.1 (angle below ~168.5 deg) gets w > 0;
+    otherwise (and for every batched input) the largest-magnitude component is positive."""
+    q = quat_from_matrix(R)
+    if q.shape == (4,) and q[0] < -0.1:
+        q = -q
+    return q
 
 
 def quat_xyzw_from_R(R: np.ndarray) -> list[float]:
@@ -135,8 +72,5 @@ def quat_xyzw_from_R(R: np.ndarray) -> list[float]:
 
 
 def R_from_quat_xyzw(q) -> np.ndarray:
-    """Rotation matrix of one PyBullet quaternion [x, y, z, w] (unit)."""
-    x, y, z, w = q
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+    """Rotation matrix (..., 3, 3) of PyBullet quaternion(s) [x, y, z, w] (..., 4)."""
+    return quat_to_matrix(np.asarray(q, float)[..., [3, 0, 1, 2]])

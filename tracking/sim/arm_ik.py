@@ -25,37 +25,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from tracking.rotations import rot_x, rot_y, rot_z  # noqa: F401  (also re-exported)
+
 MIN_ELBOW_FLEXION = np.deg2rad(15.0)  # keep the arm off full extension: frames defined
 MAX_ELBOW_FLEXION = np.deg2rad(150.0)
-
-
-def _rot(a, i: int, j: int) -> np.ndarray:
-    """(N, 3, 3) rotations by angles a (N,) in the plane of axes i -> j."""
-    a = np.asarray(a, dtype=float)
-    c, s = np.cos(a), np.sin(a)
-    out = np.zeros(a.shape + (3, 3))
-    k = 3 - i - j
-    out[..., k, k] = 1.0
-    out[..., i, i] = c
-    out[..., j, j] = c
-    out[..., i, j] = -s
-    out[..., j, i] = s
-    return out
-
-
-def rot_x(a) -> np.ndarray:
-    """(N, 3, 3) rotations about x by angles a (N,), rad."""
-    return _rot(a, 1, 2)
-
-
-def rot_y(a) -> np.ndarray:
-    """(N, 3, 3) rotations about y by angles a (N,), rad."""
-    return _rot(a, 2, 0)
-
-
-def rot_z(a) -> np.ndarray:
-    """(N, 3, 3) rotations about z by angles a (N,), rad."""
-    return _rot(a, 0, 1)
 
 
 def euler_xyz(rot: np.ndarray) -> np.ndarray:

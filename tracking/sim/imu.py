@@ -28,45 +28,14 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 from scipy.ndimage import gaussian_filter1d
 
+from tracking.rotations import skew, so3_exp, so3_log  # noqa: F401  (re-exported)
 from tracking.sim.kinematics import BodyKinematics, PatientMotion
 from tracking.sim.sensor_config import ImuConfig, fault_rng
 
 GRAVITY = np.array([0.0, 0.0, -9.81])  # m/s^2, robot frame R (z up)
 
 
-# ----------------------------------------------------------------------------- SO(3) math
-
-
-def skew(v: np.ndarray) -> np.ndarray:
-    """(..., 3, 3) cross-product matrices [v]x of vectors v (..., 3)."""
-    v = np.asarray(v, dtype=float)
-    z = np.zeros(v.shape[:-1])
-    x, y, w = v[..., 0], v[..., 1], v[..., 2]
-    return np.stack([np.stack([z, -w, y], -1), np.stack([w, z, -x], -1), np.stack([-y, x, z], -1)], -2)
-
-
-def so3_exp(rotvec: np.ndarray) -> np.ndarray:
-    """Rotation matrices (..., 3, 3) of rotation vectors (..., 3) (axis * angle, rad); Rodrigues."""
-    rotvec = np.asarray(rotvec, dtype=float)
-    theta = np.linalg.norm(rotvec, axis=-1)[..., None, None]
-    K = skew(rotvec)
-    small = theta < 1e-6
-    th = np.where(small, 1.0, theta)
-    a = np.where(small, 1.0 - theta**2 / 6.0, np.sin(th) / th)
-    b = np.where(small, 0.5 - theta**2 / 24.0, (1.0 - np.cos(th)) / th**2)
-    return np.eye(3) + a * K + b * (K @ K)
-
-
-def so3_log(R: np.ndarray) -> np.ndarray:
-    """Rotation vectors (..., 3) of rotation matrices (..., 3, 3), for angles below pi - 1e-3.
-    Well conditioned for small angles (uses the skew part, theta/sin(theta))."""
-    R = np.asarray(R, dtype=float)
-    vee = 0.5 * np.stack([R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]], -1)
-    s = np.linalg.norm(vee, axis=-1)
-    c = 0.5 * (np.trace(R, axis1=-2, axis2=-1) - 1.0)
-    theta = np.arctan2(s, c)
-    scale = np.where(s < 1e-12, 1.0 + theta**2 / 6.0, theta / np.where(s < 1e-12, 1.0, s))
-    return vee * scale[..., None]
+# SO(3) math (skew, so3_exp, so3_log): one implementation in tracking.rotations, imported above.
 
 
 # ----------------------------------------------------------------------------- ideal readings

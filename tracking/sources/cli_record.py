@@ -11,6 +11,7 @@ Writes are streamed: killed at any moment, the recording reads back up to its la
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 
 from tracking.sources.select import add_sim_arguments, add_source_arguments
@@ -26,7 +27,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from tracking.sources.lsl import stream_health
-    from tracking.sources.recorder import record
+    from tracking.sources.recorder import record, streams_stopped_early
     from tracking.sources.select import open_source
 
     if args.duration is not None and not args.duration > 0:
@@ -48,11 +49,18 @@ def run(args: argparse.Namespace) -> int:
     if result is None:
         print(f"recording stopped; {args.out} holds what was recorded")
         return 0
-    samples = ", ".join(f"{k} {v}" for k, v in result["samples"].items()) or "none"
-    span = 0.0 if result["t_first"] is None else result["t_last"] - result["t_first"]
+    spans = result.get("spans", {})
+    per_stream = ", ".join(
+        f"{k} {n} samples" + (f" over {spans[k][1] - spans[k][0]:.1f} s ({spans[k][0]:.2f}-{spans[k][1]:.2f} s)"
+                              if k in spans else "")
+        for k, n in result["samples"].items()) or "no samples"
+    span = 0.0 if not spans else max(b for _, b in spans.values()) - min(a for a, _ in spans.values())
     lost = [f"{e.stream} {e.status} at {e.t:.2f} s" for e in getattr(source, "events", []) if e.status == "lost"]
     health = stream_health(source)
     print(f"recorded {span:.1f} s of {source.info.robot_kind} sensors ({source.info.name}) to {args.out}: "
-          f"samples {samples}; {wall:.1f} s wall" + (f"; stream events: {', '.join(lost)}" if lost else "")
+          f"{per_stream}; {wall:.1f} s wall" + (f"; stream events: {', '.join(lost)}" if lost else "")
           + (f"; health at end {health}" if health else ""))
+    for key, early in streams_stopped_early(spans).items():
+        print(f"warning: stream {key} stopped early: its last sample at {spans[key][1]:.2f} s is {early:.1f} s "
+              f"before the recording's end", file=sys.stderr)
     return 0

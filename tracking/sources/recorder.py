@@ -292,9 +292,11 @@ def record(source: SensorSource, out_dir: str | os.PathLike,
     """Record ``source`` into ``out_dir`` until it ends (or ``duration`` s of sensor time
     past its first sample). ``truth_writer(out_dir)``, when given, is called first (a
     simulation knows its whole truth up front, so a killed recording keeps it).
-    Returns a summary: samples per stream key, first and last sample time."""
+    Returns a summary: ``samples`` per stream key, ``t_first`` and ``t_last`` of all
+    samples, and ``spans``: per stream key its (first, last) finite sample time, s."""
     out = Path(out_dir)
     counts: dict[str, int] = {}
+    spans: dict[str, list[float]] = {}
     t_first = t_last = None
     with Recorder(out, source.info) as rec:
         if truth_writer is not None:
@@ -308,7 +310,23 @@ def record(source: SensorSource, out_dir: str | os.PathLike,
             key = stream_key(sample)
             counts[key] = counts.get(key, 0) + 1
             t_last = sample.t
-    return {"out": str(out), "samples": counts, "t_first": t_first, "t_last": t_last}
+            if math.isfinite(sample.t):
+                span = spans.setdefault(key, [sample.t, sample.t])
+                span[0], span[1] = min(span[0], sample.t), max(span[1], sample.t)
+    return {"out": str(out), "samples": counts, "t_first": t_first, "t_last": t_last,
+            "spans": {k: (v[0], v[1]) for k, v in spans.items()}}
+
+
+STOPPED_EARLY_S = 1.0  # s: a stream whose last sample is this much before the recording's last stopped early
+
+
+def streams_stopped_early(spans: dict[str, tuple[float, float]], slack: float = STOPPED_EARLY_S) -> dict[str, float]:
+    """Per stream key that stopped early, how many seconds before the recording's last sample
+    (over all streams) its own last sample came: more than ``slack`` s. spans: ``record``'s."""
+    if not spans:
+        return {}
+    end = max(last for _, last in spans.values())
+    return {k: end - last for k, (_, last) in spans.items() if end - last > slack}
 
 
 class TeeSource:

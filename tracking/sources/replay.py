@@ -35,6 +35,22 @@ class TornRecordingWarning(UserWarning):
     """The last line of a recording file was cut off (the recorder was killed)."""
 
 
+_plain_formatwarning = warnings.formatwarning
+
+
+def format_warning(message, category, filename, lineno, line=None) -> str:
+    """``warnings.formatwarning`` that shows a TornRecordingWarning as one clean line,
+    ``warning: <file>:<line>: last line is incomplete (torn write); dropped``, instead of
+    Python's ``replay.py:NN: TornRecordingWarning`` with an echoed source line (the message
+    already names the recording file). Other warnings keep the previous format."""
+    if isinstance(category, type) and issubclass(category, TornRecordingWarning):
+        return f"warning: {message}\n"
+    return _plain_formatwarning(message, category, filename, lineno, line)
+
+
+warnings.formatwarning = format_warning  # command lines and the game show torn recordings cleanly
+
+
 SAMPLE_TYPE_NAMES = ("ImuSample", "RobotSample", "ExoSample", "CameraFrame")
 
 
