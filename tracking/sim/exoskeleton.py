@@ -45,6 +45,7 @@ from pathlib import Path
 import numpy as np
 
 from tracking.optical.se3 import inv_T, make_T, rot_axis
+from tracking.rotations import vee
 
 ASSET_URDF = Path(__file__).resolve().parents[2] / "assets" / "exoskeleton" / "armeo_like.urdf"
 ENCODER_COUNTS = 4096
@@ -206,11 +207,6 @@ def fit_exoskeleton(rest, upper_arm_length: float, forearm_length: float, workin
     return fit
 
 
-def _vee_skew(M: np.ndarray) -> np.ndarray:
-    """Small-angle rotation vector of M (..., 3, 3): vee((M - M^T) / 2)."""
-    return 0.5 * np.stack([M[..., 2, 1] - M[..., 1, 2], M[..., 0, 2] - M[..., 2, 0], M[..., 1, 0] - M[..., 0, 1]], -1)
-
-
 # stiffness scales of the cuff residuals (m, rad)
 W_UA_PERP, W_UA_SLIDE, W_UA_ROT, W_UA_ROLL = 0.002, 0.01, np.radians(2.0), np.radians(3.5)
 W_FA_PERP, W_FA_SLIDE = 0.004, 0.03
@@ -223,7 +219,7 @@ def cuff_residuals(fit: ExoFit, q: np.ndarray, ucuff: np.ndarray, fcuff: np.ndar
     Tu = links[UPPER_ARM_LINK] @ fit.T_ucuff
     Rh = ucuff[:, :3, :3]
     dp = np.einsum("nji,nj->ni", Rh, Tu[:, :3, 3] - ucuff[:, :3, 3])  # in the humerus frame
-    dr = _vee_skew(np.swapaxes(Rh, -1, -2) @ Tu[:, :3, :3])
+    dr = vee(np.swapaxes(Rh, -1, -2) @ Tu[:, :3, :3])
     pf = (links[FOREARM_LINK] @ fit.T_fcuff)[:, :3, 3]
     # forearm axis of the patient, from the cuff frames: use the link's y axis direction
     fa_axis = links[FOREARM_LINK][:, :3, 1]
