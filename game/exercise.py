@@ -206,6 +206,17 @@ class Exercise:
             return self.t_now - self.t0 >= self.level.duration
         return self.level.cycles is not None and len(self.results) >= self.level.cycles
 
+    @property
+    def warming_up(self) -> bool:
+        """True during the lead-in (from wherever the hand was to the first cycle
+        boundary: neither scored nor counted)."""
+        return self._lead_in
+
+    @property
+    def cycle_number(self) -> int:
+        """The cycle in progress: 0 during the lead-in, then 1, 2, ..."""
+        return 0 if self._lead_in else len(self.results) + 1
+
     def elapsed(self) -> float:
         return 0.0 if self.t0 is None else self.t_now - self.t0
 

@@ -92,7 +92,8 @@ class PlayScene(Scene):
 
     def screenshot(self, reason: str, cycle=None) -> Path | None:
         """Save the screen as ``<reason>_cycle<NN>_t<session time>s.png``: NN is the cycle
-        the verdict is about (compensatory) or the cycle in progress (interval, manual);
+        the verdict is about (compensatory) or the cycle in progress (interval, manual; 00 =
+        the warm-up before the first cycle);
         the time is the session time (s on the samples' clock, since the source's first
         sample: the clock of session.json's cycles ``t_start``/``t_end`` and screens ``t``)."""
         runner = self.app.runner
@@ -100,7 +101,7 @@ class PlayScene(Scene):
             return None
         self.draw(self.app.screen)
         ex = runner.exercise
-        n = cycle.index if cycle is not None else len(ex.results) + 1
+        n = cycle.index if cycle is not None else ex.cycle_number  # 0: the warm-up
         t = session_time(runner)
         name = f"{reason}_cycle{n:02d}_t{t:06.1f}s.png"
         self.shots_dir.mkdir(parents=True, exist_ok=True)
@@ -127,7 +128,9 @@ class PlayScene(Scene):
         level = ex.level
         open_ended = runner.until_source_ends or runner.play_duration is not None
         word = "cycle" if ex.cyclic else "reach"
-        if open_ended:
+        if ex.warming_up:
+            cyc = "warm-up"  # the lead-in to the first cycle boundary: not counted
+        elif open_ended:
             cyc = f"{word} {len(ex.results) + 1}"
         elif level.duration is None:
             cyc = f"{word} {min(len(ex.results) + 1, level.cycles)} / {level.cycles}"
