@@ -148,7 +148,7 @@ class LivePatientSource:
         self.cfg = dc_replace(cfg, imu=dc_replace(cfg.imu, soft_tissue=dc_replace(cfg.imu.soft_tissue, enabled=False)))
         self.seed = int(seed)
         self.truth = None
-        from tracking.sources.simulated import session_sensor_seed
+        from tracking.sources.simulated import session_sensor_seed, setup_geometry
 
         self.sensor_seed = int(cfg.seed) if cfg.seed is not None else session_sensor_seed(self.seed, subj.name)
         # the set-up's measurements (with their errors), never the truth
@@ -161,8 +161,8 @@ class LivePatientSource:
             params={"cuff_to_elbow_m": self.cfg.robot.cuff_to_elbow_m, "imu_to_elbow_m": self.cfg.imu.imu_to_elbow_m,
                     "upper_arm_length_m": l_a, "imu_rate_hz": self.cfg.imu.rate_hz,
                     "robot_rate_hz": self.cfg.robot.rate_hz,
-                    # the suitcase located in the robot frame at set-up (game.runner.path_centre_from_info)
-                    **{f"path_centre_{a}_m": float(v) for a, v in zip("xyz", self.motion.path.centre)}},
+                    # the set-up geometry the robot knows: path centre, cuff-to-palm offset
+                    **setup_geometry(self.motion, self.cfg)},
             nominal_shoulder=tuple(float(v) for v in nominal))
         self._closed = False
 

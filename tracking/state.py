@@ -7,7 +7,7 @@ Ground truth, when a simulation has it, travels beside the state, never inside i
 from __future__ import annotations
 
 import importlib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Protocol
 
 import numpy as np

@@ -29,12 +29,13 @@ fig14_SAbAd.png .. fig17_COMB.png.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
+
+from tracking.evaluation import metrics as M
 
 PIPELINES = ("paper", "improved", "rgb_only", "exoskeleton")
 Q_AXES = {"q1": ("m0", np.array([1.0, 0, 0])), "q2": ("m0", np.array([0, -1.0, 0])),
@@ -374,13 +375,13 @@ def evaluate(out: Path, subject: str = "S1", seed: int = 0, quick: bool = False,
         "quick": quick,
         "wall_s": time.perf_counter() - t0,
     }
-    (out / "results.json").write_text(json.dumps(summary, indent=2))
+    (out / "results.json").write_text(M.to_json(summary))
     return summary
 
 
 def run(args: argparse.Namespace) -> int:
     summary = evaluate(Path(args.out), args.subject, args.seed, args.quick, log=lambda m: print(m, file=sys.stderr))
-    text = json.dumps(summary, indent=2)
+    text = M.to_json(summary)
     if args.json:
         Path(args.json).write_text(text)
     print(text)

@@ -72,7 +72,6 @@ def design_calibration(fit: ExoFit, mounts: dict, rest_markers: dict, rest_joint
     """What the set-up knows by design: nominal camera mounts, the marker fixations (the
     paper's assumption of known T_G^m0 and T_elw^m1), and for the exoskeleton-angle
     baseline the fitting-posture relation of link l5 to the arm."""
-    from tracking.sim.exoskeleton import fk
 
     q0 = fit.q_full(np.zeros((1, 5)), np.zeros(1), np.zeros(1))
     T_l5 = fit.link_poses(q0)[UPPER_ARM_LINK][0]
