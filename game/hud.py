@@ -281,7 +281,8 @@ class PathProjection:
 
 
 def start_label_anchor(start_px: np.ndarray, path_px: np.ndarray, outer: int = 1,
-                       gap: int = 20) -> tuple[tuple[int, int], str]:
+                       gap: int = 20, avoid: pygame.Rect | None = None,
+                       label_size: tuple[int, int] = (60, 30)) -> tuple[tuple[int, int], str]:
     """Where the "start" label goes (pixel position and the text's anchor): on the outer
     side of the start mark, away from the path's centre (where the hand comes from and
     goes to), so the hand dot at the start never covers it. When the start is the centre
@@ -290,11 +291,24 @@ def start_label_anchor(start_px: np.ndarray, path_px: np.ndarray, outer: int = 1
     d = np.asarray(start_px, float) - np.asarray(path_px, float).mean(axis=0)
     if float(np.hypot(*d)) < 20.0:
         d = np.array([float(outer), 1.0])
-    sx = 1 if d[0] >= 0 else -1
+    # straight above/below the centre (a circle's start): to the arm's outer side
+    sx = (1 if outer >= 0 else -1) if abs(d[0]) < 0.25 * float(np.hypot(*d)) else (1 if d[0] > 0 else -1)
     sy = 1 if d[1] >= 0 else -1
-    pos = (int(start_px[0] + sx * gap), int(start_px[1] + sy * gap))
-    anchor = ("top" if sy > 0 else "bottom") + ("left" if sx > 0 else "right")
+    # diagonally away from the path; if that covers the legend (avoid), the other
+    # vertical side, still on the outer side horizontally
+    for ky in (sy, -sy):
+        pos = (int(start_px[0] + sx * gap), int(start_px[1] + ky * gap))
+        anchor = ("top" if ky > 0 else "bottom") + ("left" if sx > 0 else "right")
+        r = pygame.Rect((0, 0), label_size)
+        setattr(r, anchor, pos)
+        if avoid is None or not r.colliderect(avoid):
+            break
     return pos, anchor
+
+
+def legend_rect(rect: pygame.Rect) -> pygame.Rect:
+    """Where ``draw_legend`` draws in the path view ``rect`` (screen px)."""
+    return pygame.Rect(rect.left + 10, rect.bottom - 60, 400, 40)
 
 
 def path_layer(proj: PathProjection, path_xy: np.ndarray, band_m: float,
@@ -315,7 +329,9 @@ def path_layer(proj: PathProjection, path_xy: np.ndarray, band_m: float,
     if start_xy is not None:
         s = (proj(start_xy) - off).astype(int)
         pygame.draw.rect(layer, TEXT, pygame.Rect(s[0] - 10, s[1] - 10, 20, 20), 4)
-        pos, anchor = start_label_anchor(s, np.asarray(pts, float), outer)
+        size = _rendered("start", 30, tuple(TEXT), False).get_size()
+        pos, anchor = start_label_anchor(s, np.asarray(pts, float), outer,
+                                         avoid=legend_rect(rect).move(-rect.left, -rect.top), label_size=size)
         text(layer, "start", pos, 30, TEXT, anchor)
     return layer
 

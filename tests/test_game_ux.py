@@ -164,3 +164,17 @@ def test_a_left_armed_subject_file_plays_left_without_a_patient(tmp_path):
                       "--out", str(out)]) == 0
     data = json.loads((out / "session.json").read_text())
     assert data["source"]["info"]["arm_side"] == "left" and data["settings"]["arm_side"] == "left"
+
+
+def test_start_label_at_the_bottom_of_a_circle_moves_off_the_legend():
+    pygame.font.init()
+    rect = pygame.Rect(0, 200, 720, 490)
+    legend = hud.legend_rect(rect)
+    start = np.array([365.0, 628.0])  # bottom of a circle, just above the legend row
+    ring = np.column_stack([365 + 180 * np.cos(np.linspace(0, 2 * np.pi, 64)),
+                            448 + 180 * np.sin(np.linspace(0, 2 * np.pi, 64))])
+    size = hud._rendered("start", 30, hud.TEXT, False).get_size()
+    pos, anchor = hud.start_label_anchor(start, ring, 1, avoid=legend, label_size=size)
+    r = pygame.Rect((0, 0), size)
+    setattr(r, anchor, pos)
+    assert not r.colliderect(legend) and r.centerx > start[0]
