@@ -1,4 +1,4 @@
-"""Reading the project's TOML files (levels, subjects): a shipped file by name or any path.
+"""Reading the project's TOML files (levels, subjects, sensors): a shipped file by name or any path.
 
 Errors name the file and what is wrong (unknown name, missing file, invalid TOML).
 """
@@ -20,10 +20,16 @@ def read_named_toml(name_or_path: str | Path, folder: Path, kind: str,
         path = folder / f"{text}.toml"
         if not path.exists():
             raise ValueError(f"unknown {kind} {text!r}: expected one of {shipped()} or a .toml file")
-    if not path.exists():
+    return path, read_toml(path, kind)
+
+
+def read_toml(path: str | Path, kind: str) -> dict:
+    """The parsed table of the TOML file ``path``; kind ("sensor", ...) names it in errors."""
+    path = Path(path)
+    if not path.is_file():
         raise FileNotFoundError(f"{path}: {kind} file not found")
     try:
-        return path, tomllib.loads(path.read_text(encoding="utf-8"))
+        return tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as exc:
         raise ValueError(f"{path}: not valid TOML ({exc})") from None
     except UnicodeDecodeError as exc:

@@ -25,7 +25,6 @@ A TOML file (``load_sensor_config``) may set any subset of fields::
 from __future__ import annotations
 
 import math
-import tomllib
 import zlib
 from dataclasses import dataclass, field, fields, is_dataclass, replace
 from pathlib import Path
@@ -337,14 +336,9 @@ def load_sensor_config(path: str | Path | None) -> SensorConfig:
     for malformed TOML, unknown fields, wrong types or out-of-range values."""
     if path is None:
         return SensorConfig()
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"sensor file {path}: no such file")
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as e:
-        raise ValueError(f"sensor file {path}: not valid TOML ({e})") from None
-    return config_from_dict(data, SensorConfig(), where=f"sensor file {path}")
+    from tracking.tomlfiles import read_toml
+
+    return config_from_dict(read_toml(path, "sensor"), SensorConfig(), where=f"sensor file {path}")
 
 
 def describe_fields(cfg: Any = None, prefix: str = "") -> list[tuple[str, Any, str]]:
