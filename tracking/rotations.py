@@ -26,6 +26,8 @@ Conditioning / singularities:
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from scipy.spatial.transform import Rotation
 
@@ -70,7 +72,9 @@ def rot_axis(axis, a) -> np.ndarray:
     n = np.linalg.norm(axis)
     if axis.shape != (3,) or not n > 0.0:
         raise ValueError(f"rot_axis: axis must be a non-zero 3-vector, got {axis!r}")
-    return so3_exp((axis / n) * np.asarray(a, dtype=float)[..., None])
+    K = skew(axis / n)  # Rodrigues with a unit axis: exact for every angle, one K for all
+    a = np.asarray(a, dtype=float)[..., None, None]
+    return np.eye(3) + np.sin(a) * K + (1.0 - np.cos(a)) * (K @ K)
 
 
 # ----------------------------------------------------------------------------- so(3) <-> SO(3)
@@ -95,6 +99,15 @@ def so3_exp(rotvec) -> np.ndarray:
     """Rotation matrices (..., 3, 3) of rotation vectors (..., 3) (axis * angle, rad); Rodrigues,
     R = I + sin(t)/t K + (1 - cos(t))/t^2 K^2 with K = [rotvec]x, Taylor series below 1e-6 rad."""
     rotvec = np.asarray(rotvec, dtype=float)
+    if rotvec.shape == (3,):  # one vector (per-frame callers): the same formula, scalar math
+        x, y, z = rotvec
+        th = math.sqrt(x * x + y * y + z * z)
+        K = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+        if th < _SMALL_ANGLE:
+            a, b = 1.0 - th * th / 6.0, 0.5 - th * th / 24.0
+        else:
+            a, b = math.sin(th) / th, (1.0 - math.cos(th)) / (th * th)
+        return np.eye(3) + a * K + b * (K @ K)
     theta = np.linalg.norm(rotvec, axis=-1)[..., None, None]
     K = skew(rotvec)
     small = theta < _SMALL_ANGLE
@@ -111,6 +124,14 @@ def so3_log(R) -> np.ndarray:
     series 2/w (1 - |v|^2 / (3 w^2)) for tiny |v|; well conditioned everywhere; at exactly pi
     the sign of the axis is the hemisphere choice of ``quat_from_matrix`` (which also maps a
     slightly non-orthonormal R to its nearest rotation first)."""
+    R = np.asarray(R, dtype=float)
+    if R.shape == (3, 3):  # one matrix (per-frame callers): skew part and trace, scalar math
+        v = vee(R)
+        s = math.sqrt(float(v @ v))
+        c = 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)
+        if c > -0.99:  # angle below ~172 deg: atan2 of sin and cos is well conditioned
+            theta = math.atan2(s, c)
+            return v * (1.0 + theta * theta / 6.0 if s < 1e-12 else theta / s)
     q = quat_from_matrix(R)
     q = np.where(q[..., :1] < 0.0, -q, q)
     w, v = q[..., 0], q[..., 1:]
