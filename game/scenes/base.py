@@ -76,3 +76,20 @@ def message(surface: pygame.Surface, s: str, error: bool, y: int = 640) -> None:
     pygame.draw.rect(surface, colour, r, border_radius=10)
     hud.text(surface, s if len(s) < 110 else s[:107] + "...", (r.left + 16, r.centery), 30, (0, 0, 0) if not error
              else hud.TEXT, "midleft", bold=True)
+
+
+def edit_text(typing: str, event, max_len: int) -> tuple[str | None, str | None]:
+    """One key press in a one-line text field: (new field text or None when the edit ends,
+    the submitted text when RETURN was pressed, else None). ESC cancels, BACKSPACE deletes,
+    printable characters are appended up to max_len."""
+    if event.type != pygame.KEYDOWN:
+        return typing, None
+    if event.key == pygame.K_ESCAPE:
+        return None, None
+    if event.key == pygame.K_RETURN:
+        return None, typing.strip()
+    if event.key == pygame.K_BACKSPACE:
+        return typing[:-1], None
+    if event.unicode and event.unicode.isprintable() and len(typing) < max_len:
+        return typing + event.unicode, None
+    return typing, None

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import pygame
 
 from game import hud
-from game.scenes.base import Button, Scene, message, title
+from game.scenes.base import Button, Scene, edit_text, message, title
 from game.settings import CHOICES, NUMERIC_RANGES, SettingsError, load_or_keep, with_value
 
 
@@ -121,17 +121,9 @@ class SettingsScene(Scene):
                 self.typing = ""
 
     def _type(self, event) -> None:
-        if event.type != pygame.KEYDOWN:
-            return
-        if event.key == pygame.K_ESCAPE:
-            self.typing = None
-        elif event.key == pygame.K_RETURN:
-            text, self.typing = self.typing.strip(), None
+        self.typing, text = edit_text(self.typing, event, max_len=60)
+        if text is not None:
             self.set_text(text)
-        elif event.key == pygame.K_BACKSPACE:
-            self.typing = self.typing[:-1]
-        elif event.unicode and event.unicode.isprintable() and len(self.typing) < 60:
-            self.typing += event.unicode
 
     # -- editing ---------------------------------------------------------------------------
     def _apply(self, key: str, value) -> bool:

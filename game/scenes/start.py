@@ -11,7 +11,7 @@ from __future__ import annotations
 import pygame
 
 from game import hud
-from game.scenes.base import Button, Scene, message, title
+from game.scenes.base import Button, Scene, edit_text, message, title
 from game.settings import PatientSettings, SettingsError, load_or_keep
 
 
@@ -58,28 +58,19 @@ class StartScene(Scene):
                 self.step_level(+1)
 
     def _type(self, event) -> None:
-        if event.type != pygame.KEYDOWN:
+        self.typing, name = edit_text(self.typing, event, max_len=40)
+        if not name:
             return
-        if event.key == pygame.K_ESCAPE:
-            self.typing = None
-        elif event.key == pygame.K_RETURN:
-            name, self.typing = self.typing.strip(), None
-            if not name:
-                return
-            try:
-                settings = self.app.store.load(name)
-                self.app.store.save(settings)
-            except (SettingsError, OSError) as exc:
-                self.msg, self.msg_error = str(exc), True
-                return
-            self.app.settings = settings
-            if name not in self.patients:
-                self.patients.append(name)
-            self.msg, self.msg_error = f"patient {name} ready", False
-        elif event.key == pygame.K_BACKSPACE:
-            self.typing = self.typing[:-1]
-        elif event.unicode and event.unicode.isprintable() and len(self.typing) < 40:
-            self.typing += event.unicode
+        try:
+            settings = self.app.store.load(name)
+            self.app.store.save(settings)
+        except (SettingsError, OSError) as exc:
+            self.msg, self.msg_error = str(exc), True
+            return
+        self.app.settings = settings
+        if name not in self.patients:
+            self.patients.append(name)
+        self.msg, self.msg_error = f"patient {name} ready", False
 
     def new_patient(self) -> None:
         self.typing = ""
