@@ -103,3 +103,46 @@ def test_parallel_rendering_gives_the_same_stream():
     for a, b in zip(serial, parallel):
         if isinstance(a, CameraFrame):
             assert a.camera_id == b.camera_id and np.array_equal(a.rgb, b.rgb) and np.array_equal(a.depth, b.depth)
+
+
+def test_render_worker_is_forked_only_where_it_is_safe_and_useful():
+    from tracking.sources.simulated_exo import can_render_in_parallel
+
+    assert can_render_in_parallel(cpus=2, python_threads=1, daemon=False)
+    assert not can_render_in_parallel(cpus=1, python_threads=1, daemon=False)
+    assert not can_render_in_parallel(cpus=4, python_threads=3, daemon=False)  # e.g. an LSL resolver running
+    assert not can_render_in_parallel(cpus=4, python_threads=1, daemon=True)  # a pool worker may not fork
+
+
+def _failing_render(camera_id, frame, exit_code=None):
+    from tracking.sources.simulated_exo import SimulatedExoSource
+
+    original = SimulatedExoSource.render_camera
+
+    def render(self, cam, i):
+        if cam == camera_id and i == frame:
+            if exit_code is not None:
+                import os
+                os._exit(exit_code)
+            raise MemoryError("renderer out of memory")
+        return original(self, cam, i)
+    return render
+
+
+@pytest.mark.parametrize("exit_code, message", [(None, "(?s)failed at frame 3:.*MemoryError"),
+                                                (7, "exited \\(exit code 7\\) before frame [0-2]")])
+def test_a_failing_render_worker_raises_instead_of_hanging(monkeypatch, exit_code, message):
+    from tracking.sources.simulated_exo import SimulatedExoSource
+
+    frame = 3 if exit_code is None else 2
+    monkeypatch.setattr(SimulatedExoSource, "render_camera", _failing_render("r1", frame, exit_code))
+    src = SimulatedExoSource("SIR", samples=6, seed=4, parallel_render=True)
+    got = []
+    with pytest.raises(RuntimeError, match=message):
+        for s in src:
+            got.append(s)
+    delivered = sum(isinstance(s, CameraFrame) and s.camera_id == "r1" for s in got)
+    # a worker that raised has sent every frame before; one killed outright may lose those in flight
+    assert delivered == frame if exit_code is None else delivered <= frame
+    assert src._worker is None  # stopped
+    src.close()

@@ -97,6 +97,19 @@ def test_quaternion_matrix_round_trip_and_hemisphere():
         quat_from_matrix(np.eye(4))
 
 
+def test_one_matrix_and_one_quaternion_fast_paths_equal_the_batched_ones():
+    rng = np.random.default_rng(8)
+    R = so3_exp(_random_rotvecs(rng, 200, rng.uniform(0, np.pi, 200)))
+    # ties and the four Shepperd branches: identity and the half turns about x, y, z
+    R = np.concatenate([R, [np.eye(3), rot_x(np.pi), rot_y(np.pi), rot_z(np.pi)]])
+    q = quat_from_matrix(R)
+    assert np.allclose(np.array([quat_from_matrix(r) for r in R]), q, atol=1e-15)  # same sign too
+    assert np.allclose(np.array([quat_to_matrix(x) for x in 2.0 * q]), quat_to_matrix(2.0 * q), atol=1e-15)
+    # a slightly non-orthonormal matrix still goes to its nearest rotation
+    noisy = R[0] + 1e-6 * rng.normal(size=(3, 3))
+    assert np.allclose(quat_from_matrix(noisy), quat_from_matrix(noisy[None])[0], atol=1e-15)
+
+
 def test_quaternion_algebra_matches_matrices():
     rng = np.random.default_rng(4)
     p = quat_from_matrix(so3_exp(rng.normal(size=(50, 3))))

@@ -185,10 +185,41 @@ def quat_rotate(q, v) -> np.ndarray:
     return v + w * t + np.cross(u, t)
 
 
+_I3 = np.eye(3)
+
+
+def _shepperd(R: list) -> np.ndarray:
+    """Shepperd's method on one orthonormal matrix (nested lists), as scipy: the largest of
+    4w^2, 4x^2, 4y^2, 4z^2 chosen as divisor and made positive."""
+    (a, b, c), (d, e, f), (g, h, i) = R
+    tr = a + e + i
+    k = max(range(4), key=(a, e, i, tr).__getitem__)
+    if k == 3:
+        w = 1.0 + tr
+        q = (w, h - f, c - g, d - b)
+    elif k == 0:
+        x = 1.0 + a - e - i
+        q = (h - f, x, b + d, c + g)
+    elif k == 1:
+        y = 1.0 - a + e - i
+        q = (c - g, b + d, y, f + h)
+    else:
+        z = 1.0 - a - e + i
+        q = (d - b, c + g, f + h, z)
+    n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    return np.array(q) / n
+
+
 def quat_to_matrix(q) -> np.ndarray:
     """Rotation matrices (..., 3, 3) of quaternions [w, x, y, z] (..., 4); a non-unit q is
     normalised (s = 2 / |q|^2); q and -q give the same matrix."""
     q = np.asarray(q, dtype=float)
+    if q.shape == (4,):  # one quaternion (per-frame callers): the same formula, scalar math
+        w, x, y, z = q.tolist()
+        s = 2.0 / (w * w + x * x + y * y + z * z)
+        return np.array([[1 - s * (y * y + z * z), s * (x * y - w * z), s * (x * z + w * y)],
+                         [s * (x * y + w * z), 1 - s * (x * x + z * z), s * (y * z - w * x)],
+                         [s * (x * z - w * y), s * (y * z + w * x), 1 - s * (x * x + y * y)]])
     w, x, y, z = np.moveaxis(q, -1, 0)
     s = 2.0 / np.sum(q * q, axis=-1)
     return np.stack([
@@ -207,5 +238,7 @@ def quat_from_matrix(R) -> np.ndarray:
     R = np.asarray(R, dtype=float)
     if R.ndim < 2 or R.shape[-2:] != (3, 3):
         raise ValueError(f"quat_from_matrix: expected rotation matrices (..., 3, 3), got shape {R.shape}")
+    if R.shape == (3, 3) and np.abs(R @ R.T - _I3).max() < 1e-9 and np.linalg.det(R) > 0.0:
+        return _shepperd(R.tolist())  # one rotation (per-frame callers): scalar math, same result
     q = Rotation.from_matrix(R.reshape(-1, 3, 3)).as_quat(scalar_first=True)
     return q.reshape(R.shape[:-2] + (4,))

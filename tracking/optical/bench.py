@@ -4,10 +4,12 @@ optical_frame_ms: detection and pose (both 128x128 frames, the improved pipeline
 forward kinematics and the pose chain), per frame pair, rendering excluded.
 optical_x_realtime: the whole online loop at 66.6 Hz (simulation of the patient and the
 exoskeleton, TinyRenderer images of both cameras with their noise, tracking), simulated
-seconds per wall-clock second. The ``_cpu`` variants divide by this process's CPU time
-instead, which stays meaningful on a machine shared with other jobs.
-optical_x_realtime_parallel: the same loop with r1 rendered in a second process
-(``SimulatedExoSource(parallel_render=True)``); it gains only where a second core is free.
+seconds per wall-clock second, as the source runs by default: r1 rendered in a second
+process where a second core is free (``can_render_in_parallel``); ``optical_render_workers``
+says how many render processes it used (1 or 2).
+optical_x_realtime_serial: the same loop on one core (``parallel_render=False``). The
+``_cpu`` variants divide by this process's CPU time instead, which stays meaningful on a
+machine shared with other jobs.
 """
 from __future__ import annotations
 
@@ -16,12 +18,12 @@ import time
 
 def bench_figures(quick: bool = False) -> dict:
     from tracking.optical.tracker import make_optical_tracker
-    from tracking.sources.simulated_exo import SimulatedExoSource
+    from tracking.sources.simulated_exo import SimulatedExoSource, can_render_in_parallel
 
     n = 100 if quick else 400
     c0 = time.process_time()
     t0 = time.perf_counter()
-    src = SimulatedExoSource("COMB", samples=n, seed=0)
+    src = SimulatedExoSource("COMB", samples=n, seed=0, parallel_render=False)
     trk = make_optical_tracker(src.info)
     samples = []
     for s in src:
@@ -41,13 +43,15 @@ def bench_figures(quick: bool = False) -> dict:
     src.close()
     duration = n / 66.6
     t2 = time.perf_counter()
-    src = SimulatedExoSource("COMB", samples=n, seed=0, parallel_render=True)
+    workers = 2 if can_render_in_parallel() else 1
+    src = SimulatedExoSource("COMB", samples=n, seed=0)
     trk = make_optical_tracker(src.info)
     for s in src:
         trk.push(s)
-    loop_par = time.perf_counter() - t2
+    loop_default = time.perf_counter() - t2
     trk.close()
     src.close()
-    return {"optical_frame_ms": round(1000 * track / n, 3), "optical_x_realtime": round(duration / loop, 2),
-            "optical_frame_ms_cpu": round(1000 * track_cpu / n, 3), "optical_x_realtime_cpu": round(duration / loop_cpu, 2),
-            "optical_x_realtime_parallel": round(duration / loop_par, 2)}
+    return {"optical_frame_ms": round(1000 * track / n, 3), "optical_frame_ms_cpu": round(1000 * track_cpu / n, 3),
+            "optical_x_realtime": round(duration / loop_default, 2), "optical_render_workers": workers,
+            "optical_x_realtime_serial": round(duration / loop, 2),
+            "optical_x_realtime_serial_cpu": round(duration / loop_cpu, 2)}

@@ -91,15 +91,18 @@ class SimulatedExoSource:
     [0, 1/66.6). depth_noise, color_noise: sensor fault models (tracking.sim.cameras).
     marker_shift: optional {"m0" or "m1": (3,) m} shift of a marker on the body, in the
     GH CS (m0) or elbow CS (m1), applied to the rendered marker (section 3.5's drift).
-    parallel_render: render r1 in a forked worker process while this one renders r0
-    (same images as serial rendering; uses a second core).
+    parallel_render: render r1 in a forked worker process while this one renders r0 (the
+    same images as serial rendering, tested). None (default) decides per iteration with
+    ``can_render_in_parallel``: on where a second core is free for it and forking is safe.
+    TinyRenderer is ~60 % of the loop, so this is what keeps the whole optical loop well
+    above real time (``python main.py bench --only optical``).
     """
 
     def __init__(self, dataset: str = "COMB", subject="S1", samples: int | None = None, seed: int = 0,
                  camera_offset_s: float = 0.5 / RATE_HZ, depth_noise: DepthNoise = DepthNoise(),
                  color_noise: ColorNoise = ColorNoise(), intrinsics: CameraIntrinsics = CameraIntrinsics(),
                  geometry: MarkerGeometry = DEFAULT_MARKER, marker_shift: dict | None = None,
-                 parallel_render: bool = False):
+                 parallel_render: bool | None = None):
         from tracking.sim.subject import Subject, load_subject
 
         self.parallel_render = parallel_render
@@ -217,14 +220,15 @@ class SimulatedExoSource:
     def __iter__(self) -> Iterator:
         tr = self.truth
         n = len(tr.t_exo)
-        if self.parallel_render:
+        parallel = can_render_in_parallel() if self.parallel_render is None else self.parallel_render
+        if parallel:
             frames_r1 = self._start_worker("r1", n)
         try:
             for i in range(n):
                 yield ExoSample(float(tr.t_exo[i]), self.encoders[i].copy())
-                if self.parallel_render:
+                if parallel:
                     rgb0, d0 = self.render_camera("r0", i)
-                    rgb1, d1 = frames_r1.get(timeout=60)
+                    rgb1, d1 = self._next_from_worker(frames_r1, "r1", i)
                     yield CameraFrame(float(tr.t[i]), "r0", rgb0, d0)
                     yield CameraFrame(float(tr.t[i]), "r1", rgb1, d1)
                 else:
@@ -243,6 +247,24 @@ class SimulatedExoSource:
         self._worker = ctx.Process(target=_render_worker, args=(self, camera_id, n, queue), daemon=True)
         self._worker.start()
         return queue
+
+    def _next_from_worker(self, queue, camera_id: str, i: int):
+        """Frame i of the worker's camera; a worker that failed or died raises here instead of
+        leaving the stream waiting."""
+        import queue as queue_mod
+
+        while True:
+            try:
+                item = queue.get(timeout=0.5)
+                break
+            except queue_mod.Empty:
+                if self._worker is None or not self._worker.is_alive():
+                    code = None if self._worker is None else self._worker.exitcode
+                    raise RuntimeError(f"simulated exoskeleton: the {camera_id} render worker exited "
+                                       f"(exit code {code}) before frame {i}") from None
+        if isinstance(item, str):
+            raise RuntimeError(f"simulated exoskeleton: the {camera_id} render worker failed at frame {i}:\n{item}")
+        return item
 
     def _stop_worker(self) -> None:
         if self._worker is not None:
@@ -283,12 +305,36 @@ class SimulatedExoSource:
         self._camera_scenes = {}
 
 
+def can_render_in_parallel(cpus: int | None = None, python_threads: int | None = None,
+                           daemon: bool | None = None) -> bool:
+    """Whether a render worker should be forked: at least two CPUs usable by this process,
+    only the main Python thread running (forking beside other threads can copy their locks
+    held) and not inside a daemonic process (which may not have children). The arguments
+    default to this process's own figures."""
+    import multiprocessing as mp
+    import os
+    import threading
+
+    if cpus is None:
+        cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    if python_threads is None:
+        python_threads = threading.active_count()
+    if daemon is None:
+        daemon = mp.current_process().daemon
+    return cpus >= 2 and python_threads == 1 and not daemon and "fork" in mp.get_all_start_methods()
+
+
 def _render_worker(source: SimulatedExoSource, camera_id: str, n: int, queue) -> None:
+    import traceback
+
     source._scene = None  # the parent's PyBullet clients are not ours: make new ones
     source._camera_scenes = {}
     source.parallel_render = False
-    for i in range(n):
-        queue.put(source.render_camera(camera_id, i))
+    try:
+        for i in range(n):
+            queue.put(source.render_camera(camera_id, i))
+    except Exception:  # the parent raises it with the frame number
+        queue.put(traceback.format_exc())
 
 
 def make_simulated_exo_source(dataset: str = "COMB", subject="S1", **kw) -> SimulatedExoSource:
