@@ -1,6 +1,8 @@
 """Evaluation of the optical-exoskeleton tracking (Cortes et al., sections 3.4-4.3).
 
     python main.py evaluate optical --out DIR [--json FILE] [--quick]
+    python main.py evaluate optical --source replay DIR [--method default|paper|exoskeleton-angles]
+        [--truth DIR] [--calibration FILE|sim] [--json FILE]
 
 Runs the virtual patient in the exoskeleton through the four datasets of Table 2 and
 compares four pipelines against the simulation's truth, frame by frame at the cameras'
@@ -25,6 +27,12 @@ are absent there. A check re-renders SFE with each marker really moved by 20 mm
 
 Writes into DIR: results.json, table5.md, table6.md, sensitivity.csv, fig13_boxplots.png,
 fig14_SAbAd.png .. fig17_COMB.png.
+
+With ``--source replay DIR`` instead of ``--out``: one recording (``simulate --device
+exoskeleton``, ``record``, ``publish --device exoskeleton``) through the online tracker of
+``--method`` (``tracking.state.make_tracker``), compared with its optical truth
+(``tracking.sim.optical_truth``, DIR/optical_truth/ or ``--truth``) by the same error
+computation as the full evaluation (``pipeline_errors``); prints the figures as JSON.
 """
 from __future__ import annotations
 
@@ -46,8 +54,24 @@ FIGURE_NUMBER = {"SAbAd": 14, "SFE": 15, "SIR": 16, "COMB": 17}
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--out", required=True, help="output folder")
+    what = p.add_mutually_exclusive_group(required=True)
+    what.add_argument("--out", help="output folder of the full evaluation (the paper's tables and figures)")
+    what.add_argument("--source", nargs="+", metavar="KIND",
+                      help="replay DIR: evaluate one recording (simulate --device exoskeleton, record, publish) "
+                           "against its optical truth instead of the full evaluation")
     p.add_argument("--json", default=None, help="also write the summary figures to this JSON file")
+    from tracking.state import TRACKERS
+
+    p.add_argument("--method", choices=sorted(TRACKERS["exoskeleton"]), default="default",
+                   help="--source: the tracker variant (make_tracker): default (improved pipeline), paper, "
+                        "exoskeleton-angles (encoders only)")
+    p.add_argument("--truth", metavar="DIR", default=None,
+                   help="--source: the optical truth to compare with (DIR/optical_truth/, as publish --device "
+                        "exoskeleton --out DIR writes it); default: the recording's own")
+    p.add_argument("--calibration", metavar="FILE", default=None,
+                   help="--source: the tracker's calibration (OpticalCalibration JSON), or 'sim': calibrate as the "
+                        "full evaluation does (calibration object and CAL movement of the truth's simulated subject "
+                        "and seed); default: the source's design values")
     p.add_argument("--quick", action="store_true", help="short datasets (300 samples) for a smoke run")
     p.add_argument("--subject", default="S1", help="virtual subject (S1..S5 or a TOML file)")
     p.add_argument("--seed", type=int, default=0)
@@ -99,11 +123,69 @@ def calibrate(subject, seed: int, quick: bool):
     return cal, cal.with_(T_G_m0=T_G), report
 
 
+TIME_TOLERANCE_S = 1e-3  # s: an estimate and a truth sample this close in time are the same frame
+
+
+def match_times(t_est, t_true, tol: float = TIME_TOLERANCE_S) -> np.ndarray:
+    """Per estimate time, the index of the nearest truth time (t_true increasing), or -1
+    where none lies within ``tol`` s (a frame the truth does not cover)."""
+    t_est = np.asarray(t_est, float)
+    t_true = np.asarray(t_true, float)
+    if not len(t_true) or not len(t_est):
+        return np.full(len(t_est), -1, dtype=np.int64)
+    j = np.clip(np.searchsorted(t_true, t_est), 1, max(len(t_true) - 1, 1))
+    lo = np.clip(j - 1, 0, len(t_true) - 1)
+    hi = np.clip(j, 0, len(t_true) - 1)
+    k = np.where(np.abs(t_true[hi] - t_est) < np.abs(t_true[lo] - t_est), hi, lo)
+    return np.where(np.abs(t_true[k] - t_est) <= tol, k, -1)
+
+
+def pipeline_errors(history, truth, exo: bool = False, keep_poses: bool = False) -> dict:
+    """Errors of one tracker's ``history`` (``FrameEstimate`` list) against the truth
+    (``OpticalTruth`` or ``tracking.sim.optical_truth.OpticalTruthRecord``), each estimate
+    matched to the truth sample at its time (``match_times``): the camera frames, or for
+    the exoskeleton-angle baseline (``exo``) the encoder samples.
+
+    Returns valid_fraction (estimates with an arm pose / all estimates); e_m0, e_m1 (m,
+    marker position errors in E, m0 only where it was seen, not held; not for ``exo``);
+    e_pos (m), e_ori (rad): arm pose errors in the m0 frame (section 3.4.2, ``arm_errors``);
+    gh_rms_deg: RMS of the GH angle errors (alpha, beta, gamma); unmatched: estimates
+    without a truth sample. ``keep_poses``: also idx (truth indices of the estimates with
+    a pose) and their T_m0_E, T_m1_E (for the sensitivity analysis)."""
+    from tracking.optical.pose_chain import arm_errors, refer_to_acromion
+
+    H = history
+    k = match_times([h.t for h in H], truth.t_exo if exo else truth.t)
+    matched = k >= 0
+    T_m0_true = truth.exo_markers["m0"] if exo else truth.markers["m0"]
+    arm_true = truth.exo_joints["arm"] if exo else truth.joints["arm"]
+    ok = np.array([h.T_arm_E is not None for h in H], dtype=bool)
+    r = {"valid_fraction": float(ok.mean()) if len(ok) else 0.0, "unmatched": int((~matched).sum())}
+    if not exo:
+        for m, key in (("m0", "e_m0"), ("m1", "e_m1")):
+            sel = [i for i, h in enumerate(H) if matched[i] and getattr(h, f"T_{m}_E") is not None
+                   and (m == "m1" or h.status0 == "ok")]
+            est = np.array([getattr(H[i], f"T_{m}_E")[:3, 3] for i in sel]).reshape(-1, 3)
+            r[key] = np.linalg.norm(est - truth.markers[m][k[sel], :3, 3], axis=1)
+    idx = np.nonzero(ok & matched)[0]
+    if len(idx):
+        kt = k[idx]
+        est_m0 = np.stack([H[i].T_m0_E for i in idx])
+        est_arm = np.stack([H[i].T_arm_E for i in idx])
+        dp, da = arm_errors(refer_to_acromion(T_m0_true[kt], arm_true[kt]), refer_to_acromion(est_m0, est_arm))
+        r["e_pos"], r["e_ori"] = dp, da
+        gh_true = _gh_exo(truth, kt) if exo else truth.gh[kt]
+        r["gh_rms_deg"] = np.degrees(np.sqrt(np.mean((np.stack([H[i].gh for i in idx]) - gh_true) ** 2, 0))).tolist()
+        if keep_poses:
+            r["idx"] = kt
+            r["T_m0_E"], r["T_m1_E"] = est_m0, np.stack([H[i].T_m1_E for i in idx])
+    return r
+
+
 def run_dataset(name: str, subject, cal, cal_gh, seed: int, samples: int | None, ideal: bool = False):
     """One dataset through every pipeline; per-frame errors and the improved pipeline's
     marker poses (for the sensitivity analysis). ``ideal``: noise-free cameras (the
     article's V-REP sensors) and only the paper's pipeline, as a check of the simulation."""
-    from tracking.optical.pose_chain import arm_errors, refer_to_acromion
     from tracking.optical.tracker import make_exoskeleton_angle_tracker, make_optical_tracker, make_paper_tracker
     from tracking.sources.simulated_exo import SimulatedExoSource
 
@@ -126,28 +208,7 @@ def run_dataset(name: str, subject, cal, cal_gh, seed: int, samples: int | None,
     wall = time.perf_counter() - t0
     out = {"frames": len(tr.t), "wall_s": wall}
     for pname, k in trackers.items():
-        H = k.history
-        exo = pname == "exoskeleton"
-        T_m0_true = tr.exo_markers["m0"] if exo else tr.markers["m0"]
-        arm_true = tr.exo_joints["arm"] if exo else tr.joints["arm"]
-        ok = np.array([h.T_arm_E is not None for h in H])
-        idx = np.nonzero(ok)[0]
-        r = {"valid_fraction": float(ok.mean()) if len(ok) else 0.0}
-        if not exo:
-            m0_ok = [i for i, h in enumerate(H) if h.T_m0_E is not None and h.status0 == "ok"]
-            m1_ok = [i for i, h in enumerate(H) if h.T_m1_E is not None]
-            r["e_m0"] = np.array([np.linalg.norm(H[i].T_m0_E[:3, 3] - tr.markers["m0"][i, :3, 3]) for i in m0_ok])
-            r["e_m1"] = np.array([np.linalg.norm(H[i].T_m1_E[:3, 3] - tr.markers["m1"][i, :3, 3]) for i in m1_ok])
-        if len(idx):
-            est_m0 = np.stack([H[i].T_m0_E for i in idx])
-            est_arm = np.stack([H[i].T_arm_E for i in idx])
-            dp, da = arm_errors(refer_to_acromion(T_m0_true[idx], arm_true[idx]), refer_to_acromion(est_m0, est_arm))
-            r["e_pos"], r["e_ori"] = dp, da
-            r["gh_rms_deg"] = np.degrees(np.sqrt(np.mean((np.stack([H[i].gh for i in idx]) -
-                                                          (tr.gh[idx] if not exo else _gh_exo(tr, idx))) ** 2, 0))).tolist()
-        if pname == "improved":
-            r["idx"] = idx
-            r["T_m0_E"], r["T_m1_E"] = est_m0, np.stack([H[i].T_m1_E for i in idx])
+        r = pipeline_errors(k.history, tr, exo=pname == "exoskeleton", keep_poses=pname == "improved")
         out[pname] = r
         if hasattr(k, "close"):
             k.close()
@@ -198,7 +259,8 @@ def rendered_drift_check(name: str, subject, cal, seed: int, samples: int, q: fl
     """The drift of section 3.5 with the marker really moved in the rendered scene (the
     article's procedure, perspective effects included), for each q_j at one level: arm
     position / orientation RMS of the improved pipeline, truth referred to the moved m0."""
-    from tracking.optical.pose_chain import arm_errors, refer_to_acromion
+    from dataclasses import replace
+
     from tracking.optical.tracker import make_optical_tracker
     from tracking.sources.simulated_exo import SimulatedExoSource
 
@@ -209,18 +271,11 @@ def rendered_drift_check(name: str, subject, cal, seed: int, samples: int, q: fl
         for smp in src:
             trk.push(smp)
         H, tr = trk.history, src.truth
-        idx = [i for i, h in enumerate(H) if h.T_arm_E is not None]
         statuses = sorted({f"{h.status0}/{h.status1}" for h in H if h.T_arm_E is None})
-        if not idx:
-            out[qn] = {"e_pos_mm": float("nan"), "e_ori_deg": float("nan"), "frames": 0, "failures": statuses}
-            trk.close()
-            src.close()
-            continue
-        true = refer_to_acromion(src.rendered_markers["m0"][idx], tr.joints["arm"][idx])
-        est = refer_to_acromion(np.stack([H[i].T_m0_E for i in idx]), np.stack([H[i].T_arm_E for i in idx]))
-        dp, da = arm_errors(true, est)
-        out[qn] = {"e_pos_mm": 1000 * rms(dp), "e_ori_deg": float(np.degrees(rms(da))), "frames": len(idx),
-                   "failures": statuses}
+        moved = replace(tr, markers={**tr.markers, "m0": src.rendered_markers["m0"]})  # truth referred to the moved m0
+        r = pipeline_errors(H, moved)
+        out[qn] = {"e_pos_mm": 1000 * rms(r.get("e_pos", [])), "e_ori_deg": float(np.degrees(rms(r.get("e_ori", [])))),
+                   "frames": len(r.get("e_pos", [])), "failures": statuses}
         trk.close()
         src.close()
     return out
@@ -379,7 +434,99 @@ def evaluate(out: Path, subject: str = "S1", seed: int = 0, quick: bool = False,
     return summary
 
 
+def evaluate_source(source, truth, method: str = "default", calibration=None) -> dict:
+    """Run the online tracker ``make_tracker(source.info, method=...)`` over ``source`` and
+    compare it with ``truth`` (``pipeline_errors``). calibration: an OpticalCalibration, a
+    JSON path or None (the source's design values). Returns the figures (mm, deg): marker
+    m0 / m1 position RMS in E, arm position and orientation RMS in the m0 frame, GH angle
+    RMS, the fraction of frames with a pose, the states' statuses and flags as counts."""
+    from tracking.optical.calibration import OpticalCalibration
+    from tracking.state import make_tracker
+
+    if isinstance(calibration, (str, bytes)) or hasattr(calibration, "__fspath__"):
+        calibration = OpticalCalibration.load(calibration)
+    options = {"keep_history": True}
+    if calibration is not None:
+        options["calibration"] = calibration
+    tracker = make_tracker(source.info, method=method, **options)
+    status: dict[str, int] = {}
+    flags: dict[str, int] = {}
+    t0 = time.perf_counter()
+    try:
+        for sample in source:
+            state = tracker.push(sample)
+            if state is not None:
+                status[state.status] = status.get(state.status, 0) + 1
+                for f in state.flags:
+                    flags[f] = flags.get(f, 0) + 1
+    finally:
+        wall = time.perf_counter() - t0
+        if hasattr(tracker, "close"):
+            tracker.close()
+    H = tracker.history
+    r = pipeline_errors(H, truth, exo=method == "exoskeleton-angles")
+    span = float(H[-1].t - H[0].t) if len(H) > 1 else 0.0
+
+    def mm(key):
+        return 1000 * rms(r.get(key, []))
+
+    return {
+        "source": source.info.name, "method": method, "truth": dict(getattr(truth, "meta", {}) or {}),
+        "estimates": len(H), "estimates_with_pose": sum(h.T_arm_E is not None for h in H),
+        "valid_fraction": r["valid_fraction"], "unmatched_estimates": r["unmatched"],
+        "marker_rms_mm": {"m0": mm("e_m0"), "m1": mm("e_m1")},
+        "arm_position_rms_mm": mm("e_pos"),
+        "arm_orientation_rms_deg": float(np.degrees(rms(r.get("e_ori", [])))),
+        "gh_rms_deg": r.get("gh_rms_deg", [float("nan")] * 3),
+        "status": dict(sorted(status.items())), "flags": dict(sorted(flags.items())),
+        "wall_s": wall, "x_realtime": span / wall if wall > 0 else float("nan"),
+    }
+
+
+def evaluate_recording(path, method: str = "default", truth_dir=None, calibration=None) -> dict:
+    """``evaluate_source`` over the recording folder ``path`` (``ReplaySource``) against
+    its optical truth (``path``/optical_truth/, or ``truth_dir``'s). calibration: as
+    ``evaluate_source``, or "sim": ``calibrate`` for the truth's subject and seed (the
+    calibration of the full evaluation; its report joins the result as "calibration")."""
+    from tracking.sim.optical_truth import read_optical_truth
+    from tracking.sources.replay import ReplaySource
+
+    source = ReplaySource(path)
+    try:
+        if source.info.robot_kind != "exoskeleton":
+            raise ValueError(f"evaluate optical: {path} is a recording of an {source.info.robot_kind} device "
+                             f"({source.info.name}); evaluate it with: evaluate inertial --source replay {path}")
+        truth = read_optical_truth(truth_dir if truth_dir is not None else path)
+        report = None
+        if isinstance(calibration, str) and calibration == "sim":
+            meta = truth.meta
+            if "subject" not in meta or "seed" not in meta:
+                raise ValueError(f"--calibration sim: the optical truth of {truth_dir or path} names no simulated "
+                                 f"subject and seed (meta {sorted(meta)})")
+            calibration, _, report = calibrate(meta["subject"], int(meta["seed"]), quick=False)
+        out = evaluate_source(source, truth, method, calibration)
+    finally:
+        source.close()
+    out["recording"] = str(path)
+    if report is not None:
+        out["calibration"] = report
+    return out
+
+
 def run(args: argparse.Namespace) -> int:
+    if args.source is not None:
+        from tracking.sources.select import parse_source_spec
+
+        kind, path = parse_source_spec(args.source)
+        if kind != "replay":
+            raise ValueError(f"evaluate optical --source {kind}: only 'replay DIR' is supported (record a live "
+                             f"session first: record --source lsl --out DIR, with the truth of publish --out)")
+        summary = evaluate_recording(path, args.method, args.truth, args.calibration)
+        text = M.to_json(summary)
+        if args.json:
+            Path(args.json).write_text(text)
+        print(text)
+        return 0
     summary = evaluate(Path(args.out), args.subject, args.seed, args.quick, log=lambda m: print(m, file=sys.stderr))
     text = M.to_json(summary)
     if args.json:

@@ -1,11 +1,16 @@
-"""simulate: record a simulated session (IMU + cable robot samples, and the ground truth).
+"""simulate: record a simulated session (the device's sensor samples, and the ground truth).
 
     python main.py simulate --subject S1 --profile paper --out DIR [--duration S] [--seed N]
         [--subject-file F] [--sensor-file F] [--level rectangle] [--arm left|right]
+    python main.py simulate --device exoskeleton --dataset COMB --subject S1 --out DIR
+        [--duration S] [--seed N]
 
-Writes a recording (``tracking.sources.recorder``: DIR/header.json, DIR/imu.csv,
-DIR/robot.csv) and the truth beside it (``tracking.sim.truth``: DIR/truth/samples.csv,
-DIR/truth/cycles.csv, DIR/truth/header.json), then prints a one-line summary.
+End-effector (default): writes a recording (``tracking.sources.recorder``: DIR/header.json,
+DIR/imu.csv, DIR/robot.csv) and the truth beside it (``tracking.sim.truth``:
+DIR/truth/samples.csv, DIR/truth/cycles.csv, DIR/truth/header.json).
+Exoskeleton: records a ``SimulatedExoSource`` (DIR/exo.csv, DIR/camera_r0.{csv,bin},
+DIR/camera_r1.{csv,bin}) and its optical truth (``tracking.sim.optical_truth``:
+DIR/optical_truth/). Either way it then prints a one-line summary.
 """
 from __future__ import annotations
 
@@ -27,11 +32,45 @@ def add_patient_arguments(p: argparse.ArgumentParser) -> None:
                    help="sensor TOML file (see assets/sensors/default.toml; every field optional)")
 
 
+DEVICES = ("end-effector", "exoskeleton")
+
+
+def add_device_arguments(p: argparse.ArgumentParser) -> None:
+    """The simulated device's options (``--device``, ``--dataset``): one definition for
+    ``simulate`` and ``publish``."""
+    p.add_argument("--device", choices=DEVICES, default="end-effector",
+                   help="end-effector: cable robot + upper-arm IMU (default); exoskeleton: encoders + two RGB-D "
+                        "cameras (renders 2 x 66.6 frames/s: about real time on a slow machine)")
+    p.add_argument("--dataset", default="COMB",
+                   help="exoskeleton: movement dataset SAbAd, SFE, SIR, COMB (default), CAL (Table 2)")
+
+
+def exo_source_from_args(args: argparse.Namespace):
+    """The ``SimulatedExoSource`` of ``--dataset``, ``--subject``/``--subject-file``,
+    ``--seed`` and ``--duration`` (S s at 66.6 Hz; default the dataset's length). Options of
+    the end-effector patient that the exoskeleton model cannot honour are refused."""
+    from tracking.sim.optical_movements import RATE_HZ
+    from tracking.sources.simulated_exo import SimulatedExoSource
+
+    if getattr(args, "arm", None) == "left":
+        raise ValueError("--arm left: the simulated exoskeleton models the right arm only")
+    if getattr(args, "sensor_file", None):
+        raise ValueError("--sensor-file: applies to the end-effector device only (the exoskeleton's sensor "
+                         "models are SimulatedExoSource's depth_noise / color_noise)")
+    duration = getattr(args, "duration", None)
+    if duration is not None and not duration > 0:
+        raise ValueError(f"--duration: expected a positive number of seconds, got {duration}")
+    samples = None if duration is None else max(2, int(round(duration * RATE_HZ)))
+    return SimulatedExoSource(args.dataset, subject=args.subject_file or args.subject, samples=samples,
+                              seed=args.seed)
+
+
 def add_arguments(p: argparse.ArgumentParser) -> None:
     add_patient_arguments(p)
+    add_device_arguments(p)
     p.add_argument("--duration", type=float, default=None, metavar="S",
-                   help="end the session after S seconds (default: the profile's whole length); the "
-                        "first S seconds are those of the whole session with the same seed")
+                   help="end the session after S seconds (default: the profile's whole length, or the exoskeleton "
+                        "dataset's); the first S seconds are those of the whole session with the same seed")
     p.add_argument("--out", required=True, metavar="DIR", help="recording folder to create (must not hold one)")
 
 
@@ -49,7 +88,39 @@ def summary_line(source, counts: dict, wall_s: float) -> str:
             f"{dur / max(wall_s, 1e-9):.0f}x real time")
 
 
+def exo_summary_line(source, counts: dict, wall_s: float) -> str:
+    """One line: duration, dataset, samples per stream, the true GH angles' ranges, speed."""
+    import numpy as np
+
+    tr = source.truth
+    dur = len(tr.t_exo) / source.info.rates["exo"]
+    lo, hi = np.degrees(tr.gh.min(axis=0)), np.degrees(tr.gh.max(axis=0))
+    gh = ", ".join(f"{n} {a:.0f}..{b:.0f}" for n, a, b in zip(("alpha", "beta", "gamma"), lo, hi))
+    samples = ", ".join(f"{k} {v}" for k, v in counts.items())
+    return (f"simulated {dur:.1f} s exoskeleton session ({source.info.name}, dataset {source.dataset.name}): "
+            f"samples {samples}; true GH range {gh} deg; {dur / max(wall_s, 1e-9):.1f}x real time")
+
+
+def run_exoskeleton(args: argparse.Namespace) -> int:
+    from tracking.sim.optical_truth import optical_truth_meta, write_optical_truth
+    from tracking.sources.recorder import record
+
+    t0 = time.perf_counter()
+    if args.seed < 0:
+        raise ValueError(f"--seed: expected a non-negative integer, got {args.seed}")
+    source = exo_source_from_args(args)
+    meta = optical_truth_meta(source, args.seed)
+    try:
+        result = record(source, args.out, truth_writer=lambda out: write_optical_truth(source.truth, out, meta))
+    finally:
+        source.close()
+    print(exo_summary_line(source, result["samples"], time.perf_counter() - t0))
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
+    if getattr(args, "device", "end-effector") == "exoskeleton":
+        return run_exoskeleton(args)
     from tracking.sim.truth import write_truth
     from tracking.sources.recorder import record
     from tracking.sources.simulated import SimulatedSource

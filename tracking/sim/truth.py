@@ -169,10 +169,7 @@ def write_truth(truth: Truth, out_dir: str | Path) -> Path:
     with open(folder / "samples.csv", "w", encoding="utf-8", newline="\n") as f:
         f.write(",".join(TRUTH_COLUMNS) + "\n")
         f.writelines(",".join(map(repr, row)) + "\n" for row in table.tolist())
-    with open(folder / "cycles.csv", "w", encoding="utf-8", newline="\n") as f:
-        f.write(",".join(CYCLE_COLUMNS) + "\n")
-        for c in truth.cycles:
-            f.write(f"{c.index},{c.t_start!r},{c.t_end!r},{c.label},{c.fraction_outside!r},{c.max_displacement!r}\n")
+    write_cycles(folder / "cycles.csv", truth.cycles)
     header = {"format": TRUTH_FORMAT, "version": TRUTH_VERSION, "columns": list(TRUTH_COLUMNS),
               "nominal_shoulder": truth.nominal_shoulder.tolist(), "meta": truth.meta}
     tmp = folder / "header.json.tmp"
@@ -194,18 +191,45 @@ def _read_csv_table(path: Path, expected: tuple[str, ...]) -> list[list[str]]:
     return rows
 
 
+def write_cycles(path: Path, cycles: list[Cycle]) -> None:
+    """The cycle table as CSV (``CYCLE_COLUMNS``; floats by repr); shared by both truth kinds."""
+    with open(path, "w", encoding="utf-8", newline="\n") as f:
+        f.write(",".join(CYCLE_COLUMNS) + "\n")
+        for c in cycles:
+            f.write(f"{c.index},{c.t_start!r},{c.t_end!r},{c.label},{c.fraction_outside!r},{c.max_displacement!r}\n")
+
+
+def read_cycles(path: Path) -> list[Cycle]:
+    """The cycle table written by ``write_cycles``; errors name the file and line."""
+    cycles = []
+    for i, r in enumerate(_read_csv_table(path, CYCLE_COLUMNS)):
+        try:
+            cycles.append(Cycle(int(r[0]), float(r[1]), float(r[2]), r[3], float(r[4]), float(r[5])))
+        except ValueError:
+            raise ValueError(f"truth file {path}: line {i + 2}: malformed cycle") from None
+    return cycles
+
+
 def read_truth(out_dir: str | Path) -> Truth:
     """Read the truth written by ``write_truth`` from DIR (or DIR/truth). Errors name the file."""
+    from tracking.sim.optical_truth import OPTICAL_TRUTH_DIR, OPTICAL_TRUTH_FORMAT
+
     folder = Path(out_dir)
     if folder.name != TRUTH_DIR and (folder / TRUTH_DIR).is_dir():
         folder = folder / TRUTH_DIR
     hpath = folder / "header.json"
+    other = "an optical-exoskeleton truth, not an end-effector one: read it with " \
+            "tracking.sim.optical_truth.read_optical_truth"
+    if folder.name != TRUTH_DIR and (folder / OPTICAL_TRUTH_DIR / "header.json").is_file():
+        raise ValueError(f"truth folder {folder}: holds {other} ({OPTICAL_TRUTH_DIR}/)")
     if not hpath.is_file():
         raise FileNotFoundError(f"truth file {hpath}: no such file")
     try:
         header = json.loads(hpath.read_text(encoding="utf-8"))
     except json.JSONDecodeError as e:
         raise ValueError(f"truth file {hpath}: not valid JSON ({e})") from None
+    if isinstance(header, dict) and header.get("format") == OPTICAL_TRUTH_FORMAT:
+        raise ValueError(f"truth file {hpath}: format {OPTICAL_TRUTH_FORMAT!r} is {other}")
     if header.get("format") != TRUTH_FORMAT or not isinstance(header.get("version"), int):
         raise ValueError(f"truth file {hpath}: not a {TRUTH_FORMAT} header")
     if header["version"] > TRUTH_VERSION:
@@ -221,15 +245,39 @@ def read_truth(out_dir: str | Path) -> Truth:
         block = table[:, j:j + len(suf)]
         values[name] = block[:, 0].copy() if len(suf) == 1 else block.copy()
         j += len(suf)
-    cpath = folder / "cycles.csv"
-    cycles = []
-    for i, r in enumerate(_read_csv_table(cpath, CYCLE_COLUMNS)):
-        try:
-            cycles.append(Cycle(int(r[0]), float(r[1]), float(r[2]), r[3], float(r[4]), float(r[5])))
-        except ValueError:
-            raise ValueError(f"truth file {cpath}: line {i + 2}: malformed cycle") from None
+    cycles = read_cycles(folder / "cycles.csv")
     return Truth(**values, cycles=cycles, nominal_shoulder=np.array(header["nominal_shoulder"], dtype=float),
                  meta=header.get("meta", {}))
+
+
+def is_optical_truth(truth) -> bool:
+    """Whether ``truth`` is an exoskeleton session's (``OpticalTruth`` in memory or
+    ``OpticalTruthRecord`` from disk: frames and encoder samples) rather than a ``Truth``."""
+    return hasattr(truth, "t_exo")
+
+
+def write_source_truth(truth, out_dir: str | Path, meta: dict | None = None) -> Path:
+    """Write either kind of truth beside a recording: ``write_optical_truth`` (DIR/optical_truth/)
+    for an exoskeleton session, ``write_truth`` (DIR/truth/) otherwise. meta: the optical
+    truth's meta (subject, dataset, seed); the end-effector truth carries its own."""
+    if is_optical_truth(truth):
+        from tracking.sim.optical_truth import write_optical_truth
+
+        return write_optical_truth(truth, out_dir, meta)
+    return write_truth(truth, out_dir)
+
+
+def read_source_truth(out_dir: str | Path):
+    """The truth a recording folder holds, of either kind (``read_truth`` of DIR/truth/ or
+    ``read_optical_truth`` of DIR/optical_truth/), or None when it holds none."""
+    from tracking.sim.optical_truth import OPTICAL_TRUTH_DIR, read_optical_truth
+
+    folder = Path(out_dir)
+    if (folder / TRUTH_DIR / "header.json").is_file():
+        return read_truth(folder)
+    if (folder / OPTICAL_TRUTH_DIR / "header.json").is_file():
+        return read_optical_truth(folder)
+    return None
 
 
 def cycle_label_counts(cycles: list[Cycle]) -> dict[str, int]:

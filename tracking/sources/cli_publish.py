@@ -1,12 +1,14 @@
 """publish: the device emulator: the virtual patient's sensors as live LSL streams, in real time.
 
     python main.py publish --subject S1 --profile paper [--duration S] --out DIR [--faults FILE]
-        [--session ID] [--wait S]
+        [--session ID] [--wait S] [--device end-effector|exoskeleton] [--dataset COMB]
 
 Publishes the streams of docs/lsl-streams.md (IMU, EndEffector, and a Markers stream with
 "session-start" / "session-end"), named ``<session>-<stream>`` with source ids
-``<session>/<stream>``; receivers select them with ``--lsl-source-id <session>``. The truth
-of the session goes to DIR/truth/ (``tracking.sim.truth``) and DIR/publish.json says the
+``<session>/<stream>``; receivers select them with ``--lsl-source-id <session>``. With
+``--device exoskeleton --dataset NAME`` it publishes the exoskeleton's encoders and the two
+cameras instead. The truth of the session goes to DIR/truth/ (``tracking.sim.truth``; the
+exoskeleton's to DIR/optical_truth/, ``tracking.sim.optical_truth``) and DIR/publish.json says the
 session id, the faults and, when publishing ends, what was injected. Sample times of the
 receivers equal the truth's times (the session-start marker carries the clock origin).
 """
@@ -21,6 +23,7 @@ import threading
 from dataclasses import asdict
 from pathlib import Path
 
+from tracking.sim.cli import add_device_arguments
 from tracking.sources.select import add_sim_arguments
 
 
@@ -33,10 +36,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="inject the sensor faults of FILE (TOML, see tracking/sources/faults.py)")
     p.add_argument("--session", default=None, metavar="ID",
                    help="session id: prefix of the stream names and source ids (default: random)")
-    p.add_argument("--device", choices=("end-effector", "exoskeleton"), default="end-effector",
-                   help="end-effector: cable robot + upper-arm IMU (default); exoskeleton: encoders + two RGB-D "
-                        "cameras (renders 2 x 66.6 frames/s: about real time on a slow machine)")
-    p.add_argument("--dataset", default="COMB", help="exoskeleton: movement dataset SAbAd, SFE, SIR, COMB (default), CAL")
+    add_device_arguments(p)
     p.add_argument("--wait", type=float, default=10.0, metavar="S",
                    help="wait up to S s for a receiver on every stream before starting (default 10; 0: start now)")
 
@@ -70,6 +70,22 @@ def first_samples(source, horizon_s: float = 2.0) -> list:
     return list(seen.values())
 
 
+def exo_declaration_samples(sim) -> list:
+    """One sample per stream of a ``SimulatedExoSource`` (the first encoder reading, blank
+    frames of the cameras' size), to declare the outlets without iterating it: iterating
+    renders frames and advances the cameras' noise streams, so the published session
+    would no longer be the one ``simulate --device exoskeleton`` records."""
+    import numpy as np
+
+    from tracking.hal import CameraFrame, ExoSample
+
+    tr = sim.truth
+    h, w = sim.intr.height, sim.intr.width
+    return [ExoSample(float(tr.t_exo[0]), sim.encoders[0].copy())] + [
+        CameraFrame(float(tr.t[0]), c, np.zeros((h, w, 3), np.uint8), np.zeros((h, w), np.float32))
+        for c in sim.info.cameras]
+
+
 def run(args: argparse.Namespace) -> int:
     from tracking.sim.truth import write_truth
     from tracking.sources.faults import FaultySource, load_faults
@@ -82,13 +98,12 @@ def run(args: argparse.Namespace) -> int:
     faults, fault_seed = load_faults(args.faults) if args.faults else ([], 0)
     out.mkdir(parents=True, exist_ok=True)
     if args.device == "exoskeleton":
-        from tracking.sim.optical_movements import RATE_HZ
-        from tracking.sources.simulated_exo import SimulatedExoSource
+        from tracking.sim.cli import exo_source_from_args
+        from tracking.sim.optical_truth import optical_truth_meta, write_optical_truth
 
-        samples = None if args.duration is None else max(2, int(round(args.duration * RATE_HZ)))
-        sim = SimulatedExoSource(args.dataset, subject=args.subject_file or args.subject, samples=samples,
-                                 seed=args.seed)
-        duration = float(sim.truth.t_exo[-1])  # (no truth file format for the optical truth yet)
+        sim = exo_source_from_args(args)
+        write_optical_truth(sim.truth, out, optical_truth_meta(sim, args.seed))
+        duration = float(sim.truth.t_exo[-1])
     else:
         sim = SimulatedSource(subject=args.subject_file or args.subject, profile=args.profile, level=args.level,
                               seed=args.seed, sensors=args.sensor_file, duration=args.duration, arm_side=args.arm)
@@ -96,7 +111,7 @@ def run(args: argparse.Namespace) -> int:
         duration = float(sim.truth.t[-1])
     source = FaultySource(sim, faults, fault_seed) if faults else sim
     publisher = LslPublisher(sim.info, session=args.session)
-    for sample in first_samples(source):
+    for sample in exo_declaration_samples(sim) if args.device == "exoskeleton" else first_samples(source):
         publisher.declare(sample)
     record = {"format": "rehab-publish", "version": 1, "session": publisher.session,
               "source": sim.info.to_dict(), "faults_file": args.faults,

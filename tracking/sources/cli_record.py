@@ -5,7 +5,8 @@
     python main.py record --source replay OLD_DIR --out DIR
 
 The folder is in the format of docs/recording-format.md (replay it with
-``--source replay DIR``); a simulated source's truth is written beside it (DIR/truth/).
+``--source replay DIR``); a simulated source's truth is written beside it (DIR/truth/, or DIR/optical_truth/ for
+the exoskeleton).
 Writes are streamed: killed at any moment, the recording reads back up to its last second.
 """
 from __future__ import annotations
@@ -35,10 +36,10 @@ def run(args: argparse.Namespace) -> int:
     wall = time.perf_counter()
     source = open_source(args.source, args)
     truth_writer = None
-    if getattr(source, "truth", None) is not None:
-        from tracking.sim.truth import write_truth
+    if getattr(source, "truth", None) is not None:  # a simulation, or a replay of one: either kind
+        from tracking.sim.truth import write_source_truth
 
-        truth_writer = lambda out: write_truth(source.truth, out)  # noqa: E731
+        truth_writer = lambda out: write_source_truth(source.truth, out)  # noqa: E731
     try:
         result = record(source, args.out, truth_writer=truth_writer, duration=args.duration)
     except KeyboardInterrupt:

@@ -269,12 +269,13 @@ class ReplaySource:
 
     @property
     def truth(self):
-        """The simulation's ground truth when the recording holds one (``DIR/truth/``, as
-        ``simulate`` and ``record --source sim`` write it), else None. Never in the samples."""
+        """The simulation's ground truth when the recording holds one (``DIR/truth/`` of an
+        end-effector session or ``DIR/optical_truth/`` of an exoskeleton one, as ``simulate``
+        and ``record --source sim`` write them), else None. Never in the samples."""
         if not hasattr(self, "_truth"):
-            from tracking.sim.truth import TRUTH_DIR, read_truth
+            from tracking.sim.truth import read_source_truth
 
-            self._truth = read_truth(self.path) if (self.path / TRUTH_DIR / "header.json").is_file() else None
+            self._truth = read_source_truth(self.path)
         return self._truth
 
     def __iter__(self) -> Iterator[Sample]:
