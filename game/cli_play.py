@@ -3,6 +3,8 @@
     python main.py play --headless --exercise rectangle --subject S1 --profile paper --out DIR
     python main.py play                      # interactive window (mouse = hand target, Space held = lean)
     python main.py play --source replay DIR  # follow a recording; --source lsl for live streams
+    python main.py play --headless --device exoskeleton --exercise rectangle --profile paper --out DIR
+                                             # the patient in the exoskeleton, optical tracker
 
 Headless runs as fast as possible (SDL dummy video driver, PyBullet DIRECT), saves
 screenshots into DIR/screens/ every --screenshot-every seconds of play and at each
@@ -47,9 +49,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "moving it with the mouse")
     p.add_argument("--screenshot-every", type=float, default=10.0, metavar="S",
                    help="headless: a screenshot every S seconds of play (default 10)")
-    from tracking.sources.select import add_source_arguments
+    from tracking.sources.select import add_device_argument, add_source_arguments
 
     add_source_arguments(p)
+    add_device_argument(p)
 
 
 def config_from_args(args: argparse.Namespace):
@@ -59,7 +62,7 @@ def config_from_args(args: argparse.Namespace):
         raise ValueError(f"--duration: expected a positive number of seconds, got {args.duration}")
     if not args.screenshot_every > 0:
         raise ValueError(f"--screenshot-every: expected a positive number of seconds, got {args.screenshot_every}")
-    extra = {k: getattr(args, k) for k in ("lsl_name", "lsl_source_id", "lsl_timeout", "faults", "record")
+    extra = {k: getattr(args, k) for k in ("lsl_name", "lsl_source_id", "lsl_timeout", "faults", "record", "device")
              if hasattr(args, k)}
     return PlayConfig(exercise=args.exercise, subject=args.subject, subject_file=args.subject_file,
                       profile=args.profile, seed=args.seed, arm=args.arm, sensor_file=args.sensor_file,

@@ -10,8 +10,17 @@ Interactive play with ``--source sim`` drives the virtual patient live
 (``game.live_patient``: the mouse moves the hand, a held Shift key leans the trunk);
 ``--scripted`` plays the scripted profile instead, as headless runs do.
 
-The simulated session lasts the play time plus ``CALIBRATION_ALLOWANCE_S`` (the
-calibration before play: hold still, then move until the heading has converged).
+``--device exoskeleton`` (``config.extra["device"]``, ``tracking.sources.select``) seats
+the same scripted patient in the exoskeleton with its two cameras
+(``tracking.sources.simulated_exo.exercise_exo_source``), in the level's robot frame: the
+path centre is the level's placement, as for the cable robot. The live (mouse-driven)
+patient exists for the cable robot only: interactive exoskeleton play shows the scripted
+patient.
+
+The simulated session lasts the play time plus the calibration allowance of its device
+(``CALIBRATION_ALLOWANCE_S``: the calibration before play; the inertial tracker holds
+still, then moves until the heading has converged; the optical tracker is ready after the
+hold).
 """
 from __future__ import annotations
 
@@ -20,12 +29,21 @@ import argparse
 import numpy as np
 
 CALIBRATION_ALLOWANCE_S = 75.0
+# s of simulated session before play, per simulated device
+CALIBRATION_ALLOWANCES_S = {"end-effector": CALIBRATION_ALLOWANCE_S, "exoskeleton": 8.0}
+
+
+def play_device(config) -> str:
+    """The simulated device of the play options (``--device``; default end-effector)."""
+    from tracking.sources.select import DEFAULT_DEVICE
+
+    return config.extra.get("device") or DEFAULT_DEVICE
 
 
 def source_namespace(config, level) -> argparse.Namespace:
     duration = None
     if config.duration is not None:
-        duration = float(config.duration) + CALIBRATION_ALLOWANCE_S
+        duration = float(config.duration) + CALIBRATION_ALLOWANCES_S.get(play_device(config), CALIBRATION_ALLOWANCE_S)
     return argparse.Namespace(level=level.source or level.name, exercise=level.name, subject=config.subject,
                               subject_file=config.subject_file, profile=config.profile, seed=config.seed,
                               sensor_file=config.sensor_file, duration=duration, arm=config.arm, **config.extra)
@@ -45,7 +63,7 @@ def _open(config, level):
     from tracking.sources.select import open_source, parse_source_spec
 
     kind, path = parse_source_spec(config.source)
-    if kind == "sim" and not config.headless and not config.scripted:
+    if kind == "sim" and not config.headless and not config.scripted and play_device(config) == "end-effector":
         # interactive play with the virtual patient: the mouse moves its hand
         from game.live_patient import LivePatientSource
 
@@ -63,7 +81,8 @@ def _open(config, level):
     if kind == "replay":
         meta["path"] = path
     if kind == "sim":
-        meta.update(subject=config.subject_file or config.subject, profile=config.profile, seed=config.seed)
+        meta.update(subject=config.subject_file or config.subject, profile=config.profile, seed=config.seed,
+                    device=play_device(config))
         motion = getattr(source, "motion", None)
         placement = getattr(motion, "placement", None)
         if placement is not None:

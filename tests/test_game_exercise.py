@@ -98,27 +98,30 @@ def test_palm_estimate_extends_the_forearm():
 
 @pytest.mark.slow
 def test_exoskeleton_source_runs_through_the_game(tmp_path):
-    """The second robot kind: the optical tracker comes from make_tracker(info); the
-    nominal shoulder is the device's; the game calibrates and plays (the exoskeleton
-    datasets do not trace a level path, so no cycle is expected)."""
-    from tracking.sources.simulated_exo import SimulatedExoSource
+    """The second robot kind: the scripted patient plays the rectangle in the exoskeleton;
+    the optical tracker comes from make_tracker(info); the nominal shoulder is the
+    device's; the game calibrates, plays, judges the cycles and labels them from the truth."""
+    from tracking.sources.simulated_exo import exercise_exo_source
 
-    src = SimulatedExoSource("COMB", "S1", samples=66 * 6)
+    src = exercise_exo_source("S1", "proper", "rectangle", seed=1, duration=25.0)
     r = SessionRunner(src, PatientSettings(robot_kind="exoskeleton"), load_level("rectangle"), out_dir=tmp_path,
-                      hold_s=1.0)
+                      hold_s=1.0, path_centre=src.motion.path.centre, until_source_ends=True)
     t = 0.0
     while not r.finished:
         t += 0.05
         r.advance_to(t)
     data = r.close()
     assert r.calibration.done and data["source"]["info"]["robot_kind"] == "exoskeleton"
+    assert np.allclose(data["nominal_shoulder"], src.info.nominal_shoulder)
+    cycles = data["cycles"]
+    assert len(cycles) >= 3 and all(c["truth_label"] == "proper" and c["verdict"] == "proper" for c in cycles)
     from game.session import read_tracking_csv
 
     cols = read_tracking_csv(tmp_path / "tracking.csv")
     ok = cols["status"] == "ok"
-    assert ok.sum() > 100
+    assert ok.sum() > 300
     err = np.linalg.norm(np.column_stack([cols[f"shoulder_{a}"] - cols[f"truth_shoulder_{a}"] for a in "xyz"]), axis=1)
-    assert np.nanmedian(err[ok]) < 0.05
+    assert np.nanmedian(err[ok]) < 0.004
 
 
 def test_live_polled_source_is_followed_without_blocking(tmp_path):

@@ -146,3 +146,20 @@ def test_a_failing_render_worker_raises_instead_of_hanging(monkeypatch, exit_cod
     assert delivered == frame if exit_code is None else delivered <= frame
     assert src._worker is None  # stopped
     src.close()
+
+
+@pytest.mark.parametrize("parallel", [False, True])
+def test_every_iteration_of_the_source_yields_the_same_samples(parallel):
+    from tracking.sources.simulated_exo import SimulatedExoSource
+
+    src = SimulatedExoSource("SFE", samples=4, seed=2, parallel_render=parallel)
+    first = list(src)
+    src.calibration_object_frames("r0", n=2)  # other renders in between do not move the stream
+    second = list(src)
+    src.close()
+    assert len(first) == len(second) == 12
+    for a, b in zip(first, second):
+        if isinstance(a, CameraFrame):
+            assert np.array_equal(a.rgb, b.rgb) and np.array_equal(a.depth, b.depth)
+        else:
+            assert a.t == b.t and np.array_equal(a.joints, b.joints)

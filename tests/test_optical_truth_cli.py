@@ -149,22 +149,30 @@ def test_match_times_pairs_within_the_tolerance():
     assert optical.match_times([0.5, 3.0], [0.5]).tolist() == [0, -1]
 
 
-def test_simulate_and_publish_share_the_device_options():
+def test_simulate_publish_and_play_share_the_device_options():
+    from game import cli_play
     from tracking.sources import cli_publish
+    from tracking.sources.select import open_simulated_exoskeleton
 
     for module in (cli, cli_publish):
         a = parse(module, "--out", "d")
-        assert a.device == "end-effector" and a.dataset == "COMB"  # the default stays the cable robot
+        assert a.device == "end-effector" and a.dataset is None  # the default stays the cable robot
         a = parse(module, "--out", "d", "--device", "exoskeleton", "--dataset", "SFE")
         assert a.device == "exoskeleton" and a.dataset == "SFE"
         with pytest.raises(SystemExit):
             parse(module, "--out", "d", "--device", "cable")
+    assert parse(cli_play, "--device", "exoskeleton").device == "exoskeleton"
     with pytest.raises(ValueError, match="--arm left"):
-        cli.exo_source_from_args(parse(cli, "--out", "d", "--device", "exoskeleton", "--arm", "left"))
+        open_simulated_exoskeleton(parse(cli, "--out", "d", "--device", "exoskeleton", "--arm", "left"))
     with pytest.raises(ValueError, match="--duration"):
-        cli.exo_source_from_args(parse(cli, "--out", "d", "--device", "exoskeleton", "--duration", "0"))
+        open_simulated_exoskeleton(parse(cli, "--out", "d", "--device", "exoskeleton", "--duration", "0"))
     with pytest.raises(ValueError, match="optical dataset 'XYZ'"):
-        cli.exo_source_from_args(parse(cli, "--out", "d", "--device", "exoskeleton", "--dataset", "XYZ"))
+        open_simulated_exoskeleton(parse(cli, "--out", "d", "--device", "exoskeleton", "--dataset", "XYZ"))
+    # without --dataset the scripted patient plays the level in the exoskeleton
+    src = open_simulated_exoskeleton(parse(cli, "--out", "d", "--device", "exoskeleton", "--profile", "proper",
+                                           "--duration", "3"))
+    assert src.dataset is None and src.truth.cycles is not None
+    src.close()
 
 
 def test_publish_exoskeleton_writes_the_optical_truth(tmp_path, capsys):

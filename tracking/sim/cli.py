@@ -32,42 +32,11 @@ def add_patient_arguments(p: argparse.ArgumentParser) -> None:
                    help="sensor TOML file (see assets/sensors/default.toml; every field optional)")
 
 
-DEVICES = ("end-effector", "exoskeleton")
-
-
-def add_device_arguments(p: argparse.ArgumentParser) -> None:
-    """The simulated device's options (``--device``, ``--dataset``): one definition for
-    ``simulate`` and ``publish``."""
-    p.add_argument("--device", choices=DEVICES, default="end-effector",
-                   help="end-effector: cable robot + upper-arm IMU (default); exoskeleton: encoders + two RGB-D "
-                        "cameras (renders 2 x 66.6 frames/s: about real time on a slow machine)")
-    p.add_argument("--dataset", default="COMB",
-                   help="exoskeleton: movement dataset SAbAd, SFE, SIR, COMB (default), CAL (Table 2)")
-
-
-def exo_source_from_args(args: argparse.Namespace):
-    """The ``SimulatedExoSource`` of ``--dataset``, ``--subject``/``--subject-file``,
-    ``--seed`` and ``--duration`` (S s at 66.6 Hz; default the dataset's length). Options of
-    the end-effector patient that the exoskeleton model cannot honour are refused."""
-    from tracking.sim.optical_movements import RATE_HZ
-    from tracking.sources.simulated_exo import SimulatedExoSource
-
-    if getattr(args, "arm", None) == "left":
-        raise ValueError("--arm left: the simulated exoskeleton models the right arm only")
-    if getattr(args, "sensor_file", None):
-        raise ValueError("--sensor-file: applies to the end-effector device only (the exoskeleton's sensor "
-                         "models are SimulatedExoSource's depth_noise / color_noise)")
-    duration = getattr(args, "duration", None)
-    if duration is not None and not duration > 0:
-        raise ValueError(f"--duration: expected a positive number of seconds, got {duration}")
-    samples = None if duration is None else max(2, int(round(duration * RATE_HZ)))
-    return SimulatedExoSource(args.dataset, subject=args.subject_file or args.subject, samples=samples,
-                              seed=args.seed)
-
-
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    from tracking.sources.select import add_device_argument
+
     add_patient_arguments(p)
-    add_device_arguments(p)
+    add_device_argument(p, dataset=True)
     p.add_argument("--duration", type=float, default=None, metavar="S",
                    help="end the session after S seconds (default: the profile's whole length, or the exoskeleton "
                         "dataset's); the first S seconds are those of the whole session with the same seed")
@@ -97,7 +66,8 @@ def exo_summary_line(source, counts: dict, wall_s: float) -> str:
     lo, hi = np.degrees(tr.gh.min(axis=0)), np.degrees(tr.gh.max(axis=0))
     gh = ", ".join(f"{n} {a:.0f}..{b:.0f}" for n, a, b in zip(("alpha", "beta", "gamma"), lo, hi))
     samples = ", ".join(f"{k} {v}" for k, v in counts.items())
-    return (f"simulated {dur:.1f} s exoskeleton session ({source.info.name}, dataset {source.dataset.name}): "
+    task = f"dataset {source.dataset.name}" if source.dataset is not None else "exercise"
+    return (f"simulated {dur:.1f} s exoskeleton session ({source.info.name}, {task}): "
             f"samples {samples}; true GH range {gh} deg; {dur / max(wall_s, 1e-9):.1f}x real time")
 
 
@@ -108,7 +78,9 @@ def run_exoskeleton(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     if args.seed < 0:
         raise ValueError(f"--seed: expected a non-negative integer, got {args.seed}")
-    source = exo_source_from_args(args)
+    from tracking.sources.select import open_simulated_exoskeleton
+
+    source = open_simulated_exoskeleton(args)
     meta = optical_truth_meta(source, args.seed)
     try:
         result = record(source, args.out, truth_writer=lambda out: write_optical_truth(source.truth, out, meta))

@@ -20,7 +20,9 @@ CAL        (30, 60, 40)         400      (45, 0, 0): calibration movement
 
 All at 66.6 Hz (the Armeo's rate). Body geometry: the foundation's ``Subject`` and
 ``arm_ik.girdle_points`` (trunk, shoulder girdle, GH centre, acromion), right arm.
-Frames: robot frame R (x right, y forward, z up), the hip pivot at (0, 0, hip height).
+Frames: robot frame R (x right, y forward, z up), the hip pivot at (0, 0, hip height)
+(``hip_position``; the exercise-driven source, ``tracking.sources.simulated_exo``, passes
+the hip where the level's placement seats the patient instead: a pure translation).
 GH reference frame G = scapula frame S with axes renamed: X_G = y_S (forward),
 Y_G = x_S (lateral), Z_G = -z_S (down): ``R_G = R_S @ C_GS``.
 """
@@ -102,8 +104,11 @@ def hip_position(subject) -> np.ndarray:
 
 
 def body_kinematics(subject, t: np.ndarray, gh: np.ndarray, trunk: np.ndarray, girdle: np.ndarray,
-                    elbow: np.ndarray, pronation: np.ndarray, wrist: np.ndarray) -> BodyKinematics:
-    """True body kinematics (robot frame R) from the joint angles, right arm."""
+                    elbow: np.ndarray, pronation: np.ndarray, wrist: np.ndarray,
+                    hip: np.ndarray | None = None) -> BodyKinematics:
+    """True body kinematics (robot frame R) from the joint angles, right arm. hip: (3,) m,
+    the hip pivot in R (default ``hip_position(subject)``; the exercise-driven source puts
+    it where the level's placement seats the patient)."""
     from tracking.sim.arm_ik import girdle_points
     from tracking.optical.se3 import rot_x, rot_z
 
@@ -111,7 +116,7 @@ def body_kinematics(subject, t: np.ndarray, gh: np.ndarray, trunk: np.ndarray, g
         raise ValueError(f"optical movements: subject {subject.name!r}: only the right arm is modelled "
                          f"(arm_side {subject.arm_side!r})")
     t = np.asarray(t, float)
-    g = girdle_points(subject, hip_position(subject), trunk, girdle)
+    g = girdle_points(subject, hip_position(subject) if hip is None else np.asarray(hip, float), trunk, girdle)
     R_G = g["scapula_rot"] @ C_GS
     R_P = R_G @ yxz_to_matrix(gh)
     R_A = segment_rot_from_paper(R_P)
@@ -138,21 +143,22 @@ def movement(subject, dataset: str | OpticalDataset, t: np.ndarray) -> tuple[Bod
     return body_kinematics(subject, t, gh, s["trunk"], s["girdle"], s["elbow"], s["pronation"], s["wrist"]), gh
 
 
-def rest_kinematics(subject) -> BodyKinematics:
+def rest_kinematics(subject, hip: np.ndarray | None = None) -> BodyKinematics:
     """The fitting posture (one sample): upright, girdle neutral, humerus hanging (GH
-    angles 0), elbow at 90 deg, forearm forward. The exoskeleton is fitted to it."""
+    angles 0), elbow at 90 deg, forearm forward. The exoskeleton is fitted to it. hip:
+    as ``body_kinematics``."""
     z = np.zeros((1, 3))
     return body_kinematics(subject, np.zeros(1), z, z, np.zeros((1, 2)), np.full(1, np.pi / 2),
-                           np.zeros(1), np.zeros((1, 2)))
+                           np.zeros(1), np.zeros((1, 2)), hip)
 
 
-def working_kinematics(subject) -> BodyKinematics:
+def working_kinematics(subject, hip: np.ndarray | None = None) -> BodyKinematics:
     """The working posture the cameras are set up in (one sample): upright, GH angles
-    (45, 0, 0) deg, elbow at 85 deg."""
+    (45, 0, 0) deg, elbow at 85 deg. hip: as ``body_kinematics``."""
     z = np.zeros((1, 3))
     gh = np.radians([[45.0, 0.0, 0.0]])
     return body_kinematics(subject, np.zeros(1), gh, z, np.zeros((1, 2)), np.radians([85.0]),
-                           np.zeros(1), np.zeros((1, 2)))
+                           np.zeros(1), np.zeros((1, 2)), hip)
 
 
 def gh_reference_rot(kin: BodyKinematics) -> np.ndarray:

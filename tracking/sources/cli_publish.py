@@ -23,8 +23,7 @@ import threading
 from dataclasses import asdict
 from pathlib import Path
 
-from tracking.sim.cli import add_device_arguments
-from tracking.sources.select import add_sim_arguments
+from tracking.sources.select import add_device_argument, add_sim_arguments
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -36,7 +35,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="inject the sensor faults of FILE (TOML, see tracking/sources/faults.py)")
     p.add_argument("--session", default=None, metavar="ID",
                    help="session id: prefix of the stream names and source ids (default: random)")
-    add_device_arguments(p)
+    add_device_argument(p, dataset=True)
     p.add_argument("--wait", type=float, default=10.0, metavar="S",
                    help="wait up to S s for a receiver on every stream before starting (default 10; 0: start now)")
 
@@ -98,10 +97,10 @@ def run(args: argparse.Namespace) -> int:
     faults, fault_seed = load_faults(args.faults) if args.faults else ([], 0)
     out.mkdir(parents=True, exist_ok=True)
     if args.device == "exoskeleton":
-        from tracking.sim.cli import exo_source_from_args
         from tracking.sim.optical_truth import optical_truth_meta, write_optical_truth
+        from tracking.sources.select import open_simulated_exoskeleton
 
-        sim = exo_source_from_args(args)
+        sim = open_simulated_exoskeleton(args)
         write_optical_truth(sim.truth, out, optical_truth_meta(sim, args.seed))
         duration = float(sim.truth.t_exo[-1])
     else:

@@ -3,16 +3,24 @@
 Used by ``play``, ``record`` and ``evaluate``: ``add_source_arguments(parser)`` adds the
 options, ``open_source(args.source, args)`` returns the SensorSource. Simulation
 options are read from ``args`` where the command defines them (subject, subject_file,
-profile, level or exercise, seed, sensor_file, duration, arm), with the simulator's
-defaults otherwise. ``--faults FILE`` wraps any source in a ``FaultySource``, ``--record
-DIR`` (outermost) in a ``TeeSource`` recording what the consumer gets.
+profile, level or exercise, seed, sensor_file, duration, arm, device), with the
+simulator's defaults otherwise. ``device`` (``add_device_argument``: ``--device
+end-effector | exoskeleton``) chooses the simulated robot: the cable robot with the
+upper-arm IMU (``SimulatedSource``) or the exoskeleton with two RGB-D cameras, the same
+scripted patient playing the level (``tracking.sources.simulated_exo.exercise_exo_source``).
+A replay or LSL source reports its own device (asking it for the other one is an error).
+``--faults FILE`` wraps any source in a ``FaultySource``, ``--record DIR`` (outermost) in a
+``TeeSource`` recording what the consumer gets.
 """
 from __future__ import annotations
 
 import argparse
 from typing import Sequence
 
+from tracking.hal import ROBOT_KINDS
+
 SOURCE_KINDS = ("sim", "replay", "lsl")
+DEFAULT_DEVICE = "end-effector"
 
 
 def add_source_arguments(p: argparse.ArgumentParser, default: str = "sim", record_option: bool = True) -> None:
@@ -42,6 +50,19 @@ def add_sim_arguments(p: argparse.ArgumentParser) -> None:
     add_patient_arguments(p)
 
 
+def add_device_argument(p: argparse.ArgumentParser, dataset: bool = False) -> None:
+    """``--device``: the simulated robot, one definition for play, simulate, record and
+    publish; with ``dataset`` also ``--dataset`` (a Table 2 movement instead of the level)."""
+    p.add_argument("--device", choices=ROBOT_KINDS, default=DEFAULT_DEVICE,
+                   help="simulated robot: end-effector: cable robot + upper-arm IMU (default); exoskeleton: encoders "
+                        "+ two RGB-D cameras (renders 2 x 66.6 frames/s: about 2x real time); a replay or lsl "
+                        "source reports its own device")
+    if dataset:
+        p.add_argument("--dataset", default=None,
+                       help="exoskeleton: perform a movement dataset of the optical paper's Table 2 (SAbAd, SFE, SIR, "
+                            "COMB, or CAL) instead of playing the level")
+
+
 def parse_source_spec(spec: str | Sequence[str]) -> tuple[str, str | None]:
     """("sim"|"replay"|"lsl", path or None) from "replay PATH", ["replay", PATH], "sim"..."""
     parts = spec.split(maxsplit=1) if isinstance(spec, str) else list(spec)
@@ -61,7 +82,12 @@ def open_source(spec: str | Sequence[str], args: argparse.Namespace | None = Non
     """The SensorSource the spec names, configured from ``args``."""
     args = args or argparse.Namespace()
     kind, path = parse_source_spec(spec)
-    if kind == "sim":
+    device = getattr(args, "device", None) or DEFAULT_DEVICE
+    if device not in ROBOT_KINDS:
+        raise ValueError(f"--device: expected one of {', '.join(ROBOT_KINDS)}, got {device!r}")
+    if kind == "sim" and device == "exoskeleton":
+        source = open_simulated_exoskeleton(args)
+    elif kind == "sim":
         from tracking.sources.simulated import SimulatedSource
 
         level = getattr(args, "level", None) or getattr(args, "exercise", None) or "rectangle"
@@ -78,6 +104,11 @@ def open_source(spec: str | Sequence[str], args: argparse.Namespace | None = Non
 
         source = LslSource(name=getattr(args, "lsl_name", None), source_id=getattr(args, "lsl_source_id", None),
                            timeout=getattr(args, "lsl_timeout", 10.0) or 10.0)
+    if kind != "sim" and device != DEFAULT_DEVICE and source.info.robot_kind != device:
+        name = source.info.name
+        source.close()
+        raise ValueError(f"--device {device}: the {kind} source {name!r} reports the robot kind "
+                         f"{source.info.robot_kind!r} (--device applies to --source sim)")
     faults_file = getattr(args, "faults", None)
     if faults_file:
         from tracking.sources.faults import FaultySource, load_faults
@@ -90,3 +121,34 @@ def open_source(spec: str | Sequence[str], args: argparse.Namespace | None = Non
 
         source = TeeSource(source, record_dir)
     return source
+
+
+def open_simulated_exoskeleton(args: argparse.Namespace):
+    """The simulated exoskeleton of ``args``: with ``dataset`` (``--dataset``, simulate and
+    publish) the virtual patient performs that Table 2 movement (``SimulatedExoSource``, S s
+    of ``duration`` at 66.6 Hz, default the dataset's length); without, the scripted patient
+    of subject or subject_file, profile, level or exercise, seed and duration plays the level
+    (``exercise_exo_source``). Options the exoskeleton model cannot honour are refused."""
+    from tracking.sources.simulated_exo import SimulatedExoSource, exercise_exo_source
+
+    if getattr(args, "arm", None) == "left":
+        raise ValueError("--arm left: the simulated exoskeleton models the right arm only")
+    if getattr(args, "sensor_file", None):
+        raise ValueError("--sensor-file: applies to the end-effector device only (the exoskeleton's sensor "
+                         "models are SimulatedExoSource's depth_noise / color_noise)")
+    duration = getattr(args, "duration", None)
+    if duration is not None and not (isinstance(duration, (int, float)) and duration > 0.1):
+        raise ValueError(f"--duration: expected a number of seconds > 0.1, got {duration!r}")
+    seed = getattr(args, "seed", 0) or 0
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ValueError(f"--seed: expected a non-negative integer, got {seed!r}")
+    subject = getattr(args, "subject_file", None) or getattr(args, "subject", "S1")
+    dataset = getattr(args, "dataset", None)
+    if dataset:
+        from tracking.sim.optical_movements import RATE_HZ
+
+        samples = None if duration is None else max(2, int(round(duration * RATE_HZ)))
+        return SimulatedExoSource(dataset, subject=subject, samples=samples, seed=seed)
+    level = getattr(args, "level", None) or getattr(args, "exercise", None) or "rectangle"
+    return exercise_exo_source(subject=subject, profile=getattr(args, "profile", "paper"), level=level, seed=seed,
+                               duration=duration)

@@ -1,6 +1,21 @@
 """Simulated exoskeleton source: the virtual patient in the Armeo-like exoskeleton, with
 the two RGB-D cameras of Cortes et al. (Appendix A 3(b)).
 
+The body moves by one of two drivers, rendered the same way:
+
+- a movement dataset of Table 2 (``tracking.sim.optical_movements``: SAbAd, SFE, SIR,
+  COMB, CAL), the hip at ``hip_position(subject)``; or
+- a ``PatientMotion`` (``motion=``; ``exercise_exo_source`` builds the foundation's
+  scripted patient, ``tracking.sim.patient.make_patient_motion``, for a profile and a
+  level), in the level's robot frame: the exoskeleton is fitted to the patient seated
+  where the level's placement puts the hip, so the path, the table and the truth need
+  no transformation. ``truth.cycles`` then holds the patient's labelled cycles and
+  ``info.params`` the path centre ``path_centre_{x,y,z}_m`` the set-up measured.
+
+In both cases the exoskeleton follows the arm (``fit_exoskeleton``, ``follow_arm``) and
+the true GH angles are those of the body (YXZ, ``tracking.sim.truth.gh_angles_yxz``; for
+a dataset equal to its GH-angle profile).
+
 Yields, merged in time order, ``ExoSample``s (encoder readings, ``SourceInfo.exo_joints``
 order) at 66.6 Hz and ``CameraFrame``s of r0 and r1 at the same rate. The cameras are
 not synchronised with the encoders: each frame's exposure (its time stamp ``t``) lies
@@ -15,7 +30,7 @@ intrinsics, the exoskeleton base position, the design camera mounts and marker f
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Iterator
 
 import numpy as np
@@ -28,9 +43,11 @@ from tracking.optical.se3 import inv_T, make_T
 from tracking.sim.cameras import ColorNoise, DepthNoise, SimCamera
 from tracking.sim.exoskeleton import (CAMERA_LINKS, JOINT_NAMES, ExoFit, UPPER_ARM_LINK, fit_exoskeleton,
                                       follow_arm, quantise)
-from tracking.sim.kinematics import BodyKinematics
+from tracking.sim.kinematics import BodyKinematics, Cycle, PatientMotion
 from tracking.sim.markers import joint_frames, marker_poses, true_mounts
-from tracking.sim.optical_movements import RATE_HZ, get_dataset, movement, rest_kinematics, working_kinematics
+from tracking.sim.optical_movements import (RATE_HZ, get_dataset, hip_position, movement,
+                                            rest_kinematics, working_kinematics)
+from tracking.sim.truth import gh_angles_yxz
 
 CAMERAS = ("r0", "r1")
 
@@ -45,6 +62,8 @@ class OpticalTruth:
     mounts: T_G_m0, T_elw_m1, T_arm_m1 (4, 4). cam_link: true T_r^l (4, 4).
     t_exo, q_exo: encoder sample times and true joint values. fit: the exoskeleton fit.
     exo_markers, exo_joints: markers and joint CSs at the encoder sample times.
+    cycles: the labelled cycle table of an exercise-driven session (``kinematics.Cycle``;
+    empty for a dataset). nominal_shoulder: (3,) m, the upright GH centre.
     """
 
     t: np.ndarray
@@ -61,6 +80,8 @@ class OpticalTruth:
     fit: ExoFit
     exo_markers: dict
     exo_joints: dict
+    cycles: list[Cycle] = field(default_factory=list)
+    nominal_shoulder: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
     @property
     def T_arm_m0(self) -> np.ndarray:
@@ -83,10 +104,16 @@ def design_calibration(fit: ExoFit, mounts: dict, rest_markers: dict, rest_joint
 
 
 class SimulatedExoSource:
-    """The virtual patient in the exoskeleton performing one dataset (Table 2).
+    """The virtual patient in the exoskeleton performing one dataset (Table 2) or one
+    exercise (a ``PatientMotion``).
 
-    dataset: "SAbAd", "SFE", "SIR", "COMB" or "CAL". subject: a Subject or a name
-    ("S1".."S5"). samples: number of encoder samples (default: the dataset's).
+    dataset: "SAbAd", "SFE", "SIR", "COMB" or "CAL" (default "COMB" without ``motion``).
+    motion: a PatientMotion to perform instead (``exercise_exo_source``); its subject is
+    the ``subject`` (a motion with a ``subject`` attribute gives it; a different one given
+    here is an error); the hip sits at ``motion.hip`` or, without one, under the motion's
+    nominal shoulder as in the fitting posture. subject: a Subject or a name ("S1".."S5";
+    default S1). samples: number of encoder samples (default: the dataset's; for a motion
+    every encoder sample whose frame lies within ``motion.duration``).
     camera_offset_s: exposure time of each frame after its encoder sample, s, in
     [0, 1/66.6). depth_noise, color_noise: sensor fault models (tracking.sim.cameras).
     marker_shift: optional {"m0" or "m1": (3,) m} shift of a marker on the body, in the
@@ -98,34 +125,53 @@ class SimulatedExoSource:
     above real time (``python main.py bench --only optical``).
     """
 
-    def __init__(self, dataset: str = "COMB", subject="S1", samples: int | None = None, seed: int = 0,
+    def __init__(self, dataset: str | None = None, subject=None, samples: int | None = None, seed: int = 0,
                  camera_offset_s: float = 0.5 / RATE_HZ, depth_noise: DepthNoise = DepthNoise(),
                  color_noise: ColorNoise = ColorNoise(), intrinsics: CameraIntrinsics = CameraIntrinsics(),
                  geometry: MarkerGeometry = DEFAULT_MARKER, marker_shift: dict | None = None,
-                 parallel_render: bool | None = None):
+                 parallel_render: bool | None = None, motion: PatientMotion | None = None):
         from tracking.sim.subject import Subject, load_subject
 
         self.parallel_render = parallel_render
         self._worker = None
 
+        if motion is not None and dataset is not None:
+            raise ValueError(f"simulated exoskeleton: give a dataset ({dataset!r}) or a motion, not both")
+        motion_subject = getattr(motion, "subject", None)
+        if subject is None:
+            subject = motion_subject if motion_subject is not None else "S1"
         self.subject = subject if isinstance(subject, Subject) else load_subject(subject)
+        if motion_subject is not None and getattr(motion_subject, "name", None) != self.subject.name:
+            raise ValueError(f"simulated exoskeleton: subject {self.subject.name!r} is not the motion's subject "
+                             f"{getattr(motion_subject, 'name', motion_subject)!r}")
         if self.subject.arm_side != "right":
             raise ValueError(f"simulated exoskeleton: only the right arm is modelled, subject "
                              f"{self.subject.name!r} has arm_side {self.subject.arm_side!r}")
+        if motion is not None and getattr(motion, "arm_side", "right") != "right":
+            raise ValueError(f"simulated exoskeleton: only the right arm is modelled, the motion has arm_side "
+                             f"{motion.arm_side!r}")
         if not 0.0 <= camera_offset_s < 1.0 / RATE_HZ:
             raise ValueError(f"camera_offset_s: expected a value in [0, {1.0 / RATE_HZ:.4f}) s, got {camera_offset_s}")
-        self.dataset = get_dataset(dataset)
-        n = samples if samples is not None else self.dataset.samples
+        self.motion = motion
+        self.dataset = get_dataset(dataset or "COMB") if motion is None else None
+        s = self.subject
+        if motion is None:
+            n = samples if samples is not None else self.dataset.samples
+            hip = hip_position(s)
+        else:
+            n = samples if samples is not None else int(np.floor((motion.duration - camera_offset_s) * RATE_HZ)) + 1
+            hip = motion_hip(motion, s)
+        if n < 2:
+            raise ValueError(f"simulated exoskeleton: samples: expected at least 2 encoder samples, got {n}")
         self.intr = intrinsics
         self.geometry = geometry
-        s = self.subject
         t_exo = np.arange(n) / RATE_HZ
         t_cam = t_exo + camera_offset_s
-        kin_exo, _ = movement(s, self.dataset, t_exo)
-        kin_cam, gh_cam = movement(s, self.dataset, t_cam)
-        rest = rest_kinematics(s)
+        kin_exo, _ = self._kinematics(t_exo)
+        kin_cam, gh_cam = self._kinematics(t_cam)
+        rest = rest_kinematics(s, hip)
         rest_markers = marker_poses(rest, s.upper_arm_length)
-        work = working_kinematics(s)
+        work = working_kinematics(s, hip)
         fit = fit_exoskeleton(rest, s.upper_arm_length, s.forearm_length, work,
                               marker_poses(work, s.upper_arm_length))
         q_exo, _ = follow_arm(fit, kin_exo)
@@ -136,9 +182,12 @@ class SimulatedExoSource:
         joints = joint_frames(kin_cam)
         links = fit.link_poses(q_cam, upto=UPPER_ARM_LINK)
         cams = {c: links[CAMERA_LINKS[c]] @ fit.T_cam_link_true[c] for c in CAMERAS}
+        nominal = rest.shoulder[0].copy()
+        cycles = [] if motion is None else list(motion.cycles())
         self.truth = OpticalTruth(t_cam, kin_cam, gh_cam, markers, joints, cams, q_cam, mounts,
                                   dict(fit.T_cam_link_true), t_exo, q_exo, fit,
-                                  marker_poses(kin_exo, s.upper_arm_length), joint_frames(kin_exo))
+                                  marker_poses(kin_exo, s.upper_arm_length), joint_frames(kin_exo),
+                                  cycles=cycles, nominal_shoulder=nominal)
         self.rendered_markers = dict(markers)
         for name, shift in (marker_shift or {}).items():
             frame = joints["G"] if name == "m0" else joints["elw"]
@@ -149,15 +198,53 @@ class SimulatedExoSource:
         self.design = design_calibration(fit, mounts, rest_markers, joint_frames(rest))
         params = intrinsics.to_params()
         params.update(self.design.to_params())
+        params.update(path_centre_params(motion))
         self.info = SourceInfo("exoskeleton", "right", {"exo": RATE_HZ, "camera": RATE_HZ},
-                               name=f"simulated-exo:{self.dataset.name}:{s.name}", exo_joints=JOINT_NAMES,
+                               name=f"simulated-exo:{self.driver_name}:{s.name}", exo_joints=JOINT_NAMES,
                                cameras=CAMERAS, params=params,
-                               nominal_shoulder=tuple(float(v) for v in rest.shoulder[0]))
+                               nominal_shoulder=tuple(float(v) for v in nominal))
         self.cameras = {c: SimCamera(intrinsics, depth_noise, color_noise, seed=seed * 10 + i)
                         for i, c in enumerate(CAMERAS)}
         self._scene = None
         self._camera_scenes = {}
         self._part_poses = None
+
+    @property
+    def driver_name(self) -> str:
+        """What moves the body: the dataset's name, or "profile/level" of a scripted patient."""
+        if self.motion is None:
+            return self.dataset.name
+        profile = getattr(getattr(self.motion, "profile", None), "name", None)
+        level = getattr(getattr(self.motion, "level", None), "name", None)
+        return f"{profile}/{level}" if profile and level else type(self.motion).__name__
+
+    def _kinematics(self, t: np.ndarray) -> tuple[BodyKinematics, np.ndarray]:
+        """Body kinematics at times t (N,) s and the true GH angles (N, 3) rad (YXZ)."""
+        if self.motion is None:
+            return movement(self.subject, self.dataset, t)
+        kin = self.motion.evaluate(t)
+        return kin, gh_angles_yxz(kin.scapula_rot, kin.upper_arm_rot, "right")
+
+    def markers_in_view(self, margin_px: float = 1.0) -> dict[str, np.ndarray]:
+        """Geometric coverage, from the truth (no rendering, occlusion not counted):
+        {"m0", "m1"} -> (N,) bool, whether all four disks of the marker (as rendered) lie
+        inside its camera's image (r0 for m0, r1 for m1) with ``margin_px`` px to spare
+        beyond the disk's radius, within the sensing range and with the face towards the
+        camera, at each frame."""
+        tr, intr = self.truth, self.intr
+        out = {}
+        for cam, m in (("r0", "m0"), ("r1", "m1")):
+            rel = inv_T(tr.cameras[cam]) @ self.rendered_markers[m]  # T_m^C (N, 4, 4)
+            P = np.einsum("nij,kj->nki", rel[:, :3, :3], self.geometry.model_points()) + rel[:, None, :3, 3]
+            z = P[..., 2]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                uv = intr.project(P)
+                lo = intr.f * self.geometry.disk_radius / z + margin_px - 0.5
+            inside = ((uv[..., 0] >= lo) & (uv[..., 0] <= intr.width - 1 - lo)
+                      & (uv[..., 1] >= lo) & (uv[..., 1] <= intr.height - 1 - lo)
+                      & (z > intr.depth_min) & (z < intr.depth_max))
+            out[m] = inside.all(axis=1) & (rel[:, 2, 2] < 0.0)  # plate normal z_m towards the camera
+        return out
 
     def scene(self):
         """The reference world (``OpticalScene``: one client with everything, the exoskeleton
@@ -218,8 +305,13 @@ class SimulatedExoSource:
         return self.cameras[camera_id].render(sc.client, self.truth.cameras[camera_id][i])
 
     def __iter__(self) -> Iterator:
+        """The samples in time order; every iteration yields the same ones (the cameras'
+        noise streams restart from their seeds, whichever process renders them)."""
+        import dataclasses
+
         tr = self.truth
         n = len(tr.t_exo)
+        self.cameras = {c: dataclasses.replace(cam) for c, cam in self.cameras.items()}
         parallel = can_render_in_parallel() if self.parallel_render is None else self.parallel_render
         if parallel:
             frames_r1 = self._start_worker("r1", n)
@@ -267,10 +359,15 @@ class SimulatedExoSource:
         return item
 
     def _stop_worker(self) -> None:
+        """End the render worker: SIGTERM, then SIGKILL if it is still alive after a second
+        (a worker blocked on its full queue when the consumer stopped early)."""
         if self._worker is not None:
             if self._worker.is_alive():
                 self._worker.terminate()
-            self._worker.join(timeout=5)
+            self._worker.join(timeout=1.0)
+            if self._worker.is_alive():
+                self._worker.kill()
+                self._worker.join(timeout=5)
             self._worker = None
 
     def calibration_object_frames(self, camera_id: str, n: int = 20, distance: float = 0.15):
@@ -325,7 +422,13 @@ def can_render_in_parallel(cpus: int | None = None, python_threads: int | None =
 
 
 def _render_worker(source: SimulatedExoSource, camera_id: str, n: int, queue) -> None:
+    import signal
     import traceback
+
+    # the parent's signal handlers are inherited by the fork: pygame (SDL) turns SIGTERM into
+    # a quit event, so the worker would ignore ``terminate()`` and block the parent's exit
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C goes to the parent, which stops us
 
     source._scene = None  # the parent's PyBullet clients are not ours: make new ones
     source._camera_scenes = {}
@@ -335,6 +438,41 @@ def _render_worker(source: SimulatedExoSource, camera_id: str, n: int, queue) ->
             queue.put(source.render_camera(camera_id, i))
     except Exception:  # the parent raises it with the frame number
         queue.put(traceback.format_exc())
+
+
+def motion_hip(motion: PatientMotion, subject) -> np.ndarray:
+    """The hip pivot (3,) m in R of a patient motion: its ``hip`` (the level's placement of
+    a scripted patient) or, without one, where the fitting posture puts the GH centre on
+    the motion's nominal shoulder (the trunk is upright there: a translation)."""
+    hip = getattr(motion, "hip", None)
+    if hip is not None:
+        return np.asarray(hip, dtype=float).copy()
+    ref = hip_position(subject)
+    return ref + np.asarray(motion.nominal_shoulder, dtype=float) - rest_kinematics(subject, ref).shoulder[0]
+
+
+def path_centre_params(motion) -> dict[str, float]:
+    """``path_centre_{x,y,z}_m`` (R, m) of a motion's exercise path, as the set-up measures
+    it (``tracking.sources.simulated.setup_geometry``); none without a path."""
+    centre = getattr(getattr(motion, "path", None), "centre", None)
+    if centre is None:
+        return {}
+    return {f"path_centre_{a}_m": float(v) for a, v in zip("xyz", np.asarray(centre, dtype=float))}
+
+
+def exercise_exo_source(subject="S1", profile: str = "paper", level="rectangle", seed: int = 0,
+                        duration: float | None = None, **kw) -> SimulatedExoSource:
+    """The scripted virtual patient (``tracking.sim.patient.make_patient_motion``: the
+    behaviour profiles and levels of the cable-robot ``SimulatedSource``) playing an
+    exercise in the exoskeleton. subject: name, TOML path or Subject; duration: s (default
+    the profile's); seed: the patient's variation and the cameras' noise; ``kw``: as
+    ``SimulatedExoSource`` (samples, noise models, parallel_render, ...)."""
+    from tracking.sim.patient import make_patient_motion
+    from tracking.sim.subject import Subject, load_subject
+
+    subj = subject if isinstance(subject, Subject) else load_subject(subject)
+    motion = make_patient_motion(subj, profile, level, seed, duration)
+    return SimulatedExoSource(subject=subj, seed=seed, motion=motion, **kw)
 
 
 def make_simulated_exo_source(dataset: str = "COMB", subject="S1", **kw) -> SimulatedExoSource:
