@@ -73,6 +73,16 @@ def palm_estimate(wrist_cuff: np.ndarray | None, elbow: np.ndarray | None, cuff_
     return w if n < 1e-6 else w + (cuff_to_palm / n) * u
 
 
+def unusable_cause(counts: dict[str, int]) -> str:
+    """" (why: ...)" naming the tracker flags present in at least half of a cycle's unusable
+    states (``counts``: flag -> states, "" -> all unusable states), or "" if none is."""
+    from tracking.state import FLAG_MESSAGES
+
+    n = counts.get("", 0)
+    common = [FLAG_MESSAGES.get(f, f) for f, k in sorted(counts.items()) if f and n and k >= 0.5 * n]
+    return f" (why: {'; '.join(common)})" if common else ""
+
+
 @dataclass
 class CycleResult:
     """One judged cycle with its scores (times s, distances m, scores 0..1)."""
@@ -182,6 +192,7 @@ class Exercise:
         self.sparc_reference = scoring.trajectory_sparc(ideal_t, ideal)
         self.last_state: TrackingState | None = None
         self._lead_in = True
+        self._unusable: dict[str, int] = {"": 0}  # this cycle's unusable states, by flag ("" = all)
         self.next_target = 0  # reaching: the target of the next reach (after the last one reached)
         self._reached: int | None = None
 
@@ -259,6 +270,9 @@ class Exercise:
         if state.usable and state.nominal_shoulder is not None:
             disp = np.asarray(state.shoulder) - np.asarray(state.nominal_shoulder)
         self.feedback.update(state.t, disp)
+        if not state.usable:
+            for f in ("",) + (tuple(state.flags or ()) or (f"tracker {state.status}",)):
+                self._unusable[f] = self._unusable.get(f, 0) + 1
         out = self.judge.push(state, wrist=palm)
         done = []
         for v in (out if isinstance(out, (list, tuple)) else () if out is None else (out,)):
@@ -308,6 +322,9 @@ class Exercise:
         s = self.settings
         reason = _get(v, ("reason",)) or verdict_reason(verdict, t_out, frac, max_d, self.cyclic, self.tolerance,
                                                         s.fraction_outside, s.time_outside_s)
+        if verdict == UNJUDGED:
+            reason += unusable_cause(self._unusable)
+        self._unusable = {"": 0}
         result = CycleResult(
             index=len(self.results) + 1, t_start=t_start, t_end=t_end, verdict=verdict, reason=reason,
             time_outside_s=t_out, fraction_outside=frac, max_displacement_m=max_d, mean_path_distance_m=mean_d,

@@ -154,7 +154,8 @@ def test_cycles_without_tracking_are_neither_judged_nor_scored(tmp_path):
     assert verdicts[:4] == ["proper", "unjudged", "proper", "compensatory"]
     unseen = data["cycles"][1]
     assert unseen["points"] == 0 and math.isnan(unseen["accuracy"])
-    assert "available for only" in unseen["reason"]
+    assert "available for only" in unseen["reason"] and unseen["reason"].endswith("(why: IMU sensor lost)")
+    assert "why" not in data["cycles"][2]["reason"]  # the next cycle starts its own count
     assert data["counts"]["unjudged"] == 1 and data["counts"]["compensatory"] == 1
     assert data["score"] == sum(c["points"] for c in data["cycles"])
     saved = json.loads((tmp_path / "session.json").read_text())

@@ -163,3 +163,67 @@ def test_every_iteration_of_the_source_yields_the_same_samples(parallel):
             assert np.array_equal(a.rgb, b.rgb) and np.array_equal(a.depth, b.depth)
         else:
             assert a.t == b.t and np.array_equal(a.joints, b.joints)
+
+
+def _blank_camera(samples, camera_id, t_from):
+    """The samples with camera ``camera_id``'s frames from ``t_from`` on blanked (the marker out of view)."""
+    out = []
+    for s in samples:
+        if isinstance(s, CameraFrame) and s.camera_id == camera_id and s.t >= t_from:
+            s = CameraFrame(s.t, s.camera_id, np.full_like(s.rgb, 255), s.depth)
+        out.append(s)
+    return out
+
+
+def test_lost_acromion_marker_is_held_briefly_then_the_gh_centre_comes_from_m1(run):
+    from tracking.optical.tracker import M0_HOLD_S
+
+    src, samples = run
+    cal = src.design.with_(T_cam_link=dict(src.truth.cam_link))
+    trk = make_tracker(src.info, calibration=cal, keep_history=True)
+    t_lost = 0.3
+    states = [st for st in map(trk.push, _blank_camera(samples, "r0", t_lost)) if st is not None]
+    truth_sh = src.truth.kin.shoulder
+    held = [st for st in states if t_lost <= st.t <= t_lost + M0_HOLD_S - 0.02]
+    later = [st for st in states if st.t > t_lost + M0_HOLD_S + 0.02]
+    assert held and later
+    assert all("marker_m0_unseen" in st.flags and st.status == DEGRADED for st in held + later)
+    assert all(st.gh_angles is not None for st in held)  # still referred to the held m0
+    assert all(st.gh_angles is None for st in later)  # no acromion reference: no GH angles
+    i_later = [int(np.argmin(np.abs(src.truth.t - st.t))) for st in later]
+    err = [np.linalg.norm(st.shoulder - truth_sh[i]) for st, i in zip(later, i_later)]
+    assert all(st.usable for st in later) and max(err) < 4e-3  # the GH centre carried by m1
+    trk.close()
+
+
+def test_no_marker_seen_gives_no_shoulder(run):
+    from tracking.state import LOST
+
+    src, samples = run
+    trk = make_tracker(src.info, keep_history=True)
+    blank = _blank_camera(_blank_camera(samples, "r0", 0.2), "r1", 0.2)
+    late = [st for st in map(trk.push, blank) if st is not None and st.t > 0.5]
+    assert late and all(st.status == LOST and st.shoulder is None and not st.usable for st in late)
+    trk.close()
+
+
+def test_wrist_and_gh_in_m1_analytic():
+    from tracking.optical.calibration import OpticalCalibration
+    from tracking.optical.se3 import make_T, rot_z
+    from tracking.optical.tracker import GhInMarker1, wrist_estimate
+
+    links = {"l6": make_T(np.eye(3), np.array([0.1, 0.0, 0.0])), "l9": make_T(np.eye(3), np.array([0.1, 0.2, 0.0]))}
+    assert np.allclose(wrist_estimate(links, np.array([0.0, 0.0, 1.0]), 0.25), [0.0, 0.25, 1.0])
+    assert np.allclose(wrist_estimate(links, np.zeros(3), None), [0.1, 0.2, 0.0])
+    eye = np.eye(4)
+    T_elw = make_T(np.eye(3), np.array([0.0, 0.0, 0.06]))
+    T_arm = make_T(np.eye(3), np.array([0.0, 0.0, -0.10]))  # midpoint: GH at z = -0.26 in m1
+    cal = OpticalCalibration({}, eye, T_elw, T_arm, eye, eye, eye)
+    g = GhInMarker1(cal)
+    T_m1 = make_T(rot_z(0.5), np.array([0.3, 0.1, 0.2]))
+    assert np.allclose(g.gh_centre(T_m1), T_m1[:3, :3] @ [0, 0, -0.26] + T_m1[:3, 3])
+    true_c = np.array([0.01, -0.02, -0.25])
+    for k in range(50):  # frames with both markers: converges to the observed fixed point
+        T = make_T(rot_z(0.02 * k), np.array([0.3, 0.1 + 0.001 * k, 0.2]))
+        g.update(T, T[:3, :3] @ true_c + T[:3, 3])
+    assert np.allclose(g.c, true_c, atol=1e-12)

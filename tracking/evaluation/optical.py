@@ -159,7 +159,8 @@ def pipeline_errors(history, truth, exo: bool = False, keep_poses: bool = False)
     matched = k >= 0
     T_m0_true = truth.exo_markers["m0"] if exo else truth.markers["m0"]
     arm_true = truth.exo_joints["arm"] if exo else truth.joints["arm"]
-    ok = np.array([h.T_arm_E is not None for h in H], dtype=bool)
+    # the arm referred to m0 (Eq. 10): frames with both (m0 lost too long: no reference)
+    ok = np.array([h.T_arm_E is not None and h.T_m0_E is not None for h in H], dtype=bool)
     r = {"valid_fraction": float(ok.mean()) if len(ok) else 0.0, "unmatched": int((~matched).sum())}
     if not exo:
         for m, key in (("m0", "e_m0"), ("m1", "e_m1")):

@@ -32,7 +32,9 @@ class OpticalCalibration:
     in m1 (its rotation fixes the arm's roll, section 3.3.4 4c).
     For the exoskeleton-angle baseline: T_arm_l5 (arm frame in the upper-arm link at the
     fitting posture), T_G_E_rest and T_m0_E_rest (GH CS and m0 at the fitting posture).
-    exo_base: (3,) exoskeleton base position in E = R."""
+    exo_base: (3,) exoskeleton base position in E = R. forearm_length: the patient's elbow
+    to wrist centre, m, measured at set-up (the tracker's wrist estimate; None: the
+    exoskeleton handle's wrist joint)."""
 
     T_cam_link: dict
     T_G_m0: np.ndarray
@@ -42,6 +44,7 @@ class OpticalCalibration:
     T_G_E_rest: np.ndarray
     T_m0_E_rest: np.ndarray
     exo_base: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    forearm_length: float | None = None
 
     def to_params(self) -> dict[str, float]:
         out: dict[str, float] = {}
@@ -50,6 +53,8 @@ class OpticalCalibration:
         for name in _MATRICES:
             out.update(_flat(name, getattr(self, name)))
         out.update({f"exo_base_{a}": float(v) for a, v in zip("xyz", self.exo_base)})
+        if self.forearm_length is not None:
+            out["forearm_length_m"] = float(self.forearm_length)
         return out
 
     @classmethod
@@ -57,7 +62,8 @@ class OpticalCalibration:
         try:
             return cls(T_cam_link={c: _unflat(params, f"T_{c}_link") for c in cameras},
                        **{n: _unflat(params, n) for n in _MATRICES},
-                       exo_base=np.array([params[f"exo_base_{a}"] for a in "xyz"], float))
+                       exo_base=np.array([params[f"exo_base_{a}"] for a in "xyz"], float),
+                       forearm_length=_optional_length(params, "forearm_length_m", where))
         except KeyError as e:
             raise ValueError(f"{where}: missing optical calibration value {e.args[0]!r} "
                              f"(an exoskeleton source must report its design calibration)") from None
@@ -75,6 +81,15 @@ class OpticalCalibration:
 
     def with_(self, **kw) -> "OpticalCalibration":
         return replace(self, **kw)
+
+
+def _optional_length(params: dict, key: str, where: str) -> float | None:
+    if key not in params:
+        return None
+    v = float(params[key])
+    if not 0.1 <= v <= 0.5:
+        raise ValueError(f"{where}: {key!r}: expected a forearm length in [0.1, 0.5] m, got {v}")
+    return v
 
 
 def _flat(name: str, T: np.ndarray) -> dict[str, float]:

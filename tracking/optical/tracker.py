@@ -11,11 +11,18 @@ the improved tracker extrapolates the encoder values linearly from the last two 
 to the frame's exposure time ("extrapolate"), removing the lag of unsynchronised cameras.
 
 Published state (robot frame R = exoskeleton base frame E, m, rad): shoulder = GH centre,
-elbow = elbow centre, hand = the exoskeleton handle (link l9), upper_arm_quat = segment
-frame A, elbow_angle = exoskeleton elbow reading + 90 deg (its zero is the fitting
-posture), gh_angles (YXZ). A marker not seen: m0 -> its last pose is held (the acromion
-moves little) with flag ``marker_m0_unseen`` and status DEGRADED (LOST if never seen); m1
--> no arm estimate this frame, ``marker_m1_unseen``, DEGRADED with the shoulder only.
+elbow = elbow centre, hand = the wrist centre (``wrist_estimate``: the elbow extended by the
+patient's forearm length along the exoskeleton's forearm; the game adds the source's
+``cuff_to_palm_m``), upper_arm_quat = segment frame A, elbow_angle = exoskeleton elbow
+reading + 90 deg (its zero is the fitting posture), gh_angles (YXZ).
+
+A marker not seen (flag ``marker_m0_unseen`` / ``marker_m1_unseen``, status DEGRADED):
+m0 -> its last pose is held for at most ``M0_HOLD_S`` (a dropped frame or two); after
+that the GH centre comes from m1 alone (the GH centre is a fixed point of the humerus, so
+fixed in m1's frame: ``GhInMarker1``) and there are no GH angles (they are referred to the
+acromion); a held pose is never used longer, because a shoulder that leaves r0's view is
+often a compensating one. m1 -> no arm estimate, the shoulder from m0 only. Neither marker:
+no shoulder, status LOST.
 
 ``make_exoskeleton_angle_tracker``: the prevailing approach the paper criticises: the
 arm pose read off the exoskeleton's upper-arm link (its fitting-posture offset applied),
@@ -41,6 +48,41 @@ from tracking.optical.smoothing import PoseAlphaBeta
 from tracking.state import DEGRADED, LOST, OK, TrackingState
 
 ALL_DETECTORS = dict(DETECTORS, pnp=detect_marker_pnp)
+M0_HOLD_S = 0.25  # s: longest gap of marker m0 bridged by its last pose
+ELBOW_LINK, WRIST_LINK = "l6", HAND_LINK  # the exoskeleton's elbow and wrist joint links
+
+
+def wrist_estimate(links: dict, p_elbow: np.ndarray, forearm_length: float | None) -> np.ndarray:
+    """Wrist centre (3,) m in E: the elbow centre ``p_elbow`` extended by the patient's
+    ``forearm_length`` (m) along the exoskeleton's forearm (its elbow joint to its wrist
+    joint, links l6 -> l9, from the encoders); without a forearm length, the handle's wrist
+    joint itself."""
+    wrist_joint = links[WRIST_LINK][:3, 3]
+    if forearm_length is None:
+        return wrist_joint.copy()
+    u = wrist_joint - links[ELBOW_LINK][:3, 3]
+    return p_elbow + forearm_length * u / np.linalg.norm(u)
+
+
+class GhInMarker1:
+    """The GH centre in marker m1's frame (m), for the frames where m0 is not seen.
+
+    Starts from the design value (``OpticalCalibration``: the arm frame's origin is the
+    midpoint of the GH and elbow centres, so c = 2 t_arm^m1 - t_elw^m1) and is re-estimated
+    as the running mean of T_m1^-1 p_GH over the frames where both markers are seen (the
+    design value carries the camera-mount errors; the mean over a few seconds does not)."""
+
+    def __init__(self, cal: OpticalCalibration, window: int = 600):
+        self.c = 2.0 * cal.T_arm_m1[:3, 3] - cal.T_elw_m1[:3, 3]
+        self.window, self.n = window, 0
+
+    def update(self, T_m1_E: np.ndarray, p_gh: np.ndarray) -> None:
+        R, t = T_m1_E[:3, :3], T_m1_E[:3, 3]
+        self.n = min(self.n + 1, self.window)
+        self.c = self.c + (R.T @ (p_gh - t) - self.c) / self.n
+
+    def gh_centre(self, T_m1_E: np.ndarray) -> np.ndarray:
+        return T_m1_E[:3, :3] @ self.c + T_m1_E[:3, 3]
 
 
 @dataclass
@@ -126,6 +168,8 @@ class OpticalTracker:
         self.smoothers = {"r0": PoseAlphaBeta(alpha=0.15, beta=0.02), "r1": PoseAlphaBeta(alpha=0.3)} if smoothing else None
         self.half_period = 0.5 / info.rates.get("camera", 66.6)
         self.last_m0: np.ndarray | None = None
+        self.last_m0_t = -np.inf
+        self.gh_in_m1 = GhInMarker1(self.cal)
         self.nominal = None if info.nominal_shoulder is None else np.asarray(info.nominal_shoulder, float)
         self.keep_history = keep_history
         self.history: list[FrameEstimate] = []
@@ -164,31 +208,40 @@ class OpticalTracker:
         q = self.joints.at(t)
         if q is None:
             return TrackingState(t, None, None, None, self.nominal, status=LOST, flags=tuple(sorted(flags | {"exo_lost"})))
-        links = self.kin.link_poses(q, ("l0", UPPER_ARM_LINK, HAND_LINK))
+        links = self.kin.link_poses(q, ("l0", UPPER_ARM_LINK, ELBOW_LINK, WRIST_LINK))
         cams = {c: links[CAMERA_LINKS[c]] @ self.cal.T_cam_link[c] for c in ("r0", "r1")}  # Eq. 6
         T_m0 = marker_in_exo(cams["r0"], p0.T) if p0.T is not None else None  # Eq. 7
         T_m1 = marker_in_exo(cams["r1"], p1.T) if p1.T is not None else None
-        if T_m0 is None:
-            flags.add("marker_m0_unseen")
-            T_m0 = self.last_m0
+        fresh_m0 = T_m0 is not None
+        if fresh_m0:
+            self.last_m0, self.last_m0_t = T_m0, t
         else:
-            self.last_m0 = T_m0
+            flags.add("marker_m0_unseen")
+            T_m0 = self.last_m0 if t - self.last_m0_t <= M0_HOLD_S else None
         if T_m1 is None:
             flags.add("marker_m1_unseen")
-        hand = links[HAND_LINK][:3, 3].copy()
+        if T_m0 is not None:
+            p_gh = joint_from_marker(T_m0, self.cal.T_G_m0)[:3, 3]  # Eq. 8
+            if fresh_m0 and T_m1 is not None:
+                self.gh_in_m1.update(T_m1, p_gh)
+        elif T_m1 is not None:
+            p_gh = self.gh_in_m1.gh_centre(T_m1)  # m0 gone: the GH centre carried by m1
+        else:
+            p_gh = None
+        p_elw = joint_from_marker(T_m1, self.cal.T_elw_m1)[:3, 3] if T_m1 is not None else None  # Eq. 9
+        hand = wrist_estimate(links, p_elw if p_elw is not None else links[ELBOW_LINK][:3, 3],
+                              self.cal.forearm_length)
         status = DEGRADED if flags & {"marker_m0_unseen", "marker_m1_unseen"} else OK
-        if T_m0 is None:
+        if p_gh is None:
             self._record(t, None, T_m1, None, None, p0.status, p1.status)
             return TrackingState(t, None, None, hand, self.nominal, status=LOST, flags=tuple(sorted(flags)))
-        p_gh = joint_from_marker(T_m0, self.cal.T_G_m0)[:3, 3]  # Eq. 8
         if self.nominal is None:
             self.nominal = p_gh.copy()
         if T_m1 is None:
             self._record(t, T_m0, None, None, None, p0.status, p1.status)
             return TrackingState(t, p_gh, None, hand, self.nominal, status=status, flags=tuple(sorted(flags)))
-        p_elw = joint_from_marker(T_m1, self.cal.T_elw_m1)[:3, 3]  # Eq. 9
         T_arm = arm_pose(p_gh, p_elw, T_m1[:3, :3], self.cal.T_arm_m1[:3, :3])
-        gh = arm_gh_angles(T_m0, self.cal.T_G_m0, T_arm)  # Eq. 10, YXZ
+        gh = arm_gh_angles(T_m0, self.cal.T_G_m0, T_arm) if T_m0 is not None else None  # Eq. 10, YXZ
         self._record(t, T_m0, T_m1, T_arm, gh, p0.status, p1.status)
         elbow_angle = None if self.elbow_index is None else float(q[self.elbow_index] + np.pi / 2)
         return TrackingState(t, p_gh, p_elw, hand, self.nominal,
@@ -229,7 +282,7 @@ class ExoskeletonAngleTracker:
         if q.shape != (self.n,) or not np.all(np.isfinite(q)):
             self.state = TrackingState(sample.t, None, None, None, self.nominal, status=LOST, flags=("invalid_sample",))
             return self.state
-        links = self.kin.link_poses(q, (UPPER_ARM_LINK, HAND_LINK))
+        links = self.kin.link_poses(q, (UPPER_ARM_LINK, ELBOW_LINK, WRIST_LINK))
         T_arm = links[UPPER_ARM_LINK] @ self.cal.T_arm_l5
         z = T_arm[:3, 2]
         shoulder = T_arm[:3, 3] - self.half_length * z
@@ -238,7 +291,8 @@ class ExoskeletonAngleTracker:
         if self.keep_history:
             self.history.append(FrameEstimate(sample.t, self.cal.T_m0_E_rest, None, T_arm, gh, "exo", "exo"))
         elbow_angle = None if self.elbow_index is None else float(q[self.elbow_index] + np.pi / 2)
-        self.state = TrackingState(sample.t, shoulder, elbow, links[HAND_LINK][:3, 3].copy(), self.nominal,
+        self.state = TrackingState(sample.t, shoulder, elbow, wrist_estimate(links, elbow, self.cal.forearm_length),
+                                   self.nominal,
                                    upper_arm_quat=quat_from_R(segment_rot_from_paper(T_arm[:3, :3])),
                                    elbow_angle=elbow_angle, gh_angles=gh, status=OK, convergence=1.0)
         return self.state

@@ -89,7 +89,8 @@ class OpticalTruth:
         return inv_T(self.markers["m0"]) @ self.joints["arm"]
 
 
-def design_calibration(fit: ExoFit, mounts: dict, rest_markers: dict, rest_joints: dict) -> OpticalCalibration:
+def design_calibration(fit: ExoFit, mounts: dict, rest_markers: dict, rest_joints: dict,
+                       forearm_length: float | None = None) -> OpticalCalibration:
     """What the set-up knows by design: nominal camera mounts, the marker fixations (the
     paper's assumption of known T_G^m0 and T_elw^m1), and for the exoskeleton-angle
     baseline the fitting-posture relation of link l5 to the arm."""
@@ -100,7 +101,7 @@ def design_calibration(fit: ExoFit, mounts: dict, rest_markers: dict, rest_joint
         T_cam_link={k: v.copy() for k, v in fit.T_cam_link_nominal.items()},
         T_G_m0=mounts["T_G_m0"], T_elw_m1=mounts["T_elw_m1"], T_arm_m1=mounts["T_arm_m1"],
         T_arm_l5=inv_T(T_l5) @ rest_joints["arm"][0], T_G_E_rest=rest_joints["G"][0],
-        T_m0_E_rest=rest_markers["m0"][0], exo_base=fit.base.copy())
+        T_m0_E_rest=rest_markers["m0"][0], exo_base=fit.base.copy(), forearm_length=forearm_length)
 
 
 class SimulatedExoSource:
@@ -195,9 +196,12 @@ class SimulatedExoSource:
             T = markers[name].copy()
             T[:, :3, 3] += d
             self.rendered_markers[name] = T
-        self.design = design_calibration(fit, mounts, rest_markers, joint_frames(rest))
+        # the forearm and hand are tape-measured at set-up, like the upper arm on the cable robot
+        self.design = design_calibration(fit, mounts, rest_markers, joint_frames(rest), s.forearm_length)
         params = intrinsics.to_params()
         params.update(self.design.to_params())
+        if np.isfinite(s.hand_length):
+            params["cuff_to_palm_m"] = float(s.hand_length)  # the game's palm: wrist + this along the forearm
         params.update(path_centre_params(motion))
         self.info = SourceInfo("exoskeleton", "right", {"exo": RATE_HZ, "camera": RATE_HZ},
                                name=f"simulated-exo:{self.driver_name}:{s.name}", exo_joints=JOINT_NAMES,
