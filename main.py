@@ -1,8 +1,12 @@
 """Command line of the rehabilitation training game.
 
     python main.py play --headless --exercise rectangle --subject S1 --profile paper --out DIR
+    python main.py play --headless --device exoskeleton --exercise rectangle --out DIR
     python main.py simulate --subject S1 --profile paper --out DIR
+    python main.py simulate --device exoskeleton --dataset COMB --out DIR
     python main.py evaluate inertial --out DIR [--json FILE]
+    python main.py evaluate optical --out DIR [--json FILE]
+    python main.py evaluate optical --source replay DIR [--json FILE]
     python main.py bench --json
 
 Each subcommand lives in its subsystem's module, which provides ``add_arguments(parser)``
