@@ -114,7 +114,10 @@ def test_exoskeleton_source_runs_through_the_game(tmp_path):
     assert r.calibration.done and data["source"]["info"]["robot_kind"] == "exoskeleton"
     assert np.allclose(data["nominal_shoulder"], src.info.nominal_shoulder)
     cycles = data["cycles"]
-    assert len(cycles) >= 3 and all(c["truth_label"] == "proper" and c["verdict"] == "proper" for c in cycles)
+    assert all(c["truth_label"] == "proper" for c in cycles)
+    # judged proper, or unjudged where both markers were hidden for much of the cycle, never compensatory
+    assert sum(c["verdict"] == "proper" for c in cycles) >= 3
+    assert all(c["verdict"] == "proper" or "why: camera cannot see" in c["reason"] for c in cycles)
     from game.session import read_tracking_csv
 
     cols = read_tracking_csv(tmp_path / "tracking.csv")

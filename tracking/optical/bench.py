@@ -20,7 +20,8 @@ def bench_figures(quick: bool = False) -> dict:
     from tracking.optical.tracker import make_optical_tracker
     from tracking.sources.simulated_exo import SimulatedExoSource, can_render_in_parallel
 
-    n = 100 if quick else 400
+    n = 100 if quick else 1000  # 15 s of session, so that the start-up (fit, scenes) does not dominate
+    kept = 3 * min(n, 400)  # samples kept for optical_frame_ms (memory)
     c0 = time.process_time()
     t0 = time.perf_counter()
     src = SimulatedExoSource("COMB", samples=n, seed=0, parallel_render=False)
@@ -28,7 +29,8 @@ def bench_figures(quick: bool = False) -> dict:
     samples = []
     for s in src:
         trk.push(s)
-        samples.append(s)
+        if len(samples) < kept:
+            samples.append(s)
     loop = time.perf_counter() - t0
     loop_cpu = time.process_time() - c0
     trk.close()
@@ -51,7 +53,8 @@ def bench_figures(quick: bool = False) -> dict:
     loop_default = time.perf_counter() - t2
     trk.close()
     src.close()
-    return {"optical_frame_ms": round(1000 * track / n, 3), "optical_frame_ms_cpu": round(1000 * track_cpu / n, 3),
+    pairs = len(samples) // 3
+    return {"optical_frame_ms": round(1000 * track / pairs, 3), "optical_frame_ms_cpu": round(1000 * track_cpu / pairs, 3),
             "optical_x_realtime": round(duration / loop_default, 2), "optical_render_workers": workers,
             "optical_x_realtime_serial": round(duration / loop, 2),
             "optical_x_realtime_serial_cpu": round(duration / loop_cpu, 2)}

@@ -13,7 +13,8 @@ from pathlib import Path
 import numpy as np
 
 from tracking.optical.pose_chain import camera_in_exo
-from tracking.optical.se3 import R_from_quat_xyzw, make_T
+from tracking.optical.se3 import make_T
+from tracking.rotations import quat_to_matrix
 
 URDF = Path(__file__).resolve().parents[2] / "assets" / "exoskeleton" / "armeo_like.urdf"
 CAMERA_LINKS = {"r0": "l0", "r1": "l5"}  # the link each camera is mounted on
@@ -49,16 +50,23 @@ class ExoKinematics:
         import pybullet as p
 
         c = self.client
-        for j, v in zip(self.joint_index, q):
-            p.resetJointState(self.body, j, float(v), physicsClientId=c)
+        p.resetJointStatesMultiDof(self.body, self.joint_index, [[v] for v in np.asarray(q, float).tolist()],
+                                   physicsClientId=c)
+        moving = [self.link_index[name] for name in links if self.link_index[name] >= 0]
+        states = iter(p.getLinkStates(self.body, moving, computeForwardKinematics=True, physicsClientId=c)
+                      if moving else ())
         out = {}
         for name in links:
-            li = self.link_index[name]
-            if li < 0:
+            if self.link_index[name] < 0:
                 out[name] = self.base.copy()
                 continue
-            st = p.getLinkState(self.body, li, computeForwardKinematics=True, physicsClientId=c)
-            out[name] = make_T(R_from_quat_xyzw(st[5]), np.array(st[4]))
+            st = next(states)
+            x, y, z, w = st[5]  # PyBullet's quaternion order
+            T = np.empty((4, 4))
+            T[:3, :3] = quat_to_matrix((w, x, y, z))
+            T[:3, 3] = st[4]
+            T[3] = (0.0, 0.0, 0.0, 1.0)
+            out[name] = T
         return out
 
     def camera_poses(self, q: np.ndarray, T_cam_link: dict[str, np.ndarray]) -> dict[str, np.ndarray]:

@@ -24,6 +24,7 @@ never a wrong pose.
 from __future__ import annotations
 
 import functools
+import math
 from dataclasses import dataclass, field
 
 import cv2
@@ -140,30 +141,44 @@ def extract_blobs(masks: list[np.ndarray], min_area: int = 3) -> Blobs:
     return _blobs(colour[y0:y0 + h0, x0:x0 + w0], (x0, y0), colour.shape, len(masks), min_area)
 
 
+@functools.lru_cache(maxsize=8)
+def _hue_lut(geometry: MarkerGeometry) -> np.ndarray:
+    """(256,) uint8: OpenCV hue -> colour index j + 1 of the disk whose hue range holds it
+    (the highest j where ranges overlap, as the maximum over the masks in ``extract_blobs``;
+    0: none)."""
+    h = np.arange(256)
+    lut = np.zeros(256, np.uint8)
+    for j, ranges in enumerate(geometry.hue_ranges):
+        for lo, hi in ranges:
+            lut[(h >= lo) & (h <= hi)] = j + 1
+    return lut
+
+
 def find_blobs(rgb: np.ndarray, geometry: MarkerGeometry = DEFAULT_MARKER, min_area: int = 3) -> Blobs:
     """``extract_blobs(segment(rgb, geometry))`` computed inside ``_saturated_rect`` only
-    (the same blobs, in image coordinates)."""
+    (the same blobs, in image coordinates). The colour masks share the saturation and
+    value floors, so the colour-index image is one hue lookup (``_hue_lut``) masked by the
+    pixels that pass the floors."""
     _check_rgb(rgb)
     hsv = cv2.cvtColor(rgb, cv2.COLOR_RGB2HSV)
-    x, y, w, h = _saturated_rect(hsv, geometry)
-    roi = hsv[y:y + h, x:x + w]
-    colour = np.zeros((h, w), np.uint8)
+    floors = cv2.inRange(hsv, (0, geometry.sat_min, geometry.val_min), (255, 255, 255))
+    x, y, w, h = cv2.boundingRect(floors)
     if w > 0 and h > 0:
-        for j, ranges in enumerate(geometry.hue_ranges):
-            for lo, hi in ranges:
-                r = cv2.inRange(roi, (lo, geometry.sat_min, geometry.val_min), (hi, 255, 255))
-                colour = cv2.max(colour, cv2.bitwise_and(r, j + 1))
+        colour = cv2.LUT(hsv[y:y + h, x:x + w, 0], _hue_lut(geometry))
+        cv2.bitwise_and(colour, floors[y:y + h, x:x + w], dst=colour)  # floors: 0 / 255
+    else:
+        colour = np.zeros((0, 0), np.uint8)
     return _blobs(colour, (x, y), rgb.shape[:2], len(geometry.hue_ranges), min_area)
 
 
 def _blobs(colour: np.ndarray, origin: tuple[int, int], shape: tuple[int, int], n: int, min_area: int) -> Blobs:
     """Blobs of the colour-index image ``colour`` (0 = none, j + 1 = disk j), a window at
     ``origin`` (x, y) px of an image of ``shape`` (H, W)."""
-    found = np.zeros(n, bool)
-    bbox_centre = np.zeros((n, 2), int)
-    centroid = np.full((n, 2), np.nan)
-    area = np.zeros(n)
-    bbox = np.zeros((n, 4), int)
+    found = [False] * n
+    bbox_centre = [(0, 0)] * n
+    centroid = [(math.nan, math.nan)] * n
+    area = [0.0] * n
+    bbox = [(0, 0, 0, 0)] * n
     H, W = shape
     x0, y0 = origin
     status = OK
@@ -171,11 +186,13 @@ def _blobs(colour: np.ndarray, origin: tuple[int, int], shape: tuple[int, int], 
     if colour.size:
         count, labels, stats, cents = cv2.connectedComponentsWithStats(colour, connectivity=8)
         # the colour of most of each component's pixels (ties: the lower index)
-        votes = np.bincount(labels.ravel() * (n + 1) + colour.ravel(), minlength=count * (n + 1))
-        kinds = votes.reshape(count, n + 1)[:, 1:].argmax(1)
-        for i in range(1, count):
-            if stats[i, cv2.CC_STAT_AREA] >= min_area:
-                per_colour[int(kinds[i])].append(i)
+        labels *= n + 1
+        labels += colour
+        votes = np.bincount(labels.ravel(), minlength=count * (n + 1))
+        kinds = votes.reshape(count, n + 1)[:, 1:].argmax(1).tolist()
+        for i, a in enumerate(stats[:, cv2.CC_STAT_AREA].tolist()):
+            if i > 0 and a >= min_area:
+                per_colour[kinds[i]].append(i)
     for j, comps in enumerate(per_colour):
         if len(comps) == 0:
             status = status if status != OK else MISSING_DISK
@@ -184,7 +201,7 @@ def _blobs(colour: np.ndarray, origin: tuple[int, int], shape: tuple[int, int], 
             status = status if status != OK else MERGED_DISK
             continue
         i = comps[0]
-        x, y, w, h, a = stats[i]
+        x, y, w, h, a = stats[i].tolist()
         x, y = x + x0, y + y0  # image coordinates
         if x == 0 or y == 0 or x + w >= W or y + h >= H:
             status = status if status != OK else CLIPPED_DISK
@@ -192,9 +209,10 @@ def _blobs(colour: np.ndarray, origin: tuple[int, int], shape: tuple[int, int], 
         found[j] = True
         bbox[j] = (x, y, w, h)
         bbox_centre[j] = (x + w // 2, y + h // 2)
-        centroid[j] = cents[i] + (x0, y0)
-        area[j] = a
-    return Blobs(found, bbox_centre, centroid, area, bbox, status)
+        cu, cv = cents[i].tolist()
+        centroid[j] = (cu + x0, cv + y0)
+        area[j] = float(a)
+    return Blobs(np.array(found), np.array(bbox_centre), np.array(centroid), np.array(area), np.array(bbox), status)
 
 
 def check_blob_sizes(blobs: Blobs, z: np.ndarray, intr: CameraIntrinsics,
@@ -204,14 +222,16 @@ def check_blob_sizes(blobs: Blobs, z: np.ndarray, intr: CameraIntrinsics,
     times that: MERGED_DISK; less than ``lo`` times (a disk mostly occluded, or seen too
     obliquely): MISSING_DISK. The four disks of one marker look alike: one smaller than
     ``consistency`` x their median area is partly occluded (its centre would be biased):
-    PARTIAL_DISK. Returns OK or the failure."""
-    expected = np.pi * (geometry.disk_radius * intr.f / np.asarray(z, float)) ** 2
-    area = blobs.area
-    if (area > hi * expected + 4.0).any():
+    PARTIAL_DISK. Returns OK or the failure. (Scalar arithmetic: four values.)"""
+    rf = geometry.disk_radius * intr.f
+    area = np.asarray(blobs.area, float).tolist()
+    z = z if isinstance(z, list) else np.broadcast_to(np.asarray(z, float), (len(area),)).tolist()
+    expected = [math.pi * (rf / zk) * (rf / zk) for zk in z]
+    if any(a > hi * e + 4.0 for a, e in zip(area, expected)):
         return MERGED_DISK
-    if (area < lo * expected).any():
+    if any(a < lo * e for a, e in zip(area, expected)):
         return MISSING_DISK
-    s = np.sort(area)
+    s = sorted(area)
     n = len(s)
     median = s[n // 2] if n % 2 else 0.5 * (s[n // 2 - 1] + s[n // 2])
     if s[0] < consistency * median:
@@ -220,6 +240,7 @@ def check_blob_sizes(blobs: Blobs, z: np.ndarray, intr: CameraIntrinsics,
 
 
 _PAIRS = np.triu_indices(4, 1)
+_PAIRS_LISTS = (_PAIRS[0].tolist(), _PAIRS[1].tolist())
 
 
 @functools.lru_cache(maxsize=8)
@@ -231,11 +252,15 @@ def _model_distances(geometry: MarkerGeometry) -> np.ndarray:
 
 def check_geometry(points: np.ndarray, geometry: MarkerGeometry = DEFAULT_MARKER, tol: float = 0.003) -> tuple[str, float]:
     """The six pairwise distances of the four 3-D disk centres against the model's (m).
-    Returns (OK or BAD_GEOMETRY, RMS distance error)."""
-    i, j = _PAIRS
-    err = np.sqrt(np.sum((points[i] - points[j]) ** 2, -1)) - _model_distances(geometry)
-    rms = float(np.sqrt(np.mean(err ** 2)))
-    return (OK if float(np.max(np.abs(err))) < tol else BAD_GEOMETRY), rms
+    Returns (OK or BAD_GEOMETRY, RMS distance error). (Scalar arithmetic on the four points:
+    numpy's per-call overhead dominates at this size.)"""
+    P = points if isinstance(points, list) else np.asarray(points, float).tolist()
+    err = []
+    for i, j, d in zip(*_PAIRS_LISTS, _model_distances(geometry).tolist()):
+        dx, dy, dz = P[i][0] - P[j][0], P[i][1] - P[j][1], P[i][2] - P[j][2]
+        err.append(math.sqrt(dx * dx + dy * dy + dz * dz) - d)  # x * x: Python's x ** 2 rounds differently
+    rms = math.sqrt(sum(e * e for e in err) / len(err))
+    return (OK if max(abs(e) for e in err) < tol else BAD_GEOMETRY), rms
 
 
 def frame_from_points_paper(P: np.ndarray) -> np.ndarray:
@@ -253,18 +278,73 @@ def frame_from_points_paper(P: np.ndarray) -> np.ndarray:
 
 def kabsch(model: np.ndarray, points: np.ndarray) -> tuple[np.ndarray, float]:
     """Least-squares rigid fit: T (4, 4) minimising sum ||T model_j - points_j||^2, and the
-    RMS residual (m). model, points: (n, 3)."""
-    mc, pc = model.mean(0), points.mean(0)
+    RMS residual (m). model, points: (n, 3). A planar model (z = 0, the markers') takes the
+    closed form of ``_kabsch_planar``; otherwise SVD with the det = +1 correction."""
+    if not model[:, 2].any():
+        fit = _kabsch_planar(model, points)
+        if fit is not None:
+            return fit
+    n = len(points)
+    mc, pc = np.add.reduce(model, 0) / n, np.add.reduce(points, 0) / n  # = .mean(0)
     H = (model - mc).T @ (points - pc)
     U, _, Vt = np.linalg.svd(H.T)
-    if np.linalg.det(U @ Vt) < 0:  # nearest rotation, det = +1
-        U = U * np.array([1.0, 1.0, -1.0])
     R = U @ Vt
+    if _det3(R.tolist()) < 0:  # nearest rotation, det = +1
+        R = (U * np.array([1.0, 1.0, -1.0])) @ Vt
     t = pc - R @ mc
     res = points - (model @ R.T + t)
     T = np.eye(4)
     T[:3, :3], T[:3, 3] = R, t
-    return T, float(np.sqrt(np.sum(res * res) / len(points)))
+    return T, math.sqrt(float(np.sum(res * res)) / n)
+
+
+def _kabsch_planar(model: np.ndarray, points: np.ndarray) -> tuple[np.ndarray, float] | None:
+    """``kabsch`` for a model in its z = 0 plane, scalar arithmetic (no LAPACK call per
+    frame). With centred model points m_j (x, y) and points p_j, the fit maximises
+    tr(R2^T A), A = sum_j p_j m_j^T (3, 2), over the first two columns R2 of R: R2 is the
+    polar factor A (A^T A)^-1/2 (the 2x2 inverse square root in closed form:
+    sqrt(S) = (S + sqrt(det S) I) / sqrt(tr S + 2 sqrt(det S))), and r3 = r1 x r2 (det +1;
+    the same rotation as SVD with its det correction). None for a degenerate (collinear)
+    configuration, left to the SVD."""
+    n = len(points)
+    M, P = np.asarray(model, float).tolist(), np.asarray(points, float).tolist()
+    mx, my = sum(m[0] for m in M) / n, sum(m[1] for m in M) / n
+    pc = [sum(p[k] for p in P) / n for k in range(3)]
+    A = [[0.0, 0.0], [0.0, 0.0], [0.0, 0.0]]
+    for m, p in zip(M, P):
+        u, v = m[0] - mx, m[1] - my
+        for k in range(3):
+            d = p[k] - pc[k]
+            A[k][0] += d * u
+            A[k][1] += d * v
+    s11 = A[0][0] * A[0][0] + A[1][0] * A[1][0] + A[2][0] * A[2][0]
+    s12 = A[0][0] * A[0][1] + A[1][0] * A[1][1] + A[2][0] * A[2][1]
+    s22 = A[0][1] * A[0][1] + A[1][1] * A[1][1] + A[2][1] * A[2][1]
+    det, tr = s11 * s22 - s12 * s12, s11 + s22
+    if not det > 1e-12 * tr * tr:
+        return None
+    sd = math.sqrt(det)
+    q11, q22 = s11 + sd, s22 + sd  # S + sqrt(det S) I = sqrt(tr S + 2 sqrt(det S)) sqrt(S)
+    c = math.sqrt(tr + 2.0 * sd) / (q11 * q22 - s12 * s12)  # (S^1/2)^-1 = c adj(S + sqrt(det S) I)
+    i11, i12, i22 = c * q22, -c * s12, c * q11
+    r1 = [a[0] * i11 + a[1] * i12 for a in A]
+    r2 = [a[0] * i12 + a[1] * i22 for a in A]
+    r3 = [r1[1] * r2[2] - r1[2] * r2[1], r1[2] * r2[0] - r1[0] * r2[2], r1[0] * r2[1] - r1[1] * r2[0]]
+    t = [pc[k] - (r1[k] * mx + r2[k] * my) for k in range(3)]
+    ss = 0.0
+    for m, p in zip(M, P):
+        for k in range(3):
+            e = p[k] - (r1[k] * m[0] + r2[k] * m[1] + t[k])
+            ss += e * e
+    T = np.array([[r1[0], r2[0], r3[0], t[0]], [r1[1], r2[1], r3[1], t[1]], [r1[2], r2[2], r3[2], t[2]],
+                  [0.0, 0.0, 0.0, 1.0]])
+    return T, math.sqrt(ss / n)
+
+
+def _det3(M: list) -> float:
+    """Determinant of a 3x3 matrix given as nested lists (scalar arithmetic)."""
+    (a, b, c), (d, e, f), (g, h, i) = M
+    return a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
 
 
 def _valid_depth(z: np.ndarray, intr: CameraIntrinsics) -> np.ndarray:
@@ -302,10 +382,10 @@ def _median(a: np.ndarray) -> float:
     """Median of a 1-D array (as ``np.median``, without its overhead)."""
     n = len(a)
     k = n // 2
+    p = np.partition(a, k)
     if n % 2:
-        return float(np.partition(a, k)[k])
-    p = np.partition(a, (k - 1, k))
-    return float(0.5 * (p[k - 1] + p[k]))
+        return float(p[k])
+    return float(0.5 * (p[:k].max() + p[k]))  # p[:k] holds the k smallest: its maximum is the k-th
 
 
 def fit_plane(xy: np.ndarray, z: np.ndarray, reject: float = 3.5, refits: int = 1,
@@ -319,38 +399,70 @@ def fit_plane(xy: np.ndarray, z: np.ndarray, reject: float = 3.5, refits: int = 
     fraction of the pixels within ``far`` m of it)."""
     A = np.empty((len(z), 3))
     A[:, :2] = xy
+    return _fit_plane(A, z, reject, refits, far)
+
+
+def _fit_plane(A: np.ndarray, z: np.ndarray, reject: float, refits: int, far: float) -> tuple[np.ndarray, np.ndarray, float]:
+    """``fit_plane`` on the design matrix A (n, 3) whose columns 0, 1 hold x, y (column 2 is
+    set to 1 here)."""
     A[:, 2] = 1.0
     b = 1.0 / z
     keep = None  # all pixels
     for k in range(refits + 1):
-        Ak, bk = (A, b) if keep is None else (A[keep], b[keep])
-        theta = np.linalg.solve(Ak.T @ Ak, Ak.T @ bk)
-        r = (A @ theta - b) * z * z  # depth residual, m (first order)
+        Ak, bk = (A, b) if keep is None else (A.compress(keep, axis=0), b.compress(keep))
+        theta = np.linalg.solve(Ak.T @ Ak, Ak.T @ bk)  # the normal equations
+        r = A @ theta
+        r -= b
+        r *= z
+        r *= z  # depth residual, m (first order)
         if k == refits:
             break
         ar = np.abs(r)
         sigma = max(1.4826 * _median(ar), 2e-4)
         new = ar < reject * sigma
-        if new.sum() < 3 or (keep is None and new.all()) or (keep is not None and np.array_equal(new, keep)):
+        n_new = np.count_nonzero(new)
+        if n_new < 3 or (keep is None and n_new == len(new)) or (keep is not None and np.array_equal(new, keep)):
             break
         keep = new
-    norm = np.linalg.norm(theta)
+    norm = math.sqrt(float(theta @ theta))
     n = theta / norm
     return n, n / norm, np.count_nonzero(np.abs(r) < far) / len(r)
 
 
+@functools.lru_cache(maxsize=8)
+def _normalised_grid(intr: CameraIntrinsics, shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+    """(u - cx) / f and (v - cy) / f of every pixel of an image of ``shape`` (H, W), (H, W)
+    each (read-only)."""
+    H, W = shape
+    gx = np.broadcast_to((np.arange(W) - intr.cx) / intr.f, (H, W)).copy()
+    gy = np.broadcast_to(((np.arange(H) - intr.cy) / intr.f)[:, None], (H, W)).copy()
+    gx.flags.writeable = gy.flags.writeable = False
+    return gx, gy
+
+
+def plate_mask(centroids: np.ndarray, shape: tuple[int, int], grow: float = 1.45) -> tuple[int, int, np.ndarray]:
+    """The pixels inside the quadrilateral of the four disk centroids (order k0, k1, k3, k2
+    around the square) grown by ``grow`` about its centre, as a window of an image of
+    ``shape`` (H, W): (u0, v0, mask), mask (h, w) uint8 0 / 1 with pixel (u0, v0) at [0, 0]."""
+    c = np.asarray(centroids, float).tolist()  # scalar arithmetic: 4 points
+    quad = [c[0], c[1], c[3], c[2]]
+    cu = (quad[0][0] + quad[1][0] + quad[2][0] + quad[3][0]) / 4
+    cv = (quad[0][1] + quad[1][1] + quad[2][1] + quad[3][1]) / 4
+    quad = [(cu + grow * (u - cu), cv + grow * (v - cv)) for u, v in quad]
+    us, vs = [q[0] for q in quad], [q[1] for q in quad]
+    u0, v0 = max(math.floor(min(us)), 0), max(math.floor(min(vs)), 0)
+    u1, v1 = min(math.ceil(max(us)) + 1, shape[1]), min(math.ceil(max(vs)) + 1, shape[0])
+    mask = np.zeros((max(v1 - v0, 1), max(u1 - u0, 1)), np.uint8)
+    pts = np.array([(round((u - u0) * 16), round((v - v0) * 16)) for u, v in quad], np.int32)  # half to even, as np.rint
+    cv2.fillConvexPoly(mask, pts, 1, lineType=cv2.LINE_8, shift=4)
+    return u0, v0, mask
+
+
 def plate_pixels(centroids: np.ndarray, shape: tuple[int, int], grow: float = 1.45) -> tuple[np.ndarray, np.ndarray]:
-    """Pixel coordinates (rows v, cols u) inside the quadrilateral of the four disk
-    centroids (order k0, k1, k3, k2 around the square) grown by ``grow`` about its centre."""
-    quad = centroids[[0, 1, 3, 2]]
-    c = quad.mean(0)
-    quad = c + grow * (quad - c)
-    lo = np.maximum(np.floor(quad.min(0)).astype(int), 0)
-    hi = np.minimum(np.ceil(quad.max(0)).astype(int) + 1, np.array([shape[1], shape[0]]))
-    mask = np.zeros((max(hi[1] - lo[1], 1), max(hi[0] - lo[0], 1)), np.uint8)
-    cv2.fillConvexPoly(mask, np.rint((quad - lo) * 16).astype(np.int32), 1, lineType=cv2.LINE_8, shift=4)
+    """Pixel coordinates (rows v, cols u) of ``plate_mask``."""
+    u0, v0, mask = plate_mask(centroids, shape, grow)
     vv, uu = np.nonzero(mask)
-    return vv + lo[1], uu + lo[0]
+    return vv + v0, uu + u0
 
 
 def detect_marker_improved(rgb: np.ndarray, depth: np.ndarray, intr: CameraIntrinsics,
@@ -360,26 +472,41 @@ def detect_marker_improved(rgb: np.ndarray, depth: np.ndarray, intr: CameraIntri
     blobs = find_blobs(rgb, geometry)
     if blobs.status != OK:
         return MarkerPose(None, blobs.status, blobs=blobs)
-    vv, uu = plate_pixels(blobs.centroid, depth.shape)
-    z = depth[vv, uu].astype(float)
-    valid = _valid_depth(z, intr)
-    if valid.sum() < 20:
+    u0, v0, mask = plate_mask(blobs.centroid, depth.shape)
+    zw = depth[v0:v0 + mask.shape[0], u0:u0 + mask.shape[1]].astype(float)  # the window, m
+    inside = mask[:zw.shape[0], :zw.shape[1]].view(bool)
+    valid = _valid_depth(zw, intr)
+    valid &= inside
+    n_valid = np.count_nonzero(valid)
+    if n_valid < 20:
         return MarkerPose(None, OUT_OF_RANGE, blobs=blobs)
-    if valid.mean() < 0.8:  # much of the plate without depth: an edge in front of it
+    if n_valid / np.count_nonzero(inside) < 0.8:  # much of the plate without depth: an edge in front of it
         return MarkerPose(None, OCCLUDED_PLATE, blobs=blobs)
-    xy = np.column_stack([(uu[valid] - intr.cx) / intr.f, (vv[valid] - intr.cy) / intr.f])
-    n, c, inliers = fit_plane(xy, z[valid])
+    gx, gy = _normalised_grid(intr, depth.shape)
+    window = (slice(v0, v0 + valid.shape[0]), slice(u0, u0 + valid.shape[1]))
+    A = np.empty((n_valid, 3))  # x, y of the valid plate pixels (row-major order)
+    A[:, 0] = gx[window][valid]
+    A[:, 1] = gy[window][valid]
+    n, c, inliers = _fit_plane(A, zw[valid], 3.5, 1, 0.004)  # fit_plane's defaults
     if inliers < 0.95:  # something other than the plate in front of it
         return MarkerPose(None, OCCLUDED_PLATE, blobs=blobs)
-    d_rays = intr.rays(blobs.centroid)
-    s = (c @ n) / (d_rays @ n)  # ray-plane intersection
-    P = d_rays * s[:, None]
-    if not np.all(_valid_depth(P[:, 2], intr)):
+    # the disk centres: viewing rays (z = 1) through the centroids met with the plane
+    f, cx, cy = intr.f, intr.cx, intr.cy
+    (n0, n1, n2), (c0, c1, c2) = n.tolist(), c.tolist()
+    cn = c0 * n0 + c1 * n1 + c2 * n2
+    pts = []
+    for u, v in blobs.centroid.tolist():
+        x, y = (u - cx) / f, (v - cy) / f
+        s = cn / (x * n0 + y * n1 + n2)
+        pts.append([x * s, y * s, s])
+    zP = [p[2] for p in pts]
+    if not all(intr.depth_min <= zk <= intr.depth_max for zk in zP):  # (NaN fails too)
         return MarkerPose(None, OUT_OF_RANGE, blobs=blobs)
-    size = check_blob_sizes(blobs, P[:, 2], intr, geometry)
+    size = check_blob_sizes(blobs, zP, intr, geometry)
     if size != OK:
         return MarkerPose(None, size, blobs=blobs)
-    ok, _ = check_geometry(P, geometry)
+    ok, _ = check_geometry(pts, geometry)
+    P = np.array(pts)
     if ok != OK:
         return MarkerPose(None, ok, points=P, blobs=blobs)
     T, rms = kabsch(geometry.model_points(), P)

@@ -9,6 +9,8 @@ with its axes renamed: ``R_A = R_P[:, [2, 0, 1]]``.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from tracking.optical.gh_angles import gh_angles
@@ -41,6 +43,9 @@ def arm_pose(p_gh: np.ndarray, p_elbow: np.ndarray, R_m1_E: np.ndarray, R_arm_m1
     onto the plane normal to z_P.
     p_gh, p_elbow: (..., 3) m in E; R_m1_E: (..., 3, 3); R_arm_m1: (3, 3) or (..., 3, 3).
     """
+    if np.shape(p_gh) == (3,) and np.shape(p_elbow) == (3,) and np.shape(R_m1_E) == (3, 3) \
+            and np.shape(R_arm_m1) == (3, 3):
+        return _arm_pose_one(p_gh, p_elbow, R_m1_E, R_arm_m1)
     v = p_elbow - p_gh
     z = v / np.linalg.norm(v, axis=-1, keepdims=True)
     x_ref = (R_m1_E @ R_arm_m1)[..., :, 0]
@@ -49,6 +54,22 @@ def arm_pose(p_gh: np.ndarray, p_elbow: np.ndarray, R_m1_E: np.ndarray, R_arm_m1
     y = np.cross(z, x)
     R = np.stack([x, y, z], -1)
     return make_T(R, 0.5 * (p_gh + p_elbow))
+
+
+def _arm_pose_one(p_gh: np.ndarray, p_elbow: np.ndarray, R_m1_E: np.ndarray, R_arm_m1: np.ndarray) -> np.ndarray:
+    """``arm_pose`` of one sample (the same formulas, scalar arithmetic: the per-frame caller)."""
+    (gx, gy, gz), (ex, ey, ez) = np.asarray(p_gh, float).tolist(), np.asarray(p_elbow, float).tolist()
+    vx, vy, vz = ex - gx, ey - gy, ez - gz
+    n = math.sqrt(vx * vx + vy * vy + vz * vz)
+    zx, zy, zz = vx / n, vy / n, vz / n
+    ax, ay, az = (np.asarray(R_m1_E, float) @ np.asarray(R_arm_m1, float)[:, 0]).tolist()  # x_ref
+    d = ax * zx + ay * zy + az * zz
+    xx, xy, xz = ax - d * zx, ay - d * zy, az - d * zz
+    n = math.sqrt(xx * xx + xy * xy + xz * xz)
+    xx, xy, xz = xx / n, xy / n, xz / n
+    yx, yy, yz = zy * xz - zz * xy, zz * xx - zx * xz, zx * xy - zy * xx  # y = z x x
+    return np.array([[xx, yx, zx, 0.5 * (gx + ex)], [xy, yy, zy, 0.5 * (gy + ey)], [xz, yz, zz, 0.5 * (gz + ez)],
+                     [0.0, 0.0, 0.0, 1.0]])
 
 
 def refer_to_acromion(T_m0_E: np.ndarray, T_arm_E: np.ndarray) -> np.ndarray:

@@ -9,9 +9,11 @@ than ``max_gap`` s or an innovation beyond ``gate_m`` / ``gate_rad``.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-from tracking.optical.se3 import exp_so3, log_so3, make_T
+from tracking.optical.se3 import exp_so3, log_so3
 
 
 class PoseAlphaBeta:
@@ -38,7 +40,7 @@ class PoseAlphaBeta:
         R_pred = exp_so3(self.w * dt) @ self.R
         e_p = p_m - p_pred
         e_r = log_so3(R_m @ R_pred.T)
-        if np.linalg.norm(e_p) > self.gate_m or np.linalg.norm(e_r) > self.gate_rad:
+        if math.sqrt(e_p @ e_p) > self.gate_m or math.sqrt(e_r @ e_r) > self.gate_rad:  # (= np.linalg.norm)
             self.t = None
             return self.update(t, T)
         self.p = p_pred + self.alpha * e_p
@@ -46,4 +48,6 @@ class PoseAlphaBeta:
         self.R = exp_so3(self.alpha * e_r) @ R_pred
         self.w = self.w + self.beta / dt * e_r
         self.t = t
-        return make_T(self.R, self.p)
+        T = np.empty((4, 4))
+        T[:3, :3], T[:3, 3], T[3] = self.R, self.p, (0.0, 0.0, 0.0, 1.0)
+        return T

@@ -79,9 +79,14 @@ def projection_matrix(intr: CameraIntrinsics) -> list[float]:
 
 
 def linearise_depth(buffer: np.ndarray, near: float = NEAR, far: float = FAR) -> np.ndarray:
-    """Metric depth (m, along the optical axis) from the OpenGL depth buffer in [0, 1]."""
-    b = np.asarray(buffer, np.float64)
-    return far * near / (far - (far - near) * b)
+    """Metric depth (m, along the optical axis) from the OpenGL depth buffer in [0, 1]
+    (a new float64 array; the arithmetic of ``far * near / (far - (far - near) * b)``,
+    in place)."""
+    z = np.array(buffer, np.float64)
+    z *= far - near
+    np.subtract(far, z, out=z)
+    np.divide(far * near, z, out=z)
+    return z
 
 
 def unit_depth_noise(shape: tuple[int, int], model: DepthNoise, rng: np.random.Generator) -> np.ndarray:
@@ -89,33 +94,42 @@ def unit_depth_noise(shape: tuple[int, int], model: DepthNoise, rng: np.random.G
     white = rng.standard_normal(shape)
     corr = cv2.GaussianBlur(rng.standard_normal(shape), (0, 0), model.correlation_px)
     corr /= max(np.std(corr), 1e-9)
-    return np.sqrt(1 - model.correlated_fraction) * white + np.sqrt(model.correlated_fraction) * corr
+    white *= np.sqrt(1 - model.correlated_fraction)  # sqrt(1 - c) white + sqrt(c) corr, in place
+    corr *= np.sqrt(model.correlated_fraction)
+    white += corr
+    return white
 
 
 def depth_jumps(z: np.ndarray, jump: float) -> np.ndarray:
     """Pixels (H, W) bool whose depth differs by more than ``jump`` m from one of their four
     neighbours (the flying-pixel filter)."""
-    z = np.asarray(z, np.float64)
+    z = np.ascontiguousarray(z, np.float64)
     out = np.zeros(z.shape, bool)
-    dv = np.abs(np.diff(z, axis=0)) > jump
-    du = np.abs(np.diff(z, axis=1)) > jump
-    out[1:] |= dv
-    out[:-1] |= dv
-    out[:, 1:] |= du
-    out[:, :-1] |= du
+    if z.shape[0] > 1:
+        dv = cv2.absdiff(z[1:], z[:-1]) > jump  # |z[v + 1, u] - z[v, u]|
+        out[1:] |= dv
+        out[:-1] |= dv
+    if z.shape[1] > 1:
+        du = cv2.absdiff(z[:, 1:], z[:, :-1]) > jump
+        out[:, 1:] |= du
+        out[:, :-1] |= du
     return out
 
 
 def add_depth_noise(z: np.ndarray, intr: CameraIntrinsics, model: DepthNoise, rng: np.random.Generator,
                     unit_noise: np.ndarray | None = None) -> np.ndarray:
     """Noisy depth image (float32, m, 0 = no reading) from true metric depth z (H, W).
-    ``unit_noise``: a precomputed ``unit_depth_noise`` image (else drawn here)."""
-    z = np.asarray(z, np.float64)
+    ``unit_noise``: a precomputed ``unit_depth_noise`` image (else drawn here). (The
+    arithmetic of ``model.sigma`` and of the formulas below, in place: fewer temporaries.)"""
+    z = np.ascontiguousarray(z, np.float64)
     if model.sigma_ref > 0:
         noise = unit_depth_noise(z.shape, model, rng) if unit_noise is None else unit_noise
-        sig = model.sigma(z)
-        zn = sig * noise  # per-pixel part, then the per-frame offset (in place: fewer temporaries)
-        zn += model.frame_offset * rng.standard_normal() * sig
+        sig = np.divide(z, model.z_ref)  # sigma(z) = sigma_ref (z / z_ref)^2
+        np.square(sig, out=sig)
+        sig *= model.sigma_ref
+        zn = sig * noise  # the per-pixel part, then the per-frame offset
+        sig *= model.frame_offset * rng.standard_normal()
+        zn += sig
         zn += z
     else:
         zn = z.copy()
@@ -126,8 +140,9 @@ def add_depth_noise(z: np.ndarray, intr: CameraIntrinsics, model: DepthNoise, rn
     bad = (z < intr.depth_min) | (z > intr.depth_max) | (zn < intr.depth_min) | (zn > intr.depth_max)
     if np.isfinite(model.edge_jump):
         bad |= depth_jumps(z, model.edge_jump)
-    zn[bad] = 0.0
-    return zn.astype(np.float32)
+    out = zn.astype(np.float32)
+    np.logical_not(bad, out=bad)
+    return cv2.copyTo(out, bad.view(np.uint8), np.zeros_like(out))  # 0 where bad (= zn[bad] = 0)
 
 
 def add_color_noise(rgb: np.ndarray, model: ColorNoise, rng: np.random.Generator,
@@ -136,14 +151,14 @@ def add_color_noise(rgb: np.ndarray, model: ColorNoise, rng: np.random.Generator
     precomputed standard-normal float32 image (H, W, 3) (else drawn here)."""
     if model == PERFECT_COLOR:
         return np.ascontiguousarray(rgb)
-    img = np.ascontiguousarray(rgb).astype(np.float32)
+    img = np.ascontiguousarray(rgb).astype(np.float32)  # every step below in place
     if model.blur_px > 0:
-        img = cv2.GaussianBlur(img, (0, 0), model.blur_px)
+        cv2.GaussianBlur(img, (0, 0), model.blur_px, dst=img)
     gain = (1.0 + model.gain_sd * rng.standard_normal()) * (1.0 + model.white_balance_sd * rng.standard_normal(3))
-    img = cv2.multiply(img, tuple(float(g) for g in gain.astype(np.float32)) + (0.0,))  # per channel
+    cv2.multiply(img, tuple(float(g) for g in gain.astype(np.float32)) + (0.0,), dst=img)  # per channel
     if model.pixel_sd > 0:
         noise = rng.standard_normal(img.shape).astype(np.float32) if unit_noise is None else unit_noise
-        img = cv2.scaleAdd(np.ascontiguousarray(noise, np.float32), model.pixel_sd, img)
+        cv2.scaleAdd(np.ascontiguousarray(noise, np.float32), model.pixel_sd, img, dst=img)
     np.clip(img, -0.5, 254.5, out=img)  # = clip(img + 0.5, 0, 255) - 0.5
     img += 0.5
     return img.astype(np.uint8)  # truncation of img + 0.5: rounding
@@ -171,8 +186,9 @@ class SimCamera:
         randomly flipped, per frame, for depth and for colour independently."""
         shape = (self.intr.height, self.intr.width)
         if self._depth_bank is None:
-            self._depth_bank = np.stack([unit_depth_noise(shape, self.depth_noise, self.rng)
-                                         for _ in range(self.bank_size)]).astype(np.float32)
+            self._depth_bank = np.empty((self.bank_size,) + shape, np.float32)
+            for k in range(self.bank_size):  # each member rounded to float32 as it is drawn
+                self._depth_bank[k] = unit_depth_noise(shape, self.depth_noise, self.rng)
             self._color_bank = self.rng.standard_normal((self.bank_size,) + shape + (3,), dtype=np.float32)
         i, j, f = self.rng.integers(self.bank_size), self.rng.integers(self.bank_size), self.rng.integers(4)
         d, c = self._depth_bank[i], self._color_bank[j]
@@ -193,7 +209,7 @@ class SimCamera:
             lightDiffuseCoeff=0.55, lightSpecularCoeff=0.15, flags=p.ER_NO_SEGMENTATION_MASK,
             physicsClientId=client)
         rgb = cv2.cvtColor(np.asarray(rgba, np.uint8).reshape(H, W, 4), cv2.COLOR_RGBA2RGB)
-        z = linearise_depth(np.asarray(buf, np.float64).reshape(H, W))
+        z = linearise_depth(np.reshape(buf, (H, W)))  # (a new float64 array)
         return rgb, z
 
     def render(self, client: int, T_cam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

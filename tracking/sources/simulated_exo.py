@@ -135,6 +135,7 @@ class SimulatedExoSource:
 
         self.parallel_render = parallel_render
         self._worker = None
+        self._frames = None  # the render worker's pipe while it runs
 
         if motion is not None and dataset is not None:
             raise ValueError(f"simulated exoskeleton: give a dataset ({dataset!r}) or a motion, not both")
@@ -335,36 +336,42 @@ class SimulatedExoSource:
 
     def _start_worker(self, camera_id: str, n: int):
         """Render ``camera_id`` in a forked process (its own PyBullet client) while this one
-        renders the other camera: the two TinyRenderer images of a frame in parallel."""
+        renders the other camera: the two TinyRenderer images of a frame in parallel. The
+        frames come through a one-way pipe whose write end only the worker holds, so a
+        worker that dies, even in the middle of a frame, ends the stream (EOF) instead of
+        leaving it waiting; the pipe's buffer keeps the worker about a frame ahead."""
         import multiprocessing as mp
 
         ctx = mp.get_context("fork")
-        queue = ctx.Queue(maxsize=8)
-        self._worker = ctx.Process(target=_render_worker, args=(self, camera_id, n, queue), daemon=True)
+        frames, sink = ctx.Pipe(duplex=False)
+        self._worker = ctx.Process(target=_render_worker, args=(self, camera_id, n, sink, frames), daemon=True)
         self._worker.start()
-        return queue
+        sink.close()
+        self._frames = frames
+        return frames
 
-    def _next_from_worker(self, queue, camera_id: str, i: int):
+    def _next_from_worker(self, frames, camera_id: str, i: int):
         """Frame i of the worker's camera; a worker that failed or died raises here instead of
         leaving the stream waiting."""
-        import queue as queue_mod
-
-        while True:
-            try:
-                item = queue.get(timeout=0.5)
+        while not frames.poll(0.5):
+            if self._worker is None or not self._worker.is_alive():
                 break
-            except queue_mod.Empty:
-                if self._worker is None or not self._worker.is_alive():
-                    code = None if self._worker is None else self._worker.exitcode
-                    raise RuntimeError(f"simulated exoskeleton: the {camera_id} render worker exited "
-                                       f"(exit code {code}) before frame {i}") from None
+        try:
+            item = frames.recv()
+        except (EOFError, OSError):
+            self._worker.join(timeout=1.0)
+            raise RuntimeError(f"simulated exoskeleton: the {camera_id} render worker exited "
+                               f"(exit code {self._worker.exitcode}) before frame {i}") from None
         if isinstance(item, str):
             raise RuntimeError(f"simulated exoskeleton: the {camera_id} render worker failed at frame {i}:\n{item}")
         return item
 
     def _stop_worker(self) -> None:
         """End the render worker: SIGTERM, then SIGKILL if it is still alive after a second
-        (a worker blocked on its full queue when the consumer stopped early)."""
+        (a worker blocked on its full pipe when the consumer stopped early)."""
+        if getattr(self, "_frames", None) is not None:
+            self._frames.close()
+            self._frames = None
         if self._worker is not None:
             if self._worker.is_alive():
                 self._worker.terminate()
@@ -425,7 +432,7 @@ def can_render_in_parallel(cpus: int | None = None, python_threads: int | None =
     return cpus >= 2 and python_threads == 1 and not daemon and "fork" in mp.get_all_start_methods()
 
 
-def _render_worker(source: SimulatedExoSource, camera_id: str, n: int, queue) -> None:
+def _render_worker(source: SimulatedExoSource, camera_id: str, n: int, sink, parent_end) -> None:
     import signal
     import traceback
 
@@ -434,14 +441,18 @@ def _render_worker(source: SimulatedExoSource, camera_id: str, n: int, queue) ->
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C goes to the parent, which stops us
 
+    parent_end.close()  # only the parent reads
     source._scene = None  # the parent's PyBullet clients are not ours: make new ones
     source._camera_scenes = {}
     source.parallel_render = False
+    source._frames = None
     try:
         for i in range(n):
-            queue.put(source.render_camera(camera_id, i))
+            sink.send(source.render_camera(camera_id, i))
+    except (BrokenPipeError, OSError):  # the parent stopped reading: done
+        return
     except Exception:  # the parent raises it with the frame number
-        queue.put(traceback.format_exc())
+        sink.send(traceback.format_exc())
 
 
 def motion_hip(motion: PatientMotion, subject) -> np.ndarray:
