@@ -34,10 +34,14 @@ def test_dataset_gh_truth_is_the_body_yxz():
 def test_exercise_source_is_the_scripted_patient_in_the_level_frame(proper_src):
     src = proper_src
     m, tr = src.motion, src.truth
-    kin = m.evaluate(tr.t)
-    assert np.abs(tr.kin.shoulder - kin.shoulder).max() < 1e-12
+    from tracking.optical.pose_chain import arm_gh_angles
+
+    kin = m.evaluate(tr.t)  # the scripted patient at the frames' times drives the body
     assert np.abs(tr.kin.hand - kin.hand).max() < 1e-12
-    assert np.abs(tr.gh - gh_angles_yxz(kin.scapula_rot, kin.upper_arm_rot, "right")).max() < 1e-12
+    # the truth's GH angles are those of the arm referred to the acromion marker through the
+    # true mount (Eq. 10, the optical chain), and its GH centre is the marker chain's (Eq. 8)
+    assert np.abs(tr.gh - arm_gh_angles(tr.markers["m0"], tr.mounts["T_G_m0"], tr.joints["arm"])).max() < 1e-9
+    assert np.abs((tr.markers["m0"] @ tr.mounts["T_G_m0"])[:, :3, 3] - kin.shoulder).max() < 1e-9
     # the device's calibrated shoulder and the set-up's path centre are the level's placement
     assert np.allclose(src.info.nominal_shoulder, m.nominal_shoulder, atol=1e-12)
     assert np.allclose(tr.nominal_shoulder, m.nominal_shoulder, atol=1e-12)

@@ -82,7 +82,11 @@ def test_unseen_marker_is_flagged_never_a_wrong_pose(run):
     states = [st for st in map(trk.push, ListSource(src.info, blank)) if st is not None]
     late = [st for st in states if st.t > 0.2]
     assert late and all("marker_m1_unseen" in st.flags and st.status == DEGRADED for st in late)
-    assert all(st.elbow is None and st.gh_angles is None and st.shoulder is not None for st in late)
+    assert all(st.upper_arm_quat is None and st.gh_angles is None and st.shoulder is not None for st in late)
+    # the elbow then comes from the encoders alone (coarse, but it keeps the palm on the forearm)
+    i_late = [int(np.argmin(np.abs(src.truth.t - st.t))) for st in late]
+    e_elbow = [np.linalg.norm(st.elbow - src.truth.kin.elbow[i]) for st, i in zip(late, i_late)]
+    assert 2e-3 < np.median(e_elbow) < 0.04
     trk.close()
 
 
@@ -144,7 +148,7 @@ def test_a_failing_render_worker_raises_instead_of_hanging(monkeypatch, exit_cod
     delivered = sum(isinstance(s, CameraFrame) and s.camera_id == "r1" for s in got)
     # a worker that raised has sent every frame before; one killed outright may lose those in flight
     assert delivered == frame if exit_code is None else delivered <= frame
-    assert src._worker is None  # stopped
+    assert not src._workers  # stopped
     src.close()
 
 
@@ -227,3 +231,44 @@ def test_wrist_and_gh_in_m1_analytic():
         T = make_T(rot_z(0.02 * k), np.array([0.3, 0.1 + 0.001 * k, 0.2]))
         g.update(T, T[:3, :3] @ true_c + T[:3, 3])
     assert np.allclose(g.c, true_c, atol=1e-12)
+
+
+def test_a_stalled_render_worker_is_stopped_and_reported(monkeypatch):
+    import time
+
+    from tracking.sources.simulated_exo import SimulatedExoSource
+
+    original = SimulatedExoSource.render_camera
+
+    def render(self, cam, i):
+        if cam == "r1" and i == 2:
+            time.sleep(30)  # alive but silent (a deadlock in the child)
+        return original(self, cam, i)
+
+    monkeypatch.setattr(SimulatedExoSource, "render_camera", render)
+    src = SimulatedExoSource("SIR", samples=5, seed=4, parallel_render=True)
+    src.render_timeout_s = 1.0
+    t0 = time.monotonic()
+    with pytest.raises(RuntimeError, match="sent nothing for 1 s \\(frame 2\\)"):
+        list(src)
+    assert time.monotonic() - t0 < 15 and not src._workers
+    src.close()
+
+
+def test_two_iterations_of_one_source_do_not_disturb_each_other():
+    import gc
+
+    from tracking.sources.simulated_exo import SimulatedExoSource
+
+    src = SimulatedExoSource("SFE", samples=5, seed=2, parallel_render=True)
+    first = iter(src)
+    head = [next(first) for _ in range(4)]  # a paused iteration with its own worker
+    second = iter(src)
+    got = [next(second) for _ in range(3)]
+    del first
+    gc.collect()  # ends the first iteration and its worker only
+    got += list(second)
+    assert len(got) == 15 and [s.t for s in got[:4]] == [s.t for s in head]
+    frames = [s for s in got if isinstance(s, CameraFrame) and s.camera_id == "r1"]
+    assert len(frames) == 5 and all(f.rgb.shape == (128, 128, 3) for f in frames)
+    src.close()

@@ -104,7 +104,7 @@ def test_malformed_files_name_file_and_line(written, tmp_path):
     with pytest.raises(ValueError, match=r"frames\.csv:\d+: last line has no final newline"):
         read_optical_truth(tmp_path)
     frames.write_text(good.replace("q_elbow", "q_elbowx", 1))
-    with pytest.raises(ValueError, match=r"frames\.csv:1: missing column\(s\) q_elbow"):
+    with pytest.raises(ValueError, match=r"frames\.csv:1: expected .*missing column\(s\) q_elbow"):
         read_optical_truth(tmp_path)
     frames.write_text(good)
     (written / ENCODERS_FILE).unlink()

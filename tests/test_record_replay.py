@@ -180,7 +180,7 @@ def test_torn_camera_frame_is_dropped_with_a_warning(recording):
     (6, "12,0.04,abc,0,0,0,0,9.81", r"imu\.csv:6: field 'gyr_x': expected a number, got 'abc'"),
     (6, "12,0.04,,0,0,0,0,9.81", r"imu\.csv:6: field 'gyr_x': expected a number, got an empty field"),
     (7, "0,0.05,0,0,0,0,0,9.81", r"imu\.csv:7: field 'seq': expected a sample number above"),
-    (1, "seq,t,gyr_x,gyr_y,gyr_z,acc_x,acc_y", r"imu\.csv:1: expected columns .*missing acc_z"),
+    (1, "seq,t,gyr_x,gyr_y,gyr_z,acc_x,acc_y", r"imu\.csv:1: expected columns .*missing column\(s\) acc_z"),
 ])
 def test_corrupt_csv_lines_raise_errors_naming_file_and_line(recording, lineno, new, match):
     _edit_line(recording / "imu.csv", lineno, new)

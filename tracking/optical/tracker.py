@@ -17,12 +17,13 @@ patient's forearm length along the exoskeleton's forearm; the game adds the sour
 reading + 90 deg (its zero is the fitting posture), gh_angles (YXZ).
 
 A marker not seen (flag ``marker_m0_unseen`` / ``marker_m1_unseen``, status DEGRADED):
-m0 -> its last pose is held for at most ``M0_HOLD_S`` (a dropped frame or two); after
+m0 -> its last pose is held for at most ``M0_HOLD_S`` (0.25 s, ~16 frames); after
 that the GH centre comes from m1 alone (the GH centre is a fixed point of the humerus, so
 fixed in m1's frame: ``GhInMarker1``) and there are no GH angles (they are referred to the
 acromion); a held pose is never used longer, because a shoulder that leaves r0's view is
-often a compensating one. m1 -> no arm estimate, the shoulder from m0 only. Neither marker:
-no shoulder, status LOST.
+often a compensating one. m1 -> no arm pose and no GH angles, the shoulder from m0, the
+elbow from the encoders alone (``exo_arm``, ~2 cm; it keeps the hand on the forearm).
+Neither marker: no shoulder, status LOST.
 
 ``make_exoskeleton_angle_tracker``: the prevailing approach the paper criticises: the
 arm pose read off the exoskeleton's upper-arm link (its fitting-posture offset applied),
@@ -48,7 +49,7 @@ from tracking.optical.smoothing import PoseAlphaBeta
 from tracking.state import DEGRADED, LOST, OK, TrackingState
 
 ALL_DETECTORS = dict(DETECTORS, pnp=detect_marker_pnp)
-M0_HOLD_S = 0.25  # s: longest gap of marker m0 bridged by its last pose
+M0_HOLD_S = 0.25  # s: longest gap of marker m0 bridged by its last pose (~16 frames at 66.6 Hz)
 ELBOW_LINK, WRIST_LINK = "l6", HAND_LINK  # the exoskeleton's elbow and wrist joint links
 
 
@@ -62,6 +63,18 @@ def wrist_estimate(links: dict, p_elbow: np.ndarray, forearm_length: float | Non
         return wrist_joint.copy()
     u = wrist_joint - links[ELBOW_LINK][:3, 3]
     return p_elbow + forearm_length * u / np.linalg.norm(u)
+
+
+def exo_arm(links: dict, cal: OpticalCalibration) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The arm as the exoskeleton's encoders alone give it: T_arm^E (4, 4) from the upper-arm
+    link and its fitting-posture offset (``cal.T_arm_l5``), and the shoulder and elbow
+    centres (3,) m half the humerus length either side of the arm frame's origin (the
+    midpoint). The exoskeleton-angle baseline's estimate; the optical tracker's elbow
+    while m1 is not seen."""
+    T_arm = links[UPPER_ARM_LINK] @ cal.T_arm_l5
+    half_length = float(np.linalg.norm(cal.T_arm_m1[:3, 3] - cal.T_elw_m1[:3, 3]))
+    z = T_arm[:3, 2]
+    return T_arm, T_arm[:3, 3] - half_length * z, T_arm[:3, 3] + half_length * z
 
 
 class GhInMarker1:
@@ -228,18 +241,20 @@ class OpticalTracker:
             p_gh = self.gh_in_m1.gh_centre(T_m1)  # m0 gone: the GH centre carried by m1
         else:
             p_gh = None
-        p_elw = joint_from_marker(T_m1, self.cal.T_elw_m1)[:3, 3] if T_m1 is not None else None  # Eq. 9
-        hand = wrist_estimate(links, p_elw if p_elw is not None else links[ELBOW_LINK][:3, 3],
-                              self.cal.forearm_length)
+        if T_m1 is not None:
+            p_elw = joint_from_marker(T_m1, self.cal.T_elw_m1)[:3, 3]  # Eq. 9
+        else:  # the encoders' elbow (~2 cm), so that the game's palm stays on the forearm
+            p_elw = exo_arm(links, self.cal)[2]
+        hand = wrist_estimate(links, p_elw, self.cal.forearm_length)
         status = DEGRADED if flags & {"marker_m0_unseen", "marker_m1_unseen"} else OK
         if p_gh is None:
             self._record(t, None, T_m1, None, None, p0.status, p1.status)
-            return TrackingState(t, None, None, hand, self.nominal, status=LOST, flags=tuple(sorted(flags)))
+            return TrackingState(t, None, p_elw, hand, self.nominal, status=LOST, flags=tuple(sorted(flags)))
         if self.nominal is None:
             self.nominal = p_gh.copy()
         if T_m1 is None:
             self._record(t, T_m0, None, None, None, p0.status, p1.status)
-            return TrackingState(t, p_gh, None, hand, self.nominal, status=status, flags=tuple(sorted(flags)))
+            return TrackingState(t, p_gh, p_elw, hand, self.nominal, status=status, flags=tuple(sorted(flags)))
         T_arm = arm_pose(p_gh, p_elw, T_m1[:3, :3], self.cal.T_arm_m1[:3, :3])
         gh = arm_gh_angles(T_m0, self.cal.T_G_m0, T_arm) if T_m0 is not None else None  # Eq. 10, YXZ
         self._record(t, T_m0, T_m1, T_arm, gh, p0.status, p1.status)
@@ -267,8 +282,6 @@ class ExoskeletonAngleTracker:
         self.kin = ExoKinematics(info.exo_joints, self.cal.exo_base)
         self.n = len(info.exo_joints)
         self.elbow_index = info.exo_joints.index("elbow") if "elbow" in info.exo_joints else None
-        # half the humerus length: arm-frame origin (midpoint) to the elbow centre
-        self.half_length = float(np.linalg.norm(self.cal.T_arm_m1[:3, 3] - self.cal.T_elw_m1[:3, 3]))
         self.R_G = self.cal.T_G_E_rest[:3, :3]
         self.nominal = self.cal.T_G_E_rest[:3, 3].copy()
         self.keep_history = keep_history
@@ -283,10 +296,7 @@ class ExoskeletonAngleTracker:
             self.state = TrackingState(sample.t, None, None, None, self.nominal, status=LOST, flags=("invalid_sample",))
             return self.state
         links = self.kin.link_poses(q, (UPPER_ARM_LINK, ELBOW_LINK, WRIST_LINK))
-        T_arm = links[UPPER_ARM_LINK] @ self.cal.T_arm_l5
-        z = T_arm[:3, 2]
-        shoulder = T_arm[:3, 3] - self.half_length * z
-        elbow = T_arm[:3, 3] + self.half_length * z
+        T_arm, shoulder, elbow = exo_arm(links, self.cal)
         gh = arm_gh_angles(np.eye(4), self.cal.T_G_E_rest, T_arm)
         if self.keep_history:
             self.history.append(FrameEstimate(sample.t, self.cal.T_m0_E_rest, None, T_arm, gh, "exo", "exo"))

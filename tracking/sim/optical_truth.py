@@ -204,38 +204,15 @@ def write_optical_truth(truth, out_dir: str | Path, meta: dict | None = None,
 # -- reading ---------------------------------------------------------------------------
 
 def _read_csv(path: Path, columns: tuple[str, ...]) -> np.ndarray:
-    """The float table (rows, len(columns)) of ``columns`` (found by name; others ignored)."""
+    """The float table (rows, len(columns)) of ``columns`` (found by name; others ignored),
+    read as a recording's CSV (``tracking.sources.replay.read_table``) but refused when
+    cut off; ``t`` must increase."""
+    from tracking.sources.replay import read_table
+
     if not path.is_file():
         raise FileNotFoundError(f"optical truth file {path}: no such file")
-    try:
-        text = path.read_text(encoding="utf-8")
-    except UnicodeDecodeError as e:
-        raise ValueError(f"{path}: not a text file ({e})") from None
-    lines = text.split("\n")
-    if lines[-1] != "":
-        raise ValueError(f"{path}:{len(lines)}: last line has no final newline (file cut off)")
-    lines.pop()
-    if not lines:
-        raise ValueError(f"{path}:1: expected a line of column names, got an empty file")
-    names = lines[0].split(",")
-    missing = [c for c in columns if c not in names]
-    if missing:
-        raise ValueError(f"{path}:1: missing column(s) {','.join(missing[:5])}{' ...' if len(missing) > 5 else ''}")
-    rows = [ln.split(",") for ln in lines[1:]]
-    for i, r in enumerate(rows):
-        if len(r) != len(names):
-            raise ValueError(f"{path}:{i + 2}: expected {len(names)} fields, got {len(r)}")
-    try:
-        table = np.array(rows, dtype=float).reshape(len(rows), len(names))
-    except ValueError:
-        for i, r in enumerate(rows):
-            for name, tok in zip(names, r):
-                try:
-                    float(tok)
-                except ValueError:
-                    raise ValueError(f"{path}:{i + 2}: field {name!r}: expected a number, got {tok!r}") from None
-        raise
-    table = table[:, [names.index(c) for c in columns]]
+    cols = read_table(path, columns, torn="raise")
+    table = np.column_stack([cols[c] for c in columns]) if len(cols[columns[0]]) else np.empty((0, len(columns)))
     t = table[:, 0]
     back = np.flatnonzero(~(np.diff(t) > 0))
     if back.size:

@@ -71,9 +71,9 @@ def first_samples(source, horizon_s: float = 2.0) -> list:
 
 def exo_declaration_samples(sim) -> list:
     """One sample per stream of a ``SimulatedExoSource`` (the first encoder reading, blank
-    frames of the cameras' size), to declare the outlets without iterating it: iterating
-    renders frames and advances the cameras' noise streams, so the published session
-    would no longer be the one ``simulate --device exoskeleton`` records."""
+    frames of the cameras' size), to declare the outlets without iterating it: an
+    iteration renders every frame (and forks a render worker), about a second of start-up
+    for nothing."""
     import numpy as np
 
     from tracking.hal import CameraFrame, ExoSample

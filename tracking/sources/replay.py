@@ -55,29 +55,36 @@ SAMPLE_TYPE_NAMES = ("ImuSample", "RobotSample", "ExoSample", "CameraFrame")
 
 
 def read_table(path: Path, required: tuple[str, ...], optional: tuple[str, ...] = (),
-               integer: tuple[str, ...] = ()) -> dict[str, np.ndarray]:
-    """Read one recording CSV into float64 columns by name.
+               integer: tuple[str, ...] = (), torn: str = "warn") -> dict[str, np.ndarray]:
+    """Read one CSV of floats (a recording's stream, the optical truth) into float64
+    columns by name.
 
     required: columns that must be present and non-empty on every line. optional:
     columns that may be empty (read as NaN; ``<name>__empty`` holds the boolean mask).
     integer: required columns that must hold integers. The first line names the columns
     (extra ones are ignored); ``seq`` must increase strictly. A last line without a final
-    newline is dropped with a TornRecordingWarning."""
+    newline (``torn``): "warn" drops it with a TornRecordingWarning (a recording cut by a
+    crash), "raise" refuses the file (one written whole, then cut)."""
     try:
         text = path.read_text(encoding="utf-8")
     except UnicodeDecodeError as e:
         raise ValueError(f"{path}: not a text file ({e})") from None
     lines = text.split("\n")
     if lines[-1] != "":
+        if torn == "raise":
+            raise ValueError(f"{path}:{len(lines)}: last line has no final newline (file cut off)")
         warnings.warn(f"{path}:{len(lines)}: last line is incomplete (torn write); dropped", TornRecordingWarning,
                       stacklevel=3)
     lines.pop()
     if not lines:
-        raise ValueError(f"{path}:1: expected a line of column names {','.join(required)}, got an empty file")
+        raise ValueError(f"{path}:1: expected a line of column names, got an empty file")
     names = lines[0].split(",")
     missing = [c for c in required + optional if c not in names]
     if missing:
-        raise ValueError(f"{path}:1: expected columns {','.join(required + optional)}; missing {','.join(missing)}")
+        wanted = required + optional
+        shown = ",".join(wanted) if len(wanted) <= 12 else f"{len(wanted)} columns"
+        raise ValueError(f"{path}:1: expected columns {shown}; missing column(s) {','.join(missing[:5])}"
+                         + (" ..." if len(missing) > 5 else ""))
     rows = [line.split(",") for line in lines[1:]]
     n = len(names)
     lens = np.fromiter(map(len, rows), dtype=np.int64, count=len(rows))

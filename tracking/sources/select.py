@@ -51,8 +51,8 @@ def add_sim_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def add_device_argument(p: argparse.ArgumentParser, dataset: bool = False) -> None:
-    """``--device``: the simulated robot, one definition for play, simulate, record and
-    publish; with ``dataset`` also ``--dataset`` (a Table 2 movement instead of the level)."""
+    """``--device``: the simulated robot, one definition for play, simulate and publish;
+    with ``dataset`` also ``--dataset`` (a Table 2 movement instead of the level)."""
     p.add_argument("--device", choices=ROBOT_KINDS, default=DEFAULT_DEVICE,
                    help="simulated robot: end-effector: cable robot + upper-arm IMU (default); exoskeleton: encoders "
                         "+ two RGB-D cameras (renders 2 x 66.6 frames/s: about 2x real time); a replay or lsl "

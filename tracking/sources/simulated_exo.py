@@ -134,8 +134,8 @@ class SimulatedExoSource:
         from tracking.sim.subject import Subject, load_subject
 
         self.parallel_render = parallel_render
-        self._worker = None
-        self._frames = None  # the render worker's pipe while it runs
+        self._workers: set = set()  # render workers of the iterations running now
+        self.render_timeout_s = 60.0  # s a render worker may stay silent before it is stopped
 
         if motion is not None and dataset is not None:
             raise ValueError(f"simulated exoskeleton: give a dataset ({dataset!r}) or a motion, not both")
@@ -318,68 +318,24 @@ class SimulatedExoSource:
         n = len(tr.t_exo)
         self.cameras = {c: dataclasses.replace(cam) for c, cam in self.cameras.items()}
         parallel = can_render_in_parallel() if self.parallel_render is None else self.parallel_render
-        if parallel:
-            frames_r1 = self._start_worker("r1", n)
+        worker = _RenderWorker(self, "r1", n, self.render_timeout_s) if parallel else None
+        if worker is not None:
+            self._workers.add(worker)
         try:
             for i in range(n):
                 yield ExoSample(float(tr.t_exo[i]), self.encoders[i].copy())
-                if parallel:
+                if worker is not None:
                     rgb0, d0 = self.render_camera("r0", i)
-                    rgb1, d1 = self._next_from_worker(frames_r1, "r1", i)
+                    rgb1, d1 = worker.frame(i)
                     yield CameraFrame(float(tr.t[i]), "r0", rgb0, d0)
                     yield CameraFrame(float(tr.t[i]), "r1", rgb1, d1)
                 else:
                     for c, (rgb, depth) in self.render_frame(i).items():
                         yield CameraFrame(float(tr.t[i]), c, rgb, depth)
         finally:
-            self._stop_worker()
-
-    def _start_worker(self, camera_id: str, n: int):
-        """Render ``camera_id`` in a forked process (its own PyBullet client) while this one
-        renders the other camera: the two TinyRenderer images of a frame in parallel. The
-        frames come through a one-way pipe whose write end only the worker holds, so a
-        worker that dies, even in the middle of a frame, ends the stream (EOF) instead of
-        leaving it waiting; the pipe's buffer keeps the worker about a frame ahead."""
-        import multiprocessing as mp
-
-        ctx = mp.get_context("fork")
-        frames, sink = ctx.Pipe(duplex=False)
-        self._worker = ctx.Process(target=_render_worker, args=(self, camera_id, n, sink, frames), daemon=True)
-        self._worker.start()
-        sink.close()
-        self._frames = frames
-        return frames
-
-    def _next_from_worker(self, frames, camera_id: str, i: int):
-        """Frame i of the worker's camera; a worker that failed or died raises here instead of
-        leaving the stream waiting."""
-        while not frames.poll(0.5):
-            if self._worker is None or not self._worker.is_alive():
-                break
-        try:
-            item = frames.recv()
-        except (EOFError, OSError):
-            self._worker.join(timeout=1.0)
-            raise RuntimeError(f"simulated exoskeleton: the {camera_id} render worker exited "
-                               f"(exit code {self._worker.exitcode}) before frame {i}") from None
-        if isinstance(item, str):
-            raise RuntimeError(f"simulated exoskeleton: the {camera_id} render worker failed at frame {i}:\n{item}")
-        return item
-
-    def _stop_worker(self) -> None:
-        """End the render worker: SIGTERM, then SIGKILL if it is still alive after a second
-        (a worker blocked on its full pipe when the consumer stopped early)."""
-        if getattr(self, "_frames", None) is not None:
-            self._frames.close()
-            self._frames = None
-        if self._worker is not None:
-            if self._worker.is_alive():
-                self._worker.terminate()
-            self._worker.join(timeout=1.0)
-            if self._worker.is_alive():
-                self._worker.kill()
-                self._worker.join(timeout=5)
-            self._worker = None
+            if worker is not None:
+                worker.stop()
+                self._workers.discard(worker)
 
     def calibration_object_frames(self, camera_id: str, n: int = 20, distance: float = 0.15):
         """Frames of the calibration object (a marker of the same design) held by a fixture
@@ -404,7 +360,9 @@ class SimulatedExoSource:
         return frames, T_obj_link
 
     def close(self) -> None:
-        self._stop_worker()
+        for worker in list(self._workers):
+            worker.stop()
+        self._workers.clear()
         if self._scene is not None:
             self._scene.close()
             self._scene = None
@@ -432,6 +390,62 @@ def can_render_in_parallel(cpus: int | None = None, python_threads: int | None =
     return cpus >= 2 and python_threads == 1 and not daemon and "fork" in mp.get_all_start_methods()
 
 
+class _RenderWorker:
+    """One camera rendered in a forked process (its own PyBullet client) while the
+    iteration renders the other: the two TinyRenderer images of a frame in parallel, one
+    worker per iteration. Frames come through a one-way pipe whose write end only the
+    worker holds, so a worker that dies, even in the middle of a frame, ends the stream
+    (EOF) instead of leaving it waiting; one that is alive but silent for ``timeout_s`` is
+    stopped and reported. The pipe's buffer keeps the worker about a frame ahead."""
+
+    def __init__(self, source: SimulatedExoSource, camera_id: str, n: int, timeout_s: float = 60.0):
+        import multiprocessing as mp
+
+        ctx = mp.get_context("fork")
+        self.camera_id, self.timeout_s = camera_id, timeout_s
+        self.frames, sink = ctx.Pipe(duplex=False)
+        self.process = ctx.Process(target=_render_worker, args=(source, camera_id, n, sink, self.frames),
+                                   daemon=True)
+        self.process.start()
+        sink.close()
+
+    def frame(self, i: int):
+        """RGB and depth of frame i; raises RuntimeError if the worker failed, died or stalled."""
+        import time
+
+        where = f"simulated exoskeleton: the {self.camera_id} render worker"
+        if self.frames is None:
+            raise RuntimeError(f"{where} was stopped (the source was closed) before frame {i}")
+        deadline = time.monotonic() + self.timeout_s
+        while not self.frames.poll(0.5):
+            if not self.process.is_alive():
+                break  # its pipe end is closed: recv reports EOF
+            if time.monotonic() > deadline:
+                self.stop()
+                raise RuntimeError(f"{where} sent nothing for {self.timeout_s:g} s (frame {i}); stopped it")
+        try:
+            item = self.frames.recv()
+        except (EOFError, OSError):
+            self.process.join(timeout=1.0)
+            raise RuntimeError(f"{where} exited (exit code {self.process.exitcode}) before frame {i}") from None
+        if isinstance(item, str):
+            raise RuntimeError(f"{where} failed at frame {i}:\n{item}")
+        return item
+
+    def stop(self) -> None:
+        """Close the pipe and end the worker: SIGTERM, then SIGKILL if it is still alive after
+        a second (a worker blocked on its full pipe when the consumer stopped early)."""
+        if self.frames is not None:
+            self.frames.close()
+            self.frames = None
+        if self.process.is_alive():
+            self.process.terminate()
+        self.process.join(timeout=1.0)
+        if self.process.is_alive():
+            self.process.kill()
+            self.process.join(timeout=5)
+
+
 def _render_worker(source: SimulatedExoSource, camera_id: str, n: int, sink, parent_end) -> None:
     import signal
     import traceback
@@ -445,7 +459,7 @@ def _render_worker(source: SimulatedExoSource, camera_id: str, n: int, sink, par
     source._scene = None  # the parent's PyBullet clients are not ours: make new ones
     source._camera_scenes = {}
     source.parallel_render = False
-    source._frames = None
+    source._workers = set()
     try:
         for i in range(n):
             sink.send(source.render_camera(camera_id, i))
