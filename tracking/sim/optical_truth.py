@@ -268,22 +268,11 @@ def read_optical_truth(path: str | Path) -> OpticalTruthRecord:
 
     folder = optical_truth_folder(path)
     hpath = folder / "header.json"
-    try:
-        header = json.loads(hpath.read_text(encoding="utf-8"))
-    except (json.JSONDecodeError, UnicodeDecodeError) as e:
-        raise ValueError(f"{hpath}: not valid JSON ({e})") from None
-    fmt = header.get("format") if isinstance(header, dict) else None
-    if fmt == TRUTH_FORMAT:
-        raise ValueError(f"{hpath}: field 'format': {fmt!r} is the end-effector truth, not an optical one "
-                         f"({OPTICAL_TRUTH_FORMAT!r}): read it with tracking.sim.truth.read_truth")
-    if fmt != OPTICAL_TRUTH_FORMAT:
-        raise ValueError(f"{hpath}: field 'format': expected {OPTICAL_TRUTH_FORMAT!r}, got {fmt!r}")
-    version = header.get("version")
-    if not isinstance(version, int) or isinstance(version, bool) or version < 1:
-        raise ValueError(f"{hpath}: field 'version': expected a positive integer, got {version!r}")
-    if version > OPTICAL_TRUTH_VERSION:
-        raise ValueError(f"{hpath}: optical truth version {version} is newer than this program reads "
-                         f"(up to {OPTICAL_TRUTH_VERSION})")
+    from tracking.sources.replay import read_format_header
+
+    header = read_format_header(hpath, OPTICAL_TRUTH_FORMAT, OPTICAL_TRUTH_VERSION, "optical truth", {
+        TRUTH_FORMAT: f"is the end-effector truth, not an optical one ({OPTICAL_TRUTH_FORMAT!r}): read it with "
+                      "tracking.sim.truth.read_truth"})
     names = header.get("joint_names")
     if not isinstance(names, list) or not names or not all(isinstance(s, str) and s for s in names):
         raise ValueError(f"{hpath}: field 'joint_names': expected a list of joint names, got {names!r}")

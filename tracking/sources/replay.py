@@ -127,25 +127,37 @@ def read_table(path: Path, required: tuple[str, ...], optional: tuple[str, ...] 
     return out
 
 
+def read_format_header(hpath: Path, format_name: str, max_version: int, what: str,
+                       other_kinds: dict[str, str] | None = None) -> dict:
+    """The JSON object of a header file that names its ``format`` and ``version`` (a
+    recording's header.json, the optical truth's): refused, naming the file and the field,
+    when it is not JSON, not of ``format_name`` (``other_kinds``: format -> a hint for a
+    known other kind), or of a version above ``max_version``."""
+    try:
+        header = json.loads(hpath.read_text(encoding="utf-8"))
+    except (json.JSONDecodeError, UnicodeDecodeError) as e:
+        raise ValueError(f"{hpath}: not valid JSON ({e})") from None
+    got = header.get("format") if isinstance(header, dict) else type(header).__name__
+    if got in (other_kinds or {}):
+        raise ValueError(f"{hpath}: field 'format': {got!r} {other_kinds[got]}")
+    if got != format_name:
+        raise ValueError(f"{hpath}: field 'format': expected {format_name!r}, got {got!r}")
+    version = header.get("version")
+    if not isinstance(version, int) or isinstance(version, bool) or version < 1:
+        raise ValueError(f"{hpath}: field 'version': expected a positive integer, got {version!r}")
+    if version > max_version:
+        raise ValueError(f"{hpath}: {what} version {version} is newer than this program reads "
+                         f"(up to {max_version}); update the program to read it")
+    return header
+
+
 def _read_header(root: Path) -> dict:
     hpath = root / HEADER_FILE
     if not root.is_dir():
         raise FileNotFoundError(f"{root}: no such recording folder")
     if not hpath.exists():
         raise ValueError(f"{hpath}: missing: {root} is not a recording (expected a {HEADER_FILE})")
-    try:
-        header = json.loads(hpath.read_text(encoding="utf-8"))
-    except (json.JSONDecodeError, UnicodeDecodeError) as e:
-        raise ValueError(f"{hpath}: not valid JSON ({e})") from None
-    if not isinstance(header, dict) or header.get("format") != FORMAT_NAME:
-        got = header.get("format") if isinstance(header, dict) else type(header).__name__
-        raise ValueError(f"{hpath}: field 'format': expected {FORMAT_NAME!r}, got {got!r}")
-    version = header.get("version")
-    if not isinstance(version, int) or isinstance(version, bool) or version < 1:
-        raise ValueError(f"{hpath}: field 'version': expected a positive integer, got {version!r}")
-    if version > FORMAT_VERSION:
-        raise ValueError(f"{hpath}: recording format version {version} is newer than this program reads "
-                         f"(up to {FORMAT_VERSION}); update the program to replay it")
+    header = read_format_header(hpath, FORMAT_NAME, FORMAT_VERSION, "recording format")
     streams = header.get("streams")
     if not isinstance(streams, dict):
         raise ValueError(f"{hpath}: field 'streams': expected an object of stream entries, got {streams!r}")
