@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from tracking.conventional import make_conventional_tracker
+from tracking.inertial.conventional import make_conventional_tracker
 from tracking.hal import ImuSample, RobotSample, SourceInfo
 from tracking.inertial.arm import segment_axis
 from tracking.state import LOST, OK, make_tracker

@@ -117,7 +117,7 @@ def test_settings_object_and_info_defaults(session):
 
 @pytest.mark.parametrize("profile", ["proper", "compensatory"])
 def test_simulated_patient_short_run_against_truth(profile):
-    from tracking.conventional import make_conventional_tracker
+    from tracking.inertial.conventional import make_conventional_tracker
     from tracking.sources.simulated import SimulatedSource
 
     src = SimulatedSource("S2", profile, seed=1, duration=75.0)

@@ -93,7 +93,7 @@ TRACKERS: dict[str, dict[str, str]] = {
     "end-effector": {
         "default": "tracking.inertial.tracker:make_inertial_tracker",
         "published": "tracking.inertial.tracker:make_published_tracker",
-        "conventional": "tracking.conventional:make_conventional_tracker",
+        "conventional": "tracking.inertial.conventional:make_conventional_tracker",
     },
     "exoskeleton": {
         "default": "tracking.optical.tracker:make_optical_tracker",

@@ -60,7 +60,7 @@ SENSITIVITY = {  # name -> description
 # ----------------------------------------------------------------------------- one subject
 
 def _variant_trackers(info, sensitivity: bool) -> dict:
-    from tracking.conventional import make_conventional_tracker
+    from tracking.inertial.conventional import make_conventional_tracker
     from tracking.inertial.heading import DEFAULT
     from tracking.inertial.tracker import make_inertial_tracker, make_published_tracker
 

@@ -13,6 +13,8 @@ whose time does not advance are rejected (``time_jump``), a jump of more than ``
 the new clock once it has lasted 0.5 s (``time_jump``, ``tracking.inertial.clock``), samples with a slack rope
 (``tracking.inertial.slack``) publish no elbow and no elbow angle (``rope_slack``, status
 DEGRADED; the fixed shoulder stays). The IMU is not used, so its faults do not matter here.
+It lives with the inertial tracker because it shares its end-effector robot pipeline
+(clock, rope slack, Eq. 11), not its IMU.
 """
 from __future__ import annotations
 
