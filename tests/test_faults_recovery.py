@@ -7,7 +7,7 @@ import pytest
 
 from tracking.evaluation import metrics as M
 from tracking.inertial.clock import JumpConfirmation
-from tracking.inertial.heading import HeadingEstimator, HeadingParams
+from tracking.inertial.heading import HeadingEstimator, HeadingParams, Solver, Verdict
 from tracking.inertial.quat import quat_from_yaw, quat_rotate
 from tracking.inertial.reanchor import (best_yaw, inclination_quat, predict_shoulder, reanchored_quat,
                                         upper_arm_axis)
@@ -112,7 +112,7 @@ def _circle_window(t, delta):
 
 @pytest.mark.parametrize("rebase", [False, True])
 def test_heading_rebase_absorbs_a_step_that_would_be_an_outlier(rebase):
-    hp = HeadingParams(solver="closed", window_s=8.0, first_window_s=8.0, sub_window_s=4.0, step_s=4.0,
+    hp = HeadingParams(solver=Solver.CLOSED, window_s=8.0, first_window_s=8.0, sub_window_s=4.0, step_s=4.0,
                        converge_count=2, outlier_deg=10.0, reconverge_after=3)
     est = HeadingEstimator(hp, 25.0)
     t = np.arange(0, 60, 0.04)
@@ -128,9 +128,9 @@ def test_heading_rebase_absorbs_a_step_that_would_be_an_outlier(rebase):
     pos, p, a = _circle_window(t[m], d1)
     res = est.update(28.0, t[m], a, p, pos)
     if rebase:
-        assert res.verdict == "accepted" and est.converged and est.offset(28.0) == pytest.approx(d1, abs=1e-6)
+        assert res.verdict == Verdict.ACCEPTED and est.converged and est.offset(28.0) == pytest.approx(d1, abs=1e-6)
     else:
-        assert res.verdict == "outlier" and est.offset(28.0) == pytest.approx(d0, abs=1e-6)
+        assert res.verdict == Verdict.OUTLIER and est.offset(28.0) == pytest.approx(d0, abs=1e-6)
 
 
 # -- the tracker ------------------------------------------------------------------------

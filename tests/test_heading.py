@@ -1,12 +1,13 @@
 """Heading-offset estimation (Eq. 3-8 and the window logic of section 3.2.2) on synthetic data."""
+import json
 import math
 
 import numpy as np
 import pytest
 
-from tracking.inertial.heading import (DEFAULT, PUBLISHED, HeadingEstimator, HeadingParams, closed_form_delta, cost,
-                                       cost_coefficients, cost_direct, enclosing_radius, leaves_sphere,
-                                       moving_subwindows, one_step, optdelta, two_step)
+from tracking.inertial.heading import (DEFAULT, PUBLISHED, Detrend, HeadingEstimator, HeadingParams, Solver, Verdict,
+                                       closed_form_delta, cost, cost_coefficients, cost_direct, enclosing_radius,
+                                       leaves_sphere, moving_subwindows, one_step, optdelta, two_step)
 
 DEG = math.pi / 180
 
@@ -84,8 +85,8 @@ def test_considerable_motion_means_no_10cm_sphere_holds_the_points():
     assert edge / 2 < 0.05 < r  # half the edge (the set's diameter) is inside the tolerance
 
 
-def _feed(est: HeadingEstimator, delta_fn, t_end, step, moving=True, horizontal=True, t0=0.0):
-    """Windows of synthetic data: a_I = Rz(-delta(t)) p_R."""
+def _feed(est: HeadingEstimator, delta_fn, t_end, step, moving=True, horizontal=True, t0=0.0, imu_error=None):
+    """Windows of synthetic data: a_I = Rz(-delta(t)) p_R (plus ``imu_error(t)`` (N, 3))."""
     t_all, pos_all, acc_all = _accelerations(int((t_end - t0) * 25) + 1)
     t_all = t_all + t0
     if not moving:
@@ -100,6 +101,8 @@ def _feed(est: HeadingEstimator, delta_fn, t_end, step, moving=True, horizontal=
         t, p, a = t_all[m], pos_all[m], acc_all[m]
         d = delta_fn(t)
         a_I = np.stack([_rz(-x) @ v for x, v in zip(d, a)])
+        if imu_error is not None:
+            a_I = a_I + imu_error(t)
         out.append(est.update(float(tn), t, a_I, a, p))
     return out
 
@@ -162,4 +165,23 @@ def test_params_are_validated():
     with pytest.raises(ValueError, match="detrend"):
         HeadingParams(detrend="cubic")
     assert PUBLISHED.window_s == 20 and PUBLISHED.step_s == 5 and PUBLISHED.coarse_step_deg == 5
-    assert PUBLISHED.gyr_cutoff_hz == 2.5 and PUBLISHED.acc_cutoff_hz == 0.5 and PUBLISHED.solver == "grid"
+    assert PUBLISHED.gyr_cutoff_hz == 2.5 and PUBLISHED.acc_cutoff_hz == 0.5 and PUBLISHED.solver is Solver.GRID
+    # the vocabularies are enums, given and written as the same strings as before
+    p = HeadingParams(solver="closed", detrend="mean")
+    assert p.solver is Solver.CLOSED and p.detrend is Detrend.MEAN and DEFAULT.detrend is Detrend.LINEAR
+    with pytest.raises(ValueError, match=r"HeadingParams.detrend: expected one of \['none', 'mean', 'linear'\]"):
+        HeadingParams(detrend="cubic")
+    assert json.dumps({Verdict.NO_MOTION: 1, "v": Verdict.ACCEPTED}) == '{"no_motion": 1, "v": "accepted"}'
+
+
+def test_detrend_mean_and_linear_remove_what_they_name():
+    """An offset (mean) or a ramp (linear) added to the IMU signal costs no accuracy once
+    removed, and biases the estimate when it is not."""
+    est_ok = {}
+    for kind, bias in ((Detrend.MEAN, lambda t: np.array([0.3, -0.2, 0.0])),
+                       (Detrend.LINEAR, lambda t: np.outer(t - t.mean(), [0.02, 0.01, 0.0]))):
+        for d in (Detrend.NONE, kind):
+            est = HeadingEstimator(DEFAULT.with_(detrend=d, lag_compensation=False, drift=False, min_coherence=0.0))
+            _feed(est, lambda t: np.full_like(t, 40 * DEG), 40.0, 4.0, imu_error=bias)
+            est_ok[kind, d] = abs(est.offset(40.0) / DEG - 40.0)
+        assert est_ok[kind, kind] < 0.5 < est_ok[kind, Detrend.NONE]

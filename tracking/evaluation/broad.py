@@ -27,6 +27,7 @@ import numpy as np
 
 from tracking.evaluation.metrics import to_json
 from tracking.hal import ImuSample, RobotSample, SourceInfo
+from tracking.inertial.heading import Verdict
 from tracking.inertial.quat import quat_conj, quat_from_yaw, quat_mul, quat_rotate, quat_yaw, wrap_angle
 
 ROBOT_RATE = 25.0
@@ -82,7 +83,7 @@ def robot_from_optical(t: np.ndarray, pos: np.ndarray, rotate: float, rate: floa
     return tr[keep], p[keep] @ rot.T
 
 
-SKIPPED_VERDICTS = ("low_excitation", "incoherent", "no_motion", "outlier", "short")
+SKIPPED_VERDICTS = (Verdict.LOW_EXCITATION, Verdict.INCOHERENT, Verdict.NO_MOTION, Verdict.OUTLIER, Verdict.SHORT)
 
 
 def window_counts(windows, t0: float, t1: float) -> dict:
@@ -99,7 +100,7 @@ def window_counts(windows, t0: float, t1: float) -> dict:
     verdicts: dict[str, int] = {}
     for w in inside:
         verdicts[w.verdict] = verdicts.get(w.verdict, 0) + 1
-    scored = sum(w.verdict == "accepted" and w.offset is not None for w in inside)
+    scored = sum(w.verdict == Verdict.ACCEPTED and w.offset is not None for w in inside)
     skipped = sum(w.verdict in SKIPPED_VERDICTS for w in inside)
     return {
         "windows": int(scored),
@@ -145,7 +146,8 @@ def evaluate_trial(data: dict, rotate_deg: float = 0.0, method: str = "default")
     mov = data["movement"]
     t_mov0, t_mov1 = t[mov][0], t[mov][-1]
     counts = window_counts(tracker.windows, t_mov0, t_mov1)
-    scored = [w for w in tracker.windows if t_mov0 <= w.t <= t_mov1 and w.verdict == "accepted" and w.offset is not None]
+    scored = [w for w in tracker.windows
+              if t_mov0 <= w.t <= t_mov1 and w.verdict == Verdict.ACCEPTED and w.offset is not None]
     errs = np.array([math.degrees(float(wrap_angle(w.offset - np.interp(w.t, t_ok, true_delta)))) for w in scored])
     errs = np.abs(errs)
 

@@ -22,9 +22,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from enum import StrEnum
 
 import numpy as np
-from scipy.signal import detrend
+from scipy.signal import detrend as scipy_detrend
 from scipy.spatial import ConvexHull, QhullError
 from scipy.spatial.distance import pdist
 
@@ -94,6 +95,41 @@ def one_step(coeffs, centre: float, halfwidth: float, step: float) -> float:
 
 # --------------------------------------------------------------------------- window logic
 
+class Solver(StrEnum):
+    """How a window's offset is found: the grid search of Eq. 6-8, or the exact minimiser
+    of Eq. 4, atan2(C, B)."""
+
+    GRID = "grid"
+    CLOSED = "closed"
+
+
+class Detrend(StrEnum):
+    """What is removed from both joint accelerations over a window before the cost."""
+
+    NONE = "none"
+    MEAN = "mean"
+    LINEAR = "linear"
+
+
+class Verdict(StrEnum):
+    """What a heading update did with its window (``WindowResult.verdict``)."""
+
+    ACCEPTED = "accepted"  # an estimate was taken
+    SHORT = "short"  # too little data yet
+    NO_MOTION = "no_motion"  # too few sub-windows with considerable motion: the estimate holds
+    LOW_EXCITATION = "low_excitation"  # the robot's horizontal acceleration is below min_horizontal_acc
+    INCOHERENT = "incoherent"  # the two signals disagree in shape (below min_coherence)
+    OUTLIER = "outlier"  # converged, and the estimate is too far from the prediction
+
+
+def _choice(owner: str, name: str, enum: type[StrEnum], value) -> StrEnum:
+    """``value`` as a member of ``enum``; ValueError naming ``owner.name`` otherwise."""
+    try:
+        return enum(value)
+    except ValueError:
+        raise ValueError(f"{owner}.{name}: expected one of {[m.value for m in enum]}, got {value!r}") from None
+
+
 @dataclass(frozen=True)
 class HeadingParams:
     """Parameters of the heading estimation (section 3.2.2); the field defaults are the
@@ -114,7 +150,7 @@ class HeadingParams:
     settle_s: float = 5.0  # data kept before the window so the causal filters have settled
     converge_count: int = 5  # converged when this many successive estimates ...
     converge_tol_deg: float = 5.0  # ... each change by at most this much
-    solver: str = "grid"  # "grid": Eq. 6-8; "closed": exact minimiser atan2(C, B)
+    solver: Solver = Solver.GRID  # GRID: Eq. 6-8; CLOSED: exact minimiser atan2(C, B)
     first_window_s: float = 20.0  # the first update needs this much data
     converging_window_s: float | None = None  # until converged, windows at most this long (None:
     # window_s). Short windows forget the start, where the 6-D inclination is still ~1 deg off
@@ -125,7 +161,7 @@ class HeadingParams:
     max_rate_deg_s: float = 1.0  # drift rates beyond this are clipped (MEMS gyroscopes after
     # the 6-D filter's bias estimation: 0.1-0.8 deg/s, paper section 4.3)
     max_extrapolation_s: float = 30.0  # extrapolate the drift at most this long
-    detrend: str = "none"  # "none", "mean" or "linear": removed from both signals over the window
+    detrend: Detrend = Detrend.NONE  # removed from both signals over the window
     # (the 6-D filter's slowly varying inclination error leaks gravity into a_I)
     min_horizontal_acc: float = 0.0  # m/s^2, RMS of the robot's horizontal joint acceleration
     min_coherence: float = 0.0  # 0..1, |(B, C)| / (|a_h| |p_h|): the signals must agree
@@ -140,8 +176,8 @@ class HeadingParams:
     # group delay of the causal 0.5-Hz low-pass (the drifting offset is seen delayed)
 
     def __post_init__(self) -> None:
-        if self.solver not in ("grid", "closed"):
-            raise ValueError(f"HeadingParams.solver: expected 'grid' or 'closed', got {self.solver!r}")
+        object.__setattr__(self, "solver", _choice("HeadingParams", "solver", Solver, self.solver))
+        object.__setattr__(self, "detrend", _choice("HeadingParams", "detrend", Detrend, self.detrend))
         for name in ("window_s", "step_s", "sub_window_s", "sphere_diameter_m", "coarse_step_deg",
                      "fine_step_deg", "gyr_cutoff_hz", "acc_cutoff_hz", "first_window_s"):
             v = getattr(self, name)
@@ -149,8 +185,6 @@ class HeadingParams:
                 raise ValueError(f"HeadingParams.{name}: expected a positive number, got {v!r}")
         if self.first_window_s > self.window_s:
             raise ValueError("HeadingParams.first_window_s: must not exceed window_s")
-        if self.detrend not in ("none", "mean", "linear"):
-            raise ValueError(f"HeadingParams.detrend: expected 'none', 'mean' or 'linear', got {self.detrend!r}")
         if self.converge_count < 1:
             raise ValueError("HeadingParams.converge_count: expected >= 1")
 
@@ -160,7 +194,7 @@ class HeadingParams:
 
 PUBLISHED = HeadingParams()
 DEFAULT = HeadingParams(
-    solver="closed",  # exact minimiser of Eq. 4 instead of the 1-deg grid
+    solver=Solver.CLOSED,  # exact minimiser of Eq. 4 instead of the 1-deg grid
     step_s=4.0,  # updates every 4 s
     first_window_s=8.0,  # first estimate after 8 s of data (two 4-s sub-windows, both moving)
     converge_count=3,  # converged after three successive estimates ...
@@ -169,7 +203,7 @@ DEFAULT = HeadingParams(
     rate_history_s=40.0,  # the drift rate changes as the 6-D filter's bias estimate settles
     rate_min_window_s=12.0,
     lag_compensation=True,
-    detrend="linear",
+    detrend=Detrend.LINEAR,
     min_horizontal_acc=0.02,
     min_coherence=0.9,  # windows whose signals disagree in shape (start-up inclination error) are skipped
     converging_window_s=8.0,  # until converged: the last 8 s only, so the start-up is forgotten soon
@@ -263,12 +297,11 @@ def moving_subwindows(t: np.ndarray, p: np.ndarray, t_end: float, n_sub: int, su
 
 @dataclass
 class WindowResult:
-    """What one update did. t: update time; verdict: 'accepted', 'no_motion',
-    'short', 'low_excitation', 'incoherent' or 'outlier'; estimate: rad (the window's
-    value at t_ref) or None; offset: the offset applied from t on (rad) or None."""
+    """What one update did. t: update time, s; verdict: a ``Verdict``; estimate: rad (the
+    window's value at t_ref) or None; offset: the offset applied from t on (rad) or None."""
 
     t: float
-    verdict: str
+    verdict: Verdict
     estimate: float | None = None
     t_ref: float | None = None
     offset: float | None = None
@@ -366,11 +399,11 @@ class HeadingEstimator:
         full = p.window_s if (self.converged or p.converging_window_s is None) else p.converging_window_s
         length = min(full, span + 1e-9)
         if length + 1e-6 < p.first_window_s or len(t) < 4:
-            return WindowResult(t_now, "short", converged=self.converged)
+            return WindowResult(t_now, Verdict.SHORT, converged=self.converged)
         n_sub = max(int(math.floor(length / p.sub_window_s + 1e-6)), 1)
         moving = moving_subwindows(t, pos, t_now, n_sub, p.sub_window_s, p.sphere_diameter_m)
         n_moving = int(moving.sum())
-        res = WindowResult(t_now, "no_motion", moving=n_moving, n_sub=n_sub, converged=self.converged)
+        res = WindowResult(t_now, Verdict.NO_MOTION, moving=n_moving, n_sub=n_sub, converged=self.converged)
         if n_moving < math.ceil(p.moving_fraction * n_sub - 1e-9):
             # before convergence, a short window may start where the motion started (after a
             # rest) when that is allowed (first_window_s < window_s): the trailing moving part
@@ -383,9 +416,10 @@ class HeadingEstimator:
 
         sel = t > t_now - length
         tw, a, r = t[sel], a_I[sel], p_R[sel]
-        if p.detrend != "none":
-            a = detrend(a, axis=0, type="constant" if p.detrend == "mean" else "linear")
-            r = detrend(r, axis=0, type="constant" if p.detrend == "mean" else "linear")
+        if p.detrend != Detrend.NONE:
+            kind = "constant" if p.detrend == Detrend.MEAN else "linear"  # scipy's names
+            a = scipy_detrend(a, axis=0, type=kind)
+            r = scipy_detrend(r, axis=0, type=kind)
         # reference time: the excitation-weighted centre of the window
         w = np.linalg.norm(a[:, :2], axis=1) * np.linalg.norm(r[:, :2], axis=1)
         t_ref = float(np.dot(w, tw) / w.sum()) if w.sum() > 0 else float(tw.mean())
@@ -400,15 +434,15 @@ class HeadingEstimator:
         er = float(np.sum(r[:, :2] ** 2))
         res.coherence = float(math.hypot(coeffs[1], coeffs[2]) / math.sqrt(ea * er)) if ea > 0 and er > 0 else 0.0
         if res.horizontal_acc < p.min_horizontal_acc:
-            res.verdict = "low_excitation"
+            res.verdict = Verdict.LOW_EXCITATION
             return res
         if res.coherence < p.min_coherence:
-            res.verdict = "incoherent"
+            res.verdict = Verdict.INCOHERENT
             return res
 
         pred = self._predict_unwrapped(t_ref)
         deg = math.pi / 180.0
-        if p.solver == "closed":
+        if p.solver == Solver.CLOSED:
             est = closed_form_delta(coeffs)
         elif self.converged and pred is not None:
             est = one_step(coeffs, pred, p.fine_halfwidth_deg * deg, p.fine_step_deg * deg)  # Eq. 8
@@ -430,14 +464,14 @@ class HeadingEstimator:
                     self.run = 0
                     self.history.clear()
                     self._fit = _Fit(t_ref, est, 0.0, t_ref)
-                res.verdict, res.estimate, res.t_ref = "outlier", est, t_ref
+                res.verdict, res.estimate, res.t_ref = Verdict.OUTLIER, est, t_ref
                 res.converged = self.converged
                 return res
         if p.lag_compensation and not p.zero_phase:
             t_ref -= group_delay(p.acc_cutoff_hz, self.fs_robot, p.filter_order)
         self.rejected = 0
         self._accept(t_ref, est, length)
-        res.verdict, res.estimate, res.t_ref = "accepted", est, t_ref
+        res.verdict, res.estimate, res.t_ref = Verdict.ACCEPTED, est, t_ref
         res.offset = self.offset(t_now)
         res.converged = self.converged
         return res

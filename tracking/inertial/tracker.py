@@ -44,7 +44,7 @@ from tracking.hal import ImuSample, RobotSample, SourceInfo
 from tracking.inertial import arm
 from tracking.inertial.buffer import SampleBuffer
 from tracking.inertial.clock import JumpConfirmation
-from tracking.inertial.heading import DEFAULT, PUBLISHED, HeadingEstimator, HeadingParams, WindowResult
+from tracking.inertial.heading import DEFAULT, PUBLISHED, HeadingEstimator, HeadingParams, Verdict, WindowResult
 from tracking.inertial.joint_acceleration import (angular_acceleration, joint_acceleration,
                                                    joint_specific_force, lowpass, second_derivative)
 from tracking.inertial.orientation import OrientationFilter
@@ -336,13 +336,13 @@ class InertialTracker:
     def _update_heading(self, t_now: float) -> None:
         sig = self.window_signals(t_now)
         if sig is None:
-            res = WindowResult(t_now, "short", converged=self.heading.converged)
+            res = WindowResult(t_now, Verdict.SHORT, converged=self.heading.converged)
         else:
             res = self.heading.update(t_now, *sig)
         self.windows.append(res)
         if len(self.windows) > 20000:  # hours of updates: keep the recent ones
             del self.windows[:10000]
-        if self.heading.converged and res.verdict == "accepted":
+        if self.heading.converged and res.verdict == Verdict.ACCEPTED:
             self._reestimating = False
 
     # ------------------------------------------------------------------ output
