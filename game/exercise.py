@@ -13,20 +13,20 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, replace
-from typing import Any, Callable
+from typing import Callable
 
 import numpy as np
 
 from game import difficulty as diff
 from game import scoring
 from game.feedback import ShoulderFeedback, allowed_time
-from game.settings import DEFAULT_CUFF_TO_PALM_M
+from game.settings import DEFAULT_CUFF_TO_PALM_M, PatientSettings
+from tracking.compensation import UNJUDGED, CycleJudge, CycleVerdict
 from tracking.paths import Path
 from tracking.state import TrackingState
 
 BANNER_S = 3.5  # how long a verdict banner stays up, s
 TRAIL_S = 2.0  # hand trail shown in the path view, s
-UNJUDGED = "unjudged"  # the verdict of a cycle the tracker could not see (tracking.compensation.UNJUDGED)
 
 
 # arm length (upper arm + forearm + palm centre) per upper-arm length, from the segment
@@ -134,37 +134,17 @@ class CycleResult:
         return asdict(self)
 
 
-def verdict_reason(verdict: str, time_outside_s: float, fraction: float, max_d: float, cyclic: bool,
-                   tolerance: float, allowed_fraction: float, allowed_s: float) -> str:
-    """Why a cycle was judged as it was, in words (cm, s, %)."""
-    if verdict == "proper":
-        return f"shoulder within {100 * tolerance:.0f} cm"
-    if cyclic:
-        return (f"shoulder up to {100 * max_d:.0f} cm away, outside {100 * fraction:.0f} % of the cycle "
-                f"({time_outside_s:.1f} s; allowed {100 * allowed_fraction:.0f} %)")
-    return (f"shoulder up to {100 * max_d:.0f} cm away, outside for {time_outside_s:.1f} s "
-            f"(allowed {allowed_s:.1f} s)")
-
-
-def _get(obj: Any, names: tuple[str, ...], default=None):
-    for n in names:
-        v = obj.get(n) if isinstance(obj, dict) else getattr(obj, n, None)
-        if v is not None:
-            return v
-    return default
-
-
 class Exercise:
     """Play state of one level for one patient.
 
     level: ``tracking.level.Level``. path: the session's path (``session_path``).
     settings: ``game.settings.PatientSettings`` (thresholds, difficulty).
-    judge: an object with ``push(state) -> list of cycle verdicts`` (default: the
-    compensation judge of ``tracking.compensation`` for this path and these thresholds).
+    judge: a ``tracking.compensation.CycleJudge`` (default: the one for this path and these
+    thresholds; ``judge_factory(path, settings)`` makes another).
     """
 
-    def __init__(self, level, path: Path, settings, judge: Any = None,
-                 judge_factory: Callable | None = None):
+    def __init__(self, level, path: Path, settings: PatientSettings, judge: CycleJudge | None = None,
+                 judge_factory: Callable[[Path, PatientSettings], CycleJudge] | None = None):
         self.level = level
         self.path = path
         self.settings = settings
@@ -273,20 +253,19 @@ class Exercise:
         if not state.usable:
             for f in ("",) + (tuple(state.flags or ()) or (f"tracker {state.status}",)):
                 self._unusable[f] = self._unusable.get(f, 0) + 1
-        out = self.judge.push(state, wrist=palm)
-        done = []
-        for v in (out if isinstance(out, (list, tuple)) else () if out is None else (out,)):
-            if self._lead_in:
-                # the judge's first cycle runs from wherever the hand was when play began
-                # to the first cycle boundary: a lead-in, neither scored nor counted
-                self._lead_in = False
-                self.cycle_start = float(_get(v, ("t_end",)))
-                if self._reached is not None:
-                    self.next_target = (self._reached + 1) % self.path.n_targets
-                    self._reached = None
-                continue
-            done.append(self._complete(v))
-        return done
+        v = self.judge.push(state, wrist=palm)
+        if v is None:
+            return []
+        if self._lead_in:
+            # the judge's first cycle runs from wherever the hand was when play began
+            # to the first cycle boundary: a lead-in, neither scored nor counted
+            self._lead_in = False
+            self.cycle_start = float(v.t_end)
+            if self._reached is not None:
+                self.next_target = (self._reached + 1) % self.path.n_targets
+                self._reached = None
+            return []
+        return [self._complete(v)]
 
     def _track_target(self, palm: np.ndarray) -> None:
         """Reaching: remember which target the hand went out to (beyond half the radius)."""
@@ -294,13 +273,9 @@ class Exercise:
         if float(np.hypot(*rel)) > 0.5 * self.path.radius:
             self._reached = int(self.path.target_index(palm.reshape(1, 3))[0])
 
-    def _complete(self, v: Any) -> CycleResult:
-        t_start = float(_get(v, ("t_start",)))
-        t_end = float(_get(v, ("t_end",)))
-        verdict = str(_get(v, ("verdict", "label")))
-        t_out = float(_get(v, ("time_outside", "time_outside_s"), 0.0))
-        frac = float(_get(v, ("fraction_outside",), t_out / max(t_end - t_start, 1e-9)))
-        max_d = float(_get(v, ("max_displacement", "max_displacement_m"), math.nan))
+    def _complete(self, v: CycleVerdict) -> CycleResult:
+        t_start, t_end, verdict = float(v.t_start), float(v.t_end), v.verdict
+        t_out, frac, max_d = float(v.time_outside), float(v.fraction_outside), float(v.max_displacement)
         t = np.asarray(self._t)
         i0, i1 = np.searchsorted(t, [t_start, t_end])
         hand = np.asarray(self._hand[i0:i1]).reshape(-1, 3)
@@ -319,9 +294,7 @@ class Exercise:
             # neither judged nor scored; the record keeps the reason
             acc = pace = smooth = math.nan
             points = 0
-        s = self.settings
-        reason = _get(v, ("reason",)) or verdict_reason(verdict, t_out, frac, max_d, self.cyclic, self.tolerance,
-                                                        s.fraction_outside, s.time_outside_s)
+        reason = v.reason
         if verdict == UNJUDGED:
             reason += unusable_cause(self._unusable)
         self._unusable = {"": 0}
@@ -329,7 +302,7 @@ class Exercise:
             index=len(self.results) + 1, t_start=t_start, t_end=t_end, verdict=verdict, reason=reason,
             time_outside_s=t_out, fraction_outside=frac, max_displacement_m=max_d, mean_path_distance_m=mean_d,
             accuracy=acc, pace=pace, normalized_jerk=nj, smoothness=smooth, points=points,
-            longest_outside_s=_get(v, ("longest_outside", "longest_outside_s")),
+            longest_outside_s=v.longest_outside,
             sparc=None if not math.isfinite(spa) else spa)
         self.results.append(result)
         self._banner_until = self.t_now + BANNER_S
@@ -350,9 +323,7 @@ class Exercise:
                        truth_max_displacement_m=truth_cycle.max_displacement)
 
 
-def default_judge(path: Path, settings):
+def default_judge(path: Path, settings: PatientSettings) -> CycleJudge:
     """The compensation judge of ``tracking.compensation`` for this path and settings (it
     follows the palm's progress along the path continuously, ``PathProgress``)."""
-    from tracking import compensation
-
-    return compensation.CycleJudge(settings.thresholds(), path)
+    return CycleJudge(settings.thresholds(), path)

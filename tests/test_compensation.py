@@ -61,21 +61,13 @@ def test_longest_run():
     assert longest_run(np.zeros(3, dtype=bool), np.ones(3)) == 0.0
 
 
-def test_thresholds_validate_and_convert():
+def test_thresholds_validate():
     with pytest.raises(ValueError, match="radius"):
         CompensationThresholds(radius=-0.1)
     with pytest.raises(ValueError, match="fraction_outside"):
         CompensationThresholds(fraction_outside=1.5)
-
-    class LevelThresholds:
-        radius = 0.12
-        fraction_outside = 0.3
-        time_outside = 2.0
-
-    th = CompensationThresholds.from_any(LevelThresholds())
-    assert (th.radius, th.fraction_outside, th.time_outside) == (0.12, 0.3, 2.0)
-    assert CompensationThresholds.from_any({"radius": 0.08}).radius == 0.08
-    assert CompensationThresholds.from_any(None) == CompensationThresholds()
+    with pytest.raises(ValueError, match="min_usable"):
+        CompensationThresholds(min_usable=True)  # a flag is not a fraction
 
 
 def test_segmenter_counts_each_cycle_once_despite_noise():

@@ -45,18 +45,6 @@ class CompensationThresholds:
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not lo <= v <= hi:
                 raise ValueError(f"CompensationThresholds.{name}: expected a number in [{lo}, {hi}], got {v!r}")
 
-    @classmethod
-    def from_any(cls, obj: Any) -> "CompensationThresholds":
-        """From None (defaults), an instance, a dict or any object with the same attribute
-        names (e.g. ``tracking.level.Thresholds``)."""
-        if obj is None:
-            return cls()
-        if isinstance(obj, cls):
-            return obj
-        get = obj.get if isinstance(obj, dict) else (lambda k, d=None: getattr(obj, k, d))
-        kw = {k: get(k) for k in ("radius", "fraction_outside", "time_outside", "min_usable") if get(k) is not None}
-        return cls(**kw)
-
 
 @dataclass(frozen=True)
 class CycleVerdict:
@@ -244,7 +232,8 @@ class PathProgress:
 
 class CycleJudge:
     """Feed it every TrackingState (and the robot's wrist cuff position, default
-    ``state.hand``); it emits a CycleVerdict when a cycle ends.
+    ``state.hand``); it emits a CycleVerdict when a cycle ends. thresholds: the therapist's
+    ``CompensationThresholds`` (None: the defaults).
 
     ``push(state, wrist=None)``: the point followed along the path is ``wrist`` when given
     (used as is, e.g. the game's palm estimate), else the palm estimated from the state:
@@ -261,11 +250,11 @@ class CycleJudge:
     states count. Either way states without a shoulder, with ``imu_lost`` or LOST do not.
     """
 
-    def __init__(self, thresholds: Any = None, path: Any = None, *, progress: Callable | None = None,
-                 cyclic: bool | None = None, min_cycle_s: float = 1.0, accept_converging: bool = True,
-                 hand_offset: float = 0.10):
+    def __init__(self, thresholds: CompensationThresholds | None = None, path: Any = None, *,
+                 progress: Callable | None = None, cyclic: bool | None = None, min_cycle_s: float = 1.0,
+                 accept_converging: bool = True, hand_offset: float = 0.10):
         self.accept_converging = bool(accept_converging)
-        self.thresholds = CompensationThresholds.from_any(thresholds)
+        self.thresholds = thresholds if thresholds is not None else CompensationThresholds()
         self.hand_offset = float(hand_offset)
         self.min_cycle_s = float(min_cycle_s)
         self.cyclic = bool(getattr(path, "cyclic", True) if cyclic is None else cyclic)
