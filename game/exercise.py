@@ -22,8 +22,10 @@ from game import scoring
 from game.feedback import ShoulderFeedback, allowed_time
 from game.settings import DEFAULT_CUFF_TO_PALM_M, PatientSettings
 from tracking.compensation import UNJUDGED, CycleJudge, CycleVerdict
+from tracking.hal import SourceInfo
 from tracking.paths import Path
 from tracking.state import TrackingState
+from tracking.tracker_config import measured_upper_arm_length
 
 BANNER_S = 3.5  # how long a verdict banner stays up, s
 TRAIL_S = 2.0  # hand trail shown in the path view, s
@@ -34,13 +36,11 @@ TRAIL_S = 2.0  # hand trail shown in the path view, s
 ARM_PER_UPPER_ARM = (0.186 + 0.146 + 0.4 * 0.108) / 0.186
 
 
-def arm_length_estimate(settings, info) -> float | None:
+def arm_length_estimate(settings: PatientSettings, info: SourceInfo) -> float | None:
     """Arm length (m, shoulder to palm centre) for placing the path from the nominal
     shoulder: ARM_PER_UPPER_ARM x the upper-arm length (the therapist's setting, else the
     device's ``params["upper_arm_length_m"]``), or None when neither is known."""
-    l_a = getattr(settings, "upper_arm_length_m", None)
-    if l_a is None:
-        l_a = (getattr(info, "params", None) or {}).get("upper_arm_length_m")
+    l_a = measured_upper_arm_length(info, settings.upper_arm_length_m)
     return None if l_a is None else ARM_PER_UPPER_ARM * float(l_a)
 
 

@@ -39,7 +39,8 @@ def path_centre_from_info(info) -> np.ndarray | None:
 class SessionRunner:
     """source: a SensorSource. settings: PatientSettings. level: tracking.level.Level.
     out_dir: where tracking.csv and session.json go (None: nothing written).
-    tracker: an already made tracker (tests); default ``make_tracker(source.info, settings)``.
+    tracker: an already made tracker (tests); default ``make_tracker(source.info, config)`` with
+    the config of ``settings.tracker_config(source.info)``.
     play_duration: s of play after calibration (None: the level's cycles or duration).
     until_source_ends: play until the source has no more samples (a scripted virtual
     patient's whole session), ignoring the level's cycles or duration.
@@ -57,7 +58,7 @@ class SessionRunner:
         # what the therapist left open comes from the device (cuff_to_palm_m); recorded as used
         self.settings = resolve_device_values(settings, self.info)
         self.level = level
-        self.tracker = tracker if tracker is not None else make_tracker(self.info, settings)
+        self.tracker = tracker if tracker is not None else make_tracker(self.info, settings.tracker_config(self.info))
         self.judge_factory = judge_factory
         self.play_duration = play_duration
         self.until_source_ends = until_source_ends  # the scripted virtual patient sets the session's length

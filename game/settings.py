@@ -25,7 +25,8 @@ from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
-from tracking.hal import ARM_SIDES, ROBOT_KINDS
+from tracking.hal import ARM_SIDES, ROBOT_KINDS, SourceInfo
+from tracking.tracker_config import TrackerConfig
 
 DIFFICULTY_MIN, DIFFICULTY_MAX = 1, 10
 
@@ -88,6 +89,13 @@ class PatientSettings:
         return CompensationThresholds(radius=self.tolerance_m, fraction_outside=self.fraction_outside,
                                       time_outside=self.time_outside_s)
 
+    # -- what the tracker is told, built once a session ---------------------------------
+    def tracker_config(self, info: SourceInfo) -> TrackerConfig:
+        """The ``TrackerConfig`` of a session with the device ``info``: the therapist's
+        lengths where set (else the device's), the device's arm side and nominal shoulder."""
+        return TrackerConfig.from_source(info, upper_arm_length_m=self.upper_arm_length_m,
+                                         sensor_to_elbow_m=self.sensor_to_elbow_m)
+
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
         d["exercise_plan"] = list(self.exercise_plan)
@@ -117,15 +125,14 @@ OPTIONAL = ("upper_arm_length_m", "sensor_to_elbow_m", "cuff_to_palm_m")
 DEFAULT_CUFF_TO_PALM_M = 0.10
 
 
-def resolve_device_values(settings: "PatientSettings", info) -> "PatientSettings":
+def resolve_device_values(settings: "PatientSettings", info: SourceInfo) -> "PatientSettings":
     """The settings a session uses with the device ``info`` (``tracking.hal.SourceInfo``):
     a ``cuff_to_palm_m`` left open (None) becomes the device's ``params["cuff_to_palm_m"]``
     or ``DEFAULT_CUFF_TO_PALM_M``. (upper_arm_length_m / sensor_to_elbow_m stay None: the
-    tracker reads those from ``info.params`` itself.)"""
+    tracker's config takes those from ``info.params``, ``tracker_config``.)"""
     if settings.cuff_to_palm_m is not None:
         return settings
-    params = getattr(info, "params", None) or {}
-    value = params.get("cuff_to_palm_m", DEFAULT_CUFF_TO_PALM_M)
+    value = info.params.get("cuff_to_palm_m", DEFAULT_CUFF_TO_PALM_M)
     return replace(settings, cuff_to_palm_m=_check_field("cuff_to_palm_m", float(value), "device params"))
 
 

@@ -1,6 +1,7 @@
 """Recovering from sensor faults: the IMU gap bridged with the heading kept (re-anchoring),
 stray time stamps, rope slack; the pure pieces against analytic cases."""
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -13,6 +14,7 @@ from tracking.inertial.reanchor import (best_yaw, inclination_quat, predict_shou
                                         upper_arm_axis)
 from tracking.inertial.slack import RopeSlackDetector
 from tracking.sources.faults import Fault, FaultySource
+from tracking.tracker_config import TrackerConfig
 
 
 # -- pure pieces ----------------------------------------------------------------------
@@ -142,10 +144,10 @@ def sim40():
     return SimulatedSource("S1", "proper", seed=1, duration=40.0)
 
 
-def _run(source, method="default", **options):
+def _run(source, method="default", config=None, **options):
     from tracking.state import make_tracker
 
-    tracker = make_tracker(source.info, None, method, **options)
+    tracker = make_tracker(source.info, config, method, **options)
     return tracker, [st for s in source if (st := tracker.push(s)) is not None]
 
 
@@ -174,7 +176,8 @@ def test_imu_stall_of_5_s_keeps_the_heading_and_is_ok_again_at_once(sim40):
 
 
 def test_a_gap_longer_than_the_bridge_starts_the_heading_afresh(sim40):
-    tr, states = _run(FaultySource(sim40, [Fault("stall", "imu", 22.0, 27.0)]), bridge_gap_s=3.0)
+    config = replace(TrackerConfig.from_source(sim40.info), bridge_gap_s=3.0)
+    tr, states = _run(FaultySource(sim40, [Fault("stall", "imu", 22.0, 27.0)]), config=config)
     assert tr.gaps[0][2] == "restarted"
     back = [s for s in states if 27.0 <= s.t < 30.0]
     assert back and all(s.status == "converging" and "heading_reestimating" in s.flags for s in back)

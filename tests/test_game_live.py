@@ -108,13 +108,15 @@ def test_palm_estimate_of_the_simulated_robot_lies_on_the_path():
 
 def test_path_from_the_shoulder_is_scaled_by_the_arm():
     from game.exercise import ARM_PER_UPPER_ARM, arm_length_estimate, session_path
+    from tracking.hal import SourceInfo
     from tracking.level import load_level
     from tracking.sim.subject import load_subject
 
     level = load_level("rectangle")
     subj = load_subject("S4")
     placed = level.place(subj)
-    info = type("Info", (), {"params": {"upper_arm_length_m": subj.upper_arm_length}})()
+    info = SourceInfo("end-effector", "right", {"imu": 100.0, "robot": 25.0},
+                      params={"upper_arm_length_m": subj.upper_arm_length})
     arm = arm_length_estimate(PatientSettings(), info)
     assert arm == pytest.approx(ARM_PER_UPPER_ARM * subj.upper_arm_length)
     assert arm_length_estimate(PatientSettings(upper_arm_length_m=0.30), info) == pytest.approx(ARM_PER_UPPER_ARM * 0.3)

@@ -8,6 +8,7 @@ from tracking.hal import ImuSample, RobotSample
 from tracking.inertial.synthetic import synthetic_session
 from tracking.inertial.tracker import make_inertial_tracker, make_published_tracker
 from tracking.state import CONVERGING, DEGRADED, OK, make_tracker
+from tracking.tracker_config import TrackerConfig
 
 
 @pytest.fixture(scope="module")
@@ -90,7 +91,7 @@ def test_lost_streams_time_jumps_and_reestimation(session):
     assert 30 <= len(during_robot) <= 40
     # the time running backwards: rejected and flagged
     st = tr.push(ImuSample(kept[-1].t - 1.0, np.zeros(3), np.array([0, 0, 9.81])))
-    assert st is None and "time_jump" in tr._flag_until
+    assert st is None and "time_jump" in tr._st.flag_until
     # a jump far ahead restarts the tracker
     last = kept[-1].t
     jumped = [st for s in samples[:400]
@@ -99,20 +100,21 @@ def test_lost_streams_time_jumps_and_reestimation(session):
     assert "time_jump" in jumped[0].flags and "time_jump" not in jumped[-1].flags
 
 
-def test_settings_object_and_info_defaults(session):
+def test_the_config_sets_the_lengths_and_the_source_the_defaults(session):
     info, samples, _ = session
-
-    class Settings:
-        upper_arm_length = 0.33
-        sensor_to_elbow = 0.12
-
-    tr = make_inertial_tracker(info, Settings())
-    assert tr.upper_arm_length == 0.33 and tr.sensor_to_elbow == 0.12
+    tr = make_inertial_tracker(info, TrackerConfig.from_source(info, upper_arm_length_m=0.33, sensor_to_elbow_m=0.12))
+    assert tr.config.upper_arm_length_m == 0.33 and np.array_equal(tr.coeffs.p_E, [0.12, 0.0, 0.0])
     tr = make_inertial_tracker(info, None)
-    assert tr.upper_arm_length == pytest.approx(0.30) and tr.sensor_to_elbow == pytest.approx(0.15)
+    assert tr.config.upper_arm_length_m == pytest.approx(0.30) and tr.config.sensor_to_elbow_m == pytest.approx(0.15)
     assert np.allclose(tr.nominal_shoulder, info.nominal_shoulder)
-    with pytest.raises(ValueError, match="upper_arm_length"):
-        make_inertial_tracker(info, {"upper_arm_length": -1.0})
+    # the shoulder is the elbow less l_A along the arm (Eq. 12): a longer l_A moves it by the difference
+    short, long_ = (make_inertial_tracker(info, TrackerConfig.from_source(info, upper_arm_length_m=l_a))
+                    for l_a in (0.28, 0.33))
+    pairs = [(a, b) for s in samples[:4000] for a, b in [(short.push(s), long_.push(s))]
+             if a is not None and a.shoulder is not None]
+    assert len(pairs) > 50
+    for a, b in pairs[-5:]:
+        assert np.linalg.norm(a.shoulder - b.shoulder) == pytest.approx(0.05, abs=1e-9)
 
 
 @pytest.mark.parametrize("profile", ["proper", "compensatory"])

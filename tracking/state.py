@@ -1,18 +1,19 @@
 """Tracking state: what every estimator publishes and the game reads.
 
-The game never names a tracking method: it asks ``make_tracker(source.info)`` for the
-estimator that fits the source's robot kind and reads only ``TrackingState``.
+The game never names a tracking method: it asks ``make_tracker(source.info, config)`` for
+the estimator that fits the source's robot kind and reads only ``TrackingState``.
 Ground truth, when a simulation has it, travels beside the state, never inside it.
 """
 from __future__ import annotations
 
 import importlib
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Protocol
 
 import numpy as np
 
 from tracking.hal import Sample, SourceInfo
+from tracking.tracker_config import TrackerConfig
 
 # Status values, from best to worst.
 CONVERGING = "converging"  # estimator running, but not yet trustworthy (e.g. heading unknown)
@@ -88,7 +89,7 @@ class Tracker(Protocol):
 
 
 # Which estimator serves which robot kind, and the named variants ("method") of each.
-# Values are "module:factory"; factories take (info, settings, **options).
+# Values are "module:factory"; factories take (info, config: TrackerConfig | None, **options).
 TRACKERS: dict[str, dict[str, str]] = {
     "end-effector": {
         "default": "tracking.inertial.tracker:make_inertial_tracker",
@@ -103,10 +104,13 @@ TRACKERS: dict[str, dict[str, str]] = {
 }
 
 
-def make_tracker(info: SourceInfo, settings: Any = None, method: str = "default", **options) -> Tracker:
-    """The estimator for the source's robot kind. ``settings`` carries the therapist's
-    thresholds and the patient's lengths (``game.settings.PatientSettings`` or None for
-    defaults); ``method`` selects a variant listed in TRACKERS."""
+def make_tracker(info: SourceInfo, config: TrackerConfig | None = None, method: str = "default",
+                 **options) -> Tracker:
+    """The estimator for the source's robot kind. ``config``: the session's
+    ``tracking.tracker_config.TrackerConfig`` (the patient's lengths, priors and fault
+    thresholds; the game builds it from its settings with ``PatientSettings.tracker_config``),
+    None for the device's own values (``TrackerConfig.from_source(info)``). ``method``
+    selects a variant listed in TRACKERS; ``options`` go to its factory."""
     variants = TRACKERS.get(info.robot_kind)
     if variants is None:
         raise ValueError(f"no tracker for robot kind {info.robot_kind!r}; known: {sorted(TRACKERS)}")
@@ -114,4 +118,4 @@ def make_tracker(info: SourceInfo, settings: Any = None, method: str = "default"
         raise ValueError(f"tracker method {method!r} for {info.robot_kind}: expected one of {sorted(variants)}")
     module_name, factory_name = variants[method].split(":")
     factory = getattr(importlib.import_module(module_name), factory_name)
-    return factory(info, settings, **options)
+    return factory(info, config, **options)

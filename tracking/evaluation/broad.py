@@ -116,6 +116,7 @@ def evaluate_trial(data: dict, rotate_deg: float = 0.0, method: str = "default")
     """Run the tracker over one loaded trial; the figures as a dict (degrees)."""
     from tracking.inertial.orientation import orientation_batch
     from tracking.inertial.tracker import make_inertial_tracker, make_published_tracker
+    from tracking.tracker_config import TrackerConfig
 
     rot = math.radians(rotate_deg)
     t = data["t"]
@@ -123,7 +124,9 @@ def evaluate_trial(data: dict, rotate_deg: float = 0.0, method: str = "default")
     info = SourceInfo("end-effector", "right", {"imu": data["rate"], "robot": ROBOT_RATE}, name="BROAD",
                       params={"imu_to_elbow_m": 0.0})
     make = make_published_tracker if method == "published" else make_inertial_tracker
-    tracker = make(info, None, sensor_to_elbow=0.0, upper_arm_length=0.0, diagnostics=True, time_jump_s=1e9)
+    # the "robot" positions are the IMU's own optical positions (joint = sensor); the trial's clock is trusted
+    config = TrackerConfig(upper_arm_length_m=0.0, sensor_to_elbow_m=0.0, time_jump_s=1e9)
+    tracker = make(info, config, diagnostics=True)
     gyr, acc = data["imu_gyr"], data["imu_acc"]
     imu = [ImuSample(tt, g, a) for tt, g, a in zip(t.tolist(), gyr, acc)]
     rob = [RobotSample(tt, p, p, p) for tt, p in zip(tr.tolist(), pr)]
@@ -152,7 +155,7 @@ def evaluate_trial(data: dict, rotate_deg: float = 0.0, method: str = "default")
     errs = np.abs(errs)
 
     # inclination: the vertical in sensor coordinates, 6-D (same filter, batch) vs optical
-    q6 = orientation_batch(gyr, acc, data["rate"], **tracker._orient_kw)
+    q6 = orientation_batch(gyr, acc, data["rate"], **tracker.coeffs.orientation)
     z = np.array([0.0, 0.0, 1.0])
     sel = np.isfinite(data["opt_quat"]).all(axis=1) & mov
     z6 = quat_rotate(quat_conj(q6[sel]), z)

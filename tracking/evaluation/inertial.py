@@ -60,26 +60,28 @@ SENSITIVITY = {  # name -> description
 # ----------------------------------------------------------------------------- one subject
 
 def _variant_trackers(info, sensitivity: bool) -> dict:
+    from dataclasses import replace
+
     from tracking.inertial.conventional import make_conventional_tracker
     from tracking.inertial.heading import DEFAULT
-    from tracking.inertial.tracker import make_inertial_tracker, make_published_tracker
+    from tracking.inertial.tracker import InertialParams, make_inertial_tracker, make_published_tracker
+    from tracking.tracker_config import TrackerConfig
 
-    p = info.params
+    config = TrackerConfig.from_source(info)
     trackers = {
-        "default": make_inertial_tracker(info, diagnostics=True),
-        "published": make_published_tracker(info, diagnostics=True),
-        "conventional": make_conventional_tracker(info),
+        "default": make_inertial_tracker(info, config, diagnostics=True),
+        "published": make_published_tracker(info, config, diagnostics=True),
+        "conventional": make_conventional_tracker(info, config),
     }
     if sensitivity:
-        l_a = p.get("upper_arm_length_m", 0.30)
-        d_e = p.get("imu_to_elbow_m", 0.15)
-        trackers["sensor_to_elbow+7.5cm"] = make_inertial_tracker(info, diagnostics=True, sensor_to_elbow=d_e + 0.075)
-        trackers["upper_arm+2.5cm"] = make_inertial_tracker(info, diagnostics=True, upper_arm_length=l_a + 0.025)
-        trackers["upper_arm-2.5cm"] = make_inertial_tracker(info, diagnostics=True, upper_arm_length=l_a - 0.025)
-        trackers["cutoff+1Hz"] = make_inertial_tracker(info, diagnostics=True,
-                                                       heading=DEFAULT.with_(gyr_cutoff_hz=DEFAULT.gyr_cutoff_hz + 1))
-        trackers["cutoff-1Hz"] = make_inertial_tracker(info, diagnostics=True,
-                                                       heading=DEFAULT.with_(gyr_cutoff_hz=DEFAULT.gyr_cutoff_hz - 1))
+        l_a, d_e = config.upper_arm_length_m, config.sensor_to_elbow_m
+        for name, changes in (("sensor_to_elbow+7.5cm", dict(sensor_to_elbow_m=d_e + 0.075)),
+                              ("upper_arm+2.5cm", dict(upper_arm_length_m=l_a + 0.025)),
+                              ("upper_arm-2.5cm", dict(upper_arm_length_m=l_a - 0.025))):
+            trackers[name] = make_inertial_tracker(info, replace(config, **changes), diagnostics=True)
+        for name, step in (("cutoff+1Hz", 1), ("cutoff-1Hz", -1)):
+            params = InertialParams(heading=DEFAULT.with_(gyr_cutoff_hz=DEFAULT.gyr_cutoff_hz + step))
+            trackers[name] = make_inertial_tracker(info, config, params=params, diagnostics=True)
     return trackers
 
 

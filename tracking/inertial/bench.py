@@ -31,7 +31,7 @@ def _session(duration: float):
 
 def bench_figures(quick: bool = False) -> dict:
     from tracking.inertial.heading import DEFAULT, PUBLISHED
-    from tracking.inertial.tracker import make_inertial_tracker
+    from tracking.inertial.tracker import InertialParams, make_inertial_tracker
 
     duration = 60.0 if quick else 240.0
     info, samples = _session(duration)
@@ -48,12 +48,12 @@ def bench_figures(quick: bool = False) -> dict:
 
     # one heading update over a full window (data of the run above, 20 s + settling)
     for key, params in (("heading_update_ms", PUBLISHED), ("heading_update_ms_default", DEFAULT)):
-        trp = make_inertial_tracker(info, heading=params)
+        trp = make_inertial_tracker(info, params=InertialParams(heading=params))
         for s in samples:
             if s.t > 40.0:
                 break
             trp.push(s)
-        t_now = trp._t_rob
+        t_now = trp.state.t  # the newest robot sample's
         reps = 20 if quick else 100
         times = []
         for _ in range(reps):

@@ -47,6 +47,7 @@ from tracking.optical.pose_chain import (arm_gh_angles, arm_pose, joint_from_mar
 from tracking.optical.se3 import quat_from_R
 from tracking.optical.smoothing import PoseAlphaBeta
 from tracking.state import DEGRADED, LOST, OK, TrackingState
+from tracking.tracker_config import TrackerConfig
 
 ALL_DETECTORS = dict(DETECTORS, pnp=detect_marker_pnp)
 M0_HOLD_S = 0.25  # s: longest gap of marker m0 bridged by its last pose (~16 frames at 66.6 Hz)
@@ -111,13 +112,13 @@ class FrameEstimate:
     status1: str
 
 
-def _check_info(info: SourceInfo, need_cameras: bool = True) -> None:
+def _check_info(info: SourceInfo, config: TrackerConfig, need_cameras: bool = True) -> None:
     if info.robot_kind != "exoskeleton":
         raise ValueError(f"optical tracker: source {info.name!r} is a {info.robot_kind!r} robot, expected an exoskeleton")
     if not info.exo_joints:
         raise ValueError(f"optical tracker: source {info.name!r} reports no exo_joints")
-    if info.arm_side != "right":  # frames, marker mounts and the exoskeleton are right-handed
-        raise ValueError(f"optical tracker: source {info.name!r}: arm_side {info.arm_side!r} is not supported "
+    if config.arm_side != "right":  # frames, marker mounts and the exoskeleton are right-handed
+        raise ValueError(f"optical tracker: source {info.name!r}: arm_side {config.arm_side!r} is not supported "
                          f"(only the right arm is modelled)")
     if need_cameras and not {"r0", "r1"} <= set(info.cameras):
         raise ValueError(f"optical tracker: source {info.name!r} has cameras {info.cameras}, expected r0 and r1")
@@ -154,15 +155,19 @@ class _ExoJoints:
 class OpticalTracker:
     """The optical-exoskeleton estimator; see the module docstring.
 
-    options: detector ("improved" | "paper" | "pnp"), sync ("extrapolate" | "hold"),
+    config: the session's TrackerConfig (arm side, nominal shoulder; None:
+    ``TrackerConfig.from_source(info)``); without a nominal shoulder the first GH centre
+    estimate becomes it. options: detector ("improved" | "paper" | "pnp"), sync ("extrapolate" | "hold"),
     smoothing (alpha-beta filter of each marker pose in its camera frame; default: on
     except for the paper's detector),
     calibration (OpticalCalibration, a JSON path, or None for the source's design values),
     keep_history (bool: keep a FrameEstimate per frame pair in ``history``)."""
 
-    def __init__(self, info: SourceInfo, settings=None, detector: str = "improved", sync: str = "extrapolate",
-                 calibration=None, keep_history: bool = False, smoothing: bool | None = None):
-        _check_info(info)
+    def __init__(self, info: SourceInfo, config: TrackerConfig | None = None, detector: str = "improved",
+                 sync: str = "extrapolate", calibration=None, keep_history: bool = False,
+                 smoothing: bool | None = None):
+        config = config if config is not None else TrackerConfig.from_source(info)
+        _check_info(info, config)
         if detector not in ALL_DETECTORS:
             raise ValueError(f"detector: expected one of {sorted(ALL_DETECTORS)}, got {detector!r}")
         self.info = info
@@ -183,7 +188,7 @@ class OpticalTracker:
         self.last_m0: np.ndarray | None = None
         self.last_m0_t = -np.inf
         self.gh_in_m1 = GhInMarker1(self.cal)
-        self.nominal = None if info.nominal_shoulder is None else np.asarray(info.nominal_shoulder, float)
+        self.nominal = None if config.nominal_shoulder is None else np.asarray(config.nominal_shoulder, float)
         self.keep_history = keep_history
         self.history: list[FrameEstimate] = []
         self.state: TrackingState | None = None
@@ -273,10 +278,12 @@ class OpticalTracker:
 
 
 class ExoskeletonAngleTracker:
-    """Baseline: the arm pose read off the exoskeleton's encoders alone (no cameras)."""
+    """Baseline: the arm pose read off the exoskeleton's encoders alone (no cameras).
+    config: as ``OpticalTracker`` (its nominal shoulder is the fitting posture's GH centre)."""
 
-    def __init__(self, info: SourceInfo, settings=None, calibration=None, keep_history: bool = False):
-        _check_info(info, need_cameras=False)
+    def __init__(self, info: SourceInfo, config: TrackerConfig | None = None, calibration=None,
+                 keep_history: bool = False):
+        _check_info(info, config if config is not None else TrackerConfig.from_source(info), need_cameras=False)
         self.info = info
         self.cal = calibration or OpticalCalibration.from_params(info.params, cameras=())
         self.kin = ExoKinematics(info.exo_joints, self.cal.exo_base)
@@ -311,19 +318,20 @@ class ExoskeletonAngleTracker:
         self.kin.close()
 
 
-def make_optical_tracker(info: SourceInfo, settings=None, **options) -> OpticalTracker:
+def make_optical_tracker(info: SourceInfo, config: TrackerConfig | None = None, **options) -> OpticalTracker:
     """The improved pipeline (sub-pixel blobs, plate-plane depth, Kabsch, encoder
     extrapolation to the exposure time). Options as ``OpticalTracker``."""
-    return OpticalTracker(info, settings, **options)
+    return OpticalTracker(info, config, **options)
 
 
-def make_paper_tracker(info: SourceInfo, settings=None, **options) -> OpticalTracker:
+def make_paper_tracker(info: SourceInfo, config: TrackerConfig | None = None, **options) -> OpticalTracker:
     """The paper's pipeline: bounding-box centres, one depth pixel, Eq. 4-5, latest encoder sample."""
     options.setdefault("detector", "paper")
     options.setdefault("sync", "hold")
-    return OpticalTracker(info, settings, **options)
+    return OpticalTracker(info, config, **options)
 
 
-def make_exoskeleton_angle_tracker(info: SourceInfo, settings=None, **options) -> ExoskeletonAngleTracker:
+def make_exoskeleton_angle_tracker(info: SourceInfo, config: TrackerConfig | None = None,
+                                   **options) -> ExoskeletonAngleTracker:
     """Baseline: GH angles from the exoskeleton joints alone."""
-    return ExoskeletonAngleTracker(info, settings, **options)
+    return ExoskeletonAngleTracker(info, config, **options)
