@@ -2,7 +2,8 @@
 the exoskeleton with its two cameras, through the source selection and the game.
 
 Numbers against the simulation's truth; the rendering tests are kept short (a few
-hundred frames), the whole session is tests/test_exo_play_session.py (slow)."""
+hundred frames); the 12-s game session (800 rendered frames) and the 40-s coverage runs
+are slow, and so is the whole session, tests/test_exo_play_session.py."""
 from __future__ import annotations
 
 import argparse
@@ -102,10 +103,12 @@ def test_exercise_source_refuses_what_it_cannot_model():
         exercise_exo_source(load_subject("S1").with_side("left"), "proper", "rectangle", duration=5.0)
 
 
+@pytest.mark.slow
 def test_marker_coverage_of_the_rectangle():
     """Geometric coverage (no rendering): the Table 2 datasets keep both markers in view;
     on the rectangle the proper patient mostly does, the compensating one (shoulder ~13 cm
-    forward) takes m0 out of r0's view most of the time (documented in docs/optical.md)."""
+    forward) takes m0 out of r0's view most of the time (documented in docs/optical.md).
+    Slow: two 40-s sessions of the exoskeleton following the patient."""
     from tracking.sources.simulated_exo import SimulatedExoSource, exercise_exo_source
 
     comb = SimulatedExoSource("COMB", "S1").markers_in_view()
@@ -167,6 +170,7 @@ def test_play_options_reach_the_source():
     assert ns.device == "end-effector" and ns.duration == 20.0 + CALIBRATION_ALLOWANCES_S["end-effector"]
 
 
+@pytest.mark.slow
 def test_exoskeleton_patient_plays_the_rectangle(tmp_path, proper_src):
     """A short proper session through the game: the optical tracker from make_tracker,
     cycles judged and labelled by the truth, truth columns in tracking.csv."""

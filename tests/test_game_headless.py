@@ -83,8 +83,17 @@ def check_screens(out, data, expect_warning: bool, expect_calm: bool):
         assert (out / s["file"]).exists()
 
 
-def test_short_compensatory_session(tmp_path):
-    out, data = play(tmp_path, profile="compensatory", duration=30)
+@pytest.fixture(scope="module")
+def compensatory(tmp_path_factory):
+    """One short compensatory session (3-D view on), its sensors recorded as they pass:
+    (out, session.json, recording folder)."""
+    tmp = tmp_path_factory.mktemp("compensatory")
+    out, data = play(tmp, profile="compensatory", duration=30, extra=["--record", str(tmp / "recording")])
+    return out, data, tmp / "recording"
+
+
+def test_short_compensatory_session(compensatory):
+    out, data, _ = compensatory
     check_verdicts(data)
     assert data["counts"]["compensatory"] >= 3 and data["counts"]["proper"] == 0
     check_screens(out, data, expect_warning=True, expect_calm=False)
@@ -160,12 +169,9 @@ def test_reaching_with_its_time_rule(tmp_path, profile):
         assert data["counts"]["compensatory"] == 0
 
 
-def test_headless_replay_of_a_recording(tmp_path):
+def test_headless_replay_of_a_recording(compensatory, tmp_path):
     """With a recording as source the game just follows it (no truth, no scripted length)."""
-    first = tmp_path / "first"
-    rec = tmp_path / "recording"
-    assert main.main(["play", "--headless", "--profile", "compensatory", "--subject", "S2", "--duration", "25",
-                      "--out", str(first), "--no-3d", "--record", str(rec)]) == 0
+    first, _, rec = compensatory
     assert (rec / "header.json").exists()
     out = tmp_path / "replayed"
     assert main.main(["play", "--headless", "--source", "replay", str(rec), "--duration", "25",
