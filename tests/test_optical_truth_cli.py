@@ -85,7 +85,10 @@ def test_replayed_recording_gives_the_in_memory_figures(recording, in_memory, me
         assert got["arm_orientation_rms_deg"] > 2 * in_memory["default"]["arm_orientation_rms_deg"]
 
 
+@pytest.mark.slow
 def test_calibration_sim_calibrates_for_the_truths_subject_and_seed(recording, in_memory):
+    """Slow: the whole calibration procedure (calibration object and CAL movement rendered
+    and tracked) before the evaluation."""
     out, _ = recording
     got = optical.evaluate_recording(out, "default", calibration="sim")
     design = in_memory["default"]
