@@ -36,9 +36,9 @@ ROOT = Path(__file__).resolve().parent.parent
 #   (inertial, optical,  .       |              its simulated sources (opened by name through
 #    conventional)       .       |              the source registry, never imported by
 #              \         .      /               sources, evaluation or game)
-#             core (hal, state, body, geometry, level, paths, compensation, I/O)
+#         core (hal, state, body, geometry, io, truth, level, paths, compensation)
 LAYER_UNITS: dict[str, tuple[str, ...]] = {
-    "core": ("tracking", "tracking.body", "tracking.geometry", "tracking.io"),
+    "core": ("tracking", "tracking.body", "tracking.geometry", "tracking.io", "tracking.truth"),
     "sim": ("tracking.sim",),
     "estimators": ("tracking.inertial", "tracking.optical", "tracking.conventional"),
     "sources": ("tracking.sources",),
