@@ -33,14 +33,14 @@ ROOT = Path(__file__).resolve().parent.parent
 #         |      sources
 #         |     /       \
 #      estimators        .      sim             sim: the virtual patient, its sensor models,
-#   (inertial, optical,  .       |              its simulated sources (opened by name through
-#    conventional)       .       |              the source registry, never imported by
+#   (inertial with the   .       |              its simulated sources (opened by name through
+#    baseline, optical)  .       |              the source registry, never imported by
 #              \         .      /               sources, evaluation or game)
 #         core (hal, state, body, geometry, io, truth, level, paths, compensation)
 LAYER_UNITS: dict[str, tuple[str, ...]] = {
     "core": ("tracking", "tracking.body", "tracking.geometry", "tracking.io", "tracking.truth"),
     "sim": ("tracking.sim",),
-    "estimators": ("tracking.inertial", "tracking.optical", "tracking.conventional"),
+    "estimators": ("tracking.inertial", "tracking.optical"),
     "sources": ("tracking.sources",),
     "evaluation": ("tracking.evaluation",),
     "game": ("game",),
