@@ -5,7 +5,7 @@
     python main.py record --source replay OLD_DIR --out DIR
 
 The folder is in the format of docs/recording-format.md (replay it with
-``--source replay DIR``); a simulated source's truth is written beside it (DIR/truth/, or DIR/optical_truth/ for
+``--source replay DIR``); ``--out FILE.xdf`` writes an XDF file instead (docs/exchange-formats.md); a simulated source's truth is written beside it (DIR/truth/, or DIR/optical_truth/ for
 the exoskeleton).
 Writes are streamed: killed at any moment, the recording reads back up to its last second.
 """
@@ -23,7 +23,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     add_sim_arguments(p)
     p.add_argument("--duration", type=float, default=None, metavar="S",
                    help="record at most S seconds of sensor time (default: until the source ends)")
-    p.add_argument("--out", required=True, metavar="DIR", help="recording folder to create (must not hold one)")
+    p.add_argument("--out", required=True, metavar="DIR",
+                   help="recording folder to create (must not hold one), or FILE.xdf: an XDF file "
+                        "(docs/exchange-formats.md; without the simulation's truth)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -36,7 +38,8 @@ def run(args: argparse.Namespace) -> int:
     wall = time.perf_counter()
     source = open_source(args.source, args)
     truth_writer = None
-    if getattr(source, "truth", None) is not None:  # a simulation, or a replay of one: either kind
+    xdf = str(args.out).lower().endswith(".xdf")  # one file: the truth has no folder to go to
+    if getattr(source, "truth", None) is not None and not xdf:  # a simulation, or a replay of one: either kind
         from tracking.sim.truth import write_source_truth
 
         truth_writer = lambda out: write_source_truth(source.truth, out)  # noqa: E731

@@ -88,22 +88,45 @@ def stream_health(source) -> dict[str, str]:
     return health() if callable(health) else {}
 
 
+# -- headers <-> pylsl ------------------------------------------------------------------
+
+def stream_info(pylsl, header: F.StreamHeader):
+    """The pylsl StreamInfo of a stream header (channels, ``desc/rehab``, params)."""
+    formats = {"double64": pylsl.cf_double64, "float32": pylsl.cf_float32, "int32": pylsl.cf_int32,
+               "string": pylsl.cf_string}
+    sinfo = pylsl.StreamInfo(header.name, header.lsl_type, header.channel_count, header.nominal_srate,
+                             formats[header.channel_format], header.source_id)
+    if header.labels:
+        chans = sinfo.desc().append_child("channels")
+        for label, unit, kind in zip(header.labels, header.units, header.kinds):
+            ch = chans.append_child("channel")
+            ch.append_child_value("label", label)
+            ch.append_child_value("unit", unit)
+            ch.append_child_value("type", kind)
+    rehab = sinfo.desc().append_child("rehab")
+    for k, v in header.rehab.items():
+        rehab.append_child_value(k, v)
+    if header.lsl_type in F.DEVICE_TYPES:
+        params = rehab.append_child("params")
+        for k, v in header.params.items():  # names need not be XML names: name/value pairs
+            param = params.append_child("param")
+            param.append_child_value("name", k)
+            param.append_child_value("value", v)
+    return sinfo
+
+
+def header_of(pylsl, full) -> F.StreamHeader:
+    """The stream header of a full pylsl StreamInfo (``inlet.info()``)."""
+    names = {pylsl.cf_double64: "double64", pylsl.cf_float32: "float32", pylsl.cf_int32: "int32",
+             pylsl.cf_string: "string"}
+    rehab = full.desc().child("rehab")
+    labels, units = _channels(full.desc())
+    return F.StreamHeader(full.name(), full.type(), full.channel_count(), full.nominal_srate(),
+                          names.get(full.channel_format(), str(full.channel_format())), full.source_id(),
+                          _desc_fields(rehab), _params(rehab.child("params")), tuple(labels), tuple(units))
+
+
 # -- publishing -----------------------------------------------------------------------
-
-def _stream_key(sample: Sample) -> str:
-    return f"{sample.stream}_{sample.camera_id}" if isinstance(sample, CameraFrame) else sample.stream
-
-
-def _rate(info: SourceInfo, sample: Sample) -> float:
-    if isinstance(sample, CameraFrame):
-        for key in (f"{sample.stream}_{sample.camera_id}", sample.camera_id, sample.stream):
-            if key in info.rates:
-                return float(info.rates[key])
-        return 30.0
-    if sample.stream not in info.rates:
-        raise ValueError(f"LSL publisher: stream {sample.stream!r} has no rate in SourceInfo.rates {info.rates}")
-    return float(info.rates[sample.stream])
-
 
 class LslPublisher:
     """LSL outlets for the streams of a source. ``declare(sample)`` creates the outlet of
@@ -122,68 +145,20 @@ class LslPublisher:
         self.clock_origin = clock_origin
         self.max_buffered_s = max_buffered_s
         self._outlets: dict[str, tuple[object, str, tuple[int, int]]] = {}
-        ev = self.pylsl.StreamInfo(f"{self.session}-events", F.TYPE_EVENTS, 1, self.pylsl.IRREGULAR_RATE,
-                                   self.pylsl.cf_string, f"{self.session}/events")
-        self._rehab_element(ev, "events")
-        self._events = self.pylsl.StreamOutlet(ev)
-
-    def _rehab_element(self, sinfo, stream: str):
-        rehab = sinfo.desc().append_child("rehab")
-        rehab.append_child_value("format", F.FORMAT_NAME)
-        rehab.append_child_value("version", str(F.FORMAT_VERSION))
-        rehab.append_child_value("session", self.session)
-        rehab.append_child_value("stream", stream)
-        return rehab
+        self._events = self.pylsl.StreamOutlet(stream_info(self.pylsl, F.events_header(self.session)))
 
     def declare(self, sample: Sample) -> None:
-        key = _stream_key(sample)
+        key = F.stream_key(sample)
         if key in self._outlets:
             return
-        pylsl = self.pylsl
-        rate = _rate(self.info, sample)
-        shape = (0, 0)
-        if isinstance(sample, ImuSample):
-            spec, kinds = F.imu_spec(), F.IMU_KINDS
-        elif isinstance(sample, RobotSample):
-            spec, kinds = F.robot_spec(), F.ROBOT_KINDS_CH
-        elif isinstance(sample, ExoSample):
-            joints = self.info.exo_joints or tuple(f"j{i}" for i in range(np.asarray(sample.joints).size))
-            spec, kinds = F.exo_spec(tuple(joints)), ("JointPosition",) * len(joints)
-        else:
-            shape = tuple(np.asarray(sample.rgb).shape[:2])
-            spec, kinds = F.camera_spec(*shape), ()
-        fmt = pylsl.cf_int32 if spec.lsl_type == F.TYPE_CAMERA else pylsl.cf_double64
-        sinfo = pylsl.StreamInfo(f"{self.session}-{key}", spec.lsl_type, spec.channel_count, rate, fmt,
-                                 f"{self.session}/{key}")
-        if spec.labels is not None:
-            chans = sinfo.desc().append_child("channels")
-            for label, unit, kind in zip(spec.labels, spec.units, kinds):
-                ch = chans.append_child("channel")
-                ch.append_child_value("label", label)
-                ch.append_child_value("unit", unit)
-                ch.append_child_value("type", kind)
-        rehab = self._rehab_element(sinfo, sample.stream)
-        if isinstance(sample, CameraFrame):
-            rehab.append_child_value("camera_id", sample.camera_id)
-            rehab.append_child_value("height", str(shape[0]))
-            rehab.append_child_value("width", str(shape[1]))
-            rehab.append_child_value("depth_unit_m", repr(F.DEPTH_UNIT_M))
-            rehab.append_child_value("layout", F.CAMERA_LAYOUT)
-        if spec.lsl_type in F.DEVICE_TYPES:
-            for k, v in F.device_metadata(self.info).items():
-                rehab.append_child_value(k, v)
-            if self.clock_origin is not None:
-                rehab.append_child_value("clock_origin", repr(float(self.clock_origin)))
-            params = rehab.append_child("params")
-            for k, v in self.info.params.items():  # names need not be XML names: name/value pairs
-                param = params.append_child("param")
-                param.append_child_value("name", str(k))
-                param.append_child_value("value", repr(float(v)))
+        header = F.sample_header(self.info, sample, self.session, self.clock_origin)
+        shape = tuple(np.asarray(sample.rgb).shape[:2]) if isinstance(sample, CameraFrame) else (0, 0)
         max_buf = 5 if isinstance(sample, CameraFrame) else self.max_buffered_s
-        self._outlets[key] = (pylsl.StreamOutlet(sinfo, 0, max_buf), spec.lsl_type, shape)
+        self._outlets[key] = (self.pylsl.StreamOutlet(stream_info(self.pylsl, header), 0, max_buf),
+                              header.lsl_type, shape)
 
     def push(self, sample: Sample, timestamp: float) -> None:
-        key = _stream_key(sample)
+        key = F.stream_key(sample)
         if key not in self._outlets:
             self.declare(sample)
         outlet, lsl_type, shape = self._outlets[key]
@@ -374,73 +349,13 @@ class LslSource:
             inlet = pylsl.StreamInlet(sinfo, max_buflen=5 if cam else 30, recover=True)
             full = inlet.info(timeout=5.0)
             opened.append((inlet, full))
-        dev_inlet, dev_full = opened[0]
-        where = f"LSL stream {dev_full.name()!r}"
-        dev_rehab = dev_full.desc().child("rehab")
-        md = _desc_fields(dev_rehab)
-        self._check_format(md, where)
-        dev = F.parse_device_metadata(md, _params(dev_rehab.child("params")), where)
-        if F.DEVICE_TYPES[dev_full.type()] != dev["robot_kind"]:
-            raise ValueError(f"{where}: rehab/robot_kind: a stream of type {dev_full.type()!r} must say "
-                             f"{F.DEVICE_TYPES[dev_full.type()]!r}, got {dev['robot_kind']!r}")
-        if robot_kind is not None and dev["robot_kind"] != robot_kind:
-            raise ValueError(f"{where}: robot kind: expected {robot_kind!r}, got {dev['robot_kind']!r}")
-        if arm_side is not None and dev["arm_side"] != arm_side:
-            raise ValueError(f"{where}: arm side: expected {arm_side!r}, got {dev['arm_side']!r}")
-        rates: dict[str, float] = {}
-        exo_joints: tuple[str, ...] = ()
-        cameras: list[str] = []
-        for inlet, full in opened:
-            w = f"LSL stream {full.name()!r}"
-            rehab = full.desc().child("rehab")
-            rmd = _desc_fields(rehab)
-            self._check_format(rmd, w)
-            for k in ("robot_kind", "arm_side"):
-                if k in rmd and rmd[k] != dev[k]:
-                    raise ValueError(f"{w}: rehab/{k}: expected {dev[k]!r} (as device {dev_full.name()!r}), "
-                                     f"got {rmd[k]!r}")
-            lsl_type = full.type()
-            rate = full.nominal_srate()
-            if not rate > 0:
-                raise ValueError(f"{w}: nominal rate: expected a regular rate > 0 Hz, got {rate}")
-            labels, units = _channels(full.desc())
-            numeric = pylsl.cf_int32 if lsl_type == F.TYPE_CAMERA else pylsl.cf_double64
-            if full.channel_format() not in (numeric, pylsl.cf_float32) or \
-                    (lsl_type == F.TYPE_CAMERA and full.channel_format() != pylsl.cf_int32):
-                raise ValueError(f"{w}: channel format: expected {'int32' if lsl_type == F.TYPE_CAMERA else 'double64 or float32'}")
-            stream = rmd.get("stream") or {F.TYPE_IMU: "imu", F.TYPE_ROBOT: "robot", F.TYPE_EXO: "exo",
-                                            F.TYPE_CAMERA: "camera"}[lsl_type]
-            camera_id, shape = "", (0, 0)
-            if lsl_type == F.TYPE_IMU:
-                spec = F.imu_spec()
-            elif lsl_type == F.TYPE_ROBOT:
-                spec = F.robot_spec()
-            elif lsl_type == F.TYPE_EXO:
-                spec = F.exo_spec(tuple(labels))
-                exo_joints = tuple(labels)
-            else:
-                camera_id = rmd.get("camera_id", "")
-                try:
-                    shape = (int(rmd["height"]), int(rmd["width"]))
-                    unit = float(rmd.get("depth_unit_m", F.DEPTH_UNIT_M))
-                except (KeyError, ValueError):
-                    raise ValueError(f"{w}: rehab/height, rehab/width: expected the frame size in pixels") from None
-                if not camera_id:
-                    raise ValueError(f"{w}: rehab/camera_id: expected the camera's id")
-                if unit != F.DEPTH_UNIT_M:
-                    raise ValueError(f"{w}: rehab/depth_unit_m: expected {F.DEPTH_UNIT_M}, got {unit}")
-                spec = F.camera_spec(*shape)
-                cameras.append(camera_id)
-            F.check_channels(spec, full.channel_count(), labels, units, w)
-            key = f"{stream}_{camera_id}" if camera_id else stream
-            if rates.setdefault(stream, rate) != rate:
-                rates[key] = rate  # a camera at another rate than its siblings
-            self._inlets.append(_Inlet(key, stream, lsl_type, rate, inlet, full.name(), camera_id=camera_id,
-                                       shape=shape, max_chunk=8 if camera_id else 256,
-                                       lost_after=F.lost_after(rate)))
-        if dev["cameras"] and sorted(dev["cameras"]) != sorted(cameras):
-            raise ValueError(f"{where}: rehab/cameras: the device has cameras {list(dev['cameras'])}, "
-                             f"found streams for {cameras}")
+        info, plans, clock_origin = F.check_streams(header_of(pylsl, opened[0][1]),
+                                                    [header_of(pylsl, full) for _, full in opened[1:]],
+                                                    robot_kind, arm_side)
+        for (inlet, full), plan in zip(opened, plans):
+            self._inlets.append(_Inlet(plan.key, plan.stream, plan.lsl_type, plan.rate, inlet, full.name(),
+                                       camera_id=plan.camera_id, shape=plan.shape,
+                                       max_chunk=8 if plan.camera_id else 256, lost_after=F.lost_after(plan.rate)))
         fulls = [full for _, full in opened]
         with ThreadPoolExecutor(len(self._inlets)) as pool:  # first estimates take ~0.5 s each
             offsets = list(pool.map(lambda a: _clock_offset(a[0].inlet, a[1], 5.0), zip(self._inlets, fulls)))
@@ -452,23 +367,10 @@ class LslSource:
             st.last_arrival = now
         self._device_tc = self._inlets[0].tc
         self._fulls = fulls
-        self._clock_origin = dev["clock_origin"]
+        self._clock_origin = clock_origin
         if self._clock_origin is not None:
             self._origin = self._clock_origin + self._device_tc
-        return SourceInfo(dev["robot_kind"], dev["arm_side"], rates, name=dev_full.name(), exo_joints=exo_joints,
-                          cameras=tuple(dev["cameras"]) or tuple(sorted(cameras)), params=dev["params"],
-                          nominal_shoulder=dev["nominal_shoulder"])
-
-    @staticmethod
-    def _check_format(md: dict, where: str) -> None:
-        if md.get("format") != F.FORMAT_NAME:
-            raise ValueError(f"{where}: rehab/format: expected {F.FORMAT_NAME!r}, got {md.get('format')!r}")
-        try:
-            version = int(md.get("version", ""))
-        except ValueError:
-            version = -1
-        if not 1 <= version <= F.FORMAT_VERSION:
-            raise ValueError(f"{where}: rehab/version: expected 1..{F.FORMAT_VERSION}, got {md.get('version')!r}")
+        return info
 
     # -- running ------------------------------------------------------------------------
     def health(self) -> dict[str, str]:

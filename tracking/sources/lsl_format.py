@@ -22,7 +22,7 @@ Pure conversions between samples and LSL rows live here, vectorised over chunks.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -204,6 +204,195 @@ def check_channels(spec: StreamSpec, count: int, labels: list[str], units: list[
         raise ValueError(f"{where}: channel labels: expected {list(spec.labels)}, got {labels}")
     if spec.lsl_type != TYPE_EXO and tuple(units) != spec.units:
         raise ValueError(f"{where}: channel units: expected {list(spec.units)}, got {units}")
+
+
+# -- stream headers: what a stream says about itself, for LSL and XDF alike -------------
+
+STREAM_OF_TYPE = {TYPE_IMU: "imu", TYPE_ROBOT: "robot", TYPE_EXO: "exo", TYPE_CAMERA: "camera"}
+
+
+@dataclass(frozen=True)
+class StreamHeader:
+    """One stream's description as a live LSL stream and an XDF file's StreamHeader
+    chunk hold it (both are LSL's ``<info>`` XML).
+
+    nominal_srate: Hz (0: irregular). channel_format: LSL's name (``double64``,
+    ``float32``, ``int32``, ``string``). rehab: the text fields of ``desc/rehab``; params:
+    ``desc/rehab/params/param`` name -> value; labels / units / kinds: ``desc/channels``
+    (empty for cameras and markers)."""
+
+    name: str
+    lsl_type: str
+    channel_count: int
+    nominal_srate: float
+    channel_format: str
+    source_id: str
+    rehab: dict[str, str]
+    params: dict[str, str] = field(default_factory=dict)
+    labels: tuple[str, ...] = ()
+    units: tuple[str, ...] = ()
+    kinds: tuple[str, ...] = ()
+
+    @property
+    def session(self) -> str:
+        """The session id: ``rehab/session``, else the source id's part before ``/``."""
+        sid = self.source_id
+        return self.rehab.get("session") or (sid.split("/", 1)[0] if "/" in sid else "")
+
+
+@dataclass(frozen=True)
+class StreamPlan:
+    """How to read one checked data stream: its hal stream key and name, LSL type, rate
+    (Hz), camera id and frame shape (cameras)."""
+
+    key: str
+    stream: str
+    lsl_type: str
+    rate: float
+    camera_id: str = ""
+    shape: tuple[int, int] = (0, 0)
+
+
+def stream_key(sample: Sample) -> str:
+    """The stream key of a sample: its ``stream``, ``<stream>_<camera_id>`` for cameras."""
+    return f"{sample.stream}_{sample.camera_id}" if isinstance(sample, CameraFrame) else sample.stream
+
+
+def sample_rate(info: SourceInfo, sample: Sample) -> float:
+    """The nominal rate (Hz) of the sample's stream from ``info.rates`` (a camera by its
+    key, id or stream name; 30 Hz when none is given)."""
+    if isinstance(sample, CameraFrame):
+        for key in (f"{sample.stream}_{sample.camera_id}", sample.camera_id, sample.stream):
+            if key in info.rates:
+                return float(info.rates[key])
+        return 30.0
+    if sample.stream not in info.rates:
+        raise ValueError(f"stream {sample.stream!r} has no rate in SourceInfo.rates {info.rates}")
+    return float(info.rates[sample.stream])
+
+
+def rehab_fields(session: str, stream: str) -> dict[str, str]:
+    return {"format": FORMAT_NAME, "version": str(FORMAT_VERSION), "session": session, "stream": stream}
+
+
+def events_header(session: str) -> StreamHeader:
+    """The session-events stream of a device set (``session-start`` / ``session-end``)."""
+    return StreamHeader(f"{session}-events", TYPE_EVENTS, 1, 0.0, "string", f"{session}/events",
+                        rehab_fields(session, "events"))
+
+
+def sample_header(info: SourceInfo, sample: Sample, session: str, clock_origin: float | None = None) -> StreamHeader:
+    """The header of the stream that carries ``sample`` (first sample of its stream) for
+    a device set ``session``: what ``LslPublisher`` declares and ``XdfRecorder`` writes."""
+    key = stream_key(sample)
+    rehab = rehab_fields(session, sample.stream)
+    kinds: tuple[str, ...] = ()
+    if isinstance(sample, ImuSample):
+        spec, kinds = imu_spec(), IMU_KINDS
+    elif isinstance(sample, RobotSample):
+        spec, kinds = robot_spec(), ROBOT_KINDS_CH
+    elif isinstance(sample, ExoSample):
+        joints = info.exo_joints or tuple(f"j{i}" for i in range(np.asarray(sample.joints).size))
+        spec, kinds = exo_spec(tuple(joints)), ("JointPosition",) * len(joints)
+    else:
+        h, w = np.asarray(sample.rgb).shape[:2]
+        spec = camera_spec(h, w)
+        rehab.update(camera_id=sample.camera_id, height=str(h), width=str(w), depth_unit_m=repr(DEPTH_UNIT_M),
+                     layout=CAMERA_LAYOUT)
+    params: dict[str, str] = {}
+    if spec.lsl_type in DEVICE_TYPES:
+        rehab.update(device_metadata(info))
+        if clock_origin is not None:
+            rehab["clock_origin"] = repr(float(clock_origin))
+        params = {str(k): repr(float(v)) for k, v in info.params.items()}
+    return StreamHeader(f"{session}-{key}", spec.lsl_type, spec.channel_count, sample_rate(info, sample),
+                        "int32" if spec.lsl_type == TYPE_CAMERA else "double64", f"{session}/{key}", rehab, params,
+                        spec.labels or (), spec.units or (), kinds)
+
+
+def check_format(rehab: dict[str, str], where: str) -> None:
+    """Refuse a stream that is not of this format (``rehab/format``) or of a newer version."""
+    if rehab.get("format") != FORMAT_NAME:
+        raise ValueError(f"{where}: rehab/format: expected {FORMAT_NAME!r}, got {rehab.get('format')!r}")
+    try:
+        version = int(rehab.get("version", ""))
+    except ValueError:
+        version = -1
+    if not 1 <= version <= FORMAT_VERSION:
+        raise ValueError(f"{where}: rehab/version: expected 1..{FORMAT_VERSION}, got {rehab.get('version')!r}")
+
+
+def check_streams(device: StreamHeader, others: list[StreamHeader], robot_kind: str | None = None,
+                  arm_side: str | None = None, where_kind: str = "LSL stream"
+                  ) -> tuple[SourceInfo, list[StreamPlan], float | None]:
+    """Check a device stream and the data streams beside it against the format (and an
+    expected robot kind / arm side); the one check of live LSL streams and of XDF files.
+
+    Returns the SourceInfo, one StreamPlan per stream (the device's first, then
+    ``others`` in order) and the device's ``clock_origin`` (s on its clock, or None).
+    Raises ValueError naming the stream (``where_kind`` and its name) and what was
+    expected."""
+    where = f"{where_kind} {device.name!r}"
+    check_format(device.rehab, where)
+    dev = parse_device_metadata(device.rehab, device.params, where)
+    if DEVICE_TYPES[device.lsl_type] != dev["robot_kind"]:
+        raise ValueError(f"{where}: rehab/robot_kind: a stream of type {device.lsl_type!r} must say "
+                         f"{DEVICE_TYPES[device.lsl_type]!r}, got {dev['robot_kind']!r}")
+    if robot_kind is not None and dev["robot_kind"] != robot_kind:
+        raise ValueError(f"{where}: robot kind: expected {robot_kind!r}, got {dev['robot_kind']!r}")
+    if arm_side is not None and dev["arm_side"] != arm_side:
+        raise ValueError(f"{where}: arm side: expected {arm_side!r}, got {dev['arm_side']!r}")
+    rates: dict[str, float] = {}
+    exo_joints: tuple[str, ...] = ()
+    cameras: list[str] = []
+    plans: list[StreamPlan] = []
+    for h in [device] + list(others):
+        w = f"{where_kind} {h.name!r}"
+        check_format(h.rehab, w)
+        for k in ("robot_kind", "arm_side"):
+            if k in h.rehab and h.rehab[k] != dev[k]:
+                raise ValueError(f"{w}: rehab/{k}: expected {dev[k]!r} (as device {device.name!r}), "
+                                 f"got {h.rehab[k]!r}")
+        rate = h.nominal_srate
+        if not rate > 0:
+            raise ValueError(f"{w}: nominal rate: expected a regular rate > 0 Hz, got {rate}")
+        formats = ("int32",) if h.lsl_type == TYPE_CAMERA else ("double64", "float32")
+        if h.channel_format not in formats:
+            raise ValueError(f"{w}: channel format: expected {' or '.join(formats)}, got {h.channel_format!r}")
+        stream = h.rehab.get("stream") or STREAM_OF_TYPE[h.lsl_type]
+        camera_id, shape = "", (0, 0)
+        if h.lsl_type == TYPE_IMU:
+            spec = imu_spec()
+        elif h.lsl_type == TYPE_ROBOT:
+            spec = robot_spec()
+        elif h.lsl_type == TYPE_EXO:
+            spec = exo_spec(tuple(h.labels))
+            exo_joints = tuple(h.labels)
+        else:
+            camera_id = h.rehab.get("camera_id", "")
+            try:
+                shape = (int(h.rehab["height"]), int(h.rehab["width"]))
+                unit = float(h.rehab.get("depth_unit_m", DEPTH_UNIT_M))
+            except (KeyError, ValueError):
+                raise ValueError(f"{w}: rehab/height, rehab/width: expected the frame size in pixels") from None
+            if not camera_id:
+                raise ValueError(f"{w}: rehab/camera_id: expected the camera's id")
+            if unit != DEPTH_UNIT_M:
+                raise ValueError(f"{w}: rehab/depth_unit_m: expected {DEPTH_UNIT_M}, got {unit}")
+            spec = camera_spec(*shape)
+            cameras.append(camera_id)
+        check_channels(spec, h.channel_count, list(h.labels), list(h.units), w)
+        key = f"{stream}_{camera_id}" if camera_id else stream
+        if rates.setdefault(stream, rate) != rate:
+            rates[key] = rate  # a camera at another rate than its siblings
+        plans.append(StreamPlan(key, stream, h.lsl_type, rate, camera_id, shape))
+    if dev["cameras"] and sorted(dev["cameras"]) != sorted(cameras):
+        raise ValueError(f"{where}: rehab/cameras: the device has cameras {list(dev['cameras'])}, "
+                         f"found streams for {cameras}")
+    info = SourceInfo(dev["robot_kind"], dev["arm_side"], rates, name=device.name, exo_joints=exo_joints,
+                      cameras=tuple(dev["cameras"]) or tuple(sorted(cameras)), params=dev["params"],
+                      nominal_shoulder=dev["nominal_shoulder"])
+    return info, plans, dev["clock_origin"]
 
 
 def lost_after(rate: float) -> float:

@@ -64,6 +64,14 @@ CAMERA_UNITS = ("1", "s", "byte", "px", "px")
 CAMERA_LAYOUT = "rgb (height, width, 3) uint8 row-major, then depth (height, width) float32 little-endian, m"
 
 
+def flush_due(sensor_s: float, wall: float, flush_wall: float, fsync_wall: float) -> tuple[bool, bool]:
+    """(flush now, fsync too) for a streamed recording: flush after ``FLUSH_INTERVAL_S``
+    of sensor time (``sensor_s`` since the last flush) or of wall-clock time, fsync at
+    most every ``FSYNC_INTERVAL_S`` of wall-clock time."""
+    due = sensor_s >= FLUSH_INTERVAL_S or wall - flush_wall >= FLUSH_INTERVAL_S
+    return due, due and wall - fsync_wall >= FSYNC_INTERVAL_S
+
+
 def stream_key(sample: Sample) -> str:
     """The recording's name of the sample's stream: the sample's ``stream`` field, and
     for camera frames ``<stream>_<camera_id>`` (one file pair per camera)."""
@@ -252,9 +260,9 @@ class Recorder:
             self._maybe_flush()
 
     def _maybe_flush(self) -> None:
-        wall = self._clock()
-        if self._max_t - self._flush_t >= FLUSH_INTERVAL_S or wall - self._flush_wall >= FLUSH_INTERVAL_S:
-            self.flush(fsync=wall - self._fsync_wall >= FSYNC_INTERVAL_S)
+        due, fsync = flush_due(self._max_t - self._flush_t, self._clock(), self._flush_wall, self._fsync_wall)
+        if due:
+            self.flush(fsync=fsync)
 
     def flush(self, fsync: bool = True) -> None:
         """Hand every written byte to the OS (and to the disk when ``fsync``)."""
@@ -286,6 +294,16 @@ class Recorder:
         self.close()
 
 
+def open_recorder(out: str | os.PathLike, info: SourceInfo):
+    """The recorder of ``out``: an XDF file when it ends in ``.xdf``
+    (``tracking.sources.xdf_recorder.XdfRecorder``), else a recording folder."""
+    if str(out).lower().endswith(".xdf"):
+        from tracking.sources.xdf_recorder import XdfRecorder
+
+        return XdfRecorder(out, info)
+    return Recorder(out, info)
+
+
 def record(source: SensorSource, out_dir: str | os.PathLike,
            truth_writer: Callable[[Path], None] | None = None,
            duration: float | None = None) -> dict:
@@ -298,7 +316,7 @@ def record(source: SensorSource, out_dir: str | os.PathLike,
     counts: dict[str, int] = {}
     spans: dict[str, list[float]] = {}
     t_first = t_last = None
-    with Recorder(out, source.info) as rec:
+    with open_recorder(out, source.info) as rec:
         if truth_writer is not None:
             truth_writer(out)
         for sample in source:
@@ -338,7 +356,7 @@ class TeeSource:
     def __init__(self, source: SensorSource, out_dir: str | os.PathLike):
         self.source = source
         self.info = source.info
-        self.recorder = Recorder(out_dir, source.info)
+        self.recorder = open_recorder(out_dir, source.info)
 
     def __iter__(self) -> Iterator[Sample]:
         for sample in self.source:

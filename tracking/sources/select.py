@@ -10,7 +10,9 @@ upper-arm IMU (``SimulatedSource``) or the exoskeleton with two RGB-D cameras, t
 scripted patient playing the level (``tracking.sources.simulated_exo.exercise_exo_source``).
 A replay or LSL source reports its own device (asking it for the other one is an error).
 ``--faults FILE`` wraps any source in a ``FaultySource``, ``--record DIR`` (outermost) in a
-``TeeSource`` recording what the consumer gets.
+``TeeSource`` recording what the consumer gets. ``replay FILE.xdf`` reads an XDF file
+(``tracking.sources.xdf_replay.XdfSource``; ``--lsl-name``/``--lsl-source-id`` pick a
+session), ``--record FILE.xdf`` records one.
 """
 from __future__ import annotations
 
@@ -25,7 +27,7 @@ DEFAULT_DEVICE = "end-effector"
 
 def add_source_arguments(p: argparse.ArgumentParser, default: str = "sim", record_option: bool = True) -> None:
     p.add_argument("--source", nargs="+", default=[default], metavar="KIND",
-                   help="sensor source: sim (the virtual patient), replay PATH (a recording), "
+                   help="sensor source: sim (the virtual patient), replay PATH (a recording folder or an XDF file), "
                         f"lsl (live LSL streams); default {default}")
     p.add_argument("--lsl-name", metavar="PREFIX", default=None,
                    help="lsl: use only streams whose name starts with PREFIX")
@@ -38,7 +40,8 @@ def add_source_arguments(p: argparse.ArgumentParser, default: str = "sim", recor
     if record_option:
         p.add_argument("--record", metavar="DIR", default=None,
                        help="also record the sensor samples to the recording folder DIR while they are used "
-                            "(docs/recording-format.md; survives a crash up to its last second)")
+                            "(docs/recording-format.md; survives a crash up to its last second), or to DIR.xdf "
+                            "(docs/exchange-formats.md)")
 
 
 def add_sim_arguments(p: argparse.ArgumentParser) -> None:
@@ -96,9 +99,14 @@ def open_source(spec: str | Sequence[str], args: argparse.Namespace | None = Non
                                  seed=getattr(args, "seed", 0) or 0, sensors=getattr(args, "sensor_file", None),
                                  duration=getattr(args, "duration", None), arm_side=getattr(args, "arm", None))
     elif kind == "replay":
-        from tracking.sources.replay import ReplaySource
+        if str(path).lower().endswith(".xdf"):
+            from tracking.sources.xdf_replay import XdfSource
 
-        source = ReplaySource(path)
+            source = XdfSource(path, name=getattr(args, "lsl_name", None), source_id=getattr(args, "lsl_source_id", None))
+        else:
+            from tracking.sources.replay import ReplaySource
+
+            source = ReplaySource(path)
     else:
         from tracking.sources.lsl import LslSource
 
