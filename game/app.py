@@ -70,6 +70,7 @@ class GameApp:
             if not config.headless:
                 self.follow_plan()
         self.runner = None
+        self.game_events = None  # live play: the LSL rehab-game-events outlet (game.events)
         self.last_session: dict | None = None
         self.last_session_dir: Path | None = None
         self.running = True
@@ -79,6 +80,13 @@ class GameApp:
 
     # -- scenes ---------------------------------------------------------------------------
     def set_scene(self, scene) -> None:
+        if self.game_events is not None:
+            t = None if self.runner is None or self.runner.state is None else self.runner.state.t
+            if scene.name == "pause":
+                self.game_events.publish("pause", t)
+            elif self.scene is not None and self.scene.name == "pause":
+                self.game_events.publish("resume", t)
+            self.game_events.publish("scene", t, name=scene.name)
         self.scene = scene
         self.loop.reset_timing()
 
@@ -99,7 +107,10 @@ class GameApp:
         self.running = False
 
     def close(self) -> None:
-        """Release the 3-D view (and its render process)."""
+        """Release the 3-D view (and its render process) and the game-events outlet."""
+        if self.game_events is not None:
+            self.game_events.close()
+            self.game_events = None
         if self.view3d is not None:
             self.view3d.close()
             self.view3d = None
@@ -195,10 +206,14 @@ class GameApp:
         if source.info.robot_kind != settings.robot_kind or source.info.arm_side != settings.arm_side:
             # the device is what it is: follow it, and record it in the session's settings
             settings = replace(settings, robot_kind=source.info.robot_kind, arm_side=source.info.arm_side)
+        if meta["kind"] == "lsl" and self.game_events is None:
+            from game.events import LslGameEvents
+
+            self.game_events = LslGameEvents(source.info.name)
         self.runner = SessionRunner(source, settings, level, out_dir=out, source_meta=meta, path_centre=path_centre,
                                     play_duration=self.config.duration,
                                     until_source_ends=self.config.headless and meta["kind"] == "sim",
-                                    live_poll=meta["kind"] == "lsl")
+                                    live_poll=meta["kind"] == "lsl", game_events=self.game_events)
         self.runner_t0_ms = self.loop.game_ms
         self.last_session_dir = out
         if self.view3d is not None:
@@ -227,6 +242,10 @@ class GameApp:
         runner = self.runner
         data = runner.close()
         out = runner.out_dir
+        if self.game_events is not None:
+            c = data["counts"]
+            self.game_events.publish("game-end", None, cycles=c["cycles"], proper=c["proper"],
+                                     compensatory=c["compensatory"], score=data["score"])
         try:
             report.build_report(out)
         except Exception as exc:  # the session files are written; a report problem must not lose them

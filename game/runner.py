@@ -22,6 +22,7 @@ import numpy as np
 from game import difficulty as diff
 from game import session as sess
 from game.calibration import Calibration
+from game.events import GameEventSink
 from game.exercise import CycleResult, Exercise, arm_length_estimate, session_path
 from game.settings import resolve_device_values
 from tracking.state import TrackingState, make_tracker
@@ -47,12 +48,14 @@ class SessionRunner:
     live_poll: the source is live (LSL): each advance takes what ``source.poll()`` has
     now, without blocking, whatever the game time; it is exhausted once ``source.ended``.
     judge_factory: (path, settings) -> judge, default the compensation judge.
-    source_meta: what to record about the source (kind, subject, profile, seed)."""
+    source_meta: what to record about the source (kind, subject, profile, seed).
+    game_events: where the game's events go (``game.events``; live play: the LSL
+    ``rehab-game-events`` outlet), or None."""
 
     def __init__(self, source, settings, level, out_dir: str | Path | None = None, tracker=None,
                  judge_factory=None, source_meta: dict | None = None, hold_s: float | None = None,
                  path_centre=None, play_duration: float | None = None, until_source_ends: bool = False,
-                 live_poll: bool = False):
+                 live_poll: bool = False, game_events: GameEventSink | None = None):
         self.source = source
         self.info = source.info
         # what the therapist left open comes from the device (cuff_to_palm_m); recorded as used
@@ -82,6 +85,9 @@ class SessionRunner:
         self.screens: list[dict] = []
         self.created = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
         self._truth_cache = None
+        self.game_events = game_events
+        self._warning = False
+        self._stream_events_sent = 0
 
     # -- phases --------------------------------------------------------------------------
     @property
@@ -113,6 +119,14 @@ class SessionRunner:
         self.exercise = Exercise(self.level, path, self.settings, judge_factory=self.judge_factory)
         self.t_play = self.t_game
         self.events.append(("play", self.t_game))
+        t = None if self.state is None else self.state.t
+        self._publish("calibration-done", t, nominal_x=float(nominal[0]), nominal_y=float(nominal[1]),
+                      nominal_z=float(nominal[2]))
+        self._publish("cycle-start", t, cycle=1)
+
+    def _publish(self, kind: str, t: float | None, **fields) -> None:
+        if self.game_events is not None:
+            self.game_events.publish(kind, t, **fields)
 
     # -- time ----------------------------------------------------------------------------
     def advance_to(self, t_game: float) -> None:
@@ -152,6 +166,10 @@ class SessionRunner:
                 return
         if getattr(self.source, "ended", False):
             self.exhausted = True
+        events = self.stream_events()
+        for e in events[self._stream_events_sent:]:
+            self._publish("stream-lost" if e["status"] == "lost" else "stream-recovered", e["t"], stream=e["stream"])
+        self._stream_events_sent = len(events)
 
     def _on_state(self, st: TrackingState) -> None:
         nominal = self.calibration.nominal
@@ -167,12 +185,19 @@ class SessionRunner:
             for r in self.exercise.update(st):
                 r = self._label(r)
                 self.events.append(("verdict", r))
+                self._publish("cycle-verdict", r.t_end, cycle=r.index, verdict=r.verdict,
+                              fraction_outside=float(r.fraction_outside), max_displacement_m=float(r.max_displacement_m),
+                              t_start=float(r.t_start), t_end=float(r.t_end))
+                self._publish("cycle-start", r.t_end, cycle=r.index + 1)
                 if self.live_poll and self.out_dir is not None:
                     # a live session cannot be played again: keep session.json current
                     sess.write_json_atomic(self.out_dir / sess.JSON_NAME, {**self.summary(), "complete": False})
             cycle = len(self.exercise.results) + 1
+        fb = self.exercise.feedback if self.exercise is not None else None
+        if bool(fb and fb.warning) != self._warning:
+            self._warning = not self._warning
+            self._publish("warning-on" if self._warning else "warning-off", st.t)
         if self.log is not None:
-            fb = self.exercise.feedback if self.exercise is not None else None
             d = st.shoulder_displacement if st.usable else None
             tol = self.settings.tolerance_m
             self.log.add(st, d, inside=(d is None or d <= tol), warning=bool(fb and fb.warning),
@@ -242,6 +267,7 @@ class SessionRunner:
             "difficulty": {"before": before, "after": after, "override": self.settings.difficulty_override},
             "screens": self.screens,
             "stream_events": self.stream_events(),
+            "clock": self.clock_record(),
             "complete": True,  # False in the copies a live session writes after every cycle
         }
 
@@ -262,6 +288,17 @@ class SessionRunner:
         if not isinstance(events, (list, tuple)):
             return []
         return [{"t": float(e.t), "stream": str(e.stream), "status": str(e.status)} for e in events]
+
+    def clock_record(self) -> dict | None:
+        """A live source's clocks, so that the raw LSL time stamps can be recovered:
+        ``origin_local_s`` (local_clock() of the session's time 0) and ``offsets``
+        [{t_local_s, stream, offset_s}] (raw stamp = t + origin_local_s - offset_s); None
+        for other sources."""
+        offsets = getattr(self.source, "clock_offsets", None)
+        if not isinstance(offsets, list):
+            return None
+        return {"origin_local_s": getattr(self.source, "origin", None),
+                "offsets": [{"t_local_s": t, "stream": k, "offset_s": v} for t, k, v in offsets]}
 
     def stream_problems(self) -> list[str]:
         """HUD messages for live streams that are lost now ("IMU sensor lost", the

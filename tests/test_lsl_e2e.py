@@ -1,10 +1,13 @@
 """End to end over loopback: the device emulator in one process, the headless game with
 ``--source lsl`` in another; every judged cycle's verdict matches the truth the emulator
-wrote. Real time (1.5 and 2.5 min), so marked slow: ``python -m pytest -m slow``."""
+wrote, and the game's Markers stream (``rehab-game-events``), received here, published
+every verdict of session.json. Real time (1.5 and 2.5 min), so marked slow:
+``python -m pytest -m slow``."""
 import json
 import os
 import subprocess
 import sys
+import threading
 import uuid
 from pathlib import Path
 
@@ -27,6 +30,10 @@ def _live_session(tmp_path, profile, duration, faults=None):
         (tmp_path / "faults.toml").write_text(faults)
         publish += ["--faults", str(tmp_path / "faults.toml")]
     emulator = subprocess.Popen(publish, cwd=ROOT, env=ENV, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    markers: list[str] = []
+    stop = threading.Event()
+    listener = threading.Thread(target=_receive_game_events, args=(f"{session}-robot", markers, stop), daemon=True)
+    listener.start()
     try:
         game = subprocess.run([sys.executable, "main.py", "play", "--headless", "--no-3d", "--source", "lsl",
                                "--lsl-source-id", session, "--lsl-timeout", "30", "--out", str(game_dir),
@@ -34,11 +41,55 @@ def _live_session(tmp_path, profile, duration, faults=None):
                               cwd=ROOT, env=ENV, capture_output=True, text=True, timeout=duration + 120)
     finally:
         emu_out, _ = emulator.communicate(timeout=duration + 120)
+        stop.set()
+        listener.join(timeout=10)
     assert game.returncode == 0, game.stderr[-2000:]
     assert emulator.returncode == 0, emu_out[-2000:]
     from tracking.sim.truth import read_truth
 
-    return json.loads((game_dir / "session.json").read_text()), read_truth(emu_dir)
+    session_data = json.loads((game_dir / "session.json").read_text())
+    _check_published(session_data, markers)
+    return session_data, read_truth(emu_dir)
+
+
+def _receive_game_events(device: str, markers: list, stop: threading.Event) -> None:
+    """Collect the markers of the game's rehab-game-events stream that follows ``device``
+    until ``game-end`` (or ``stop``), as LabRecorder would record them."""
+    import pylsl
+
+    from game.events import STREAM_NAME
+
+    inlet = None
+    while inlet is None and not stop.is_set():
+        found = [s for s in pylsl.resolve_byprop("name", STREAM_NAME, timeout=0.5)
+                 if s.source_id() == f"{STREAM_NAME}/{device}"]
+        if found:
+            inlet = pylsl.StreamInlet(found[0])
+            inlet.open_stream(timeout=5.0)
+    while inlet is not None and not stop.is_set():
+        sample, _ = inlet.pull_sample(timeout=0.2)
+        if sample:
+            markers.append(sample[0])
+            if sample[0].startswith("game-end"):
+                return
+
+
+def _check_published(session: dict, markers: list[str]) -> None:
+    """Every cycle verdict of session.json came as a cycle-verdict marker with the same
+    fraction outside and maximal displacement; the calibration and the end came too."""
+    from game.events import parse_event
+
+    events = [parse_event(m) for m in markers]
+    kinds = [k for k, _ in events]
+    assert "calibration-done" in kinds and kinds[-1] == "game-end", kinds[:5]
+    published = {int(f["cycle"]): f for k, f in events if k == "cycle-verdict"}
+    assert session["cycles"], "no cycles"
+    for c in session["cycles"]:
+        f = published.get(c["index"])
+        assert f is not None and f["verdict"] == c["verdict"], (c["index"], f)
+        assert float(f["fraction_outside"]) == pytest.approx(c["fraction_outside"], abs=1e-9)
+        if c["max_displacement_m"] is not None:
+            assert float(f["max_displacement_m"]) == pytest.approx(c["max_displacement_m"], abs=1e-9)
 
 
 def _check_verdicts(session, truth) -> dict:

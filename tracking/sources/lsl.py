@@ -13,6 +13,10 @@ recovering by itself when the stream comes back. A stream still waiting for its 
 sample stays "waiting" (it is lost only when none came ``FIRST_SAMPLE_WAIT_S`` after the
 session's first sample).
 
+Clocks: ``clock_offsets`` lists every time correction used (local time, stream, offset)
+and ``origin`` the local_clock() of time 0, so the raw time stamps can be recovered
+(the game keeps both in session.json, ``clock``).
+
 Stream health, for trackers and the game: ``health()`` -> {stream key: "waiting" | "ok"
 | "lost"}, and ``events``: the list of ``StreamStatus(t, stream, status)`` transitions,
 t on the samples' clock. Sample times are seconds since the session's time 0: the device
@@ -277,6 +281,8 @@ class LslSource:
         self.max_wait, self.end_after, self.poll_interval = max_wait, end_after, poll_interval
         self.timeout = timeout
         self.events: list[StreamStatus] = []
+        # (local_clock() s, stream key, offset s) at every time correction used: raw stamp + offset = local clock
+        self.clock_offsets: list[tuple[float, str, float]] = []
         self.stats = {"late": 0, "received": 0}
         self._origin: float | None = None
         self._ended_at: float | None = None
@@ -361,6 +367,7 @@ class LslSource:
             offsets = list(pool.map(lambda a: _clock_offset(a[0].inlet, a[1], 5.0), zip(self._inlets, fulls)))
         for st, tc in zip(self._inlets, offsets):
             st.tc = tc
+            self.clock_offsets.append((pylsl.local_clock(), st.key, tc))
             st.inlet.open_stream(timeout=5.0)
         now = pylsl.local_clock()
         for st in self._inlets:
@@ -376,6 +383,12 @@ class LslSource:
     def health(self) -> dict[str, str]:
         """Per stream key: "waiting" (nothing yet), "ok" or "lost"."""
         return {st.key: st.status for st in self._inlets}
+
+    @property
+    def origin(self) -> float | None:
+        """local_clock() (s) of the session's time 0, once known: a sample's raw LSL time
+        stamp is ``t + origin - offset`` with its stream's offset in ``clock_offsets``."""
+        return self._origin
 
     def now(self) -> float:
         """The current time on the samples' clock, s."""
@@ -405,6 +418,7 @@ class LslSource:
             for st, full in zip(self._inlets, self._fulls):
                 try:
                     st.tc = _clock_offset(st.inlet, full, 0.0)
+                    self.clock_offsets.append((now, st.key, st.tc))
                 except Exception:  # no fresh estimate yet (stream silent): keep the last one
                     pass
         for st in self._inlets:
