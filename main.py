@@ -7,6 +7,8 @@
     python main.py evaluate inertial --out DIR [--json FILE]
     python main.py evaluate optical --out DIR [--json FILE]
     python main.py evaluate optical --source replay DIR [--json FILE]
+    python main.py export c3d SESSION_DIR --out FILE.c3d
+    python main.py export bids SESSION_DIR --out BIDS_ROOT [--subject ID]
     python main.py bench --json
 
 Each subcommand lives in its subsystem's module, which provides ``add_arguments(parser)``
@@ -28,6 +30,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "publish": ("tracking.sources.cli_publish", "publish the virtual patient's sensors as live LSL streams"),
     "evaluate": ("tracking.evaluation.cli", "regenerate the papers' tables and figures"),
     "report": ("game.cli_report", "rebuild a session's report from its files"),
+    "export": ("game.export.cli", "export a session to C3D or a BIDS motion dataset"),
     "bench": ("bench", "measure speed and memory; prints JSON figures"),
 }
 
