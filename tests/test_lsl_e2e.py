@@ -49,6 +49,8 @@ def _live_session(tmp_path, profile, duration, faults=None):
 
     session_data = json.loads((game_dir / "session.json").read_text())
     _check_published(session_data, markers)
+    clock = session_data["clock"]  # what maps the raw LSL stamps onto the samples' times
+    assert clock["origin_local_s"] is not None and {o["stream"] for o in clock["offsets"]} >= {"imu", "robot"}
     return session_data, read_truth(emu_dir)
 
 

@@ -92,7 +92,9 @@ class XdfSource:
         self.path = Path(path)
         if not self.path.is_file():
             raise FileNotFoundError(f"{self.path}: no such XDF file")
-        logging.getLogger("pyxdf.pyxdf").setLevel(logging.WARNING)  # its INFO lines are noise here
+        # its INFO lines and the "segments and clock-segments differ" warning of streams without
+        # offsets are noise here; damaged chunks still log errors
+        logging.getLogger("pyxdf.pyxdf").setLevel(logging.ERROR)
         try:
             streams, _ = pyxdf.load_xdf(str(self.path), synchronize_clocks=True, dejitter_timestamps=False)
         except Exception as e:  # pyxdf raises IOError, KeyError, ParseError... on damaged files
