@@ -218,3 +218,23 @@ def test_an_xdf_stream_with_other_units_is_refused_by_the_live_sources_check(rec
         with XdfWriter(empty) as w:
             w.stream_header(1, header_xml(F.StreamHeader("BioSemi", "EEG", 8, 256.0, "float32", "b", {})))
         XdfSource(empty)
+
+
+def test_a_cut_off_xdf_recording_reads_back_up_to_the_cut_and_a_file_is_never_overwritten(recordings, tmp_path):
+    from tracking.sources.xdf_recorder import XdfRecorder
+
+    data = (recordings / "rec.xdf").read_bytes()
+    cut = tmp_path / "cut.xdf"
+    cut.write_bytes(data[: int(len(data) * 0.6) + 3])  # killed mid-chunk, without footers
+    full = XdfSource(recordings / "rec.xdf")
+    part = XdfSource(cut)
+    assert 0.5 * full.counts["imu"] < part.counts["imu"] < 0.7 * full.counts["imu"]
+    for kind in ("ImuSample", "RobotSample"):  # each stream a prefix of the whole one
+        a = [s for s in part if type(s).__name__ == kind]
+        b = [s for s in full if type(s).__name__ == kind][: len(a)]
+        assert all(_same_samples(x, y) for x, y in zip(a, b))
+    with pytest.raises(ValueError, match="exists: refusing to overwrite"):
+        XdfRecorder(cut, full.info)
+    (tmp_path / "junk.xdf").write_bytes(b"hello")
+    with pytest.raises(ValueError, match="junk.xdf: not a readable XDF file"):
+        XdfSource(tmp_path / "junk.xdf")
