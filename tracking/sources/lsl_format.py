@@ -17,7 +17,10 @@ stream name and, on the device stream (EndEffector or Exoskeleton), the robot ki
 side, nominal shoulder, device parameters and optionally the clock origin (the sender's
 ``local_clock()`` at the session's time 0).
 
-Pure conversions between samples and LSL rows live here, vectorised over chunks.
+Pure conversions between samples and LSL rows live here, vectorised over chunks, and
+the streams' descriptions: ``sample_header`` (what a publisher declares and the XDF
+recorder writes) and ``check_streams`` (the one check of a device set, for live LSL
+streams and XDF files alike), both on ``StreamHeader``.
 """
 from __future__ import annotations
 
