@@ -5,8 +5,9 @@ import cv2
 import numpy as np
 import pytest
 
-from tracking.optical.camera_model import CameraIntrinsics
-from tracking.optical.markers import DEFAULT_MARKER, extract_blobs, find_blobs, segment
+from tracking.geometry.camera import CameraIntrinsics
+from tracking.geometry.marker_geometry import DEFAULT_MARKER
+from tracking.optical.markers import extract_blobs, find_blobs, segment
 from tracking.sim.cameras import FAR, NEAR, ColorNoise, SimCamera, add_color_noise, depth_jumps
 from tracking.sim.optical_scene import box_mesh, in_frustum, lowpoly_capsule
 

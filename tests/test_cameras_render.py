@@ -3,10 +3,9 @@ rendered geometry, and the depth-noise model."""
 import numpy as np
 import pytest
 
-from tracking.optical.camera_model import CameraIntrinsics
-from tracking.optical.se3 import make_T
-from tracking.sim.cameras import (NEAR, FAR, PERFECT_COLOR, PERFECT_DEPTH, DepthNoise, SimCamera,
-                                  add_depth_noise, linearise_depth)
+from tracking.geometry.camera import CameraIntrinsics
+from tracking.sim.cameras import (FAR, NEAR, PERFECT_COLOR, PERFECT_DEPTH, DepthNoise, SimCamera, add_depth_noise,
+                                  linearise_depth)
 
 INTR = CameraIntrinsics()
 

@@ -3,9 +3,10 @@ posture and encoders."""
 import numpy as np
 import pytest
 
+from tracking.geometry.exoskeleton_links import URDF
 from tracking.optical.kinematics import ExoKinematics
-from tracking.sim.exoskeleton import (ASSET_URDF, CHAIN, ENCODER_COUNTS, JOINT_NAMES, fit_exoskeleton, fk,
-                                      follow_arm, quantise, upper_cuff_human, urdf_text)
+from tracking.sim.exoskeleton import (CHAIN, ENCODER_COUNTS, JOINT_NAMES, fit_exoskeleton, fk, follow_arm, quantise,
+                                      upper_cuff_human, urdf_text)
 from tracking.sim.optical_movements import movement, rest_kinematics
 from tracking.sim.subject import load_subject
 
@@ -18,7 +19,7 @@ def fitted():
 
 
 def test_shipped_urdf_is_generated_from_the_chain():
-    assert ASSET_URDF.read_text() == urdf_text()
+    assert URDF.read_text() == urdf_text()
 
 
 def test_numpy_forward_kinematics_matches_pybullet_on_the_urdf(fitted):

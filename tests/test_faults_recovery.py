@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from tracking.evaluation import metrics as M
+from tracking.geometry.rotations import quat_from_yaw, quat_rotate
 from tracking.inertial.clock import JumpConfirmation
 from tracking.inertial.heading import HeadingEstimator, HeadingParams, Solver, Verdict
-from tracking.inertial.quat import quat_from_yaw, quat_rotate
 from tracking.inertial.reanchor import (best_yaw, inclination_quat, predict_shoulder, reanchored_quat,
                                         upper_arm_axis)
 from tracking.inertial.slack import RopeSlackDetector

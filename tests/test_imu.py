@@ -4,9 +4,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from tracking.geometry.rotations import so3_exp, so3_log
 from tracking.sim.analytic_motion import REST_UPPER_ARM, AnalyticMotion, rot_x, rot_z
-from tracking.sim.imu import (GRAVITY, angular_rate_central, simulate_imu, so3_exp, so3_log,
-                              specific_force)
+from tracking.sim.imu import GRAVITY, angular_rate_central, simulate_imu, specific_force
 from tracking.sim.kinematics import BodyKinematics
 from tracking.sim.sensor_config import SensorConfig
 

@@ -5,12 +5,12 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from tracking.geometry.rotations import (quat_conj, quat_from_matrix, quat_from_yaw, quat_mul, quat_rotate,
+                                         quat_to_matrix, quat_yaw, wrap_angle)
 from tracking.inertial import arm
 from tracking.inertial.buffer import SampleBuffer
 from tracking.inertial.joint_acceleration import (GRAVITY, angular_acceleration, group_delay, joint_acceleration,
-                                                   joint_specific_force, lowpass, second_derivative)
-from tracking.inertial.quat import (quat_conj, quat_from_matrix, quat_from_yaw, quat_mul, quat_rotate, quat_to_matrix,
-                                     quat_yaw, wrap_angle)
+                                                  joint_specific_force, lowpass, second_derivative)
 
 
 def _random_quats(n, seed=0):

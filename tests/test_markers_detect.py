@@ -4,11 +4,11 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from tracking.optical.camera_model import CameraIntrinsics
-from tracking.optical.markers import (MERGED_DISK, MISSING_DISK, OK, detect_marker_improved,
-                                      detect_marker_paper)
+from tracking.geometry.camera import CameraIntrinsics
+from tracking.geometry.rotations import rotation_angle
+from tracking.geometry.se3 import make_T
+from tracking.optical.markers import MERGED_DISK, MISSING_DISK, OK, detect_marker_improved, detect_marker_paper
 from tracking.optical.pnp import detect_marker_pnp
-from tracking.optical.se3 import make_T, rotation_angle
 from tracking.sim.cameras import PERFECT_COLOR, PERFECT_DEPTH, SimCamera
 from tracking.sim.markers import create_marker_body, place_body
 

@@ -4,14 +4,15 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from tracking.optical.calibration import (OpticalCalibration, average_transforms, camera_to_link,
-                                          functional_joint_centre)
-from tracking.optical.gh_angles import gh_angles, matrix_to_yxz, yxz_to_matrix
-from tracking.optical.markers import DEFAULT_MARKER, frame_from_points_paper, kabsch
-from tracking.optical.pose_chain import (arm_errors, arm_pose, paper_rot_from_segment, refer_to_acromion,
-                                         segment_rot_from_paper)
-from tracking.optical.se3 import apply_T, inv_T, make_T, rotation_angle
 from tracking.evaluation.optical import relative_sensitivity
+from tracking.geometry.arm_frames import paper_rot_from_segment, segment_rot_from_paper, yxz_to_matrix
+from tracking.geometry.marker_geometry import DEFAULT_MARKER
+from tracking.geometry.rotations import rotation_angle
+from tracking.geometry.se3 import inv_T, make_T
+from tracking.optical.calibration import OpticalCalibration, average_transforms, camera_to_link, functional_joint_centre
+from tracking.optical.gh_angles import gh_angles, matrix_to_yxz
+from tracking.optical.markers import frame_from_points_paper, kabsch
+from tracking.optical.pose_chain import arm_errors, arm_pose, refer_to_acromion
 
 
 def _random_T(rng, scale=0.1):
@@ -70,7 +71,7 @@ def test_arm_errors_are_distance_and_exponential_map_norm():
 
 def test_paper_frame_and_kabsch_recover_a_marker_pose_from_exact_points():
     T = _random_T(np.random.default_rng(4))
-    P = apply_T(T, DEFAULT_MARKER.model_points())
+    P = DEFAULT_MARKER.model_points() @ T[:3, :3].T + T[:3, 3]
     assert np.allclose(frame_from_points_paper(P), T, atol=1e-12)
     Tk, res = kabsch(DEFAULT_MARKER.model_points(), P)
     assert np.allclose(Tk, T, atol=1e-12) and res < 1e-12
@@ -120,11 +121,13 @@ def test_relative_sensitivity_of_linear_and_quadratic_errors():
 
 
 def test_pybullet_quaternion_conversion_matches_scipy():
-    from tracking.optical.se3 import R_from_quat_xyzw, exp_so3, log_so3, quat_from_R
+    from tracking.geometry.rotations import so3_exp, so3_log
+    from tracking.geometry.se3 import quat_from_R, quat_xyzw_from_R
 
     R = Rotation.random(5, random_state=8)
     for r in R:
-        assert np.allclose(R_from_quat_xyzw(r.as_quat()), r.as_matrix(), atol=1e-12)
-        assert np.allclose(exp_so3(log_so3(r.as_matrix())), r.as_matrix(), atol=1e-9)
+        xyzw = np.array(quat_xyzw_from_R(r.as_matrix()))
+        assert np.allclose(Rotation.from_quat(xyzw).as_matrix(), r.as_matrix(), atol=1e-12)
+        assert np.allclose(so3_exp(so3_log(r.as_matrix())), r.as_matrix(), atol=1e-9)
         q = quat_from_R(r.as_matrix())
         assert np.allclose(Rotation.from_quat(q, scalar_first=True).as_matrix(), r.as_matrix(), atol=1e-9)

@@ -2,6 +2,7 @@
 import numpy as np
 import pytest
 
+from tracking.geometry.rotations import rot_x, rot_y, rot_z
 from tracking.sim import arm_ik
 from tracking.sim.subject import load_subject
 
@@ -54,7 +55,7 @@ def test_arm_frames_follow_the_docstring():
     np.testing.assert_allclose(ra[0], [[0, 0, 1], [0, 1, 0], [-1, 0, 0]], atol=1e-12)  # x_A down, z_A = +x
     np.testing.assert_allclose(rf0[0][:, 0], [0, 1, 0], atol=1e-12)
     assert flex[0] == pytest.approx(np.pi / 2)
-    np.testing.assert_allclose(ra[0] @ arm_ik.rot_z(flex)[0], rf0[0], atol=1e-12)  # F0 = A Rz(flexion)
+    np.testing.assert_allclose(ra[0] @ rot_z(flex)[0], rf0[0], atol=1e-12)  # F0 = A Rz(flexion)
 
 
 def test_trunk_and_girdle_analytic():
@@ -119,16 +120,16 @@ def test_smooth_clamp_is_identity_inside_and_bounded():
 def test_rotations_and_euler_round_trip():
     rng = np.random.default_rng(3)
     ang = rng.uniform(-1.4, 1.4, (300, 3))
-    r = arm_ik.rot_x(ang[:, 0]) @ arm_ik.rot_y(ang[:, 1]) @ arm_ik.rot_z(ang[:, 2])
+    r = rot_x(ang[:, 0]) @ rot_y(ang[:, 1]) @ rot_z(ang[:, 2])
     np.testing.assert_allclose(arm_ik.euler_xyz(r), ang, atol=1e-12)
-    np.testing.assert_allclose(arm_ik.rot_z(np.array([np.pi / 2]))[0] @ [1, 0, 0], [0, 1, 0], atol=1e-15)
-    np.testing.assert_allclose(arm_ik.rot_x(np.array([np.pi / 2]))[0] @ [0, 1, 0], [0, 0, 1], atol=1e-15)
-    np.testing.assert_allclose(arm_ik.rot_y(np.array([np.pi / 2]))[0] @ [0, 0, 1], [1, 0, 0], atol=1e-15)
+    np.testing.assert_allclose(rot_z(np.array([np.pi / 2]))[0] @ [1, 0, 0], [0, 1, 0], atol=1e-15)
+    np.testing.assert_allclose(rot_x(np.array([np.pi / 2]))[0] @ [0, 1, 0], [0, 0, 1], atol=1e-15)
+    np.testing.assert_allclose(rot_y(np.array([np.pi / 2]))[0] @ [0, 0, 1], [1, 0, 0], atol=1e-15)
 
 
 def test_closed_form_rotations_equal_products():
     rng = np.random.default_rng(4)
     a, b, c = rng.uniform(-3, 3, (3, 200))
-    np.testing.assert_allclose(arm_ik.xyz_matrix(a, b, c), arm_ik.rot_x(a) @ arm_ik.rot_y(b) @ arm_ik.rot_z(c),
+    np.testing.assert_allclose(arm_ik.xyz_matrix(a, b, c), rot_x(a) @ rot_y(b) @ rot_z(c),
                                atol=1e-14)
-    np.testing.assert_allclose(arm_ik.zy_matrix(a, b), arm_ik.rot_z(a) @ arm_ik.rot_y(b), atol=1e-14)
+    np.testing.assert_allclose(arm_ik.zy_matrix(a, b), rot_z(a) @ rot_y(b), atol=1e-14)

@@ -1,9 +1,10 @@
-"""tracking.rotations: analytic cases, round trips near 0 and pi, quaternion <-> matrix, aliases."""
+"""tracking.geometry.rotations: analytic cases, round trips near 0 and pi, quaternion <-> matrix;
+se3's quaternion hemisphere."""
 import numpy as np
 import pytest
 
-from tracking.rotations import (quat_conj, quat_from_matrix, quat_mul, quat_rotate, quat_to_matrix, rot_axis, rot_x,
-                                rot_y, rot_z, rotation_angle, skew, so3_exp, so3_log, vee)
+from tracking.geometry.rotations import (quat_conj, quat_from_matrix, quat_mul, quat_rotate, quat_to_matrix, rot_axis,
+                                         rot_x, rot_y, rot_z, rotation_angle, skew, so3_exp, so3_log, vee)
 
 H = np.pi / 2
 EX, EY, EZ = np.eye(3)
@@ -125,18 +126,12 @@ def test_quaternion_algebra_matches_matrices():
     assert np.allclose(quat_rotate(qz, np.stack([EX, EY])), np.stack([EY, -EX]), atol=1e-15)
 
 
-def test_old_module_names_are_the_shared_implementation():
-    import tracking.inertial.quat as iq
-    import tracking.optical.se3 as se3
-    import tracking.sim.arm_ik as ik
-    import tracking.sim.imu as imu
-    assert se3.rot_x is rot_x and ik.rot_y is rot_y and se3.rot_z is ik.rot_z is rot_z
-    assert se3.exp_so3 is imu.so3_exp is so3_exp and se3.log_so3 is se3.rotvec is imu.so3_log is so3_log
-    assert imu.skew is skew and iq.quat_mul is quat_mul and iq.quat_to_matrix is se3.R_from_quat is quat_to_matrix
-    assert iq.quat_from_matrix is quat_from_matrix and iq.quat_rotate is quat_rotate and iq.quat_conj is quat_conj
-    # se3.quat_from_R keeps its hemisphere: w > 0 for one matrix with |w| > 0.1 (here 160 deg about -x)
+def test_se3_quaternions_keep_their_hemisphere_and_pybullet_order():
+    from tracking.geometry.se3 import quat_from_R, quat_xyzw_from_R
+
+    # quat_from_R: w > 0 for one matrix with |w| > 0.1 (here 160 deg about -x)
     R = rot_axis([-1, 0, 0], np.deg2rad(160))
-    assert quat_from_matrix(R)[0] < 0 < se3.quat_from_R(R)[0]
-    assert np.allclose(se3.quat_from_R(R), -quat_from_matrix(R), atol=0)
-    x, y, z, w = se3.quat_xyzw_from_R(R)
-    assert np.allclose(se3.R_from_quat_xyzw([x, y, z, w]), R, atol=1e-15)
+    assert quat_from_matrix(R)[0] < 0 < quat_from_R(R)[0]
+    assert np.allclose(quat_from_R(R), -quat_from_matrix(R), atol=0)
+    x, y, z, w = quat_xyzw_from_R(R)
+    assert np.allclose(quat_to_matrix([w, x, y, z]), R, atol=1e-15)

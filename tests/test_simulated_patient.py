@@ -4,7 +4,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from tracking.sim.imu import GRAVITY, simulate_imu, so3_exp, so3_log
+from tracking.geometry.rotations import so3_exp, so3_log
+from tracking.sim.imu import GRAVITY, simulate_imu
 from tracking.sim.sensor_config import SensorConfig
 
 patient = pytest.importorskip("tracking.sim.patient")

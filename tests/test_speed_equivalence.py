@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from tracking.optical.camera_model import CameraIntrinsics
-from tracking.optical.markers import (DEFAULT_MARKER, Blobs, _PAIRS, check_blob_sizes, check_geometry, fit_plane,
-                                      kabsch, plate_pixels)
+from tracking.geometry.camera import CameraIntrinsics
+from tracking.geometry.marker_geometry import DEFAULT_MARKER
+from tracking.optical.markers import _PAIRS, Blobs, check_blob_sizes, check_geometry, fit_plane, kabsch, plate_pixels
 from tracking.sim.cameras import FAR, NEAR, DepthNoise, add_depth_noise, depth_jumps, linearise_depth
 
 INTR = CameraIntrinsics()
@@ -182,9 +182,9 @@ def test_render_applies_the_noise_to_the_true_render():
     (the in-place noise steps and the noise-bank draws)."""
     import pybullet as p
 
+    from tracking.geometry.se3 import make_T
     from tracking.sim.cameras import SimCamera, add_color_noise
     from tracking.sim.markers import create_marker_body, place_body
-    from tracking.optical.se3 import make_T
 
     c = p.connect(p.DIRECT)
     try:

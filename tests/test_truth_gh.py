@@ -1,7 +1,7 @@
 """Ground-truth GH angles mean what the optical tracker publishes (YXZ of Cortes et al.)."""
 import numpy as np
 
-from tracking.optical.gh_angles import yxz_to_matrix
+from tracking.geometry.arm_frames import yxz_to_matrix
 from tracking.sim.truth import gh_angles_yxz
 
 # Arm hanging, forearm forward (docs/virtual-patient.md): x_A = -z, y_A = +y, z_A = +x.

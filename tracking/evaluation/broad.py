@@ -26,9 +26,9 @@ from pathlib import Path
 import numpy as np
 
 from tracking.evaluation.metrics import to_json
+from tracking.geometry.rotations import quat_conj, quat_from_yaw, quat_mul, quat_rotate, quat_yaw, wrap_angle
 from tracking.hal import ImuSample, RobotSample, SourceInfo
 from tracking.inertial.heading import Verdict
-from tracking.inertial.quat import quat_conj, quat_from_yaw, quat_mul, quat_rotate, quat_yaw, wrap_angle
 
 ROBOT_RATE = 25.0
 MAX_GAP_S = 0.2  # optical gaps longer than this produce no robot samples

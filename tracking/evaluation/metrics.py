@@ -9,7 +9,7 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
-from tracking.inertial.quat import quat_conj, quat_mul, quat_yaw, wrap_angle
+from tracking.geometry.rotations import quat_conj, quat_mul, quat_yaw, wrap_angle
 
 
 def position_error(est: np.ndarray, true: np.ndarray) -> np.ndarray:

@@ -86,9 +86,9 @@ def calibrate(subject, seed: int, quick: bool):
     """Camera-to-link calibration and functional GH-centre fit; returns
     (calibration with calibrated mounts and known marker transforms, GH-calibrated
     variant, report dict)."""
+    from tracking.geometry.se3 import inv_T
     from tracking.optical.calibration import camera_to_link, functional_joint_centre
     from tracking.optical.markers import detect_marker_improved
-    from tracking.optical.se3 import inv_T
     from tracking.optical.tracker import make_optical_tracker
     from tracking.sources.simulated_exo import SimulatedExoSource
 

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from tracking.inertial.quat import quat_from_yaw, quat_mul, quat_rotate
+from tracking.geometry.rotations import quat_from_yaw, quat_mul, quat_rotate
 
 X_AXIS = np.array([1.0, 0.0, 0.0])
 
@@ -57,7 +57,7 @@ def segment_quat_from_axes(x_A: np.ndarray, x_C: np.ndarray) -> np.ndarray | Non
     """Orientation q_RA of a segment frame with x_A along the upper arm and z_A along the
     elbow flexion axis (x_A cross x_C), for the conventional method; None when the arm is
     straight (the flexion axis is undefined)."""
-    from tracking.inertial.quat import quat_from_matrix
+    from tracking.geometry.rotations import quat_from_matrix
 
     x = np.asarray(x_A, dtype=float)
     z = np.cross(x, x_C)

@@ -29,8 +29,8 @@ from scipy.signal import detrend as scipy_detrend
 from scipy.spatial import ConvexHull, QhullError
 from scipy.spatial.distance import pdist
 
+from tracking.geometry.rotations import wrap_angle
 from tracking.inertial.joint_acceleration import group_delay
-from tracking.inertial.quat import wrap_angle
 
 TWO_PI = 2.0 * math.pi
 
@@ -61,7 +61,7 @@ def cost(delta, coeffs: tuple[float, float, float]) -> np.ndarray:
 
 def cost_direct(delta: float, a_I: np.ndarray, p_R: np.ndarray) -> float:
     """Eq. 3-4 literally, with quaternions (reference implementation for tests)."""
-    from tracking.inertial.quat import quat_from_yaw, quat_rotate
+    from tracking.geometry.rotations import quat_from_yaw, quat_rotate
 
     d = quat_rotate(quat_from_yaw(delta), a_I) - p_R  # Eq. 3
     return float(np.sum(d * d))  # Eq. 4

@@ -15,7 +15,7 @@ from functools import lru_cache
 import numpy as np
 from scipy import signal
 
-from tracking.inertial.quat import quat_rotate
+from tracking.geometry.rotations import quat_rotate
 
 GRAVITY = 9.81  # m/s^2, Eq. 2
 

@@ -18,8 +18,8 @@ import math
 
 import numpy as np
 
+from tracking.geometry.rotations import quat_conj, quat_from_yaw, quat_mul, quat_rotate, quat_to_matrix
 from tracking.inertial.arm import segment_quat_from_axes
-from tracking.inertial.quat import quat_conj, quat_from_yaw, quat_mul, quat_rotate, quat_to_matrix
 
 Z_AXIS = np.array([0.0, 0.0, 1.0])
 

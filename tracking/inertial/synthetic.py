@@ -14,9 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from tracking.geometry.rotations import quat_from_matrix, rot_x, rot_y, rot_z
 from tracking.hal import ImuSample, RobotSample, SourceInfo
-from tracking.inertial.quat import quat_from_matrix
-from tracking.sim.arm_ik import rot_x, rot_y, rot_z
 
 G = np.array([0.0, 0.0, -9.81])
 

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tracking.optical.se3 import inv_T, make_T, nearest_rotation
+from tracking.geometry.se3 import inv_T, make_T, nearest_rotation
 
 _MATRICES = ("T_G_m0", "T_elw_m1", "T_arm_m1", "T_arm_l5", "T_G_E_rest", "T_m0_E_rest")
 

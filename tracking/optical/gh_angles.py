@@ -1,35 +1,15 @@
-"""Gleno-humeral angles: the YXZ Euler decomposition of section 3.3.4 (step 4).
+"""The estimator's gleno-humeral angles: the YXZ Euler decomposition of section 3.3.4
+(step 4). Frames and the angle convention (R_P^G = R_y(alpha) R_x(beta) R_z(gamma)) are
+defined in ``tracking.geometry.arm_frames``.
 
-Convention (intrinsic Y, then the mobile X, then the mobile Z)::
-
-    R_arm^G = R_y(alpha) @ R_x(beta) @ R_z(gamma)
-
-R_arm^G is the orientation of the paper's upper-arm frame P in the GH reference frame G
-(the acromion / scapula frame carried by marker m0, Eq. 10). Both frames, at zero angles
-and upright: X forward, Y lateral (away from the trunk), Z down along the hanging
-humerus (z_P points from the GH centre to the elbow).
-
-- alpha (about Y): flexion (+) / extension, from the projection of z_P on the X-Z plane;
-- beta (about the mobile X): horizontal adduction (+, towards the midline) / abduction;
-- gamma (about the mobile Z = the humerus): internal (+) / external rotation.
-
-Singular (gimbal lock) where cos(beta) = 0, i.e. when the humerus points along +-Y_G
-(abducted 90 deg in the frontal plane, or across the chest): there alpha and gamma are
-not separable. ``SINGULAR_MARGIN`` says how close to it a decomposition is reported.
+Near gimbal lock (cos(beta) = 0, the humerus along +-Y_G) alpha and gamma are not
+separable: below ``SINGULAR_MARGIN`` gamma is set to 0 and alpha absorbs the rest.
 """
 from __future__ import annotations
 
 import numpy as np
 
-from tracking.optical.se3 import rot_x, rot_y, rot_z
-
 SINGULAR_MARGIN = 1e-6  # |cos(beta)| below this: gamma set to 0, alpha absorbs the rest
-
-
-def yxz_to_matrix(angles: np.ndarray) -> np.ndarray:
-    """R = R_y(a) R_x(b) R_z(c) for angles (..., 3) rad -> (..., 3, 3)."""
-    angles = np.asarray(angles, float)
-    return rot_y(angles[..., 0]) @ rot_x(angles[..., 1]) @ rot_z(angles[..., 2])
 
 
 def matrix_to_yxz(R: np.ndarray) -> np.ndarray:

@@ -12,14 +12,10 @@ from pathlib import Path
 
 import numpy as np
 
+from tracking.geometry.exoskeleton_links import CAMERA_LINKS, URDF
+from tracking.geometry.rotations import quat_to_matrix
+from tracking.geometry.se3 import make_T
 from tracking.optical.pose_chain import camera_in_exo
-from tracking.optical.se3 import make_T
-from tracking.rotations import quat_to_matrix
-
-URDF = Path(__file__).resolve().parents[2] / "assets" / "exoskeleton" / "armeo_like.urdf"
-CAMERA_LINKS = {"r0": "l0", "r1": "l5"}  # the link each camera is mounted on
-UPPER_ARM_LINK = "l5"
-HAND_LINK = "l9"
 
 
 class ExoKinematics:

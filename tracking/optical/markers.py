@@ -1,10 +1,7 @@
 """Planar colour markers and their detection in RGB-D frames (section 3.3.1, Eq. 1-5).
 
-A marker (Appendix A, 3(a)) is a square plate with four disks k0..k3 of four distinct
-colours. Marker frame m: origin at the centre of the plate's face, z_m the face normal
-(towards the camera), disk centres at (+d, -d), (-d, -d), (+d, +d), (-d, +d) for k0..k3,
-so that Eq. 5's edge vectors (p0 - p1), (p2 - p3) point along +x_m and (p2 - p0),
-(p3 - p1) along +y_m.
+The marker plate (four disks k0..k3 of four colours) and its frame m are described in
+``tracking.geometry.marker_geometry``.
 
 Two detectors share the segmentation and blob extraction:
 
@@ -30,8 +27,9 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from tracking.optical.camera_model import CameraIntrinsics
-from tracking.optical.se3 import make_T
+from tracking.geometry.camera import CameraIntrinsics
+from tracking.geometry.marker_geometry import DEFAULT_MARKER, MarkerGeometry
+from tracking.geometry.se3 import make_T
 
 # OpenCV's thread pool costs more CPU than it saves on 128x128 images and small ROIs (and
 # the machines are shared): run OpenCV single-threaded (process-wide; only the optical
@@ -47,29 +45,6 @@ OUT_OF_RANGE = "out_of_range"
 BAD_GEOMETRY = "bad_geometry"
 PARTIAL_DISK = "partial_disk"
 OCCLUDED_PLATE = "occluded_plate"
-
-
-@dataclass(frozen=True)
-class MarkerGeometry:
-    """plate_side: m, edge of the square plate. disk_radius: m. half_spacing d: m, disk
-    centres at (+-d, +-d). colors: RGB 0..1 of k0..k3. hsv_ranges: per disk, a list of
-    (h_lo, h_hi) OpenCV hue ranges (0..179) with the saturation and value floors."""
-
-    plate_side: float = 0.036
-    disk_radius: float = 0.0035
-    half_spacing: float = 0.0115
-    colors: tuple = ((0.85, 0.08, 0.08), (0.10, 0.75, 0.12), (0.10, 0.22, 0.90), (0.92, 0.85, 0.10))
-    hue_ranges: tuple = (((0, 8), (170, 179)), ((45, 85),), ((100, 130),), ((20, 36),))
-    sat_min: int = 120
-    val_min: int = 50
-
-    def model_points(self) -> np.ndarray:
-        """Disk centres k0..k3 in the marker frame, (4, 3) m (Appendix A, 3(a)i)."""
-        d = self.half_spacing
-        return np.array([[d, -d, 0.0], [-d, -d, 0.0], [d, d, 0.0], [-d, d, 0.0]])
-
-
-DEFAULT_MARKER = MarkerGeometry()
 
 
 @dataclass

@@ -11,10 +11,10 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from tracking.optical.camera_model import CameraIntrinsics
-from tracking.optical.markers import (BAD_GEOMETRY, DEFAULT_MARKER, OK, OUT_OF_RANGE, MarkerGeometry, MarkerPose,
-                                      check_blob_sizes, find_blobs)
-from tracking.optical.se3 import make_T
+from tracking.geometry.camera import CameraIntrinsics
+from tracking.geometry.marker_geometry import DEFAULT_MARKER, MarkerGeometry
+from tracking.geometry.se3 import make_T
+from tracking.optical.markers import BAD_GEOMETRY, OK, OUT_OF_RANGE, MarkerPose, check_blob_sizes, find_blobs
 
 IPPE_ORDER = [3, 2, 0, 1]
 

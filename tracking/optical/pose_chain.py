@@ -2,10 +2,8 @@
 
 Frames: E = exoskeleton base = robot frame R (metres; y forward, z up). ``T_a^b`` maps
 frame-a coordinates to frame-b coordinates (4x4). The upper-arm frame P of the paper
-(Fig. 9) has z_P along the humerus from the GH centre to the elbow; x_P, y_P as the GH
-reference frame G at zero GH angles (see ``tracking.optical.gh_angles``). The project's
-segment frame A (``BodyKinematics.upper_arm_rot``: x_A along the humerus) is the same frame
-with its axes renamed: ``R_A = R_P[:, [2, 0, 1]]``.
+(Fig. 9), the GH reference frame G and the project's segment frame A are defined in
+``tracking.geometry.arm_frames``.
 """
 from __future__ import annotations
 
@@ -13,8 +11,8 @@ import math
 
 import numpy as np
 
+from tracking.geometry.se3 import inv_T, make_T
 from tracking.optical.gh_angles import gh_angles
-from tracking.optical.se3 import inv_T, make_T
 
 
 def camera_in_exo(T_link_E: np.ndarray, T_cam_link: np.ndarray) -> np.ndarray:
@@ -86,16 +84,6 @@ def arm_gh_angles(T_m0_E: np.ndarray, T_G_m0: np.ndarray, T_arm_E: np.ndarray) -
     """GH angles (..., 3) rad (YXZ) of the arm referred to the acromion marker (Eq. 10)."""
     R_G = (T_m0_E @ T_G_m0)[..., :3, :3]
     return gh_angles(R_G, T_arm_E[..., :3, :3])
-
-
-def segment_rot_from_paper(R_P: np.ndarray) -> np.ndarray:
-    """Project segment frame A (x_A along the humerus) from the paper's arm frame P."""
-    return R_P[..., :, [2, 0, 1]]
-
-
-def paper_rot_from_segment(R_A: np.ndarray) -> np.ndarray:
-    """The paper's arm frame P (z_P along the humerus) from the segment frame A."""
-    return R_A[..., :, [1, 2, 0]]
 
 
 def arm_errors(T_arm_m0_true: np.ndarray, T_arm_m0_est: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from tracking.optical.se3 import exp_so3, log_so3
+from tracking.geometry.rotations import so3_exp, so3_log
 
 
 class PoseAlphaBeta:
@@ -37,15 +37,15 @@ class PoseAlphaBeta:
             return T.copy()
         dt = t - self.t
         p_pred = self.p + self.v * dt
-        R_pred = exp_so3(self.w * dt) @ self.R
+        R_pred = so3_exp(self.w * dt) @ self.R
         e_p = p_m - p_pred
-        e_r = log_so3(R_m @ R_pred.T)
+        e_r = so3_log(R_m @ R_pred.T)
         if math.sqrt(e_p @ e_p) > self.gate_m or math.sqrt(e_r @ e_r) > self.gate_rad:  # (= np.linalg.norm)
             self.t = None
             return self.update(t, T)
         self.p = p_pred + self.alpha * e_p
         self.v = self.v + self.beta / dt * e_p
-        self.R = exp_so3(self.alpha * e_r) @ R_pred
+        self.R = so3_exp(self.alpha * e_r) @ R_pred
         self.w = self.w + self.beta / dt * e_r
         self.t = t
         T = np.empty((4, 4))

@@ -36,15 +36,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from tracking.geometry.arm_frames import segment_rot_from_paper
+from tracking.geometry.camera import CameraIntrinsics
+from tracking.geometry.exoskeleton_links import CAMERA_LINKS, HAND_LINK, UPPER_ARM_LINK
+from tracking.geometry.se3 import quat_from_R
 from tracking.hal import CameraFrame, ExoSample, Sample, SourceInfo
 from tracking.optical.calibration import OpticalCalibration
-from tracking.optical.camera_model import CameraIntrinsics
-from tracking.optical.kinematics import CAMERA_LINKS, HAND_LINK, UPPER_ARM_LINK, ExoKinematics
+from tracking.optical.kinematics import ExoKinematics
 from tracking.optical.markers import DETECTORS, MarkerPose
 from tracking.optical.pnp import detect_marker_pnp
-from tracking.optical.pose_chain import (arm_gh_angles, arm_pose, joint_from_marker, marker_in_exo,
-                                         segment_rot_from_paper)
-from tracking.optical.se3 import quat_from_R
+from tracking.optical.pose_chain import arm_gh_angles, arm_pose, joint_from_marker, marker_in_exo
 from tracking.optical.smoothing import PoseAlphaBeta
 from tracking.state import DEGRADED, LOST, OK, TrackingState
 from tracking.tracker_config import TrackerConfig

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from tracking.sim.arm_ik import rot_x, rot_z
+from tracking.geometry.rotations import rot_x, rot_z
 from tracking.sim.kinematics import BodyKinematics, Cycle
 
 

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from tracking.rotations import rot_x, rot_y, rot_z  # noqa: F401  (also re-exported)
+from tracking.geometry.rotations import rot_x, rot_y, rot_z
 
 MIN_ELBOW_FLEXION = np.deg2rad(15.0)  # keep the arm off full extension: frames defined
 MAX_ELBOW_FLEXION = np.deg2rad(150.0)

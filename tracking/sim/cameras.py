@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from tracking.optical.camera_model import CameraIntrinsics
+from tracking.geometry.camera import CameraIntrinsics
 
 NEAR, FAR = 0.02, 1.5  # m, OpenGL clip planes (the sensing range is applied after)
 

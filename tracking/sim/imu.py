@@ -28,14 +28,11 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 from scipy.ndimage import gaussian_filter1d
 
-from tracking.rotations import skew, so3_exp, so3_log  # noqa: F401  (re-exported)
+from tracking.geometry.rotations import so3_exp, so3_log
 from tracking.sim.kinematics import BodyKinematics, PatientMotion
 from tracking.sim.sensor_config import ImuConfig, fault_rng
 
 GRAVITY = np.array([0.0, 0.0, -9.81])  # m/s^2, robot frame R (z up)
-
-
-# SO(3) math (skew, so3_exp, so3_log): one implementation in tracking.rotations, imported above.
 
 
 # ----------------------------------------------------------------------------- ideal readings

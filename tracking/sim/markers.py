@@ -17,9 +17,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from tracking.optical.markers import DEFAULT_MARKER, MarkerGeometry
-from tracking.optical.pose_chain import paper_rot_from_segment
-from tracking.optical.se3 import inv_T, make_T, quat_xyzw_from_R, rot_x
+from tracking.geometry.arm_frames import paper_rot_from_segment
+from tracking.geometry.marker_geometry import DEFAULT_MARKER, MarkerGeometry
+from tracking.geometry.rotations import rot_x
+from tracking.geometry.se3 import inv_T, make_T, quat_xyzw_from_R
 from tracking.sim.optical_movements import gh_reference_rot
 
 ARM_RADIUS = 0.045

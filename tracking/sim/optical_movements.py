@@ -1,7 +1,7 @@
 """Therapy-like shoulder movements of the virtual patient for the optical-exoskeleton
 study: the four datasets of Table 2 (Cortes et al.), driven by the gleno-humeral angles.
 
-The movement is defined by the GH angles (YXZ, ``tracking.optical.gh_angles``) of the
+The movement is defined by the GH angles (YXZ, ``tracking.geometry.arm_frames``) of the
 humerus relative to the GH reference frame G of the shoulder girdle, plus a small,
 coupled motion of the trunk and the shoulder girdle (scapulo-humeral rhythm and postural
 sway), the elbow flexion and the forearm pronation. Every angle is a smooth sum of
@@ -32,8 +32,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tracking.optical.gh_angles import yxz_to_matrix
-from tracking.optical.pose_chain import segment_rot_from_paper
+from tracking.geometry.arm_frames import segment_rot_from_paper, yxz_to_matrix
+from tracking.geometry.rotations import rot_x, rot_y, rot_z
 from tracking.sim.kinematics import BodyKinematics
 
 RATE_HZ = 66.6
@@ -110,7 +110,6 @@ def body_kinematics(subject, t: np.ndarray, gh: np.ndarray, trunk: np.ndarray, g
     the hip pivot in R (default ``hip_position(subject)``; the exercise-driven source puts
     it where the level's placement seats the patient)."""
     from tracking.sim.arm_ik import girdle_points
-    from tracking.optical.se3 import rot_x, rot_z
 
     if subject.arm_side != "right":
         raise ValueError(f"optical movements: subject {subject.name!r}: only the right arm is modelled "
@@ -124,7 +123,6 @@ def body_kinematics(subject, t: np.ndarray, gh: np.ndarray, trunk: np.ndarray, g
     elbow_p = shoulder + subject.upper_arm_length * R_A[:, :, 0]
     R_F = R_A @ rot_z(elbow) @ rot_x(pronation)
     wrist_p = elbow_p + subject.forearm_length * R_F[:, :, 0]
-    from tracking.optical.se3 import rot_y
     R_H = R_F @ rot_z(wrist[:, 0]) @ rot_y(wrist[:, 1])
     hand = wrist_p + subject.hand_length * R_H[:, :, 0]
     n = len(t)

@@ -29,10 +29,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tracking.optical.camera_model import CameraIntrinsics
-from tracking.optical.markers import DEFAULT_MARKER, MarkerGeometry
-from tracking.optical.se3 import make_T, quat_from_R
-from tracking.sim.exoskeleton import _GREY, _VISUALS, ASSET_URDF, LINK_NAMES, ExoFit, write_urdf
+from tracking.geometry.camera import CameraIntrinsics
+from tracking.geometry.marker_geometry import DEFAULT_MARKER, MarkerGeometry
+from tracking.geometry.se3 import make_T, quat_from_R
+from tracking.geometry.exoskeleton_links import URDF
+from tracking.sim.exoskeleton import _GREY, _VISUALS, LINK_NAMES, ExoFit, write_urdf
 from tracking.sim.markers import ARM_RADIUS, create_marker_body, place_body
 
 SKIN = (0.86, 0.67, 0.56, 1.0)
@@ -329,9 +330,9 @@ class OpticalScene:
         import pybullet as p
 
         self.client = p.connect(p.DIRECT)
-        if not ASSET_URDF.exists():
+        if not URDF.exists():
             write_urdf()
-        self.exo = p.loadURDF(str(ASSET_URDF), basePosition=list(fit.base), useFixedBase=True,
+        self.exo = p.loadURDF(str(URDF), basePosition=list(fit.base), useFixedBase=True,
                               physicsClientId=self.client)
         self.n_joints = p.getNumJoints(self.exo, physicsClientId=self.client)
         self.body = _BodyVisuals(self.client, subject) if with_body else None

@@ -11,7 +11,7 @@ different folders and format tags, and each reader refuses the other kind by nam
 
 - ``frames.csv``: one line per camera frame pair (the frames' exposure times): ``t`` (s),
   the true GH angles ``gh_y, gh_x, gh_z`` (rad, intrinsic Y-X'-Z'' of the arm frame P in the
-  GH reference frame G, ``tracking.optical.gh_angles``), the poses in the exoskeleton base
+  GH reference frame G, ``tracking.geometry.arm_frames``), the poses in the exoskeleton base
   frame E (= robot frame R, m) of the markers ``m0``, ``m1``, the joint frames ``G`` (GH CS),
   ``elw`` (elbow CS), ``arm`` (upper-arm frame P at the midpoint of the GH and elbow centres)
   and the cameras ``r0``, ``r1``, then the true exoskeleton joints ``q_<joint>`` (rad or m).
@@ -104,7 +104,7 @@ class OpticalTruthRecord:
     @property
     def T_arm_m0(self) -> np.ndarray:
         """True arm pose in the m0 frame (Eq. 10), (N, 4, 4)."""
-        from tracking.optical.se3 import inv_T
+        from tracking.geometry.se3 import inv_T
 
         return inv_T(self.markers["m0"]) @ self.joints["arm"]
 

@@ -15,7 +15,7 @@ On disk (``write_truth`` / ``read_truth``), in ``DIR/truth/``:
   the realised sensor faults (gyroscope bias, misalignment, ...), for evaluation only.
 
 Gleno-humeral angles: the same quantity the optical-exoskeleton tracker publishes
-(``tracking.optical.gh_angles``: intrinsic Y-X'-Z'' Euler angles of the humerus frame P in the
+(``tracking.geometry.arm_frames``: intrinsic Y-X'-Z'' Euler angles of the humerus frame P in the
 acromion frame G, Cortes et al. section 3.3.4), with G and P built from the scapula frame and
 the segment frame A; see ``gh_angles_yxz``.
 """
@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tracking.inertial.quat import quat_from_matrix
+from tracking.geometry.rotations import quat_from_matrix
 from tracking.sim.kinematics import BodyKinematics, Cycle
 
 TRUTH_FORMAT = "rehab-truth"
@@ -78,7 +78,7 @@ _MIRROR_Z = np.diag([1.0, 1.0, -1.0])
 
 def gh_angles_yxz(scapula_rot: np.ndarray, upper_arm_rot: np.ndarray, arm_side: str = "right") -> np.ndarray:
     """Gleno-humeral angles (N, 3) rad (flexion, horizontal adduction, internal rotation;
-    YXZ, ``tracking.optical.gh_angles``) of the segment frames A (N, 3, 3) relative to the
+    YXZ, ``tracking.geometry.arm_frames``) of the segment frames A (N, 3, 3) relative to the
     scapula frames (N, 3, 3), both in R. Mirrored arms get equal angles."""
     from tracking.optical.gh_angles import gh_angles
 

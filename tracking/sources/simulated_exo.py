@@ -35,18 +35,18 @@ from typing import Iterator
 
 import numpy as np
 
+from tracking.geometry.camera import CameraIntrinsics
+from tracking.geometry.exoskeleton_links import CAMERA_LINKS, UPPER_ARM_LINK
+from tracking.geometry.marker_geometry import DEFAULT_MARKER, MarkerGeometry
+from tracking.geometry.se3 import inv_T, make_T
 from tracking.hal import CameraFrame, ExoSample, SourceInfo
 from tracking.optical.calibration import OpticalCalibration
-from tracking.optical.camera_model import CameraIntrinsics
-from tracking.optical.markers import DEFAULT_MARKER, MarkerGeometry
-from tracking.optical.se3 import inv_T, make_T
 from tracking.sim.cameras import ColorNoise, DepthNoise, SimCamera
-from tracking.sim.exoskeleton import (CAMERA_LINKS, JOINT_NAMES, ExoFit, UPPER_ARM_LINK, fit_exoskeleton,
-                                      follow_arm, quantise)
+from tracking.sim.exoskeleton import JOINT_NAMES, ExoFit, fit_exoskeleton, follow_arm, quantise
 from tracking.sim.kinematics import BodyKinematics, Cycle, PatientMotion
 from tracking.sim.markers import joint_frames, marker_poses, true_mounts
-from tracking.sim.optical_movements import (RATE_HZ, get_dataset, hip_position, movement,
-                                            rest_kinematics, working_kinematics)
+from tracking.sim.optical_movements import (RATE_HZ, get_dataset, hip_position, movement, rest_kinematics,
+                                            working_kinematics)
 from tracking.sim.truth import gh_angles_yxz
 
 CAMERAS = ("r0", "r1")

@@ -242,3 +242,26 @@ def quat_from_matrix(R) -> np.ndarray:
         return _shepperd(R.tolist())  # one rotation (per-frame callers): scalar math, same result
     q = Rotation.from_matrix(R.reshape(-1, 3, 3)).as_quat(scalar_first=True)
     return q.reshape(R.shape[:-2] + (4,))
+
+
+def quat_from_yaw(delta) -> np.ndarray:
+    """Rotations about z by angles delta (...) rad: [cos(d/2), 0, 0, sin(d/2)] (..., 4)."""
+    d = np.asarray(delta, dtype=float)
+    z = np.zeros_like(d)
+    return np.stack([np.cos(d / 2), z, z, np.sin(d / 2)], axis=-1)
+
+
+def quat_yaw(q) -> np.ndarray:
+    """Heading (...) rad, in (-pi, pi], of rotations q (..., 4): the z-axis angle of their
+    z-y'-x'' Euler decomposition. For a pure rotation about z this is the rotation angle."""
+    q = np.asarray(q, dtype=float)
+    w, x, y, z = np.moveaxis(q, -1, 0)
+    return np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+# ----------------------------------------------------------------------------- angles
+
+
+def wrap_angle(a):
+    """Angle(s) rad wrapped into [-pi, pi)."""
+    return (np.asarray(a, dtype=float) + np.pi) % (2 * np.pi) - np.pi
