@@ -15,20 +15,24 @@ On disk (``write_truth`` / ``read_truth``), in ``DIR/truth/``:
   the realised sensor faults (gyroscope bias, misalignment, ...), for evaluation only.
 
 Gleno-humeral angles: the same quantity the optical-exoskeleton tracker publishes
-(``tracking.geometry.arm_frames``: intrinsic Y-X'-Z'' Euler angles of the humerus frame P in the
-acromion frame G, Cortes et al. section 3.3.4), with G and P built from the scapula frame and
-the segment frame A; see ``gh_angles_yxz``.
+(``tracking.geometry.arm_frames``: intrinsic Y-X'-Z'' Euler angles of the humerus frame P in
+the acromion frame G, Cortes et al. section 3.3.4), with G and P built from the scapula frame
+and the segment frame A, decomposed by scipy, not by the tracker's code; see ``gh_angles_yxz``.
 """
 from __future__ import annotations
 
 import json
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
+from tracking.geometry.arm_frames import paper_rot_from_segment
 from tracking.geometry.rotations import quat_from_matrix
 from tracking.sim.kinematics import BodyKinematics, Cycle
+from tracking.sim.optical_movements import C_GS
 
 TRUTH_FORMAT = "rehab-truth"
 TRUTH_VERSION = 1
@@ -65,11 +69,6 @@ def matrix_to_quat(R: np.ndarray) -> np.ndarray:
     return q
 
 
-# The paper's GH frames at zero angles (arm hanging, forearm forward), right arm:
-# G = scapula frame with X forward, Y lateral, Z down; P = humerus frame with X forward,
-# Y lateral, Z along the humerus to the elbow. Columns: the paper's axes in the sim's frames.
-_G_FROM_SCAPULA = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])  # (y, x, -z)
-_P_FROM_SEGMENT = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])  # (y_A, z_A, x_A)
 # A left body is the mirror of a right one: scapula M S M, segment M A diag(1, 1, -1)
 # (docs/virtual-patient.md); these maps give a left arm the angles of its mirror image.
 _MIRROR_X = np.diag([-1.0, 1.0, 1.0])
@@ -77,15 +76,23 @@ _MIRROR_Z = np.diag([1.0, 1.0, -1.0])
 
 
 def gh_angles_yxz(scapula_rot: np.ndarray, upper_arm_rot: np.ndarray, arm_side: str = "right") -> np.ndarray:
-    """Gleno-humeral angles (N, 3) rad (flexion, horizontal adduction, internal rotation;
-    YXZ, ``tracking.geometry.arm_frames``) of the segment frames A (N, 3, 3) relative to the
-    scapula frames (N, 3, 3), both in R. Mirrored arms get equal angles."""
-    from tracking.optical.gh_angles import gh_angles
+    """Gleno-humeral angles (N, 3) rad (alpha flexion, beta horizontal adduction, gamma
+    internal rotation; ``tracking.geometry.arm_frames``) of the segment frames A (N, 3, 3)
+    relative to the scapula frames S (N, 3, 3), both in R. Mirrored arms get equal angles.
 
-    g, p = _G_FROM_SCAPULA, _P_FROM_SEGMENT
+    G = S C_GS (``optical_movements.C_GS``), P from A by the axis renaming; the angles are
+    scipy's intrinsic 'YXZ' Euler angles of R_P^G = R_G^T R_P (beta in [-pi/2, pi/2]; at
+    gimbal lock scipy sets gamma to 0), computed independently of the tracker's
+    decomposition so that an error there shows in the evaluation."""
+    g, segment = C_GS, upper_arm_rot
     if arm_side == "left":
-        g, p = _MIRROR_X @ g, _MIRROR_Z @ p
-    return gh_angles(scapula_rot @ g, upper_arm_rot @ p)
+        g, segment = _MIRROR_X @ g, upper_arm_rot @ _MIRROR_Z
+    R_rel = np.swapaxes(scapula_rot @ g, -1, -2) @ paper_rot_from_segment(segment)
+    if len(R_rel) == 0:
+        return np.zeros((0, 3))
+    with warnings.catch_warnings():  # "Gimbal lock detected": gamma = 0 is the documented choice
+        warnings.simplefilter("ignore", UserWarning)
+        return Rotation.from_matrix(R_rel).as_euler("YXZ")
 
 
 def elbow_angle(upper_arm_rot: np.ndarray, elbow: np.ndarray, wrist: np.ndarray) -> np.ndarray:
