@@ -7,7 +7,7 @@ import pytest
 
 from tracking.geometry.camera import CameraIntrinsics
 from tracking.geometry.marker_geometry import DEFAULT_MARKER
-from tracking.optical.markers import extract_blobs, find_blobs, segment
+from tracking.optical.markers import _blobs, find_blobs
 from tracking.sim.cameras import FAR, NEAR, ColorNoise, SimCamera, add_color_noise, depth_jumps
 from tracking.sim.optical_scene import box_mesh, in_frustum, lowpoly_capsule
 
@@ -157,10 +157,10 @@ def test_segmentation_and_blobs_in_the_saturated_rectangle_equal_the_full_image(
             u, v = rng.integers(0, 128, 2)
             cv2.circle(rgb, (int(u), int(v)), int(rng.integers(2, 6)),
                        tuple(int(255 * x) for x in DEFAULT_MARKER.colors[rng.integers(4)]), -1)
-        full = _segment_full_image(rgb)
-        for a, b in zip(segment(rgb), full):
-            assert np.array_equal(a, b)
-        fast, ref = find_blobs(rgb), extract_blobs(full)
+        colour = np.zeros(rgb.shape[:2], np.uint8)  # the colour index j + 1 of every pixel, whole image
+        for j, m in enumerate(_segment_full_image(rgb)):
+            colour[m > 0] = j + 1
+        fast, ref = find_blobs(rgb), _blobs(colour, (0, 0), rgb.shape[:2], 4, 3)
         assert fast.status == ref.status and np.array_equal(fast.found, ref.found)
         assert np.array_equal(fast.area, ref.area) and np.array_equal(fast.bbox, ref.bbox)
         assert np.allclose(fast.centroid, ref.centroid, atol=1e-9, equal_nan=True)

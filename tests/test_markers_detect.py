@@ -84,8 +84,8 @@ def test_a_second_blob_of_a_disk_colour_is_ambiguous(world):
     assert mp.T is None and mp.status == MERGED_DISK
 
 
-def test_segment_rejects_a_wrong_image_type():
-    from tracking.optical.markers import segment
+def test_find_blobs_rejects_a_wrong_image_type():
+    from tracking.optical.markers import find_blobs
 
-    with pytest.raises(ValueError, match="uint8 RGB"):
-        segment(np.zeros((4, 4), np.uint8))
+    with pytest.raises(ValueError, match="find_blobs: expected an \\(H, W, 3\\) uint8 RGB"):
+        find_blobs(np.zeros((4, 4), np.uint8))

@@ -9,7 +9,7 @@ from scipy.spatial.transform import Rotation
 
 from tracking.geometry.camera import CameraIntrinsics
 from tracking.geometry.marker_geometry import DEFAULT_MARKER
-from tracking.optical.markers import _PAIRS, Blobs, check_blob_sizes, check_geometry, fit_plane, kabsch, plate_pixels
+from tracking.optical.markers import _PAIRS, Blobs, check_blob_sizes, check_geometry, fit_plane, kabsch, plate_mask
 from tracking.sim.cameras import FAR, NEAR, DepthNoise, add_depth_noise, depth_jumps, linearise_depth
 
 INTR = CameraIntrinsics()
@@ -142,8 +142,9 @@ def test_plane_fit_and_plate_pixels():
         mask = np.zeros((max(hi[1] - lo[1], 1), max(hi[0] - lo[0], 1)), np.uint8)
         cv2.fillConvexPoly(mask, np.rint((quad - lo) * 16).astype(np.int32), 1, lineType=cv2.LINE_8, shift=4)
         vv, uu = np.nonzero(mask)
-        got = plate_pixels(cen, (128, 128))
-        assert np.array_equal(got[0], vv + lo[1]) and np.array_equal(got[1], uu + lo[0])
+        u0, v0, got = plate_mask(cen, (128, 128))
+        gv, gu = np.nonzero(got)
+        assert np.array_equal(gv + v0, vv + lo[1]) and np.array_equal(gu + u0, uu + lo[0])
 
 
 def test_one_sample_arm_pose_and_batched_kinematics_agree():

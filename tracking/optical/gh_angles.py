@@ -33,8 +33,3 @@ def gh_angles(R_G: np.ndarray, R_arm: np.ndarray) -> np.ndarray:
     """GH angles (..., 3) rad of the arm frame P (..., 3, 3) relative to the GH reference
     frame G (..., 3, 3), both given in the same parent frame (e.g. the exoskeleton E)."""
     return matrix_to_yxz(np.swapaxes(R_G, -1, -2) @ R_arm)
-
-
-def distance_to_singularity(angles: np.ndarray) -> np.ndarray:
-    """|cos(beta)| (1 far from gimbal lock, 0 at it) for angles (..., 3)."""
-    return np.abs(np.cos(np.asarray(angles, float)[..., 1]))

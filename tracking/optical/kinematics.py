@@ -1,6 +1,6 @@
 """Exoskeleton forward kinematics for the pose chain (section 3.3.2): link poses computed
-by PyBullet from the URDF asset and the encoder values, and the camera poses from the
-camera-to-link calibration (Eq. 6).
+by PyBullet from the URDF asset and the encoder values (the camera poses of Eq. 6 are the
+camera links' poses times the camera-to-link calibration).
 
 The URDF (``assets/exoskeleton/armeo_like.urdf``) is the device description; joint
 values come in the order of ``SourceInfo.exo_joints`` and are matched to the URDF's joints
@@ -12,10 +12,9 @@ from pathlib import Path
 
 import numpy as np
 
-from tracking.geometry.exoskeleton_links import CAMERA_LINKS, URDF
+from tracking.geometry.exoskeleton_links import URDF
 from tracking.geometry.rotations import quat_to_matrix
 from tracking.geometry.se3 import make_T
-from tracking.optical.pose_chain import camera_in_exo
 
 
 class ExoKinematics:
@@ -64,11 +63,6 @@ class ExoKinematics:
             T[3] = (0.0, 0.0, 0.0, 1.0)
             out[name] = T
         return out
-
-    def camera_poses(self, q: np.ndarray, T_cam_link: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-        """T_r^E of every camera (Eq. 6)."""
-        links = self.link_poses(q, tuple(CAMERA_LINKS[c] for c in T_cam_link))
-        return {c: camera_in_exo(links[CAMERA_LINKS[c]], T) for c, T in T_cam_link.items()}
 
     def close(self) -> None:
         import pybullet as p

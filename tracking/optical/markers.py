@@ -3,7 +3,7 @@
 The marker plate (four disks k0..k3 of four colours) and its frame m are described in
 ``tracking.geometry.marker_geometry``.
 
-Two detectors share the segmentation and blob extraction:
+Two detectors share the segmentation and blob extraction (``find_blobs``):
 
 - ``detect_marker_paper``: the paper's version: bounding-box centres in Z^2 (step 1c),
   the 3-D point of that one pixel of the depth image (Eq. 1-3), origin as the mean of the
@@ -76,51 +76,13 @@ class MarkerPose:
 
 def _check_rgb(rgb: np.ndarray) -> None:
     if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype != np.uint8:
-        raise ValueError(f"segment: expected an (H, W, 3) uint8 RGB image, got {rgb.shape} {rgb.dtype}")
-
-
-def _saturated_rect(hsv: np.ndarray, geometry: MarkerGeometry) -> tuple[int, int, int, int]:
-    """Bounding rectangle (x, y, w, h) of the pixels that pass the saturation and value
-    floors, common to all disk colours: no pixel outside it can be in any colour mask."""
-    return cv2.boundingRect(cv2.inRange(hsv, (0, geometry.sat_min, geometry.val_min), (255, 255, 255)))
-
-
-def segment(rgb: np.ndarray, geometry: MarkerGeometry = DEFAULT_MARKER) -> list[np.ndarray]:
-    """Colour segmentation (step 1a): one uint8 mask (H, W) per disk colour, from HSV
-    thresholds (hue ranges, saturation and value floors). The hue thresholds are applied
-    only inside ``_saturated_rect``, so the masks are those of the whole image."""
-    _check_rgb(rgb)
-    hsv = cv2.cvtColor(rgb, cv2.COLOR_RGB2HSV)
-    x, y, w, h = _saturated_rect(hsv, geometry)
-    roi = hsv[y:y + h, x:x + w]
-    masks = []
-    for ranges in geometry.hue_ranges:
-        m = np.zeros(hsv.shape[:2], np.uint8)
-        if w > 0 and h > 0:
-            for lo, hi in ranges:
-                m[y:y + h, x:x + w] |= cv2.inRange(roi, (lo, geometry.sat_min, geometry.val_min), (hi, 255, 255))
-        masks.append(m)
-    return masks
-
-
-def extract_blobs(masks: list[np.ndarray], min_area: int = 3) -> Blobs:
-    """Blob extraction (step 1b) and disk centres (step 1c): connected components of each
-    colour mask; exactly one component of at least ``min_area`` px per colour is required
-    (none: MISSING_DISK; several: MERGED_DISK, an ambiguous colour); a blob touching the
-    image border is CLIPPED_DISK. One labelling pass over the union of the masks; each
-    component takes the colour of most of its pixels."""
-    colour = np.zeros(masks[0].shape, np.uint8)
-    for j, m in enumerate(masks):  # masks are 0 / 255: (255 & (j + 1)) = j + 1
-        colour = cv2.max(colour, cv2.bitwise_and(m, j + 1))
-    x0, y0, w0, h0 = cv2.boundingRect(colour)  # every component lies in it
-    return _blobs(colour[y0:y0 + h0, x0:x0 + w0], (x0, y0), colour.shape, len(masks), min_area)
+        raise ValueError(f"find_blobs: expected an (H, W, 3) uint8 RGB image, got {rgb.shape} {rgb.dtype}")
 
 
 @functools.lru_cache(maxsize=8)
 def _hue_lut(geometry: MarkerGeometry) -> np.ndarray:
     """(256,) uint8: OpenCV hue -> colour index j + 1 of the disk whose hue range holds it
-    (the highest j where ranges overlap, as the maximum over the masks in ``extract_blobs``;
-    0: none)."""
+    (the highest j where ranges overlap; 0: none)."""
     h = np.arange(256)
     lut = np.zeros(256, np.uint8)
     for j, ranges in enumerate(geometry.hue_ranges):
@@ -130,10 +92,15 @@ def _hue_lut(geometry: MarkerGeometry) -> np.ndarray:
 
 
 def find_blobs(rgb: np.ndarray, geometry: MarkerGeometry = DEFAULT_MARKER, min_area: int = 3) -> Blobs:
-    """``extract_blobs(segment(rgb, geometry))`` computed inside ``_saturated_rect`` only
-    (the same blobs, in image coordinates). The colour masks share the saturation and
-    value floors, so the colour-index image is one hue lookup (``_hue_lut``) masked by the
-    pixels that pass the floors."""
+    """Colour segmentation (step 1a), blob extraction (step 1b) and disk centres (step 1c).
+
+    Segmentation: HSV thresholds per disk colour (hue ranges, saturation and value floors).
+    The colours share the floors, so the colour-index image (0 = none, j + 1 = disk j) is one
+    hue lookup (``_hue_lut``) masked by the pixels that pass the floors, computed only inside
+    their bounding rectangle. Blobs: connected components of the colour-index image; exactly
+    one component of at least ``min_area`` px per colour is required (none: MISSING_DISK;
+    several: MERGED_DISK, an ambiguous colour); a blob touching the image border is
+    CLIPPED_DISK; each component takes the colour of most of its pixels. Image coordinates."""
     _check_rgb(rgb)
     hsv = cv2.cvtColor(rgb, cv2.COLOR_RGB2HSV)
     floors = cv2.inRange(hsv, (0, geometry.sat_min, geometry.val_min), (255, 255, 255))
@@ -431,13 +398,6 @@ def plate_mask(centroids: np.ndarray, shape: tuple[int, int], grow: float = 1.45
     pts = np.array([(round((u - u0) * 16), round((v - v0) * 16)) for u, v in quad], np.int32)  # half to even, as np.rint
     cv2.fillConvexPoly(mask, pts, 1, lineType=cv2.LINE_8, shift=4)
     return u0, v0, mask
-
-
-def plate_pixels(centroids: np.ndarray, shape: tuple[int, int], grow: float = 1.45) -> tuple[np.ndarray, np.ndarray]:
-    """Pixel coordinates (rows v, cols u) of ``plate_mask``."""
-    u0, v0, mask = plate_mask(centroids, shape, grow)
-    vv, uu = np.nonzero(mask)
-    return vv + v0, uu + u0
 
 
 def detect_marker_improved(rgb: np.ndarray, depth: np.ndarray, intr: CameraIntrinsics,

@@ -1,4 +1,4 @@
-"""The pose chain of section 3.3 (Eq. 6-10), batched over leading axes.
+"""The pose chain of section 3.3 (Eq. 7-10), batched over leading axes.
 
 Frames: E = exoskeleton base = robot frame R (metres; y forward, z up). ``T_a^b`` maps
 frame-a coordinates to frame-b coordinates (4x4). The upper-arm frame P of the paper
@@ -13,12 +13,6 @@ import numpy as np
 
 from tracking.geometry.se3 import inv_T, make_T
 from tracking.optical.gh_angles import gh_angles
-
-
-def camera_in_exo(T_link_E: np.ndarray, T_cam_link: np.ndarray) -> np.ndarray:
-    """T_r^E = T_l^E T_r^l (Eq. 6): camera pose from the link's forward kinematics and
-    the camera-to-link calibration."""
-    return T_link_E @ T_cam_link
 
 
 def marker_in_exo(T_cam_E: np.ndarray, T_marker_cam: np.ndarray) -> np.ndarray:
@@ -73,11 +67,6 @@ def _arm_pose_one(p_gh: np.ndarray, p_elbow: np.ndarray, R_m1_E: np.ndarray, R_a
 def refer_to_acromion(T_m0_E: np.ndarray, T_arm_E: np.ndarray) -> np.ndarray:
     """T_arm^m0 = (T_m0^E)^-1 T_arm^E (Eq. 10)."""
     return inv_T(T_m0_E) @ T_arm_E
-
-
-def gh_reference(T_m0_E: np.ndarray, T_G_m0: np.ndarray) -> np.ndarray:
-    """T_G^E: the GH joint CS (origin at the GH centre, axes of the GH reference frame)."""
-    return T_m0_E @ T_G_m0
 
 
 def arm_gh_angles(T_m0_E: np.ndarray, T_G_m0: np.ndarray, T_arm_E: np.ndarray) -> np.ndarray:
