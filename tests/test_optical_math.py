@@ -11,7 +11,8 @@ from tracking.geometry.rotations import rotation_angle
 from tracking.geometry.se3 import inv_T, make_T
 from tracking.optical.calibration import OpticalCalibration, average_transforms, camera_to_link, functional_joint_centre
 from tracking.optical.gh_angles import gh_angles, matrix_to_yxz
-from tracking.optical.markers import frame_from_points_paper, kabsch
+from tracking.optical.markers import frame_from_points_paper
+from tracking.optical.rigid_fit import kabsch
 from tracking.optical.pose_chain import arm_errors, arm_pose, refer_to_acromion
 
 

@@ -9,7 +9,8 @@ from scipy.spatial.transform import Rotation
 
 from tracking.geometry.camera import CameraIntrinsics
 from tracking.geometry.marker_geometry import DEFAULT_MARKER
-from tracking.optical.markers import _PAIRS, Blobs, check_blob_sizes, check_geometry, fit_plane, kabsch, plate_mask
+from tracking.optical.markers import _PAIRS, Blobs, check_blob_sizes, check_geometry, fit_plane, plate_mask
+from tracking.optical.rigid_fit import kabsch
 from tracking.sim.cameras import FAR, NEAR, DepthNoise, add_depth_noise, depth_jumps, linearise_depth
 
 INTR = CameraIntrinsics()
