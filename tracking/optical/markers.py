@@ -32,11 +32,6 @@ from tracking.geometry.marker_geometry import DEFAULT_MARKER, MarkerGeometry
 from tracking.geometry.se3 import make_T
 from tracking.optical.rigid_fit import kabsch
 
-# OpenCV's thread pool costs more CPU than it saves on 128x128 images and small ROIs (and
-# the machines are shared): run OpenCV single-threaded (process-wide; only the optical
-# modules use OpenCV).
-cv2.setNumThreads(1)
-
 # Status values of a detection.
 OK = "ok"
 MISSING_DISK = "missing_disk"

@@ -34,6 +34,7 @@ from __future__ import annotations
 from collections import deque
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 
 from tracking.geometry.arm_frames import segment_rot_from_paper
@@ -171,6 +172,9 @@ class OpticalTracker:
         _check_info(info, config)
         if detector not in ALL_DETECTORS:
             raise ValueError(f"detector: expected one of {sorted(ALL_DETECTORS)}, got {detector!r}")
+        # OpenCV's thread pool costs more CPU than it saves on 128x128 images and small ROIs
+        # (and the machines are shared): the detection runs OpenCV single-threaded (process-wide).
+        cv2.setNumThreads(1)
         self.info = info
         self.detect = ALL_DETECTORS[detector]
         self.intr = CameraIntrinsics.from_params(info.params)

@@ -177,6 +177,9 @@ class SimCamera:
     bank_size: int = 24
 
     def __post_init__(self) -> None:
+        # OpenCV's thread pool costs more CPU than it saves on 128x128 images (and the machines
+        # are shared): the noise models run OpenCV single-threaded (process-wide).
+        cv2.setNumThreads(1)
         self.rng = np.random.default_rng(self.seed)
         self._proj = projection_matrix(self.intr)
         self._depth_bank = self._color_bank = None
