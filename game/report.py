@@ -13,7 +13,7 @@ Figures (into ``<session>/report/``):
 - ``cycles.csv``: one row per cycle (the per-cycle records of session.json), for a
   spreadsheet; the summary page does not list cycles one by one.
 
-Every file is written atomically (``game.atomic``): a crash leaves the old file or the new one.
+Every file is written atomically (``tracking.io.atomic``): a crash leaves the old file or the new one.
 
 ``python main.py report DIR`` rebuilds them from ``session.json`` and ``tracking.csv``.
 """
@@ -31,7 +31,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from game.atomic import atomic_path, write_text_atomic  # noqa: E402
+from tracking.io.atomic import atomic_path, write_text_atomic  # noqa: E402
 from game.session import CSV_NAME, read_session, read_tracking_csv  # noqa: E402
 
 VERDICT_COLOURS = {"proper": "#28a745", "compensatory": "#ff8c00", "unjudged": "#9e9e9e", None: "#888888"}

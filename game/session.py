@@ -21,6 +21,8 @@ from typing import Any, Iterable
 
 import numpy as np
 
+from tracking.io import atomic
+
 FORMAT = "rehab-game-session/1"
 CSV_NAME = "tracking.csv"
 JSON_NAME = "session.json"
@@ -115,10 +117,8 @@ def read_tracking_csv(path: str | os.PathLike) -> dict[str, np.ndarray]:
 
 
 def write_json_atomic(path: str | os.PathLike, data: dict) -> Path:
-    """Write ``data`` as JSON atomically (temporary file, fsync, os.replace)."""
-    from game.atomic import write_text_atomic
-
-    return write_text_atomic(path, json.dumps(_jsonable(data), indent=2) + "\n")
+    """Write ``data`` as JSON atomically (``tracking.io.atomic``), non-finite numbers as null."""
+    return atomic.write_json_atomic(path, _jsonable(data))
 
 
 def _jsonable(v: Any) -> Any:

@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from tracking.hal import ARM_SIDES, ROBOT_KINDS, SourceInfo
+from tracking.io.atomic import write_text_atomic
 from tracking.tracker_config import TrackerConfig
 
 DIFFICULTY_MIN, DIFFICULTY_MAX = 1, 10
@@ -231,8 +232,6 @@ def save_file(settings: PatientSettings, path: str | os.PathLike) -> Path:
     """Validate, then write atomically (temporary file in the same folder + os.replace)."""
     path = Path(path)
     validate(settings.to_dict(), where=str(path))  # never write an invalid profile
-    from game.atomic import write_text_atomic
-
     write_text_atomic(path, dumps(settings))
     return path
 

@@ -249,7 +249,7 @@ def test_sources_without_health_have_no_stream_events(tmp_path):
 
 # -- 4d. atomic files -------------------------------------------------------------------------------
 def test_atomic_write_leaves_the_old_file_on_error(tmp_path):
-    from game.atomic import atomic_path, write_text_atomic
+    from tracking.io.atomic import atomic_path, write_text_atomic
 
     target = tmp_path / "session.json"
     write_text_atomic(target, "old")
@@ -346,3 +346,22 @@ def test_a_second_live_session_in_the_same_folder_records_beside_the_first(tmp_p
     (tmp_path / "sensors-2").mkdir()
     (tmp_path / "sensors-2" / "header.json").write_text("{}")
     assert fresh_folder(tmp_path / "sensors") == tmp_path / "sensors-3"
+
+
+def test_atomic_files_keep_their_permissions(tmp_path):
+    import os
+    import stat
+
+    from tracking.io.atomic import SHARED, write_json_atomic, write_text_atomic
+
+    old = os.umask(0o022)
+    try:
+        write_text_atomic(tmp_path / "settings.toml", "x")  # a patient's file: private
+        write_json_atomic(tmp_path / "header.json", {"a": np.arange(2)}, mode=SHARED)  # beside CSVs from open()
+        with open(tmp_path / "imu.csv", "w"):
+            pass
+    finally:
+        os.umask(old)
+    mode = {p.name: stat.S_IMODE(p.stat().st_mode) for p in tmp_path.iterdir()}
+    assert mode == {"settings.toml": 0o600, "header.json": 0o644, "imu.csv": 0o644}
+    assert (tmp_path / "header.json").read_text() == '{\n  "a": [\n    0,\n    1\n  ]\n}\n'

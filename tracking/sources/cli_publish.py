@@ -15,14 +15,13 @@ receivers equal the truth's times (the session-start marker carries the clock or
 from __future__ import annotations
 
 import argparse
-import json
-import os
 import signal
 import sys
 import threading
 from dataclasses import asdict
 from pathlib import Path
 
+from tracking.io.atomic import SHARED, write_json_atomic
 from tracking.sources.select import add_device_argument, add_sim_arguments
 
 
@@ -38,16 +37,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     add_device_argument(p, dataset=True)
     p.add_argument("--wait", type=float, default=10.0, metavar="S",
                    help="wait up to S s for a receiver on every stream before starting (default 10; 0: start now)")
-
-
-def _write_json(path: Path, data: dict) -> None:
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    with open(tmp, "w", encoding="utf-8") as f:
-        json.dump(data, f, indent=2)
-        f.write("\n")
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
 
 
 def fault_dict(fault) -> dict:
@@ -115,7 +104,7 @@ def run(args: argparse.Namespace) -> int:
     record = {"format": "rehab-publish", "version": 1, "session": publisher.session,
               "source": sim.info.to_dict(), "faults_file": args.faults,
               "faults": [fault_dict(f) for f in faults], "fault_seed": fault_seed}
-    _write_json(out / "publish.json", record)
+    write_json_atomic(out / "publish.json", record, mode=SHARED)
     stop = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
     print(f"publish: session {publisher.session}: {sim.info.name}; waiting up to {args.wait:g} s for receivers",
@@ -133,7 +122,7 @@ def run(args: argparse.Namespace) -> int:
         source.close()
     record.update({"clock_origin_local": t0, "result": result,
                    "injected": [list(x) for x in getattr(source, "injected", [])]})
-    _write_json(out / "publish.json", record)
+    write_json_atomic(out / "publish.json", record, mode=SHARED)
     n_faults = len(record["injected"])
     print(f"publish: session {publisher.session} done: {result['pushed']} samples pushed, "
           f"worst lateness {1000 * (result['worst_late_s'] or 0):.1f} ms, {n_faults} faults injected; truth in {out}",

@@ -21,13 +21,12 @@ Writes are streamed: files are flushed to the operating system at least every
 the last ``FLUSH_INTERVAL_S`` of samples (a torn last line, which the replay drops). A live
 consumer calls ``tick()`` (``TeeSource.poll`` does) so that the last samples before a
 stream goes silent reach the OS too, not only when the next sample comes. The header is
-replaced atomically (temporary file, fsync, ``os.replace``, fsync of the folder): a crash
-leaves the old or the new header, never a half-written one.
+replaced atomically (``tracking.io.atomic``: temporary file, fsync, ``os.replace``, fsync
+of the folder): a crash leaves the old or the new header, never a half-written one.
 """
 from __future__ import annotations
 
 import datetime as _dt
-import json
 import math
 import os
 import time
@@ -38,6 +37,7 @@ from typing import Callable, Iterator
 import numpy as np
 
 from tracking.hal import CameraFrame, ExoSample, ImuSample, RobotSample, Sample, SensorSource, SourceInfo
+from tracking.io.atomic import SHARED, write_json_atomic
 
 FORMAT_NAME = "rehab-recording"
 FORMAT_VERSION = 1
@@ -97,20 +97,6 @@ def _vec(value, shape: tuple[int, ...], what: str) -> list[float]:
 def _fmt(values: list) -> str:
     # repr(float) is the shortest text that reads back to the identical double.
     return ",".join("" if v is None else repr(v) for v in values)
-
-
-def _fsync_dir(path: Path) -> None:
-    """Make a rename in ``path`` durable (POSIX; a no-op where folders cannot be opened)."""
-    try:
-        fd = os.open(path, os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass
-    finally:
-        os.close(fd)
 
 
 @dataclass
@@ -175,14 +161,7 @@ class Recorder:
             "source": self.info.to_dict(),
             "streams": {key: self._stream_entry(sf) for key, sf in self._streams.items()},
         }
-        tmp = self.out_dir / (HEADER_FILE + ".tmp")
-        with open(tmp, "w", encoding="utf-8") as f:
-            json.dump(header, f, indent=2)
-            f.write("\n")
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, self.out_dir / HEADER_FILE)
-        _fsync_dir(self.out_dir)
+        write_json_atomic(self.out_dir / HEADER_FILE, header, mode=SHARED)
 
     def _open_stream(self, sample: Sample) -> _StreamFile:
         key = stream_key(sample)
