@@ -22,6 +22,7 @@ from typing import Any, Iterable
 import numpy as np
 
 from tracking.io import atomic
+from tracking.io.table import read_table
 
 FORMAT = "rehab-game-session/1"
 CSV_NAME = "tracking.csv"
@@ -33,6 +34,7 @@ CSV_COLUMNS = (
     + ["displacement", "inside", "warning", "cycle"]
     + [f"truth_shoulder_{a}" for a in "xyz"] + ["truth_displacement"]
 )
+TEXT_COLUMNS = ("status", "flags")
 
 
 def _xyz(v) -> list[float]:
@@ -90,30 +92,13 @@ def _fmt(v: Any) -> Any:
 
 
 def read_tracking_csv(path: str | os.PathLike) -> dict[str, np.ndarray]:
-    """Columns of tracking.csv as arrays (numbers as float with NaN for empty cells,
-    status and flags as str arrays)."""
-    path = Path(path)
-    with open(path, newline="", encoding="utf-8") as fh:
-        reader = csv.reader(fh)
-        try:
-            header = next(reader)
-        except StopIteration:
-            raise ValueError(f"{path}: empty file, expected the header {CSV_COLUMNS[:3]}...") from None
-        missing = [c for c in ("t", "shoulder_x", "displacement") if c not in header]
-        if missing:
-            raise ValueError(f"{path}: missing column(s) {missing}")
-        rows = list(reader)
-    cols: dict[str, np.ndarray] = {}
-    for j, name in enumerate(header):
-        values = [r[j] if j < len(r) else "" for r in rows]
-        if name in ("status", "flags"):
-            cols[name] = np.array(values, dtype=str)
-        else:
-            try:
-                cols[name] = np.array([float(v) if v != "" else math.nan for v in values])
-            except ValueError as exc:
-                raise ValueError(f"{path}: column {name!r}: not a number ({exc})") from None
-    return cols
+    """Columns of tracking.csv (``CSV_COLUMNS``) as arrays: numbers as float with NaN for
+    empty cells, status and flags as str arrays. A torn last line (a crash) is dropped with
+    a warning; any other defect raises a ValueError naming the file, the line and the field
+    (``tracking.io.table.read_table``)."""
+    numbers = tuple(c for c in CSV_COLUMNS if c not in TEXT_COLUMNS)
+    cols = read_table(Path(path), (), optional=numbers, text=TEXT_COLUMNS)
+    return {name: cols[name] for name in CSV_COLUMNS}
 
 
 def write_json_atomic(path: str | os.PathLike, data: dict) -> Path:

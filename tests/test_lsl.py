@@ -238,7 +238,8 @@ _LIVE_RECORDER = ("import sys, argparse; from tracking.sources import cli_record
 
 
 def test_live_recording_killed_with_sigkill_reads_back_up_to_its_last_second(tmp_path):
-    from tracking.sources.replay import ReplaySource, TornRecordingWarning
+    from tracking.io.table import TornRecordingWarning
+    from tracking.sources.replay import ReplaySource
 
     info = synthetic_info()
     session = _session("kill")

@@ -12,8 +12,9 @@ import numpy as np
 import pytest
 
 from tracking.hal import CameraFrame, ExoSample, ImuSample, ListSource, RobotSample, SensorSource
+from tracking.io.table import TornRecordingWarning
 from tracking.sources.recorder import Recorder, TeeSource, record
-from tracking.sources.replay import ReplaySource, TornRecordingWarning
+from tracking.sources.replay import ReplaySource
 from tracking.sources.synthetic import SyntheticSource, synthetic_info
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -265,7 +266,7 @@ def test_a_version_1_recording_written_by_hand_stays_readable(tmp_path):
 
 
 def test_torn_warning_is_shown_as_one_line_naming_the_file(recording):
-    from tracking.sources.replay import format_warning
+    from tracking.io.table import format_warning
 
     path = str(recording / "imu.csv")
     shown = format_warning(f"{path}:101: last line is incomplete (torn write); dropped", TornRecordingWarning,

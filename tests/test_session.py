@@ -31,10 +31,10 @@ def test_tracking_log_round_trip(tmp_path):
 def test_bad_csv_names_file_and_column(tmp_path):
     p = tmp_path / "tracking.csv"
     p.write_text("t,foo\n1,2\n")
-    with pytest.raises(ValueError, match="tracking.csv: missing column"):
+    with pytest.raises(ValueError, match=r"tracking\.csv:1: expected .*missing column\(s\) shoulder_x"):
         sess.read_tracking_csv(p)
     p.write_text(",".join(sess.CSV_COLUMNS) + "\n" + ",".join(["x"] * len(sess.CSV_COLUMNS)) + "\n")
-    with pytest.raises(ValueError, match="column 't'"):
+    with pytest.raises(ValueError, match=r"tracking\.csv:2: field 't': expected a number, got 'x'"):
         sess.read_tracking_csv(p)
 
 

@@ -38,6 +38,9 @@ from pathlib import Path
 
 import numpy as np
 
+from tracking.io.header import read_format_header
+from tracking.io.table import read_table
+
 OPTICAL_TRUTH_FORMAT = "rehab-optical-truth"
 OPTICAL_TRUTH_VERSION = 1
 OPTICAL_TRUTH_DIR = "optical_truth"
@@ -205,10 +208,7 @@ def write_optical_truth(truth, out_dir: str | Path, meta: dict | None = None,
 
 def _read_csv(path: Path, columns: tuple[str, ...]) -> np.ndarray:
     """The float table (rows, len(columns)) of ``columns`` (found by name; others ignored),
-    read as a recording's CSV (``tracking.sources.replay.read_table``) but refused when
-    cut off; ``t`` must increase."""
-    from tracking.sources.replay import read_table
-
+    read by ``tracking.io.table.read_table`` but refused when cut off; ``t`` must increase."""
     if not path.is_file():
         raise FileNotFoundError(f"optical truth file {path}: no such file")
     cols = read_table(path, columns, torn="raise")
@@ -268,8 +268,6 @@ def read_optical_truth(path: str | Path) -> OpticalTruthRecord:
 
     folder = optical_truth_folder(path)
     hpath = folder / "header.json"
-    from tracking.sources.replay import read_format_header
-
     header = read_format_header(hpath, OPTICAL_TRUTH_FORMAT, OPTICAL_TRUTH_VERSION, "optical truth", {
         TRUTH_FORMAT: f"is the end-effector truth, not an optical one ({OPTICAL_TRUTH_FORMAT!r}): read it with "
                       "tracking.sim.truth.read_truth"})

@@ -10,15 +10,14 @@ name, so columns or streams added later without a version change are ignored by 
 readers; a change of meaning, unit or layout of an existing column raises the version.
 
 Errors: a torn last line (no final newline, what a SIGKILL mid-write leaves) is dropped
-with a ``TornRecordingWarning``; any other defect (bad header, unknown version, bad field,
-wrong field count, decreasing ``seq``, frame index past the data) raises ``ValueError``
-naming the file, the line and what was expected. Everything is checked when the source
+with a ``TornRecordingWarning`` (``tracking.io.table``); any other defect (bad header,
+unknown version, bad field, wrong field count, decreasing ``seq``, frame index past the
+data) raises ``ValueError`` naming the file, the line and what was expected. Everything is checked when the source
 is opened, so a game never stops half-way through a corrupt file.
 """
 from __future__ import annotations
 
 import heapq
-import json
 import os
 import warnings
 from pathlib import Path
@@ -27,128 +26,13 @@ from typing import Iterator
 import numpy as np
 
 from tracking.hal import CameraFrame, ExoSample, ImuSample, RobotSample, Sample, SourceInfo
+from tracking.io.header import read_format_header
+from tracking.io.table import TornRecordingWarning, read_table
 from tracking.sources.recorder import (CAMERA_COLUMNS, FORMAT_NAME, FORMAT_VERSION, HEADER_FILE, IMU_COLUMNS,
                                        ROBOT_COLUMNS, ROBOT_OPTIONAL)
 
 
-class TornRecordingWarning(UserWarning):
-    """The last line of a recording file was cut off (the recorder was killed)."""
-
-
-_plain_formatwarning = warnings.formatwarning
-
-
-def format_warning(message, category, filename, lineno, line=None) -> str:
-    """``warnings.formatwarning`` that shows a TornRecordingWarning as one clean line,
-    ``warning: <file>:<line>: last line is incomplete (torn write); dropped``, instead of
-    Python's ``replay.py:NN: TornRecordingWarning`` with an echoed source line (the message
-    already names the recording file). Other warnings keep the previous format."""
-    if isinstance(category, type) and issubclass(category, TornRecordingWarning):
-        return f"warning: {message}\n"
-    return _plain_formatwarning(message, category, filename, lineno, line)
-
-
-warnings.formatwarning = format_warning  # command lines and the game show torn recordings cleanly
-
-
 SAMPLE_TYPE_NAMES = ("ImuSample", "RobotSample", "ExoSample", "CameraFrame")
-
-
-def read_table(path: Path, required: tuple[str, ...], optional: tuple[str, ...] = (),
-               integer: tuple[str, ...] = (), torn: str = "warn") -> dict[str, np.ndarray]:
-    """Read one CSV of floats (a recording's stream, the optical truth) into float64
-    columns by name.
-
-    required: columns that must be present and non-empty on every line. optional:
-    columns that may be empty (read as NaN; ``<name>__empty`` holds the boolean mask).
-    integer: required columns that must hold integers. The first line names the columns
-    (extra ones are ignored); ``seq`` must increase strictly. A last line without a final
-    newline (``torn``): "warn" drops it with a TornRecordingWarning (a recording cut by a
-    crash), "raise" refuses the file (one written whole, then cut)."""
-    try:
-        text = path.read_text(encoding="utf-8")
-    except UnicodeDecodeError as e:
-        raise ValueError(f"{path}: not a text file ({e})") from None
-    lines = text.split("\n")
-    if lines[-1] != "":
-        if torn == "raise":
-            raise ValueError(f"{path}:{len(lines)}: last line has no final newline (file cut off)")
-        warnings.warn(f"{path}:{len(lines)}: last line is incomplete (torn write); dropped", TornRecordingWarning,
-                      stacklevel=3)
-    lines.pop()
-    if not lines:
-        raise ValueError(f"{path}:1: expected a line of column names, got an empty file")
-    names = lines[0].split(",")
-    missing = [c for c in required + optional if c not in names]
-    if missing:
-        wanted = required + optional
-        shown = ",".join(wanted) if len(wanted) <= 12 else f"{len(wanted)} columns"
-        raise ValueError(f"{path}:1: expected columns {shown}; missing column(s) {','.join(missing[:5])}"
-                         + (" ..." if len(missing) > 5 else ""))
-    rows = [line.split(",") for line in lines[1:]]
-    n = len(names)
-    lens = np.fromiter(map(len, rows), dtype=np.int64, count=len(rows))
-    bad = np.flatnonzero(lens != n)
-    if bad.size:
-        i = int(bad[0])
-        raise ValueError(f"{path}:{i + 2}: expected {n} fields ({','.join(names)}), got {lens[i]}")
-    cells = np.array(rows, dtype=str).reshape(len(rows), n)
-    out: dict[str, np.ndarray] = {}
-    for name in required + optional:
-        col = cells[:, names.index(name)]
-        empty = col == ""
-        if empty.any():
-            if name not in optional:
-                i = int(np.flatnonzero(empty)[0])
-                raise ValueError(f"{path}:{i + 2}: field {name!r}: expected a number, got an empty field")
-            col = np.where(empty, "nan", col)
-            out[name + "__empty"] = empty
-        try:
-            values = col.astype(np.float64)
-        except ValueError:
-            for i, tok in enumerate(col.tolist()):
-                try:
-                    float(tok)
-                except ValueError:
-                    raise ValueError(f"{path}:{i + 2}: field {name!r}: expected a number, got {tok!r}") from None
-            raise
-        if name in integer:
-            nonint = ~(np.isfinite(values) & (values == np.round(values)))
-            if nonint.any():
-                i = int(np.flatnonzero(nonint)[0])
-                raise ValueError(f"{path}:{i + 2}: field {name!r}: expected an integer, got {str(col[i])!r}")
-        out[name] = values
-    if "seq" in out and len(out["seq"]) > 1:
-        dec = np.flatnonzero(np.diff(out["seq"]) <= 0)
-        if dec.size:
-            i = int(dec[0]) + 1
-            raise ValueError(f"{path}:{i + 2}: field 'seq': expected a sample number above "
-                             f"{int(out['seq'][i - 1])}, got {int(out['seq'][i])} (lines out of order or corrupt)")
-    return out
-
-
-def read_format_header(hpath: Path, format_name: str, max_version: int, what: str,
-                       other_kinds: dict[str, str] | None = None) -> dict:
-    """The JSON object of a header file that names its ``format`` and ``version`` (a
-    recording's header.json, the optical truth's): refused, naming the file and the field,
-    when it is not JSON, not of ``format_name`` (``other_kinds``: format -> a hint for a
-    known other kind), or of a version above ``max_version``."""
-    try:
-        header = json.loads(hpath.read_text(encoding="utf-8"))
-    except (json.JSONDecodeError, UnicodeDecodeError) as e:
-        raise ValueError(f"{hpath}: not valid JSON ({e})") from None
-    got = header.get("format") if isinstance(header, dict) else type(header).__name__
-    if got in (other_kinds or {}):
-        raise ValueError(f"{hpath}: field 'format': {got!r} {other_kinds[got]}")
-    if got != format_name:
-        raise ValueError(f"{hpath}: field 'format': expected {format_name!r}, got {got!r}")
-    version = header.get("version")
-    if not isinstance(version, int) or isinstance(version, bool) or version < 1:
-        raise ValueError(f"{hpath}: field 'version': expected a positive integer, got {version!r}")
-    if version > max_version:
-        raise ValueError(f"{hpath}: {what} version {version} is newer than this program reads "
-                         f"(up to {max_version}); update the program to read it")
-    return header
 
 
 def _read_header(root: Path) -> dict:

@@ -1,0 +1,65 @@
+"""The one CSV reader (tracking.io.table): the np.loadtxt fast path and the checking reader
+give identical arrays, and every defect the fast path would hide or miss is refused by
+the checking reader naming file, line and field."""
+import numpy as np
+import pytest
+
+from tracking.io.table import TornRecordingWarning, _read_checked, read_table, write_table
+
+COLS = ("seq", "t", "a", "b")
+
+
+@pytest.fixture
+def clean(tmp_path):
+    rng = np.random.default_rng(3)
+    table = np.column_stack([np.arange(50), np.arange(50) / 100.0, rng.normal(size=(50, 2)) * 1e3])
+    table[7, 2] = 1e-300  # extreme values survive both paths exactly
+    table[8, 3] = -np.pi
+    path = tmp_path / "x.csv"
+    write_table(path, COLS + ("extra",), np.column_stack([table, np.zeros(50)]))
+    return path, table
+
+
+def test_fast_path_equals_the_checking_reader_bit_for_bit(clean):
+    path, table = clean
+    fast = read_table(path, COLS, integer=("seq",))
+    text = path.read_text()
+    checked = _read_checked(path, text[text.index("\n") + 1:], text[:text.index("\n")].split(","),
+                            COLS, (), ("seq",), ())
+    assert fast.keys() == checked.keys() == set(COLS)
+    for k, j in zip(COLS, range(4)):
+        assert fast[k].dtype == np.float64 and fast[k].tobytes() == checked[k].tobytes() == table[:, j].tobytes()
+
+
+@pytest.mark.parametrize("edit, message", [
+    (lambda ls: ls[:4] + [""] + ls[4:], r"x\.csv:5: expected 5 fields"),  # loadtxt would skip a blank line
+    (lambda ls: ls[:6] + [ls[6] + ",9"] + ls[7:], r"x\.csv:7: expected 5 fields"),
+    (lambda ls: ls[:3] + [ls[3].replace(ls[3].split(",")[2], "", 1)] + ls[4:],
+     r"x\.csv:4: field 'a': expected a number, got an empty field"),
+    (lambda ls: ls[:9] + ["8.5," + ls[9].split(",", 1)[1]] + ls[10:], r"x\.csv:10: field 'seq': expected an integer, got '8\.5'"),
+    (lambda ls: ls[:12] + [ls[3]] + ls[13:], r"x\.csv:13: field 'seq': expected a sample number above 10, got 2"),
+])
+def test_defects_are_named_by_the_checking_reader(clean, edit, message):
+    path, _ = clean
+    lines = path.read_text().split("\n")[:-1]
+    path.write_text("\n".join(edit(lines)) + "\n")
+    with pytest.raises(ValueError, match=message):
+        read_table(path, COLS, integer=("seq",))
+
+
+def test_optional_empty_fields_and_text_columns(tmp_path):
+    path = tmp_path / "y.csv"
+    path.write_text("t,status,v\n0.5,ok,\n1.0,lost,2.5\n")
+    cols = read_table(path, ("t",), optional=("v",), text=("status",))
+    assert cols["t"].tolist() == [0.5, 1.0] and cols["status"].tolist() == ["ok", "lost"]
+    assert np.isnan(cols["v"][0]) and cols["v"][1] == 2.5 and cols["v__empty"].tolist() == [True, False]
+
+
+def test_a_torn_last_line_is_dropped_or_refused(clean):
+    path, table = clean
+    path.write_text(path.read_text()[:-7])
+    with pytest.warns(TornRecordingWarning, match=r"x\.csv:51: last line is incomplete"):
+        cols = read_table(path, COLS)
+    assert cols["a"].tobytes() == table[:49, 2].tobytes()
+    with pytest.raises(ValueError, match=r"x\.csv:51: last line has no final newline"):
+        read_table(path, COLS, torn="raise")
