@@ -14,7 +14,7 @@ SPEC = dict(subject="S3", seed=0, duration=45.0, sensitivity=False)
 
 @pytest.fixture(scope="module")
 def recorded(tmp_path_factory):
-    from tracking.sim.truth import write_truth
+    from tracking.truth.end_effector import write_truth
     from tracking.sources.recorder import record
     from tracking.sources.simulated import SimulatedSource
 

@@ -45,7 +45,7 @@ def _live_session(tmp_path, profile, duration, faults=None):
         listener.join(timeout=10)
     assert game.returncode == 0, game.stderr[-2000:]
     assert emulator.returncode == 0, emu_out[-2000:]
-    from tracking.sim.truth import read_truth
+    from tracking.truth.end_effector import read_truth
 
     session_data = json.loads((game_dir / "session.json").read_text())
     _check_published(session_data, markers)

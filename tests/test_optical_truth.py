@@ -1,13 +1,14 @@
-"""The optical truth folder (tracking.sim.optical_truth): exact round trip, errors naming
+"""The optical truth folder (tracking.truth.optical): exact round trip, errors naming
 file and line, and no confusion with the end-effector truth."""
 import json
 
 import numpy as np
 import pytest
 
-from tracking.sim.optical_truth import (ENCODERS_FILE, FRAMES_FILE, OPTICAL_TRUTH_DIR, OpticalTruthRecord,
-                                        frame_columns, optical_truth_meta, read_optical_truth, write_optical_truth)
-from tracking.sim.truth import Truth, read_truth, write_truth
+from tracking.sim.truth import optical_truth_meta
+from tracking.truth.end_effector import Truth, read_truth, write_truth
+from tracking.truth.optical import (ENCODERS_FILE, FRAMES_FILE, OPTICAL_TRUTH_DIR, OpticalTruthRecord, frame_columns,
+                                    read_optical_truth, write_optical_truth)
 
 
 @pytest.fixture(scope="module")
@@ -21,7 +22,7 @@ def source():
 
 @pytest.fixture
 def written(source, tmp_path):
-    return write_optical_truth(source.truth, tmp_path, optical_truth_meta(source, 5))
+    return write_optical_truth(source.truth, tmp_path, source.info.exo_joints, optical_truth_meta(source, 5))
 
 
 def _same_bits(a, b) -> bool:
@@ -46,7 +47,8 @@ def test_round_trip_is_exact_to_the_bit(source, written, tmp_path):
     assert _same_bits(back.nominal_shoulder, np.asarray(getattr(tr, "nominal_shoulder", np.zeros(3)), float))
     assert back.cycles == []  # (a dataset has no cycles)
     # the folder itself reads too, and writing the record back gives the same bytes
-    again = write_optical_truth(read_optical_truth(written), tmp_path / "copy")
+    rec = read_optical_truth(written)
+    again = write_optical_truth(rec, tmp_path / "copy", rec.joint_names, rec.meta)
     for f in (FRAMES_FILE, ENCODERS_FILE, "cycles.csv", "header.json"):
         assert (again / f).read_bytes() == (written / f).read_bytes(), f
 
@@ -54,15 +56,15 @@ def test_round_trip_is_exact_to_the_bit(source, written, tmp_path):
 def test_an_exercise_sessions_cycles_round_trip(written, tmp_path):
     from dataclasses import replace
 
-    from tracking.sim.kinematics import Cycle
+    from tracking.truth.cycles import Cycle
 
     cycles = [Cycle(0, 0.1, 4.2, "proper", 0.0, 0.01), Cycle(1, 4.2, 8.0 / 3.0, "compensatory", 0.25, 0.061)]
     rec = replace(read_optical_truth(written), cycles=cycles, nominal_shoulder=np.array([0.1, -0.2, 1.0 / 3.0]))
-    back = read_optical_truth(write_optical_truth(rec, tmp_path / "ex"))
+    back = read_optical_truth(write_optical_truth(rec, tmp_path / "ex", rec.joint_names))
     assert back.cycles == cycles and _same_bits(back.nominal_shoulder, rec.nominal_shoulder)
     (tmp_path / "ex" / OPTICAL_TRUTH_DIR / "cycles.csv").write_text(
         "index,t_start,t_end,label,fraction_outside,max_displacement\n0,0.1,x,proper,0,0\n")
-    with pytest.raises(ValueError, match="cycles.csv: line 2: malformed cycle"):
+    with pytest.raises(ValueError, match=r"cycles\.csv:2: field 't_end': expected a number, got 'x'"):
         read_optical_truth(tmp_path / "ex")
 
 
@@ -162,8 +164,8 @@ def test_writer_refuses_what_it_cannot_write_exactly(source, tmp_path):
     bent["m1"] = tr.markers["m1"].copy()
     bent["m1"][3, 3, 0] = 1e-9  # not a homogeneous transform: the 12 columns would lose it
     with pytest.raises(ValueError, match=r"m1\[3\]: not a homogeneous transform"):
-        write_optical_truth(replace(tr, markers=bent), tmp_path)
+        write_optical_truth(replace(tr, markers=bent), tmp_path, source.info.exo_joints)
     with pytest.raises(ValueError, match="gh: expected shape"):
-        write_optical_truth(replace(tr, gh=tr.gh[:-1]), tmp_path)
+        write_optical_truth(replace(tr, gh=tr.gh[:-1]), tmp_path, source.info.exo_joints)
     with pytest.raises(ValueError, match="joint_names: expected 9 names"):
-        write_optical_truth(tr, tmp_path, joint_names=("a", "b"))
+        write_optical_truth(tr, tmp_path, ("a", "b"))

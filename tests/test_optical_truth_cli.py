@@ -52,7 +52,7 @@ FIGURES = ("estimates", "estimates_with_pose", "valid_fraction", "unmatched_esti
 
 
 def test_simulate_exoskeleton_records_sensors_and_optical_truth(recording):
-    from tracking.sim.optical_truth import read_optical_truth
+    from tracking.truth.optical import read_optical_truth
     from tracking.sources.replay import ReplaySource
 
     out, printed = recording
@@ -180,7 +180,7 @@ def test_simulate_publish_and_play_share_the_device_options():
 
 def test_publish_exoskeleton_writes_the_optical_truth(tmp_path, capsys):
     pytest.importorskip("pylsl")
-    from tracking.sim.optical_truth import read_optical_truth
+    from tracking.truth.optical import read_optical_truth
     from tracking.sources import cli_publish
 
     out = tmp_path / "emu"
@@ -234,7 +234,7 @@ def test_live_exoskeleton_session_is_evaluated_against_the_emulators_truth(tmp_p
 
 
 def test_re_recording_a_replayed_exoskeleton_session_keeps_its_optical_truth(recording, tmp_path, capsys):
-    from tracking.sim.optical_truth import read_optical_truth
+    from tracking.truth.optical import read_optical_truth
     from tracking.sources import cli_record
     from tracking.sources.replay import ReplaySource
 

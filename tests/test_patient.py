@@ -3,7 +3,8 @@ displacement, margins for downstream trackers, smoothness, determinism, mirrorin
 import numpy as np
 import pytest
 
-from tracking.sim.kinematics import BodyKinematics, Cycle
+from tracking.sim.kinematics import BodyKinematics
+from tracking.truth.cycles import Cycle
 from tracking.sim.patient import make_patient_motion
 from tracking.sim.subject import list_subjects, load_subject
 

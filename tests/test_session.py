@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from game import session as sess
-from tracking.sim.kinematics import Cycle
+from tracking.truth.cycles import Cycle
 from tracking.state import OK, TrackingState
 
 

@@ -6,7 +6,7 @@ import pytest
 
 from tracking.hal import ImuSample, RobotSample
 from tracking.sim import cli
-from tracking.sim.truth import read_truth
+from tracking.truth.end_effector import read_truth
 
 pytest.importorskip("tracking.sim.patient")
 

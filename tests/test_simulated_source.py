@@ -5,7 +5,7 @@ import pytest
 from tracking.hal import ImuSample, RobotSample, SensorSource
 from tracking.sim.analytic_motion import AnalyticMotion
 from tracking.sim.sensor_config import SensorConfig
-from tracking.sim.truth import read_truth, write_truth
+from tracking.truth.end_effector import read_truth, write_truth
 from tracking.sources.simulated import SimulatedSource, sample_times
 
 
@@ -112,7 +112,7 @@ def test_truth_reader_names_the_broken_file(source, tmp_path):
     folder = write_truth(source.truth, tmp_path)
     lines = (folder / "samples.csv").read_text().splitlines()
     (folder / "samples.csv").write_text("\n".join(lines[:5] + [lines[5][:20]]) + "\n")
-    with pytest.raises(ValueError, match="samples.csv.*line 6"):
+    with pytest.raises(ValueError, match=r"samples\.csv:6: expected 32 fields"):
         read_truth(tmp_path)
     write_truth(source.truth, tmp_path)
     (folder / "cycles.csv").unlink()

@@ -87,7 +87,7 @@ def _variant_trackers(info, sensitivity: bool) -> dict:
 
 def _session_path(truth, info):
     """The exercise path of a recorded session, as the simulation placed it: the level and
-    subject named in the truth's meta (``tracking.sim.truth``)."""
+    subject named in the truth's meta (``tracking.truth.end_effector``)."""
     from tracking.level import load_level
 
     meta = truth.meta or {}
@@ -129,7 +129,7 @@ def open_session(spec: dict):
         motion_path = None
     truth = src.truth if getattr(src, "truth", None) is not None else None
     if spec.get("truth"):
-        from tracking.sim.truth import read_truth
+        from tracking.truth.end_effector import read_truth
 
         truth = read_truth(spec["truth"])
     if truth is None:

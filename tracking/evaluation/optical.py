@@ -31,7 +31,7 @@ fig14_SAbAd.png .. fig17_COMB.png.
 With ``--source replay DIR`` instead of ``--out``: one recording (``simulate --device
 exoskeleton``, ``record``, ``publish --device exoskeleton``) through the online tracker of
 ``--method`` (``tracking.state.make_tracker``), compared with its optical truth
-(``tracking.sim.optical_truth``, DIR/optical_truth/ or ``--truth``) by the same error
+(``tracking.truth.optical``, DIR/optical_truth/ or ``--truth``) by the same error
 computation as the full evaluation (``pipeline_errors``); prints the figures as JSON.
 """
 from __future__ import annotations
@@ -142,7 +142,7 @@ def match_times(t_est, t_true, tol: float = TIME_TOLERANCE_S) -> np.ndarray:
 
 def pipeline_errors(history, truth, exo: bool = False, keep_poses: bool = False) -> dict:
     """Errors of one tracker's ``history`` (``FrameEstimate`` list) against the truth
-    (``OpticalTruth`` or ``tracking.sim.optical_truth.OpticalTruthRecord``), each estimate
+    (``OpticalTruth`` or ``tracking.truth.optical.OpticalTruthRecord``), each estimate
     matched to the truth sample at its time (``match_times``): the camera frames, or for
     the exoskeleton-angle baseline (``exo``) the encoder samples.
 
@@ -489,8 +489,8 @@ def evaluate_recording(path, method: str = "default", truth_dir=None, calibratio
     its optical truth (``path``/optical_truth/, or ``truth_dir``'s). calibration: as
     ``evaluate_source``, or "sim": ``calibrate`` for the truth's subject and seed (the
     calibration of the full evaluation; its report joins the result as "calibration")."""
-    from tracking.sim.optical_truth import read_optical_truth
     from tracking.sources.replay import ReplaySource
+    from tracking.truth.optical import read_optical_truth
 
     source = ReplaySource(path)
     try:

@@ -14,7 +14,8 @@ from __future__ import annotations
 import numpy as np
 
 from tracking.geometry.rotations import rot_x, rot_z
-from tracking.sim.kinematics import BodyKinematics, Cycle
+from tracking.sim.kinematics import BodyKinematics
+from tracking.truth.cycles import Cycle
 
 
 # Upper-arm frame at rest for a right arm: columns x_A = -z_R, y_A = y_R, z_A = x_R.

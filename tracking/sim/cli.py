@@ -6,10 +6,10 @@
         [--duration S] [--seed N]
 
 End-effector (default): writes a recording (``tracking.sources.recorder``: DIR/header.json,
-DIR/imu.csv, DIR/robot.csv) and the truth beside it (``tracking.sim.truth``:
+DIR/imu.csv, DIR/robot.csv) and the truth beside it (``tracking.truth.end_effector``:
 DIR/truth/samples.csv, DIR/truth/cycles.csv, DIR/truth/header.json).
 Exoskeleton: records a ``SimulatedExoSource`` (DIR/exo.csv, DIR/camera_r0.{csv,bin},
-DIR/camera_r1.{csv,bin}) and its optical truth (``tracking.sim.optical_truth``:
+DIR/camera_r1.{csv,bin}) and its optical truth (``tracking.truth.optical``:
 DIR/optical_truth/). Either way it then prints a one-line summary.
 """
 from __future__ import annotations
@@ -45,7 +45,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def summary_line(source, counts: dict, wall_s: float) -> str:
     """One line: duration, samples per stream, cycles by label, median shoulder displacement."""
-    from tracking.sim.truth import cycle_label_counts
+    from tracking.truth.cycles import cycle_label_counts
 
     tr = source.truth
     labels = ", ".join(f"{k} {v}" for k, v in cycle_label_counts(tr.cycles).items()) or "none"
@@ -72,8 +72,9 @@ def exo_summary_line(source, counts: dict, wall_s: float) -> str:
 
 
 def run_exoskeleton(args: argparse.Namespace) -> int:
-    from tracking.sim.optical_truth import optical_truth_meta, write_optical_truth
+    from tracking.sim.truth import optical_truth_meta
     from tracking.sources.recorder import record
+    from tracking.truth.optical import write_optical_truth
 
     t0 = time.perf_counter()
     if args.seed < 0:
@@ -82,8 +83,9 @@ def run_exoskeleton(args: argparse.Namespace) -> int:
 
     source = open_simulated_exoskeleton(args)
     meta = optical_truth_meta(source, args.seed)
+    names = source.info.exo_joints
     try:
-        result = record(source, args.out, truth_writer=lambda out: write_optical_truth(source.truth, out, meta))
+        result = record(source, args.out, truth_writer=lambda out: write_optical_truth(source.truth, out, names, meta))
     finally:
         source.close()
     print(exo_summary_line(source, result["samples"], time.perf_counter() - t0))
@@ -93,9 +95,9 @@ def run_exoskeleton(args: argparse.Namespace) -> int:
 def run(args: argparse.Namespace) -> int:
     if getattr(args, "device", "end-effector") == "exoskeleton":
         return run_exoskeleton(args)
-    from tracking.sim.truth import write_truth
     from tracking.sources.recorder import record
     from tracking.sources.simulated import SimulatedSource
+    from tracking.truth.end_effector import write_truth
 
     t0 = time.perf_counter()
     if args.seed < 0:

@@ -16,6 +16,8 @@ from typing import Protocol
 
 import numpy as np
 
+from tracking.truth.cycles import Cycle
+
 
 @dataclass
 class BodyKinematics:
@@ -67,20 +69,6 @@ class BodyKinematics:
     def select(self, index) -> "BodyKinematics":
         """The same kinematics at a subset of samples (any numpy index along time)."""
         return BodyKinematics(**{f.name: getattr(self, f.name)[index] for f in fields(self)})
-
-
-@dataclass(frozen=True)
-class Cycle:
-    """One motion cycle of the truth: [t_start, t_end) s, behaviour label ("proper",
-    "compensatory" or "transition") and the truth verdict of the therapist's rule
-    applied to the true shoulder (fraction of the cycle outside the tolerance)."""
-
-    index: int
-    t_start: float
-    t_end: float
-    label: str
-    fraction_outside: float
-    max_displacement: float
 
 
 class PatientMotion(Protocol):

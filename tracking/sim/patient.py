@@ -33,7 +33,8 @@ from scipy.interpolate import BSpline, make_interp_spline
 from tracking.level import Level, Placement, load_level
 from tracking.paths import minimum_jerk
 from tracking.sim import arm_ik
-from tracking.sim.kinematics import BodyKinematics, Cycle
+from tracking.sim.kinematics import BodyKinematics
+from tracking.truth.cycles import Cycle
 from tracking.sim.profiles import Profile, get_profile
 from tracking.sim.subject import Subject, load_subject
 

@@ -7,8 +7,8 @@ Publishes the streams of docs/lsl-streams.md (IMU, EndEffector, and a Markers st
 "session-start" / "session-end"), named ``<session>-<stream>`` with source ids
 ``<session>/<stream>``; receivers select them with ``--lsl-source-id <session>``. With
 ``--device exoskeleton --dataset NAME`` it publishes the exoskeleton's encoders and the two
-cameras instead. The truth of the session goes to DIR/truth/ (``tracking.sim.truth``; the
-exoskeleton's to DIR/optical_truth/, ``tracking.sim.optical_truth``) and DIR/publish.json says the
+cameras instead. The truth of the session goes to DIR/truth/ (``tracking.truth.end_effector``; the
+exoskeleton's to DIR/optical_truth/, ``tracking.truth.optical``) and DIR/publish.json says the
 session id, the faults and, when publishing ends, what was injected. Sample times of the
 receivers equal the truth's times (the session-start marker carries the clock origin).
 """
@@ -23,6 +23,8 @@ from pathlib import Path
 
 from tracking.io.atomic import SHARED, write_json_atomic
 from tracking.sources.select import add_device_argument, add_sim_arguments
+from tracking.truth.end_effector import write_truth
+from tracking.truth.optical import write_optical_truth
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -75,7 +77,6 @@ def exo_declaration_samples(sim) -> list:
 
 
 def run(args: argparse.Namespace) -> int:
-    from tracking.sim.truth import write_truth
     from tracking.sources.faults import FaultySource, load_faults
     from tracking.sources.lsl import LslPublisher, publish_realtime
     from tracking.sources.simulated import SimulatedSource
@@ -86,11 +87,11 @@ def run(args: argparse.Namespace) -> int:
     faults, fault_seed = load_faults(args.faults) if args.faults else ([], 0)
     out.mkdir(parents=True, exist_ok=True)
     if args.device == "exoskeleton":
-        from tracking.sim.optical_truth import optical_truth_meta, write_optical_truth
+        from tracking.sim.truth import optical_truth_meta
         from tracking.sources.select import open_simulated_exoskeleton
 
         sim = open_simulated_exoskeleton(args)
-        write_optical_truth(sim.truth, out, optical_truth_meta(sim, args.seed))
+        write_optical_truth(sim.truth, out, sim.info.exo_joints, optical_truth_meta(sim, args.seed))
         duration = float(sim.truth.t_exo[-1])
     else:
         sim = SimulatedSource(subject=args.subject_file or args.subject, profile=args.profile, level=args.level,

@@ -40,9 +40,9 @@ def run(args: argparse.Namespace) -> int:
     truth_writer = None
     xdf = str(args.out).lower().endswith(".xdf")  # one file: the truth has no folder to go to
     if getattr(source, "truth", None) is not None and not xdf:  # a simulation, or a replay of one: either kind
-        from tracking.sim.truth import write_source_truth
+        from tracking.truth.folder import write_source_truth
 
-        truth_writer = lambda out: write_source_truth(source.truth, out)  # noqa: E731
+        truth_writer = lambda out: write_source_truth(source.truth, out, source.info.exo_joints)  # noqa: E731
     try:
         result = record(source, args.out, truth_writer=truth_writer, duration=args.duration)
     except KeyboardInterrupt:

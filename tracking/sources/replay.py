@@ -30,6 +30,7 @@ from tracking.io.header import read_format_header
 from tracking.io.table import TornRecordingWarning, read_table
 from tracking.sources.recorder import (CAMERA_COLUMNS, FORMAT_NAME, FORMAT_VERSION, HEADER_FILE, IMU_COLUMNS,
                                        ROBOT_COLUMNS, ROBOT_OPTIONAL)
+from tracking.truth.folder import read_source_truth
 
 
 SAMPLE_TYPE_NAMES = ("ImuSample", "RobotSample", "ExoSample", "CameraFrame")
@@ -176,8 +177,6 @@ class ReplaySource:
         end-effector session or ``DIR/optical_truth/`` of an exoskeleton one, as ``simulate``
         and ``record --source sim`` write them), else None. Never in the samples."""
         if not hasattr(self, "_truth"):
-            from tracking.sim.truth import read_source_truth
-
             self._truth = read_source_truth(self.path)
         return self._truth
 

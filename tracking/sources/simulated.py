@@ -6,7 +6,7 @@ reading of the session at once, vectorised (``tracking.sim.imu``, ``tracking.sim
 iterating then yields ``ImuSample`` (100 Hz) and ``RobotSample`` (25 Hz) merged in time
 order. The same arguments (seed included) give identical samples.
 
-Ground truth travels beside the samples in ``source.truth`` (``tracking.sim.truth.Truth``),
+Ground truth travels beside the samples in ``source.truth`` (``tracking.truth.end_effector.Truth``),
 never inside them. ``info.nominal_shoulder`` is what the robot measured at calibration (the
 true nominal shoulder plus the calibration error of ``SensorConfig.calibration``), and
 ``info.params`` holds what the set-up knows: ``cuff_to_elbow_m`` (l_p of Eq. 13),
@@ -34,7 +34,8 @@ from tracking.sim.cable_robot import RobotData, simulate_robot
 from tracking.sim.imu import ImuData, simulate_imu
 from tracking.sim.kinematics import PatientMotion
 from tracking.sim.sensor_config import SensorConfig, load_sensor_config
-from tracking.sim.truth import Truth, truth_from_kinematics
+from tracking.sim.truth import truth_from_kinematics
+from tracking.truth.end_effector import Truth
 
 
 @dataclass(frozen=True)

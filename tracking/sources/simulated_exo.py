@@ -43,11 +43,12 @@ from tracking.hal import CameraFrame, ExoSample, SourceInfo
 from tracking.optical.calibration import OpticalCalibration
 from tracking.sim.cameras import ColorNoise, DepthNoise, SimCamera
 from tracking.sim.exoskeleton import JOINT_NAMES, ExoFit, fit_exoskeleton, follow_arm, quantise
-from tracking.sim.kinematics import BodyKinematics, Cycle, PatientMotion
+from tracking.sim.kinematics import BodyKinematics, PatientMotion
 from tracking.sim.markers import joint_frames, marker_poses, true_mounts
 from tracking.sim.optical_movements import (RATE_HZ, get_dataset, hip_position, movement, rest_kinematics,
                                             working_kinematics)
 from tracking.sim.truth import gh_angles_yxz
+from tracking.truth.cycles import Cycle
 
 CAMERAS = ("r0", "r1")
 

@@ -1,12 +1,13 @@
-"""Ground truth of a simulated exoskeleton session on disk: the optical truth folder.
+"""Ground truth of an exoskeleton session on disk: the optical truth folder.
 
-The in-memory truth of ``SimulatedExoSource`` (``tracking.sources.simulated_exo.OpticalTruth``)
-holds the body kinematics and the exoskeleton fit as objects; what an evaluation of the
-optical tracker needs is a handful of arrays, written here beside a recording so that a
-recorded or live session can be evaluated afterwards (``evaluate optical --source replay``).
+The in-memory truth of the simulated exoskeleton (``OpticalTruth``) holds the body
+kinematics and the exoskeleton fit as objects; what an evaluation of the optical tracker
+needs is a handful of arrays (``OpticalTruthArrays``), written here beside a recording so
+that a recorded or live session can be evaluated afterwards (``evaluate optical --source
+replay``) and read back as an ``OpticalTruthRecord``.
 
 On disk (``write_optical_truth`` / ``read_optical_truth``), in ``DIR/optical_truth/`` (the
-end-effector truth of ``tracking.sim.truth`` lives in ``DIR/truth/``; the two kinds have
+end-effector truth of ``tracking.truth.end_effector`` lives in ``DIR/truth/``; the two kinds have
 different folders and format tags, and each reader refuses the other kind by name):
 
 - ``frames.csv``: one line per camera frame pair (the frames' exposure times): ``t`` (s),
@@ -19,7 +20,7 @@ different folders and format tags, and each reader refuses the other kind by nam
   ``q_<joint>``, and the poses of ``m0``, ``m1``, ``G``, ``elw``, ``arm`` at the encoder times
   (what the exoskeleton-angle baseline, which publishes at encoder times, is compared with).
 - ``cycles.csv``: the labelled cycle table of an exercise-driven session (the columns of
-  the end-effector truth's, ``tracking.sim.truth.write_cycles``; no lines for a dataset).
+  the end-effector truth's, ``tracking.truth.cycles.write_cycles``; no lines for a dataset).
 - ``header.json``: ``format`` (``rehab-optical-truth``), ``version``, ``columns`` per CSV,
   ``joint_names``, the true marker-to-joint transforms ``mounts`` (T_G^m0, T_elw^m1,
   T_arm^m1) and camera-to-link transforms ``cam_link`` (T_r^l) as 4x4 nested lists,
@@ -32,18 +33,20 @@ with ``repr`` (exact round trip), in CSV and JSON alike. Errors name the file an
 """
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Protocol, Sequence
 
 import numpy as np
 
+from tracking.geometry.se3 import inv_T
+from tracking.io.atomic import SHARED, write_json_atomic
 from tracking.io.header import read_format_header
-from tracking.io.table import read_table
+from tracking.io.table import read_table, write_table
+from tracking.truth.cycles import CYCLE_COLUMNS, Cycle, read_cycles, write_cycles
+from tracking.truth.end_effector import OPTICAL_TRUTH_DIR, OPTICAL_TRUTH_FORMAT, TRUTH_DIR, TRUTH_FORMAT
 
-OPTICAL_TRUTH_FORMAT = "rehab-optical-truth"
 OPTICAL_TRUTH_VERSION = 1
-OPTICAL_TRUTH_DIR = "optical_truth"
 FRAMES_FILE = "frames.csv"
 ENCODERS_FILE = "encoders.csv"
 CYCLES_FILE = "cycles.csv"
@@ -83,7 +86,7 @@ class OpticalTruthRecord:
     times t_exo (M,) s: q_exo (M, J); exo_markers, exo_joints: as markers / joints.
     mounts: {"T_G_m0", "T_elw_m1", "T_arm_m1"} (4, 4); cam_link: {"r0", "r1"} true T_r^l
     (4, 4); joint_names: the J joint names; cycles: the labelled cycles of an exercise
-    session (``kinematics.Cycle``; empty for a dataset); nominal_shoulder: (3,) m, the
+    session (``Cycle``; empty for a dataset); nominal_shoulder: (3,) m, the
     upright GH centre in E; meta: subject, dataset, seed, ...
     """
 
@@ -100,15 +103,13 @@ class OpticalTruthRecord:
     mounts: dict
     cam_link: dict
     joint_names: tuple[str, ...] = ()
-    cycles: list = field(default_factory=list)
+    cycles: list[Cycle] = field(default_factory=list)
     nominal_shoulder: np.ndarray = field(default_factory=lambda: np.zeros(3))
     meta: dict = field(default_factory=dict)
 
     @property
     def T_arm_m0(self) -> np.ndarray:
         """True arm pose in the m0 frame (Eq. 10), (N, 4, 4)."""
-        from tracking.geometry.se3 import inv_T
-
         return inv_T(self.markers["m0"]) @ self.joints["arm"]
 
     @property
@@ -116,14 +117,6 @@ class OpticalTruthRecord:
         """True GH centres (N, 3) m in E at the frames' times (what a game session compares
         its shoulder estimate with)."""
         return self.joints["G"][:, :3, 3]
-
-
-def optical_truth_meta(source, seed: int, **extra) -> dict:
-    """The meta of a ``SimulatedExoSource``'s truth: subject, dataset (None for an exercise
-    session), seed, source name and sample count, plus ``extra``."""
-    dataset = getattr(source, "dataset", None)
-    return {"subject": source.subject.name, "dataset": None if dataset is None else dataset.name,
-            "seed": int(seed), "source": source.info.name, "samples": int(len(source.truth.t_exo)), **extra}
 
 
 def _pose_block(T: np.ndarray, what: str, n: int) -> np.ndarray:
@@ -144,24 +137,32 @@ def _matrix(T, what: str) -> list:
     return T.tolist()
 
 
-def _write_csv(path: Path, columns: tuple[str, ...], table: np.ndarray) -> None:
-    with open(path, "w", encoding="utf-8", newline="\n") as f:
-        f.write(",".join(columns) + "\n")
-        f.writelines(",".join(map(repr, row)) + "\n" for row in table.tolist())
+class OpticalTruthArrays(Protocol):
+    """What ``write_optical_truth`` writes: the arrays of the simulation's in-memory
+    ``OpticalTruth`` or of an ``OpticalTruthRecord`` (fields as documented there)."""
+
+    t: np.ndarray
+    gh: np.ndarray
+    markers: dict
+    joints: dict
+    cameras: dict
+    q: np.ndarray
+    t_exo: np.ndarray
+    q_exo: np.ndarray
+    exo_markers: dict
+    exo_joints: dict
+    mounts: dict
+    cam_link: dict
+    cycles: list[Cycle]
+    nominal_shoulder: np.ndarray
 
 
-def _default_joint_names(n: int) -> tuple[str, ...]:
-    from tracking.sim.exoskeleton import JOINT_NAMES
-
-    return tuple(JOINT_NAMES) if len(JOINT_NAMES) == n else tuple(f"j{i}" for i in range(n))
-
-
-def write_optical_truth(truth, out_dir: str | Path, meta: dict | None = None,
-                        joint_names: tuple[str, ...] | None = None) -> Path:
-    """Write DIR/optical_truth/{frames.csv, encoders.csv, cycles.csv, header.json} from an ``OpticalTruth``
-    (or an ``OpticalTruthRecord``); returns the folder. meta: merged over ``truth.meta`` (if
-    any). joint_names: names of the q columns (default: the record's, else the simulated
-    exoskeleton's ``JOINT_NAMES``). The header is written last, atomically."""
+def write_optical_truth(truth: OpticalTruthArrays, out_dir: str | Path, joint_names: Sequence[str],
+                        meta: dict | None = None) -> Path:
+    """Write DIR/optical_truth/{frames.csv, encoders.csv, cycles.csv, header.json}; returns
+    the folder. joint_names: names of the q columns (the source's ``SourceInfo.exo_joints``;
+    a record's ``joint_names``). meta: subject, dataset, seed, ... (a record's ``meta``).
+    The header is written last, atomically."""
     t = np.asarray(truth.t, dtype=float)
     t_exo = np.asarray(truth.t_exo, dtype=float)
     n, m = len(t), len(t_exo)
@@ -172,10 +173,10 @@ def write_optical_truth(truth, out_dir: str | Path, meta: dict | None = None,
     gh = np.asarray(truth.gh, dtype=float)
     if gh.shape != (n, 3):
         raise ValueError(f"write_optical_truth: gh: expected shape ({n}, 3), got {gh.shape}")
-    names = tuple(joint_names or getattr(truth, "joint_names", ()) or _default_joint_names(q.shape[1]))
+    names = tuple(joint_names)
     if len(names) != q.shape[1]:
         raise ValueError(f"write_optical_truth: joint_names: expected {q.shape[1]} names, got {len(names)}")
-    nominal = np.asarray(getattr(truth, "nominal_shoulder", np.zeros(3)), dtype=float)
+    nominal = np.asarray(truth.nominal_shoulder, dtype=float)
     if nominal.shape != (3,):
         raise ValueError(f"write_optical_truth: nominal_shoulder: expected shape (3,), got {nominal.shape}")
     at_frames = {**truth.markers, **truth.joints, **truth.cameras}
@@ -186,21 +187,17 @@ def write_optical_truth(truth, out_dir: str | Path, meta: dict | None = None,
     folder = Path(out_dir) / OPTICAL_TRUTH_DIR
     folder.mkdir(parents=True, exist_ok=True)
     fcols, ecols = frame_columns(names), encoder_columns(names)
-    _write_csv(folder / FRAMES_FILE, fcols, frames)
-    _write_csv(folder / ENCODERS_FILE, ecols, encoders)
-    from tracking.sim.truth import CYCLE_COLUMNS, _json_default, write_cycles
-
-    write_cycles(folder / CYCLES_FILE, list(getattr(truth, "cycles", None) or []))
+    write_table(folder / FRAMES_FILE, fcols, frames)
+    write_table(folder / ENCODERS_FILE, ecols, encoders)
+    write_cycles(folder / CYCLES_FILE, list(truth.cycles))
     header = {"format": OPTICAL_TRUTH_FORMAT, "version": OPTICAL_TRUTH_VERSION,
               "columns": {FRAMES_FILE: list(fcols), ENCODERS_FILE: list(ecols), CYCLES_FILE: list(CYCLE_COLUMNS)},
               "joint_names": list(names),
               "mounts": {k: _matrix(truth.mounts[k], f"mounts[{k!r}]") for k in MOUNTS},
               "cam_link": {k: _matrix(v, f"cam_link[{k!r}]") for k, v in sorted(truth.cam_link.items())},
               "nominal_shoulder": nominal.tolist(),
-              "meta": {**dict(getattr(truth, "meta", None) or {}), **dict(meta or {})}}
-    tmp = folder / "header.json.tmp"
-    tmp.write_text(json.dumps(header, indent=2, default=_json_default), encoding="utf-8")
-    tmp.replace(folder / "header.json")
+              "meta": dict(meta or {})}
+    write_json_atomic(folder / "header.json", header, mode=SHARED)
     return folder
 
 
@@ -247,8 +244,6 @@ def _header_matrix(hpath: Path, header: dict, group: str, key: str) -> np.ndarra
 def optical_truth_folder(path: str | Path) -> Path:
     """The optical truth folder of ``path`` (a recording folder DIR or DIR/optical_truth).
     A folder holding the end-effector truth instead raises a ValueError saying so."""
-    from tracking.sim.truth import TRUTH_DIR, TRUTH_FORMAT
-
     folder = Path(path)
     if folder.name != OPTICAL_TRUTH_DIR and (folder / OPTICAL_TRUTH_DIR).is_dir():
         return folder / OPTICAL_TRUTH_DIR
@@ -256,7 +251,7 @@ def optical_truth_folder(path: str | Path) -> Path:
         return folder  # the reader checks the format tag
     if (folder / TRUTH_DIR / "header.json").is_file():
         raise ValueError(f"{folder}: holds an end-effector truth ({TRUTH_DIR}/, format {TRUTH_FORMAT!r}), not an "
-                         f"optical one ({OPTICAL_TRUTH_DIR}/): read it with tracking.sim.truth.read_truth")
+                         f"optical one ({OPTICAL_TRUTH_DIR}/): read it with tracking.truth.end_effector.read_truth")
     raise FileNotFoundError(f"optical truth file {folder / OPTICAL_TRUTH_DIR / 'header.json'}: no such file")
 
 
@@ -264,13 +259,11 @@ def read_optical_truth(path: str | Path) -> OpticalTruthRecord:
     """Read the truth written by ``write_optical_truth`` from DIR (or DIR/optical_truth).
     Errors name the file and line or header field; a newer version or the other truth
     kind is refused."""
-    from tracking.sim.truth import TRUTH_FORMAT
-
     folder = optical_truth_folder(path)
     hpath = folder / "header.json"
     header = read_format_header(hpath, OPTICAL_TRUTH_FORMAT, OPTICAL_TRUTH_VERSION, "optical truth", {
         TRUTH_FORMAT: f"is the end-effector truth, not an optical one ({OPTICAL_TRUTH_FORMAT!r}): read it with "
-                      "tracking.sim.truth.read_truth"})
+                      "tracking.truth.end_effector.read_truth"})
     names = header.get("joint_names")
     if not isinstance(names, list) or not names or not all(isinstance(s, str) and s for s in names):
         raise ValueError(f"{hpath}: field 'joint_names': expected a list of joint names, got {names!r}")
@@ -286,8 +279,6 @@ def read_optical_truth(path: str | Path) -> OpticalTruthRecord:
         nominal = None
     if nominal is None or nominal.shape != (3,):
         raise ValueError(f"{hpath}: field 'nominal_shoulder': expected 3 numbers (m), got {header['nominal_shoulder']!r}")
-    from tracking.sim.truth import read_cycles
-
     cycles = read_cycles(folder / CYCLES_FILE)
     J = len(names)
     fr = _read_csv(folder / FRAMES_FILE, frame_columns(names))
