@@ -16,10 +16,8 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
 import os
 import re
-import tomllib
 import unicodedata
 from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
@@ -27,6 +25,8 @@ from typing import Any
 
 from tracking.hal import ARM_SIDES, ROBOT_KINDS, SourceInfo
 from tracking.io.atomic import write_text_atomic
+from tracking.io.toml import (check_choice, check_flag, check_known, check_number, check_text, field_error,
+                              read_toml)
 from tracking.tracker_config import TrackerConfig
 
 DIFFICULTY_MIN, DIFFICULTY_MAX = 1, 10
@@ -106,13 +106,12 @@ class PatientSettings:
 def validate(values: dict[str, Any], where: str = "settings") -> PatientSettings:
     """A PatientSettings from a dict of raw values; unknown or invalid fields raise
     SettingsError("<where>: field '<f>': ... allowed ...")."""
-    known = {f.name: f for f in fields(PatientSettings)}
+    try:
+        check_known(where, values, [f.name for f in fields(PatientSettings)])
+    except ValueError as exc:
+        raise SettingsError(str(exc)) from None
     defaults = PatientSettings()
-    out: dict[str, Any] = {}
-    for key, value in values.items():
-        if key not in known:
-            raise SettingsError(f"{where}: unknown field {key!r}; known fields: {', '.join(known)}")
-        out[key] = _check_field(key, value, where)
+    out = {key: _check_field(key, value, where) for key, value in values.items()}
     merged = {**asdict(defaults), **out}
     merged["exercise_plan"] = tuple(merged["exercise_plan"])
     return PatientSettings(**merged)
@@ -138,37 +137,28 @@ def resolve_device_values(settings: "PatientSettings", info: SourceInfo) -> "Pat
 
 
 def _check_field(key: str, value: Any, where: str) -> Any:
-    if value is None and key in OPTIONAL:
-        return None
-    if key in NUMERIC_RANGES:
-        lo, hi = NUMERIC_RANGES[key]
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-            raise SettingsError(f"{where}: field {key!r}: expected a number in [{lo:g}, {hi:g}], got {value!r}")
-        if not lo <= value <= hi:
-            raise SettingsError(f"{where}: field {key!r}: {value!r} is outside the allowed range [{lo:g}, {hi:g}]")
+    """The value of settings field ``key`` in its Python type; SettingsError naming ``where``,
+    the field and what is allowed (``tracking.io.toml``)."""
+    try:
+        if value is None and key in OPTIONAL:
+            return None
         if key == "difficulty":
-            if int(value) != value:
-                raise SettingsError(f"{where}: field 'difficulty': expected an integer in [{lo}, {hi}], got {value!r}")
-            return int(value)
-        return float(value)
-    if key in CHOICES:
-        if value not in CHOICES[key]:
-            raise SettingsError(f"{where}: field {key!r}: expected one of {list(CHOICES[key])}, got {value!r}")
-        return value
-    if key == "name":
-        if not isinstance(value, str) or not value.strip():
-            raise SettingsError(f"{where}: field 'name': expected a non-empty text, got {value!r}")
-        return value.strip()
-    if key == "exercise_plan":
-        if isinstance(value, str):
-            value = [value]
-        if not isinstance(value, (list, tuple)) or not value or not all(isinstance(v, str) and v for v in value):
-            raise SettingsError(f"{where}: field 'exercise_plan': expected a non-empty list of level names, got {value!r}")
-        return tuple(value)
-    if key == "difficulty_override":
-        if not isinstance(value, bool):
-            raise SettingsError(f"{where}: field 'difficulty_override': expected true or false, got {value!r}")
-        return value
+            return check_number(where, key, value, DIFFICULTY_MIN, DIFFICULTY_MAX, integer=True)
+        if key in NUMERIC_RANGES:
+            return check_number(where, key, value, *NUMERIC_RANGES[key])
+        if key in CHOICES:
+            return check_choice(where, key, value, CHOICES[key])
+        if key == "name":
+            return check_text(where, key, value).strip()
+        if key == "exercise_plan":
+            plan = [value] if isinstance(value, str) else value
+            if not isinstance(plan, (list, tuple)) or not plan or not all(isinstance(v, str) and v for v in plan):
+                raise field_error(where, key, "a non-empty list of level names", value)
+            return tuple(plan)
+        if key == "difficulty_override":
+            return check_flag(where, key, value)
+    except ValueError as exc:
+        raise SettingsError(str(exc)) from None
     raise SettingsError(f"{where}: unknown field {key!r}")  # pragma: no cover (guarded above)
 
 
@@ -221,10 +211,9 @@ def load_file(path: str | os.PathLike) -> PatientSettings:
     """Read and validate one settings TOML; errors name the file and the field."""
     path = Path(path)
     try:
-        with open(path, "rb") as fh:
-            raw = tomllib.load(fh)
-    except tomllib.TOMLDecodeError as exc:
-        raise SettingsError(f"{path}: not valid TOML ({exc})") from None
+        raw = read_toml(path, "settings")
+    except ValueError as exc:
+        raise SettingsError(str(exc)) from None
     return validate(raw, where=str(path))
 
 

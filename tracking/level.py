@@ -50,7 +50,8 @@ from pathlib import Path as FsPath
 import numpy as np
 
 from tracking.paths import CirclePath, FigureEightPath, Path, ReachingPath, RectanglePath
-from tracking.tomlfiles import read_named_toml
+from tracking.io.toml import (check_choice, check_known, check_number, check_table, check_text, check_vector,
+                              number_range, read_named_toml)
 
 LEVELS_DIR = FsPath(__file__).resolve().parents[1] / "levels"
 KINDS = ("rectangle", "circle", "figure8", "reaching")
@@ -199,54 +200,31 @@ def _num(where: str, table: dict, key: str, prefix: str, lo: float, hi: float, d
     name = f"{prefix}{key}"
     if key not in table:
         if default is None:
-            raise ValueError(f"{where}: field '{name}': missing (expected a number in [{lo}, {hi}])")
+            raise ValueError(f"{where}: field '{name}': missing (expected a number {number_range(lo, hi)})")
         return default
-    value = table[key]
-    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
-    if integer:
-        ok = ok and float(value).is_integer()
-    if not ok or not (lo <= value <= hi):
-        kind = "an integer" if integer else "a number"
-        raise ValueError(f"{where}: field '{name}': expected {kind} in [{lo}, {hi}], got {value!r}")
-    return int(value) if integer else float(value)
+    return check_number(where, name, table[key], lo, hi, integer=integer)
 
 
 def _section(where: str, data: dict, key: str) -> dict:
-    value = data.get(key, {})
-    if not isinstance(value, dict):
-        raise ValueError(f"{where}: field '{key}': expected a table ([{key}]), got {value!r}")
-    return value
+    return check_table(where, key, data.get(key, {}))
 
 
 def parse_level(data: dict, where: str, default_name: str = "level") -> Level:
     """Validate a level's TOML content (a dict); errors name ``where`` and the field."""
-    known = {"name", "title", "kind", "cycles", "duration", "cycle_time", "tolerance_band",
-             "geometry", "placement", "table", "thresholds", "description"}
-    for key in data:
-        if key not in known:
-            raise ValueError(f"{where}: field '{key}': unknown; expected some of {sorted(known)}")
-    kind = data.get("kind")
-    if kind not in KINDS:
-        raise ValueError(f"{where}: field 'kind': expected one of {KINDS}, got {kind!r}")
-    name = data.get("name", default_name)
-    title = data.get("title", str(name).capitalize())
-    for key, value in (("name", name), ("title", title)):
-        if not isinstance(value, str) or not value.strip():
-            raise ValueError(f"{where}: field '{key}': expected a non-empty text, got {value!r}")
+    check_known(where, data, ("name", "title", "kind", "cycles", "duration", "cycle_time", "tolerance_band",
+                              "geometry", "placement", "table", "thresholds", "description"))
+    kind = check_choice(where, "kind", data.get("kind"), KINDS)
+    name = check_text(where, "name", data.get("name", default_name))
+    title = check_text(where, "title", data.get("title", name.capitalize()))
 
     geo_in = _section(where, data, "geometry")
     geometry: dict = {}
     for key, (lo, hi, default) in GEOMETRY_FIELDS[kind].items():
         geometry[key] = _num(where, geo_in, key, "geometry.", lo, hi, default, integer=(key == "n_targets"))
-    off = geo_in.get("centre_offset", [0.0, 0.0])
-    if not (isinstance(off, list) and len(off) == 2 and all(isinstance(v, (int, float)) and not isinstance(v, bool)
-                                                             and abs(v) <= 0.5 for v in off)):
-        raise ValueError(f"{where}: field 'geometry.centre_offset': expected [u, v] in m, |u|,|v| <= 0.5, got {off!r}")
-    geometry["centre_offset"] = [float(v) for v in off]
-    for key in geo_in:
-        if key not in geometry:
-            raise ValueError(f"{where}: field 'geometry.{key}': unknown for kind {kind!r}; "
-                             f"expected some of {sorted(geometry)}")
+    off = check_vector(where, "geometry.centre_offset", geo_in.get("centre_offset", [0.0, 0.0]), 2, bound=0.5,
+                       what="[u, v] m")
+    geometry["centre_offset"] = list(off)
+    check_known(where, geo_in, geometry, "geometry.", note=f" for kind {kind!r}")
 
     cycles = duration = None
     if "duration" in data or kind == "reaching" and "cycles" not in data:
@@ -275,9 +253,7 @@ def parse_level(data: dict, where: str, default_name: str = "level") -> Level:
                             time_outside=_num(where, th_in, "time_outside", "thresholds.", 0.0, 60.0, 1.0))
     for sec, given, allowed in (("placement", pl_in, placement), ("table", tb_in, table),
                                 ("thresholds", th_in, {"radius", "fraction_outside", "time_outside"})):
-        for key in given:
-            if key not in allowed:
-                raise ValueError(f"{where}: field '{sec}.{key}': unknown; expected some of {sorted(allowed)}")
+        check_known(where, given, allowed, sec + ".")
     level = Level(name=name, title=title, kind=kind, geometry=geometry, cycles=cycles, duration=duration,
                   cycle_time=cycle_time, tolerance_band=band, placement=placement, table=table,
                   thresholds=thresholds, source=where)

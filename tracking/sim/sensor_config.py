@@ -24,13 +24,15 @@ A TOML file (``load_sensor_config``) may set any subset of fields::
 """
 from __future__ import annotations
 
-import math
 import zlib
 from dataclasses import dataclass, field, fields, is_dataclass, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from tracking.io.toml import (check_flag, check_known, check_number, check_table, check_vector, field_error,
+                              read_toml)
 
 
 def _f(default, doc: str, lo: float | None = 0.0, hi: float | None = None, lo_open: bool = False):
@@ -249,13 +251,15 @@ class SensorConfig:
         _validate(self, where, "")
         im, rb = self.imu, self.robot
         if im.gyro_bias.min_dps > im.gyro_bias.max_dps:
-            raise ValueError(f"{where}: imu.gyro_bias.min_dps ({im.gyro_bias.min_dps}) exceeds max_dps "
-                             f"({im.gyro_bias.max_dps})")
+            raise ValueError(f"{where}: field 'imu.gyro_bias.min_dps': expected at most max_dps "
+                             f"({im.gyro_bias.max_dps}), got {im.gyro_bias.min_dps!r}")
         if im.soft_tissue.f_min_hz > im.soft_tissue.f_max_hz:
-            raise ValueError(f"{where}: imu.soft_tissue.f_min_hz exceeds f_max_hz")
+            raise ValueError(f"{where}: field 'imu.soft_tissue.f_min_hz': expected at most f_max_hz "
+                             f"({im.soft_tissue.f_max_hz}), got {im.soft_tissue.f_min_hz!r}")
         if rb.oscillation.enabled and rb.oscillation.freq_hz * 1.1 >= rb.rate_hz / 2:
-            raise ValueError(f"{where}: robot.oscillation.freq_hz must stay below the robot's Nyquist "
-                             f"frequency {rb.rate_hz / 2} Hz")
+            raise ValueError(f"{where}: field 'robot.oscillation.freq_hz': expected below {rb.rate_hz / 2 / 1.1:g} Hz "
+                             f"(1.1 times it must stay below the robot's Nyquist frequency {rb.rate_hz / 2:g} Hz), "
+                             f"got {rb.oscillation.freq_hz!r}")
         return self
 
 
@@ -277,26 +281,16 @@ def _validate(obj: Any, where: str, prefix: str) -> None:
         v = getattr(obj, f.name)
         if is_dataclass(v):
             _validate(v, where, name + ".")
-            continue
-        md = f.metadata
-        if f.name == "enabled":
-            if not isinstance(v, bool):
-                raise ValueError(f"{where}: {name}: expected true or false, got {v!r}")
-        elif f.name == "seed":
-            if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < 0):
-                raise ValueError(f"{where}: {name}: expected a non-negative integer, got {v!r}")
+        elif f.name == "enabled":
+            check_flag(where, name, v)
+        elif f.name == "seed":  # a TOML integer (3.0 is refused: the seed is no measurement)
+            if v is not None and not (isinstance(v, int) and not isinstance(v, bool) and v >= 0):
+                raise field_error(where, name, "a non-negative integer", v)
         elif isinstance(f.default, tuple):
-            if (not isinstance(v, tuple) or len(v) != 3
-                    or not all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in v)):
-                raise ValueError(f"{where}: {name}: expected 3 finite numbers [x, y, z], got {v!r}")
+            check_vector(where, name, v, 3, what="[x, y, z]")
         else:
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise ValueError(f"{where}: {name}: expected a finite number, got {v!r}")
-            lo, hi = md.get("lo"), md.get("hi")
-            if lo is not None and (v < lo or (md.get("lo_open") and v == lo)):
-                raise ValueError(f"{where}: {name}: expected a value {'>' if md.get('lo_open') else '>='} {lo}, got {v!r}")
-            if hi is not None and v > hi:
-                raise ValueError(f"{where}: {name}: expected a value <= {hi}, got {v!r}")
+            md = f.metadata
+            check_number(where, name, v, md.get("lo"), md.get("hi"), lo_open=md.get("lo_open", False))
 
 
 def config_from_dict(data: dict, base: Any = None, where: str = "sensor config", prefix: str = "") -> Any:
@@ -304,21 +298,17 @@ def config_from_dict(data: dict, base: Any = None, where: str = "sensor config",
     Unknown keys, wrong types and out-of-range values raise ValueError naming the field."""
     if base is None:
         base = SensorConfig()
-    if not isinstance(data, dict):
-        raise ValueError(f"{where}: {prefix.rstrip('.') or 'top level'}: expected a table, got {data!r}")
+    check_table(where, prefix.rstrip(".") or "top level", data)
     by_name = {f.name: f for f in fields(base)}
+    check_known(where, data, by_name, prefix)
     changes = {}
     for key, value in data.items():
         name = prefix + key
-        if key not in by_name:
-            raise ValueError(f"{where}: unknown field {name!r} (known: {', '.join(sorted(by_name))})")
         current = getattr(base, key)
         if is_dataclass(current):
             changes[key] = config_from_dict(value, current, where, name + ".")
         elif isinstance(by_name[key].default, tuple):
-            if not isinstance(value, (list, tuple)):
-                raise ValueError(f"{where}: {name}: expected 3 numbers [x, y, z], got {value!r}")
-            changes[key] = tuple(value)
+            changes[key] = check_vector(where, name, value, 3, what="[x, y, z]")
         elif isinstance(current, float) and isinstance(value, int) and not isinstance(value, bool):
             changes[key] = float(value)
         else:
@@ -336,8 +326,6 @@ def load_sensor_config(path: str | Path | None) -> SensorConfig:
     for malformed TOML, unknown fields, wrong types or out-of-range values."""
     if path is None:
         return SensorConfig()
-    from tracking.tomlfiles import read_toml
-
     return config_from_dict(read_toml(path, "sensor"), SensorConfig(), where=f"sensor file {path}")
 
 

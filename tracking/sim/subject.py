@@ -32,7 +32,7 @@ import math
 from dataclasses import dataclass, fields, replace
 from pathlib import Path
 
-from tracking.tomlfiles import read_named_toml
+from tracking.io.toml import check_choice, check_known, check_number, check_text, read_named_toml
 
 ASSETS_SUBJECTS = Path(__file__).resolve().parents[2] / "assets" / "subjects"
 
@@ -152,15 +152,10 @@ def subject_defaults(height: float) -> dict[str, float]:
 
 def validate_subject(s: Subject, where: str = "subject") -> None:
     """Raise ValueError naming ``where`` and the field when a value is out of range."""
-    if not isinstance(s.name, str) or not s.name:
-        raise ValueError(f"{where}: field 'name': expected a non-empty text, got {s.name!r}")
-    if s.arm_side not in ARM_SIDES:
-        raise ValueError(f"{where}: field 'arm_side': expected one of {ARM_SIDES}, got {s.arm_side!r}")
+    check_text(where, "name", s.name)
+    check_choice(where, "arm_side", s.arm_side, ARM_SIDES)
     for key, (lo, hi) in RANGES.items():
-        value = getattr(s, key)
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
-                or not (lo <= value <= hi):
-            raise ValueError(f"{where}: field '{key}': expected a number in [{lo}, {hi}] m, got {value!r}")
+        check_number(where, key, getattr(s, key), lo, hi, unit="m")
 
 
 def list_subjects() -> list[str]:
@@ -180,23 +175,17 @@ def load_subject(name_or_path: str | Path, arm_side: str | None = None) -> Subje
     data = dict(data.get("subject", data))
     base: dict = {}
     if "base" in data or "height" not in data:
-        base_name = data.pop("base", DEFAULT_BASE)
-        if not isinstance(base_name, str) or base_name not in list_subjects():
-            raise ValueError(f"{path}: field 'base': expected one of {list_subjects()}, got {base_name!r}")
+        base_name = check_choice(str(path), "base", data.pop("base", DEFAULT_BASE), list_subjects())
         base = dict(read_named_toml(base_name, ASSETS_SUBJECTS, "subject", list_subjects)[1])
-    known = {f.name for f in fields(Subject)}
-    for key in data:
-        if key not in known:
-            raise ValueError(f"{path}: field '{key}': unknown; expected some of {sorted(known)}")
+    check_known(str(path), data, [f.name for f in fields(Subject)])
     merged = {**base, **data}
     merged.setdefault("name", path.stem)
     if arm_side is not None:
         merged["arm_side"] = arm_side
-    for key, value in merged.items():
-        if key in RANGES and (isinstance(value, bool) or not isinstance(value, (int, float))):
-            lo, hi = RANGES[key]
-            raise ValueError(f"{path}: field '{key}': expected a number in [{lo}, {hi}] m, got {value!r}")
+    for key, (lo, hi) in RANGES.items():
+        if key in merged:  # a number before the defaults are derived from it
+            merged[key] = check_number(str(path), key, merged[key], lo, hi, unit="m")
     try:
-        return Subject(**{k: (float(v) if k in RANGES else v) for k, v in merged.items()})
+        return Subject(**merged)
     except ValueError as exc:
         raise ValueError(f"{path}: {str(exc).split(': ', 1)[1]}") from None

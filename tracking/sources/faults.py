@@ -34,7 +34,6 @@ A fault file (TOML) lists them::
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Iterable, Iterator
@@ -42,6 +41,7 @@ from typing import Iterable, Iterator
 import numpy as np
 
 from tracking.hal import CameraFrame, ExoSample, ImuSample, RobotSample, Sample
+from tracking.io.toml import read_toml
 
 FAULT_KINDS = ("drop", "nan", "inf", "duplicate", "out_of_order", "time_jump", "stall", "rope_slack",
                "marker_unseen")
@@ -87,12 +87,7 @@ class Fault:
 def load_faults(path: str | Path) -> tuple[list[Fault], int]:
     """Faults and seed from a TOML fault file; errors name the file and the entry."""
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise FileNotFoundError(f"{path}: fault file not found") from None
-    except tomllib.TOMLDecodeError as e:
-        raise ValueError(f"{path}: not valid TOML ({e})") from None
+    data = read_toml(path, "fault")
     seed = data.get("seed", 0)
     if not isinstance(seed, int) or seed < 0:
         raise ValueError(f"{path}: seed: expected a non-negative integer, got {seed!r}")
