@@ -70,6 +70,7 @@ class GameApp:
             if not config.headless:
                 self.follow_plan()
         self.runner = None
+        self.live_patient = None  # the live virtual patient the player steers (game.live_patient), if any
         self.game_events = None  # live play: the LSL rehab-game-events outlet (game.events)
         self.last_session: dict | None = None
         self.last_session_dir: Path | None = None
@@ -185,7 +186,7 @@ class GameApp:
 
     def start_session(self) -> None:
         """Open the source, make the tracker and the runner (calibration starts)."""
-        from game.runner import SessionRunner
+        from game.runner import LevelEnd, PlayFor, SessionRunner, UntilSourceEnds
         from game.sources import open_game_source
 
         level = self.level()
@@ -198,7 +199,8 @@ class GameApp:
         if cfg.source and cfg.source[0] == "lsl" and not cfg.extra.get("record"):
             # a live session keeps what it received (replayable, survives a crash): OUT/sensors
             cfg = replace(cfg, extra={**cfg.extra, "record": str(fresh_folder(out / "sensors"))})
-        source, meta, path_centre = open_game_source(cfg, level)
+        opened = open_game_source(cfg, level)
+        source, meta = opened.source, opened.meta
         (out / "screens").mkdir(parents=True, exist_ok=True)
         for old in (out / "screens").glob("*.png"):  # screenshots of an earlier session in this folder
             old.unlink()
@@ -210,10 +212,15 @@ class GameApp:
             from game.events import LslGameEvents
 
             self.game_events = LslGameEvents(source.info.name)
-        self.runner = SessionRunner(source, settings, level, out_dir=out, source_meta=meta, path_centre=path_centre,
-                                    play_duration=self.config.duration,
-                                    until_source_ends=self.config.headless and meta["kind"] == "sim",
-                                    live_poll=meta["kind"] == "lsl", game_events=self.game_events)
+        if self.config.duration is not None:
+            end = PlayFor(self.config.duration)
+        elif self.config.headless and meta["kind"] == "sim":
+            end = UntilSourceEnds()  # the scripted virtual patient's whole session
+        else:
+            end = LevelEnd()
+        self.runner = SessionRunner(source, settings, level, out_dir=out, source_meta=meta,
+                                    path_centre=opened.path_centre, end=end, game_events=self.game_events)
+        self.live_patient = opened.live_patient
         self.runner_t0_ms = self.loop.game_ms
         self.last_session_dir = out
         if self.view3d is not None:
@@ -229,9 +236,8 @@ class GameApp:
         if self.runner is None:
             return
         t = self.runner_time()
-        push = getattr(self.runner.source, "push_input", None)
-        if push is not None:
-            push(t + (self.runner.t_first or 0.0), target, lean)
+        if self.live_patient is not None:
+            self.live_patient.push_input(t + (self.runner.t_first or 0.0), target, lean)
         self.runner.advance_to(t)
 
     def finish_session(self) -> dict:
@@ -261,6 +267,7 @@ class GameApp:
                     print(f"warning: settings not saved: {exc}")
         self.last_session = data
         self.runner = None
+        self.live_patient = None
         if not self.config.headless:
             self.follow_plan(after=self.exercise_name)
         return data

@@ -1,7 +1,8 @@
 """One session of the game, without any drawing: source -> tracker -> calibration -> exercise.
 
 ``SessionRunner.advance_to(t)`` pulls every sample up to game time ``t`` (s since the
-source's first sample) from the source, pushes it into the tracker (from
+source's first sample) from the source (``PacedFeed``; a live source: what it has now,
+``LiveFeed``), pushes it into the tracker (from
 ``tracking.state.make_tracker``; the game never names a tracking method) and hands each
 published ``TrackingState`` to the calibration, then to the exercise. Drawing reads the
 runner and never changes it. In simulation, the source's ``truth`` (if any) is recorded
@@ -14,8 +15,9 @@ from __future__ import annotations
 import dataclasses
 import datetime as _dt
 import math
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Iterator, Protocol
 
 import numpy as np
 
@@ -25,7 +27,8 @@ from game.calibration import Calibration
 from game.events import GameEventSink
 from game.exercise import CycleResult, Exercise, arm_length_estimate, session_path
 from game.settings import resolve_device_values
-from tracking.state import TrackingState, make_tracker
+from tracking.hal import HasTruth, LiveSource, Sample, SensorSource, StreamState, StreamStatus, live_source
+from tracking.state import FLAG_MESSAGES, Tracker, TrackingState, make_tracker
 
 
 def path_centre_from_info(info) -> np.ndarray | None:
@@ -37,25 +40,143 @@ def path_centre_from_info(info) -> np.ndarray | None:
     return None
 
 
+# -- how play ends ------------------------------------------------------------------------
+
+class PlayEnd(Protocol):
+    """When play ends. ``open_ended``: the player sees no cycle count or time left."""
+
+    open_ended: bool
+
+    def done(self, exercise: Exercise) -> bool: ...
+
+
+class LevelEnd:
+    """Play ends with the level: its number of cycles or its duration."""
+
+    open_ended = False
+
+    def done(self, exercise: Exercise) -> bool:
+        return exercise.finished()
+
+
+@dataclass(frozen=True)
+class PlayFor:
+    """Play ends after ``seconds`` s of play (after calibration), whatever the level says."""
+
+    seconds: float
+    open_ended = True
+
+    def done(self, exercise: Exercise) -> bool:
+        return exercise.elapsed() >= self.seconds
+
+
+class UntilSourceEnds:
+    """Play goes on until the source has no more samples (a scripted virtual patient's
+    whole session sets the session's length)."""
+
+    open_ended = True
+
+    def done(self, exercise: Exercise) -> bool:
+        return False
+
+
+# -- how samples come ---------------------------------------------------------------------
+
+class PacedFeed:
+    """The samples of a source that is iterated (a simulation, a recording): each
+    ``take(t_game)`` yields those up to game time t_game, s since the first sample,
+    holding back the first later one. ``exhausted`` once the source has no more."""
+
+    live = False
+
+    def __init__(self, source: SensorSource):
+        self._it = iter(source)
+        self._pending: Sample | None = None
+        self.t_first: float | None = None
+        self.exhausted = False
+
+    def take(self, t_game: float) -> Iterator[Sample]:
+        while not self.exhausted:
+            s = self._pending
+            if s is None:
+                s = next(self._it, None)
+                if s is None:
+                    self.exhausted = True
+                    return
+            if self.t_first is None:
+                self.t_first = s.t
+            if s.t - self.t_first > t_game:
+                self._pending = s
+                return
+            self._pending = None
+            yield s
+
+    def stream_events(self) -> list[StreamStatus]:
+        return []
+
+    def health(self) -> dict[str, StreamState]:
+        return {}
+
+    def clock_record(self) -> None:
+        return None
+
+
+class LiveFeed:
+    """The samples of a live source (LSL): each ``take`` yields what ``source.poll()`` has
+    now, without blocking, whatever the game time; ``exhausted`` once ``source.ended``.
+    A live session cannot be played again (``live``: session.json is kept current)."""
+
+    live = True
+
+    def __init__(self, source: LiveSource):
+        self.source = source
+        self.t_first: float | None = None
+        self.exhausted = False
+
+    def take(self, t_game: float) -> Iterator[Sample]:
+        for s in self.source.poll():
+            if self.t_first is None:
+                self.t_first = s.t
+            yield s
+        if self.source.ended:
+            self.exhausted = True
+
+    def stream_events(self) -> list[StreamStatus]:
+        return self.source.events
+
+    def health(self) -> dict[str, StreamState]:
+        return self.source.health()
+
+    def clock_record(self) -> dict:
+        return {"origin_local_s": self.source.origin,
+                "offsets": [{"t_local_s": t, "stream": k, "offset_s": v} for t, k, v in self.source.clock_offsets]}
+
+
+def feed_for(source: SensorSource) -> PacedFeed | LiveFeed:
+    """A live source is polled, any other iterated."""
+    live = live_source(source)
+    return PacedFeed(source) if live is None else LiveFeed(live)
+
+
+# -- the session ----------------------------------------------------------------------------
+
 class SessionRunner:
-    """source: a SensorSource. settings: PatientSettings. level: tracking.level.Level.
+    """source: a sensor source (its ``truth``, if any, is recorded beside the estimates).
+    settings: PatientSettings. level: tracking.level.Level.
     out_dir: where tracking.csv and session.json go (None: nothing written).
     tracker: an already made tracker (tests); default ``make_tracker(source.info, config)`` with
     the config of ``settings.tracker_config(source.info)``.
-    play_duration: s of play after calibration (None: the level's cycles or duration).
-    until_source_ends: play until the source has no more samples (a scripted virtual
-    patient's whole session), ignoring the level's cycles or duration.
-    live_poll: the source is live (LSL): each advance takes what ``source.poll()`` has
-    now, without blocking, whatever the game time; it is exhausted once ``source.ended``.
+    end: when play ends (``LevelEnd`` (default), ``PlayFor``, ``UntilSourceEnds``).
     judge_factory: (path, settings) -> judge, default the compensation judge.
     source_meta: what to record about the source (kind, subject, profile, seed).
     game_events: where the game's events go (``game.events``; live play: the LSL
-    ``rehab-game-events`` outlet), or None."""
+    ``rehab-game-events`` outlet), or None.
+    The samples come through ``feed_for(source)``: polled when the source is live."""
 
-    def __init__(self, source, settings, level, out_dir: str | Path | None = None, tracker=None,
-                 judge_factory=None, source_meta: dict | None = None, hold_s: float | None = None,
-                 path_centre=None, play_duration: float | None = None, until_source_ends: bool = False,
-                 live_poll: bool = False, game_events: GameEventSink | None = None):
+    def __init__(self, source: HasTruth, settings, level, out_dir: str | Path | None = None,
+                 tracker: Tracker | None = None, judge_factory=None, source_meta: dict | None = None,
+                 hold_s: float | None = None, path_centre=None, end: PlayEnd = LevelEnd(),
+                 game_events: GameEventSink | None = None):
         self.source = source
         self.info = source.info
         # what the therapist left open comes from the device (cuff_to_palm_m); recorded as used
@@ -63,16 +184,11 @@ class SessionRunner:
         self.level = level
         self.tracker = tracker if tracker is not None else make_tracker(self.info, settings.tracker_config(self.info))
         self.judge_factory = judge_factory
-        self.play_duration = play_duration
-        self.until_source_ends = until_source_ends  # the scripted virtual patient sets the session's length
+        self.end = end
         self.path_centre = path_centre_from_info(self.info) if path_centre is None else np.asarray(path_centre)
         self.source_meta = dict(source_meta or {})
-        self.truth = getattr(source, "truth", None)
-        self.live_poll = bool(live_poll and hasattr(source, "poll"))
-        self._it = None if self.live_poll else iter(source)
-        self._pending = None
-        self.exhausted = False
-        self.t_first: float | None = None
+        self.truth = source.truth
+        self.feed = feed_for(source)
         self.state: TrackingState | None = None
         nominal = None if self.info.nominal_shoulder is None else np.asarray(self.info.nominal_shoulder)
         self.calibration = Calibration(nominal, **({} if hold_s is None else {"hold_s": hold_s}))
@@ -97,16 +213,21 @@ class SessionRunner:
         return "done" if self.finished else "play"
 
     @property
+    def exhausted(self) -> bool:
+        """The source has no more samples."""
+        return self.feed.exhausted
+
+    @property
+    def t_first(self) -> float | None:
+        """The first sample's time on the source's clock, s (game time 0)."""
+        return self.feed.t_first
+
+    @property
     def finished(self) -> bool:
         return self.exhausted or self._play_done()
 
     def _play_done(self) -> bool:
-        ex = self.exercise
-        if ex is None:
-            return False
-        if self.play_duration is not None:
-            return ex.elapsed() >= self.play_duration
-        return False if self.until_source_ends else ex.finished()
+        return self.exercise is not None and self.end.done(self.exercise)
 
     def start_play(self) -> None:
         """Calibration done: build the session's path and the exercise."""
@@ -130,46 +251,21 @@ class SessionRunner:
 
     # -- time ----------------------------------------------------------------------------
     def advance_to(self, t_game: float) -> None:
-        """Consume the samples up to game time t_game (s since the first sample)."""
+        """Consume the samples up to game time t_game (s since the first sample), or, from
+        a live source, what it has now; stop at the end of play."""
         self.t_game = t_game
-        if self.live_poll:
-            self._advance_live()
-            return
-        while not self.exhausted:
-            s = self._pending
-            if s is None:
-                try:
-                    s = next(self._it)
-                except StopIteration:
-                    self.exhausted = True
-                    break
-            if self.t_first is None:
-                self.t_first = s.t
-            if s.t - self.t_first > t_game:
-                self._pending = s
-                break
-            self._pending = None
+        for s in self.feed.take(t_game):
             st = self.tracker.push(s)
             if st is not None:
                 self._on_state(st)
             if self._play_done():
                 break
-
-    def _advance_live(self) -> None:
-        for s in self.source.poll():
-            if self.t_first is None:
-                self.t_first = s.t
-            st = self.tracker.push(s)
-            if st is not None:
-                self._on_state(st)
-            if self._play_done():
-                return
-        if getattr(self.source, "ended", False):
-            self.exhausted = True
-        events = self.stream_events()
-        for e in events[self._stream_events_sent:]:
-            self._publish("stream-lost" if e["status"] == "lost" else "stream-recovered", e["t"], stream=e["stream"])
-        self._stream_events_sent = len(events)
+        else:  # all that came: say which live streams were lost or recovered meanwhile
+            events = self.stream_events()
+            for e in events[self._stream_events_sent:]:
+                self._publish("stream-lost" if e["status"] == "lost" else "stream-recovered", e["t"],
+                              stream=e["stream"])
+            self._stream_events_sent = len(events)
 
     def _on_state(self, st: TrackingState) -> None:
         nominal = self.calibration.nominal
@@ -189,7 +285,7 @@ class SessionRunner:
                               fraction_outside=float(r.fraction_outside), max_displacement_m=float(r.max_displacement_m),
                               t_start=float(r.t_start), t_end=float(r.t_end))
                 self._publish("cycle-start", r.t_end, cycle=r.index + 1)
-                if self.live_poll and self.out_dir is not None:
+                if self.feed.live and self.out_dir is not None:
                     # a live session cannot be played again: keep session.json current
                     sess.write_json_atomic(self.out_dir / sess.JSON_NAME, {**self.summary(), "complete": False})
             cycle = len(self.exercise.results) + 1
@@ -207,14 +303,7 @@ class SessionRunner:
         if self.truth is None:
             return None
         if self._truth_cache is None:
-            # the inertial simulation's Truth has .shoulder, the exoskeleton's .kin.shoulder
-            sh = getattr(self.truth, "shoulder", None)
-            if sh is None:
-                sh = getattr(getattr(self.truth, "kin", None), "shoulder", None)
-            if sh is None:
-                self.truth = None
-                return None
-            self._truth_cache = (np.asarray(self.truth.t), np.asarray(sh))
+            self._truth_cache = (np.asarray(self.truth.t), np.asarray(self.truth.shoulder))
         tt, sh = self._truth_cache
         i = int(np.searchsorted(tt, t))
         if i <= 0:
@@ -225,7 +314,7 @@ class SessionRunner:
         return sh[i - 1] + w * (sh[i] - sh[i - 1])
 
     def _label(self, r: CycleResult) -> CycleResult:
-        if self.truth is None or not isinstance(getattr(self.truth, "cycles", None), list) or not self.truth.cycles:
+        if self.truth is None or not self.truth.cycles:
             return r
         c = sess.match_truth(r.t_start, r.t_end, self.truth.cycles)
         if c is None:
@@ -282,32 +371,22 @@ class SessionRunner:
                 "last_status": None if self.state is None else self.state.status}
 
     def stream_events(self) -> list[dict]:
-        """The live source's stream transitions (``tracking.sources.lsl.StreamStatus``:
-        t s on the samples' clock, stream key, "ok"/"lost"), [] for other sources."""
-        events = getattr(self.source, "events", None)
-        if not isinstance(events, (list, tuple)):
-            return []
-        return [{"t": float(e.t), "stream": str(e.stream), "status": str(e.status)} for e in events]
+        """The live source's stream transitions (``tracking.hal.StreamStatus``: t s on the
+        samples' clock, stream key, "ok"/"lost"), [] for other sources."""
+        return [{"t": float(e.t), "stream": str(e.stream), "status": str(e.status)} for e in self.feed.stream_events()]
 
     def clock_record(self) -> dict | None:
         """A live source's clocks, so that the raw LSL time stamps can be recovered:
         ``origin_local_s`` (local_clock() of the session's time 0) and ``offsets``
         [{t_local_s, stream, offset_s}] (raw stamp = t + origin_local_s - offset_s); None
         for other sources."""
-        offsets = getattr(self.source, "clock_offsets", None)
-        if not isinstance(offsets, list):
-            return None
-        return {"origin_local_s": getattr(self.source, "origin", None),
-                "offsets": [{"t_local_s": t, "stream": k, "offset_s": v} for t, k, v in offsets]}
+        return self.feed.clock_record()
 
     def stream_problems(self) -> list[str]:
         """HUD messages for live streams that are lost now ("IMU sensor lost", the
-        tracker's wording), [] when all are fine or the source has no stream health."""
-        from tracking.sources.lsl import stream_health
-        from tracking.state import FLAG_MESSAGES
-
+        tracker's wording), [] when all are fine or the source is not live."""
         return [FLAG_MESSAGES.get(f"{k.split('_')[0]}_lost", f"{k} stream lost")
-                for k, v in stream_health(self.source).items() if v == "lost"]
+                for k, v in self.feed.health().items() if v is StreamState.LOST]
 
     def close(self) -> dict:
         """Write session.json (and flush tracking.csv); returns the summary."""

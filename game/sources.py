@@ -25,8 +25,15 @@ hold).
 from __future__ import annotations
 
 import argparse
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+from tracking.hal import HasTruth
+
+if TYPE_CHECKING:
+    from game.live_patient import LivePatientSource
 
 CALIBRATION_ALLOWANCE_S = 75.0
 # s of simulated session before play, per simulated device
@@ -49,17 +56,30 @@ def source_namespace(config, level) -> argparse.Namespace:
                               sensor_file=config.sensor_file, duration=duration, arm=config.arm, **config.extra)
 
 
-def open_game_source(config, level):
-    """(source, meta for session.json, path centre (3,) m in R or None). With ``--record
-    DIR`` (``config.extra["record"]``) the samples are also recorded there
-    (``tracking.sources.recorder.TeeSource``), replayable with ``--source replay DIR``."""
-    source, meta, centre = _open(config, level)
+@dataclass
+class GameSource:
+    """The session's source; meta: what session.json records about it; path_centre: (3,)
+    m in R where the set-up places the path, or None (from the source's info or the
+    shoulder); live_patient: the live virtual patient the player steers
+    (``game.live_patient.LivePatientSource``, the source or the one it records), or None."""
+
+    source: HasTruth
+    meta: dict = field(default_factory=dict)
+    path_centre: np.ndarray | None = None
+    live_patient: LivePatientSource | None = None
+
+
+def open_game_source(config, level) -> GameSource:
+    """The source of the play options. With ``--record DIR`` (``config.extra["record"]``)
+    the samples are also recorded there (``tracking.sources.recorder.tee_source``),
+    replayable with ``--source replay DIR``."""
+    opened = _open(config, level)
     if config.extra.get("record"):
-        meta["recording"] = str(config.extra["record"])
-    return source, meta, centre
+        opened.meta["recording"] = str(config.extra["record"])
+    return opened
 
 
-def _open(config, level):
+def _open(config, level) -> GameSource:
     from tracking.sources.select import open_source, parse_source_spec
 
     kind, path = parse_source_spec(config.source)
@@ -67,24 +87,22 @@ def _open(config, level):
         # interactive play with the virtual patient: the mouse moves its hand
         from game.live_patient import LivePatientSource
 
-        source = LivePatientSource(config.subject_file or config.subject, level, config.seed, config.arm)
+        patient = LivePatientSource(config.subject_file or config.subject, level, config.seed, config.arm)
         meta = {"kind": "live", "subject": config.subject_file or config.subject, "seed": config.seed}
-        centre = np.asarray(source.path.centre, dtype=float)
+        centre = np.asarray(patient.path.centre, dtype=float)
+        source = patient
         if config.extra.get("record"):
-            from tracking.sources.recorder import TeeSource
+            from tracking.sources.recorder import tee_source
 
-            source = TeeSource(source, config.extra["record"])
-        return source, meta, centre
+            source = tee_source(patient, config.extra["record"])
+        return GameSource(source, meta, centre, patient)
     source = open_source(config.source, source_namespace(config, level))
     meta = {"kind": kind}
-    centre = None
     if kind == "replay":
         meta["path"] = path
     if kind == "sim":
+        # the path centre is the level's placement, which the simulated set-up reports in
+        # its info (params path_centre_*_m), as a real robot calibrated to the box would
         meta.update(subject=config.subject_file or config.subject, profile=config.profile, seed=config.seed,
                     device=play_device(config))
-        motion = getattr(source, "motion", None)
-        placement = getattr(motion, "placement", None)
-        if placement is not None:
-            centre = np.asarray(placement.path.centre, dtype=float)
-    return source, meta, centre
+    return GameSource(source, meta)

@@ -174,14 +174,14 @@ def test_play_options_reach_the_source():
 def test_exoskeleton_patient_plays_the_rectangle(tmp_path, proper_src):
     """A short proper session through the game: the optical tracker from make_tracker,
     cycles judged and labelled by the truth, truth columns in tracking.csv."""
-    from game.runner import SessionRunner
+    from game.runner import SessionRunner, UntilSourceEnds
     from game.session import read_tracking_csv
     from game.settings import PatientSettings
     from tracking.level import load_level
 
     level = load_level("rectangle")
     r = SessionRunner(proper_src, PatientSettings(robot_kind="exoskeleton"), level, out_dir=tmp_path, hold_s=1.0,
-                      path_centre=proper_src.motion.path.centre, until_source_ends=True)
+                      path_centre=proper_src.motion.path.centre, end=UntilSourceEnds())
     t = 0.0
     while not r.finished:
         t += 0.05

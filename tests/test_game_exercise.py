@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from game.exercise import palm_estimate, session_path
-from game.runner import SessionRunner
+from game.runner import SessionRunner, UntilSourceEnds
 from game.settings import PatientSettings
 from test_game_fakes import NOMINAL, scripted
 from tracking.level import load_level
@@ -105,7 +105,7 @@ def test_exoskeleton_source_runs_through_the_game(tmp_path):
 
     src = exercise_exo_source("S1", "proper", "rectangle", seed=1, duration=25.0)
     r = SessionRunner(src, PatientSettings(robot_kind="exoskeleton"), load_level("rectangle"), out_dir=tmp_path,
-                      hold_s=1.0, path_centre=src.motion.path.centre, until_source_ends=True)
+                      hold_s=1.0, path_centre=src.motion.path.centre, end=UntilSourceEnds())
     t = 0.0
     while not r.finished:
         t += 0.05
@@ -132,9 +132,16 @@ def test_live_polled_source_is_followed_without_blocking(tmp_path):
     source, tracker, level, _ = scripted(displacements=(0.03, 0.15, 0.03))
     samples = list(source)
 
-    class Polled:
+    class Polled:  # a tracking.hal.LiveSource
         info = source.info
+        truth = None
         ended = False
+        events: list = []
+        clock_offsets: list = []
+        origin = None
+
+        def health(self):
+            return {}
 
         def __init__(self):
             self.i = 0
@@ -151,8 +158,7 @@ def test_live_polled_source_is_followed_without_blocking(tmp_path):
         def close(self):
             pass
 
-    r = SessionRunner(Polled(), PatientSettings(), level, out_dir=tmp_path, tracker=tracker, hold_s=0.5,
-                      live_poll=True)
+    r = SessionRunner(Polled(), PatientSettings(), level, out_dir=tmp_path, tracker=tracker, hold_s=0.5)
     for _ in range(10_000):
         r.advance_to(0.0)  # game time is irrelevant for a live source
         if r.finished:

@@ -17,6 +17,7 @@ import pytest
 from game import hud
 from game.runner import SessionRunner
 from game.settings import DEFAULT_CUFF_TO_PALM_M, PatientSettings
+from tracking.hal import StreamState, StreamStatus, live_source
 from test_game_fakes import scripted
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -182,25 +183,40 @@ def test_success_rate_leaves_unjudged_cycles_out():
 
 # -- 4b. lost streams: the HUD and session.json -------------------------------------------------
 class HealthSource:
-    """A ListSource with a live source's stream health (imu lost from t_lost on)."""
+    """A live source (``tracking.hal.LiveSource``) over a ListSource's samples: each poll
+    brings the next ``frame_s`` of samples (one game frame), and the imu stream is lost
+    from t_lost on."""
 
-    def __init__(self, inner, t_lost):
-        from tracking.sources.lsl import StreamStatus
+    truth = None
 
-        self.inner, self.info, self.t_lost = inner, inner.info, t_lost
-        self.events = [StreamStatus(0.04, "imu", "ok"), StreamStatus(0.04, "robot", "ok")]
+    def __init__(self, inner, t_lost, frame_s=0.05):
+        self.samples, self.info, self.t_lost, self.frame_s = list(inner), inner.info, t_lost, frame_s
+        self.events = [StreamStatus(0.04, "imu", StreamState.OK), StreamStatus(0.04, "robot", StreamState.OK)]
+        self.clock_offsets, self.origin = [(0.0, "imu", 0.0), (0.0, "robot", 0.0)], 100.0  # one host
+        self._i, self._now = 0, self.samples[0].t
         self._lost = False
-        self._status = StreamStatus
 
-    def __iter__(self):
-        for s in self.inner:
+    def poll(self):
+        self._now += self.frame_s
+        out = []
+        while self._i < len(self.samples) and self.samples[self._i].t - self._now <= 1e-9:
+            s = self.samples[self._i]
+            self._i += 1
             if s.t >= self.t_lost and not self._lost:
                 self._lost = True
-                self.events.append(self._status(s.t, "imu", "lost"))
-            yield s
+                self.events.append(StreamStatus(s.t, "imu", StreamState.LOST))
+            out.append(s)
+        return out
+
+    @property
+    def ended(self):
+        return self._i >= len(self.samples)
 
     def health(self):
-        return {"imu": "lost" if self._lost else "ok", "robot": "ok"}
+        return {"imu": StreamState.LOST if self._lost else StreamState.OK, "robot": StreamState.OK}
+
+    def __iter__(self):  # pragma: no cover - a live source is polled
+        raise AssertionError("iterated a live source")
 
     def close(self):
         pass
@@ -212,6 +228,7 @@ def test_a_lost_stream_shows_in_the_hud_and_in_session_json(tmp_path):
 
     source, tracker, level, t_play = scripted()
     src = HealthSource(source, t_play + 2.0)
+    assert live_source(src) is src  # it is a LiveSource: the runner polls it
     r = SessionRunner(src, PatientSettings(), level, out_dir=tmp_path, tracker=tracker, hold_s=0.5)
     t = 0.0
     while r.t_game < t_play + 1.0:

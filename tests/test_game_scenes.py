@@ -4,6 +4,7 @@ import pygame
 import pytest
 
 from game.app import GameApp, PlayConfig
+from game.runner import LevelEnd
 from game.loop import ManualClock
 from game.settings import load_file
 
@@ -155,7 +156,7 @@ def test_live_virtual_patient_follows_mouse_and_leans_with_shift(live_app):
             break
         run_for(app, 1000)
     assert app.scene.name == "play"
-    app.runner.play_duration = None
+    app.runner.end = LevelEnd()  # play on to the level's end
     trace_with_mouse(app, 10.0)  # lead-in and a proper cycle
     n_before = len(app.runner.exercise.results)
     assert n_before >= 1 and all(r.verdict == "proper" for r in app.runner.exercise.results)

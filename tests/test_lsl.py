@@ -14,9 +14,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tracking.hal import ExoSample, ImuSample, RobotSample
+from tracking.hal import ExoSample, ImuSample, RobotSample, live_source
 from tracking.sources.faults import Fault, FaultySource
-from tracking.sources.lsl import LslPublisher, LslSource, publish_realtime
+from tracking.sources.lsl import LslSource
+from tracking.sources.lsl_publish import LslPublisher, publish_realtime, timed_samples
 from tracking.sources.synthetic import SyntheticSource, synthetic_info
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -45,7 +46,7 @@ class Publishing:
         self.thread.start()
 
     def _progress(self):
-        return self.source.timed() if hasattr(self.source, "timed") else ((s.t, s) for s in self.source)
+        return self.source.timed() if isinstance(self.source, FaultySource) else timed_samples(self.source)
 
     def _push(self, sample, stamp):
         self._lsl_push(sample, stamp)
@@ -54,11 +55,7 @@ class Publishing:
     def _run(self):
         self.publisher.wait_for_consumers(self.wait)
         t0 = self.publisher.pylsl.local_clock() + self.start_delay
-
-        class _Timed:  # publish_realtime reads timed() when the source has it
-            timed = self._progress
-
-        self.result = publish_realtime(_Timed(), self.publisher, t0, stop=self.stop)
+        self.result = publish_realtime(self._progress(), self.publisher, t0, stop=self.stop)
         self.publisher.close()
 
     def join(self):
@@ -98,6 +95,34 @@ def test_round_trip_over_loopback_keeps_values_order_and_metadata():
             assert np.array_equal(g.rgb, o.rgb) and g.rgb.dtype == np.uint8
             np.testing.assert_allclose(g.depth, o.depth, atol=0.51e-6)  # micrometre channels
     assert [e.status for e in src.events if e.stream == "imu"][0] == "ok"
+
+
+def test_each_stream_type_has_its_layout_and_a_camera_without_its_metadata_is_refused():
+    from tracking.sources import lsl_format as F
+
+    def header(lsl_type, rehab, labels=()):
+        return F.StreamHeader("x-camera_r0", lsl_type, 0, 10.0, "int32", "x/camera_r0", rehab, labels=labels)
+
+    w = "LSL stream 'x-camera_r0'"
+    cam = F.STREAM_KINDS[F.TYPE_CAMERA]
+    spec, camera_id, shape = cam.receive(header(F.TYPE_CAMERA, {"camera_id": "r0", "height": "12", "width": "16"}), w)
+    assert (camera_id, shape, spec.channel_count) == ("r0", (12, 16), 2 * 12 * 16)
+    assert F.STREAM_KINDS[F.TYPE_EXO].receive(header(F.TYPE_EXO, {}, ("sh_abd", "elbow")), w)[0].labels == \
+        ("sh_abd", "elbow")
+    assert [F.STREAM_KINDS[t].stream for t in F.DATA_TYPES] == ["imu", "robot", "exo", "camera"]
+    # what a publisher sends is what a receiver expects, for every type
+    info = synthetic_info("exoskeleton", cameras=("r0",), exo=True, robot=True)
+    for s in {type(s): s for s in SyntheticSource(0.5, info)}.values():
+        h = F.sample_header(info, s, "x")
+        spec, _, _ = F.STREAM_KINDS[h.lsl_type].receive(h, w)
+        assert spec.channel_count == h.channel_count == F.sample_rows([s]).shape[1]
+        assert h.channel_format in F.STREAM_KINDS[h.lsl_type].formats
+    with pytest.raises(ValueError, match=r"x-camera_r0': rehab/height, rehab/width: expected the frame size"):
+        cam.receive(header(F.TYPE_CAMERA, {"camera_id": "r0", "height": "12"}), w)
+    with pytest.raises(ValueError, match=r"rehab/camera_id: expected the camera's id"):
+        cam.receive(header(F.TYPE_CAMERA, {"height": "12", "width": "16"}), w)
+    with pytest.raises(ValueError, match=r"rehab/depth_unit_m: expected 1e-06, got 0.001"):
+        cam.receive(header(F.TYPE_CAMERA, {"camera_id": "r0", "height": "12", "width": "16", "depth_unit_m": "0.001"}), w)
 
 
 def test_robot_stream_round_trip_keeps_absent_rope_data_absent():
@@ -164,7 +189,7 @@ def _states(source):
 
 
 def test_imu_stream_silent_is_marked_lost_and_recovers_and_the_tracker_says_so(tmp_path):
-    from tracking.sources.recorder import TeeSource
+    from tracking.sources.recorder import tee_source
     from tracking.sources.replay import ReplaySource
     from tracking.sources.simulated import SimulatedSource
 
@@ -172,7 +197,8 @@ def test_imu_stream_silent_is_marked_lost_and_recovers_and_the_tracker_says_so(t
     session = _session("stall")
     pub = Publishing(FaultySource(sim, [Fault("stall", "imu", 0.8, 1.6)]), session)
     src = LslSource(source_id=session, timeout=10.0)
-    tee = TeeSource(src, tmp_path / "live")  # the live session, recorded as it is used
+    tee = tee_source(src, tmp_path / "live")  # the live session, recorded as it is used
+    assert live_source(src) is src and live_source(tee) is tee and src.truth is None
     states = _states(tee)
     tee.close()
     pub.join()

@@ -5,7 +5,7 @@ import json
 import numpy as np
 
 from tracking.hal import ImuSample, SourceInfo
-from tracking.sources.recorder import FLUSH_INTERVAL_S, HEADER_FILE, Recorder, TeeSource
+from tracking.sources.recorder import FLUSH_INTERVAL_S, HEADER_FILE, LiveTeeSource, Recorder, tee_source
 
 INFO = SourceInfo("end-effector", "right", {"imu": 100.0, "robot": 25.0}, name="flush test")
 
@@ -27,6 +27,11 @@ class _Silent:
     """A live source whose poll returns one sample, then nothing (the stream stalls)."""
 
     info = INFO
+    truth = None
+    events: list = []
+    clock_offsets: list = []
+    origin = None
+    ended = False
 
     def __init__(self):
         self.calls = 0
@@ -37,13 +42,20 @@ class _Silent:
             return []
         return [ImuSample(t, np.zeros(3), np.array([0, 0, 9.81])) for t in (0.01, 0.02)]
 
+    def health(self):
+        return {}
+
+    def __iter__(self):
+        return iter(())
+
     def close(self):
         pass
 
 
 def test_tick_flushes_a_stalled_stream_by_the_wall_clock(tmp_path):
     clock = _Clock()
-    tee = TeeSource(_Silent(), tmp_path / "rec")
+    tee = tee_source(_Silent(), tmp_path / "rec")
+    assert isinstance(tee, LiveTeeSource)  # a live source stays live when recorded
     tee.recorder.close()
     tee.recorder = Recorder(tmp_path / "rec2", INFO, clock=clock)
     assert len(tee.poll()) == 2

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import main
+from tracking.hal import stream_key
 from tracking.sources import lsl_format as F
 from tracking.sources.replay import ReplaySource
 from tracking.sources.xdf_replay import XdfSource
@@ -137,7 +138,7 @@ def _labrecorder_file(path, recording, session="lab-1", other_session="lab-2"):
     rng = np.random.default_rng(3)
     samples = {}
     for s in src:
-        samples.setdefault(F.stream_key(s), []).append(s)
+        samples.setdefault(stream_key(s), []).append(s)
     end = max(s[-1].t for s in samples.values())
 
     def raw(key, t_local):  # recorder clock -> sender's clock
@@ -201,7 +202,7 @@ def test_an_xdf_stream_with_other_units_is_refused_by_the_live_sources_check(rec
     src = ReplaySource(recordings / "csv")
     first = {}
     for s in src:
-        first.setdefault(F.stream_key(s), s)
+        first.setdefault(stream_key(s), s)
         if len(first) == 2:
             break
     path = tmp_path / "bad.xdf"

@@ -13,12 +13,20 @@ Conventions (see ``DESIGN.md``):
 - Depth images are metric (metres), 0 or NaN where the sensor has no reading.
 
 A source yields samples of all its streams merged in time order (``merge_in_time_order``).
+
+The protocols a source implements, all of them explicitly (callers call, never probe):
+``SensorSource`` (``info``, iteration, ``close``); ``HasTruth`` (a sensor source that says
+which simulation truth it carries, ``SourceTruth`` or None; every source of the project);
+``LiveSource`` (live streams followed without blocking: ``poll``, ``ended``, ``health``,
+``events``). Sources are composed at run time (faults injected, recorded as they pass), so
+whether one is live is asked in one place, ``live_source``.
 """
 from __future__ import annotations
 
 import heapq
 import math
 from dataclasses import dataclass, field
+from enum import StrEnum
 from typing import Iterable, Iterator, Literal, Protocol, Union, runtime_checkable
 
 import numpy as np
@@ -91,6 +99,14 @@ Sample = Union[ImuSample, RobotSample, ExoSample, CameraFrame]
 SAMPLE_TYPES = (ImuSample, RobotSample, ExoSample, CameraFrame)
 
 
+def stream_key(sample: Sample) -> str:
+    """The name of the sample's stream among a source's streams: the sample's ``stream``
+    field, and for camera frames ``<stream>_<camera_id>`` (one stream per camera)."""
+    if isinstance(sample, CameraFrame):
+        return f"{sample.stream}_{sample.camera_id}"
+    return sample.stream
+
+
 @dataclass(frozen=True)
 class SourceInfo:
     """What a source is: its robot kind, the arm it is strapped to, its streams and rates.
@@ -155,6 +171,41 @@ class SourceInfo:
             raise ValueError(f"{where}: malformed source info ({e})") from None
 
 
+class StreamState(StrEnum):
+    """Health of one stream of a live source (``LiveSource.health``)."""
+
+    WAITING = "waiting"  # no sample yet
+    OK = "ok"
+    LOST = "lost"  # silent for longer than the stream's rate allows
+
+
+@dataclass(frozen=True)
+class StreamStatus:
+    """A change of a live stream's health: t in s on the source's sample clock; stream: the
+    stream key ("imu", "robot", "camera_r0", ...)."""
+
+    t: float
+    stream: str
+    status: StreamState
+
+
+class SourceTruth(Protocol):
+    """What a consumer reads of a simulation's ground truth (``tracking.truth``: the cable
+    robot's ``Truth``, a recording's ``OpticalTruthRecord``; the simulated exoskeleton's
+    ``OpticalTruth``): t (N,) s; shoulder (N, 3) m, the true shoulder (GH centre) in the
+    robot frame at t; cycles: the labelled motion cycles (``tracking.truth.cycles.Cycle``;
+    empty for a dataset)."""
+
+    @property
+    def t(self) -> np.ndarray: ...
+
+    @property
+    def shoulder(self) -> np.ndarray: ...
+
+    @property
+    def cycles(self) -> list: ...
+
+
 @runtime_checkable
 class SensorSource(Protocol):
     """A source of time-ordered samples. Iterating yields every stream's samples merged
@@ -167,6 +218,48 @@ class SensorSource(Protocol):
     def close(self) -> None: ...
 
 
+class HasTruth(SensorSource, Protocol):
+    """A sensor source that says whether it carries a simulation's ground truth beside its
+    samples (never in them): ``truth`` is it, or None (real sensors, a recording of them).
+    Every source of this project is one; the game and the tools record the truth when
+    there is one."""
+
+    @property
+    def truth(self) -> SourceTruth | None: ...
+
+
+@runtime_checkable
+class LiveSource(SensorSource, Protocol):
+    """A source of live streams that is followed without blocking: ``poll`` returns the
+    samples that may be released now (time order); ``ended`` once the session is over and
+    every sample is out; ``health`` the state of each stream key now; ``events`` every
+    change of a stream's state so far. Clocks, so that the streams' raw time stamps can
+    be recovered: ``origin`` the local clock (s) of the session's time 0 once known,
+    ``clock_offsets`` (local time s, stream key, offset s) of every time correction used
+    (raw stamp = t + origin - offset)."""
+
+    events: list[StreamStatus]
+    clock_offsets: list[tuple[float, str, float]]
+
+    @property
+    def origin(self) -> float | None: ...
+
+    def poll(self) -> list[Sample]: ...
+
+    @property
+    def ended(self) -> bool: ...
+
+    def health(self) -> dict[str, StreamState]: ...
+
+
+def live_source(source: SensorSource) -> LiveSource | None:
+    """``source`` as a LiveSource when it is one (live LSL streams, recorded or not as
+    they pass), else None (a simulation, a recording, a source with faults injected: these
+    are iterated). Sources are composed at run time (``--faults``, ``--record``), so this
+    is the one place that asks."""
+    return source if isinstance(source, LiveSource) else None
+
+
 def merge_in_time_order(*streams: Iterable[Sample]) -> Iterator[Sample]:
     """Merge per-stream iterables, each already in time order, into one time-ordered
     stream. Ties keep the order in which the streams were given (stable)."""
@@ -174,10 +267,12 @@ def merge_in_time_order(*streams: Iterable[Sample]) -> Iterator[Sample]:
 
 
 class ListSource:
-    """A source over samples held in memory (tests, short synthetic sessions)."""
+    """A source over samples held in memory (tests, short synthetic sessions); ``truth``
+    the simulation's truth the samples came with, if any."""
 
-    def __init__(self, info: SourceInfo, samples: Iterable[Sample]):
+    def __init__(self, info: SourceInfo, samples: Iterable[Sample], truth: SourceTruth | None = None):
         self.info = info
+        self.truth = truth
         self._samples = sorted(samples, key=lambda s: s.t)
 
     def __iter__(self) -> Iterator[Sample]:

@@ -81,11 +81,21 @@ class TrackingState:
 
 class Tracker(Protocol):
     """An online estimator. ``push`` consumes one sample and returns a new state when it
-    publishes one (else None); ``state`` is the latest published state (or None)."""
+    publishes one (else None); ``state`` is the latest published state (or None);
+    ``close`` releases what it holds (e.g. a physics client; idempotent).
+
+    ``diagnostics()`` is the evaluation's view of the estimator's working, kept only when
+    the tracker was made to keep it (the inertial tracker's heading-offset record
+    ``tracking.inertial.tracker.Diagnostics``, the optical trackers' per-frame estimates
+    ``tracking.optical.tracker.FrameEstimate``), else None; the game never reads it."""
 
     state: TrackingState | None
 
     def push(self, sample: Sample) -> TrackingState | None: ...
+
+    def close(self) -> None: ...
+
+    def diagnostics(self) -> object | None: ...
 
 
 # Which estimator serves which robot kind, and the named variants ("method") of each.

@@ -21,6 +21,7 @@ class CalibrationScene(Scene):
         if event.type == pygame.KEYDOWN and event.key == pygame.K_ESCAPE and not self.app.config.headless:
             runner = self.app.runner
             self.app.runner = None
+            self.app.live_patient = None
             if runner is not None:
                 runner.source.close()
                 if runner.log is not None:
@@ -33,9 +34,9 @@ class CalibrationScene(Scene):
         app = self.app
         r = app.runner
         target = None
-        if r is not None and hasattr(r.source, "push_input"):
+        if r is not None and app.live_patient is not None:
             # the live virtual patient moves along the path by itself while calibrating
-            target = r.source.path.point_at(app.runner_time() / r.level.cycle_time)
+            target = app.live_patient.path.point_at(app.runner_time() / r.level.cycle_time)
         app.advance_runner(target)
         r = app.runner
         if r is None:
@@ -70,7 +71,7 @@ class CalibrationScene(Scene):
         pygame.draw.rect(surface, hud.GREEN if active else hud.YELLOW, fill, border_radius=10)
         pygame.draw.rect(surface, hud.MUTED, bar, 3, border_radius=10)
         hud.text(surface, f"{100 * cal.progress:.0f} %", (bar.right + 20, bar.centery), 44, hud.TEXT, "midleft", True)
-        if hasattr(r.source, "push_input"):
+        if self.app.live_patient is not None:
             hud.text(surface, "(the virtual patient moves by itself while tracking converges)", (140, 420), 32,
                      hud.MUTED)
         if cal.step == "move":

@@ -30,7 +30,7 @@ class PlayScene(Scene):
         self.next_shot = 0.0
         self.shots_dir = Path(app.runner.out_dir) / "screens" if app.runner.out_dir else None
         app.setup_view3d()
-        self.live = hasattr(app.runner.source, "push_input")
+        self.live = app.live_patient is not None
         self.mouse: tuple[int, int] | None = None
         self.lean = False
         self.hand_z = float(ex.path.centre[2])
@@ -126,7 +126,7 @@ class PlayScene(Scene):
         st = runner.state
         surface.fill(hud.BG)
         level = ex.level
-        open_ended = runner.until_source_ends or runner.play_duration is not None
+        open_ended = runner.end.open_ended
         word = "cycle" if ex.cyclic else "reach"
         if ex.warming_up:
             cyc = "warm-up"  # the lead-in to the first cycle boundary: not counted

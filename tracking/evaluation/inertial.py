@@ -119,15 +119,13 @@ def open_session(spec: dict):
         src = SimulatedSource(subject, "paper", level=spec.get("level", "rectangle"), seed=spec.get("seed", 0),
                               sensors=spec.get("sensor_file"), duration=spec.get("duration"))
         name = Path(str(subject)).stem
-        motion_path = getattr(src.motion, "path", None)
-        if motion_path is None:
-            raise ValueError("evaluate inertial: the simulated patient has no exercise path to segment cycles")
+        motion_path = src.motion.path  # the scripted patient of a subject walks the level's path
     else:
         from tracking.sources.select import open_source
 
         src = open_source(spec["source"], argparse.Namespace(**{k: v for k, v in spec.items() if k != "faults"}))
         motion_path = None
-    truth = src.truth if getattr(src, "truth", None) is not None else None
+    truth = src.truth
     if spec.get("truth"):
         from tracking.truth.end_effector import read_truth
 
@@ -198,7 +196,7 @@ def _variant_result(states, tracker, truth, verdicts, t_run: float) -> dict:
         if states and states[0].nominal_shoulder is not None else np.full(len(t), np.nan),
         "verdicts": [v.to_dict() for v in verdicts],
     }
-    diag = getattr(tracker, "diag", None)
+    diag = tracker.diagnostics()
     if diag is not None:
         d = diag.arrays()
         true_delta = M.true_heading_offset(truth.interpolate(d["t"], "sensor_quat"), d["quat"])

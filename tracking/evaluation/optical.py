@@ -211,8 +211,7 @@ def run_dataset(name: str, subject, cal, cal_gh, seed: int, samples: int | None,
     for pname, k in trackers.items():
         r = pipeline_errors(k.history, tr, exo=pname == "exoskeleton", keep_poses=pname == "improved")
         out[pname] = r
-        if hasattr(k, "close"):
-            k.close()
+        k.close()
     out["truth"] = tr
     src.close()
     return out
@@ -462,9 +461,8 @@ def evaluate_source(source, truth, method: str = "default", calibration=None) ->
                     flags[f] = flags.get(f, 0) + 1
     finally:
         wall = time.perf_counter() - t0
-        if hasattr(tracker, "close"):
-            tracker.close()
-    H = tracker.history
+        tracker.close()
+    H = tracker.diagnostics()
     r = pipeline_errors(H, truth, exo=method == "exoskeleton-angles")
     span = float(H[-1].t - H[0].t) if len(H) > 1 else 0.0
 

@@ -111,6 +111,13 @@ class ConventionalTracker:
         self._t_pub = t
         return st
 
+    def diagnostics(self) -> None:
+        """The baseline keeps no record of its working."""
+        return None
+
+    def close(self) -> None:
+        """Nothing to release (pure computation)."""
+
 
 def make_conventional_tracker(info: SourceInfo, config: TrackerConfig | None = None) -> ConventionalTracker:
     """The fixed-shoulder baseline (registered in tracking.state.TRACKERS)."""

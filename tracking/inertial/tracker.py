@@ -450,6 +450,13 @@ class InertialTracker:
             self.diag.offset.append(np.nan if delta is None else delta)
         return out
 
+    def diagnostics(self) -> Diagnostics | None:
+        """The heading-offset record (made with ``diagnostics=True``), else None."""
+        return self.diag
+
+    def close(self) -> None:
+        """Nothing to release (pure computation)."""
+
 
 def make_inertial_tracker(info: SourceInfo, config: TrackerConfig | None = None, *,
                           params: InertialParams = DEFAULT_PARAMS, diagnostics: bool = False) -> InertialTracker:

@@ -33,6 +33,7 @@ from __future__ import annotations
 
 from collections import deque
 from dataclasses import dataclass
+from enum import StrEnum
 
 import cv2
 import numpy as np
@@ -54,6 +55,13 @@ from tracking.tracker_config import TrackerConfig
 ALL_DETECTORS = dict(DETECTORS, pnp=detect_marker_pnp)
 M0_HOLD_S = 0.25  # s: longest gap of marker m0 bridged by its last pose (~16 frames at 66.6 Hz)
 ELBOW_LINK, WRIST_LINK = "l6", HAND_LINK  # the exoskeleton's elbow and wrist joint links
+
+
+class SyncMode(StrEnum):
+    """How a frame gets its encoder values (see the module docstring)."""
+
+    HOLD = "hold"  # the latest encoder sample (the paper)
+    EXTRAPOLATE = "extrapolate"  # linear from the last two samples to the frame's exposure time
 
 
 def wrist_estimate(links: dict, p_elbow: np.ndarray, forearm_length: float | None) -> np.ndarray:
@@ -129,10 +137,12 @@ def _check_info(info: SourceInfo, config: TrackerConfig, need_cameras: bool = Tr
 class _ExoJoints:
     """The last two encoder samples; joint values at any time by hold or extrapolation."""
 
-    def __init__(self, n: int, sync: str):
-        if sync not in ("hold", "extrapolate"):
-            raise ValueError(f"sync: expected 'hold' or 'extrapolate', got {sync!r}")
-        self.n, self.sync = n, sync
+    def __init__(self, n: int, sync: SyncMode | str):
+        try:
+            self.sync = SyncMode(sync)
+        except ValueError:
+            raise ValueError(f"sync: expected one of {[m.value for m in SyncMode]}, got {sync!r}") from None
+        self.n = n
         self.hist: deque = deque(maxlen=2)
 
     def push(self, s: ExoSample) -> bool:
@@ -148,7 +158,7 @@ class _ExoJoints:
         if not self.hist:
             return None
         t1, q1 = self.hist[-1]
-        if self.sync == "hold" or len(self.hist) < 2:
+        if self.sync is SyncMode.HOLD or len(self.hist) < 2:
             return q1
         t0, q0 = self.hist[0]
         return q1 + (q1 - q0) * (t - t1) / (t1 - t0)
@@ -166,7 +176,7 @@ class OpticalTracker:
     keep_history (bool: keep a FrameEstimate per frame pair in ``history``)."""
 
     def __init__(self, info: SourceInfo, config: TrackerConfig | None = None, detector: str = "improved",
-                 sync: str = "extrapolate", calibration=None, keep_history: bool = False,
+                 sync: SyncMode | str = SyncMode.EXTRAPOLATE, calibration=None, keep_history: bool = False,
                  smoothing: bool | None = None):
         config = config if config is not None else TrackerConfig.from_source(info)
         _check_info(info, config)
@@ -278,6 +288,10 @@ class OpticalTracker:
         if self.keep_history:
             self.history.append(FrameEstimate(*args))
 
+    def diagnostics(self) -> list[FrameEstimate] | None:
+        """The estimate of every frame pair (made with ``keep_history=True``), else None."""
+        return self.history if self.keep_history else None
+
     def close(self) -> None:
         self.kin.close()
 
@@ -319,6 +333,10 @@ class ExoskeletonAngleTracker:
                                    elbow_angle=elbow_angle, gh_angles=gh, status=OK, convergence=1.0)
         return self.state
 
+    def diagnostics(self) -> list[FrameEstimate] | None:
+        """The estimate of every frame pair (made with ``keep_history=True``), else None."""
+        return self.history if self.keep_history else None
+
     def close(self) -> None:
         self.kin.close()
 
@@ -332,7 +350,7 @@ def make_optical_tracker(info: SourceInfo, config: TrackerConfig | None = None, 
 def make_paper_tracker(info: SourceInfo, config: TrackerConfig | None = None, **options) -> OpticalTracker:
     """The paper's pipeline: bounding-box centres, one depth pixel, Eq. 4-5, latest encoder sample."""
     options.setdefault("detector", "paper")
-    options.setdefault("sync", "hold")
+    options.setdefault("sync", SyncMode.HOLD)
     return OpticalTracker(info, config, **options)
 
 

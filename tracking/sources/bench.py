@@ -22,7 +22,8 @@ WARM_UP_S = 0.5  # the first half second (connections settling) is not counted
 
 
 def _lsl_latency(duration: float) -> dict:
-    from tracking.sources.lsl import LslPublisher, LslSource, publish_realtime
+    from tracking.sources.lsl import LslSource
+    from tracking.sources.lsl_publish import LslPublisher, publish_realtime, timed_samples
     from tracking.sources.simulated import SimulatedSource
     from tracking.state import make_tracker
 
@@ -39,7 +40,7 @@ def _lsl_latency(duration: float) -> dict:
 
     def publish():
         publisher.wait_for_consumers(10.0)
-        publish_realtime(sim, publisher, publisher.pylsl.local_clock() + 0.2)
+        publish_realtime(timed_samples(sim), publisher, publisher.pylsl.local_clock() + 0.2)
         publisher.close()
 
     thread = threading.Thread(target=publish, daemon=True)

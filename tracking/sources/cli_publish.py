@@ -21,6 +21,7 @@ import threading
 from dataclasses import asdict
 from pathlib import Path
 
+from tracking.hal import stream_key
 from tracking.io.atomic import SHARED, write_json_atomic
 from tracking.sources.select import add_device_argument, add_sim_arguments
 from tracking.truth.end_effector import write_truth
@@ -52,8 +53,7 @@ def first_samples(source, horizon_s: float = 2.0) -> list:
     seen: dict[str, object] = {}
     t_first = None
     for s in source:
-        key = f"{s.stream}_{s.camera_id}" if hasattr(s, "camera_id") else s.stream
-        seen.setdefault(key, s)
+        seen.setdefault(stream_key(s), s)
         t_first = s.t if t_first is None else t_first
         if s.t - t_first > horizon_s:
             break
@@ -78,7 +78,7 @@ def exo_declaration_samples(sim) -> list:
 
 def run(args: argparse.Namespace) -> int:
     from tracking.sources.faults import FaultySource, load_faults
-    from tracking.sources.lsl import LslPublisher, publish_realtime
+    from tracking.sources.lsl_publish import LslPublisher, publish_realtime, timed_samples
     from tracking.sources.simulated import SimulatedSource
 
     if args.seed < 0:
@@ -98,7 +98,8 @@ def run(args: argparse.Namespace) -> int:
                               seed=args.seed, sensors=args.sensor_file, duration=args.duration, arm_side=args.arm)
         write_truth(sim.truth, out)
         duration = float(sim.truth.t[-1])
-    source = FaultySource(sim, faults, fault_seed) if faults else sim
+    faulty = FaultySource(sim, faults, fault_seed) if faults else None
+    source = sim if faulty is None else faulty
     publisher = LslPublisher(sim.info, session=args.session)
     for sample in exo_declaration_samples(sim) if args.device == "exoskeleton" else first_samples(source):
         publisher.declare(sample)
@@ -115,14 +116,14 @@ def run(args: argparse.Namespace) -> int:
     t0 = publisher.pylsl.local_clock() + 0.2
     print(f"publish: session {publisher.session} started ({duration:.1f} s)", flush=True)
     try:
-        result = publish_realtime(source, publisher, t0, stop=stop)
+        result = publish_realtime(timed_samples(sim) if faulty is None else faulty.timed(), publisher, t0, stop=stop)
     except KeyboardInterrupt:
         result = {"pushed": None, "worst_late_s": None, "interrupted": True}
     finally:
         publisher.close()
         source.close()
     record.update({"clock_origin_local": t0, "result": result,
-                   "injected": [list(x) for x in getattr(source, "injected", [])]})
+                   "injected": [list(x) for x in ([] if faulty is None else faulty.injected)]})
     write_json_atomic(out / "publish.json", record, mode=SHARED)
     n_faults = len(record["injected"])
     print(f"publish: session {publisher.session} done: {result['pushed']} samples pushed, "

@@ -29,7 +29,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from tracking.sources.lsl import stream_health
+    from tracking.hal import StreamState, live_source
     from tracking.sources.recorder import record, streams_stopped_early
     from tracking.sources.select import open_source
 
@@ -39,7 +39,7 @@ def run(args: argparse.Namespace) -> int:
     source = open_source(args.source, args)
     truth_writer = None
     xdf = str(args.out).lower().endswith(".xdf")  # one file: the truth has no folder to go to
-    if getattr(source, "truth", None) is not None and not xdf:  # a simulation, or a replay of one: either kind
+    if source.truth is not None and not xdf:  # a simulation, or a replay of one: either kind
         from tracking.truth.folder import write_source_truth
 
         truth_writer = lambda out: write_source_truth(source.truth, out, source.info.exo_joints)  # noqa: E731
@@ -59,8 +59,10 @@ def run(args: argparse.Namespace) -> int:
                               if k in spans else "")
         for k, n in result["samples"].items()) or "no samples"
     span = 0.0 if not spans else max(b for _, b in spans.values()) - min(a for a, _ in spans.values())
-    lost = [f"{e.stream} {e.status} at {e.t:.2f} s" for e in getattr(source, "events", []) if e.status == "lost"]
-    health = stream_health(source)
+    live = live_source(source)
+    lost = [] if live is None else [f"{e.stream} {e.status} at {e.t:.2f} s" for e in live.events
+                                    if e.status is StreamState.LOST]
+    health = {} if live is None else {k: str(v) for k, v in live.health().items()}
     print(f"recorded {span:.1f} s of {source.info.robot_kind} sensors ({source.info.name}) to {args.out}: "
           f"{per_stream}; {wall:.1f} s wall" + (f"; stream events: {', '.join(lost)}" if lost else "")
           + (f"; health at end {health}" if health else ""))

@@ -34,18 +34,33 @@ A fault file (TOML) lists them::
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
+from enum import StrEnum
 from pathlib import Path
-from typing import Iterable, Iterator
+from typing import Callable, Iterable, Iterator
 
 import numpy as np
 
-from tracking.hal import CameraFrame, ExoSample, ImuSample, RobotSample, Sample
+from tracking.hal import (CameraFrame, ExoSample, HasTruth, ImuSample, RobotSample, Sample, SourceTruth,
+                          stream_key)
 from tracking.io.toml import read_toml
 
-FAULT_KINDS = ("drop", "nan", "inf", "duplicate", "out_of_order", "time_jump", "stall", "rope_slack",
-               "marker_unseen")
-_ONLY = {"rope_slack": RobotSample, "marker_unseen": CameraFrame}
+
+class FaultKind(StrEnum):
+    """The faults a ``Fault`` can inject (the values are the fault files' ``kind``)."""
+
+    DROP = "drop"
+    NAN = "nan"
+    INF = "inf"
+    DUPLICATE = "duplicate"
+    OUT_OF_ORDER = "out_of_order"
+    TIME_JUMP = "time_jump"
+    STALL = "stall"
+    ROPE_SLACK = "rope_slack"
+    MARKER_UNSEEN = "marker_unseen"
+
+
+_ONLY = {FaultKind.ROPE_SLACK: RobotSample, FaultKind.MARKER_UNSEEN: CameraFrame}
 
 
 @dataclass(frozen=True)
@@ -56,7 +71,7 @@ class Fault:
     out_of_order). value: the time_jump offset (s) or the rope_slack excess length (m).
     backlog: stall only: send the held samples when the stall ends. rope: rope_slack only."""
 
-    kind: str
+    kind: FaultKind
     stream: str = "*"
     start: float = 0.0
     end: float = math.inf
@@ -66,15 +81,18 @@ class Fault:
     rope: int = -1
 
     def __post_init__(self) -> None:
-        if self.kind not in FAULT_KINDS:
-            raise ValueError(f"Fault.kind: expected one of {FAULT_KINDS}, got {self.kind!r}")
+        try:
+            object.__setattr__(self, "kind", FaultKind(self.kind))
+        except ValueError:
+            raise ValueError(f"Fault.kind: expected one of {tuple(k.value for k in FaultKind)}, "
+                             f"got {self.kind!r}") from None
         if not (self.end > self.start):
             raise ValueError(f"Fault({self.kind}): expected end > start, got [{self.start}, {self.end})")
         if not 0.0 <= self.probability <= 1.0:
             raise ValueError(f"Fault({self.kind}).probability: expected 0..1, got {self.probability}")
         if self.rope not in (-1, 0, 1):
             raise ValueError(f"Fault({self.kind}).rope: expected -1 (both), 0 (wrist) or 1 (proximal), got {self.rope}")
-        if self.kind == "time_jump" and not math.isfinite(self.value):
+        if self.kind is FaultKind.TIME_JUMP and not math.isfinite(self.value):
             raise ValueError(f"Fault(time_jump).value: expected a finite offset in s, got {self.value}")
 
     def applies(self, key: str, sample: Sample, t_true: float) -> bool:
@@ -113,10 +131,6 @@ def load_faults(path: str | Path) -> tuple[list[Fault], int]:
         except (TypeError, ValueError) as e:
             raise ValueError(f"{where}: {e}") from None
     return faults, seed
-
-
-def _key(sample: Sample) -> str:
-    return f"{sample.stream}_{sample.camera_id}" if isinstance(sample, CameraFrame) else sample.stream
 
 
 def non_finite(sample: Sample, value: float) -> Sample:
@@ -159,28 +173,94 @@ def blank_frame(frame: CameraFrame) -> CameraFrame:
     return replace(frame, rgb=np.zeros_like(frame.rgb), depth=np.zeros_like(frame.depth))
 
 
-class FaultySource:
-    """``source`` with ``faults`` injected (deterministic for a seed). ``info`` and other
-    attributes (``truth``, ...) are those of the wrapped source."""
+@dataclass
+class _Injection:
+    """What one pass of ``FaultySource.timed`` carries from sample to sample: the samples
+    each backlogged stall holds (by fault index), the sample of each stream key waiting
+    to go after the next one, and l_p (m, Eq. 13) for rope slack."""
 
-    def __init__(self, source, faults: Iterable[Fault], seed: int = 0):
+    cuff_to_elbow: float | None
+    held: dict[int, list[tuple[float, Sample]]] = field(default_factory=dict)
+    swapped: dict[str, Sample] = field(default_factory=dict)
+    copies: int = 1  # of the current sample
+
+
+# One function per fault kind: (pass state, fault index, fault, stream key, true time,
+# sample so far) -> the sample as sent (None: not sent now).
+_Apply = Callable[[_Injection, int, Fault, str, float, Sample], Sample | None]
+
+
+def _drop(run: _Injection, i: int, f: Fault, key: str, t_true: float, s: Sample) -> Sample | None:
+    return None
+
+
+def _stall(run: _Injection, i: int, f: Fault, key: str, t_true: float, s: Sample) -> Sample | None:
+    if f.backlog:
+        run.held.setdefault(i, []).append((t_true, s))
+    return None
+
+
+def _nan(run: _Injection, i: int, f: Fault, key: str, t_true: float, s: Sample) -> Sample | None:
+    return non_finite(s, math.nan)
+
+
+def _inf(run: _Injection, i: int, f: Fault, key: str, t_true: float, s: Sample) -> Sample | None:
+    return non_finite(s, math.inf)
+
+
+def _duplicate(run: _Injection, i: int, f: Fault, key: str, t_true: float, s: Sample) -> Sample | None:
+    run.copies = 2
+    return s
+
+
+def _time_jump(run: _Injection, i: int, f: Fault, key: str, t_true: float, s: Sample) -> Sample | None:
+    return replace(s, t=s.t + f.value)
+
+
+def _rope_slack(run: _Injection, i: int, f: Fault, key: str, t_true: float, s: Sample) -> Sample | None:
+    return rope_slack(s, f.value, f.rope, run.cuff_to_elbow)
+
+
+def _marker_unseen(run: _Injection, i: int, f: Fault, key: str, t_true: float, s: Sample) -> Sample | None:
+    return blank_frame(s)
+
+
+def _out_of_order(run: _Injection, i: int, f: Fault, key: str, t_true: float, s: Sample) -> Sample | None:
+    if key in run.swapped:  # one swap at a time per stream
+        return s
+    run.swapped[key] = s
+    return None
+
+
+APPLY: dict[FaultKind, _Apply] = {
+    FaultKind.DROP: _drop, FaultKind.STALL: _stall, FaultKind.NAN: _nan, FaultKind.INF: _inf,
+    FaultKind.DUPLICATE: _duplicate, FaultKind.TIME_JUMP: _time_jump, FaultKind.ROPE_SLACK: _rope_slack,
+    FaultKind.MARKER_UNSEEN: _marker_unseen, FaultKind.OUT_OF_ORDER: _out_of_order,
+}
+
+
+class FaultySource:
+    """``source`` with ``faults`` injected (deterministic for a seed): a source of its own
+    (``tracking.hal.HasTruth``) with the wrapped source's ``info`` and ``truth``. It is
+    never live: polling would bypass the faults, so a live source with faults is iterated."""
+
+    def __init__(self, source: HasTruth, faults: Iterable[Fault], seed: int = 0):
         self.source = source
         self.info = source.info
         self.faults = list(faults)
         self.seed = seed
-        self.injected: list[tuple[float, str, str]] = []
+        self.injected: list[tuple[float, str, FaultKind]] = []
 
-    def __getattr__(self, name: str):
-        if name in ("source", "info", "faults", "seed", "injected", "poll"):
-            raise AttributeError(name)  # (poll would bypass the faults)
-        return getattr(self.source, name)
+    @property
+    def truth(self) -> SourceTruth | None:
+        """The wrapped source's truth: the faults act on the sensors, not on the body."""
+        return self.source.truth
 
     def timed(self) -> Iterator[tuple[float, Sample]]:
         """(true time, sample) in the order the faulty device would send them."""
         rng = np.random.default_rng(self.seed)
-        l_p = self.info.params.get("cuff_to_elbow_m")
-        held: dict[int, list[tuple[float, Sample]]] = {}  # stall index -> held samples
-        swapped: dict[str, Sample] = {}  # stream key -> sample waiting to go after the next one
+        run = _Injection(self.info.params.get("cuff_to_elbow_m"))
+        held, swapped = run.held, run.swapped
         log = self.injected
         t_true = 0.0
         for sample in self.source:
@@ -189,9 +269,9 @@ class FaultySource:
             for i in [i for i in held if t_true >= self.faults[i].end]:
                 for item in held.pop(i):
                     yield t_true, item[1]
-            key = _key(sample)
+            key = stream_key(sample)
             out: Sample | None = sample
-            copies = 1
+            run.copies = 1
             for i, f in enumerate(self.faults):
                 if out is None or not f.applies(key, sample, t_true):
                     continue
@@ -199,30 +279,10 @@ class FaultySource:
                 if not hit:
                     continue
                 log.append((t_true, key, f.kind))
-                if f.kind == "drop":
-                    out = None
-                elif f.kind == "stall":
-                    if f.backlog:
-                        held.setdefault(i, []).append((t_true, out))
-                    out = None
-                elif f.kind == "nan":
-                    out = non_finite(out, math.nan)
-                elif f.kind == "inf":
-                    out = non_finite(out, math.inf)
-                elif f.kind == "duplicate":
-                    copies = 2
-                elif f.kind == "time_jump":
-                    out = replace(out, t=out.t + f.value)
-                elif f.kind == "rope_slack":
-                    out = rope_slack(out, f.value, f.rope, l_p)
-                elif f.kind == "marker_unseen":
-                    out = blank_frame(out)
-                elif f.kind == "out_of_order" and key not in swapped:
-                    swapped[key] = out
-                    out = None
+                out = APPLY[f.kind](run, i, f, key, t_true, out)
             if out is None:
                 continue
-            for _ in range(copies):
+            for _ in range(run.copies):
                 yield t_true, out
             if key in swapped and swapped[key] is not out:
                 yield t_true, swapped.pop(key)

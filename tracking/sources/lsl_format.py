@@ -26,10 +26,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Callable
 
 import numpy as np
 
-from tracking.hal import ARM_SIDES, ROBOT_KINDS, CameraFrame, ExoSample, ImuSample, RobotSample, Sample, SourceInfo
+from tracking.hal import (ARM_SIDES, ROBOT_KINDS, CameraFrame, ExoSample, ImuSample, RobotSample, Sample, SourceInfo,
+                          stream_key)
 
 FORMAT_NAME = "rehab-lsl"
 FORMAT_VERSION = 1
@@ -41,7 +43,6 @@ TYPE_CAMERA = "RGBD"
 TYPE_EVENTS = "Markers"
 DATA_TYPES = (TYPE_IMU, TYPE_ROBOT, TYPE_EXO, TYPE_CAMERA)
 DEVICE_TYPES = {TYPE_ROBOT: "end-effector", TYPE_EXO: "exoskeleton"}  # stream type -> robot kind
-SAMPLE_CLASS = {TYPE_IMU: ImuSample, TYPE_ROBOT: RobotSample, TYPE_EXO: ExoSample, TYPE_CAMERA: CameraFrame}
 
 EVENT_START = "session-start"
 EVENT_END = "session-end"
@@ -211,9 +212,6 @@ def check_channels(spec: StreamSpec, count: int, labels: list[str], units: list[
 
 # -- stream headers: what a stream says about itself, for LSL and XDF alike -------------
 
-STREAM_OF_TYPE = {TYPE_IMU: "imu", TYPE_ROBOT: "robot", TYPE_EXO: "exo", TYPE_CAMERA: "camera"}
-
-
 @dataclass(frozen=True)
 class StreamHeader:
     """One stream's description as a live LSL stream and an XDF file's StreamHeader
@@ -256,11 +254,6 @@ class StreamPlan:
     shape: tuple[int, int] = (0, 0)
 
 
-def stream_key(sample: Sample) -> str:
-    """The stream key of a sample: its ``stream``, ``<stream>_<camera_id>`` for cameras."""
-    return f"{sample.stream}_{sample.camera_id}" if isinstance(sample, CameraFrame) else sample.stream
-
-
 def sample_rate(info: SourceInfo, sample: Sample) -> float:
     """The nominal rate (Hz) of the sample's stream from ``info.rates`` (a camera by its
     key, id or stream name; 30 Hz when none is given)."""
@@ -288,20 +281,9 @@ def sample_header(info: SourceInfo, sample: Sample, session: str, clock_origin: 
     """The header of the stream that carries ``sample`` (first sample of its stream) for
     a device set ``session``: what ``LslPublisher`` declares and ``XdfRecorder`` writes."""
     key = stream_key(sample)
-    rehab = rehab_fields(session, sample.stream)
-    kinds: tuple[str, ...] = ()
-    if isinstance(sample, ImuSample):
-        spec, kinds = imu_spec(), IMU_KINDS
-    elif isinstance(sample, RobotSample):
-        spec, kinds = robot_spec(), ROBOT_KINDS_CH
-    elif isinstance(sample, ExoSample):
-        joints = info.exo_joints or tuple(f"j{i}" for i in range(np.asarray(sample.joints).size))
-        spec, kinds = exo_spec(tuple(joints)), ("JointPosition",) * len(joints)
-    else:
-        h, w = np.asarray(sample.rgb).shape[:2]
-        spec = camera_spec(h, w)
-        rehab.update(camera_id=sample.camera_id, height=str(h), width=str(w), depth_unit_m=repr(DEPTH_UNIT_M),
-                     layout=CAMERA_LAYOUT)
+    kind = KIND_OF_SAMPLE[type(sample)]
+    spec, kinds, extra = kind.send(info, sample)
+    rehab = {**rehab_fields(session, sample.stream), **extra}
     params: dict[str, str] = {}
     if spec.lsl_type in DEVICE_TYPES:
         rehab.update(device_metadata(info))
@@ -309,8 +291,7 @@ def sample_header(info: SourceInfo, sample: Sample, session: str, clock_origin: 
             rehab["clock_origin"] = repr(float(clock_origin))
         params = {str(k): repr(float(v)) for k, v in info.params.items()}
     return StreamHeader(f"{session}-{key}", spec.lsl_type, spec.channel_count, sample_rate(info, sample),
-                        "int32" if spec.lsl_type == TYPE_CAMERA else "double64", f"{session}/{key}", rehab, params,
-                        spec.labels or (), spec.units or (), kinds)
+                        kind.formats[0], f"{session}/{key}", rehab, params, spec.labels or (), spec.units or (), kinds)
 
 
 def check_format(rehab: dict[str, str], where: str) -> None:
@@ -359,30 +340,16 @@ def check_streams(device: StreamHeader, others: list[StreamHeader], robot_kind: 
         rate = h.nominal_srate
         if not rate > 0:
             raise ValueError(f"{w}: nominal rate: expected a regular rate > 0 Hz, got {rate}")
-        formats = ("int32",) if h.lsl_type == TYPE_CAMERA else ("double64", "float32")
-        if h.channel_format not in formats:
-            raise ValueError(f"{w}: channel format: expected {' or '.join(formats)}, got {h.channel_format!r}")
-        stream = h.rehab.get("stream") or STREAM_OF_TYPE[h.lsl_type]
-        camera_id, shape = "", (0, 0)
-        if h.lsl_type == TYPE_IMU:
-            spec = imu_spec()
-        elif h.lsl_type == TYPE_ROBOT:
-            spec = robot_spec()
-        elif h.lsl_type == TYPE_EXO:
-            spec = exo_spec(tuple(h.labels))
+        if h.lsl_type not in STREAM_KINDS:
+            raise ValueError(f"{w}: stream type {h.lsl_type!r}: expected one of {DATA_TYPES}")
+        kind = STREAM_KINDS[h.lsl_type]
+        if h.channel_format not in kind.formats:
+            raise ValueError(f"{w}: channel format: expected {' or '.join(kind.formats)}, got {h.channel_format!r}")
+        stream = h.rehab.get("stream") or kind.stream
+        spec, camera_id, shape = kind.receive(h, w)
+        if h.lsl_type == TYPE_EXO:
             exo_joints = tuple(h.labels)
-        else:
-            camera_id = h.rehab.get("camera_id", "")
-            try:
-                shape = (int(h.rehab["height"]), int(h.rehab["width"]))
-                unit = float(h.rehab.get("depth_unit_m", DEPTH_UNIT_M))
-            except (KeyError, ValueError):
-                raise ValueError(f"{w}: rehab/height, rehab/width: expected the frame size in pixels") from None
-            if not camera_id:
-                raise ValueError(f"{w}: rehab/camera_id: expected the camera's id")
-            if unit != DEPTH_UNIT_M:
-                raise ValueError(f"{w}: rehab/depth_unit_m: expected {DEPTH_UNIT_M}, got {unit}")
-            spec = camera_spec(*shape)
+        if camera_id:
             cameras.append(camera_id)
         check_channels(spec, h.channel_count, list(h.labels), list(h.units), w)
         key = f"{stream}_{camera_id}" if camera_id else stream
@@ -396,6 +363,92 @@ def check_streams(device: StreamHeader, others: list[StreamHeader], robot_kind: 
                       cameras=tuple(dev["cameras"]) or tuple(sorted(cameras)), params=dev["params"],
                       nominal_shoulder=dev["nominal_shoulder"])
     return info, plans, dev["clock_origin"]
+
+
+# -- what differs per stream type: one small function each -----------------------------
+
+Layout = tuple[StreamSpec, tuple[str, ...], dict[str, str]]  # spec, channel kinds, extra rehab fields
+Received = tuple[StreamSpec, str, tuple[int, int]]  # spec, camera id, frame shape (H, W)
+
+
+def _imu_send(info: SourceInfo, sample: ImuSample) -> Layout:
+    return imu_spec(), IMU_KINDS, {}
+
+
+def _robot_send(info: SourceInfo, sample: RobotSample) -> Layout:
+    return robot_spec(), ROBOT_KINDS_CH, {}
+
+
+def _exo_send(info: SourceInfo, sample: ExoSample) -> Layout:
+    joints = info.exo_joints or tuple(f"j{i}" for i in range(np.asarray(sample.joints).size))
+    return exo_spec(tuple(joints)), ("JointPosition",) * len(joints), {}
+
+
+def _camera_send(info: SourceInfo, frame: CameraFrame) -> Layout:
+    h, w = np.asarray(frame.rgb).shape[:2]
+    return camera_spec(h, w), (), {"camera_id": frame.camera_id, "height": str(h), "width": str(w),
+                                   "depth_unit_m": repr(DEPTH_UNIT_M), "layout": CAMERA_LAYOUT}
+
+
+def _imu_receive(h: StreamHeader, where: str) -> Received:
+    return imu_spec(), "", (0, 0)
+
+
+def _robot_receive(h: StreamHeader, where: str) -> Received:
+    return robot_spec(), "", (0, 0)
+
+
+def _exo_receive(h: StreamHeader, where: str) -> Received:
+    return exo_spec(tuple(h.labels)), "", (0, 0)  # one channel per joint, named by its label
+
+
+def _camera_receive(h: StreamHeader, where: str) -> Received:
+    camera_id = h.rehab.get("camera_id", "")
+    try:
+        shape = (int(h.rehab["height"]), int(h.rehab["width"]))
+        unit = float(h.rehab.get("depth_unit_m", DEPTH_UNIT_M))
+    except (KeyError, ValueError):
+        raise ValueError(f"{where}: rehab/height, rehab/width: expected the frame size in pixels") from None
+    if not camera_id:
+        raise ValueError(f"{where}: rehab/camera_id: expected the camera's id")
+    if unit != DEPTH_UNIT_M:
+        raise ValueError(f"{where}: rehab/depth_unit_m: expected {DEPTH_UNIT_M}, got {unit}")
+    return camera_spec(*shape), camera_id, shape
+
+
+def _camera_rows(frames: list[CameraFrame]) -> np.ndarray:
+    return np.stack([camera_row(f) for f in frames])
+
+
+@dataclass(frozen=True)
+class StreamKind:
+    """One LSL stream type of the format: its hal sample type; the hal stream name when
+    ``rehab/stream`` gives none; the channel formats allowed (the first is the one sent);
+    ``rows``: (N, C) rows of samples; ``send``: the layout of the stream a first sample
+    opens; ``receive``: the layout a header describes, refused with ``where`` in the
+    message when it is not the format's."""
+
+    lsl_type: str
+    sample_class: type
+    stream: str
+    formats: tuple[str, ...]
+    rows: Callable[[list], np.ndarray]
+    send: Callable[[SourceInfo, Sample], Layout]
+    receive: Callable[[StreamHeader, str], Received]
+
+
+STREAM_KINDS = {k.lsl_type: k for k in (
+    StreamKind(TYPE_IMU, ImuSample, "imu", ("double64", "float32"), imu_rows, _imu_send, _imu_receive),
+    StreamKind(TYPE_ROBOT, RobotSample, "robot", ("double64", "float32"), robot_rows, _robot_send, _robot_receive),
+    StreamKind(TYPE_EXO, ExoSample, "exo", ("double64", "float32"), exo_rows, _exo_send, _exo_receive),
+    StreamKind(TYPE_CAMERA, CameraFrame, "camera", ("int32",), _camera_rows, _camera_send, _camera_receive),
+)}
+KIND_OF_SAMPLE = {k.sample_class: k for k in STREAM_KINDS.values()}
+
+
+def sample_rows(samples: list[Sample]) -> np.ndarray:
+    """(N, C) rows of samples of one stream, as its LSL stream (or XDF file) carries them."""
+    return KIND_OF_SAMPLE[type(samples[0])].rows(samples)
 
 
 def lost_after(rate: float) -> float:

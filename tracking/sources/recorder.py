@@ -19,7 +19,7 @@ Writes are streamed: files are flushed to the operating system at least every
 ``FLUSH_INTERVAL_S`` of sensor time (and of wall-clock time), and fsync'ed at most every
 ``FSYNC_INTERVAL_S`` of wall-clock time, so a process killed with SIGKILL loses at most
 the last ``FLUSH_INTERVAL_S`` of samples (a torn last line, which the replay drops). A live
-consumer calls ``tick()`` (``TeeSource.poll`` does) so that the last samples before a
+consumer calls ``tick()`` (``LiveTeeSource.poll`` does) so that the last samples before a
 stream goes silent reach the OS too, not only when the next sample comes. The header is
 replaced atomically (``tracking.io.atomic``: temporary file, fsync, ``os.replace``, fsync
 of the folder): a crash leaves the old or the new header, never a half-written one.
@@ -36,7 +36,8 @@ from typing import Callable, Iterator
 
 import numpy as np
 
-from tracking.hal import CameraFrame, ExoSample, ImuSample, RobotSample, Sample, SensorSource, SourceInfo
+from tracking.hal import (CameraFrame, ExoSample, HasTruth, ImuSample, LiveSource, RobotSample, Sample, SensorSource,
+                          SourceInfo, SourceTruth, StreamState, StreamStatus, live_source, stream_key)
 from tracking.io.atomic import SHARED, write_json_atomic
 
 FORMAT_NAME = "rehab-recording"
@@ -70,14 +71,6 @@ def flush_due(sensor_s: float, wall: float, flush_wall: float, fsync_wall: float
     most every ``FSYNC_INTERVAL_S`` of wall-clock time."""
     due = sensor_s >= FLUSH_INTERVAL_S or wall - flush_wall >= FLUSH_INTERVAL_S
     return due, due and wall - fsync_wall >= FSYNC_INTERVAL_S
-
-
-def stream_key(sample: Sample) -> str:
-    """The recording's name of the sample's stream: the sample's ``stream`` field, and
-    for camera frames ``<stream>_<camera_id>`` (one file pair per camera)."""
-    if isinstance(sample, CameraFrame):
-        return f"{sample.stream}_{sample.camera_id}"
-    return sample.stream
 
 
 def exo_columns(info: SourceInfo, n_joints: int) -> tuple[str, ...]:
@@ -328,34 +321,71 @@ def streams_stopped_early(spans: dict[str, tuple[float, float]], slack: float = 
 
 class TeeSource:
     """A source that yields the samples of ``source`` unchanged and records each one to
-    ``out_dir`` as it passes (the game records its sessions through it).
+    ``out_dir`` (a folder or FILE.xdf, ``open_recorder``) as it passes (the game records its
+    sessions through it); its ``info`` and ``truth`` are the wrapped source's.
+    ``tee_source`` makes the live variant for a live source."""
 
-    Other attributes (``truth``, ``health``, ...) are those of the wrapped source."""
-
-    def __init__(self, source: SensorSource, out_dir: str | os.PathLike):
+    def __init__(self, source: HasTruth, out_dir: str | os.PathLike):
         self.source = source
         self.info = source.info
         self.recorder = open_recorder(out_dir, source.info)
+
+    @property
+    def truth(self) -> SourceTruth | None:
+        return self.source.truth
 
     def __iter__(self) -> Iterator[Sample]:
         for sample in self.source:
             self.recorder.write(sample)
             yield sample
 
+    def close(self) -> None:
+        self.recorder.close()
+        self.source.close()
+
+
+class LiveTeeSource(TeeSource):
+    """A ``TeeSource`` of a live source, itself live (``tracking.hal.LiveSource``): the
+    polled samples are recorded, and each poll lets the recorder flush by the wall clock
+    (``Recorder.tick``) while the streams are silent. Health, events and clocks are the
+    wrapped source's; live streams carry no truth."""
+
+    def __init__(self, source: LiveSource, out_dir: str | os.PathLike):
+        super().__init__(source, out_dir)
+        self.live = source
+
+    @property
+    def truth(self) -> None:
+        return None
+
+    @property
+    def events(self) -> list[StreamStatus]:
+        return self.live.events
+
+    @property
+    def clock_offsets(self) -> list[tuple[float, str, float]]:
+        return self.live.clock_offsets
+
+    @property
+    def origin(self) -> float | None:
+        return self.live.origin
+
+    @property
+    def ended(self) -> bool:
+        return self.live.ended
+
+    def health(self) -> dict[str, StreamState]:
+        return self.live.health()
+
     def poll(self) -> list[Sample]:
-        """For live sources with a non-blocking ``poll()``: the polled samples, recorded."""
-        samples = self.source.poll()
+        samples = self.live.poll()
         for sample in samples:
             self.recorder.write(sample)
         self.recorder.tick()
         return samples
 
-    def __getattr__(self, name: str):
-        # only called for attributes TeeSource does not have itself
-        if name in ("source", "info", "recorder"):
-            raise AttributeError(name)
-        return getattr(self.source, name)
 
-    def close(self) -> None:
-        self.recorder.close()
-        self.source.close()
+def tee_source(source: HasTruth, out_dir: str | os.PathLike) -> TeeSource:
+    """``source`` recorded to ``out_dir`` as it is used: a ``LiveTeeSource`` when it is live."""
+    live = live_source(source)
+    return TeeSource(source, out_dir) if live is None else LiveTeeSource(live, out_dir)

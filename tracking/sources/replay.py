@@ -20,12 +20,13 @@ from __future__ import annotations
 import heapq
 import os
 import warnings
+from functools import cached_property
 from pathlib import Path
 from typing import Iterator
 
 import numpy as np
 
-from tracking.hal import CameraFrame, ExoSample, ImuSample, RobotSample, Sample, SourceInfo
+from tracking.hal import CameraFrame, ExoSample, ImuSample, RobotSample, Sample, SourceInfo, SourceTruth
 from tracking.io.header import read_format_header
 from tracking.io.table import TornRecordingWarning, read_table
 from tracking.sources.recorder import (CAMERA_COLUMNS, FORMAT_NAME, FORMAT_VERSION, HEADER_FILE, IMU_COLUMNS,
@@ -171,14 +172,13 @@ class ReplaySource:
         self._streams = [_Stream(self.path, key, entry, self.info) for key, entry in self.header["streams"].items()]
         self.counts = {s.key: len(s) for s in self._streams}
 
-    @property
-    def truth(self):
+    @cached_property
+    def truth(self) -> SourceTruth | None:
         """The simulation's ground truth when the recording holds one (``DIR/truth/`` of an
         end-effector session or ``DIR/optical_truth/`` of an exoskeleton one, as ``simulate``
-        and ``record --source sim`` write them), else None. Never in the samples."""
-        if not hasattr(self, "_truth"):
-            self._truth = read_source_truth(self.path)
-        return self._truth
+        and ``record --source sim`` write them), else None. Never in the samples; read on
+        first use."""
+        return read_source_truth(self.path)
 
     def __iter__(self) -> Iterator[Sample]:
         for _, sample in heapq.merge(*self._streams, key=lambda item: item[0]):

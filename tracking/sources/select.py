@@ -125,9 +125,9 @@ def open_source(spec: str | Sequence[str], args: argparse.Namespace | None = Non
         source = FaultySource(source, faults, seed)
     record_dir = getattr(args, "record", None)
     if record_dir:
-        from tracking.sources.recorder import TeeSource
+        from tracking.sources.recorder import tee_source
 
-        source = TeeSource(source, record_dir)
+        source = tee_source(source, record_dir)
     return source
 
 

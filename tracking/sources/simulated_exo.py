@@ -89,6 +89,10 @@ class OpticalTruth:
         """True arm pose in the m0 frame (Eq. 10), (N, 4, 4)."""
         return inv_T(self.markers["m0"]) @ self.joints["arm"]
 
+    @property
+    def shoulder(self) -> np.ndarray:  # tracking.hal.SourceTruth: the true GH centre (N, 3) m in R
+        return self.kin.shoulder
+
 
 def design_calibration(fit: ExoFit, mounts: dict, rest_markers: dict, rest_joints: dict,
                        forearm_length: float | None = None) -> OpticalCalibration:

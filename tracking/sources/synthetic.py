@@ -33,7 +33,9 @@ def synthetic_info(robot_kind: str = "end-effector", cameras: tuple[str, ...] = 
 class SyntheticSource:
     """Samples at the nominal rates of ``info`` over [0, duration) s; values are smooth
     functions of time with irrational-looking decimals (so float round trips are
-    meaningful). ``frame_shape``: (H, W) of camera frames."""
+    meaningful). ``frame_shape``: (H, W) of camera frames. No truth (``truth`` None)."""
+
+    truth = None
 
     def __init__(self, duration: float, info: SourceInfo | None = None, seed: int = 0,
                  frame_shape: tuple[int, int] = (12, 16), start: float = 0.0):

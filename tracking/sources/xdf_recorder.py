@@ -32,7 +32,7 @@ from typing import Callable
 
 import numpy as np
 
-from tracking.hal import CameraFrame, ExoSample, ImuSample, RobotSample, Sample, SourceInfo
+from tracking.hal import CameraFrame, Sample, SourceInfo, stream_key
 from tracking.sources import lsl_format as F
 from tracking.sources.recorder import flush_due
 from tracking.sources.xdf_writer import XdfWriter, footer_xml, header_xml
@@ -53,13 +53,7 @@ class _Out:
 
 
 def _row(sample: Sample) -> np.ndarray:
-    if isinstance(sample, ImuSample):
-        return F.imu_rows([sample])[0]
-    if isinstance(sample, RobotSample):
-        return F.robot_rows([sample])[0]
-    if isinstance(sample, ExoSample):
-        return F.exo_rows([sample])[0]
-    return F.camera_row(sample)
+    return F.sample_rows([sample])[0]
 
 
 class XdfRecorder:
@@ -97,7 +91,7 @@ class XdfRecorder:
         """Append one sample (any type of tracking.hal) to its stream."""
         if self._closed:
             raise ValueError(f"XDF recorder: {self.path} is closed")
-        key = F.stream_key(sample)
+        key = stream_key(sample)
         out = self._streams.get(key)
         if out is None:
             out = self._declare(key, F.sample_header(self.info, sample, self.session, clock_origin=0.0),

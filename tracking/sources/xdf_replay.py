@@ -84,7 +84,10 @@ class XdfSource:
     (``--lsl-name`` / ``--lsl-source-id``; picks one session of several).
     ``ignored``: descriptions of the file's streams that are not used (other devices,
     other sessions). ``clock_offsets``: per used stream key, the (time, offset) s pairs
-    stored in the file (raw stamp + offset = recorder's clock)."""
+    stored in the file (raw stamp + offset = recorder's clock). An XDF file holds the
+    sensors only: ``truth`` is None."""
+
+    truth = None
 
     def __init__(self, path: str | os.PathLike, name: str | None = None, source_id: str | None = None):
         import pyxdf
