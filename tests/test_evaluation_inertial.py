@@ -7,7 +7,10 @@ import numpy as np
 import pytest
 
 from tracking.evaluation import cli, metrics as M
-from tracking.evaluation.inertial import evaluate_subject, summarise, write_outputs
+from tracking.evaluation.inertial.report import write_outputs
+from tracking.evaluation.inertial.runs import evaluate_subject
+from tracking.evaluation.inertial.sessions import SessionSpec
+from tracking.evaluation.inertial.summary import summarise
 
 
 def test_metrics_on_analytic_cases():
@@ -31,12 +34,12 @@ def test_metrics_on_analytic_cases():
 
 @pytest.fixture(scope="module")
 def short_result():
-    return evaluate_subject(dict(subject="S3", seed=0, duration=70.0, sensitivity=False))
+    return evaluate_subject(SessionSpec(subject="S3", seed=0, duration=70.0, sensitivity=False))
 
 
 def test_short_session_summary_has_the_issue_keys(short_result, tmp_path):
     summary = summarise([short_result])
-    h = summary["headline"]
+    h = summary.headline.as_dict()
     assert set(h) == {"shoulder_error_cm", "elbow_error_deg", "heading_error_deg", "published", "confusion",
                       "first_convergence_s", "cycles"}
     for block in ("shoulder_error_cm", "elbow_error_deg"):

@@ -7,9 +7,11 @@ import numpy as np
 import pytest
 
 from tracking.evaluation import cli
-from tracking.evaluation.inertial import evaluate_subject, summarise
+from tracking.evaluation.inertial.runs import evaluate_subject
+from tracking.evaluation.inertial.sessions import SessionSpec
+from tracking.evaluation.inertial.summary import summarise
 
-SPEC = dict(subject="S3", seed=0, duration=45.0, sensitivity=False)
+SPEC = SessionSpec(subject="S3", seed=0, duration=45.0, sensitivity=False)
 
 
 @pytest.fixture(scope="module")
@@ -32,15 +34,16 @@ def _parse(argv):
 
 def test_a_replayed_session_evaluates_to_the_live_result(recorded):
     live = evaluate_subject(SPEC)
-    replay = evaluate_subject(dict(source=["replay", str(recorded)], sensitivity=False))
-    assert replay["subject"] == "S3" and replay["cycles"] == live["cycles"]
-    assert replay["motion_start"] == live["motion_start"]
+    replay = evaluate_subject(SessionSpec(source=("replay", str(recorded)), sensitivity=False))
+    assert replay.subject == "S3" and replay.cycles == live.cycles
+    assert replay.motion_start == live.motion_start
     for name in ("default", "published", "conventional"):
-        a, b = live["variants"][name], replay["variants"][name]
+        a, b = live.variants[name], replay.variants[name]
         for key in ("t", "ok", "shoulder_err", "elbow_err"):
-            np.testing.assert_array_equal(a[key], b[key], err_msg=f"{name}.{key}")
-        assert json.dumps(a["verdicts"]) == json.dumps(b["verdicts"])  # (NaN where a cycle had no estimate)
-    assert json.dumps(summarise([replay])["headline"]) == json.dumps(summarise([live])["headline"])
+            np.testing.assert_array_equal(getattr(a, key), getattr(b, key), err_msg=f"{name}.{key}")
+        # (as JSON: NaN where a cycle had no estimate)
+        assert json.dumps([v.to_dict() for v in a.verdicts]) == json.dumps([v.to_dict() for v in b.verdicts])
+    assert json.dumps(summarise([replay]).headline.as_dict()) == json.dumps(summarise([live]).headline.as_dict())
 
 
 def test_cli_replay_with_faults_and_errors(recorded, tmp_path):

@@ -73,6 +73,15 @@ def per_cycle_medians(t: np.ndarray, values: np.ndarray, cycles: Sequence) -> np
     return np.array([nanmedian(v[idx == k]) for k in range(len(cycles))])
 
 
+def unwrap_finite(x: np.ndarray) -> np.ndarray:
+    """np.unwrap (rad) over the finite values, NaN kept where they are."""
+    x = np.asarray(x, dtype=float)
+    out = np.full_like(x, np.nan)
+    m = np.isfinite(x)
+    out[m] = np.unwrap(x[m])
+    return out
+
+
 def match_cycles(judged: Sequence, truth: Sequence, min_overlap: float = 0.5) -> list[tuple[int, int]]:
     """Pairs (truth index, judged index): each truth cycle with the judged cycle that
     overlaps it most in time, if that overlap covers at least ``min_overlap`` of the

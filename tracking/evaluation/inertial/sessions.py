@@ -1,0 +1,118 @@
+"""Opening one session of the inertial evaluation: a simulated subject, a recording or live
+streams, with the truth to compare with and the exercise path that segments its cycles."""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from tracking.hal import SourceInfo
+
+
+@dataclass(frozen=True)
+class SessionSpec:
+    """What one evaluated session is. source: a ``--source`` spec ("sim", "replay DIR" as
+    ("replay", DIR), "lsl"); faults: fault file (``tracking.sources.faults``); truth: truth
+    folder to compare with (live sources). For sim: subject (shipped name) or subject_file,
+    sensor_file, seed, duration (s, None: the whole profile; other sources: cut to it), level.
+    lsl_*: the stream to resolve. sensitivity: also run the section 4.3.3 variants."""
+
+    source: tuple[str, ...] = ("sim",)
+    subject: str = "S1"
+    subject_file: str | None = None
+    sensor_file: str | None = None
+    seed: int = 0
+    duration: float | None = None
+    level: str = "rectangle"
+    faults: str | None = None
+    truth: str | None = None
+    lsl_name: str | None = None
+    lsl_source_id: str | None = None
+    lsl_timeout: float | None = None
+    sensitivity: bool = True
+
+
+@dataclass(frozen=True)
+class Session:
+    """One opened session: the source's info, all its samples (time order), the truth, the
+    exercise path (robot frame), the subject's name and the seconds it took to produce them."""
+
+    info: SourceInfo
+    samples: list
+    truth: object
+    path: object
+    subject: str
+    t_open: float
+
+
+def _session_path(truth, info):
+    """The exercise path of a recorded session, as the simulation placed it: the level and
+    subject named in the truth's meta (``tracking.truth.end_effector``)."""
+    from tracking.level import load_level
+
+    meta = truth.meta or {}
+    if "level" not in meta:
+        raise ValueError("evaluate inertial: the truth names no level (meta 'level'), so cycles cannot be segmented")
+    level = load_level(meta["level"])
+    try:
+        from tracking.sim.subject import load_subject
+
+        return level.place(load_subject(meta["subject"], meta.get("arm_side"))).path
+    except (KeyError, FileNotFoundError, ValueError):  # a subject this installation does not have
+        side = -1.0 if info.arm_side == "left" else 1.0
+        return level.path_from_shoulder(truth.nominal_shoulder, side)
+
+
+def _open_source(spec: SessionSpec, kind: str, path: str | None):
+    """The sensor source of a recording or of live streams."""
+    if kind == "replay":
+        from tracking.sources.replay import ReplaySource
+
+        return ReplaySource(path)
+    from tracking.sources.lsl import LslSource
+
+    return LslSource(name=spec.lsl_name, source_id=spec.lsl_source_id, timeout=spec.lsl_timeout or 10.0)
+
+
+def open_session(spec: SessionSpec) -> Session:
+    """The samples, truth and exercise path of one session (``SessionSpec``)."""
+    from tracking.sources.select import parse_source_spec
+
+    t0 = time.perf_counter()
+    kind, path = parse_source_spec(spec.source)
+    if kind == "sim":
+        from tracking.sources.simulated import SimulatedSource
+
+        subject = spec.subject_file or spec.subject
+        src = SimulatedSource(subject, "paper", level=spec.level, seed=spec.seed,
+                              sensors=spec.sensor_file, duration=spec.duration)
+        name = Path(str(subject)).stem
+        motion_path = src.motion.path  # the scripted patient of a subject walks the level's path
+    else:
+        src = _open_source(spec, kind, path)
+        motion_path = None
+    truth = src.truth
+    if spec.truth:
+        from tracking.truth.end_effector import read_truth
+
+        truth = read_truth(spec.truth)
+    if truth is None:
+        raise ValueError(f"evaluate inertial --source {' '.join(spec.source)}: no truth to compare with "
+                         "(a recording holds it in DIR/truth/; for live streams give --truth DIR)")
+    if spec.faults:
+        from tracking.sources.faults import FaultySource, load_faults
+
+        faults, seed = load_faults(spec.faults)
+        src = FaultySource(src, faults, seed)
+    try:
+        samples = list(src)
+        if kind != "sim" and spec.duration is not None and samples:
+            samples = [s for s in samples if s.t - samples[0].t <= spec.duration]
+    finally:
+        src.close()
+    if not samples:
+        raise ValueError(f"evaluate inertial: the source gave no samples ({list(spec.source)})")
+    if motion_path is None:
+        motion_path = _session_path(truth, src.info)
+        name = str((truth.meta or {}).get("subject", path or kind))
+    return Session(src.info, samples, truth, motion_path, name, time.perf_counter() - t0)
