@@ -91,3 +91,25 @@ def test_to_json_is_strict_json_with_null_for_non_finite_and_numpy_values():
                     "f": None, "g": "x"}
     with pytest.raises(TypeError, match="cannot write a object"):
         to_json({"x": object()})
+
+
+def test_the_table_writer_gives_markdown_and_csv_of_the_same_rows(tmp_path):
+    import csv
+
+    from tracking.evaluation.tables import Table
+
+    t = Table(["movement", "median cm"], [["proper", 1.37], ["compensatory", float("nan")]])
+    assert t.markdown() == ("| movement | median cm |\n|---|---|\n| proper | 1.37 |\n"
+                            "| compensatory | nan |\n")
+    t.write_csv(tmp_path / "t.csv", ["movement", "median"])
+    with open(tmp_path / "t.csv", newline="") as f:
+        assert list(csv.reader(f)) == [["movement", "median"], ["proper", "1.37"], ["compensatory", "nan"]]
+
+
+def test_per_label_values_are_read_by_label_and_reject_others():
+    from tracking.evaluation.inertial.summary import PerLabel
+
+    v = PerLabel.of(lambda l: len(l))
+    assert (v["proper"], v["compensatory"]) == (6, 12)
+    with pytest.raises(KeyError, match="transition"):
+        v["transition"]

@@ -119,9 +119,10 @@ class SubjectFigures:
         return out
 
     def as_dict(self) -> dict:
-        out = {f.name: asdict(getattr(self, f.name)) if f.name.startswith("confusion") else getattr(self, f.name)
-               for f in fields(self) if f.name != "medians"}
-        return out | self.flat_medians()
+        return {"confusion": asdict(self.confusion), "unjudged": self.unjudged,
+                "confusion_published": asdict(self.confusion_published), "unjudged_published": self.unjudged_published,
+                "confusion_conventional": asdict(self.confusion_conventional), "convergence_s": self.convergence_s,
+                "convergence_s_published": self.convergence_s_published} | self.flat_medians()
 
 
 @dataclass(frozen=True)
@@ -176,11 +177,13 @@ class Details:
     speed: dict[str, dict[str, float]]
 
     def as_dict(self) -> dict:
-        out = {f.name: getattr(self, f.name) for f in fields(self)}
-        out["per_subject"] = {s: f.as_dict() for s, f in self.per_subject.items()}
-        for key in ("displacement_error_cm", "percentiles", "stability", "sensitivity"):
-            out[key] = {k: asdict(v) for k, v in out[key].items()}
-        return out
+        each = lambda d: {k: asdict(v) for k, v in d.items()}
+        return {"displacement_error_cm": each(self.displacement_error_cm),
+                "per_subject": {s: f.as_dict() for s, f in self.per_subject.items()},
+                "unjudged_cycles": self.unjudged_cycles,
+                "first_convergence_s_published": self.first_convergence_s_published,
+                "percentiles": each(self.percentiles), "stability": each(self.stability),
+                "sensitivity": each(self.sensitivity), "speed": self.speed}
 
 
 @dataclass(frozen=True)
