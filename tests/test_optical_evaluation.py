@@ -4,12 +4,14 @@ import json
 
 import pytest
 
-from tracking.evaluation import optical
+from tracking.evaluation import metrics as M
+from tracking.evaluation.optical import command
+from tracking.evaluation.optical.study import evaluate
 
 
 def test_arguments_of_evaluate_optical():
     p = argparse.ArgumentParser()
-    optical.add_arguments(p)
+    command.add_arguments(p)
     a = p.parse_args(["--out", "x", "--json", "y.json", "--quick"])
     assert a.out == "x" and a.json == "y.json" and a.quick and a.subject == "S1"
     with pytest.raises(SystemExit):
@@ -18,7 +20,7 @@ def test_arguments_of_evaluate_optical():
 
 @pytest.mark.slow
 def test_quick_evaluation_writes_the_tables_figures_and_json(tmp_path):
-    s = optical.evaluate(tmp_path, quick=True, log=lambda m: None)
+    s = evaluate(tmp_path, quick=True, log=lambda m: None)
     for f in ("table5.md", "table6.md", "sensitivity.csv", "fig13_boxplots.png", "fig17_COMB.png", "results.json"):
         assert (tmp_path / f).exists(), f
     back = json.loads((tmp_path / "results.json").read_text())
@@ -26,4 +28,5 @@ def test_quick_evaluation_writes_the_tables_figures_and_json(tmp_path):
     assert back["arm_orientation_rms_deg"]["improved"] < back["arm_orientation_rms_deg"]["paper"]
     assert back["arm_orientation_rms_deg"]["improved"] < back["arm_orientation_rms_deg"]["exoskeleton"]
     assert back["calibration_gh_error_mm"] < 5.0
-    assert s["marker_rms_mm"]["m0"] < 1.0
+    assert s.marker_rms_mm.m0 < 1.0
+    assert json.loads(M.to_json(s.as_dict())) == back  # results.json is the returned summary

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from tracking.evaluation.optical import relative_sensitivity
+from tracking.evaluation.optical.sensitivity import relative_sensitivity
 from tracking.geometry.arm_frames import paper_rot_from_segment, segment_rot_from_paper, yxz_to_matrix
 from tracking.geometry.marker_geometry import DEFAULT_MARKER
 from tracking.geometry.rotations import rotation_angle

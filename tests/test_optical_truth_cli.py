@@ -7,7 +7,9 @@ import numpy as np
 import pytest
 
 from tracking.evaluation import metrics as M
-from tracking.evaluation import optical
+from tracking.evaluation.optical import command
+from tracking.evaluation.optical.errors import match_times
+from tracking.evaluation.optical.recording import evaluate_recording, evaluate_source
 from tracking.sim import cli
 
 SAMPLES = 60
@@ -42,7 +44,7 @@ def in_memory():
     out = {}
     for method in ("default", "exoskeleton-angles"):
         src = SimulatedExoSource("COMB", "S1", samples=SAMPLES, seed=4)
-        out[method] = optical.evaluate_source(src, src.truth, method)
+        out[method] = evaluate_source(src, src.truth, method)
         src.close()
     return out
 
@@ -72,17 +74,18 @@ def test_simulate_exoskeleton_records_sensors_and_optical_truth(recording):
 @pytest.mark.parametrize("method", ["default", "exoskeleton-angles"])
 def test_replayed_recording_gives_the_in_memory_figures(recording, in_memory, method):
     out, _ = recording
-    got = optical.evaluate_recording(out, method)
+    got = evaluate_recording(out, method)
     want = in_memory[method]
+    got_json, want_json = got.as_dict(), want.as_dict()
     for key in FIGURES:  # (as JSON text: floats by repr, exact; NaN as null)
-        assert M.to_json(got[key]) == M.to_json(want[key]), key
-    assert got["estimates_with_pose"] == SAMPLES and got["unmatched_estimates"] == 0
+        assert M.to_json(got_json[key]) == M.to_json(want_json[key]), key
+    assert got.estimates_with_pose == SAMPLES and got.unmatched_estimates == 0
     if method == "default":
-        assert got["arm_position_rms_mm"] < 3.0 and got["arm_orientation_rms_deg"] < 1.5
-        assert got["marker_rms_mm"]["m0"] < 3.0 and got["marker_rms_mm"]["m1"] < 3.0
+        assert got.arm_position_rms_mm < 3.0 and got.arm_orientation_rms_deg < 1.5
+        assert got.marker_rms_mm.m0 < 3.0 and got.marker_rms_mm.m1 < 3.0
     else:  # the encoders-only baseline: no markers, and clearly worse than the cameras
-        assert np.isnan(got["marker_rms_mm"]["m0"])
-        assert got["arm_orientation_rms_deg"] > 2 * in_memory["default"]["arm_orientation_rms_deg"]
+        assert np.isnan(got.marker_rms_mm.m0)
+        assert got.arm_orientation_rms_deg > 2 * in_memory["default"].arm_orientation_rms_deg
 
 
 @pytest.mark.slow
@@ -90,39 +93,40 @@ def test_calibration_sim_calibrates_for_the_truths_subject_and_seed(recording, i
     """Slow: the whole calibration procedure (calibration object and CAL movement rendered
     and tracked) before the evaluation."""
     out, _ = recording
-    got = optical.evaluate_recording(out, "default", calibration="sim")
+    got = evaluate_recording(out, "default", calibration="sim")
     design = in_memory["default"]
-    assert got["calibration"]["gh_centre_error_mm"] < 5.0 and got["calibration"]["r0_mount_error_mm"] < 0.5
+    assert got.calibration.gh_centre_error_mm < 5.0 and got.calibration.mounts["r0"].mount_error_mm < 0.5
+    assert got.as_dict()["calibration"]["r0_mount_error_mm"] == got.calibration.mounts["r0"].mount_error_mm
     # the calibrated camera mounts (design mounts 2 mm off) remove most of the arm position error
-    assert got["arm_position_rms_mm"] < 0.8 * design["arm_position_rms_mm"]
-    assert got["marker_rms_mm"]["m0"] < 0.5 * design["marker_rms_mm"]["m0"]
+    assert got.arm_position_rms_mm < 0.8 * design.arm_position_rms_mm
+    assert got.marker_rms_mm.m0 < 0.5 * design.marker_rms_mm.m0
 
 
 def test_evaluate_optical_source_replay_command(recording, tmp_path, capsys):
     out, _ = recording
     dest = tmp_path / "r.json"
-    args = parse(optical, "--source", "replay", str(out), "--method", "paper", "--json", str(dest))
-    assert optical.run(args) == 0
+    args = parse(command, "--source", "replay", str(out), "--method", "paper", "--json", str(dest))
+    assert command.run(args) == 0
     back = json.loads(dest.read_text())
     assert json.loads(capsys.readouterr().out) == back
     assert back["method"] == "paper" and back["estimates"] == SAMPLES and back["truth"]["seed"] == 4
     assert 0 < back["arm_orientation_rms_deg"] < 5 and back["status"]
     # a truth given separately (live sessions: publish --out DIR) works the same
-    args = parse(optical, "--source", "replay", str(out), "--truth", str(out / "optical_truth"))
-    assert optical.run(args) == 0
+    args = parse(command, "--source", "replay", str(out), "--truth", str(out / "optical_truth"))
+    assert command.run(args) == 0
     assert json.loads(capsys.readouterr().out)["estimates"] == SAMPLES
 
 
 def test_evaluate_optical_arguments_keep_the_full_evaluation(tmp_path):
-    a = parse(optical, "--out", "x", "--json", "y.json", "--quick")
+    a = parse(command, "--out", "x", "--json", "y.json", "--quick")
     assert a.out == "x" and a.source is None and a.method == "default"
-    a = parse(optical, "--source", "replay", "DIR")
+    a = parse(command, "--source", "replay", "DIR")
     assert a.out is None and a.source == ["replay", "DIR"]
     for argv in ([], ["--out", "x", "--source", "replay", "DIR"], ["--source", "replay", "D", "--method", "x"]):
         with pytest.raises(SystemExit):
-            parse(optical, *argv)
+            parse(command, *argv)
     with pytest.raises(ValueError, match="only 'replay DIR'"):
-        optical.run(parse(optical, "--source", "sim"))
+        command.run(parse(command, "--source", "sim"))
 
 
 def test_a_recording_without_optical_truth_is_named(tmp_path):
@@ -132,7 +136,7 @@ def test_a_recording_without_optical_truth_is_named(tmp_path):
     info = SourceInfo("exoskeleton", "right", {"exo": 66.6}, exo_joints=("a", "b"))
     record(ListSource(info, [ExoSample(0.0, np.zeros(2))]), tmp_path / "rec")
     with pytest.raises(FileNotFoundError, match="optical_truth/header.json"):
-        optical.evaluate_recording(tmp_path / "rec")
+        evaluate_recording(tmp_path / "rec")
 
 
 def test_an_end_effector_recording_is_sent_to_the_inertial_study(tmp_path):
@@ -142,14 +146,14 @@ def test_an_end_effector_recording_is_sent_to_the_inertial_study(tmp_path):
     info = SourceInfo("end-effector", "right", {"imu": 100.0}, name="cable")
     record(ListSource(info, [ImuSample(0.0, np.zeros(3), np.zeros(3))]), tmp_path / "rec")
     with pytest.raises(ValueError, match="end-effector device.*evaluate inertial --source replay"):
-        optical.evaluate_recording(tmp_path / "rec")
+        evaluate_recording(tmp_path / "rec")
 
 
 def test_match_times_pairs_within_the_tolerance():
-    k = optical.match_times([0.0004, 1.5, 2.0, -1.0, 0.9995, 7.0], [0.0, 1.0, 2.0])
+    k = match_times([0.0004, 1.5, 2.0, -1.0, 0.9995, 7.0], [0.0, 1.0, 2.0])
     assert k.tolist() == [0, -1, 2, -1, 1, -1]
-    assert optical.match_times([1.0], []).tolist() == [-1]
-    assert optical.match_times([0.5, 3.0], [0.5]).tolist() == [0, -1]
+    assert match_times([1.0], []).tolist() == [-1]
+    assert match_times([0.5, 3.0], [0.5]).tolist() == [0, -1]
 
 
 def test_simulate_publish_and_play_share_the_device_options():
@@ -218,19 +222,19 @@ def test_live_exoskeleton_session_is_evaluated_against_the_emulators_truth(tmp_p
     finally:
         pub_out, _ = publisher.communicate(timeout=120)
     assert publisher.returncode == 0 and recorder.returncode == 0, (pub_out, recorder.stderr)
-    got = optical.evaluate_recording(rec, "default", truth_dir=emu)
-    assert got["unmatched_estimates"] == 0 and got["estimates"] >= 260 and got["valid_fraction"] == 1.0
+    got = evaluate_recording(rec, "default", truth_dir=emu)
+    assert got.unmatched_estimates == 0 and got.estimates >= 260 and got.valid_fraction == 1.0
     # the live session is the simulated one: the in-memory figures, up to the ~1e-13 s the
     # LSL time stamps carry (they move the encoder extrapolation)
     from tracking.sources.simulated_exo import SimulatedExoSource
 
     src = SimulatedExoSource("SFE", "S1", samples=266, seed=0)
-    want = optical.evaluate_source(src, src.truth, "default")
+    want = evaluate_source(src, src.truth, "default")
     src.close()
-    assert got["estimates"] == want["estimates"]
-    for key in ("arm_position_rms_mm", "arm_orientation_rms_deg"):
-        assert got[key] == pytest.approx(want[key], rel=1e-9), key
-    assert got["marker_rms_mm"]["m1"] == pytest.approx(want["marker_rms_mm"]["m1"], rel=1e-9)
+    assert got.estimates == want.estimates
+    assert got.arm_position_rms_mm == pytest.approx(want.arm_position_rms_mm, rel=1e-9)
+    assert got.arm_orientation_rms_deg == pytest.approx(want.arm_orientation_rms_deg, rel=1e-9)
+    assert got.marker_rms_mm.m1 == pytest.approx(want.marker_rms_mm.m1, rel=1e-9)
 
 
 def test_re_recording_a_replayed_exoskeleton_session_keeps_its_optical_truth(recording, tmp_path, capsys):

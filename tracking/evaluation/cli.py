@@ -14,7 +14,7 @@ import importlib
 STUDIES: dict[str, tuple[str, str]] = {
     "inertial": ("tracking.evaluation.inertial.command", "inertial-robotic tracking on the virtual patient (Tables 1-3, Fig. 12)"),
     "broad": ("tracking.evaluation.broad", "heading offset on a real BROAD trial (IMU + optical reference)"),
-    "optical": ("tracking.evaluation.optical", "optical-exoskeleton tracking (the optical paper's tables)"),
+    "optical": ("tracking.evaluation.optical.command", "optical-exoskeleton tracking (the optical paper's tables)"),
 }
 
 
