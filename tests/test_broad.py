@@ -43,17 +43,24 @@ def test_optical_positions_become_25hz_robot_samples_rotated_about_z(data):
 def test_known_rotation_recovered_on_a_slice(data):
     sl = _slice(data, 25.0, 95.0)
     res = evaluate_trial(sl, rotate_deg=137.0)
-    assert res["windows"] >= 8
-    assert res["heading_error_deg"]["median"] < 0.75
-    assert res["heading_error_deg"]["p90"] < 1.5
-    assert res["inclination_rmse_deg"] < 1.0
+    c = res.counts
+    assert c.windows >= 8
+    assert res.heading_error_deg.median < 0.75
+    assert res.heading_error_deg.p90 < 1.5
+    assert res.inclination_rmse_deg < 1.0
     # the counts describe one set of windows (those in the movement phase) and add up
-    assert res["windows"] + res["windows_skipped"] + res["windows_accepted_unscored"] == res["windows_evaluated"]
-    assert sum(res["window_verdicts"].values()) == res["windows_evaluated"]
-    assert res["window_verdicts"].get("accepted", 0) >= res["windows"]
+    assert c.windows + c.windows_skipped + c.windows_accepted_unscored == c.windows_evaluated
+    assert sum(c.window_verdicts.values()) == c.windows_evaluated
+    assert c.window_verdicts.get("accepted", 0) >= c.windows
+    # the JSON of evaluate broad keeps the counts at the top level
+    back = res.as_dict()
+    assert back["windows"] == c.windows and back["heading_error_deg"]["median"] == res.heading_error_deg.median
+    assert list(back)[:4] == ["trial", "method", "rotate_deg", "heading_error_deg"] and "counts" not in back
 
 
 def test_window_counts_add_up_and_keep_outside_updates_apart():
+    from dataclasses import asdict
+
     from tracking.evaluation.broad import window_counts
     from tracking.inertial.heading import WindowResult
 
@@ -61,7 +68,7 @@ def test_window_counts_add_up_and_keep_outside_updates_apart():
           WindowResult(14.0, "accepted", offset=0.1), WindowResult(18.0, "low_excitation"),
           WindowResult(22.0, "accepted", offset=0.2), WindowResult(40.0, "accepted", offset=0.2)]
     c = window_counts(ws, 5.0, 30.0)
-    assert c == {"windows": 2, "windows_skipped": 1, "windows_accepted_unscored": 1, "windows_evaluated": 4,
+    assert asdict(c) == {"windows": 2, "windows_skipped": 1, "windows_accepted_unscored": 1, "windows_evaluated": 4,
                  "window_verdicts": {"accepted": 3, "low_excitation": 1}, "windows_outside_movement": 2}
 
 
@@ -74,9 +81,9 @@ def test_windows_without_horizontal_excitation_are_skipped(data):
     pos[:, 1] = np.nanmean(pos[:, 1])
     pos[:, 2] = pos[:, 2] + 0.15 * np.sin(2 * np.pi * sl["t"] / 3.0)
     sl["opt_pos"] = pos
-    res = evaluate_trial(sl, rotate_deg=137.0)
-    assert res["windows"] == 0
-    assert res["window_verdicts"].get("low_excitation", 0) + res["window_verdicts"].get("incoherent", 0) >= 5
+    c = evaluate_trial(sl, rotate_deg=137.0).counts
+    assert c.windows == 0
+    assert c.window_verdicts.get("low_excitation", 0) + c.window_verdicts.get("incoherent", 0) >= 5
 
 
 def test_bad_files_give_clear_errors(tmp_path):

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import math
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
@@ -86,7 +87,19 @@ def robot_from_optical(t: np.ndarray, pos: np.ndarray, rotate: float, rate: floa
 SKIPPED_VERDICTS = (Verdict.LOW_EXCITATION, Verdict.INCOHERENT, Verdict.NO_MOTION, Verdict.OUTLIER, Verdict.SHORT)
 
 
-def window_counts(windows, t0: float, t1: float) -> dict:
+@dataclass(frozen=True)
+class WindowCounts:
+    """How the heading updates of a trial count (``window_counts``)."""
+
+    windows: int
+    windows_skipped: int
+    windows_accepted_unscored: int
+    windows_evaluated: int
+    window_verdicts: dict[str, int]
+    windows_outside_movement: int
+
+
+def window_counts(windows, t0: float, t1: float) -> WindowCounts:
     """How the heading updates (``WindowResult``, one every ``step_s``) of a trial count.
 
     A window is one heading update; only the updates at a time t in the movement phase
@@ -102,18 +115,57 @@ def window_counts(windows, t0: float, t1: float) -> dict:
         verdicts[w.verdict] = verdicts.get(w.verdict, 0) + 1
     scored = sum(w.verdict == Verdict.ACCEPTED and w.offset is not None for w in inside)
     skipped = sum(w.verdict in SKIPPED_VERDICTS for w in inside)
-    return {
-        "windows": int(scored),
-        "windows_skipped": int(skipped),
-        "windows_accepted_unscored": int(len(inside) - scored - skipped),
-        "windows_evaluated": len(inside),
-        "window_verdicts": verdicts,
-        "windows_outside_movement": len(windows) - len(inside),
-    }
+    return WindowCounts(windows=int(scored), windows_skipped=int(skipped),
+                        windows_accepted_unscored=int(len(inside) - scored - skipped), windows_evaluated=len(inside),
+                        window_verdicts=verdicts, windows_outside_movement=len(windows) - len(inside))
 
 
-def evaluate_trial(data: dict, rotate_deg: float = 0.0, method: str = "default") -> dict:
-    """Run the tracker over one loaded trial; the figures as a dict (degrees)."""
+@dataclass(frozen=True)
+class WindowErrors:
+    """Absolute heading errors of the scored windows, deg (None without a scored window)."""
+
+    median: float | None
+    p90: float | None
+    max: float | None
+
+
+@dataclass(frozen=True)
+class TimeErrors:
+    """Absolute error of the applied heading offset over the movement phase's states, deg."""
+
+    median: float | None
+    p90: float | None
+
+
+@dataclass(frozen=True)
+class BroadResult:
+    """The figures of one trial (degrees): trial name, method, the optical frame's rotation,
+    the scored windows' heading errors, the window counts, the time-based heading error,
+    the inclination RMSE (None without optical orientations in the movement phase) and the
+    true heading drift of the 6-D frame (deg/s)."""
+
+    trial: str
+    method: str
+    rotate_deg: float
+    heading_error_deg: WindowErrors
+    counts: WindowCounts
+    time_based_heading_error_deg: TimeErrors
+    inclination_rmse_deg: float | None
+    true_drift_deg_s: float
+
+    def as_dict(self) -> dict:
+        """The JSON of ``evaluate broad``: the counts at the top level."""
+        out = {}
+        for key, value in asdict(self).items():
+            if key == "counts":
+                out.update(value)
+            else:
+                out[key] = value
+        return out
+
+
+def evaluate_trial(data: dict, rotate_deg: float = 0.0, method: str = "default") -> BroadResult:
+    """Run the tracker over one loaded trial (``load_broad``)."""
     from tracking.inertial.orientation import orientation_batch
     from tracking.inertial.tracker import make_inertial_tracker, make_published_tracker
     from tracking.tracker_config import TrackerConfig
@@ -166,16 +218,13 @@ def evaluate_trial(data: dict, rotate_deg: float = 0.0, method: str = "default")
     in_mov = (t_ok >= t_mov0) & (t_ok <= t_mov1) & np.isfinite(applied)
     tb = np.abs(np.degrees(wrap_angle(applied[in_mov] - true_delta[in_mov])))
     drift = np.polyfit(t_ok[in_mov], true_delta[in_mov], 1)[0] if in_mov.sum() > 2 else float("nan")
-    return {
-        "trial": str(data.get("name", "")),
-        "method": method,
-        "rotate_deg": rotate_deg,
-        "heading_error_deg": {"median": _pct(errs, 50), "p90": _pct(errs, 90), "max": _pct(errs, 100)},
-        **counts,
-        "time_based_heading_error_deg": {"median": _pct(tb, 50), "p90": _pct(tb, 90)},
-        "inclination_rmse_deg": float(np.sqrt(np.mean(incl ** 2))) if len(incl) else None,
-        "true_drift_deg_s": float(np.degrees(drift)),
-    }
+    return BroadResult(
+        trial=str(data.get("name", "")), method=method, rotate_deg=rotate_deg,
+        heading_error_deg=WindowErrors(_pct(errs, 50), _pct(errs, 90), _pct(errs, 100)),
+        counts=counts,
+        time_based_heading_error_deg=TimeErrors(_pct(tb, 50), _pct(tb, 90)),
+        inclination_rmse_deg=float(np.sqrt(np.mean(incl ** 2))) if len(incl) else None,
+        true_drift_deg_s=float(np.degrees(drift)))
 
 
 def _pct(x: np.ndarray, q: float):
@@ -193,7 +242,7 @@ def run(args: argparse.Namespace) -> int:
     data = load_broad(args.file)
     data["name"] = Path(args.file).stem
     res = evaluate_trial(data, args.rotate_deg, args.method)
-    text = to_json(res)
+    text = to_json(res.as_dict())
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
         Path(args.json).write_text(text + "\n")
