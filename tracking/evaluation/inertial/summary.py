@@ -247,8 +247,8 @@ def _median_deg(x) -> float:
 
 
 def _variant_headline(hyb: Pooled, con: Pooled) -> VariantHeadline:
-    both = lambda key, f: PerLabel.of(lambda l: HybridVsConventional(f(getattr(hyb, key)[l]), f(getattr(con, key)[l])))
-    return VariantHeadline(both("shoulder", _median_cm), both("elbow", _median_deg),
+    both = lambda errors, f: PerLabel.of(lambda l: HybridVsConventional(f(errors(hyb)[l]), f(errors(con)[l])))
+    return VariantHeadline(both(lambda p: p.shoulder, _median_cm), both(lambda p: p.elbow, _median_deg),
                            PerLabel.of(lambda l: _median_deg(hyb.heading[l])))
 
 
