@@ -3,6 +3,7 @@ method (``tracking.state.make_tracker``), compared with its optical truth by the
 computation as the full evaluation (``pipeline_errors``)."""
 from __future__ import annotations
 
+import os
 import time
 from dataclasses import asdict, dataclass, replace
 
@@ -58,7 +59,7 @@ def evaluate_source(source, truth, method: str = "default", calibration=None) ->
     from tracking.optical.calibration import OpticalCalibration
     from tracking.state import make_tracker
 
-    if isinstance(calibration, (str, bytes)) or hasattr(calibration, "__fspath__"):
+    if isinstance(calibration, (str, bytes, os.PathLike)):
         calibration = OpticalCalibration.load(calibration)
     options = {"keep_history": True}
     if calibration is not None:
