@@ -148,7 +148,7 @@ class GameApp:
     def avatar_subject(self):
         """The body model the 3-D view shows: the virtual patient's subject, else a
         mid-sized default (S3) on the device's arm side."""
-        from tracking.sim.subject import load_subject
+        from tracking.body.subject import load_subject
 
         info = self.runner.info if self.runner is not None else None
         name = self.config.subject_file or (self.config.subject if self.config.source[0] == "sim" else "S3")

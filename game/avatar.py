@@ -1,6 +1,6 @@
 """Pose the 3-D avatar from a TrackingState (pure numpy, robot frame R, m, rad).
 
-The avatar is the virtual patient's body model (``tracking.sim.body``) of some subject.
+The avatar is the virtual patient's body model (``game.avatar_body``) of some subject.
 From the estimate it gets: the shoulder displacement from the nominal position, turned
 into trunk and shoulder-girdle angles by the least-norm inverse of the girdle Jacobian
 plus two Gauss-Newton steps (as the virtual patient does), and the arm by two-link IK
@@ -14,11 +14,11 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from tracking.sim import arm_ik
+from tracking.body import arm_ik
 
 
 class AvatarPoser:
-    """subject: ``tracking.sim.subject.Subject``; hip: (3,) the avatar's hip pivot, placed
+    """subject: ``tracking.body.subject.Subject``; hip: (3,) the avatar's hip pivot, placed
     so that its upright shoulder is at ``nominal`` (3,)."""
 
     def __init__(self, subject, nominal: np.ndarray):
@@ -39,7 +39,7 @@ class AvatarPoser:
         return ang[0]
 
     def pose(self, shoulder: np.ndarray | None, elbow: np.ndarray | None, palm: np.ndarray | None) -> SimpleNamespace:
-        """Joint values for ``tracking.sim.body.PatientBody.pose`` (length-1 arrays)."""
+        """Joint values for ``game.avatar_body.PatientBody.pose`` (length-1 arrays)."""
         s = self.subject
         d = np.zeros(3) if shoulder is None else np.asarray(shoulder, dtype=float) - self.nominal
         d = d * min(1.0, 0.35 / max(np.linalg.norm(d), 1e-9))  # a bad estimate must not fold the avatar

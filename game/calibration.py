@@ -63,8 +63,3 @@ class Calibration:
     @property
     def done(self) -> bool:
         return self.step == "done"
-
-    def instruction(self) -> str:
-        return {"hold": "Sit upright and hold still",
-                "move": "Keep moving your hand along the path",
-                "done": "Ready"}[self.step]

@@ -137,7 +137,7 @@ class LivePatientSource:
     def __init__(self, subject="S1", level="rectangle", seed: int = 0, arm_side: str | None = None):
         from tracking.level import load_level
         from tracking.sim.sensor_config import load_sensor_config
-        from tracking.sim.subject import Subject, load_subject
+        from tracking.body.subject import Subject, load_subject
 
         subj = subject if isinstance(subject, Subject) else load_subject(subject, arm_side)
         lvl = load_level(level) if isinstance(level, str) else level

@@ -1,7 +1,7 @@
 """The 3-D view: the PyBullet scene rendered into the game window.
 
 A PyBullet ``p.DIRECT`` client holds the patient's body model, the table, the suitcase and
-the path (``tracking.sim.body.PatientBody``). Each refresh poses the avatar from the
+the path (``game.avatar_body.PatientBody``). Each refresh poses the avatar from the
 TrackingState (``game.avatar``) and renders it with PyBullet's TinyRenderer; the robot
 (the cable robot's two ropes from their outlets to the forearm cuffs) is drawn on top by
 projecting its 3-D points with the same camera matrices (``project``).
@@ -64,7 +64,7 @@ class Renderer:
         import pybullet as p
 
         from tracking.level import load_level
-        from tracking.sim.body import PatientBody
+        from game.avatar_body import PatientBody
 
         self.p = p
         self.client = p.connect(p.DIRECT)

@@ -1,10 +1,10 @@
-"""PyBullet holds the same bodies as the numpy kinematics (tracking.sim.body)."""
+"""PyBullet holds the same bodies as the numpy kinematics (game.avatar_body)."""
 import numpy as np
 import pytest
 
-from tracking.sim.body import PatientBody, body_urdf, path_segments
+from game.avatar_body import PatientBody, body_urdf, path_segments
 from tracking.sim.patient import make_patient_motion
-from tracking.sim.subject import load_subject
+from tracking.body.subject import load_subject
 
 
 @pytest.mark.parametrize("side", ["right", "left"])

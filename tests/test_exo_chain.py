@@ -8,7 +8,7 @@ from tracking.optical.kinematics import ExoKinematics
 from tracking.sim.exoskeleton import (CHAIN, ENCODER_COUNTS, JOINT_NAMES, fit_exoskeleton, fk, follow_arm, quantise,
                                       upper_cuff_human, urdf_text)
 from tracking.sim.optical_movements import movement, rest_kinematics
-from tracking.sim.subject import load_subject
+from tracking.body.subject import load_subject
 
 
 @pytest.fixture(scope="module")

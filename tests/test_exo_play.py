@@ -97,7 +97,7 @@ def test_exercise_source_refuses_what_it_cannot_model():
         SimulatedExoSource("COMB", motion=motion)
     with pytest.raises(ValueError, match="not the motion's subject"):
         SimulatedExoSource(subject="S2", motion=motion)
-    from tracking.sim.subject import load_subject
+    from tracking.body.subject import load_subject
 
     with pytest.raises(ValueError, match="right arm"):
         exercise_exo_source(load_subject("S1").with_side("left"), "proper", "rectangle", duration=5.0)

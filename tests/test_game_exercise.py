@@ -10,7 +10,7 @@ from game.runner import SessionRunner, UntilSourceEnds
 from game.settings import PatientSettings
 from test_game_fakes import NOMINAL, scripted
 from tracking.level import load_level
-from tracking.sim.subject import load_subject
+from tracking.body.subject import load_subject
 
 
 def run(tmp_path, **kw):

@@ -111,7 +111,7 @@ def test_path_from_the_shoulder_is_scaled_by_the_arm():
     from game.exercise import ARM_PER_UPPER_ARM, arm_length_estimate, session_path
     from tracking.hal import SourceInfo
     from tracking.level import load_level
-    from tracking.sim.subject import load_subject
+    from tracking.body.subject import load_subject
 
     level = load_level("rectangle")
     subj = load_subject("S4")

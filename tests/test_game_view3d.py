@@ -6,8 +6,8 @@ import pytest
 from game.avatar import AvatarPoser
 from game.view3d import View3D, project
 from tracking.level import load_level
-from tracking.sim import arm_ik
-from tracking.sim.subject import load_subject
+from tracking.body import arm_ik
+from tracking.body.subject import load_subject
 from tracking.state import OK, TrackingState
 
 

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from tracking.level import list_levels, load_level
-from tracking.sim.subject import list_subjects, load_subject
+from tracking.body.subject import list_subjects, load_subject
 
 RECT = """
 kind = "rectangle"

@@ -6,7 +6,7 @@ import pytest
 from tracking.sim.kinematics import BodyKinematics
 from tracking.truth.cycles import Cycle
 from tracking.sim.patient import make_patient_motion
-from tracking.sim.subject import list_subjects, load_subject
+from tracking.body.subject import list_subjects, load_subject
 
 SUBJECTS = list_subjects()
 

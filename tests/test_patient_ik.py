@@ -1,10 +1,10 @@
-"""Arm and girdle kinematics (tracking.sim.arm_ik): IK round trips, frames, analytic cases."""
+"""Arm and girdle kinematics (tracking.body.arm_ik): IK round trips, frames, analytic cases."""
 import numpy as np
 import pytest
 
 from tracking.geometry.rotations import rot_x, rot_y, rot_z
-from tracking.sim import arm_ik
-from tracking.sim.subject import load_subject
+from tracking.body import arm_ik
+from tracking.body.subject import load_subject
 
 
 def orthonormal(r):

@@ -1,7 +1,7 @@
 """Subjects: anthropometric defaults (Winter 2009), shipped S1..S5, subject files."""
 import pytest
 
-from tracking.sim.subject import Subject, list_subjects, load_subject
+from tracking.body.subject import Subject, list_subjects, load_subject
 
 
 def test_defaults_follow_winter_fractions():

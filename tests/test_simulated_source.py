@@ -159,7 +159,7 @@ def test_a_shorter_duration_ends_the_same_session_early():
 
 
 def test_params_carry_the_setup_geometry_through_record_and_replay(tmp_path):
-    from tracking.sim.subject import load_subject
+    from tracking.body.subject import load_subject
     from tracking.sources.recorder import record
     from tracking.sources.replay import ReplaySource
 

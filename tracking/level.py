@@ -49,6 +49,7 @@ from pathlib import Path as FsPath
 
 import numpy as np
 
+from tracking.body.arm_ik import girdle_points
 from tracking.paths import CirclePath, FigureEightPath, Path, ReachingPath, RectanglePath
 from tracking.io.toml import (check_choice, check_known, check_number, check_table, check_text, check_vector,
                               number_range, read_named_toml)
@@ -144,7 +145,7 @@ class Level:
         return self.make_path(base, side)
 
     def place(self, subject) -> Placement:
-        """Place table, box, path and chair for ``subject`` (tracking.sim.subject.Subject).
+        """Place table, box, path and chair for ``subject`` (tracking.body.subject.Subject).
 
         The path centre lies on the table's centre line; the patient sits so that the
         upright shoulder is ``placement.forward`` behind, ``placement.lateral`` beside and
@@ -152,8 +153,6 @@ class Level:
         / ``placement.reference_arm``, see ``shoulder_to_path``). Raises ValueError when
         the box would not fit between table and path height.
         """
-        from tracking.sim.arm_ik import girdle_points
-
         side = subject.side_sign
         tb = self.table
         ex, ey = self.extent()

@@ -109,7 +109,7 @@ def body_kinematics(subject, t: np.ndarray, gh: np.ndarray, trunk: np.ndarray, g
     """True body kinematics (robot frame R) from the joint angles, right arm. hip: (3,) m,
     the hip pivot in R (default ``hip_position(subject)``; the exercise-driven source puts
     it where the level's placement seats the patient)."""
-    from tracking.sim.arm_ik import girdle_points
+    from tracking.body.arm_ik import girdle_points
 
     if subject.arm_side != "right":
         raise ValueError(f"optical movements: subject {subject.name!r}: only the right arm is modelled "

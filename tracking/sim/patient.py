@@ -32,11 +32,11 @@ from scipy.interpolate import BSpline, make_interp_spline
 
 from tracking.level import Level, Placement, load_level
 from tracking.paths import minimum_jerk
-from tracking.sim import arm_ik
+from tracking.body import arm_ik
 from tracking.sim.kinematics import BodyKinematics
 from tracking.truth.cycles import Cycle
 from tracking.sim.profiles import Profile, get_profile
-from tracking.sim.subject import Subject, load_subject
+from tracking.body.subject import Subject, load_subject
 
 TRUTH_RATE = 100.0  # Hz, grid on which cycles() applies the truth rule
 PAD = 30.0  # s, the motion is defined this long beyond ``duration`` (then it holds)

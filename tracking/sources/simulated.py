@@ -130,7 +130,7 @@ class SimulatedSource:
             subject_name, profile_name, level_name = type(motion).__name__, "custom", "custom"
         else:
             from tracking.sim.patient import make_patient_motion
-            from tracking.sim.subject import Subject, load_subject
+            from tracking.body.subject import Subject, load_subject
 
             subj = subject if isinstance(subject, Subject) else load_subject(subject, arm_side)
             if arm_side is not None and subj.arm_side != arm_side:

@@ -136,7 +136,7 @@ class SimulatedExoSource:
                  color_noise: ColorNoise = ColorNoise(), intrinsics: CameraIntrinsics = CameraIntrinsics(),
                  geometry: MarkerGeometry = DEFAULT_MARKER, marker_shift: dict | None = None,
                  parallel_render: bool | None = None, motion: PatientMotion | None = None):
-        from tracking.sim.subject import Subject, load_subject
+        from tracking.body.subject import Subject, load_subject
 
         self.parallel_render = parallel_render
         self._workers: set = set()  # render workers of the iterations running now
@@ -502,7 +502,7 @@ def exercise_exo_source(subject="S1", profile: str = "paper", level="rectangle",
     the profile's); seed: the patient's variation and the cameras' noise; ``kw``: as
     ``SimulatedExoSource`` (samples, noise models, parallel_render, ...)."""
     from tracking.sim.patient import make_patient_motion
-    from tracking.sim.subject import Subject, load_subject
+    from tracking.body.subject import Subject, load_subject
 
     subj = subject if isinstance(subject, Subject) else load_subject(subject)
     motion = make_patient_motion(subj, profile, level, seed, duration)

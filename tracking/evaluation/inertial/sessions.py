@@ -55,7 +55,7 @@ def _session_path(truth, info):
         raise ValueError("evaluate inertial: the truth names no level (meta 'level'), so cycles cannot be segmented")
     level = load_level(meta["level"])
     try:
-        from tracking.sim.subject import load_subject
+        from tracking.body.subject import load_subject
 
         return level.place(load_subject(meta["subject"], meta.get("arm_side"))).path
     except (KeyError, FileNotFoundError, ValueError):  # a subject this installation does not have

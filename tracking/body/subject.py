@@ -116,10 +116,6 @@ class Subject:
         return 1.0 if self.arm_side == "right" else -1.0
 
     @property
-    def forearm_hand_length(self) -> float:
-        return self.forearm_length + self.hand_length
-
-    @property
     def hip_height(self) -> float:
         """Hip joint centre above the floor, m."""
         return self.seat_height + self.hip_above_seat

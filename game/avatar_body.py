@@ -18,7 +18,7 @@ angles, so ``pose`` only copies them):
       palm            fixed, hand_length along x_H   (palm centre marker)
       acromion        fixed on the scapula
 
-The same chain as ``tracking.sim.arm_ik`` (numpy, the fast path for the truth); a test
+The same chain as ``tracking.body.arm_ik`` (numpy, the fast path for the truth); a test
 checks that PyBullet's link frames equal the numpy kinematics. Always ``p.DIRECT`` unless a
 client is given.
 """
@@ -31,7 +31,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from tracking.level import Placement
-from tracking.sim.subject import Subject
+from tracking.body.subject import Subject
 
 SKIN = (0.91, 0.74, 0.62, 1.0)
 SHIRT = (0.20, 0.42, 0.72, 1.0)
