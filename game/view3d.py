@@ -26,6 +26,7 @@ from game import hud
 from game.avatar import AvatarPoser
 from game.exercise import palm_estimate
 from game.settings import DEFAULT_CUFF_TO_PALM_M
+from tracking.rope_geometry import DEFAULT_OUTLET_PROXIMAL_M, DEFAULT_OUTLET_WRIST_M, outlet_positions
 
 ROPE = (30, 30, 30)
 FOV_DEG = 45.0
@@ -159,14 +160,11 @@ class View3D:
     def setup(self, subject, level, path_centre: np.ndarray, nominal: np.ndarray, robot_kind: str,
               cuff_to_elbow: float = 0.07) -> None:
         """Build body, table, suitcase and path for this session (again only when changed)."""
-        from tracking.sim.sensor_config import RobotConfig
-
         nominal = np.asarray(nominal, dtype=float)
         key = (subject.name, subject.arm_side, level.source, tuple(np.round(path_centre, 4)), tuple(np.round(nominal, 4)))
         self.poser = AvatarPoser(subject, nominal)
         side = subject.side_sign
-        cfg = RobotConfig()
-        self.outlets = nominal + np.array([cfg.outlet_wrist_m, cfg.outlet_proximal_m]) * np.array([side, 1.0, 1.0])
+        self.outlets = outlet_positions(DEFAULT_OUTLET_WRIST_M, DEFAULT_OUTLET_PROXIMAL_M, nominal, subject.arm_side)
         self.target = 0.5 * (np.asarray(path_centre) + nominal)
         self.eye = self.target + np.array([1.35 * side, 0.75, 0.75])
         self.robot_kind = robot_kind

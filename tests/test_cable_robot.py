@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 
 from tracking.sim.analytic_motion import AnalyticMotion
-from tracking.sim.cable_robot import (PROXIMAL, WRIST, cuff_attachment_points, direction_change_times,
-                                      direction_from_tilt, elbow_from_cuffs, ends_from_ropes, oscillation_offsets,
-                                      outlet_positions, rope_measurements, simulate_robot, tilt_angles)
+from tracking.rope_geometry import (PROXIMAL, WRIST, direction_from_tilt, elbow_from_cuffs, ends_from_ropes,
+                                    outlet_positions, rope_measurements, tilt_angles)
+from tracking.sim.cable_robot import cuff_attachment_points, direction_change_times, oscillation_offsets, simulate_robot
 from tracking.sim.sensor_config import SensorConfig
 
 IDEAL = SensorConfig.ideal().robot
@@ -48,7 +48,8 @@ def test_tilt_angles_round_trip_and_convention():
 
 def test_outlets_are_above_the_shoulder_and_mirrored_for_the_left_arm():
     sh = np.array([0.2, 0.0, 1.1])
-    right, left = outlet_positions(IDEAL, sh, "right"), outlet_positions(IDEAL, sh, "left")
+    right, left = outlet_positions(IDEAL.outlet_wrist_m, IDEAL.outlet_proximal_m, sh, "right"), \
+        outlet_positions(IDEAL.outlet_wrist_m, IDEAL.outlet_proximal_m, sh, "left")
     assert (right[:, 2] > sh[2] + 0.5).all()
     assert np.allclose(right[:, 0] - sh[0], -(left[:, 0] - sh[0])) and np.allclose(right[:, 1:], left[:, 1:])
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from tracking.hal import CameraFrame, ExoSample, ImuSample, RobotSample
-from tracking.sim.cable_robot import direction_from_tilt, elbow_from_cuffs
+from tracking.rope_geometry import direction_from_tilt, elbow_from_cuffs
 from tracking.sources.faults import Fault, FaultySource, load_faults
 from tracking.sources.synthetic import SyntheticSource, synthetic_info
 

@@ -61,7 +61,7 @@ class RobotSample:
     rope_length: (2,) m, wrist rope then proximal rope, as the drives measure them.
     deflection: (2, 2) rad, per rope the two deflection angles at the outlet as the spherical
     shells measure them: the rope's tilt from straight down, sideways (about y) then forwards
-    (about x); see ``tracking.sim.cable_robot.direction_from_tilt``.
+    (about x); see ``tracking.rope_geometry.direction_from_tilt``.
     """
 
     t: float

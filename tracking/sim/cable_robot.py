@@ -6,16 +6,12 @@ rope's length, a spherical shell at each outlet measures the rope's two deflecti
 together they give the rope end points (the cuff positions p_W, p_P), and the elbow follows
 by extrapolating the line between the cuffs (Eq. 13).
 
-Geometry (robot frame R, x right, y forward, z up, m): outlets at
-``nominal shoulder + RobotConfig.outlet_*_m`` (x mirrored for a left arm), by default 0.70 m
-above the shoulder. The rope attachment points lie on the forearm axis (elbow centre to
-wrist centre): p_P at l_p = ``cuff_to_elbow_m`` from the elbow, p_W
-``wrist_cuff_to_wrist_m`` before the wrist centre, so Eq. 13 is exact without faults.
-
-Deflection angles (our convention for ``RobotSample.deflection``): per rope the two tilt
-angles of the rope direction u (outlet to cuff) from the downward vertical,
-alpha = atan2(u_x, -u_z) (sideways, about y) and beta = atan2(u_y, -u_z) (forwards, about
-x); u is parallel to (tan alpha, tan beta, -1). Valid while the cuff is below its outlet.
+Geometry (robot frame R, x right, y forward, z up, m; the device's measurement geometry,
+outlets, deflection angles and Eq. 13, is ``tracking.rope_geometry``): outlets at
+``nominal shoulder + RobotConfig.outlet_*_m`` (x mirrored for a left arm). The rope
+attachment points lie on the forearm axis (elbow centre to wrist centre): p_P at l_p =
+``cuff_to_elbow_m`` from the elbow, p_W ``wrist_cuff_to_wrist_m`` before the wrist centre,
+so Eq. 13 is exact without faults.
 
 Faults (``sensor_config.RobotConfig``), all realised in the raw lengths and angles: white
 length and angle noise; a decaying swing of the rope end after each sudden change of the
@@ -29,50 +25,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.signal import find_peaks
 
+from tracking.rope_geometry import (PROXIMAL, WRIST, elbow_from_cuffs, ends_from_ropes, normalize, outlet_positions,
+                                    rope_measurements)
 from tracking.sim.kinematics import BodyKinematics, PatientMotion
 from tracking.sim.sensor_config import RobotConfig, fault_rng
-
-WRIST, PROXIMAL = 0, 1  # rope order in every (…, 2, …) array
-
-
-# ----------------------------------------------------------------------------- pure geometry
-
-
-def normalize(v: np.ndarray) -> np.ndarray:
-    """v / |v| along the last axis."""
-    return v / np.linalg.norm(v, axis=-1, keepdims=True)
-
-
-def elbow_from_cuffs(wrist: np.ndarray, proximal: np.ndarray, l_p: float) -> np.ndarray:
-    """Elbow position (..., 3) from the wrist and proximal cuff positions (..., 3), m:
-    the line from the wrist cuff through the proximal cuff, extended by l_p (m)."""
-    return l_p * normalize(proximal - wrist) + proximal  # Eq. 13
-
-
-def tilt_angles(u: np.ndarray) -> np.ndarray:
-    """Deflection angles (..., 2) rad (alpha, beta) of rope directions u (..., 3) from the
-    downward vertical: alpha = atan2(u_x, -u_z), beta = atan2(u_y, -u_z)."""
-    return np.stack([np.arctan2(u[..., 0], -u[..., 2]), np.arctan2(u[..., 1], -u[..., 2])], -1)
-
-
-def direction_from_tilt(angles: np.ndarray) -> np.ndarray:
-    """Unit rope directions (..., 3) from deflection angles (..., 2) rad (inverse of tilt_angles)."""
-    tx, ty = np.tan(angles[..., 0]), np.tan(angles[..., 1])
-    return normalize(np.stack([tx, ty, -np.ones_like(tx)], -1))
-
-
-def rope_measurements(outlets: np.ndarray, ends: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Ideal rope lengths (N, 2) m and deflection angles (N, 2, 2) rad for rope end points
-    ends (N, 2, 3) and outlets (2, 3), robot frame."""
-    d = ends - outlets
-    length = np.linalg.norm(d, axis=-1)
-    return length, tilt_angles(d / length[..., None])
-
-
-def ends_from_ropes(outlets: np.ndarray, lengths: np.ndarray, deflection: np.ndarray) -> np.ndarray:
-    """Rope end points (N, 2, 3) m from lengths (N, 2) m and deflection angles (N, 2, 2) rad."""
-    return outlets + lengths[..., None] * direction_from_tilt(deflection)
-
 
 def cuff_attachment_points(kin: BodyKinematics, cfg: RobotConfig) -> np.ndarray:
     """True rope attachment points (N, 2, 3) (wrist cuff, proximal cuff) on the forearm axis."""
@@ -80,13 +36,6 @@ def cuff_attachment_points(kin: BodyKinematics, cfg: RobotConfig) -> np.ndarray:
     wrist_cuff = kin.wrist - cfg.wrist_cuff_to_wrist_m * axis
     proximal = kin.elbow + cfg.cuff_to_elbow_m * axis
     return np.stack([wrist_cuff, proximal], 1)
-
-
-def outlet_positions(cfg: RobotConfig, nominal_shoulder: np.ndarray, arm_side: str) -> np.ndarray:
-    """Outlet positions (2, 3) (wrist rope, proximal rope) in R, m."""
-    mirror = np.array([-1.0 if arm_side == "left" else 1.0, 1.0, 1.0])
-    rel = np.array([cfg.outlet_wrist_m, cfg.outlet_proximal_m], dtype=float) * mirror
-    return np.asarray(nominal_shoulder, dtype=float) + rel
 
 
 # ----------------------------------------------------------------------------- faults
@@ -194,7 +143,7 @@ def simulate_robot(motion: PatientMotion, t: np.ndarray, cfg: RobotConfig, arm_s
     n = len(t)
     if kin is None:
         kin = motion.evaluate(t)
-    outlets = outlet_positions(cfg, motion.nominal_shoulder, arm_side)
+    outlets = outlet_positions(cfg.outlet_wrist_m, cfg.outlet_proximal_m, motion.nominal_shoulder, arm_side)
     cuffs = cuff_attachment_points(kin, cfg)
     ends = cuffs
     events = np.zeros(0)

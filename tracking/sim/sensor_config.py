@@ -33,6 +33,7 @@ import numpy as np
 
 from tracking.io.toml import (check_flag, check_known, check_number, check_table, check_vector, field_error,
                               read_toml)
+from tracking.rope_geometry import DEFAULT_OUTLET_PROXIMAL_M, DEFAULT_OUTLET_WRIST_M
 
 
 def _f(default, doc: str, lo: float | None = 0.0, hi: float | None = None, lo_open: bool = False):
@@ -201,9 +202,9 @@ class RobotConfig:
     cuff_to_elbow_m: float = _f(0.07, "l_p of Eq. 13: proximal rope attachment to elbow centre, m", lo_open=True)
     wrist_cuff_to_wrist_m: float = _f(0.03, "wrist rope attachment before the wrist centre, m")
     outlet_wrist_m: tuple[float, float, float] = field(
-        default=(0.05, 0.45, 0.70), metadata={"doc": "wrist-rope outlet relative to the nominal shoulder (right arm), m"})
+        default=DEFAULT_OUTLET_WRIST_M, metadata={"doc": "wrist-rope outlet relative to the nominal shoulder (right arm), m"})
     outlet_proximal_m: tuple[float, float, float] = field(
-        default=(0.20, 0.15, 0.70), metadata={"doc": "proximal-rope outlet relative to the nominal shoulder (right arm), m"})
+        default=DEFAULT_OUTLET_PROXIMAL_M, metadata={"doc": "proximal-rope outlet relative to the nominal shoulder (right arm), m"})
     noise: RopeNoiseConfig = field(default_factory=RopeNoiseConfig)
     oscillation: RopeOscillationConfig = field(default_factory=RopeOscillationConfig)
     slack: RopeSlackConfig = field(default_factory=RopeSlackConfig)

@@ -19,7 +19,7 @@ time lies in [start, end)):
   are all sent when it ends (their old time stamps), else they are lost;
 - ``rope_slack``: robot rope ``rope`` (0 wrist, 1 proximal, -1 both) pays out ``value``
   m of excess length: the rope length grows and the cuff computed from it moves along the
-  rope direction (the deflection angles, ``tracking.sim.cable_robot``), the elbow with it;
+  rope direction (the deflection angles, ``tracking.rope_geometry``), the elbow with it;
 - ``marker_unseen``: camera frames blanked (rgb black, depth 0): no marker is visible.
 
 A fault file (TOML) lists them::
@@ -150,7 +150,7 @@ def rope_slack(sample: RobotSample, excess: float, rope: int, cuff_to_elbow: flo
     length grows and the cuff computed from it moves by ``excess`` along the rope's
     direction (from its deflection angles; straight down when the sample has none); the
     elbow follows Eq. 13 with ``cuff_to_elbow`` (l_p, m), or moves with the proximal cuff."""
-    from tracking.sim.cable_robot import direction_from_tilt, elbow_from_cuffs
+    from tracking.rope_geometry import direction_from_tilt, elbow_from_cuffs
 
     ropes = (0, 1) if rope == -1 else (rope,)
     cuffs = [np.array(sample.wrist_cuff, float), np.array(sample.proximal_cuff, float)]
