@@ -25,7 +25,7 @@ import sys
 # subcommand -> (module, one-line help)
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "play": ("game.cli_play", "play an exercise session (interactive, or --headless)"),
-    "simulate": ("tracking.sim.cli", "record a simulated session: sensors and ground truth"),
+    "simulate": ("tracking.sources.cli_simulate", "record a simulated session: sensors and ground truth"),
     "record": ("tracking.sources.cli_record", "record any sensor source to a folder"),
     "publish": ("tracking.sources.cli_publish", "publish the virtual patient's sensors as live LSL streams"),
     "evaluate": ("tracking.evaluation.cli", "regenerate the papers' tables and figures"),

@@ -70,7 +70,7 @@ class GameApp:
             if not config.headless:
                 self.follow_plan()
         self.runner = None
-        self.live_patient = None  # the live virtual patient the player steers (game.live_patient), if any
+        self.live_patient = None  # the live virtual patient the player steers (game.sources.SteeredPatient), if any
         self.game_events = None  # live play: the LSL rehab-game-events outlet (game.events)
         self.last_session: dict | None = None
         self.last_session_dir: Path | None = None

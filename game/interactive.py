@@ -1,6 +1,6 @@
 """Interactive play: the game window at 60 frames per second, starting in the start scene.
 
-With ``--source sim`` the virtual patient is driven live (``game.live_patient``: mouse =
+With ``--source sim`` the virtual patient is driven live (the sources registry's "live-patient": mouse =
 hand target, Shift held = lean with the trunk); ``--scripted`` plays the scripted profile;
 with a recording or live streams the game just follows them.
 """

@@ -164,7 +164,7 @@ def counts(cycles: Iterable[dict]) -> dict:
 
 
 def match_truth(t_start: float, t_end: float, truth_cycles: list) -> Any | None:
-    """The truth cycle (``tracking.sim.kinematics.Cycle``) overlapping [t_start, t_end)
+    """The truth cycle (a ``Cycle`` of the simulation's truth: t_start, t_end s, label) overlapping [t_start, t_end)
     the most, or None when none overlaps by at least half of it."""
     best, best_overlap = None, 0.0
     for c in truth_cycles:

@@ -120,7 +120,7 @@ def validate(values: dict[str, Any], where: str = "settings") -> PatientSettings
 OPTIONAL = ("upper_arm_length_m", "sensor_to_elbow_m", "cuff_to_palm_m")
 
 # wrist cuff to palm centre, m, when neither therapist nor device says: the cable robot's
-# wrist cuff sits 3 cm before the wrist centre (tracking.sim RobotConfig.wrist_cuff_to_wrist_m)
+# wrist cuff sits 3 cm before the wrist centre (the simulated robot's wrist_cuff_to_wrist_m)
 # and the palm centre 6.9-8.3 cm beyond it (subjects S1-S5: 0.4 of the hand length)
 DEFAULT_CUFF_TO_PALM_M = 0.10
 

@@ -7,12 +7,13 @@ robot frame, as the therapist measures it when the robot is calibrated to the bo
 nominal shoulder (``game.exercise.session_path``) unless the source reports it.
 
 Interactive play with ``--source sim`` drives the virtual patient live
-(``game.live_patient``: the mouse moves the hand, a held Shift key leans the trunk);
+(the registry's "live-patient", ``tracking.sources.registry``: the mouse moves the hand, a
+held Shift key leans the trunk);
 ``--scripted`` plays the scripted profile instead, as headless runs do.
 
 ``--device exoskeleton`` (``config.extra["device"]``, ``tracking.sources.select``) seats
 the same scripted patient in the exoskeleton with its two cameras
-(``tracking.sources.simulated_exo.exercise_exo_source``), in the level's robot frame: the
+(the registry's "exoskeleton"), in the level's robot frame: the
 path centre is the level's placement, as for the cable robot. The live (mouse-driven)
 patient exists for the cable robot only: interactive exoskeleton play shows the scripted
 patient.
@@ -26,14 +27,11 @@ from __future__ import annotations
 
 import argparse
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 
 from tracking.hal import HasTruth
-
-if TYPE_CHECKING:
-    from game.live_patient import LivePatientSource
 
 CALIBRATION_ALLOWANCE_S = 75.0
 # s of simulated session before play, per simulated device
@@ -56,17 +54,32 @@ def source_namespace(config, level) -> argparse.Namespace:
                               sensor_file=config.sensor_file, duration=duration, arm=config.arm, **config.extra)
 
 
+class SteeredPatient(HasTruth, Protocol):
+    """A simulated patient the player steers (the sources registry's "live-patient"): a
+    source whose hand target and lean come from the game's input, once per game step."""
+
+    @property
+    def path(self):
+        """The exercise path it follows (``tracking.paths.Path``; ``centre`` (3,) m in R)."""
+        ...
+
+    def push_input(self, t: float, target: np.ndarray | None, lean: bool) -> None:
+        """The input at source time ``t`` s: hand target (3,) m in R (None: keep the last),
+        lean (the trunk and girdle carry the hand)."""
+        ...
+
+
 @dataclass
 class GameSource:
     """The session's source; meta: what session.json records about it; path_centre: (3,)
     m in R where the set-up places the path, or None (from the source's info or the
-    shoulder); live_patient: the live virtual patient the player steers
-    (``game.live_patient.LivePatientSource``, the source or the one it records), or None."""
+    shoulder); live_patient: the live virtual patient the player steers (``SteeredPatient``,
+    the source or the one it records), or None."""
 
     source: HasTruth
     meta: dict = field(default_factory=dict)
     path_centre: np.ndarray | None = None
-    live_patient: LivePatientSource | None = None
+    live_patient: SteeredPatient | None = None
 
 
 def open_game_source(config, level) -> GameSource:
@@ -85,9 +98,9 @@ def _open(config, level) -> GameSource:
     kind, path = parse_source_spec(config.source)
     if kind == "sim" and not config.headless and not config.scripted and play_device(config) == "end-effector":
         # interactive play with the virtual patient: the mouse moves its hand
-        from game.live_patient import LivePatientSource
+        from tracking.sources.registry import open_simulated
 
-        patient = LivePatientSource(config.subject_file or config.subject, level, config.seed, config.arm)
+        patient = open_simulated("live-patient", config.subject_file or config.subject, level, config.seed, config.arm)
         meta = {"kind": "live", "subject": config.subject_file or config.subject, "seed": config.seed}
         centre = np.asarray(patient.path.centre, dtype=float)
         source = patient

@@ -16,7 +16,7 @@ INTR = CameraIntrinsics()
 
 @pytest.fixture(scope="module")
 def comb():
-    from tracking.sources.simulated_exo import SimulatedExoSource
+    from tracking.sim.exo_source import SimulatedExoSource
 
     src = SimulatedExoSource("COMB", samples=700, seed=1)
     yield src

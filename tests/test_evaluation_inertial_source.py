@@ -18,7 +18,7 @@ SPEC = SessionSpec(subject="S3", seed=0, duration=45.0, sensitivity=False)
 def recorded(tmp_path_factory):
     from tracking.truth.end_effector import write_truth
     from tracking.sources.recorder import record
-    from tracking.sources.simulated import SimulatedSource
+    from tracking.sim.source import SimulatedSource
 
     out = tmp_path_factory.mktemp("rec") / "session"
     src = SimulatedSource("S3", "paper", seed=0, duration=45.0)

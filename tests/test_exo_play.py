@@ -16,7 +16,7 @@ from tracking.sim.truth import gh_angles_yxz
 
 @pytest.fixture(scope="module")
 def proper_src():
-    from tracking.sources.simulated_exo import exercise_exo_source
+    from tracking.sim.exo_source import exercise_exo_source
 
     return exercise_exo_source("S1", "proper", "rectangle", seed=0, duration=12.0)
 
@@ -24,7 +24,7 @@ def proper_src():
 def test_dataset_gh_truth_is_the_body_yxz():
     """The dataset's GH-angle profile and the YXZ angles of its body kinematics (the
     function the exercise truth uses) are the same quantity."""
-    from tracking.sources.simulated_exo import SimulatedExoSource
+    from tracking.sim.exo_source import SimulatedExoSource
 
     src = SimulatedExoSource("COMB", "S1", samples=40)
     gh = gh_angles_yxz(src.truth.kin.scapula_rot, src.truth.kin.upper_arm_rot, "right")
@@ -59,7 +59,7 @@ def test_exercise_fit_is_the_dataset_fit_translated(proper_src):
     """One robot frame: the exoskeleton is fitted to the patient where the level seats it,
     the same fit as for the datasets (hip at hip_position) moved rigidly."""
     from tracking.sim.exoskeleton import BASE_OFFSET
-    from tracking.sources.simulated_exo import SimulatedExoSource
+    from tracking.sim.exo_source import SimulatedExoSource
 
     ds = SimulatedExoSource("SFE", "S1", samples=10)
     a, b = proper_src.truth.fit, ds.truth.fit
@@ -77,7 +77,7 @@ def test_motion_hip_without_a_placement_is_under_the_nominal_shoulder():
     """A PatientMotion without ``hip`` is seated so that the fitting posture's GH centre is
     its nominal shoulder (for the scripted patient: its placement's hip)."""
     from tracking.sim.patient import make_patient_motion
-    from tracking.sources.simulated_exo import motion_hip
+    from tracking.sim.exo_source import motion_hip
 
     m = make_patient_motion("S1", "proper", "circle", 0, 5.0)
 
@@ -90,7 +90,7 @@ def test_motion_hip_without_a_placement_is_under_the_nominal_shoulder():
 
 def test_exercise_source_refuses_what_it_cannot_model():
     from tracking.sim.patient import make_patient_motion
-    from tracking.sources.simulated_exo import SimulatedExoSource, exercise_exo_source
+    from tracking.sim.exo_source import SimulatedExoSource, exercise_exo_source
 
     motion = make_patient_motion("S1", "proper", "rectangle", 0, 5.0)
     with pytest.raises(ValueError, match="dataset .* or a motion"):
@@ -109,7 +109,7 @@ def test_marker_coverage_of_the_rectangle():
     on the rectangle the proper patient mostly does, the compensating one (shoulder ~13 cm
     forward) takes m0 out of r0's view most of the time (documented in docs/optical.md).
     Slow: two 40-s sessions of the exoskeleton following the patient."""
-    from tracking.sources.simulated_exo import SimulatedExoSource, exercise_exo_source
+    from tracking.sim.exo_source import SimulatedExoSource, exercise_exo_source
 
     comb = SimulatedExoSource("COMB", "S1").markers_in_view()
     assert comb["m0"].all() and comb["m1"].mean() > 0.95
@@ -133,7 +133,7 @@ def test_marker_coverage_of_the_rectangle():
 
 def test_select_opens_the_exoskeleton_patient():
     from tracking.sources.select import add_device_argument, open_source
-    from tracking.sources.simulated_exo import SimulatedExoSource
+    from tracking.sim.exo_source import SimulatedExoSource
 
     p = argparse.ArgumentParser()
     add_device_argument(p)

@@ -124,7 +124,7 @@ def test_fault_file_loads_and_errors_name_file_and_entry(tmp_path):
 
 @pytest.fixture(scope="module")
 def sim():
-    from tracking.sources.simulated import SimulatedSource
+    from tracking.sim.source import SimulatedSource
 
     return SimulatedSource("S1", "proper", seed=1, duration=24.0)
 
@@ -193,7 +193,7 @@ def test_imu_stall_of_5_s_is_reported_within_half_a_second_and_tracking_resumes(
 
 
 def test_optical_tracker_says_the_camera_cannot_see_the_marker_and_recovers():
-    from tracking.sources.simulated_exo import SimulatedExoSource
+    from tracking.sim.exo_source import SimulatedExoSource
 
     exo = SimulatedExoSource("COMB", "S1", samples=40)
     states = _run_tracker(FaultySource(exo, [Fault("marker_unseen", "*", 0.2, 0.4)]))

@@ -139,7 +139,7 @@ def test_heading_rebase_absorbs_a_step_that_would_be_an_outlier(rebase):
 
 @pytest.fixture(scope="module")
 def sim40():
-    from tracking.sources.simulated import SimulatedSource
+    from tracking.sim.source import SimulatedSource
 
     return SimulatedSource("S1", "proper", seed=1, duration=40.0)
 

@@ -101,7 +101,7 @@ def test_exoskeleton_source_runs_through_the_game(tmp_path):
     """The second robot kind: the scripted patient plays the rectangle in the exoskeleton;
     the optical tracker comes from make_tracker(info); the nominal shoulder is the
     device's; the game calibrates, plays, judges the cycles and labels them from the truth."""
-    from tracking.sources.simulated_exo import exercise_exo_source
+    from tracking.sim.exo_source import exercise_exo_source
 
     src = exercise_exo_source("S1", "proper", "rectangle", seed=1, duration=25.0)
     r = SessionRunner(src, PatientSettings(robot_kind="exoskeleton"), load_level("rectangle"), out_dir=tmp_path,

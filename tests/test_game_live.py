@@ -33,8 +33,8 @@ def run_session(runner, step=0.05):
 
 # -- 3. the live virtual patient reports measurements, not the truth ----------------------
 def test_live_patient_reports_the_calibrated_setup_as_the_simulated_source_does():
-    from game.live_patient import LivePatientSource
-    from tracking.sources.simulated import SimulatedSource
+    from tracking.sim.live_patient import LivePatientSource
+    from tracking.sim.source import SimulatedSource
 
     live = LivePatientSource("S1", "rectangle", seed=3)
     sim = SimulatedSource(subject="S1", profile="proper", level="rectangle", seed=3, duration=5.0)
@@ -55,7 +55,7 @@ def test_live_patient_reports_the_calibrated_setup_as_the_simulated_source_does(
 def test_measured_setup_without_calibration_errors_is_the_truth():
     from dataclasses import replace
 
-    from game.live_patient import measured_setup
+    from tracking.sim.live_patient import measured_setup
     from tracking.sim.sensor_config import CalibrationConfig
 
     cal = replace(CalibrationConfig(), enabled=False)
@@ -92,7 +92,7 @@ def test_palm_estimate_of_the_simulated_robot_lies_on_the_path():
     within the sensors' noise (the 8 cm used before put it ~2 cm inside on S5)."""
     from game.exercise import palm_estimate
     from tracking.hal import RobotSample
-    from tracking.sources.simulated import SimulatedSource
+    from tracking.sim.source import SimulatedSource
 
     src = SimulatedSource(subject="S5", profile="proper", level="rectangle", seed=0, duration=30.0)
     path = src.motion.placement.path

@@ -5,7 +5,7 @@ import pytest
 
 from tracking.evaluation import metrics as M
 from tracking.hal import ImuSample, RobotSample
-from tracking.inertial.synthetic import synthetic_session
+from tracking.sim.analytic_arm import synthetic_session
 from tracking.inertial.tracker import make_inertial_tracker, make_published_tracker
 from tracking.state import CONVERGING, DEGRADED, OK, make_tracker
 from tracking.tracker_config import TrackerConfig
@@ -120,7 +120,7 @@ def test_the_config_sets_the_lengths_and_the_source_the_defaults(session):
 @pytest.mark.parametrize("profile", ["proper", "compensatory"])
 def test_simulated_patient_short_run_against_truth(profile):
     from tracking.inertial.conventional import make_conventional_tracker
-    from tracking.sources.simulated import SimulatedSource
+    from tracking.sim.source import SimulatedSource
 
     src = SimulatedSource("S2", profile, seed=1, duration=75.0)
     samples = list(src)
@@ -148,7 +148,7 @@ def test_simulated_patient_short_run_against_truth(profile):
 
 
 def test_after_a_rest_the_default_converges_soon_after_the_motion_starts():
-    from tracking.inertial.synthetic import SyntheticArm
+    from tracking.sim.analytic_arm import SyntheticArm
 
     info, samples, _ = synthetic_session(90.0, arm=SyntheticArm(start_delay=30.0), gyro_bias=(0.004, -0.006, 0.008),
                                          gyro_noise=0.005, acc_noise=0.05, pos_noise=0.002)

@@ -191,7 +191,7 @@ def _states(source):
 def test_imu_stream_silent_is_marked_lost_and_recovers_and_the_tracker_says_so(tmp_path):
     from tracking.sources.recorder import tee_source
     from tracking.sources.replay import ReplaySource
-    from tracking.sources.simulated import SimulatedSource
+    from tracking.sim.source import SimulatedSource
 
     sim = SimulatedSource("S1", "proper", seed=2, duration=2.4)
     session = _session("stall")
@@ -229,7 +229,7 @@ def test_imu_stream_silent_is_marked_lost_and_recovers_and_the_tracker_says_so(t
 
 
 def test_emulator_command_publishes_the_virtual_patient_and_writes_truth(tmp_path):
-    from tracking.sources.simulated import SimulatedSource
+    from tracking.sim.source import SimulatedSource
 
     session = _session("emu")
     code = ("import sys, argparse; from tracking.sources import cli_publish as m; p = argparse.ArgumentParser(); "

@@ -10,7 +10,7 @@ from tracking.state import DEGRADED, make_tracker
 
 @pytest.fixture(scope="module")
 def run():
-    from tracking.sources.simulated_exo import SimulatedExoSource
+    from tracking.sim.exo_source import SimulatedExoSource
 
     src = SimulatedExoSource("SFE", samples=45, seed=1)
     samples = list(src)
@@ -99,7 +99,7 @@ def test_tracker_rejects_a_source_of_the_wrong_kind():
 
 
 def test_parallel_rendering_gives_the_same_stream():
-    from tracking.sources.simulated_exo import SimulatedExoSource
+    from tracking.sim.exo_source import SimulatedExoSource
 
     serial = list(SimulatedExoSource("SIR", samples=6, seed=4))
     parallel = list(SimulatedExoSource("SIR", samples=6, seed=4, parallel_render=True))
@@ -110,7 +110,7 @@ def test_parallel_rendering_gives_the_same_stream():
 
 
 def test_render_worker_is_forked_only_where_it_is_safe_and_useful():
-    from tracking.sources.simulated_exo import can_render_in_parallel
+    from tracking.sim.exo_source import can_render_in_parallel
 
     assert can_render_in_parallel(cpus=2, python_threads=1, daemon=False)
     assert not can_render_in_parallel(cpus=1, python_threads=1, daemon=False)
@@ -119,7 +119,7 @@ def test_render_worker_is_forked_only_where_it_is_safe_and_useful():
 
 
 def _failing_render(camera_id, frame, exit_code=None):
-    from tracking.sources.simulated_exo import SimulatedExoSource
+    from tracking.sim.exo_source import SimulatedExoSource
 
     original = SimulatedExoSource.render_camera
 
@@ -136,7 +136,7 @@ def _failing_render(camera_id, frame, exit_code=None):
 @pytest.mark.parametrize("exit_code, message", [(None, "(?s)failed at frame 3:.*MemoryError"),
                                                 (7, "exited \\(exit code 7\\) before frame [0-2]")])
 def test_a_failing_render_worker_raises_instead_of_hanging(monkeypatch, exit_code, message):
-    from tracking.sources.simulated_exo import SimulatedExoSource
+    from tracking.sim.exo_source import SimulatedExoSource
 
     frame = 3 if exit_code is None else 2
     monkeypatch.setattr(SimulatedExoSource, "render_camera", _failing_render("r1", frame, exit_code))
@@ -154,7 +154,7 @@ def test_a_failing_render_worker_raises_instead_of_hanging(monkeypatch, exit_cod
 
 @pytest.mark.parametrize("parallel", [False, True])
 def test_every_iteration_of_the_source_yields_the_same_samples(parallel):
-    from tracking.sources.simulated_exo import SimulatedExoSource
+    from tracking.sim.exo_source import SimulatedExoSource
 
     src = SimulatedExoSource("SFE", samples=4, seed=2, parallel_render=parallel)
     first = list(src)
@@ -237,7 +237,7 @@ def test_wrist_and_gh_in_m1_analytic():
 def test_a_stalled_render_worker_is_stopped_and_reported(monkeypatch):
     import time
 
-    from tracking.sources.simulated_exo import SimulatedExoSource
+    from tracking.sim.exo_source import SimulatedExoSource
 
     original = SimulatedExoSource.render_camera
 
@@ -259,7 +259,7 @@ def test_a_stalled_render_worker_is_stopped_and_reported(monkeypatch):
 def test_two_iterations_of_one_source_do_not_disturb_each_other():
     import gc
 
-    from tracking.sources.simulated_exo import SimulatedExoSource
+    from tracking.sim.exo_source import SimulatedExoSource
 
     src = SimulatedExoSource("SFE", samples=5, seed=2, parallel_render=True)
     first = iter(src)

@@ -5,7 +5,6 @@ import json
 import numpy as np
 import pytest
 
-from tracking.sim.truth import optical_truth_meta
 from tracking.truth.end_effector import Truth, read_truth, write_truth
 from tracking.truth.optical import (ENCODERS_FILE, FRAMES_FILE, OPTICAL_TRUTH_DIR, OpticalTruthRecord, frame_columns,
                                     read_optical_truth, write_optical_truth)
@@ -13,7 +12,7 @@ from tracking.truth.optical import (ENCODERS_FILE, FRAMES_FILE, OPTICAL_TRUTH_DI
 
 @pytest.fixture(scope="module")
 def source():
-    from tracking.sources.simulated_exo import SimulatedExoSource
+    from tracking.sim.exo_source import SimulatedExoSource
 
     src = SimulatedExoSource("SIR", "S2", samples=40, seed=5)
     yield src
@@ -22,7 +21,7 @@ def source():
 
 @pytest.fixture
 def written(source, tmp_path):
-    return write_optical_truth(source.truth, tmp_path, source.info.exo_joints, optical_truth_meta(source, 5))
+    return write_optical_truth(source.truth, tmp_path, source.info.exo_joints, source.truth_meta())
 
 
 def _same_bits(a, b) -> bool:

@@ -10,7 +10,7 @@ from tracking.evaluation import metrics as M
 from tracking.evaluation.optical import command
 from tracking.evaluation.optical.errors import match_times
 from tracking.evaluation.optical.recording import evaluate_recording, evaluate_source
-from tracking.sim import cli
+from tracking.sources import cli_simulate as cli
 
 SAMPLES = 60
 DURATION = SAMPLES / 66.6
@@ -39,7 +39,7 @@ def recording(tmp_path_factory):
 @pytest.fixture(scope="module")
 def in_memory():
     """The same dataset / seed / length evaluated on the simulated source directly."""
-    from tracking.sources.simulated_exo import SimulatedExoSource
+    from tracking.sim.exo_source import SimulatedExoSource
 
     out = {}
     for method in ("default", "exoskeleton-angles"):
@@ -226,7 +226,7 @@ def test_live_exoskeleton_session_is_evaluated_against_the_emulators_truth(tmp_p
     assert got.unmatched_estimates == 0 and got.estimates >= 260 and got.valid_fraction == 1.0
     # the live session is the simulated one: the in-memory figures, up to the ~1e-13 s the
     # LSL time stamps carry (they move the encoder extrapolation)
-    from tracking.sources.simulated_exo import SimulatedExoSource
+    from tracking.sim.exo_source import SimulatedExoSource
 
     src = SimulatedExoSource("SFE", "S1", samples=266, seed=0)
     want = evaluate_source(src, src.truth, "default")

@@ -16,14 +16,14 @@ from tracking.state import TRACKERS, make_tracker
 
 @pytest.fixture
 def sim():
-    from tracking.sources.simulated import SimulatedSource
+    from tracking.sim.source import SimulatedSource
 
     return SimulatedSource("S1", "proper", seed=1, duration=3.0)
 
 
 @pytest.fixture
 def exo():
-    from tracking.sources.simulated_exo import SimulatedExoSource
+    from tracking.sim.exo_source import SimulatedExoSource
 
     return SimulatedExoSource("COMB", "S1", samples=6, parallel_render=False)
 
@@ -49,7 +49,7 @@ def _check_source(src, truth_expected):
 
 
 def test_every_iterated_source_is_a_sensor_source_that_says_whether_it_has_truth(sim, exo, tmp_path):
-    from game.live_patient import LivePatientSource
+    from tracking.sim.live_patient import LivePatientSource
 
     info = synthetic_info()
     _check_source(ListSource(info, list(SyntheticSource(0.5, info))), truth_expected=False)

@@ -56,7 +56,7 @@ def test_record_command_keeps_the_simulation_truth_and_replay_offers_it(tmp_path
     assert cli_record.run(p.parse_args(["--source", "sim", "--profile", "compensatory", "--duration", "8",
                                         "--out", str(tmp_path / "sim")])) == 0
     first = ReplaySource(tmp_path / "sim")
-    from tracking.sources.simulated import SimulatedSource
+    from tracking.sim.source import SimulatedSource
 
     sim = SimulatedSource("S1", "compensatory", duration=8.0)
     assert first.truth is not None and first.truth.cycles == sim.truth.cycles

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from tracking.hal import ImuSample, RobotSample
-from tracking.sim import cli
+from tracking.sources import cli_simulate as cli
 from tracking.truth.end_effector import read_truth
 
 pytest.importorskip("tracking.sim.patient")
@@ -19,7 +19,7 @@ def parse(*argv):
 
 def test_simulate_records_sensors_and_truth(tmp_path, capsys):
     from tracking.sources.replay import ReplaySource
-    from tracking.sources.simulated import SimulatedSource
+    from tracking.sim.source import SimulatedSource
 
     out = tmp_path / "rec"
     assert cli.run(parse("--subject", "S2", "--profile", "proper", "--duration", "12", "--seed", "3",

@@ -50,7 +50,7 @@ def test_accelerometer_on_the_patient_with_soft_tissue(motion):
 
 
 def test_robot_on_the_patient(motion):
-    from tracking.sources.simulated import SimulatedSource
+    from tracking.sim.source import SimulatedSource
     ideal = SimulatedSource(motion=motion, sensors=SensorConfig.ideal())
     a = ideal.arrays()
     assert np.abs(a.elbow - ideal.truth.interpolate(a.t_robot, "elbow")).max() < 1e-3

@@ -6,7 +6,7 @@ from tracking.hal import ImuSample, RobotSample, SensorSource
 from tracking.sim.analytic_motion import AnalyticMotion
 from tracking.sim.sensor_config import SensorConfig
 from tracking.truth.end_effector import read_truth, write_truth
-from tracking.sources.simulated import SimulatedSource, sample_times
+from tracking.sim.source import SimulatedSource, sample_times
 
 
 @pytest.fixture(scope="module")

@@ -2,7 +2,7 @@
 
 ``measured_setup`` is the one place the calibration errors of
 ``tracking.sim.sensor_config.CalibrationConfig`` are drawn: the recorded/replayed
-``SimulatedSource`` and the live virtual patient (``game.live_patient``) both use it, so the
+``SimulatedSource`` and the live virtual patient (``tracking.sim.live_patient``) both use it, so the
 same sensor seed gives the same measured set-up. Robot frame R, metres.
 """
 from __future__ import annotations

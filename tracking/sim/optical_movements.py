@@ -21,7 +21,7 @@ CAL        (30, 60, 40)         400      (45, 0, 0): calibration movement
 All at 66.6 Hz (the Armeo's rate). Body geometry: the foundation's ``Subject`` and
 ``arm_ik.girdle_points`` (trunk, shoulder girdle, GH centre, acromion), right arm.
 Frames: robot frame R (x right, y forward, z up), the hip pivot at (0, 0, hip height)
-(``hip_position``; the exercise-driven source, ``tracking.sources.simulated_exo``, passes
+(``hip_position``; the exercise-driven source, ``tracking.sim.exo_source``, passes
 the hip where the level's placement seats the patient instead: a pure translation).
 GH reference frame G = scapula frame S with axes renamed: X_G = y_S (forward),
 Y_G = x_S (lateral), Z_G = -z_S (down): ``R_G = R_S @ C_GS``.

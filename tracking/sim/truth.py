@@ -1,7 +1,6 @@
 """Ground truth of a simulated session, computed from the true kinematics (never from the
 sensor samples): ``truth_from_kinematics`` builds the end-effector session's
-``tracking.truth.end_effector.Truth``; ``optical_truth_meta`` the meta of an exoskeleton
-session's optical truth. Types and files: ``tracking.truth``.
+``tracking.truth.end_effector.Truth``. Types and files: ``tracking.truth``.
 
 Gleno-humeral angles: the same quantity the optical-exoskeleton tracker publishes
 (``tracking.geometry.arm_frames``: intrinsic Y-X'-Z'' Euler angles of the humerus frame P in
@@ -80,11 +79,3 @@ def truth_from_kinematics(kin: BodyKinematics, sensor_rot: np.ndarray, cycles: l
         compensation=kin.compensation, phase=kin.phase,
         cycles=list(cycles), nominal_shoulder=np.asarray(nominal_shoulder, dtype=float), meta=dict(meta or {}),
     )
-
-
-def optical_truth_meta(source, seed: int, **extra) -> dict:
-    """The meta of a ``SimulatedExoSource``'s truth: subject, dataset (None for an exercise
-    session), seed, source name and sample count, plus ``extra``."""
-    dataset = source.dataset
-    return {"subject": source.subject.name, "dataset": None if dataset is None else dataset.name,
-            "seed": int(seed), "source": source.info.name, "samples": int(len(source.truth.t_exo)), **extra}

@@ -23,7 +23,7 @@ from pathlib import Path
 
 from tracking.hal import stream_key
 from tracking.io.atomic import SHARED, write_json_atomic
-from tracking.sources.select import add_device_argument, add_sim_arguments
+from tracking.sources.select import add_device_argument, add_sim_arguments, open_simulated_exoskeleton
 from tracking.truth.end_effector import write_truth
 from tracking.truth.optical import write_optical_truth
 
@@ -61,7 +61,7 @@ def first_samples(source, horizon_s: float = 2.0) -> list:
 
 
 def exo_declaration_samples(sim) -> list:
-    """One sample per stream of a ``SimulatedExoSource`` (the first encoder reading, blank
+    """One sample per stream of a simulated exoskeleton source (the first encoder reading, blank
     frames of the cameras' size), to declare the outlets without iterating it: an
     iteration renders every frame (and forks a render worker), about a second of start-up
     for nothing."""
@@ -79,7 +79,7 @@ def exo_declaration_samples(sim) -> list:
 def run(args: argparse.Namespace) -> int:
     from tracking.sources.faults import FaultySource, load_faults
     from tracking.sources.lsl_publish import LslPublisher, publish_realtime, timed_samples
-    from tracking.sources.simulated import SimulatedSource
+    from tracking.sources.registry import open_simulated
 
     if args.seed < 0:
         raise ValueError(f"--seed: expected a non-negative integer, got {args.seed}")
@@ -87,15 +87,13 @@ def run(args: argparse.Namespace) -> int:
     faults, fault_seed = load_faults(args.faults) if args.faults else ([], 0)
     out.mkdir(parents=True, exist_ok=True)
     if args.device == "exoskeleton":
-        from tracking.sim.truth import optical_truth_meta
-        from tracking.sources.select import open_simulated_exoskeleton
-
         sim = open_simulated_exoskeleton(args)
-        write_optical_truth(sim.truth, out, sim.info.exo_joints, optical_truth_meta(sim, args.seed))
+        write_optical_truth(sim.truth, out, sim.info.exo_joints, sim.truth_meta())
         duration = float(sim.truth.t_exo[-1])
     else:
-        sim = SimulatedSource(subject=args.subject_file or args.subject, profile=args.profile, level=args.level,
-                              seed=args.seed, sensors=args.sensor_file, duration=args.duration, arm_side=args.arm)
+        sim = open_simulated("end-effector", subject=args.subject_file or args.subject, profile=args.profile,
+                             level=args.level, seed=args.seed, sensors=args.sensor_file, duration=args.duration,
+                             arm_side=args.arm)
         write_truth(sim.truth, out)
         duration = float(sim.truth.t[-1])
     faulty = FaultySource(sim, faults, fault_seed) if faults else None

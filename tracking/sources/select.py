@@ -6,8 +6,8 @@ options are read from ``args`` where the command defines them (subject, subject_
 profile, level or exercise, seed, sensor_file, duration, arm, device), with the
 simulator's defaults otherwise. ``device`` (``add_device_argument``: ``--device
 end-effector | exoskeleton``) chooses the simulated robot: the cable robot with the
-upper-arm IMU (``SimulatedSource``) or the exoskeleton with two RGB-D cameras, the same
-scripted patient playing the level (``tracking.sources.simulated_exo.exercise_exo_source``).
+upper-arm IMU or the exoskeleton with two RGB-D cameras, the same scripted patient
+playing the level; both are opened by name (``tracking.sources.registry``).
 A replay or LSL source reports its own device (asking it for the other one is an error).
 ``--faults FILE`` wraps any source in a ``FaultySource``, ``--record DIR`` (outermost) in a
 ``TeeSource`` recording what the consumer gets. ``replay FILE.xdf`` reads an XDF file
@@ -20,6 +20,7 @@ import argparse
 from typing import Sequence
 
 from tracking.hal import ROBOT_KINDS
+from tracking.sources.registry import open_simulated
 
 SOURCE_KINDS = ("sim", "replay", "lsl")
 DEFAULT_DEVICE = "end-effector"
@@ -45,12 +46,18 @@ def add_source_arguments(p: argparse.ArgumentParser, default: str = "sim", recor
 
 
 def add_sim_arguments(p: argparse.ArgumentParser) -> None:
-    """The virtual patient's options, exactly as ``simulate`` has them (one definition,
-    ``tracking.sim.cli.add_patient_arguments``), without ``--duration`` and ``--out``
-    (each command words those itself)."""
-    from tracking.sim.cli import add_patient_arguments
-
-    add_patient_arguments(p)
+    """The virtual patient's options (subject, profile, level, arm, seed, sensors): one
+    definition for every command that can run the simulated source (simulate, record,
+    publish, play), without ``--duration`` and ``--out`` (each command words those itself)."""
+    p.add_argument("--subject", default="S1", help="shipped subject S1..S5 (default S1)")
+    p.add_argument("--subject-file", metavar="FILE", help="subject TOML file (overrides --subject)")
+    p.add_argument("--profile", default="paper",
+                   help="behaviour: proper, compensatory, transition, static-lean, paper (default), demo")
+    p.add_argument("--level", default="rectangle", help="level name or TOML file (default rectangle)")
+    p.add_argument("--arm", choices=("right", "left"), default=None, help="arm side (default: the subject's)")
+    p.add_argument("--seed", type=int, default=0, help="random seed of patient and sensors (default 0)")
+    p.add_argument("--sensor-file", metavar="FILE",
+                   help="sensor TOML file (see assets/sensors/default.toml; every field optional)")
 
 
 def add_device_argument(p: argparse.ArgumentParser, dataset: bool = False) -> None:
@@ -91,13 +98,12 @@ def open_source(spec: str | Sequence[str], args: argparse.Namespace | None = Non
     if kind == "sim" and device == "exoskeleton":
         source = open_simulated_exoskeleton(args)
     elif kind == "sim":
-        from tracking.sources.simulated import SimulatedSource
-
         level = getattr(args, "level", None) or getattr(args, "exercise", None) or "rectangle"
-        source = SimulatedSource(subject=getattr(args, "subject_file", None) or getattr(args, "subject", "S1"),
-                                 profile=getattr(args, "profile", "paper"), level=level,
-                                 seed=getattr(args, "seed", 0) or 0, sensors=getattr(args, "sensor_file", None),
-                                 duration=getattr(args, "duration", None), arm_side=getattr(args, "arm", None))
+        subject = getattr(args, "subject_file", None) or getattr(args, "subject", "S1")
+        source = open_simulated("end-effector", subject=subject, profile=getattr(args, "profile", "paper"),
+                                level=level, seed=getattr(args, "seed", 0) or 0,
+                                sensors=getattr(args, "sensor_file", None), duration=getattr(args, "duration", None),
+                                arm_side=getattr(args, "arm", None))
     elif kind == "replay":
         if str(path).lower().endswith(".xdf"):
             from tracking.sources.xdf_replay import XdfSource
@@ -133,17 +139,15 @@ def open_source(spec: str | Sequence[str], args: argparse.Namespace | None = Non
 
 def open_simulated_exoskeleton(args: argparse.Namespace):
     """The simulated exoskeleton of ``args``: with ``dataset`` (``--dataset``, simulate and
-    publish) the virtual patient performs that Table 2 movement (``SimulatedExoSource``, S s
-    of ``duration`` at 66.6 Hz, default the dataset's length); without, the scripted patient
-    of subject or subject_file, profile, level or exercise, seed and duration plays the level
-    (``exercise_exo_source``). Options the exoskeleton model cannot honour are refused."""
-    from tracking.sources.simulated_exo import SimulatedExoSource, exercise_exo_source
-
+    publish) the virtual patient performs that Table 2 movement ("exoskeleton-dataset", S s
+    of ``duration``, default the dataset's length); without, the scripted patient of subject
+    or subject_file, profile, level or exercise, seed and duration plays the level
+    ("exoskeleton"). Options the exoskeleton model cannot honour are refused."""
     if getattr(args, "arm", None) == "left":
         raise ValueError("--arm left: the simulated exoskeleton models the right arm only")
     if getattr(args, "sensor_file", None):
         raise ValueError("--sensor-file: applies to the end-effector device only (the exoskeleton's sensor "
-                         "models are SimulatedExoSource's depth_noise / color_noise)")
+                         "models are the simulation's ExoSimConfig depth_noise / color_noise)")
     duration = getattr(args, "duration", None)
     if duration is not None and not (isinstance(duration, (int, float)) and duration > 0.1):
         raise ValueError(f"--duration: expected a number of seconds > 0.1, got {duration!r}")
@@ -153,10 +157,7 @@ def open_simulated_exoskeleton(args: argparse.Namespace):
     subject = getattr(args, "subject_file", None) or getattr(args, "subject", "S1")
     dataset = getattr(args, "dataset", None)
     if dataset:
-        from tracking.sim.optical_movements import RATE_HZ
-
-        samples = None if duration is None else max(2, int(round(duration * RATE_HZ)))
-        return SimulatedExoSource(dataset, subject=subject, samples=samples, seed=seed)
+        return open_simulated("exoskeleton-dataset", dataset, subject=subject, duration=duration, seed=seed)
     level = getattr(args, "level", None) or getattr(args, "exercise", None) or "rectangle"
-    return exercise_exo_source(subject=subject, profile=getattr(args, "profile", "paper"), level=level, seed=seed,
-                               duration=duration)
+    return open_simulated("exoskeleton", subject=subject, profile=getattr(args, "profile", "paper"), level=level,
+                          seed=seed, duration=duration)

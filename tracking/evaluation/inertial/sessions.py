@@ -81,11 +81,11 @@ def open_session(spec: SessionSpec) -> Session:
     t0 = time.perf_counter()
     kind, path = parse_source_spec(spec.source)
     if kind == "sim":
-        from tracking.sources.simulated import SimulatedSource
+        from tracking.sources.registry import open_simulated
 
         subject = spec.subject_file or spec.subject
-        src = SimulatedSource(subject, "paper", level=spec.level, seed=spec.seed,
-                              sensors=spec.sensor_file, duration=spec.duration)
+        src = open_simulated("end-effector", subject, "paper", level=spec.level, seed=spec.seed,
+                             sensors=spec.sensor_file, duration=spec.duration)
         name = Path(str(subject)).stem
         motion_path = src.motion.path  # the scripted patient of a subject walks the level's path
     else:

@@ -62,13 +62,13 @@ def calibrate(subject, seed: int, quick: bool) -> Calibration:
     from tracking.optical.calibration import camera_to_link, functional_joint_centre
     from tracking.optical.markers import detect_marker_improved
     from tracking.optical.tracker import make_optical_tracker
-    from tracking.sources.simulated_exo import SimulatedExoSource
+    from tracking.sources.registry import calibration_object_frames, open_simulated
 
-    src = SimulatedExoSource("CAL", subject, samples=200 if quick else None, seed=seed + 100)
+    src = open_simulated("exoskeleton-dataset", "CAL", subject, samples=200 if quick else None, seed=seed + 100)
     tr = src.truth
     mounts, errors = {}, {}
     for cam in CAMERAS:
-        frames, T_obj_link = src.calibration_object_frames(cam, n=20)
+        frames, T_obj_link = calibration_object_frames(src, cam, n=20)
         dets = [detect_marker_improved(f.rgb, f.depth, src.intr) for f in frames]
         Ts = np.stack([d.T for d in dets if d.T is not None])
         mounts[cam] = camera_to_link(Ts, T_obj_link)
@@ -112,12 +112,9 @@ def run_dataset(name: str, subject, calibration: Calibration, seed: int, samples
     """One dataset through every pipeline. ``ideal``: noise-free cameras (the article's
     V-REP sensors) and only the paper's pipeline, as a check of the simulation."""
     from tracking.optical.tracker import make_exoskeleton_angle_tracker, make_optical_tracker, make_paper_tracker
-    from tracking.sources.simulated_exo import SimulatedExoSource
+    from tracking.sources.registry import open_simulated
 
-    from tracking.sim.cameras import PERFECT_COLOR, PERFECT_DEPTH
-
-    noise = {"depth_noise": PERFECT_DEPTH, "color_noise": PERFECT_COLOR} if ideal else {}
-    src = SimulatedExoSource(name, subject, samples=samples, seed=seed, **noise)
+    src = open_simulated("exoskeleton-dataset", name, subject, samples=samples, seed=seed, ideal_cameras=ideal)
     tr = src.truth
     cal, cal_gh = calibration.calibration, calibration.gh_calibrated
     trackers = {"paper": make_paper_tracker(src.info, calibration=cal, keep_history=True)} if ideal else {

@@ -92,11 +92,12 @@ def rendered_drift_check(name: str, subject, cal, seed: int, samples: int, q: fl
     from dataclasses import replace
 
     from tracking.optical.tracker import make_optical_tracker
-    from tracking.sources.simulated_exo import SimulatedExoSource
+    from tracking.sources.registry import open_simulated
 
     out = {}
     for qn, (marker, axis) in Q_AXES.items():
-        src = SimulatedExoSource(name, subject, samples=samples, seed=seed, marker_shift={marker: q * axis})
+        src = open_simulated("exoskeleton-dataset", name, subject, samples=samples, seed=seed,
+                             marker_shift={marker: q * axis})
         trk = make_optical_tracker(src.info, calibration=cal, keep_history=True)
         for smp in src:
             trk.push(smp)

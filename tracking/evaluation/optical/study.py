@@ -108,14 +108,14 @@ def evaluate(out: Path, subject: str = "S1", seed: int = 0, quick: bool = False,
     for a smoke run; ``log``: progress messages."""
     from tracking.evaluation.optical.figures import write_figures
     from tracking.evaluation.optical.report import table5, table6, write_sensitivity_csv
-    from tracking.sim.optical_movements import TABLE2
+    from tracking.sources.registry import movement_datasets
 
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     calibration = calibrate(subject, seed, quick)
     log(f"calibration: {calibration.report.as_dict()}")
     results, sens, ideal = {}, {}, {}
-    for name in TABLE2:
+    for name in movement_datasets():
         results[name] = run_dataset(name, subject, calibration, seed, 300 if quick else None)
         sens[name] = sensitivity(results[name], calibration.calibration)
         ideal[name] = run_dataset(name, subject, calibration, seed, 300 if quick else 500, ideal=True).pipelines["paper"]

@@ -17,12 +17,12 @@ import numpy as np
 
 def _session(duration: float):
     try:
-        from tracking.sources.simulated import SimulatedSource
+        from tracking.sources.registry import open_simulated
 
-        src = SimulatedSource("S1", "paper", seed=0, duration=duration)
+        src = open_simulated("end-effector", "S1", "paper", seed=0, duration=duration)
         return src.info, list(src)
     except Exception:  # the virtual patient unavailable: the analytic arm
-        from tracking.inertial.synthetic import synthetic_session
+        from tracking.sim.analytic_arm import synthetic_session
 
         info, samples, _ = synthetic_session(duration, gyro_bias=(0.005, -0.004, 0.006), gyro_noise=0.005,
                                              acc_noise=0.05, pos_noise=0.003)

@@ -8,7 +8,7 @@
 End-effector (default): writes a recording (``tracking.sources.recorder``: DIR/header.json,
 DIR/imu.csv, DIR/robot.csv) and the truth beside it (``tracking.truth.end_effector``:
 DIR/truth/samples.csv, DIR/truth/cycles.csv, DIR/truth/header.json).
-Exoskeleton: records a ``SimulatedExoSource`` (DIR/exo.csv, DIR/camera_r0.{csv,bin},
+Exoskeleton: records the simulated exoskeleton (DIR/exo.csv, DIR/camera_r0.{csv,bin},
 DIR/camera_r1.{csv,bin}) and its optical truth (``tracking.truth.optical``:
 DIR/optical_truth/). Either way it then prints a one-line summary.
 """
@@ -17,25 +17,12 @@ from __future__ import annotations
 import argparse
 import time
 
-
-def add_patient_arguments(p: argparse.ArgumentParser) -> None:
-    """The virtual patient's options (subject, profile, level, arm, seed, sensors): one
-    definition for every command that can run the simulated source."""
-    p.add_argument("--subject", default="S1", help="shipped subject S1..S5 (default S1)")
-    p.add_argument("--subject-file", metavar="FILE", help="subject TOML file (overrides --subject)")
-    p.add_argument("--profile", default="paper",
-                   help="behaviour: proper, compensatory, transition, static-lean, paper (default), demo")
-    p.add_argument("--level", default="rectangle", help="level name or TOML file (default rectangle)")
-    p.add_argument("--arm", choices=("right", "left"), default=None, help="arm side (default: the subject's)")
-    p.add_argument("--seed", type=int, default=0, help="random seed of patient and sensors (default 0)")
-    p.add_argument("--sensor-file", metavar="FILE",
-                   help="sensor TOML file (see assets/sensors/default.toml; every field optional)")
+from tracking.sources.registry import open_simulated
+from tracking.sources.select import add_device_argument, add_sim_arguments, open_simulated_exoskeleton
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    from tracking.sources.select import add_device_argument
-
-    add_patient_arguments(p)
+    add_sim_arguments(p)
     add_device_argument(p, dataset=True)
     p.add_argument("--duration", type=float, default=None, metavar="S",
                    help="end the session after S seconds (default: the profile's whole length, or the exoskeleton "
@@ -72,17 +59,14 @@ def exo_summary_line(source, counts: dict, wall_s: float) -> str:
 
 
 def run_exoskeleton(args: argparse.Namespace) -> int:
-    from tracking.sim.truth import optical_truth_meta
     from tracking.sources.recorder import record
     from tracking.truth.optical import write_optical_truth
 
     t0 = time.perf_counter()
     if args.seed < 0:
         raise ValueError(f"--seed: expected a non-negative integer, got {args.seed}")
-    from tracking.sources.select import open_simulated_exoskeleton
-
     source = open_simulated_exoskeleton(args)
-    meta = optical_truth_meta(source, args.seed)
+    meta = source.truth_meta()
     names = source.info.exo_joints
     try:
         result = record(source, args.out, truth_writer=lambda out: write_optical_truth(source.truth, out, names, meta))
@@ -96,14 +80,14 @@ def run(args: argparse.Namespace) -> int:
     if getattr(args, "device", "end-effector") == "exoskeleton":
         return run_exoskeleton(args)
     from tracking.sources.recorder import record
-    from tracking.sources.simulated import SimulatedSource
     from tracking.truth.end_effector import write_truth
 
     t0 = time.perf_counter()
     if args.seed < 0:
         raise ValueError(f"--seed: expected a non-negative integer, got {args.seed}")
-    source = SimulatedSource(subject=args.subject_file or args.subject, profile=args.profile, level=args.level,
-                             seed=args.seed, sensors=args.sensor_file, duration=args.duration, arm_side=args.arm)
+    source = open_simulated("end-effector", subject=args.subject_file or args.subject, profile=args.profile,
+                            level=args.level, seed=args.seed, sensors=args.sensor_file, duration=args.duration,
+                            arm_side=args.arm)
     try:
         result = record(source, args.out, truth_writer=lambda out: write_truth(source.truth, out))
     finally:

@@ -18,13 +18,14 @@ import time
 
 def bench_figures(quick: bool = False) -> dict:
     from tracking.optical.tracker import make_optical_tracker
-    from tracking.sources.simulated_exo import SimulatedExoSource, can_render_in_parallel
+    from tracking.sim.exo_source import can_render_in_parallel
+    from tracking.sources.registry import open_simulated
 
     n = 100 if quick else 1000  # 15 s of session, so that the start-up (fit, scenes) does not dominate
     kept = 3 * min(n, 400)  # samples kept for optical_frame_ms (memory)
     c0 = time.process_time()
     t0 = time.perf_counter()
-    src = SimulatedExoSource("COMB", samples=n, seed=0, parallel_render=False)
+    src = open_simulated("exoskeleton-dataset", "COMB", samples=n, seed=0, parallel_render=False)
     trk = make_optical_tracker(src.info)
     samples = []
     for s in src:
@@ -46,7 +47,7 @@ def bench_figures(quick: bool = False) -> dict:
     duration = n / 66.6
     t2 = time.perf_counter()
     workers = 2 if can_render_in_parallel() else 1
-    src = SimulatedExoSource("COMB", samples=n, seed=0)
+    src = open_simulated("exoskeleton-dataset", "COMB", samples=n, seed=0)
     trk = make_optical_tracker(src.info)
     for s in src:
         trk.push(s)

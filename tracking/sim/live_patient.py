@@ -17,7 +17,7 @@ motion (its envelope is a spline over the whole trajectory: too slow per chunk).
 
 What the set-up reports (``info.nominal_shoulder``, ``params["upper_arm_length_m"]``) is
 measured with the calibration errors of ``SensorConfig.calibration``, drawn exactly as
-``tracking.sources.simulated.SimulatedSource`` draws them (``tracking.sim.calibration.measured_setup``): the tracker
+``tracking.sim.source.SimulatedSource`` draws them (``tracking.sim.calibration.measured_setup``): the tracker
 never gets the true shoulder or the true upper-arm length.
 
 Robot frame R, metres, seconds.
@@ -148,7 +148,7 @@ class LivePatientSource:
         self.cfg = dc_replace(cfg, imu=dc_replace(cfg.imu, soft_tissue=dc_replace(cfg.imu.soft_tissue, enabled=False)))
         self.seed = int(seed)
         self.truth = None
-        from tracking.sources.simulated import session_sensor_seed, setup_geometry
+        from tracking.sim.source import session_sensor_seed, setup_geometry
 
         self.sensor_seed = int(cfg.seed) if cfg.seed is not None else session_sensor_seed(self.seed, subj.name)
         # the set-up's measurements (with their errors), never the truth

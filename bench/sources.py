@@ -24,10 +24,10 @@ WARM_UP_S = 0.5  # the first half second (connections settling) is not counted
 def _lsl_latency(duration: float) -> dict:
     from tracking.sources.lsl import LslSource
     from tracking.sources.lsl_publish import LslPublisher, publish_realtime, timed_samples
-    from tracking.sources.simulated import SimulatedSource
+    from tracking.sources.registry import open_simulated
     from tracking.state import make_tracker
 
-    sim = SimulatedSource("S1", "proper", seed=0, duration=duration)
+    sim = open_simulated("end-effector", "S1", "proper", seed=0, duration=duration)
     session = f"bench-{uuid.uuid4().hex[:8]}"
     publisher = LslPublisher(sim.info, session=session)
     first = {}
@@ -70,9 +70,9 @@ def _lsl_latency(duration: float) -> dict:
 def _record_replay(duration: float) -> dict:
     from tracking.sources.recorder import record
     from tracking.sources.replay import ReplaySource
-    from tracking.sources.simulated import SimulatedSource
+    from tracking.sources.registry import open_simulated
 
-    sim = SimulatedSource("S1", "paper", seed=0, duration=duration)
+    sim = open_simulated("end-effector", "S1", "paper", seed=0, duration=duration)
     samples = list(sim)  # time the writing, not the simulation
     span = samples[-1].t - samples[0].t
 

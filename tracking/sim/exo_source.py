@@ -41,7 +41,7 @@ from tracking.geometry.marker_geometry import DEFAULT_MARKER, MarkerGeometry
 from tracking.geometry.se3 import inv_T, make_T
 from tracking.hal import CameraFrame, ExoSample, SourceInfo
 from tracking.optical.calibration import OpticalCalibration
-from tracking.sim.cameras import ColorNoise, DepthNoise, SimCamera
+from tracking.sim.cameras import PERFECT_COLOR, PERFECT_DEPTH, ColorNoise, DepthNoise, SimCamera
 from tracking.sim.exoskeleton import JOINT_NAMES, ExoFit, fit_exoskeleton, follow_arm, quantise
 from tracking.sim.kinematics import BodyKinematics, PatientMotion
 from tracking.sim.markers import joint_frames, marker_poses, true_mounts
@@ -138,6 +138,7 @@ class SimulatedExoSource:
                  parallel_render: bool | None = None, motion: PatientMotion | None = None):
         from tracking.body.subject import Subject, load_subject
 
+        self.seed = int(seed)
         self.parallel_render = parallel_render
         self._workers: set = set()  # render workers of the iterations running now
         self.render_timeout_s = 60.0  # s a render worker may stay silent before it is stopped
@@ -218,6 +219,13 @@ class SimulatedExoSource:
         self._scene = None
         self._camera_scenes = {}
         self._part_poses = None
+
+    def truth_meta(self) -> dict:
+        """The meta written with this session's optical truth (``tracking.truth.optical``):
+        subject, dataset (None for an exercise session), seed, source name, sample count."""
+        dataset = self.dataset
+        return {"subject": self.subject.name, "dataset": None if dataset is None else dataset.name,
+                "seed": self.seed, "source": self.info.name, "samples": int(len(self.truth.t_exo))}
 
     @property
     def driver_name(self) -> str:
@@ -487,7 +495,7 @@ def motion_hip(motion: PatientMotion, subject) -> np.ndarray:
 
 def path_centre_params(motion) -> dict[str, float]:
     """``path_centre_{x,y,z}_m`` (R, m) of a motion's exercise path, as the set-up measures
-    it (``tracking.sources.simulated.setup_geometry``); none without a path."""
+    it (``tracking.sim.source.setup_geometry``); none without a path."""
     centre = getattr(getattr(motion, "path", None), "centre", None)
     if centre is None:
         return {}
@@ -509,5 +517,23 @@ def exercise_exo_source(subject="S1", profile: str = "paper", level="rectangle",
     return SimulatedExoSource(subject=subj, seed=seed, motion=motion, **kw)
 
 
-def make_simulated_exo_source(dataset: str = "COMB", subject="S1", **kw) -> SimulatedExoSource:
-    return SimulatedExoSource(dataset, subject, **kw)
+def dataset_exo_source(dataset: str = "COMB", subject="S1", seed: int = 0, samples: int | None = None,
+                       duration: float | None = None, ideal_cameras: bool = False, marker_shift: dict | None = None,
+                       parallel_render: bool | None = None) -> SimulatedExoSource:
+    """The virtual patient in the exoskeleton performing a movement dataset of Table 2
+    (``SimulatedExoSource``). samples: encoder samples, or ``duration`` s of them at 66.6 Hz
+    (default the dataset's length). ideal_cameras: noise-free cameras (the article's V-REP
+    sensors, ``PERFECT_DEPTH`` / ``PERFECT_COLOR``) instead of the default noise models.
+    marker_shift, parallel_render: as ``SimulatedExoSource``."""
+    if samples is not None and duration is not None:
+        raise ValueError("simulated exoskeleton: give samples or duration, not both")
+    if duration is not None:
+        samples = max(2, int(round(duration * RATE_HZ)))
+    noise = {"depth_noise": PERFECT_DEPTH, "color_noise": PERFECT_COLOR} if ideal_cameras else {}
+    return SimulatedExoSource(dataset, subject, samples=samples, seed=seed, marker_shift=marker_shift,
+                              parallel_render=parallel_render, **noise)
+
+
+def calibration_object_frames(source: SimulatedExoSource, camera_id: str, n: int = 20):
+    """``source.calibration_object_frames(camera_id, n)``."""
+    return source.calibration_object_frames(camera_id, n)

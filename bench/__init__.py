@@ -1,8 +1,9 @@
 """Speed and memory figures of every subsystem, printed as one JSON object.
 
-Each subsystem contributes a function ``bench_figures(quick: bool) -> dict`` in the
-modules listed in BENCH_MODULES, in this order (the foundation's
-``simulate_x_realtime`` first). Ratios to real time are simulated (sensor) seconds per
+Each subsystem contributes a function ``bench_figures(quick: bool) -> dict`` in a module
+of this package, listed in BENCH_MODULES in the order they run (the foundation's
+``simulate_x_realtime`` first). The bench sits above every layer (beside ``main.py``): it
+times the simulation, the estimators, the sources and the game together. Ratios to real time are simulated (sensor) seconds per
 wall-clock second. Tests never assert on these figures; they are read by people.
 """
 from __future__ import annotations
@@ -15,20 +16,21 @@ import os
 import resource
 import sys
 
-BENCH_MODULES = [
-    "tracking.sim.bench",
-    "tracking.inertial.bench",
-    "tracking.optical.bench",
-    "game.bench",
-    "tracking.sources.bench",
-]
+# subsystem (the name ``--only`` takes) -> module
+BENCH_MODULES = {
+    "sim": "bench.sim",
+    "inertial": "bench.inertial",
+    "optical": "bench.optical",
+    "game": "bench.game",
+    "sources": "bench.sources",
+}
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print the figures as one JSON object (the default output)")
     p.add_argument("--quick", action="store_true", help="shorter runs (less precise figures)")
     p.add_argument("--only", metavar="MODULE", action="append", default=None,
-                   help="run only these modules of BENCH_MODULES (by last name, e.g. sim, inertial)")
+                   help=f"run only these subsystems ({', '.join(BENCH_MODULES)})")
 
 
 @contextlib.contextmanager
@@ -50,8 +52,8 @@ def run(args: argparse.Namespace) -> int:
     os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
     figures: dict = {}
     with _stdout_to_stderr():
-        for name in BENCH_MODULES:
-            if args.only and name.split(".")[-2] not in args.only:
+        for subsystem, name in BENCH_MODULES.items():
+            if args.only and subsystem not in args.only:
                 continue
             module = importlib.import_module(name)
             figures.update(module.bench_figures(quick=args.quick))
