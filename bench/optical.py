@@ -18,7 +18,7 @@ import time
 
 def bench_figures(quick: bool = False) -> dict:
     from tracking.optical.tracker import make_optical_tracker
-    from tracking.sim.exo_source import can_render_in_parallel
+    from tracking.sim.exo_render_worker import can_render_in_parallel
     from tracking.sources.registry import open_simulated
 
     n = 100 if quick else 1000  # 15 s of session, so that the start-up (fit, scenes) does not dominate

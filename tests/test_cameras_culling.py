@@ -26,12 +26,12 @@ def comb():
 @pytest.mark.parametrize("camera", ["r0", "r1"])
 def test_camera_scene_renders_the_reference_images(comb, camera):
     """Frames spread over COMB's extremes, in an order that hides and shows parts."""
-    sc = comb.camera_scene(camera)
-    all_parts = set(comb.part_poses())
+    sc = comb.renderer.camera_scene(camera)
+    all_parts = set(comb.renderer.part_poses())
     assert set(sc.parts) < all_parts  # some parts culled for the whole sequence
     for i in (0, 650, 90, 400, 233, 520, 10):
-        rgb, z = comb.render_true(camera, i)
-        rgb_ref, z_ref = comb.render_true(camera, i, reference=True)
+        rgb, z = comb.renderer.render_true(camera, i)
+        rgb_ref, z_ref = comb.renderer.render_true(camera, i, reference=True)
         differ = np.any(rgb != rgb_ref, axis=-1)
         assert differ.sum() <= 3  # at most a pixel or so on a silhouette (float rounding)
         same = ~differ
@@ -43,16 +43,16 @@ def test_hidden_parts_are_out_of_view(comb):
     """Showing the parts hidden at a frame (alpha 0 outside the frustum) changes no pixel."""
     import pybullet as p
 
-    sc = comb.camera_scene("r0")
+    sc = comb.renderer.camera_scene("r0")
     i = next(i for i in range(0, 700, 7) if not all(v[i] for v in sc._visible))
-    rgb, z = comb.render_true("r0", i)
+    rgb, z = comb.renderer.render_true("r0", i)
     hidden = [k for k, shown in enumerate(sc._shown) if not shown]
     assert hidden
     for k in hidden:
         sc._show(k, True)
         pos, quat = sc._poses[k][i]
         p.resetBasePositionAndOrientation(sc.bodies[k], pos, quat, physicsClientId=sc.client)
-    rgb_all, z_all = comb.cameras["r0"].render_true(sc.client, comb.truth.cameras["r0"][i])
+    rgb_all, z_all = comb.renderer.cameras["r0"].render_true(sc.client, comb.truth.cameras["r0"][i])
     for k in hidden:
         sc._show(k, False)
     assert np.array_equal(rgb, rgb_all) and np.array_equal(z, z_all)

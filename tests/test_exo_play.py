@@ -111,11 +111,11 @@ def test_marker_coverage_of_the_rectangle():
     Slow: two 40-s sessions of the exoskeleton following the patient."""
     from tracking.sim.exo_source import SimulatedExoSource, exercise_exo_source
 
-    comb = SimulatedExoSource("COMB", "S1").markers_in_view()
+    comb = SimulatedExoSource("COMB", "S1").renderer.markers_in_view()
     assert comb["m0"].all() and comb["m1"].mean() > 0.95
     proper = exercise_exo_source("S1", "proper", "rectangle", duration=40.0)
     comp = exercise_exo_source("S1", "compensatory", "rectangle", duration=40.0)
-    vp, vc = proper.markers_in_view(), comp.markers_in_view()
+    vp, vc = proper.renderer.markers_in_view(), comp.renderer.markers_in_view()
     assert vp["m0"].mean() > 0.9 and vp["m1"].mean() > 0.85
     assert vc["m0"].mean() < 0.3
     disp = np.linalg.norm(comp.truth.kin.shoulder - comp.truth.nominal_shoulder, axis=1)
@@ -123,10 +123,10 @@ def test_marker_coverage_of_the_rectangle():
     # a disk's centre beyond the image border: no pose from the detector, never a wrong one
     from tracking.optical.markers import detect_marker_improved
 
-    beyond = ~comp.markers_in_view(margin_px=-4.0)["m0"]  # -4 px: the centre >= 1 px outside
+    beyond = ~comp.renderer.markers_in_view(margin_px=-4.0)["m0"]  # -4 px: the centre >= 1 px outside
     assert beyond.mean() > 0.5 and not (beyond & vc["m0"]).any()
     for i in np.flatnonzero(beyond)[::500][:4]:
-        rgb, depth = comp.render_camera("r0", int(i))
+        rgb, depth = comp.renderer.render_camera("r0", int(i))
         assert detect_marker_improved(rgb, depth, comp.intr).T is None
     comp.close()
 

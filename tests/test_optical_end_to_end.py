@@ -99,10 +99,10 @@ def test_tracker_rejects_a_source_of_the_wrong_kind():
 
 
 def test_parallel_rendering_gives_the_same_stream():
-    from tracking.sim.exo_source import SimulatedExoSource
+    from tracking.sim.exo_source import ExoSimConfig, SimulatedExoSource
 
     serial = list(SimulatedExoSource("SIR", samples=6, seed=4))
-    parallel = list(SimulatedExoSource("SIR", samples=6, seed=4, parallel_render=True))
+    parallel = list(SimulatedExoSource("SIR", samples=6, seed=4, config=ExoSimConfig(parallel_render=True)))
     assert [(type(s), s.t) for s in serial] == [(type(s), s.t) for s in parallel]
     for a, b in zip(serial, parallel):
         if isinstance(a, CameraFrame):
@@ -110,7 +110,7 @@ def test_parallel_rendering_gives_the_same_stream():
 
 
 def test_render_worker_is_forked_only_where_it_is_safe_and_useful():
-    from tracking.sim.exo_source import can_render_in_parallel
+    from tracking.sim.exo_render_worker import can_render_in_parallel
 
     assert can_render_in_parallel(cpus=2, python_threads=1, daemon=False)
     assert not can_render_in_parallel(cpus=1, python_threads=1, daemon=False)
@@ -119,9 +119,9 @@ def test_render_worker_is_forked_only_where_it_is_safe_and_useful():
 
 
 def _failing_render(camera_id, frame, exit_code=None):
-    from tracking.sim.exo_source import SimulatedExoSource
+    from tracking.sim.exo_renderer import ExoRenderer
 
-    original = SimulatedExoSource.render_camera
+    original = ExoRenderer.render_camera
 
     def render(self, cam, i):
         if cam == camera_id and i == frame:
@@ -136,11 +136,12 @@ def _failing_render(camera_id, frame, exit_code=None):
 @pytest.mark.parametrize("exit_code, message", [(None, "(?s)failed at frame 3:.*MemoryError"),
                                                 (7, "exited \\(exit code 7\\) before frame [0-2]")])
 def test_a_failing_render_worker_raises_instead_of_hanging(monkeypatch, exit_code, message):
-    from tracking.sim.exo_source import SimulatedExoSource
+    from tracking.sim.exo_renderer import ExoRenderer
+    from tracking.sim.exo_source import ExoSimConfig, SimulatedExoSource
 
     frame = 3 if exit_code is None else 2
-    monkeypatch.setattr(SimulatedExoSource, "render_camera", _failing_render("r1", frame, exit_code))
-    src = SimulatedExoSource("SIR", samples=6, seed=4, parallel_render=True)
+    monkeypatch.setattr(ExoRenderer, "render_camera", _failing_render("r1", frame, exit_code))
+    src = SimulatedExoSource("SIR", samples=6, seed=4, config=ExoSimConfig(parallel_render=True))
     got = []
     with pytest.raises(RuntimeError, match=message):
         for s in src:
@@ -154,11 +155,12 @@ def test_a_failing_render_worker_raises_instead_of_hanging(monkeypatch, exit_cod
 
 @pytest.mark.parametrize("parallel", [False, True])
 def test_every_iteration_of_the_source_yields_the_same_samples(parallel):
-    from tracking.sim.exo_source import SimulatedExoSource
+    from tracking.sim.exo_calibration import calibration_object_frames
+    from tracking.sim.exo_source import ExoSimConfig, SimulatedExoSource
 
-    src = SimulatedExoSource("SFE", samples=4, seed=2, parallel_render=parallel)
+    src = SimulatedExoSource("SFE", samples=4, seed=2, config=ExoSimConfig(parallel_render=parallel))
     first = list(src)
-    src.calibration_object_frames("r0", n=2)  # other renders in between do not move the stream
+    calibration_object_frames(src, "r0", n=2)  # other renders in between do not move the stream
     second = list(src)
     src.close()
     assert len(first) == len(second) == 12
@@ -237,18 +239,19 @@ def test_wrist_and_gh_in_m1_analytic():
 def test_a_stalled_render_worker_is_stopped_and_reported(monkeypatch):
     import time
 
-    from tracking.sim.exo_source import SimulatedExoSource
+    from tracking.sim.exo_renderer import ExoRenderer
+    from tracking.sim.exo_source import ExoSimConfig, SimulatedExoSource
 
-    original = SimulatedExoSource.render_camera
+    original = ExoRenderer.render_camera
 
     def render(self, cam, i):
         if cam == "r1" and i == 2:
             time.sleep(30)  # alive but silent (a deadlock in the child)
         return original(self, cam, i)
 
-    monkeypatch.setattr(SimulatedExoSource, "render_camera", render)
-    src = SimulatedExoSource("SIR", samples=5, seed=4, parallel_render=True)
-    src.render_timeout_s = 1.0
+    monkeypatch.setattr(ExoRenderer, "render_camera", render)
+    src = SimulatedExoSource("SIR", samples=5, seed=4,
+                             config=ExoSimConfig(parallel_render=True, render_timeout_s=1.0))
     t0 = time.monotonic()
     with pytest.raises(RuntimeError, match="sent nothing for 1 s \\(frame 2\\)"):
         list(src)
@@ -259,9 +262,9 @@ def test_a_stalled_render_worker_is_stopped_and_reported(monkeypatch):
 def test_two_iterations_of_one_source_do_not_disturb_each_other():
     import gc
 
-    from tracking.sim.exo_source import SimulatedExoSource
+    from tracking.sim.exo_source import ExoSimConfig, SimulatedExoSource
 
-    src = SimulatedExoSource("SFE", samples=5, seed=2, parallel_render=True)
+    src = SimulatedExoSource("SFE", samples=5, seed=2, config=ExoSimConfig(parallel_render=True))
     first = iter(src)
     head = [next(first) for _ in range(4)]  # a paused iteration with its own worker
     second = iter(src)

@@ -23,9 +23,9 @@ def sim():
 
 @pytest.fixture
 def exo():
-    from tracking.sim.exo_source import SimulatedExoSource
+    from tracking.sim.exo_source import ExoSimConfig, SimulatedExoSource
 
-    return SimulatedExoSource("COMB", "S1", samples=6, parallel_render=False)
+    return SimulatedExoSource("COMB", "S1", samples=6, config=ExoSimConfig(parallel_render=False))
 
 
 def _check_source(src, truth_expected):

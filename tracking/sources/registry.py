@@ -33,7 +33,7 @@ SIMULATED_SOURCES: dict[str, str] = {
 
 # Named things of the simulation the evaluation asks for beside its sources.
 MOVEMENT_DATASETS = "tracking.sim.optical_movements:TABLE2"
-CALIBRATION_FIXTURE = "tracking.sim.exo_source:calibration_object_frames"
+CALIBRATION_FIXTURE = "tracking.sim.exo_calibration:calibration_object_frames"
 
 
 def _resolve(spec: str) -> Any:
