@@ -29,7 +29,7 @@ def _frame_times(n_frames: int, live: bool = False) -> tuple[list[float], list[f
 
     from game.app import GameApp, PlayConfig
     from game.loop import MonotonicClock
-    from game.scenes.calibration import CalibrationScene
+    from game.scenes.calibration_scene import CalibrationScene
 
     with tempfile.TemporaryDirectory() as tmp:
         app = GameApp(PlayConfig(profile="paper", out=os.path.join(tmp, "s"), data_dir=os.path.join(tmp, "d"),

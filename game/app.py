@@ -285,7 +285,7 @@ def fresh_folder(path: Path) -> Path:
 
 def run_headless(config: PlayConfig, max_game_s: float = 7200.0) -> dict:
     """Play one whole session without a screen, as fast as possible; returns session.json."""
-    from game.scenes.calibration import CalibrationScene
+    from game.scenes.calibration_scene import CalibrationScene
 
     live = bool(config.source) and config.source[0] == "lsl"
     # a live source comes in real time: its game clock is the wall clock (the screenshots'

@@ -23,7 +23,7 @@ import numpy as np
 
 from game import difficulty as diff
 from game import session as sess
-from game.calibration import Calibration
+from game.calibration_phase import Calibration
 from game.events import GameEventSink
 from game.exercise import CycleResult, Exercise, arm_length_estimate, session_path
 from game.settings import resolve_device_values

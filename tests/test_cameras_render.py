@@ -61,7 +61,7 @@ def test_back_projection_matches_a_tilted_plane(world):
 def test_principal_point_of_the_renderer(world):
     """A small disk on the optical axis is imaged at (cx, cy) = (64, 63)."""
     import pybullet as p
-    from tracking.sim.markers import disk_mesh
+    from tracking.sim.marker_mounts import disk_mesh
 
     c, plane = world
     v, i, n = disk_mesh(0.004)

@@ -10,7 +10,7 @@ from tracking.geometry.se3 import make_T
 from tracking.optical.markers import MERGED_DISK, MISSING_DISK, OK, detect_marker_improved, detect_marker_paper
 from tracking.optical.pnp import detect_marker_pnp
 from tracking.sim.cameras import PERFECT_COLOR, PERFECT_DEPTH, SimCamera
-from tracking.sim.markers import create_marker_body, place_body
+from tracking.sim.marker_mounts import create_marker_body, place_body
 
 INTR = CameraIntrinsics()
 POSES = [((0.0, 0.0, 0.15), (0, 0, 0)), ((0.012, -0.008, 0.13), (15, -10, 30)), ((-0.02, 0.01, 0.18), (-25, 20, -60))]

@@ -155,7 +155,7 @@ def test_a_failing_render_worker_raises_instead_of_hanging(monkeypatch, exit_cod
 
 @pytest.mark.parametrize("parallel", [False, True])
 def test_every_iteration_of_the_source_yields_the_same_samples(parallel):
-    from tracking.sim.exo_calibration import calibration_object_frames
+    from tracking.sim.calibration_fixture import calibration_object_frames
     from tracking.sim.exo_source import ExoSimConfig, SimulatedExoSource
 
     src = SimulatedExoSource("SFE", samples=4, seed=2, config=ExoSimConfig(parallel_render=parallel))
@@ -216,7 +216,7 @@ def test_no_marker_seen_gives_no_shoulder(run):
 def test_wrist_and_gh_in_m1_analytic():
     from tracking.geometry.rotations import rot_z
     from tracking.geometry.se3 import make_T
-    from tracking.optical.calibration import OpticalCalibration
+    from tracking.optical.system_calibration import OpticalCalibration
     from tracking.optical.tracker import GhInMarker1, wrist_estimate
 
     links = {"l6": make_T(np.eye(3), np.array([0.1, 0.0, 0.0])), "l9": make_T(np.eye(3), np.array([0.1, 0.2, 0.0]))}

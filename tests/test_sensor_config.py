@@ -90,7 +90,7 @@ def test_config_is_frozen():
 
 
 def test_measured_setup_adds_the_configured_errors_with_their_own_streams():
-    from tracking.sim.calibration import measured_setup
+    from tracking.sim.setup_measurement import measured_setup
     from tracking.sim.sensor_config import CalibrationConfig
 
     true = np.array([0.1, -0.2, 0.9])

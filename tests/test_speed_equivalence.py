@@ -186,7 +186,7 @@ def test_render_applies_the_noise_to_the_true_render():
 
     from tracking.geometry.se3 import make_T
     from tracking.sim.cameras import SimCamera, add_color_noise
-    from tracking.sim.markers import create_marker_body, place_body
+    from tracking.sim.marker_mounts import create_marker_body, place_body
 
     c = p.connect(p.DIRECT)
     try:

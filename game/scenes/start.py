@@ -105,7 +105,7 @@ class StartScene(Scene):
         self.msg = ""
 
     def start(self) -> None:
-        from game.scenes.calibration import CalibrationScene
+        from game.scenes.calibration_scene import CalibrationScene
 
         try:
             self.app.start_session()

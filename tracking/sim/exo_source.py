@@ -26,12 +26,12 @@ exoskeleton posture and the true (as-built) camera mounts.
 ``.truth`` (``OpticalTruth``) holds the ground truth; it never enters ``info``.
 ``info.params`` carries what the device and its set-up know by design: the camera
 intrinsics, the exoskeleton base position, the design camera mounts and marker fixations
-(``tracking.optical.calibration.OpticalCalibration.to_params``).
+(``tracking.optical.system_calibration.OpticalCalibration.to_params``).
 
 The parts: ``ExoSimConfig`` (how the device senses and renders), ``ExoRenderer`` (the
 session's scenes and images, ``tracking.sim.exo_renderer``), ``RenderWorker`` (r1 in a
 forked process, ``tracking.sim.exo_render_worker``) and the calibration fixture
-(``tracking.sim.exo_calibration``). ``dataset_exo_source`` and ``exercise_exo_source``
+(``tracking.sim.calibration_fixture``). ``dataset_exo_source`` and ``exercise_exo_source``
 build the two kinds of session (the sources registry's "exoskeleton-dataset" and
 "exoskeleton").
 """
@@ -48,13 +48,13 @@ from tracking.geometry.exoskeleton_links import CAMERA_LINKS, UPPER_ARM_LINK
 from tracking.geometry.marker_geometry import DEFAULT_MARKER, MarkerGeometry
 from tracking.geometry.se3 import inv_T
 from tracking.hal import CameraFrame, ExoSample, SourceInfo
-from tracking.optical.calibration import OpticalCalibration
+from tracking.optical.system_calibration import OpticalCalibration
 from tracking.sim.cameras import PERFECT_COLOR, PERFECT_DEPTH, ColorNoise, DepthNoise
 from tracking.sim.exo_render_worker import RenderWorker, can_render_in_parallel
 from tracking.sim.exo_renderer import CAMERAS, ExoRenderer
 from tracking.sim.exoskeleton import JOINT_NAMES, ExoFit, fit_exoskeleton, follow_arm, quantise
 from tracking.sim.kinematics import BodyKinematics, PatientMotion
-from tracking.sim.markers import joint_frames, marker_poses, true_mounts
+from tracking.sim.marker_mounts import joint_frames, marker_poses, true_mounts
 from tracking.sim.optical_movements import (RATE_HZ, get_dataset, hip_position, movement, rest_kinematics,
                                             working_kinematics)
 from tracking.sim.truth import gh_angles_yxz

@@ -192,7 +192,7 @@ def fit_exoskeleton(rest, upper_arm_length: float, forearm_length: float, workin
     fcuff = forearm_cuff_human(rest)
     fit.T_fcuff = (inv_T(links[FOREARM_LINK]) @ make_T(np.eye(3), fcuff))[0]
     if working is None:
-        from tracking.sim.markers import marker_poses
+        from tracking.sim.marker_mounts import marker_poses
 
         working, working_markers = rest, marker_poses(rest, upper_arm_length)
     qw, _ = follow_arm(fit, working)

@@ -17,7 +17,7 @@ motion (its envelope is a spline over the whole trajectory: too slow per chunk).
 
 What the set-up reports (``info.nominal_shoulder``, ``params["upper_arm_length_m"]``) is
 measured with the calibration errors of ``SensorConfig.calibration``, drawn exactly as
-``tracking.sim.source.SimulatedSource`` draws them (``tracking.sim.calibration.measured_setup``): the tracker
+``tracking.sim.source.SimulatedSource`` draws them (``tracking.sim.setup_measurement.measured_setup``): the tracker
 never gets the true shoulder or the true upper-arm length.
 
 Robot frame R, metres, seconds.
@@ -31,7 +31,7 @@ import numpy as np
 from scipy.interpolate import make_interp_spline
 
 from tracking.hal import ImuSample, RobotSample, SourceInfo, merge_in_time_order
-from tracking.sim.calibration import measured_setup
+from tracking.sim.setup_measurement import measured_setup
 from tracking.sim.patient import ScriptedPatient
 from tracking.sim.profiles import get_profile
 

@@ -34,7 +34,7 @@ from tracking.geometry.marker_geometry import DEFAULT_MARKER, MarkerGeometry
 from tracking.geometry.se3 import make_T, quat_from_R
 from tracking.geometry.exoskeleton_links import URDF
 from tracking.sim.exoskeleton import _GREY, _VISUALS, LINK_NAMES, ExoFit, write_urdf
-from tracking.sim.markers import ARM_RADIUS, create_marker_body, place_body
+from tracking.sim.marker_mounts import ARM_RADIUS, create_marker_body, place_body
 
 SKIN = (0.86, 0.67, 0.56, 1.0)
 SHIRT = (0.42, 0.43, 0.40, 1.0)

@@ -16,7 +16,7 @@ true nominal shoulder plus the calibration error of ``SensorConfig.calibration``
 the tape error of ``SensorConfig.calibration``), ``imu_rate_hz``, ``robot_rate_hz``, and the set-up geometry of ``setup_geometry``:
 ``path_centre_x_m``, ``path_centre_y_m``, ``path_centre_z_m`` (where the robot places the
 exercise path, R, m) and ``cuff_to_palm_m`` (wrist cuff to palm centre, m). The calibration
-errors are drawn by ``tracking.sim.calibration.measured_setup`` (shared with the live patient).
+errors are drawn by ``tracking.sim.setup_measurement.measured_setup`` (shared with the live patient).
 """
 from __future__ import annotations
 
@@ -29,7 +29,7 @@ from typing import Any, Iterator
 import numpy as np
 
 from tracking.hal import ImuSample, RobotSample, Sample, SourceInfo, merge_in_time_order
-from tracking.sim.calibration import measured_setup
+from tracking.sim.setup_measurement import measured_setup
 from tracking.sim.cable_robot import RobotData, simulate_robot
 from tracking.sim.imu import ImuData, simulate_imu
 from tracking.sim.kinematics import PatientMotion

@@ -33,7 +33,7 @@ SIMULATED_SOURCES: dict[str, str] = {
 
 # Named things of the simulation the evaluation asks for beside its sources.
 MOVEMENT_DATASETS = "tracking.sim.optical_movements:TABLE2"
-CALIBRATION_FIXTURE = "tracking.sim.exo_calibration:calibration_object_frames"
+CALIBRATION_FIXTURE = "tracking.sim.calibration_fixture:calibration_object_frames"
 
 
 def _resolve(spec: str) -> Any:
@@ -58,5 +58,5 @@ def movement_datasets() -> tuple[str, ...]:
 def calibration_object_frames(source: SensorSource, camera_id: str, n: int = 20):
     """Frames of the calibration object held at a known pose in front of one camera of a
     simulated exoskeleton source: (list of CameraFrame, T_obj^l (4, 4)); see
-    ``tracking.sim.exo_calibration``."""
+    ``tracking.sim.calibration_fixture``."""
     return _resolve(CALIBRATION_FIXTURE)(source, camera_id, n)

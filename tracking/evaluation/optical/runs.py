@@ -59,7 +59,7 @@ def calibrate(subject, seed: int, quick: bool) -> Calibration:
     """Camera-to-link calibration from a calibration object, then the functional GH-centre
     fit of m1 relative to m0 over the CAL movement."""
     from tracking.geometry.se3 import inv_T
-    from tracking.optical.calibration import camera_to_link, functional_joint_centre
+    from tracking.optical.system_calibration import camera_to_link, functional_joint_centre
     from tracking.optical.markers import detect_marker_improved
     from tracking.optical.tracker import make_optical_tracker
     from tracking.sources.registry import calibration_object_frames, open_simulated

@@ -1,7 +1,7 @@
 """The calibration fixture of the simulated exoskeleton: a calibration object (a marker of
 the same design) held at a known pose in a camera's link frame, rendered by that camera
 with the patient out of the device, for the camera-to-link calibration
-(``tracking.optical.calibration.camera_to_link``).
+(``tracking.optical.system_calibration.camera_to_link``).
 """
 from __future__ import annotations
 
