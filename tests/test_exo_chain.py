@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from tracking.geometry.exoskeleton_links import URDF
-from tracking.optical.kinematics import ExoKinematics
+from tracking.optical.exo_kinematics import ExoKinematics
 from tracking.sim.exoskeleton import (CHAIN, ENCODER_COUNTS, JOINT_NAMES, fit_exoskeleton, fk, follow_arm, quantise,
                                       upper_cuff_human, urdf_text)
 from tracking.sim.optical_movements import movement, rest_kinematics

@@ -151,7 +151,7 @@ def test_plane_fit_and_plate_pixels():
 def test_one_sample_arm_pose_and_batched_kinematics_agree():
     import pybullet as p
 
-    from tracking.optical.kinematics import ExoKinematics
+    from tracking.optical.exo_kinematics import ExoKinematics
     from tracking.optical.pose_chain import arm_pose
     from tracking.sim.exoskeleton import JOINT_NAMES
 

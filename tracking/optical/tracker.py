@@ -44,7 +44,7 @@ from tracking.geometry.exoskeleton_links import CAMERA_LINKS, HAND_LINK, UPPER_A
 from tracking.geometry.se3 import quat_from_R
 from tracking.hal import CameraFrame, ExoSample, Sample, SourceInfo
 from tracking.optical.system_calibration import OpticalCalibration
-from tracking.optical.kinematics import ExoKinematics
+from tracking.optical.exo_kinematics import ExoKinematics
 from tracking.optical.markers import DETECTORS, MarkerPose
 from tracking.optical.pnp import detect_marker_pnp
 from tracking.optical.pose_chain import arm_gh_angles, arm_pose, joint_from_marker, marker_in_exo
