@@ -30,7 +30,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "publish": ("tracking.sources.cli_publish", "publish the virtual patient's sensors as live LSL streams"),
     "evaluate": ("tracking.evaluation.cli", "regenerate the papers' tables and figures"),
     "report": ("game.cli_report", "rebuild a session's report from its files"),
-    "export": ("game.export.cli", "export a session to C3D or a BIDS motion dataset"),
+    "export": ("game.export.cli_export", "export a session to C3D or a BIDS motion dataset"),
     "bench": ("bench", "measure speed and memory; prints JSON figures"),
 }
 
