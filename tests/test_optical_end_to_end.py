@@ -216,7 +216,7 @@ def test_no_marker_seen_gives_no_shoulder(run):
 def test_wrist_and_gh_in_m1_analytic():
     from tracking.geometry.rotations import rot_z
     from tracking.geometry.se3 import make_T
-    from tracking.optical.system_calibration import OpticalCalibration
+    from tracking.geometry.optical_calibration import OpticalCalibration
     from tracking.optical.tracker import GhInMarker1, wrist_estimate
 
     links = {"l6": make_T(np.eye(3), np.array([0.1, 0.0, 0.0])), "l9": make_T(np.eye(3), np.array([0.1, 0.2, 0.0]))}

@@ -9,7 +9,8 @@ from tracking.geometry.arm_frames import paper_rot_from_segment, segment_rot_fro
 from tracking.geometry.marker_geometry import DEFAULT_MARKER
 from tracking.geometry.rotations import rotation_angle
 from tracking.geometry.se3 import inv_T, make_T
-from tracking.optical.system_calibration import OpticalCalibration, average_transforms, camera_to_link, functional_joint_centre
+from tracking.geometry.optical_calibration import OpticalCalibration
+from tracking.optical.system_calibration import average_transforms, camera_to_link, functional_joint_centre
 from tracking.optical.gh_angles import gh_angles, matrix_to_yxz
 from tracking.optical.markers import frame_from_points_paper
 from tracking.optical.rigid_fit import kabsch

@@ -41,9 +41,9 @@ import numpy as np
 from tracking.geometry.arm_frames import segment_rot_from_paper
 from tracking.geometry.camera import CameraIntrinsics
 from tracking.geometry.exoskeleton_links import CAMERA_LINKS, HAND_LINK, UPPER_ARM_LINK
+from tracking.geometry.optical_calibration import OpticalCalibration
 from tracking.geometry.se3 import quat_from_R
 from tracking.hal import CameraFrame, ExoSample, Sample, SourceInfo
-from tracking.optical.system_calibration import OpticalCalibration
 from tracking.optical.exo_kinematics import ExoKinematics
 from tracking.optical.markers import DETECTORS, MarkerPose
 from tracking.optical.pnp import detect_marker_pnp

@@ -26,7 +26,7 @@ exoskeleton posture and the true (as-built) camera mounts.
 ``.truth`` (``OpticalTruth``) holds the ground truth; it never enters ``info``.
 ``info.params`` carries what the device and its set-up know by design: the camera
 intrinsics, the exoskeleton base position, the design camera mounts and marker fixations
-(``tracking.optical.system_calibration.OpticalCalibration.to_params``).
+(``tracking.geometry.optical_calibration.OpticalCalibration.to_params``).
 
 The parts: ``ExoSimConfig`` (how the device senses and renders), ``ExoRenderer`` (the
 session's scenes and images, ``tracking.sim.exo_renderer``), ``RenderWorker`` (r1 in a
@@ -46,9 +46,9 @@ from tracking.body.subject import Subject, load_subject
 from tracking.geometry.camera import CameraIntrinsics
 from tracking.geometry.exoskeleton_links import CAMERA_LINKS, UPPER_ARM_LINK
 from tracking.geometry.marker_geometry import DEFAULT_MARKER, MarkerGeometry
+from tracking.geometry.optical_calibration import OpticalCalibration
 from tracking.geometry.se3 import inv_T
 from tracking.hal import CameraFrame, ExoSample, SourceInfo
-from tracking.optical.system_calibration import OpticalCalibration
 from tracking.sim.cameras import PERFECT_COLOR, PERFECT_DEPTH, ColorNoise, DepthNoise
 from tracking.sim.exo_render_worker import RenderWorker, can_render_in_parallel
 from tracking.sim.exo_renderer import CAMERAS, ExoRenderer

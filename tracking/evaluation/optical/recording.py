@@ -56,7 +56,7 @@ def evaluate_source(source, truth, method: str = "default", calibration=None) ->
     """Run the online tracker ``make_tracker(source.info, method=...)`` over ``source`` and
     compare it with ``truth`` (``pipeline_errors``). calibration: an OpticalCalibration, a
     JSON path or None (the source's design values)."""
-    from tracking.optical.system_calibration import OpticalCalibration
+    from tracking.geometry.optical_calibration import OpticalCalibration
     from tracking.state import make_tracker
 
     if isinstance(calibration, (str, bytes, os.PathLike)):
