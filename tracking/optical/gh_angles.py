@@ -1,7 +1,8 @@
 """The estimator's gleno-humeral angles: the YXZ Euler decomposition of section 3.3.4
 (step 4). Frames and the angle convention (R_P^G = R_y(alpha) R_x(beta) R_z(gamma)) are
-defined in ``tracking.geometry.arm_frames``; the ground truth decomposes its matrices on
-its own (``tracking.sim.truth.gh_angles_yxz``), and a test holds the two together.
+defined in ``tracking.geometry.arm_frames``; the simulation's ground truth decomposes its
+matrices on its own (scipy's, ``gh_angles_yxz`` of the simulated truth), and a test holds
+the two together.
 
 Near gimbal lock (cos(beta) = 0, the humerus along +-Y_G) alpha and gamma are not
 separable: below ``SINGULAR_MARGIN`` gamma is set to 0 and alpha absorbs the rest.
