@@ -15,6 +15,7 @@ from pathlib import Path
 import pygame
 
 from game import hud
+from game.audio import AudioFeedback, SilentPlayer, open_player
 from game.loop import Clock, FixedStepLoop, ManualClock, MonotonicClock
 from game.settings import PatientSettings, SettingsError, SettingsStore, default_data_dir
 
@@ -72,6 +73,8 @@ class GameApp:
         self.runner = None
         self.live_patient = None  # the live virtual patient the player steers (game.sources.SteeredPatient), if any
         self.game_events = None  # live play: the LSL rehab-game-events outlet (game.events)
+        self.audio = None  # the running session's game.audio.AudioFeedback
+        self._audio_player = None  # opened with the first session
         self.last_session: dict | None = None
         self.last_session_dir: Path | None = None
         self.running = True
@@ -222,9 +225,19 @@ class GameApp:
                                     path_centre=opened.path_centre, end=end, game_events=self.game_events)
         self.live_patient = opened.live_patient
         self.runner_t0_ms = self.loop.game_ms
+        self.audio = AudioFeedback(self.audio_player(), volume=settings.audio_volume, muted=settings.audio_muted,
+                                   log=self.runner.audio_cues)
         self.last_session_dir = out
         if self.view3d is not None:
             self.view3d.reset()
+
+    def audio_player(self):
+        """The sound output (``game.audio``), opened once; silent without an audio device."""
+        if self._audio_player is None:
+            self._audio_player = open_player()
+            if isinstance(self._audio_player, SilentPlayer) and not self.config.headless:
+                print(f"warning: {self._audio_player.reason}")
+        return self._audio_player
 
     def runner_time(self) -> float:
         """The running session's time, s (what the next advance_runner brings it to)."""

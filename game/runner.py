@@ -199,6 +199,7 @@ class SessionRunner:
         self.t_game = 0.0
         self.t_play: float | None = None
         self.screens: list[dict] = []
+        self.audio_cues: list[dict] = []  # the cues played (game.audio.AudioFeedback's log)
         self.created = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
         self._truth_cache = None
         self.game_events = game_events
@@ -355,6 +356,7 @@ class SessionRunner:
             "success_rate": rate,
             "difficulty": {"before": before, "after": after, "override": self.settings.difficulty_override},
             "screens": self.screens,
+            "audio_cues": self.audio_cues,
             "stream_events": self.stream_events(),
             "clock": self.clock_record(),
             "complete": True,  # False in the copies a live session writes after every cycle

@@ -45,7 +45,10 @@ NUMERIC_RANGES: dict[str, tuple[float, float]] = {
     "sensor_to_elbow_m": (0.0, 0.30),  # upper-arm IMU to elbow along the humerus
     "cuff_to_palm_m": (0.0, 0.20),  # wrist cuff to palm centre, along the forearm
     "difficulty": (DIFFICULTY_MIN, DIFFICULTY_MAX),
+    "audio_volume": (0.0, 1.0),  # share of full loudness
+    "session_duration_s": (60.0, 3600.0),  # the therapist's session length (play, after calibration)
 }
+BOOLEANS = ("difficulty_override", "audio_muted")
 CHOICES: dict[str, tuple[str, ...]] = {
     "robot_kind": ROBOT_KINDS,
     "arm_side": ARM_SIDES,
@@ -67,6 +70,9 @@ class PatientSettings:
     when it reports one, else ``DEFAULT_CUFF_TO_PALM_M`` (``resolve_device_values``).
     exercise_plan: level names played in order. difficulty: 1..10 (adapted between
     sessions unless difficulty_override is set by the therapist).
+    audio_volume: loudness of the audio cues 0..1 (``game.audio``); audio_muted: no sound.
+    session_duration_s: s of play after calibration; None = the level's cycles or
+    duration (a scripted virtual patient: its whole session). ``--duration`` overrides it.
     """
 
     name: str = "guest"
@@ -81,6 +87,9 @@ class PatientSettings:
     exercise_plan: tuple[str, ...] = ("rectangle",)
     difficulty: int = 5
     difficulty_override: bool = False
+    audio_volume: float = 0.6
+    audio_muted: bool = False
+    session_duration_s: float | None = None
 
     # -- the therapist's rule, in the form the compensation judge takes --------------
     def thresholds(self):
@@ -117,7 +126,7 @@ def validate(values: dict[str, Any], where: str = "settings") -> PatientSettings
     return PatientSettings(**merged)
 
 
-OPTIONAL = ("upper_arm_length_m", "sensor_to_elbow_m", "cuff_to_palm_m")
+OPTIONAL = ("upper_arm_length_m", "sensor_to_elbow_m", "cuff_to_palm_m", "session_duration_s")
 
 # wrist cuff to palm centre, m, when neither therapist nor device says: the cable robot's
 # wrist cuff sits 3 cm before the wrist centre (the simulated robot's wrist_cuff_to_wrist_m)
@@ -155,7 +164,7 @@ def _check_field(key: str, value: Any, where: str) -> Any:
             if not isinstance(plan, (list, tuple)) or not plan or not all(isinstance(v, str) and v for v in plan):
                 raise field_error(where, key, "a non-empty list of level names", value)
             return tuple(plan)
-        if key == "difficulty_override":
+        if key in BOOLEANS:
             return check_flag(where, key, value)
     except ValueError as exc:
         raise SettingsError(str(exc)) from None

@@ -66,6 +66,17 @@ def classify_screens(out: Path, data):
     return must, must_not
 
 
+def check_audio(data):
+    """Every verdict has its cue, at the moment it was given; cue times lie within the play."""
+    cues = data["audio_cues"]
+    verdict_cues = [c for c in cues if c["kind"] in ("proper", "compensatory", "unjudged")]
+    assert [c["kind"] for c in verdict_cues] == [c["verdict"] for c in data["cycles"]]
+    for cue, cycle in zip(verdict_cues, data["cycles"]):
+        assert cycle["t_end"] <= cue["t"] <= cycle["t_end"] + 0.1
+    assert all(c["audible"] for c in cues)  # the dummy driver mixes them
+    return [c for c in cues if c["kind"] == "warning"]
+
+
 def check_screens(out, data, expect_warning: bool, expect_calm: bool):
     must, must_not = classify_screens(out, data)
     if expect_warning:
@@ -100,6 +111,11 @@ def test_short_compensatory_session(compensatory):
     assert any(s["reason"] == "compensatory" for s in data["screens"])  # a shot at each compensatory verdict
     assert sum(s["reason"] == "compensatory" for s in data["screens"]) == data["counts"]["compensatory"]
     assert (out / "report" / "summary.png").exists()
+    warnings = check_audio(data)
+    # the warning cue starts with the warning and repeats while it lasts: one at least every
+    # compensatory cycle, and no two closer than the repeat interval
+    assert len(warnings) >= data["counts"]["compensatory"]
+    assert np.all(np.diff([c["t"] for c in warnings]) >= 2.5 - 1e-6)
 
 
 def test_short_proper_session(tmp_path):
@@ -108,6 +124,7 @@ def test_short_proper_session(tmp_path):
     assert data["counts"]["proper"] >= 4 and data["counts"]["compensatory"] == 0
     check_screens(out, data, expect_warning=False, expect_calm=True)
     assert data["duration_s"] == pytest.approx(30.0, abs=0.1)
+    assert check_audio(data) == []  # no warning cue while the shoulder stays in place
 
 
 def test_default_command_is_the_paper_session():

@@ -63,9 +63,13 @@ class PlayScene(Scene):
         app.advance_runner(self.hand_target(), self.lean)
         headless = app.config.headless
         for kind, item in runner.pop_events():
-            if kind == "verdict" and item.verdict == "compensatory" and headless:
-                self.screenshot("compensatory", item)
+            if kind == "verdict":
+                app.audio.verdict(session_time(runner), item.verdict)
+                if item.verdict == "compensatory" and headless:
+                    self.screenshot("compensatory", item)
         ex = runner.exercise
+        if ex is not None and ex.t0 is not None:
+            app.audio.update(session_time(runner), ex.feedback.inside, ex.feedback.warning)
         # (the first once the exercise has its first state: the indicator shows the shoulder)
         if headless and ex is not None and ex.t0 is not None and ex.elapsed() >= self.next_shot:
             self.screenshot("interval")

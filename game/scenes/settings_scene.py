@@ -13,7 +13,7 @@ import pygame
 
 from game import hud
 from game.scenes.base import Button, Scene, edit_text, message, title
-from game.settings import CHOICES, NUMERIC_RANGES, SettingsError, load_or_keep, with_value
+from game.settings import BOOLEANS, CHOICES, NUMERIC_RANGES, SettingsError, load_or_keep, with_value
 
 
 @dataclass(frozen=True)
@@ -24,6 +24,7 @@ class Field:
     scale: float = 1.0  # display = SI x scale
     step: float = 1.0  # in display units
     decimals: int = 0
+    unset: str = "from device"  # what None means for this field
 
 
 FIELDS = (
@@ -38,16 +39,19 @@ FIELDS = (
     Field("exercise_plan", "Exercise plan"),
     Field("difficulty", "Difficulty (1-10)", "", 1.0, 1.0),
     Field("difficulty_override", "Difficulty set by therapist"),
+    Field("session_duration_s", "Session length (play)", "min", 1 / 60, 1.0, 0, unset="the level's"),
+    Field("audio_volume", "Sound volume", "%", 100.0, 10.0),
+    Field("audio_muted", "Sound muted"),
 )
-ROW_H = 40
+ROW_H = 34
 TOP = 130
 
 
 def display_value(f: Field, v) -> str:
     if v is None:
-        return "from device"
+        return f.unset
     if isinstance(v, bool):
-        return "yes" if v else "no (adapts)"
+        return "yes" if v else ("no (adapts)" if f.key == "difficulty_override" else "no")
     if isinstance(v, (tuple, list)):
         return ", ".join(v)
     if isinstance(v, (int, float)) and f.key in NUMERIC_RANGES:
@@ -115,7 +119,7 @@ class SettingsScene(Scene):
             self.step(+1)
         elif event.key == pygame.K_RETURN:
             f = FIELDS[self.row]
-            if f.key in CHOICES or f.key == "difficulty_override":
+            if f.key in CHOICES or f.key in BOOLEANS:
                 self.step(+1)
             else:
                 self.typing = ""
@@ -170,7 +174,7 @@ class SettingsScene(Scene):
         if f.key in CHOICES:
             opts = CHOICES[f.key]
             self._apply(f.key, opts[(opts.index(v) + d) % len(opts)])
-        elif f.key == "difficulty_override":
+        elif f.key in BOOLEANS:
             self._apply(f.key, not v)
         elif f.key == "exercise_plan":
             from tracking.level import list_levels
@@ -221,14 +225,14 @@ class SettingsScene(Scene):
             if i == self.row:
                 pygame.draw.rect(surface, hud.PANEL, row, border_radius=8)
                 pygame.draw.rect(surface, hud.YELLOW, row, 3, border_radius=8)
-            hud.text(surface, f.label, (row.left + 14, row.centery), 36, hud.TEXT, "midleft")
+            hud.text(surface, f.label, (row.left + 14, row.centery), 32, hud.TEXT, "midleft")
             if i == self.row and self.typing is not None:
                 val = self.typing + "_  " + f.unit
                 col = hud.YELLOW
             else:
                 val = display_value(f, getattr(self.draft, f.key))
                 col = hud.TEXT if getattr(self.draft, f.key) == getattr(self.app.settings, f.key) else hud.YELLOW
-            hud.text(surface, val, (row.right - 14, row.centery), 38, col, "midright", bold=True)
+            hud.text(surface, val, (row.right - 14, row.centery), 34, col, "midright", bold=True)
         self.draw_buttons(surface)
         if self.msg:
             message(surface, self.msg, self.msg_error, y=surface.get_height() - 150)
