@@ -64,9 +64,9 @@ def _headless_ratio(quick: bool) -> float:
 
     with tempfile.TemporaryDirectory() as tmp:
         cfg = PlayConfig(profile="proper" if quick else "paper", duration=30.0 if quick else None,
-                         out=os.path.join(tmp, "s"), data_dir=os.path.join(tmp, "d"), headless=True)
+                         out=os.path.join(tmp, "s"), data_dir=os.path.join(tmp, "d"), headless=True, quiet=True)
         t0 = time.perf_counter()
-        data = run_headless(cfg)
+        data, _ = run_headless(cfg)
         wall = time.perf_counter() - t0
     simulated = (data["calibration_s"] or 0.0) + data["duration_s"]
     return simulated / wall

@@ -17,7 +17,8 @@ import pygame
 from game import hud
 from game.audio import AudioFeedback, SilentPlayer, open_player
 from game.loop import Clock, FixedStepLoop, ManualClock, MonotonicClock
-from game.settings import PatientSettings, SettingsError, SettingsStore, default_data_dir
+from game.session import CSV_NAME, JSON_NAME
+from game.settings import PatientSettings, SettingsError, SettingsStore, default_data_dir, with_value
 
 STEP_MS = 10
 
@@ -45,6 +46,9 @@ class PlayConfig:
     screenshot_every_s: float = 10.0
     size: tuple[int, int] = hud.SIZE
     extra: dict = field(default_factory=dict)  # further source options (lsl names, faults)
+    overwrite: bool = False  # out may hold an earlier session, replaced
+    overrides: dict = field(default_factory=dict)  # settings field -> value for this session only (--tolerance-cm)
+    quiet: bool = False  # headless: no progress bar
 
 
 class GameApp:
@@ -180,12 +184,31 @@ class GameApp:
         return load_level(self.exercise_name)
 
     def session_dir(self) -> Path:
+        """The folder of the next session. ``--out`` as given (refused when it holds a session
+        and ``overwrite`` is off; a later session of the same interactive run goes beside it,
+        ``DIR-2``); else a new folder ``sessions/<date>-<time>-<exercise>`` in the patient's
+        data folder."""
         if self.config.out:
-            return Path(self.config.out)
+            out = Path(self.config.out)
+            if self.config.overwrite or not (out / JSON_NAME).exists():
+                return out
+            if self.last_session_dir is None:
+                raise ValueError(f"{out}: holds a session already ({JSON_NAME}); choose another --out "
+                                 "or add --overwrite to replace it")
+            return fresh_folder(out, JSON_NAME)
         import datetime as dt
 
-        stamp = dt.datetime.now().strftime("%Y%m%d-%H%M%S")
-        return self.store.patient_dir(self.settings.name) / "sessions" / f"{stamp}-{self.exercise_name}"
+        stamp = dt.datetime.now().strftime("%Y-%m-%d_%H%M%S")
+        return fresh_folder(self.store.patient_dir(self.settings.name) / "sessions" / f"{stamp}-{self.exercise_name}",
+                            CSV_NAME)
+
+    def session_settings(self) -> PatientSettings:
+        """The patient's settings with this session's overrides (command line), validated;
+        the stored profile keeps its own values."""
+        settings = self.settings
+        for key, value in self.config.overrides.items():
+            settings = with_value(settings, key, value, where="command line")
+        return settings
 
     def start_session(self) -> None:
         """Open the source, make the tracker and the runner (calibration starts)."""
@@ -205,9 +228,9 @@ class GameApp:
         opened = open_game_source(cfg, level)
         source, meta = opened.source, opened.meta
         (out / "screens").mkdir(parents=True, exist_ok=True)
-        for old in (out / "screens").glob("*.png"):  # screenshots of an earlier session in this folder
+        for old in (out / "screens").glob("*.png"):  # screenshots of the session --overwrite replaces
             old.unlink()
-        settings = self.settings
+        settings = self.session_settings()
         if source.info.robot_kind != settings.robot_kind or source.info.arm_side != settings.arm_side:
             # the device is what it is: follow it, and record it in the session's settings
             settings = replace(settings, robot_kind=source.info.robot_kind, arm_side=source.info.arm_side)
@@ -215,8 +238,10 @@ class GameApp:
             from game.events import LslGameEvents
 
             self.game_events = LslGameEvents(source.info.name)
-        if self.config.duration is not None:
-            end = PlayFor(self.config.duration)
+        # the play's length: --duration, else the therapist's session length
+        duration = self.config.duration if self.config.duration is not None else settings.session_duration_s
+        if duration is not None:
+            end = PlayFor(duration)
         elif self.config.headless and meta["kind"] == "sim":
             end = UntilSourceEnds()  # the scripted virtual patient's whole session
         else:
@@ -256,7 +281,7 @@ class GameApp:
     def finish_session(self) -> dict:
         """Write session.json, the report and the history; adapt the difficulty."""
         from game import report
-        from game.runner import history_entry
+        from game.history import history_entry
 
         runner = self.runner
         data = runner.close()
@@ -270,7 +295,7 @@ class GameApp:
         except Exception as exc:  # the session files are written; a report problem must not lose them
             print(f"warning: report not written: {exc}")
         if self.config.patient or self.settings.name != "guest":
-            self.store.append_history(self.settings.name, history_entry(data, out))
+            self.store.append_history(self.settings.name, history_entry(data, out, self.store.data_dir))
             after = data["difficulty"]["after"]
             if after != self.settings.difficulty:
                 self.settings = replace(self.settings, difficulty=after)
@@ -286,19 +311,25 @@ class GameApp:
         return data
 
 
-def fresh_folder(path: Path) -> Path:
-    """``path``, or ``path-2``, ``path-3``, ... when a recording is already there (never
-    overwritten: a live session cannot be repeated)."""
+def fresh_folder(path: Path, marker: str = "header.json") -> Path:
+    """``path``, or ``path-2``, ``path-3``, ... when the file ``marker`` is already there (a
+    recording's header.json: never overwritten, a live session cannot be repeated; a
+    session's file)."""
     k, candidate = 1, Path(path)
-    while (candidate / "header.json").exists():
+    while (candidate / marker).exists():
         k += 1
         candidate = Path(f"{path}-{k}")
     return candidate
 
 
-def run_headless(config: PlayConfig, max_game_s: float = 7200.0) -> dict:
-    """Play one whole session without a screen, as fast as possible; returns session.json."""
+def run_headless(config: PlayConfig, max_game_s: float = 7200.0) -> tuple[dict, Path]:
+    """Play one whole session without a screen, as fast as possible; returns (session.json
+    content, session folder). A progress bar of the session time goes to stderr unless
+    ``config.quiet``."""
+    from tqdm import tqdm
+
     from game.scenes.calibration_scene import CalibrationScene
+    from game.scenes.play import play_length
 
     live = bool(config.source) and config.source[0] == "lsl"
     # a live source comes in real time: its game clock is the wall clock (the screenshots'
@@ -306,6 +337,20 @@ def run_headless(config: PlayConfig, max_game_s: float = 7200.0) -> dict:
     app = GameApp(replace(config, headless=True), clock=MonotonicClock() if live else None)
     app.start_session()
     app.set_scene(CalibrationScene(app))
+    bar = tqdm(desc="play", unit="s", disable=config.quiet, leave=False, dynamic_ncols=True,
+               bar_format="{desc}: {n:.0f}{unit} {postfix} [{elapsed}, {rate_fmt}]")
+
+    def progress() -> None:
+        runner = app.runner
+        if runner is None:
+            return
+        length = play_length(runner)
+        if runner.t_play is not None and length is not None and bar.total is None:
+            bar.total = runner.t_play + length  # now the end is known: a bar
+            bar.bar_format = "{desc}: {percentage:3.0f}%|{bar}| {n:.0f}/{total:.0f}{unit} {postfix} [{elapsed}<{remaining}]"
+        bar.set_postfix_str(runner.phase, refresh=False)
+        bar.update(runner.t_game - bar.n)
+
     if live:
         import time
 
@@ -313,15 +358,19 @@ def run_headless(config: PlayConfig, max_game_s: float = 7200.0) -> dict:
         t_end = time.monotonic() + max_game_s
         while app.last_session is None and time.monotonic() < t_end:
             if app.loop.frame(lambda dt: app.scene.update(dt)) == 0:
+                progress()
                 time.sleep(0.002)
     else:
         steps_max = int(max_game_s * 1000 / STEP_MS)
-        for _ in range(steps_max):
+        for k in range(steps_max):
             app.loop.run_steps(1, app.scene.update)  # the scene may change within a step
             if app.last_session is not None:
                 break
+            if k % 100 == 0:
+                progress()
+    bar.close()
     if app.last_session is None and app.runner is not None:
         app.finish_session()
     app.close()
     pygame.display.quit()
-    return app.last_session
+    return app.last_session, app.last_session_dir

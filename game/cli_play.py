@@ -6,10 +6,16 @@
     python main.py play --headless --device exoskeleton --exercise rectangle --profile paper --out DIR
                                              # the patient in the exoskeleton, optical tracker
 
-Headless runs as fast as possible (SDL dummy video driver, PyBullet DIRECT), saves
-screenshots into DIR/screens/ every --screenshot-every seconds of play and at each
-compensatory verdict, writes DIR/session.json, DIR/tracking.csv and DIR/report/, and
-exits 0. --duration SECONDS ends the play early (calibration comes before it).
+Headless runs as fast as possible (SDL dummy video and audio drivers, PyBullet DIRECT),
+saves screenshots into DIR/screens/ every --screenshot-every seconds of play and at each
+compensatory verdict, writes DIR/session.json, DIR/tracking.csv and DIR/report/, prints
+where, and exits 0; a progress bar goes to stderr (--quiet: none). Without --out every
+session gets a new folder ``sessions/<date>_<time>-<exercise>`` in the patient's data
+folder (the guest's without --patient); --out DIR holding a session is refused unless
+--overwrite. --duration SECONDS sets the play's length (calibration comes before it;
+default the patient's session length, else the level's or the scripted patient's).
+--tolerance-cm, --fraction-outside and --time-outside-s set the therapist's thresholds
+for this session (the patient's settings file keeps its own).
 """
 from __future__ import annotations
 
@@ -20,8 +26,7 @@ import sys
 
 def default_args() -> list[str]:
     """The argv of ``python main.py`` without arguments: a whole headless paper session."""
-    return ["play", "--headless", "--exercise", "rectangle", "--subject", "S1", "--profile", "paper",
-            "--out", "runs/latest"]
+    return ["play", "--headless", "--exercise", "rectangle", "--subject", "S1", "--profile", "paper"]
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -39,7 +44,16 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", metavar="DIR", default=None,
                    help="session folder (default: a new folder under the patient's data folder); a live "
                         "(--source lsl) session records what it receives into DIR/sensors unless --record")
-    p.add_argument("--duration", type=float, default=None, metavar="S", help="end the play after S seconds")
+    p.add_argument("--overwrite", action="store_true", help="--out DIR may hold an earlier session: replace it")
+    p.add_argument("--duration", type=float, default=None, metavar="S",
+                   help="end the play after S seconds (default: the patient's session length, else the level's)")
+    p.add_argument("--tolerance-cm", type=float, default=None, metavar="CM",
+                   help="this session's shoulder tolerance radius, cm (settings: tolerance_m)")
+    p.add_argument("--fraction-outside", type=float, default=None, metavar="F",
+                   help="this session's allowed share of a cycle outside, 0..1 (0.2 = 20 %%)")
+    p.add_argument("--time-outside-s", type=float, default=None, metavar="S",
+                   help="this session's allowed time outside during a reach, s")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--data-dir", metavar="D", default=None,
                    help="patients' settings and history (default ~/.local/share/rehab-game)")
     p.add_argument("--patient", metavar="NAME", default=None, help="patient whose settings and history are used")
@@ -68,7 +82,26 @@ def config_from_args(args: argparse.Namespace):
                       profile=args.profile, seed=args.seed, arm=args.arm, sensor_file=args.sensor_file,
                       source=list(args.source), duration=args.duration, out=args.out, data_dir=args.data_dir,
                       patient=args.patient, headless=args.headless, view3d=not args.no_3d, scripted=args.scripted,
-                      screenshot_every_s=args.screenshot_every, extra=extra)
+                      screenshot_every_s=args.screenshot_every, extra=extra, overwrite=args.overwrite,
+                      overrides=threshold_overrides(args), quiet=args.quiet)
+
+
+def threshold_overrides(args: argparse.Namespace) -> dict:
+    """Settings field -> SI value of the thresholds given on the command line; a value
+    outside the settings' range is refused naming the option and the range in its units."""
+    from game.settings import NUMERIC_RANGES
+
+    out = {}
+    for option, value, key, scale in (("--tolerance-cm", args.tolerance_cm, "tolerance_m", 0.01),
+                                      ("--fraction-outside", args.fraction_outside, "fraction_outside", 1.0),
+                                      ("--time-outside-s", args.time_outside_s, "time_outside_s", 1.0)):
+        if value is None:
+            continue
+        lo, hi = NUMERIC_RANGES[key]
+        if not lo <= value * scale <= hi:
+            raise ValueError(f"{option}: {value:g} is outside the allowed range [{lo / scale:g}, {hi / scale:g}]")
+        out[key] = value * scale
+    return out
 
 
 def run(args: argparse.Namespace) -> int:
@@ -80,14 +113,12 @@ def run(args: argparse.Namespace) -> int:
         os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
         from game.app import run_headless
 
-        if config.out is None:
-            config.out = os.path.join("runs", "latest")
-        data = run_headless(config)
+        data, folder = run_headless(config)
         c = data["counts"]
         line = (f"play: {data['level']['name']} {c['cycles']} cycles ({c['proper']} proper, "
                 f"{c['compensatory']} compensatory" + (f", {c['unjudged']} not judged" if c.get("unjudged") else "")
                 + f"), score {data['score']}, "
-                f"{len(data['screens'])} screenshots -> {config.out}")
+                f"{len(data['screens'])} screenshots, {len(data['audio_cues'])} audio cues -> {folder}")
         if "agreement" in c:
             a = c["agreement"]
             line += f"; verdict = truth in {a['correct']}/{a['judged_against_truth']}"

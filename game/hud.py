@@ -214,15 +214,21 @@ def draw_readout(surface: pygame.Surface, rect: pygame.Rect, displacement_m: flo
 
 # -- bars and banners -------------------------------------------------------------------
 def draw_top_bar(surface: pygame.Surface, rect: pygame.Rect, title: str, cycle_text: str, score: int,
-                 elapsed_s: float, proper_share: float | None) -> None:
+                 elapsed_s: float, proper_share: float | None, remaining_s: float | None = None) -> None:
+    """Title, cycle, share of proper cycles, score, and the clock: the time played, or with a
+    set session length (remaining_s, s) the countdown "left m:ss"."""
     pygame.draw.rect(surface, PANEL, rect)
     text(surface, title, (20, rect.centery), 44, TEXT, "midleft", bold=True)
     text(surface, cycle_text, (rect.width * 0.36, rect.centery), 40, TEXT, "midleft")
     share = "proper --" if proper_share is None else f"{100 * proper_share:.0f} % proper"
-    text(surface, share, (rect.width * 0.58, rect.centery), 40, TEXT, "midleft")
-    text(surface, f"score {score}", (rect.width * 0.78, rect.centery), 44, YELLOW, "midleft", bold=True)
-    m, s = divmod(int(elapsed_s), 60)
-    text(surface, f"{m}:{s:02d}", (rect.right - 16, rect.centery), 40, MUTED, "midright")
+    text(surface, share, (rect.width * 0.50, rect.centery), 40, TEXT, "midleft")
+    text(surface, f"score {score}", (rect.width * 0.70, rect.centery), 44, YELLOW, "midleft", bold=True)
+    if remaining_s is None:
+        m, s = divmod(int(elapsed_s), 60)
+        text(surface, f"{m}:{s:02d}", (rect.right - 16, rect.centery), 40, MUTED, "midright")
+    else:
+        m, s = divmod(math.ceil(max(0.0, remaining_s)), 60)
+        text(surface, f"left {m}:{s:02d}", (rect.right - 16, rect.centery), 40, TEXT, "midright", bold=True)
 
 
 def draw_banner(surface: pygame.Surface, rect: pygame.Rect, headline: str, detail: str, proper: bool) -> None:

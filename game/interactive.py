@@ -29,6 +29,17 @@ def display_problem(env=None, driver: str | None = None) -> str | None:
     return None
 
 
+def invisible_notice(env=None) -> str | None:
+    """What interactive play does when asked for an invisible video driver explicitly
+    (``SDL_VIDEODRIVER=dummy``: tests, automation), or None with a visible one."""
+    env = os.environ if env is None else env
+    asked = env.get("SDL_VIDEODRIVER", "").strip().lower()
+    if asked not in HEADLESS_DRIVERS:
+        return None
+    return (f"play: SDL_VIDEODRIVER={asked}: interactive play runs without a visible window (nobody can see or "
+            "steer it; stop it with Ctrl+C). For a whole session without a screen use --headless.")
+
+
 def run_interactive(config) -> int:
     import pygame
 
@@ -43,6 +54,9 @@ def run_interactive(config) -> int:
         pygame.display.quit()
         print(problem, file=sys.stderr)
         return 2
+    notice = invisible_notice()
+    if notice is not None:
+        print(notice, file=sys.stderr)
     app = GameApp(config)
     app.set_scene(StartScene(app))
     tick = pygame.time.Clock()

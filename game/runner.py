@@ -403,13 +403,3 @@ class SessionRunner:
             pass
         return data
 
-
-def history_entry(data: dict, folder: str | Path | None) -> dict:
-    """One line of the patient's history (history.jsonl) from a session summary."""
-    c = data["counts"]
-    return {"created": data["created"], "level": data["level"]["name"], "cycles": c["cycles"],
-            "proper": c["proper"], "compensatory": c["compensatory"], "score": data["score"],
-            "success_rate": data["success_rate"], "difficulty": data["difficulty"]["before"],
-            "folder": None if folder is None else str(folder),
-            "proper_share": (c["proper"] / c["cycles"]) if c["cycles"] else None,
-            "duration_s": data["duration_s"] if math.isfinite(data["duration_s"]) else None}

@@ -131,8 +131,9 @@ def test_default_command_is_the_paper_session():
     from game.cli_play import default_args
 
     args = main.build_parser().parse_args(default_args())
+    # no --out: a new session folder in the (guest's) data folder, never overwritten
     assert (args.headless, args.exercise, args.subject, args.profile, args.out) == (
-        True, "rectangle", "S1", "paper", "runs/latest")
+        True, "rectangle", "S1", "paper", None)
 
 
 def test_bad_patient_file_is_an_error_naming_file_and_field(tmp_path, capsys):

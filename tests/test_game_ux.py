@@ -13,7 +13,7 @@ import pytest
 
 from game import hud
 from game.feedback import ShoulderFeedback
-from game.interactive import NO_DISPLAY, display_problem
+from game.interactive import NO_DISPLAY, display_problem, invisible_notice
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -178,3 +178,10 @@ def test_start_label_at_the_bottom_of_a_circle_moves_off_the_legend():
     r = pygame.Rect((0, 0), size)
     setattr(r, anchor, pos)
     assert not r.colliderect(legend) and r.centerx > start[0]
+
+
+def test_interactive_play_under_an_invisible_driver_says_so():
+    assert "--headless" in invisible_notice({"SDL_VIDEODRIVER": "dummy"})
+    assert "without a visible window" in invisible_notice({"SDL_VIDEODRIVER": "offscreen"})
+    assert invisible_notice({"SDL_VIDEODRIVER": "x11", "DISPLAY": ":0"}) is None
+    assert invisible_notice({"DISPLAY": ":0"}) is None

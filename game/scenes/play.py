@@ -12,6 +12,7 @@ import numpy as np
 import pygame
 
 from game import hud
+from game.runner import LevelEnd, PlayFor
 from game.scenes.base import Scene
 
 
@@ -139,8 +140,10 @@ class PlayScene(Scene):
         elif level.duration is None:
             cyc = f"{word} {min(len(ex.results) + 1, level.cycles)} / {level.cycles}"
         else:
-            cyc = f"{word} {len(ex.results) + 1}   {max(0.0, level.duration - ex.elapsed()):.0f} s left"
-        hud.draw_top_bar(surface, lay.top, level.title, cyc, ex.score, ex.elapsed(), ex.proper_share)
+            cyc = f"{word} {len(ex.results) + 1}"
+        length = play_length(runner)
+        remaining = None if length is None else length - ex.elapsed()
+        hud.draw_top_bar(surface, lay.top, level.title, cyc, ex.score, ex.elapsed(), ex.proper_share, remaining)
         trail = hud.smooth_trail(ex.trail())
         hand = None if trail is None or not len(trail) else trail[-1]
         hud.draw_path_view(surface, self.proj, self.path_layer, None if hand is None else hand[:2],
@@ -166,6 +169,17 @@ class PlayScene(Scene):
         messages = [] if st is None else st.messages()
         messages += [m for m in runner.stream_problems() if m not in messages]  # live streams gone silent
         hud.draw_status(surface, lay.status, messages)
+
+
+def play_length(runner) -> float | None:
+    """The play's set length, s (the top bar counts it down): the therapist's session length
+    or ``--duration`` (``PlayFor``), else a level of fixed duration; None when play ends
+    with the level's cycles or the source."""
+    if isinstance(runner.end, PlayFor):
+        return runner.end.seconds
+    if isinstance(runner.end, LevelEnd):
+        return runner.exercise.level.duration if runner.exercise is not None else None
+    return None
 
 
 def session_time(runner) -> float:

@@ -1,0 +1,107 @@
+"""Every session kept (a new folder each, history entries that find them), thresholds and
+session length from the command line, and the patient's progress report over sessions."""
+import json
+import re
+from pathlib import Path
+
+import pytest
+
+import main
+from game.history import history_entry, locate_session, session_metrics
+from game.settings import SettingsStore
+
+
+def play(data_dir, *extra):
+    argv = ["play", "--headless", "--profile", "proper", "--duration", "12", "--no-3d", "--screenshot-every", "100",
+            "--patient", "P", "--data-dir", str(data_dir), "--quiet"] + list(extra)
+    assert main.main(argv) == 0
+
+
+@pytest.fixture(scope="module")
+def patient(tmp_path_factory):
+    """Two short sessions of patient P, the second with a narrower tolerance from the command line."""
+    data_dir = tmp_path_factory.mktemp("data")
+    play(data_dir)
+    play(data_dir, "--tolerance-cm", "8", "--fraction-outside", "0.3")
+    return data_dir
+
+
+def test_two_sessions_keep_two_folders_found_from_the_history(patient, capsys):
+    store = SettingsStore(patient)
+    folders = sorted((store.patient_dir("P") / "sessions").iterdir())
+    assert len(folders) == 2 and all((f / "session.json").exists() for f in folders)
+    assert all(re.fullmatch(r"\d{4}-\d\d-\d\d_\d{6}(-\d+)?-rectangle", f.name) for f in folders)
+    history = store.history("P")
+    assert [locate_session(h, patient) for h in history] == folders
+    # the thresholds given on the command line were used, the stored profile kept its own
+    second = json.loads((folders[1] / "session.json").read_text())
+    assert second["settings"]["tolerance_m"] == pytest.approx(0.08)
+    assert second["settings"]["fraction_outside"] == pytest.approx(0.3)
+    assert history[1]["metrics"]["tolerance_m"] == pytest.approx(0.08)
+    assert store.load("P").tolerance_m == pytest.approx(0.10)
+
+
+def test_history_entry_survives_a_moved_data_folder(tmp_path):
+    data = {"created": "2026-01-01T10:00:00+00:00", "level": {"name": "circle"}, "counts": {
+        "cycles": 2, "proper": 1, "compensatory": 1}, "score": 90, "success_rate": 0.5,
+        "difficulty": {"before": 5}, "duration_s": 10.0, "settings": {
+            "tolerance_m": 0.1, "fraction_outside": 0.2, "time_outside_s": 1.0},
+        "cycles": [{"verdict": "proper", "t_start": 0.0, "t_end": 4.0, "time_outside_s": 0.0,
+                    "max_displacement_m": 0.04, "accuracy": 0.8, "smoothness": 0.9, "pace": 1.0},
+                   {"verdict": "compensatory", "t_start": 4.0, "t_end": 10.0, "time_outside_s": 3.0,
+                    "max_displacement_m": 0.16, "accuracy": 0.6, "smoothness": 0.7, "pace": 0.5},
+                   {"verdict": "unjudged", "t_start": 10.0, "t_end": 14.0, "time_outside_s": 0.0,
+                    "max_displacement_m": 0.5, "accuracy": None, "smoothness": None, "pace": None}]}
+    old = tmp_path / "old"
+    folder = old / "patients" / "x" / "sessions" / "s1"
+    folder.mkdir(parents=True)
+    (folder / "session.json").write_text("{}")
+    entry = history_entry(data, folder, old)
+    assert entry["folder_in_data"] == "patients/x/sessions/s1" and Path(entry["folder"]).is_absolute()
+    old.rename(tmp_path / "new")
+    assert locate_session(entry, tmp_path / "new") == tmp_path / "new" / "patients/x/sessions/s1"
+    assert locate_session(entry, tmp_path / "elsewhere") is None
+    m = entry["metrics"]  # unjudged cycles are left out of every metric
+    assert m["proper_share"] == 0.5 and m["median_displacement_m"] == pytest.approx(0.10)
+    assert m["time_outside_share"] == pytest.approx(0.3) and m["accuracy"] == pytest.approx(0.7)
+    assert m["pace"] == pytest.approx(0.75) and session_metrics(data)["tolerance_m"] == 0.1
+
+
+def test_out_holding_a_session_is_refused_unless_overwrite(tmp_path, capsys):
+    out = tmp_path / "s"
+    out.mkdir()
+    (out / "session.json").write_text("{}")
+    argv = ["play", "--headless", "--duration", "1", "--no-3d", "--out", str(out), "--quiet",
+            "--data-dir", str(tmp_path / "d")]
+    assert main.main(argv) == 2
+    err = capsys.readouterr().err
+    assert str(out) in err and "--overwrite" in err
+    assert (out / "session.json").read_text() == "{}"
+
+
+@pytest.mark.parametrize("option, value", [("--tolerance-cm", "50"), ("--fraction-outside", "1.5"),
+                                           ("--time-outside-s", "-1")])
+def test_thresholds_out_of_range_on_the_command_line_are_refused(tmp_path, capsys, option, value):
+    argv = ["play", "--headless", "--out", str(tmp_path / "s"), option, value]
+    assert main.main(argv) == 2
+    err = capsys.readouterr().err
+    assert option in err and "allowed range" in err
+    assert not (tmp_path / "s").exists()
+
+
+@pytest.mark.parametrize("duration, expected", [(None, 90.0), (20.0, 20.0)])
+def test_session_length_from_the_settings_unless_given(tmp_path, duration, expected):
+    from dataclasses import replace
+
+    from game.app import GameApp, PlayConfig
+
+    store = SettingsStore(tmp_path / "d")
+    store.save(replace(store.load("Q"), session_duration_s=90.0))
+    app = GameApp(PlayConfig(headless=True, view3d=False, data_dir=str(tmp_path / "d"), patient="Q",
+                             duration=duration, out=str(tmp_path / "s")))
+    app.start_session()
+    from game.runner import PlayFor
+    from game.scenes.play import play_length
+
+    assert app.runner.end == PlayFor(expected) and play_length(app.runner) == expected
+    app.runner.close()
