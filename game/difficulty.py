@@ -17,7 +17,7 @@ from __future__ import annotations
 NEUTRAL = 5
 D_MIN, D_MAX = 1, 10
 UP_AT, DOWN_BELOW = 0.8, 0.5
-ACCURACY_FOR_SUCCESS = 0.6  # share of the cycle's hand samples within the path band
+ACCURACY_FOR_SUCCESS = 0.5  # path accuracy score: the hand's mean distance from the path within half the band
 
 
 def pace_factor(d: int) -> float:

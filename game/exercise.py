@@ -122,7 +122,7 @@ class CycleResult:
         far = f"up to {100 * self.max_displacement_m:.0f} cm" if math.isfinite(self.max_displacement_m) else ""
         if self.proper:
             return (f"{word} {self.index}: PROPER  +{self.points}", f"shoulder stayed in place ({far or 'no estimate'})")
-        head = f"{word} {self.index}: COMPENSATORY  +{self.points}"
+        head = f"{word} {self.index}: LEAN LESS - no points"  # a compensatory cycle earns none (game.scoring)
         if allowed_s is not None and self.longest_outside_s is not None:
             return head, f"shoulder out {self.longest_outside_s:.1f} s at a stretch (allowed {allowed_s:.1f} s), {far}"
         if allowed_fraction is not None:

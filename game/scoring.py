@@ -10,7 +10,7 @@ the remaining noise (hundreds for a measured hand against ~28 for an ideal circl
 is not used for the score.
 
 Pure functions of arrays. Units: t in s, positions in m (any fixed frame).
-Scores are 0..1 (1 = best); the cycle score is 0..100 points.
+Scores are 0..1 (1 = best); the cycle score is 0..100 points, none for a compensatory cycle.
 """
 from __future__ import annotations
 
@@ -29,16 +29,19 @@ SPARC_PAD = 4  # SPARC: zero padding, FFT length = 2^(ceil(log2 N) + pad)
 MIN_JERK_NJ = math.sqrt(360.0)  # normalised jerk of a minimum-jerk point-to-point stroke
 
 WEIGHTS = {"accuracy": 0.5, "pace": 0.25, "smoothness": 0.25}
-COMPENSATORY_FACTOR = 0.5  # a compensatory cycle earns half its points
 
 
 def path_accuracy(distance: np.ndarray, band: float) -> tuple[float, float]:
-    """(mean distance m, share of samples within the band 0..1) of hand-to-path distances."""
+    """(mean distance m, accuracy score 0..1) of hand-to-path distances (m) against the
+    level's path band (m): the score is 1 - mean distance / band, clipped to 0..1 (1 on
+    the path, 0.5 at half the band, 0 at its edge or beyond). Graded, unlike the share
+    of samples within the band, which is 100 % for any patient who stays roughly on the path."""
     d = np.asarray(distance, dtype=float)
     d = d[np.isfinite(d)]
     if d.size == 0:
         return math.nan, 0.0
-    return float(d.mean()), float(np.mean(d <= band))
+    mean = float(d.mean())
+    return mean, float(np.clip(1.0 - mean / band, 0.0, 1.0))
 
 
 def pace_score(duration: float, target: float) -> float:
@@ -138,6 +141,13 @@ def smoothness_score(value: float, reference: float) -> float:
 
 
 def cycle_points(accuracy: float, pace: float, smoothness: float, proper: bool) -> int:
-    """Points 0..100 for one cycle: weighted scores, halved for a compensatory cycle."""
+    """Points 0..100 for one cycle: the weighted scores; a compensatory cycle earns none.
+
+    The points reward the movement done the intended way: a cycle the trunk carried is
+    not the exercise the therapist set, and half points for it (the earlier rule) told the
+    patient "good, +46" and "wrong" at once. Its banner says "lean less" instead, and the
+    report keeps its accuracy, pace and smoothness."""
+    if not proper:
+        return 0
     s = WEIGHTS["accuracy"] * accuracy + WEIGHTS["pace"] * pace + WEIGHTS["smoothness"] * smoothness
-    return int(round(100.0 * s * (1.0 if proper else COMPENSATORY_FACTOR)))
+    return int(round(100.0 * s))

@@ -38,7 +38,7 @@ def test_verdicts_scores_and_lead_in(tmp_path):
         assert c["pace"] > 0.95
     proper_pts = [c["points"] for c in data["cycles"] if c["verdict"] == "proper"]
     comp_pts = [c["points"] for c in data["cycles"] if c["verdict"] == "compensatory"]
-    assert min(proper_pts) > max(comp_pts)
+    assert min(proper_pts) > 90 and comp_pts == [0, 0]  # no points for a compensatory cycle
     assert data["counts"] == {"cycles": 4, "proper": 2, "compensatory": 2, "unjudged": 0}
     assert data["score"] == sum(c["points"] for c in data["cycles"])
     saved = json.loads((tmp_path / "session.json").read_text())
@@ -174,7 +174,7 @@ def test_banner_says_how_far_and_how_long_against_the_allowed():
                     time_outside_s=2.1, fraction_outside=0.42, max_displacement_m=0.142, mean_path_distance_m=0.01,
                     accuracy=1.0, pace=1.0, normalized_jerk=20.0, smoothness=1.0, points=40, longest_outside_s=1.9)
     head, detail = r.banner("Cycle", allowed_fraction=0.2)
-    assert head == "Cycle 4: COMPENSATORY  +40"
+    assert head == "Cycle 4: LEAN LESS - no points"
     assert detail == "shoulder out 42 % of the cycle (allowed 20 %), up to 14 cm"
     assert r.banner("Reach", allowed_s=1.0)[1] == "shoulder out 1.9 s at a stretch (allowed 1.0 s), up to 14 cm"
     assert r.banner()[1] == "judge's words"

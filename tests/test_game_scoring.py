@@ -38,14 +38,18 @@ def test_pace_score():
 
 
 def test_path_accuracy():
-    mean, share = scoring.path_accuracy(np.array([0.01, 0.02, 0.06, np.nan]), 0.05)
-    assert mean == pytest.approx(0.03) and share == pytest.approx(2 / 3)
+    mean, score = scoring.path_accuracy(np.array([0.01, 0.02, 0.06, np.nan]), 0.05)
+    assert mean == pytest.approx(0.03) and score == pytest.approx(1 - 0.03 / 0.05)
+    assert scoring.path_accuracy(np.zeros(5), 0.05) == (0.0, 1.0)
+    assert scoring.path_accuracy(np.full(5, 0.07), 0.05)[1] == 0.0  # beyond the band: none
+    # graded: nearer the path scores higher, where "within the band" said 100 % for both
+    assert scoring.path_accuracy(np.full(5, 0.01), 0.05)[1] > scoring.path_accuracy(np.full(5, 0.03), 0.05)[1]
     assert scoring.path_accuracy(np.array([np.nan]), 0.05)[1] == 0.0
 
 
 def test_cycle_points_and_smoothness():
     assert scoring.cycle_points(1, 1, 1, True) == 100
-    assert scoring.cycle_points(1, 1, 1, False) == 50
+    assert scoring.cycle_points(1, 1, 1, False) == 0  # a compensatory cycle earns no points
     assert scoring.cycle_points(0.5, 0, 0, True) == 25
     assert scoring.smoothness_score(-4.0, -2.0) == 0.5
     assert scoring.smoothness_score(-1.5, -2.0) == 1.0
