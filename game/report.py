@@ -10,6 +10,7 @@ Figures (into ``<session>/report/``):
 - ``scores.png``: points, path accuracy, pace and smoothness over the cycles;
 - ``summary.png``: one A4 page: the key numbers as tables (verdict counts, scores, and in
   simulation the verdicts against the truth labels), then the three plots;
+- ``report.pdf``: the summary page as PDF;
 - ``cycles.csv``: one row per cycle (the per-cycle records of session.json), for a
   spreadsheet; the summary page does not list cycles one by one.
 
@@ -24,6 +25,7 @@ import io
 import math
 import os
 from pathlib import Path
+from typing import Iterable
 
 import matplotlib
 
@@ -37,6 +39,7 @@ from game.session import CSV_NAME, read_session, read_tracking_csv  # noqa: E402
 VERDICT_COLOURS = {"proper": "#28a745", "compensatory": "#ff8c00", "unjudged": "#9e9e9e", None: "#888888"}
 TRUTH_COLOURS = {"proper": "#28a745", "compensatory": "#ff8c00", "transition": "#6f42c1"}
 FIGURES = ("shoulder_top_view.png", "displacement.png", "scores.png", "summary.png")
+PDF_NAME = "report.pdf"
 CYCLES_CSV = "cycles.csv"
 CYCLE_COLUMNS = ("index", "t_start", "t_end", "verdict", "reason", "time_outside_s", "fraction_outside",
                  "max_displacement_m", "mean_path_distance_m", "accuracy", "pace", "normalized_jerk", "sparc", "smoothness",
@@ -232,10 +235,26 @@ def _table(ax, rows, col_labels=None, col_widths=None, fontsize=10, header_colou
     return t
 
 
-def _save(fig, path: Path) -> None:
+def save_figure(fig, path: Path, close: bool = True) -> None:
+    """Write ``fig`` to ``path`` (format from its ending) atomically; close it unless told not to."""
     with atomic_path(path) as tmp:
         fig.savefig(tmp, format=path.suffix.lstrip("."))
-    plt.close(fig)
+    if close:
+        plt.close(fig)
+
+
+def write_pdf(path: Path, figures: Iterable, title: str) -> Path:
+    """One PDF page per figure of ``figures`` (each closed once written), atomically;
+    returns the path."""
+    from matplotlib.backends.backend_pdf import PdfPages
+
+    with atomic_path(path) as tmp, PdfPages(tmp) as pdf:
+        for fig in figures:
+            pdf.savefig(fig)
+            plt.close(fig)
+        info = pdf.infodict()
+        info["Title"] = title
+    return Path(path)
 
 
 def build_report(folder: str | os.PathLike) -> list[Path]:
@@ -262,10 +281,12 @@ def build_report(folder: str | os.PathLike) -> list[Path]:
             ax.text(0.5, 0.5, "\n".join(__import__("textwrap").wrap(reason, 60)), ha="center", va="center",
                     transform=ax.transAxes, fontsize=12)
         fig.tight_layout()
-        _save(fig, out / name)
+        save_figure(fig, out / name)
         paths.append(out / name)
-    _save(summary_page(data, cols), out / "summary.png")
+    page = summary_page(data, cols)
+    save_figure(page, out / "summary.png", close=False)
     paths.append(out / "summary.png")
+    paths.append(write_pdf(out / PDF_NAME, [page], title=f"Training session report - {data['settings']['name']}"))
     return paths
 
 

@@ -105,3 +105,41 @@ def test_session_length_from_the_settings_unless_given(tmp_path, duration, expec
 
     assert app.runner.end == PlayFor(expected) and play_length(app.runner) == expected
     app.runner.close()
+
+
+def test_patient_report_has_a_page_per_session_and_a_progress_page(patient, capsys):
+    assert main.main(["report", "--patient", "P", "--data-dir", str(patient), "--quiet"]) == 0
+    out = capsys.readouterr().out
+    folder = SettingsStore(patient).patient_dir("P") / "report"
+    pdf = folder / "progress_report.pdf"
+    assert str(pdf) in out
+    from matplotlib.image import imread
+
+    raw = pdf.read_bytes()
+    assert raw.startswith(b"%PDF") and len(re.findall(rb"/Type\s*/Page(?!s)", raw)) == 3  # 2 sessions + progress
+    png = imread(folder / "progress.png")
+    assert png.shape[0] > png.shape[1] > 500
+
+
+def test_progress_figure_marks_both_sessions_dates_and_threshold_change(patient):
+    from game.progress import date_label, patient_sessions, progress_figure
+
+    records, missing = patient_sessions(SettingsStore(patient), "P")
+    assert len(records) == 2 and missing == []
+    fig = progress_figure(records, "P")
+    ax = fig.axes[1]  # shoulder displacement with the tolerance in force
+    assert [t.get_text() for t in ax.get_xticklabels()] == [date_label(r.created) for r in records]
+    tol = [c for c in ax.collections if c.get_label() == "tolerance in force"][0]
+    assert [seg[0][1] for seg in tol.get_segments()] == pytest.approx([10.0, 8.0])
+    session = [ln for ln in ax.get_lines() if ln.get_label() == "session"][0]
+    assert list(session.get_ydata()) == pytest.approx([100 * r.metrics["median_displacement_m"] for r in records])
+    assert any(ln.get_linestyle() == ":" for ln in ax.get_lines())  # the threshold change is marked
+    values = {t.get_text() for t in ax.texts}
+    assert all(f"{100 * r.metrics['median_displacement_m']:.1f}" in values for r in records)
+
+
+def test_report_needs_a_folder_or_a_patient(tmp_path, capsys):
+    assert main.main(["report"]) == 2
+    assert "--patient" in capsys.readouterr().err
+    assert main.main(["report", "--patient", "Nobody", "--data-dir", str(tmp_path)]) == 2
+    assert "no kept session" in capsys.readouterr().err

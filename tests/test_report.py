@@ -25,6 +25,7 @@ def test_report_command_writes_the_figures(session_dir, capsys):
     for name in ("shoulder_top_view.png", "displacement.png", "scores.png", "summary.png"):
         p = session_dir / "report" / name
         assert p.exists() and p.stat().st_size > 10_000
+    assert (session_dir / "report" / "report.pdf").read_bytes().startswith(b"%PDF")
     import matplotlib.image as mpimg
 
     page = mpimg.imread(session_dir / "report" / "summary.png")
