@@ -143,3 +143,32 @@ def test_report_needs_a_folder_or_a_patient(tmp_path, capsys):
     assert "--patient" in capsys.readouterr().err
     assert main.main(["report", "--patient", "Nobody", "--data-dir", str(tmp_path)]) == 2
     assert "no kept session" in capsys.readouterr().err
+
+
+def test_results_screen_plots_the_trend_at_its_values(tmp_path):
+    import pygame
+
+    from game.app import GameApp, PlayConfig
+    from game import hud
+    from game.scenes import results as res
+
+    app = GameApp(PlayConfig(headless=True, view3d=False, data_dir=str(tmp_path / "d"), patient="R"))
+    entries = [{"created": "2026-03-02T09:30:00+00:00", "metrics": {"proper_share": 0.25, "accuracy": 0.8}},
+               {"created": "2026-03-09T09:30:00+00:00", "metrics": {"proper_share": 0.75, "accuracy": 0.6}},
+               {"created": "2026-03-16T09:30:00+00:00", "proper_share": 0.5}]  # an entry without metrics
+    for e in entries:
+        app.store.append_history("R", e)
+    scene = res.ResultsScene(app)
+    app.screen.fill((0, 0, 0))
+    scene.draw(app.screen)  # no session played in this run: the history is shown all the same
+    panel = pygame.Rect(690, 150, 560, 400)
+    plot = res.trend_plot_rect(panel)
+    xs = res.session_xs(plot, 3)
+    for x, share in zip(xs, (25, 75, 50)):
+        assert tuple(app.screen.get_at((x, res.value_y(plot, share)))[:3]) == tuple(hud.GREEN)
+    for x, acc in zip(xs[:2], (80, 60)):
+        assert tuple(app.screen.get_at((x + 5, res.value_y(plot, acc) + 5)))[:3] == tuple(hud.YELLOW)
+    assert res.trend_value(entries[2], "accuracy") is None
+    assert res.entry_time({"created": "junk"}) is None
+    pygame.display.quit()
+

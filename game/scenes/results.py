@@ -1,6 +1,10 @@
 """Results scene: the last session (cycles, verdicts, score, difficulty) and the patient's
-history over sessions (score bars, share of proper cycles). Enter or Esc: back to start."""
+trend over sessions: the share of proper cycles and the path accuracy (%, the progress
+report's length-independent metrics, ``game.history``) per session, with a % axis, the
+sessions' dates and the values. Enter or Esc: back to start."""
 from __future__ import annotations
+
+import datetime as dt
 
 import pygame
 
@@ -35,8 +39,9 @@ class ResultsScene(Scene):
     def draw(self, surface: pygame.Surface) -> None:
         data = self.app.last_session
         title(surface, "Results", f"patient {self.app.settings.name}")
+        self._history_chart(surface, pygame.Rect(690, 150, 560, 400))
         if data is None:
-            hud.text(surface, "no session yet", (60, 180), 48)
+            hud.text(surface, "no session played yet", (60, 180), 48)
             self.draw_buttons(surface)
             return
         c = data["counts"]
@@ -51,8 +56,8 @@ class ResultsScene(Scene):
             hud.text(surface, s, (60, 150 + 62 * i), 50, col, bold=i == 2)
         if data["cycles"]:
             self._verdict_strip(surface, pygame.Rect(60, 420, 560, 60), data["cycles"])
-        self._history_chart(surface, pygame.Rect(690, 150, 540, 380))
-        hud.text(surface, f"report: {self.app.last_session_dir}/report/summary.png", (60, 520), 28, hud.MUTED)
+        hud.text(surface, "report:", (60, 575), 26, hud.MUTED)
+        hud.fit_text(surface, f"{self.app.last_session_dir}/report/report.pdf", (60, 605), 840, 26, hud.MUTED)
         self.draw_buttons(surface)
 
     @staticmethod
@@ -69,21 +74,73 @@ class ResultsScene(Scene):
 
     def _history_chart(self, surface, rect) -> None:
         pygame.draw.rect(surface, hud.PANEL, rect, border_radius=12)
-        hud.text(surface, "history: score (bars), proper % (dots), session # and difficulty",
-                 (rect.left + 14, rect.top + 10), 26, hud.TEXT)
-        hist = self.history[-12:]
+        hud.text(surface, "progress over sessions", (rect.left + 14, rect.top + 8), 30, hud.TEXT, bold=True)
+        hist = self.history[-TREND_SESSIONS:]
         if not hist:
             hud.text(surface, self.error or "no earlier sessions", (rect.left + 14, rect.top + 60), 30, hud.MUTED)
             return
-        top = max(1, max(h.get("score") or 0 for h in hist))
-        inner = pygame.Rect(rect.left + 20, rect.top + 60, rect.width - 40, rect.height - 100)
-        bw = inner.width // len(hist)
-        for i, h in enumerate(hist):
-            bh = int(inner.height * (h.get("score") or 0) / top)
-            bar = pygame.Rect(inner.left + i * bw + 4, inner.bottom - bh, bw - 8, bh)
-            pygame.draw.rect(surface, hud.YELLOW, bar)
-            share = h.get("proper_share")
-            if share is not None:
-                pygame.draw.circle(surface, hud.GREEN, (bar.centerx, inner.bottom - int(inner.height * share)), 7)
-            hud.text(surface, f"#{len(self.history) - len(hist) + i + 1} d{h.get('difficulty', '?')}",
-                     (bar.centerx, inner.bottom + 6), 24, hud.MUTED, "midtop")
+        plot = trend_plot_rect(rect)
+        for pct in (0, 50, 100):  # the % axis with grid lines
+            y = value_y(plot, pct)
+            pygame.draw.line(surface, hud.BAND if pct else hud.MUTED, (plot.left, y), (plot.right, y), 1)
+            hud.text(surface, f"{pct} %", (plot.left - 8, y), 22, hud.MUTED, "midright")
+        xs = session_xs(plot, len(hist))
+        for x, h in zip(xs, hist):
+            when = entry_time(h)
+            for k, s in enumerate(("?", "") if when is None else (f"{when:%d.%m}", f"{when:%H:%M}")):
+                hud.text(surface, s, (x, plot.bottom + 6 + 20 * k), 20, hud.MUTED, "midtop")
+        for key, colour, shape, ly in TREND_SERIES:
+            pts = [(x, v) for x, v in zip(xs, (trend_value(h, key) for h in hist)) if v is not None]
+            screen = [(x, value_y(plot, v)) for x, v in pts]
+            if len(screen) > 1:
+                pygame.draw.lines(surface, colour, False, screen, 3)
+            for (x, y), (_, v) in zip(screen, pts):
+                _marker(surface, shape, (x, y), colour)
+                hud.text(surface, f"{v:.0f}", (x, y - 10), 22, colour, "midbottom", bold=True)
+            # legend: the shape and the words, not the colour alone
+            _marker(surface, shape, (rect.left + 24, rect.top + ly), colour)
+            hud.text(surface, TREND_LABELS[key], (rect.left + 40, rect.top + ly), 24, hud.TEXT, "midleft")
+
+
+TREND_SESSIONS = 10  # sessions shown, the latest
+TREND_LABELS = {"proper_share": "proper cycles %", "accuracy": "path accuracy %"}
+# metric, colour, marker shape, legend row (px below the panel's top)
+TREND_SERIES = (("proper_share", hud.GREEN, "circle", 52), ("accuracy", hud.YELLOW, "square", 78))
+
+
+def trend_plot_rect(panel: pygame.Rect) -> pygame.Rect:
+    """The plotting area inside the trend panel (room for the legend, axis labels, dates)."""
+    return pygame.Rect(panel.left + 70, panel.top + 120, panel.width - 100, panel.height - 180)
+
+
+def value_y(plot: pygame.Rect, pct: float) -> int:
+    """Screen y of a value in % (0 at the bottom of the plot, 100 at its top)."""
+    return int(round(plot.bottom - plot.height * max(0.0, min(100.0, pct)) / 100.0))
+
+
+def session_xs(plot: pygame.Rect, n: int) -> list[int]:
+    """Screen x of n sessions, evenly spread over the plot."""
+    step = plot.width / max(1, n)
+    return [int(round(plot.left + step * (i + 0.5))) for i in range(n)]
+
+
+def trend_value(entry: dict, key: str) -> float | None:
+    """A history entry's metric in % (entries before the metrics were kept: the proper share only)."""
+    v = (entry.get("metrics") or {}).get(key, entry.get(key))
+    return None if v is None else 100.0 * float(v)
+
+
+def entry_time(entry: dict) -> dt.datetime | None:
+    """The session's start in local time, or None when the entry has no readable date."""
+    try:
+        t = dt.datetime.fromisoformat(entry["created"])
+    except (KeyError, TypeError, ValueError):
+        return None
+    return t.astimezone() if t.tzinfo else t
+
+
+def _marker(surface, shape: str, centre: tuple[int, int], colour) -> None:
+    if shape == "circle":
+        pygame.draw.circle(surface, colour, centre, 7)
+    else:
+        pygame.draw.rect(surface, colour, pygame.Rect(centre[0] - 6, centre[1] - 6, 13, 13))
