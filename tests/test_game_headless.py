@@ -118,8 +118,12 @@ def test_short_compensatory_session(compensatory):
     assert np.all(np.diff([c["t"] for c in warnings]) >= 2.5 - 1e-6)
 
 
-def test_short_proper_session(tmp_path):
+def test_short_proper_session(tmp_path, capsys):
     out, data = play(tmp_path, profile="proper", duration=30, extra=["--no-3d"])
+    captured = capsys.readouterr()
+    assert "play:" in captured.err and "%|" in captured.err  # the progress bar, once the play's end is known
+    assert captured.out.strip().endswith(f"-> {out}; verdict = truth in {data['counts']['agreement']['correct']}/"
+                                         f"{data['counts']['agreement']['judged_against_truth']}")
     check_verdicts(data)
     assert data["counts"]["proper"] >= 4 and data["counts"]["compensatory"] == 0
     check_screens(out, data, expect_warning=False, expect_calm=True)

@@ -10,7 +10,8 @@ DIR/imu.csv, DIR/robot.csv) and the truth beside it (``tracking.truth.end_effect
 DIR/truth/samples.csv, DIR/truth/cycles.csv, DIR/truth/header.json).
 Exoskeleton: records the simulated exoskeleton (DIR/exo.csv, DIR/camera_r0.{csv,bin},
 DIR/camera_r1.{csv,bin}) and its optical truth (``tracking.truth.optical``:
-DIR/optical_truth/). Either way it then prints a one-line summary.
+DIR/optical_truth/). Either way a progress bar of the session time goes to stderr (none with
+--quiet) and then it prints a one-line summary.
 """
 from __future__ import annotations
 
@@ -28,6 +29,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="end the session after S seconds (default: the profile's whole length, or the exoskeleton "
                         "dataset's); the first S seconds are those of the whole session with the same seed")
     p.add_argument("--out", required=True, metavar="DIR", help="recording folder to create (must not hold one)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
 
 
 def summary_line(source, counts: dict, wall_s: float) -> str:
@@ -59,6 +61,7 @@ def exo_summary_line(source, counts: dict, wall_s: float) -> str:
 
 
 def run_exoskeleton(args: argparse.Namespace) -> int:
+    from tracking.progress import ProgressSource
     from tracking.sources.recorder import record
     from tracking.truth.optical import write_optical_truth
 
@@ -69,7 +72,8 @@ def run_exoskeleton(args: argparse.Namespace) -> int:
     meta = source.truth_meta()
     names = source.info.exo_joints
     try:
-        result = record(source, args.out, truth_writer=lambda out: write_optical_truth(source.truth, out, names, meta))
+        shown = ProgressSource(source, len(source.truth.t_exo) / source.info.rates["exo"], "simulate", args.quiet)
+        result = record(shown, args.out, truth_writer=lambda out: write_optical_truth(source.truth, out, names, meta))
     finally:
         source.close()
     print(exo_summary_line(source, result["samples"], time.perf_counter() - t0))
@@ -79,6 +83,7 @@ def run_exoskeleton(args: argparse.Namespace) -> int:
 def run(args: argparse.Namespace) -> int:
     if getattr(args, "device", "end-effector") == "exoskeleton":
         return run_exoskeleton(args)
+    from tracking.progress import ProgressSource
     from tracking.sources.recorder import record
     from tracking.truth.end_effector import write_truth
 
@@ -89,7 +94,9 @@ def run(args: argparse.Namespace) -> int:
                             level=args.level, seed=args.seed, sensors=args.sensor_file, duration=args.duration,
                             arm_side=args.arm)
     try:
-        result = record(source, args.out, truth_writer=lambda out: write_truth(source.truth, out))
+        t = source.truth.t
+        shown = ProgressSource(source, float(t[-1] - t[0]) if len(t) else None, "simulate", args.quiet)
+        result = record(shown, args.out, truth_writer=lambda out: write_truth(source.truth, out))
     finally:
         source.close()
     print(summary_line(source, result["samples"], time.perf_counter() - t0))
