@@ -4,12 +4,19 @@ Studies: ``inertial`` (the inertial-robotic paper on the virtual patient), ``bro
 heading-offset method on a real BROAD trial), ``optical`` (the optical-exoskeleton paper).
 Each study is a module with ``add_arguments(parser)`` and ``run(args)``; modules are imported
 only when their study runs, so a missing one gives a clear message instead of breaking the
-other studies.
+other studies. A study's ``run`` prints its figures as one JSON object on stdout (and writes
+them to its ``--json FILE``); this command shows a short human-readable summary of them
+instead (``summary_lines``); the JSON goes to the study's ``--json FILE`` only. Whatever else
+the study prints (its closing line, the logs on stderr) passes through.
 """
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
+import io
+import json
+import math
 
 STUDIES: dict[str, tuple[str, str]] = {
     "inertial": ("tracking.evaluation.inertial.command", "inertial-robotic tracking on the virtual patient (Tables 1-3, Fig. 12)"),
@@ -48,4 +55,59 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"evaluate: name a study, one of {sorted(STUDIES)}")
     if args._study is None:
         raise ValueError(f"evaluate {args.study}: the study's module {args._study_module} {args._study_error}")
-    return int(args._study(args) or 0)
+    printed = io.StringIO()
+    with contextlib.redirect_stdout(printed):
+        rc = int(args._study(args) or 0)
+    figures, rest = split_figures(printed.getvalue())
+    if figures is not None:
+        print("\n".join([f"evaluate {args.study}:"] + summary_lines(figures)))
+        print(f"  (all figures as JSON in {args.json})" if getattr(args, "json", None)
+              else "  (all figures as JSON with --json FILE)")
+    if rest.strip():
+        print(rest.strip())
+    return rc
+
+
+def split_figures(text: str) -> tuple[dict | None, str]:
+    """(the JSON object at the start of a study's output, the text after it), or (None,
+    the whole text) when the output does not start with one."""
+    start = text.lstrip()
+    try:
+        figures, end = json.JSONDecoder().raw_decode(start)
+    except json.JSONDecodeError:
+        return None, text
+    return (figures, start[end:]) if isinstance(figures, dict) else (None, text)
+
+
+SUMMARY_LINES = 24  # at most this many figures in the summary; the rest are in --json FILE
+
+
+def summary_lines(figures: dict, limit: int = SUMMARY_LINES) -> list[str]:
+    """One indented line "name / sub-name: value" per number, text or flag of the
+    figures (nested objects flattened, numbers to 3 significant digits, lists by their
+    length), at most ``limit`` lines and a last one saying how many were left out."""
+    flat: list[tuple[str, str]] = []
+
+    def walk(prefix: str, v) -> None:
+        if isinstance(v, dict):
+            for k, x in v.items():
+                walk(f"{prefix} / {k}" if prefix else str(k), x)
+        elif isinstance(v, bool) or v is None or isinstance(v, str):
+            flat.append((prefix, str(v)))
+        elif isinstance(v, (int, float)):
+            flat.append((prefix, _number(v)))
+        elif isinstance(v, list):
+            flat.append((prefix, f"{len(v)} values"))
+
+    walk("", figures)
+    width = max((len(k) for k, _ in flat[:limit]), default=0)
+    lines = [f"  {k:<{width}}  {v}" for k, v in flat[:limit]]
+    if len(flat) > limit:
+        lines.append(f"  ... {len(flat) - limit} more figures")
+    return lines
+
+
+def _number(v: float) -> str:
+    if isinstance(v, int) or not math.isfinite(v):
+        return str(v)
+    return f"{v:.3g}"
