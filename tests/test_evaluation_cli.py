@@ -7,11 +7,12 @@ from tracking.evaluation import cli
 
 def test_summary_flattens_rounds_and_caps():
     lines = cli.summary_lines({"shoulder_error_cm": {"proper": {"hybrid": 1.3712, "conventional": 3.5}},
-                               "cycles": 408, "method": "default", "ok": True, "series": [1, 2, 3]})
+                               "cycles": 408, "method": "default", "ok": True, "series": [1, 2, 3],
+                               "heading": {"proper": None}})
     assert [ln.split() for ln in lines] == [["shoulder_error_cm", "/", "proper", "/", "hybrid", "1.37"],
                                            ["shoulder_error_cm", "/", "proper", "/", "conventional", "3.5"],
                                            ["cycles", "408"], ["method", "default"], ["ok", "True"],
-                                           ["series", "3", "values"]]
+                                           ["series", "3", "values"], ["...", "1", "without", "a", "value"]]
     capped = cli.summary_lines({f"k{i}": float(i) for i in range(30)}, limit=5)
     assert len(capped) == 6 and capped[-1].strip() == "... 25 more figures"
 

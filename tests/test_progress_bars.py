@@ -34,3 +34,16 @@ def test_simulate_shows_a_bar_and_quiet_does_not(tmp_path, capsys):
     assert main.main(["simulate", "--profile", "proper", "--duration", "3", "--out", str(tmp_path / "b"),
                       "--quiet"]) == 0
     assert capsys.readouterr().err == ""
+
+
+def test_evaluate_inertial_shows_subjects_done(tmp_path, capsys):
+    import main
+
+    argv = ["evaluate", "inertial", "--out", str(tmp_path), "--subjects", "S1", "--duration", "20",
+            "--no-sensitivity", "--jobs", "1"]
+    assert main.main(argv) == 0
+    captured = capsys.readouterr()
+    assert "evaluate inertial" in captured.err and "1/1" in captured.err
+    assert captured.out.startswith("evaluate inertial:\n") and "conventional" in captured.out
+    assert main.main(argv + ["--quiet"]) == 0
+    assert "1/1" not in capsys.readouterr().err

@@ -85,14 +85,19 @@ SUMMARY_LINES = 24  # at most this many figures in the summary; the rest are in 
 def summary_lines(figures: dict, limit: int = SUMMARY_LINES) -> list[str]:
     """One indented line "name / sub-name: value" per number, text or flag of the
     figures (nested objects flattened, numbers to 3 significant digits, lists by their
-    length), at most ``limit`` lines and a last one saying how many were left out."""
+    length; figures without a value (null) left out), at most ``limit`` lines and a last
+    one saying how many more there are and how many had no value."""
     flat: list[tuple[str, str]] = []
+    empty = 0
 
     def walk(prefix: str, v) -> None:
-        if isinstance(v, dict):
+        nonlocal empty
+        if v is None:
+            empty += 1
+        elif isinstance(v, dict):
             for k, x in v.items():
                 walk(f"{prefix} / {k}" if prefix else str(k), x)
-        elif isinstance(v, bool) or v is None or isinstance(v, str):
+        elif isinstance(v, (bool, str)):
             flat.append((prefix, str(v)))
         elif isinstance(v, (int, float)):
             flat.append((prefix, _number(v)))
@@ -102,8 +107,10 @@ def summary_lines(figures: dict, limit: int = SUMMARY_LINES) -> list[str]:
     walk("", figures)
     width = max((len(k) for k, _ in flat[:limit]), default=0)
     lines = [f"  {k:<{width}}  {v}" for k, v in flat[:limit]]
-    if len(flat) > limit:
-        lines.append(f"  ... {len(flat) - limit} more figures")
+    more = [f"{len(flat) - limit} more figures"] if len(flat) > limit else []
+    more += [f"{empty} without a value"] if empty else []
+    if more:
+        lines.append(f"  ... {', '.join(more)}")
     return lines
 
 

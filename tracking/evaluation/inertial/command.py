@@ -61,6 +61,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--duration", type=float, default=None, metavar="S", help="cut each session (default: whole profile)")
     p.add_argument("--no-sensitivity", action="store_true", help="skip the section 4.3.3 variants")
     p.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1), help="worker processes (default 2)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
     from tracking.sources.select import add_source_arguments
 
     add_source_arguments(p, default="sim", record_option=False)
@@ -92,7 +93,7 @@ def session_specs(args: argparse.Namespace) -> list[SessionSpec]:
 def run(args: argparse.Namespace) -> int:
     specs = session_specs(args)
     t0 = time.perf_counter()
-    results = run_specs(specs, args.jobs)
+    results = run_specs(specs, args.jobs, args.quiet)
     summary = summarise(results)
     out = Path(args.out)
     write_outputs(out, results, summary)

@@ -154,11 +154,22 @@ def _displacement_error(t, est, true, ok, first_s: float = 30.0) -> np.ndarray:
     return M.position_error(est - nom_est, true - nom_true)
 
 
-def run_specs(specs: list[SessionSpec], jobs: int = 2) -> list[SubjectResult]:
-    """evaluate_subject over specs, in parallel processes when jobs > 1."""
-    if jobs > 1 and len(specs) > 1:
-        import multiprocessing as mp
+def run_specs(specs: list[SessionSpec], jobs: int = 2, quiet: bool = False) -> list[SubjectResult]:
+    """evaluate_subject over specs (in their order), in parallel processes when jobs > 1,
+    with a progress bar of the subjects done on stderr unless quiet."""
+    from tqdm import tqdm
 
-        with mp.get_context("fork").Pool(min(jobs, len(specs))) as pool:
-            return pool.map(evaluate_subject, specs)
-    return [evaluate_subject(s) for s in specs]
+    with tqdm(total=len(specs), desc="evaluate inertial", unit="subject", disable=quiet, leave=False) as bar:
+        results = []
+        if jobs > 1 and len(specs) > 1:
+            import multiprocessing as mp
+
+            with mp.get_context("fork").Pool(min(jobs, len(specs))) as pool:
+                for r in pool.imap(evaluate_subject, specs):
+                    results.append(r)
+                    bar.update()
+            return results
+        for s in specs:
+            results.append(evaluate_subject(s))
+            bar.update()
+        return results

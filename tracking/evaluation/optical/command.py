@@ -40,6 +40,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "full evaluation does (calibration object and CAL movement of the truth's simulated subject "
                         "and seed); default: the source's design values")
     p.add_argument("--quick", action="store_true", help="short datasets (300 samples) for a smoke run")
+    p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
     p.add_argument("--subject", default="S1", help="virtual subject (S1..S5 or a TOML file)")
     p.add_argument("--seed", type=int, default=0)
 
@@ -55,9 +56,17 @@ def run(args: argparse.Namespace) -> int:
                              f"session first: record --source lsl --out DIR, with the truth of publish --out)")
         result = evaluate_recording(path, args.method, args.truth, args.calibration)
     else:
+        from tqdm import tqdm
+
         from tracking.evaluation.optical.study import evaluate
 
-        result = evaluate(Path(args.out), args.subject, args.seed, args.quick, log=lambda m: print(m, file=sys.stderr))
+        # one step a log line: the calibration, each Table 2 movement, the rendered drift check
+        with tqdm(desc="evaluate optical", unit="step", disable=args.quiet, leave=False) as bar:
+            def log(message: str) -> None:
+                bar.write(message, file=sys.stderr)
+                bar.update()
+
+            result = evaluate(Path(args.out), args.subject, args.seed, args.quick, log=log)
     text = M.to_json(result.as_dict())
     if args.json:
         Path(args.json).write_text(text)
