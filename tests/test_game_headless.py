@@ -205,3 +205,17 @@ def test_headless_replay_of_a_recording(compensatory, tmp_path):
     assert data["duration_s"] == pytest.approx(25.0, abs=0.1)
     original = json.loads((first / "session.json").read_text())
     assert [c["verdict"] for c in data["cycles"]] == [c["verdict"] for c in original["cycles"]][:len(data["cycles"])]
+
+
+@pytest.mark.slow
+def test_demo_session_warns_by_sound_in_its_compensatory_part_only(tmp_path):
+    out, data = play(tmp_path, profile="demo", extra=["--no-3d"], every=100)
+    check_verdicts(data)
+    warnings = [c["t"] for c in check_audio(data)]
+    spans = {lab: [(c["t_start"], c["t_end"]) for c in data["cycles"] if c["truth_label"] == lab]
+             for lab in ("proper", "compensatory")}
+    assert spans["proper"] and spans["compensatory"]
+    within = {lab: [t for t in warnings if any(a <= t <= b + 0.1 for a, b in s)] for lab, s in spans.items()}
+    assert within["proper"] == []  # none while the patient sits upright
+    assert len(within["compensatory"]) >= len(spans["compensatory"])  # at least one every compensatory cycle
+    assert min(warnings) > max(b for _, b in spans["proper"])
