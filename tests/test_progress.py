@@ -172,3 +172,27 @@ def test_results_screen_plots_the_trend_at_its_values(tmp_path):
     assert res.entry_time({"created": "junk"}) is None
     pygame.display.quit()
 
+
+
+def test_settings_scene_edits_session_length_in_minutes_and_sound(tmp_path):
+    import pygame
+
+    from game.app import GameApp, PlayConfig
+    from game.scenes.settings_scene import FIELDS, SettingsScene
+
+    app = GameApp(PlayConfig(headless=True, view3d=False, data_dir=str(tmp_path / "d"), patient="S"))
+    scene = SettingsScene(app)
+    keys = [f.key for f in FIELDS]
+    scene.row = keys.index("session_duration_s")
+    scene.set_text("15")
+    assert scene.draft.session_duration_s == pytest.approx(900.0)
+    scene.set_text("500")  # refused: the range in the field's unit, the value kept
+    assert "1 to 60 min" in scene.msg and scene.draft.session_duration_s == pytest.approx(900.0)
+    scene.row = keys.index("audio_muted")
+    scene.step(+1)
+    scene.row = keys.index("audio_volume")
+    scene.step(-1)
+    scene.save()
+    stored = app.store.load("S")
+    assert (stored.session_duration_s, stored.audio_muted, stored.audio_volume) == (900.0, True, pytest.approx(0.5))
+    pygame.display.quit()

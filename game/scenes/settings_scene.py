@@ -43,8 +43,8 @@ FIELDS = (
     Field("audio_volume", "Sound volume", "%", 100.0, 10.0),
     Field("audio_muted", "Sound muted"),
 )
-ROW_H = 34
-TOP = 130
+ROW_H = 32
+TOP = 126
 
 
 def display_value(f: Field, v) -> str:
@@ -235,4 +235,4 @@ class SettingsScene(Scene):
             hud.text(surface, val, (row.right - 14, row.centery), 34, col, "midright", bold=True)
         self.draw_buttons(surface)
         if self.msg:
-            message(surface, self.msg, self.msg_error, y=surface.get_height() - 150)
+            message(surface, self.msg, self.msg_error, y=TOP + len(FIELDS) * ROW_H + 4)  # below the rows
