@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from tracking.hal import ListSource, RobotSample, SourceInfo
-from tracking.progress import ProgressSource
+from tracking.sources.progress import ProgressSource
 
 
 def source(n=300, rate=25.0):

@@ -61,7 +61,7 @@ def exo_summary_line(source, counts: dict, wall_s: float) -> str:
 
 
 def run_exoskeleton(args: argparse.Namespace) -> int:
-    from tracking.progress import ProgressSource
+    from tracking.sources.progress import ProgressSource
     from tracking.sources.recorder import record
     from tracking.truth.optical import write_optical_truth
 
@@ -83,7 +83,7 @@ def run_exoskeleton(args: argparse.Namespace) -> int:
 def run(args: argparse.Namespace) -> int:
     if getattr(args, "device", "end-effector") == "exoskeleton":
         return run_exoskeleton(args)
-    from tracking.progress import ProgressSource
+    from tracking.sources.progress import ProgressSource
     from tracking.sources.recorder import record
     from tracking.truth.end_effector import write_truth
 
