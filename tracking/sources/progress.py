@@ -8,19 +8,25 @@ from __future__ import annotations
 
 from typing import Iterator
 
-from tracking.hal import Sample, SensorSource, SourceInfo
+from tracking.hal import HasTruth, Sample, SourceInfo, SourceTruth
 
 
 class ProgressSource:
-    """``source`` (a SensorSource) with a progress bar: total_s s of sensor time expected,
-    desc the bar's label; quiet: no bar."""
+    """``source`` with a progress bar: total_s s of sensor time expected, desc the bar's
+    label; quiet: no bar. A source of its own (``tracking.hal.HasTruth``) with the wrapped
+    source's ``info`` and ``truth``; never live (it is iterated)."""
 
-    def __init__(self, source: SensorSource, total_s: float | None, desc: str, quiet: bool = False):
+    def __init__(self, source: HasTruth, total_s: float | None, desc: str, quiet: bool = False):
         self.source = source
         self.info: SourceInfo = source.info
         self.total_s = total_s
         self.desc = desc
         self.quiet = quiet
+
+    @property
+    def truth(self) -> SourceTruth | None:
+        """The wrapped source's truth (the bar changes no sample)."""
+        return self.source.truth
 
     def __iter__(self) -> Iterator[Sample]:
         from tqdm import tqdm
