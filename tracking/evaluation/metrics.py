@@ -5,6 +5,7 @@ Positions m, angles rad inside; the ``*_cm`` / ``*_deg`` helpers convert at the 
 from __future__ import annotations
 
 import math
+import os
 from typing import Iterable, Sequence
 
 import numpy as np
@@ -134,7 +135,7 @@ def json_ready(obj):
         return float(obj) if math.isfinite(obj) else None
     if obj is None or isinstance(obj, str):
         return obj
-    if hasattr(obj, "__fspath__"):
+    if isinstance(obj, os.PathLike):
         return str(obj)
     raise TypeError(f"to_json: cannot write a {type(obj).__name__} as JSON: {obj!r:.80}")
 

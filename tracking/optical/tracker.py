@@ -31,6 +31,7 @@ referred to a fixed shoulder girdle (the fitting posture's).
 """
 from __future__ import annotations
 
+import os
 from collections import deque
 from dataclasses import dataclass
 from enum import StrEnum
@@ -188,7 +189,7 @@ class OpticalTracker:
         self.info = info
         self.detect = ALL_DETECTORS[detector]
         self.intr = CameraIntrinsics.from_params(info.params)
-        if isinstance(calibration, (str, bytes)) or hasattr(calibration, "__fspath__"):
+        if isinstance(calibration, (str, bytes, os.PathLike)):
             calibration = OpticalCalibration.load(calibration)
         self.cal = calibration or OpticalCalibration.from_params(info.params)
         self.kin = ExoKinematics(info.exo_joints, self.cal.exo_base)
