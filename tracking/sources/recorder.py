@@ -176,7 +176,7 @@ class Recorder:
         csv.write(",".join(columns) + "\n")
         data = open(self.out_dir / f"{key}.bin", "wb") if isinstance(sample, CameraFrame) else None
         sf = _StreamFile(key, kind, csv, columns, data, 0, n_joints, sample.stream,
-                         getattr(sample, "camera_id", ""))
+                         sample.camera_id if isinstance(sample, CameraFrame) else "")
         self._streams[key] = sf
         csv.flush()
         self._write_header()

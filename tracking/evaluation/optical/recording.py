@@ -52,10 +52,12 @@ class RecordingResult:
         return out
 
 
-def evaluate_source(source, truth, method: str = "default", calibration=None) -> RecordingResult:
+def evaluate_source(source, truth, method: str = "default", calibration=None,
+                    truth_meta: dict | None = None) -> RecordingResult:
     """Run the online tracker ``make_tracker(source.info, method=...)`` over ``source`` and
     compare it with ``truth`` (``pipeline_errors``). calibration: an OpticalCalibration, a
-    JSON path or None (the source's design values)."""
+    JSON path or None (the source's design values). truth_meta: what the truth says of
+    itself (subject, dataset, seed: an ``OpticalTruthRecord``'s ``meta``), kept in the result."""
     from tracking.geometry.optical_calibration import OpticalCalibration
     from tracking.state import make_tracker
 
@@ -82,7 +84,7 @@ def evaluate_source(source, truth, method: str = "default", calibration=None) ->
     r = pipeline_errors(H, truth, exo=method == "exoskeleton-angles")
     span = float(H[-1].t - H[0].t) if len(H) > 1 else 0.0
     return RecordingResult(
-        source=source.info.name, method=method, truth=dict(getattr(truth, "meta", {}) or {}),
+        source=source.info.name, method=method, truth=dict(truth_meta or {}),
         estimates=len(H), estimates_with_pose=sum(h.T_arm_E is not None for h in H),
         valid_fraction=r.valid_fraction, unmatched_estimates=r.unmatched,
         marker_rms_mm=MarkerRms(1000 * rms(r.e_m0), 1000 * rms(r.e_m1)),
@@ -115,7 +117,7 @@ def evaluate_recording(path, method: str = "default", truth_dir=None, calibratio
                                  f"subject and seed (meta {sorted(meta)})")
             calibrated = calibrate(meta["subject"], int(meta["seed"]), quick=False)
             calibration, report = calibrated.calibration, calibrated.report
-        result = evaluate_source(source, truth, method, calibration)
+        result = evaluate_source(source, truth, method, calibration, truth_meta=truth.meta)
     finally:
         source.close()
     return replace(result, recording=str(path), calibration=report)
