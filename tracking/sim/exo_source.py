@@ -71,8 +71,9 @@ class OpticalTruth:
     mounts: T_G_m0, T_elw_m1, T_arm_m1 (4, 4). cam_link: true T_r^l (4, 4).
     t_exo, q_exo: encoder sample times and true joint values. fit: the exoskeleton fit.
     exo_markers, exo_joints: markers and joint CSs at the encoder sample times.
-    cycles: the labelled cycle table of an exercise-driven session (``kinematics.Cycle``;
-    empty for a dataset). nominal_shoulder: (3,) m, the upright GH centre.
+    cycles: the labelled cycle table of an exercise-driven session
+    (``tracking.truth.cycles.Cycle``; empty for a dataset). nominal_shoulder: (3,) m, the
+    upright GH centre.
     """
 
     t: np.ndarray
