@@ -121,7 +121,7 @@ def test_published_window_logic_two_step_then_converged_one_step():
 
 def test_estimate_holds_without_motion_and_without_horizontal_excitation():
     est = HeadingEstimator(DEFAULT)
-    res = _feed(est, lambda t: np.full_like(t, -20 * DEG), 40.0, 4.0)
+    _feed(est, lambda t: np.full_like(t, -20 * DEG), 40.0, 4.0)
     assert est.converged
     held = est.offset(40.0)
     still = _feed(est, lambda t: np.full_like(t, 30 * DEG), 80.0, 4.0, moving=False, t0=40.0)

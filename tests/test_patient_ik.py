@@ -83,7 +83,6 @@ def test_trunk_and_girdle_analytic():
 
 
 def test_solve_arm_round_trip_and_wrist_decomposition():
-    s = load_subject("S2")
     rng = np.random.default_rng(2)
     n = 500
     sh = np.zeros((n, 3))
