@@ -65,12 +65,29 @@ CAMERA_UNITS = ("1", "s", "byte", "px", "px")
 CAMERA_LAYOUT = "rgb (height, width, 3) uint8 row-major, then depth (height, width) float32 little-endian, m"
 
 
-def flush_due(sensor_s: float, wall: float, flush_wall: float, fsync_wall: float) -> tuple[bool, bool]:
-    """(flush now, fsync too) for a streamed recording: flush after ``FLUSH_INTERVAL_S``
-    of sensor time (``sensor_s`` since the last flush) or of wall-clock time, fsync at
-    most every ``FSYNC_INTERVAL_S`` of wall-clock time."""
-    due = sensor_s >= FLUSH_INTERVAL_S or wall - flush_wall >= FLUSH_INTERVAL_S
-    return due, due and wall - fsync_wall >= FSYNC_INTERVAL_S
+class FlushSchedule:
+    """When a streamed recording (CSV folder or XDF file) flushes: after
+    ``FLUSH_INTERVAL_S`` of sensor time or of wall-clock time since the last flush, with an
+    fsync at most every ``FSYNC_INTERVAL_S`` of wall-clock time. clock: the wall clock, s
+    (injectable for tests)."""
+
+    def __init__(self, clock: Callable[[], float]):
+        self.clock = clock
+        self.sensor_t = -math.inf  # sensor time of the last flush, s
+        self.wall = self.fsync_wall = clock()  # wall clock of the last flush / fsync, s
+
+    def due(self, max_t: float) -> tuple[bool, bool]:
+        """(flush now, fsync too) with ``max_t`` s the latest sensor time written."""
+        wall = self.clock()
+        due = max_t - self.sensor_t >= FLUSH_INTERVAL_S or wall - self.wall >= FLUSH_INTERVAL_S
+        return due, due and wall - self.fsync_wall >= FSYNC_INTERVAL_S
+
+    def flushed(self, max_t: float, fsync: bool) -> None:
+        """Note a flush (with an fsync when ``fsync``) up to the sensor time ``max_t`` s."""
+        self.sensor_t = max_t
+        self.wall = self.clock()
+        if fsync:
+            self.fsync_wall = self.wall
 
 
 def exo_columns(info: SourceInfo, n_joints: int) -> tuple[str, ...]:
@@ -122,10 +139,7 @@ class Recorder:
         self._streams: dict[str, _StreamFile] = {}
         self._seq = 0
         self._max_t = -math.inf
-        self._flush_t = -math.inf
-        self._clock = clock  # wall clock, s (injectable for tests)
-        self._flush_wall = clock()
-        self._fsync_wall = self._flush_wall
+        self._schedule = FlushSchedule(clock)
         self._closed = False
         self._write_header()
 
@@ -232,7 +246,7 @@ class Recorder:
             self._maybe_flush()
 
     def _maybe_flush(self) -> None:
-        due, fsync = flush_due(self._max_t - self._flush_t, self._clock(), self._flush_wall, self._fsync_wall)
+        due, fsync = self._schedule.due(self._max_t)
         if due:
             self.flush(fsync=fsync)
 
@@ -244,10 +258,7 @@ class Recorder:
                     f.flush()
                     if fsync:
                         os.fsync(f.fileno())
-        self._flush_t = self._max_t
-        self._flush_wall = self._clock()
-        if fsync:
-            self._fsync_wall = self._flush_wall
+        self._schedule.flushed(self._max_t, fsync)
 
     def close(self) -> None:
         if self._closed:

@@ -34,7 +34,7 @@ import numpy as np
 
 from tracking.hal import CameraFrame, Sample, SourceInfo, stream_key
 from tracking.sources import lsl_format as F
-from tracking.sources.recorder import flush_due
+from tracking.sources.recorder import FlushSchedule
 from tracking.sources.xdf_writer import XdfWriter, footer_xml, header_xml
 
 BOUNDARY_INTERVAL_S = 10.0
@@ -71,11 +71,9 @@ class XdfRecorder:
             raise ValueError(f"XDF recorder: {self.path} exists: refusing to overwrite a recording")
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._writer = XdfWriter(self.path, _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"))
-        self._clock = clock
         self._streams: dict[str, _Out] = {}
-        self._max_t = -math.inf
-        self._flush_t = self._boundary_t = -math.inf
-        self._flush_wall = self._fsync_wall = clock()
+        self._max_t = self._boundary_t = -math.inf
+        self._schedule = FlushSchedule(clock)
         self._closed = False
         self._events = self._declare("events", F.events_header(self.session))
         self.event(F.EVENT_START, 0.0)
@@ -132,7 +130,7 @@ class XdfRecorder:
             self._maybe_flush()
 
     def _maybe_flush(self) -> None:
-        due, fsync = flush_due(self._max_t - self._flush_t, self._clock(), self._flush_wall, self._fsync_wall)
+        due, fsync = self._schedule.due(self._max_t)
         if due:
             self.flush(fsync=fsync)
 
@@ -144,10 +142,7 @@ class XdfRecorder:
             self._writer.boundary()
             self._boundary_t = self._max_t
         self._writer.flush(fsync)
-        self._flush_t = self._max_t
-        self._flush_wall = self._clock()
-        if fsync:
-            self._fsync_wall = self._flush_wall
+        self._schedule.flushed(self._max_t, fsync)
 
     def close(self) -> None:
         """session-end, the last chunks, every stream's footer; idempotent."""
