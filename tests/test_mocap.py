@@ -208,7 +208,7 @@ def test_added_lean_moves_the_shoulder_by_its_size_keeps_the_hand_and_labels_the
     f = truth["folder"] / "S01FR1.csv"
     plain = load_recorded_motion([f, f], options=MotionOptions(cutoff_hz=15.0))
     lean = load_recorded_motion([f, f], options=MotionOptions(cutoff_hz=15.0, lean_m=0.12, lean_trials="odd"))
-    assert [c.label for c in lean.cycles()] == ["compensatory", "proper"]
+    assert [c.label for c in lean.cycles()] == ["compensatory", "proper"]  # by the rule on the true shoulder
     (a0, a1), (b0, b1) = lean.trial_spans
     mid = np.linspace(a0 + 0.45 * (a1 - a0), a0 + 0.55 * (a1 - a0), 20)  # the lean's plateau
     k_lean, k_plain = lean.evaluate(mid), plain.evaluate(mid)

@@ -19,12 +19,14 @@ import argparse
 import time
 
 from tracking.sources.registry import open_simulated
-from tracking.sources.select import add_device_argument, add_sim_arguments, open_simulated_exoskeleton
+from tracking.sources.select import (add_device_argument, add_motion_arguments, add_sim_arguments,
+                                     motion_source_options, open_simulated_exoskeleton)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     add_sim_arguments(p)
     add_device_argument(p, dataset=True)
+    add_motion_arguments(p)
     p.add_argument("--duration", type=float, default=None, metavar="S",
                    help="end the session after S seconds (default: the profile's whole length, or the exoskeleton "
                         "dataset's); the first S seconds are those of the whole session with the same seed")
@@ -68,7 +70,10 @@ def run_exoskeleton(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     if args.seed < 0:
         raise ValueError(f"--seed: expected a non-negative integer, got {args.seed}")
-    source = open_simulated_exoskeleton(args)
+    if args.motion:
+        source = open_simulated("exoskeleton-motion", seed=args.seed, **motion_source_options(args))
+    else:
+        source = open_simulated_exoskeleton(args)
     meta = source.truth_meta()
     names = source.info.exo_joints
     try:
@@ -90,9 +95,13 @@ def run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     if args.seed < 0:
         raise ValueError(f"--seed: expected a non-negative integer, got {args.seed}")
-    source = open_simulated("end-effector", subject=args.subject_file or args.subject, profile=args.profile,
-                            level=args.level, seed=args.seed, sensors=args.sensor_file, duration=args.duration,
-                            arm_side=args.arm)
+    if args.motion:
+        source = open_simulated("end-effector-motion", seed=args.seed, sensors=args.sensor_file,
+                                **motion_source_options(args))
+    else:
+        source = open_simulated("end-effector", subject=args.subject_file or args.subject, profile=args.profile,
+                                level=args.level, seed=args.seed, sensors=args.sensor_file, duration=args.duration,
+                                arm_side=args.arm)
     try:
         t = source.truth.t
         shown = ProgressSource(source, float(t[-1] - t[0]) if len(t) else None, "simulate", args.quiet)

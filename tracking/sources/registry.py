@@ -15,7 +15,10 @@ simulator and PyBullet load only when a simulated source is asked for.
   paper's Table 2 (``dataset_exo_source(dataset, subject, seed, samples | duration,
   ideal_cameras, marker_shift, parallel_render)``);
 - "live-patient": the mouse-driven patient on the cable robot
-  (``LivePatientSource(subject, level, seed, arm_side)``, with ``push_input``).
+  (``LivePatientSource(subject, level, seed, arm_side)``, with ``push_input``);
+- "end-effector-motion", "exoskeleton-motion": recorded human motion (marker files) on the
+  cable robot or in the exoskeleton (``tracking.sim.mocap.sources``: files, static,
+  marker_map, arm_side, seed, options as ``MotionOptions`` fields).
 """
 from __future__ import annotations
 
@@ -29,11 +32,15 @@ SIMULATED_SOURCES: dict[str, str] = {
     "exoskeleton": "tracking.sim.exo_source:exercise_exo_source",
     "exoskeleton-dataset": "tracking.sim.exo_source:dataset_exo_source",
     "live-patient": "tracking.sim.live_patient:LivePatientSource",
+    "end-effector-motion": "tracking.sim.mocap.sources:recorded_end_effector_source",
+    "exoskeleton-motion": "tracking.sim.mocap.sources:recorded_exoskeleton_source",
 }
 
 # Named things of the simulation the evaluation asks for beside its sources.
 MOVEMENT_DATASETS = "tracking.sim.optical_movements:TABLE2"
 CALIBRATION_FIXTURE = "tracking.sim.calibration_fixture:calibration_object_frames"
+MOTION_GROUPS = "tracking.sim.mocap.sources:motion_groups"
+MOTION_OPTIONS = "tracking.sim.mocap.recorded_motion:MotionOptions"
 
 
 def _resolve(spec: str) -> Any:
@@ -60,3 +67,15 @@ def calibration_object_frames(source: SensorSource, camera_id: str, n: int = 20)
     simulated exoskeleton source: (list of CameraFrame, T_obj^l (4, 4)); see
     ``tracking.sim.calibration_fixture``."""
     return _resolve(CALIBRATION_FIXTURE)(source, camera_id, n)
+
+
+def motion_groups(paths, static=None, marker_map=None, arm_side=None) -> dict[str, list[str]]:
+    """{arm side: marker files} of recorded-motion files or folders
+    (``tracking.sim.mocap.sources.motion_groups``): one session per arm."""
+    return _resolve(MOTION_GROUPS)(paths, static, marker_map, arm_side)
+
+
+def motion_options(**fields):
+    """The options of a recorded-motion source (``tracking.sim.mocap.recorded_motion.MotionOptions``;
+    a bad field raises ValueError naming it)."""
+    return _resolve(MOTION_OPTIONS)(**fields)

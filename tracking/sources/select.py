@@ -60,6 +60,33 @@ def add_sim_arguments(p: argparse.ArgumentParser) -> None:
                    help="sensor TOML file (see assets/sensors/default.toml; every field optional)")
 
 
+def add_motion_arguments(p: argparse.ArgumentParser) -> None:
+    """Recorded human motion instead of the scripted patient (docs/real-motion.md): one
+    definition for simulate and evaluate. ``--arm`` (from ``add_sim_arguments``) picks the
+    moving arm when the files hold both."""
+    p.add_argument("--motion", nargs="+", metavar="FILE", default=None,
+                   help="marker files (Vicon Nexus CSV, OpenSim TRC, C3D) or folders of them, played in sequence")
+    p.add_argument("--motion-map", metavar="MAP", default=None,
+                   help="marker map (TOML, see assets/motion_maps/ue_adl.toml); default: the shipped map that fits")
+    p.add_argument("--motion-static", metavar="FILE", default=None,
+                   help="static trial with the landmarks (default: the one *_static.* beside the trials)")
+    p.add_argument("--lean-cm", type=float, default=0.0, metavar="CM",
+                   help="add a forward trunk lean of CM at the shoulder to the --lean-trials (labelled compensatory)")
+    p.add_argument("--lean-trials", choices=("odd", "even", "all"), default="odd",
+                   help="which trials get --lean-cm (default odd: the 1st, 3rd, ...)")
+
+
+def motion_source_options(args: argparse.Namespace, files: list[str] | None = None, arm_side: str | None = None,
+                          mirror: bool = False) -> dict:
+    """The keyword arguments of the "end-effector-motion" / "exoskeleton-motion" sources
+    for ``args`` (``add_motion_arguments``); ``files`` and ``arm_side`` override theirs."""
+    from tracking.sources.registry import motion_options
+
+    return {"files": list(files if files is not None else args.motion), "static": args.motion_static,
+            "marker_map": args.motion_map, "arm_side": arm_side or getattr(args, "arm", None),
+            "options": motion_options(lean_m=args.lean_cm / 100.0, lean_trials=args.lean_trials, mirror=mirror)}
+
+
 def add_device_argument(p: argparse.ArgumentParser, dataset: bool = False) -> None:
     """``--device``: the simulated robot, one definition for play, simulate and publish;
     with ``dataset`` also ``--dataset`` (a Table 2 movement instead of the level)."""

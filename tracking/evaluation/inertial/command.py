@@ -5,12 +5,16 @@ patient (Passon et al. 2020, section 4.3).
                                      [--seed N] [--duration S] [--no-sensitivity] [--jobs N]
     python main.py evaluate inertial --source replay REC_DIR --out DIR [--faults FILE] ...
     python main.py evaluate inertial --source lsl --truth EMULATOR_DIR --out DIR ...
+    python main.py evaluate inertial --motion FILES_OR_DIR... [--motion-map MAP] [--motion-static F]
+                                     [--arm left|right] [--lean-cm CM --lean-trials odd|even|all] --out DIR
 
 ``--source sim`` (default) simulates the subjects; ``--source replay DIR`` evaluates one
 recorded session (``simulate``, ``record`` or ``play --record``) against the truth stored
 with it (``DIR/truth/``), to the same figures as the live run it recorded; ``--source lsl``
 evaluates live streams (e.g. ``publish --out DIR``) against ``--truth DIR``. ``--faults
-FILE`` injects sensor faults into any of them (``tracking.sources.faults``).
+FILE`` injects sensor faults into any of them (``tracking.sources.faults``). ``--motion``
+plays recorded human motion (docs/real-motion.md) instead of the scripted patient, one
+session per arm the trials move; its cycles are the recording's repetitions.
 
 Runs the subjects S1..S5 through the ``paper`` profile (>= 2 min proper, a transition,
 >= 2 min compensatory) with the default sensor models, feeds every sample online to the
@@ -62,9 +66,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-sensitivity", action="store_true", help="skip the section 4.3.3 variants")
     p.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1), help="worker processes (default 2)")
     p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
-    from tracking.sources.select import add_source_arguments
+    from tracking.sources.select import add_motion_arguments, add_source_arguments
 
     add_source_arguments(p, default="sim", record_option=False)
+    add_motion_arguments(p)
+    p.add_argument("--arm", choices=("right", "left"), default=None,
+                   help="--motion: only the trials of this arm (default: one session per arm the trials move)")
     p.add_argument("--truth", metavar="DIR", default=None,
                    help="truth folder to compare with (DIR/truth/, as publish --out DIR writes it); default: the "
                         "recording's own (--source replay) or the simulation's (--source sim)")
@@ -85,6 +92,13 @@ def session_specs(args: argparse.Namespace) -> list[SessionSpec]:
     if kind != "sim":
         return [replace(base, source=tuple(args.source), lsl_name=args.lsl_name, lsl_source_id=args.lsl_source_id,
                         lsl_timeout=args.lsl_timeout)]
+    if args.motion:
+        from tracking.sources.registry import motion_groups
+
+        groups = motion_groups(args.motion, args.motion_static, args.motion_map, args.arm)
+        return [replace(base, motion=tuple(files), motion_static=args.motion_static, motion_map=args.motion_map,
+                        arm=side, lean_m=args.lean_cm / 100.0, lean_trials=args.lean_trials)
+                for side, files in groups.items()]
     if args.subject_file:
         return [replace(base, subject_file=args.subject_file)]
     return [replace(base, subject=s.strip()) for s in args.subjects.split(",") if s.strip()]

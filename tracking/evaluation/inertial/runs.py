@@ -109,11 +109,31 @@ def evaluate_subject(spec: SessionSpec) -> SubjectResult:
         push = tracker.push
         states = [st for s in samples if (st := push(s)) is not None]
         t_run = time.perf_counter() - t1
-        judge = CycleJudge(CompensationThresholds(), session.path)
-        verdicts = tuple(v for st in states if (v := judge.push(st)) is not None)
+        if session.path is None:
+            verdicts = judge_truth_cycles(states, truth.cycles, CompensationThresholds())
+        else:
+            judge = CycleJudge(CompensationThresholds(), session.path)
+            verdicts = tuple(v for st in states if (v := judge.push(st)) is not None)
         variants[name] = _variant_run(states, tracker, truth, verdicts, t_run)
     return SubjectResult(subject=session.subject, t_open=session.t_open, cycles=tuple(truth.cycles),
                          motion_start=float(tw[moved[0]]) if len(moved) else float(tw[0]), variants=variants)
+
+
+def judge_truth_cycles(states, cycles, thresholds) -> tuple[CycleVerdict, ...]:
+    """The therapist's rule on each of the truth's cycles (a recorded motion's repetitions:
+    no exercise path to segment them), over the states inside it; no usable estimate counts
+    as unseen (the rule leaves the cycle unjudged below ``thresholds.min_usable``)."""
+    from tracking.compensation import judge_cycle
+
+    t = np.array([s.t for s in states])
+    disp = np.array([d if s.usable and (d := s.shoulder_displacement) is not None else np.nan for s in states],
+                    dtype=float)
+    out = []
+    for c in cycles:
+        sel = (t >= c.t_start) & (t < c.t_end)
+        if sel.any():
+            out.append(judge_cycle(t[sel], disp[sel], thresholds, True, c.index, c.t_start, c.t_end))
+    return tuple(out)
 
 
 def _variant_run(states, tracker, truth, verdicts: tuple[CycleVerdict, ...], t_run: float) -> VariantRun:

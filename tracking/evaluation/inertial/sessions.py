@@ -15,7 +15,10 @@ class SessionSpec:
     ("replay", DIR), "lsl"); faults: fault file (``tracking.sources.faults``); truth: truth
     folder to compare with (live sources). For sim: subject (shipped name) or subject_file,
     sensor_file, seed, duration (s, None: the whole profile; other sources: cut to it), level.
-    lsl_*: the stream to resolve. sensitivity: also run the section 4.3.3 variants."""
+    lsl_*: the stream to resolve. sensitivity: also run the section 4.3.3 variants.
+    motion: recorded-motion marker files of one arm instead of the scripted patient
+    (docs/real-motion.md), with motion_static, motion_map, arm, and lean_m (m) of added
+    trunk lean on the lean_trials."""
 
     source: tuple[str, ...] = ("sim",)
     subject: str = "S1"
@@ -30,12 +33,22 @@ class SessionSpec:
     lsl_source_id: str | None = None
     lsl_timeout: float | None = None
     sensitivity: bool = True
+    motion: tuple[str, ...] = ()
+    motion_static: str | None = None
+    motion_map: str | None = None
+    arm: str | None = None
+    lean_m: float = 0.0
+    lean_trials: str = "odd"
+
+
+NO_PATH = object()  # a session without an exercise path: its cycles are the truth's (recorded motion)
 
 
 @dataclass(frozen=True)
 class Session:
     """One opened session: the source's info, all its samples (time order), the truth, the
-    exercise path (robot frame), the subject's name and the seconds it took to produce them."""
+    exercise path (robot frame; None for recorded motion, whose cycles are the truth's
+    repetitions), the subject's name and the seconds it took to produce them."""
 
     info: SourceInfo
     samples: list
@@ -51,6 +64,8 @@ def _session_path(truth, info):
     from tracking.level import load_level
 
     meta = truth.meta or {}
+    if meta.get("level") == "custom":  # a ready motion (recorded human motion): no exercise path
+        return NO_PATH
     if "level" not in meta:
         raise ValueError("evaluate inertial: the truth names no level (meta 'level'), so cycles cannot be segmented")
     level = load_level(meta["level"])
@@ -80,8 +95,17 @@ def open_session(spec: SessionSpec) -> Session:
 
     t0 = time.perf_counter()
     kind, path = parse_source_spec(spec.source)
-    if kind == "sim":
-        from tracking.sources.registry import open_simulated
+    from tracking.sources.registry import open_simulated
+
+    if kind == "sim" and spec.motion:
+        from tracking.sources.registry import motion_options
+
+        src = open_simulated("end-effector-motion", files=list(spec.motion), static=spec.motion_static,
+                             marker_map=spec.motion_map, arm_side=spec.arm, seed=spec.seed, sensors=spec.sensor_file,
+                             options=motion_options(lean_m=spec.lean_m, lean_trials=spec.lean_trials))
+        name = f"{motion_name(spec.motion)} {src.info.arm_side}"
+        motion_path = NO_PATH
+    elif kind == "sim":
 
         subject = spec.subject_file or spec.subject
         src = open_simulated("end-effector", subject, "paper", level=spec.level, seed=spec.seed,
@@ -115,4 +139,15 @@ def open_session(spec: SessionSpec) -> Session:
     if motion_path is None:
         motion_path = _session_path(truth, src.info)
         name = str((truth.meta or {}).get("subject", path or kind))
-    return Session(src.info, samples, truth, motion_path, name, time.perf_counter() - t0)
+    return Session(src.info, samples, truth, None if motion_path is NO_PATH else motion_path, name,
+                   time.perf_counter() - t0)
+
+
+def motion_name(files) -> str:
+    """A session name from its marker files: their names' common start (``ADL001`` of
+    ADL001FR1.csv, ADL001AR2.csv, ...), else the first file's folder."""
+    import os
+
+    stems = [Path(f).stem for f in files]
+    common = os.path.commonprefix(stems).rstrip("_-") if len(stems) > 1 else stems[0]
+    return common or Path(files[0]).parent.name or "motion"

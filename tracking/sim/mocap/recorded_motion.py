@@ -13,7 +13,7 @@ landmark trajectories:
   rebuilt from the static trial through the upper-arm and forearm clusters);
 - hand (the point that traces the path): centroid of the hand cluster;
 - frames: upper arm A from GH to elbow with z_A along the epicondyle axis (lateral for a
-  right arm, medial for a left one, as ``tracking.sim.arm_ik.arm_frames``); forearm before
+  right arm, medial for a left one, as ``tracking.body.arm_ik.arm_frames``); forearm before
   pronation F0 (x_F elbow to wrist, z_F0 = z_A); hand H from the hand cluster; thorax from
   the two acromion clusters and the sternum; shoulder girdle from the acromion cluster;
   thorax and girdle are the identity in the static trial (upright by definition).
@@ -29,8 +29,8 @@ Compensation on real motion (``MotionOptions.lean_m``): on the chosen trials, th
 leans forward about a hip axis ``hip_below_shoulder_m`` below the shoulder so that the GH
 centre moves by ``lean_m`` (minimum-jerk ramps over the first and last ``lean_ramp``
 fraction of the trial); the hand keeps its recorded path, the elbow is re-solved by
-two-link IK on the recorded segment lengths in the recorded swivel plane. Those trials are
-labelled compensatory.
+two-link IK on the recorded segment lengths in the recorded swivel plane. Every trial is
+labelled by the paper's rule on its true shoulder (``RecordedMotion.cycles``).
 """
 from __future__ import annotations
 
@@ -43,7 +43,8 @@ from scipy.signal import butter, filtfilt
 
 from tracking.paths import minimum_jerk
 from tracking.geometry.rotations import skew
-from tracking.sim import arm_ik
+from tracking.body import arm_ik
+from tracking.body.subject import WINTER, Subject
 from tracking.sim.kinematics import BodyKinematics
 from tracking.truth.cycles import Cycle
 from tracking.sim.mocap.trials import Trials, fit_gh, lab_to_robot, load_trials, trial_channels
@@ -66,9 +67,10 @@ class MotionOptions:
     lean_m: added trunk lean at the shoulder (0 = none) on the trials ``lean_trials``
     ("odd": 1st, 3rd, ...; "even"; "all"); lean_ramp: fraction of a trial for each ramp.
     hip_below_shoulder_m: the lean's pivot below the shoulder. radius: the truth rule's
-    tolerance for ``Cycle.fraction_outside``. mirror: play the recorded arm as the other
+    tolerance and fraction_outside its allowed share (the paper's 10 cm / 20 %). mirror: play the recorded arm as the other
     arm, reflected in the patient's midsagittal plane (x -> -x in R; e.g. a left arm in the
-    right-arm exoskeleton).
+    right-arm exoskeleton). subject_name, height_m: the ``Subject`` the exoskeleton is fitted
+    to (segment lengths from the recording; height default: from them by Winter's fractions).
     """
 
     lead_in_s: float = 4.0
@@ -82,7 +84,10 @@ class MotionOptions:
     lean_ramp: float = 0.2
     hip_below_shoulder_m: float = 0.48
     radius: float = 0.10
+    fraction_outside: float = 0.20
     mirror: bool = False
+    subject_name: str = "recorded"
+    height_m: float | None = None
 
     def __post_init__(self) -> None:
         for name in ("lead_in_s", "rest_s", "tail_s", "lean_m"):
@@ -297,22 +302,38 @@ class RecordedMotion:
                               phase=self._phase[idx], compensation=self._comp[idx])
 
     def cycles(self, radius: float | None = None) -> list[Cycle]:
-        """One cycle per trial: label "compensatory" on the leaned trials, else "proper";
-        fraction outside ``radius`` (default ``MotionOptions.radius``) and the maximum
-        displacement from the true shoulder at the recording's frames."""
+        """One cycle per trial, labelled by the paper's rule on the true shoulder:
+        "compensatory" when it is beyond ``radius`` (default ``MotionOptions.radius``) from
+        the nominal shoulder for more than ``MotionOptions.fraction_outside`` of the trial,
+        else "proper"; with that fraction and the maximum displacement, at the recording's
+        frames. (An added lean does not make a trial compensatory by itself: a lean during
+        a movement that carries the shoulder back may leave it inside.)"""
         r = self.options.radius if radius is None else radius
         if self._cycles is None or radius is not None:
             out = []
-            for k, ((t0, t1), leaned) in enumerate(zip(self.trial_spans, self.leaned)):
+            for k, (t0, t1) in enumerate(self.trial_spans):
                 tt = self._t[(self._t >= t0) & (self._t < t1)]
                 disp = np.linalg.norm(self._channels(tt)["gh"] - self.nominal_shoulder, axis=1)
+                frac = float(np.mean(disp > r))
                 out.append(Cycle(index=k, t_start=float(t0), t_end=float(t1),
-                                 label="compensatory" if leaned else "proper",
-                                 fraction_outside=float(np.mean(disp > r)), max_displacement=float(disp.max())))
+                                 label="compensatory" if frac > self.options.fraction_outside else "proper",
+                                 fraction_outside=frac, max_displacement=float(disp.max())))
             if radius is not None:
                 return out
             self._cycles = out
         return list(self._cycles)
+
+    @property
+    def subject(self) -> Subject:
+        """The recorded person as a ``Subject`` (segment lengths: medians over the session)."""
+        kin = self.evaluate(self._t[::10])
+        upper = float(np.median(np.linalg.norm(kin.elbow - kin.shoulder, axis=1)))
+        fore = float(np.median(np.linalg.norm(kin.wrist - kin.elbow, axis=1)))
+        hand = float(np.median(np.linalg.norm(kin.hand - kin.wrist, axis=1)))
+        height = self.options.height_m or float(np.clip((upper + fore) / (WINTER["upper_arm"] + WINTER["forearm"]),
+                                                        1.2, 2.2))
+        return Subject(name=self.options.subject_name, height=height, arm_side=self.arm_side,
+                       upper_arm_length=upper, forearm_length=fore, hand_length=float(np.clip(hand, 0.03, 0.15)))
 
     def summary(self) -> dict:
         labels = [c.label for c in self.cycles()]
