@@ -60,12 +60,14 @@ def add_sim_arguments(p: argparse.ArgumentParser) -> None:
                    help="sensor TOML file (see assets/sensors/default.toml; every field optional)")
 
 
-def add_motion_arguments(p: argparse.ArgumentParser) -> None:
+def add_motion_arguments(p: argparse.ArgumentParser, files: bool = True) -> None:
     """Recorded human motion instead of the scripted patient (docs/real-motion.md): one
-    definition for simulate and evaluate. ``--arm`` (from ``add_sim_arguments``) picks the
-    moving arm when the files hold both."""
-    p.add_argument("--motion", nargs="+", metavar="FILE", default=None,
-                   help="marker files (Vicon Nexus CSV, OpenSim TRC, C3D) or folders of them, played in sequence")
+    definition for simulate and evaluate (``files``: also ``--motion`` itself, for a
+    command that words it in its own option group). ``--arm`` (from
+    ``add_sim_arguments``) picks the moving arm when the files hold both."""
+    if files:
+        p.add_argument("--motion", nargs="+", metavar="FILE", default=None,
+                       help="marker files (Vicon Nexus CSV, OpenSim TRC, C3D) or folders of them, played in sequence")
     p.add_argument("--motion-map", metavar="MAP", default=None,
                    help="marker map (TOML, see assets/motion_maps/ue_adl.toml); default: the shipped map that fits")
     p.add_argument("--motion-static", metavar="FILE", default=None,

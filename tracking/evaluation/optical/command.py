@@ -5,11 +5,14 @@
     python main.py evaluate optical --out DIR [--json FILE] [--quick]
     python main.py evaluate optical --source replay DIR [--method default|paper|exoskeleton-angles]
         [--truth DIR] [--calibration FILE|sim] [--json FILE]
+    python main.py evaluate optical --motion FILES_OR_DIR... [--arm left|right] [--json FILE]
 
 With ``--source replay DIR`` instead of ``--out``: one recording (``simulate --device
 exoskeleton``, ``record``, ``publish --device exoskeleton``) through the online tracker of
 ``--method`` (``tracking.state.make_tracker``), compared with its optical truth
 (``tracking.truth.optical``, DIR/optical_truth/ or ``--truth``); prints the figures as JSON.
+With ``--motion``: recorded human motion in the simulated exoskeleton, every method, one
+session per arm (``tracking.evaluation.optical.motion``, docs/real-motion.md).
 """
 from __future__ import annotations
 
@@ -23,6 +26,9 @@ from tracking.evaluation import metrics as M
 def add_arguments(p: argparse.ArgumentParser) -> None:
     what = p.add_mutually_exclusive_group(required=True)
     what.add_argument("--out", help="output folder of the full evaluation (the paper's tables and figures)")
+    what.add_argument("--motion", nargs="+", metavar="FILE", default=None,
+                      help="recorded human motion (marker files or folders) in the simulated exoskeleton, every "
+                           "method, one session per arm (docs/real-motion.md)")
     what.add_argument("--source", nargs="+", metavar="KIND",
                       help="replay DIR: evaluate one recording (simulate --device exoskeleton, record, publish) "
                            "against its optical truth instead of the full evaluation")
@@ -42,10 +48,17 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quick", action="store_true", help="short datasets (300 samples) for a smoke run")
     p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
     p.add_argument("--subject", default="S1", help="virtual subject (S1..S5 or a TOML file)")
+    from tracking.sources.select import add_motion_arguments
+
+    add_motion_arguments(p, files=False)
+    p.add_argument("--arm", choices=("right", "left"), default=None,
+                   help="--motion: only the trials of this arm (default: one session per arm the trials move)")
     p.add_argument("--seed", type=int, default=0)
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.motion:
+        return run_motion(args)
     if args.source is not None:
         from tracking.evaluation.optical.recording import evaluate_recording
         from tracking.sources.select import parse_source_spec
@@ -68,6 +81,29 @@ def run(args: argparse.Namespace) -> int:
 
             result = evaluate(Path(args.out), args.subject, args.seed, args.quick, log=log)
     text = M.to_json(result.as_dict())
+    if args.json:
+        Path(args.json).write_text(text)
+    print(text)
+    return 0
+
+
+def run_motion(args: argparse.Namespace) -> int:
+    """``--motion``: one session per arm the trials move, every method over its frames."""
+    from tracking.evaluation.inertial.sessions import motion_name
+    from tracking.evaluation.optical.motion import as_json, evaluate_session
+    from tracking.sources.registry import motion_groups, open_simulated
+    from tracking.sources.select import motion_source_options
+
+    sessions = []
+    for side, files in motion_groups(args.motion, args.motion_static, args.motion_map, args.arm).items():
+        source = open_simulated("exoskeleton-motion", seed=args.seed, **motion_source_options(args, files, side))
+        try:
+            name = f"{motion_name(files)} {side}" + (" (mirrored to the right)" if side == "left" else "")
+            print(f"evaluate optical --motion: {name}, {source.motion.duration:.0f} s", file=sys.stderr)
+            sessions.append(evaluate_session(source, name))
+        finally:
+            source.close()
+    text = M.to_json(as_json(sessions))
     if args.json:
         Path(args.json).write_text(text)
     print(text)

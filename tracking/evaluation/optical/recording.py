@@ -58,6 +58,14 @@ def evaluate_source(source, truth, method: str = "default", calibration=None,
     compare it with ``truth`` (``pipeline_errors``). calibration: an OpticalCalibration, a
     JSON path or None (the source's design values). truth_meta: what the truth says of
     itself (subject, dataset, seed: an ``OpticalTruthRecord``'s ``meta``), kept in the result."""
+    return evaluate_methods(source, truth, (method,), calibration, truth_meta=truth_meta)[method]
+
+
+def evaluate_methods(source, truth, methods, calibration=None, keep: dict | None = None,
+                     truth_meta: dict | None = None) -> dict[str, RecordingResult]:
+    """``evaluate_source`` for several methods in one pass over ``source`` (each sample to
+    every method's tracker: a simulated source renders its frames once). keep: a dict that
+    receives each method's estimate history (``FrameEstimate`` list)."""
     from tracking.geometry.optical_calibration import OpticalCalibration
     from tracking.state import make_tracker
 
@@ -66,33 +74,41 @@ def evaluate_source(source, truth, method: str = "default", calibration=None,
     options = {"keep_history": True}
     if calibration is not None:
         options["calibration"] = calibration
-    tracker = make_tracker(source.info, method=method, **options)
-    status: dict[str, int] = {}
-    flags: dict[str, int] = {}
-    t0 = time.perf_counter()
+    trackers = {m: make_tracker(source.info, method=m, **options) for m in methods}
+    status: dict[str, dict[str, int]] = {m: {} for m in methods}
+    flags: dict[str, dict[str, int]] = {m: {} for m in methods}
+    wall = dict.fromkeys(methods, 0.0)
     try:
         for sample in source:
-            state = tracker.push(sample)
-            if state is not None:
-                status[state.status] = status.get(state.status, 0) + 1
-                for f in state.flags:
-                    flags[f] = flags.get(f, 0) + 1
+            for m, tracker in trackers.items():
+                t0 = time.perf_counter()
+                state = tracker.push(sample)
+                wall[m] += time.perf_counter() - t0
+                if state is not None:
+                    status[m][state.status] = status[m].get(state.status, 0) + 1
+                    for f in state.flags:
+                        flags[m][f] = flags[m].get(f, 0) + 1
     finally:
-        wall = time.perf_counter() - t0
-        tracker.close()
-    H = tracker.diagnostics()
-    r = pipeline_errors(H, truth, exo=method == "exoskeleton-angles")
-    span = float(H[-1].t - H[0].t) if len(H) > 1 else 0.0
-    return RecordingResult(
-        source=source.info.name, method=method, truth=dict(truth_meta or {}),
-        estimates=len(H), estimates_with_pose=sum(h.T_arm_E is not None for h in H),
-        valid_fraction=r.valid_fraction, unmatched_estimates=r.unmatched,
-        marker_rms_mm=MarkerRms(1000 * rms(r.e_m0), 1000 * rms(r.e_m1)),
-        arm_position_rms_mm=1000 * rms(r.e_pos),
-        arm_orientation_rms_deg=float(np.degrees(rms(r.e_ori))),
-        gh_rms_deg=r.gh_rms_deg if r.gh_rms_deg is not None else [float("nan")] * 3,
-        status=dict(sorted(status.items())), flags=dict(sorted(flags.items())),
-        wall_s=wall, x_realtime=span / wall if wall > 0 else float("nan"))
+        for tracker in trackers.values():
+            tracker.close()
+    out = {}
+    for m, tracker in trackers.items():
+        H = tracker.diagnostics()
+        if keep is not None:
+            keep[m] = H
+        r = pipeline_errors(H, truth, exo=m == "exoskeleton-angles")
+        span = float(H[-1].t - H[0].t) if len(H) > 1 else 0.0
+        out[m] = RecordingResult(
+            source=source.info.name, method=m, truth=dict(truth_meta or {}),
+            estimates=len(H), estimates_with_pose=sum(h.T_arm_E is not None for h in H),
+            valid_fraction=r.valid_fraction, unmatched_estimates=r.unmatched,
+            marker_rms_mm=MarkerRms(1000 * rms(r.e_m0), 1000 * rms(r.e_m1)),
+            arm_position_rms_mm=1000 * rms(r.e_pos),
+            arm_orientation_rms_deg=float(np.degrees(rms(r.e_ori))),
+            gh_rms_deg=r.gh_rms_deg if r.gh_rms_deg is not None else [float("nan")] * 3,
+            status=dict(sorted(status[m].items())), flags=dict(sorted(flags[m].items())),
+            wall_s=wall[m], x_realtime=span / wall[m] if wall[m] > 0 else float("nan"))
+    return out
 
 
 def evaluate_recording(path, method: str = "default", truth_dir=None, calibration=None) -> RecordingResult:
