@@ -1,5 +1,6 @@
 """The inertial evaluation's plots: Fig. 12 (cycle medians of the heading offset and of the
-shoulder errors, with violin plots) and the heading offset over time per subject."""
+shoulder errors, with violin plots), the heading offset over time per subject, and the true
+and estimated shoulder displacement over time per subject."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -14,7 +15,7 @@ COLOURS = {"proper": "tab:blue", "compensatory": "tab:red", "transition": "tab:g
 
 
 def write_figures(out: Path, results: list[SubjectResult]) -> None:
-    """fig12.png and heading.png in ``out``."""
+    """fig12.png, heading.png and shoulder.png in ``out``."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -22,6 +23,7 @@ def write_figures(out: Path, results: list[SubjectResult]) -> None:
 
     _fig12(plt, out / "fig12.png", results)
     _heading(plt, out / "heading.png", results)
+    _shoulder(plt, out / "shoulder.png", results)
 
 
 def _fig12(plt, path: Path, results: list[SubjectResult]) -> None:
@@ -97,6 +99,29 @@ def _heading(plt, path: Path, results: list[SubjectResult]) -> None:
                        "time constant, initial gyroscope-bias uncertainty): each has its own 6-D frame I, so their\n"
                        "true offsets (\"default true\", \"published true\") differ as the two frames drift apart",
                        fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def _shoulder(plt, path: Path, results: list[SubjectResult]) -> None:
+    """The shoulder's displacement from its nominal position over time, one subject per
+    row: the truth, the default tracker (converged states) and the conventional method,
+    with the 10 cm tolerance and the cycles shaded by their truth label."""
+    fig, ax = plt.subplots(len(results), 1, figsize=(11, 1.2 + 2.2 * len(results)), squeeze=False)
+    for a, r in zip(ax[:, 0], results):
+        for c in r.cycles:
+            a.axvspan(c.t_start, c.t_end, color=COLOURS.get(c.label, "tab:gray"), alpha=0.08, lw=0)
+        d, conv = r.variants["default"], r.variants["conventional"]
+        a.plot(d.t, 100 * d.true_displacement, color="k", lw=1.2, label="true")
+        a.plot(d.t, 100 * np.where(d.ok, d.displacement, np.nan), color="tab:green", lw=1, label="default (hybrid)")
+        a.plot(conv.t, 100 * conv.displacement, ":", color="tab:orange", lw=1, label="conventional")
+        a.axhline(10.0, color="tab:red", lw=0.8, ls="--", label="tolerance 10 cm")
+        a.set_ylabel(f"{r.subject}\ndisplacement (cm)")
+        a.legend(loc="upper left", fontsize=8, ncol=4)
+    ax[-1, 0].set_xlabel("time (s)")
+    ax[0, 0].set_title("Shoulder displacement from the nominal position: truth and estimates "
+                       "(cycles shaded blue proper, red compensatory)", fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)

@@ -66,7 +66,9 @@ class VariantRun:
     """One tracker variant over one session, per published state (N,): times t (s), ok
     (status OK with a shoulder), shoulder_err and displacement_err (m, ``_displacement_error``),
     elbow_err (rad); its cycle verdicts (``CycleJudge`` on its states), heading (None without diagnostics) and t_run:
-    seconds it took."""
+    seconds it took; displacement, true_displacement (m): the estimated shoulder's distance
+    from its nominal position and the true shoulder's from the true one (the compensation
+    measure the verdicts are made of)."""
 
     t: np.ndarray
     ok: np.ndarray
@@ -76,6 +78,8 @@ class VariantRun:
     verdicts: tuple[CycleVerdict, ...]
     heading: HeadingRun | None
     t_run: float
+    displacement: np.ndarray
+    true_displacement: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -156,7 +160,9 @@ def _variant_run(states, tracker, truth, verdicts: tuple[CycleVerdict, ...], t_r
         shoulder_err=M.position_error(sh, sh_true),
         displacement_err=_displacement_error(t, sh, sh_true, ok),
         elbow_err=M.angle_error(ea, truth.interpolate(t, "elbow_angle")),
-        verdicts=verdicts, heading=heading, t_run=t_run)
+        verdicts=verdicts, heading=heading, t_run=t_run,
+        displacement=np.array([d if (d := s.shoulder_displacement) is not None else np.nan for s in states], dtype=float),
+        true_displacement=np.linalg.norm(sh_true - np.asarray(truth.nominal_shoulder, dtype=float), axis=-1))
 
 
 def _displacement_error(t, est, true, ok, first_s: float = 30.0) -> np.ndarray:
