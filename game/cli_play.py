@@ -37,7 +37,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--subject-file", metavar="FILE", default=None, help="virtual patient from a subject TOML file")
     p.add_argument("--profile", default="paper",
                    help="virtual patient's behaviour: proper, compensatory, transition, static-lean, paper, "
-                        "demo (135 s: proper, transition, compensatory)")
+                        "demo (135 s: proper, transition, compensatory), rest (rest:S), reverse, stop-and-go, fidget")
     p.add_argument("--seed", type=int, default=0, help="random seed of the virtual patient (default 0)")
     p.add_argument("--arm", choices=("right", "left"), default=None, help="arm side (default: the subject's)")
     p.add_argument("--sensor-file", metavar="FILE", default=None, help="sensor model TOML for the virtual patient")

@@ -74,6 +74,21 @@ def compensation_level(profile: Profile, t: np.ndarray) -> np.ndarray:
     return a + (b - a) * minimum_jerk(tau)
 
 
+def segment_blend(profile: Profile, t: np.ndarray, field: str) -> np.ndarray:
+    """A segment field (``pace``, ``activity``, ``fidget``) over time: each segment's value,
+    blended in from the previous segment's over its first ``blend_s`` (at most its length)
+    by minimum jerk (C2). Constant fields give exactly their value."""
+    segs = profile.segments
+    dur = np.array([s.duration for s in segs])
+    ends = np.cumsum(dur)
+    starts = ends - dur
+    vals = np.array([getattr(s, field) for s in segs], dtype=float)
+    prev = np.concatenate([vals[:1], vals[:-1]])
+    i = np.clip(np.searchsorted(ends, t, side="right"), 0, len(ends) - 1)
+    blend = np.minimum(profile.blend_s, dur)[i]
+    return prev[i] + (vals[i] - prev[i]) * minimum_jerk((t - starts[i]) / blend)
+
+
 def soft_saturate(v: np.ndarray, limit: float) -> np.ndarray:
     """Vectors v (N,3) with their magnitude r mapped to limit*tanh(r/limit) (smooth)."""
     r = np.linalg.norm(v, axis=-1, keepdims=True)
@@ -128,7 +143,7 @@ class ScriptedPatient:
         self._build_path_variation(rng)
         self._build_posture(rng)
         self._excursions = _Excursions(np.zeros(0), np.zeros((0, 3)), profile.excursion_duration)
-        self._starts = self._cycle_start_times()
+        self._laps = self._forward_laps()
         self._excursions = self._build_excursions(rng)
         self._truth = None
 
@@ -143,7 +158,7 @@ class ScriptedPatient:
         grid = np.arange(t0, t1 + 0.05, 0.05)
         lam = compensation_level(p, grid)
         period = pace_scale * (p.proper_cycle_time + lam * (p.comp_cycle_time - p.proper_cycle_time))
-        ramp = minimum_jerk(grid / p.start_ramp)
+        ramp = minimum_jerk(grid / p.start_ramp) * segment_blend(p, grid, "pace")  # parked: 0, wrong way: < 0
         self._pace: BSpline = make_interp_spline(grid, ramp * (1.0 + jitter(grid)[:, 0]) / period, k=5)
         self._phase_spline: BSpline = self._pace.antiderivative()
         self._phase0 = float(self._phase_spline(0.0))
@@ -153,8 +168,10 @@ class ScriptedPatient:
         """2. a smooth random offset of the hand target in phase, knots at the path's
         landmarks of every cycle (table coordinates u = side * x, v, z)."""
         p = self.profile
+        ph = self._phase(np.arange(*self._t_range, 1.0))
         n_cycles = int(np.ceil(self._phase(np.array([self._t_range[1]]))[0])) + 2
-        knots = (np.arange(-1, n_cycles + 1)[:, None] + self.path.key_phases()[None, :]).ravel()
+        first = min(-1, int(np.floor(ph.min() + 1e-6)) - 1)  # laps the wrong way go below 0
+        knots = (np.arange(first, n_cycles + 1)[:, None] + self.path.key_phases()[None, :]).ravel()
         vals = rng.standard_normal((len(knots), 3)) * np.array([p.path_jitter, p.path_jitter, 0.3 * p.path_jitter])
         vals = p.path_jitter_max * np.tanh(vals / p.path_jitter_max)
         self._path_offset = make_interp_spline(knots, vals, k=5)
@@ -201,13 +218,12 @@ class ScriptedPatient:
         sway when that already points there), sized so that the displacement peaks at
         ~excursion_peak, amplitude at most excursion_max."""
         p = self.profile
-        starts = self._starts
         centres, vectors, last = [], [], -10
-        for k in range(len(starts) - 1):
+        for k, (t_a, t_b) in enumerate(self._laps):
             if rng.random() < p.excursion_rate and k - last >= 2:
-                tc = starts[k] + rng.uniform(0.25, 0.75) * (starts[k + 1] - starts[k])
+                tc = t_a + rng.uniform(0.25, 0.75) * (t_b - t_a)
                 base = self._proper_sway(np.array([tc]))[0]
-                u = self._hand_target(self._phase(np.array([tc])))[0] - self.nominal_shoulder
+                u = self._hand_at(np.array([tc]))[0] - self.nominal_shoulder
                 u[2] = 0.0
                 u /= np.linalg.norm(u)
                 if base @ u > 0.5 * np.linalg.norm(base) and np.linalg.norm(base) > 0.02:
@@ -226,18 +242,39 @@ class ScriptedPatient:
     def _phase(self, t: np.ndarray) -> np.ndarray:
         return self._phase_spline(np.clip(t, *self._t_range)) - self._phase0
 
-    def _cycle_start_times(self) -> np.ndarray:
-        """Times (s) where the phase crosses each integer 0, 1, ... up to duration + PAD."""
+    def _forward_laps(self) -> np.ndarray:
+        """The laps travelled forward up to duration + PAD: (K, 2) start and end times, s.
+
+        A lap runs from the phase crossing an integer k upwards (or t = 0 at k = 0) to its
+        next crossing of k + 1 upwards, with no crossing between: laps the wrong way, and
+        the stretch from where the hand turned back forward to the next integer, are no
+        laps; a rest within a lap leaves it one lap."""
         grid = np.arange(0.0, self._t_range[1], 0.01)
         ph = self._phase(grid)
-        ph = np.maximum.accumulate(ph)
-        ks = np.arange(0, int(np.floor(ph[-1])) + 1)
-        t = np.interp(ks, ph, grid)
+        fl = np.floor(ph)
+        i = np.flatnonzero(fl[1:] != fl[:-1])
+        up = fl[i + 1] > fl[i]
+        k = np.where(up, fl[i + 1], fl[i])  # the integer crossed
+        t = grid[i] + (grid[i + 1] - grid[i]) / (ph[i + 1] - ph[i]) * (k - ph[i])
         for _ in range(4):  # Newton on the exact phase
-            rate = np.maximum(self._pace(t), 1e-6)
-            t = np.clip(t - (self._phase(t) - ks) / rate, 0.0, None)
-        t[0] = 0.0
-        return t
+            pace = self._pace(t)
+            rate = np.where(up, np.maximum(pace, 1e-6), np.minimum(pace, -1e-6))
+            t = np.clip(t - (self._phase(t) - k) / rate, 0.0, None)
+        t = np.concatenate([[0.0], t])  # the session starts at phase 0
+        k = np.concatenate([[0.0], k])
+        up = np.concatenate([[True], up])
+        lap = up[:-1] & up[1:] & (k[1:] == k[:-1] + 1)
+        return np.column_stack([t[:-1][lap], t[1:][lap]])
+
+    def _hand_at(self, t: np.ndarray) -> np.ndarray:
+        """The hand's target at times t (N,): along the path, plus a fidgeting hand's small
+        circles (profile segments' ``fidget``), m, R."""
+        hand = self._hand_target(self._phase(t))
+        r = segment_blend(self.profile, t, "fidget")
+        if np.any(r):
+            w = 2.0 * np.pi / self.profile.fidget_period
+            hand = hand + self._local_to_r(np.column_stack([r * np.cos(w * t), r * np.sin(w * t), 0.0 * t]))
+        return hand
 
     def _local_to_r(self, v: np.ndarray) -> np.ndarray:
         out = v.copy()
@@ -251,10 +288,11 @@ class ScriptedPatient:
     def _proper_sway(self, t: np.ndarray, hand: np.ndarray | None = None) -> np.ndarray:
         p = self.profile
         if hand is None:
-            hand = self._hand_target(self._phase(t))
+            hand = self._hand_at(t)
         rel = hand - self.path.centre
         rel[:, 2] = 0.0
-        raw = self._local_to_r(self._sway_offset(t) + self._sway_noise(t)) + p.sway_gain * rel
+        act = segment_blend(p, t, "activity")[:, None]
+        raw = self._local_to_r(act * (self._sway_offset(t) + self._sway_noise(t))) + p.sway_gain * rel
         return soft_saturate(raw, p.sway_limit)
 
     def displacement_target(self, t: np.ndarray, hand: np.ndarray, lam: np.ndarray) -> np.ndarray:
@@ -272,7 +310,8 @@ class ScriptedPatient:
             k = 0.02
             keep = 0.5 * (along + np.sqrt(along**2 + k**2)) - along  # ~max(0, -along)
             rel = rel + keep[:, None] * self._lean_dir
-        comp = self._comp_lean(t) * self._lean_dir + p.comp_gain * rel + self._local_to_r(self._comp_noise(t))
+        act = segment_blend(p, t, "activity")[:, None]
+        comp = self._comp_lean(t) * self._lean_dir + p.comp_gain * rel + self._local_to_r(act * self._comp_noise(t))
         # a leaning patient keeps the hand at a working distance (elbow not jammed): the
         # shoulder stays >= keep_away from the hand horizontally (smooth, radially)
         # (less when the target is near, more when it is far: the elbow still works a little)
@@ -293,7 +332,8 @@ class ScriptedPatient:
         s, side, p = self.subject, self.side, self.profile
         phase = self._phase(t)
         lam = compensation_level(p, t)
-        hand = self._hand_target(phase)
+        act = segment_blend(p, t, "activity")[:, None]  # the natural variation, less at rest
+        hand = self._hand_at(t)
         d = self.displacement_target(t, hand, lam)
 
         # trunk and girdle angles for the displacement: least-norm + Gauss-Newton
@@ -306,14 +346,14 @@ class ScriptedPatient:
 
         # arm: pass 1 with the fingers pointing away from the shoulder, pass 2 along the forearm
         swivel_dir = arm_ik.elbow_swivel_direction(gp["trunk_rot"], side)
-        swivel = side * self._swivel_noise(t)[:, 0]
-        palm_n = self._palm_noise(t)
+        swivel = side * act[:, 0] * self._swivel_noise(t)[:, 0]
+        palm_n = act * self._palm_noise(t)
         hint = arm_ik.normalize(np.stack([side * palm_n[:, 0], palm_n[:, 1], np.ones_like(t)], axis=-1))
         f1 = hand - shoulder
         f1[:, 2] = 0.0
         arm1 = arm_ik.solve_arm(s, shoulder, hand, f1, hint, swivel_dir, swivel, with_wrist=False)
         xf = arm1["forearm0_rot"][:, :, 0]
-        f2 = arm_ik.normalize(xf * np.array([1.0, 1.0, 0.5])) + self._local_to_r(self._wrist_noise(t))
+        f2 = arm_ik.normalize(xf * np.array([1.0, 1.0, 0.5])) + self._local_to_r(act * self._wrist_noise(t))
         arm = arm_ik.solve_arm(s, shoulder, hand, f2, hint, swivel_dir, swivel)
 
         return BodyKinematics(
@@ -334,17 +374,17 @@ class ScriptedPatient:
             self._truth = (t, disp, lam)
         return self._truth
 
-    def cycle_times(self) -> np.ndarray:
-        """Start times of the complete cycles in [0, duration] plus the end of the last, s."""
-        return self._starts[self._starts <= self.duration + 1e-9]
+    def laps(self) -> np.ndarray:
+        """The complete cycles in [0, duration]: (K, 2) start and end times, s (forward laps,
+        ``_forward_laps``)."""
+        return self._laps[self._laps[:, 1] <= self.duration + 1e-9]
 
     def fractions_outside(self, radius: float) -> np.ndarray:
         """Per complete cycle, the fraction of the cycle's time with |S - S_nom| > radius."""
         t, disp, _ = self.truth_grid()
-        b = self.cycle_times()
-        idx = np.searchsorted(t, b)
+        idx = np.searchsorted(t, self.laps())
         out = disp > radius
-        return np.array([out[i:j].mean() for i, j in zip(idx[:-1], idx[1:])])
+        return np.array([out[i:j].mean() for i, j in idx])
 
     def summary(self) -> dict:
         """Plain description for headers and one-line summaries (SI units)."""
@@ -360,13 +400,13 @@ class ScriptedPatient:
         else transition) and the truth rule's fraction outside ``radius`` and the max
         displacement, from the true shoulder on a 100 Hz grid."""
         t, disp, lam = self.truth_grid()
-        b = self.cycle_times()
+        b = self.laps()
         idx = np.searchsorted(t, b)
         out = []
-        for k, (i, j) in enumerate(zip(idx[:-1], idx[1:])):
+        for k, (i, j) in enumerate(idx):
             lk = lam[i:j]
             label = "proper" if lk.max() < 0.02 else "compensatory" if lk.min() > 0.98 else "transition"
-            out.append(Cycle(index=k, t_start=float(b[k]), t_end=float(b[k + 1]), label=label,
+            out.append(Cycle(index=k, t_start=float(b[k, 0]), t_end=float(b[k, 1]), label=label,
                              fraction_outside=float(np.mean(disp[i:j] > radius)),
                              max_displacement=float(disp[i:j].max())))
         return out

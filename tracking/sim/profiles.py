@@ -27,6 +27,12 @@ the palm, and the hand's offset against the lean (a target nearer the body) does
 the trunk back: every compensatory reach keeps the shoulder beyond 13 cm for > 3 s, every
 proper reach stays within 7 cm but for < 0.5 s (S1-S5, seeds 0-2).
 
+Beyond proper laps (issue 15): a segment's ``pace`` (1 forward, 0 hand parked, -1 the wrong
+way), ``activity`` (scale of the natural variation) and ``fidget`` (radius of small hand
+circles) blend in over ``blend_s``: profiles ``rest`` (``rest:S`` for a rest of S s),
+``reverse``, ``stop-and-go``, ``fidget``. The truth's cycles are forward laps only
+(``tracking.sim.patient``).
+
 Cycle time: ``proper_cycle_time`` (4.6 s) blended to ``comp_cycle_time`` (5.4 s) with
 lambda (Passon et al. 2020, section 4.3), times (1 + e(t)), e a smooth random function
 with standard deviation ``cycle_time_sd`` limited to +-``cycle_time_max``.
@@ -41,12 +47,23 @@ LABELS = ("proper", "transition", "compensatory")
 @dataclass(frozen=True)
 class Segment:
     """A stretch of the session: label, duration s, compensation level at its start and
-    end (equal except in transitions)."""
+    end (equal except in transitions).
+
+    How the patient moves in it (each blended from the previous segment's value over the
+    profile's ``blend_s``, minimum jerk, so the motion stays C2):
+    pace: multiplies the pace along the path: 1 forward, 0 hand parked, -1 the wrong way.
+    activity: multiplies the natural variation (fast sway, hand orientation, elbow swivel):
+    1 moving, small at rest.
+    fidget: m, radius of small circles the hand makes where it is (0: none).
+    """
 
     label: str
     duration: float
     lam_start: float
     lam_end: float
+    pace: float = 1.0
+    activity: float = 1.0
+    fidget: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -60,6 +77,8 @@ class Profile:
     cycle_time_sd: float = 0.05
     cycle_time_max: float = 0.10
     start_ramp: float = 1.5          # s from rest to full pace at the start
+    blend_s: float = 1.5             # s over which a segment's pace, activity and fidget blend in
+    fidget_period: float = 2.4       # s per small circle of a fidgeting hand
     path_jitter: float = 0.008       # m, sd of the path's landmark positions per cycle
     path_jitter_max: float = 0.018   # m, limit of the same
     sway_offset_sd: float = 0.032   # m, slow postural offset (per horizontal axis)
@@ -92,6 +111,48 @@ def _cycles(n: float, lam: float) -> float:
     return n * (4.6 + lam * (5.4 - 4.6))
 
 
+REST_ACTIVITY = 0.15  # natural variation left while the patient rests (breathing, small shifts)
+
+
+def rest_profile(rest_s: float = 60.0, before_s: float = 60.0, after_s: float = 60.0) -> Profile:
+    """Proper laps, a rest of ``rest_s`` s with the hand parked (wherever the lap stopped),
+    then proper laps again. The truth has no cycle in the rest (the lap it interrupts
+    is one cycle)."""
+    if not (isinstance(rest_s, (int, float)) and 0 <= rest_s <= 3600):
+        raise ValueError(f"rest profile: rest length: expected 0..3600 s, got {rest_s!r}")
+    segs = [Segment("proper", before_s, 0.0, 0.0)]
+    if rest_s > 0:
+        segs.append(Segment("proper", float(rest_s), 0.0, 0.0, pace=0.0, activity=REST_ACTIVITY))
+    segs.append(Segment("proper", after_s, 0.0, 0.0))
+    return Profile("rest" if rest_s == 60.0 else f"rest:{rest_s:g}", tuple(segs))
+
+
+def reverse_profile(wrong_laps: int = 10, laps: int = 8) -> Profile:
+    """``wrong_laps`` laps the wrong way round (warm-up; the hand turns about half a lap
+    beyond the last), then ``laps`` proper laps (and part of one more): none of the
+    wrong-way laps, nor the part back to the path's start, is a cycle."""
+    return Profile("reverse", (Segment("proper", _cycles(wrong_laps + 0.5, 0.0), 0.0, 0.0, pace=-1.0),
+                               Segment("proper", _cycles(laps + 1.0, 0.0), 0.0, 0.0)))
+
+
+def stop_and_go_profile(stops: int = 12, go_s: float = 7.0, stop_s: float = 4.0) -> Profile:
+    """Proper laps interrupted mid-movement: ``go_s`` s of motion (about 1.5 laps, so the
+    stops fall anywhere along the path), then ``stop_s`` s with the hand still, repeated."""
+    segs = [Segment("proper", 30.0, 0.0, 0.0)]
+    for _ in range(stops):
+        segs += [Segment("proper", stop_s, 0.0, 0.0, pace=0.0, activity=REST_ACTIVITY),
+                 Segment("proper", go_s, 0.0, 0.0)]
+    return Profile("stop-and-go", tuple(segs))
+
+
+def fidget_profile(fidget_s: float = 300.0, radius: float = 0.035) -> Profile:
+    """Proper laps, then ``fidget_s`` s of small circles (``radius`` m) with the hand where
+    the lap stopped, inside the tolerance, then proper laps again."""
+    return Profile("fidget", (Segment("proper", 60.0, 0.0, 0.0),
+                              Segment("proper", fidget_s, 0.0, 0.0, pace=0.0, fidget=radius),
+                              Segment("proper", 60.0, 0.0, 0.0)))
+
+
 PROFILES: dict[str, Profile] = {
     "proper": Profile("proper", (Segment("proper", 120.0, 0.0, 0.0),)),
     "compensatory": Profile("compensatory", (Segment("compensatory", 120.0, 1.0, 1.0),)),
@@ -116,6 +177,12 @@ PROFILES: dict[str, Profile] = {
     "demo": Profile("demo", (Segment("proper", 60.0, 0.0, 0.0),
                              Segment("transition", 15.0, 0.0, 1.0),
                              Segment("compensatory", 60.0, 1.0, 1.0))),
+    # what real patients also do (issue 15): rest with the hand parked, go the wrong way
+    # round, pause mid-movement, fidget on the spot
+    "rest": rest_profile(),
+    "reverse": reverse_profile(),
+    "stop-and-go": stop_and_go_profile(),
+    "fidget": fidget_profile(),
 }
 
 
@@ -124,9 +191,15 @@ def list_profiles() -> list[str]:
 
 
 def get_profile(profile: str | Profile) -> Profile:
-    """A profile by name (see PROFILES) or the Profile itself."""
+    """A profile by name (see PROFILES), ``rest:S`` (a rest of S seconds) or the Profile itself."""
     if isinstance(profile, Profile):
         return profile
+    if isinstance(profile, str) and profile.startswith("rest:"):
+        try:
+            rest_s = float(profile[5:])
+        except ValueError:
+            raise ValueError(f"profile {profile!r}: expected rest:SECONDS, e.g. rest:300") from None
+        return rest_profile(rest_s)
     if profile not in PROFILES:
         raise ValueError(f"unknown profile {profile!r}: expected one of {list_profiles()}")
     return PROFILES[profile]

@@ -52,7 +52,8 @@ def add_sim_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--subject", default="S1", help="shipped subject S1..S5 (default S1)")
     p.add_argument("--subject-file", metavar="FILE", help="subject TOML file (overrides --subject)")
     p.add_argument("--profile", default="paper",
-                   help="behaviour: proper, compensatory, transition, static-lean, paper (default), demo")
+                   help="behaviour: proper, compensatory, transition, static-lean, paper (default), demo, "
+                        "rest (rest:S for S seconds), reverse, stop-and-go, fidget")
     p.add_argument("--level", default="rectangle", help="level name or TOML file (default rectangle)")
     p.add_argument("--arm", choices=("right", "left"), default=None, help="arm side (default: the subject's)")
     p.add_argument("--seed", type=int, default=0, help="random seed of patient and sensors (default 0)")
