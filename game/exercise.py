@@ -312,7 +312,7 @@ class Exercise:
             self._reached = None
         self.feedback.new_cycle()
         if self.cyclic:
-            self.feedback.allowed_s = self._allowed_s(t_end - t_start)
+            self.feedback.allowed_s = self._allowed_s(min(t_end - t_start - v.idle_s, self.target_cycle_s))
         # drop hand samples older than the finished cycle (keep the trail)
         keep = int(np.searchsorted(t, min(t_end, self.t_now - TRAIL_S)))
         del self._t[:keep], self._hand[:keep]

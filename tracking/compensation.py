@@ -3,9 +3,20 @@
 
 Cycles are segmented from the hand's progress along the exercise path, measured by the
 robot's wrist cuff (never the simulation's truth): the progress (phase in [0, 1)) is
-unwrapped online and a cycle ends each time it passes the next whole number. For the
-non-cyclic reaching exercise a cycle (one reach, out and back) ends when the hand is
-back near the start after having gone out.
+unwrapped online (``LapCounter``). For the non-cyclic reaching exercise a cycle (one reach,
+out and back) ends when the hand is back near the start after having gone out.
+
+What counts as a cycle (closed paths): one whole lap forward, from passing a whole number
+of the progress to passing the next. Interruptions are not cycles and need not be made up:
+
+- going back past the lap's start (``back_tol``, a tenth of a lap) abandons the lap; laps
+  the wrong way are not counted, and the stretch from where the hand turned forward again
+  to the next boundary is no lap either (the next lap starts there);
+- stops, fidgeting on the spot and a hand parked anywhere (at the start too): a stretch of
+  ``idle_s`` (3 s) or more with less than ``idle_progress`` (3 % of a lap) of forward
+  progress is idle. A lap with idle stretches is still one cycle, judged on its moving
+  time only (``CycleVerdict.idle_s`` says how much was left out); an idle stretch on its
+  own never makes a cycle.
 
 The rule: a cycle is compensatory when the estimated shoulder is farther than
 ``radius`` (10 cm) from the nominal position for more than ``fraction_outside`` (20 %) of
@@ -21,6 +32,8 @@ from dataclasses import asdict, dataclass
 from typing import Any, Callable
 
 import numpy as np
+
+from tracking.state import UNTRUSTED_FLAGS
 
 PROPER = "proper"
 COMPENSATORY = "compensatory"
@@ -61,6 +74,7 @@ class CycleVerdict:
     max_displacement: float
     usable_fraction: float
     reason: str
+    idle_s: float = 0.0  # s of idle stretches in the cycle, left out of the judgement
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -88,15 +102,36 @@ def longest_run(mask: np.ndarray, dt: np.ndarray) -> float:
     return float(np.max(c[ends] - c[starts]))
 
 
+def idle_mask(t: np.ndarray, progress: np.ndarray, idle_s: float, idle_progress: float) -> np.ndarray:
+    """Samples in idle stretches: from a sample, the forward progress (running maximum of
+    ``progress``, laps) takes longer than ``idle_s`` (s) to grow by ``idle_progress``.
+    t, progress (N,); returns (N,) bool."""
+    t = np.asarray(t, dtype=float)
+    front = np.maximum.accumulate(np.asarray(progress, dtype=float))
+    j = np.searchsorted(front, front + idle_progress, side="left")  # first sample that far ahead
+    t_next = np.where(j < len(t), t[np.minimum(j, len(t) - 1)], t[-1] if len(t) else 0.0)
+    starts = t_next - t > idle_s
+    count = np.zeros(len(t) + 1, dtype=int)
+    np.add.at(count, np.flatnonzero(starts), 1)
+    np.add.at(count, j[starts], -1)
+    return np.cumsum(count[:-1]) > 0
+
+
 def judge_cycle(t: np.ndarray, displacement: np.ndarray, thresholds: CompensationThresholds, cyclic: bool = True,
-                index: int = 0, t_start: float | None = None, t_end: float | None = None) -> CycleVerdict:
+                index: int = 0, t_start: float | None = None, t_end: float | None = None,
+                idle: np.ndarray | None = None) -> CycleVerdict:
     """The rule on one cycle. t (N,) s; displacement (N,) m of the estimated shoulder from
-    the nominal one, NaN where no usable estimate exists."""
+    the nominal one, NaN where no usable estimate exists; idle (N,) bool: samples of idle
+    stretches (``idle_mask``), left out (None: none)."""
     t = np.asarray(t, dtype=float)
     disp = np.asarray(displacement, dtype=float)
     t0 = float(t[0]) if t_start is None and len(t) else float(t_start or 0.0)
     t1 = float(t[-1]) if t_end is None and len(t) else float(t_end or t0)
     dt = sample_durations(t, t1)
+    idle_s = 0.0
+    if idle is not None and idle.any():
+        idle_s = float(dt[idle].sum())
+        dt = np.where(idle, 0.0, dt)
     usable = np.isfinite(disp)
     total = float(dt.sum())
     usable_t = float(dt[usable].sum())
@@ -121,56 +156,111 @@ def judge_cycle(t: np.ndarray, displacement: np.ndarray, thresholds: Compensatio
         reason = (f"shoulder beyond {r_cm:.0f} cm for {longest:.1f} s at a stretch "
                   f"({'longer' if comp else 'not longer'} than the allowed {thresholds.time_outside:.1f} s; "
                   f"up to {maxd * 100:.1f} cm)")
-    return CycleVerdict(index, t0, t1, verdict, frac, time_out, longest, maxd, usable_fraction, reason)
+    if idle_s > 0:
+        reason += f"; {idle_s:.0f} s idle left out"
+    return CycleVerdict(index, t0, t1, verdict, frac, time_out, longest, maxd, usable_fraction, reason, idle_s)
+
+
+LAP = "lap"  # LapCounter: a whole lap forward ended
+RESTART = "restart"  # LapCounter: the stretch since the last boundary is no lap (see the module docstring)
+
+
+class LapCounter:
+    """Whole laps from the continuous progress (laps, unwrapped) along a closed path: the
+    rule of the module docstring. ``push(t, progress)`` returns LAP, RESTART or None.
+
+    start_tol: laps; starting this little before a boundary counts as at it. back_tol:
+    laps back past the lap's start that abandon it (inf: never). min_cycle_s: least s between two
+    boundaries (noise at a boundary cannot end a lap twice).
+    """
+
+    def __init__(self, min_cycle_s: float = 1.0, start_tol: float = 0.02, back_tol: float = 0.1):
+        self.min_cycle_s = float(min_cycle_s)
+        self.start_tol, self.back_tol = float(start_tol), float(back_tol)
+        self.reset()
+
+    def reset(self) -> None:
+        self._done: int | None = None  # the boundary the lap in progress started from
+        self._low = 0.0  # lowest progress since then
+        self._t_boundary = 0.0
+
+    def begin(self, t: float, boundary: int) -> None:
+        """Start counting at time t from ``boundary``: the first stretch counts as a whole
+        lap from wherever the hand was (the game's lead-in)."""
+        self._done = int(boundary)
+        self._low = float(boundary)
+        self._t_boundary = t
+
+    def push(self, t: float, progress: float) -> str | None:
+        if self._done is None:
+            self.begin(t, int(math.floor(progress + self.start_tol)))
+            return None
+        self._low = min(self._low, progress)
+        if progress < self._done - self.back_tol:  # back past the lap's start: no lap
+            self._done = int(math.floor(progress + self.start_tol))
+            self._low = progress
+            self._t_boundary = t
+            return RESTART
+        if progress >= self._done + 1 and t - self._t_boundary >= self.min_cycle_s:
+            whole = self._low <= self._done + self.start_tol
+            self._done = int(math.floor(progress))
+            self._low = float(self._done)  # the next lap starts at the boundary passed
+            self._t_boundary = t
+            return LAP if whole else RESTART
+        return None
 
 
 class CycleSegmenter:
     """Online cycle boundaries from the progress (phase in [0, 1)) along the path.
 
-    cyclic: the phase is unwrapped (steps wrapped into [-0.5, 0.5)) and a cycle ends when
-    the unwrapped phase first exceeds the next whole number (noise around a boundary
-    cannot end a cycle twice). Non-cyclic (reaching, phase 0 at the start, 0.5 at the
-    target): a cycle ends when the phase falls below ``home`` after having exceeded ``out``.
+    cyclic: the phase is unwrapped (steps wrapped into [-0.5, 0.5)) and counted by a
+    ``LapCounter``. Non-cyclic (reaching, phase 0 at the start, 0.5 at the target): a cycle
+    ends when the phase falls below ``home`` after having exceeded ``out``.
+    ``push(t, phase)`` returns LAP when a cycle ended, RESTART when the stretch since the
+    last boundary is no cycle (cyclic only), else None.
     """
 
     def __init__(self, cyclic: bool = True, home: float = 0.08, out: float = 0.35, min_cycle_s: float = 1.0):
         self.cyclic = cyclic
         self.home, self.out = home, out
         self.min_cycle_s = min_cycle_s
+        self.laps = LapCounter(min_cycle_s)
         self.reset()
 
     def reset(self) -> None:
         self._last: float | None = None
         self._cum = 0.0
-        self._done = 0  # whole cycles completed
         self._went_out = False
         self._t_boundary: float | None = None
+        self.laps.reset()
 
-    def push(self, t: float, phase: float) -> bool:
-        """True when a cycle ended at this sample."""
+    @property
+    def progress(self) -> float:
+        """The unwrapped progress so far, laps (cyclic)."""
+        return self._cum
+
+    def push(self, t: float, phase: float) -> str | None:
         if not math.isfinite(phase):
-            return False
+            return None
         if self._t_boundary is None:
             self._t_boundary = t
         if self.cyclic:
             if self._last is None:
                 self._cum = (phase + 0.5) % 1.0 - 0.5  # start near 0 (just before or after it)
-            else:
-                self._cum += (phase - self._last + 0.5) % 1.0 - 0.5
+                self._last = phase
+                self.laps.begin(t, 0)
+                return None
+            self._cum += (phase - self._last + 0.5) % 1.0 - 0.5
             self._last = phase
-            if self._cum >= self._done + 1 and t - self._t_boundary >= self.min_cycle_s:
-                self._done = int(math.floor(self._cum))
-                self._t_boundary = t
-                return True
-            return False
+            return self.laps.push(t, self._cum)
         self._last = phase
         if phase > self.out:
             self._went_out = True
         elif self._went_out and phase < self.home and t - self._t_boundary >= self.min_cycle_s:
             self._went_out = False
             self._t_boundary = t
-            return True
-        return False
+            return LAP
+        return None
 
 
 class PathProgress:
@@ -239,21 +329,26 @@ class CycleJudge:
     (used as is, e.g. the game's palm estimate), else the palm estimated from the state:
     ``state.hand`` (the robot's wrist cuff) extrapolated ``hand_offset`` (m, default 0.10:
     wrist cuff to palm centre) along the forearm (elbow to wrist cuff). path: a path of ``tracking.paths`` (``point_at``, ``cyclic``): its
-    progress is followed continuously (``PathProgress``) and a cycle ends at each whole
-    cycle; or give ``progress`` (a callable points (N, 3) -> phase in [0, 1)) and ``cyclic``
-    (segmented by ``CycleSegmenter``).
+    progress is followed continuously (``PathProgress``) and counted in laps
+    (``LapCounter``: the module docstring's cycles and interruptions); or give ``progress``
+    (a callable points (N, 3) -> phase in [0, 1)) and ``cyclic`` (``CycleSegmenter``).
+    Samples of idle stretches (``idle_s`` s with less than ``idle_progress`` laps of
+    forward progress) are left out of the cycle's judgement.
     ``verdicts`` lists all verdicts so far; ``time_outside_now`` is the current stretch
     outside the tolerance (s), for the biofeedback indicator.
 
     accept_converging: also judge with shoulder estimates published while the heading is
     still converging (status CONVERGING, estimate defined); else only ``state.usable``
-    states count. Either way states without a shoulder, with ``imu_lost`` or LOST do not.
+    states count. Either way states without a shoulder, with an untrusted flag
+    (``tracking.state.UNTRUSTED_FLAGS``: IMU lost, heading uncertain) or LOST do not.
     """
 
     def __init__(self, thresholds: CompensationThresholds | None = None, path: Any = None, *,
                  progress: Callable | None = None, cyclic: bool | None = None, min_cycle_s: float = 1.0,
-                 accept_converging: bool = True, hand_offset: float = 0.10):
+                 accept_converging: bool = True, hand_offset: float = 0.10, idle_s: float = 3.0,
+                 idle_progress: float = 0.03):
         self.accept_converging = bool(accept_converging)
+        self.idle_s, self.idle_progress = float(idle_s), float(idle_progress)
         self.thresholds = thresholds if thresholds is not None else CompensationThresholds()
         self.hand_offset = float(hand_offset)
         self.min_cycle_s = float(min_cycle_s)
@@ -268,11 +363,12 @@ class CycleJudge:
                 progress = path.progress
         self._progress = progress
         self.segmenter = CycleSegmenter(self.cyclic, min_cycle_s=min_cycle_s)
-        self._done: int | None = None
-        self._t_boundary: float | None = None
+        # reaching: the strokes out and back meet at home, where the progress may jump back
+        self.laps = LapCounter(min_cycle_s, back_tol=0.1 if self.cyclic else math.inf)
         self.verdicts: list[CycleVerdict] = []
         self._t: list[float] = []
         self._d: list[float] = []
+        self._p: list[float] = []  # progress (laps) per sample, NaN where unknown
         self._t_start: float | None = None
         self._out_since: float | None = None
         self.time_outside_now = 0.0
@@ -291,7 +387,8 @@ class CycleJudge:
             self.time_outside_now = 0.0
         if self._t_start is None:
             self._t_start = t
-        ended = False
+        event = None
+        p = math.nan
         if w is not None and np.all(np.isfinite(w)):
             point = np.asarray(w, dtype=float)
             e = state.elbow
@@ -301,43 +398,45 @@ class CycleJudge:
                 if n > 1e-6:
                     point = point + axis * (self.hand_offset / n)
             if self._follow is not None:
-                ended = self._follow_push(t, self._follow(point))
+                p = self._follow(point)
+                event = self.laps.push(t, p)
             else:
-                ended = self.segmenter.push(t, float(self._progress(point.reshape(1, 3))[0]))
-        if ended and self._t:
-            v = judge_cycle(np.array(self._t), np.array(self._d), self.thresholds, self.cyclic,
-                            index=len(self.verdicts), t_start=self._t_start, t_end=t)
-            self.verdicts.append(v)
-            self._t, self._d = [t], [d]
+                event = self.segmenter.push(t, float(self._progress(point.reshape(1, 3))[0]))
+                p = self.segmenter.progress if self.cyclic else math.nan
+        if event == RESTART:  # an interruption, no cycle: what was gathered since the boundary goes
+            self._t, self._d, self._p = [t], [d], [p]
+            self._t_start = t
+            return None
+        if event == LAP and self._t:
+            v = self._judge(t)
+            self._t, self._d, self._p = [t], [d], [p]
             self._t_start = t
             return v
         self._t.append(t)
         self._d.append(d)
+        self._p.append(p)
         return None
 
-    def _follow_push(self, t: float, cum: float) -> bool:
-        """A cycle ends when the continuous progress first passes the next whole cycle."""
-        if self._done is None:
-            self._done = int(math.floor(cum + 0.02))  # starting just before a boundary counts as at it
-            self._t_boundary = t
-            return False
-        if cum >= self._done + 1 and t - self._t_boundary >= self.min_cycle_s:
-            self._done = int(math.floor(cum))
-            self._t_boundary = t
-            return True
-        return False
+    def _judge(self, t_end: float | None) -> CycleVerdict:
+        t = np.array(self._t)
+        prog = np.array(self._p)
+        idle = None
+        if np.all(np.isfinite(prog)):
+            idle = idle_mask(t, prog, self.idle_s, self.idle_progress)
+        v = judge_cycle(t, np.array(self._d), self.thresholds, self.cyclic, index=len(self.verdicts),
+                        t_start=self._t_start, t_end=t_end, idle=idle)
+        self.verdicts.append(v)
+        return v
 
     def _usable(self, state) -> bool:
         if not self.accept_converging:
             return bool(state.usable)
-        return state.shoulder is not None and state.status != "lost" and "imu_lost" not in state.flags
+        return state.shoulder is not None and state.status != "lost" and UNTRUSTED_FLAGS.isdisjoint(state.flags)
 
     def finish(self, t_end: float | None = None) -> CycleVerdict | None:
         """Judge the incomplete last cycle (e.g. at the end of a non-cyclic session)."""
         if len(self._t) < 2:
             return None
-        v = judge_cycle(np.array(self._t), np.array(self._d), self.thresholds, self.cyclic,
-                        index=len(self.verdicts), t_start=self._t_start, t_end=t_end)
-        self.verdicts.append(v)
-        self._t, self._d = [], []
+        v = self._judge(t_end)
+        self._t, self._d, self._p = [], [], []
         return v

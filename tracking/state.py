@@ -33,7 +33,12 @@ FLAG_MESSAGES = {
     "time_jump": "sensor time jumped",
     "heading_reestimating": "re-estimating heading",
     "rope_slack": "robot rope slack",
+    "at_rest": "arm at rest: heading held",
+    "low_excitation": "little arm motion: heading held",
+    "heading_uncertain": "heading uncertain after a long rest: not judged",
 }
+# Flags that make an estimate untrustworthy: shown, but never judged (``usable`` is False).
+UNTRUSTED_FLAGS = frozenset({"imu_lost", "heading_uncertain"})
 
 
 @dataclass(frozen=True)
@@ -73,7 +78,7 @@ class TrackingState:
     @property
     def usable(self) -> bool:
         """True when the shoulder estimate may be judged (scored, classified)."""
-        return self.status in (OK, DEGRADED) and self.shoulder is not None and "imu_lost" not in self.flags
+        return self.status in (OK, DEGRADED) and self.shoulder is not None and UNTRUSTED_FLAGS.isdisjoint(self.flags)
 
     def messages(self) -> list[str]:
         return [FLAG_MESSAGES.get(f, f) for f in self.flags]
