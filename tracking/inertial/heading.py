@@ -165,6 +165,9 @@ class HeadingParams:
     # (the 6-D filter's slowly varying inclination error leaks gravity into a_I)
     min_horizontal_acc: float = 0.0  # m/s^2, RMS of the robot's horizontal joint acceleration
     min_coherence: float = 0.0  # 0..1, |(B, C)| / (|a_h| |p_h|): the signals must agree
+    still_motion_acc: float = math.inf  # m/s^2: converged, a window whose elbow stays inside the
+    # sphere (small movements on the spot) still counts as moving when the robot's horizontal
+    # joint acceleration reaches this RMS (inf: never; the paper's rule)
     outlier_deg: float = math.inf  # converged: reject estimates this far from the prediction
     reconverge_after: int = 3  # consecutive rejected estimates that restart the convergence
     tau_acc: float = 3.0  # s, accelerometer time constant of the 6-D filter (VQF default 3 s);
@@ -206,6 +209,7 @@ DEFAULT = HeadingParams(
     detrend=Detrend.LINEAR,
     min_horizontal_acc=0.02,
     min_coherence=0.9,  # windows whose signals disagree in shape (start-up inclination error) are skipped
+    still_motion_acc=0.05,  # small movements on the spot (elbow inside the sphere) still excite the heading
     converging_window_s=8.0,  # until converged: the last 8 s only, so the start-up is forgotten soon
     outlier_deg=10.0,
     bias_sigma_init_dps=2.0,
@@ -327,7 +331,9 @@ class HeadingEstimator:
     and robot, frame R) and the robot's joint positions, all at the robot's times ``t``
     (covering at least the window), decides whether the window holds enough motion, and
     updates the estimate. ``offset(t)`` is the heading offset to apply at time t (rad, None
-    while undefined): held constant (published) or extrapolated with the drift rate (default).
+    while undefined): held constant (published) or extrapolated with the drift rate (default)
+    for at most ``max_extrapolation_s`` past the last estimate, plus ``extension_s``, which the
+    tracker sets to the time the arm has rested since (``tracking.inertial.rest``).
     """
 
     def __init__(self, params: HeadingParams = DEFAULT, fs_robot: float = 25.0):
@@ -343,6 +349,7 @@ class HeadingEstimator:
         self._fit: _Fit | None = None
         self.t_data_start: float | None = None
         self.rebasing = False
+        self.extension_s = 0.0  # s the drift line may extrapolate beyond max_extrapolation_s (rest)
 
     def rebase(self) -> None:
         """The IMU frame was re-anchored after a gap (``tracking.inertial.reanchor``): the
@@ -353,6 +360,17 @@ class HeadingEstimator:
         convergence are kept."""
         if self._fit is not None:
             self.rebasing = True
+
+    def restart_line(self, t: float, delta: float, rate: float | None = None) -> None:
+        """Restart the drift line at ``delta`` (rad) at time t, with ``rate`` (rad/s; None:
+        the current one), after the tracker held the offset through a rest: the estimates
+        before belong to the bias error before the rest, so they go; the convergence stays."""
+        if self._fit is None:
+            return
+        pred = self._predict_unwrapped(t)
+        self.history.clear()
+        self._fit = _Fit(t, pred + float(wrap_angle(delta - pred)), self._fit.rate if rate is None else rate, t)
+        self.extension_s = 0.0
 
     # ------------------------------------------------------------------ state
     @property
@@ -377,7 +395,7 @@ class HeadingEstimator:
             return None
         if not self.p.drift:
             return float(wrap_angle(f.delta0))
-        dt = min(t - f.t0, (f.t_last - f.t0) + self.p.max_extrapolation_s)
+        dt = min(t - f.t0, (f.t_last - f.t0) + self.p.max_extrapolation_s + self.extension_s)
         return float(wrap_angle(f.delta0 + f.rate * dt))
 
     def _predict_unwrapped(self, t: float) -> float | None:
@@ -386,7 +404,7 @@ class HeadingEstimator:
             return None
         if not self.p.drift:
             return f.delta0
-        dt = min(t - f.t0, (f.t_last - f.t0) + self.p.max_extrapolation_s)
+        dt = min(t - f.t0, (f.t_last - f.t0) + self.p.max_extrapolation_s + self.extension_s)
         return f.delta0 + f.rate * dt
 
     # ------------------------------------------------------------------ update
@@ -404,15 +422,19 @@ class HeadingEstimator:
         moving = moving_subwindows(t, pos, t_now, n_sub, p.sub_window_s, p.sphere_diameter_m)
         n_moving = int(moving.sum())
         res = WindowResult(t_now, Verdict.NO_MOTION, moving=n_moving, n_sub=n_sub, converged=self.converged)
+        still = False  # the elbow stayed inside the sphere: only enough acceleration makes it a window
         if n_moving < math.ceil(p.moving_fraction * n_sub - 1e-9):
             # before convergence, a short window may start where the motion started (after a
             # rest) when that is allowed (first_window_s < window_s): the trailing moving part
             run = 0
             while run < n_sub and moving[n_sub - 1 - run]:
                 run += 1
-            if self.converged or p.first_window_s >= p.window_s or run * p.sub_window_s + 1e-6 < p.first_window_s:
+            if self.converged and math.isfinite(p.still_motion_acc):
+                still = True
+            elif self.converged or p.first_window_s >= p.window_s or run * p.sub_window_s + 1e-6 < p.first_window_s:
                 return res  # the estimate holds
-            length = run * p.sub_window_s
+            else:
+                length = run * p.sub_window_s
 
         sel = t > t_now - length
         tw, a, r = t[sel], a_I[sel], p_R[sel]
@@ -433,6 +455,8 @@ class HeadingEstimator:
         ea = float(np.sum(a[:, :2] ** 2))
         er = float(np.sum(r[:, :2] ** 2))
         res.coherence = float(math.hypot(coeffs[1], coeffs[2]) / math.sqrt(ea * er)) if ea > 0 and er > 0 else 0.0
+        if still and res.horizontal_acc < p.still_motion_acc:
+            return res  # no motion: the estimate holds
         if res.horizontal_acc < p.min_horizontal_acc:
             res.verdict = Verdict.LOW_EXCITATION
             return res

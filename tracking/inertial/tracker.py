@@ -32,6 +32,13 @@ After an IMU gap (silent for more than ``lost_timeout_s``) the rule is:
 The heading offset is applied causally: a state at time t uses only the estimate computed
 from samples up to t (held, or extrapolated with the estimated drift rate in the default).
 
+Rest and low excitation (``tracking.inertial.rest``, docs/inertial.md): flags ``at_rest``
+and ``low_excitation``; through a rest the offset is held once VQF detects rest, the drift
+line restarts after it, and from the first rest on the change of VQF's bias estimate is
+integrated into the prediction. The offset's uncertainty (``heading_uncertainty``) grows
+while no window is accepted; beyond ``RestParams.trust_deg`` the flag
+``heading_uncertain`` makes the state unusable (shown, never judged).
+
 The thresholds named above, the lengths l_A and p_E and the nominal shoulder are the
 session's ``TrackerConfig``; the method's parameters are ``InertialParams``.
 """
@@ -42,6 +49,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from tracking.geometry.rotations import wrap_angle
 from tracking.hal import ImuSample, RobotSample, SourceInfo
 from tracking.inertial import arm
 from tracking.inertial.buffer import SampleBuffer
@@ -51,6 +59,7 @@ from tracking.inertial.joint_acceleration import (angular_acceleration, joint_ac
                                                    joint_specific_force, lowpass, second_derivative)
 from tracking.inertial.orientation import OrientationFilter
 from tracking.inertial.reanchor import predict_shoulder, reanchored_quat, upper_arm_axis
+from tracking.inertial.rest import BiasDrift, RestParams, arm_at_rest, heading_sigma
 from tracking.inertial.slack import RopeSlackDetector
 from tracking.state import CONVERGING, DEGRADED, OK, TrackingState
 from tracking.tracker_config import TrackerConfig
@@ -67,16 +76,19 @@ class InertialParams:
     quat_SA: (4,) [w, x, y, z] segment-to-sensor alignment (A to S); None: identity (the
     sensor axes are the segment's).
     rest_bias, motion_bias: VQF's gyroscope bias estimation at rest / during motion.
+    rest: RestParams (``tracking.inertial.rest``): rest detection, the heading through rest,
+    its uncertainty and trust.
     """
 
     heading: HeadingParams = DEFAULT
     quat_SA: tuple[float, float, float, float] | None = None
     rest_bias: bool = True
     motion_bias: bool = True
+    rest: RestParams = RestParams()
 
 
 DEFAULT_PARAMS = InertialParams(heading=DEFAULT)
-PUBLISHED_PARAMS = InertialParams(heading=PUBLISHED)
+PUBLISHED_PARAMS = InertialParams(heading=PUBLISHED, rest=RestParams(follow_bias=False))
 
 
 @dataclass(frozen=True)
@@ -128,8 +140,17 @@ class InertialState:
     being estimated afresh or re-estimated after a gap. last_robot: the newest accepted
     robot sample that was not slack. signals_from: heading windows use signals from this
     time on (after a gap). gaps: the IMU gaps (time back, gap s, "bridged"|"restarted").
-    imu, robot: ring buffers of the heading window's signals; estimates: the shoulder
-    estimates behind the shoulder prior after an IMU gap.
+    imu, robot: ring buffers of the heading window's signals (imu "drift": the bias drift C
+    at each sample, rad); estimates: the shoulder estimates behind the shoulder prior after
+    an IMU gap. drift: ``BiasDrift`` (from the first rest on); fit_bias: (time, VQF's bias
+    estimate rad/s) at the last accepted heading window. hold_delta: the offset held (rad)
+    from VQF's first rest detection in a rest to its end, None otherwise; hold_s: s of
+    VQF's rest detection in the hold;
+    held_since_fit: s held since the last accepted window. resting: the arm was at rest at the
+    last state. still: the last heading
+    update found no motion (the estimator's own excitation measure). rest_total: s at rest
+    or still so far; rest_at_fit: rest_total at the last accepted heading window,
+    t_accepted: its time.
     """
 
     imu: SampleBuffer
@@ -147,10 +168,20 @@ class InertialState:
     last_robot: RobotSample | None = None
     signals_from: float = -math.inf
     gaps: list[tuple[float, float, str]] = field(default_factory=list)
+    drift: BiasDrift = field(default_factory=BiasDrift)
+    still: bool = False
+    resting: bool = False
+    fit_bias: tuple[float, np.ndarray] | None = None
+    hold_delta: float | None = None
+    hold_s: float = 0.0
+    held_since_fit: float = 0.0
+    rest_total: float = 0.0
+    rest_at_fit: float = 0.0
+    t_accepted: float | None = None
 
     @classmethod
     def empty(cls, coeffs: InertialCoefficients, reestimating: bool = False) -> "InertialState":
-        return cls(imu=SampleBuffer(coeffs.imu_rows, {"gyr": (3,), "acc": (3,), "quat": (4,)}),
+        return cls(imu=SampleBuffer(coeffs.imu_rows, {"gyr": (3,), "acc": (3,), "quat": (4,), "drift": ()}),
                    robot=SampleBuffer(coeffs.robot_rows, {"elbow": (3,)}),
                    estimates=SampleBuffer(coeffs.estimate_rows, {"elbow": (3,), "shoulder": (3,)}),
                    reestimating=reestimating)
@@ -159,16 +190,20 @@ class InertialState:
 @dataclass
 class Diagnostics:
     """What the tracker did, for evaluations (off by default). Per published state:
-    t, the 6-D quaternion (S to I) and the applied offset (NaN while undefined). (The
-    heading updates are the tracker's ``windows``.)"""
+    t, the 6-D quaternion (S to I), the applied offset and its uncertainty (rad, NaN while
+    undefined) and whether the arm was at rest. (The heading updates are the tracker's
+    ``windows``.)"""
 
     t: list = field(default_factory=list)
     quat: list = field(default_factory=list)
     offset: list = field(default_factory=list)
+    sigma: list = field(default_factory=list)
+    rest: list = field(default_factory=list)
 
     def arrays(self) -> dict[str, np.ndarray]:
         return {"t": np.asarray(self.t), "quat": np.asarray(self.quat).reshape(-1, 4),
-                "offset": np.asarray(self.offset, dtype=float)}
+                "offset": np.asarray(self.offset, dtype=float), "sigma": np.asarray(self.sigma, dtype=float),
+                "rest": np.asarray(self.rest, dtype=bool)}
 
 
 class InertialTracker:
@@ -202,6 +237,7 @@ class InertialTracker:
         self.diag = Diagnostics() if diagnostics else None
         self.state: TrackingState | None = None
         self.windows: list[WindowResult] = []
+        self.heading_uncertainty: float | None = None  # rad, of the latest state's offset (None: undefined)
         self._st = InertialState.empty(self.coeffs)
 
     @property
@@ -274,10 +310,13 @@ class InertialTracker:
                 self._after_imu_gap(t, t - st.t_imu, acc)
         self.orientation.update(gyr, acc)
         q = self.orientation.get_quat()
+        if st.drift.active and st.t_imu is not None:
+            st.drift.update(t - st.t_imu, q, self.orientation.bias)
         i = st.imu.append_row(t)
         st.imu.data["gyr"][i] = gyr
         st.imu.data["acc"][i] = acc
         st.imu.data["quat"][i] = q
+        st.imu.data["drift"][i] = st.drift.value
         st.quat = q
         st.t_imu = t
         st.t_last = t if st.t_last is None or t > st.t_last else st.t_last
@@ -338,7 +377,7 @@ class InertialTracker:
             shoulder = self._shoulder_prior(r.elbow, t)
             x_A = None if shoulder is None else upper_arm_axis(r.elbow, shoulder)
             if x_A is not None:
-                q = reanchored_quat(acc, x_A, self.heading.offset(t), self.quat_SA, r.wrist_cuff - r.proximal_cuff)
+                q = reanchored_quat(acc, x_A, self._offset(t), self.quat_SA, r.wrist_cuff - r.proximal_cuff)
         if q is not None:
             self.orientation.reset_to(q)
             self.heading.rebase()
@@ -372,6 +411,10 @@ class InertialTracker:
         gd = angular_acceleration(imu["gyr"], self.coeffs.fs_imu, hp.gyr_cutoff_hz, hp.filter_order)
         f = joint_specific_force(imu["acc"], imu["gyr"], gd, self.coeffs.p_E)  # Eq. 1
         a = joint_acceleration(imu["quat"], f)  # Eq. 2
+        drift = imu["drift"]
+        if drift.any():  # into the frame whose heading the bias drift C does not move: Rz(C) a
+            c, s = np.cos(drift), np.sin(drift)
+            a = np.column_stack([c * a[:, 0] - s * a[:, 1], s * a[:, 0] + c * a[:, 1], a[:, 2]])
         a = lowpass(a, self.coeffs.fs_imu, hp.acc_cutoff_hz, hp.filter_order, hp.zero_phase)
         keep = tr <= ti[-1]
         tr = tr[keep]
@@ -397,10 +440,69 @@ class InertialTracker:
         self.windows.append(res)
         if len(self.windows) > 20000:  # hours of updates: keep the recent ones
             del self.windows[:10000]
+        self._st.still = res.verdict == Verdict.NO_MOTION and self.heading.defined
+        if res.verdict == Verdict.ACCEPTED:
+            if self.params.rest.follow_bias and not self._st.drift.active:
+                self._st.fit_bias = (t_now, self.orientation.bias.copy())
+            self._st.t_accepted = t_now
+            self._st.held_since_fit = 0.0
+            self._st.rest_at_fit = self._st.rest_total
+            self.heading.extension_s = 0.0
         if self.heading.converged and res.verdict == Verdict.ACCEPTED:
             self._st.reestimating = False
 
     # ------------------------------------------------------------------ output
+    def _offset(self, t: float) -> float | None:
+        """The heading offset applied at t (rad): the estimator's line plus the bias drift C."""
+        delta = self.heading.offset(t)
+        if delta is None or not self._st.drift.active:
+            return delta
+        return float(wrap_angle(delta + self._st.drift.value))
+
+    def _rest(self, t: float) -> bool:
+        """The arm at rest now (``arm_at_rest`` over the last window). While it rests or the
+        heading sees no motion (``still``) the time counts towards the drift line's
+        extension, and the first such moment with a heading on starts the bias drift C."""
+        st = self._st
+        rp = self.params.rest
+        rest = False
+        if st.t_imu is not None:  # (a slack sample's elbow is in the buffer, extrapolated)
+            _, imu = st.imu.since(t - rp.window_s)
+            _, rob = st.robot.since(t - rp.window_s)
+            rest = arm_at_rest(imu["gyr"], rob["elbow"], rp, st.resting)
+        st.resting = rest
+        if st.hold_delta is not None and not rest:
+            self._end_hold(t)
+        if not (rest or st.still):
+            return False
+        dt = min(max(t - st.t_pub, 0.0), 1.0)
+        st.rest_total += dt
+        if rp.follow_bias:
+            if not st.drift.active and st.fit_bias is not None:
+                t_fit, bias_fit = st.fit_bias
+                ti, rows = st.imu.since(t_fit)
+                rows["drift"][:] = st.drift.start(ti, rows["quat"], bias_fit, self.orientation.bias)
+            self.heading.extension_s = st.rest_total - st.rest_at_fit
+            vqf_rest = self.orientation.rest
+            if rest and st.hold_delta is None and vqf_rest and self.heading.defined:
+                st.hold_delta, st.hold_s = self._offset(t), 0.0  # VQF estimates the bias: the drift stops
+            elif st.hold_delta is not None:
+                st.hold_s += dt if vqf_rest else 0.0
+                st.held_since_fit += dt
+        return rest
+
+    def _end_hold(self, t: float) -> None:
+        """The rest ends: the drift line restarts at the held offset. After ``bias_settle_s``
+        of VQF's rest detection in it, VQF's rest-bias estimate has replaced the bias error
+        the line's rate modelled, so the rate restarts at zero and the bias drift C from the
+        bias now."""
+        st = self._st
+        settled = st.hold_s >= self.params.rest.bias_settle_s
+        self.heading.restart_line(t, float(wrap_angle(st.hold_delta - st.drift.value)), 0.0 if settled else None)
+        if settled and st.drift.active:
+            st.drift.bias_ref = self.orientation.bias.copy()
+        st.hold_delta = None
+
     def _publish(self, t: float, s: RobotSample | None, slack: bool = False) -> TrackingState:
         st = self._st
         flags = []
@@ -415,7 +517,18 @@ class InertialTracker:
                 flags.append(name)
         if st.reestimating:
             flags.append("heading_reestimating")
-        delta = self.heading.offset(t)
+        if self._rest(t):
+            flags.append("at_rest")
+        elif st.still:
+            flags.append("low_excitation")
+        delta = self._offset(t) if st.hold_delta is None else st.hold_delta
+        sigma = None
+        if delta is not None:
+            since = t - st.t_accepted if st.t_accepted is not None else 0.0
+            sigma = heading_sigma(self.params.rest, since - st.held_since_fit, st.held_since_fit)
+            if sigma > math.radians(self.params.rest.trust_deg):
+                flags.append("heading_uncertain")
+        self.heading_uncertainty = sigma
         q_RA = x_A = shoulder = angle = None
         if delta is not None and not imu_lost and st.quat is not None:
             q_RA, x_A = arm.pose_scalar(delta, st.quat, self.quat_SA)  # Eq. 9-10
@@ -448,6 +561,8 @@ class InertialTracker:
             self.diag.t.append(t)
             self.diag.quat.append(st.quat if st.quat is not None else np.full(4, np.nan))
             self.diag.offset.append(np.nan if delta is None else delta)
+            self.diag.sigma.append(np.nan if sigma is None else sigma)
+            self.diag.rest.append("at_rest" in flags)
         return out
 
     def diagnostics(self) -> Diagnostics | None:

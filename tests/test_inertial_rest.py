@@ -1,0 +1,97 @@
+"""Rest-aware inertial tracking (issue 15): the arm at rest or barely excited, the heading
+held through it, its uncertainty, and re-acquisition (``tracking.inertial.rest``)."""
+import math
+
+import numpy as np
+import pytest
+
+from tracking.evaluation import metrics as M
+from tracking.inertial.heading import DEFAULT
+from tracking.inertial.rest import BiasDrift, RestParams, arm_at_rest, heading_sigma, vertical_in_sensor
+from tracking.inertial.tracker import DEFAULT_PARAMS, InertialParams, InertialTracker
+from tracking.sim.profiles import fidget_profile, rest_profile
+from tracking.sources.simulated import SimulatedSource
+from tracking.state import FLAG_MESSAGES
+
+# the tracker as it was: no rest handling, no windows from small movements
+UNAWARE = InertialParams(heading=DEFAULT.with_(still_motion_acc=math.inf), rest=RestParams(follow_bias=False))
+
+
+def test_rest_detection_from_the_gyroscope_and_the_robot():
+    rng = np.random.default_rng(0)
+    p = RestParams()
+    gyr = np.deg2rad(0.8) + rng.normal(0, np.deg2rad(0.5), (200, 3))  # bias + noise, 2 s at 100 Hz
+    elbow = np.array([0.1, 0.3, 0.9]) + rng.normal(0, 0.008, (50, 3))  # rope oscillation, 2 s at 25 Hz
+    assert arm_at_rest(gyr, elbow, p)
+    assert not arm_at_rest(gyr + np.deg2rad(8.0), elbow, p)  # turning at 8 deg/s
+    moving = elbow + np.linspace(0, 0.1, 50)[:, None] * np.array([1.0, 0.0, 0.0])  # 5 cm/s
+    assert not arm_at_rest(gyr, moving, p)
+    assert heading_sigma(p, 100.0, 200.0) == pytest.approx(math.radians(1.0 + 0.02 * 100 + 0.005 * 200))
+    with pytest.raises(ValueError, match="RestParams.trust_deg"):
+        RestParams(trust_deg=-1.0)
+
+
+def test_bias_drift_integrates_the_vertical_part_of_the_bias_change():
+    q = np.tile([1.0, 0.0, 0.0, 0.0], (101, 1))  # sensor z up
+    assert np.allclose(vertical_in_sensor(q[0]), [0, 0, 1])
+    tilted = np.array([math.cos(0.25 * math.pi), math.sin(0.25 * math.pi), 0.0, 0.0])  # 90 deg about x
+    assert np.allclose(vertical_in_sensor(tilted), [0, 1, 0])
+    d = BiasDrift()
+    t = np.linspace(0.0, 1.0, 101)
+    c = d.start(t, q, np.zeros(3), np.array([0.3, 0.0, 0.01]))  # the bias estimate ramps to +0.01 rad/s on z
+    assert c[-1] == pytest.approx(0.005, rel=0.02) and d.value == c[-1]  # integral of a ramp
+    d.update(2.0, q[0], np.array([0.0, 0.0, 0.01]))
+    assert d.value == pytest.approx(0.025, rel=0.01)
+    d.update(1.0, tilted, np.array([0.0, 0.0, 0.01]))  # the bias change is horizontal now
+    assert d.value == pytest.approx(0.025, rel=0.01)
+
+
+def _run(profile, subject, seed, params):
+    src = SimulatedSource(subject, profile, seed=seed)
+    samples = list(src)
+    tr = InertialTracker(src.info, params=params, diagnostics=True)
+    states = [st for s in samples if (st := tr.push(s)) is not None]
+    d = tr.diag.arrays()
+    true = M.true_heading_offset(src.truth.interpolate(d["t"], "sensor_quat"), d["quat"])
+    return tr, states, d, np.rad2deg(np.abs(M.angle_error(d["offset"], true))), np.rad2deg(np.unwrap(true))
+
+
+@pytest.mark.parametrize("subject,seed", [("S1", 0), ("S3", 1)])
+def test_the_heading_is_held_through_a_rest_and_the_drift_line_restarts_after_it(subject, seed):
+    prof = rest_profile(60.0, before_s=40.0, after_s=30.0)  # rest 40-100 s
+    tr, states, d, err, true = _run(prof, subject, seed, DEFAULT_PARAMS)
+    rest = (d["t"] > 42) & (d["t"] < 99)
+    assert d["rest"][rest].mean() > 0.9
+    assert all("at_rest" in s.flags for s in states if 45 < s.t < 98)
+    assert "at_rest" in FLAG_MESSAGES and "low_excitation" in FLAG_MESSAGES
+    held = rest & (d["t"] > 65)  # VQF has detected rest by then (its 2-deg/s threshold includes the bias)
+    offset = np.rad2deg(np.unwrap(d["offset"][held]))
+    assert np.ptp(offset) < 0.5  # held, not extrapolated ...
+    assert np.ptp(true[held]) < 4.0  # ... as the frame hardly drifts while VQF estimates the bias at rest
+    assert err[rest].max() < 5.5
+    assert np.degrees(d["sigma"][held]).max() < RestParams().trust_deg  # a minute's rest stays trusted
+    _, _, d0, err0, _ = _run(prof, subject, seed, UNAWARE)
+    assert err0[rest].max() > err[rest].max() + 1.0  # the drift line went on for 30 s, then held
+    # re-acquired within two heading updates of the motion's return, and accurate after
+    back = (d["t"] > 110) & (d["t"] < 130)
+    assert err[back].max() < 4.0
+    assert any(w.verdict == "accepted" and 100.0 < w.t <= 109.0 for w in tr.windows)
+
+
+def test_five_minutes_of_small_movements_keep_the_heading_right():
+    for subject, seed in (("S1", 0), ("S3", 1)):
+        _, states, d, err, _ = _run(fidget_profile(300.0), subject, seed, DEFAULT_PARAMS)
+        _, _, _, err0, _ = _run(fidget_profile(300.0), subject, seed, UNAWARE)
+        sel = (d["t"] > 60) & (d["t"] < 360)
+        assert err[sel].max() < 7.0 and np.median(err[sel]) < 1.5
+        assert err0[sel].max() > 12.0  # held or extrapolated blindly, it wandered off
+        assert not any("heading_uncertain" in s.flags for s in states)
+
+
+def test_a_heading_not_trusted_any_more_is_flagged_and_not_usable():
+    params = InertialParams(rest=RestParams(trust_deg=1.15))  # trusted for ~30 s of rest only
+    _, states, d, _, _ = _run(rest_profile(60.0, before_s=40.0, after_s=30.0), "S1", 0, params)
+    flagged = [s for s in states if "heading_uncertain" in s.flags]
+    assert flagged and all(not s.usable for s in flagged) and all(s.shoulder is not None for s in flagged)
+    assert min(s.t for s in flagged) > 60.0 and max(s.t for s in flagged) < 112.0
+    assert "heading_uncertain" in FLAG_MESSAGES
