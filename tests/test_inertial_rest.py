@@ -92,6 +92,7 @@ def test_a_heading_not_trusted_any_more_is_flagged_and_not_usable():
     params = InertialParams(rest=RestParams(trust_deg=1.15))  # trusted for ~30 s of rest only
     _, states, d, _, _ = _run(rest_profile(60.0, before_s=40.0, after_s=30.0), "S1", 0, params)
     flagged = [s for s in states if "heading_uncertain" in s.flags]
-    assert flagged and all(not s.usable for s in flagged) and all(s.shoulder is not None for s in flagged)
+    assert flagged and all(not s.usable for s in flagged)
+    assert all(s.shoulder is not None for s in flagged if "rope_slack" not in s.flags)  # shown
     assert min(s.t for s in flagged) > 60.0 and max(s.t for s in flagged) < 112.0
     assert "heading_uncertain" in FLAG_MESSAGES

@@ -36,8 +36,9 @@ class RestParams:
     a twitch does not end it).
     sigma0_deg: deg, the heading's uncertainty right after an accepted window;
     sigma_rate_dps: deg/s, its growth while no window is accepted and the offset is
-    predicted (the drift rate's uncertainty); sigma_hold_dps: deg/s, its growth while it is
-    held at rest (VQF's rest-bias estimate stops the drift, up to its error);
+    predicted (the drift rate's uncertainty) or held without VQF detecting rest;
+    sigma_hold_dps: deg/s, its growth while it is held and VQF detects rest (its rest-bias
+    estimate stops the drift, up to its error);
     trust_deg: deg, beyond this the heading is not trusted (flag ``heading_uncertain``:
     shown, never judged).
     follow_bias: hold the offset while the arm rests and VQF detects rest, restart the

@@ -146,9 +146,9 @@ class InertialState:
     estimate rad/s) at the last accepted heading window. hold_delta: the offset held (rad)
     from VQF's first rest detection in a rest to its end, None otherwise; hold_s: s of
     VQF's rest detection in the hold;
-    held_since_fit: s held since the last accepted window. resting: the arm was at rest at the
-    last state. still: the last heading
-    update found no motion (the estimator's own excitation measure). rest_total: s at rest
+    held_since_fit: s held with VQF detecting rest since the last accepted window.
+    resting: the arm was at rest at the last state. still: the last heading update found
+    no motion (the estimator's own excitation measure). rest_total: s at rest
     or still so far; rest_at_fit: rest_total at the last accepted heading window,
     t_accepted: its time.
     """
@@ -441,8 +441,14 @@ class InertialTracker:
         if len(self.windows) > 20000:  # hours of updates: keep the recent ones
             del self.windows[:10000]
         self._st.still = res.verdict == Verdict.NO_MOTION and self.heading.defined
+        if self._st.drift.active and not self.heading.converged:
+            # the line restarted without its drift rate, which C complements: C starts again
+            # with the next rest once converged
+            self._st.drift = BiasDrift()
+            self._st.imu.data["drift"][:] = 0.0
+            self._st.fit_bias = None
         if res.verdict == Verdict.ACCEPTED:
-            if self.params.rest.follow_bias and not self._st.drift.active:
+            if self.params.rest.follow_bias and not self._st.drift.active and self.heading.converged:
                 self._st.fit_bias = (t_now, self.orientation.bias.copy())
             self._st.t_accepted = t_now
             self._st.held_since_fit = 0.0
@@ -484,10 +490,10 @@ class InertialTracker:
                 rows["drift"][:] = st.drift.start(ti, rows["quat"], bias_fit, self.orientation.bias)
             self.heading.extension_s = st.rest_total - st.rest_at_fit
             vqf_rest = self.orientation.rest
-            if rest and st.hold_delta is None and vqf_rest and self.heading.defined:
+            if rest and st.hold_delta is None and vqf_rest and self.heading.converged:
                 st.hold_delta, st.hold_s = self._offset(t), 0.0  # VQF estimates the bias: the drift stops
-            elif st.hold_delta is not None:
-                st.hold_s += dt if vqf_rest else 0.0
+            elif st.hold_delta is not None and vqf_rest:  # (between VQF's detections the bias is not re-estimated)
+                st.hold_s += dt
                 st.held_since_fit += dt
         return rest
 
