@@ -10,7 +10,7 @@ from tracking.inertial.heading import DEFAULT
 from tracking.inertial.rest import BiasDrift, RestParams, arm_at_rest, heading_sigma, vertical_in_sensor
 from tracking.inertial.tracker import DEFAULT_PARAMS, InertialParams, InertialTracker
 from tracking.sim.profiles import fidget_profile, rest_profile
-from tracking.sources.simulated import SimulatedSource
+from tracking.sim.source import SimulatedSource
 from tracking.state import FLAG_MESSAGES
 
 # the tracker as it was: no rest handling, no windows from small movements
