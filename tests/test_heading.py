@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 
 from tracking.inertial.heading import (DEFAULT, PUBLISHED, Detrend, HeadingEstimator, HeadingParams, Solver, Verdict,
-                                       closed_form_delta, cost, cost_coefficients, cost_direct, enclosing_radius,
-                                       leaves_sphere, moving_subwindows, one_step, optdelta, two_step)
+                                       closed_form_delta, cost, cost_coefficients, cost_direct, one_step, optdelta,
+                                       two_step)
+from tracking.inertial.motion import enclosing_radius, leaves_sphere, moving_subwindows
 
 DEG = math.pi / 180
 
