@@ -19,9 +19,11 @@ no longer trusted (docs/inertial.md, "Rest and low excitation").
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
+
+from tracking.geometry.rotations import wrap_angle
 
 
 @dataclass(frozen=True)
@@ -97,6 +99,15 @@ def vertical_in_sensor(quat_IS: np.ndarray) -> np.ndarray:
     return np.stack([2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)], axis=-1)
 
 
+def derotate(a: np.ndarray, drift: np.ndarray) -> np.ndarray:
+    """Vectors a (N, 3) of frame I rotated by Rz(C) with C = ``drift`` (N,) rad: into the
+    frame whose heading the bias drift does not move (a itself while C is all zero)."""
+    if not drift.any():
+        return a
+    c, s = np.cos(drift), np.sin(drift)
+    return np.column_stack([c * a[:, 0] - s * a[:, 1], s * a[:, 0] + c * a[:, 1], a[:, 2]])
+
+
 class BiasDrift:
     """The heading drift caused by the change of VQF's bias estimate since a reference time:
     C(t) = integral_{t_a}^{t} z_I . (b_hat - b_hat(t_a)) dt (rad), the offset to add to the
@@ -132,3 +143,98 @@ class BiasDrift:
         self.value += dt * (2.0 * (x * z - w * y) * db[0] + 2.0 * (y * z + w * x) * db[1]
                             + (1.0 - 2.0 * (x * x + y * y)) * db[2])
         return self.value
+
+
+@dataclass
+class RestState:
+    """What the tracker keeps about rest (forgotten on a restart). drift: ``BiasDrift``;
+    fit_bias: (time s, VQF's bias estimate rad/s) at the last accepted window before the
+    drift started; hold_delta: the offset held (rad) from VQF's first rest detection in a
+    rest to its end, else None; hold_s: s of VQF's rest detection in the hold;
+    held_since_fit: the same since the last accepted window; still: the last heading
+    update found no motion; resting: the arm was at rest at the last state; rest_total: s
+    at rest or still so far, rest_at_fit: its value at the last accepted window, and
+    t_accepted: that window's time."""
+
+    drift: BiasDrift = field(default_factory=BiasDrift)
+    fit_bias: tuple[float, np.ndarray] | None = None
+    hold_delta: float | None = None
+    hold_s: float = 0.0
+    held_since_fit: float = 0.0
+    still: bool = False
+    resting: bool = False
+    rest_total: float = 0.0
+    rest_at_fit: float = 0.0
+    t_accepted: float | None = None
+
+    def offset(self, line: float | None) -> float | None:
+        """The offset to apply (rad): held, else the line's plus the bias drift C."""
+        if self.hold_delta is not None or line is None or not self.drift.active:
+            return self.hold_delta if self.hold_delta is not None else line
+        return float(wrap_angle(line + self.drift.value))
+
+    def flags(self, sigma: float | None, params: RestParams) -> list[str]:
+        """The state's rest flags, given the offset's uncertainty ``sigma`` (rad or None)."""
+        out = ["at_rest"] if self.resting else ["low_excitation"] if self.still else []
+        if sigma is not None and sigma > math.radians(params.trust_deg):
+            out.append("heading_uncertain")
+        return out
+
+    def sigma(self, t: float, params: RestParams) -> float:
+        """The offset's uncertainty now (rad, ``heading_sigma``)."""
+        since = t - self.t_accepted if self.t_accepted is not None else 0.0
+        return heading_sigma(params, since - self.held_since_fit, self.held_since_fit)
+
+    def after_window(self, res, heading, bias: np.ndarray, params: RestParams) -> bool:
+        """After a heading update (``res``: its WindowResult). Returns True when the bias
+        drift was dropped (the heading lost its convergence, so the line has no drift rate
+        for C to complement; C starts again with the next rest once converged): the
+        caller zeroes the buffered C."""
+        self.still = res.verdict == "no_motion" and heading.defined
+        dropped = self.drift.active and not heading.converged
+        if dropped:
+            self.drift, self.fit_bias = BiasDrift(), None
+        if res.verdict == "accepted":
+            if params.follow_bias and not self.drift.active and heading.converged:
+                self.fit_bias = (res.t, np.array(bias, dtype=float))
+            self.t_accepted, self.held_since_fit, self.rest_at_fit = res.t, 0.0, self.rest_total
+            heading.extension_s = 0.0
+        return dropped
+
+    def observe(self, t: float, dt: float, imu, robot, orientation, heading, params: RestParams) -> None:
+        """One state at t, dt s after the last: is the arm at rest (``arm_at_rest`` over the
+        last window of the tracker's ``imu`` and ``robot`` buffers; a slack sample's elbow is
+        there, extrapolated)? While it rests or the heading sees no motion the time extends
+        the drift line, the first such moment once converged starts the bias drift C
+        (back-filled into the IMU buffer from the last fit on), and from VQF's first rest
+        detection (``orientation.rest``) the offset is held until the rest ends."""
+        _, i = imu.since(t - params.window_s)
+        _, r = robot.since(t - params.window_s)
+        rest = self.resting = arm_at_rest(i["gyr"], r["elbow"], params, self.resting)
+        bias, vqf_rest = orientation.bias, orientation.rest
+        if self.hold_delta is not None and not rest:
+            self.end_hold(t, heading, bias, params)
+        if not (rest or self.still):
+            return
+        self.rest_total += dt
+        if not params.follow_bias:
+            return
+        if not self.drift.active and self.fit_bias is not None:
+            ti, rows = imu.since(self.fit_bias[0])
+            rows["drift"][:] = self.drift.start(ti, rows["quat"], self.fit_bias[1], bias)
+        heading.extension_s = self.rest_total - self.rest_at_fit
+        if rest and self.hold_delta is None and vqf_rest and heading.converged:
+            self.hold_delta, self.hold_s = self.offset(heading.offset(t)), 0.0  # VQF estimates the bias
+        elif self.hold_delta is not None and vqf_rest:  # (between VQF's detections it does not)
+            self.hold_s += dt
+            self.held_since_fit += dt
+
+    def end_hold(self, t: float, heading, bias: np.ndarray, params: RestParams) -> None:
+        """The rest ends: the drift line restarts at the held offset. After ``bias_settle_s``
+        of VQF's rest detection in it, VQF's rest-bias estimate has replaced the bias error
+        the line's rate modelled, so the rate restarts at zero and C from the bias now."""
+        settled = self.hold_s >= params.bias_settle_s
+        heading.restart_line(t, float(wrap_angle(self.hold_delta - self.drift.value)), 0.0 if settled else None)
+        if settled and self.drift.active:
+            self.drift.bias_ref = np.array(bias, dtype=float)
+        self.hold_delta = None

@@ -32,12 +32,7 @@ After an IMU gap (silent for more than ``lost_timeout_s``) the rule is:
 The heading offset is applied causally: a state at time t uses only the estimate computed
 from samples up to t (held, or extrapolated with the estimated drift rate in the default).
 
-Rest and low excitation (``tracking.inertial.rest``, docs/inertial.md): flags ``at_rest``
-and ``low_excitation``; through a rest the offset is held once VQF detects rest, the drift
-line restarts after it, and from the first rest on the change of VQF's bias estimate is
-integrated into the prediction. The offset's uncertainty (``heading_uncertainty``) grows
-while no window is accepted; beyond ``RestParams.trust_deg`` the flag
-``heading_uncertain`` makes the state unusable (shown, never judged).
+Rest and low excitation (flags, the offset held, its uncertainty): ``tracking.inertial.rest``.
 
 The thresholds named above, the lengths l_A and p_E and the nominal shoulder are the
 session's ``TrackerConfig``; the method's parameters are ``InertialParams``.
@@ -49,7 +44,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from tracking.geometry.rotations import wrap_angle
 from tracking.hal import ImuSample, RobotSample, SourceInfo
 from tracking.inertial import arm
 from tracking.inertial.buffer import SampleBuffer
@@ -59,7 +53,7 @@ from tracking.inertial.joint_acceleration import (angular_acceleration, joint_ac
                                                    joint_specific_force, lowpass, second_derivative)
 from tracking.inertial.orientation import OrientationFilter
 from tracking.inertial.reanchor import predict_shoulder, reanchored_quat, upper_arm_axis
-from tracking.inertial.rest import BiasDrift, RestParams, arm_at_rest, heading_sigma
+from tracking.inertial.rest import RestParams, RestState, derotate
 from tracking.inertial.slack import RopeSlackDetector
 from tracking.state import CONVERGING, DEGRADED, OK, TrackingState
 from tracking.tracker_config import TrackerConfig
@@ -142,15 +136,7 @@ class InertialState:
     time on (after a gap). gaps: the IMU gaps (time back, gap s, "bridged"|"restarted").
     imu, robot: ring buffers of the heading window's signals (imu "drift": the bias drift C
     at each sample, rad); estimates: the shoulder estimates behind the shoulder prior after
-    an IMU gap. drift: ``BiasDrift`` (from the first rest on); fit_bias: (time, VQF's bias
-    estimate rad/s) at the last accepted heading window. hold_delta: the offset held (rad)
-    from VQF's first rest detection in a rest to its end, None otherwise; hold_s: s of
-    VQF's rest detection in the hold;
-    held_since_fit: s held with VQF detecting rest since the last accepted window.
-    resting: the arm was at rest at the last state. still: the last heading update found
-    no motion (the estimator's own excitation measure). rest_total: s at rest
-    or still so far; rest_at_fit: rest_total at the last accepted heading window,
-    t_accepted: its time.
+    an IMU gap. rest: the rest bookkeeping (``tracking.inertial.rest.RestState``).
     """
 
     imu: SampleBuffer
@@ -168,16 +154,7 @@ class InertialState:
     last_robot: RobotSample | None = None
     signals_from: float = -math.inf
     gaps: list[tuple[float, float, str]] = field(default_factory=list)
-    drift: BiasDrift = field(default_factory=BiasDrift)
-    still: bool = False
-    resting: bool = False
-    fit_bias: tuple[float, np.ndarray] | None = None
-    hold_delta: float | None = None
-    hold_s: float = 0.0
-    held_since_fit: float = 0.0
-    rest_total: float = 0.0
-    rest_at_fit: float = 0.0
-    t_accepted: float | None = None
+    rest: RestState = field(default_factory=RestState)
 
     @classmethod
     def empty(cls, coeffs: InertialCoefficients, reestimating: bool = False) -> "InertialState":
@@ -191,8 +168,7 @@ class InertialState:
 class Diagnostics:
     """What the tracker did, for evaluations (off by default). Per published state:
     t, the 6-D quaternion (S to I), the applied offset and its uncertainty (rad, NaN while
-    undefined) and whether the arm was at rest. (The heading updates are the tracker's
-    ``windows``.)"""
+    undefined), the arm at rest. (The heading updates are the tracker's ``windows``.)"""
 
     t: list = field(default_factory=list)
     quat: list = field(default_factory=list)
@@ -310,13 +286,13 @@ class InertialTracker:
                 self._after_imu_gap(t, t - st.t_imu, acc)
         self.orientation.update(gyr, acc)
         q = self.orientation.get_quat()
-        if st.drift.active and st.t_imu is not None:
-            st.drift.update(t - st.t_imu, q, self.orientation.bias)
+        if st.rest.drift.active and st.t_imu is not None:
+            st.rest.drift.update(t - st.t_imu, q, self.orientation.bias)
         i = st.imu.append_row(t)
         st.imu.data["gyr"][i] = gyr
         st.imu.data["acc"][i] = acc
         st.imu.data["quat"][i] = q
-        st.imu.data["drift"][i] = st.drift.value
+        st.imu.data["drift"][i] = st.rest.drift.value
         st.quat = q
         st.t_imu = t
         st.t_last = t if st.t_last is None or t > st.t_last else st.t_last
@@ -411,10 +387,7 @@ class InertialTracker:
         gd = angular_acceleration(imu["gyr"], self.coeffs.fs_imu, hp.gyr_cutoff_hz, hp.filter_order)
         f = joint_specific_force(imu["acc"], imu["gyr"], gd, self.coeffs.p_E)  # Eq. 1
         a = joint_acceleration(imu["quat"], f)  # Eq. 2
-        drift = imu["drift"]
-        if drift.any():  # into the frame whose heading the bias drift C does not move: Rz(C) a
-            c, s = np.cos(drift), np.sin(drift)
-            a = np.column_stack([c * a[:, 0] - s * a[:, 1], s * a[:, 0] + c * a[:, 1], a[:, 2]])
+        a = derotate(a, imu["drift"])  # into the frame whose heading the bias drift C does not move
         a = lowpass(a, self.coeffs.fs_imu, hp.acc_cutoff_hz, hp.filter_order, hp.zero_phase)
         keep = tr <= ti[-1]
         tr = tr[keep]
@@ -440,74 +413,16 @@ class InertialTracker:
         self.windows.append(res)
         if len(self.windows) > 20000:  # hours of updates: keep the recent ones
             del self.windows[:10000]
-        self._st.still = res.verdict == Verdict.NO_MOTION and self.heading.defined
-        if self._st.drift.active and not self.heading.converged:
-            # the line restarted without its drift rate, which C complements: C starts again
-            # with the next rest once converged
-            self._st.drift = BiasDrift()
+        if self._st.rest.after_window(res, self.heading, self.orientation.bias, self.params.rest):
             self._st.imu.data["drift"][:] = 0.0
-            self._st.fit_bias = None
-        if res.verdict == Verdict.ACCEPTED:
-            if self.params.rest.follow_bias and not self._st.drift.active and self.heading.converged:
-                self._st.fit_bias = (t_now, self.orientation.bias.copy())
-            self._st.t_accepted = t_now
-            self._st.held_since_fit = 0.0
-            self._st.rest_at_fit = self._st.rest_total
-            self.heading.extension_s = 0.0
         if self.heading.converged and res.verdict == Verdict.ACCEPTED:
             self._st.reestimating = False
 
     # ------------------------------------------------------------------ output
     def _offset(self, t: float) -> float | None:
-        """The heading offset applied at t (rad): the estimator's line plus the bias drift C."""
-        delta = self.heading.offset(t)
-        if delta is None or not self._st.drift.active:
-            return delta
-        return float(wrap_angle(delta + self._st.drift.value))
-
-    def _rest(self, t: float) -> bool:
-        """The arm at rest now (``arm_at_rest`` over the last window). While it rests or the
-        heading sees no motion (``still``) the time counts towards the drift line's
-        extension, and the first such moment with a heading on starts the bias drift C."""
-        st = self._st
-        rp = self.params.rest
-        rest = False
-        if st.t_imu is not None:  # (a slack sample's elbow is in the buffer, extrapolated)
-            _, imu = st.imu.since(t - rp.window_s)
-            _, rob = st.robot.since(t - rp.window_s)
-            rest = arm_at_rest(imu["gyr"], rob["elbow"], rp, st.resting)
-        st.resting = rest
-        if st.hold_delta is not None and not rest:
-            self._end_hold(t)
-        if not (rest or st.still):
-            return False
-        dt = min(max(t - st.t_pub, 0.0), 1.0)
-        st.rest_total += dt
-        if rp.follow_bias:
-            if not st.drift.active and st.fit_bias is not None:
-                t_fit, bias_fit = st.fit_bias
-                ti, rows = st.imu.since(t_fit)
-                rows["drift"][:] = st.drift.start(ti, rows["quat"], bias_fit, self.orientation.bias)
-            self.heading.extension_s = st.rest_total - st.rest_at_fit
-            vqf_rest = self.orientation.rest
-            if rest and st.hold_delta is None and vqf_rest and self.heading.converged:
-                st.hold_delta, st.hold_s = self._offset(t), 0.0  # VQF estimates the bias: the drift stops
-            elif st.hold_delta is not None and vqf_rest:  # (between VQF's detections the bias is not re-estimated)
-                st.hold_s += dt
-                st.held_since_fit += dt
-        return rest
-
-    def _end_hold(self, t: float) -> None:
-        """The rest ends: the drift line restarts at the held offset. After ``bias_settle_s``
-        of VQF's rest detection in it, VQF's rest-bias estimate has replaced the bias error
-        the line's rate modelled, so the rate restarts at zero and the bias drift C from the
-        bias now."""
-        st = self._st
-        settled = st.hold_s >= self.params.rest.bias_settle_s
-        self.heading.restart_line(t, float(wrap_angle(st.hold_delta - st.drift.value)), 0.0 if settled else None)
-        if settled and st.drift.active:
-            st.drift.bias_ref = self.orientation.bias.copy()
-        st.hold_delta = None
+        """The heading offset applied at t (rad): held at rest, else the estimator's line
+        plus the bias drift C."""
+        return self._st.rest.offset(self.heading.offset(t))
 
     def _publish(self, t: float, s: RobotSample | None, slack: bool = False) -> TrackingState:
         st = self._st
@@ -523,18 +438,12 @@ class InertialTracker:
                 flags.append(name)
         if st.reestimating:
             flags.append("heading_reestimating")
-        if self._rest(t):
-            flags.append("at_rest")
-        elif st.still:
-            flags.append("low_excitation")
-        delta = self._offset(t) if st.hold_delta is None else st.hold_delta
-        sigma = None
-        if delta is not None:
-            since = t - st.t_accepted if st.t_accepted is not None else 0.0
-            sigma = heading_sigma(self.params.rest, since - st.held_since_fit, st.held_since_fit)
-            if sigma > math.radians(self.params.rest.trust_deg):
-                flags.append("heading_uncertain")
-        self.heading_uncertainty = sigma
+        if st.t_imu is not None:
+            st.rest.observe(t, min(max(t - st.t_pub, 0.0), 1.0), st.imu, st.robot, self.orientation, self.heading,
+                            self.params.rest)
+        delta = self._offset(t)
+        self.heading_uncertainty = sigma = None if delta is None else st.rest.sigma(t, self.params.rest)
+        flags += st.rest.flags(sigma, self.params.rest)
         q_RA = x_A = shoulder = angle = None
         if delta is not None and not imu_lost and st.quat is not None:
             q_RA, x_A = arm.pose_scalar(delta, st.quat, self.quat_SA)  # Eq. 9-10
