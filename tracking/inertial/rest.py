@@ -145,6 +145,9 @@ class BiasDrift:
         return self.value
 
 
+RECHECK_S = 0.2  # s between two rest tests (each over the last ``window_s``)
+
+
 @dataclass
 class RestState:
     """What the tracker keeps about rest (forgotten on a restart). drift: ``BiasDrift``;
@@ -166,6 +169,7 @@ class RestState:
     rest_total: float = 0.0
     rest_at_fit: float = 0.0
     t_accepted: float | None = None
+    t_checked: float = -math.inf  # s, the last rest test
 
     def offset(self, line: float | None) -> float | None:
         """The offset to apply (rad): held, else the line's plus the bias drift C."""
@@ -208,14 +212,17 @@ class RestState:
         the drift line, the first such moment once converged starts the bias drift C
         (back-filled into the IMU buffer from the last fit on), and from VQF's first rest
         detection (``orientation.rest``) the offset is held until the rest ends."""
-        _, i = imu.since(t - params.window_s)
-        _, r = robot.since(t - params.window_s)
-        rest = self.resting = arm_at_rest(i["gyr"], r["elbow"], params, self.resting)
-        bias, vqf_rest = orientation.bias, orientation.rest
+        if not t - RECHECK_S < self.t_checked <= t:  # the test looks at 2 s: every 0.2 s will do
+            self.t_checked = t
+            _, i = imu.since(t - params.window_s)
+            _, r = robot.since(t - params.window_s)
+            self.resting = arm_at_rest(i["gyr"], r["elbow"], params, self.resting)
+        rest = self.resting
         if self.hold_delta is not None and not rest:
-            self.end_hold(t, heading, bias, params)
+            self.end_hold(t, heading, orientation.bias, params)
         if not (rest or self.still):
             return
+        bias, vqf_rest = orientation.bias, orientation.rest
         self.rest_total += dt
         if not params.follow_bias:
             return
