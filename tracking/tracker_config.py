@@ -21,6 +21,7 @@ from tracking.hal import ARM_SIDES, SourceInfo
 
 DEFAULT_UPPER_ARM_LENGTH_M = 0.30  # l_A when neither the therapist nor the device gives one
 DEFAULT_SENSOR_TO_ELBOW_M = 0.15  # paper section 4.3.3
+DEFAULT_UPPER_ARM_LENGTH_SD_M = 0.02  # a tape between skin landmarks: 1 cm sd, twice for margin
 
 
 def measured_upper_arm_length(info: SourceInfo, upper_arm_length_m: float | None = None) -> float | None:
@@ -38,6 +39,8 @@ class TrackerConfig:
 
     arm_side: "right" or "left", the arm the device is strapped to.
     upper_arm_length_m: l_A of Eq. 12, GH centre to elbow, m.
+    upper_arm_length_sd_m: the uncertainty (sd) of ``upper_arm_length_m``, m: the prior of the
+    tracker's own estimate of l_A (``tracking.inertial.body_calibration``, Eq. 15-16).
     sensor_to_elbow_m: upper-arm IMU to the elbow along the humerus, m (p_E of Eq. 1).
     nominal_shoulder: (x, y, z) m, robot frame: the shoulder measured at calibration (the
     tolerance centre of compensation detection), or None when the game must set it.
@@ -51,6 +54,7 @@ class TrackerConfig:
     arm_side: str = "right"
     upper_arm_length_m: float = DEFAULT_UPPER_ARM_LENGTH_M
     sensor_to_elbow_m: float = DEFAULT_SENSOR_TO_ELBOW_M
+    upper_arm_length_sd_m: float = DEFAULT_UPPER_ARM_LENGTH_SD_M
     nominal_shoulder: tuple[float, float, float] | None = None
     lost_timeout_s: float = 0.3
     time_jump_s: float = 5.0
@@ -66,7 +70,7 @@ class TrackerConfig:
             if not (_is_number(v) and 0.0 <= v < 1.0):
                 raise ValueError(f"TrackerConfig.{name}: expected a length in [0, 1) m, got {v!r}")
             object.__setattr__(self, name, float(v))
-        for name in ("lost_timeout_s", "time_jump_s", "flag_hold_s", "bridge_gap_s", "slack_tolerance_m"):
+        for name in ("upper_arm_length_sd_m", "lost_timeout_s", "time_jump_s", "flag_hold_s", "bridge_gap_s", "slack_tolerance_m"):
             v = getattr(self, name)
             if v is None and name == "slack_tolerance_m":
                 continue

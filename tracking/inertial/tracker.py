@@ -46,6 +46,7 @@ import numpy as np
 
 from tracking.hal import ImuSample, RobotSample, SourceInfo
 from tracking.inertial import arm
+from tracking.inertial.body_calibration import BodyCalibrationParams, UpperArmLengthEstimator
 from tracking.inertial.buffer import SampleBuffer
 from tracking.inertial.clock import JumpConfirmation
 from tracking.inertial.heading import DEFAULT, PUBLISHED, HeadingEstimator, HeadingParams, Verdict, WindowResult
@@ -72,6 +73,7 @@ class InertialParams:
     rest_bias, motion_bias: VQF's gyroscope bias estimation at rest / during motion.
     rest: RestParams (``tracking.inertial.rest``): rest detection, the heading through rest,
     its uncertainty and trust.
+    body: the online estimation of the upper-arm length (``tracking.inertial.body_calibration``).
     """
 
     heading: HeadingParams = DEFAULT
@@ -79,10 +81,12 @@ class InertialParams:
     rest_bias: bool = True
     motion_bias: bool = True
     rest: RestParams = RestParams()
+    body: BodyCalibrationParams = BodyCalibrationParams()
 
 
 DEFAULT_PARAMS = InertialParams(heading=DEFAULT)
-PUBLISHED_PARAMS = InertialParams(heading=PUBLISHED, rest=RestParams(follow_bias=False))
+PUBLISHED_PARAMS = InertialParams(heading=PUBLISHED, rest=RestParams(follow_bias=False),
+                                  body=BodyCalibrationParams(enabled=False))
 
 
 @dataclass(frozen=True)
@@ -209,6 +213,9 @@ class InertialTracker:
         self._jump = JumpConfirmation(cfg.time_jump_s)
         self.orientation = OrientationFilter(self.coeffs.fs_imu, **self.coeffs.orientation)
         self.heading = HeadingEstimator(params.heading, self.coeffs.fs_robot)
+        # the patient's upper-arm length outlives restarts, like the orientation filter's bias
+        self.body = UpperArmLengthEstimator(cfg.upper_arm_length_m, cfg.upper_arm_length_sd_m,
+                                            self.nominal_shoulder, params.body)
         self._n_est = 0  # shoulder estimates published while converged (every 5th is kept)
         self.diag = Diagnostics() if diagnostics else None
         self.state: TrackingState | None = None
@@ -411,6 +418,7 @@ class InertialTracker:
         else:
             res = self.heading.update(t_now, *sig)
         self.windows.append(res)
+        self.body.close_window(self.heading.converged)
         if len(self.windows) > 20000:  # hours of updates: keep the recent ones
             del self.windows[:10000]
         if self._st.rest.after_window(res, self.heading, self.orientation.bias, self.params.rest):
@@ -452,10 +460,11 @@ class InertialTracker:
             elbow = s.elbow
             hand = s.wrist_cuff
             if x_A is not None:
-                l_A = self.config.upper_arm_length_m
+                l_A = self.body.length_m
                 shoulder = np.array([elbow[0] - x_A[0] * l_A, elbow[1] - x_A[1] * l_A, elbow[2] - x_A[2] * l_A])  # Eq. 12
                 angle = arm.elbow_angle_scalar(x_A, s.wrist_cuff - s.proximal_cuff)  # Eq. 11
         if shoulder is not None and self.heading.converged:
+            self.body.add(elbow, x_A)
             self._n_est += 1
             if self._n_est % 5 == 0:
                 i = st.estimates.append_row(t)
