@@ -31,7 +31,7 @@ import numpy as np
 from scipy.interpolate import make_interp_spline
 
 from tracking.hal import ImuSample, RobotSample, SourceInfo, merge_in_time_order
-from tracking.sim.setup_measurement import measured_setup
+from tracking.sim.setup_measurement import configured_imu_position, measured_setup
 from tracking.sim.patient import ScriptedPatient
 from tracking.sim.profiles import get_profile
 
@@ -158,7 +158,7 @@ class LivePatientSource:
             robot_kind="end-effector", arm_side=subj.arm_side,
             rates={"imu": float(self.cfg.imu.rate_hz), "robot": float(self.cfg.robot.rate_hz)},
             name=f"live virtual patient {subj.name}",
-            params={"cuff_to_elbow_m": self.cfg.robot.cuff_to_elbow_m, "imu_to_elbow_m": self.cfg.imu.imu_to_elbow_m,
+            params={"cuff_to_elbow_m": self.cfg.robot.cuff_to_elbow_m, **configured_imu_position(self.cfg),
                     "upper_arm_length_m": l_a, "imu_rate_hz": self.cfg.imu.rate_hz,
                     "robot_rate_hz": self.cfg.robot.rate_hz,
                     # the set-up geometry the robot knows: path centre, cuff-to-palm offset

@@ -220,12 +220,17 @@ class CalibrationConfig:
     therapist with a tape ("measured manually", section 4.3.3) between skin landmarks
     (acromion to lateral epicondyle), not between the joint centres: a Gaussian error of
     ``upper_arm_length_sd_m`` (default 1 cm, drawn once per session, limited to 3 sd) plus
-    a fixed ``upper_arm_length_error_m`` (default 0; for sensitivity studies)."""
+    a fixed ``upper_arm_length_error_m`` (default 0; for sensitivity studies). IMU placement:
+    the set-up reports ``ImuConfig.imu_to_elbow_m + imu_to_elbow_error_m`` and
+    ``ImuConfig.lateral_offset_m + imu_lateral_offset_error_m`` (default 0: as placed), so a
+    sensor file can express an IMU strapped elsewhere than configured."""
 
     enabled: bool = _switch("calibration errors switched on")
     nominal_shoulder_noise_m: float = _f(0.005, "RMS 3-D error of the calibrated nominal shoulder, m")
     upper_arm_length_sd_m: float = _f(0.01, "standard deviation of the tape-measured upper-arm length, m")
     upper_arm_length_error_m: float = _f(0.0, "fixed error of the reported upper-arm length, m", lo=None)
+    imu_to_elbow_error_m: float = _f(0.0, "configured minus true sensor-to-elbow distance, m", lo=None)
+    imu_lateral_offset_error_m: float = _f(0.0, "configured minus true lateral offset of the sensor, m", lo=None)
 
 
 @dataclass(frozen=True)

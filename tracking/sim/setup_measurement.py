@@ -31,3 +31,14 @@ def measured_setup(true_nominal: np.ndarray, true_upper_arm: float, cal, sensor_
         tape = float(fault_rng(sensor_seed, "calibration.upper_arm_length").normal())
         l_a += cal.upper_arm_length_sd_m * float(np.clip(tape, -3.0, 3.0)) + cal.upper_arm_length_error_m
     return nominal, l_a
+
+
+def configured_imu_position(cfg) -> dict[str, float]:
+    """What the set-up is told about the IMU's placement (``SourceInfo.params``):
+    ``imu_to_elbow_m`` and ``imu_lateral_offset_m``, the true placement of ``cfg.imu`` plus the
+    fixed placement errors ``cfg.calibration.imu_to_elbow_error_m`` and
+    ``imu_lateral_offset_error_m`` (so a sensor file can strap the IMU elsewhere than
+    configured). cfg: a ``SensorConfig``. m."""
+    cal = cfg.calibration
+    return {"imu_to_elbow_m": cfg.imu.imu_to_elbow_m + cal.imu_to_elbow_error_m,
+            "imu_lateral_offset_m": cfg.imu.lateral_offset_m + cal.imu_lateral_offset_error_m}

@@ -10,8 +10,9 @@ Ground truth travels beside the samples in ``source.truth`` (``tracking.truth.en
 never inside them. ``info.nominal_shoulder`` is what the robot measured at calibration (the
 true nominal shoulder plus the calibration error of ``SensorConfig.calibration``), and
 ``info.params`` holds what the set-up knows: ``cuff_to_elbow_m`` (l_p of Eq. 13),
-``imu_to_elbow_m`` (the nominal sensor-to-elbow distance along the humerus),
-``imu_lateral_offset_m`` (the nominal sensor origin lateral of the humerus axis),
+``imu_to_elbow_m`` (the configured sensor-to-elbow distance along the humerus),
+``imu_lateral_offset_m`` (the configured sensor origin lateral of the humerus axis; both the
+true placement plus the placement errors of ``SensorConfig.calibration``),
 ``upper_arm_length_m`` (l_A of Eq. 12, as the therapist measured it: the true length plus
 the tape error of ``SensorConfig.calibration``), ``imu_rate_hz``, ``robot_rate_hz``, and the set-up geometry of ``setup_geometry``:
 ``path_centre_x_m``, ``path_centre_y_m``, ``path_centre_z_m`` (where the robot places the
@@ -29,7 +30,7 @@ from typing import Any, Iterator
 import numpy as np
 
 from tracking.hal import ImuSample, RobotSample, Sample, SourceInfo, merge_in_time_order
-from tracking.sim.setup_measurement import measured_setup
+from tracking.sim.setup_measurement import configured_imu_position, measured_setup
 from tracking.sim.cable_robot import RobotData, simulate_robot
 from tracking.sim.imu import ImuData, simulate_imu
 from tracking.sim.kinematics import PatientMotion
@@ -135,6 +136,7 @@ class SimulatedSource:
             subj = subject if isinstance(subject, Subject) else load_subject(subject, arm_side)
             if arm_side is not None and subj.arm_side != arm_side:
                 subj = subj.with_side(arm_side)
+            subject_name = subj.name  # the seed follows the subject, not the path it was given by
             motion = make_patient_motion(subj, profile, level, self.seed, duration)
         self.motion = motion
         self.sensor_seed = int(cfg.seed) if cfg.seed is not None else session_sensor_seed(self.seed, subject_name)
@@ -163,8 +165,7 @@ class SimulatedSource:
         nominal, l_a = measured_setup(true_nominal, l_a_true, cfg.calibration, self.sensor_seed)
         params = {
             "cuff_to_elbow_m": cfg.robot.cuff_to_elbow_m,
-            "imu_to_elbow_m": cfg.imu.imu_to_elbow_m,
-            "imu_lateral_offset_m": cfg.imu.lateral_offset_m,
+            **configured_imu_position(cfg),
             "upper_arm_length_m": l_a,
             "imu_rate_hz": cfg.imu.rate_hz,
             "robot_rate_hz": cfg.robot.rate_hz,

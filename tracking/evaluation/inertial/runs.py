@@ -109,6 +109,8 @@ def evaluate_subject(spec: SessionSpec) -> SubjectResult:
     moved = np.flatnonzero(np.linalg.norm(w - w[0], axis=1) > MOTION_START_M)
     variants = {}
     for name, tracker in _variant_trackers(session.info, spec.sensitivity).items():
+        if spec.variants is not None and name not in spec.variants:
+            continue
         t1 = time.perf_counter()
         push = tracker.push
         states = [st for s in samples if (st := push(s)) is not None]

@@ -14,8 +14,9 @@ class SessionSpec:
     """What one evaluated session is. source: a ``--source`` spec ("sim", "replay DIR" as
     ("replay", DIR), "lsl"); faults: fault file (``tracking.sources.faults``); truth: truth
     folder to compare with (live sources). For sim: subject (shipped name) or subject_file,
-    sensor_file, seed, duration (s, None: the whole profile; other sources: cut to it), level.
-    lsl_*: the stream to resolve. sensitivity: also run the section 4.3.3 variants.
+    sensor_file, seed, duration (s, None: the whole profile; other sources: cut to it), level,
+    profile. lsl_*: the stream to resolve. sensitivity: also run the section 4.3.3 variants;
+    variants: run only these trackers (None: all; the acceptance matrix runs the default).
     motion: recorded-motion marker files of one arm instead of the scripted patient
     (docs/real-motion.md), with motion_static, motion_map, arm, and lean_m (m) of added
     trunk lean on the lean_trials."""
@@ -39,6 +40,8 @@ class SessionSpec:
     arm: str | None = None
     lean_m: float = 0.0
     lean_trials: str = "odd"
+    profile: str = "paper"
+    variants: tuple[str, ...] | None = None
 
 
 NO_PATH = object()  # a session without an exercise path: its cycles are the truth's (recorded motion)
@@ -106,11 +109,10 @@ def open_session(spec: SessionSpec) -> Session:
         name = f"{motion_name(spec.motion)} {src.info.arm_side}"
         motion_path = NO_PATH
     elif kind == "sim":
-
         subject = spec.subject_file or spec.subject
-        src = open_simulated("end-effector", subject, "paper", level=spec.level, seed=spec.seed,
+        src = open_simulated("end-effector", subject, spec.profile, level=spec.level, seed=spec.seed,
                              sensors=spec.sensor_file, duration=spec.duration)
-        name = Path(str(subject)).stem
+        name = src.truth.meta["subject"]  # the subject's own name, as its sensor seed
         motion_path = src.motion.path  # the scripted patient of a subject walks the level's path
     else:
         src = _open_source(spec, kind, path)
