@@ -42,6 +42,9 @@ class TrackerConfig:
     upper_arm_length_sd_m: the uncertainty (sd) of ``upper_arm_length_m``, m: the prior of the
     tracker's own estimate of l_A (``tracking.inertial.body_calibration``, Eq. 15-16).
     sensor_to_elbow_m: upper-arm IMU to the elbow along the humerus, m (p_E of Eq. 1).
+    sensor_lateral_m: the IMU's origin lateral of the humerus axis, m (p_E of Eq. 1).
+    sensor_to_elbow_sd_m, sensor_lateral_sd_m: their uncertainties (sd), m: the prior of the
+    tracker's lever-arm estimate (``tracking.inertial.lever_arm``, Eq. 19-21).
     nominal_shoulder: (x, y, z) m, robot frame: the shoulder measured at calibration (the
     tolerance centre of compensation detection), or None when the game must set it.
     lost_timeout_s: a stream silent this long is lost (flags ``imu_lost`` / ``robot_lost``).
@@ -55,6 +58,9 @@ class TrackerConfig:
     upper_arm_length_m: float = DEFAULT_UPPER_ARM_LENGTH_M
     sensor_to_elbow_m: float = DEFAULT_SENSOR_TO_ELBOW_M
     upper_arm_length_sd_m: float = DEFAULT_UPPER_ARM_LENGTH_SD_M
+    sensor_lateral_m: float = 0.0
+    sensor_to_elbow_sd_m: float = 0.05
+    sensor_lateral_sd_m: float = 0.03
     nominal_shoulder: tuple[float, float, float] | None = None
     lost_timeout_s: float = 0.3
     time_jump_s: float = 5.0
@@ -65,12 +71,12 @@ class TrackerConfig:
     def __post_init__(self) -> None:
         if self.arm_side not in ARM_SIDES:
             raise ValueError(f"TrackerConfig.arm_side: expected one of {list(ARM_SIDES)}, got {self.arm_side!r}")
-        for name in ("upper_arm_length_m", "sensor_to_elbow_m"):
+        for name in ("upper_arm_length_m", "sensor_to_elbow_m", "sensor_lateral_m"):
             v = getattr(self, name)
             if not (_is_number(v) and 0.0 <= v < 1.0):
                 raise ValueError(f"TrackerConfig.{name}: expected a length in [0, 1) m, got {v!r}")
             object.__setattr__(self, name, float(v))
-        for name in ("upper_arm_length_sd_m", "lost_timeout_s", "time_jump_s", "flag_hold_s", "bridge_gap_s", "slack_tolerance_m"):
+        for name in ("upper_arm_length_sd_m", "sensor_to_elbow_sd_m", "sensor_lateral_sd_m", "lost_timeout_s", "time_jump_s", "flag_hold_s", "bridge_gap_s", "slack_tolerance_m"):
             v = getattr(self, name)
             if v is None and name == "slack_tolerance_m":
                 continue
@@ -95,12 +101,15 @@ class TrackerConfig:
 
         upper_arm_length_m, sensor_to_elbow_m: the therapist's measurements (m), None to take
         the device's ``params["upper_arm_length_m"]`` / ``params["imu_to_elbow_m"]``, else the
-        defaults (0.30 m, 0.15 m). Arm side and nominal shoulder are the device's."""
+        defaults (0.30 m, 0.15 m). The lateral offset is the device's
+        ``params["imu_lateral_offset_m"]`` (default 0); arm side and nominal shoulder are the
+        device's."""
         l_a = measured_upper_arm_length(info, upper_arm_length_m)
         d_e = sensor_to_elbow_m if sensor_to_elbow_m is not None else info.params.get("imu_to_elbow_m")
         return cls(arm_side=info.arm_side,
                    upper_arm_length_m=DEFAULT_UPPER_ARM_LENGTH_M if l_a is None else l_a,
                    sensor_to_elbow_m=DEFAULT_SENSOR_TO_ELBOW_M if d_e is None else d_e,
+                   sensor_lateral_m=info.params.get("imu_lateral_offset_m", 0.0),
                    nominal_shoulder=info.nominal_shoulder)
 
 

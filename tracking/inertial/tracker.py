@@ -43,6 +43,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.signal import detrend as scipy_detrend
 
 from tracking.hal import ImuSample, RobotSample, SourceInfo
 from tracking.inertial import arm
@@ -50,8 +51,8 @@ from tracking.inertial.body_calibration import BodyCalibrationParams, UpperArmLe
 from tracking.inertial.buffer import SampleBuffer
 from tracking.inertial.clock import JumpConfirmation
 from tracking.inertial.heading import DEFAULT, PUBLISHED, HeadingEstimator, HeadingParams, Verdict, WindowResult
-from tracking.inertial.joint_acceleration import (angular_acceleration, joint_acceleration,
-                                                   joint_specific_force, lowpass, second_derivative)
+from tracking.inertial.joint_acceleration import angular_acceleration, lowpass, second_derivative
+from tracking.inertial.lever_arm import LeverArmEstimator, LeverArmParams, joint_acceleration_basis
 from tracking.inertial.orientation import OrientationFilter
 from tracking.inertial.reanchor import predict_shoulder, reanchored_quat, upper_arm_axis
 from tracking.inertial.rest import RestParams, RestState, derotate
@@ -74,6 +75,7 @@ class InertialParams:
     rest: RestParams (``tracking.inertial.rest``): rest detection, the heading through rest,
     its uncertainty and trust.
     body: the online estimation of the upper-arm length (``tracking.inertial.body_calibration``).
+    lever: the online estimation of the IMU's lever arm p_E (``tracking.inertial.lever_arm``).
     """
 
     heading: HeadingParams = DEFAULT
@@ -82,18 +84,21 @@ class InertialParams:
     motion_bias: bool = True
     rest: RestParams = RestParams()
     body: BodyCalibrationParams = BodyCalibrationParams()
+    lever: LeverArmParams = LeverArmParams()
 
 
 DEFAULT_PARAMS = InertialParams(heading=DEFAULT)
 PUBLISHED_PARAMS = InertialParams(heading=PUBLISHED, rest=RestParams(follow_bias=False),
-                                  body=BodyCalibrationParams(enabled=False))
+                                  body=BodyCalibrationParams(enabled=False), lever=LeverArmParams(enabled=False))
 
 
 @dataclass(frozen=True)
 class InertialCoefficients:
     """Constants derived once from the source's rates, the config and the params.
 
-    fs_imu, fs_robot: Hz. p_E: (3,) m, the elbow relative to the sensor in frame A (Eq. 1).
+    fs_imu, fs_robot: Hz. p_E: (3,) m, the configured elbow relative to the sensor in frame A
+    (Eq. 1; the sensor lies lateral, +z_A on a right arm, so the elbow is at -z_A from it): the
+    prior of the lever-arm estimate. p_E_sd: (3,) m its sds.
     publish_period_s: least time between two states published on IMU samples (one robot
     period, less a rounding margin). imu_rows, robot_rows: ring-buffer capacities holding a
     heading window with its settling time and two steps; estimate_rows: every 5th shoulder
@@ -103,6 +108,7 @@ class InertialCoefficients:
     fs_imu: float
     fs_robot: float
     p_E: np.ndarray
+    p_E_sd: np.ndarray
     publish_period_s: float
     imu_rows: int
     robot_rows: int
@@ -117,8 +123,10 @@ class InertialCoefficients:
         fs_imu, fs_robot = float(rates["imu"]), float(rates["robot"])
         hp = params.heading
         keep_s = hp.window_s + hp.settle_s + 2 * hp.step_s
+        lateral = 1.0 if config.arm_side == "right" else -1.0  # lateral is +z_A on a right arm
         return cls(fs_imu=fs_imu, fs_robot=fs_robot,
-                   p_E=np.array([config.sensor_to_elbow_m, 0.0, 0.0]),
+                   p_E=np.array([config.sensor_to_elbow_m, 0.0, -lateral * config.sensor_lateral_m]),
+                   p_E_sd=np.array([config.sensor_to_elbow_sd_m, params.lever.anterior_sd_m, config.sensor_lateral_sd_m]),
                    publish_period_s=1.0 / fs_robot - 1e-9,
                    imu_rows=int(keep_s * fs_imu) + 16, robot_rows=int(keep_s * fs_robot) + 16,
                    estimate_rows=int(ANCHOR_HISTORY_S * fs_robot / 5) + 4,
@@ -216,6 +224,8 @@ class InertialTracker:
         # the patient's upper-arm length outlives restarts, like the orientation filter's bias
         self.body = UpperArmLengthEstimator(cfg.upper_arm_length_m, cfg.upper_arm_length_sd_m,
                                             self.nominal_shoulder, params.body)
+        configured = self.coeffs.p_E if params.lever.lateral else self.coeffs.p_E * [1.0, 1.0, 0.0]
+        self.lever = LeverArmEstimator(self.coeffs.p_E, self.coeffs.p_E_sd, configured, params.lever)
         self._n_est = 0  # shoulder estimates published while converged (every 5th is kept)
         self.diag = Diagnostics() if diagnostics else None
         self.state: TrackingState | None = None
@@ -380,10 +390,11 @@ class InertialTracker:
         return self.nominal_shoulder
 
     # ------------------------------------------------------------------ heading window
-    def window_signals(self, t_now: float):
-        """The processed signals of the current window: robot times, IMU joint acceleration
-        in I (Eq. 1-2, low-passed, at the robot times), robot joint acceleration (low-passed)
-        and robot joint positions; None when there is too little data."""
+    def window_basis(self, t_now: float):
+        """The current window's signals at the robot times, before the lever arm is chosen:
+        robot times, a_0 (N, 3) and G (N, 3, 3) of Eq. 18 (the IMU joint acceleration in I is
+        a_0 + G p_E, Eq. 1-2, low-passed), the robot's joint acceleration (low-passed) and its
+        joint positions; None when there is too little data."""
         hp = self.params.heading
         st = self._st
         t0 = t_now - hp.window_s - hp.settle_s
@@ -392,31 +403,58 @@ class InertialTracker:
         if len(ti) < 16 or len(tr) < 8:
             return None
         gd = angular_acceleration(imu["gyr"], self.coeffs.fs_imu, hp.gyr_cutoff_hz, hp.filter_order)
-        f = joint_specific_force(imu["acc"], imu["gyr"], gd, self.coeffs.p_E)  # Eq. 1
-        a = joint_acceleration(imu["quat"], f)  # Eq. 2
-        a = derotate(a, imu["drift"])  # into the frame whose heading the bias drift C does not move
-        a = lowpass(a, self.coeffs.fs_imu, hp.acc_cutoff_hz, hp.filter_order, hp.zero_phase)
+        a0, G = joint_acceleration_basis(imu["quat"], imu["acc"], imu["gyr"], gd)  # Eq. 1-2, 18
+        # into the frame whose heading the bias drift C does not move (a rotation: a_0 and G alike)
+        a0 = derotate(a0, imu["drift"])
+        G = np.stack([derotate(G[:, :, k], imu["drift"]) for k in range(3)], axis=2)
+        aG = lowpass(np.concatenate([a0, G.reshape(-1, 9)], axis=1), self.coeffs.fs_imu, hp.acc_cutoff_hz,
+                     hp.filter_order, hp.zero_phase)
         keep = tr <= ti[-1]
         tr = tr[keep]
         pos = rob["elbow"][keep]
         if len(tr) < 8:
             return None
-        a_r = np.column_stack([np.interp(tr, ti, a[:, k]) for k in range(3)])
+        aG_r = np.column_stack([np.interp(tr, ti, aG[:, k]) for k in range(12)])
         pdd = second_derivative(tr, pos)
         pdd = lowpass(pdd, self.coeffs.fs_robot, hp.acc_cutoff_hz, hp.filter_order, hp.zero_phase)
         if tr[0] < st.signals_from:  # after a gap: the filters' start-up is not part of any window
             keep = tr >= st.signals_from
-            tr, a_r, pdd, pos = tr[keep], a_r[keep], pdd[keep], pos[keep]
+            tr, aG_r, pdd, pos = tr[keep], aG_r[keep], pdd[keep], pos[keep]
             if len(tr) < 8:
                 return None
-        return tr, a_r, pdd, pos
+        return tr, aG_r[:, :3], aG_r[:, 3:].reshape(-1, 3, 3), pdd, pos
+
+    def window_signals(self, t_now: float):
+        """The processed signals of the current window: robot times, IMU joint acceleration
+        in I (Eq. 1-2 with the current lever arm, low-passed, at the robot times), robot joint
+        acceleration (low-passed) and robot joint positions; None when there is too little data."""
+        b = self.window_basis(t_now)
+        if b is None:
+            return None
+        tr, a0, G, pdd, pos = b
+        return tr, a0 + G @ self.lever.applied, pdd, pos
+
+    def _update_lever(self, t_now: float, res: WindowResult, basis) -> None:
+        """Eq. 20-21 with the trailing ``lever.window_s`` of an accepted window, at its heading."""
+        tr, a0, G, pdd, _ = basis
+        sel = tr > t_now - self.params.lever.window_s
+        if np.count_nonzero(sel) < 8:
+            return
+        tw = tr[sel]
+        n = len(tw)
+        sig = scipy_detrend(np.concatenate([a0[sel], G[sel].reshape(n, 9), pdd[sel]], axis=1), axis=0, type="linear")
+        delta = res.estimate + self.heading.rate * (tw - res.t_ref)
+        self.lever.update(tw, sig[:, :3], sig[:, 3:12].reshape(n, 3, 3), sig[:, 12:], delta)
 
     def _update_heading(self, t_now: float) -> None:
-        sig = self.window_signals(t_now)
-        if sig is None:
+        basis = self.window_basis(t_now)
+        if basis is None:
             res = WindowResult(t_now, Verdict.SHORT, converged=self.heading.converged)
         else:
-            res = self.heading.update(t_now, *sig)
+            tr, a0, G, pdd, pos = basis
+            res = self.heading.update(t_now, tr, a0 + G @ self.lever.applied, pdd, pos)
+            if res.verdict == Verdict.ACCEPTED and res.converged:
+                self._update_lever(t_now, res, basis)
         self.windows.append(res)
         self.body.close_window(self.heading.converged)
         if len(self.windows) > 20000:  # hours of updates: keep the recent ones
