@@ -157,6 +157,9 @@ class HeadingParams:
     drift: bool = False  # estimate the drift rate of the offset and extrapolate to now
     rate_history_s: float = 60.0  # estimates used for the drift rate
     rate_min_window_s: float = 20.0  # only estimates of windows this long feed the drift rate
+    converging_rate: bool = False  # until converged, the short converging windows' estimates feed the
+    # drift rate too (a line through >= 3 of them spanning >= 2 steps), so that successive
+    # estimates under a large gyroscope bias agree once the drift is removed
     max_rate_deg_s: float = 1.0  # drift rates beyond this are clipped (MEMS gyroscopes after
     # the 6-D filter's bias estimation: 0.1-0.8 deg/s, paper section 4.3)
     max_extrapolation_s: float = 30.0  # extrapolate the drift at most this long
@@ -210,6 +213,7 @@ DEFAULT = HeadingParams(
     min_coherence=0.9,  # windows whose signals disagree in shape (start-up inclination error) are skipped
     still_motion_acc=0.05,  # small movements on the spot (elbow inside the sphere) still excite the heading
     converging_window_s=8.0,  # until converged: the last 8 s only, so the start-up is forgotten soon
+    converging_rate=True,  # a gyroscope bias of 1 deg/s drifts 4 deg between two 4-s updates
     outlier_deg=10.0,
     bias_sigma_init_dps=2.0,
 )
@@ -422,7 +426,10 @@ class HeadingEstimator:
         prev = self.history[-1] if self.history else None
         if prev is not None:
             step = est - prev[1] - (self._fit.rate if (p.drift and self._fit) else 0.0) * (t_ref - prev[0])
-            self.run = self.run + 1 if abs(step) <= p.converge_tol_deg * deg else 1
+            agree = abs(step) <= p.converge_tol_deg * deg
+            if p.converging_rate and not self.converged:  # the rate of short windows is noisy: either agreement counts
+                agree = agree or abs(est - prev[1]) <= p.converge_tol_deg * deg
+            self.run = self.run + 1 if agree else 1
         else:
             self.run = 1
         self.history.append((t_ref, est, length))
@@ -437,10 +444,13 @@ class HeadingEstimator:
         if not p.drift:
             return _Fit(t_ref, est, 0.0, t_ref)
         # by default only full-length windows: the short start-up windows are the noisiest
+        converging = p.converging_rate and not self.converged
+        min_window = p.first_window_s if converging else p.rate_min_window_s
+        min_span = 2 * p.step_s if converging else 10.0
         h = np.array([x[:2] for x in self.history
-                      if x[0] >= t_ref - p.rate_history_s and x[2] >= p.rate_min_window_s - 1e-6]).reshape(-1, 2)
+                      if x[0] >= t_ref - p.rate_history_s and x[2] >= min_window - 1e-6]).reshape(-1, 2)
         rate = self._fit.rate if self._fit is not None else 0.0
-        if len(h) >= 3 and h[-1, 0] - h[0, 0] >= 10.0:
+        if len(h) >= 3 and h[-1, 0] - h[0, 0] >= min_span - 1e-6:
             tt = h[:, 0] - t_ref
             A = np.column_stack([np.ones_like(tt), tt])
             (c0, c1), *_ = np.linalg.lstsq(A, h[:, 1], rcond=None)
