@@ -186,3 +186,17 @@ def test_detrend_mean_and_linear_remove_what_they_name():
             _feed(est, lambda t: np.full_like(t, 40 * DEG), 40.0, 4.0, imu_error=bias)
             est_ok[kind, d] = abs(est.offset(40.0) / DEG - 40.0)
         assert est_ok[kind, kind] < 0.5 < est_ok[kind, Detrend.NONE]
+
+
+def test_a_drift_of_one_degree_per_second_converges_like_a_constant_offset():
+    # 1 deg/s moves the offset 4 deg between two 4-s updates, beyond the 3-deg agreement; the
+    # drift line through the converging windows removes it (HeadingParams.converging_rate)
+    rate = 1.0 * DEG
+    p = DEFAULT.with_(lag_compensation=False)
+    t_conv = {}
+    for name, params in (("with", p), ("without", p.with_(converging_rate=False))):
+        est = HeadingEstimator(params)
+        res = _feed(est, lambda t: 50 * DEG + rate * t, 60.0, 4.0)
+        t_conv[name] = next((r.t for r in res if r.converged), math.inf)
+    assert t_conv["with"] <= 28.0  # first estimate at 8 s, a rate after three, then three agreeing
+    assert t_conv["without"] > 60.0

@@ -6,7 +6,8 @@ import pytest
 from tracking.evaluation import metrics as M
 from tracking.hal import ImuSample, RobotSample
 from tracking.sim.analytic_arm import synthetic_session
-from tracking.inertial.tracker import make_inertial_tracker, make_published_tracker
+from tracking.inertial.body_calibration import BodyCalibrationParams
+from tracking.inertial.tracker import InertialParams, make_inertial_tracker, make_published_tracker
 from tracking.state import CONVERGING, DEGRADED, OK, make_tracker
 from tracking.tracker_config import TrackerConfig
 
@@ -107,14 +108,20 @@ def test_the_config_sets_the_lengths_and_the_source_the_defaults(session):
     tr = make_inertial_tracker(info, None)
     assert tr.config.upper_arm_length_m == pytest.approx(0.30) and tr.config.sensor_to_elbow_m == pytest.approx(0.15)
     assert np.allclose(tr.nominal_shoulder, info.nominal_shoulder)
-    # the shoulder is the elbow less l_A along the arm (Eq. 12): a longer l_A moves it by the difference
-    short, long_ = (make_inertial_tracker(info, TrackerConfig.from_source(info, upper_arm_length_m=l_a))
-                    for l_a in (0.28, 0.33))
-    pairs = [(a, b) for s in samples[:4000] for a, b in [(short.push(s), long_.push(s))]
-             if a is not None and a.shoulder is not None]
-    assert len(pairs) > 50
-    for a, b in pairs[-5:]:
-        assert np.linalg.norm(a.shoulder - b.shoulder) == pytest.approx(0.05, abs=1e-9)
+    # the shoulder is the elbow less l_A along the arm (Eq. 12): with the configured l_A kept, a
+    # longer one moves it by the difference; estimated (the default), both approach the same l_A
+    fixed = InertialParams(body=BodyCalibrationParams(enabled=False))
+    for params, expected in ((fixed, 0.05), (InertialParams(), None)):
+        short, long_ = (make_inertial_tracker(info, TrackerConfig.from_source(info, upper_arm_length_m=l_a), params=params)
+                        for l_a in (0.28, 0.33))
+        pairs = [(a, b) for s in samples[:4000] for a, b in [(short.push(s), long_.push(s))]
+                 if a is not None and a.shoulder is not None]
+        assert len(pairs) > 50
+        for a, b in pairs[-5:]:
+            d = np.linalg.norm(a.shoulder - b.shoulder)
+            assert d == pytest.approx(expected, abs=1e-9) if expected else d < 0.015
+        if expected is None:
+            assert abs(short.body.length_m - long_.body.length_m) < 0.015 and short.body.st.accepted > 0
 
 
 @pytest.mark.parametrize("profile", ["proper", "compensatory"])

@@ -1,4 +1,6 @@
 """SimulatedSource: a SensorSource of time-ordered merged samples, deterministic, truth beside."""
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -6,7 +8,7 @@ from tracking.hal import ImuSample, RobotSample, SensorSource
 from tracking.sim.analytic_motion import AnalyticMotion
 from tracking.sim.sensor_config import SensorConfig
 from tracking.truth.end_effector import read_truth, write_truth
-from tracking.sim.source import SimulatedSource, sample_times
+from tracking.sim.source import SimulatedSource, sample_times, session_sensor_seed
 
 
 @pytest.fixture(scope="module")
@@ -178,3 +180,25 @@ def test_params_carry_the_setup_geometry_through_record_and_replay(tmp_path):
 def test_a_motion_without_path_or_subject_gives_no_setup_geometry():
     src = SimulatedSource(motion=AnalyticMotion(duration=2.0), duration=0.5)
     assert not any(k.startswith("path_centre") or k == "cuff_to_palm_m" for k in src.info.params)
+
+
+def test_a_subject_file_seeds_by_its_name_not_by_the_path_it_is_given_by(tmp_path, monkeypatch):
+    (tmp_path / "me.toml").write_text('name = "patient-7"\nbase = "S2"\n')
+    monkeypatch.chdir(tmp_path)
+    rel = SimulatedSource("me.toml", "proper", duration=2.0)
+    absolute = SimulatedSource(str(tmp_path / "me.toml"), "proper", duration=2.0)
+    assert rel.sensor_seed == absolute.sensor_seed == session_sensor_seed(0, "patient-7")
+    assert rel.truth.meta["subject"] == "patient-7"
+    assert np.array_equal(rel.arrays().gyr, absolute.arrays().gyr)
+
+
+def test_the_sensor_file_can_misplace_the_imu_against_its_configuration():
+    base = SensorConfig()
+    moved = replace(base, calibration=replace(base.calibration, imu_to_elbow_error_m=-0.05,
+                                              imu_lateral_offset_error_m=0.02))
+    a = SimulatedSource("S1", "proper", duration=2.0, sensors=base)
+    b = SimulatedSource("S1", "proper", duration=2.0, sensors=moved)
+    assert a.info.params["imu_to_elbow_m"] == pytest.approx(0.15) and a.info.params["imu_lateral_offset_m"] == pytest.approx(0.04)
+    assert b.info.params["imu_to_elbow_m"] == pytest.approx(0.10) and b.info.params["imu_lateral_offset_m"] == pytest.approx(0.06)
+    # what is configured changes, not where the sensor is
+    assert np.array_equal(a.arrays().acc, b.arrays().acc)

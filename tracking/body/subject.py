@@ -174,7 +174,6 @@ def load_subject(name_or_path: str | Path, arm_side: str | None = None) -> Subje
         base_name = check_choice(str(path), "base", data.pop("base", DEFAULT_BASE), list_subjects())
         base = dict(read_named_toml(base_name, ASSETS_SUBJECTS, "subject", list_subjects)[1])
     check_known(str(path), data, [f.name for f in fields(Subject)])
-    base.pop("name", None)  # a file is its own subject: named by its ``name`` or its file name
     merged = {**base, **data}
     merged.setdefault("name", path.stem)
     if arm_side is not None:

@@ -68,6 +68,8 @@ class LeverArmParams:
     includes it.
     residual_sd: sigma_r of Eq. 19, m/s^2 (the low-passed joint accelerations' disagreement).
     window_s: the trailing part of each heading window used, s.
+    every: use every this many-th accepted, converged heading window (the estimate changes
+    slowly; the basis costs four times Eq. 1-2).
     samples_per_s: effective independent samples per second of the low-passed signals
     (twice the 0.5-Hz cutoff).
     max_residual: windows with a larger residual RMS (at the current p) are refused, m/s^2.
@@ -79,6 +81,7 @@ class LeverArmParams:
     lateral: bool = False
     residual_sd: float = 0.03
     window_s: float = 8.0
+    every: int = 2
     samples_per_s: float = 1.0
     max_residual: float = 0.15
     anterior_sd_m: float = 0.005
@@ -107,7 +110,16 @@ class LeverArmEstimator:
         self.g = np.zeros(3)
         self.accepted = 0
         self.refused = 0
+        self._eligible = 0
         self._p = self.prior.copy()
+
+    def due(self, eligible: bool) -> bool:
+        """Whether to update with the current heading window (``eligible``: accepted with a
+        converged heading): every ``params.every``-th eligible window."""
+        if not (self.p.enabled and eligible):
+            return False
+        self._eligible += 1
+        return self._eligible % self.p.every == 0
 
     @property
     def p_E(self) -> np.ndarray:

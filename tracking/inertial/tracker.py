@@ -51,7 +51,8 @@ from tracking.inertial.body_calibration import BodyCalibrationParams, UpperArmLe
 from tracking.inertial.buffer import SampleBuffer
 from tracking.inertial.clock import JumpConfirmation
 from tracking.inertial.heading import DEFAULT, PUBLISHED, HeadingEstimator, HeadingParams, Verdict, WindowResult
-from tracking.inertial.joint_acceleration import angular_acceleration, lowpass, second_derivative
+from tracking.inertial.joint_acceleration import (angular_acceleration, joint_acceleration,
+                                                   joint_specific_force, lowpass, second_derivative)
 from tracking.inertial.lever_arm import LeverArmEstimator, LeverArmParams, joint_acceleration_basis
 from tracking.inertial.orientation import OrientationFilter
 from tracking.inertial.reanchor import predict_shoulder, reanchored_quat, upper_arm_axis
@@ -390,71 +391,73 @@ class InertialTracker:
         return self.nominal_shoulder
 
     # ------------------------------------------------------------------ heading window
-    def window_basis(self, t_now: float):
-        """The current window's signals at the robot times, before the lever arm is chosen:
-        robot times, a_0 (N, 3) and G (N, 3, 3) of Eq. 18 (the IMU joint acceleration in I is
-        a_0 + G p_E, Eq. 1-2, low-passed), the robot's joint acceleration (low-passed) and its
-        joint positions; None when there is too little data."""
+    def _window(self, t_now: float, span_s: float, p_E: np.ndarray | None):
+        """The last ``span_s`` of signals at the robot times: robot times, the IMU side,
+        the robot's joint acceleration (low-passed) and its joint positions; None when there
+        is too little data. The IMU side: with ``p_E`` the joint acceleration in I (N, 3) (Eq.
+        1-2, low-passed); with None the basis of Eq. 18, (N, 12): a_0 and G column by column
+        (the joint acceleration is a_0 + G p for any lever arm p)."""
         hp = self.params.heading
         st = self._st
-        t0 = t_now - hp.window_s - hp.settle_s
+        t0 = t_now - span_s
         ti, imu = st.imu.since(t0)
         tr, rob = st.robot.since(max(t0, ti[0] if len(ti) else t0))
         if len(ti) < 16 or len(tr) < 8:
             return None
         gd = angular_acceleration(imu["gyr"], self.coeffs.fs_imu, hp.gyr_cutoff_hz, hp.filter_order)
-        a0, G = joint_acceleration_basis(imu["quat"], imu["acc"], imu["gyr"], gd)  # Eq. 1-2, 18
-        # into the frame whose heading the bias drift C does not move (a rotation: a_0 and G alike)
-        a0 = derotate(a0, imu["drift"])
-        G = np.stack([derotate(G[:, :, k], imu["drift"]) for k in range(3)], axis=2)
-        aG = lowpass(np.concatenate([a0, G.reshape(-1, 9)], axis=1), self.coeffs.fs_imu, hp.acc_cutoff_hz,
-                     hp.filter_order, hp.zero_phase)
+        if p_E is not None:
+            a = joint_acceleration(imu["quat"], joint_specific_force(imu["acc"], imu["gyr"], gd, p_E))  # Eq. 1-2
+            a = derotate(a, imu["drift"])  # into the frame whose heading the bias drift C does not move
+        else:
+            a0, G = joint_acceleration_basis(imu["quat"], imu["acc"], imu["gyr"], gd)  # Eq. 18
+            G = np.stack([derotate(G[:, :, k], imu["drift"]) for k in range(3)], axis=2)  # each column rotated
+            a = np.concatenate([derotate(a0, imu["drift"]), G.reshape(-1, 9)], axis=1)
+        a = lowpass(a, self.coeffs.fs_imu, hp.acc_cutoff_hz, hp.filter_order, hp.zero_phase)
         keep = tr <= ti[-1]
         tr = tr[keep]
         pos = rob["elbow"][keep]
         if len(tr) < 8:
             return None
-        aG_r = np.column_stack([np.interp(tr, ti, aG[:, k]) for k in range(12)])
+        a_r = np.column_stack([np.interp(tr, ti, a[:, k]) for k in range(a.shape[1])])
         pdd = second_derivative(tr, pos)
         pdd = lowpass(pdd, self.coeffs.fs_robot, hp.acc_cutoff_hz, hp.filter_order, hp.zero_phase)
         if tr[0] < st.signals_from:  # after a gap: the filters' start-up is not part of any window
             keep = tr >= st.signals_from
-            tr, aG_r, pdd, pos = tr[keep], aG_r[keep], pdd[keep], pos[keep]
+            tr, a_r, pdd, pos = tr[keep], a_r[keep], pdd[keep], pos[keep]
             if len(tr) < 8:
                 return None
-        return tr, aG_r[:, :3], aG_r[:, 3:].reshape(-1, 3, 3), pdd, pos
+        return tr, a_r, pdd, pos
 
     def window_signals(self, t_now: float):
         """The processed signals of the current window: robot times, IMU joint acceleration
-        in I (Eq. 1-2 with the current lever arm, low-passed, at the robot times), robot joint
+        in I (Eq. 1-2 with the applied lever arm, low-passed, at the robot times), robot joint
         acceleration (low-passed) and robot joint positions; None when there is too little data."""
-        b = self.window_basis(t_now)
-        if b is None:
-            return None
-        tr, a0, G, pdd, pos = b
-        return tr, a0 + G @ self.lever.applied, pdd, pos
+        hp = self.params.heading
+        return self._window(t_now, hp.window_s + hp.settle_s, self.lever.applied)
 
-    def _update_lever(self, t_now: float, res: WindowResult, basis) -> None:
-        """Eq. 20-21 with the trailing ``lever.window_s`` of an accepted window, at its heading."""
-        tr, a0, G, pdd, _ = basis
-        sel = tr > t_now - self.params.lever.window_s
-        if np.count_nonzero(sel) < 8:
+    def _update_lever(self, t_now: float, res: WindowResult) -> None:
+        """Eq. 20-21 with the last ``lever.window_s`` of an accepted window, at its heading."""
+        lp = self.params.lever
+        sig = self._window(t_now, lp.window_s + self.params.heading.settle_s, None)
+        if sig is None:
             return
-        tw = tr[sel]
-        n = len(tw)
-        sig = scipy_detrend(np.concatenate([a0[sel], G[sel].reshape(n, 9), pdd[sel]], axis=1), axis=0, type="linear")
-        delta = res.estimate + self.heading.rate * (tw - res.t_ref)
-        self.lever.update(tw, sig[:, :3], sig[:, 3:12].reshape(n, 3, 3), sig[:, 12:], delta)
+        tr, basis, pdd, _ = sig
+        sel = tr > t_now - lp.window_s
+        n = int(np.count_nonzero(sel))
+        if n < 8:
+            return
+        x = scipy_detrend(np.concatenate([basis[sel], pdd[sel]], axis=1), axis=0, type="linear")
+        delta = res.estimate + self.heading.rate * (tr[sel] - res.t_ref)
+        self.lever.update(tr[sel], x[:, :3], x[:, 3:12].reshape(n, 3, 3), x[:, 12:], delta)
 
     def _update_heading(self, t_now: float) -> None:
-        basis = self.window_basis(t_now)
-        if basis is None:
+        sig = self.window_signals(t_now)
+        if sig is None:
             res = WindowResult(t_now, Verdict.SHORT, converged=self.heading.converged)
         else:
-            tr, a0, G, pdd, pos = basis
-            res = self.heading.update(t_now, tr, a0 + G @ self.lever.applied, pdd, pos)
-            if res.verdict == Verdict.ACCEPTED and res.converged:
-                self._update_lever(t_now, res, basis)
+            res = self.heading.update(t_now, *sig)
+        if self.lever.due(res.verdict == Verdict.ACCEPTED and res.converged):
+            self._update_lever(t_now, res)
         self.windows.append(res)
         self.body.close_window(self.heading.converged)
         if len(self.windows) > 20000:  # hours of updates: keep the recent ones
