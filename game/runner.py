@@ -349,6 +349,7 @@ class SessionRunner:
             "nominal_shoulder": None if self.calibration.nominal is None else self.calibration.nominal.tolist(),
             "calibration_s": self.t_play,
             "calibration": self.calibration_record(),
+            "body_calibration": None if self.state is None or self.state.body_calibration is None else self.state.body_calibration.to_dict(),
             "duration_s": 0.0 if ex is None else ex.elapsed(),
             "cycles": cycles,
             "counts": sess.counts(cycles),

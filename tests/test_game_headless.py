@@ -129,6 +129,10 @@ def test_short_proper_session(tmp_path, capsys):
     check_screens(out, data, expect_warning=False, expect_calm=True)
     assert data["duration_s"] == pytest.approx(30.0, abs=0.1)
     assert check_audio(data) == []  # no warning cue while the shoulder stays in place
+    # the tracker's own l_A, within its tape prior's reach of the configured one, and the IMU's position
+    body, configured = data["body_calibration"], data["source"]["info"]["params"]
+    assert abs(body["upper_arm_length_m"] - configured["upper_arm_length_m"]) < 0.05
+    assert 0 < body["upper_arm_length_sd_m"] < 0.02 and 0.05 < body["sensor_to_elbow_m"] < 0.25
 
 
 def test_default_command_is_the_paper_session():

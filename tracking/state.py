@@ -42,6 +42,29 @@ UNTRUSTED_FLAGS = frozenset({"imu_lost", "heading_uncertain"})
 
 
 @dataclass(frozen=True)
+class BodyCalibration:
+    """A tracker's own estimate of the patient's and the sensor's geometry, m.
+
+    upper_arm_length_m / _sd_m: l_A (GH centre to elbow) and its sd; upper_arm_converged: the
+    sd is below the tracker's threshold. sensor_to_elbow_m, sensor_lateral_m (and _sd_m): the
+    IMU's position on the upper arm (along the humerus from the elbow, lateral of its axis);
+    sensor_observable: the movement so far has informed them more than their prior.
+    """
+
+    upper_arm_length_m: float
+    upper_arm_length_sd_m: float
+    upper_arm_converged: bool
+    sensor_to_elbow_m: float
+    sensor_to_elbow_sd_m: float
+    sensor_lateral_m: float
+    sensor_lateral_sd_m: float
+    sensor_observable: bool
+
+    def to_dict(self) -> dict:
+        return {k: (round(v, 4) if isinstance(v, float) else v) for k, v in self.__dict__.items()}
+
+
+@dataclass(frozen=True)
 class TrackingState:
     """One estimate of the arm, robot frame R (metres, radians).
 
@@ -53,6 +76,7 @@ class TrackingState:
     gh_angles: (3,) rad, gleno-humeral angles (YXZ, see tracking.optical) where known.
     heading_offset: rad, estimated heading offset between IMU reference and robot frame.
     status: CONVERGING, OK, DEGRADED or LOST; flags: reasons (keys of FLAG_MESSAGES).
+    body_calibration: the tracker's estimate of the lengths it uses, when it estimates them.
     """
 
     t: float
@@ -67,6 +91,7 @@ class TrackingState:
     status: str = CONVERGING
     flags: tuple[str, ...] = ()
     convergence: float = 0.0  # 0..1 progress towards OK, for the calibration scene
+    body_calibration: BodyCalibration | None = None
 
     @property
     def shoulder_displacement(self) -> float | None:

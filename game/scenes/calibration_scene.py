@@ -81,6 +81,12 @@ class CalibrationScene(Scene):
         st = r.state
         if st is not None:
             hud.text(surface, f"tracking: {st.status}   t = {r.t_game:.0f} s", (140, 570), 32, hud.MUTED)
+        if st is not None and st.body_calibration is not None:
+            b = st.body_calibration
+            hud.text(surface, f"upper arm {100 * b.upper_arm_length_m:.1f} +- {100 * b.upper_arm_length_sd_m:.1f} cm"
+                     f"{'' if b.upper_arm_converged else ' (estimating)'};  IMU {100 * b.sensor_to_elbow_m:.1f} cm from "
+                     f"the elbow, {100 * b.sensor_lateral_m:.1f} cm lateral{'' if b.sensor_observable else ' (estimating)'}",
+                     (140, 610), 30, hud.MUTED)
         messages = [] if st is None else st.messages()
         messages += [m for m in r.stream_problems() if m not in messages]
         hud.draw_status(surface, pygame.Rect(0, surface.get_height() - 56, surface.get_width(), 56), messages)

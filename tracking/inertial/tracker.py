@@ -58,7 +58,7 @@ from tracking.inertial.orientation import OrientationFilter
 from tracking.inertial.reanchor import predict_shoulder, reanchored_quat, upper_arm_axis
 from tracking.inertial.rest import RestParams, RestState, derotate
 from tracking.inertial.slack import RopeSlackDetector
-from tracking.state import CONVERGING, DEGRADED, OK, TrackingState
+from tracking.state import CONVERGING, DEGRADED, OK, BodyCalibration, TrackingState
 from tracking.tracker_config import TrackerConfig
 
 ANCHOR_HISTORY_S = 20.0  # s of shoulder estimates behind the shoulder prior after an IMU gap
@@ -227,6 +227,7 @@ class InertialTracker:
                                             self.nominal_shoulder, params.body)
         configured = self.coeffs.p_E if params.lever.lateral else self.coeffs.p_E * [1.0, 1.0, 0.0]
         self.lever = LeverArmEstimator(self.coeffs.p_E, self.coeffs.p_E_sd, configured, params.lever)
+        self.body_calibration = self._body_calibration()
         self._n_est = 0  # shoulder estimates published while converged (every 5th is kept)
         self.diag = Diagnostics() if diagnostics else None
         self.state: TrackingState | None = None
@@ -460,12 +461,22 @@ class InertialTracker:
             self._update_lever(t_now, res)
         self.windows.append(res)
         self.body.close_window(self.heading.converged)
+        self.body_calibration = self._body_calibration()
         if len(self.windows) > 20000:  # hours of updates: keep the recent ones
             del self.windows[:10000]
         if self._st.rest.after_window(res, self.heading, self.orientation.bias, self.params.rest):
             self._st.imu.data["drift"][:] = 0.0
         if self.heading.converged and res.verdict == Verdict.ACCEPTED:
             self._st.reestimating = False
+
+    def _body_calibration(self) -> BodyCalibration | None:
+        """The published estimate of l_A and of the IMU's position (None: neither estimated)."""
+        if not (self.body.active or self.params.lever.enabled):
+            return None
+        sd = self.lever.sd
+        return BodyCalibration(self.body.length_m, self.body.sd_m, self.body.converged,
+                               float(self.lever.p_E[0]), float(sd[0]), float(abs(self.lever.p_E[2])), float(sd[2]),
+                               self.lever.observable)
 
     # ------------------------------------------------------------------ output
     def _offset(self, t: float) -> float | None:
@@ -519,7 +530,8 @@ class InertialTracker:
             status = CONVERGING
         out = TrackingState(t=t, shoulder=shoulder, elbow=elbow, hand=hand, nominal_shoulder=self.nominal_shoulder,
                             upper_arm_quat=q_RA, elbow_angle=angle, heading_offset=delta, status=status,
-                            flags=tuple(flags), convergence=self.heading.convergence)
+                            flags=tuple(flags), convergence=self.heading.convergence,
+                            body_calibration=self.body_calibration)
         self.state = out
         st.t_pub = t
         if self.diag is not None:
