@@ -157,9 +157,7 @@ class HeadingParams:
     drift: bool = False  # estimate the drift rate of the offset and extrapolate to now
     rate_history_s: float = 60.0  # estimates used for the drift rate
     rate_min_window_s: float = 20.0  # only estimates of windows this long feed the drift rate
-    converging_rate: bool = False  # until converged, the short converging windows' estimates feed the
-    # drift rate too (a line through >= 3 of them spanning >= 2 steps), so that successive
-    # estimates under a large gyroscope bias agree once the drift is removed
+    converging_rate: bool = False  # until converged, converging windows feed the drift rate too (>= 3, >= 2 steps)
     max_rate_deg_s: float = 1.0  # drift rates beyond this are clipped (MEMS gyroscopes after
     # the 6-D filter's bias estimation: 0.1-0.8 deg/s, paper section 4.3)
     max_extrapolation_s: float = 30.0  # extrapolate the drift at most this long
@@ -426,9 +424,8 @@ class HeadingEstimator:
         prev = self.history[-1] if self.history else None
         if prev is not None:
             step = est - prev[1] - (self._fit.rate if (p.drift and self._fit) else 0.0) * (t_ref - prev[0])
-            agree = abs(step) <= p.converge_tol_deg * deg
-            if p.converging_rate and not self.converged:  # the rate of short windows is noisy: either agreement counts
-                agree = agree or abs(est - prev[1]) <= p.converge_tol_deg * deg
+            agree = abs(step) <= p.converge_tol_deg * deg  # a noisy short-window rate: either agreement counts
+            agree = agree or (p.converging_rate and not self.converged and abs(est - prev[1]) <= p.converge_tol_deg * deg)
             self.run = self.run + 1 if agree else 1
         else:
             self.run = 1

@@ -51,13 +51,12 @@ from tracking.inertial.body_calibration import BodyCalibrationParams, UpperArmLe
 from tracking.inertial.buffer import SampleBuffer
 from tracking.inertial.clock import JumpConfirmation
 from tracking.inertial.heading import DEFAULT, PUBLISHED, HeadingEstimator, HeadingParams, Verdict, WindowResult
-from tracking.inertial.joint_acceleration import (angular_acceleration, joint_acceleration,
-                                                   joint_specific_force, lowpass, second_derivative)
-from tracking.inertial.lever_arm import LeverArmEstimator, LeverArmParams, joint_acceleration_basis
+from tracking.inertial.lever_arm import LeverArmEstimator, LeverArmParams
 from tracking.inertial.orientation import OrientationFilter
 from tracking.inertial.reanchor import predict_shoulder, reanchored_quat, upper_arm_axis
-from tracking.inertial.rest import RestParams, RestState, derotate
+from tracking.inertial.rest import RestParams, RestState
 from tracking.inertial.slack import RopeSlackDetector
+from tracking.inertial.window import window_signals
 from tracking.state import CONVERGING, DEGRADED, OK, BodyCalibration, TrackingState
 from tracking.tracker_config import TrackerConfig
 
@@ -393,41 +392,9 @@ class InertialTracker:
 
     # ------------------------------------------------------------------ heading window
     def _window(self, t_now: float, span_s: float, p_E: np.ndarray | None):
-        """The last ``span_s`` of signals at the robot times: robot times, the IMU side,
-        the robot's joint acceleration (low-passed) and its joint positions; None when there
-        is too little data. The IMU side: with ``p_E`` the joint acceleration in I (N, 3) (Eq.
-        1-2, low-passed); with None the basis of Eq. 18, (N, 12): a_0 and G column by column
-        (the joint acceleration is a_0 + G p for any lever arm p)."""
-        hp = self.params.heading
-        st = self._st
-        t0 = t_now - span_s
-        ti, imu = st.imu.since(t0)
-        tr, rob = st.robot.since(max(t0, ti[0] if len(ti) else t0))
-        if len(ti) < 16 or len(tr) < 8:
-            return None
-        gd = angular_acceleration(imu["gyr"], self.coeffs.fs_imu, hp.gyr_cutoff_hz, hp.filter_order)
-        if p_E is not None:
-            a = joint_acceleration(imu["quat"], joint_specific_force(imu["acc"], imu["gyr"], gd, p_E))  # Eq. 1-2
-            a = derotate(a, imu["drift"])  # into the frame whose heading the bias drift C does not move
-        else:
-            a0, G = joint_acceleration_basis(imu["quat"], imu["acc"], imu["gyr"], gd)  # Eq. 18
-            G = np.stack([derotate(G[:, :, k], imu["drift"]) for k in range(3)], axis=2)  # each column rotated
-            a = np.concatenate([derotate(a0, imu["drift"]), G.reshape(-1, 9)], axis=1)
-        a = lowpass(a, self.coeffs.fs_imu, hp.acc_cutoff_hz, hp.filter_order, hp.zero_phase)
-        keep = tr <= ti[-1]
-        tr = tr[keep]
-        pos = rob["elbow"][keep]
-        if len(tr) < 8:
-            return None
-        a_r = np.column_stack([np.interp(tr, ti, a[:, k]) for k in range(a.shape[1])])
-        pdd = second_derivative(tr, pos)
-        pdd = lowpass(pdd, self.coeffs.fs_robot, hp.acc_cutoff_hz, hp.filter_order, hp.zero_phase)
-        if tr[0] < st.signals_from:  # after a gap: the filters' start-up is not part of any window
-            keep = tr >= st.signals_from
-            tr, a_r, pdd, pos = tr[keep], a_r[keep], pdd[keep], pos[keep]
-            if len(tr) < 8:
-                return None
-        return tr, a_r, pdd, pos
+        """``tracking.inertial.window.window_signals`` over the last ``span_s`` of the buffers."""
+        return window_signals(self._st.imu, self._st.robot, t_now - span_s, self._st.signals_from, p_E,
+                              self.coeffs.fs_imu, self.coeffs.fs_robot, self.params.heading)
 
     def window_signals(self, t_now: float):
         """The processed signals of the current window: robot times, IMU joint acceleration
