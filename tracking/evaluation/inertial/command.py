@@ -35,7 +35,7 @@ compares them with the simulation's truth:
 Hybrid errors count the states with status OK (heading converged); the conventional method
 counts every state. Heading errors: the applied offset against the true offset between
 the tracker's own 6-D frame and R. Outputs in DIR: ``*.md`` tables, ``*.csv``, ``fig12.png``,
-``heading.png``, ``summary.json``; ``--json FILE`` writes the headline figures only.
+``heading.png``, ``summary.json``; ``--json FILE`` writes the headline figures and ``per_subject`` (every subject's figures).
 """
 from __future__ import annotations
 
@@ -57,7 +57,7 @@ SUBJECTS = ("S1", "S2", "S3", "S4", "S5")
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", required=True, metavar="DIR", help="folder for the tables and figures")
-    p.add_argument("--json", metavar="FILE", help="also write the headline figures as JSON")
+    p.add_argument("--json", metavar="FILE", help="also write the headline figures and per_subject as JSON")
     p.add_argument("--subject-file", metavar="FILE", help="one custom subject (TOML) instead of S1..S5")
     p.add_argument("--sensor-file", metavar="FILE", help="sensor models (TOML) instead of the defaults")
     p.add_argument("--subjects", default=",".join(SUBJECTS), help="comma-separated shipped subjects (default S1..S5)")
@@ -111,7 +111,9 @@ def run(args: argparse.Namespace) -> int:
     summary = summarise(results)
     out = Path(args.out)
     write_outputs(out, results, summary)
-    headline = M.to_json(summary.headline.as_dict())
+    # the headline figures, pooled, and every subject's beside them
+    headline = M.to_json(summary.headline.as_dict()
+                         | {"per_subject": {s: f.as_dict() for s, f in summary.details.per_subject.items()}})
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
         Path(args.json).write_text(headline + "\n")
