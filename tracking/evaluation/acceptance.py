@@ -118,7 +118,7 @@ def evaluate_case(name: str, overlay: dict, profile: str, level: str, subjects, 
         specs = [SessionSpec(subject=s, profile=profile, level=level, seed=seed,
                              sensor_file=None if sensor_file is None else str(sensor_file),
                              sensitivity=False, variants=("default",)) for s in subjects]
-        results = run_specs(specs, jobs)
+        results = run_specs(specs, jobs, quiet=True)
         rows = [run_figures(r) for r in results]
         out["seeds"][str(seed)] = {"per_subject": {x.pop("subject"): x for x in rows}, "pooled": _pooled(results),
                                    "worst": _worst(rows)}
