@@ -36,6 +36,9 @@ from enum import StrEnum
 
 import numpy as np
 
+from tracking.inertial.lever_arm import LeverArmEstimator
+from tracking.state import BodyCalibration
+
 
 class BodyVerdict(StrEnum):
     """What the estimator did with one window (``BodyCalibrationState.verdict``)."""
@@ -165,3 +168,12 @@ class UpperArmLengthEstimator:
                 "upper_arm_length_prior_m": round(self.prior_m, 4), "converged": self.converged,
                 "windows_accepted": self.st.accepted, "windows_refused": self.st.refused,
                 "observable": self.active}
+
+
+def published_calibration(body: UpperArmLengthEstimator, lever: LeverArmEstimator) -> BodyCalibration | None:
+    """What a tracker publishes of its l_A and IMU-position estimates (None: neither estimated)."""
+    if not (body.active or lever.p.enabled):
+        return None
+    sd = lever.sd
+    return BodyCalibration(body.length_m, body.sd_m, body.converged, float(lever.p_E[0]), float(sd[0]),
+                           float(abs(lever.p_E[2])), float(sd[2]), lever.observable)

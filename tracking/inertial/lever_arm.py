@@ -34,6 +34,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.signal import detrend as scipy_detrend
 
 from tracking.geometry.rotations import quat_rotate
 from tracking.inertial.joint_acceleration import GRAVITY
@@ -163,6 +164,20 @@ class LeverArmEstimator:
         self._p = np.linalg.solve(self.L0 + self.H, self.L0 @ self.prior + self.g)
         self.accepted += 1
         return True
+
+    def update_window(self, t_now: float, sig, estimate: float, t_ref: float, rate: float) -> bool:
+        """``update`` with the last ``params.window_s`` of a window's basis ``sig`` (robot times,
+        (N, 12) basis, robot joint acceleration, positions: ``tracking.inertial.window``, or
+        None), detrended, at the heading estimate + rate (t - t_ref) (rad, rad/s)."""
+        if sig is None:
+            return False
+        tr, basis, pdd, _ = sig
+        sel = tr > t_now - self.p.window_s
+        n = int(np.count_nonzero(sel))
+        if n < 8:
+            return False
+        x = scipy_detrend(np.concatenate([basis[sel], pdd[sel]], axis=1), axis=0, type="linear")
+        return self.update(tr[sel], x[:, :3], x[:, 3:12].reshape(n, 3, 3), x[:, 12:], estimate + rate * (tr[sel] - t_ref))
 
     def summary(self) -> dict:
         """Estimate, uncertainty and observability (m), for diagnostics and session.json."""

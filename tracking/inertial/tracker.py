@@ -43,11 +43,10 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.signal import detrend as scipy_detrend
 
 from tracking.hal import ImuSample, RobotSample, SourceInfo
 from tracking.inertial import arm
-from tracking.inertial.body_calibration import BodyCalibrationParams, UpperArmLengthEstimator
+from tracking.inertial.body_calibration import BodyCalibrationParams, UpperArmLengthEstimator, published_calibration
 from tracking.inertial.buffer import SampleBuffer
 from tracking.inertial.clock import JumpConfirmation
 from tracking.inertial.heading import DEFAULT, PUBLISHED, HeadingEstimator, HeadingParams, Verdict, WindowResult
@@ -57,7 +56,7 @@ from tracking.inertial.reanchor import predict_shoulder, reanchored_quat, upper_
 from tracking.inertial.rest import RestParams, RestState
 from tracking.inertial.slack import RopeSlackDetector
 from tracking.inertial.window import window_signals
-from tracking.state import CONVERGING, DEGRADED, OK, BodyCalibration, TrackingState
+from tracking.state import CONVERGING, DEGRADED, OK, TrackingState
 from tracking.tracker_config import TrackerConfig
 
 ANCHOR_HISTORY_S = 20.0  # s of shoulder estimates behind the shoulder prior after an IMU gap
@@ -221,12 +220,11 @@ class InertialTracker:
         self._jump = JumpConfirmation(cfg.time_jump_s)
         self.orientation = OrientationFilter(self.coeffs.fs_imu, **self.coeffs.orientation)
         self.heading = HeadingEstimator(params.heading, self.coeffs.fs_robot)
-        # the patient's upper-arm length outlives restarts, like the orientation filter's bias
-        self.body = UpperArmLengthEstimator(cfg.upper_arm_length_m, cfg.upper_arm_length_sd_m,
-                                            self.nominal_shoulder, params.body)
+        # the patient's geometry outlives restarts, like the orientation filter's bias
+        self.body = UpperArmLengthEstimator(cfg.upper_arm_length_m, cfg.upper_arm_length_sd_m, self.nominal_shoulder, params.body)
         configured = self.coeffs.p_E if params.lever.lateral else self.coeffs.p_E * [1.0, 1.0, 0.0]
         self.lever = LeverArmEstimator(self.coeffs.p_E, self.coeffs.p_E_sd, configured, params.lever)
-        self.body_calibration = self._body_calibration()
+        self.body_calibration = published_calibration(self.body, self.lever)
         self._n_est = 0  # shoulder estimates published while converged (every 5th is kept)
         self.diag = Diagnostics() if diagnostics else None
         self.state: TrackingState | None = None
@@ -391,32 +389,13 @@ class InertialTracker:
         return self.nominal_shoulder
 
     # ------------------------------------------------------------------ heading window
-    def _window(self, t_now: float, span_s: float, p_E: np.ndarray | None):
-        """``tracking.inertial.window.window_signals`` over the last ``span_s`` of the buffers."""
-        return window_signals(self._st.imu, self._st.robot, t_now - span_s, self._st.signals_from, p_E,
-                              self.coeffs.fs_imu, self.coeffs.fs_robot, self.params.heading)
-
-    def window_signals(self, t_now: float):
-        """The processed signals of the current window: robot times, IMU joint acceleration
-        in I (Eq. 1-2 with the applied lever arm, low-passed, at the robot times), robot joint
-        acceleration (low-passed) and robot joint positions; None when there is too little data."""
+    def window_signals(self, t_now: float, span_s: float | None = None, basis: bool = False):
+        """``tracking.inertial.window.window_signals`` of the last ``span_s`` (default: the heading
+        window and its settling) with the applied lever arm, or the basis of Eq. 18."""
         hp = self.params.heading
-        return self._window(t_now, hp.window_s + hp.settle_s, self.lever.applied)
-
-    def _update_lever(self, t_now: float, res: WindowResult) -> None:
-        """Eq. 20-21 with the last ``lever.window_s`` of an accepted window, at its heading."""
-        lp = self.params.lever
-        sig = self._window(t_now, lp.window_s + self.params.heading.settle_s, None)
-        if sig is None:
-            return
-        tr, basis, pdd, _ = sig
-        sel = tr > t_now - lp.window_s
-        n = int(np.count_nonzero(sel))
-        if n < 8:
-            return
-        x = scipy_detrend(np.concatenate([basis[sel], pdd[sel]], axis=1), axis=0, type="linear")
-        delta = res.estimate + self.heading.rate * (tr[sel] - res.t_ref)
-        self.lever.update(tr[sel], x[:, :3], x[:, 3:12].reshape(n, 3, 3), x[:, 12:], delta)
+        return window_signals(self._st.imu, self._st.robot, t_now - (span_s or hp.window_s + hp.settle_s),
+                              self._st.signals_from, None if basis else self.lever.applied,
+                              self.coeffs.fs_imu, self.coeffs.fs_robot, hp)
 
     def _update_heading(self, t_now: float) -> None:
         sig = self.window_signals(t_now)
@@ -424,26 +403,18 @@ class InertialTracker:
             res = WindowResult(t_now, Verdict.SHORT, converged=self.heading.converged)
         else:
             res = self.heading.update(t_now, *sig)
-        if self.lever.due(res.verdict == Verdict.ACCEPTED and res.converged):
-            self._update_lever(t_now, res)
+        if self.lever.due(res.verdict == Verdict.ACCEPTED and res.converged):  # Eq. 20-21 at this heading
+            sig = self.window_signals(t_now, self.params.lever.window_s + self.params.heading.settle_s, basis=True)
+            self.lever.update_window(t_now, sig, res.estimate, res.t_ref, self.heading.rate)
         self.windows.append(res)
         self.body.close_window(self.heading.converged)
-        self.body_calibration = self._body_calibration()
+        self.body_calibration = published_calibration(self.body, self.lever)
         if len(self.windows) > 20000:  # hours of updates: keep the recent ones
             del self.windows[:10000]
         if self._st.rest.after_window(res, self.heading, self.orientation.bias, self.params.rest):
             self._st.imu.data["drift"][:] = 0.0
         if self.heading.converged and res.verdict == Verdict.ACCEPTED:
             self._st.reestimating = False
-
-    def _body_calibration(self) -> BodyCalibration | None:
-        """The published estimate of l_A and of the IMU's position (None: neither estimated)."""
-        if not (self.body.active or self.params.lever.enabled):
-            return None
-        sd = self.lever.sd
-        return BodyCalibration(self.body.length_m, self.body.sd_m, self.body.converged,
-                               float(self.lever.p_E[0]), float(sd[0]), float(abs(self.lever.p_E[2])), float(sd[2]),
-                               self.lever.observable)
 
     # ------------------------------------------------------------------ output
     def _offset(self, t: float) -> float | None:
