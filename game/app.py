@@ -16,6 +16,7 @@ import pygame
 
 from game import hud
 from game.audio import AudioFeedback, SilentPlayer, open_player
+from game.i18n import _, set_language
 from game.loop import Clock, FixedStepLoop, ManualClock, MonotonicClock
 from game.session import CSV_NAME, JSON_NAME
 from game.settings import PatientSettings, SettingsError, SettingsStore, default_data_dir, with_value
@@ -45,6 +46,9 @@ class PlayConfig:
     view3d: bool = True
     screenshot_every_s: float = 10.0
     size: tuple[int, int] = hud.SIZE
+    lang: str | None = None  # the language (game.i18n); None = the patient's setting
+    large_text: bool = False  # large-text / high-contrast mode, besides the patient's setting
+    fullscreen: bool = False
     extra: dict = field(default_factory=dict)  # further source options (lsl names, faults)
     overwrite: bool = False  # out may hold an earlier session, replaced
     overrides: dict = field(default_factory=dict)  # settings field -> value for this session only (--tolerance-cm)
@@ -60,9 +64,8 @@ class GameApp:
         pygame.display.init()
         pygame.font.init()
         if surface is None:
-            flags = 0
-            surface = pygame.display.set_mode(config.size, flags)
-            pygame.display.set_caption("Rehabilitation training game")
+            surface = pygame.display.set_mode(config.size, window_flags(config))
+            pygame.display.set_caption(_("Rehabilitation training game"))
         self.screen = surface
         self.clock = clock or (ManualClock() if config.headless else MonotonicClock())
         self.loop = FixedStepLoop(self.clock, STEP_MS)
@@ -74,6 +77,7 @@ class GameApp:
             self.settings = self.store.load(config.patient)  # a bad file raises SettingsError (file, field)
             if not config.headless:
                 self.follow_plan()
+        self.apply_patient_style()
         self.runner = None
         self.live_patient = None  # the live virtual patient the player steers (game.sources.SteeredPatient), if any
         self.game_events = None  # live play: the LSL rehab-game-events outlet (game.events)
@@ -86,6 +90,11 @@ class GameApp:
         self.scene = None
         self._view3d_failed = None
 
+    def apply_patient_style(self) -> None:
+        """Language and text size of the current patient (``--lang`` / ``--large-text`` win)."""
+        set_language(self.config.lang or self.settings.language)
+        hud.set_style(self.config.large_text or self.settings.large_text)
+
     # -- scenes ---------------------------------------------------------------------------
     def set_scene(self, scene) -> None:
         if self.game_events is not None:
@@ -95,6 +104,7 @@ class GameApp:
             elif self.scene is not None and self.scene.name == "pause":
                 self.game_events.publish("resume", t)
             self.game_events.publish("scene", t, name=scene.name)
+        self.apply_patient_style()  # the patient (and so the language) may have changed
         self.scene = scene
         self.loop.reset_timing()
 
@@ -309,6 +319,14 @@ class GameApp:
         if not self.config.headless:
             self.follow_plan(after=self.exercise_name)
         return data
+
+
+def window_flags(config: PlayConfig) -> int:
+    """The window: its content drawn at ``config.size`` and scaled to the window, which the
+    user may resize (or fullscreen); mouse positions come back in the drawn size."""
+    if config.headless or pygame.display.get_driver() in ("dummy", "offscreen"):
+        return 0  # nothing to scale on an invisible surface
+    return pygame.SCALED | (pygame.FULLSCREEN if config.fullscreen else pygame.RESIZABLE)
 
 
 def fresh_folder(path: Path, marker: str = "header.json") -> Path:

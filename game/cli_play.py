@@ -23,6 +23,8 @@ import argparse
 import os
 import sys
 
+from game.i18n import LANGUAGES
+
 
 def default_args() -> list[str]:
     """The argv of ``python main.py`` without arguments: a whole headless paper session."""
@@ -61,6 +63,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scripted", action="store_true",
                    help="interactive with --source sim: watch the scripted patient (--profile) instead of "
                         "moving it with the mouse")
+    p.add_argument("--lang", choices=LANGUAGES, default=None,
+                   help="language of the screens and the report (default: the patient's setting, else en)")
+    p.add_argument("--large-text", action="store_true", help="large text and high contrast (also a patient setting)")
+    p.add_argument("--fullscreen", action="store_true", help="interactive: fullscreen (the window is resizable)")
     p.add_argument("--screenshot-every", type=float, default=10.0, metavar="S",
                    help="headless: a screenshot every S seconds of play (default 10)")
     from tracking.sources.select import add_device_argument, add_source_arguments
@@ -83,7 +89,8 @@ def config_from_args(args: argparse.Namespace):
                       source=list(args.source), duration=args.duration, out=args.out, data_dir=args.data_dir,
                       patient=args.patient, headless=args.headless, view3d=not args.no_3d, scripted=args.scripted,
                       screenshot_every_s=args.screenshot_every, extra=extra, overwrite=args.overwrite,
-                      overrides=threshold_overrides(args), quiet=args.quiet)
+                      overrides=threshold_overrides(args), quiet=args.quiet, lang=args.lang,
+                      large_text=args.large_text, fullscreen=args.fullscreen)
 
 
 def threshold_overrides(args: argparse.Namespace) -> dict:

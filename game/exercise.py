@@ -19,6 +19,7 @@ import numpy as np
 
 from game import difficulty as diff
 from game import scoring
+from game.i18n import _, number
 from game.feedback import ShoulderFeedback, allowed_time
 from game.settings import DEFAULT_CUFF_TO_PALM_M, PatientSettings
 from tracking.compensation import UNJUDGED, CycleJudge, CycleVerdict
@@ -117,17 +118,22 @@ class CycleResult:
         "Cycle" or "Reach". With the therapist's allowed fraction (cyclic) or allowed time
         (reaching) the detail says how far and how long the shoulder left the tolerance
         against what is allowed; else it is the judge's reason."""
+        word = _(word)
         if self.verdict == UNJUDGED:
-            return (f"{word} {self.index}: NOT JUDGED", self.reason)
-        far = f"up to {100 * self.max_displacement_m:.0f} cm" if math.isfinite(self.max_displacement_m) else ""
+            return (_("{word} {n}: NOT JUDGED").format(word=word, n=self.index), self.reason)
+        far = (_("up to {value} cm").format(value=number(100 * self.max_displacement_m, 0))
+               if math.isfinite(self.max_displacement_m) else "")
         if self.proper:
-            return (f"{word} {self.index}: PROPER  +{self.points}", f"shoulder stayed in place ({far or 'no estimate'})")
-        head = f"{word} {self.index}: LEAN LESS - no points"  # a compensatory cycle earns none (game.scoring)
+            return (_("{word} {n}: PROPER  +{points}").format(word=word, n=self.index, points=self.points),
+                    _("shoulder stayed in place ({far})").format(far=far or _("no estimate")))
+        # a compensatory cycle earns none (game.scoring)
+        head = _("{word} {n}: LEAN LESS - no points").format(word=word, n=self.index)
         if allowed_s is not None and self.longest_outside_s is not None:
-            return head, f"shoulder out {self.longest_outside_s:.1f} s at a stretch (allowed {allowed_s:.1f} s), {far}"
+            return head, _("shoulder out {out} s at a stretch (allowed {allowed} s), {far}").format(
+                out=number(self.longest_outside_s, 1), allowed=number(allowed_s, 1), far=far)
         if allowed_fraction is not None:
-            return head, (f"shoulder out {100 * self.fraction_outside:.0f} % of the cycle "
-                          f"(allowed {100 * allowed_fraction:.0f} %), {far}")
+            return head, _("shoulder out {out} % of the cycle (allowed {allowed} %), {far}").format(
+                out=number(100 * self.fraction_outside, 0), allowed=number(100 * allowed_fraction, 0), far=far)
         return head, self.reason
 
     def to_dict(self) -> dict:
@@ -158,6 +164,8 @@ class Exercise:
         if judge is None:
             judge = (judge_factory or default_judge)(path, settings)
         self.judge = judge
+        # one warning delay a session, from the level's pace (not the last cycle's length):
+        # the screen, the sound and the report all say the same number
         self.feedback = ShoulderFeedback(self.tolerance, self._allowed_s(self.target_cycle_s))
         self.results: list[CycleResult] = []
         self.t0: float | None = None
@@ -311,8 +319,6 @@ class Exercise:
             self.next_target = (self._reached + 1) % self.path.n_targets
             self._reached = None
         self.feedback.new_cycle()
-        if self.cyclic:
-            self.feedback.allowed_s = self._allowed_s(min(t_end - t_start - v.idle_s, self.target_cycle_s))
         # drop hand samples older than the finished cycle (keep the trail)
         keep = int(np.searchsorted(t, min(t_end, self.t_now - TRAIL_S)))
         del self._t[:keep], self._hand[:keep]

@@ -18,6 +18,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from game.i18n import _, number
+
+
+def warning_delay_text(allowed_s: float) -> str:
+    """The warning delay as the screen and the report both say it (one number, one wording)."""
+    return _("warning after {value} s").format(value=number(allowed_s, 1))
+
 
 def allowed_time(cyclic: bool, fraction: float, expected_cycle_s: float, time_outside_s: float) -> float:
     """Seconds outside after which the warning turns on."""

@@ -21,6 +21,9 @@ from functools import lru_cache
 import numpy as np
 import pygame
 
+from game.feedback import warning_delay_text
+from game.i18n import _, number
+
 # colours (RGB)
 BG = (24, 28, 36)
 PANEL = (44, 50, 62)
@@ -28,7 +31,8 @@ TEXT = (240, 240, 240)
 MUTED = (170, 176, 190)
 GREY_CIRCLE = (150, 150, 150)
 GREEN = (40, 200, 80)
-BLUE = (40, 110, 255)
+BLUE = (120, 170, 255)  # the shoulder outside: light, so that it stands out on the dark panel
+MARKER_R = 20  # px, the shoulder marker's radius at the default size
 ORANGE = (255, 140, 0)
 RED = (220, 50, 50)
 YELLOW = (255, 215, 0)
@@ -72,6 +76,22 @@ def layout(size: tuple[int, int] = SIZE) -> Layout:
 
 _FONTS: dict[tuple[int, bool], pygame.font.Font] = {}
 
+# large-text / high-contrast mode (``set_style``): text this much larger, muted text and
+# panels further apart in brightness
+LARGE_TEXT_SCALE = 1.2
+_text_scale = 1.0
+
+
+def set_style(large_text: bool) -> None:
+    """Switch the large-text / high-contrast mode on or off (the colours are module
+    constants the scenes read when they draw)."""
+    global _text_scale, MUTED, PANEL, BG, PATH
+    _text_scale = LARGE_TEXT_SCALE if large_text else 1.0
+    MUTED, PANEL, BG, PATH = (((225, 228, 235), (30, 34, 44), (0, 0, 0), (200, 205, 215)) if large_text
+                              else ((170, 176, 190), (44, 50, 62), (24, 28, 36), (120, 130, 150)))
+    _FONTS.clear()
+    _rendered.cache_clear()
+
 
 def font(size: int, bold: bool = False) -> pygame.font.Font:
     """The default font at ``size`` px (cached; the cache is dropped when pygame's font
@@ -82,7 +102,7 @@ def font(size: int, bold: bool = False) -> pygame.font.Font:
         _rendered.cache_clear()
     f = _FONTS.get((size, bold))
     if f is None:
-        f = _FONTS[(size, bold)] = pygame.font.Font(None, size)
+        f = _FONTS[(size, bold)] = pygame.font.Font(None, round(size * _text_scale))
         f.set_bold(bold)
     return f
 
@@ -114,11 +134,13 @@ def label_plate(surface: pygame.Surface, s: str, pos: tuple[int, int], size: int
 
 
 def fit_text(surface: pygame.Surface, s: str, pos: tuple[int, int], width: int, size: int = 32, color=TEXT,
-             anchor: str = "topleft") -> pygame.Rect:
-    """Text shrunk (down to 60 % of size) to fit ``width`` px."""
-    while size > 18 and font(size).size(s)[0] > width:
+             anchor: str = "topleft", bold: bool = False) -> pygame.Rect:
+    """Text shrunk (down to 18 px) to fit ``width`` px, cut with "..." if it still does not."""
+    while size > 18 and font(size, bold).size(s)[0] > width:
         size -= 2
-    return text(surface, s, pos, size, color, anchor)
+    while len(s) > 4 and font(size, bold).size(s)[0] > width:
+        s = s[:-4] + "..."
+    return text(surface, s, pos, size, color, anchor, bold)
 
 
 # -- biofeedback indicator (Figure 5) -------------------------------------------------
@@ -136,7 +158,7 @@ def shoulder_to_px(rect: pygame.Rect, tolerance_m: float, displacement: np.ndarr
     forward = up on screen; straight up when it is purely vertical), the distance from
     the centre is the full 3-D distance, so the dot is outside the grey circle exactly
     when the shoulder is outside the tolerance sphere."""
-    (cx, cy), _, scale = indicator_geometry(rect, tolerance_m)
+    (cx, cy), _radius, scale = indicator_geometry(rect, tolerance_m)
     d = np.asarray(displacement, dtype=float)
     dist = float(np.linalg.norm(d))
     h = float(np.hypot(d[0], d[1]))
@@ -154,33 +176,61 @@ def draw_indicator(surface: pygame.Surface, rect: pygame.Rect, displacement: np.
     m, or None when there is no usable estimate."""
     pygame.draw.rect(surface, ORANGE if warning else PANEL, rect, border_radius=18)
     pygame.draw.rect(surface, TEXT if warning else MUTED, rect, width=3, border_radius=18)
-    (cx, cy), radius, _ = indicator_geometry(rect, tolerance_m)
+    (cx, cy), radius, _scale = indicator_geometry(rect, tolerance_m)
     pygame.draw.circle(surface, GREY_CIRCLE, (cx, cy), radius)
     pygame.draw.line(surface, PANEL, (cx - 10, cy), (cx + 10, cy), 2)
     pygame.draw.line(surface, PANEL, (cx, cy - 10), (cx, cy + 10), 2)
     if warning:
         _warning_sign(surface, (rect.left + 34, rect.top + 34), 22)
         _warning_sign(surface, (rect.right - 34, rect.top + 34), 22)
-        text(surface, "MOVE SHOULDER BACK", (rect.centerx, rect.bottom - 12), 32, (0, 0, 0), "midbottom", bold=True)
+        fit_text(surface, _("MOVE SHOULDER BACK"), (rect.centerx, rect.bottom - 12), rect.width - 20, 32, (0, 0, 0),
+                 "midbottom", bold=True)
     else:
-        text(surface, "shoulder (top view)", (rect.centerx, rect.bottom - 12), 26, MUTED, "midbottom")
+        fit_text(surface, _("shoulder (top view)"), (rect.centerx, rect.bottom - 12), rect.width - 20, 26, MUTED,
+                 "midbottom")
+    # what "up" means on the indicator: the direction to the table, away from the patient
+    _up_arrow(surface, (rect.centerx, rect.top + 12), (0, 0, 0) if warning else TEXT)
+    fit_text(surface, _("forward / table"), (rect.centerx, rect.top + 32), rect.width - 140, 26,
+             (0, 0, 0) if warning else TEXT, "midtop", bold=True)
     if displacement is None:
-        text(surface, "no shoulder estimate", (rect.centerx, rect.top + 14), 28, TEXT, "midtop")
+        fit_text(surface, _("no shoulder estimate"), (rect.centerx, cy), rect.width - 20, 28, TEXT, "center",
+                 bold=True)
         return
     d = float(np.linalg.norm(displacement))
     inside = d <= tolerance_m
     (x, y), clamped = shoulder_to_px(rect, tolerance_m, np.asarray(displacement))
+    draw_shoulder_marker(surface, (x, y), (cx, cy), inside, radius)
+
+
+def draw_shoulder_marker(surface: pygame.Surface, pos: tuple[float, float], centre: tuple[float, float],
+                         inside: bool, tolerance_px: int) -> None:
+    """The current shoulder on the indicator, outlined black-white-black so that it stands
+    out on the grey circle, the dark panel and the orange warning alike: inside a disc
+    (MARKER_R px), outside a large arrow-head pointing away from the centre (shape, not
+    only colour, says which)."""
+    x, y = pos
+    r = max(MARKER_R, tolerance_px // 4)
     if inside:
-        pygame.draw.circle(surface, GREEN, (int(x), int(y)), 15)
-        pygame.draw.circle(surface, (0, 0, 0), (int(x), int(y)), 15, 2)
-    else:
-        # arrow head pointing away from the centre: shape, not only colour
-        ang = math.atan2(y - cy, x - cx)
-        tip = (x + 20 * math.cos(ang), y + 20 * math.sin(ang))
-        left = (x + 14 * math.cos(ang + 2.4), y + 14 * math.sin(ang + 2.4))
-        right = (x + 14 * math.cos(ang - 2.4), y + 14 * math.sin(ang - 2.4))
-        pygame.draw.polygon(surface, BLUE, [tip, left, right])
-        pygame.draw.polygon(surface, (255, 255, 255), [tip, left, right], 2)
+        pygame.draw.circle(surface, (0, 0, 0), (int(x), int(y)), r + 5)
+        pygame.draw.circle(surface, (255, 255, 255), (int(x), int(y)), r + 3)
+        pygame.draw.circle(surface, GREEN, (int(x), int(y)), r)
+        return
+    ang = math.atan2(y - centre[1], x - centre[0])
+    length, half = 1.6 * r, 1.1 * r
+
+    def head(grow: float) -> list[tuple[float, float]]:
+        tip = (x + (length + grow) * math.cos(ang), y + (length + grow) * math.sin(ang))
+        back = [(x + (half + grow) * math.cos(ang + a), y + (half + grow) * math.sin(ang + a)) for a in (2.2, -2.2)]
+        return [tip, back[0], back[1]]
+
+    pygame.draw.polygon(surface, (0, 0, 0), head(7))
+    pygame.draw.polygon(surface, (255, 255, 255), head(4))
+    pygame.draw.polygon(surface, BLUE, head(0))
+
+
+def _up_arrow(surface: pygame.Surface, tip: tuple[int, int], colour) -> None:
+    x, y = tip
+    pygame.draw.polygon(surface, colour, [(x, y), (x - 10, y + 14), (x + 10, y + 14)])
 
 
 def _warning_sign(surface: pygame.Surface, centre: tuple[int, int], r: int) -> None:
@@ -196,20 +246,23 @@ def draw_readout(surface: pygame.Surface, rect: pygame.Rect, displacement_m: flo
     tolerance, and how long the shoulder has been outside without a break (outside_s, s)
     against the allowed time: the numbers the orange warning compares."""
     x = rect.right - 8
+    w = rect.width - 12
     inside = displacement_m is not None and displacement_m <= tolerance_m
     if displacement_m is None:
-        text(surface, "shoulder ?", (x, rect.top + 6), 36, MUTED, "topright", bold=True)
+        fit_text(surface, _("shoulder ?"), (x, rect.top + 6), w, 36, MUTED, "topright", bold=True)
     else:
-        text(surface, "INSIDE" if inside else "OUTSIDE", (x, rect.top + 6), 40, GREEN if inside else (120, 170, 255),
-             "topright", bold=True)
-    value = "--" if displacement_m is None else f"{100 * displacement_m:.1f} cm"
-    col = TEXT if displacement_m is None or inside else (120, 170, 255)
-    text(surface, value, (x, rect.top + 48), 56, col, "topright", bold=True)
-    text(surface, f"limit {100 * tolerance_m:.0f} cm", (x, rect.top + 102), 30, MUTED, "topright")
-    text(surface, "outside for", (x, rect.top + 160), 30, MUTED, "topright")
-    text(surface, f"{outside_s:.1f} s", (x, rect.top + 190), 48, ORANGE if outside_s > allowed_s else TEXT,
-         "topright", bold=True)
-    text(surface, f"warning after {allowed_s:.1f} s", (x, rect.top + 238), 30, MUTED, "topright")
+        fit_text(surface, _("INSIDE") if inside else _("OUTSIDE"), (x, rect.top + 6), w, 40,
+                 GREEN if inside else BLUE, "topright", bold=True)
+    value = "--" if displacement_m is None else _("{value} cm").format(value=number(100 * displacement_m, 1))
+    col = TEXT if displacement_m is None or inside else BLUE
+    fit_text(surface, value, (x, rect.top + 48), w, 56, col, "topright", bold=True)
+    fit_text(surface, _("limit {value} cm").format(value=number(100 * tolerance_m, 0)), (x, rect.top + 102), w, 30,
+             MUTED, "topright")
+    fit_text(surface, _("outside for"), (x, rect.top + 160), w, 30, MUTED, "topright")
+    fit_text(surface, _("{value} s").format(value=number(outside_s, 1)), (x, rect.top + 190), w, 48,
+             ORANGE if outside_s > allowed_s else TEXT, "topright", bold=True)
+    fit_text(surface, warning_delay_text(allowed_s), (x, rect.top + 238), w, 30, MUTED, "topright")
+
 
 
 # -- bars and banners -------------------------------------------------------------------
@@ -218,17 +271,21 @@ def draw_top_bar(surface: pygame.Surface, rect: pygame.Rect, title: str, cycle_t
     """Title, cycle, share of proper cycles, score, and the clock: the time played, or with a
     set session length (remaining_s, s) the countdown "left m:ss"."""
     pygame.draw.rect(surface, PANEL, rect)
-    text(surface, title, (20, rect.centery), 44, TEXT, "midleft", bold=True)
-    text(surface, cycle_text, (rect.width * 0.36, rect.centery), 40, TEXT, "midleft")
-    share = "proper --" if proper_share is None else f"{100 * proper_share:.0f} % proper"
-    text(surface, share, (rect.width * 0.50, rect.centery), 40, TEXT, "midleft")
-    text(surface, f"score {score}", (rect.width * 0.70, rect.centery), 44, YELLOW, "midleft", bold=True)
+    col = rect.width / 100
+    fit_text(surface, title, (20, rect.centery), int(34 * col) - 30, 44, TEXT, "midleft", bold=True)
+    fit_text(surface, cycle_text, (int(36 * col), rect.centery), int(14 * col) - 10, 40, TEXT, "midleft")
+    share = _("proper --") if proper_share is None else _("{value} % proper").format(
+        value=number(100 * proper_share, 0))
+    fit_text(surface, share, (int(50 * col), rect.centery), int(20 * col) - 10, 40, TEXT, "midleft")
+    fit_text(surface, _("score {score}").format(score=score), (int(70 * col), rect.centery), int(14 * col), 44,
+             YELLOW, "midleft", bold=True)
     if remaining_s is None:
         m, s = divmod(int(elapsed_s), 60)
         text(surface, f"{m}:{s:02d}", (rect.right - 16, rect.centery), 40, MUTED, "midright")
     else:
         m, s = divmod(math.ceil(max(0.0, remaining_s)), 60)
-        text(surface, f"left {m}:{s:02d}", (rect.right - 16, rect.centery), 40, TEXT, "midright", bold=True)
+        fit_text(surface, _("left {clock}").format(clock=f"{m}:{s:02d}"), (rect.right - 16, rect.centery),
+                 int(15 * col), 40, TEXT, "midright", bold=True)
 
 
 def draw_banner(surface: pygame.Surface, rect: pygame.Rect, headline: str, detail: str, proper: bool) -> None:
@@ -242,7 +299,8 @@ def draw_banner(surface: pygame.Surface, rect: pygame.Rect, headline: str, detai
     else:
         pygame.draw.line(surface, (0, 0, 0), (cx - 16, cy - 16), (cx + 16, cy + 16), 7)
         pygame.draw.line(surface, (0, 0, 0), (cx - 16, cy + 16), (cx + 16, cy - 16), 7)
-    text(surface, headline, (rect.left + 86, rect.top + 12), 46, (0, 0, 0), bold=True)
+    fit_text(surface, headline, (rect.left + 86, rect.top + 12), rect.right - rect.left - 100, 46, (0, 0, 0),
+             bold=True)
     fit_text(surface, detail, (rect.left + 86, rect.top + 56), rect.right - rect.left - 100, 32, (0, 0, 0))
 
 
@@ -252,7 +310,8 @@ def draw_status(surface: pygame.Surface, rect: pygame.Rect, messages: list[str])
         return
     pygame.draw.rect(surface, RED, rect)
     _warning_sign(surface, (rect.left + 32, rect.centery), 18)
-    text(surface, "  |  ".join(messages), (rect.left + 64, rect.centery), 36, TEXT, "midleft", bold=True)
+    fit_text(surface, "  |  ".join(messages), (rect.left + 64, rect.centery), rect.width - 76, 36, TEXT, "midleft",
+             bold=True)
 
 
 # -- the path seen from above -------------------------------------------------------------
@@ -335,10 +394,11 @@ def path_layer(proj: PathProjection, path_xy: np.ndarray, band_m: float,
     if start_xy is not None:
         s = (proj(start_xy) - off).astype(int)
         pygame.draw.rect(layer, TEXT, pygame.Rect(s[0] - 10, s[1] - 10, 20, 20), 4)
-        size = _rendered("start", 30, tuple(TEXT), False).get_size()
+        label = _("start")
+        size = _rendered(label, 30, tuple(TEXT), False).get_size()
         pos, anchor = start_label_anchor(s, np.asarray(pts, float), outer,
                                          avoid=legend_rect(rect).move(-rect.left, -rect.top), label_size=size)
-        text(layer, "start", pos, 30, TEXT, anchor)
+        text(layer, label, pos, 30, TEXT, anchor)
     return layer
 
 
@@ -369,6 +429,6 @@ def smooth_trail(points: np.ndarray, n: int = 5) -> np.ndarray:
 def draw_legend(surface: pygame.Surface, rect: pygame.Rect) -> None:
     y = rect.bottom - 40
     pygame.draw.circle(surface, YELLOW, (rect.left + 30, y), 12, 4)
-    text(surface, "follow the ring", (rect.left + 50, y), 30, MUTED, "midleft")
-    pygame.draw.circle(surface, HAND, (rect.left + 270, y), 10)
-    text(surface, "your hand", (rect.left + 288, y), 30, MUTED, "midleft")
+    r = text(surface, _("follow the ring"), (rect.left + 50, y), 30, MUTED, "midleft")
+    pygame.draw.circle(surface, HAND, (r.right + 30, y), 10)
+    text(surface, _("your hand"), (r.right + 48, y), 30, MUTED, "midleft")

@@ -24,6 +24,7 @@ import csv
 import io
 import math
 import os
+import textwrap
 from pathlib import Path
 from typing import Iterable
 
@@ -34,6 +35,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from tracking.io.atomic import atomic_path, write_text_atomic  # noqa: E402
+from game.feedback import warning_delay_text  # noqa: E402
+from game.i18n import N_, _, number, status_word  # noqa: E402
 from game.session import CSV_NAME, read_session, read_tracking_csv  # noqa: E402
 
 VERDICT_COLOURS = {"proper": "#28a745", "compensatory": "#ff8c00", "unjudged": "#9e9e9e", None: "#888888"}
@@ -46,6 +49,14 @@ CYCLE_COLUMNS = ("index", "t_start", "t_end", "verdict", "reason", "time_outside
                  "points", "longest_outside_s", "truth_label", "truth_fraction_outside", "truth_max_displacement_m")
 
 
+# what each verdict looks like besides its colour: marker (top view), hatching (shading, bars)
+VERDICT_MARKERS = {"proper": "o", "compensatory": "x", "unjudged": "s", None: "."}
+VERDICT_HATCH = {"proper": "", "compensatory": "///", "unjudged": "..", None: ""}
+VERDICT_WORDS = {"proper": N_("proper"), "compensatory": N_("compensatory"), "unjudged": N_("not judged")}
+TRUTH_WORDS = {"proper": N_("proper"), "compensatory": N_("compensatory"), "transition": N_("transition")}
+LEGEND_PT = 10  # legend text, pt: readable on paper and on screen
+
+
 def _cycle_of_samples(t: np.ndarray, cycles: list[dict]) -> list[str | None]:
     verdict = np.full(t.shape, None, dtype=object)
     for c in cycles:
@@ -53,7 +64,10 @@ def _cycle_of_samples(t: np.ndarray, cycles: list[dict]) -> list[str | None]:
     return verdict
 
 
-def plot_top_view(ax, data: dict, cols: dict) -> None:
+def plot_top_view(ax, data: dict, cols: dict, legend_below: bool = True) -> None:
+    """The shoulder from above relative to the nominal position, cm: proper cycles as
+    green dots, compensatory as orange crosses (shape and colour), the tolerance circle.
+    The legend goes below the plot (legend_below) or to its right, never over the data."""
     tol = 100 * data["settings"]["tolerance_m"]
     nominal = np.column_stack([cols[f"nominal_{a}"] for a in "xy"])
     shoulder = np.column_stack([cols[f"shoulder_{a}"] for a in "xy"])
@@ -61,77 +75,107 @@ def plot_top_view(ax, data: dict, cols: dict) -> None:
     verdict = _cycle_of_samples(cols["t"], data["cycles"])
     if "truth_shoulder_x" in cols and np.isfinite(cols["truth_shoulder_x"]).any():
         truth = 100 * (np.column_stack([cols["truth_shoulder_x"], cols["truth_shoulder_y"]]) - nominal)
-        ax.plot(truth[:, 0], truth[:, 1], color="#555555", lw=0.6, alpha=0.6, label="true shoulder (simulation)")
-    for v in ("proper", "compensatory", None):
+        ax.plot(truth[:, 0], truth[:, 1], color="#555555", lw=0.6, alpha=0.6, label=_("true shoulder (simulation)"))
+    labels = {"proper": _("estimate, proper cycles (dots)"),
+              "compensatory": _("estimate, compensatory cycles (crosses)"),
+              None: _("estimate, calibration / lead-in")}
+    for v in (None, "proper", "compensatory"):
         m = np.array([x == v for x in verdict])
         if m.any():
-            ax.plot(d[m, 0], d[m, 1], ".", ms=1.5, color=VERDICT_COLOURS[v],
-                    label={"proper": "estimate, proper cycles", "compensatory": "estimate, compensatory cycles",
-                           None: "estimate, calibration / lead-in"}[v])
-    ax.add_patch(plt.Circle((0, 0), tol, color="#999999", alpha=0.35, label=f"tolerance {tol:.0f} cm"))
-    ax.plot([0], [0], "+", color="green", ms=14, mew=2)
+            step = max(1, int(m.sum()) // 1500)  # a marker every few samples: the shapes stay apart
+            ax.plot(d[m, 0][::step], d[m, 1][::step], VERDICT_MARKERS[v], ms=2.5 if v != "compensatory" else 3.5,
+                    mew=0.8, color=VERDICT_COLOURS[v], label=labels[v], ls="none")
+    ax.add_patch(plt.Circle((0, 0), tol, facecolor="#999999", edgecolor="#444444", ls="--", alpha=0.35,
+                            label=_("tolerance {value} cm").format(value=number(tol, 0))))
+    ax.plot([0], [0], "+", color="black", ms=14, mew=2)
     ax.set_aspect("equal")
-    ax.set_xlabel("x (right) [cm]")
-    ax.set_ylabel("y (forward) [cm]")
-    ax.set_title("Shoulder seen from above, relative to nominal")
-    ax.legend(loc="upper right", fontsize=7, markerscale=6)
+    ax.set_xlabel(_("x (right) [cm]"))
+    ax.set_ylabel(_("y (forward) [cm]"))
+    ax.set_title(_("Shoulder seen from above, relative to nominal"))
+    if legend_below:
+        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.14), fontsize=LEGEND_PT, markerscale=3, ncol=1,
+                  frameon=False)
+    else:
+        ax.legend(loc="upper left", bbox_to_anchor=(1.04, 1.0), fontsize=LEGEND_PT - 1, markerscale=3, frameon=False)
 
 
 def plot_displacement(ax, data: dict, cols: dict) -> None:
     tol = 100 * data["settings"]["tolerance_m"]
     for c in data["cycles"]:
-        ax.axvspan(c["t_start"], c["t_end"], color=VERDICT_COLOURS.get(c["verdict"], "#888"), alpha=0.18, lw=0)
+        ax.axvspan(c["t_start"], c["t_end"], facecolor=VERDICT_COLOURS.get(c["verdict"], "#888"), alpha=0.22, lw=0,
+                   hatch=VERDICT_HATCH.get(c["verdict"], ""), edgecolor="#00000040")
     labelled = [c for c in data["cycles"] if c.get("truth_label")]
     for c in labelled:  # the truth label of each cycle: a strip along the top edge
         ax.axvspan(c["t_start"], c["t_end"], ymin=0.95, ymax=1.0, color=TRUTH_COLOURS.get(c["truth_label"], "#888"),
                    lw=0)
-    ax.plot(cols["t"], 100 * cols["displacement"], lw=0.8, color="#1f4fbf", label="estimated")
+    ax.plot(cols["t"], 100 * cols["displacement"], lw=0.8, color="#1f4fbf", label=_("estimated"))
     if "truth_displacement" in cols and np.isfinite(cols["truth_displacement"]).any():
-        ax.plot(cols["t"], 100 * cols["truth_displacement"], lw=0.6, color="#555", alpha=0.7, label="true (simulation)")
-    ax.axhline(tol, color="#d00", ls="--", lw=1, label=f"tolerance {tol:.0f} cm")
+        ax.plot(cols["t"], 100 * cols["truth_displacement"], lw=0.6, color="#555", alpha=0.7,
+                label=_("true (simulation)"))
+    ax.axhline(tol, color="#d00", ls="--", lw=1, label=_("tolerance {value} cm").format(value=number(tol, 0)))
     top = np.nanmax(100 * cols["displacement"]) if np.isfinite(cols["displacement"]).any() else tol
     ax.set_ylim(0, 1.15 * max(top, tol))  # head room for the truth strip
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel("displacement [cm]")
-    ax.set_title("Shoulder displacement over time")
+    ax.set_xlabel(_("time [s]"))
+    ax.set_ylabel(_("displacement [cm]"))
+    ax.set_title(_("Shoulder displacement over time"))
     ax.legend(handles=displacement_legend_handles(ax, data), loc="upper left", bbox_to_anchor=(1.01, 1.0),
-              fontsize=7, frameon=False, borderaxespad=0.0)
+              fontsize=LEGEND_PT - 1, frameon=False, borderaxespad=0.0)
+
+
+def _verdict_patch(v: str, label: str, alpha: float) -> plt.Rectangle:
+    return plt.Rectangle((0, 0), 1, 1, facecolor=VERDICT_COLOURS[v], alpha=alpha, hatch=VERDICT_HATCH[v],
+                         edgecolor="#333333", label=label)
 
 
 def displacement_legend_handles(ax, data: dict) -> list:
-    """The displacement plot's legend entries: its lines, the cycle shading per verdict,
-    and the truth strip's colour per truth label present (transition included)."""
+    """The displacement plot's legend entries: its lines, the cycle shading per verdict
+    (colour and hatching), and the truth strip's colour per truth label present."""
     cyc = data["cycles"]
-    handles, _ = ax.get_legend_handles_labels()
-    handles += [plt.Rectangle((0, 0), 1, 1, color=VERDICT_COLOURS[v], alpha=0.35, label=f"{v} cycle (shading)")
+    handles, _labels = ax.get_legend_handles_labels()
+    handles += [_verdict_patch(v, _("{verdict} cycle (shading)").format(verdict=_(VERDICT_WORDS[v])), 0.35)
                 for v in ("proper", "compensatory", "unjudged") if any(c["verdict"] == v for c in cyc)]
-    handles += [plt.Rectangle((0, 0), 1, 1, color=TRUTH_COLOURS[lab], label=f"truth: {lab} (top strip)")
+    handles += [plt.Rectangle((0, 0), 1, 1, color=TRUTH_COLOURS[lab],
+                              label=_("truth: {label} (top strip)").format(label=_(TRUTH_WORDS[lab])))
                 for lab in TRUTH_COLOURS if any(c.get("truth_label") == lab for c in cyc)]
     return handles
 
 
-def plot_scores(ax, data: dict) -> None:
+def plot_scores(ax_points, ax_quality, data: dict) -> None:
+    """Two panels over the cycles, sharing the cycle axis: the points (bars; compensatory
+    hatched and marked with a cross above), then path accuracy, pace and smoothness 0..1
+    as lines with distinct markers and dash styles. Legends sit to the right."""
     cyc = data["cycles"]
     if not cyc:
-        ax.text(0.5, 0.5, "no completed cycles", ha="center", transform=ax.transAxes)
+        for ax in (ax_points, ax_quality):
+            ax.axis("off")
+        ax_points.text(0.5, 0.5, _("no completed cycles"), ha="center", transform=ax_points.transAxes)
         return
     idx = [c["index"] for c in cyc]
-    ax.bar(idx, [c["points"] for c in cyc], color=[VERDICT_COLOURS.get(c["verdict"]) for c in cyc], alpha=0.8,
-           label="points")
-    ax2 = ax.twinx()
-    for key, style in (("accuracy", "-o"), ("pace", "-s"), ("smoothness", "-^")):
-        ax2.plot(idx, [_num(c.get(key)) for c in cyc], style, ms=3, lw=1, label=key)
-    ax2.set_ylim(0, 1.05)
-    ax2.set_ylabel("score 0..1")
-    ax.set_ylim(0, 105)
-    ax.set_xlabel("cycle")
-    ax.set_ylabel("points")
-    ax.set_title("Scores per cycle (bars: points, coloured by verdict)")
-    bars = [plt.Rectangle((0, 0), 1, 1, color=VERDICT_COLOURS[v], alpha=0.8, label=f"points, {v}")
-            for v in ("proper", "compensatory", "unjudged") if any(c["verdict"] == v for c in cyc)]
-    lines, _ = ax2.get_legend_handles_labels()
-    ax2.legend(handles=bars + lines, loc="upper left", bbox_to_anchor=(1.15, 1.0), fontsize=7, frameon=False,
-               borderaxespad=0.0)
+    for v in ("proper", "compensatory", "unjudged"):
+        of = [c for c in cyc if c["verdict"] == v]
+        if of:
+            ax_points.bar([c["index"] for c in of], [c["points"] for c in of], color=VERDICT_COLOURS[v], alpha=0.85,
+                          hatch=VERDICT_HATCH[v], edgecolor="#333333", lw=0.5,
+                          label=_("points, {verdict}").format(verdict=_(VERDICT_WORDS[v])))
+    comp = [c["index"] for c in cyc if c["verdict"] == "compensatory"]
+    if comp:
+        ax_points.plot(comp, [3] * len(comp), "x", color="black", ms=5, mew=1.2)
+    ax_points.set_ylim(0, 105)
+    ax_points.set_xlim(min(idx) - 0.6, max(idx) + 0.6)
+    ax_points.set_ylabel(_("points"))
+    ax_points.set_title(_("Scores per cycle"))
+    ax_points.tick_params(labelbottom=False)
+    ax_points.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=LEGEND_PT - 1, frameon=False,
+                     borderaxespad=0.0)
+    for key, label, style in (("accuracy", N_("path accuracy"), "-o"), ("pace", N_("pace"), "--s"),
+                              ("smoothness", N_("smoothness"), ":^")):
+        ax_quality.plot(idx, [_num(c.get(key)) for c in cyc], style, ms=4, lw=1.2, label=_(label))
+    ax_quality.set_ylim(0, 1.05)
+    ax_quality.set_xlim(min(idx) - 0.6, max(idx) + 0.6)
+    ax_quality.set_ylabel(_("score 0..1"))
+    ax_quality.set_xlabel(_("cycle"))
+    ax_quality.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=LEGEND_PT - 1, frameon=False,
+                      borderaxespad=0.0)
 
 
 def _num(v) -> float:
@@ -145,7 +189,19 @@ def _mean(values) -> float | None:
 
 
 def _pct(x: float | None) -> str:
-    return "-" if x is None else f"{100 * x:.0f} %"
+    return "-" if x is None else _("{value} %").format(value=number(100 * x, 0))
+
+
+def threshold_text(data: dict) -> str:
+    """The therapist's rule in force, with the warning delay the screen showed (one number)."""
+    s = data["settings"]
+    cyclic = data.get("level", {}).get("kind") != "reaching"
+    rule = (_("tolerance {tol} cm, outside at most {frac} % of a cycle") if cyclic
+            else _("tolerance {tol} cm, outside at most {time} s a reach")).format(
+        tol=number(100 * s["tolerance_m"], 0), frac=number(100 * s["fraction_outside"], 0),
+        time=number(s["time_outside_s"], 1))
+    delay = data.get("warning_delay_s")
+    return rule if delay is None else f"{rule}, {warning_delay_text(delay)}"
 
 
 def summary_lines(data: dict) -> list[str]:
@@ -153,14 +209,17 @@ def summary_lines(data: dict) -> list[str]:
     c = data["counts"]
     s = data["settings"]
     diff = data.get("difficulty", {})
+    level = data.get("level", {})
     return [
-        f"Patient: {s.get('name', '?')}    Exercise: {data.get('level', {}).get('name', '?')}    "
-        f"Date: {str(data.get('created', '?')).replace('T', ' ')[:16]}",
-        f"Duration {data.get('duration_s', 0):.0f} s    cycles {c['cycles']}    proper {c['proper']}    "
-        f"compensatory {c['compensatory']}    unjudged {c.get('unjudged', 0)}    score {data.get('score', 0)}",
-        f"Thresholds: tolerance {100 * s['tolerance_m']:.0f} cm, outside at most {100 * s['fraction_outside']:.0f} % "
-        f"of a cycle ({s['time_outside_s']:.1f} s per reach)    difficulty {diff.get('before', '?')} -> "
-        f"{diff.get('after', '?')}",
+        _("Patient: {name}    Exercise: {level}    Date: {date}").format(
+            name=s.get("name", "?"), level=_(level.get("title") or level.get("name", "?")),
+            date=str(data.get("created", "?")).replace("T", " ")[:16]),
+        _("Duration {t} s    cycles {cycles}    proper {proper}    compensatory {compensatory}    "
+          "not judged {unjudged}    score {score}").format(
+            t=number(data.get("duration_s", 0), 0), cycles=c["cycles"], proper=c["proper"],
+            compensatory=c["compensatory"], unjudged=c.get("unjudged", 0), score=data.get("score", 0)),
+        _("Thresholds: {rule}    difficulty {before} -> {after}").format(
+            rule=threshold_text(data), before=diff.get("before", "?"), after=diff.get("after", "?")),
     ]
 
 
@@ -169,20 +228,21 @@ def results_table(data: dict) -> list[list[str]]:
     cyc = data["cycles"]
     c = data["counts"]
     judged = [x for x in cyc if x["verdict"] != "unjudged"]
-    rows = [["cycles judged", f"{len(judged)} of {c['cycles']}"],
-            ["proper", f"{c['proper']}  ({_pct(c['proper'] / len(judged) if judged else None)})"],
-            ["compensatory", f"{c['compensatory']}"],
-            ["not judged (tracking)", f"{c.get('unjudged', 0)}"],
-            ["score (points)", f"{data.get('score', 0)}"],
-            ["success rate", _pct(data.get("success_rate"))],
-            ["path accuracy (mean)", _pct(_mean(x.get("accuracy") for x in judged))],
-            ["pace (mean)", _pct(_mean(x.get("pace") for x in judged))],
-            ["smoothness (mean)", _pct(_mean(x.get("smoothness") for x in judged))]]
+    rows = [[_("cycles judged"), _("{n} of {of}").format(n=len(judged), of=c["cycles"])],
+            [_("proper"), f"{c['proper']}  ({_pct(c['proper'] / len(judged) if judged else None)})"],
+            [_("compensatory"), f"{c['compensatory']}"],
+            [_("not judged (tracking)"), f"{c.get('unjudged', 0)}"],
+            [_("score (points)"), f"{data.get('score', 0)}"],
+            [_("success rate"), _pct(data.get("success_rate"))],
+            [_("path accuracy (mean)"), _pct(_mean(x.get("accuracy") for x in judged))],
+            [_("pace (mean)"), _pct(_mean(x.get("pace") for x in judged))],
+            [_("smoothness (mean)"), _pct(_mean(x.get("smoothness") for x in judged))]]
     dmax = _mean(x.get("max_displacement_m") for x in judged)
-    rows.append(["max displacement (cycle mean)", "-" if dmax is None else f"{100 * dmax:.1f} cm"])
+    rows.append([_("max displacement (cycle mean)"),
+                 "-" if dmax is None else _("{value} cm").format(value=number(100 * dmax, 1))])
     lost = [e for e in data.get("stream_events", []) if e.get("status") == "lost"]
     if data.get("stream_events") is not None and data.get("source", {}).get("kind") == "lsl":
-        rows.append(["sensor streams lost", f"{len(lost)} time(s)"])
+        rows.append([_("sensor streams lost"), _("{n} time(s)").format(n=len(lost))])
     return rows
 
 
@@ -193,13 +253,14 @@ def truth_table(data: dict) -> tuple[list[str], list[list[str]]] | None:
     if not labelled:
         return None
     verdicts = ["proper", "compensatory", "unjudged"]
-    heads = ["proper", "compens.", "not judged"]
+    heads = [_("proper"), _("compens."), _("not judged")]
     rows = []
     for label in ("proper", "compensatory", "transition"):
         of = [x for x in labelled if x["truth_label"] == label]
         if of:
-            rows.append([label] + [str(sum(x["verdict"] == v for x in of)) for v in verdicts] + [str(len(of))])
-    return ["truth \\ verdict"] + heads + ["all"], rows
+            rows.append([_(TRUTH_WORDS[label])] + [str(sum(x["verdict"] == v for x in of)) for v in verdicts]
+                        + [str(len(of))])
+    return [_("truth \\ verdict")] + heads + [_("all")], rows
 
 
 def agreement_line(data: dict) -> str | None:
@@ -207,9 +268,9 @@ def agreement_line(data: dict) -> str | None:
     if a is None:
         return None
     n = a["judged_against_truth"]
-    share = f" ({100 * a['correct'] / n:.0f} %)" if n else ""
-    return (f"Verdict = truth label in {a['correct']} of {n} judged proper/compensatory cycles{share}; "
-            f"transition cycles are judged either way.")
+    share = f" ({_pct(a['correct'] / n)})" if n else ""
+    return _("Verdict = truth label in {correct} of {n} judged proper/compensatory cycles{share}; "
+             "transition cycles are judged either way.").format(correct=a["correct"], n=n, share=share)
 
 
 def write_cycles_csv(path: str | os.PathLike, cycles: list[dict]) -> Path:
@@ -257,8 +318,25 @@ def write_pdf(path: Path, figures: Iterable, title: str) -> Path:
     return Path(path)
 
 
+def _figure(size: tuple[float, float], draw, reason: str | None, panels: int = 1):
+    """A figure of one plot (``panels`` stacked axes passed to ``draw``), or the reason why
+    there is nothing to plot."""
+    fig, axes = plt.subplots(panels, 1, figsize=size, dpi=110, sharex=panels > 1, squeeze=False,
+                             layout="constrained")
+    axes = list(axes[:, 0])
+    if reason is None:
+        draw(*axes)
+    else:
+        for ax in axes:
+            ax.axis("off")
+        axes[0].text(0.5, 0.5, "\n".join(textwrap.wrap(reason, 60)), ha="center", va="center",
+                     transform=axes[0].transAxes, fontsize=12)
+    return fig
+
+
 def build_report(folder: str | os.PathLike) -> list[Path]:
-    """Write the report figures (and cycles.csv) of a session folder; returns the figures' paths."""
+    """Write the report figures (and cycles.csv) of a session folder in the current
+    language (``game.i18n``); returns the figures' paths."""
     folder = Path(folder)
     data = read_session(folder)
     csv_path = folder / CSV_NAME
@@ -270,23 +348,16 @@ def build_report(folder: str | os.PathLike) -> list[Path]:
     write_cycles_csv(out / CYCLES_CSV, data["cycles"])
     paths = []
     reason = no_cycles_reason(data, cols)
-    for name, fn, size in (("shoulder_top_view.png", lambda ax: plot_top_view(ax, data, cols), (6, 6)),
-                           ("displacement.png", lambda ax: plot_displacement(ax, data, cols), (10, 4)),
-                           ("scores.png", lambda ax: plot_scores(ax, data), (10, 4))):
-        fig, ax = plt.subplots(figsize=size, dpi=110)
-        if reason is None:
-            fn(ax)
-        else:
-            ax.axis("off")
-            ax.text(0.5, 0.5, "\n".join(__import__("textwrap").wrap(reason, 60)), ha="center", va="center",
-                    transform=ax.transAxes, fontsize=12)
-        fig.tight_layout()
+    for name, fig in (("shoulder_top_view.png", _figure((6, 7.4), lambda ax: plot_top_view(ax, data, cols), reason)),
+                      ("displacement.png", _figure((10, 4), lambda ax: plot_displacement(ax, data, cols), reason)),
+                      ("scores.png", _figure((10, 5), lambda a, b: plot_scores(a, b, data), reason, panels=2))):
         save_figure(fig, out / name)
         paths.append(out / name)
     page = summary_page(data, cols)
     save_figure(page, out / "summary.png", close=False)
     paths.append(out / "summary.png")
-    paths.append(write_pdf(out / PDF_NAME, [page], title=f"Training session report - {data['settings']['name']}"))
+    paths.append(write_pdf(out / PDF_NAME, [page], title=_("Training session report - {name}").format(
+        name=data["settings"]["name"])))
     return paths
 
 
@@ -300,33 +371,39 @@ def no_cycles_reason(data: dict, cols: dict) -> str | None:
     span = float(cols["t"][-1] - cols["t"][0]) if n > 1 else 0.0
     if data.get("calibration_s") is None:
         if n == 0 and not cal.get("states"):
-            why = "the tracker published no state at all (no sensor data reached the game)"
+            why = _("the tracker published no state at all (no sensor data reached the game)")
         elif cal.get("step") == "hold" and not data.get("nominal_shoulder"):
-            why = (f"step 1 (sit upright, hold still) did not finish: {cal.get('hold_s', span):.1f} s of the hold, "
-                   "no shoulder estimate to set the nominal position")
+            why = _("step 1 (sit upright, hold still) did not finish: {hold} s of the hold, no shoulder estimate to "
+                    "set the nominal position").format(hold=number(cal.get("hold_s", span), 1))
         else:
             status = cal.get("last_status") or (str(cols["status"][-1]) if n and "status" in cols else "?")
-            why = (f"step 2 (keep moving) did not finish: tracking never reported OK in "
-                   f"{cal.get('move_s', span):.1f} s (last status '{status}', progress "
-                   f"{100 * float(cal.get('progress', 0.0)):.0f} %)")
-        return f"No cycles: calibration not completed - {why}."
-    return (f"No cycles: calibration completed after {data['calibration_s']:.1f} s, but the session ended after "
-            f"{data.get('duration_s', 0.0):.1f} s of play, before the first complete cycle.")
+            why = _("step 2 (keep moving) did not finish: tracking never reported OK in {move} s (last status "
+                    "'{status}', progress {progress} %)").format(
+                move=number(cal.get("move_s", span), 1), status=status_word(status),
+                progress=number(100 * float(cal.get("progress", 0.0)), 0))
+        return _("No cycles: calibration not completed - {why}.").format(why=why)
+    return _("No cycles: calibration completed after {cal} s, but the session ended after {play} s of play, before "
+             "the first complete cycle.").format(cal=number(data["calibration_s"], 1),
+                                                 play=number(data.get("duration_s", 0.0), 1))
+
+
+def _page_header(fig, data: dict) -> None:
+    """Title and the summary lines (wrapped to the page width, at most four lines)."""
+    fig.text(0.05, 0.975, _("Training session report"), fontsize=18, weight="bold", va="top")
+    lines = [w for line in summary_lines(data) for w in textwrap.wrap(line, 112)][:4]
+    for i, line in enumerate(lines):
+        fig.text(0.05, 0.947 - 0.016 * i, line, fontsize=9, va="top")
 
 
 def no_cycles_page(data: dict, reason: str):
     """The summary page of a session without cycles: the header and the reason."""
-    import textwrap
-
     fig = plt.figure(figsize=(8.27, 11.69), dpi=100)
-    fig.text(0.05, 0.975, "Training session report", fontsize=18, weight="bold", va="top")
-    for i, line in enumerate(summary_lines(data)):
-        fig.text(0.05, 0.945 - 0.017 * i, line, fontsize=9, va="top")
+    _page_header(fig, data)
     fig.text(0.05, 0.84, "\n".join(textwrap.wrap(reason, 70)), fontsize=13, weight="bold", va="top",
              color="#b35900")
-    fig.text(0.05, 0.72, "Nothing was judged or scored. Check the sensors and repeat the calibration\n"
-             "(step 1: sit upright and hold still; step 2: keep moving the hand along the path).",
-             fontsize=10, va="top")
+    fig.text(0.05, 0.72, "\n".join(textwrap.wrap(_(
+        "Nothing was judged or scored. Check the sensors and repeat the calibration (step 1: sit upright and hold "
+        "still; step 2: keep moving the hand along the path)."), 90)), fontsize=10, va="top")
     return fig
 
 
@@ -337,32 +414,28 @@ def summary_page(data: dict, cols: dict):
     if reason is not None:
         return no_cycles_page(data, reason)
     fig = plt.figure(figsize=(8.27, 11.69), dpi=100)
-    fig.text(0.05, 0.975, "Training session report", fontsize=18, weight="bold", va="top")
-    for i, line in enumerate(summary_lines(data)):
-        fig.text(0.05, 0.945 - 0.017 * i, line, fontsize=9, va="top")
-    ax_res = fig.add_axes([0.05, 0.645, 0.42, 0.245])
-    _table(ax_res, results_table(data), ["Result", "Value"], [0.66, 0.34], fontsize=9)
+    _page_header(fig, data)
+    ax_res = fig.add_axes([0.05, 0.655, 0.42, 0.22])
+    _table(ax_res, results_table(data), [_("Result"), _("Value")], [0.66, 0.34], fontsize=9.5)
     truth = truth_table(data)
     x_r = 0.53
     if truth is not None:
-        fig.text(x_r, 0.885, "Simulation: verdicts per truth label", fontsize=10, weight="bold", va="top")
+        fig.text(x_r, 0.875, _("Simulation: verdicts per truth label"), fontsize=10, weight="bold", va="top")
         labels, rows = truth
-        ax_tr = fig.add_axes([x_r, 0.86 - 0.026 * (len(rows) + 1), 0.43, 0.026 * (len(rows) + 1)])
-        _table(ax_tr, rows, labels, [0.29, 0.15, 0.18, 0.24, 0.14], fontsize=8.5)
+        ax_tr = fig.add_axes([x_r, 0.85 - 0.026 * (len(rows) + 1), 0.43, 0.026 * (len(rows) + 1)])
+        _table(ax_tr, rows, labels, [0.34, 0.15, 0.13, 0.25, 0.13], fontsize=8.5)
         line = agreement_line(data)
         if line:
-            import textwrap
-
-            fig.text(x_r, 0.84 - 0.026 * (len(rows) + 1), "\n".join(textwrap.wrap(line, 58)), fontsize=8.5,
+            fig.text(x_r, 0.83 - 0.026 * (len(rows) + 1), "\n".join(textwrap.wrap(line, 52)), fontsize=9,
                      va="top")
-    fig.text(x_r, 0.66, f"Per-cycle records: report/{CYCLES_CSV}\nand session.json", fontsize=8.5, va="bottom",
-             color="#444")
-    ax1 = fig.add_axes([0.10, 0.375, 0.40, 0.225])
-    plot_top_view(ax1, data, cols)
-    ax1.set_title("Shoulder from above (relative to nominal)", fontsize=10)
-    ax1.legend(loc="upper left", bbox_to_anchor=(1.04, 1.0), fontsize=8, markerscale=6, frameon=False)
-    ax2 = fig.add_axes([0.08, 0.205, 0.64, 0.115])
+    fig.text(x_r, 0.66, _("Per-cycle records: report/{csv}\nand session.json").format(csv=CYCLES_CSV), fontsize=9,
+             va="bottom", color="#444")
+    ax1 = fig.add_axes([0.10, 0.40, 0.36, 0.215])
+    plot_top_view(ax1, data, cols, legend_below=False)
+    ax1.set_title(_("Shoulder from above (relative to nominal)"), fontsize=10)
+    ax2 = fig.add_axes([0.08, 0.225, 0.56, 0.11])
     plot_displacement(ax2, data, cols)
-    ax3 = fig.add_axes([0.08, 0.04, 0.58, 0.105])
-    plot_scores(ax3, data)
+    ax3 = fig.add_axes([0.08, 0.105, 0.56, 0.065])
+    ax4 = fig.add_axes([0.08, 0.035, 0.56, 0.06], sharex=ax3)
+    plot_scores(ax3, ax4, data)
     return fig

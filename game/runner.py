@@ -341,6 +341,7 @@ class SessionRunner:
             "created": self.created,
             "patient": self.settings.name,
             "settings": self.settings.to_dict(),
+            "warning_delay_s": None if ex is None else ex.feedback.allowed_s,  # what the screen said
             "level": {"name": self.level.name, "title": self.level.title, "kind": self.level.kind,
                       "file": self.level.source, "cycle_time_s": self.level.cycle_time,
                       "target_cycle_s": None if ex is None else ex.target_cycle_s,

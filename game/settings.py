@@ -23,6 +23,7 @@ from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
+from game.i18n import LANGUAGES
 from tracking.hal import ARM_SIDES, ROBOT_KINDS, SourceInfo
 from tracking.io.atomic import write_text_atomic
 from tracking.io.toml import (check_choice, check_flag, check_known, check_number, check_text, field_error,
@@ -48,10 +49,11 @@ NUMERIC_RANGES: dict[str, tuple[float, float]] = {
     "audio_volume": (0.0, 1.0),  # share of full loudness
     "session_duration_s": (60.0, 3600.0),  # the therapist's session length (play, after calibration)
 }
-BOOLEANS = ("difficulty_override", "audio_muted")
+BOOLEANS = ("difficulty_override", "audio_muted", "large_text")  # yes / no fields
 CHOICES: dict[str, tuple[str, ...]] = {
     "robot_kind": ROBOT_KINDS,
     "arm_side": ARM_SIDES,
+    "language": LANGUAGES,
 }
 
 
@@ -73,6 +75,9 @@ class PatientSettings:
     audio_volume: loudness of the audio cues 0..1 (``game.audio``); audio_muted: no sound.
     session_duration_s: s of play after calibration; None = the level's cycles or
     duration (a scripted virtual patient: its whole session). ``--duration`` overrides it.
+    language: the language of the game and the report for this patient (``game.i18n``;
+    ``--lang`` overrides it). large_text: the large-text / high-contrast mode
+    (``game.hud.set_style``; ``--large-text`` switches it on).
     """
 
     name: str = "guest"
@@ -90,6 +95,8 @@ class PatientSettings:
     audio_volume: float = 0.6
     audio_muted: bool = False
     session_duration_s: float | None = None
+    language: str = "en"
+    large_text: bool = False
 
     # -- the therapist's rule, in the form the compensation judge takes --------------
     def thresholds(self):

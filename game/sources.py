@@ -92,11 +92,18 @@ def open_game_source(config, level) -> GameSource:
     return opened
 
 
+def mouse_drives(config) -> bool:
+    """Whether the player moves the virtual patient with the mouse (interactive play of the
+    cable robot with ``--source sim``, not ``--scripted``)."""
+    return (config.source[0] == "sim" and not config.headless and not config.scripted
+            and play_device(config) == "end-effector")
+
+
 def _open(config, level) -> GameSource:
     from tracking.sources.select import open_source, parse_source_spec
 
     kind, path = parse_source_spec(config.source)
-    if kind == "sim" and not config.headless and not config.scripted and play_device(config) == "end-effector":
+    if kind == "sim" and mouse_drives(config):
         # interactive play with the virtual patient: the mouse moves its hand
         from tracking.sources.registry import open_simulated
 

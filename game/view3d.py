@@ -23,6 +23,7 @@ import numpy as np
 import pygame
 
 from game import hud
+from game.i18n import _
 from game.avatar import AvatarPoser
 from game.exercise import palm_estimate
 from game.settings import DEFAULT_CUFF_TO_PALM_M
@@ -289,13 +290,13 @@ class View3D:
                 pygame.draw.line(surf, ROPE, pts[1], pts[3], 3)
                 for q in pts[:2]:
                     pygame.draw.circle(surf, (90, 90, 90), q.astype(int), 9)
-        hud.label_plate(surf, "3-D view: what the tracker sees", (6, 6), 30)
+        hud.label_plate(surf, _("3-D view: what the tracker sees"), (6, 6), 30)
         return surf
 
     def _placeholder(self) -> pygame.Surface:
         img = pygame.Surface(self.size)
         img.fill(hud.PANEL)
-        hud.text(img, "3-D view", (self.size[0] // 2, self.size[1] // 2), 36, hud.MUTED, "center")
+        hud.text(img, _("3-D view"), (self.size[0] // 2, self.size[1] // 2), 36, hud.MUTED, "center")
         return img
 
     def close(self) -> None:

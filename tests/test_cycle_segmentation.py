@@ -108,8 +108,9 @@ def test_idle_mask_marks_stretches_without_forward_progress():
 
 
 def test_a_long_idle_cycle_does_not_switch_the_warning_off():
-    """The allowed time outside follows the last cycle's moving time, capped by the level's
-    nominal cycle time (an idle 323-s cycle once set 'warning after 64.6 s')."""
+    """The allowed time outside is the session's one warning delay (the allowed share x the
+    level's target cycle time, as the screen and the report say it): an idle 323-s cycle
+    neither stretches it (it once set 'warning after 64.6 s') nor shortens it."""
     from game.exercise import Exercise, session_path
     from game.settings import PatientSettings
     from tracking.compensation import CycleVerdict
@@ -132,5 +133,4 @@ def test_a_long_idle_cycle_does_not_switch_the_warning_off():
         ex.update(_state(t, 0.03))
         allowed.append(ex.feedback.allowed_s)
     nominal = settings.fraction_outside * ex.target_cycle_s
-    assert allowed[2] == pytest.approx(settings.fraction_outside * 3.0)  # its 3 s of motion
-    assert allowed[3] == pytest.approx(nominal)  # capped
+    assert allowed == pytest.approx([nominal] * 4)

@@ -57,11 +57,45 @@ def test_outside_is_an_arrow_not_a_disc(surface):
     disp = np.array([0.0, 0.14, 0.0])
     rect = draw(surface, disp, warning=False)
     (x, y), _ = hud.shoulder_to_px(rect, 0.10, disp)
-    # a disc of radius 15 would cover 12 px to the side of its centre; the arrow head does not
-    assert not near(surface.get_at((int(x) + 12, int(y) + 6)), hud.BLUE, 30)
+    r = hud.MARKER_R
+    assert near(surface.get_at((int(x), int(y) - r)), hud.BLUE, 5)  # towards the tip (up: forward)
+    # a disc would cover a radius to the side of its centre; the arrow head, narrow there, does not
+    assert near(surface.get_at((int(x) + r + 2, int(y))), hud.GREY_CIRCLE, 5) or \
+        near(surface.get_at((int(x) + r + 2, int(y))), hud.PANEL, 5)
     rect = draw(surface, [0.0, 0.05, 0.0], warning=False)
     (x, y), _ = hud.shoulder_to_px(rect, 0.10, np.array([0.0, 0.05, 0.0]))
-    assert near(surface.get_at((int(x) + 10, int(y))), hud.GREEN, 5)
+    assert near(surface.get_at((int(x) + r - 3, int(y))), hud.GREEN, 5)
+
+
+@pytest.mark.parametrize("disp, warning", [([0.0, 0.05, 0.0], False), ([0.0, 0.14, 0.0], False),
+                                           ([0.0, 0.14, 0.0], True), ([0.08, -0.03, 0.0], True)])
+def test_marker_is_large_and_outlined_in_every_state(surface, disp, warning):
+    """Inside or outside, on the panel or on the orange warning: the marker covers at least a
+    disc of MARKER_R px (~1250 px) in its own colour, inside a white and a black outline."""
+    rect = draw(surface, disp, warning=warning)
+    (x, y), _ = hud.shoulder_to_px(rect, 0.10, np.array(disp))
+    inside = np.linalg.norm(disp) <= 0.10
+    colour = hud.GREEN if inside else hud.BLUE
+    px = pygame.surfarray.array3d(surface)[int(x) - 60:int(x) + 60, int(y) - 60:int(y) + 60].astype(int)
+    own = np.all(np.abs(px - colour) < 10, axis=-1)
+    white = np.all(px > 245, axis=-1)
+    black = np.all(px < 10, axis=-1)
+    assert own.sum() >= (600 if not inside else 3.0 * hud.MARKER_R ** 2)
+    assert white.sum() > 150 and black.sum() > 150
+    if inside:  # the disc's ring is white, then black: scan leftwards from its centre
+        row = px[:61, 60][::-1]
+        kinds = ["own" if np.all(np.abs(p - colour) < 10) else "white" if np.all(p > 245) else
+                 "black" if np.all(p < 10) else "bg" for p in row]
+        first = [k for i, k in enumerate(kinds) if i == 0 or k != kinds[i - 1]]
+        assert first[:4] == ["own", "white", "black", "bg"]
+
+
+def test_indicator_says_which_way_is_forward(surface, monkeypatch):
+    shown = []
+    real = hud._rendered
+    monkeypatch.setattr(hud, "_rendered", lambda s, *a: shown.append(s) or real(s, *a))
+    draw(surface, [0.0, 0.05, 0.0], warning=False)
+    assert "forward / table" in shown
 
 
 def test_no_estimate_draws_no_dot(surface):

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import pygame
 
 from game import hud
+from game.i18n import _
 
 
 class Scene:
@@ -52,20 +53,23 @@ class Button:
     def hit(self, event: pygame.event.Event) -> bool:
         if event.type == pygame.MOUSEBUTTONDOWN and event.button == 1 and self.rect.collidepoint(event.pos):
             return True
-        return self.key is not None and event.type == pygame.KEYDOWN and event.key == self.key
+        if self.key is None or event.type != pygame.KEYDOWN:
+            return False
+        return event.key in ENTER_KEYS if self.key in ENTER_KEYS else event.key == self.key
 
     def draw(self, surface: pygame.Surface) -> None:
         pygame.draw.rect(surface, hud.PANEL, self.rect, border_radius=12)
         pygame.draw.rect(surface, hud.MUTED, self.rect, width=2, border_radius=12)
-        label = f"{self.label}  [{self.key_label}]" if self.key_label else self.label
-        hud.text(surface, label, self.rect.center, 34, hud.TEXT, "center")
+        label = f"{_(self.label)}  [{_(self.key_label)}]" if self.key_label else _(self.label)
+        hud.fit_text(surface, label, self.rect.center, self.rect.width - 16, 34, hud.TEXT, "center")
 
 
 def title(surface: pygame.Surface, s: str, subtitle: str = "") -> None:
     surface.fill(hud.BG)
-    hud.text(surface, s, (40, 28), 64, hud.TEXT, bold=True)
+    w = surface.get_width() - 80
+    hud.fit_text(surface, s, (40, 28), w, 64, hud.TEXT, bold=True)
     if subtitle:
-        hud.text(surface, subtitle, (40, 88), 34, hud.MUTED)
+        hud.fit_text(surface, subtitle, (40, 88), w, 34, hud.MUTED)
 
 
 def message(surface: pygame.Surface, s: str, error: bool, y: int = 640) -> None:
@@ -74,8 +78,11 @@ def message(surface: pygame.Surface, s: str, error: bool, y: int = 640) -> None:
     colour = hud.RED if error else hud.GREEN
     r = pygame.Rect(30, y, surface.get_width() - 60, 50)
     pygame.draw.rect(surface, colour, r, border_radius=10)
-    hud.text(surface, s if len(s) < 110 else s[:107] + "...", (r.left + 16, r.centery), 30, (0, 0, 0) if not error
-             else hud.TEXT, "midleft", bold=True)
+    hud.fit_text(surface, s, (r.left + 16, r.centery), r.width - 32, 30, (0, 0, 0) if not error else hud.TEXT,
+                 "midleft", bold=True)
+
+
+ENTER_KEYS = (pygame.K_RETURN, pygame.K_KP_ENTER)  # the keypad's Enter works like Enter
 
 
 def edit_text(typing: str, event, max_len: int) -> tuple[str | None, str | None]:
@@ -86,7 +93,7 @@ def edit_text(typing: str, event, max_len: int) -> tuple[str | None, str | None]
         return typing, None
     if event.key == pygame.K_ESCAPE:
         return None, None
-    if event.key == pygame.K_RETURN:
+    if event.key in ENTER_KEYS:
         return None, typing.strip()
     if event.key == pygame.K_BACKSPACE:
         return typing[:-1], None

@@ -6,12 +6,13 @@ from __future__ import annotations
 import pygame
 
 from game import hud
+from game.i18n import _, flag_message, number, status_word
 from game.scenes.base import Scene, title
 
 
 # measured with the scripted virtual patient (profile proper, S1, seeds 0-3, all levels):
 # the heading converged 13-37 s after the hold (docs/game.md)
-MOVE_TYPICAL = "15-40 s"
+MOVE_TYPICAL = "15-40"  # s
 
 
 class CalibrationScene(Scene):
@@ -50,20 +51,20 @@ class CalibrationScene(Scene):
 
     def draw(self, surface: pygame.Surface) -> None:
         r = self.app.runner
-        title(surface, "Calibration", "Esc: back to the start")
+        title(surface, _("Calibration"), _("Esc: back to the start"))
         if r is None:
             return
         cal = r.calibration
-        steps = [("1", "Sit upright and hold still", "the shoulder's home position is set"),
-                 ("2", "Keep moving your hand along the path", "until tracking is ready")]
+        steps = [("1", _("Sit upright and hold still"), _("the shoulder's home position is set")),
+                 ("2", _("Keep moving your hand along the path"), _("until tracking is ready"))]
         active = 0 if cal.step == "hold" else 1
         for i, (num, head, sub) in enumerate(steps):
             y = 170 + i * 150
             col = hud.TEXT if i == active else hud.MUTED
-            mark = ">" if i == active else ("OK" if i < active else " ")
+            mark = ">" if i == active else (_("OK") if i < active else " ")
             hud.text(surface, mark, (60, y), 56, hud.YELLOW if i == active else hud.GREEN, bold=True)
-            hud.text(surface, f"{num}. {head}", (140, y), 56, col, bold=i == active)
-            hud.text(surface, sub, (140, y + 58), 36, hud.MUTED)
+            hud.fit_text(surface, f"{num}. {head}", (140, y), surface.get_width() - 180, 56, col, bold=i == active)
+            hud.fit_text(surface, sub, (140, y + 58), surface.get_width() - 180, 36, hud.MUTED)
         bar = pygame.Rect(140, 500, 900, 48)
         pygame.draw.rect(surface, hud.PANEL, bar, border_radius=10)
         fill = bar.copy()
@@ -72,21 +73,26 @@ class CalibrationScene(Scene):
         pygame.draw.rect(surface, hud.MUTED, bar, 3, border_radius=10)
         hud.text(surface, f"{100 * cal.progress:.0f} %", (bar.right + 20, bar.centery), 44, hud.TEXT, "midleft", True)
         if self.app.live_patient is not None:
-            hud.text(surface, "(the virtual patient moves by itself while tracking converges)", (140, 420), 32,
-                     hud.MUTED)
+            hud.fit_text(surface, _("(the virtual patient moves by itself while tracking converges)"), (140, 420),
+                         surface.get_width() - 180, 32, hud.MUTED)
         if cal.step == "move":
             # the tracker's own progress may sit at 0 % for a while: show that time passes
-            hud.text(surface, f"moving for {cal.moving_s:.0f} s  (tracking is usually ready after {MOVE_TYPICAL})",
-                     (140, 460), 32, hud.TEXT)
+            hud.fit_text(surface, _("moving for {moving} s  (tracking is usually ready after {typical} s)").format(
+                moving=number(cal.moving_s, 0), typical=MOVE_TYPICAL), (140, 460), surface.get_width() - 180, 32,
+                hud.TEXT)
         st = r.state
         if st is not None:
-            hud.text(surface, f"tracking: {st.status}   t = {r.t_game:.0f} s", (140, 570), 32, hud.MUTED)
+            hud.text(surface, _("tracking: {status}   t = {t} s").format(status=status_word(st.status),
+                                                                        t=number(r.t_game, 0)), (140, 570), 32, hud.MUTED)
         if st is not None and st.body_calibration is not None:
             b = st.body_calibration
-            hud.text(surface, f"upper arm {100 * b.upper_arm_length_m:.1f} +- {100 * b.upper_arm_length_sd_m:.1f} cm"
-                     f"{'' if b.upper_arm_converged else ' (estimating)'};  IMU {100 * b.sensor_to_elbow_m:.1f} cm from "
-                     f"the elbow, {100 * b.sensor_lateral_m:.1f} cm lateral{'' if b.sensor_observable else ' (estimating)'}",
-                     (140, 610), 30, hud.MUTED)
-        messages = [] if st is None else st.messages()
-        messages += [m for m in r.stream_problems() if m not in messages]
+            estimating = _(" (estimating)")
+            hud.fit_text(surface, _("upper arm {length} +- {sd} cm{state};  IMU {elbow} cm from the elbow, {lateral} cm "
+                                    "lateral{observable}").format(
+                length=number(100 * b.upper_arm_length_m, 1), sd=number(100 * b.upper_arm_length_sd_m, 1),
+                state="" if b.upper_arm_converged else estimating, elbow=number(100 * b.sensor_to_elbow_m, 1),
+                lateral=number(100 * b.sensor_lateral_m, 1), observable="" if b.sensor_observable else estimating),
+                (140, 610), surface.get_width() - 180, 30, hud.MUTED)
+        messages = [] if st is None else [flag_message(f) for f in st.flags]
+        messages += [m for m in map(_, r.stream_problems()) if m not in messages]
         hud.draw_status(surface, pygame.Rect(0, surface.get_height() - 56, surface.get_width(), 56), messages)

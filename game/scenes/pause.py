@@ -5,6 +5,7 @@ from __future__ import annotations
 import pygame
 
 from game import hud
+from game.i18n import N_, _
 from game.scenes.base import Button, Scene
 
 
@@ -16,8 +17,8 @@ class PauseScene(Scene):
         self.play = play_scene
         w, h = app.screen.get_size()
         self.buttons = [
-            Button(pygame.Rect(w // 2 - 320, h // 2 + 40, 300, 70), "Continue", self.resume, pygame.K_p, "P"),
-            Button(pygame.Rect(w // 2 + 20, h // 2 + 40, 300, 70), "End session", self.end, pygame.K_ESCAPE, "Esc"),
+            Button(pygame.Rect(w // 2 - 320, h // 2 + 40, 300, 70), N_("Continue"), self.resume, pygame.K_p, "P"),
+            Button(pygame.Rect(w // 2 + 20, h // 2 + 40, 300, 70), N_("End session"), self.end, pygame.K_ESCAPE, "Esc"),
         ]
 
     def on_event(self, event) -> None:
@@ -41,5 +42,5 @@ class PauseScene(Scene):
         shade.fill((0, 0, 0, 170))
         surface.blit(shade, (0, 0))
         w, h = surface.get_size()
-        hud.text(surface, "PAUSED", (w // 2, h // 2 - 90), 110, hud.TEXT, "center", bold=True)
+        hud.text(surface, _("PAUSED"), (w // 2, h // 2 - 90), 110, hud.TEXT, "center", bold=True)
         self.draw_buttons(surface)

@@ -13,6 +13,7 @@ import pygame
 
 from game import hud
 from game.runner import LevelEnd, PlayFor
+from game.i18n import N_, _, flag_message, number
 from game.scenes.base import Scene
 
 
@@ -132,18 +133,19 @@ class PlayScene(Scene):
         surface.fill(hud.BG)
         level = ex.level
         open_ended = runner.end.open_ended
-        word = "cycle" if ex.cyclic else "reach"
+        n = len(ex.results) + 1
         if ex.warming_up:
-            cyc = "warm-up"  # the lead-in to the first cycle boundary: not counted
+            cyc = _("warm-up")  # the lead-in to the first cycle boundary: not counted
         elif open_ended:
-            cyc = f"{word} {len(ex.results) + 1}"
+            cyc = (_("cycle {n}") if ex.cyclic else _("reach {n}")).format(n=n)
         elif level.duration is None:
-            cyc = f"{word} {min(len(ex.results) + 1, level.cycles)} / {level.cycles}"
+            cyc = (_("cycle {n} / {of}") if ex.cyclic else _("reach {n} / {of}")).format(
+                n=min(n, level.cycles), of=level.cycles)
         else:
-            cyc = f"{word} {len(ex.results) + 1}"
+            cyc = (_("cycle {n}") if ex.cyclic else _("reach {n}")).format(n=n)
         length = play_length(runner)
         remaining = None if length is None else length - ex.elapsed()
-        hud.draw_top_bar(surface, lay.top, level.title, cyc, ex.score, ex.elapsed(), ex.proper_share, remaining)
+        hud.draw_top_bar(surface, lay.top, _(level.title), cyc, ex.score, ex.elapsed(), ex.proper_share, remaining)
         trail = hud.smooth_trail(ex.trail())
         hand = None if trail is None or not len(trail) else trail[-1]
         hud.draw_path_view(surface, self.proj, self.path_layer, None if hand is None else hand[:2],
@@ -160,14 +162,14 @@ class PlayScene(Scene):
         shown = ex.banner()
         if shown is not None:
             st_ = ex.settings
-            head, detail = (shown.banner("Cycle", allowed_fraction=st_.fraction_outside) if ex.cyclic
-                            else shown.banner("Reach", allowed_s=st_.time_outside_s))
+            head, detail = (shown.banner(N_("Cycle"), allowed_fraction=st_.fraction_outside) if ex.cyclic
+                            else shown.banner(N_("Reach"), allowed_s=st_.time_outside_s))
             hud.draw_banner(surface, lay.banner, head, detail, shown.verdict != "compensatory")
         if self.live:
-            hud.text(surface, "mouse: hand   hold Shift: lean", (lay.path.left + 420, lay.path.bottom - 40), 30,
+            hud.text(surface, _("mouse: hand   hold Shift: lean"), (lay.path.left + 420, lay.path.bottom - 40), 30,
                      hud.MUTED, "midleft")
-        messages = [] if st is None else st.messages()
-        messages += [m for m in runner.stream_problems() if m not in messages]  # live streams gone silent
+        messages = [] if st is None else [flag_message(f) for f in st.flags]
+        messages += [m for m in map(_, runner.stream_problems()) if m not in messages]  # live streams gone silent
         hud.draw_status(surface, lay.status, messages)
 
 

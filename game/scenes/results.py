@@ -5,10 +5,12 @@ sessions' dates and the values. Enter or Esc: back to start."""
 from __future__ import annotations
 
 import datetime as dt
+from pathlib import Path
 
 import pygame
 
 from game import hud
+from game.i18n import N_, _, number
 from game.scenes.base import Button, Scene, title
 
 
@@ -18,14 +20,17 @@ class ResultsScene(Scene):
     def __init__(self, app):
         super().__init__(app)
         w, h = app.screen.get_size()
-        self.buttons = [Button(pygame.Rect(w - 360, h - 100, 320, 70), "Continue", self.back, pygame.K_RETURN,
-                               "Enter")]
+        self.buttons = [Button(pygame.Rect(w - 360, h - 100, 320, 70), N_("Continue"), self.back, pygame.K_RETURN,
+                               N_("Enter"))]
         try:
             self.history = app.store.history(app.settings.name)
         except ValueError as exc:
             self.history, self.error = [], str(exc)
         else:
             self.error = ""
+        self.data, self.data_dir = app.last_session, app.last_session_dir
+        if self.data is None:  # a fresh launch: the patient's latest kept session
+            self.data, self.data_dir = latest_session(self.history, app.store.data_dir)
 
     def on_event(self, event) -> None:
         if event.type == pygame.KEYDOWN and event.key == pygame.K_ESCAPE:
@@ -37,33 +42,34 @@ class ResultsScene(Scene):
         self.app.set_scene(StartScene(self.app))
 
     def draw(self, surface: pygame.Surface) -> None:
-        data = self.app.last_session
-        title(surface, "Results", f"patient {self.app.settings.name}")
+        data = self.data
+        title(surface, _("Results"), _("patient {name}").format(name=self.app.settings.name))
         self._history_chart(surface, pygame.Rect(690, 150, 560, 400))
         if data is None:
-            hud.text(surface, "no session played yet", (60, 180), 48)
+            hud.text(surface, _("no session played yet"), (60, 180), 48)
             self.draw_buttons(surface)
             return
         c = data["counts"]
         lines = [
-            (f"{data['level']['title']}: {c['cycles']} cycles in {data['duration_s']:.0f} s", hud.TEXT),
-            (f"proper {c['proper']}     compensatory {c['compensatory']}", hud.TEXT),
-            (f"score {data['score']}", hud.YELLOW),
-            (f"difficulty {data['difficulty']['before']} -> {data['difficulty']['after']}"
-             + ("  (set by therapist)" if data["difficulty"]["override"] else ""), hud.MUTED),
+            (_("{level}: {n} cycles in {t} s").format(level=_(data["level"]["title"]), n=c["cycles"],
+                                                       t=number(data["duration_s"], 0)), hud.TEXT),
+            (_("proper {proper}     compensatory {compensatory}").format(**c), hud.TEXT),
+            (_("score {score}").format(score=data["score"]), hud.YELLOW),
+            ((_("difficulty {before} -> {after}  (set by therapist)") if data["difficulty"]["override"]
+              else _("difficulty {before} -> {after}")).format(**data["difficulty"]), hud.MUTED),
         ]
         for i, (s, col) in enumerate(lines):
-            hud.text(surface, s, (60, 150 + 62 * i), 50, col, bold=i == 2)
+            hud.fit_text(surface, s, (60, 150 + 62 * i), 610, 50, col, bold=i == 2)
         if data["cycles"]:
             self._verdict_strip(surface, pygame.Rect(60, 420, 560, 60), data["cycles"])
-        hud.text(surface, "report:", (60, 575), 26, hud.MUTED)
-        hud.fit_text(surface, f"{self.app.last_session_dir}/report/report.pdf", (60, 605), 840, 26, hud.MUTED)
+        hud.text(surface, _("report:"), (60, 575), 26, hud.MUTED)
+        hud.fit_text(surface, f"{self.data_dir}/report/report.pdf", (60, 605), 840, 26, hud.MUTED)
         self.draw_buttons(surface)
 
     @staticmethod
     def _verdict_strip(surface, rect, cycles) -> None:
         """One cell a cycle: green tick-box proper, orange with a cross compensatory."""
-        hud.text(surface, "cycles", (rect.left, rect.top - 34), 30, hud.MUTED)
+        hud.text(surface, _("cycles"), (rect.left, rect.top - 34), 30, hud.MUTED)
         w = max(4, rect.width // max(1, len(cycles)))
         for i, cy in enumerate(cycles):
             r = pygame.Rect(rect.left + i * w, rect.top, w - 1, rect.height)
@@ -74,10 +80,12 @@ class ResultsScene(Scene):
 
     def _history_chart(self, surface, rect) -> None:
         pygame.draw.rect(surface, hud.PANEL, rect, border_radius=12)
-        hud.text(surface, "progress over sessions", (rect.left + 14, rect.top + 8), 30, hud.TEXT, bold=True)
+        hud.fit_text(surface, _("progress over sessions"), (rect.left + 14, rect.top + 8), rect.width - 28, 30,
+                     hud.TEXT, bold=True)
         hist = self.history[-TREND_SESSIONS:]
         if not hist:
-            hud.text(surface, self.error or "no earlier sessions", (rect.left + 14, rect.top + 60), 30, hud.MUTED)
+            hud.fit_text(surface, self.error or _("no earlier sessions"), (rect.left + 14, rect.top + 60),
+                         rect.width - 28, 30, hud.MUTED)
             return
         plot = trend_plot_rect(rect)
         for pct in (0, 50, 100):  # the % axis with grid lines
@@ -94,16 +102,16 @@ class ResultsScene(Scene):
             screen = [(x, value_y(plot, v)) for x, v in pts]
             if len(screen) > 1:
                 pygame.draw.lines(surface, colour, False, screen, 3)
-            for (x, y), (_, v) in zip(screen, pts):
+            for (x, y), (_x, v) in zip(screen, pts):
                 _marker(surface, shape, (x, y), colour)
                 hud.text(surface, f"{v:.0f}", (x, y - 10), 22, colour, "midbottom", bold=True)
             # legend: the shape and the words, not the colour alone
             _marker(surface, shape, (rect.left + 24, rect.top + ly), colour)
-            hud.text(surface, TREND_LABELS[key], (rect.left + 40, rect.top + ly), 24, hud.TEXT, "midleft")
+            hud.text(surface, _(TREND_LABELS[key]), (rect.left + 40, rect.top + ly), 24, hud.TEXT, "midleft")
 
 
 TREND_SESSIONS = 10  # sessions shown, the latest
-TREND_LABELS = {"proper_share": "proper cycles %", "accuracy": "path accuracy %"}
+TREND_LABELS = {"proper_share": N_("proper cycles %"), "accuracy": N_("path accuracy %")}
 # metric, colour, marker shape, legend row (px below the panel's top)
 TREND_SERIES = (("proper_share", hud.GREEN, "circle", 52), ("accuracy", hud.YELLOW, "square", 78))
 
@@ -144,3 +152,19 @@ def _marker(surface, shape: str, centre: tuple[int, int], colour) -> None:
         pygame.draw.circle(surface, colour, centre, 7)
     else:
         pygame.draw.rect(surface, colour, pygame.Rect(centre[0] - 6, centre[1] - 6, 13, 13))
+
+
+def latest_session(history: list[dict], data_dir) -> tuple[dict | None, Path | None]:
+    """(session.json, folder) of the newest history entry whose session is still there
+    (``game.history.locate_session``), else (None, None)."""
+    from game.history import locate_session
+    from game.session import read_session
+
+    for entry in reversed(history):
+        folder = locate_session(entry, data_dir)
+        if folder is not None:
+            try:
+                return read_session(folder), folder
+            except (ValueError, OSError):
+                continue
+    return None, None

@@ -12,7 +12,8 @@ from dataclasses import dataclass
 import pygame
 
 from game import hud
-from game.scenes.base import Button, Scene, edit_text, message, title
+from game.i18n import N_, _, number
+from game.scenes.base import ENTER_KEYS, Button, Scene, edit_text, message, title
 from game.settings import BOOLEANS, CHOICES, NUMERIC_RANGES, SettingsError, load_or_keep, with_value
 
 
@@ -24,44 +25,50 @@ class Field:
     scale: float = 1.0  # display = SI x scale
     step: float = 1.0  # in display units
     decimals: int = 0
-    unset: str = "from device"  # what None means for this field
+    unset: str = N_("from device")  # what None means for this field (translated when shown)
 
 
 FIELDS = (
-    Field("tolerance_m", "Shoulder tolerance radius", "cm", 100.0, 1.0),
-    Field("fraction_outside", "Allowed share of a cycle outside", "%", 100.0, 5.0),
-    Field("time_outside_s", "Allowed time outside (reaching)", "s", 1.0, 0.1, 1),
-    Field("robot_kind", "Robot kind"),
-    Field("arm_side", "Arm side"),
-    Field("upper_arm_length_m", "Upper-arm length", "cm", 100.0, 0.5, 1),
-    Field("sensor_to_elbow_m", "Sensor to elbow", "cm", 100.0, 0.5, 1),
-    Field("cuff_to_palm_m", "Wrist cuff to palm centre", "cm", 100.0, 0.5, 1),
-    Field("exercise_plan", "Exercise plan"),
-    Field("difficulty", "Difficulty (1-10)", "", 1.0, 1.0),
-    Field("difficulty_override", "Difficulty set by therapist"),
-    Field("session_duration_s", "Session length (play)", "min", 1 / 60, 1.0, 0, unset="the level's"),
-    Field("audio_volume", "Sound volume", "%", 100.0, 10.0),
-    Field("audio_muted", "Sound muted"),
+    Field("tolerance_m", N_("Shoulder tolerance radius"), "cm", 100.0, 1.0),
+    Field("fraction_outside", N_("Allowed share of a cycle outside"), "%", 100.0, 5.0),
+    Field("time_outside_s", N_("Allowed time outside (reaching)"), "s", 1.0, 0.1, 1),
+    Field("robot_kind", N_("Robot kind")),
+    Field("arm_side", N_("Arm side")),
+    Field("upper_arm_length_m", N_("Upper-arm length"), "cm", 100.0, 0.5, 1),
+    Field("sensor_to_elbow_m", N_("Sensor to elbow"), "cm", 100.0, 0.5, 1),
+    Field("cuff_to_palm_m", N_("Wrist cuff to palm centre"), "cm", 100.0, 0.5, 1),
+    Field("exercise_plan", N_("Exercise plan")),
+    Field("difficulty", N_("Difficulty (1-10)"), "", 1.0, 1.0),
+    Field("difficulty_override", N_("Difficulty set by therapist")),
+    Field("session_duration_s", N_("Session length (play)"), "min", 1 / 60, 1.0, 0, unset=N_("the level's")),
+    Field("audio_volume", N_("Sound volume"), "%", 100.0, 10.0),
+    Field("audio_muted", N_("Sound muted")),
+    Field("language", N_("Language")),
+    Field("large_text", N_("Large text, high contrast")),
 )
-ROW_H = 32
+# the choices' words as the settings scene shows them (translated when drawn)
+CHOICE_WORDS = {"end-effector": N_("end-effector"), "exoskeleton": N_("exoskeleton"), "right": N_("right"),
+                "left": N_("left"), "en": N_("English"), "de": N_("German")}
+ROW_H = 28  # sixteen rows above the message and the buttons
 TOP = 126
 
 
 def display_value(f: Field, v) -> str:
     if v is None:
-        return f.unset
+        return _(f.unset)
     if isinstance(v, bool):
-        return "yes" if v else ("no (adapts)" if f.key == "difficulty_override" else "no")
+        return _("yes") if v else (_("no (adapts)") if f.key == "difficulty_override" else _("no"))
     if isinstance(v, (tuple, list)):
         return ", ".join(v)
     if isinstance(v, (int, float)) and f.key in NUMERIC_RANGES:
-        return f"{v * f.scale:.{f.decimals}f} {f.unit}".strip()
-    return str(v)
+        return f"{number(v * f.scale, f.decimals)} {f.unit}".strip()
+    return _(CHOICE_WORDS.get(v, str(v)))
 
 
 def range_text(f: Field) -> str:
     lo, hi = NUMERIC_RANGES[f.key]
-    return f"{lo * f.scale:.{f.decimals}f} to {hi * f.scale:.{f.decimals}f} {f.unit}".strip()
+    return _("{lo} to {hi} {unit}").format(lo=number(lo * f.scale, f.decimals), hi=number(hi * f.scale, f.decimals),
+                                          unit=f.unit).strip()
 
 
 class SettingsScene(Scene):
@@ -75,11 +82,11 @@ class SettingsScene(Scene):
         self.msg, self.msg_error = "", False
         w, h = app.screen.get_size()
         self.buttons = [
-            Button(pygame.Rect(40, h - 90, 330, 66), "Save", self.save, pygame.K_F2, "F2"),
-            Button(pygame.Rect(390, h - 90, 330, 66), "Reload file", self.reload, pygame.K_l, "L"),
-            Button(pygame.Rect(w - 370, h - 90, 330, 66), "Back", self.back, pygame.K_ESCAPE, "Esc"),
+            Button(pygame.Rect(40, h - 90, 330, 66), N_("Save"), self.save, pygame.K_F2, "F2"),
+            Button(pygame.Rect(390, h - 90, 330, 66), N_("Reload file"), self.reload, pygame.K_l, "L"),
+            Button(pygame.Rect(w - 370, h - 90, 330, 66), N_("Back"), self.back, pygame.K_ESCAPE, N_("Esc")),
         ]
-        for i, _ in enumerate(FIELDS):
+        for i in range(len(FIELDS)):
             y = TOP + i * ROW_H
             self.buttons.append(Button(pygame.Rect(940, y + 2, 60, ROW_H - 6), "-", self._stepper(i, -1)))
             self.buttons.append(Button(pygame.Rect(1010, y + 2, 60, ROW_H - 6), "+", self._stepper(i, +1)))
@@ -117,7 +124,7 @@ class SettingsScene(Scene):
             self.step(-1)
         elif event.key == pygame.K_RIGHT:
             self.step(+1)
-        elif event.key == pygame.K_RETURN:
+        elif event.key in ENTER_KEYS:
             f = FIELDS[self.row]
             if f.key in CHOICES or f.key in BOOLEANS:
                 self.step(+1)
@@ -136,10 +143,11 @@ class SettingsScene(Scene):
             self.draft = with_value(self.draft, key, value)
         except SettingsError:
             if key in NUMERIC_RANGES and isinstance(value, (int, float)):
-                shown = f"{value * f.scale:.{f.decimals}f} {f.unit}".strip()
-                self.msg = f"{f.label}: {shown} is outside the allowed range {range_text(f)}"
+                shown = f"{number(value * f.scale, f.decimals)} {f.unit}".strip()
+                self.msg = _("{field}: {value} is outside the allowed range {range}").format(
+                    field=_(f.label), value=shown, range=range_text(f))
             else:
-                self.msg = f"{f.label}: {value!r} is not allowed"
+                self.msg = _("{field}: {value} is not allowed").format(field=_(f.label), value=repr(value))
             self.msg_error = True
             return False
         self.msg = ""
@@ -153,15 +161,16 @@ class SettingsScene(Scene):
             names = [n.strip() for n in text.split(",") if n.strip()]
             bad = [n for n in names if n not in list_levels()]
             if bad or not names:
-                self.msg, self.msg_error = (f"{f.label}: unknown level(s) {bad or text!r}; "
-                                            f"allowed: {', '.join(list_levels())}"), True
+                self.msg, self.msg_error = _("{field}: unknown level(s) {bad}; allowed: {allowed}").format(
+                    field=_(f.label), bad=bad or repr(text), allowed=", ".join(list_levels())), True
                 return
             self._apply(f.key, names)
             return
         try:
             shown = float(text.replace(",", "."))
         except ValueError:
-            self.msg, self.msg_error = f"{f.label}: {text!r} is not a number ({range_text(f)})", True
+            self.msg, self.msg_error = _("{field}: {value} is not a number ({range})").format(
+                field=_(f.label), value=repr(text), range=range_text(f)), True
             return
         value = shown / f.scale
         if f.key == "difficulty":
@@ -198,17 +207,17 @@ class SettingsScene(Scene):
             self.msg, self.msg_error = str(exc), True  # the stored file and app settings stay as they were
             return
         self.app.settings = self.draft
-        self.msg, self.msg_error = f"saved {path}", False
+        self.msg, self.msg_error = _("saved {path}").format(path=path), False
 
     def reload(self) -> None:
         path = self.app.store.settings_path(self.app.settings.name)
         if not path.exists():
-            self.msg, self.msg_error = f"{path}: not saved yet", True
+            self.msg, self.msg_error = _("{path}: not saved yet").format(path=path), True
             return
         settings, err = load_or_keep(path, self.app.settings)
         self.app.settings = settings
         self.draft = settings
-        self.msg, self.msg_error = (err, True) if err else (f"loaded {path}", False)
+        self.msg, self.msg_error = (err, True) if err else (_("loaded {path}").format(path=path), False)
 
     def back(self) -> None:
         from game.scenes.start import StartScene
@@ -217,22 +226,22 @@ class SettingsScene(Scene):
 
     # -- drawing ---------------------------------------------------------------------------
     def draw(self, surface: pygame.Surface) -> None:
-        title(surface, "Therapist settings", f"patient {self.draft.name}   (Up/Down field, Left/Right change, "
-                                             "Enter type, F2 save)")
+        title(surface, _("Therapist settings"),
+              _("patient {name}   (Up/Down field, Left/Right change, Enter type, F2 save)").format(name=self.draft.name))
         for i, f in enumerate(FIELDS):
             y = TOP + i * ROW_H
             row = pygame.Rect(30, y, 900, ROW_H - 4)
             if i == self.row:
                 pygame.draw.rect(surface, hud.PANEL, row, border_radius=8)
                 pygame.draw.rect(surface, hud.YELLOW, row, 3, border_radius=8)
-            hud.text(surface, f.label, (row.left + 14, row.centery), 32, hud.TEXT, "midleft")
+            hud.fit_text(surface, _(f.label), (row.left + 14, row.centery), 560, 30, hud.TEXT, "midleft")
             if i == self.row and self.typing is not None:
                 val = self.typing + "_  " + f.unit
                 col = hud.YELLOW
             else:
                 val = display_value(f, getattr(self.draft, f.key))
                 col = hud.TEXT if getattr(self.draft, f.key) == getattr(self.app.settings, f.key) else hud.YELLOW
-            hud.text(surface, val, (row.right - 14, row.centery), 34, col, "midright", bold=True)
+            hud.fit_text(surface, val, (row.right - 14, row.centery), 300, 30, col, "midright", bold=True)
         self.draw_buttons(surface)
         if self.msg:
             message(surface, self.msg, self.msg_error, y=TOP + len(FIELDS) * ROW_H + 4)  # below the rows

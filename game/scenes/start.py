@@ -11,6 +11,7 @@ from __future__ import annotations
 import pygame
 
 from game import hud
+from game.i18n import N_, _, number
 from game.scenes.base import Button, Scene, edit_text, message, title
 from game.settings import PatientSettings, SettingsError, load_or_keep
 
@@ -30,11 +31,11 @@ class StartScene(Scene):
         self.typing: str | None = None
         w, h = app.screen.get_size()
         self.buttons = [
-            Button(pygame.Rect(40, h - 100, 300, 70), "Start", self.start, pygame.K_RETURN, "Enter"),
-            Button(pygame.Rect(360, h - 100, 300, 70), "Settings", self.open_settings, pygame.K_s, "S"),
-            Button(pygame.Rect(680, h - 100, 280, 70), "Results", self.open_results, pygame.K_r, "R"),
-            Button(pygame.Rect(980, h - 100, 260, 70), "Quit", self.app.quit, pygame.K_ESCAPE, "Esc"),
-            Button(pygame.Rect(1000, 190, 240, 60), "New patient", self.new_patient, pygame.K_n, "N"),
+            Button(pygame.Rect(40, h - 100, 300, 70), N_("Start"), self.start, pygame.K_RETURN, N_("Enter")),
+            Button(pygame.Rect(360, h - 100, 300, 70), N_("Settings"), self.open_settings, pygame.K_s, "S"),
+            Button(pygame.Rect(680, h - 100, 280, 70), N_("Results"), self.open_results, pygame.K_r, "R"),
+            Button(pygame.Rect(980, h - 100, 260, 70), N_("Quit"), self.app.quit, pygame.K_ESCAPE, N_("Esc")),
+            Button(pygame.Rect(1000, 190, 240, 60), N_("New patient"), self.new_patient, pygame.K_n, "N"),
             Button(pygame.Rect(40, 430, 70, 70), "<", lambda: self.step_level(-1)),
             Button(pygame.Rect(860, 430, 70, 70), ">", lambda: self.step_level(+1)),
         ]
@@ -70,7 +71,7 @@ class StartScene(Scene):
         self.app.settings = settings
         if name not in self.patients:
             self.patients.append(name)
-        self.msg, self.msg_error = f"patient {name} ready", False
+        self.msg, self.msg_error = _("patient {name} ready").format(name=name), False
 
     def new_patient(self) -> None:
         self.typing = ""
@@ -86,7 +87,7 @@ class StartScene(Scene):
             return
         settings, err = load_or_keep(path, self.app.settings)
         self.app.settings = settings
-        self.msg, self.msg_error = (err, True) if err else (f"patient {name}", False)
+        self.msg, self.msg_error = (err, True) if err else (_("patient {name}").format(name=name), False)
         if not err:
             self.app.follow_plan()
 
@@ -126,35 +127,49 @@ class StartScene(Scene):
 
     # -- drawing ---------------------------------------------------------------------------
     def draw(self, surface: pygame.Surface) -> None:
-        title(surface, "Rehabilitation training", "choose the patient and the exercise")
+        title(surface, _("Rehabilitation training"), _("choose the patient and the exercise"))
         s = self.app.settings
-        hud.text(surface, "Patient", (40, 160), 40, hud.MUTED)
-        hud.text(surface, "Up / Down", (40, 204), 28, hud.MUTED)
+        hud.text(surface, _("Patient"), (40, 160), 40, hud.MUTED)
+        hud.text(surface, _("Up / Down"), (40, 204), 28, hud.MUTED)
         if self.typing is not None:
             box = pygame.Rect(240, 180, 700, 70)
             pygame.draw.rect(surface, hud.PANEL, box, border_radius=10)
             pygame.draw.rect(surface, hud.YELLOW, box, 3, border_radius=10)
             hud.text(surface, self.typing + "_", (box.left + 16, box.centery), 52, hud.TEXT, "midleft")
-            hud.text(surface, "type the name, Enter to create, Esc to cancel", (240, 260), 30, hud.MUTED)
+            hud.text(surface, _("type the name, Enter to create, Esc to cancel"), (240, 260), 30, hud.MUTED)
         else:
             hud.text(surface, s.name, (240, 176), 72, hud.TEXT, bold=True)
-            hud.text(surface, f"{s.robot_kind}, {s.arm_side} arm, tolerance {100 * s.tolerance_m:.0f} cm, "
-                              f"difficulty {s.difficulty}", (240, 250), 32, hud.MUTED)
-        hud.text(surface, "Exercise", (40, 380), 40, hud.MUTED)
-        hud.text(surface, "Left / Right", (210, 392), 28, hud.MUTED)
+            hud.fit_text(surface, _("{robot}, {arm} arm, tolerance {tol} cm, difficulty {level}").format(
+                robot=_(s.robot_kind), arm=_(s.arm_side), tol=number(100 * s.tolerance_m, 0), level=s.difficulty),
+                (240, 250), surface.get_width() - 280, 32, hud.MUTED)
+        r = hud.text(surface, _("Exercise"), (40, 380), 40, hud.MUTED)
+        hud.text(surface, _("Left / Right"), (r.right + 24, 392), 28, hud.MUTED)
         try:
             from tracking.level import load_level
 
             lvl = load_level(self.app.exercise_name)
-            label, sub = lvl.title, (f"{lvl.cycles} cycles" if lvl.cycles and not lvl.duration
-                                     else f"{lvl.duration:.0f} s")
+            label, sub = _(lvl.title), (_("{n} cycles").format(n=lvl.cycles) if lvl.cycles and not lvl.duration
+                                        else _("{value} s").format(value=number(lvl.duration, 0)))
         except (ValueError, FileNotFoundError):
-            label, sub = self.app.exercise_name, "cannot be loaded"
+            label, sub = self.app.exercise_name, _("cannot be loaded")
         hud.text(surface, label, (485, 465), 64, hud.YELLOW, "center", bold=True)
         hud.text(surface, sub, (485, 520), 32, hud.MUTED, "center")
-        src = " ".join(self.app.config.source)
-        if src == "sim":
-            src = f"virtual patient {self.app.config.subject} ({self.app.config.profile})"
-        hud.text(surface, f"source: {src}", (40, 560), 32, hud.MUTED)
+        hud.fit_text(surface, source_text(self.app.config), (40, 560), surface.get_width() - 80, 32, hud.MUTED)
         message(surface, self.msg, self.msg_error, y=300 if self.typing is None else 320)
         self.draw_buttons(surface)
+
+
+def source_text(config) -> str:
+    """What drives the patient on screen, as the start scene says it: the mouse (the live
+    virtual patient), the scripted virtual patient, a recording or live sensors."""
+    from game.sources import mouse_drives
+
+    kind = config.source[0]
+    if mouse_drives(config):
+        return _("you move the virtual patient's hand with the mouse (hold Shift: lean)")
+    if kind == "sim":
+        return _("scripted virtual patient {subject} ({profile})").format(subject=config.subject,
+                                                                         profile=config.profile)
+    if kind == "replay":
+        return _("recording: {path}").format(path=" ".join(config.source[1:]))
+    return _("live sensors (LSL)")
