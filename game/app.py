@@ -16,7 +16,7 @@ import pygame
 
 from game import hud
 from game.audio import AudioFeedback, SilentPlayer, open_player
-from game.i18n import _, set_language
+from game.i18n import _, language, set_language
 from game.loop import Clock, FixedStepLoop, ManualClock, MonotonicClock
 from game.session import CSV_NAME, JSON_NAME
 from game.settings import PatientSettings, SettingsError, SettingsStore, default_data_dir, with_value
@@ -92,7 +92,9 @@ class GameApp:
 
     def apply_patient_style(self) -> None:
         """Language and text size of the current patient (``--lang`` / ``--large-text`` win)."""
-        set_language(self.config.lang or self.settings.language)
+        lang = self.config.lang or self.settings.language
+        if lang != language():
+            set_language(lang)
         hud.set_style(self.config.large_text or self.settings.large_text)
 
     # -- scenes ---------------------------------------------------------------------------

@@ -86,6 +86,8 @@ def set_style(large_text: bool) -> None:
     """Switch the large-text / high-contrast mode on or off (the colours are module
     constants the scenes read when they draw)."""
     global _text_scale, MUTED, PANEL, BG, PATH
+    if (_text_scale != 1.0) == large_text:
+        return
     _text_scale = LARGE_TEXT_SCALE if large_text else 1.0
     MUTED, PANEL, BG, PATH = (((225, 228, 235), (30, 34, 44), (0, 0, 0), (200, 205, 215)) if large_text
                               else ((170, 176, 190), (44, 50, 62), (24, 28, 36), (120, 130, 150)))

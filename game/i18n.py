@@ -18,6 +18,7 @@ import ast
 import gettext
 import io
 import struct
+from functools import lru_cache
 from pathlib import Path
 
 LANGUAGES = ("en", "de")
@@ -29,8 +30,9 @@ _language = "en"
 
 
 def _(message: str) -> str:
-    """``message`` in the current language (unchanged when the catalogue lacks it)."""
-    return _translation.gettext(message)
+    """``message`` in the current language (unchanged when the catalogue lacks it; "" stays
+    "", not the catalogue's header)."""
+    return _translation.gettext(message) if message else message
 
 
 def N_(message: str) -> str:
@@ -67,6 +69,7 @@ def po_path(lang: str) -> Path:
     return LOCALE_DIR / lang / "LC_MESSAGES" / f"{DOMAIN}.po"
 
 
+@lru_cache(maxsize=None)
 def translations(lang: str) -> gettext.GNUTranslations:
     """The compiled catalogue of ``lang``."""
     path = po_path(lang)

@@ -29,14 +29,14 @@ class Field:
 
 
 FIELDS = (
-    Field("tolerance_m", N_("Shoulder tolerance radius"), "cm", 100.0, 1.0),
+    Field("tolerance_m", N_("Shoulder tolerance radius"), N_("cm"), 100.0, 1.0),
     Field("fraction_outside", N_("Allowed share of a cycle outside"), "%", 100.0, 5.0),
-    Field("time_outside_s", N_("Allowed time outside (reaching)"), "s", 1.0, 0.1, 1),
+    Field("time_outside_s", N_("Allowed time outside (reaching)"), N_("s"), 1.0, 0.1, 1),
     Field("robot_kind", N_("Robot kind")),
     Field("arm_side", N_("Arm side")),
-    Field("upper_arm_length_m", N_("Upper-arm length"), "cm", 100.0, 0.5, 1),
-    Field("sensor_to_elbow_m", N_("Sensor to elbow"), "cm", 100.0, 0.5, 1),
-    Field("cuff_to_palm_m", N_("Wrist cuff to palm centre"), "cm", 100.0, 0.5, 1),
+    Field("upper_arm_length_m", N_("Upper-arm length"), N_("cm"), 100.0, 0.5, 1),
+    Field("sensor_to_elbow_m", N_("Sensor to elbow"), N_("cm"), 100.0, 0.5, 1),
+    Field("cuff_to_palm_m", N_("Wrist cuff to palm centre"), N_("cm"), 100.0, 0.5, 1),
     Field("exercise_plan", N_("Exercise plan")),
     Field("difficulty", N_("Difficulty (1-10)"), "", 1.0, 1.0),
     Field("difficulty_override", N_("Difficulty set by therapist")),
@@ -61,14 +61,14 @@ def display_value(f: Field, v) -> str:
     if isinstance(v, (tuple, list)):
         return ", ".join(v)
     if isinstance(v, (int, float)) and f.key in NUMERIC_RANGES:
-        return f"{number(v * f.scale, f.decimals)} {f.unit}".strip()
+        return f"{number(v * f.scale, f.decimals)} {_(f.unit)}".strip()
     return _(CHOICE_WORDS.get(v, str(v)))
 
 
 def range_text(f: Field) -> str:
     lo, hi = NUMERIC_RANGES[f.key]
     return _("{lo} to {hi} {unit}").format(lo=number(lo * f.scale, f.decimals), hi=number(hi * f.scale, f.decimals),
-                                          unit=f.unit).strip()
+                                          unit=_(f.unit)).strip()
 
 
 class SettingsScene(Scene):
@@ -143,7 +143,7 @@ class SettingsScene(Scene):
             self.draft = with_value(self.draft, key, value)
         except SettingsError:
             if key in NUMERIC_RANGES and isinstance(value, (int, float)):
-                shown = f"{number(value * f.scale, f.decimals)} {f.unit}".strip()
+                shown = f"{number(value * f.scale, f.decimals)} {_(f.unit)}".strip()
                 self.msg = _("{field}: {value} is outside the allowed range {range}").format(
                     field=_(f.label), value=shown, range=range_text(f))
             else:
@@ -236,7 +236,7 @@ class SettingsScene(Scene):
                 pygame.draw.rect(surface, hud.YELLOW, row, 3, border_radius=8)
             hud.fit_text(surface, _(f.label), (row.left + 14, row.centery), 560, 30, hud.TEXT, "midleft")
             if i == self.row and self.typing is not None:
-                val = self.typing + "_  " + f.unit
+                val = self.typing + "_  " + _(f.unit)
                 col = hud.YELLOW
             else:
                 val = display_value(f, getattr(self.draft, f.key))
