@@ -108,8 +108,12 @@ def test_short_compensatory_session(compensatory):
     check_verdicts(data)
     assert data["counts"]["compensatory"] >= 3 and data["counts"]["proper"] == 0
     check_screens(out, data, expect_warning=True, expect_calm=False)
-    assert any(s["reason"] == "compensatory" for s in data["screens"])  # a shot at each compensatory verdict
-    assert sum(s["reason"] == "compensatory" for s in data["screens"]) == data["counts"]["compensatory"]
+    warnings = [s for s in data["screens"] if s["reason"] == "warning"]
+    assert len(warnings) >= data["counts"]["compensatory"] - 1  # a shot as each warning starts
+    for s in warnings:  # taken as the warning starts: just past the allowed time outside, shoulder out
+        assert s["warning"] and not s["inside"] and s["displacement_m"] > TOL
+        assert s["allowed_s"] < s["outside_s"] <= s["allowed_s"] + 0.05
+        assert Path(s["file"]).name.startswith("warning_cycle")
     assert (out / "report" / "summary.png").exists()
     warnings = check_audio(data)
     # the warning cue starts with the warning and repeats while it lasts: one at least every

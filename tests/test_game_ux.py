@@ -90,16 +90,16 @@ def test_screenshot_names_carry_the_cycle_and_the_session_time(tmp_path):
     data = json.loads((out / "session.json").read_text())
     shots = data["screens"]
     assert shots and all((out / s["file"]).exists() for s in shots)
-    pat = re.compile(r"screens/(interval|compensatory|manual)_cycle(\d+)_t(\d+\.\d)s\.png$")
+    pat = re.compile(r"screens/(interval|warning|manual)_cycle(\d+)_t(\d+\.\d)s\.png$")
     for s in shots:
         m = pat.match(s["file"])
         assert m, s["file"]
         assert int(m.group(2)) == s["cycle"] and float(m.group(3)) == pytest.approx(s["t"], abs=0.051)
     cycles = {c["index"]: c for c in data["cycles"]}
     for s in shots:
-        if s["reason"] == "compensatory":  # the verdict's cycle, shot when it ended (same clock)
-            assert s["cycle_judged"] and cycles[s["cycle"]]["t_end"] <= s["t"] + 1e-6
-            assert s["t"] - cycles[s["cycle"]]["t_end"] < 0.2
+        if s["reason"] == "warning" and s["cycle"] in cycles:  # shot in the cycle in progress (same clock)
+            assert not s["cycle_judged"]
+            assert cycles[s["cycle"]]["t_start"] <= s["t"] < cycles[s["cycle"]]["t_end"] + 1e-6
     first = shots[0]
     assert first["reason"] == "interval" and first["t"] > 1.0  # real time: after calibration, not 0.0
     assert first["t"] - first["t_play"] == pytest.approx(shots[-1]["t"] - shots[-1]["t_play"], abs=0.05)

@@ -2,7 +2,7 @@
 
 Keys: P or Space pause, Esc ends the session (results), F12 saves a screenshot. In
 headless runs screenshots go to ``<session>/screens/`` every ``screenshot_every_s`` of
-play and at each compensatory verdict (the screen is drawn only then).
+play and at the moment each warning starts (the screen is drawn only then).
 """
 from __future__ import annotations
 
@@ -30,6 +30,7 @@ class PlayScene(Scene):
                                          ex.path.point_at(0.0)[:2],
                                          outer=-1 if app.runner.info.arm_side == "left" else 1)
         self.next_shot = 0.0
+        self.warned = False  # the warning was on at the last step
         self.shots_dir = Path(app.runner.out_dir) / "screens" if app.runner.out_dir else None
         app.setup_view3d()
         self.live = app.live_patient is not None
@@ -67,11 +68,13 @@ class PlayScene(Scene):
         for kind, item in runner.pop_events():
             if kind == "verdict":
                 app.audio.verdict(session_time(runner), item.verdict)
-                if item.verdict == "compensatory" and headless:
-                    self.screenshot("compensatory", item)
         ex = runner.exercise
         if ex is not None and ex.t0 is not None:
             app.audio.update(session_time(runner), ex.feedback.inside, ex.feedback.warning)
+        warning = ex is not None and ex.feedback.warning
+        if headless and warning and not self.warned:
+            self.screenshot("warning")  # the moment the warning starts: the shoulder is out
+        self.warned = warning
         # (the first once the exercise has its first state: the indicator shows the shoulder)
         if headless and ex is not None and ex.t0 is not None and ex.elapsed() >= self.next_shot:
             self.screenshot("interval")
@@ -98,8 +101,8 @@ class PlayScene(Scene):
 
     def screenshot(self, reason: str, cycle=None) -> Path | None:
         """Save the screen as ``<reason>_cycle<NN>_t<session time>s.png``: NN is the cycle
-        the verdict is about (compensatory) or the cycle in progress (interval, manual; 00 =
-        the warm-up before the first cycle);
+        the verdict is about (a judged ``cycle``) or the cycle in progress (interval, warning,
+        manual; 00 = the warm-up before the first cycle);
         the time is the session time (s on the samples' clock, since the source's first
         sample: the clock of session.json's cycles ``t_start``/``t_end`` and screens ``t``)."""
         runner = self.app.runner
