@@ -49,7 +49,9 @@ class TrackingLog:
     def __init__(self, path: str | os.PathLike, flush_every: int = 250, flush_s: float = 1.0):
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._fh = open(self.path, "w", newline="", encoding="utf-8")
+        # private like every file of a session (tracking.io.atomic.PRIVATE): patient data
+        self._fh = open(os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, atomic.PRIVATE), "w", newline="",
+                        encoding="utf-8")
         self._writer = csv.writer(self._fh)
         self._writer.writerow(CSV_COLUMNS)
         self._fh.flush()

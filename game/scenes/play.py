@@ -6,6 +6,7 @@ play and at the moment each warning starts (the screen is drawn only then).
 """
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -13,6 +14,7 @@ import pygame
 
 from game import hud
 from game.runner import LevelEnd, PlayFor
+from tracking.io.atomic import PRIVATE
 from game.i18n import N_, _, flag_message, number
 from game.scenes.base import Scene
 
@@ -115,6 +117,7 @@ class PlayScene(Scene):
         name = f"{reason}_cycle{n:02d}_t{t:06.1f}s.png"
         self.shots_dir.mkdir(parents=True, exist_ok=True)
         pygame.image.save(self.app.screen, str(self.shots_dir / name))
+        os.chmod(self.shots_dir / name, PRIVATE)  # patient data, private like every session file
         fb = ex.feedback
         runner.screens.append({
             "file": f"screens/{name}", "reason": reason, "t": t, "t_play": ex.elapsed(),
