@@ -67,6 +67,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="language of the screens and the report (default: the patient's setting, else en)")
     p.add_argument("--large-text", action="store_true", help="large text and high contrast (also a patient setting)")
     p.add_argument("--fullscreen", action="store_true", help="interactive: fullscreen (the window is resizable)")
+    p.add_argument("--hand-smoothing", type=float, default=None, metavar="S",
+                   help="interactive: time constant of each of the three lags that smooth the mouse-driven hand "
+                        "(default 0.03 s: the hand trails the mouse by about 0.15 s)")
     p.add_argument("--screenshot-every", type=float, default=10.0, metavar="S",
                    help="headless: a screenshot every S seconds of play (default 10)")
     from tracking.sources.select import add_device_argument, add_source_arguments
@@ -80,6 +83,8 @@ def config_from_args(args: argparse.Namespace):
 
     if args.duration is not None and not args.duration > 0:
         raise ValueError(f"--duration: expected a positive number of seconds, got {args.duration}")
+    if args.hand_smoothing is not None and not args.hand_smoothing > 0:
+        raise ValueError(f"--hand-smoothing: expected a positive number of seconds, got {args.hand_smoothing}")
     if not args.screenshot_every > 0:
         raise ValueError(f"--screenshot-every: expected a positive number of seconds, got {args.screenshot_every}")
     extra = {k: getattr(args, k) for k in ("lsl_name", "lsl_source_id", "lsl_timeout", "faults", "record", "device")
@@ -90,7 +95,7 @@ def config_from_args(args: argparse.Namespace):
                       patient=args.patient, headless=args.headless, view3d=not args.no_3d, scripted=args.scripted,
                       screenshot_every_s=args.screenshot_every, extra=extra, overwrite=args.overwrite,
                       overrides=threshold_overrides(args), quiet=args.quiet, lang=args.lang,
-                      large_text=args.large_text, fullscreen=args.fullscreen)
+                      large_text=args.large_text, fullscreen=args.fullscreen, hand_smoothing_s=args.hand_smoothing)
 
 
 def threshold_overrides(args: argparse.Namespace) -> dict:

@@ -107,7 +107,9 @@ def _open(config, level) -> GameSource:
         # interactive play with the virtual patient: the mouse moves its hand
         from tracking.sources.registry import open_simulated
 
-        patient = open_simulated("live-patient", config.subject_file or config.subject, level, config.seed, config.arm)
+        smoothing = {} if config.hand_smoothing_s is None else {"smoothing_s": config.hand_smoothing_s}
+        patient = open_simulated("live-patient", config.subject_file or config.subject, level, config.seed, config.arm,
+                                 **smoothing)
         meta = {"kind": "live", "subject": config.subject_file or config.subject, "seed": config.seed}
         centre = np.asarray(patient.path.centre, dtype=float)
         source = patient

@@ -35,7 +35,10 @@ from tracking.sim.setup_measurement import configured_imu_position, measured_set
 from tracking.sim.patient import ScriptedPatient
 from tracking.sim.profiles import get_profile
 
-TAU_S = 0.12  # s, each of the three smoothing lags of the hand target
+# s, each of the three smoothing lags of the hand target (the default of --hand-smoothing):
+# the displayed hand trails the mouse by about 3 x TAU_S + 0.06 s (tracker, robot rate),
+# 0.14 s at 5 s a lap of the rectangle; shorter lags make the quintic spline ring at corners
+TAU_S = 0.03
 LEAN_TAU_S = 0.4  # s, the same for the compensation level
 SPLINE_S = 3.0  # s of input history in the interpolating spline
 CHUNK_S = 0.1  # s of sensor readings computed at a time (at most)
@@ -47,7 +50,8 @@ LONG = 7200.0  # s, the motion's nominal duration (the session ends when the gam
 class LiveMotion(ScriptedPatient):
     """subject: ``Subject``; level: ``Level``. Inputs by ``push_input``."""
 
-    def __init__(self, subject, level, seed: int = 0):
+    def __init__(self, subject, level, seed: int = 0, smoothing_s: float = TAU_S):
+        self.smoothing_s = float(smoothing_s)
         self._ready = False  # the scripted time laws serve while the parent builds itself
         super().__init__(subject, get_profile("proper"), level, seed, duration=LONG)
         start = self.path.point_at(0.0)
@@ -71,7 +75,7 @@ class LiveMotion(ScriptedPatient):
         x = self._states[-1].copy()
         for k in range(3):  # hand: three lags in cascade
             src = self._target if k == 0 else x[3 * (k - 1):3 * k]
-            x[3 * k:3 * k + 3] += (src - x[3 * k:3 * k + 3]) * min(1.0, dt / TAU_S)
+            x[3 * k:3 * k + 3] += (src - x[3 * k:3 * k + 3]) * min(1.0, dt / self.smoothing_s)
         a = min(1.0, dt / LEAN_TAU_S)
         x[9] += (self._lean - x[9]) * a
         x[10] += (x[9] - x[10]) * a
@@ -134,14 +138,15 @@ class LiveMotion(ScriptedPatient):
 class LivePatientSource:
     """The live virtual patient's sensors (robot kind "end-effector")."""
 
-    def __init__(self, subject="S1", level="rectangle", seed: int = 0, arm_side: str | None = None):
+    def __init__(self, subject="S1", level="rectangle", seed: int = 0, arm_side: str | None = None,
+                 smoothing_s: float = TAU_S):
         from tracking.level import load_level
         from tracking.sim.sensor_config import load_sensor_config
         from tracking.body.subject import Subject, load_subject
 
         subj = subject if isinstance(subject, Subject) else load_subject(subject, arm_side)
         lvl = load_level(level) if isinstance(level, str) else level
-        self.motion = LiveMotion(subj, lvl, seed)
+        self.motion = LiveMotion(subj, lvl, seed, smoothing_s)
         cfg = load_sensor_config(None)
         # the soft-tissue envelope needs a spline over the whole trajectory; a few ms per
         # chunk live, so the live patient's IMU goes without it (all other faults stay)

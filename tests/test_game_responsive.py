@@ -1,0 +1,56 @@
+"""Interactive play feels immediate: the mouse-driven hand on screen trails the mouse by
+the documented smoothing only (game.live_patient.TAU_S, --hand-smoothing)."""
+import numpy as np
+import pygame
+import pytest
+
+from game import hud
+from game.app import GameApp, PlayConfig
+from game.loop import ManualClock
+from game.scenes.calibration import CalibrationScene
+
+FRAME_MS = 16  # a 60-Hz display
+
+
+def hand_lag(tmp_path, smoothing_s=None, lap_s=5.0, play_s=10.0) -> tuple[float, float]:
+    """(lag s, mean distance m after removing it) of the displayed hand behind the mouse,
+    which traces the rectangle at lap_s a lap: the time shift that best aligns the mouse's
+    table positions (ground truth: where the mouse was) with the hand dot's."""
+    app = GameApp(PlayConfig(data_dir=str(tmp_path / "d"), out=str(tmp_path / "s"), view3d=False, duration=60,
+                             hand_smoothing_s=smoothing_s), clock=ManualClock())
+    app.loop.max_steps_per_frame = 100000
+    try:
+        app.start_session()
+        app.set_scene(CalibrationScene(app))
+        while app.scene.name != "play":
+            app.clock.advance(500)
+            app.frame()
+        scene, path = app.scene, app.runner.exercise.path
+        t0, rec = app.runner.t_game, []
+        for _ in range(int(play_s * 1000 / FRAME_MS)):
+            t = app.runner.t_game - t0
+            px = np.round(scene.proj(path.point_at(t / lap_s)[:2]))
+            pygame.event.post(pygame.event.Event(pygame.MOUSEMOTION, pos=(int(px[0]), int(px[1])), rel=(0, 0),
+                                                 buttons=(0, 0, 0)))
+            app.clock.advance(FRAME_MS)
+            app.frame()
+            trail = hud.smooth_trail(app.runner.exercise.trail())
+            if trail is not None and len(trail):
+                rec.append((t, *scene.proj.inverse(px), *trail[-1][:2]))
+    finally:
+        app.close()
+        pygame.display.quit()
+    r = np.array(rec)[len(rec) // 5:]  # after the hand has caught up with the first mouse position
+    lags = np.arange(0.0, 1.0, 0.008)
+    err = [np.mean(np.hypot(np.interp(r[:, 0] - lag, r[:, 0], r[:, 1]) - r[:, 3],
+                            np.interp(r[:, 0] - lag, r[:, 0], r[:, 2]) - r[:, 4])) for lag in lags]
+    k = int(np.argmin(err))
+    return float(lags[k]), float(err[k])
+
+
+@pytest.mark.slow
+def test_hand_follows_the_mouse_within_the_documented_lag(tmp_path):
+    lag, residual = hand_lag(tmp_path)
+    assert lag <= 0.15 and residual < 0.03
+    slow_lag, _ = hand_lag(tmp_path / "slow", smoothing_s=0.12)  # the setting is what sets the lag
+    assert slow_lag > 0.3
