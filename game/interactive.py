@@ -10,6 +10,7 @@ import os
 import sys
 
 FPS = 60
+IDLE_FPS = 15  # a still scene (start, settings, results, pause): redrawn less often, little CPU
 NO_DISPLAY = "no display: use --headless"
 HEADLESS_DRIVERS = ("dummy", "offscreen")
 
@@ -63,7 +64,7 @@ def run_interactive(config) -> int:
     try:
         while app.running:
             app.frame()
-            tick.tick(FPS)
+            tick.tick(FPS if app.scene.animated else IDLE_FPS)
     finally:
         app.close()
         pygame.display.quit()

@@ -7,7 +7,7 @@ import pytest
 from game import hud
 from game.app import GameApp, PlayConfig
 from game.loop import ManualClock
-from game.scenes.calibration import CalibrationScene
+from game.scenes.calibration_scene import CalibrationScene
 
 FRAME_MS = 16  # a 60-Hz display
 

@@ -24,6 +24,21 @@ def click(app, pos):
     app.frame()
 
 
+def wait_while_busy(app, limit_s=60.0) -> list[float]:
+    """Frames (10 ms of game time each) while the busy scene's work runs; returns the wall
+    time of each frame, s."""
+    import time
+
+    frames, t_end = [], time.monotonic() + limit_s
+    while app.scene.name == "busy" and time.monotonic() < t_end:
+        t0 = time.perf_counter()
+        app.clock.advance(10)
+        app.frame()
+        frames.append(time.perf_counter() - t0)
+        time.sleep(0.005)
+    return frames
+
+
 def run_for(app, ms, step_ms=1000):
     for _ in range(ms // step_ms):
         app.clock.advance(step_ms)
@@ -115,6 +130,8 @@ def test_start_settings_calibration_play_pause_results(app, tmp_path):
 
     # start -> calibration (hold still, then keep moving) -> play
     post_key(app, pygame.K_RETURN)
+    assert app.scene.name == "busy"  # opening the source: behind a progress display
+    wait_while_busy(app)
     assert app.scene.name == "calibration"
     run_for(app, 2000)
     assert app.runner.calibration.step == "hold"
@@ -123,6 +140,7 @@ def test_start_settings_calibration_play_pause_results(app, tmp_path):
     for _ in range(90):
         if app.scene.name == "play":
             break
+        wait_while_busy(app)
         run_for(app, 1000)
     assert app.scene.name == "play" and app.runner.exercise is not None
 
@@ -154,6 +172,7 @@ def test_live_virtual_patient_follows_mouse_and_leans_with_shift(live_app):
     for _ in range(90):
         if app.scene.name == "play":
             break
+        wait_while_busy(app)
         run_for(app, 1000)
     assert app.scene.name == "play"
     app.runner.end = LevelEnd()  # play on to the level's end
@@ -235,3 +254,15 @@ def test_interactive_entry_point_quits_on_window_close(tmp_path):
     cfg = PlayConfig(data_dir=str(tmp_path / "d"), view3d=False)
     # run_interactive opens the window, handles the queued QUIT in its first frame, returns
     assert run_interactive(cfg) == 0
+
+
+def test_starting_a_session_never_freezes_the_window(app):
+    """Opening the source and building the session take seconds: the window goes on drawing
+    (every frame under 0.2 s) and the session's clock starts only when calibration does."""
+    pygame.event.post(pygame.event.Event(pygame.KEYDOWN, key=pygame.K_KP_ENTER, unicode="", mod=0, scancode=0))
+    app.frame()  # keypad Enter works like Enter
+    assert app.scene.name == "busy"
+    frames = wait_while_busy(app)
+    assert app.scene.name == "calibration"
+    assert len(frames) >= 3 and max(frames) < 0.2, frames
+    assert app.runner_time() == pytest.approx(0.01)  # the session's time did not run while busy

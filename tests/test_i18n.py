@@ -5,6 +5,7 @@ import io
 import re
 import shutil
 import subprocess
+import time
 from pathlib import Path
 
 import matplotlib
@@ -185,6 +186,12 @@ def test_every_text_of_every_scene_passes_through_the_catalogue(pseudo, tmp_path
         app.set_scene(StartScene(app))
         pygame.event.post(pygame.event.Event(pygame.KEYDOWN, key=pygame.K_KP_ENTER, unicode="", mod=0, scancode=0))
         app.frame()
+        for _step in range(2000):  # opening the source behind the busy scene (a thread)
+            if app.scene.name != "busy":
+                break
+            app.clock.advance(10)
+            app.frame()
+            time.sleep(0.005)
         assert app.scene.name == "calibration"  # keypad Enter starts like Enter
         for _step in range(120):
             app.clock.advance(1000)

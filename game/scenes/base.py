@@ -16,6 +16,7 @@ from game.i18n import _
 
 class Scene:
     name = "scene"
+    animated = False  # drawn at the full frame rate; a still scene is drawn less often (idle)
 
     def __init__(self, app):
         self.app = app

@@ -17,6 +17,7 @@ MOVE_TYPICAL = "15-40"  # s
 
 class CalibrationScene(Scene):
     name = "calibration"
+    animated = True
 
     def on_event(self, event) -> None:
         if event.type == pygame.KEYDOWN and event.key == pygame.K_ESCAPE and not self.app.config.headless:
@@ -43,9 +44,15 @@ class CalibrationScene(Scene):
         if r is None:
             return
         if r.exercise is not None:
+            from game.scenes.busy import BusyScene
             from game.scenes.play import PlayScene
 
-            app.set_scene(PlayScene(app))
+            if app.config.headless:
+                app.setup_view3d()
+                app.set_scene(PlayScene(app))
+            else:  # building the 3-D scene takes seconds: behind a progress display
+                app.set_scene(BusyScene(app, app.setup_view3d, lambda: PlayScene(app), _("Calibration done"),
+                                        _("preparing the game ...")))
         elif r.exhausted:
             raise ValueError(f"calibration: the source ended after {r.t_game:.0f} s before tracking converged")
 

@@ -15,6 +15,7 @@ class PauseScene(Scene):
     def __init__(self, app, play_scene):
         super().__init__(app)
         self.play = play_scene
+        self.frozen: pygame.Surface | None = None
         w, h = app.screen.get_size()
         self.buttons = [
             Button(pygame.Rect(w // 2 - 320, h // 2 + 40, 300, 70), N_("Continue"), self.resume, pygame.K_p, "P"),
@@ -37,10 +38,13 @@ class PauseScene(Scene):
         self.app.runner_t0_ms += dt_ms
 
     def draw(self, surface: pygame.Surface) -> None:
-        self.play.draw(surface)
-        shade = pygame.Surface(surface.get_size(), pygame.SRCALPHA)
-        shade.fill((0, 0, 0, 170))
-        surface.blit(shade, (0, 0))
+        if self.frozen is None:  # the play screen as it stood, drawn once (no 3-D rendering while paused)
+            self.play.draw(surface)
+            shade = pygame.Surface(surface.get_size(), pygame.SRCALPHA)
+            shade.fill((0, 0, 0, 170))
+            surface.blit(shade, (0, 0))
+            self.frozen = surface.copy()
+        surface.blit(self.frozen, (0, 0))
         w, h = surface.get_size()
         hud.text(surface, _("PAUSED"), (w // 2, h // 2 - 90), 110, hud.TEXT, "center", bold=True)
         self.draw_buttons(surface)

@@ -20,7 +20,10 @@ from game.scenes.base import Scene
 
 
 class PlayScene(Scene):
+    """The exercise; the 3-D view is set up before (``GameApp.setup_view3d``)."""
+
     name = "play"
+    animated = True
 
     def __init__(self, app):
         super().__init__(app)
@@ -34,7 +37,6 @@ class PlayScene(Scene):
         self.next_shot = 0.0
         self.warned = False  # the warning was on at the last step
         self.shots_dir = Path(app.runner.out_dir) / "screens" if app.runner.out_dir else None
-        app.setup_view3d()
         self.live = app.live_patient is not None
         self.mouse: tuple[int, int] | None = None
         self.lean = False

@@ -106,14 +106,23 @@ class StartScene(Scene):
         self.msg = ""
 
     def start(self) -> None:
+        """Open the source and the session behind a progress display (seconds for the
+        virtual patient), then calibrate; a failure comes back here with its message."""
+        from game.scenes.busy import BusyScene
         from game.scenes.calibration_scene import CalibrationScene
 
         try:
-            self.app.start_session()
+            self.app.level()  # a bad level file: say so at once
         except (ValueError, FileNotFoundError, OSError) as exc:
             self.msg, self.msg_error = str(exc), True
             return
-        self.app.set_scene(CalibrationScene(self.app))
+
+        def calibrate():
+            self.app.runner_t0_ms = self.app.loop.game_ms  # the session starts now, not when opening began
+            return CalibrationScene(self.app)
+
+        self.app.set_scene(BusyScene(self.app, self.app.start_session, calibrate, _("Starting the session"),
+                                     _("preparing the sensors and the virtual patient ...")))
 
     def open_settings(self) -> None:
         from game.scenes.settings_scene import SettingsScene
