@@ -265,4 +265,4 @@ def test_starting_a_session_never_freezes_the_window(app):
     frames = wait_while_busy(app)
     assert app.scene.name == "calibration"
     assert len(frames) >= 3 and max(frames) < 0.2, frames
-    assert app.runner_time() == pytest.approx(0.01)  # the session's time did not run while busy
+    assert app.runner_time() <= 0.02  # the session's time did not run while busy (a step or two since)

@@ -193,11 +193,12 @@ def test_every_text_of_every_scene_passes_through_the_catalogue(pseudo, tmp_path
             app.frame()
             time.sleep(0.005)
         assert app.scene.name == "calibration"  # keypad Enter starts like Enter
-        for _step in range(120):
-            app.clock.advance(1000)
+        t_end = time.monotonic() + 120
+        while app.scene.name != "play" and time.monotonic() < t_end:
+            app.clock.advance(1000 if app.scene.name == "calibration" else 10)
             app.frame()
-            if app.scene.name == "play":
-                break
+            if app.scene.name == "busy":  # building the play scene: a thread
+                time.sleep(0.005)
         assert app.scene.name == "play"
         for _step in range(30):
             app.clock.advance(250)

@@ -36,9 +36,11 @@ from tracking.sim.patient import ScriptedPatient
 from tracking.sim.profiles import get_profile
 
 # s, each of the three smoothing lags of the hand target (the default of --hand-smoothing):
-# the displayed hand trails the mouse by about 3 x TAU_S + 0.06 s (tracker, robot rate),
-# 0.14 s at 5 s a lap of the rectangle; shorter lags make the quintic spline ring at corners
-TAU_S = 0.03
+# the displayed hand trails the mouse by about 3 x TAU_S + 0.06 s (tracker, robot rate).
+# Shorter lags (0.05 s and less) let the mouse's sharp corners through as accelerations the
+# upper-arm IMU tracker does not follow: the shoulder estimate runs off by 20-60 cm
+TAU_S = 0.08
+MAX_SPEED = 0.8  # m/s, the hand target's fastest approach to the mouse: a jump becomes a reach
 LEAN_TAU_S = 0.4  # s, the same for the compensation level
 SPLINE_S = 3.0  # s of input history in the interpolating spline
 CHUNK_S = 0.1  # s of sensor readings computed at a time (at most)
@@ -58,6 +60,7 @@ class LiveMotion(ScriptedPatient):
         self._t_in = [0.0]
         self._states = [np.concatenate([np.tile(start, 3), np.zeros(3)])]  # 3 hand lags, 3 lean lags
         self._target = start.copy()
+        self._reach = start.copy()  # the target as far as the hand can have followed it
         self._lean = 0.0
         self._spline = None
         self._spline_end = -np.inf
@@ -73,8 +76,13 @@ class LiveMotion(ScriptedPatient):
         if dt <= 0:
             return
         x = self._states[-1].copy()
+        step = self._target - self._reach
+        far = float(np.linalg.norm(step))
+        # a hand moves at most MAX_SPEED: the mouse jumping (or the pointer entering the
+        # table elsewhere) must not fling the arm, which no tracker could follow
+        self._reach = self._reach + (step if far <= MAX_SPEED * dt else step * (MAX_SPEED * dt / far))
         for k in range(3):  # hand: three lags in cascade
-            src = self._target if k == 0 else x[3 * (k - 1):3 * k]
+            src = self._reach if k == 0 else x[3 * (k - 1):3 * k]
             x[3 * k:3 * k + 3] += (src - x[3 * k:3 * k + 3]) * min(1.0, dt / self.smoothing_s)
         a = min(1.0, dt / LEAN_TAU_S)
         x[9] += (self._lean - x[9]) * a
