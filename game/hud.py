@@ -41,6 +41,7 @@ BAND = (60, 68, 84)
 HAND = (255, 255, 255)
 
 SIZE = (1280, 720)
+DIRECTION_H = 40  # px, the band above the indicator that says which way is forward
 
 
 @dataclass(frozen=True)
@@ -66,7 +67,7 @@ def layout(size: tuple[int, int] = SIZE) -> Layout:
     return Layout(
         top=pygame.Rect(0, 0, w, top_h),
         path=pygame.Rect(0, top_h, path_w, h - top_h),
-        view3d=pygame.Rect(w - view_w, top_h, view_w, h - top_h - ind - 20),
+        view3d=pygame.Rect(w - view_w, top_h, view_w, h - top_h - ind - 20 - DIRECTION_H),
         indicator=pygame.Rect(w - ind - 10, h - ind - 10, ind, ind),
         readout=pygame.Rect(path_w, h - ind - 10, readout_w, ind),
         banner=pygame.Rect(16, top_h + 10, w - view_w - 32, 96),
@@ -123,8 +124,11 @@ def text(surface: pygame.Surface, s: str, pos: tuple[int, int], size: int = 36, 
 
 
 def label_plate(surface: pygame.Surface, s: str, pos: tuple[int, int], size: int = 30, color=TEXT,
-                plate=(20, 24, 32, 200)) -> pygame.Rect:
-    """Text on a dark translucent plate, readable over any picture (the 3-D view)."""
+                plate=(20, 24, 32, 200), width: int | None = None) -> pygame.Rect:
+    """Text on a dark translucent plate, readable over any picture (the 3-D view); shrunk
+    to fit ``width`` px (plate included) when given."""
+    while width is not None and size > 18 and font(size, True).size(s)[0] + 16 > width:
+        size -= 2
     img = _rendered(s, size, tuple(color), True)
     r = img.get_rect(topleft=pos).inflate(16, 10)
     r.topleft = pos
@@ -190,10 +194,13 @@ def draw_indicator(surface: pygame.Surface, rect: pygame.Rect, displacement: np.
     else:
         fit_text(surface, _("shoulder (top view)"), (rect.centerx, rect.bottom - 12), rect.width - 20, 26, MUTED,
                  "midbottom")
-    # what "up" means on the indicator: the direction to the table, away from the patient
-    _up_arrow(surface, (rect.centerx, rect.top + 12), (0, 0, 0) if warning else TEXT)
-    fit_text(surface, _("forward / table"), (rect.centerx, rect.top + 32), rect.width - 140, 26,
-             (0, 0, 0) if warning else TEXT, "midtop", bold=True)
+    # what "up" means on the indicator (the direction to the table, away from the patient),
+    # in the band above it, where the shoulder marker never comes
+    band = pygame.Rect(rect.left, rect.top - DIRECTION_H, rect.width, DIRECTION_H - 6)
+    pygame.draw.rect(surface, PANEL, band, border_radius=10)
+    label = fit_text(surface, _("forward / table"), (band.centerx + 14, band.centery), band.width - 50, 30, TEXT,
+                     "center", bold=True)
+    _up_arrow(surface, (label.left - 18, band.top + 6), TEXT)
     if displacement is None:
         fit_text(surface, _("no shoulder estimate"), (rect.centerx, cy), rect.width - 20, 28, TEXT, "center",
                  bold=True)
@@ -232,7 +239,7 @@ def draw_shoulder_marker(surface: pygame.Surface, pos: tuple[float, float], cent
 
 def _up_arrow(surface: pygame.Surface, tip: tuple[int, int], colour) -> None:
     x, y = tip
-    pygame.draw.polygon(surface, colour, [(x, y), (x - 10, y + 14), (x + 10, y + 14)])
+    pygame.draw.polygon(surface, colour, [(x, y), (x - 11, y + 22), (x + 11, y + 22)])
 
 
 def _warning_sign(surface: pygame.Surface, centre: tuple[int, int], r: int) -> None:

@@ -290,7 +290,7 @@ class View3D:
                 pygame.draw.line(surf, ROPE, pts[1], pts[3], 3)
                 for q in pts[:2]:
                     pygame.draw.circle(surf, (90, 90, 90), q.astype(int), 9)
-        hud.label_plate(surf, _("3-D view: what the tracker sees"), (6, 6), 30)
+        hud.label_plate(surf, _("3-D view: what the tracker sees"), (6, 6), 30, width=self.size[0] - 12)
         return surf
 
     def _placeholder(self) -> pygame.Surface:
