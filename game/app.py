@@ -109,17 +109,30 @@ class GameApp:
             self.game_events.publish("scene", t, name=scene.name)
         self.apply_patient_style()  # the patient (and so the language) may have changed
         self.scene = scene
+        self._dirty = True  # a new scene is drawn at the next frame
         self.loop.reset_timing()
 
     def frame(self) -> int:
-        """Handle events, run the due fixed steps, draw and flip. Returns the steps run."""
-        for event in pygame.event.get():
+        """Handle events, run the due fixed steps, draw and flip. Returns the steps run.
+        A still scene (not ``animated``) is drawn only after an event or a scene change:
+        an idle start screen or pause costs next to no CPU."""
+        events = pygame.event.get()
+        for event in events:
             if event.type == pygame.QUIT:
                 self.quit()
                 continue
             self.scene.handle(event)
-        steps = self.loop.frame(self.scene.update, lambda: self.scene.draw(self.screen))
-        pygame.display.flip()
+        drawn = False
+
+        def draw() -> None:
+            nonlocal drawn
+            if events or self.scene.animated or self._dirty:
+                self.scene.draw(self.screen)
+                self._dirty, drawn = False, True
+
+        steps = self.loop.frame(self.scene.update, draw)
+        if drawn:
+            pygame.display.flip()
         return steps
 
     def quit(self) -> None:
