@@ -95,7 +95,8 @@ def config_from_args(args: argparse.Namespace):
                       patient=args.patient, headless=args.headless, view3d=not args.no_3d, scripted=args.scripted,
                       screenshot_every_s=args.screenshot_every, extra=extra, overwrite=args.overwrite,
                       overrides=threshold_overrides(args), quiet=args.quiet, lang=args.lang,
-                      large_text=args.large_text, fullscreen=args.fullscreen, hand_smoothing_s=args.hand_smoothing)
+                      large_text=args.large_text, fullscreen=args.fullscreen,
+                      hand_smoothing_s=args.hand_smoothing)
 
 
 def threshold_overrides(args: argparse.Namespace) -> dict:

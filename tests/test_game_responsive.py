@@ -1,5 +1,5 @@
 """Interactive play feels immediate: the mouse-driven hand on screen trails the mouse by
-the documented smoothing only (game.live_patient.TAU_S, --hand-smoothing)."""
+the documented smoothing only (tracking.sim.live_patient.TAU_S, --hand-smoothing)."""
 import numpy as np
 import pygame
 import pytest

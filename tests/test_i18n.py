@@ -229,14 +229,22 @@ def test_every_text_of_the_report_passes_through_the_catalogue(pseudo, tmp_path,
 
     run_headless(PlayConfig(profile="demo", duration=45.0, out=str(tmp_path / "s"), view3d=False, lang="de"))
     texts = []
-    real = report._save
+    real = report.save_figure
 
-    def collect(fig, path):
+    def collect(fig, path, close=True):
         texts.extend(t.get_text() for t in fig.findobj(matplotlib.text.Text) if t.get_text())
-        real(fig, path)
+        real(fig, path, close)
 
-    monkeypatch.setattr(report, "_save", collect)
+    monkeypatch.setattr(report, "save_figure", collect)
     report.build_report(tmp_path / "s")
     assert len(texts) > 40
+    # the progress page over sessions (here the same session twice)
+    from game.history import session_metrics
+    from game.progress import SessionRecord, progress_figure
+    from game.session import read_session
+
+    data = read_session(tmp_path / "s")
+    fig = progress_figure([SessionRecord(tmp_path / "s", data, session_metrics(data))] * 2, "guest")
+    texts.extend(t.get_text() for t in fig.findobj(matplotlib.text.Text) if t.get_text())
     bad = untranslated(texts, data_words={"guest", "csv", "json"})
     assert not bad, f"report texts without the catalogue: {sorted(bad)}"

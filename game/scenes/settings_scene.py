@@ -40,7 +40,7 @@ FIELDS = (
     Field("exercise_plan", N_("Exercise plan")),
     Field("difficulty", N_("Difficulty (1-10)"), "", 1.0, 1.0),
     Field("difficulty_override", N_("Difficulty set by therapist")),
-    Field("session_duration_s", N_("Session length (play)"), "min", 1 / 60, 1.0, 0, unset=N_("the level's")),
+    Field("session_duration_s", N_("Session length (play)"), N_("min"), 1 / 60, 1.0, 0, unset=N_("the level's")),
     Field("audio_volume", N_("Sound volume"), "%", 100.0, 10.0),
     Field("audio_muted", N_("Sound muted")),
     Field("language", N_("Language")),
