@@ -266,3 +266,28 @@ def test_starting_a_session_never_freezes_the_window(app):
     assert app.scene.name == "calibration"
     assert len(frames) >= 3 and max(frames) < 0.2, frames
     assert app.runner_time() <= 0.02  # the session's time did not run while busy (a step or two since)
+
+
+def test_results_on_a_fresh_launch_show_the_patients_latest_session(tmp_path, monkeypatch):
+    """R right after starting the game: the patient's last kept session, not "no session"."""
+    from game import hud
+    from game.app import run_headless
+    from game.scenes.start import StartScene
+
+    first, folder = run_headless(PlayConfig(profile="proper", duration=6.0, data_dir=str(tmp_path / "d"),
+                                            patient="Ria", view3d=False, quiet=True))
+    shown = []
+    real = hud._rendered
+    monkeypatch.setattr(hud, "_rendered", lambda s, *a: shown.append(s) or real(s, *a))
+    app = GameApp(PlayConfig(data_dir=str(tmp_path / "d"), patient="Ria", view3d=False), clock=ManualClock())
+    try:
+        app.set_scene(StartScene(app))
+        app.frame()
+        post_key(app, pygame.K_r)
+        assert app.scene.name == "results"
+        assert app.scene.data["created"] == first["created"] and app.scene.data_dir == folder
+        assert any(s.startswith(f"Suitcase rectangle: {first['counts']['cycles']} cycles in") for s in shown)
+        assert "no session played yet" not in shown
+    finally:
+        app.close()
+        pygame.display.quit()
