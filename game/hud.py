@@ -94,6 +94,7 @@ def set_style(large_text: bool) -> None:
                               else ((170, 176, 190), (44, 50, 62), (24, 28, 36), (120, 130, 150)))
     _FONTS.clear()
     _rendered.cache_clear()
+    text_width.cache_clear()
 
 
 def font(size: int, bold: bool = False) -> pygame.font.Font:
@@ -103,6 +104,7 @@ def font(size: int, bold: bool = False) -> pygame.font.Font:
         pygame.font.init()
         _FONTS.clear()
         _rendered.cache_clear()
+        text_width.cache_clear()
     f = _FONTS.get((size, bold))
     if f is None:
         f = _FONTS[(size, bold)] = pygame.font.Font(None, round(size * _text_scale))
@@ -113,6 +115,12 @@ def font(size: int, bold: bool = False) -> pygame.font.Font:
 @lru_cache(maxsize=1024)
 def _rendered(s: str, size: int, color: tuple, bold: bool) -> pygame.Surface:
     return font(size, bold).render(s, True, color)
+
+
+@lru_cache(maxsize=4096)
+def text_width(s: str, size: int, bold: bool = False) -> int:
+    """Width px of ``s`` in the font of ``size`` (cached: the fitting runs every frame)."""
+    return font(size, bold).size(s)[0]
 
 
 def text(surface: pygame.Surface, s: str, pos: tuple[int, int], size: int = 36, color=TEXT,
@@ -127,7 +135,7 @@ def label_plate(surface: pygame.Surface, s: str, pos: tuple[int, int], size: int
                 plate=(20, 24, 32, 200), width: int | None = None) -> pygame.Rect:
     """Text on a dark translucent plate, readable over any picture (the 3-D view); shrunk
     to fit ``width`` px (plate included) when given."""
-    while width is not None and size > 18 and font(size, True).size(s)[0] + 16 > width:
+    while width is not None and size > 18 and text_width(s, size, True) + 16 > width:
         size -= 2
     img = _rendered(s, size, tuple(color), True)
     r = img.get_rect(topleft=pos).inflate(16, 10)
@@ -142,9 +150,9 @@ def label_plate(surface: pygame.Surface, s: str, pos: tuple[int, int], size: int
 def fit_text(surface: pygame.Surface, s: str, pos: tuple[int, int], width: int, size: int = 32, color=TEXT,
              anchor: str = "topleft", bold: bool = False) -> pygame.Rect:
     """Text shrunk (down to 18 px) to fit ``width`` px, cut with "..." if it still does not."""
-    while size > 18 and font(size, bold).size(s)[0] > width:
+    while size > 18 and text_width(s, size, bold) > width:
         size -= 2
-    while len(s) > 4 and font(size, bold).size(s)[0] > width:
+    while len(s) > 4 and text_width(s, size, bold) > width:
         s = s[:-4] + "..."
     return text(surface, s, pos, size, color, anchor, bold)
 
