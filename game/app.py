@@ -18,6 +18,7 @@ from game import hud
 from game.audio import AudioFeedback, SilentPlayer, open_player
 from game.i18n import _, language, set_language
 from game.loop import Clock, FixedStepLoop, ManualClock, MonotonicClock
+from game.player_input import PlayerInput, PygameInput
 from game.session import CSV_NAME, JSON_NAME
 from game.settings import PatientSettings, SettingsError, SettingsStore, default_data_dir, with_value
 
@@ -57,8 +58,10 @@ class PlayConfig:
 
 
 class GameApp:
-    def __init__(self, config: PlayConfig, clock: Clock | None = None, surface: pygame.Surface | None = None):
+    def __init__(self, config: PlayConfig, clock: Clock | None = None, surface: pygame.Surface | None = None,
+                 player_input: PlayerInput | None = None):
         self.config = config
+        self.input = player_input or PygameInput()  # pointer and lean key, read each step
         if config.headless:
             os.environ["SDL_VIDEODRIVER"] = "dummy"
             os.environ.setdefault("SDL_AUDIODRIVER", "dummy")

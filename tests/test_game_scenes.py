@@ -6,7 +6,27 @@ import pytest
 from game.app import GameApp, PlayConfig
 from game.runner import LevelEnd
 from game.loop import ManualClock
+from game.player_input import PygameInput
 from game.settings import load_file
+
+
+class PointerAt(PygameInput):
+    """The pygame window's input with the pointer set by the test (the dummy video driver
+    has no pointer); the lean key is the real modifier state (``pygame.key.set_mods``)."""
+
+    def __init__(self):
+        self.at: tuple[int, int] | None = None
+
+    def pointer(self):
+        return self.at
+
+
+def press_shift(app, down: bool):
+    """What a real Shift press or release does: the key event and the modifier state."""
+    pygame.key.set_mods(pygame.KMOD_LSHIFT if down else 0)
+    pygame.event.post(pygame.event.Event(pygame.KEYDOWN if down else pygame.KEYUP, key=pygame.K_LSHIFT,
+                                         unicode="", mod=pygame.key.get_mods(), scancode=0))
+    app.frame()
 
 
 def post_key(app, key, unicode="", mod=0):
@@ -54,8 +74,7 @@ def trace_with_mouse(app, seconds, cycle_s=4.6, step_ms=100):
             return
         phase = app.runner.t_game / cycle_s
         px = scene.proj(path.point_at(phase)[:2])
-        pygame.event.post(pygame.event.Event(pygame.MOUSEMOTION, pos=(int(px[0]), int(px[1])), rel=(0, 0),
-                                             buttons=(0, 0, 0)))
+        app.input.at = (int(px[0]), int(px[1]))
         app.clock.advance(step_ms)
         app.frame()
 
@@ -63,7 +82,8 @@ def trace_with_mouse(app, seconds, cycle_s=4.6, step_ms=100):
 def make_app(tmp_path, scripted: bool):
     clock = ManualClock()
     a = GameApp(PlayConfig(profile="proper", duration=15.0, data_dir=str(tmp_path / "data"),
-                           out=str(tmp_path / "session"), view3d=False, scripted=scripted), clock=clock)
+                           out=str(tmp_path / "session"), view3d=False, scripted=scripted), clock=clock,
+                  player_input=PointerAt())
     a.loop.max_steps_per_frame = 1000
     from game.scenes.start import StartScene
 
@@ -86,6 +106,7 @@ def live_app(tmp_path):
     """The game with the live virtual patient (mouse and Shift key)."""
     a = make_app(tmp_path, scripted=False)
     yield a
+    pygame.key.set_mods(0)
     a.close()
     pygame.display.quit()
 
@@ -179,15 +200,51 @@ def test_live_virtual_patient_follows_mouse_and_leans_with_shift(live_app):
     trace_with_mouse(app, 10.0)  # lead-in and a proper cycle
     n_before = len(app.runner.exercise.results)
     assert n_before >= 1 and all(r.verdict == "proper" for r in app.runner.exercise.results)
-    pygame.event.post(pygame.event.Event(pygame.KEYDOWN, key=pygame.K_LSHIFT, unicode="", mod=0, scancode=0))
+    press_shift(app, True)
     trace_with_mouse(app, 4.5)
     assert app.runner.exercise.feedback.warning  # leaning: the shoulder left the tolerance for long
     trace_with_mouse(app, 6.0)
-    pygame.event.post(pygame.event.Event(pygame.KEYUP, key=pygame.K_LSHIFT, unicode="", mod=0, scancode=0))
+    press_shift(app, False)
     verdicts = [r.verdict for r in app.runner.exercise.results[n_before:]]
     assert "compensatory" in verdicts
     trace_with_mouse(app, 6.0)
     assert not app.runner.exercise.feedback.warning
+
+
+def test_shift_released_during_pause_ends_the_lean(live_app):
+    """The lean is the Shift key's state now: a release the pause scene received (the play
+    scene never saw the key-up) leaves the patient upright after resuming."""
+    app = live_app
+    post_key(app, pygame.K_RETURN)
+    for _ in range(90):
+        if app.scene.name == "play":
+            break
+        run_for(app, 1000)
+    assert app.scene.name == "play"
+    leans = []
+    push = app.live_patient.push_input
+    app.live_patient.push_input = lambda t, target, lean: (leans.append(lean), push(t, target, lean))
+    trace_with_mouse(app, 1.0)
+    assert leans and not any(leans)
+    press_shift(app, True)
+    trace_with_mouse(app, 1.0)
+    assert leans[-1]
+    post_key(app, pygame.K_p)
+    assert app.scene.name == "pause"
+    press_shift(app, False)  # released while paused: the key-up goes to the pause scene
+    run_for(app, 2000)
+    post_key(app, pygame.K_p)
+    assert app.scene.name == "play"
+    n = len(leans)
+    trace_with_mouse(app, 2.0)
+    assert len(leans) > n and not any(leans[n:])
+    # and a Shift pressed during the pause leans from the first step after it
+    post_key(app, pygame.K_p)
+    press_shift(app, True)
+    post_key(app, pygame.K_p)
+    n = len(leans)
+    trace_with_mouse(app, 1.0)
+    assert len(leans) > n and all(leans[n:])
 
 
 def test_mouse_opens_settings_and_steps_values(app):

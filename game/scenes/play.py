@@ -38,18 +38,11 @@ class PlayScene(Scene):
         self.warned = False  # the warning was on at the last step
         self.shots_dir = Path(app.runner.out_dir) / "screens" if app.runner.out_dir else None
         self.live = app.live_patient is not None
-        self.mouse: tuple[int, int] | None = None
-        self.lean = False
         self.hand_z = float(ex.path.centre[2])
 
     # -- input --------------------------------------------------------------------------
     def on_event(self, event) -> None:
-        if event.type == pygame.MOUSEMOTION:
-            self.mouse = event.pos
-            return
-        if event.type in (pygame.KEYDOWN, pygame.KEYUP) and event.key in (pygame.K_LSHIFT, pygame.K_RSHIFT):
-            self.lean = event.type == pygame.KEYDOWN  # held: the virtual patient leans with the trunk
-            return
+        # pointer and Shift are read from the input state each step (game.player_input), not from events
         if event.type != pygame.KEYDOWN:
             return
         if event.key in (pygame.K_p, pygame.K_SPACE):
@@ -67,7 +60,8 @@ class PlayScene(Scene):
         runner = app.runner
         if runner is None:
             return
-        app.advance_runner(self.hand_target(), self.lean)
+        # Shift held: the virtual patient leans with the trunk
+        app.advance_runner(self.hand_target(app.input.pointer()), app.input.lean())
         headless = app.config.headless
         for kind, item in runner.pop_events():
             if kind == "verdict":
@@ -86,11 +80,12 @@ class PlayScene(Scene):
         if runner.finished:
             self.end()
 
-    def hand_target(self) -> np.ndarray | None:
-        """The live virtual patient's hand target: the mouse on the table (top view)."""
-        if not self.live or self.mouse is None or not self.layout.path.collidepoint(self.mouse):
+    def hand_target(self, pointer: tuple[int, int] | None) -> np.ndarray | None:
+        """The live virtual patient's hand target: the pointer (window pixels) on the table
+        (top view); None (the hand keeps its target) off the table or outside the window."""
+        if not self.live or pointer is None or not self.layout.path.collidepoint(pointer):
             return None
-        x, y = self.proj.inverse(np.asarray(self.mouse, dtype=float))
+        x, y = self.proj.inverse(np.asarray(pointer, dtype=float))
         return np.array([x, y, self.hand_z])
 
     def end(self) -> None:
