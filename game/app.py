@@ -139,8 +139,17 @@ class GameApp:
         return steps
 
     def quit(self) -> None:
-        if self.runner is not None and self.runner.exercise is not None:
-            self.finish_session()
+        """The window closed (or Quit): a session in play ends as with Esc, one still
+        calibrating is kept as cut short."""
+        if self.runner is not None:
+            self.finish_session(None if self.runner.exercise is not None else "window closed during calibration")
+        self.running = False
+
+    def abandon(self, reason: str) -> None:
+        """The game cannot go on (the display lost, an error): keep the running session as
+        cut short (``reason``: how) and stop."""
+        if self.runner is not None:
+            self.finish_session(reason)
         self.running = False
 
     def close(self) -> None:
@@ -307,13 +316,17 @@ class GameApp:
             self.live_patient.push_input(t + (self.runner.t_first or 0.0), target, lean)
         self.runner.advance_to(t)
 
-    def finish_session(self) -> dict:
-        """Write session.json, the report and the history; adapt the difficulty."""
+    def finish_session(self, reason: str | None = None) -> dict:
+        """Write session.json, the report and the history; adapt the difficulty (a complete
+        session only). reason: how the session was cut short (Esc during calibration, the
+        display lost), None when it ended normally."""
         from game import report
         from game.history import history_entry
 
         runner = self.runner
-        data = runner.close()
+        self.runner = None  # whatever fails below, the session is closed once
+        self.live_patient = None
+        data = runner.close(reason)
         out = runner.out_dir
         if self.game_events is not None:
             c = data["counts"]
@@ -333,9 +346,7 @@ class GameApp:
                 except (SettingsError, OSError) as exc:
                     print(f"warning: settings not saved: {exc}")
         self.last_session = data
-        self.runner = None
-        self.live_patient = None
-        if not self.config.headless:
+        if not self.config.headless and reason is None:
             self.follow_plan(after=self.exercise_name)
         return data
 

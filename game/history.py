@@ -5,7 +5,8 @@ metrics that compare sessions of different length.
 session (``history_entry``). The entry locates its session folder twice: ``folder`` is
 its absolute path, ``folder_in_data`` (when the folder lies in the data folder) its path
 relative to the data folder, so that a data folder moved or mounted elsewhere keeps its
-links (``locate_session``).
+links (``locate_session``). ``complete`` is false for a session cut short (Esc during
+calibration, the display lost), whose ``reason`` says how.
 
 ``session_metrics`` are shares, medians and means per cycle, never sums, so that a
 10-minute session and a 2-minute one compare (the score grows with the session's length
@@ -79,6 +80,7 @@ def history_entry(data: dict, folder: str | os.PathLike, data_dir: str | os.Path
             "success_rate": data["success_rate"], "difficulty": data["difficulty"]["before"],
             "folder": str(folder), "folder_in_data": in_data,
             "duration_s": data["duration_s"] if math.isfinite(data["duration_s"]) else None,
+            "complete": data.get("complete", True), "reason": data.get("reason"),
             "metrics": session_metrics(data)}
 
 

@@ -45,6 +45,7 @@ def run_interactive(config) -> int:
     import pygame
 
     from game.app import GameApp
+    from game.display_guard import EXIT_DISPLAY_LOST, guard_x11_display
     from game.scenes.start import StartScene
 
     problem = display_problem()
@@ -59,12 +60,17 @@ def run_interactive(config) -> int:
     if notice is not None:
         print(notice, file=sys.stderr)
     app = GameApp(config)
+    guard_x11_display(app.abandon)  # an X error or a lost X display keeps the session too
     app.set_scene(StartScene(app))
     tick = pygame.time.Clock()
     try:
         while app.running:
             app.frame()
             tick.tick(FPS if app.scene.animated else IDLE_FPS)
+    except pygame.error as exc:  # the video system failed (the display lost): keep the session
+        app.abandon(f"display lost ({exc})")
+        print(f"play: display lost ({exc}); the session was kept as cut short", file=sys.stderr)
+        return EXIT_DISPLAY_LOST
     finally:
         app.close()
         pygame.display.quit()

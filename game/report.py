@@ -36,8 +36,8 @@ import numpy as np  # noqa: E402
 
 from tracking.io.atomic import atomic_path, write_text_atomic  # noqa: E402
 from game.feedback import warning_delay_text  # noqa: E402
-from game.i18n import N_, _, number, status_word  # noqa: E402
-from game.session import CSV_NAME, read_session, read_tracking_csv  # noqa: E402
+from game.i18n import N_, _, number  # noqa: E402
+from game.session import CSV_NAME, no_cycles_reason, read_session, read_tracking_csv  # noqa: E402
 
 VERDICT_COLOURS = {"proper": "#28a745", "compensatory": "#ff8c00", "unjudged": "#9e9e9e", None: "#888888"}
 TRUTH_COLOURS = {"proper": "#28a745", "compensatory": "#ff8c00", "transition": "#6f42c1"}
@@ -361,30 +361,6 @@ def build_report(folder: str | os.PathLike) -> list[Path]:
     return paths
 
 
-def no_cycles_reason(data: dict, cols: dict) -> str | None:
-    """Why a session has no cycles to show ("calibration not completed: ..."), or None when
-    it has cycles."""
-    if data["cycles"]:
-        return None
-    cal = data.get("calibration") or {}
-    n = len(cols.get("t", ()))
-    span = float(cols["t"][-1] - cols["t"][0]) if n > 1 else 0.0
-    if data.get("calibration_s") is None:
-        if n == 0 and not cal.get("states"):
-            why = _("the tracker published no state at all (no sensor data reached the game)")
-        elif cal.get("step") == "hold" and not data.get("nominal_shoulder"):
-            why = _("step 1 (sit upright, hold still) did not finish: {hold} s of the hold, no shoulder estimate to "
-                    "set the nominal position").format(hold=number(cal.get("hold_s", span), 1))
-        else:
-            status = cal.get("last_status") or (str(cols["status"][-1]) if n and "status" in cols else "?")
-            why = _("step 2 (keep moving) did not finish: tracking never reported OK in {move} s (last status "
-                    "'{status}', progress {progress} %)").format(
-                move=number(cal.get("move_s", span), 1), status=status_word(status),
-                progress=number(100 * float(cal.get("progress", 0.0)), 0))
-        return _("No cycles: calibration not completed - {why}.").format(why=why)
-    return _("No cycles: calibration completed after {cal} s, but the session ended after {play} s of play, before "
-             "the first complete cycle.").format(cal=number(data["calibration_s"], 1),
-                                                 play=number(data.get("duration_s", 0.0), 1))
 
 
 def _page_header(fig, data: dict) -> None:

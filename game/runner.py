@@ -40,6 +40,12 @@ def path_centre_from_info(info) -> np.ndarray | None:
     return None
 
 
+# what session.json says until the session is closed (``SessionRunner.write_record``)
+STOPPED_IN_CALIBRATION = "the game stopped during calibration"
+STOPPED_BEFORE_FIRST_CYCLE = "the game stopped during play, before the first cycle was judged"
+STOPPED_AFTER_CYCLE = "the game stopped during play, after cycle"
+
+
 # -- how play ends ------------------------------------------------------------------------
 
 class PlayEnd(Protocol):
@@ -205,6 +211,8 @@ class SessionRunner:
         self.game_events = game_events
         self._warning = False
         self._stream_events_sent = 0
+        # the record on disk from the start: whatever ends the game, the folder says what it got to
+        self.write_record(STOPPED_IN_CALIBRATION)
 
     # -- phases --------------------------------------------------------------------------
     @property
@@ -245,6 +253,7 @@ class SessionRunner:
         self._publish("calibration-done", t, nominal_x=float(nominal[0]), nominal_y=float(nominal[1]),
                       nominal_z=float(nominal[2]))
         self._publish("cycle-start", t, cycle=1)
+        self.write_record(STOPPED_BEFORE_FIRST_CYCLE)
 
     def _publish(self, kind: str, t: float | None, **fields) -> None:
         if self.game_events is not None:
@@ -286,9 +295,7 @@ class SessionRunner:
                               fraction_outside=float(r.fraction_outside), max_displacement_m=float(r.max_displacement_m),
                               t_start=float(r.t_start), t_end=float(r.t_end))
                 self._publish("cycle-start", r.t_end, cycle=r.index + 1)
-                if self.feed.live and self.out_dir is not None:
-                    # a live session cannot be played again: keep session.json current
-                    sess.write_json_atomic(self.out_dir / sess.JSON_NAME, {**self.summary(), "complete": False})
+                self.write_record(f"{STOPPED_AFTER_CYCLE} {r.index}")
             cycle = len(self.exercise.results) + 1
         fb = self.exercise.feedback if self.exercise is not None else None
         if bool(fb and fb.warning) != self._warning:
@@ -329,14 +336,24 @@ class SessionRunner:
         return ev
 
     # -- the record ------------------------------------------------------------------------
-    def summary(self) -> dict:
-        """The content of session.json."""
+    def write_record(self, reason: str) -> None:
+        """Rewrite session.json (atomically) as it stands, ``complete: false`` with
+        ``reason``: what it says if the game stops before ``close`` (a crash, the display
+        lost). Written when the session starts, when play starts and after every cycle."""
+        if self.out_dir is not None:
+            sess.write_json_atomic(self.out_dir / sess.JSON_NAME, self.summary(complete=False, reason=reason))
+
+    def summary(self, complete: bool = True, reason: str | None = None) -> dict:
+        """The content of session.json. complete: the session ended as the game meant it to
+        (play over, or ended by the player in play); otherwise ``reason`` says how it was
+        cut short, and the difficulty stays. A session without cycles says why
+        (``game.session.no_cycles_reason``) when no other reason is given."""
         ex = self.exercise
         cycles = [r.to_dict() for r in ex.results] if ex is not None else []
         rate = diff.success_rate(cycles)
         before = int(self.settings.difficulty)
-        after = diff.next_difficulty(before, rate, self.settings.difficulty_override)
-        return {
+        after = diff.next_difficulty(before, rate, self.settings.difficulty_override) if complete else before
+        data = {
             "format": sess.FORMAT,
             "created": self.created,
             "patient": self.settings.name,
@@ -361,8 +378,12 @@ class SessionRunner:
             "audio_cues": self.audio_cues,
             "stream_events": self.stream_events(),
             "clock": self.clock_record(),
-            "complete": True,  # False in the copies a live session writes after every cycle
+            "complete": complete,
+            "reason": reason,
         }
+        if reason is None:
+            data["reason"] = sess.no_cycles_reason(data)
+        return data
 
     def calibration_record(self) -> dict:
         """How far the calibration got: step ("hold", "move", "done"), progress 0..1,
@@ -392,9 +413,10 @@ class SessionRunner:
         return [FLAG_MESSAGES.get(f"{k.split('_')[0]}_lost", f"{k} stream lost")
                 for k, v in self.feed.health().items() if v is StreamState.LOST]
 
-    def close(self) -> dict:
-        """Write session.json (and flush tracking.csv); returns the summary."""
-        data = self.summary()
+    def close(self, reason: str | None = None) -> dict:
+        """Write session.json (and flush tracking.csv); returns the summary. reason: how
+        the session was cut short (``complete: false``), None when it ended normally."""
+        data = self.summary(complete=reason is None, reason=reason)
         if self.log is not None:
             self.log.close()
         if self.out_dir is not None:

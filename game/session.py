@@ -23,6 +23,7 @@ import numpy as np
 
 from tracking.io import atomic
 from tracking.io.table import read_table
+from game.i18n import _, number, status_word
 
 FORMAT = "rehab-game-session/1"
 CSV_NAME = "tracking.csv"
@@ -163,6 +164,35 @@ def counts(cycles: Iterable[dict]) -> dict:
                                            for c in labelled),
         }
     return out
+
+
+def no_cycles_reason(data: dict, cols: dict | None = None) -> str | None:
+    """Why a session has no cycles to show ("calibration not completed: ..."), or None when
+    it has cycles. data: the session.json content; cols: its tracking.csv columns
+    (``read_tracking_csv``), if read (the span and last status of the states), else the
+    calibration record alone. In the session's language (``game.i18n``)."""
+    if data["cycles"]:
+        return None
+    cols = cols or {}
+    cal = data.get("calibration") or {}
+    n = len(cols.get("t", ()))
+    span = float(cols["t"][-1] - cols["t"][0]) if n > 1 else 0.0
+    if data.get("calibration_s") is None:
+        if n == 0 and not cal.get("states"):
+            why = _("the tracker published no state at all (no sensor data reached the game)")
+        elif cal.get("step") == "hold" and not data.get("nominal_shoulder"):
+            why = _("step 1 (sit upright, hold still) did not finish: {hold} s of the hold, no shoulder estimate to "
+                    "set the nominal position").format(hold=number(cal.get("hold_s", span), 1))
+        else:
+            status = cal.get("last_status") or (str(cols["status"][-1]) if n and "status" in cols else "?")
+            why = _("step 2 (keep moving) did not finish: tracking never reported OK in {move} s (last status "
+                    "'{status}', progress {progress} %)").format(
+                move=number(cal.get("move_s", span), 1), status=status_word(status),
+                progress=number(100 * float(cal.get("progress", 0.0)), 0))
+        return _("No cycles: calibration not completed - {why}.").format(why=why)
+    return _("No cycles: calibration completed after {cal} s, but the session ended after {play} s of play, before "
+             "the first complete cycle.").format(cal=number(data["calibration_s"], 1),
+                                                 play=number(data.get("duration_s", 0.0), 1))
 
 
 def match_truth(t_start: float, t_end: float, truth_cycles: list) -> Any | None:

@@ -107,7 +107,7 @@ def test_screenshot_names_carry_the_cycle_and_the_session_time(tmp_path):
 
 # -- 4. report of a session that never calibrated -------------------------------------------
 def test_report_of_a_session_that_never_calibrated_says_why(tmp_path):
-    from game import report
+    from game import report, session
     from game.runner import SessionRunner
     from game.settings import PatientSettings
     from test_game_fakes import scripted
@@ -121,9 +121,10 @@ def test_report_of_a_session_that_never_calibrated_says_why(tmp_path):
     assert data["calibration"]["step"] == "move" and data["calibration"]["last_status"] == "converging"
     report.build_report(tmp_path)
     cols = report.read_tracking_csv(tmp_path / "tracking.csv")
-    why = report.no_cycles_reason(data, cols)
+    why = session.no_cycles_reason(data, cols)
     assert why.startswith("No cycles: calibration not completed") and "never reported OK" in why
     assert "converging" in why
+    assert data["reason"] == session.no_cycles_reason(data)  # session.json says why, too
     assert (tmp_path / "report" / "summary.png").exists()
     fig = report.summary_page(data, cols)
     texts = " ".join(t.get_text() for t in fig.texts)

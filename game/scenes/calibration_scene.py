@@ -21,13 +21,8 @@ class CalibrationScene(Scene):
 
     def on_event(self, event) -> None:
         if event.type == pygame.KEYDOWN and event.key == pygame.K_ESCAPE and not self.app.config.headless:
-            runner = self.app.runner
-            self.app.runner = None
-            self.app.live_patient = None
-            if runner is not None:
-                runner.source.close()
-                if runner.log is not None:
-                    runner.log.close()
+            if self.app.runner is not None:  # kept, with the reason, as every session is
+                self.app.finish_session("Esc during calibration")
             from game.scenes.start import StartScene
 
             self.app.set_scene(StartScene(self.app))
