@@ -29,6 +29,7 @@ from game.exercise import CycleResult, Exercise, arm_length_estimate, session_pa
 from game.settings import resolve_device_values
 from tracking.hal import HasTruth, LiveSource, Sample, SensorSource, StreamState, StreamStatus, live_source
 from tracking.state import FLAG_MESSAGES, Tracker, TrackingState, make_tracker
+from tracking.truth.cycles import rule_cycle
 
 
 def path_centre_from_info(info) -> np.ndarray | None:
@@ -310,7 +311,7 @@ class SessionRunner:
     def _truth_at(self, t: float) -> np.ndarray | None:
         if self.truth is None:
             return None
-        if self._truth_cache is None:
+        if self._truth_cache is None or len(self._truth_cache[0]) != len(self.truth.t):  # a live truth grows
             self._truth_cache = (np.asarray(self.truth.t), np.asarray(self.truth.shoulder))
         tt, sh = self._truth_cache
         i = int(np.searchsorted(tt, t))
@@ -322,9 +323,18 @@ class SessionRunner:
         return sh[i - 1] + w * (sh[i] - sh[i - 1])
 
     def _label(self, r: CycleResult) -> CycleResult:
-        if self.truth is None or not self.truth.cycles:
+        """The cycle with its truth: the scripted truth cycle it overlaps, or, for a truth
+        without a cycle table (the live patient), the therapist's rule on the true shoulder
+        over the cycle's time with the session's thresholds."""
+        if self.truth is None:
             return r
-        c = sess.match_truth(r.t_start, r.t_end, self.truth.cycles)
+        if self.truth.cycles:
+            c = sess.match_truth(r.t_start, r.t_end, self.truth.cycles)
+        else:
+            t = np.asarray(self.truth.t)
+            d = np.linalg.norm(np.asarray(self.truth.shoulder) - np.asarray(self.truth.nominal_shoulder), axis=1)
+            c = rule_cycle(r.index, t, d, r.t_start, r.t_end, self.settings.tolerance_m,
+                           self.settings.fraction_outside)
         if c is None:
             return r
         labelled = self.exercise.with_truth(r, c)

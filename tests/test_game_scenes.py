@@ -1,5 +1,6 @@
 """The interactive scenes driven by posted pygame events (keyboard and mouse) with a
 manual clock: start, settings edit and save, calibration, play, pause, results."""
+import numpy as np
 import pygame
 import pytest
 
@@ -209,6 +210,22 @@ def test_live_virtual_patient_follows_mouse_and_leans_with_shift(live_app):
     assert "compensatory" in verdicts
     trace_with_mouse(app, 6.0)
     assert not app.runner.exercise.feedback.warning
+    # the mouse-driven patient's truth: each cycle labelled by the rule on the true shoulder
+    results = app.runner.exercise.results
+    assert all(r.truth_label in ("proper", "compensatory") for r in results)
+    assert [r.truth_label for r in results[:n_before]] == ["proper"] * n_before
+    assert "compensatory" in [r.truth_label for r in results[n_before:]]
+    leaning = [r for r in results if r.truth_label == "compensatory"]
+    assert all(r.truth_fraction_outside > app.runner.settings.fraction_outside for r in leaning)
+    assert [r.verdict for r in results if r.verdict != "unjudged"] == [r.truth_label for r in results
+                                                                       if r.verdict != "unjudged"]
+    app.runner.log.flush()
+    from game.session import read_tracking_csv
+
+    cols = read_tracking_csv(app.runner.out_dir / "tracking.csv")
+    truth_d = cols["truth_displacement"][cols["cycle"] > 0]
+    assert len(truth_d) > 100 and np.isfinite(truth_d).all()  # true-shoulder columns filled
+    assert truth_d.max() > app.runner.settings.tolerance_m > np.median(truth_d[:200])
 
 
 def test_shift_released_during_pause_ends_the_lean(live_app):

@@ -64,7 +64,19 @@ def test_every_iterated_source_is_a_sensor_source_that_says_whether_it_has_truth
     record(ListSource(sim.info, sim_samples), tmp_path / "rec.xdf")
     assert len(_check_source(XdfSource(tmp_path / "rec.xdf"), truth_expected=False)) == len(sim_samples)
     live = LivePatientSource("S1", "rectangle", seed=0)
-    assert live.truth is None and live_source(live) is None
+    assert live_source(live) is None
+    assert len(live.truth.t) == 0 and live.truth.cycles == []  # the truth grows with the readings
+    samples = []
+    for s in live:
+        samples.append(s)
+        if s.t >= 0.5:
+            break
+    t_imu = [s.t for s in samples if isinstance(s, ImuSample)]
+    np.testing.assert_allclose(live.truth.t[:len(t_imu)], t_imu)
+    assert live.truth.shoulder.shape == (len(live.truth.t), 3)
+    # at rest the true shoulder is near the true nominal one (not the measured one)
+    assert np.linalg.norm(live.truth.shoulder - live.truth.nominal_shoulder, axis=1).max() < 0.05
+    np.testing.assert_array_equal(live.truth.nominal_shoulder, live.motion.nominal_shoulder)
     live.close()
 
 

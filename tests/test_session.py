@@ -75,3 +75,16 @@ def test_read_session_checks_format(tmp_path):
     with pytest.raises(ValueError, match="missing field 'counts'"):
         sess.read_session(tmp_path)
     assert json.loads((tmp_path / "session.json").read_text())["x"] is None
+
+
+def test_rule_cycle_labels_by_the_fraction_of_time_outside():
+    from tracking.truth.cycles import rule_cycle
+
+    t = np.arange(0, 10, 0.01)
+    d = np.where((t >= 2.0) & (t < 3.5), 0.15, 0.02)  # 1.5 s outside 10 cm in [0, 5): 30 %
+    c = rule_cycle(3, t, d, 0.0, 5.0, radius=0.10, fraction_allowed=0.20)
+    assert c.label == "compensatory" and c.index == 3
+    assert c.fraction_outside == pytest.approx(0.30) and c.max_displacement == pytest.approx(0.15)
+    assert rule_cycle(3, t, d, 0.0, 5.0, radius=0.10, fraction_allowed=0.30).label == "proper"  # not more than
+    assert rule_cycle(4, t, d, 5.0, 10.0, 0.10, 0.20).label == "proper"
+    assert rule_cycle(5, t, d, 20.0, 25.0, 0.10, 0.20) is None

@@ -192,15 +192,19 @@ class StreamStatus:
 class SourceTruth(Protocol):
     """What a consumer reads of a simulation's ground truth (``tracking.truth``: the cable
     robot's ``Truth``, a recording's ``OpticalTruthRecord``; the simulated exoskeleton's
-    ``OpticalTruth``): t (N,) s; shoulder (N, 3) m, the true shoulder (GH centre) in the
-    robot frame at t; cycles: the labelled motion cycles (``tracking.truth.cycles.Cycle``;
-    empty for a dataset)."""
+    ``OpticalTruth``; the live patient's ``LiveTruth``): t (N,) s; shoulder (N, 3) m, the true shoulder (GH centre) in the
+    robot frame at t; nominal_shoulder (3,) m, the true upright shoulder; cycles: the
+    labelled motion cycles (``tracking.truth.cycles.Cycle``; empty for a dataset and for the
+    live patient, whose laps the player makes)."""
 
     @property
     def t(self) -> np.ndarray: ...
 
     @property
     def shoulder(self) -> np.ndarray: ...
+
+    @property
+    def nominal_shoulder(self) -> np.ndarray: ...
 
     @property
     def cycles(self) -> list: ...

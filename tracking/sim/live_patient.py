@@ -11,8 +11,11 @@ seconds, so the motion is C2 and the sensor models may differentiate it.
 
 ``LivePatientSource`` is a SensorSource: it turns the motion into IMU (100 Hz) and cable
 robot (25 Hz) readings with the foundation's sensor models, a short chunk at a time, as
-the game asks for samples. Beyond the newest input the target is held. There is no
-truth table (no scripted cycles). The IMU has every default fault except soft-tissue
+the game asks for samples. Beyond the newest input the target is held. Its ``truth``
+(``LiveTruth``) grows with the readings: the true shoulder at the IMU times and the true
+nominal shoulder; there is no scripted cycle table (the player decides the laps), so a
+consumer labels the cycles it finds from the true displacement (``tracking.truth.cycles.
+rule_cycle``). The IMU has every default fault except soft-tissue
 motion (its envelope is a spline over the whole trajectory: too slow per chunk).
 
 What the set-up reports (``info.nominal_shoulder``, ``params["upper_arm_length_m"]``) is
@@ -143,6 +146,38 @@ class LiveMotion(ScriptedPatient):
         return []
 
 
+class LiveTruth:
+    """The live patient's ground truth so far (``tracking.hal.SourceTruth``): t (N,) s, the
+    IMU times computed up to now; shoulder (N, 3) m, the true shoulder (GH centre) in R at
+    t; nominal_shoulder (3,) m, the true upright shoulder; cycles: [] (no script)."""
+
+    def __init__(self, nominal_shoulder: np.ndarray):
+        self.nominal_shoulder = np.asarray(nominal_shoulder, dtype=float)
+        self.cycles: list = []
+        self._t = np.empty(0)
+        self._shoulder = np.empty((0, 3))
+        self._n = 0
+
+    @property
+    def t(self) -> np.ndarray:
+        return self._t[:self._n]
+
+    @property
+    def shoulder(self) -> np.ndarray:
+        return self._shoulder[:self._n]
+
+    def extend(self, t: np.ndarray, shoulder: np.ndarray) -> None:
+        """Append readings at times t (M,) s (after the last) with the true shoulder (M, 3) m."""
+        n = self._n + len(t)
+        if n > len(self._t):  # grow geometrically: appending stays O(1) per reading
+            size = max(n, 2 * len(self._t), 1024)
+            self._t = np.concatenate([self._t[:self._n], np.empty(size - self._n)])
+            self._shoulder = np.concatenate([self._shoulder[:self._n], np.empty((size - self._n, 3))])
+        self._t[self._n:n] = t
+        self._shoulder[self._n:n] = shoulder
+        self._n = n
+
+
 class LivePatientSource:
     """The live virtual patient's sensors (robot kind "end-effector")."""
 
@@ -160,7 +195,7 @@ class LivePatientSource:
         # chunk live, so the live patient's IMU goes without it (all other faults stay)
         self.cfg = dc_replace(cfg, imu=dc_replace(cfg.imu, soft_tissue=dc_replace(cfg.imu.soft_tissue, enabled=False)))
         self.seed = int(seed)
-        self.truth = None
+        self.truth = LiveTruth(self.motion.nominal_shoulder)
         from tracking.sim.source import session_sensor_seed, setup_geometry
 
         self.sensor_seed = int(cfg.seed) if cfg.seed is not None else session_sensor_seed(self.seed, subj.name)
@@ -205,6 +240,7 @@ class LivePatientSource:
             streams = []
             if len(ti):
                 imu = simulate_imu(self.motion, ti, cfg.imu, side, self.sensor_seed)
+                self.truth.extend(ti, imu.kin.shoulder)
                 streams.append([ImuSample(t, g, a) for t, g, a in zip(ti.tolist(), imu.gyr, imu.acc)])
             if len(tr):
                 kin = None

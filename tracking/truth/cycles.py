@@ -4,6 +4,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from tracking.io.table import read_table
 
 CYCLE_COLUMNS = ("index", "t_start", "t_end", "label", "fraction_outside", "max_displacement")
@@ -21,6 +23,23 @@ class Cycle:
     label: str
     fraction_outside: float
     max_displacement: float
+
+
+def rule_cycle(index: int, t: np.ndarray, displacement: np.ndarray, t_start: float, t_end: float,
+               radius: float, fraction_allowed: float) -> Cycle | None:
+    """The truth of the cycle [t_start, t_end) s by the therapist's rule (Sec. 3.4 of
+    Passon et al. 2020) applied to the true shoulder: "compensatory" when the true
+    displacement (``displacement`` (N,) m from the true nominal shoulder at times t (N,) s)
+    exceeds ``radius`` m for more than ``fraction_allowed`` of the cycle's time, else
+    "proper". For a session without a scripted cycle table (the live patient). None when
+    no truth sample lies in the cycle."""
+    m = (t >= t_start) & (t < t_end)
+    if not m.any():
+        return None
+    outside = float(np.mean(displacement[m] > radius))
+    return Cycle(index=index, t_start=float(t_start), t_end=float(t_end),
+                 label="compensatory" if outside > fraction_allowed else "proper",
+                 fraction_outside=outside, max_displacement=float(displacement[m].max()))
 
 
 def write_cycles(path: Path, cycles: list[Cycle]) -> None:
