@@ -168,12 +168,10 @@ class Player:
         self.d.shot("01_start")
         self.key("Return")  # Start: calibration (the live patient moves by itself)
         t_end = time.monotonic() + timeout_s
-        shot = False
+        time.sleep(8.0)
+        self.d.shot("02_calibration")
         while time.monotonic() < t_end:
             rec = self.record()
-            if rec is not None and not shot and rec["calibration"]["step"] == "move":
-                self.d.shot("02_calibration")
-                shot = True
             if rec is not None and rec["calibration_s"] is not None:
                 # the hand where the calibration left it: the mouse takes over there
                 self.phase = rec["calibration_s"] / LAP_S
