@@ -80,6 +80,17 @@ def trace_with_mouse(app, seconds, cycle_s=4.6, step_ms=100):
         app.frame()
 
 
+def start_play(app):
+    """Start in the start scene, then calibrate until play begins."""
+    post_key(app, pygame.K_RETURN)
+    for _ in range(90):
+        if app.scene.name == "play":
+            break
+        wait_while_busy(app)
+        run_for(app, 1000)
+    assert app.scene.name == "play"
+
+
 def make_app(tmp_path, scripted: bool):
     clock = ManualClock()
     a = GameApp(PlayConfig(profile="proper", duration=15.0, data_dir=str(tmp_path / "data"),
@@ -190,13 +201,7 @@ def test_start_settings_calibration_play_pause_results(app, tmp_path):
 
 def test_live_virtual_patient_follows_mouse_and_leans_with_shift(live_app):
     app = live_app
-    post_key(app, pygame.K_RETURN)
-    for _ in range(90):
-        if app.scene.name == "play":
-            break
-        wait_while_busy(app)
-        run_for(app, 1000)
-    assert app.scene.name == "play"
+    start_play(app)
     app.runner.end = LevelEnd()  # play on to the level's end
     trace_with_mouse(app, 10.0)  # lead-in and a proper cycle
     n_before = len(app.runner.exercise.results)
@@ -232,12 +237,7 @@ def test_shift_released_during_pause_ends_the_lean(live_app):
     """The lean is the Shift key's state now: a release the pause scene received (the play
     scene never saw the key-up) leaves the patient upright after resuming."""
     app = live_app
-    post_key(app, pygame.K_RETURN)
-    for _ in range(90):
-        if app.scene.name == "play":
-            break
-        run_for(app, 1000)
-    assert app.scene.name == "play"
+    start_play(app)
     leans = []
     push = app.live_patient.push_input
     app.live_patient.push_input = lambda t, target, lean: (leans.append(lean), push(t, target, lean))
