@@ -9,7 +9,7 @@ import pytest
 from game.runner import STOPPED_AFTER_CYCLE, STOPPED_BEFORE_FIRST_CYCLE, STOPPED_IN_CALIBRATION, SessionRunner
 from game.settings import PatientSettings
 from test_game_fakes import scripted
-from test_game_scenes import make_app, post_key, run_for
+from test_game_scenes import make_app, post_key, run_for, wait_while_busy
 
 
 def saved(folder):
@@ -65,8 +65,12 @@ def patient_app(tmp_path):
 def test_esc_during_calibration_keeps_the_session_as_cut_short_in_the_history(patient_app, tmp_path):
     app = patient_app
     post_key(app, pygame.K_RETURN)
+    wait_while_busy(app)  # the session starts behind the busy screen
     assert app.scene.name == "calibration"
-    run_for(app, 4000)
+    for _ in range(20):  # into step 2 (keep moving)
+        run_for(app, 1000)
+        if app.runner.calibration_record().get("step") == "move":
+            break
     post_key(app, pygame.K_ESCAPE)
     assert app.scene.name == "start" and app.runner is None
     data = saved(tmp_path / "session")
@@ -83,6 +87,7 @@ def test_a_lost_display_in_play_keeps_the_cycles_judged(patient_app, tmp_path):
     for _ in range(120):
         if app.scene.name == "play" and len(app.runner.exercise.results) >= 2:
             break
+        wait_while_busy(app)  # starting the session and play run behind the busy screen
         run_for(app, 1000)
     n = len(app.runner.exercise.results)
     assert n >= 2
