@@ -13,7 +13,7 @@ def test_ten_wrong_way_laps_then_eight_proper_ones_one_session():
     assert rev["matched"] == rev["truth_cycles"] == 8 and rev["proper_judged_comp"] == 0
 
 
-@pytest.mark.slow
+@pytest.mark.acceptance
 @pytest.mark.parametrize("profile", ["rest", pytest.param("rest:300", marks=pytest.mark.xfail(
     reason="after a 300-s rest 2 of ~600 proper laps are judged compensatory (S4 seed 3)", strict=False))])
 def test_rest_then_proper_laps_over_subjects_and_seeds(profile):
@@ -25,7 +25,7 @@ def test_rest_then_proper_laps_over_subjects_and_seeds(profile):
     assert after < np.median([r["after_err_cm"] for r in base]) + 0.5
 
 
-@pytest.mark.slow
+@pytest.mark.acceptance
 def test_fidget_and_wrong_way_laps_over_subjects_and_seeds():
     for s in SUBJECTS:
         for k in range(5):

@@ -78,6 +78,7 @@ def test_the_heading_is_held_through_a_rest_and_the_drift_line_restarts_after_it
     assert any(w.verdict == "accepted" and 100.0 < w.t <= 109.0 for w in tr.windows)
 
 
+@pytest.mark.slow
 def test_five_minutes_of_small_movements_keep_the_heading_right():
     for subject, seed in (("S1", 0), ("S3", 1)):
         _, states, d, err, _ = _run(fidget_profile(300.0), subject, seed, DEFAULT_PARAMS)
