@@ -37,6 +37,7 @@ def short_result():
     return evaluate_subject(SessionSpec(subject="S3", seed=0, duration=70.0, sensitivity=False))
 
 
+@pytest.mark.slow
 def test_short_session_summary_has_the_issue_keys(short_result, tmp_path):
     summary = summarise([short_result])
     h = summary.headline.as_dict()

@@ -32,6 +32,7 @@ def _parse(argv):
     return p.parse_args(argv)
 
 
+@pytest.mark.slow
 def test_a_replayed_session_evaluates_to_the_live_result(recorded):
     live = evaluate_subject(SPEC)
     replay = evaluate_subject(SessionSpec(source=("replay", str(recorded)), sensitivity=False))
@@ -46,6 +47,7 @@ def test_a_replayed_session_evaluates_to_the_live_result(recorded):
     assert json.dumps(summarise([replay]).headline.as_dict()) == json.dumps(summarise([live]).headline.as_dict())
 
 
+@pytest.mark.slow
 def test_cli_replay_with_faults_and_errors(recorded, tmp_path):
     faults = tmp_path / "faults.toml"
     faults.write_text('[[fault]]\nkind = "stall"\nstream = "imu"\nstart = 30.0\nduration = 5.0\n')

@@ -30,6 +30,7 @@ def demo(tmp_path_factory):
     return root, out, json.loads((out / "session.json").read_text())
 
 
+@pytest.mark.slow
 def test_c3d_export_reads_back_with_ezc3d(demo):
     ezc3d = pytest.importorskip("ezc3d")
     root, out, session = demo

@@ -103,6 +103,7 @@ def compensatory(tmp_path_factory):
     return out, data, tmp / "recording"
 
 
+@pytest.mark.slow
 def test_short_compensatory_session(compensatory):
     out, data, _ = compensatory
     check_verdicts(data)
@@ -122,6 +123,7 @@ def test_short_compensatory_session(compensatory):
     assert np.all(np.diff([c["t"] for c in warnings]) >= 2.5 - 1e-6)
 
 
+@pytest.mark.slow
 def test_short_proper_session(tmp_path, capsys):
     out, data = play(tmp_path, profile="proper", duration=30, extra=["--no-3d"])
     captured = capsys.readouterr()
@@ -199,6 +201,7 @@ def test_reaching_with_its_time_rule(tmp_path, profile):
         assert data["counts"]["compensatory"] == 0
 
 
+@pytest.mark.slow
 def test_headless_replay_of_a_recording(compensatory, tmp_path):
     """With a recording as source the game just follows it (no truth, no scripted length)."""
     first, _, rec = compensatory

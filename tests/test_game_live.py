@@ -145,6 +145,7 @@ class UnseenTracker:
         return st
 
 
+@pytest.mark.slow
 def test_cycles_without_tracking_are_neither_judged_nor_scored(tmp_path):
     source, tracker, level, t_play = scripted(displacements=(0.03, 0.15, 0.03, 0.15))
     # the IMU is lost for the whole second cycle (the compensatory one)
@@ -280,6 +281,7 @@ def test_atomic_write_leaves_the_old_file_on_error(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["session.json"]  # no temporary files left
 
 
+@pytest.mark.slow
 def test_report_figures_are_replaced_atomically(tmp_path, monkeypatch):
     """A failing figure leaves the previous report file as it was."""
     from game import report

@@ -123,6 +123,7 @@ def live_app(tmp_path):
     pygame.display.quit()
 
 
+@pytest.mark.slow
 def test_start_settings_calibration_play_pause_results(app, tmp_path):
     # start: a new patient
     post_key(app, pygame.K_n)
@@ -199,6 +200,7 @@ def test_start_settings_calibration_play_pause_results(app, tmp_path):
     assert app.scene.name == "start"
 
 
+@pytest.mark.slow
 def test_live_virtual_patient_follows_mouse_and_leans_with_shift(live_app):
     app = live_app
     start_play(app)

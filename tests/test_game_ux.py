@@ -30,6 +30,7 @@ def test_display_problem_from_the_environment_and_the_chosen_driver():
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="DISPLAY is the X11/Wayland convention")
+@pytest.mark.slow
 def test_interactive_play_without_display_exits_2():
     env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY", "SDL_VIDEODRIVER")}
     p = subprocess.run([sys.executable, "main.py", "play"], cwd=ROOT, env=env, capture_output=True, text=True,
@@ -79,6 +80,7 @@ def test_start_label_is_on_the_outer_side_clear_of_the_hand(outer):
 
 
 # -- 5. screenshot names --------------------------------------------------------------------
+@pytest.mark.slow
 def test_screenshot_names_carry_the_cycle_and_the_session_time(tmp_path):
     import json
 

@@ -57,6 +57,7 @@ def _run(profile, subject, seed, params):
 
 
 @pytest.mark.parametrize("subject,seed", [("S1", 0), ("S3", 1)])
+@pytest.mark.slow
 def test_the_heading_is_held_through_a_rest_and_the_drift_line_restarts_after_it(subject, seed):
     prof = rest_profile(60.0, before_s=40.0, after_s=30.0)  # rest 40-100 s
     tr, states, d, err, true = _run(prof, subject, seed, DEFAULT_PARAMS)

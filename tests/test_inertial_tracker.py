@@ -125,6 +125,7 @@ def test_the_config_sets_the_lengths_and_the_source_the_defaults(session):
 
 
 @pytest.mark.parametrize("profile", ["proper", "compensatory"])
+@pytest.mark.slow
 def test_simulated_patient_short_run_against_truth(profile):
     from tracking.inertial.conventional import make_conventional_tracker
     from tracking.sim.source import SimulatedSource

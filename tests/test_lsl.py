@@ -188,6 +188,7 @@ def _states(source):
     return [st for st in map(tracker.push, source) if st is not None]
 
 
+@pytest.mark.slow
 def test_imu_stream_silent_is_marked_lost_and_recovers_and_the_tracker_says_so(tmp_path):
     from tracking.sources.recorder import tee_source
     from tracking.sources.replay import ReplaySource
@@ -228,6 +229,7 @@ def test_imu_stream_silent_is_marked_lost_and_recovers_and_the_tracker_says_so(t
     assert any(st.t >= 1.6 and "imu_lost" not in st.flags for st in states if st.t <= 2.4)
 
 
+@pytest.mark.slow
 def test_emulator_command_publishes_the_virtual_patient_and_writes_truth(tmp_path):
     from tracking.sim.source import SimulatedSource
 
@@ -263,6 +265,7 @@ _LIVE_RECORDER = ("import sys, argparse; from tracking.sources import cli_record
                   "m.add_arguments(p); sys.exit(m.run(p.parse_args(sys.argv[1:])))")
 
 
+@pytest.mark.slow
 def test_live_recording_killed_with_sigkill_reads_back_up_to_its_last_second(tmp_path):
     from tracking.io.table import TornRecordingWarning
     from tracking.sources.replay import ReplaySource

@@ -23,6 +23,7 @@ def _run(*args: str) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "main.py", *args], cwd=ROOT, capture_output=True, text=True, timeout=600)
 
 
+@pytest.mark.slow
 def test_simulate_motion_writes_a_recording_whose_truth_is_the_trials(tmp_path):
     truth = _synthetic(tmp_path)
     out = tmp_path / "rec"

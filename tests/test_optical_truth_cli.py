@@ -53,6 +53,7 @@ FIGURES = ("estimates", "estimates_with_pose", "valid_fraction", "unmatched_esti
            "arm_position_rms_mm", "arm_orientation_rms_deg", "gh_rms_deg", "status", "flags")
 
 
+@pytest.mark.slow
 def test_simulate_exoskeleton_records_sensors_and_optical_truth(recording):
     from tracking.truth.optical import read_optical_truth
     from tracking.sources.replay import ReplaySource
@@ -72,6 +73,7 @@ def test_simulate_exoskeleton_records_sensors_and_optical_truth(recording):
 
 
 @pytest.mark.parametrize("method", ["default", "exoskeleton-angles"])
+@pytest.mark.slow
 def test_replayed_recording_gives_the_in_memory_figures(recording, in_memory, method):
     out, _ = recording
     got = evaluate_recording(out, method)

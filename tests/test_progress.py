@@ -26,6 +26,7 @@ def patient(tmp_path_factory):
     return data_dir
 
 
+@pytest.mark.slow
 def test_two_sessions_keep_two_folders_found_from_the_history(patient, capsys):
     store = SettingsStore(patient)
     folders = sorted((store.patient_dir("P") / "sessions").iterdir())
@@ -107,6 +108,7 @@ def test_session_length_from_the_settings_unless_given(tmp_path, duration, expec
     app.runner.close()
 
 
+@pytest.mark.slow
 def test_patient_report_has_a_page_per_session_and_a_progress_page(patient, capsys):
     assert main.main(["report", "--patient", "P", "--data-dir", str(patient), "--quiet"]) == 0
     out = capsys.readouterr().out

@@ -36,6 +36,7 @@ def test_simulate_shows_a_bar_and_quiet_does_not(tmp_path, capsys):
     assert capsys.readouterr().err == ""
 
 
+@pytest.mark.slow
 def test_evaluate_inertial_shows_subjects_done(tmp_path, capsys):
     import main
 

@@ -116,6 +116,7 @@ for s in SyntheticSource(600.0, info):
 """
 
 
+@pytest.mark.slow
 def test_recording_killed_with_sigkill_reads_back_up_to_its_last_second(tmp_path):
     out = tmp_path / "killed"
     proc = subprocess.Popen([sys.executable, "-c", _WRITER, str(out)], cwd=ROOT, stdout=subprocess.PIPE,
@@ -276,6 +277,7 @@ def test_torn_warning_is_shown_as_one_line_naming_the_file(recording):
     assert "y.py:3: UserWarning: careful" in other
 
 
+@pytest.mark.slow
 def test_record_summary_gives_each_streams_span_and_flags_one_that_stopped_early(tmp_path):
     from tracking.sources.recorder import streams_stopped_early
 

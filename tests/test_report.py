@@ -20,6 +20,7 @@ def session_dir(tmp_path_factory):
     return out
 
 
+@pytest.mark.slow
 def test_report_command_writes_the_figures(session_dir, capsys):
     assert main.main(["report", str(session_dir)]) == 0
     for name in ("shoulder_top_view.png", "displacement.png", "scores.png", "summary.png"):

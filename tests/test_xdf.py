@@ -115,6 +115,7 @@ def csv_session(recordings):
     return _play(["replay", str(recordings / "csv")], recordings / "play_csv")
 
 
+@pytest.mark.slow
 def test_playing_the_xdf_recording_gives_the_verdicts_of_the_csv_recording(recordings, csv_session):
     data = _play(["replay", str(recordings / "rec.xdf")], recordings / "play_xdf")
     assert len(csv_session["cycles"]) >= 4
@@ -180,6 +181,7 @@ def _labrecorder_file(path, recording, session="lab-1", other_session="lab-2"):
         w.samples(sid + 2, "string", [T0 + 1.0], [["frame 30"]])
 
 
+@pytest.mark.slow
 def test_a_labrecorder_file_replays_with_cycle_times_within_20_ms_of_the_csv_replay(recordings, csv_session):
     path = recordings / "lab.xdf"
     _labrecorder_file(path, recordings / "csv")
