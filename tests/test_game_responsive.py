@@ -8,6 +8,7 @@ from game import hud
 from game.app import GameApp, PlayConfig
 from game.loop import ManualClock
 from game.scenes.calibration_scene import CalibrationScene
+from test_game_scenes import PointerAt
 
 FRAME_MS = 16  # a 60-Hz display
 
@@ -16,8 +17,9 @@ def hand_lag(tmp_path, smoothing_s=None, lap_s=5.0, play_s=10.0) -> tuple[float,
     """(lag s, mean distance m after removing it) of the displayed hand behind the mouse,
     which traces the rectangle at lap_s a lap: the time shift that best aligns the mouse's
     table positions (ground truth: where the mouse was) with the hand dot's."""
+    pointer = PointerAt()  # the play scene reads the pointer from the input state each step
     app = GameApp(PlayConfig(data_dir=str(tmp_path / "d"), out=str(tmp_path / "s"), view3d=False, duration=60,
-                             hand_smoothing_s=smoothing_s), clock=ManualClock())
+                             hand_smoothing_s=smoothing_s), clock=ManualClock(), player_input=pointer)
     app.loop.max_steps_per_frame = 100000
     try:
         app.start_session()
@@ -30,8 +32,7 @@ def hand_lag(tmp_path, smoothing_s=None, lap_s=5.0, play_s=10.0) -> tuple[float,
         for _ in range(int(play_s * 1000 / FRAME_MS)):
             t = app.runner.t_game - t0
             px = np.round(scene.proj(path.point_at(t / lap_s)[:2]))
-            pygame.event.post(pygame.event.Event(pygame.MOUSEMOTION, pos=(int(px[0]), int(px[1])), rel=(0, 0),
-                                                 buttons=(0, 0, 0)))
+            pointer.at = (int(px[0]), int(px[1]))
             app.clock.advance(FRAME_MS)
             app.frame()
             trail = hud.smooth_trail(app.runner.exercise.trail())
