@@ -90,6 +90,30 @@ class FlushSchedule:
             self.fsync_wall = self.wall
 
 
+class ScheduledFlushes:
+    """The flushing both streamed recorders share: ``FlushSchedule`` decides, ``flush``
+    (each recorder's own) writes. A subclass sets ``_schedule``, ``_max_t`` (latest sensor
+    time written, s) and ``_closed``."""
+
+    _schedule: FlushSchedule
+    _max_t: float
+    _closed: bool
+
+    def tick(self) -> None:
+        """Flush what is due by the wall clock even when no sample comes (a live source
+        that went silent): call it regularly, e.g. on every poll."""
+        if not self._closed:
+            self._maybe_flush()
+
+    def _maybe_flush(self) -> None:
+        due, fsync = self._schedule.due(self._max_t)
+        if due:
+            self.flush(fsync=fsync)
+
+    def flush(self, fsync: bool = True) -> None:
+        raise NotImplementedError
+
+
 def exo_columns(info: SourceInfo, n_joints: int) -> tuple[str, ...]:
     """Columns of an exo stream: seq, t, then the joint names of ``info.exo_joints``
     (or j0, j1, ... when the source names none)."""
@@ -122,7 +146,7 @@ class _StreamFile:
     camera_id: str = ""
 
 
-class Recorder:
+class Recorder(ScheduledFlushes):
     """Streams samples into a recording folder (created; must be empty or new).
 
     ``write(sample)`` appends one sample; ``close()`` flushes, fsyncs and closes
@@ -238,17 +262,6 @@ class Recorder:
         sf.data.write(blob)
         row += [sf.offset, rgb.shape[0], rgb.shape[1]]
         sf.offset += len(blob)
-
-    def tick(self) -> None:
-        """Flush what is due by the wall clock even when no sample comes (a live source
-        that went silent): call it regularly, e.g. on every poll."""
-        if not self._closed:
-            self._maybe_flush()
-
-    def _maybe_flush(self) -> None:
-        due, fsync = self._schedule.due(self._max_t)
-        if due:
-            self.flush(fsync=fsync)
 
     def flush(self, fsync: bool = True) -> None:
         """Hand every written byte to the OS (and to the disk when ``fsync``)."""

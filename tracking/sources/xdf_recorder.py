@@ -34,7 +34,7 @@ import numpy as np
 
 from tracking.hal import CameraFrame, Sample, SourceInfo, stream_key
 from tracking.sources import lsl_format as F
-from tracking.sources.recorder import FlushSchedule
+from tracking.sources.recorder import FlushSchedule, ScheduledFlushes
 from tracking.sources.xdf_writer import XdfWriter, footer_xml, header_xml
 
 BOUNDARY_INTERVAL_S = 10.0
@@ -56,7 +56,7 @@ def _row(sample: Sample) -> np.ndarray:
     return F.sample_rows([sample])[0]
 
 
-class XdfRecorder:
+class XdfRecorder(ScheduledFlushes):
     """Streams samples into a new XDF file ``path`` (an existing file is refused).
 
     session: the id of the recorded device set (stream names ``<session>-<key>``),
@@ -123,16 +123,6 @@ class XdfRecorder:
             out.last = finite[-1]
         out.count += len(t)
         out.t, out.rows = [], []
-
-    def tick(self) -> None:
-        """Flush what is due by the wall clock (a live source that went silent)."""
-        if not self._closed:
-            self._maybe_flush()
-
-    def _maybe_flush(self) -> None:
-        due, fsync = self._schedule.due(self._max_t)
-        if due:
-            self.flush(fsync=fsync)
 
     def flush(self, fsync: bool = True) -> None:
         """Write every buffered sample as chunks and hand them to the OS (and the disk)."""
