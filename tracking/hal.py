@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import heapq
 import math
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from enum import StrEnum
 from typing import Iterable, Iterator, Literal, Protocol, Union, runtime_checkable
 
@@ -180,13 +180,42 @@ class StreamState(StrEnum):
 
 
 @dataclass(frozen=True)
+class DeviceIdentity:
+    """Who sends one live stream, as the outlet's stream info says.
+
+    name, source_id, hostname: the LSL stream info's; device_session: the ``desc/rehab``
+    session id the device announces ("" when it has none); uid: the outlet's own id, new
+    each time an outlet is created, so it tells one connection from the next but not one
+    device from another (a device that restarts gets a new uid and is still the device).
+    """
+
+    name: str
+    source_id: str
+    hostname: str
+    device_session: str
+    uid: str
+
+    def differences(self, other: "DeviceIdentity") -> tuple[str, ...]:
+        """The identifying fields (all but ``uid``) in which ``other`` differs, as
+        "field: pinned != seen" texts; empty when ``other`` is the same device."""
+        pinned, seen = asdict(self), asdict(other)
+        return tuple(f"{k}: {pinned[k]!r} != {seen[k]!r}"
+                     for k in ("name", "source_id", "hostname", "device_session") if pinned[k] != seen[k])
+
+
+@dataclass(frozen=True)
 class StreamStatus:
     """A change of a live stream's health: t in s on the source's sample clock; stream: the
-    stream key ("imu", "robot", "camera_r0", ...)."""
+    stream key ("imu", "robot", "camera_r0", ...). identity: set when the stream
+    (re)connected to an outlet (status OK after WAITING or LOST): the outlet that the
+    stream's samples come from from ``t`` on, until the next event of that stream. The
+    stream guard pins the first identity and refuses samples from any other
+    (``tracking.stream_guard``)."""
 
     t: float
     stream: str
     status: StreamState
+    identity: DeviceIdentity | None = None
 
 
 class SourceTruth(Protocol):
