@@ -19,6 +19,7 @@ import json
 import os
 import re
 import unicodedata
+import warnings
 from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
@@ -26,6 +27,7 @@ from typing import Any
 from game.i18n import LANGUAGES
 from tracking.hal import ARM_SIDES, ROBOT_KINDS, SourceInfo
 from tracking.io.atomic import write_text_atomic
+from tracking.io.table import TornRecordingWarning
 from tracking.io.toml import (check_choice, check_flag, check_known, check_number, check_text, field_error,
                               read_toml)
 from tracking.tracker_config import TrackerConfig
@@ -35,6 +37,10 @@ DIFFICULTY_MIN, DIFFICULTY_MAX = 1, 10
 
 class SettingsError(ValueError):
     """A settings value or file is invalid; the message names the file and the field."""
+
+
+class TornHistoryWarning(TornRecordingWarning):
+    """A line of a patient's history.jsonl is not valid JSON (a write cut short); it is skipped."""
 
 
 # field -> (min, max) for numbers; allowed values for strings.
@@ -223,13 +229,25 @@ def dumps(settings: PatientSettings) -> str:
     return "\n".join(lines) + "\n"
 
 
-def load_file(path: str | os.PathLike) -> PatientSettings:
-    """Read and validate one settings TOML; errors name the file and the field."""
+def load_file(path: str | os.PathLike, patient: str | None = None) -> PatientSettings:
+    """Read and validate one settings TOML; errors name the file and the field.
+
+    patient: the patient the file is read for (``--patient``, the start scene's choice):
+    it decides the profile's name. A file whose ``name`` names another patient is refused
+    (SettingsError naming both), so that a session is never filed under the wrong patient;
+    a file without ``name`` is this patient's."""
     path = Path(path)
     try:
         raw = read_toml(path, "settings")
     except ValueError as exc:
         raise SettingsError(str(exc)) from None
+    if patient is not None:
+        patient = patient.strip()
+        stored = raw.get("name", patient)
+        if isinstance(stored, str) and stored.strip() != patient:
+            raise SettingsError(f"{path}: field 'name': the profile is patient {stored.strip()!r}, not {patient!r} "
+                                "(the patient asked for); correct the file's name or choose that patient")
+        raw = {**raw, "name": patient} if isinstance(stored, str) else raw
     return validate(raw, where=str(path))
 
 
@@ -241,10 +259,12 @@ def save_file(settings: PatientSettings, path: str | os.PathLike) -> Path:
     return path
 
 
-def load_or_keep(path: str | os.PathLike, previous: PatientSettings) -> tuple[PatientSettings, str | None]:
-    """(settings, None) when the file is valid, else (previous, error message)."""
+def load_or_keep(path: str | os.PathLike, previous: PatientSettings,
+                 patient: str | None = None) -> tuple[PatientSettings, str | None]:
+    """(settings, None) when the file is valid (and, given ``patient``, is that patient's:
+    ``load_file``), else (previous, error message)."""
     try:
-        return load_file(path), None
+        return load_file(path, patient), None
     except (SettingsError, OSError) as exc:
         return previous, str(exc)
 
@@ -279,27 +299,38 @@ class SettingsStore:
         return sorted(names, key=str.lower)
 
     def load(self, patient: str) -> PatientSettings:
-        """The stored profile, or defaults with this name when there is none yet."""
+        """The stored profile of ``patient``, or defaults with this name when there is none
+        yet. The patient asked for decides the name; a file naming another patient is
+        refused (``load_file``)."""
         path = self.settings_path(patient)
         if not path.exists():
             return PatientSettings(name=patient.strip())
-        return load_file(path)
+        return load_file(path, patient)
 
     def save(self, settings: PatientSettings) -> Path:
         return save_file(settings, self.settings_path(settings.name))
 
     def history(self, patient: str) -> list[dict]:
-        """Summaries of the patient's past sessions, oldest first."""
+        """Summaries of the patient's past sessions, oldest first. A line that is not a
+        JSON object (a write cut short by a crash or a full disk) is skipped with a
+        ``TornHistoryWarning`` naming the file and the line; the other sessions stay."""
         path = self.history_path(patient)
         if not path.exists():
             return []
         out = []
-        for n, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
-            if line.strip():
-                try:
-                    out.append(json.loads(line))
-                except json.JSONDecodeError as exc:
-                    raise SettingsError(f"{path}: line {n}: not valid JSON ({exc})") from None
+        for n, line in enumerate(path.read_text(encoding="utf-8", errors="replace").splitlines(), 1):
+            if not line.strip():
+                continue
+            try:
+                entry = json.loads(line)
+            except json.JSONDecodeError as exc:
+                entry, why = None, f"not valid JSON ({exc.msg})"
+            else:
+                why = "expected a JSON object"
+            if isinstance(entry, dict):
+                out.append(entry)
+            else:
+                warnings.warn(f"{path}:{n}: {why}; line skipped", TornHistoryWarning, stacklevel=2)
         return out
 
     def append_history(self, patient: str, summary: dict) -> None:

@@ -4,7 +4,8 @@ import os
 
 import pytest
 
-from game.settings import (PatientSettings, SettingsError, SettingsStore, dumps, load_file, load_or_keep,
+from game.settings import (PatientSettings, SettingsError, SettingsStore, TornHistoryWarning, dumps, load_file,
+                           load_or_keep,
                            safe_name, save_file, validate, with_value)
 
 
@@ -129,3 +130,41 @@ def test_validate_defaults_and_plan():
     assert s.exercise_plan == ("circle",)
     with pytest.raises(SettingsError, match="exercise_plan"):
         validate({"exercise_plan": []})
+
+
+# -- issue 11, case 9: sessions filed under the patient asked for -------------------------
+
+def test_patient_asked_for_decides_the_profile_name(tmp_path):
+    """A settings file without ``name`` (hand-written, or copied) is the patient's whose
+    folder it lies in, never "guest": history and difficulty follow --patient."""
+    store = SettingsStore(tmp_path)
+    path = store.settings_path("Anna")
+    path.parent.mkdir(parents=True)
+    path.write_text("tolerance_m = 0.08\ndifficulty = 7\n", encoding="utf-8")
+    s = store.load("Anna")
+    assert (s.name, s.tolerance_m, s.difficulty) == ("Anna", 0.08, 7)
+    store.save(s)  # and the adapted profile goes back to Anna's folder
+    assert store.load("Anna").name == "Anna"
+    assert not store.settings_path("guest").exists()
+
+
+def test_profile_of_another_patient_is_refused_naming_both(tmp_path):
+    store = SettingsStore(tmp_path)
+    path = store.settings_path("Anna")
+    path.parent.mkdir(parents=True)
+    path.write_text('name = "Bob"\n', encoding="utf-8")
+    with pytest.raises(SettingsError, match=r"settings\.toml: field 'name'.*'Bob'.*'Anna'"):
+        store.load("Anna")
+    settings, err = load_or_keep(path, PatientSettings(name="Anna"), "Anna")
+    assert settings.name == "Anna" and "'Bob'" in err
+
+
+def test_torn_history_line_is_skipped_with_a_warning(tmp_path):
+    store = SettingsStore(tmp_path)
+    store.append_history("Zoe", {"score": 10})
+    with open(store.history_path("Zoe"), "a", encoding="utf-8") as fh:
+        fh.write('{"score": 11, "lev\n')  # a write cut short, then a later session
+    store.append_history("Zoe", {"score": 12})
+    with pytest.warns(TornHistoryWarning, match=r"history\.jsonl:2: not valid JSON"):
+        history = store.history("Zoe")
+    assert [h["score"] for h in history] == [10, 12]

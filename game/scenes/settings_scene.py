@@ -214,7 +214,7 @@ class SettingsScene(Scene):
         if not path.exists():
             self.msg, self.msg_error = _("{path}: not saved yet").format(path=path), True
             return
-        settings, err = load_or_keep(path, self.app.settings)
+        settings, err = load_or_keep(path, self.app.settings, self.app.settings.name)
         self.app.settings = settings
         self.draft = settings
         self.msg, self.msg_error = (err, True) if err else (_("loaded {path}").format(path=path), False)

@@ -85,7 +85,7 @@ class StartScene(Scene):
         if not path.exists():
             self.app.settings = PatientSettings(name=name)
             return
-        settings, err = load_or_keep(path, self.app.settings)
+        settings, err = load_or_keep(path, self.app.settings, name)
         self.app.settings = settings
         self.msg, self.msg_error = (err, True) if err else (_("patient {name}").format(name=name), False)
         if not err:
