@@ -24,12 +24,13 @@ whether one is live is asked in one place, ``live_source``.
 from __future__ import annotations
 
 import heapq
-import math
 from dataclasses import asdict, dataclass, field
 from enum import StrEnum
 from typing import Iterable, Iterator, Literal, Protocol, Union, runtime_checkable
 
 import numpy as np
+
+from tracking.device_ranges import check_metadata_value, check_position, check_rate
 
 RobotKind = Literal["end-effector", "exoskeleton"]
 ArmSide = Literal["right", "left"]
@@ -135,9 +136,14 @@ class SourceInfo:
             raise ValueError(f"SourceInfo.robot_kind: expected one of {ROBOT_KINDS}, got {self.robot_kind!r}")
         if self.arm_side not in ARM_SIDES:
             raise ValueError(f"SourceInfo.arm_side: expected one of {ARM_SIDES}, got {self.arm_side!r}")
+        # implausible metadata (a unit error, a typo) is refused naming the field and the
+        # range (``tracking.device_ranges``), never believed
         for stream, rate in self.rates.items():
-            if not (isinstance(rate, (int, float)) and math.isfinite(rate) and rate > 0):
-                raise ValueError(f"SourceInfo.rates[{stream!r}]: expected a positive rate in Hz, got {rate!r}")
+            check_rate("SourceInfo", stream, rate)
+        for key, value in self.params.items():
+            check_metadata_value("SourceInfo.params", key, value)
+        if self.nominal_shoulder is not None:
+            check_position("SourceInfo", "nominal_shoulder", self.nominal_shoulder)
 
     def to_dict(self) -> dict:
         return {
@@ -169,6 +175,8 @@ class SourceInfo:
             raise ValueError(f"{where}: missing field {e.args[0]!r}") from None
         except (TypeError, AttributeError) as e:
             raise ValueError(f"{where}: malformed source info ({e})") from None
+        except ValueError as e:  # an implausible value: say which file or stream said it
+            raise ValueError(f"{where}: {e}") from None
 
 
 class StreamState(StrEnum):

@@ -33,6 +33,7 @@ import numpy as np
 
 from tracking.io.toml import (check_flag, check_known, check_number, check_table, check_vector, field_error,
                               read_toml)
+from tracking.device_ranges import MAX_RATE_HZ, PARAM_RANGES
 from tracking.rope_geometry import DEFAULT_OUTLET_PROXIMAL_M, DEFAULT_OUTLET_WRIST_M
 
 
@@ -120,9 +121,11 @@ class ImuConfig:
     keeps it below 2e-4 m/s^2 (1 ms gave 1.7e-3), with rounding errors still near 1e-8.
     """
 
-    rate_hz: float = _f(100.0, "sample rate, Hz (paper: 100 Hz)", lo_open=True)
-    imu_to_elbow_m: float = _f(0.15, "sensor-to-elbow distance along the humerus, m (paper: 15 cm)")
-    lateral_offset_m: float = _f(0.04, "sensor origin lateral of the humerus axis (arm radius), m")
+    rate_hz: float = _f(100.0, "sample rate, Hz (paper: 100 Hz)", lo_open=True, hi=MAX_RATE_HZ)
+    imu_to_elbow_m: float = _f(0.15, "sensor-to-elbow distance along the humerus, m (paper: 15 cm)",
+                               hi=PARAM_RANGES["imu_to_elbow_m"][1])
+    lateral_offset_m: float = _f(0.04, "sensor origin lateral of the humerus axis (arm radius), m",
+                                 hi=PARAM_RANGES["imu_lateral_offset_m"][1])
     diff_step_s: float = _f(2.5e-4, "time step of the central differences that derive the ideal readings, s",
                             lo_open=True, hi=0.01)
     gyro_bias: GyroBiasConfig = field(default_factory=GyroBiasConfig)
@@ -198,9 +201,10 @@ class RobotConfig:
     """
 
     rate_hz: float = _f(25.0, "sample rate of lengths, angles, cuff and elbow positions, Hz (paper: 25 Hz)",
-                        lo_open=True)
-    cuff_to_elbow_m: float = _f(0.07, "l_p of Eq. 13: proximal rope attachment to elbow centre, m", lo_open=True)
-    wrist_cuff_to_wrist_m: float = _f(0.03, "wrist rope attachment before the wrist centre, m")
+                        lo_open=True, hi=MAX_RATE_HZ)
+    cuff_to_elbow_m: float = _f(0.07, "l_p of Eq. 13: proximal rope attachment to elbow centre, m", lo_open=True,
+                                hi=PARAM_RANGES["cuff_to_elbow_m"][1])
+    wrist_cuff_to_wrist_m: float = _f(0.03, "wrist rope attachment before the wrist centre, m", hi=0.15)
     outlet_wrist_m: tuple[float, float, float] = field(
         default=DEFAULT_OUTLET_WRIST_M, metadata={"doc": "wrist-rope outlet relative to the nominal shoulder (right arm), m"})
     outlet_proximal_m: tuple[float, float, float] = field(

@@ -43,7 +43,7 @@ import numpy as np
 
 from tracking.hal import (CameraFrame, ExoSample, HasTruth, ImuSample, RobotSample, Sample, SourceTruth,
                           stream_key)
-from tracking.io.toml import read_toml
+from tracking.io.toml import check_flag, check_number, field_error, read_toml
 
 
 class FaultKind(StrEnum):
@@ -61,6 +61,20 @@ class FaultKind(StrEnum):
 
 
 _ONLY = {FaultKind.ROPE_SLACK: RobotSample, FaultKind.MARKER_UNSEEN: CameraFrame}
+# the streams a fault may name: a sample's ``stream`` (every camera) or its stream key
+# (``tracking.hal.stream_key``: one camera, ``camera_<id>``), or "*" for all
+STREAM_NAMES = ("*", "imu", "robot", "exo", "camera")
+_STREAMS_OF = {FaultKind.ROPE_SLACK: ("*", "robot"), FaultKind.MARKER_UNSEEN: ("*", "camera")}
+MAX_SLACK_M = 1.0  # excess rope length of a rope_slack fault, m: more is no slack but a cut rope
+
+
+def stream_names_text() -> str:
+    """The stream names a fault may give, for error messages."""
+    return ", ".join(repr(n) for n in STREAM_NAMES) + ", 'camera_<id>' (one camera, e.g. 'camera_r0')"
+
+
+def _valid_stream(name: object) -> bool:
+    return isinstance(name, str) and (name in STREAM_NAMES or (name.startswith("camera_") and len(name) > 7))
 
 
 @dataclass(frozen=True)
@@ -86,14 +100,27 @@ class Fault:
         except ValueError:
             raise ValueError(f"Fault.kind: expected one of {tuple(k.value for k in FaultKind)}, "
                              f"got {self.kind!r}") from None
-        if not (self.end > self.start):
-            raise ValueError(f"Fault({self.kind}): expected end > start, got [{self.start}, {self.end})")
-        if not 0.0 <= self.probability <= 1.0:
-            raise ValueError(f"Fault({self.kind}).probability: expected 0..1, got {self.probability}")
-        if self.rope not in (-1, 0, 1):
-            raise ValueError(f"Fault({self.kind}).rope: expected -1 (both), 0 (wrist) or 1 (proximal), got {self.rope}")
+        # a misspelt stream or a NaN/negative number would inject nothing, silently
+        where = f"Fault({self.kind})"
+        if not _valid_stream(self.stream):
+            raise field_error(where, "stream", f"one of {stream_names_text()}", self.stream)
+        allowed = _STREAMS_OF.get(self.kind)
+        if allowed is not None and not (self.stream in allowed or self.stream.startswith(f"{allowed[1]}_")):
+            raise field_error(where, "stream", f"{allowed[1]!r} or '*' (a {self.kind} fault acts on "
+                              f"{allowed[1]} samples only)", self.stream)
+        check_number(where, "start", self.start, 0.0, unit="s")
+        if not (isinstance(self.end, (int, float)) and not isinstance(self.end, bool) and self.end > self.start):
+            raise ValueError(f"{where}: expected end > start, got [{self.start}, {self.end})")
+        check_number(where, "probability", self.probability, 0.0, 1.0)
+        if not (isinstance(self.rope, int) and not isinstance(self.rope, bool) and self.rope in (-1, 0, 1)):
+            raise ValueError(f"{where}.rope: expected -1 (both), 0 (wrist) or 1 (proximal), got {self.rope}")
+        check_flag(where, "backlog", self.backlog)
         if self.kind is FaultKind.TIME_JUMP and not math.isfinite(self.value):
             raise ValueError(f"Fault(time_jump).value: expected a finite offset in s, got {self.value}")
+        if self.kind is FaultKind.ROPE_SLACK:
+            check_number(where, "value", self.value, 0.0, MAX_SLACK_M, unit="m")
+        else:
+            check_number(where, "value", self.value)
 
     def applies(self, key: str, sample: Sample, t_true: float) -> bool:
         if self.stream not in ("*", key, sample.stream):
@@ -125,7 +152,8 @@ def load_faults(path: str | Path) -> tuple[list[Fault], int]:
         if "duration" in kw:
             if "end" in kw:
                 raise ValueError(f"{where}: give 'end' or 'duration', not both")
-            kw["end"] = float(kw.get("start", 0.0)) + float(kw.pop("duration"))
+            duration = check_number(where, "duration", kw.pop("duration"), 0.0, lo_open=True, unit="s")
+            kw["end"] = check_number(where, "start", kw.get("start", 0.0), 0.0, unit="s") + duration
         try:
             faults.append(Fault(**kw))
         except (TypeError, ValueError) as e:

@@ -359,9 +359,12 @@ def check_streams(device: StreamHeader, others: list[StreamHeader], robot_kind: 
     if dev["cameras"] and sorted(dev["cameras"]) != sorted(cameras):
         raise ValueError(f"{where}: rehab/cameras: the device has cameras {list(dev['cameras'])}, "
                          f"found streams for {cameras}")
-    info = SourceInfo(dev["robot_kind"], dev["arm_side"], rates, name=device.name, exo_joints=exo_joints,
-                      cameras=tuple(dev["cameras"]) or tuple(sorted(cameras)), params=dev["params"],
-                      nominal_shoulder=dev["nominal_shoulder"])
+    try:
+        info = SourceInfo(dev["robot_kind"], dev["arm_side"], rates, name=device.name, exo_joints=exo_joints,
+                          cameras=tuple(dev["cameras"]) or tuple(sorted(cameras)), params=dev["params"],
+                          nominal_shoulder=dev["nominal_shoulder"])
+    except ValueError as e:  # implausible device metadata (tracking.device_ranges): name the stream
+        raise ValueError(f"{where}: {e}") from None
     return info, plans, dev["clock_origin"]
 
 
