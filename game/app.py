@@ -9,7 +9,9 @@ drawing only when a screenshot is due.
 """
 from __future__ import annotations
 
+import errno
 import os
+import traceback
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 import pygame
@@ -89,6 +91,8 @@ class GameApp:
         self._audio_player = None  # opened with the first session
         self.last_session: dict | None = None
         self.last_session_dir: Path | None = None
+        self.fault: str | None = None  # why the last session ended for a fault (end_for_fault), else None
+        self.record_errors: list[str] = []  # the last session's files that could not be written
         self.running = True
         self.view3d = None
         self.scene = None
@@ -151,6 +155,26 @@ class GameApp:
         if self.runner is not None:
             self.finish_session(reason)
         self.running = False
+
+    def end_for_fault(self, reason: str) -> None:
+        """The session cannot go on (calibration failed, a tracker or device error, the disk
+        full): keep it as cut short with ``reason`` (session.json ``complete: false``, the
+        report's "no cycles" page when there are none, the history) and remember why."""
+        self.fault = reason
+        if self.runner is not None:
+            self.finish_session(reason)
+
+    def fail(self, exc: BaseException) -> None:
+        """An error escaped the session's step (``fault_reason`` names it): the session ends
+        for that fault, its traceback goes to ``error.log`` in the session folder."""
+        folder = self.runner.out_dir if self.runner is not None else None
+        reason = fault_reason(exc, None if self.runner is None else self.runner.phase)
+        if folder is not None:
+            try:
+                (folder / "error.log").write_text("".join(traceback.format_exception(exc)), encoding="utf-8")
+            except OSError:  # the disk may be full: the reason still goes to session.json if it can
+                pass
+        self.end_for_fault(reason)
 
     def close(self) -> None:
         """Release the 3-D view (and its render process) and the game-events outlet."""
@@ -222,23 +246,26 @@ class GameApp:
         return load_level(self.exercise_name)
 
     def session_dir(self) -> Path:
-        """The folder of the next session. ``--out`` as given (refused when it holds a session
+        """The folder of the next session, created and checked writable before the session
+        starts (``writable_folder``). ``--out`` as given (refused when it holds a session
         and ``overwrite`` is off; a later session of the same interactive run goes beside it,
         ``DIR-2``); else a new folder ``sessions/<date>-<time>-<exercise>`` in the patient's
         data folder."""
         if self.config.out:
             out = Path(self.config.out)
-            if self.config.overwrite or not (out / JSON_NAME).exists():
-                return out
-            if self.last_session_dir is None:
-                raise ValueError(f"{out}: holds a session already ({JSON_NAME}); choose another --out "
-                                 "or add --overwrite to replace it")
-            return fresh_folder(out, JSON_NAME)
+            if out.is_file():
+                raise ValueError(f"--out {out}: is a file; expected a folder for the session")
+            if not (self.config.overwrite or not (out / JSON_NAME).exists()):
+                if self.last_session_dir is None:
+                    raise ValueError(f"{out}: holds a session already ({JSON_NAME}); choose another --out "
+                                     "or add --overwrite to replace it")
+                out = fresh_folder(out, JSON_NAME)
+            return writable_folder(out, "--out")
         import datetime as dt
 
         stamp = dt.datetime.now().strftime("%Y-%m-%d_%H%M%S")
-        return fresh_folder(self.store.patient_dir(self.settings.name) / "sessions" / f"{stamp}-{self.exercise_name}",
-                            CSV_NAME)
+        return writable_folder(fresh_folder(self.store.patient_dir(self.settings.name) / "sessions"
+                                            / f"{stamp}-{self.exercise_name}", CSV_NAME), "session folder")
 
     def session_settings(self) -> PatientSettings:
         """The patient's settings with this session's overrides (command line), validated;
@@ -326,18 +353,23 @@ class GameApp:
         runner = self.runner
         self.runner = None  # whatever fails below, the session is closed once
         self.live_patient = None
-        data = runner.close(reason)
+        data = runner.close(reason)  # never raises for a file it cannot write: record_errors
+        self.record_errors = list(runner.record_errors)
         out = runner.out_dir
         if self.game_events is not None:
             c = data["counts"]
             self.game_events.publish("game-end", None, cycles=c["cycles"], proper=c["proper"],
                                      compensatory=c["compensatory"], score=data["score"])
-        try:
-            report.build_report(out)
-        except Exception as exc:  # the session files are written; a report problem must not lose them
-            print(f"warning: report not written: {exc}")
+        if not self.record_errors:  # the report is built from the session files: only from complete ones
+            try:
+                report.build_report(out)
+            except Exception as exc:  # the session files are written; a report problem must not lose them
+                print(f"warning: report not written: {exc}")
         if self.config.patient or self.settings.name != "guest":
-            self.store.append_history(self.settings.name, history_entry(data, out, self.store.data_dir))
+            try:
+                self.store.append_history(self.settings.name, history_entry(data, out, self.store.data_dir))
+            except OSError as exc:
+                self.record_errors.append(f"history: {exc}")
             after = data["difficulty"]["after"]
             if after != self.settings.difficulty:
                 self.settings = replace(self.settings, difficulty=after)
@@ -345,6 +377,8 @@ class GameApp:
                     self.store.save(self.settings)
                 except (SettingsError, OSError) as exc:
                     print(f"warning: settings not saved: {exc}")
+        if self.record_errors:  # what the caller tells the user (the files themselves could not say it)
+            data = {**data, "not_written": list(self.record_errors)}
         self.last_session = data
         if not self.config.headless and reason is None:
             self.follow_plan(after=self.exercise_name)
@@ -357,6 +391,34 @@ def window_flags(config: PlayConfig) -> int:
     if config.headless or pygame.display.get_driver() in ("dummy", "offscreen"):
         return 0  # nothing to scale on an invisible surface
     return pygame.SCALED | (pygame.FULLSCREEN if config.fullscreen else pygame.RESIZABLE)
+
+
+def fault_reason(exc: BaseException, phase: str | None = None) -> str:
+    """The one-line cause of a session that an error ended (session.json's ``reason``):
+    a full disk by name, else the error's type and message, with the phase it came in."""
+    if isinstance(exc, OSError) and exc.errno == errno.ENOSPC:
+        return f"disk full: {exc}"
+    where = f" during {phase}" if phase else ""
+    return f"error{where}: {type(exc).__name__}: {exc}"
+
+
+def writable_folder(path: Path, what: str) -> Path:
+    """``path`` created (with its parents) and checked writable by writing a probe file;
+    else a ValueError naming ``what`` (the option), the folder and why, before anything of
+    the session is opened."""
+    path = Path(path)
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        probe = path / f".write-test-{os.getpid()}"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except FileExistsError:
+        raise ValueError(f"{what} {path}: is a file; expected a folder for the session") from None
+    except NotADirectoryError:
+        raise ValueError(f"{what} {path}: a part of the path is a file, not a folder") from None
+    except OSError as exc:
+        raise ValueError(f"{what} {path}: cannot write there ({exc.strerror or exc})") from None
+    return path
 
 
 def fresh_folder(path: Path, marker: str = "header.json") -> Path:
@@ -372,8 +434,10 @@ def fresh_folder(path: Path, marker: str = "header.json") -> Path:
 
 def run_headless(config: PlayConfig, max_game_s: float = 7200.0) -> tuple[dict, Path]:
     """Play one whole session without a screen, as fast as possible; returns (session.json
-    content, session folder). A progress bar of the session time goes to stderr unless
-    ``config.quiet``."""
+    content, session folder). A session that an error ends is kept as cut short
+    (``GameApp.fail``); the files that could not be written are listed under the returned
+    content's ``not_written`` (``GameApp.finish_session``). A progress bar of the session
+    time goes to stderr unless ``config.quiet``."""
     from tqdm import tqdm
 
     from game.scenes.calibration_scene import CalibrationScene
@@ -399,23 +463,26 @@ def run_headless(config: PlayConfig, max_game_s: float = 7200.0) -> tuple[dict, 
         bar.set_postfix_str(runner.phase, refresh=False)
         bar.update(runner.t_game - bar.n)
 
-    if live:
-        import time
+    try:
+        if live:
+            import time
 
-        app.loop.reset_timing()
-        t_end = time.monotonic() + max_game_s
-        while app.last_session is None and time.monotonic() < t_end:
-            if app.loop.frame(lambda dt: app.scene.update(dt)) == 0:
-                progress()
-                time.sleep(0.002)
-    else:
-        steps_max = int(max_game_s * 1000 / STEP_MS)
-        for k in range(steps_max):
-            app.loop.run_steps(1, app.scene.update)  # the scene may change within a step
-            if app.last_session is not None:
-                break
-            if k % 100 == 0:
-                progress()
+            app.loop.reset_timing()
+            t_end = time.monotonic() + max_game_s
+            while app.last_session is None and time.monotonic() < t_end:
+                if app.loop.frame(lambda dt: app.scene.update(dt)) == 0:
+                    progress()
+                    time.sleep(0.002)
+        else:
+            steps_max = int(max_game_s * 1000 / STEP_MS)
+            for k in range(steps_max):
+                app.loop.run_steps(1, app.scene.update)  # the scene may change within a step
+                if app.last_session is not None:
+                    break
+                if k % 100 == 0:
+                    progress()
+    except Exception as exc:  # a tracker or device error, the disk full: the session is kept, cut short
+        app.fail(exc)
     bar.close()
     if app.last_session is None and app.runner is not None:
         app.finish_session()

@@ -45,6 +45,7 @@ def run_interactive(config) -> int:
     import pygame
 
     from game.app import GameApp
+    from game.cli_play import fault_line, session_exit_status
     from game.display_guard import EXIT_DISPLAY_LOST, guard_x11_display
     from game.scenes.start import StartScene
 
@@ -71,6 +72,12 @@ def run_interactive(config) -> int:
         app.abandon(f"display lost ({exc})")
         print(f"play: display lost ({exc}); the session was kept as cut short", file=sys.stderr)
         return EXIT_DISPLAY_LOST
+    except Exception as exc:  # a tracker or device error, the disk full, in a session: keep it
+        if app.runner is None:
+            raise  # no session to keep: an error of the menus is a bug, shown as one
+        app.fail(exc)
+        print(fault_line(app.last_session, app.last_session_dir), file=sys.stderr)
+        return session_exit_status(app.last_session)
     finally:
         app.close()
         pygame.display.quit()

@@ -212,6 +212,7 @@ class SessionRunner:
         self.game_events = game_events
         self._warning = False
         self._stream_events_sent = 0
+        self.record_errors: list[str] = []  # the session files close() could not write ("<file>: <error>")
         # the record on disk from the start: whatever ends the game, the folder says what it got to
         self.write_record(STOPPED_IN_CALIBRATION)
 
@@ -425,12 +426,20 @@ class SessionRunner:
 
     def close(self, reason: str | None = None) -> dict:
         """Write session.json (and flush tracking.csv); returns the summary. reason: how
-        the session was cut short (``complete: false``), None when it ended normally."""
+        the session was cut short (``complete: false``), None when it ended normally.
+        Never raises for a file that cannot be written (a full disk): what was judged is
+        in the summary returned, and ``record_errors`` says which file was not written."""
         data = self.summary(complete=reason is None, reason=reason)
         if self.log is not None:
-            self.log.close()
+            try:
+                self.log.close()
+            except OSError as exc:
+                self.record_errors.append(f"{sess.CSV_NAME}: {exc}")
         if self.out_dir is not None:
-            sess.write_json_atomic(self.out_dir / sess.JSON_NAME, data)
+            try:
+                sess.write_json_atomic(self.out_dir / sess.JSON_NAME, data)
+            except OSError as exc:
+                self.record_errors.append(f"{sess.JSON_NAME}: {exc}")
         try:
             self.source.close()
         except Exception:  # a source failing to close must not lose the session

@@ -83,9 +83,17 @@ class TrackingLog:
         self._fh.flush()
 
     def close(self) -> None:
-        if not self._fh.closed:
+        """Write out what is buffered and close the file; the file is closed even when the
+        write fails (a full disk: the OSError is raised after closing)."""
+        if self._fh.closed:
+            return
+        try:
             self.flush()
-            self._fh.close()
+        finally:
+            try:
+                self._fh.close()
+            except OSError:  # its own flush of what could not be written: the error is raised above
+                pass
 
 
 def _fmt(v: Any) -> Any:

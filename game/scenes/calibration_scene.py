@@ -13,6 +13,8 @@ from game.scenes.base import Scene, title
 # measured with the scripted virtual patient (profile proper, S1, seeds 0-3, all levels):
 # the heading converged 13-37 s after the hold (docs/game.md)
 MOVE_TYPICAL = "15-40"  # s
+# session.json's reason when the source ends before tracking converged
+CALIBRATION_NOT_COMPLETED = "calibration not completed: the source ended after {t:.0f} s before tracking converged"
 
 
 class CalibrationScene(Scene):
@@ -48,8 +50,14 @@ class CalibrationScene(Scene):
             else:  # building the 3-D scene takes seconds: behind a progress display
                 app.set_scene(BusyScene(app, app.setup_view3d, lambda: PlayScene(app), _("Calibration done"),
                                         _("preparing the game ...")))
-        elif r.exhausted:
-            raise ValueError(f"calibration: the source ended after {r.t_game:.0f} s before tracking converged")
+        elif r.exhausted:  # kept with the reason, as every session is; the report says "no cycles"
+            app.end_for_fault(CALIBRATION_NOT_COMPLETED.format(t=r.t_game))
+            if not app.config.headless:
+                from game.scenes.start import StartScene
+
+                start = StartScene(app)
+                start.msg, start.msg_error = app.fault, True
+                app.set_scene(start)
 
     def draw(self, surface: pygame.Surface) -> None:
         r = self.app.runner

@@ -1,0 +1,160 @@
+"""The session record survives every ending (issue 11, case 8): a calibration that does
+not complete, a tracker error, a full disk; a bad --out is refused before the session
+starts. Each ends with session.json ``complete: false`` and a ``reason`` wherever it can
+still be written, whatever was judged kept, a one-line error and a non-zero exit."""
+import errno
+import json
+
+import pygame
+import pytest
+
+import main
+from game import session as sess
+from game.app import GameApp, PlayConfig
+from game.cli_play import EXIT_SESSION_FAULT, fault_line, session_exit_status
+from game.loop import ManualClock
+from game.runner import SessionRunner
+from game.settings import PatientSettings
+from test_game_fakes import scripted
+
+
+def saved(folder):
+    return json.loads((folder / "session.json").read_text())
+
+
+@pytest.fixture()
+def app(tmp_path):
+    """A headless game whose session is the scripted fake (source + tracker, no simulator)."""
+    a = GameApp(PlayConfig(headless=True, out=str(tmp_path / "s"), data_dir=str(tmp_path / "d"), view3d=False),
+                clock=ManualClock())
+    yield a
+    a.close()
+    pygame.display.quit()
+
+
+def start_fake(app, tmp_path, tracker_wrapper=None):
+    source, tracker, level, _ = scripted(displacements=(0.03, 0.15, 0.03, 0.03))
+    if tracker_wrapper is not None:
+        tracker = tracker_wrapper(tracker)
+    app.runner = SessionRunner(source, PatientSettings(), level, out_dir=tmp_path / "s", tracker=tracker, hold_s=0.5)
+    app.last_session_dir = tmp_path / "s"
+    return app.runner
+
+
+def play_until(runner, cycles: int, t_max: float = 60.0) -> float:
+    t = 0.0
+    while t < t_max and (runner.exercise is None or len(runner.exercise.results) < cycles):
+        t += 0.05
+        runner.advance_to(t)
+    return t
+
+
+def no_space(*args, **kwargs):
+    raise OSError(errno.ENOSPC, "No space left on device")
+
+
+def test_full_disk_for_tracking_csv_keeps_the_verdicts_in_session_json(app, tmp_path, monkeypatch):
+    runner = start_fake(app, tmp_path)
+    t = play_until(runner, 2)
+    verdicts = [r.verdict for r in runner.exercise.results]
+    assert verdicts == ["proper", "compensatory"]
+    monkeypatch.setattr(sess.TrackingLog, "flush", no_space)  # the disk is full from now on for the CSV
+    with pytest.raises(OSError) as err:
+        for k in range(200):
+            runner.advance_to(t + 0.05 * k)
+    app.fail(err.value)
+    data = saved(tmp_path / "s")
+    assert data["complete"] is False and data["reason"].startswith("disk full: [Errno 28] No space left")
+    assert [c["verdict"] for c in data["cycles"]][:2] == verdicts
+    assert app.last_session["not_written"] == ["tracking.csv: [Errno 28] No space left on device"]
+    assert session_exit_status(app.last_session) == EXIT_SESSION_FAULT
+    line = fault_line(app.last_session, tmp_path / "s")
+    assert "\n" not in line and "disk full" in line and "NOT written: tracking.csv" in line
+
+
+def test_full_disk_for_every_file_still_says_the_verdicts(app, tmp_path, monkeypatch):
+    runner = start_fake(app, tmp_path)
+    t = play_until(runner, 2)
+    monkeypatch.setattr(sess.TrackingLog, "flush", no_space)
+    monkeypatch.setattr(sess.atomic, "write_json_atomic", no_space)  # session.json cannot be written either
+    with pytest.raises(OSError) as err:
+        for k in range(200):
+            runner.advance_to(t + 0.05 * k)
+    app.fail(err.value)
+    data = app.last_session
+    assert data["complete"] is False and data["reason"].startswith("disk full")
+    assert [c["verdict"] for c in data["cycles"]][:2] == ["proper", "compensatory"]
+    assert [e.split(":")[0] for e in data["not_written"]] == ["tracking.csv", "session.json"]
+    line = fault_line(data, tmp_path / "s")
+    assert "judged 2 cycles (1 proper, 1 compensatory" in line or "judged 3 cycles" in line
+    on_disk = saved(tmp_path / "s")  # what was last written: the record after cycle 2, cut short
+    assert on_disk["complete"] is False and len(on_disk["cycles"]) == 2
+
+
+class FailingTracker:
+    """The scripted tracker, raising as an estimator does on absurd input after ``after_s``."""
+
+    def __init__(self, tracker, after_s):
+        self.tracker, self.after_s = tracker, after_s
+
+    def push(self, s):
+        if s.t >= self.after_s:
+            raise ValueError("array must not contain infs or NaNs")
+        return self.tracker.push(s)
+
+    @property
+    def state(self):
+        return self.tracker.state
+
+
+def test_tracker_error_keeps_the_session_with_the_reason_and_the_traceback(app, tmp_path):
+    runner = start_fake(app, tmp_path, lambda tr: FailingTracker(tr, after_s=12.0))
+    with pytest.raises(ValueError) as err:
+        play_until(runner, 99)
+    app.fail(err.value)
+    data = saved(tmp_path / "s")
+    assert data["complete"] is False
+    assert data["reason"] == "error during play: ValueError: array must not contain infs or NaNs"
+    assert len(data["cycles"]) >= 1  # what was judged before the error
+    assert "ValueError" in (tmp_path / "s" / "error.log").read_text()
+    assert (tmp_path / "s" / "report" / "summary.png").exists()
+    assert session_exit_status(app.last_session) == EXIT_SESSION_FAULT
+
+
+@pytest.mark.parametrize("make_out, expected", [
+    (lambda p: (p / "f").write_text("x") and p / "f", r"--out .*f: is a file; expected a folder"),
+    (lambda p: (p / "f").write_text("x") and p / "f" / "sub", r"--out .*sub: a part of the path is a file"),
+    (lambda p: "/proc/rehab-no-such-place/s", r"--out /proc/rehab-no-such-place/s: cannot write there"),
+])
+def test_bad_out_is_one_line_error_before_the_session(tmp_path, capsys, make_out, expected):
+    out = make_out(tmp_path)
+    rc = main.main(["play", "--headless", "--source", "replay", str(tmp_path / "no-recording"), "--out", str(out),
+                    "--quiet", "--data-dir", str(tmp_path / "d")])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and len(err.splitlines()) == 1
+    import re
+    assert re.search(expected, err), err
+
+
+@pytest.mark.slow
+def test_calibration_not_completed_keeps_the_session_and_its_no_cycles_report(tmp_path, capsys):
+    """A recording that ends before tracking converged: before, a ValueError raised before
+    finish_session (no session.json, no report)."""
+    from tracking.sources.recorder import record
+    from tracking.sources.synthetic import SyntheticSource
+
+    record(SyntheticSource(4.0), tmp_path / "rec")
+    rc = main.main(["play", "--headless", "--source", "replay", str(tmp_path / "rec"), "--out", str(tmp_path / "s"),
+                    "--quiet", "--data-dir", str(tmp_path / "d"), "--patient", "Ana"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == EXIT_SESSION_FAULT
+    assert err[-1].startswith("error: session cut short: calibration not completed: the source ended after 4 s")
+    data = saved(tmp_path / "s")
+    assert data["complete"] is False and data["reason"].startswith("calibration not completed")
+    assert data["patient"] == "Ana" and data["cycles"] == []
+    assert sess.no_cycles_reason(data).startswith("No cycles: calibration not completed")
+    assert (tmp_path / "s" / "report" / "summary.png").stat().st_size > 0
+    from game.settings import SettingsStore
+
+    (entry,) = SettingsStore(tmp_path / "d").history("Ana")
+    assert entry["complete"] is False and entry["reason"] == data["reason"]
