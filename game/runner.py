@@ -198,7 +198,8 @@ class SessionRunner:
         self.feed = feed_for(source)
         self.state: TrackingState | None = None
         nominal = None if self.info.nominal_shoulder is None else np.asarray(self.info.nominal_shoulder)
-        self.calibration = Calibration(nominal, **({} if hold_s is None else {"hold_s": hold_s}))
+        self.calibration = Calibration(nominal, arm_side=self.info.arm_side,
+                                       **({} if hold_s is None else {"hold_s": hold_s}))
         self.exercise: Exercise | None = None
         self.events: list[tuple[str, Any]] = []  # ("verdict", CycleResult), ("play", t), ... since last read
         self.out_dir = None if out_dir is None else Path(out_dir)
@@ -402,7 +403,7 @@ class SessionRunner:
         c = self.calibration
         held = 0.0 if c.t_start is None else ((c.t_move if c.t_move is not None else c.t_last) - c.t_start)
         return {"step": c.step, "progress": float(c.progress), "hold_s": float(held), "move_s": float(c.moving_s),
-                "states": c.t_start is not None,
+                "states": c.t_start is not None, "problem": c.problem,
                 "nominal_from_device": c.nominal_from_device is not None,
                 "last_status": None if self.state is None else self.state.status}
 

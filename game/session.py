@@ -186,7 +186,10 @@ def no_cycles_reason(data: dict, cols: dict | None = None) -> str | None:
     n = len(cols.get("t", ()))
     span = float(cols["t"][-1] - cols["t"][0]) if n > 1 else 0.0
     if data.get("calibration_s") is None:
-        if n == 0 and not cal.get("states"):
+        if cal.get("problem"):  # converged, but against a set-up that cannot be right
+            why = _("the calibration is implausible ({problem}); check the device's set-up and calibrate "
+                    "again").format(problem=cal["problem"])
+        elif n == 0 and not cal.get("states"):
             why = _("the tracker published no state at all (no sensor data reached the game)")
         elif cal.get("step") == "hold" and not data.get("nominal_shoulder"):
             why = _("step 1 (sit upright, hold still) did not finish: {hold} s of the hold, no shoulder estimate to "

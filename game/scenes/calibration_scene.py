@@ -15,6 +15,9 @@ from game.scenes.base import Scene, title
 MOVE_TYPICAL = "15-40"  # s
 # session.json's reason when the source ends before tracking converged
 CALIBRATION_NOT_COMPLETED = "calibration not completed: the source ended after {t:.0f} s before tracking converged"
+# ... and when tracking converged against an implausible set-up (game.calibration_phase)
+CALIBRATION_IMPLAUSIBLE = ("calibration implausible: {problem}; check the device's set-up (nominal shoulder, "
+                           "arm side) and recalibrate")
 
 
 class CalibrationScene(Scene):
@@ -50,14 +53,23 @@ class CalibrationScene(Scene):
             else:  # building the 3-D scene takes seconds: behind a progress display
                 app.set_scene(BusyScene(app, app.setup_view3d, lambda: PlayScene(app), _("Calibration done"),
                                         _("preparing the game ...")))
-        elif r.exhausted:  # kept with the reason, as every session is; the report says "no cycles"
-            app.end_for_fault(CALIBRATION_NOT_COMPLETED.format(t=r.t_game))
-            if not app.config.headless:
-                from game.scenes.start import StartScene
+        elif r.calibration.problem is not None:  # no cycle is judged against a wrong centre
+            self.end_calibration(CALIBRATION_IMPLAUSIBLE.format(problem=r.calibration.problem))
+        elif r.exhausted:
+            self.end_calibration(CALIBRATION_NOT_COMPLETED.format(t=r.t_game))
 
-                start = StartScene(app)
-                start.msg, start.msg_error = app.fault, True
-                app.set_scene(start)
+    def end_calibration(self, reason: str) -> None:
+        """The calibration cannot complete: the session is kept with ``reason``, as every
+        session is (the report says "no cycles" and why); interactive play goes back to the
+        start scene showing it, for the therapist to check the set-up and start again."""
+        app = self.app
+        app.end_for_fault(reason)
+        if not app.config.headless:
+            from game.scenes.start import StartScene
+
+            start = StartScene(app)
+            start.msg, start.msg_error = reason, True
+            app.set_scene(start)
 
     def draw(self, surface: pygame.Surface) -> None:
         r = self.app.runner
