@@ -15,6 +15,9 @@ Figures (into ``<session>/report/``):
   spreadsheet; the summary page does not list cycles one by one.
 
 Every file is written atomically (``tracking.io.atomic``): a crash leaves the old file or the new one.
+Figures and the PDF are rendered in memory and then written in one step, so that a kill
+while the report is built leaves no temporary image behind (and the temporaries of an
+older killed build are removed when the report is built again).
 
 ``python main.py report DIR`` rebuilds them from ``session.json`` and ``tracking.csv``.
 """
@@ -34,7 +37,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from tracking.io.atomic import atomic_path, write_text_atomic  # noqa: E402
+from tracking.io.atomic import remove_stale_temporaries, write_bytes_atomic, write_text_atomic  # noqa: E402
 from game.feedback import warning_delay_text  # noqa: E402
 from game.i18n import N_, _, number  # noqa: E402
 from game.session import CSV_NAME, no_cycles_reason, read_session, read_tracking_csv  # noqa: E402
@@ -297,9 +300,11 @@ def _table(ax, rows, col_labels=None, col_widths=None, fontsize=10, header_colou
 
 
 def save_figure(fig, path: Path, close: bool = True) -> None:
-    """Write ``fig`` to ``path`` (format from its ending) atomically; close it unless told not to."""
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format=path.suffix.lstrip("."))
+    """Write ``fig`` to ``path`` (format from its ending): rendered in memory, then written
+    atomically; close it unless told not to."""
+    buf = io.BytesIO()
+    fig.savefig(buf, format=path.suffix.lstrip("."))
+    write_bytes_atomic(path, buf.getvalue())
     if close:
         plt.close(fig)
 
@@ -309,13 +314,14 @@ def write_pdf(path: Path, figures: Iterable, title: str) -> Path:
     returns the path."""
     from matplotlib.backends.backend_pdf import PdfPages
 
-    with atomic_path(path) as tmp, PdfPages(tmp) as pdf:
+    buf = io.BytesIO()
+    with PdfPages(buf) as pdf:  # rendered in memory, written in one step
         for fig in figures:
             pdf.savefig(fig)
             plt.close(fig)
         info = pdf.infodict()
         info["Title"] = title
-    return Path(path)
+    return write_bytes_atomic(path, buf.getvalue())
 
 
 def _figure(size: tuple[float, float], draw, reason: str | None, panels: int = 1):
@@ -345,6 +351,7 @@ def build_report(folder: str | os.PathLike) -> list[Path]:
     cols = read_tracking_csv(csv_path)
     out = folder / "report"
     out.mkdir(parents=True, exist_ok=True)
+    remove_stale_temporaries(out)  # what a build killed mid-write left
     write_cycles_csv(out / CYCLES_CSV, data["cycles"])
     paths = []
     reason = no_cycles_reason(data, cols)

@@ -82,6 +82,29 @@ def write_text_atomic(path: str | os.PathLike, text: str, mode: int = PRIVATE) -
     return Path(path)
 
 
+def write_bytes_atomic(path: str | os.PathLike, data: bytes, mode: int = PRIVATE) -> Path:
+    """Write ``data`` to ``path`` atomically; returns the path. (Content rendered in memory
+    first, e.g. a figure, so that the temporary file lives only for this one write.)"""
+    with atomic_path(path, mode=mode) as tmp:
+        tmp.write_bytes(data)
+    return Path(path)
+
+
+def remove_stale_temporaries(folder: str | os.PathLike) -> list[Path]:
+    """Remove the temporary files that writes killed mid-way (SIGKILL: no cleanup ran) left
+    in ``folder`` (``.<name>.<8 hex><suffix>``, ``_create_temporary``); returns them."""
+    import re
+
+    pattern = re.compile(r"^\.(.+)\.[0-9a-f]{8}(\.[^.]*)?$")
+    gone = []
+    for p in Path(folder).iterdir() if Path(folder).is_dir() else ():
+        if p.is_file() and pattern.match(p.name):
+            with contextlib.suppress(OSError):
+                p.unlink()
+                gone.append(p)
+    return gone
+
+
 def _json_default(o: Any) -> Any:
     if isinstance(o, (np.ndarray, np.generic)):  # in truth meta and headers
         return o.tolist()
