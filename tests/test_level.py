@@ -25,8 +25,6 @@ def test_shipped_levels_load():
     for name in list_levels():
         lvl = load_level(name)
         assert lvl.name == name and lvl.kind in ("rectangle", "circle", "figure8", "reaching")
-        assert lvl.thresholds.radius == 0.10 and lvl.thresholds.fraction_outside == 0.20
-        assert lvl.thresholds.time_outside == 1.0
         assert lvl.session_duration > 0
     rect = load_level("rectangle")
     assert rect.geometry["width"] == 0.36 and rect.cycle_time == 4.6
@@ -45,7 +43,6 @@ def test_minimal_file_takes_defaults(tmp_path):
     (RECT.replace("depth = 0.22\n", ""), "geometry.depth"),
     (RECT.replace('"rectangle"', '"triangle"'), "kind"),
     (RECT.replace("cycles = 10", "cycles = 2.5"), "cycles"),
-    (RECT + "[thresholds]\nradius = 3.0\n", "thresholds.radius"),
     (RECT + "[placement]\nforwards = 0.3\n", "placement.forwards"),
     (RECT + "[geometry.extra]\n", "geometry.extra"),
     (RECT.replace("cycles = 10", "speed = 3"), "speed"),
@@ -105,3 +102,11 @@ def test_path_from_shoulder_inverts_place():
             path = lvl.path_from_shoulder(pl.nominal_shoulder, s.side_sign, arm)
             np.testing.assert_allclose(path.polyline(50), pl.path.polyline(50), atol=1e-12)
             assert path.side == s.side_sign
+
+
+def test_a_level_sets_no_thresholds(tmp_path):
+    """[thresholds] was parsed and never used (issue 11, case 10): a therapist editing it
+    would have believed it; the thresholds are the patient's settings, and say so."""
+    p = write(tmp_path, RECT + "[thresholds]\nradius = 0.05\n")
+    with pytest.raises(ValueError, match=r"lvl\.toml: field 'thresholds': a level sets no thresholds; .*tolerance_m"):
+        load_level(p)

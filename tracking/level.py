@@ -3,8 +3,11 @@
 A level says what path the hand traces (kind and geometry in table coordinates), where the
 table and the box stand relative to the patient's nominal shoulder (so that every subject
 can trace it with shoulder and elbow alone: box top slightly below shoulder height, in
-front; mirrored for a left arm), how many cycles at what pace, and the therapist's default
-thresholds. Units: metres, seconds; angles in degrees only in the file (``*_deg``).
+front; mirrored for a left arm), and how many cycles at what pace. The compensation
+thresholds are not a level's: they are the patient's, set by the therapist
+(``game.settings``, ``--tolerance-cm``), the same whatever the exercise; a file with
+``[thresholds]`` is refused saying so. Units: metres, seconds; angles in degrees only in
+the file (``*_deg``).
 
 Robot frame R (see docs/virtual-patient.md): origin on the floor below the centre of the
 table's front edge (the edge facing the patient), x to the patient's right, y forward
@@ -36,10 +39,6 @@ File layout (all lengths m)::
     depth = 0.8
     box_front = 0.02            # front face of the box beyond the table's front edge, m
     hand_clearance = 0.03       # palm centre above the box top, m
-    [thresholds]
-    radius = 0.10               # shoulder tolerance radius, m
-    fraction_outside = 0.20     # tolerated fraction of a cycle outside
-    time_outside = 1.0          # tolerated time outside, s
 """
 from __future__ import annotations
 
@@ -56,15 +55,6 @@ from tracking.io.toml import (check_choice, check_known, check_number, check_tab
 
 LEVELS_DIR = FsPath(__file__).resolve().parents[1] / "levels"
 KINDS = ("rectangle", "circle", "figure8", "reaching")
-
-
-@dataclass(frozen=True)
-class Thresholds:
-    """Therapist defaults: tolerance radius m, fraction of a cycle outside, time outside s."""
-
-    radius: float = 0.10
-    fraction_outside: float = 0.20
-    time_outside: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -99,7 +89,6 @@ class Level:
     tolerance_band: float = 0.05
     placement: dict = field(default_factory=lambda: dict(PLACEMENT_DEFAULTS))
     table: dict = field(default_factory=lambda: dict(TABLE_DEFAULTS))
-    thresholds: Thresholds = field(default_factory=Thresholds)
     source: str = ""
 
     @property
@@ -210,8 +199,12 @@ def _section(where: str, data: dict, key: str) -> dict:
 
 def parse_level(data: dict, where: str, default_name: str = "level") -> Level:
     """Validate a level's TOML content (a dict); errors name ``where`` and the field."""
+    if "thresholds" in data:  # parsed and never used before: a therapist would have believed it
+        raise ValueError(f"{where}: field 'thresholds': a level sets no thresholds; the shoulder tolerance and the "
+                         "time/fraction outside are the patient's settings (tolerance_m, fraction_outside, "
+                         "time_outside_s; this session: --tolerance-cm, --fraction-outside, --time-outside-s)")
     check_known(where, data, ("name", "title", "kind", "cycles", "duration", "cycle_time", "tolerance_band",
-                              "geometry", "placement", "table", "thresholds", "description"))
+                              "geometry", "placement", "table", "description"))
     kind = check_choice(where, "kind", data.get("kind"), KINDS)
     name = check_text(where, "name", data.get("name", default_name))
     title = check_text(where, "title", data.get("title", name.capitalize()))
@@ -246,16 +239,10 @@ def parse_level(data: dict, where: str, default_name: str = "level") -> Level:
              "box_front": _num(where, tb_in, "box_front", "table.", 0.0, 1.0, TABLE_DEFAULTS["box_front"]),
              "hand_clearance": _num(where, tb_in, "hand_clearance", "table.", 0.0, 0.2,
                                     TABLE_DEFAULTS["hand_clearance"])}
-    th_in = _section(where, data, "thresholds")
-    thresholds = Thresholds(radius=_num(where, th_in, "radius", "thresholds.", 0.01, 0.5, 0.10),
-                            fraction_outside=_num(where, th_in, "fraction_outside", "thresholds.", 0.0, 1.0, 0.20),
-                            time_outside=_num(where, th_in, "time_outside", "thresholds.", 0.0, 60.0, 1.0))
-    for sec, given, allowed in (("placement", pl_in, placement), ("table", tb_in, table),
-                                ("thresholds", th_in, {"radius", "fraction_outside", "time_outside"})):
+    for sec, given, allowed in (("placement", pl_in, placement), ("table", tb_in, table)):
         check_known(where, given, allowed, sec + ".")
     level = Level(name=name, title=title, kind=kind, geometry=geometry, cycles=cycles, duration=duration,
-                  cycle_time=cycle_time, tolerance_band=band, placement=placement, table=table,
-                  thresholds=thresholds, source=where)
+                  cycle_time=cycle_time, tolerance_band=band, placement=placement, table=table, source=where)
     ex, ey = level.extent()
     if table["box_front"] + ey > table["depth"]:
         raise ValueError(f"{where}: field 'table.depth': the path ({ey:.2f} m deep, "
