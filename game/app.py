@@ -9,7 +9,6 @@ drawing only when a screenshot is due.
 """
 from __future__ import annotations
 
-import errno
 import os
 import traceback
 from dataclasses import dataclass, field, replace
@@ -21,7 +20,8 @@ from game.audio import AudioFeedback, SilentPlayer, open_player
 from game.i18n import _, language, set_language
 from game.loop import Clock, FixedStepLoop, ManualClock, MonotonicClock
 from game.player_input import PlayerInput, PygameInput
-from game.session import CSV_NAME, JSON_NAME
+from game.endings import fault_reason
+from game.session import CSV_NAME, JSON_NAME, writable_folder
 from game.settings import PatientSettings, SettingsError, SettingsStore, default_data_dir, with_value
 
 STEP_MS = 10
@@ -393,34 +393,6 @@ def window_flags(config: PlayConfig) -> int:
     return pygame.SCALED | (pygame.FULLSCREEN if config.fullscreen else pygame.RESIZABLE)
 
 
-def fault_reason(exc: BaseException, phase: str | None = None) -> str:
-    """The one-line cause of a session that an error ended (session.json's ``reason``):
-    a full disk by name, else the error's type and message, with the phase it came in."""
-    if isinstance(exc, OSError) and exc.errno == errno.ENOSPC:
-        return f"disk full: {exc}"
-    where = f" during {phase}" if phase else ""
-    return f"error{where}: {type(exc).__name__}: {exc}"
-
-
-def writable_folder(path: Path, what: str) -> Path:
-    """``path`` created (with its parents) and checked writable by writing a probe file;
-    else a ValueError naming ``what`` (the option), the folder and why, before anything of
-    the session is opened."""
-    path = Path(path)
-    try:
-        path.mkdir(parents=True, exist_ok=True)
-        probe = path / f".write-test-{os.getpid()}"
-        probe.write_bytes(b"")
-        probe.unlink()
-    except FileExistsError:
-        raise ValueError(f"{what} {path}: is a file; expected a folder for the session") from None
-    except NotADirectoryError:
-        raise ValueError(f"{what} {path}: a part of the path is a file, not a folder") from None
-    except OSError as exc:
-        raise ValueError(f"{what} {path}: cannot write there ({exc.strerror or exc})") from None
-    return path
-
-
 def fresh_folder(path: Path, marker: str = "header.json") -> Path:
     """``path``, or ``path-2``, ``path-3``, ... when the file ``marker`` is already there (a
     recording's header.json: never overwritten, a live session cannot be repeated; a
@@ -447,7 +419,12 @@ def run_headless(config: PlayConfig, max_game_s: float = 7200.0) -> tuple[dict, 
     # a live source comes in real time: its game clock is the wall clock (the screenshots'
     # times, the calibration time), and the loop sleeps between steps instead of spinning
     app = GameApp(replace(config, headless=True), clock=MonotonicClock() if live else None)
-    app.start_session()
+    try:
+        app.start_session()
+    except FileNotFoundError:  # a missing recording or file: its own message
+        raise
+    except OSError as exc:  # the disk full, a folder not writable, as the session starts: one line, no traceback
+        raise ValueError(f"the session could not start: {fault_reason(exc)}") from None
     app.set_scene(CalibrationScene(app))
     bar = tqdm(desc="play", unit="s", disable=config.quiet, leave=False, dynamic_ncols=True,
                bar_format="{desc}: {n:.0f}{unit} {postfix} [{elapsed}, {rate_fmt}]")

@@ -117,32 +117,6 @@ def threshold_overrides(args: argparse.Namespace) -> dict:
     return out
 
 
-EXIT_SESSION_FAULT = 4  # the session ended for a fault (complete: false, session.json says why)
-
-
-def session_exit_status(data: dict | None) -> int:
-    """The exit status of a session that ran, from its summary (``GameApp.last_session``):
-    0 when it ended as meant (``complete``) and its files were written, else
-    ``EXIT_SESSION_FAULT``. The one rule for every fault end (calibration not completed, a
-    tracker or device error, the disk full, a device outage too long)."""
-    ok = data is not None and data.get("complete") and not data.get("not_written")
-    return 0 if ok else EXIT_SESSION_FAULT
-
-
-def fault_line(data: dict | None, folder) -> str:
-    """The one line that says why a session ended for a fault, where it is kept, and what
-    could not be written (the verdicts counted here, so a full disk does not lose them)."""
-    reason = (data or {}).get("reason") or "unknown"
-    c = (data or {}).get("counts") or {}
-    record_errors = (data or {}).get("not_written") or []
-    line = f"error: session cut short: {reason}" if not (data or {}).get("complete") else "error: session ended"
-    if record_errors:
-        line += (f"; NOT written: {'; '.join(record_errors)}; judged {c.get('cycles', 0)} cycles "
-                 f"({c.get('proper', 0)} proper, {c.get('compensatory', 0)} compensatory, "
-                 f"{c.get('unjudged', 0)} not judged)")
-    return line + f" (session folder {folder})"
-
-
 def run(args: argparse.Namespace) -> int:
     os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
     config = config_from_args(args)
@@ -151,6 +125,7 @@ def run(args: argparse.Namespace) -> int:
         os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
         os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
         from game.app import run_headless
+        from game.endings import fault_line, session_exit_status
 
         data, folder = run_headless(config)
         if session_exit_status(data):

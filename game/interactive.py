@@ -45,7 +45,7 @@ def run_interactive(config) -> int:
     import pygame
 
     from game.app import GameApp
-    from game.cli_play import fault_line, session_exit_status
+    from game.endings import fault_line, session_exit_status
     from game.display_guard import EXIT_DISPLAY_LOST, guard_x11_display
     from game.scenes.start import StartScene
 

@@ -112,6 +112,25 @@ def read_tracking_csv(path: str | os.PathLike) -> dict[str, np.ndarray]:
     return {name: cols[name] for name in CSV_COLUMNS}
 
 
+def writable_folder(path: Path, what: str) -> Path:
+    """``path`` created (with its parents) and checked writable by writing a probe file;
+    else a ValueError naming ``what`` (the option), the folder and why, before anything of
+    the session is opened."""
+    path = Path(path)
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        probe = path / f".write-test-{os.getpid()}"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except FileExistsError:
+        raise ValueError(f"{what} {path}: is a file; expected a folder for the session") from None
+    except NotADirectoryError:
+        raise ValueError(f"{what} {path}: a part of the path is a file, not a folder") from None
+    except OSError as exc:
+        raise ValueError(f"{what} {path}: cannot write there ({exc.strerror or exc})") from None
+    return path
+
+
 def write_json_atomic(path: str | os.PathLike, data: dict) -> Path:
     """Write ``data`` as JSON atomically (``tracking.io.atomic``), non-finite numbers as null."""
     return atomic.write_json_atomic(path, _jsonable(data))

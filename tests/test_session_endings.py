@@ -11,7 +11,7 @@ import pytest
 import main
 from game import session as sess
 from game.app import GameApp, PlayConfig
-from game.cli_play import EXIT_SESSION_FAULT, fault_line, session_exit_status
+from game.endings import EXIT_SESSION_FAULT, fault_line, session_exit_status
 from game.loop import ManualClock
 from game.runner import SessionRunner
 from game.settings import PatientSettings
