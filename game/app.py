@@ -460,6 +460,8 @@ def run_headless(config: PlayConfig, max_game_s: float = 7200.0) -> tuple[dict, 
                     progress()
     except Exception as exc:  # a tracker or device error, the disk full: the session is kept, cut short
         app.fail(exc)
+    except KeyboardInterrupt:  # Ctrl+C: kept too, and said so
+        app.end_for_fault("interrupted (Ctrl+C)")
     bar.close()
     if app.last_session is None and app.runner is not None:
         app.finish_session()

@@ -158,3 +158,63 @@ def test_calibration_not_completed_keeps_the_session_and_its_no_cycles_report(tm
 
     (entry,) = SettingsStore(tmp_path / "d").history("Ana")
     assert entry["complete"] is False and entry["reason"] == data["reason"]
+
+
+def fake_start(tracker_wrapper=None):
+    """A GameApp.start_session that starts the scripted fake session (no simulator)."""
+    def start_session(self):
+        from game.audio import AudioFeedback
+
+        source, tracker, level, _ = scripted(displacements=(0.03, 0.15, 0.03, 0.03))
+        if tracker_wrapper is not None:
+            tracker = tracker_wrapper(tracker)
+        out = self.session_dir()
+        self.runner = SessionRunner(source, self.session_settings(), level, out_dir=out, tracker=tracker, hold_s=0.5)
+        self.runner_t0_ms = self.loop.game_ms
+        self.audio = AudioFeedback(self.audio_player(), log=self.runner.audio_cues)
+        self.last_session_dir = out
+    return start_session
+
+
+@pytest.mark.parametrize("wrapper, reason", [
+    (lambda tr: FailingTracker(tr, after_s=12.0), "error during play: ValueError: array must not contain infs"),
+    (lambda tr: FailingTracker(tr, after_s=1.0), "error during calibration: ValueError"),
+])
+def test_headless_play_ended_by_an_error_exits_non_zero_with_one_line(tmp_path, capsys, monkeypatch, wrapper,
+                                                                      reason):
+    """Through the command line, the scenes and run_headless: before, a traceback and no
+    session.json with the reason."""
+    monkeypatch.setattr(GameApp, "start_session", fake_start(wrapper))
+    rc = main.main(["play", "--headless", "--out", str(tmp_path / "s"), "--quiet", "--no-3d",
+                    "--data-dir", str(tmp_path / "d"), "--patient", "Ana"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == EXIT_SESSION_FAULT and len(err) == 1
+    assert err[0].startswith(f"error: session cut short: {reason}") and str(tmp_path / "s") in err[0]
+    data = saved(tmp_path / "s")
+    assert data["complete"] is False and data["reason"].startswith(reason)
+    assert (tmp_path / "s" / "report" / "summary.png").exists()
+    from game.settings import SettingsStore
+
+    (entry,) = SettingsStore(tmp_path / "d").history("Ana")
+    assert entry["complete"] is False and entry["reason"] == data["reason"]
+
+
+def test_headless_play_on_a_full_disk_keeps_and_counts_the_verdicts(tmp_path, capsys, monkeypatch):
+    monkeypatch.setattr(GameApp, "start_session", fake_start())
+    flushes = []
+    plain = sess.TrackingLog.flush
+
+    def flush(self):  # the disk fills up after the first 12 s of states
+        flushes.append(1)
+        if len(flushes) > 12:
+            no_space()
+        plain(self)
+
+    monkeypatch.setattr(sess.TrackingLog, "flush", flush)
+    rc = main.main(["play", "--headless", "--out", str(tmp_path / "s"), "--quiet", "--no-3d",
+                    "--data-dir", str(tmp_path / "d")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == EXIT_SESSION_FAULT and len(err) == 1 and "disk full" in err[0]
+    data = saved(tmp_path / "s")
+    assert data["complete"] is False and data["reason"].startswith("disk full")
+    assert [c["verdict"] for c in data["cycles"]] == ["proper"]  # judged before the disk filled: kept
