@@ -282,6 +282,7 @@ class GameApp:
 
         level = self.level()
         out = self.session_dir()
+        self.fault, self.record_errors = None, []  # of this session, not the one before
         # the virtual patient uses the arm the therapist set for this patient (unless --arm);
         # without a patient (guest) the subject's own arm (a left-armed --subject-file stays left)
         has_patient = bool(self.config.patient) or self.settings.name != "guest"
