@@ -46,9 +46,12 @@ def test_invalid_values_raise_naming_the_field(field, value):
 
 
 def test_invalid_device_values_raise_naming_the_field():
-    info = SourceInfo("end-effector", "right", RATES, params={"imu_to_elbow_m": 2.0})
+    # the device's own value is refused as it reports it (tracking.device_ranges) ...
+    with pytest.raises(ValueError, match="'imu_to_elbow_m': 2 is implausible"):
+        SourceInfo("end-effector", "right", RATES, params={"imu_to_elbow_m": 2.0})
+    # ... and the config's, whatever gives it
     with pytest.raises(ValueError, match="sensor_to_elbow_m"):
-        TrackerConfig.from_source(info)
+        TrackerConfig.from_source(SourceInfo("end-effector", "right", RATES), sensor_to_elbow_m=2.0)
 
 
 def test_values_are_stored_as_floats_and_slack_may_be_off():
