@@ -136,6 +136,7 @@ def test_live_polled_source_is_followed_without_blocking(tmp_path):
         info = source.info
         truth = None
         ended = False
+        end_reason = None
         events: list = []
         clock_offsets: list = []
         origin = None

@@ -312,3 +312,146 @@ def test_faulty_device_streams_arrive_as_sent_per_stream():
         b = [s.gyr if kind is ImuSample else s.elbow for s in sent_k]
         assert np.array_equal(np.array(a), np.array(b), equal_nan=True)
     assert sum(np.isnan(s.elbow).all() for s in got if isinstance(s, RobotSample)) == 2
+
+
+# -- outages, reconnection and device identity (issue 11) ------------------------------------
+
+def _publish_span(session, t0, t_from, t_to, device_session=None, end=False, after=None, late=False, wait=10.0):
+    """In a thread: a device (an LslPublisher of ``session``, once the thread ``after``
+    is over; ``late``: only 0.5 s before its first sample is due) that sends the synthetic samples of [t_from, t_to) s at local_clock() t0 + t,
+    then dies (``vanish``) or, with ``end``, ends the session with its marker. Returns the
+    thread."""
+    import pylsl
+
+    info = synthetic_info()
+    samples = list(SyntheticSource(t_to, info, seed=_seed(device_session)))
+
+    def run():
+        if after is not None:
+            after.join()
+        if late:
+            time.sleep(max(0.0, t0 + t_from - 0.5 - pylsl.local_clock()))
+        pub = LslPublisher(info, session=session, device_session=device_session)
+        for s in samples[:2]:
+            pub.declare(s)
+        pub.wait_for_consumers(wait)
+        publish_realtime(((s.t, s) for s in samples if s.t >= t_from), pub, t0)
+        time.sleep(0.1)  # the last samples leave (a device that dies loses what it has not sent yet)
+        pub.close() if end else pub.vanish()
+
+    th = threading.Thread(target=run, daemon=True)
+    th.start()
+    return th
+
+
+def _seed(device_session):
+    """Another device sends other values (so that a test tells whose samples it got)."""
+    return 0 if device_session is None else 1
+
+
+def _value(s):
+    return float(s.gyr[0]) if isinstance(s, ImuSample) else float(s.wrist_cuff[0])
+
+
+def _follow(src, limit_s=15.0):
+    """Poll ``src`` until it ends: [(samples of the poll, events appended by it)]."""
+    polls, seen, deadline = [], 0, time.monotonic() + limit_s
+    while not src.ended and time.monotonic() < deadline:
+        got = src.poll()
+        polls.append((got, src.events[seen:]))
+        seen = len(src.events)
+        time.sleep(0.002)
+    return polls
+
+
+def _check_announced(polls):
+    """Every sample a poll returns comes after an "ok" event of its stream carrying an
+    identity, at or before the sample's time; returns {stream: [identities announced]}."""
+    current, announced = {}, {}
+    for got, events in polls:
+        for e in events:
+            if e.status == "ok":
+                assert e.identity is not None, e
+                current[e.stream] = e
+                announced.setdefault(e.stream, []).append(e.identity)
+            else:
+                current.pop(e.stream, None)
+        for s in got:
+            e = current.get(s.stream)
+            assert e is not None and e.t <= s.t + 1e-9, (s.stream, s.t, e)
+    return announced
+
+
+@pytest.mark.slow
+def test_a_restarted_device_is_reconnected_and_announced_before_its_samples():
+    session = _session("restart")
+    import pylsl
+
+    t0 = pylsl.local_clock() + 1.0
+    first = _publish_span(session, t0, 0.0, 1.0)
+    again = _publish_span(session, t0, 1.6, 2.6, end=True, after=first)  # the same device, restarted 0.6 s later
+    src = LslSource(source_id=session, timeout=10.0, max_outage=5.0)
+    polls = _follow(src)
+    again.join(10)
+    src.close()
+    assert src.ended and src.end_reason is None  # its session-end marker ended the session
+    announced = _check_announced(polls)
+    for stream in ("imu", "robot"):
+        ids = announced[stream]
+        assert len(ids) == 2 and ids[0].uid != ids[1].uid  # two outlets, one after the other
+        assert not ids[0].differences(ids[1]) and ids[0].device_session == session
+        statuses = [e.status for _, evs in polls for e in evs if e.stream == stream]
+        assert statuses == ["ok", "lost", "ok"], statuses
+    got = [s for ss, _ in polls for s in ss]
+    sent = [s for s in SyntheticSource(2.6, synthetic_info()) if s.t < 1.0 or s.t >= 1.6]
+    assert len(got) == len(sent)  # nothing lost, nothing twice
+    assert src.stats["reconnections"] == 3  # imu, robot and the session markers
+
+
+@pytest.mark.slow
+def test_another_device_under_the_same_names_is_announced_and_the_pinned_one_taken_back():
+    import pylsl
+
+    session = _session("foreign")
+    t0 = pylsl.local_clock() + 1.0
+    first = _publish_span(session, t0, 0.0, 1.0)
+    foreign = _publish_span(session, t0, 1.3, 3.0, device_session="intruder", after=first)  # takes over the names
+    back = _publish_span(session, t0, 2.2, 3.2, end=True, late=True)  # the device comes back beside it
+    src = LslSource(source_id=session, timeout=10.0, max_outage=5.0)
+    polls = _follow(src)
+    foreign.join(10)
+    back.join(10)
+    src.close()
+    assert src.ended and src.end_reason is None  # ended by the device's marker, not the intruder's
+    announced = _check_announced(polls)
+    for stream in ("imu", "robot"):
+        ids = announced[stream]
+        assert [i.device_session for i in ids] == [session, "intruder", session], ids
+        assert ids[1].differences(ids[0]) == (f"device_session: 'intruder' != {session!r}",)
+    # every sample is the one the device its stream's last event announced sent at that time
+    sent = {ds: {(s.stream, round(s.t, 6)): _value(s) for s in SyntheticSource(3.2, synthetic_info(), seed=_seed(d))}
+            for ds, d in ((session, None), ("intruder", "intruder"))}
+    current, n_from = {}, {session: 0, "intruder": 0}
+    for got, events in polls:
+        current.update({e.stream: e.identity.device_session for e in events if e.status == "ok"})
+        for s in got:
+            assert _value(s) == sent[current[s.stream]][(s.stream, round(s.t, 6))], (s.stream, s.t)
+            n_from[current[s.stream]] += 1
+    assert n_from[session] > 150 and n_from["intruder"] > 50, n_from
+
+
+@pytest.mark.slow
+def test_a_device_lost_longer_than_the_maximum_outage_ends_the_session_for_that_fault():
+    import pylsl
+
+    session = _session("outage")
+    dies = _publish_span(session, pylsl.local_clock() + 1.0, 0.0, 0.8)
+    src = LslSource(source_id=session, timeout=10.0, max_outage=1.0)
+    got = list(src)
+    dies.join(10)
+    src.close()
+    assert len(got) == len(list(SyntheticSource(0.8, synthetic_info())))
+    assert src.ended and src.end_reason.startswith("device lost: no samples for 1 s (the maximum outage) from")
+    assert f"robot ('{session}-robot', source id '{session}/robot' on " in src.end_reason  # (it stops first)
+    t_lost = [e.t for e in src.events if e.status == "lost"]
+    assert len(t_lost) == 2 and all(0.8 <= t < 1.1 for t in t_lost)  # the outlets' end was seen at once

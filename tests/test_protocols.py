@@ -113,6 +113,8 @@ class _Live:
     def ended(self):
         return self.i >= len(self.samples)
 
+    end_reason = None
+
     def health(self):
         return {"imu": StreamState.OK}
 

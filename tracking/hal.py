@@ -17,8 +17,8 @@ A source yields samples of all its streams merged in time order (``merge_in_time
 The protocols a source implements, all of them explicitly (callers call, never probe):
 ``SensorSource`` (``info``, iteration, ``close``); ``HasTruth`` (a sensor source that says
 which simulation truth it carries, ``SourceTruth`` or None; every source of the project);
-``LiveSource`` (live streams followed without blocking: ``poll``, ``ended``, ``health``,
-``events``). Sources are composed at run time (faults injected, recorded as they pass), so
+``LiveSource`` (live streams followed without blocking: ``poll``, ``ended``,
+``end_reason``, ``health``, ``events``). Sources are composed at run time (faults injected, recorded as they pass), so
 whether one is live is asked in one place, ``live_source``.
 """
 from __future__ import annotations
@@ -273,7 +273,8 @@ class HasTruth(SensorSource, Protocol):
 class LiveSource(SensorSource, Protocol):
     """A source of live streams that is followed without blocking: ``poll`` returns the
     samples that may be released now (time order); ``ended`` once the session is over and
-    every sample is out; ``health`` the state of each stream key now; ``events`` every
+    every sample is out, ``end_reason`` why when it ended for a fault (the device lost
+    longer than the maximum outage; None for a normal end); ``health`` the state of each stream key now; ``events`` every
     change of a stream's state so far. Clocks, so that the streams' raw time stamps can
     be recovered: ``origin`` the local clock (s) of the session's time 0 once known,
     ``clock_offsets`` (local time s, stream key, offset s) of every time correction used
@@ -289,6 +290,9 @@ class LiveSource(SensorSource, Protocol):
 
     @property
     def ended(self) -> bool: ...
+
+    @property
+    def end_reason(self) -> str | None: ...
 
     def health(self) -> dict[str, StreamState]: ...
 

@@ -1,7 +1,8 @@
 """publish: the device emulator: the virtual patient's sensors as live LSL streams, in real time.
 
     python main.py publish --subject S1 --profile paper [--duration S] --out DIR [--faults FILE]
-        [--session ID] [--wait S] [--device end-effector|exoskeleton] [--dataset COMB]
+        [--session ID] [--source-id PREFIX] [--device-session ID] [--wait S]
+        [--device end-effector|exoskeleton] [--dataset COMB]
 
 Publishes the streams of docs/lsl-streams.md (IMU, EndEffector, and a Markers stream with
 "session-start" / "session-end"), named ``<session>-<stream>`` with source ids
@@ -11,6 +12,14 @@ cameras instead. The truth of the session goes to DIR/truth/ (``tracking.truth.e
 exoskeleton's to DIR/optical_truth/, ``tracking.truth.optical``) and DIR/publish.json says the
 session id, the faults and, when publishing ends, what was injected. Sample times of the
 receivers equal the truth's times (the session-start marker carries the clock origin).
+
+Device identity (docs/lsl-streams.md, "Reconnection and device identity"): the streams
+announce ``rehab/session`` = the session id, so an emulator restarted with the same
+``--session`` is the same device to a receiver (accepted after a reconnect). Another
+device under the same stream names, as a stray second emulator on the lab network would
+be: ``--device-session OTHER`` (same names and source ids, another ``rehab/session``) or
+``--source-id OTHER`` (another source id prefix); a receiver's stream guard refuses it.
+The host name is the machine's (liblsl's), it cannot be set.
 """
 from __future__ import annotations
 
@@ -37,6 +46,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="inject the sensor faults of FILE (TOML, see tracking/sources/faults.py)")
     p.add_argument("--session", default=None, metavar="ID",
                    help="session id: prefix of the stream names and source ids (default: random)")
+    p.add_argument("--source-id", default=None, metavar="PREFIX",
+                   help="source ids <PREFIX>/<stream> instead of <session>/<stream> (another device's)")
+    p.add_argument("--device-session", default=None, metavar="ID",
+                   help="the rehab/session id the streams announce (default: the session id); another id makes "
+                        "this emulator another device under the same stream names (refused after a reconnect)")
     add_device_argument(p, dataset=True)
     p.add_argument("--wait", type=float, default=10.0, metavar="S",
                    help="wait up to S s for a receiver on every stream before starting (default 10; 0: start now)")
@@ -98,10 +112,13 @@ def run(args: argparse.Namespace) -> int:
         duration = float(sim.truth.t[-1])
     faulty = FaultySource(sim, faults, fault_seed) if faults else None
     source = sim if faulty is None else faulty
-    publisher = LslPublisher(sim.info, session=args.session)
+    publisher = LslPublisher(sim.info, session=args.session, source_prefix=args.source_id,
+                             device_session=args.device_session)
     for sample in exo_declaration_samples(sim) if args.device == "exoskeleton" else first_samples(source):
         publisher.declare(sample)
     record = {"format": "rehab-publish", "version": 1, "session": publisher.session,
+              "source_id_prefix": args.source_id or publisher.session,
+              "device_session": args.device_session or publisher.session,
               "source": sim.info.to_dict(), "faults_file": args.faults,
               "faults": [fault_dict(f) for f in faults], "fault_seed": fault_seed}
     write_json_atomic(out / "publish.json", record, mode=SHARED)

@@ -44,6 +44,7 @@ TYPE_EVENTS = "Markers"
 DATA_TYPES = (TYPE_IMU, TYPE_ROBOT, TYPE_EXO, TYPE_CAMERA)
 DEVICE_TYPES = {TYPE_ROBOT: "end-effector", TYPE_EXO: "exoskeleton"}  # stream type -> robot kind
 
+MAX_OUTAGE_S = 120.0  # s a receiver waits for a lost device (a wireless IMU's battery swap: 10-60 s) by default
 EVENT_START = "session-start"
 EVENT_END = "session-end"
 
@@ -271,19 +272,24 @@ def rehab_fields(session: str, stream: str) -> dict[str, str]:
     return {"format": FORMAT_NAME, "version": str(FORMAT_VERSION), "session": session, "stream": stream}
 
 
-def events_header(session: str) -> StreamHeader:
-    """The session-events stream of a device set (``session-start`` / ``session-end``)."""
-    return StreamHeader(f"{session}-events", TYPE_EVENTS, 1, 0.0, "string", f"{session}/events",
-                        rehab_fields(session, "events"))
+def events_header(session: str, source_prefix: str | None = None, device_session: str | None = None) -> StreamHeader:
+    """The session-events stream of a device set (``session-start`` / ``session-end``);
+    source_prefix, device_session as for ``sample_header``."""
+    return StreamHeader(f"{session}-events", TYPE_EVENTS, 1, 0.0, "string", f"{source_prefix or session}/events",
+                        rehab_fields(device_session or session, "events"))
 
 
-def sample_header(info: SourceInfo, sample: Sample, session: str, clock_origin: float | None = None) -> StreamHeader:
+def sample_header(info: SourceInfo, sample: Sample, session: str, clock_origin: float | None = None,
+                  source_prefix: str | None = None, device_session: str | None = None) -> StreamHeader:
     """The header of the stream that carries ``sample`` (first sample of its stream) for
-    a device set ``session``: what ``LslPublisher`` declares and ``XdfRecorder`` writes."""
+    a device set ``session``: what ``LslPublisher`` declares and ``XdfRecorder`` writes.
+    Names ``<session>-<stream>``, source ids ``<source_prefix>/<stream>`` and
+    ``rehab/session`` ``device_session`` (both default: ``session``): a device keeps all
+    three across restarts, which is how a receiver knows it again (``DeviceIdentity``)."""
     key = stream_key(sample)
     kind = KIND_OF_SAMPLE[type(sample)]
     spec, kinds, extra = kind.send(info, sample)
-    rehab = {**rehab_fields(session, sample.stream), **extra}
+    rehab = {**rehab_fields(device_session or session, sample.stream), **extra}
     params: dict[str, str] = {}
     if spec.lsl_type in DEVICE_TYPES:
         rehab.update(device_metadata(info))
@@ -291,7 +297,7 @@ def sample_header(info: SourceInfo, sample: Sample, session: str, clock_origin: 
             rehab["clock_origin"] = repr(float(clock_origin))
         params = {str(k): repr(float(v)) for k, v in info.params.items()}
     return StreamHeader(f"{session}-{key}", spec.lsl_type, spec.channel_count, sample_rate(info, sample),
-                        kind.formats[0], f"{session}/{key}", rehab, params, spec.labels or (), spec.units or (), kinds)
+                        kind.formats[0], f"{source_prefix or session}/{key}", rehab, params, spec.labels or (), spec.units or (), kinds)
 
 
 def check_format(rehab: dict[str, str], where: str) -> None:

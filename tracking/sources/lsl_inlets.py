@@ -11,7 +11,7 @@ from collections import deque
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
-from tracking.hal import SourceInfo, StreamState
+from tracking.hal import DeviceIdentity, SourceInfo, StreamState
 from tracking.sources import lsl_format as F
 from tracking.sources.lsl_lib import clock_offset
 
@@ -20,12 +20,26 @@ INFO_TIMEOUT_S = 5.0  # s to wait for a stream's full description / its first ti
 BUFFER_S, CAMERA_BUFFER_S = 30, 5  # s an inlet buffers (camera frames are large)
 
 
+@dataclass(frozen=True, eq=False)
+class Connection:
+    """One connection of a stream to one outlet: the outlet's identity and the
+    connection's number (0 the first; each reconnection the next). Queued samples carry
+    the connection they came by, so that none is released before its outlet is announced."""
+
+    identity: DeviceIdentity
+    number: int = 0
+
+
 @dataclass
 class Inlet:
     """One received stream: its key (``tracking.hal.stream_key``), hal stream name, LSL
     type, nominal rate (Hz), the pylsl inlet and full description, the camera's id and
     frame size (cameras only), and its running state (samples queued with their arrival
-    on ``local_clock()``, health, last arrival, last sample time, count)."""
+    on ``local_clock()`` and their connection, health, last arrival, last sample time,
+    count). conn: the connection pulled from now; pinned: the identity of the first
+    connection (the device the session started with); announced: the connection whose
+    identity went out with the last "ok" event; dead: the outlet of ``conn`` is gone;
+    last_pinned_arrival: the last arrival from the pinned device (local_clock() s)."""
 
     key: str
     stream: str
@@ -37,12 +51,33 @@ class Inlet:
     camera_id: str = ""
     shape: tuple[int, int] = (0, 0)
     max_chunk: int = 256
-    queue: deque = field(default_factory=deque)  # (sample, arrival local_clock)
+    queue: deque = field(default_factory=deque)  # (sample, arrival local_clock, Connection)
     status: StreamState = StreamState.WAITING
     last_arrival: float = 0.0
     last_t: float | None = None
     lost_after: float = F.LOST_AFTER_S
     received: int = 0
+    conn: Connection | None = None
+    pinned: DeviceIdentity | None = None
+    announced: Connection | None = None
+    dead: bool = False
+    last_pinned_arrival: float = 0.0
+
+    @property
+    def from_pinned(self) -> bool:
+        """The current connection is to the device the session started with."""
+        return self.conn is not None and self.pinned is not None and not self.pinned.differences(self.conn.identity)
+
+    def connect(self, inlet, full, tc: float, identity: DeviceIdentity) -> None:
+        """Pull from now on from a new outlet (the old inlet closed); its samples wait
+        for their announcement like the first connection's."""
+        try:
+            self.inlet.close_stream()
+        except Exception:  # an inlet of a vanished outlet may refuse to close
+            pass
+        self.inlet, self.full, self.tc = inlet, full, tc
+        self.conn = Connection(identity, 0 if self.conn is None else self.conn.number + 1)
+        self.dead = False
 
 
 # -- stream descriptions -------------------------------------------------------------
@@ -80,6 +115,14 @@ def _channels(desc) -> tuple[list[str], list[str]]:
 def _session_of(sinfo) -> str:
     sid = sinfo.source_id()
     return sid.split("/", 1)[0] if "/" in sid else ""
+
+
+def identity_of(full) -> DeviceIdentity:
+    """Who sends the stream of a full pylsl StreamInfo (``inlet.info()``): its name,
+    source id, host, the ``desc/rehab/session`` the device announces ("" if none) and the
+    outlet's uid (``tracking.hal.DeviceIdentity``)."""
+    return DeviceIdentity(full.name(), full.source_id(), full.hostname(),
+                          full.desc().child("rehab").child_value("session"), full.uid())
 
 
 def header_of(pylsl, full) -> F.StreamHeader:
@@ -158,6 +201,15 @@ def resolve(pylsl, which: StreamFilter, timeout: float, robot_kind: str | None):
 
 # -- opening them -------------------------------------------------------------------------
 
+def open_inlet(pylsl, sinfo):
+    """A pylsl inlet of one stream, without liblsl's own recovery (``recover=False``):
+    liblsl would reconnect silently to any outlet of the same name, type, channel count
+    and source id on any host; the game reconnects itself (``lsl_reconnect``), reads
+    the new outlet's identity and announces it before any of its samples."""
+    return pylsl.StreamInlet(sinfo, max_buflen=CAMERA_BUFFER_S if sinfo.type() == F.TYPE_CAMERA else BUFFER_S,
+                             recover=False)
+
+
 @dataclass
 class Opened:
     """The opened streams of one device: their inlets (device first, open), the SourceInfo
@@ -176,8 +228,7 @@ def open_inlets(pylsl, device, others, robot_kind: str | None, arm_side: str | N
     each one's clock offset."""
     opened = []
     for sinfo in [device] + list(others):
-        inlet = pylsl.StreamInlet(sinfo, max_buflen=CAMERA_BUFFER_S if sinfo.type() == F.TYPE_CAMERA else BUFFER_S,
-                                  recover=True)
+        inlet = open_inlet(pylsl, sinfo)
         opened.append((inlet, inlet.info(timeout=INFO_TIMEOUT_S)))
     info, plans, clock_origin = F.check_streams(header_of(pylsl, opened[0][1]),
                                                 [header_of(pylsl, full) for _, full in opened[1:]],
@@ -190,10 +241,12 @@ def open_inlets(pylsl, device, others, robot_kind: str | None, arm_side: str | N
     used = []
     for st, tc in zip(inlets, offsets):
         st.tc = tc
+        st.conn = Connection(identity_of(st.full))
+        st.pinned = st.conn.identity
         used.append((pylsl.local_clock(), st.key, tc))
         st.inlet.open_stream(timeout=INFO_TIMEOUT_S)
     now = pylsl.local_clock()
     for st in inlets:
-        st.last_arrival = now
+        st.last_arrival = st.last_pinned_arrival = now
     origin = None if clock_origin is None else clock_origin + inlets[0].tc
     return Opened(inlets, info, origin, used)

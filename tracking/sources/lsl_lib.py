@@ -30,3 +30,12 @@ def clock_offset(inlet, full, timeout: float) -> float:
     if full.hostname() == socket.gethostname():
         return 0.0
     return inlet.time_correction(timeout=timeout)
+
+
+
+def lost_error(pylsl) -> type:
+    """The exception a pylsl inlet without recovery raises once its outlet is gone (kept
+    in ``pylsl.util`` by pylsl 1.16 and later)."""
+    from pylsl.util import LostError
+
+    return LostError

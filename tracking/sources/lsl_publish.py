@@ -53,23 +53,29 @@ class LslPublisher:
 
     session: the id shared by the streams (names ``<session>-<stream>``, source ids
     ``<session>/<stream>``). clock_origin: the local_clock() of the session's time 0,
-    published on the device stream so receivers reproduce the sample times."""
+    published on the device stream so receivers reproduce the sample times.
+    source_prefix / device_session: the source ids' prefix and the ``rehab/session`` the
+    streams announce, when not the session's (another device under the same stream
+    names: ``python main.py publish --device-session``)."""
 
     def __init__(self, info: SourceInfo, session: str | None = None, clock_origin: float | None = None,
-                 max_buffered_s: int = 30):
+                 max_buffered_s: int = 30, source_prefix: str | None = None, device_session: str | None = None):
         self.pylsl = load_pylsl()
         self.info = info
         self.session = session or f"rehab-{uuid.uuid4().hex[:8]}"
+        self.source_prefix, self.device_session = source_prefix, device_session
         self.clock_origin = clock_origin
         self.max_buffered_s = max_buffered_s
         self._outlets: dict[str, tuple[object, tuple[int, int]]] = {}  # key -> (outlet, camera frame size)
-        self._events = self.pylsl.StreamOutlet(stream_info(self.pylsl, F.events_header(self.session)))
+        self._events = self.pylsl.StreamOutlet(stream_info(
+            self.pylsl, F.events_header(self.session, source_prefix, device_session)))
 
     def declare(self, sample: Sample) -> None:
         key = stream_key(sample)
         if key in self._outlets:
             return
-        header = F.sample_header(self.info, sample, self.session, self.clock_origin)
+        header = F.sample_header(self.info, sample, self.session, self.clock_origin, self.source_prefix,
+                                 self.device_session)
         shape = tuple(np.asarray(sample.rgb).shape[:2]) if isinstance(sample, CameraFrame) else (0, 0)
         max_buf = 5 if isinstance(sample, CameraFrame) else self.max_buffered_s
         self._outlets[key] = (self.pylsl.StreamOutlet(stream_info(self.pylsl, header), 0, max_buf), shape)
@@ -101,6 +107,12 @@ class LslPublisher:
             if not outlet.wait_for_consumers(max(0.0, deadline - time.monotonic())):
                 return False
         return True
+
+    def vanish(self) -> None:
+        """Drop every outlet without the session-end marker: what a device that dies (or
+        is switched off) does to its receivers (they see the streams lost, not ended)."""
+        self._outlets.clear()
+        self._events = None
 
     def close(self) -> None:
         if self._events is None:

@@ -398,6 +398,10 @@ class LiveTeeSource(TeeSource):
     def ended(self) -> bool:
         return self.live.ended
 
+    @property
+    def end_reason(self) -> str | None:
+        return self.live.end_reason
+
     def health(self) -> dict[str, StreamState]:
         return self.live.health()
 

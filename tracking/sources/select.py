@@ -20,6 +20,7 @@ import argparse
 from typing import Sequence
 
 from tracking.hal import ROBOT_KINDS
+from tracking.sources.lsl_format import MAX_OUTAGE_S
 from tracking.sources.registry import open_simulated
 
 SOURCE_KINDS = ("sim", "replay", "lsl")
@@ -36,6 +37,9 @@ def add_source_arguments(p: argparse.ArgumentParser, default: str = "sim", recor
                    help="lsl: use only streams whose source id starts with PREFIX (the emulator's session id)")
     p.add_argument("--lsl-timeout", type=float, default=10.0, metavar="S",
                    help="lsl: seconds to wait for the streams (default 10)")
+    p.add_argument("--lsl-max-outage", type=float, default=MAX_OUTAGE_S, metavar="S",
+                   help=f"lsl: seconds a lost device may take to come back (the game waits, reconnecting) before "
+                        f"the session ends for a fault (default {MAX_OUTAGE_S:g})")
     p.add_argument("--faults", metavar="FILE", default=None,
                    help="inject the sensor faults listed in FILE (TOML, see tracking/sources/faults.py)")
     if record_option:
@@ -147,7 +151,8 @@ def open_source(spec: str | Sequence[str], args: argparse.Namespace | None = Non
         from tracking.sources.lsl import LslSource
 
         source = LslSource(name=getattr(args, "lsl_name", None), source_id=getattr(args, "lsl_source_id", None),
-                           timeout=getattr(args, "lsl_timeout", 10.0) or 10.0)
+                           timeout=getattr(args, "lsl_timeout", 10.0) or 10.0,
+                           max_outage=getattr(args, "lsl_max_outage", MAX_OUTAGE_S))
     if kind != "sim" and device != DEFAULT_DEVICE and source.info.robot_kind != device:
         name = source.info.name
         source.close()
