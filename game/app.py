@@ -356,6 +356,8 @@ class GameApp:
         self.live_patient = None
         data = runner.close(reason)  # never raises for a file it cannot write: record_errors
         self.record_errors = list(runner.record_errors)
+        if runner.fault is not None:  # the source ended for a fault (a live device lost too long)
+            self.fault = runner.fault
         out = runner.out_dir
         if self.game_events is not None:
             c = data["counts"]
@@ -381,7 +383,7 @@ class GameApp:
         if self.record_errors:  # what the caller tells the user (the files themselves could not say it)
             data = {**data, "not_written": list(self.record_errors)}
         self.last_session = data
-        if not self.config.headless and reason is None:
+        if not self.config.headless and data["complete"]:
             self.follow_plan(after=self.exercise_name)
         return data
 

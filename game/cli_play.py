@@ -87,7 +87,8 @@ def config_from_args(args: argparse.Namespace):
         raise ValueError(f"--hand-smoothing: expected a positive number of seconds, got {args.hand_smoothing}")
     if not args.screenshot_every > 0:
         raise ValueError(f"--screenshot-every: expected a positive number of seconds, got {args.screenshot_every}")
-    extra = {k: getattr(args, k) for k in ("lsl_name", "lsl_source_id", "lsl_timeout", "faults", "record", "device")
+    extra = {k: getattr(args, k) for k in ("lsl_name", "lsl_source_id", "lsl_timeout", "lsl_max_outage", "faults", "record",
+                                          "device")
              if hasattr(args, k)}
     return PlayConfig(exercise=args.exercise, subject=args.subject, subject_file=args.subject_file,
                       profile=args.profile, seed=args.seed, arm=args.arm, sensor_file=args.sensor_file,

@@ -81,4 +81,7 @@ def run_interactive(config) -> int:
     finally:
         app.close()
         pygame.display.quit()
+    if app.fault is not None:  # the last session ended for a fault (a device lost too long)
+        print(fault_line(app.last_session, app.last_session_dir), file=sys.stderr)
+        return session_exit_status(app.last_session)
     return 0

@@ -1,8 +1,8 @@
 """One session of the game, without any drawing: source -> tracker -> calibration -> exercise.
 
 ``SessionRunner.advance_to(t)`` pulls every sample up to game time ``t`` (s since the
-source's first sample) from the source (``PacedFeed``; a live source: what it has now,
-``LiveFeed``), pushes it into the tracker (from
+source's first sample) from the source (``game.feeds.PacedFeed``; a live source: what it
+has now, ``game.feeds.LiveFeed``), pushes it into the tracker (from
 ``tracking.state.make_tracker``; the game never names a tracking method) and hands each
 published ``TrackingState`` to the calibration, then to the exercise. Drawing reads the
 runner and never changes it. In simulation, the source's ``truth`` (if any) is recorded
@@ -14,10 +14,9 @@ from __future__ import annotations
 
 import dataclasses
 import datetime as _dt
-import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterator, Protocol
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -26,9 +25,10 @@ from game import session as sess
 from game.calibration_phase import Calibration
 from game.events import GameEventSink
 from game.exercise import CycleResult, Exercise, arm_length_estimate, session_path
+from game.feeds import feed_for, outage_states
 from game.settings import resolve_device_values
-from tracking.hal import HasTruth, LiveSource, Sample, SensorSource, StreamState, StreamStatus, live_source
-from tracking.state import FLAG_MESSAGES, Tracker, TrackingState, make_tracker
+from tracking.hal import HasTruth, StreamState
+from tracking.state import DEVICE_LOST, FLAG_MESSAGES, Tracker, TrackingState, make_tracker
 from tracking.truth.cycles import rule_cycle
 
 
@@ -85,84 +85,6 @@ class UntilSourceEnds:
 
     def done(self, exercise: Exercise) -> bool:
         return False
-
-
-# -- how samples come ---------------------------------------------------------------------
-
-class PacedFeed:
-    """The samples of a source that is iterated (a simulation, a recording): each
-    ``take(t_game)`` yields those up to game time t_game, s since the first sample,
-    holding back the first later one. ``exhausted`` once the source has no more."""
-
-    live = False
-
-    def __init__(self, source: SensorSource):
-        self._it = iter(source)
-        self._pending: Sample | None = None
-        self.t_first: float | None = None
-        self.exhausted = False
-
-    def take(self, t_game: float) -> Iterator[Sample]:
-        while not self.exhausted:
-            s = self._pending
-            if s is None:
-                s = next(self._it, None)
-                if s is None:
-                    self.exhausted = True
-                    return
-            if self.t_first is None:
-                self.t_first = s.t
-            if s.t - self.t_first > t_game:
-                self._pending = s
-                return
-            self._pending = None
-            yield s
-
-    def stream_events(self) -> list[StreamStatus]:
-        return []
-
-    def health(self) -> dict[str, StreamState]:
-        return {}
-
-    def clock_record(self) -> None:
-        return None
-
-
-class LiveFeed:
-    """The samples of a live source (LSL): each ``take`` yields what ``source.poll()`` has
-    now, without blocking, whatever the game time; ``exhausted`` once ``source.ended``.
-    A live session cannot be played again (``live``: session.json is kept current)."""
-
-    live = True
-
-    def __init__(self, source: LiveSource):
-        self.source = source
-        self.t_first: float | None = None
-        self.exhausted = False
-
-    def take(self, t_game: float) -> Iterator[Sample]:
-        for s in self.source.poll():
-            if self.t_first is None:
-                self.t_first = s.t
-            yield s
-        if self.source.ended:
-            self.exhausted = True
-
-    def stream_events(self) -> list[StreamStatus]:
-        return self.source.events
-
-    def health(self) -> dict[str, StreamState]:
-        return self.source.health()
-
-    def clock_record(self) -> dict:
-        return {"origin_local_s": self.source.origin,
-                "offsets": [{"t_local_s": t, "stream": k, "offset_s": v} for t, k, v in self.source.clock_offsets]}
-
-
-def feed_for(source: SensorSource) -> PacedFeed | LiveFeed:
-    """A live source is polled, any other iterated."""
-    live = live_source(source)
-    return PacedFeed(source) if live is None else LiveFeed(live)
 
 
 # -- the session ----------------------------------------------------------------------------
@@ -238,6 +160,12 @@ class SessionRunner:
     def finished(self) -> bool:
         return self.exhausted or self._play_done()
 
+    @property
+    def fault(self) -> str | None:
+        """Why the source ended for a fault (a live device lost longer than its maximum
+        outage), None while it runs or when it ended normally."""
+        return self.feed.end_reason if self.feed.exhausted else None
+
     def _play_done(self) -> bool:
         return self.exercise is not None and self.end.done(self.exercise)
 
@@ -268,6 +196,9 @@ class SessionRunner:
         a live source, what it has now; stop at the end of play."""
         self.t_game = t_game
         for s in self.feed.take(t_game):
+            gap = self.feed.outage_before(s)
+            for lost in [] if gap is None or self.state is None else outage_states(max(gap[0], self.state.t), gap[1]):
+                self._on_state(lost)
             st = self.tracker.push(s)
             if st is not None:
                 self._on_state(st)
@@ -409,8 +340,11 @@ class SessionRunner:
 
     def stream_events(self) -> list[dict]:
         """The live source's stream transitions (``tracking.hal.StreamStatus``: t s on the
-        samples' clock, stream key, "ok"/"lost"), [] for other sources."""
-        return [{"t": float(e.t), "stream": str(e.stream), "status": str(e.status)} for e in self.feed.stream_events()]
+        samples' clock, stream key, "ok"/"lost", and for a (re)connection the outlet's
+        ``identity``: name, source_id, hostname, device_session, uid), [] for other sources."""
+        return [{"t": float(e.t), "stream": str(e.stream), "status": str(e.status),
+                 **({} if e.identity is None else {"identity": dataclasses.asdict(e.identity)})}
+                for e in self.feed.stream_events()]
 
     def clock_record(self) -> dict | None:
         """A live source's clocks, so that the raw LSL time stamps can be recovered:
@@ -421,15 +355,20 @@ class SessionRunner:
 
     def stream_problems(self) -> list[str]:
         """HUD messages for live streams that are lost now ("IMU sensor lost", the
-        tracker's wording), [] when all are fine or the source is not live."""
-        return [FLAG_MESSAGES.get(f"{k.split('_')[0]}_lost", f"{k} stream lost")
+        tracker's wording, then "device lost, reconnecting"), [] when all are fine or the
+        source is not live."""
+        lost = [FLAG_MESSAGES.get(f"{k.split('_')[0]}_lost", f"{k} stream lost")
                 for k, v in self.feed.health().items() if v is StreamState.LOST]
+        return lost + [FLAG_MESSAGES[DEVICE_LOST]] if lost else []
 
     def close(self, reason: str | None = None) -> dict:
         """Write session.json (and flush tracking.csv); returns the summary. reason: how
-        the session was cut short (``complete: false``), None when it ended normally.
+        the session was cut short (``complete: false``), None when it ended normally;
+        a live source that ended for a fault (the device lost too long) gives its own.
         Never raises for a file that cannot be written (a full disk): what was judged is
         in the summary returned, and ``record_errors`` says which file was not written."""
+        if reason is None:
+            reason = self.fault
         data = self.summary(complete=reason is None, reason=reason)
         if self.log is not None:
             try:

@@ -213,6 +213,8 @@ class HealthSource:
     def ended(self):
         return self._i >= len(self.samples)
 
+    end_reason = None  # the samples ran out: a normal end
+
     def health(self):
         return {"imu": StreamState.LOST if self._lost else StreamState.OK, "robot": StreamState.OK}
 
@@ -246,7 +248,7 @@ def test_a_lost_stream_shows_in_the_hud_and_in_session_json(tmp_path):
         while r.t_game < t_play + 3.0:
             t += 0.05
             r.advance_to(t)
-        assert r.stream_problems() == ["IMU sensor lost"]
+        assert r.stream_problems() == ["IMU sensor lost", "device lost, reconnecting"]
         scene.draw(app.screen)
         assert tuple(app.screen.get_at(probe))[:3] == hud.RED
     finally:

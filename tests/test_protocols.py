@@ -4,7 +4,8 @@ methods alone, with the numbers they must give."""
 import numpy as np
 import pytest
 
-from game.runner import LevelEnd, LiveFeed, PacedFeed, PlayFor, UntilSourceEnds, feed_for
+from game.feeds import LiveFeed, PacedFeed, feed_for
+from game.runner import LevelEnd, PlayFor, UntilSourceEnds
 from tracking.hal import (SAMPLE_TYPES, ImuSample, ListSource, SensorSource, SourceInfo, StreamState, StreamStatus,
                           live_source)
 from tracking.sources.faults import APPLY, Fault, FaultKind, FaultySource

@@ -27,6 +27,7 @@ FLAG_MESSAGES = {
     "robot_lost": "robot position lost",
     "exo_lost": "exoskeleton encoders lost",
     "camera_lost": "camera stream lost",
+    "device_lost": "device lost, reconnecting",
     "marker_m0_unseen": "camera cannot see shoulder marker",
     "marker_m1_unseen": "camera cannot see upper-arm marker",
     "invalid_sample": "invalid sensor sample rejected",
@@ -37,6 +38,7 @@ FLAG_MESSAGES = {
     "low_excitation": "little arm motion: heading held",
     "heading_uncertain": "heading uncertain after a long rest: not judged",
 }
+DEVICE_LOST = "device_lost"  # a live device's streams all lost: the game waits for it (game.runner)
 # Flags that make an estimate untrustworthy: shown, but never judged (``usable`` is False).
 UNTRUSTED_FLAGS = frozenset({"imu_lost", "heading_uncertain"})
 

@@ -1,0 +1,160 @@
+"""How a session's samples come (``game.runner.SessionRunner`` reads them through one of
+these): ``PacedFeed`` iterates a source (a simulation, a recording) up to the game time;
+``LiveFeed`` polls a live source (LSL) for what it has now, follows its streams' health
+(outages: "device lost, reconnecting") and says why it ended when a fault ended it.
+``feed_for`` picks the one that fits a source.
+
+Times in s on the source's sample clock.
+"""
+from __future__ import annotations
+
+import sys
+from typing import Iterator
+
+import numpy as np
+
+from tracking.hal import DeviceIdentity, LiveSource, Sample, SensorSource, StreamState, StreamStatus, live_source
+from tracking.state import DEVICE_LOST, LOST, TrackingState
+
+
+class PacedFeed:
+    """The samples of a source that is iterated (a simulation, a recording): each
+    ``take(t_game)`` yields those up to game time t_game, s since the first sample,
+    holding back the first later one. ``exhausted`` once the source has no more."""
+
+    live = False
+
+    def __init__(self, source: SensorSource):
+        self._it = iter(source)
+        self._pending: Sample | None = None
+        self.t_first: float | None = None
+        self.exhausted = False
+
+    def take(self, t_game: float) -> Iterator[Sample]:
+        while not self.exhausted:
+            s = self._pending
+            if s is None:
+                s = next(self._it, None)
+                if s is None:
+                    self.exhausted = True
+                    return
+            if self.t_first is None:
+                self.t_first = s.t
+            if s.t - self.t_first > t_game:
+                self._pending = s
+                return
+            self._pending = None
+            yield s
+
+    end_reason = None  # a file or a simulation that runs out ends normally
+
+    def stream_events(self) -> list[StreamStatus]:
+        return []
+
+    def health(self) -> dict[str, StreamState]:
+        return {}
+
+    def clock_record(self) -> None:
+        return None
+
+    def outage_before(self, sample: Sample) -> tuple[float, float] | None:
+        return None
+
+
+class LiveFeed:
+    """The samples of a live source (LSL): each ``take`` yields what ``source.poll()`` has
+    now, without blocking, whatever the game time; ``exhausted`` once ``source.ended``,
+    ``end_reason`` the source's when it ended for a fault (the device lost longer than
+    its maximum outage). A live session cannot be played again (``live``: session.json is
+    kept current).
+
+    Outages: while every stream is lost (or sent by another device than its first
+    outlet's, which the stream guard refuses) the device is out; each stream lost or back is
+    said on stderr ("device lost, reconnecting"; ``notify``), and ``outage_before(sample)``
+    gives the first sample after an outage the time span the device was out (s, samples'
+    clock), which the runner fills with unusable states so that the cycles of the gap are
+    not judged on the last state before it."""
+
+    live = True
+
+    def __init__(self, source: LiveSource, notify=None):
+        self.source = source
+        self.t_first: float | None = None
+        self.exhausted = False
+        self.notify = notify if notify is not None else _to_stderr
+        self._seen = 0  # source.events read so far
+        self._lost: set[str] = set()
+        self._pinned: dict[str, DeviceIdentity] = {}  # each stream's first outlet: the device
+        self._out_since: float | None = None  # every stream lost since (s)
+        self._gap: tuple[float, float] | None = None  # an outage over, for the next sample
+
+    def take(self, t_game: float) -> Iterator[Sample]:
+        samples = self.source.poll()
+        self._follow_events()
+        for s in samples:
+            if self.t_first is None:
+                self.t_first = s.t
+            yield s
+        if self.source.ended:
+            self.exhausted = True
+
+    @property
+    def end_reason(self) -> str | None:
+        return self.source.end_reason
+
+    def _follow_events(self) -> None:
+        events = self.source.events
+        streams = set(self.source.health())
+        for e in events[self._seen:]:
+            if e.status is StreamState.LOST:
+                self._lost.add(e.stream)
+                self.notify(f"live: {e.stream} stream lost at {e.t:.1f} s: device lost, reconnecting")
+                if self._out_since is None and streams and self._lost >= streams:
+                    self._out_since = e.t
+            elif e.status is StreamState.OK and e.identity is not None and \
+                    self._pinned.setdefault(e.stream, e.identity).differences(e.identity):
+                self.notify(f"live: {e.stream} stream at {e.t:.1f} s from another device "
+                            f"({'; '.join(self._pinned[e.stream].differences(e.identity))}): waiting for the device")
+            elif e.status is StreamState.OK and e.stream in self._lost:
+                self._lost.discard(e.stream)
+                who = "" if e.identity is None else \
+                    f" from {e.identity.name!r} (source id {e.identity.source_id!r} on {e.identity.hostname!r})"
+                self.notify(f"live: {e.stream} stream back at {e.t:.1f} s{who}")
+                if self._out_since is not None:
+                    self._gap, self._out_since = (self._out_since, e.t), None
+        self._seen = len(events)
+
+    def outage_before(self, sample: Sample) -> tuple[float, float] | None:
+        """(start, end) s of the outage that ``sample`` is the first sample after, else None."""
+        gap, self._gap = self._gap, None
+        return gap
+
+    def stream_events(self) -> list[StreamStatus]:
+        return self.source.events
+
+    def health(self) -> dict[str, StreamState]:
+        return self.source.health()
+
+    def clock_record(self) -> dict:
+        return {"origin_local_s": self.source.origin,
+                "offsets": [{"t_local_s": t, "stream": k, "offset_s": v} for t, k, v in self.source.clock_offsets]}
+
+
+def _to_stderr(text: str) -> None:
+    print(text, file=sys.stderr, flush=True)
+
+
+OUTAGE_STATE_S = 0.1  # s between the unusable states that stand for a device outage
+
+
+def outage_states(t_start: float, t_end: float) -> list[TrackingState]:
+    """States without estimate ("device_lost") every ``OUTAGE_STATE_S`` from t_start to
+    before t_end (s): what the game knew while the device was out."""
+    return [TrackingState(float(t), None, None, None, status=LOST, flags=(DEVICE_LOST,))
+            for t in np.arange(t_start, t_end, OUTAGE_STATE_S)]
+
+
+def feed_for(source: SensorSource) -> PacedFeed | LiveFeed:
+    """A live source is polled, any other iterated."""
+    live = live_source(source)
+    return PacedFeed(source) if live is None else LiveFeed(live)
