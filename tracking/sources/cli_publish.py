@@ -1,7 +1,7 @@
 """publish: the device emulator: the virtual patient's sensors as live LSL streams, in real time.
 
     python main.py publish --subject S1 --profile paper [--duration S] --out DIR [--faults FILE]
-        [--session ID] [--source-id PREFIX] [--device-session ID] [--wait S]
+        [--session ID] [--source-id PREFIX] [--device-session ID] [--not-before T] [--wait S]
         [--device end-effector|exoskeleton] [--dataset COMB]
 
 Publishes the streams of docs/lsl-streams.md (IMU, EndEffector, and a Markers stream with
@@ -19,7 +19,9 @@ announce ``rehab/session`` = the session id, so an emulator restarted with the s
 device under the same stream names, as a stray second emulator on the lab network would
 be: ``--device-session OTHER`` (same names and source ids, another ``rehab/session``) or
 ``--source-id OTHER`` (another source id prefix); a receiver's stream guard refuses it.
-The host name is the machine's (liblsl's), it cannot be set.
+The host name is the machine's (liblsl's), it cannot be set. ``--not-before T`` creates
+the outlets only at time T (s since the epoch): a device that is switched on then (a
+restart scripted ahead of time, by the tests and ``main.py chaos``).
 """
 from __future__ import annotations
 
@@ -27,6 +29,7 @@ import argparse
 import signal
 import sys
 import threading
+import time
 from dataclasses import asdict
 from pathlib import Path
 
@@ -51,6 +54,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--device-session", default=None, metavar="ID",
                    help="the rehab/session id the streams announce (default: the session id); another id makes "
                         "this emulator another device under the same stream names (refused after a reconnect)")
+    p.add_argument("--not-before", type=float, default=None, metavar="T",
+                   help="create the outlets only at time T (s since the epoch, time.time()): a device switched on then")
     add_device_argument(p, dataset=True)
     p.add_argument("--wait", type=float, default=10.0, metavar="S",
                    help="wait up to S s for a receiver on every stream before starting (default 10; 0: start now)")
@@ -112,6 +117,8 @@ def run(args: argparse.Namespace) -> int:
         duration = float(sim.truth.t[-1])
     faulty = FaultySource(sim, faults, fault_seed) if faults else None
     source = sim if faulty is None else faulty
+    if args.not_before is not None:
+        time.sleep(max(0.0, args.not_before - time.time()))
     publisher = LslPublisher(sim.info, session=args.session, source_prefix=args.source_id,
                              device_session=args.device_session)
     for sample in exo_declaration_samples(sim) if args.device == "exoskeleton" else first_samples(source):
