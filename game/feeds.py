@@ -144,7 +144,9 @@ def _to_stderr(text: str) -> None:
     print(text, file=sys.stderr, flush=True)
 
 
-OUTAGE_STATE_S = 0.1  # s between the unusable states that stand for a device outage
+# s between the unusable states that stand for a device outage: the trackers' usual state
+# rate (the IMU's 100 Hz), so that a cycle's reason weighs the outage as the tracker's own flags
+OUTAGE_STATE_S = 0.01
 
 
 def outage_states(t_start: float, t_end: float) -> list[TrackingState]:
