@@ -32,6 +32,7 @@ class _Silent:
     clock_offsets: list = []
     origin = None
     ended = False
+    end_reason = None
 
     def __init__(self):
         self.calls = 0
