@@ -189,5 +189,5 @@ def test_a_device_lost_longer_than_the_maximum_outage_ends_the_session_for_that_
     assert scenario["rc"] == 4, scenario["stderr"][-2000:]
     assert data["complete"] is False
     assert data["reason"].startswith(f"device lost: no samples for {MAX_OUTAGE_S:g} s (the maximum outage)")
-    assert "play: the session ended for a fault: device lost" in scenario["stderr"]
+    assert "error: session cut short: device lost: no samples for" in scenario["stderr"]
     assert "Traceback" not in scenario["stderr"]
