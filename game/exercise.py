@@ -229,10 +229,12 @@ class Exercise:
         return self.path.point_at(phase)
 
     def trail(self) -> np.ndarray | None:
+        """The palm of the last ``TRAIL_S`` s, (N, 3) m (N = 0 when the hand has not been
+        seen for that long, e.g. the robot lost), or None before the first palm."""
         if not self._t:
             return None
         k = int(np.searchsorted(np.asarray(self._t[-200:]), self.t_now - TRAIL_S))
-        return np.asarray(self._hand[-200:][k:])
+        return np.asarray(self._hand[-200:][k:], dtype=float).reshape(-1, 3)
 
     def banner(self) -> CycleResult | None:
         """The cycle whose verdict is on show, or None."""

@@ -15,17 +15,24 @@ import numpy as np
 
 from tracking.hal import DeviceIdentity, LiveSource, Sample, SensorSource, StreamState, StreamStatus, live_source
 from tracking.state import DEVICE_LOST, LOST, TrackingState
+from tracking.stream_guard import StreamGuard
 
 
 class PacedFeed:
     """The samples of a source that is iterated (a simulation, a recording): each
     ``take(t_game)`` yields those up to game time t_game, s since the first sample,
-    holding back the first later one. ``exhausted`` once the source has no more."""
+    holding back the first later one. ``exhausted`` once the source has no more.
+
+    guard: the tracker's stream guard. Only a sample whose stamp fits the clocks
+    (``StreamGuard.time_plausible``) is held back; one with a stray stamp (inf, a jump of
+    1e9 s) goes on at once, to be refused and flagged, and never holds back the rest. A clock
+    jump the guard confirms shifts the pacing with it (``clock_shift``)."""
 
     live = False
 
-    def __init__(self, source: SensorSource):
+    def __init__(self, source: SensorSource, guard: StreamGuard):
         self._it = iter(source)
+        self.guard = guard
         self._pending: Sample | None = None
         self.t_first: float | None = None
         self.exhausted = False
@@ -38,11 +45,12 @@ class PacedFeed:
                 if s is None:
                     self.exhausted = True
                     return
-            if self.t_first is None:
-                self.t_first = s.t
-            if s.t - self.t_first > t_game:
-                self._pending = s
-                return
+            if self.guard.time_plausible(s):
+                if self.t_first is None:
+                    self.t_first = s.t
+                if s.t - self.guard.clock_shift - self.t_first > t_game:
+                    self._pending = s
+                    return
             self._pending = None
             yield s
 
@@ -156,7 +164,7 @@ def outage_states(t_start: float, t_end: float) -> list[TrackingState]:
             for t in np.arange(t_start, t_end, OUTAGE_STATE_S)]
 
 
-def feed_for(source: SensorSource) -> PacedFeed | LiveFeed:
-    """A live source is polled, any other iterated."""
+def feed_for(source: SensorSource, guard: StreamGuard) -> PacedFeed | LiveFeed:
+    """A live source is polled, any other iterated (paced by the tracker's ``guard``)."""
     live = live_source(source)
-    return PacedFeed(source) if live is None else LiveFeed(live)
+    return PacedFeed(source, guard) if live is None else LiveFeed(live)

@@ -117,7 +117,8 @@ class SessionRunner:
         self.path_centre = path_centre_from_info(self.info) if path_centre is None else np.asarray(path_centre)
         self.source_meta = dict(source_meta or {})
         self.truth = source.truth
-        self.feed = feed_for(source)
+        self.feed = feed_for(source, self.tracker.guard)
+        self._events_seen = 0  # the live streams' status events given to the guard
         self.state: TrackingState | None = None
         nominal = None if self.info.nominal_shoulder is None else np.asarray(self.info.nominal_shoulder)
         self.calibration = Calibration(nominal, arm_side=self.info.arm_side,
@@ -196,6 +197,7 @@ class SessionRunner:
         a live source, what it has now; stop at the end of play."""
         self.t_game = t_game
         for s in self.feed.take(t_game):
+            self._observe_streams()
             gap = self.feed.outage_before(s)
             for lost in [] if gap is None or self.state is None else outage_states(max(gap[0], self.state.t), gap[1]):
                 self._on_state(lost)
@@ -210,6 +212,15 @@ class SessionRunner:
                 self._publish("stream-lost" if e["status"] == "lost" else "stream-recovered", e["t"],
                               stream=e["stream"])
             self._stream_events_sent = len(events)
+
+    def _observe_streams(self) -> None:
+        """Give the tracker's guard the live streams' new status events (device identities)
+        before the samples they concern: a poll records them as it takes the samples."""
+        events = self.feed.stream_events()
+        if len(events) > self._events_seen:
+            for e in events[self._events_seen:]:
+                self.tracker.guard.observe(e)
+            self._events_seen = len(events)
 
     def _on_state(self, st: TrackingState) -> None:
         nominal = self.calibration.nominal
@@ -320,6 +331,7 @@ class SessionRunner:
             "screens": self.screens,
             "audio_cues": self.audio_cues,
             "stream_events": self.stream_events(),
+            "stream_guard": self.tracker.guard.summary(),
             "clock": self.clock_record(),
             "complete": complete,
             "reason": reason,

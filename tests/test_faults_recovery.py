@@ -8,7 +8,7 @@ import pytest
 
 from tracking.evaluation import metrics as M
 from tracking.geometry.rotations import quat_from_yaw, quat_rotate
-from tracking.inertial.clock import JumpConfirmation
+from tracking.stream_guard import JumpConfirmation
 from tracking.inertial.heading import HeadingEstimator, HeadingParams, Solver, Verdict
 from tracking.inertial.reanchor import (best_yaw, inclination_quat, predict_shoulder, reanchored_quat,
                                         upper_arm_axis)

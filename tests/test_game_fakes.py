@@ -5,6 +5,8 @@ import numpy as np
 from tracking.hal import ListSource, RobotSample, SourceInfo
 from tracking.level import load_level
 from tracking.state import CONVERGING, OK, TrackingState
+from tracking.stream_guard import StreamGuard
+from tracking.tracker_config import TrackerConfig
 
 NOMINAL = np.array([0.05, -0.15, 0.92])
 RATE = 25.0
@@ -36,12 +38,15 @@ def scripted(level_name="rectangle", displacements=(0.03, 0.15, 0.03), cycle_s=4
     info = SourceInfo("end-effector", "right", {"robot": RATE}, name="scripted",
                       nominal_shoulder=tuple(NOMINAL))
     samples = [RobotSample(float(ti), h, h - [0, 0.05, 0], h - [0, 0.25, 0]) for ti, h in zip(t, hand)]
-    tracker = ScriptedTracker(dict(zip(np.round(t, 4), NOMINAL + disp)), converge_s)
+    tracker = ScriptedTracker(dict(zip(np.round(t, 4), NOMINAL + disp)), converge_s, StreamGuard(info, TrackerConfig()))
     return ListSource(info, samples), tracker, level, t_play
 
 
 class ScriptedTracker:
-    def __init__(self, shoulders: dict, converge_s: float):
+    """Publishes the scripted shoulders; its guard (``Tracker.guard``) only paces the replay."""
+
+    def __init__(self, shoulders: dict, converge_s: float, guard: StreamGuard):
+        self.guard = guard
         self.shoulders = shoulders
         self.converge_s = converge_s
         self.state = None

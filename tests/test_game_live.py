@@ -133,6 +133,7 @@ class UnseenTracker:
 
     def __init__(self, inner, t0, t1):
         self.inner, self.t0, self.t1 = inner, t0, t1
+        self.guard = inner.guard
         self.state = None
 
     def push(self, s):

@@ -92,7 +92,7 @@ def test_lost_streams_time_jumps_and_reestimation(session):
     assert 30 <= len(during_robot) <= 40
     # the time running backwards: rejected and flagged
     st = tr.push(ImuSample(kept[-1].t - 1.0, np.zeros(3), np.array([0, 0, 9.81])))
-    assert st is None and "time_jump" in tr._st.flag_until
+    assert st is None and "time_jump" in tr.guard.flags(kept[-1].t)
     # a jump far ahead restarts the tracker
     last = kept[-1].t
     jumped = [st for s in samples[:400]

@@ -6,6 +6,8 @@ import pytest
 
 from game.feeds import LiveFeed, PacedFeed, feed_for
 from game.runner import LevelEnd, PlayFor, UntilSourceEnds
+from tracking.stream_guard import StreamGuard
+from tracking.tracker_config import TrackerConfig
 from tracking.hal import (SAMPLE_TYPES, ImuSample, ListSource, SensorSource, SourceInfo, StreamState, StreamStatus,
                           live_source)
 from tracking.sources.faults import APPLY, Fault, FaultKind, FaultySource
@@ -144,7 +146,8 @@ def test_a_live_source_stays_live_when_recorded_but_not_with_faults(tmp_path):
 
 def test_paced_feed_gives_each_sample_once_up_to_the_game_time():
     samples = [ImuSample(10.0 + k / 10, np.zeros(3), np.zeros(3)) for k in range(10)]  # 10.0 .. 10.9 s
-    feed = feed_for(ListSource(SourceInfo("end-effector", "right", {"imu": 10.0}), samples))
+    info = SourceInfo("end-effector", "right", {"imu": 10.0})
+    feed = feed_for(ListSource(info, samples), StreamGuard(info, TrackerConfig()))
     assert isinstance(feed, PacedFeed)
     first = list(feed.take(0.25))
     assert [round(s.t - 10.0, 6) for s in first] == [0.0, 0.1, 0.2] and feed.t_first == 10.0
@@ -156,7 +159,8 @@ def test_paced_feed_gives_each_sample_once_up_to_the_game_time():
 
 def test_live_feed_takes_what_the_source_has_whatever_the_game_time():
     samples = [s for s in SyntheticSource(0.2) if isinstance(s, ImuSample)]
-    feed = feed_for(_Live(samples, per_poll=5))
+    live = _Live(samples, per_poll=5)
+    feed = feed_for(live, StreamGuard(live.info, TrackerConfig()))
     assert isinstance(feed, LiveFeed)
     assert list(feed.take(0.0)) == samples[:5] and not feed.exhausted
     while not feed.exhausted:

@@ -13,6 +13,7 @@ from typing import Protocol
 import numpy as np
 
 from tracking.hal import Sample, SourceInfo
+from tracking.stream_guard import StreamGuard
 from tracking.tracker_config import TrackerConfig
 
 # Status values, from best to worst.
@@ -37,10 +38,11 @@ FLAG_MESSAGES = {
     "at_rest": "arm at rest: heading held",
     "low_excitation": "little arm motion: heading held",
     "heading_uncertain": "heading uncertain after a long rest: not judged",
+    "foreign_device": "different device",
 }
 DEVICE_LOST = "device_lost"  # a live device's streams all lost: the game waits for it (game.runner)
 # Flags that make an estimate untrustworthy: shown, but never judged (``usable`` is False).
-UNTRUSTED_FLAGS = frozenset({"imu_lost", "heading_uncertain"})
+UNTRUSTED_FLAGS = frozenset({"imu_lost", "heading_uncertain", "foreign_device"})
 
 
 @dataclass(frozen=True)
@@ -78,6 +80,8 @@ class TrackingState:
     gh_angles: (3,) rad, gleno-humeral angles (YXZ, see tracking.optical) where known.
     heading_offset: rad, estimated heading offset between IMU reference and robot frame.
     status: CONVERGING, OK, DEGRADED or LOST; flags: reasons (keys of FLAG_MESSAGES).
+    flag_details: (flag, text) for flags that say more than their message (the stream guard's:
+    which stream, field and value was refused, "different device on imu: ...").
     body_calibration: the tracker's estimate of the lengths it uses, when it estimates them.
     """
 
@@ -92,6 +96,7 @@ class TrackingState:
     heading_offset: float | None = None
     status: str = CONVERGING
     flags: tuple[str, ...] = ()
+    flag_details: tuple[tuple[str, str], ...] = ()
     convergence: float = 0.0  # 0..1 progress towards OK, for the calibration scene
     body_calibration: BodyCalibration | None = None
 
@@ -108,7 +113,10 @@ class TrackingState:
         return self.status in (OK, DEGRADED) and self.shoulder is not None and UNTRUSTED_FLAGS.isdisjoint(self.flags)
 
     def messages(self) -> list[str]:
-        return [FLAG_MESSAGES.get(f, f) for f in self.flags]
+        """The flags as texts, each with its detail where there is one
+        ("invalid sensor sample rejected: imu: gyr = 1e+300 rad/s, expected ...")."""
+        details = dict(self.flag_details)
+        return [FLAG_MESSAGES.get(f, f) + (f": {details[f]}" if f in details else "") for f in self.flags]
 
 
 class Tracker(Protocol):
@@ -116,12 +124,18 @@ class Tracker(Protocol):
     publishes one (else None); ``state`` is the latest published state (or None);
     ``close`` releases what it holds (e.g. a physics client; idempotent).
 
+    ``guard`` is the tracker's ``tracking.stream_guard.StreamGuard`` (made in its
+    constructor from the source info and the config): ``push`` passes every sample through
+    it first and uses only what it admits, and publishes its flags. The game gives it the
+    live streams' status events (device identities) and paces replays by it.
+
     ``diagnostics()`` is the evaluation's view of the estimator's working, kept only when
     the tracker was made to keep it (the inertial tracker's heading-offset record
     ``tracking.inertial.tracker.Diagnostics``, the optical trackers' per-frame estimates
     ``tracking.optical.tracker.FrameEstimate``), else None; the game never reads it."""
 
     state: TrackingState | None
+    guard: StreamGuard
 
     def push(self, sample: Sample) -> TrackingState | None: ...
 

@@ -9,14 +9,14 @@ converge); without a nominal shoulder it cannot estimate anything (status LOST) 
 ``lost_timeout_s`` (0.3 s) it publishes on the other streams' samples with flag
 ``robot_lost`` (status LOST). The thresholds are the session's ``TrackerConfig``.
 
-Faults of the robot stream: NaN/inf samples are rejected (flag ``invalid_sample``), samples
-whose time does not advance are rejected (``time_jump``), a jump of more than ``time_jump_s``
-(5 s) either way is rejected as a stray and taken as the new clock once it has lasted 0.5 s
-(``time_jump``, ``tracking.inertial.clock``), samples with a slack rope
+Faults: every sample passes the stream guard first (``tracking.stream_guard``: invalid
+values and stamps, time jumps, foreign devices, all flagged there; a confirmed clock jump
+restarts the baseline at the new clock); samples with a slack rope
 (``tracking.inertial.slack``) publish no elbow and no elbow angle (``rope_slack``, status
-DEGRADED; the fixed shoulder stays). The IMU is not used, so its faults do not matter here.
+DEGRADED; the fixed shoulder stays). The IMU is not used: its samples only tick the clock
+while the robot is silent (the guard still refuses and flags their faults).
 It lives with the inertial tracker because it shares its end-effector robot pipeline
-(clock, rope slack, Eq. 11), not its IMU.
+(rope slack, Eq. 11), not its IMU.
 """
 from __future__ import annotations
 
@@ -26,9 +26,9 @@ import numpy as np
 
 from tracking.hal import RobotSample, SourceInfo
 from tracking.inertial.arm import segment_quat_from_axes
-from tracking.inertial.clock import JumpConfirmation
 from tracking.inertial.slack import RopeSlackDetector
 from tracking.state import DEGRADED, LOST, OK, TrackingState
+from tracking.stream_guard import Admission, StreamGuard
 from tracking.tracker_config import TrackerConfig
 
 
@@ -45,59 +45,43 @@ class ConventionalTracker:
         self.nominal_shoulder = None if nom is None else np.asarray(nom, dtype=float)
         self.fs_robot = float(info.rates.get("robot", 25.0))
         self.state: TrackingState | None = None
-        self._t_rob: float | None = None
         self._t_pub = -math.inf
-        self._flag_until: dict[str, float] = {}  # flag -> time until which it is shown
         self.slack = None if config.slack_tolerance_m is None else RopeSlackDetector(config.slack_tolerance_m)
-        self._jump = JumpConfirmation(self.config.time_jump_s)
+        self.guard = StreamGuard(info, config)
 
     def push(self, sample) -> TrackingState | None:
-        t = sample.t
-        if not math.isfinite(t):
-            if isinstance(sample, RobotSample) and self._t_rob is not None:
-                self._flag_until["invalid_sample"] = self._t_rob + self.config.flag_hold_s
+        admission = self.guard.admit(sample)
+        if admission is Admission.REFUSE:
             return None
+        if admission is Admission.RESTART:  # the clock jumped for good: start from this sample
+            self._t_pub = -math.inf
+            if self.slack is not None:
+                self.slack.reset()
+        t = sample.t
         if isinstance(sample, RobotSample):
-            e, w, p = sample.elbow, sample.wrist_cuff, sample.proximal_cuff
-            now = t if self._t_rob is None else max(t, self._t_rob)
-            if (np.shape(e) != (3,) or np.shape(w) != (3,) or np.shape(p) != (3,)
-                    or not math.isfinite(float(e.sum() + w.sum() + p.sum()))):
-                self._flag_until["invalid_sample"] = now + self.config.flag_hold_s
-                return None
-            if self._t_rob is not None and abs(t - self._t_rob) > self.config.time_jump_s:
-                if not self._jump.jumped(t):  # a stray stamp: rejected
-                    self._flag_until["time_jump"] = now + self.config.flag_hold_s
-                    return None
-                self._flag_until = {"time_jump": t + self.config.flag_hold_s}  # the clock jumped for good: start from t
-                self._t_pub = -math.inf
-                if self.slack is not None:
-                    self.slack.reset()
-            elif self._t_rob is not None and t <= self._t_rob:
-                self._flag_until["time_jump"] = now + self.config.flag_hold_s
-                return None
-            self._jump.normal()
-            self._t_rob = t
-            slack = self.slack is not None and self.slack.check(t, w, p)
+            slack = self.slack is not None and self.slack.check(t, sample.wrist_cuff, sample.proximal_cuff)
             if slack:
-                self._flag_until["rope_slack"] = t + self.config.flag_hold_s
+                self.guard.hold("rope_slack", t)
             return self._publish(t, sample, slack)
-        if self._t_rob is not None and t - self._t_rob > self.config.lost_timeout_s \
-                and t - self._t_pub >= 1.0 / self.fs_robot - 1e-9:
+        if (self.guard.last("robot") is not None and self.guard.silent("robot", t)
+                and t - self._t_pub >= 1.0 / self.fs_robot - 1e-9):
             return self._publish(t, None)
         return None
 
     def _publish(self, t: float, s: RobotSample | None, slack: bool = False) -> TrackingState:
-        flags = [name for name, until in self._flag_until.items() if t <= until]
+        flags = self.guard.flags(t)
         nom = self.nominal_shoulder
         if s is None or nom is None:
             if s is None:
                 flags.append("robot_lost")
             st = TrackingState(t=t, shoulder=None, elbow=None if s is None else s.elbow,
                                hand=None if s is None else s.wrist_cuff, nominal_shoulder=nom,
-                               status=LOST, flags=tuple(flags), convergence=0.0)
+                               status=LOST, flags=tuple(flags), flag_details=self.guard.details(flags),
+                               convergence=0.0)
         elif slack:
             st = TrackingState(t=t, shoulder=nom.copy(), elbow=None, hand=None, nominal_shoulder=nom,
-                               status=DEGRADED, flags=tuple(flags), convergence=1.0)
+                               status=DEGRADED, flags=tuple(flags), flag_details=self.guard.details(flags),
+                               convergence=1.0)
         else:
             d = s.elbow - nom
             n = float(np.linalg.norm(d))
@@ -106,7 +90,8 @@ class ConventionalTracker:
             angle = float(np.arctan2(np.linalg.norm(np.cross(x_A, x_C)), np.dot(x_A, x_C)))  # Eq. 11
             st = TrackingState(t=t, shoulder=nom.copy(), elbow=s.elbow, hand=s.wrist_cuff, nominal_shoulder=nom,
                                upper_arm_quat=segment_quat_from_axes(x_A, x_C), elbow_angle=angle,
-                               status=OK, flags=tuple(flags), convergence=1.0)
+                               status=OK, flags=tuple(flags), flag_details=self.guard.details(flags),
+                               convergence=1.0)
         self.state = st
         self._t_pub = t
         return st

@@ -1,7 +1,9 @@
 """The online inertial-robotic tracker (Passon, Schauer, Seel 2020, sections 3.2-3.3).
 
-Per IMU sample (100 Hz): validate, one VQF 6-D update, append gyroscope, accelerometer and
-quaternion to a ring buffer. Per robot sample (25 Hz): validate, append the elbow to a ring
+Every sample passes the session's stream guard first (``tracking.stream_guard``:
+plausibility, time stamps, device identity, stream loss); the tracker sees only what it
+admits. Per IMU sample (100 Hz): one VQF 6-D update, append gyroscope, accelerometer and
+quaternion to a ring buffer. Per robot sample (25 Hz): append the elbow to a ring
 buffer, and publish one ``TrackingState`` (Eq. 9-12 with the heading offset valid at that
 moment). Every ``step_s`` (5 s) the heading estimator processes the window in one
 vectorised batch (Eq. 1-8). So the tracker publishes at the robot's rate; while the robot
@@ -9,10 +11,9 @@ stream is lost it publishes on IMU samples at the same rate (flag ``robot_lost``
 
 Status: CONVERGING until the heading offset has converged (``convergence`` 0..1), then OK;
 DEGRADED with ``imu_lost`` / ``robot_lost`` when a stream has been silent for more than
-``lost_timeout_s`` (0.3 s). NaN/inf samples are rejected (flag ``invalid_sample``),
-samples whose time runs backwards are rejected (``time_jump``); a jump of more than
-``time_jump_s`` either way is rejected as a stray, and restarts the tracker at the new clock
-once it has lasted 0.5 s (``tracking.inertial.clock``). Robot samples whose cuff distance leaves
+``lost_timeout_s`` (0.3 s, ``StreamGuard.silent``). The guard's flags (``invalid_sample``,
+``time_jump``, ``foreign_device``) are published as it sets them; a clock jump it confirms
+(verdict RESTART) restarts the tracker at the new clock. Robot samples whose cuff distance leaves
 its running median by more than 1.5 cm are rejected (``rope_slack``, see
 ``tracking.inertial.slack``): they feed neither the heading window nor the published elbow
 (the state has no elbow and no shoulder then, status DEGRADED).
@@ -48,7 +49,6 @@ from tracking.hal import ImuSample, RobotSample, SourceInfo
 from tracking.inertial import arm
 from tracking.inertial.body_calibration import BodyCalibrationParams, UpperArmLengthEstimator, published_calibration
 from tracking.inertial.buffer import SampleBuffer
-from tracking.inertial.clock import JumpConfirmation
 from tracking.inertial.heading import DEFAULT, PUBLISHED, HeadingEstimator, HeadingParams, Verdict, WindowResult
 from tracking.inertial.lever_arm import LeverArmEstimator, LeverArmParams
 from tracking.inertial.orientation import OrientationFilter
@@ -57,6 +57,7 @@ from tracking.inertial.rest import RestParams, RestState
 from tracking.inertial.slack import RopeSlackDetector
 from tracking.inertial.window import window_signals
 from tracking.state import CONVERGING, DEGRADED, OK, TrackingState
+from tracking.stream_guard import Admission, StreamGuard
 from tracking.tracker_config import TrackerConfig
 
 ANCHOR_HISTORY_S = 20.0  # s of shoulder estimates behind the shoulder prior after an IMU gap
@@ -137,11 +138,10 @@ class InertialCoefficients:
 class InertialState:
     """Everything time-dependent that a restart (a confirmed clock jump) forgets.
 
-    Times are s of the source clock, None before the first such sample. t_last: newest
-    accepted sample of any stream; t_imu: newest IMU sample; t_rob: newest robot sample
+    Times are s of the source clock, None before the first such sample. t_imu: newest IMU sample; t_rob: newest robot sample
     (slack or not); t_good: newest robot sample that was not slack; t_pub: last published
     state. next_update: time of the next heading update. quat: latest 6-D quaternion (S to
-    I). flag_until: flag -> time until which it is published. reestimating: the heading is
+    I). reestimating: the heading is
     being estimated afresh or re-estimated after a gap. last_robot: the newest accepted
     robot sample that was not slack. signals_from: heading windows use signals from this
     time on (after a gap). gaps: the IMU gaps (time back, gap s, "bridged"|"restarted").
@@ -153,14 +153,12 @@ class InertialState:
     imu: SampleBuffer
     robot: SampleBuffer
     estimates: SampleBuffer
-    t_last: float | None = None
     t_imu: float | None = None
     t_rob: float | None = None
     t_good: float | None = None
     t_pub: float = -math.inf
     next_update: float | None = None
     quat: np.ndarray | None = None
-    flag_until: dict[str, float] = field(default_factory=dict)
     reestimating: bool = False
     last_robot: RobotSample | None = None
     signals_from: float = -math.inf
@@ -217,7 +215,7 @@ class InertialTracker:
         self.nominal_shoulder = None if cfg.nominal_shoulder is None else np.asarray(cfg.nominal_shoulder, dtype=float)
         self.quat_SA = None if params.quat_SA is None else np.asarray(params.quat_SA, dtype=float)
         self.slack = None if cfg.slack_tolerance_m is None else RopeSlackDetector(cfg.slack_tolerance_m)
-        self._jump = JumpConfirmation(cfg.time_jump_s)
+        self.guard = StreamGuard(info, cfg)
         self.orientation = OrientationFilter(self.coeffs.fs_imu, **self.coeffs.orientation)
         self.heading = HeadingEstimator(params.heading, self.coeffs.fs_robot)
         # the patient's geometry outlives restarts, like the orientation filter's bias
@@ -239,53 +237,23 @@ class InertialTracker:
 
     # ------------------------------------------------------------------ input
     def push(self, sample) -> TrackingState | None:
-        """Consume one sample; return the state published for it, if any."""
-        t = sample.t
-        st = self._st
+        """Consume one sample; return the state published for it, if any. Every sample
+        passes the stream guard first (``tracking.stream_guard``: plausibility, time,
+        device identity); what it refuses is never used."""
+        admission = self.guard.admit(sample)
+        if admission is Admission.REFUSE:
+            return None
+        if admission is Admission.RESTART:
+            self._restart()
         if isinstance(sample, ImuSample):
-            if not self._valid_time(t, st.t_imu):
-                return None
-            gyr, acc = sample.gyr, sample.acc
-            if gyr.shape != (3,) or acc.shape != (3,) or not math.isfinite(float(gyr.sum() + acc.sum())):
-                self._flag("invalid_sample", t)
-                return None
-            return self._push_imu(t, gyr, acc)
+            return self._push_imu(sample.t, sample.gyr, sample.acc)
         if isinstance(sample, RobotSample):
-            if not self._valid_time(t, st.t_rob):
-                return None
-            e, w, p = sample.elbow, sample.wrist_cuff, sample.proximal_cuff
-            if (e.shape != (3,) or w.shape != (3,) or p.shape != (3,)
-                    or not math.isfinite(float(e.sum() + w.sum() + p.sum()))):
-                self._flag("invalid_sample", t)
-                return None
             return self._push_robot(sample)
         return None  # other sample types are not ours
 
-    def _valid_time(self, t: float, t_own: float | None) -> bool:
-        """False to reject a sample for its time. A time more than ``time_jump_s`` ahead of
-        the newest sample, or behind its own stream's newest, is a jump: rejected as a stray
-        until it has lasted 0.5 s (``JumpConfirmation``), then the tracker restarts at it."""
-        st = self._st
-        if not math.isfinite(t):
-            self._flag("invalid_sample", st.t_last if st.t_last is not None else 0.0)
-            return False
-        if st.t_last is not None:
-            if t - st.t_last > self.config.time_jump_s or (t_own is not None and t_own - t > self.config.time_jump_s):
-                if self._jump.jumped(t):
-                    self._restart(t)
-                    self._flag("time_jump", t)
-                    return True
-                self._flag("time_jump", st.t_last)
-                return False
-            self._jump.normal()
-        return True
-
-    def _flag(self, name: str, t: float) -> None:
-        self._st.flag_until[name] = t + self.config.flag_hold_s
-
-    def _restart(self, t: float) -> None:
-        """Forget everything time-dependent (time jump): the state, the orientation (its
-        bias kept), the slack detector's reference, the heading."""
+    def _restart(self) -> None:
+        """Forget everything time-dependent (a confirmed clock jump): the state, the
+        orientation (its bias kept), the slack detector's reference, the heading."""
         self._st = InertialState.empty(self.coeffs, reestimating=True)
         self.orientation.reset(keep_bias=True)
         if self.slack is not None:
@@ -294,12 +262,8 @@ class InertialTracker:
 
     def _push_imu(self, t: float, gyr: np.ndarray, acc: np.ndarray) -> TrackingState | None:
         st = self._st
-        if st.t_imu is not None:
-            if t <= st.t_imu:
-                self._flag("time_jump", max(t, st.t_last))  # held from now, not from the stale stamp
-                return None
-            if t - st.t_imu > self.config.lost_timeout_s:
-                self._after_imu_gap(t, t - st.t_imu, acc)
+        if st.t_imu is not None and t - st.t_imu > self.config.lost_timeout_s:
+            self._after_imu_gap(t, t - st.t_imu, acc)
         self.orientation.update(gyr, acc)
         q = self.orientation.get_quat()
         if st.rest.drift.active and st.t_imu is not None:
@@ -311,25 +275,18 @@ class InertialTracker:
         st.imu.data["drift"][i] = st.rest.drift.value
         st.quat = q
         st.t_imu = t
-        st.t_last = t if st.t_last is None or t > st.t_last else st.t_last
-        if st.t_rob is None or t - st.t_rob > self.config.lost_timeout_s:
-            if t - st.t_pub >= self.coeffs.publish_period_s and st.t_rob is not None:
-                return self._publish(t, None)
+        if st.t_rob is not None and self.guard.silent("robot", t) and t - st.t_pub >= self.coeffs.publish_period_s:
+            return self._publish(t, None)
         return None
 
     def _push_robot(self, s: RobotSample) -> TrackingState | None:
         t = s.t
         st = self._st
-        if st.t_rob is not None:
-            if t <= st.t_rob:
-                self._flag("time_jump", max(t, st.t_last))
-                return None
         slack = self.slack is not None and self.slack.check(t, s.wrist_cuff, s.proximal_cuff)
         gap = st.t_good is not None and t - st.t_good > self.config.lost_timeout_s
         st.t_rob = t
-        st.t_last = t if st.t_last is None or t > st.t_last else st.t_last
         if slack:
-            self._flag("rope_slack", t)
+            self.guard.hold("rope_slack", t)
             if not gap and len(st.robot) >= 2:
                 # keep the heading window's sampling uniform: the elbow extrapolated at constant
                 # velocity stands in for the rejected one (a short burst; a longer one is a gap)
@@ -425,15 +382,13 @@ class InertialTracker:
     def _publish(self, t: float, s: RobotSample | None, slack: bool = False) -> TrackingState:
         st = self._st
         flags = []
-        imu_lost = st.t_imu is None or t - st.t_imu > self.config.lost_timeout_s
-        robot_lost = s is None
+        imu_lost = self.guard.silent("imu", t)
+        robot_lost = s is None  # published on an IMU sample: the robot is silent (``guard.silent``)
         if imu_lost:
             flags.append("imu_lost")
         if robot_lost:
             flags.append("robot_lost")
-        for name, until in st.flag_until.items():
-            if t <= until:
-                flags.append(name)
+        flags += self.guard.flags(t)
         if st.reestimating:
             flags.append("heading_reestimating")
         if st.t_imu is not None:
@@ -468,7 +423,8 @@ class InertialTracker:
             status = CONVERGING
         out = TrackingState(t=t, shoulder=shoulder, elbow=elbow, hand=hand, nominal_shoulder=self.nominal_shoulder,
                             upper_arm_quat=q_RA, elbow_angle=angle, heading_offset=delta, status=status,
-                            flags=tuple(flags), convergence=self.heading.convergence,
+                            flags=tuple(flags), flag_details=self.guard.details(flags),
+                            convergence=self.heading.convergence,
                             body_calibration=self.body_calibration)
         self.state = out
         st.t_pub = t

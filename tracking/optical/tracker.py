@@ -25,6 +25,13 @@ often a compensating one. m1 -> no arm pose and no GH angles, the shoulder from 
 elbow from the encoders alone (``exo_arm``, ~2 cm; it keeps the hand on the forearm).
 Neither marker: no shoulder, status LOST.
 
+Streams: every sample passes the stream guard first (``tracking.stream_guard``: encoder
+and image plausibility, time stamps, device identity; its flags are published). While a
+camera or the encoders have been silent for ``lost_timeout_s`` (0.3 s) no frame pair can be
+estimated: the tracker publishes LOST states (no shoulder, so nothing is judged) at the
+camera rate on whatever samples still come, flagged ``camera_lost`` / ``exo_lost``; encoder
+values are never extrapolated across such a gap.
+
 ``make_exoskeleton_angle_tracker``: the prevailing approach the paper criticises: the
 arm pose read off the exoskeleton's upper-arm link (its fitting-posture offset applied),
 referred to a fixed shoulder girdle (the fitting posture's).
@@ -44,13 +51,14 @@ from tracking.geometry.camera import CameraIntrinsics
 from tracking.geometry.exoskeleton_links import CAMERA_LINKS, HAND_LINK, UPPER_ARM_LINK
 from tracking.geometry.optical_calibration import OpticalCalibration
 from tracking.geometry.se3 import quat_from_R
-from tracking.hal import CameraFrame, ExoSample, Sample, SourceInfo
+from tracking.hal import CameraFrame, ExoSample, Sample, SourceInfo, stream_key
 from tracking.optical.exo_kinematics import ExoKinematics
 from tracking.optical.markers import DETECTORS, MarkerPose
 from tracking.optical.pnp import detect_marker_pnp
 from tracking.optical.pose_chain import arm_gh_angles, arm_pose, joint_from_marker, marker_in_exo
 from tracking.optical.smoothing import PoseAlphaBeta
 from tracking.state import DEGRADED, LOST, OK, TrackingState
+from tracking.stream_guard import Admission, StreamGuard
 from tracking.tracker_config import TrackerConfig
 
 ALL_DETECTORS = dict(DETECTORS, pnp=detect_marker_pnp)
@@ -146,14 +154,12 @@ class _ExoJoints:
         self.n = n
         self.hist: deque = deque(maxlen=2)
 
-    def push(self, s: ExoSample) -> bool:
-        q = np.asarray(s.joints, float)
-        if q.shape != (self.n,) or not np.all(np.isfinite(q)):
-            return False
-        if self.hist and s.t <= self.hist[-1][0]:
-            return False
-        self.hist.append((s.t, q))
-        return True
+    def push(self, s: ExoSample) -> None:
+        """One encoder sample the stream guard admitted (its shape, values and time checked)."""
+        self.hist.append((s.t, np.asarray(s.joints, float)))
+
+    def clear(self) -> None:
+        self.hist.clear()
 
     def at(self, t: float) -> np.ndarray | None:
         if not self.hist:
@@ -208,13 +214,26 @@ class OpticalTracker:
         self.keep_history = keep_history
         self.history: list[FrameEstimate] = []
         self.state: TrackingState | None = None
-        self._flags: set[str] = set()
+        self.guard = StreamGuard(info, config)
+        self.t_start: float | None = None  # first admitted sample, s
+        self.t_pub = -np.inf  # last published state, s
 
     def push(self, sample: Sample) -> TrackingState | None:
+        admission = self.guard.admit(sample)
+        if admission is Admission.REFUSE:
+            return self._lost_streams(self.guard.last(stream_key(sample)))
+        if admission is Admission.RESTART:  # the clock jumped for good: forget the old one's samples
+            self.joints.clear()
+            self.pending.clear()
+            self.last_m0_t = -np.inf
+            if self.smoothers is not None:
+                for f in self.smoothers.values():
+                    f.reset()
+        if self.t_start is None:
+            self.t_start = sample.t
         if isinstance(sample, ExoSample):
-            if not self.joints.push(sample):
-                self._flags.add("invalid_sample")
-            return None
+            self.joints.push(sample)
+            return self._lost_streams(sample.t)
         if not isinstance(sample, CameraFrame) or sample.camera_id not in ("r0", "r1"):
             return None
         pose = self.detect(sample.rgb, sample.depth, self.intr)
@@ -226,22 +245,57 @@ class OpticalTracker:
                 pose.T = f.update(sample.t, pose.T)
         self.pending[sample.camera_id] = (sample.t, pose)
         if len(self.pending) < 2:
-            return None
+            return self._lost_streams(sample.t)
         (t0, p0), (t1, p1) = self.pending["r0"], self.pending["r1"]
         if abs(t0 - t1) > self.half_period:  # frames of different exposures: keep the newer one
             older = "r0" if t0 < t1 else "r1"
             del self.pending[older]
-            return None
+            return self._lost_streams(sample.t)
         self.pending.clear()
         self.state = self._estimate(max(t0, t1), p0, p1)
+        self.t_pub = self.state.t
+        return self.state
+
+    def _lost_flags(self, t: float) -> list[str]:
+        """``camera_lost`` / ``exo_lost`` for the streams silent at t (``StreamGuard.silent``;
+        a stream never seen counts once the session has run ``lost_timeout_s``)."""
+        g = self.guard
+        started = self.t_start is not None and t - self.t_start > g.lost_timeout_s
+        flags = []
+        if any(g.silent(f"camera_{c}", t) and (started or g.last(f"camera_{c}") is not None) for c in ("r0", "r1")):
+            flags.append("camera_lost")
+        if g.silent("exo", t) and (started or g.last("exo") is not None):
+            flags.append("exo_lost")
+        return flags
+
+    def _lost_streams(self, t: float | None) -> TrackingState | None:
+        """While a camera or the encoders are silent no frame pair can be estimated: a LOST
+        state (no shoulder; the encoders' elbow and hand while they are alive) at the camera
+        rate, on whatever samples still come, with the flags saying which stream is gone."""
+        if t is None or t - self.t_pub < 2.0 * self.half_period - 1e-9:
+            return None
+        lost = self._lost_flags(t)
+        if not lost:
+            return None
+        flags = lost + self.guard.flags(t)
+        elbow = hand = None
+        q = None if "exo_lost" in lost else self.joints.at(t)
+        if q is not None:
+            links = self.kin.link_poses(q, (UPPER_ARM_LINK, ELBOW_LINK, WRIST_LINK))
+            elbow = exo_arm(links, self.cal)[2]
+            hand = wrist_estimate(links, elbow, self.cal.forearm_length)
+        self.state = TrackingState(t, None, elbow, hand, self.nominal, status=LOST, flags=tuple(sorted(set(flags))),
+                                   flag_details=self.guard.details(flags))
+        self.t_pub = t
         return self.state
 
     def _estimate(self, t: float, p0: MarkerPose, p1: MarkerPose) -> TrackingState:
-        flags = set(self._flags)
-        self._flags.clear()
-        q = self.joints.at(t)
-        if q is None:
-            return TrackingState(t, None, None, None, self.nominal, status=LOST, flags=tuple(sorted(flags | {"exo_lost"})))
+        flags = set(self.guard.flags(t))
+        q = None if self.guard.silent("exo", t) else self.joints.at(t)
+        if q is None:  # no encoder values of now: the camera poses are unknown
+            flags.add("exo_lost")
+            return TrackingState(t, None, None, None, self.nominal, status=LOST, flags=tuple(sorted(flags)),
+                                 flag_details=self.guard.details(flags))
         links = self.kin.link_poses(q, ("l0", UPPER_ARM_LINK, ELBOW_LINK, WRIST_LINK))
         cams = {c: links[CAMERA_LINKS[c]] @ self.cal.T_cam_link[c] for c in ("r0", "r1")}  # Eq. 6
         T_m0 = marker_in_exo(cams["r0"], p0.T) if p0.T is not None else None  # Eq. 7
@@ -270,12 +324,14 @@ class OpticalTracker:
         status = DEGRADED if flags & {"marker_m0_unseen", "marker_m1_unseen"} else OK
         if p_gh is None:
             self._record(t, None, T_m1, None, None, p0.status, p1.status)
-            return TrackingState(t, None, p_elw, hand, self.nominal, status=LOST, flags=tuple(sorted(flags)))
+            return TrackingState(t, None, p_elw, hand, self.nominal, status=LOST, flags=tuple(sorted(flags)),
+                                 flag_details=self.guard.details(flags))
         if self.nominal is None:
             self.nominal = p_gh.copy()
         if T_m1 is None:
             self._record(t, T_m0, None, None, None, p0.status, p1.status)
-            return TrackingState(t, p_gh, p_elw, hand, self.nominal, status=status, flags=tuple(sorted(flags)))
+            return TrackingState(t, p_gh, p_elw, hand, self.nominal, status=status, flags=tuple(sorted(flags)),
+                                 flag_details=self.guard.details(flags))
         T_arm = arm_pose(p_gh, p_elw, T_m1[:3, :3], self.cal.T_arm_m1[:3, :3])
         gh = arm_gh_angles(T_m0, self.cal.T_G_m0, T_arm) if T_m0 is not None else None  # Eq. 10, YXZ
         self._record(t, T_m0, T_m1, T_arm, gh, p0.status, p1.status)
@@ -283,7 +339,7 @@ class OpticalTracker:
         return TrackingState(t, p_gh, p_elw, hand, self.nominal,
                              upper_arm_quat=quat_from_R(segment_rot_from_paper(T_arm[:3, :3])),
                              elbow_angle=elbow_angle, gh_angles=gh, status=status, flags=tuple(sorted(flags)),
-                             convergence=1.0)
+                             flag_details=self.guard.details(flags), convergence=1.0)
 
     def _record(self, *args) -> None:
         if self.keep_history:
@@ -303,8 +359,10 @@ class ExoskeletonAngleTracker:
 
     def __init__(self, info: SourceInfo, config: TrackerConfig | None = None, calibration=None,
                  keep_history: bool = False):
-        _check_info(info, config if config is not None else TrackerConfig.from_source(info), need_cameras=False)
+        config = config if config is not None else TrackerConfig.from_source(info)
+        _check_info(info, config, need_cameras=False)
         self.info = info
+        self.guard = StreamGuard(info, config)
         self.cal = calibration or OpticalCalibration.from_params(info.params, cameras=())
         self.kin = ExoKinematics(info.exo_joints, self.cal.exo_base)
         self.n = len(info.exo_joints)
@@ -316,12 +374,19 @@ class ExoskeletonAngleTracker:
         self.state: TrackingState | None = None
 
     def push(self, sample: Sample) -> TrackingState | None:
+        admission = self.guard.admit(sample)
         if not isinstance(sample, ExoSample):
             return None
-        q = np.asarray(sample.joints, float)
-        if q.shape != (self.n,) or not np.all(np.isfinite(q)):
-            self.state = TrackingState(sample.t, None, None, None, self.nominal, status=LOST, flags=("invalid_sample",))
+        if admission is Admission.REFUSE:  # said at the encoders' own clock, never at a refused stamp
+            t = self.guard.last("exo")
+            if t is None:
+                return None
+            flags = self.guard.flags(t)
+            self.state = TrackingState(t, None, None, None, self.nominal, status=LOST, flags=tuple(flags),
+                                       flag_details=self.guard.details(flags))
             return self.state
+        q = np.asarray(sample.joints, float)
+        flags = self.guard.flags(sample.t)
         links = self.kin.link_poses(q, (UPPER_ARM_LINK, ELBOW_LINK, WRIST_LINK))
         T_arm, shoulder, elbow = exo_arm(links, self.cal)
         gh = arm_gh_angles(np.eye(4), self.cal.T_G_E_rest, T_arm)
@@ -331,7 +396,8 @@ class ExoskeletonAngleTracker:
         self.state = TrackingState(sample.t, shoulder, elbow, wrist_estimate(links, elbow, self.cal.forearm_length),
                                    self.nominal,
                                    upper_arm_quat=quat_from_R(segment_rot_from_paper(T_arm[:3, :3])),
-                                   elbow_angle=elbow_angle, gh_angles=gh, status=OK, convergence=1.0)
+                                   elbow_angle=elbow_angle, gh_angles=gh, status=OK, flags=tuple(flags),
+                                   flag_details=self.guard.details(flags), convergence=1.0)
         return self.state
 
     def diagnostics(self) -> list[FrameEstimate] | None:
