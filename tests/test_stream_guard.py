@@ -160,3 +160,15 @@ def test_a_device_announcing_another_session_is_foreign():
 def test_every_guard_flag_has_a_message():
     assert {"invalid_sample", "time_jump", "foreign_device", "imu_lost", "robot_lost", "exo_lost",
             "camera_lost"} <= set(FLAG_MESSAGES)
+
+
+def test_with_a_local_clock_stamps_far_from_it_are_refused_and_never_a_new_clock():
+    now = [10.0]
+    g = StreamGuard(INFO, TrackerConfig(), now=lambda: now[0])
+    assert g.admit(_imu(9.9)) is Admission.ACCEPT
+    got = [g.admit(_imu(100.0 + k / 100)) for k in range(80)]  # 0.8 s of a clock 90 s ahead
+    assert set(got) == {Admission.REFUSE} and g.clock_shift == 0.0
+    assert g.admit(_robot(2.0)) is Admission.REFUSE  # 8 s behind now: stale
+    assert g.refused == {("imu", "time_jump"): 80, ("robot", "time_jump"): 1}
+    now[0] = 10.1
+    assert g.admit(_imu(10.05)) is Admission.ACCEPT

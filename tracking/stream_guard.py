@@ -22,7 +22,9 @@ uses it; what the guard refuses never reaches the estimator. Per stream (``hal.s
    jumped clock has lasted 0.5 s of its own consistent time (``JumpConfirmation``), then
    accepted as the new clock: admission ``RESTART`` (the tracker forgets its time-dependent
    state), the guard's clocks restart there and ``clock_shift`` grows by the jump (a paced
-   replay re-bases on it, so a jumped recording never stalls the others).
+   replay re-bases on it, so a jumped recording never stalls the others). With a local
+   clock (``use_clock``: a live source's time now), a stamp more than ``time_jump_s`` from
+   it either way is refused too, and never confirmed as a jump.
 
 Loss is judged on the accepted samples only: ``silent(stream, t)`` is True when the stream
 has had no accepted sample for more than ``TrackerConfig.lost_timeout_s`` (0.3 s) at time t
@@ -38,6 +40,7 @@ from __future__ import annotations
 
 import math
 from enum import IntEnum
+from typing import Callable
 
 import numpy as np
 
@@ -87,14 +90,28 @@ def _vec_problem(stream: str, name: str, v, n: int, limit: float, unit: str, lo:
     return None
 
 
+def _ok3(v, limit: float) -> bool:
+    """``v`` is a (3,) ndarray with every value in [-limit, limit] (the fast path: plain
+    float comparisons, False for NaN and inf)."""
+    if type(v) is not np.ndarray or v.shape != (3,):
+        return False
+    x, y, z = v.tolist()
+    return abs(x) <= limit and abs(y) <= limit and abs(z) <= limit
+
+
 def sample_problem(sample: Sample, stream: str, n_joints: int | None = None) -> str | None:
     """None when the sample's values are plausible for its stream format, else a text naming
     the stream, the field, the value and the range. n_joints: ExoSample.joints length
     (the source's ``exo_joints``), None for any."""
     if isinstance(sample, ImuSample):
+        if _ok3(sample.gyr, GYRO_MAX_RAD_S) and _ok3(sample.acc, ACC_MAX_M_S2):
+            return None
         return (_vec_problem(stream, "gyr", sample.gyr, 3, GYRO_MAX_RAD_S, "rad/s")
                 or _vec_problem(stream, "acc", sample.acc, 3, ACC_MAX_M_S2, "m/s^2"))
     if isinstance(sample, RobotSample):
+        if (_ok3(sample.wrist_cuff, POSITION_MAX_M) and _ok3(sample.proximal_cuff, POSITION_MAX_M)
+                and _ok3(sample.elbow, POSITION_MAX_M) and sample.rope_length is None and sample.deflection is None):
+            return None
         p = (_vec_problem(stream, "wrist_cuff", sample.wrist_cuff, 3, POSITION_MAX_M, "m")
              or _vec_problem(stream, "proximal_cuff", sample.proximal_cuff, 3, POSITION_MAX_M, "m")
              or _vec_problem(stream, "elbow", sample.elbow, 3, POSITION_MAX_M, "m"))
@@ -182,9 +199,12 @@ class StreamGuard:
     """Per-stream admission of samples; see the module docstring.
 
     info: the source (its ``exo_joints`` fix the encoder sample's length). config: the
-    session's TrackerConfig (``lost_timeout_s``, ``time_jump_s``, ``flag_hold_s``)."""
+    session's TrackerConfig (``lost_timeout_s``, ``time_jump_s``, ``flag_hold_s``).
+    now: the local clock on the samples' time axis (s; a live source's), or None (a
+    replay, a simulation: no clock but the samples'); set with ``use_clock``."""
 
-    def __init__(self, info: SourceInfo, config: TrackerConfig):
+    def __init__(self, info: SourceInfo, config: TrackerConfig, now: Callable[[], float] | None = None):
+        self.now = now
         self.lost_timeout_s = config.lost_timeout_s
         self.time_jump_s = config.time_jump_s
         self.flag_hold_s = config.flag_hold_s
@@ -199,6 +219,12 @@ class StreamGuard:
         self._pinned: dict[str, DeviceIdentity] = {}
         self._pending: dict[str, list[tuple[float, DeviceIdentity]]] = {}  # identities not yet in force
         self._foreign: dict[str, str] = {}  # stream -> "different device: ..." while refused
+
+    def use_clock(self, now: Callable[[], float] | None) -> None:
+        """Check stamps against this local clock from now on (a live source's time now on
+        the samples' clock, s): a sample more than ``time_jump_s`` ahead of it or behind it
+        is refused (``time_jump``) and never taken for a new clock."""
+        self.now = now
 
     # -- identity -------------------------------------------------------------------------
     def observe(self, event: StreamStatus) -> None:
@@ -234,6 +260,10 @@ class StreamGuard:
             return self._refuse(key, "invalid_sample", problem, t)
         if not math.isfinite(t):
             return self._refuse(key, "invalid_sample", f"{key}: time stamp {t!r}", t)
+        if self.now is not None:
+            ahead = t - self.now()
+            if abs(ahead) > self.time_jump_s:  # the local clock is the truth: never a new clock
+                return self._refuse(key, "time_jump", f"{key}: time {t:.3f} s, {ahead:+.3f} s from the local clock", t)
         own = self._last.get(key)
         ref = self._t_ref
         if ref is not None:

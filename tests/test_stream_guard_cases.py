@@ -1,0 +1,177 @@
+"""Issue 11, the stream guard's cases: a silent robot, a stray time stamp, an absurd finite
+value and silent optical streams, each through the public entry points (tracker factory,
+session runner, the play command)."""
+import dataclasses
+import json
+import math
+
+import numpy as np
+import pytest
+
+from tracking.hal import ImuSample, RobotSample
+from tracking.sim.analytic_arm import synthetic_session
+from tracking.state import make_tracker
+
+
+# -- 1. the robot silent for 2 s or more while the IMU keeps sending ---------------------------
+def test_the_hand_trail_keeps_its_shape_when_the_hand_is_gone_for_longer_than_the_trail():
+    from game import hud
+    from game.exercise import TRAIL_S, Exercise, session_path
+    from game.settings import PatientSettings
+    from tracking.level import load_level
+    from tracking.state import OK, TrackingState
+
+    level = load_level("rectangle")
+    nominal = np.array([0.05, -0.15, 0.92])
+    ex = Exercise(level, session_path(level, nominal, "right"), PatientSettings())
+    hand = nominal + [0.0, 0.35, -0.2]
+    for k in range(25):
+        ex.update(TrackingState(k / 25, nominal, hand - [0, 0.2, 0], hand, nominal, status=OK))
+    for k in range(1, int((TRAIL_S + 0.5) * 25)):  # robot lost: no hand, no elbow
+        ex.update(TrackingState(1.0 + k / 25, None, None, None, nominal, status="degraded", flags=("robot_lost",)))
+    trail = ex.trail()
+    assert trail.shape == (0, 3)
+    assert hud.smooth_trail(trail)[:, :2].shape == (0, 2)  # what the play scene draws
+
+
+@pytest.mark.slow
+def test_a_robot_sending_nan_for_3_s_does_not_crash_a_headless_session(tmp_path):
+    import main
+
+    faults = tmp_path / "faults.toml"
+    faults.write_text('[[fault]]\nkind = "nan"\nstream = "robot"\nstart = 30.0\nduration = 3.0\n')
+    out = tmp_path / "out"
+    assert main.main(["play", "--headless", "--exercise", "rectangle", "--subject", "S1", "--profile", "proper",
+                      "--duration", "30", "--out", str(out), "--screenshot-every", "0.5", "--faults",
+                      str(faults)]) == 0
+    data = json.loads((out / "session.json").read_text())
+    assert data["complete"] and len(data["cycles"]) >= 3
+    assert data["stream_guard"]["refused"]["robot"]["invalid_sample"] >= 70  # 3 s at 25 Hz
+
+
+# -- 4. one bad time stamp must not hold back the rest of the session ------------------------
+class _Restamped:
+    """A source whose one sample (the first of ``stream`` at or after ``at`` s) gets the
+    stamp ``stamp`` (absolute) or its own plus ``shift``; samples otherwise unchanged."""
+
+    def __init__(self, source, stream, at, stamp=None, shift=None):
+        self.inner, self.info, self.truth = source, source.info, source.truth
+        self.stream, self.at, self.stamp, self.shift = stream, at, stamp, shift
+
+    def __iter__(self):
+        done = False
+        for s in self.inner:
+            if not done and s.stream == self.stream and s.t >= self.at:
+                done = True
+                s = dataclasses.replace(s, t=self.stamp if self.stamp is not None else s.t + self.shift)
+            yield s
+
+    def close(self):
+        self.inner.close()
+
+
+def _play(source, seconds=40.0, step=0.05):
+    from game.runner import PlayFor, SessionRunner
+    from game.settings import PatientSettings
+    from tracking.level import load_level
+
+    r = SessionRunner(source, PatientSettings(), load_level("rectangle"), end=PlayFor(seconds))
+    t = 0.0
+    while not r.finished and t < 400.0:  # bounded: a held-back source never finishes
+        t += step
+        r.advance_to(t)
+    return r
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("stamp, shift", [(math.inf, None), (None, 1e9), (None, -1e9)])
+def test_one_bad_stamp_is_refused_and_the_session_plays_on(stamp, shift):
+    from tracking.sim.source import SimulatedSource
+
+    src = SimulatedSource("S1", "proper", level="rectangle", seed=2, duration=70.0)
+    r = _play(_Restamped(src, "robot", 15.0, stamp, shift))
+    assert r.exhausted or r.finished
+    data = r.close()
+    assert len(data["cycles"]) >= 3  # about 40 s of play at the level's pace
+    assert sum(data["stream_guard"]["refused"]["robot"].values()) == 1
+
+
+def test_a_stray_stamp_is_neither_held_back_nor_used_by_a_paced_replay():
+    from game.runner import feed_for
+
+    info, samples, _ = synthetic_session(3.0, seed=1)
+    i_rob = next(i for i, s in enumerate(samples) if isinstance(s, RobotSample) and s.t >= 1.0)
+    i_imu = next(i for i, s in enumerate(samples) if isinstance(s, ImuSample) and s.t >= 1.5)
+    bad = list(samples)
+    bad[i_rob] = dataclasses.replace(bad[i_rob], t=math.inf)
+    bad[i_imu] = dataclasses.replace(bad[i_imu], t=bad[i_imu].t + 1e9)
+
+    class Iterated:
+        def __init__(self):
+            self.info, self.truth = info, None
+
+        def __iter__(self):
+            return iter(bad)
+
+        def close(self):
+            pass
+
+    tracker = make_tracker(info, None, "conventional")
+    feed = feed_for(Iterated(), tracker.guard)
+    states = [st for s in feed.take(2.5) if (st := tracker.push(s)) is not None]
+    t_last = max(s.t for s in samples if isinstance(s, RobotSample) and s.t - samples[0].t <= 2.5)
+    assert states[-1].t == t_last  # everything up to the game time came
+    assert all(math.isfinite(s.t) and s.t < 3.0 for s in states)
+    assert any("invalid_sample" in s.flags for s in states if 1.0 < s.t < 2.0)
+    assert any("time_jump" in s.flags for s in states if 1.5 < s.t < 2.5)
+
+
+# -- 5. a finite absurd value ------------------------------------------------------------------
+@pytest.mark.parametrize("method", ["default", "published", "conventional"])
+def test_an_absurd_finite_value_is_refused_by_plausibility_naming_the_stream(method):
+    info, samples, _ = synthetic_session(30.0, seed=3)
+    tracker = make_tracker(info, None, method)
+    states = []
+    for s in samples:
+        if isinstance(s, ImuSample) and 12.0 <= s.t < 12.01:
+            s = ImuSample(s.t, np.array([1e300, 0.0, 0.0]), s.acc)
+        if isinstance(s, RobotSample) and 20.0 <= s.t < 20.04:
+            s = dataclasses.replace(s, elbow=np.array([0.0, 1e300, 0.0]))
+        if (st := tracker.push(s)) is not None:
+            states.append(st)
+            for v in (st.shoulder, st.elbow, st.hand):
+                assert v is None or np.isfinite(v).all()
+    assert states[-1].t > 29.0
+    near_imu = [s for s in states if 12.0 < s.t < 12.9]
+    near_robot = [s for s in states if 20.0 < s.t < 20.9]
+    assert near_imu and all("invalid_sample" in s.flags for s in near_imu)
+    assert any(m.startswith("invalid sensor sample rejected: imu: gyr = 1e+300") for m in near_imu[0].messages())
+    assert near_robot and any("robot: elbow = 1e+300" in m for m in near_robot[0].messages())
+    assert "invalid_sample" not in states[-1].flags
+
+
+# -- the optical tracker: the same loss handling ---------------------------------------------
+@pytest.fixture(scope="module")
+def exo_run():
+    from tracking.sim.exo_source import SimulatedExoSource
+
+    src = SimulatedExoSource("COMB", "S1", samples=60)  # 0.9 s at 66.6 Hz
+    samples = list(src)
+    yield src.info, samples
+    src.close()
+
+
+@pytest.mark.parametrize("silent, flag", [("camera_r1", "camera_lost"), ("exo", "exo_lost")])
+def test_the_optical_tracker_says_which_stream_is_silent_and_judges_nothing_meanwhile(exo_run, silent, flag):
+    from tracking.hal import stream_key
+
+    info, samples = exo_run
+    tracker = make_tracker(info)
+    kept = [s for s in samples if not (stream_key(s) == silent and s.t >= 0.3)]
+    states = [st for s in kept if (st := tracker.push(s)) is not None]
+    tracker.close()
+    before = [s for s in states if s.t < 0.3]
+    late = [s for s in states if s.t > 0.65]
+    assert before and not any(flag in s.flags for s in before)
+    assert late and all(flag in s.flags and s.status == "lost" and not s.usable for s in late)
+    assert len(late) >= 10  # it keeps publishing at about the camera rate
