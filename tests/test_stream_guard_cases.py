@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from tracking.hal import ImuSample, RobotSample
+from tracking.hal import DeviceIdentity, ImuSample, RobotSample, StreamState, StreamStatus
 from tracking.sim.analytic_arm import synthetic_session
 from tracking.state import make_tracker
 
@@ -175,3 +175,74 @@ def test_the_optical_tracker_says_which_stream_is_silent_and_judges_nothing_mean
     assert before and not any(flag in s.flags for s in before)
     assert late and all(flag in s.flags and s.status == "lost" and not s.usable for s in late)
     assert len(late) >= 10  # it keeps publishing at about the camera rate
+
+
+# -- device identity through the session runner ----------------------------------------------
+class _LiveWithReconnects:
+    """A tracking.hal.LiveSource over samples, 0.1 s a poll; a poll that reaches an
+    ``(t, stream, identity)`` of ``reconnects`` records its StreamStatus event first, as the
+    LSL layer does when a stream reconnects."""
+
+    truth = None
+
+    def __init__(self, info, samples, reconnects):
+        self.info, self.samples, self.i = info, samples, 0
+        self.reconnects = list(reconnects)
+        self.events, self.clock_offsets, self.origin = [], [], 0.0
+        self._t = samples[0].t
+
+    def poll(self):
+        self._t += 0.1
+        while self.reconnects and self.reconnects[0][0] <= self._t:
+            t, stream, identity = self.reconnects.pop(0)
+            self.events.append(StreamStatus(t, stream, StreamState.OK, identity))
+        j = self.i
+        while j < len(self.samples) and self.samples[j].t <= self._t:
+            j += 1
+        out, self.i = self.samples[self.i:j], j
+        return out
+
+    @property
+    def ended(self):
+        return self.i >= len(self.samples)
+
+    def health(self):
+        return {}
+
+    def __iter__(self):  # pragma: no cover - a live source is polled
+        raise AssertionError("iterated a live source")
+
+    def close(self):
+        pass
+
+
+def test_a_foreign_outlet_on_the_robot_stream_is_refused_until_the_pinned_device_returns():
+    from game.runner import SessionRunner, UntilSourceEnds
+    from game.settings import PatientSettings
+    from tracking.level import load_level
+
+    info, samples, _ = synthetic_session(16.0, seed=4)
+    device = DeviceIdentity("rehab-robot", "robot-7", "lab-pc", "sess-1", "uid-1")
+    foreign = DeviceIdentity("rehab-robot", "robot-7", "visitor-laptop", "sess-9", "uid-2")
+    back = dataclasses.replace(device, uid="uid-3")  # the device restarted: a new outlet, the same device
+    reconnects = [(0.0, "robot", device), (0.0, "imu", dataclasses.replace(device, name="rehab-imu")),
+                  (5.0, "robot", foreign), (10.0, "robot", back)]
+    tracker = make_tracker(info, None, "conventional")
+    r = SessionRunner(_LiveWithReconnects(info, samples, reconnects), PatientSettings(), load_level("rectangle"),
+                      tracker=tracker, end=UntilSourceEnds())
+    states = []
+    t = 0.0
+    while not r.exhausted and t < 60.0:
+        t += 0.1
+        r.advance_to(t)
+        if r.state is not None and (not states or r.state is not states[-1]):
+            states.append(r.state)
+    taken = [s for s in states if 5.4 < s.t < 9.9]
+    assert taken and all("foreign_device" in s.flags and "robot_lost" in s.flags and not s.usable for s in taken)
+    assert any("different device on robot: hostname: 'lab-pc' != 'visitor-laptop'" in m for m in taken[0].messages())
+    assert all(s.elbow is None for s in taken)  # nothing of the foreign outlet is used
+    after = [s for s in states if s.t > 11.5]
+    assert after and not any("foreign_device" in s.flags or "robot_lost" in s.flags for s in after)
+    data = r.close()
+    assert data["stream_guard"]["refused"]["robot"]["foreign_device"] == pytest.approx(5.0 * 25, abs=2)
+    assert data["stream_guard"]["pinned"]["robot"]["hostname"] == "lab-pc"
