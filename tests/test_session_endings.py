@@ -96,6 +96,7 @@ class FailingTracker:
 
     def __init__(self, tracker, after_s):
         self.tracker, self.after_s = tracker, after_s
+        self.guard = tracker.guard  # Tracker.guard: the wrapped tracker's
 
     def push(self, s):
         if s.t >= self.after_s:
