@@ -184,6 +184,7 @@ class _LiveWithReconnects:
     LSL layer does when a stream reconnects."""
 
     truth = None
+    end_reason = None  # ends as a recording does, never for a fault
 
     def __init__(self, info, samples, reconnects):
         self.info, self.samples, self.i = info, samples, 0
