@@ -93,3 +93,12 @@ def elbow_angle_scalar(x_A, x_C) -> float:
     cx, cy, cz = (float(v) for v in x_C)
     crx, cry, crz = ay * cz - az * cy, az * cx - ax * cz, ax * cy - ay * cx
     return math.atan2(math.sqrt(crx * crx + cry * cry + crz * crz), ax * cx + ay * cy + az * cz)
+
+
+def axis_in_R(delta: float | None, q_IS, q_SA=None) -> np.ndarray:
+    """x_A (3,) in R for one sample (Eq. 9-10); without a heading (delta None) only its
+    vertical component is known (the 6-D filter's inclination): x and y are NaN."""
+    x_A = np.array(pose_scalar(0.0 if delta is None else delta, q_IS, q_SA)[1])
+    if delta is None:
+        x_A[:2] = np.nan
+    return x_A

@@ -18,8 +18,12 @@ becomes the new reference.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, field
 
 import numpy as np
+
+from tracking.inertial.buffer import SampleBuffer
+from tracking.rope_geometry import direction_from_tilt
 
 
 def cuff_distance(wrist_cuff: np.ndarray, proximal_cuff: np.ndarray) -> float:
@@ -74,3 +78,236 @@ class RopeSlackDetector:
         self._slack_since = None
         self._store(d)
         return False
+
+
+# ----------------------------------------------------------------------------- IMU and robot
+
+
+DOWN = np.array([0.0, 0.0, -1.0])
+SLACK_BRIDGE_S = 2.0  # s: a slack burst up to this long is bridged in the heading window, a longer one is a gap
+
+
+def extrapolate(t: np.ndarray, elbow: np.ndarray, t_new: float) -> np.ndarray:
+    """The elbow (3,) m at t_new s, extrapolated at constant velocity from the last two rows
+    of elbow (N, 3) m at times t (N,) s: a slack sample's stand-in until the rope is taut."""
+    e0, e1 = elbow[-2], elbow[-1]
+    return e1 + (e1 - e0) * ((t_new - t[-1]) / max(t[-1] - t[-2], 1e-9))
+
+
+def append_stand_in(robot: SampleBuffer, t: float) -> None:
+    """Append the stand-in (``extrapolate``) of a slack sample at t s to the heading window's
+    robot buffer ("elbow", >= 2 rows)."""
+    tt, rows = robot.since(robot.t[robot.n - 2])
+    robot.data["elbow"][robot.append_row(t)] = extrapolate(tt, rows["elbow"], t)
+
+
+def bridgeable(t: float, t_good: float, t_buffer: float | None, lost_timeout_s: float) -> bool:
+    """The robot is back at t s after slack since t_good s (its newest clean sample) that
+    stand-ins filled up to t_buffer s: short enough (``SLACK_BRIDGE_S``) to bridge."""
+    return t - t_good <= SLACK_BRIDGE_S and t_buffer is not None and t - t_buffer <= lost_timeout_s
+
+
+def bridge_burst(robot: SampleBuffer, t_good: float, e_good: np.ndarray, t: float, elbow: np.ndarray) -> None:
+    """Replace the stand-ins after t_good s in the robot buffer by ``bridge`` from the clean
+    elbow e_good (3,) m at t_good to the clean elbow (3,) m at t s."""
+    tt, rows = robot.since(t_good + 1e-9)
+    rows["elbow"][:] = bridge(tt, t_good, e_good, t, elbow)
+
+
+def bridge(t: np.ndarray, t0: float, e0: np.ndarray, t1: float, e1: np.ndarray) -> np.ndarray:
+    """Elbow positions (N, 3) m at times t (N,) s on the line from e0 (3,) at t0 to e1 (3,)
+    at t1: what stands in for a slack burst's samples in the heading window once the rope is
+    taut again (the window's second derivative then sees no jump)."""
+    w = ((np.asarray(t, float) - t0) / (t1 - t0))[:, None]
+    return (1.0 - w) * np.asarray(e0, float) + w * np.asarray(e1, float)
+HYPOTHESES = ("wrist", "proximal", "both")  # the slack signatures' order
+
+
+def implied_shoulder(elbow: np.ndarray, x_A: np.ndarray, l_A: float) -> np.ndarray:
+    """Eq. S1 (= Eq. 12): the shoulder (3,) m that the robot's elbow (3,) m and the IMU's
+    unit upper-arm axis x_A (3,) in R imply, l_A m the upper-arm length. Components of x_A
+    that are NaN (no heading yet: x and y) stay NaN."""
+    return np.asarray(elbow, float) - l_A * np.asarray(x_A, float)
+
+
+def line_prediction(t: np.ndarray, values: np.ndarray, t_eval: float) -> np.ndarray:
+    """Eq. S2: per column of values (N, k), the least-squares line through its finite rows
+    at times t (N,) s, evaluated at t_eval; NaN for a column with fewer than 2 finite rows."""
+    out = np.full(values.shape[1], np.nan)
+    for j in range(values.shape[1]):
+        ok = np.isfinite(values[:, j])
+        if ok.sum() < 2:
+            continue
+        tt, v = t[ok] - t_eval, values[ok, j]
+        tm, vm = tt.mean(), v.mean()
+        var = float(np.sum((tt - tm) ** 2))
+        slope = float(np.sum((tt - tm) * (v - vm))) / var if var > 0 else 0.0
+        out[j] = vm - slope * tm
+    return out
+
+
+def rope_directions(deflection: np.ndarray | None) -> np.ndarray:
+    """Unit directions (2, 3) outlet to cuff of the wrist and proximal ropes, from the
+    sample's deflection angles (2, 2) rad; straight down without them."""
+    if deflection is None:
+        return np.stack([DOWN, DOWN])
+    return direction_from_tilt(np.asarray(deflection, float))
+
+
+def slack_signatures(wrist: np.ndarray, proximal: np.ndarray, elbow: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """Eq. S3: how the robot's elbow (Eq. 13) and the cuff distance move per metre of excess
+    rope, (3, 4) (elbow x, y, z, cuff distance): rows wrist rope, proximal rope, both by the
+    same excess (``HYPOTHESES``). wrist, proximal,
+    elbow: (3,) m as the robot reports them; u: (2, 3) rope directions (``rope_directions``).
+    l_p = |e - P| is the robot's own, d = |P - W|, f = (P - W)/d:
+    de/dP = I + (l_p/d)(I - f f^T), de/dW = -(l_p/d)(I - f f^T); dd/dP = f^T, dd/dW = -f^T."""
+    w, p, e = (np.asarray(v, float) for v in (wrist, proximal, elbow))
+    d = float(np.linalg.norm(p - w))
+    f = (p - w) / d
+    k = float(np.linalg.norm(e - p)) / d
+    perp = np.eye(3) - np.outer(f, f)
+    a_w = np.append(-k * perp @ u[0], -f @ u[0])
+    a_p = np.append(u[1] + k * perp @ u[1], f @ u[1])
+    return np.stack([a_w, a_p, a_w + a_p])
+
+
+def slack_scores(residual: np.ndarray, sigma: np.ndarray, signatures: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Eq. S4-S5: per hypothesis (rows of signatures (H, k) m/m), the excess eps_h (m) that
+    explains the residual (k,) m best (the implied shoulder's x, y, z and the cuff
+    distance's), weighted by its sd sigma (k,) m,
+    and its score lambda_h (sd units; one-sided, slack only adds rope). NaN components of
+    the residual (no heading) are left out."""
+    ok = np.isfinite(residual)
+    if not ok.any():
+        return np.zeros(len(signatures)), np.zeros(len(signatures))
+    y = residual[ok] / sigma[ok]
+    a = signatures[:, ok] / sigma[ok]
+    aa = np.maximum(np.sum(a * a, axis=1), 1e-12)
+    ay = a @ y
+    return ay / aa, ay / np.sqrt(aa)
+
+
+@dataclass(frozen=True)
+class ArmSlackParams:
+    """reference_s: s of clean implied shoulders behind the reference line (Eq. S2);
+    extrapolate_s: s the line goes past the newest clean sample (then it is held);
+    min_reference: clean samples needed before testing; sigma_floor_m: m, least sd of a
+    residual component; scale_history, scale_every: clean residuals behind the robust sd
+    (1.4826 MAD), recomputed every so many; on_sd / off_sd: score that starts / keeps a
+    slack episode; min_elbow_shift_m: m, least elbow displacement flagged (Eq. S6: slack that moves
+    the elbow less spoils no shoulder estimate, and is lost in the shoulder's own motion); accept_after_s: an
+    episode lasting this long is a lasting change (re-strapped cuff, a moved shoulder): the
+    reference restarts."""
+
+    reference_s: float = 0.5
+    extrapolate_s: float = 0.3
+    min_reference: int = 6
+    sigma_floor_m: float = 0.003
+    scale_history: int = 125
+    scale_every: int = 25
+    on_sd: float = 5.0
+    off_sd: float = 3.0
+    min_elbow_shift_m: float = 0.02
+    accept_after_s: float = 2.0
+
+
+@dataclass
+class ArmSlackState:
+    """The reference: clean implied shoulders (t (n,), s (n, 3)), the clean residuals
+    behind the sd, the sd (3,) m, the running episode's start (None: none) and the last
+    test's excess (m) and score per hypothesis."""
+
+    t: list = field(default_factory=list)
+    s: list = field(default_factory=list)
+    residuals: list = field(default_factory=list)
+    sigma: np.ndarray | None = None
+    since_scale: int = 0
+    episode_since: float | None = None
+    excess: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    score: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+
+class ArmSlackDetector:
+    """``check(t, wrist, proximal, elbow, deflection, x_A, l_A)`` -> True when the robot's
+    elbow disagrees with the IMU's upper arm as slack would (reject the sample).
+    x_A: (3,) unit upper-arm axis in R from the IMU, x and y NaN before the heading is
+    known; None (no IMU): no test."""
+
+    def __init__(self, params: ArmSlackParams = ArmSlackParams()):
+        self.params = params
+        self.st = ArmSlackState(sigma=np.full(4, params.sigma_floor_m * 3))
+        self.flagged = 0
+
+    def reset(self) -> None:
+        self.st = ArmSlackState(sigma=self.st.sigma)
+
+    def check(self, t: float, wrist, proximal, elbow, deflection, x_A, l_A: float) -> bool:
+        p, st = self.params, self.st
+        if x_A is None:
+            return False
+        s = np.append(implied_shoulder(elbow, x_A, l_A), cuff_distance(wrist, proximal))
+        if st.episode_since is None and st.t and t - st.t[-1] > p.reference_s:
+            self.reset()  # a gap of the streams (or a suspicious stretch), not slack: the reference is stale
+            st = self.st
+        slack = False
+        residual = None
+        if len(st.t) >= p.min_reference:
+            t_ref = min(t, st.t[-1] + p.extrapolate_s)
+            residual = s - line_prediction(np.array(st.t), np.array(st.s), t_ref)
+            sig = slack_signatures(wrist, proximal, elbow, rope_directions(deflection))
+            st.excess, st.score = slack_scores(residual, st.sigma, sig)
+            on = p.off_sd if st.episode_since is not None else p.on_sd
+            shift = st.excess * np.linalg.norm(sig[:, :3], axis=1)  # m the elbow moved (Eq. S6)
+            slack = bool(np.any((st.score >= on) & (shift >= p.min_elbow_shift_m)))
+        if slack:
+            if st.episode_since is None:
+                st.episode_since = t
+            if t - st.episode_since < p.accept_after_s:
+                self.flagged += 1
+                return True
+            self.reset()  # a lasting change: restart from here
+            return False
+        st.episode_since = None
+        if len(st.t) and t <= st.t[-1]:
+            return False
+        st.t.append(t)
+        st.s.append(s)
+        while st.t[0] < t - p.reference_s:
+            st.t.pop(0)
+            st.s.pop(0)
+        if residual is not None:
+            self._scale(residual)
+        return False
+
+    def _scale(self, residual: np.ndarray) -> None:
+        p, st = self.params, self.st
+        st.residuals.append(residual)
+        if len(st.residuals) > p.scale_history:
+            st.residuals.pop(0)
+        st.since_scale += 1
+        if st.since_scale >= p.scale_every and len(st.residuals) >= p.scale_every:
+            r = np.array(st.residuals)
+            seen = np.isfinite(r).sum(axis=0) >= p.scale_every  # x, y: once the heading is known
+            for j in np.flatnonzero(seen):
+                c = r[np.isfinite(r[:, j]), j]
+                st.sigma[j] = max(1.4826 * float(np.median(np.abs(c - np.median(c)))), p.sigma_floor_m)
+            st.since_scale = 0
+
+
+class InertialSlack:
+    """Both tests of the inertial tracker: the cuff distance (``RopeSlackDetector``,
+    tolerance_m) and the robot's elbow against the IMU's upper arm (``ArmSlackDetector``).
+    ``check(t, sample, x_A, l_A)`` -> True when the robot sample is slack."""
+
+    def __init__(self, tolerance_m: float, params: ArmSlackParams = ArmSlackParams()):
+        self.cuff = RopeSlackDetector(tolerance_m)
+        self.arm = ArmSlackDetector(params)
+
+    def reset(self) -> None:
+        self.cuff.reset()
+        self.arm.reset()
+
+    def check(self, t: float, sample, x_A, l_A: float) -> bool:
+        """sample: a ``tracking.hal.RobotSample``; x_A, l_A: as ``ArmSlackDetector.check``."""
+        arm = self.arm.check(t, sample.wrist_cuff, sample.proximal_cuff, sample.elbow, sample.deflection, x_A, l_A)
+        return self.cuff.check(t, sample.wrist_cuff, sample.proximal_cuff) or arm

@@ -13,10 +13,9 @@ Status: CONVERGING until the heading offset has converged (``convergence`` 0..1)
 DEGRADED with ``imu_lost`` / ``robot_lost`` when a stream has been silent for more than
 ``lost_timeout_s`` (0.3 s, ``StreamGuard.silent``). The guard's flags (``invalid_sample``,
 ``time_jump``, ``foreign_device``) are published as it sets them; a clock jump it confirms
-(verdict RESTART) restarts the tracker at the new clock. Robot samples whose cuff distance leaves
-its running median by more than 1.5 cm are rejected (``rope_slack``, see
-``tracking.inertial.slack``): they feed neither the heading window nor the published elbow
-(the state has no elbow and no shoulder then, status DEGRADED).
+(verdict RESTART) restarts the tracker at the new clock. Robot samples with a slack rope
+(``tracking.inertial.slack``) are rejected (``rope_slack``: no elbow, no shoulder, status
+DEGRADED); the heading window bridges them.
 
 After an IMU gap (silent for more than ``lost_timeout_s``) the rule is:
 
@@ -54,7 +53,7 @@ from tracking.inertial.lever_arm import LeverArmEstimator, LeverArmParams
 from tracking.inertial.orientation import OrientationFilter
 from tracking.inertial.reanchor import predict_shoulder, reanchored_quat, upper_arm_axis
 from tracking.inertial.rest import RestParams, RestState
-from tracking.inertial.slack import RopeSlackDetector
+from tracking.inertial.slack import ArmSlackParams, InertialSlack, append_stand_in, bridge_burst, bridgeable
 from tracking.inertial.window import window_signals
 from tracking.state import CONVERGING, DEGRADED, OK, TrackingState
 from tracking.stream_guard import Admission, StreamGuard
@@ -76,6 +75,7 @@ class InertialParams:
     its uncertainty and trust.
     body: the online estimation of the upper-arm length (``tracking.inertial.body_calibration``).
     lever: the online estimation of the IMU's lever arm p_E (``tracking.inertial.lever_arm``).
+    slack: rope slack seen by the robot and the IMU together (``tracking.inertial.slack``).
     """
 
     heading: HeadingParams = DEFAULT
@@ -85,6 +85,7 @@ class InertialParams:
     rest: RestParams = RestParams()
     body: BodyCalibrationParams = BodyCalibrationParams()
     lever: LeverArmParams = LeverArmParams()
+    slack: ArmSlackParams = ArmSlackParams()
 
 
 DEFAULT_PARAMS = InertialParams(heading=DEFAULT)
@@ -214,7 +215,7 @@ class InertialTracker:
         cfg = self.config
         self.nominal_shoulder = None if cfg.nominal_shoulder is None else np.asarray(cfg.nominal_shoulder, dtype=float)
         self.quat_SA = None if params.quat_SA is None else np.asarray(params.quat_SA, dtype=float)
-        self.slack = None if cfg.slack_tolerance_m is None else RopeSlackDetector(cfg.slack_tolerance_m)
+        self.slack = None if cfg.slack_tolerance_m is None else InertialSlack(cfg.slack_tolerance_m, params.slack)
         self.guard = StreamGuard(info, cfg)
         self.orientation = OrientationFilter(self.coeffs.fs_imu, **self.coeffs.orientation)
         self.heading = HeadingEstimator(params.heading, self.coeffs.fs_robot)
@@ -282,21 +283,20 @@ class InertialTracker:
     def _push_robot(self, s: RobotSample) -> TrackingState | None:
         t = s.t
         st = self._st
-        slack = self.slack is not None and self.slack.check(t, s.wrist_cuff, s.proximal_cuff)
+        fresh = st.quat is not None and t - st.t_imu <= self.config.lost_timeout_s  # the IMU's x_A for the slack test
+        slack = self.slack is not None and self.slack.check(
+            t, s, arm.axis_in_R(self._offset(t), st.quat, self.quat_SA) if fresh else None, self.body.length_m)
         gap = st.t_good is not None and t - st.t_good > self.config.lost_timeout_s
+        bridged = gap and bridgeable(t, st.t_good, st.robot.last_t, self.config.lost_timeout_s)
         st.t_rob = t
         if slack:
             self.guard.hold("rope_slack", t)
-            if not gap and len(st.robot) >= 2:
-                # keep the heading window's sampling uniform: the elbow extrapolated at constant
-                # velocity stands in for the rejected one (a short burst; a longer one is a gap)
-                tt, rows = st.robot.since(st.robot.t[st.robot.n - 2])
-                e0, e1 = rows["elbow"][-2], rows["elbow"][-1]
-                e = e1 + (e1 - e0) * ((t - tt[-1]) / max(tt[-1] - tt[-2], 1e-9))
-                k = st.robot.append_row(t)
-                st.robot.data["elbow"][k] = e
+            if (not gap or bridged) and len(st.robot) >= 2:
+                append_stand_in(st.robot, t)  # keeps the heading window's sampling uniform
             return self._publish(t, s, slack=True)
-        if gap:
+        if bridged:
+            bridge_burst(st.robot, st.t_good, st.last_robot.elbow, t, s.elbow)
+        elif gap:
             st.robot.clear()  # the window's second derivative must not span the gap
             st.signals_from = max(st.signals_from, t + self.params.heading.settle_s)
         st.t_good = t

@@ -1,0 +1,130 @@
+"""Rope slack seen by the IMU and the robot together (tracking.inertial.slack, issue 11 case 6):
+the math on analytic cases, the detector on a synthetic arm whose rope goes slack while the
+IMU shows the rotation the robot's elbow does not follow, and whole sessions with bursts."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tracking.inertial.slack import (ArmSlackDetector, ArmSlackParams, bridge, line_prediction, rope_directions,
+                                     slack_scores, slack_signatures)
+from tracking.rope_geometry import elbow_from_cuffs, normalize, tilt_angles
+
+L_A, L_P, D_PW = 0.30, 0.07, 0.20
+OUTLETS = np.array([[0.05, 0.45, 0.70], [0.20, 0.15, 0.70]])  # wrist, proximal rope (shoulder at 0)
+
+
+def _arm(t: float, shoulder=np.zeros(3)):
+    """A right arm on a table: the upper arm swings forward and back about a shoulder at
+    ``shoulder`` (0.6 rad/s peak), the forearm points forward. Returns x_A, elbow, proximal
+    and wrist cuffs, the rope directions' deflection angles (truth, no slack)."""
+    a = 0.35 * np.sin(2 * np.pi * t / 4.0)
+    x_A = normalize(np.array([0.25 + 0.1 * np.cos(a), 0.35 + 0.3 * np.sin(a), -0.85]))
+    e = shoulder + L_A * x_A
+    f = normalize(np.array([0.1 * np.sin(a), 1.0, 0.05]))
+    p, w = e + L_P * f, e + (L_P + D_PW) * f
+    u = normalize(np.stack([w, p]) - (OUTLETS + shoulder))
+    return x_A, e, p, w, tilt_angles(u)
+
+
+def _slack(p, w, defl, eps_w: float, eps_p: float, l_p: float = L_P):
+    """The robot's reading with excess rope eps (m) on each rope: cuffs moved along the rope."""
+    u = rope_directions(defl)
+    w2, p2 = w + eps_w * u[0], p + eps_p * u[1]
+    return w2, p2, elbow_from_cuffs(w2, p2, l_p)
+
+
+def test_signatures_are_the_first_order_effect_of_excess_rope_on_eq13():
+    x_A, e, p, w, defl = _arm(0.7)
+    sig = slack_signatures(w, p, e, rope_directions(defl))
+    eps = 1e-4
+    for row, (ew, ep) in enumerate(((eps, 0.0), (0.0, eps), (eps, eps))):
+        w2, p2, e2 = _slack(p, w, defl, ew, ep)
+        d2 = np.linalg.norm(p2 - w2) - np.linalg.norm(p - w)
+        np.testing.assert_allclose(sig[row], np.append(e2 - e, d2) / eps, atol=2e-3)
+    # the proximal rope moves the elbow more than the excess, the wrist rope a fraction l_p/d of it
+    assert np.linalg.norm(sig[1, :3]) > 1.0 > 0.5 > np.linalg.norm(sig[0, :3])
+
+
+def test_scores_recover_the_excess_and_pick_the_rope():
+    x_A, e, p, w, defl = _arm(1.3)
+    sig = slack_signatures(w, p, e, rope_directions(defl))
+    sigma = np.full(4, 0.005)
+    for h, eps in ((0, 0.10), (1, 0.04), (2, 0.04)):  # the wrist rope moves the elbow least
+        excess, score = slack_scores(eps * sig[h], sigma, sig)
+        assert excess[h] == pytest.approx(eps, rel=1e-9)
+        assert score[h] == pytest.approx(np.max(score)) and score[h] > 5
+    excess, score = slack_scores(-0.04 * sig[2], sigma, sig)  # the rope shorter than taut: not slack
+    assert score[2] < 0
+    z_only = np.array([np.nan, np.nan, -0.04, 0.0])  # no heading yet: the vertical part alone
+    excess, score = slack_scores(z_only, sigma, sig)
+    assert np.isfinite(score).all() and score[2] > 5
+
+
+def test_line_prediction_is_exact_on_a_line_and_skips_nan_columns():
+    t = np.linspace(0.0, 0.5, 13)
+    v = np.column_stack([1.0 + 2.0 * t, -t, np.full(13, np.nan)])
+    np.testing.assert_allclose(line_prediction(t, v, 0.8)[:2], [2.6, -0.8])
+    assert np.isnan(line_prediction(t, v, 0.8)[2])
+
+
+def test_bridge_joins_the_elbows_before_and_after_a_burst():
+    out = bridge(np.array([1.0, 1.5, 2.0]), 1.0, np.zeros(3), 2.0, np.array([0.2, 0.0, -0.1]))
+    np.testing.assert_allclose(out, [[0, 0, 0], [0.1, 0, -0.05], [0.2, 0, -0.1]])
+
+
+def _run(bursts, shoulder_velocity=np.zeros(3), heading=True, noise=0.0, seed=0, t_end=12.0):
+    """The detector over a synthetic session at 25 Hz; bursts: [(t0, t1, eps_w, eps_p)].
+    Returns times and flags."""
+    rng = np.random.default_rng(seed)
+    det = ArmSlackDetector(ArmSlackParams())
+    ts = np.arange(0.0, t_end, 0.04)
+    flags = []
+    for t in ts:
+        x_A, e, p, w, defl = _arm(t, shoulder_velocity * t)
+        ew = sum(b[2] for b in bursts if b[0] <= t < b[1])
+        ep = sum(b[3] for b in bursts if b[0] <= t < b[1])
+        w, p, e = _slack(p, w, defl, ew, ep)
+        w, p = w + rng.normal(0, noise, 3), p + rng.normal(0, noise, 3)
+        e = elbow_from_cuffs(w, p, L_P)
+        x = x_A.copy()
+        if not heading:
+            x[:2] = np.nan
+        flags.append(det.check(t, w, p, e, defl, x, L_A))
+    return ts, np.array(flags)
+
+
+@pytest.mark.parametrize("heading", [True, False])
+@pytest.mark.parametrize("eps_w, eps_p", [(0.05, 0.05), (0.0, 0.03), (0.12, 0.0)])
+def test_a_rope_that_goes_slack_while_the_imu_shows_the_rotation_is_flagged(heading, eps_w, eps_p):
+    # the IMU rotates with the arm throughout; during [4, 4.6) s the robot's elbow does not follow
+    t, flags = _run([(4.0, 4.6, eps_w, eps_p)], heading=heading, noise=0.002)
+    burst = (t >= 4.0) & (t < 4.6)
+    assert flags[burst].mean() >= 0.9
+    assert not flags[~burst].any()
+
+
+def test_an_arm_moving_with_its_shoulder_is_not_slack():
+    # the trunk carries the shoulder at 10 cm/s while the arm swings: the robot and the IMU agree
+    t, flags = _run([], shoulder_velocity=np.array([0.06, 0.08, -0.01]), noise=0.002)
+    assert not flags.any()
+
+
+def test_a_lasting_change_is_accepted_after_the_episode_limit():
+    p = ArmSlackParams()
+    t, flags = _run([(4.0, 12.0, 0.05, 0.05)])
+    assert flags[(t >= 4.0) & (t < 4.0 + p.accept_after_s - 0.1)].all()
+    assert not flags[t >= 4.0 + p.accept_after_s + 0.1].any()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("subject, seed, size, ropes", [("S2", 3, 0.08, "both"), ("S4", 1, 0.20, "both"),
+                                                         ("S5", 2, 0.05, "proximal")])
+def test_sessions_with_slack_bursts_judge_no_cycle_wrong(subject, seed, size, ropes):
+    from tracking.evaluation.inertial.slack import SlackRun, evaluate_run
+
+    r = evaluate_run(SlackRun(subject, seed, size, ropes))
+    assert r["bursts"] >= 5
+    assert r["wrong"] == 0, r["wrong_cycles"]
+    assert r["flagged"] >= 0.9 * r["bursts"]
+    assert r["judged"] >= 0.5 * r["cycles"]  # slack costs some cycles, not the session
