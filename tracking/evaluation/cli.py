@@ -22,6 +22,7 @@ STUDIES: dict[str, tuple[str, str]] = {
     "inertial": ("tracking.evaluation.inertial.command", "inertial-robotic tracking on the virtual patient (Tables 1-3, Fig. 12)"),
     "broad": ("tracking.evaluation.broad", "heading offset on a real BROAD trial (IMU + optical reference)"),
     "acceptance": ("tracking.evaluation.acceptance", "the self-calibrating inertial tracker's acceptance matrix (issue 12)"),
+    "slack": ("tracking.evaluation.inertial.slack", "rope-slack bursts against the verdicts (issue 11, case 6)"),
     "optical": ("tracking.evaluation.optical.command", "optical-exoskeleton tracking (the optical paper's tables)"),
 }
 
