@@ -128,3 +128,31 @@ def test_sessions_with_slack_bursts_judge_no_cycle_wrong(subject, seed, size, ro
     assert r["wrong"] == 0, r["wrong_cycles"]
     assert r["flagged"] >= 0.9 * r["bursts"]
     assert r["judged"] >= 0.5 * r["cycles"]  # slack costs some cycles, not the session
+
+
+@pytest.mark.slow
+def test_the_game_leaves_cycles_spoiled_by_slack_unjudged_and_says_why(tmp_path):
+    """Through the game (SessionRunner): 20-cm slack on both ropes for 1.6 s of every 2 s
+    from 40 to 60 s (the cuff distance hardly changes). The cycles there are unjudged, their
+    reason in session.json names the slack; no cycle is judged against its truth label."""
+    from game.runner import SessionRunner, UntilSourceEnds
+    from game.settings import PatientSettings
+    from tracking.level import load_level
+    from tracking.sim.source import SimulatedSource
+    from tracking.sources.faults import Fault, FaultySource
+
+    sensors = tmp_path / "sensors.toml"
+    sensors.write_text("[robot.slack]\nenabled = false\n")
+    sim = SimulatedSource("S1", "demo", seed=0, sensors=str(sensors), duration=75.0)
+    bursts = [Fault("rope_slack", "robot", t0, t0 + 1.6, value=0.20) for t0 in np.arange(40.0, 60.0, 2.0)]
+    r = SessionRunner(FaultySource(sim, bursts), PatientSettings(), load_level("rectangle"), out_dir=tmp_path / "s",
+                      hold_s=1.0, path_centre=sim.motion.path.centre, end=UntilSourceEnds())
+    t = 0.0
+    while not r.finished:
+        t += 0.05
+        r.advance_to(t)
+    cycles = r.close()["cycles"]
+    spoiled = [c for c in cycles if c["t_start"] >= 40.0 and c["t_end"] <= 60.0]
+    assert spoiled and all(c["verdict"] == "unjudged" and "(why: robot rope slack)" in c["reason"] for c in spoiled)
+    judged = [c for c in cycles if c["verdict"] != "unjudged" and c["truth_label"] in ("proper", "compensatory")]
+    assert len(judged) >= 4 and all(c["verdict"] == c["truth_label"] for c in judged)
