@@ -137,6 +137,20 @@ def totals(rows: list[dict]) -> dict:
             "false_flag_share_max": round(float(np.max(ff)), 5) if ff else None}
 
 
+def _report(rows: list[dict], row: dict, json_path: str | None) -> dict:
+    """Add one run's row; the report so far (written to json_path after every run, so a
+    long measurement's partial results survive)."""
+    rows.append(row)
+    groups: dict[str, list] = {}
+    for r in rows:
+        groups.setdefault(f"{r['size_cm']:g}cm/{r['ropes']}", []).append(r)
+    report = {"totals": {k: totals(v) for k, v in groups.items()}, "runs": rows}
+    if json_path:
+        Path(json_path).parent.mkdir(parents=True, exist_ok=True)
+        Path(json_path).write_text(M.to_json(report) + "\n")
+    return report
+
+
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--sizes-cm", default="0,3,5,8,20", help="comma-separated burst sizes (excess rope), cm; 0: no slack")
     p.add_argument("--ropes", default="both,proximal,wrist", help=f"comma-separated rope modes of {sorted(ROPES) + ['mixed']}")
@@ -166,29 +180,20 @@ def run(args: argparse.Namespace) -> int:
             for size in sizes for mode in (modes if size > 0 else ["none"])
             for subj in args.subjects.split(",") for seed in args.seeds.split(",")]
     t0 = time.perf_counter()
+    rows: list[dict] = []
     with tqdm(total=len(runs), desc="evaluate slack", unit="run", disable=args.quiet, leave=False) as bar:
         if args.jobs > 1:
             import multiprocessing as mp
 
             with mp.get_context("fork").Pool(args.jobs) as pool:
-                rows = []
                 for r in pool.imap(evaluate_run, runs):
-                    rows.append(r)
+                    report = _report(rows, r, args.json)
                     bar.update()
         else:
-            rows = []
-            for r in runs:
-                rows.append(evaluate_run(r))
+            for run_ in runs:
+                report = _report(rows, evaluate_run(run_), args.json)
                 bar.update()
-    groups: dict[str, list] = {}
-    for r in rows:
-        groups.setdefault(f"{r['size_cm']:g}cm/{r['ropes']}", []).append(r)
-    report = {"totals": {k: totals(v) for k, v in groups.items()}, "runs": rows}
-    out = M.to_json(report)
-    if args.json:
-        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(out + "\n")
-    print(out)
+    print(M.to_json(report))
     for k, v in report["totals"].items():
         print(f"{k}: {v['flagged']}/{v['bursts']} bursts flagged, {v['wrong']} of {v['judged']} judged cycles wrong, "
               f"{v['unjudged']} unjudged; false flags {v['false_flag_share_mean']} (max {v['false_flag_share_max']})",
