@@ -46,6 +46,14 @@ def test_signatures_are_the_first_order_effect_of_excess_rope_on_eq13():
     assert np.linalg.norm(sig[1, :3]) > 1.0 > 0.5 > np.linalg.norm(sig[0, :3])
 
 
+def test_a_source_reporting_one_point_has_no_ropes_to_go_slack():
+    det = ArmSlackDetector()
+    x_A = np.array([0.0, 0.6, -0.8])
+    flags = [det.check(t, e, e, e, None, x_A, 0.0) for t, e in
+             ((t, np.array([0.3 * np.sin(3 * t), 0.2 * t, 0.1 * (t > 1)])) for t in np.arange(0, 2, 0.04))]
+    assert not any(flags)
+
+
 def test_scores_recover_the_excess_and_pick_the_rope():
     x_A, e, p, w, defl = _arm(1.3)
     sig = slack_signatures(w, p, e, rope_directions(defl))

@@ -121,6 +121,7 @@ def bridge(t: np.ndarray, t0: float, e0: np.ndarray, t1: float, e1: np.ndarray) 
     w = ((np.asarray(t, float) - t0) / (t1 - t0))[:, None]
     return (1.0 - w) * np.asarray(e0, float) + w * np.asarray(e1, float)
 HYPOTHESES = ("wrist", "proximal", "both")  # the slack signatures' order
+MIN_CUFF_DISTANCE_M = 0.01  # cuffs closer than this: the source reports no rope geometry
 
 
 def implied_shoulder(elbow: np.ndarray, x_A: np.ndarray, l_A: float) -> np.ndarray:
@@ -163,8 +164,7 @@ def slack_signatures(wrist: np.ndarray, proximal: np.ndarray, elbow: np.ndarray,
     de/dP = I + (l_p/d)(I - f f^T), de/dW = -(l_p/d)(I - f f^T); dd/dP = f^T, dd/dW = -f^T."""
     w, p, e = (np.asarray(v, float) for v in (wrist, proximal, elbow))
     d = float(np.linalg.norm(p - w))
-    f = (p - w) / d
-    k = float(np.linalg.norm(e - p)) / d
+    f, k = (p - w) / d, float(np.linalg.norm(e - p)) / d
     perp = np.eye(3) - np.outer(f, f)
     a_w = np.append(-k * perp @ u[0], -f @ u[0])
     a_p = np.append(u[1] + k * perp @ u[1], f @ u[1])
@@ -231,7 +231,7 @@ class ArmSlackDetector:
     """``check(t, wrist, proximal, elbow, deflection, x_A, l_A)`` -> True when the robot's
     elbow disagrees with the IMU's upper arm as slack would (reject the sample).
     x_A: (3,) unit upper-arm axis in R from the IMU, x and y NaN before the heading is
-    known; None (no IMU): no test."""
+    known; None (no IMU): no test. Cuffs at one point (``MIN_CUFF_DISTANCE_M``): no ropes, no test."""
 
     def __init__(self, params: ArmSlackParams = ArmSlackParams()):
         self.params = params
@@ -243,8 +243,8 @@ class ArmSlackDetector:
 
     def check(self, t: float, wrist, proximal, elbow, deflection, x_A, l_A: float) -> bool:
         p, st = self.params, self.st
-        if x_A is None:
-            return False
+        if x_A is None or cuff_distance(wrist, proximal) < MIN_CUFF_DISTANCE_M:
+            return False  # no IMU; or no ropes: a source reporting one point (e.g. optical, BROAD)
         s = np.append(implied_shoulder(elbow, x_A, l_A), cuff_distance(wrist, proximal))
         if st.episode_since is None and st.t and t - st.t[-1] > p.reference_s:
             self.reset()  # a gap of the streams (or a suspicious stretch), not slack: the reference is stale
