@@ -7,7 +7,7 @@ import pytest
 
 from tracking.evaluation import metrics as M
 from tracking.inertial.heading import DEFAULT
-from tracking.inertial.rest import BiasDrift, RestParams, arm_at_rest, heading_sigma, vertical_in_sensor
+from tracking.inertial.rest import BiasDrift, RestParams, arm_at_rest, heading_sigma, held_growth, vertical_in_sensor
 from tracking.inertial.tracker import DEFAULT_PARAMS, InertialParams, InertialTracker
 from tracking.sim.profiles import fidget_profile, rest_profile
 from tracking.sim.source import SimulatedSource
@@ -26,7 +26,10 @@ def test_rest_detection_from_the_gyroscope_and_the_robot():
     assert not arm_at_rest(gyr + np.deg2rad(8.0), elbow, p)  # turning at 8 deg/s
     moving = elbow + np.linspace(0, 0.1, 50)[:, None] * np.array([1.0, 0.0, 0.0])  # 5 cm/s
     assert not arm_at_rest(gyr, moving, p)
-    assert heading_sigma(p, 100.0, 200.0) == pytest.approx(math.radians(1.0 + 0.02 * 100 + 0.005 * 200))
+    assert heading_sigma(p, 100.0, 3.0) == pytest.approx(math.radians(1.0 + 0.02 * 100 + 3.0))
+    # held: the uncertainty grows at VQF's bias uncertainty, at least at sigma_hold_dps
+    assert held_growth(p, 10.0, math.radians(0.04)) == pytest.approx(0.4)
+    assert held_growth(p, 10.0, math.radians(0.001)) == pytest.approx(10.0 * p.sigma_hold_dps)
     with pytest.raises(ValueError, match="RestParams.trust_deg"):
         RestParams(trust_deg=-1.0)
 
@@ -91,10 +94,10 @@ def test_five_minutes_of_small_movements_keep_the_heading_right():
 
 
 def test_a_heading_not_trusted_any_more_is_flagged_and_not_usable():
-    params = InertialParams(rest=RestParams(trust_deg=1.15))  # trusted for ~30 s of rest only
+    params = InertialParams(rest=RestParams(trust_deg=1.15))  # trusted for part of the rest only (rest 40-100 s)
     _, states, d, _, _ = _run(rest_profile(60.0, before_s=40.0, after_s=30.0), "S1", 0, params)
     flagged = [s for s in states if "heading_uncertain" in s.flags]
     assert flagged and all(not s.usable for s in flagged)
     assert all(s.shoulder is not None for s in flagged if "rope_slack" not in s.flags)  # shown
-    assert min(s.t for s in flagged) > 60.0 and max(s.t for s in flagged) < 112.0
+    assert min(s.t for s in flagged) > 42.0 and max(s.t for s in flagged) < 112.0
     assert "heading_uncertain" in FLAG_MESSAGES

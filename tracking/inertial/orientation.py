@@ -43,6 +43,11 @@ class OrientationFilter:
         return self._vqf.getBiasEstimate()[0]
 
     @property
+    def bias_sigma(self) -> float:
+        """VQF's uncertainty of the bias estimate in its worst direction (sd, rad/s)."""
+        return float(self._vqf.getBiasEstimate()[1])
+
+    @property
     def rest(self) -> bool:
         return bool(self._vqf.getRestDetected())
 

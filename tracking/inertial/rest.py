@@ -39,8 +39,10 @@ class RestParams:
     sigma0_deg: deg, the heading's uncertainty right after an accepted window;
     sigma_rate_dps: deg/s, its growth while no window is accepted and the offset is
     predicted (the drift rate's uncertainty) or held without VQF detecting rest;
-    sigma_hold_dps: deg/s, its growth while it is held and VQF detects rest (its rest-bias
-    estimate stops the drift, up to its error);
+    sigma_hold_dps: deg/s, the least growth while it is held at rest; it grows at VQF's
+    own bias uncertainty when that is larger (``OrientationFilter.bias_sigma``: the frame
+    drifts at the vertical part of the bias error, and VQF's rest-bias estimate is the
+    offset's only excitation then);
     trust_deg: deg, beyond this the heading is not trusted (flag ``heading_uncertain``:
     shown, never judged).
     follow_bias: hold the offset while the arm rests and VQF detects rest, restart the
@@ -84,12 +86,18 @@ def arm_at_rest(gyr: np.ndarray, elbow: np.ndarray, params: RestParams, resting:
     return moved < k * params.elbow_speed * 0.5 * params.window_s
 
 
-def heading_sigma(params: RestParams, unheld_s: float, held_s: float) -> float:
+def heading_sigma(params: RestParams, unheld_s: float, held_deg: float) -> float:
     """The heading's uncertainty (rad) since the last accepted window: sigma0, plus
-    sigma_rate x the time the offset was predicted (``unheld_s``), plus sigma_hold x the
-    time it was held at rest (``held_s``); linear, as a rate error integrates linearly."""
-    return math.radians(params.sigma0_deg + params.sigma_rate_dps * max(unheld_s, 0.0)
-                        + params.sigma_hold_dps * max(held_s, 0.0))
+    sigma_rate x the time the offset was predicted (``unheld_s``), plus what it grew while
+    held at rest (``held_deg``, deg: ``held_growth``); linear, as a rate error integrates
+    linearly."""
+    return math.radians(params.sigma0_deg + params.sigma_rate_dps * max(unheld_s, 0.0) + max(held_deg, 0.0))
+
+
+def held_growth(params: RestParams, dt: float, bias_sigma: float) -> float:
+    """What the held offset's uncertainty grows (deg) in dt s with VQF's bias uncertainty
+    ``bias_sigma`` (rad/s): at that rate, at least at sigma_hold_dps."""
+    return dt * max(params.sigma_hold_dps, math.degrees(bias_sigma))
 
 
 def vertical_in_sensor(quat_IS: np.ndarray) -> np.ndarray:
@@ -154,7 +162,8 @@ class RestState:
     fit_bias: (time s, VQF's bias estimate rad/s) at the last accepted window before the
     drift started; hold_delta: the offset held (rad) from VQF's first rest detection in a
     rest to its end, else None; hold_s: s of VQF's rest detection in the hold;
-    held_since_fit: the same since the last accepted window; still: the last heading
+    held_since_fit: s held since the last accepted window, held_deg: what the uncertainty
+    grew (deg, ``held_growth``) meanwhile; still: the last heading
     update found no motion; resting: the arm was at rest at the last state; rest_total: s
     at rest or still so far, rest_at_fit: its value at the last accepted window, and
     t_accepted: that window's time."""
@@ -164,6 +173,7 @@ class RestState:
     hold_delta: float | None = None
     hold_s: float = 0.0
     held_since_fit: float = 0.0
+    held_deg: float = 0.0
     still: bool = False
     resting: bool = False
     rest_total: float = 0.0
@@ -187,7 +197,7 @@ class RestState:
     def sigma(self, t: float, params: RestParams) -> float:
         """The offset's uncertainty now (rad, ``heading_sigma``)."""
         since = t - self.t_accepted if self.t_accepted is not None else 0.0
-        return heading_sigma(params, since - self.held_since_fit, self.held_since_fit)
+        return heading_sigma(params, since - self.held_since_fit, self.held_deg)
 
     def after_window(self, res, heading, bias: np.ndarray, params: RestParams) -> bool:
         """After a heading update (``res``: its WindowResult). Returns True when the bias
@@ -201,7 +211,7 @@ class RestState:
         if res.verdict == "accepted":
             if params.follow_bias and not self.drift.active and heading.converged:
                 self.fit_bias = (res.t, np.array(bias, dtype=float))
-            self.t_accepted, self.held_since_fit, self.rest_at_fit = res.t, 0.0, self.rest_total
+            self.t_accepted, self.held_since_fit, self.held_deg, self.rest_at_fit = res.t, 0.0, 0.0, self.rest_total
             heading.extension_s = 0.0
         return dropped
 
@@ -232,9 +242,11 @@ class RestState:
         heading.extension_s = self.rest_total - self.rest_at_fit
         if rest and self.hold_delta is None and vqf_rest and heading.converged:
             self.hold_delta, self.hold_s = self.offset(heading.offset(t)), 0.0  # VQF estimates the bias
-        elif self.hold_delta is not None and vqf_rest:  # (between VQF's detections it does not)
-            self.hold_s += dt
+        elif self.hold_delta is not None:
+            if vqf_rest:
+                self.hold_s += dt
             self.held_since_fit += dt
+            self.held_deg += held_growth(params, dt, orientation.bias_sigma)
 
     def end_hold(self, t: float, heading, bias: np.ndarray, params: RestParams) -> None:
         """The rest ends: the drift line restarts at the held offset. After ``bias_settle_s``
