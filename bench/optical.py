@@ -4,7 +4,8 @@ optical_frame_ms: detection and pose (both 128x128 frames, the improved pipeline
 forward kinematics and the pose chain), per frame pair, rendering excluded.
 optical_x_realtime: the whole online loop at 66.6 Hz (simulation of the patient and the
 exoskeleton, TinyRenderer images of both cameras with their noise, tracking), simulated
-seconds per wall-clock second, as the source runs by default: r1 rendered in a second
+seconds per wall-clock second, as an online session's source runs (images rendered in the
+windows around the markers, ``ExoSimConfig.windowed_render``): r1 rendered in a second
 process where a second core is free (``can_render_in_parallel``); ``optical_render_workers``
 says how many render processes it used (1 or 2).
 optical_x_realtime_serial: the same loop on one core (``parallel_render=False``). The
@@ -25,7 +26,7 @@ def bench_figures(quick: bool = False) -> dict:
     kept = 3 * min(n, 400)  # samples kept for optical_frame_ms (memory)
     c0 = time.process_time()
     t0 = time.perf_counter()
-    src = open_simulated("exoskeleton-dataset", "COMB", samples=n, seed=0, parallel_render=False)
+    src = open_simulated("exoskeleton-dataset", "COMB", samples=n, seed=0, parallel_render=False, windowed_render=True)
     trk = make_optical_tracker(src.info)
     samples = []
     for s in src:
@@ -47,7 +48,7 @@ def bench_figures(quick: bool = False) -> dict:
     duration = n / 66.6
     t2 = time.perf_counter()
     workers = 2 if can_render_in_parallel() else 1
-    src = open_simulated("exoskeleton-dataset", "COMB", samples=n, seed=0)
+    src = open_simulated("exoskeleton-dataset", "COMB", samples=n, seed=0, windowed_render=True)
     trk = make_optical_tracker(src.info)
     for s in src:
         trk.push(s)

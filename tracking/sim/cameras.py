@@ -78,6 +78,23 @@ def projection_matrix(intr: CameraIntrinsics) -> list[float]:
     return p.computeProjectionMatrixFOV(intr.fov_deg, intr.width / intr.height, NEAR, FAR)
 
 
+def window_projection(proj: list[float], size: tuple[int, int], window: tuple[int, int, int, int]) -> list[float]:
+    """The projection matrix (column-major, 16) that renders only the pixels
+    [u0, u1) x [v0, v1) (``window``) of an image of ``size`` (W, H) px projected by ``proj``:
+    the same pixel grid, so the window's pixels are those of the whole image (to the
+    renderer's float rounding: a depth-buffer ulp, rarely one colour level on an edge).
+    In clip coordinates x' = (W / w) x + ((W - w - 2 u0) / w) w_c, and likewise for y,
+    whose rows count from the top (NDC y = +1)."""
+    W, H = size
+    u0, v0, u1, v1 = window
+    w, h = u1 - u0, v1 - v0
+    M = np.eye(4)
+    M[0, 0], M[0, 3] = W / w, (W - w - 2.0 * u0) / w
+    M[1, 1], M[1, 3] = H / h, (h - H + 2.0 * v0) / h
+    P = np.asarray(proj, float).reshape(4, 4).T  # column-major -> row-major
+    return list((M @ P).T.reshape(-1))
+
+
 def linearise_depth(buffer: np.ndarray, near: float = NEAR, far: float = FAR) -> np.ndarray:
     """Metric depth (m, along the optical axis) from the OpenGL depth buffer in [0, 1]
     (a new float64 array; the arithmetic of ``far * near / (far - (far - near) * b)``,
@@ -200,24 +217,43 @@ class SimCamera:
             d, c = cv2.flip(d, code), cv2.flip(c, code)
         return d, c
 
-    def render_true(self, client: int, T_cam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def render_true(self, client: int, T_cam: np.ndarray,
+                    window: tuple[int, int, int, int] | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Noise-free render at camera pose T_cam (4, 4) in the world: RGB (H, W, 3) uint8
-        and metric depth (H, W) float64 (m; the far plane where nothing is seen)."""
+        and metric depth (H, W) float64 (m; the far plane where nothing is seen).
+        ``window`` (u0, v0, u1, v1) px: render only those pixels (``window_projection``;
+        TinyRenderer's cost is per pixel), the rest of the image shows nothing (white, far
+        plane), as where the scene is empty; an empty window renders nothing."""
         import pybullet as p
 
         W, H = self.intr.width, self.intr.height
-        _, _, rgba, buf, _ = p.getCameraImage(
-            W, H, view_matrix(T_cam), self._proj, renderer=p.ER_TINY_RENDERER, shadow=0,
+        if window is None:
+            u0, v0, u1, v1, proj = 0, 0, W, H, self._proj
+        else:
+            u0, v0, u1, v1 = window
+            rgb, buf = np.full((H, W, 3), 255, np.uint8), np.ones((H, W))
+            if u1 <= u0 or v1 <= v0:
+                return rgb, linearise_depth(buf)
+            proj = window_projection(self._proj, (W, H), window)
+        w, h = u1 - u0, v1 - v0
+        _, _, rgba, wbuf, _ = p.getCameraImage(
+            w, h, view_matrix(T_cam), proj, renderer=p.ER_TINY_RENDERER, shadow=0,
             lightDirection=list(self.light_direction), lightColor=[1.0, 1.0, 1.0], lightAmbientCoeff=0.45,
             lightDiffuseCoeff=0.55, lightSpecularCoeff=0.15, flags=p.ER_NO_SEGMENTATION_MASK,
             physicsClientId=client)
-        rgb = cv2.cvtColor(np.asarray(rgba, np.uint8).reshape(H, W, 4), cv2.COLOR_RGBA2RGB)
-        z = linearise_depth(np.reshape(buf, (H, W)))  # (a new float64 array)
-        return rgb, z
+        wrgb = cv2.cvtColor(np.asarray(rgba, np.uint8).reshape(h, w, 4), cv2.COLOR_RGBA2RGB)
+        if window is None:
+            return wrgb, linearise_depth(np.reshape(wbuf, (H, W)))  # (a new float64 array)
+        rgb[v0:v1, u0:u1] = wrgb
+        buf[v0:v1, u0:u1] = np.reshape(wbuf, (h, w))
+        return rgb, linearise_depth(buf)
 
-    def render(self, client: int, T_cam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Render with the sensor's faults: RGB uint8 (H, W, 3), depth float32 (H, W) m."""
-        rgb, z = self.render_true(client, T_cam)
+    def render(self, client: int, T_cam: np.ndarray,
+               window: tuple[int, int, int, int] | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Render with the sensor's faults: RGB uint8 (H, W, 3), depth float32 (H, W) m;
+        ``window`` as ``render_true`` (the noise covers the whole image either way: the
+        same random stream)."""
+        rgb, z = self.render_true(client, T_cam, window)
         d, c = self._noise()
         return (add_color_noise(rgb, self.color_noise, self.rng, c),
                 add_depth_noise(z, self.intr, self.depth_noise, self.rng, d))

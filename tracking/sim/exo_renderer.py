@@ -9,6 +9,12 @@ renders them. Scenes are built lazily: one reference world with everything
 (``scene``) and, per camera, a world of only the parts that enter its view
 (``camera_scene``, the same images, faster).
 
+By default (``windowed``) each image is rendered only in the window around the markers
+that can be in it (``marker_windows``: both markers' plates, projected, grown by
+``WINDOW_MARGIN_PX``): TinyRenderer's cost is per pixel, the markers cover a fifth of the
+image or less, and the trackers look only at the markers (the rest of the image shows
+nothing; ``windowed=False`` renders the whole scene).
+
 Frames: world = robot frame R = the exoskeleton's E; poses (4, 4) T_x^E, metres.
 """
 from __future__ import annotations
@@ -23,6 +29,44 @@ from tracking.geometry.se3 import inv_T
 from tracking.sim.cameras import FAR, NEAR, ColorNoise, DepthNoise, SimCamera
 
 CAMERAS = ("r0", "r1")
+# px around a marker's projected plate that a window keeps: the colour blur's
+# kernel (radius 3 px at 0.7 px sigma), the flying-pixel filter's neighbour (1 px), the
+# renderer's principal point within 1 px of the model's, and spare; pixels this far from a
+# marker do not enter any detector (disks and plate lie inside the box)
+WINDOW_MARGIN_PX = 8
+
+
+def marker_windows(T_cam: np.ndarray, T_markers: list[np.ndarray], box: np.ndarray, intr: CameraIntrinsics,
+                   near: float, margin_px: int = WINDOW_MARGIN_PX) -> np.ndarray:
+    """The pixel window (N, 4) int (u0, v0, u1, v1: columns [u0, u1), rows [v0, v1)) of
+    cameras T_cam (N, 4, 4) that holds every marker T_markers ((N, 4, 4) each), whose shape
+    lies inside the convex hull of ``box`` ((K, 3) m in the marker frame), with
+    ``margin_px`` px around it, clipped to the image; empty (u1 <= u0) where no marker
+    reaches into the image; the whole image where a marker crosses the near plane. (The
+    projection of a convex hull is the hull of the projected points.)"""
+    n = len(T_cam)
+    size = np.array([intr.width, intr.height])
+    out = np.zeros((n, 4), int)
+    whole = np.zeros(n, bool)
+    for T_m in T_markers:
+        rel = inv_T(T_cam) @ T_m
+        corners = np.einsum("nij,kj->nki", rel[:, :3, :3], box) + rel[:, None, :3, 3]  # (N, K, 3) in C
+        z = corners[..., 2]
+        ahead = (z > near).all(axis=1)
+        whole |= ~ahead & (z > near).any(axis=1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            uv = intr.project(corners)
+        w = np.zeros((n, 4), int)
+        w[ahead, :2] = np.clip(np.floor(uv[ahead].min(axis=1)) - margin_px, 0, size)
+        w[ahead, 2:] = np.clip(np.ceil(uv[ahead].max(axis=1)) + margin_px + 1, 0, size)
+        new = (w[:, 2] > w[:, 0]) & (w[:, 3] > w[:, 1])  # this marker reaches into the image
+        old = (out[:, 2] > out[:, 0]) & (out[:, 3] > out[:, 1])
+        both = new & old
+        out[new & ~old] = w[new & ~old]
+        out[both, :2] = np.minimum(out[both, :2], w[both, :2])
+        out[both, 2:] = np.maximum(out[both, 2:], w[both, 2:])
+    out[whole] = (0, 0, intr.width, intr.height)
+    return out
 
 
 class ExoRenderer:
@@ -35,7 +79,8 @@ class ExoRenderer:
     """
 
     def __init__(self, subject, truth, rendered_markers: dict[str, np.ndarray], geometry: MarkerGeometry,
-                 intrinsics: CameraIntrinsics, depth_noise: DepthNoise, color_noise: ColorNoise, seed: int):
+                 intrinsics: CameraIntrinsics, depth_noise: DepthNoise, color_noise: ColorNoise, seed: int,
+                 windowed: bool = True):
         self.subject = subject
         self.truth = truth
         self.rendered_markers = rendered_markers
@@ -46,6 +91,19 @@ class ExoRenderer:
         self._scene = None
         self._camera_scenes: dict = {}
         self._part_poses = None
+        self.windowed = windowed
+        self._windows: dict[str, np.ndarray] = {}
+
+    def windows(self, camera_id: str) -> np.ndarray:
+        """The render window (N, 4) of one camera at every frame (``marker_windows`` of both
+        markers as rendered)."""
+        if camera_id not in self._windows:
+            from tracking.sim.marker_mounts import marker_box
+
+            self._windows[camera_id] = marker_windows(self.truth.cameras[camera_id],
+                                                      [self.rendered_markers[m] for m in ("m0", "m1")],
+                                                      marker_box(self.geometry), self.intr, NEAR)
+        return self._windows[camera_id]
 
     def restart_noise(self) -> None:
         """Restart every camera's noise stream from its seed (each iteration of a source
@@ -125,9 +183,11 @@ class ExoRenderer:
 
     def render_camera(self, camera_id: str, i: int) -> tuple[np.ndarray, np.ndarray]:
         """RGB (H, W, 3) uint8 and depth (H, W) m of one camera at frame i, with its noise."""
+        window = tuple(int(v) for v in self.windows(camera_id)[i]) if self.windowed else None
         sc = self.camera_scene(camera_id)
-        sc.set_frame(i)
-        return self.cameras[camera_id].render(sc.client, self.truth.cameras[camera_id][i])
+        if window is None or (window[2] > window[0] and window[3] > window[1]):
+            sc.set_frame(i)  # (an empty window renders nothing: no posing)
+        return self.cameras[camera_id].render(sc.client, self.truth.cameras[camera_id][i], window)
 
     def in_forked_process(self) -> "ExoRenderer":
         """This renderer for use in a forked child: the parent's PyBullet clients are not the

@@ -130,7 +130,9 @@ class ExoSimConfig:
     in a forked worker process while this one renders r0 (the same images as serial
     rendering, tested); None decides per iteration with ``can_render_in_parallel``: on where
     a second core is free for it and forking is safe. render_timeout_s: s a render worker
-    may stay silent before it is stopped and reported.
+    may stay silent before it is stopped and reported. windowed_render: render each image
+    only around the markers (``tracking.sim.exo_renderer.marker_windows``; the trackers'
+    results are those of whole images, tested), else the whole scene.
     """
 
     camera_offset_s: float = 0.5 / RATE_HZ
@@ -141,6 +143,7 @@ class ExoSimConfig:
     marker_shift: dict | None = None
     parallel_render: bool | None = None
     render_timeout_s: float = 60.0
+    windowed_render: bool = True
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.camera_offset_s < 1.0 / RATE_HZ:
@@ -205,7 +208,7 @@ class SimulatedExoSource:
                                cameras=CAMERAS, params=params,
                                nominal_shoulder=tuple(float(v) for v in self.truth.nominal_shoulder))
         self.renderer = ExoRenderer(s, self.truth, self.rendered_markers, self.geometry, self.intr,
-                                    config.depth_noise, config.color_noise, seed)
+                                    config.depth_noise, config.color_noise, seed, config.windowed_render)
 
     def _simulate(self, rest: BodyKinematics, hip: np.ndarray, t_exo: np.ndarray, camera_offset_s: float):
         """(OpticalTruth, quantised encoder readings (N, 9)) of encoder times t_exo (N,) s,
@@ -354,16 +357,19 @@ def exercise_exo_source(subject="S1", profile: str = "paper", level="rectangle",
 
 def dataset_exo_source(dataset: str = "COMB", subject="S1", seed: int = 0, samples: int | None = None,
                        duration: float | None = None, ideal_cameras: bool = False, marker_shift: dict | None = None,
-                       parallel_render: bool | None = None) -> SimulatedExoSource:
+                       parallel_render: bool | None = None, windowed_render: bool = False) -> SimulatedExoSource:
     """The virtual patient in the exoskeleton performing a movement dataset of Table 2
     (``SimulatedExoSource``). samples: encoder samples, or ``duration`` s of them at 66.6 Hz
     (default the dataset's length). ideal_cameras: noise-free cameras (the article's V-REP
     sensors, ``PERFECT_DEPTH`` / ``PERFECT_COLOR``) instead of the default noise models.
-    marker_shift, parallel_render: as ``ExoSimConfig``."""
+    marker_shift, parallel_render, windowed_render: as ``ExoSimConfig``; the datasets are the
+    evaluation's, so they render whole images by default (its figures to the last digit;
+    windows give them to ~1e-4 relative: the renderer's float rounding of a sub-window)."""
     if samples is not None and duration is not None:
         raise ValueError("simulated exoskeleton: give samples or duration, not both")
     if duration is not None:
         samples = max(2, int(round(duration * RATE_HZ)))
     noise = {"depth_noise": PERFECT_DEPTH, "color_noise": PERFECT_COLOR} if ideal_cameras else {}
-    config = ExoSimConfig(marker_shift=marker_shift, parallel_render=parallel_render, **noise)
+    config = ExoSimConfig(marker_shift=marker_shift, parallel_render=parallel_render,
+                          windowed_render=windowed_render, **noise)
     return SimulatedExoSource(dataset, subject, samples=samples, seed=seed, config=config)

@@ -73,6 +73,16 @@ def disk_mesh(radius: float, n: int = 24, height: float = 5e-5):
     return verts, idx, [[0.0, 0.0, 1.0]] * (n + 1)
 
 
+PLATE_THICKNESS = 0.003  # m, the marker plate behind its face (z_m = 0)
+
+
+def marker_box(geometry: MarkerGeometry = DEFAULT_MARKER) -> np.ndarray:
+    """The eight corners (8, 3) m, in the marker frame, of a box holding the rendered marker
+    (plate and disks 0.05 mm proud of its face, with 1 mm to spare)."""
+    half = geometry.plate_side / 2.0
+    return np.array([[x, y, z] for x in (-half, half) for y in (-half, half) for z in (-PLATE_THICKNESS, 0.001)])
+
+
 def create_marker_body(client: int, geometry: MarkerGeometry = DEFAULT_MARKER,
                        plate_rgba=(0.93, 0.93, 0.9, 1.0)) -> int:
     """A marker as a PyBullet multibody of visual shapes only (mass 0): a plate whose
@@ -81,8 +91,9 @@ def create_marker_body(client: int, geometry: MarkerGeometry = DEFAULT_MARKER,
     import pybullet as p
 
     half = geometry.plate_side / 2.0
-    plate = p.createVisualShape(p.GEOM_BOX, halfExtents=[half, half, 0.0015], rgbaColor=list(plate_rgba),
-                                visualFramePosition=[0, 0, -0.0015], physicsClientId=client)
+    plate = p.createVisualShape(p.GEOM_BOX, halfExtents=[half, half, PLATE_THICKNESS / 2],
+                                rgbaColor=list(plate_rgba), visualFramePosition=[0, 0, -PLATE_THICKNESS / 2],
+                                physicsClientId=client)
     verts, idx, normals = disk_mesh(geometry.disk_radius)
     disks = [p.createVisualShape(p.GEOM_MESH, vertices=verts, indices=idx, normals=normals,
                                  rgbaColor=list(c) + [1.0], physicsClientId=client) for c in geometry.colors]

@@ -76,10 +76,11 @@ def recorded_end_effector_source(files: list[str | Path], static: str | Path | N
 def recorded_exoskeleton_source(files: list[str | Path], static: str | Path | None = None,
                                 marker_map: str | Path | None = None, arm_side: str | None = None, seed: int = 0,
                                 options: MotionOptions | None = None,
-                                config: ExoSimConfig = ExoSimConfig()) -> SimulatedExoSource:
+                                config: ExoSimConfig = ExoSimConfig(windowed_render=False)) -> SimulatedExoSource:
     """The exoskeleton with its two RGB-D cameras following recorded motion. The exoskeleton
     is modelled for the right arm: a left arm's recording plays mirrored
-    (``MotionOptions.mirror``)."""
+    (``MotionOptions.mirror``). Whole images by default, as the evaluation's datasets
+    (``dataset_exo_source``)."""
     opts = options or MotionOptions()
     trials = load_trials(marker_files(files), static, marker_map, arm_side)
     if trials.side == "left" and not opts.mirror:
