@@ -21,6 +21,7 @@ BENCH_MODULES = {
     "sim": "bench.sim",
     "inertial": "bench.inertial",
     "optical": "bench.optical",
+    "exo-session": "bench.exo_session",
     "game": "bench.game",
     "sources": "bench.sources",
 }

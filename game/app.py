@@ -407,14 +407,25 @@ def fresh_folder(path: Path, marker: str = "header.json") -> Path:
     return candidate
 
 
+def _progress_bar_class():
+    """tqdm without its monitor thread (which even a disabled bar starts): a second thread
+    would keep the simulated exoskeleton from forking its render worker
+    (``tracking.sim.exo_render_worker.can_render_in_parallel``); the bar is refreshed by
+    ``progress`` often enough not to need it."""
+    from tqdm import tqdm
+
+    class Bar(tqdm):
+        monitor_interval = 0
+
+    return Bar
+
+
 def run_headless(config: PlayConfig, max_game_s: float = 7200.0) -> tuple[dict, Path]:
     """Play one whole session without a screen, as fast as possible; returns (session.json
     content, session folder). A session that an error ends is kept as cut short
     (``GameApp.fail``); the files that could not be written are listed under the returned
     content's ``not_written`` (``GameApp.finish_session``). A progress bar of the session
     time goes to stderr unless ``config.quiet``."""
-    from tqdm import tqdm
-
     from game.scenes.calibration_scene import CalibrationScene
     from game.scenes.play import play_length
 
@@ -429,7 +440,7 @@ def run_headless(config: PlayConfig, max_game_s: float = 7200.0) -> tuple[dict, 
     except OSError as exc:  # the disk full, a folder not writable, as the session starts: one line, no traceback
         raise ValueError(f"the session could not start: {fault_reason(exc)}") from None
     app.set_scene(CalibrationScene(app))
-    bar = tqdm(desc="play", unit="s", disable=config.quiet, leave=False, dynamic_ncols=True,
+    bar = _progress_bar_class()(desc="play", unit="s", disable=config.quiet, leave=False, dynamic_ncols=True,
                bar_format="{desc}: {n:.0f}{unit} {postfix} [{elapsed}, {rate_fmt}]")
 
     def progress() -> None:
