@@ -99,8 +99,8 @@ def test_exercise_source_refuses_what_it_cannot_model():
         SimulatedExoSource(subject="S2", motion=motion)
     from tracking.body.subject import load_subject
 
-    with pytest.raises(ValueError, match="right arm"):
-        exercise_exo_source(load_subject("S1").with_side("left"), "proper", "rectangle", duration=5.0)
+    with pytest.raises(ValueError, match="moves the right arm, subject 'S1' has arm_side 'left'"):
+        SimulatedExoSource(subject=load_subject("S1").with_side("left"), motion=motion)
 
 
 @pytest.mark.slow
@@ -146,8 +146,8 @@ def test_select_opens_the_exoskeleton_patient():
     assert isinstance(src, SimulatedExoSource) and src.info.robot_kind == "exoskeleton"
     assert src.motion.level.name == "circle" and src.motion.profile.name == "compensatory" and src.motion.seed == 2
     assert src.motion.duration == 4.0
-    with pytest.raises(ValueError, match="right arm only"):
-        open_source(["sim"], argparse.Namespace(**{**ns, "arm": "left"}))
+    left = open_source(["sim"], argparse.Namespace(**{**ns, "arm": "left"}))
+    assert left.info.arm_side == "left" and left.motion.arm_side == "left"
     with pytest.raises(ValueError, match="--sensor-file"):
         open_source(["sim"], argparse.Namespace(**{**ns, "sensor_file": "x.toml"}))
     with pytest.raises(ValueError, match="--device"):

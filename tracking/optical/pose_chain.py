@@ -11,6 +11,8 @@ import math
 
 import numpy as np
 
+from tracking.geometry.arm_frames import segment_rot_from_paper
+from tracking.geometry.mirror import mirror_angles_yxz
 from tracking.geometry.se3 import inv_T, make_T
 from tracking.optical.gh_angles import gh_angles
 
@@ -69,10 +71,21 @@ def refer_to_acromion(T_m0_E: np.ndarray, T_arm_E: np.ndarray) -> np.ndarray:
     return inv_T(T_m0_E) @ T_arm_E
 
 
-def arm_gh_angles(T_m0_E: np.ndarray, T_G_m0: np.ndarray, T_arm_E: np.ndarray) -> np.ndarray:
-    """GH angles (..., 3) rad (YXZ) of the arm referred to the acromion marker (Eq. 10)."""
+def arm_gh_angles(T_m0_E: np.ndarray, T_G_m0: np.ndarray, T_arm_E: np.ndarray, arm_side: str = "right") -> np.ndarray:
+    """GH angles (..., 3) rad (YXZ) of the arm referred to the acromion marker (Eq. 10). A
+    left arm's frames are the mirror images M T M of a right arm's
+    (``tracking.geometry.mirror``); its angles are those of that right arm."""
     R_G = (T_m0_E @ T_G_m0)[..., :3, :3]
-    return gh_angles(R_G, T_arm_E[..., :3, :3])
+    angles = gh_angles(R_G, T_arm_E[..., :3, :3])
+    return mirror_angles_yxz(angles) if arm_side == "left" else angles
+
+
+def arm_segment_rot(R_P: np.ndarray, arm_side: str = "right") -> np.ndarray:
+    """The segment frame A (``BodyKinematics.upper_arm_rot``) of the arm frame P. A left
+    arm's P is the mirror image M R_P M of a right arm's; its A is the left body's
+    convention M R_A diag(1, 1, -1), i.e. the renamed axes turned half a turn about x_A."""
+    R_A = segment_rot_from_paper(R_P)
+    return R_A * np.array([1.0, -1.0, -1.0]) if arm_side == "left" else R_A
 
 
 def arm_errors(T_arm_m0_true: np.ndarray, T_arm_m0_est: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

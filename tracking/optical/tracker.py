@@ -46,16 +46,15 @@ from enum import StrEnum
 import cv2
 import numpy as np
 
-from tracking.geometry.arm_frames import segment_rot_from_paper
 from tracking.geometry.camera import CameraIntrinsics
-from tracking.geometry.exoskeleton_links import CAMERA_LINKS, HAND_LINK, UPPER_ARM_LINK
+from tracking.geometry.exoskeleton_links import CAMERA_LINKS, HAND_LINK, UPPER_ARM_LINK, urdf_path
 from tracking.geometry.optical_calibration import OpticalCalibration
 from tracking.geometry.se3 import quat_from_R
 from tracking.hal import CameraFrame, ExoSample, Sample, SourceInfo, stream_key
 from tracking.optical.exo_kinematics import ExoKinematics
 from tracking.optical.markers import DETECTORS, MarkerPose
 from tracking.optical.pnp import detect_marker_pnp
-from tracking.optical.pose_chain import arm_gh_angles, arm_pose, joint_from_marker, marker_in_exo
+from tracking.optical.pose_chain import arm_gh_angles, arm_pose, arm_segment_rot, joint_from_marker, marker_in_exo
 from tracking.optical.smoothing import PoseAlphaBeta
 from tracking.state import DEGRADED, LOST, OK, TrackingState
 from tracking.stream_guard import Admission, StreamGuard
@@ -136,9 +135,9 @@ def _check_info(info: SourceInfo, config: TrackerConfig, need_cameras: bool = Tr
         raise ValueError(f"optical tracker: source {info.name!r} is a {info.robot_kind!r} robot, expected an exoskeleton")
     if not info.exo_joints:
         raise ValueError(f"optical tracker: source {info.name!r} reports no exo_joints")
-    if config.arm_side != "right":  # frames, marker mounts and the exoskeleton are right-handed
-        raise ValueError(f"optical tracker: source {info.name!r}: arm_side {config.arm_side!r} is not supported "
-                         f"(only the right arm is modelled)")
+    if config.arm_side not in ("right", "left"):  # a left arm's device is the right's mirror image
+        raise ValueError(f"optical tracker: source {info.name!r}: arm_side {config.arm_side!r}, expected "
+                         f"'right' or 'left'")
     if need_cameras and not {"r0", "r1"} <= set(info.cameras):
         raise ValueError(f"optical tracker: source {info.name!r} has cameras {info.cameras}, expected r0 and r1")
 
@@ -198,7 +197,8 @@ class OpticalTracker:
         if isinstance(calibration, (str, bytes, os.PathLike)):
             calibration = OpticalCalibration.load(calibration)
         self.cal = calibration or OpticalCalibration.from_params(info.params)
-        self.kin = ExoKinematics(info.exo_joints, self.cal.exo_base)
+        self.arm_side = config.arm_side
+        self.kin = ExoKinematics(info.exo_joints, self.cal.exo_base, urdf_path(self.arm_side))
         self.joints = _ExoJoints(len(info.exo_joints), sync)
         self.elbow_index = info.exo_joints.index("elbow") if "elbow" in info.exo_joints else None
         self.pending: dict[str, tuple[float, MarkerPose]] = {}
@@ -333,11 +333,11 @@ class OpticalTracker:
             return TrackingState(t, p_gh, p_elw, hand, self.nominal, status=status, flags=tuple(sorted(flags)),
                                  flag_details=self.guard.details(flags))
         T_arm = arm_pose(p_gh, p_elw, T_m1[:3, :3], self.cal.T_arm_m1[:3, :3])
-        gh = arm_gh_angles(T_m0, self.cal.T_G_m0, T_arm) if T_m0 is not None else None  # Eq. 10, YXZ
+        gh = arm_gh_angles(T_m0, self.cal.T_G_m0, T_arm, self.arm_side) if T_m0 is not None else None  # Eq. 10
         self._record(t, T_m0, T_m1, T_arm, gh, p0.status, p1.status)
         elbow_angle = None if self.elbow_index is None else float(q[self.elbow_index] + np.pi / 2)
         return TrackingState(t, p_gh, p_elw, hand, self.nominal,
-                             upper_arm_quat=quat_from_R(segment_rot_from_paper(T_arm[:3, :3])),
+                             upper_arm_quat=quat_from_R(arm_segment_rot(T_arm[:3, :3], self.arm_side)),
                              elbow_angle=elbow_angle, gh_angles=gh, status=status, flags=tuple(sorted(flags)),
                              flag_details=self.guard.details(flags), convergence=1.0)
 
@@ -363,8 +363,9 @@ class ExoskeletonAngleTracker:
         _check_info(info, config, need_cameras=False)
         self.info = info
         self.guard = StreamGuard(info, config)
+        self.arm_side = config.arm_side
         self.cal = calibration or OpticalCalibration.from_params(info.params, cameras=())
-        self.kin = ExoKinematics(info.exo_joints, self.cal.exo_base)
+        self.kin = ExoKinematics(info.exo_joints, self.cal.exo_base, urdf_path(self.arm_side))
         self.n = len(info.exo_joints)
         self.elbow_index = info.exo_joints.index("elbow") if "elbow" in info.exo_joints else None
         self.R_G = self.cal.T_G_E_rest[:3, :3]
@@ -389,13 +390,13 @@ class ExoskeletonAngleTracker:
         flags = self.guard.flags(sample.t)
         links = self.kin.link_poses(q, (UPPER_ARM_LINK, ELBOW_LINK, WRIST_LINK))
         T_arm, shoulder, elbow = exo_arm(links, self.cal)
-        gh = arm_gh_angles(np.eye(4), self.cal.T_G_E_rest, T_arm)
+        gh = arm_gh_angles(np.eye(4), self.cal.T_G_E_rest, T_arm, self.arm_side)
         if self.keep_history:
             self.history.append(FrameEstimate(sample.t, self.cal.T_m0_E_rest, None, T_arm, gh, "exo", "exo"))
         elbow_angle = None if self.elbow_index is None else float(q[self.elbow_index] + np.pi / 2)
         self.state = TrackingState(sample.t, shoulder, elbow, wrist_estimate(links, elbow, self.cal.forearm_length),
                                    self.nominal,
-                                   upper_arm_quat=quat_from_R(segment_rot_from_paper(T_arm[:3, :3])),
+                                   upper_arm_quat=quat_from_R(arm_segment_rot(T_arm[:3, :3], self.arm_side)),
                                    elbow_angle=elbow_angle, gh_angles=gh, status=OK, flags=tuple(flags),
                                    flag_details=self.guard.details(flags), convergence=1.0)
         return self.state

@@ -23,6 +23,13 @@ not synchronised with the encoders: each frame's exposure (its time stamp ``t``)
 free-running USB cameras. The scene is rendered at the frame's time with the true
 exoskeleton posture and the true (as-built) camera mounts.
 
+Either arm: a left-arm session is simulated as the sagittal mirror image of the right-arm
+one (``tracking.geometry.mirror``): the body's kinematics mirrored to a right arm, the
+exoskeleton fitted and its posture solved there, then every pose of the truth mirrored
+back (``mirror_truth``: M T M) and the device is the mirrored chain
+(``tracking.sim.exoskeleton.mirror_chain``, its own URDF); the same design of marker sits
+at the mirrored poses. The encoders read the right arm's joint values.
+
 ``.truth`` (``OpticalTruth``) holds the ground truth; it never enters ``info``.
 ``info.params`` carries what the device and its set-up know by design: the camera
 intrinsics, the exoskeleton base position, the design camera mounts and marker fixations
@@ -46,6 +53,7 @@ from tracking.body.subject import Subject, load_subject
 from tracking.geometry.camera import CameraIntrinsics
 from tracking.geometry.exoskeleton_links import CAMERA_LINKS, UPPER_ARM_LINK
 from tracking.geometry.marker_geometry import DEFAULT_MARKER, MarkerGeometry
+from tracking.geometry.mirror import mirror_points, mirror_poses
 from tracking.geometry.optical_calibration import OpticalCalibration
 from tracking.geometry.se3 import inv_T
 from tracking.hal import CameraFrame, ExoSample, SourceInfo
@@ -53,7 +61,7 @@ from tracking.sim.cameras import PERFECT_COLOR, PERFECT_DEPTH, ColorNoise, Depth
 from tracking.sim.exo_render_worker import RenderWorker, can_render_in_parallel
 from tracking.sim.exo_renderer import CAMERAS, ExoRenderer
 from tracking.sim.exoskeleton import JOINT_NAMES, ExoFit, fit_exoskeleton, follow_arm, quantise
-from tracking.sim.kinematics import BodyKinematics, PatientMotion
+from tracking.sim.kinematics import BodyKinematics, PatientMotion, mirror_kinematics
 from tracking.sim.marker_mounts import joint_frames, marker_poses, true_mounts
 from tracking.sim.optical_movements import (RATE_HZ, get_dataset, hip_position, movement, rest_kinematics,
                                             working_kinematics)
@@ -116,6 +124,30 @@ def design_calibration(fit: ExoFit, mounts: dict, rest_markers: dict, rest_joint
         T_G_m0=mounts["T_G_m0"], T_elw_m1=mounts["T_elw_m1"], T_arm_m1=mounts["T_arm_m1"],
         T_arm_l5=inv_T(T_l5) @ rest_joints["arm"][0], T_G_E_rest=rest_joints["G"][0],
         T_m0_E_rest=rest_markers["m0"][0], exo_base=fit.base.copy(), forearm_length=forearm_length)
+
+
+def mirror_fit(fit: ExoFit) -> ExoFit:
+    """The fit of the mirrored device (``tracking.geometry.mirror``): base M p, cuff and
+    camera mounts M T M, the other arm side's chain."""
+    return ExoFit(mirror_points(fit.base), fit.lengths, mirror_poses(fit.T_ucuff), mirror_poses(fit.T_fcuff),
+                  {k: mirror_poses(v) for k, v in fit.T_cam_link_nominal.items()},
+                  {k: mirror_poses(v) for k, v in fit.T_cam_link_true.items()},
+                  arm_side="left" if fit.arm_side == "right" else "right")
+
+
+def _mirror_frames(frames: dict) -> dict:
+    return {k: mirror_poses(v) for k, v in frames.items()}
+
+
+def mirror_truth(tr: OpticalTruth) -> OpticalTruth:
+    """The truth of the mirror-image session: every pose M T M, positions M p, the body's
+    kinematics mirrored (``mirror_kinematics``); times, GH angles (a mirrored arm has equal
+    angles), joint values and cycles unchanged."""
+    return OpticalTruth(tr.t, mirror_kinematics(tr.kin), tr.gh, _mirror_frames(tr.markers), _mirror_frames(tr.joints),
+                        _mirror_frames(tr.cameras), tr.q, _mirror_frames(tr.mounts), _mirror_frames(tr.cam_link),
+                        tr.t_exo, tr.q_exo, mirror_fit(tr.fit), _mirror_frames(tr.exo_markers),
+                        _mirror_frames(tr.exo_joints), cycles=list(tr.cycles),
+                        nominal_shoulder=mirror_points(tr.nominal_shoulder))
 
 
 @dataclass(frozen=True)
@@ -181,6 +213,8 @@ class SimulatedExoSource:
         self.dataset = get_dataset(dataset or "COMB") if motion is None else None
         self._workers: set = set()  # render workers of the iterations running now
         s = self.subject
+        self.arm_side = s.arm_side
+        self._right = s.with_side("right")  # the subject of the right-arm (mirror-image) simulation
         if motion is None:
             n = samples if samples is not None else self.dataset.samples
             hip = hip_position(s)
@@ -192,18 +226,23 @@ class SimulatedExoSource:
             raise ValueError(f"simulated exoskeleton: samples: expected at least 2 encoder samples, got {n}")
         self.intr = config.intrinsics
         self.geometry = config.geometry
-        rest = rest_kinematics(s, hip)
-        self.truth, self.encoders = self._simulate(rest, hip, np.arange(n) / RATE_HZ, config.camera_offset_s)
+        rest = rest_kinematics(self._right, hip)  # (hip is already in the right-arm image)
+        truth, self.encoders = self._simulate(rest, hip, np.arange(n) / RATE_HZ, config.camera_offset_s)
+        rest_markers, rest_joints = marker_poses(rest, s.upper_arm_length), joint_frames(rest)
+        if self.arm_side == "left":
+            truth = mirror_truth(truth)
+            rest_markers, rest_joints = _mirror_frames(rest_markers), _mirror_frames(rest_joints)
+        self.truth = truth
         self.rendered_markers = shifted_markers(self.truth.markers, self.truth.joints, config.marker_shift)
         # the forearm and hand are tape-measured at set-up, like the upper arm on the cable robot
-        self.design = design_calibration(self.truth.fit, self.truth.mounts, marker_poses(rest, s.upper_arm_length),
-                                         joint_frames(rest), s.forearm_length)
+        self.design = design_calibration(self.truth.fit, self.truth.mounts, rest_markers, rest_joints,
+                                         s.forearm_length)
         params = self.intr.to_params()
         params.update(self.design.to_params())
         if np.isfinite(s.hand_length):
             params["cuff_to_palm_m"] = float(s.hand_length)  # the game's palm: wrist + this along the forearm
         params.update(path_centre_params(motion))
-        self.info = SourceInfo("exoskeleton", "right", {"exo": RATE_HZ, "camera": RATE_HZ},
+        self.info = SourceInfo("exoskeleton", self.arm_side, {"exo": RATE_HZ, "camera": RATE_HZ},
                                name=f"simulated-exo:{self.driver_name}:{s.name}", exo_joints=JOINT_NAMES,
                                cameras=CAMERAS, params=params,
                                nominal_shoulder=tuple(float(v) for v in self.truth.nominal_shoulder))
@@ -212,8 +251,9 @@ class SimulatedExoSource:
 
     def _simulate(self, rest: BodyKinematics, hip: np.ndarray, t_exo: np.ndarray, camera_offset_s: float):
         """(OpticalTruth, quantised encoder readings (N, 9)) of encoder times t_exo (N,) s,
-        the body seated with its hip at ``hip`` (3,) m (fitting posture ``rest``)."""
-        s = self.subject
+        the body seated with its hip at ``hip`` (3,) m (fitting posture ``rest``), of the
+        right arm (for a left-arm session its mirror image)."""
+        s = self._right
         t_cam = t_exo + camera_offset_s
         kin_exo, _ = self._kinematics(t_exo)
         kin_cam, gh_cam = self._kinematics(t_cam)
@@ -249,10 +289,13 @@ class SimulatedExoSource:
         return f"{profile}/{level}" if profile and level else type(self.motion).__name__
 
     def _kinematics(self, t: np.ndarray) -> tuple[BodyKinematics, np.ndarray]:
-        """Body kinematics at times t (N,) s and the true GH angles (N, 3) rad (YXZ)."""
+        """Body kinematics at times t (N,) s, as a right arm (a left arm's mirror image), and
+        the true GH angles (N, 3) rad (YXZ; a mirrored arm has equal angles)."""
         if self.motion is None:
-            return movement(self.subject, self.dataset, t)
+            return movement(self._right, self.dataset, t)
         kin = self.motion.evaluate(t)
+        if self.arm_side == "left":
+            kin = mirror_kinematics(kin)
         return kin, gh_angles_yxz(kin.scapula_rot, kin.upper_arm_rot, "right")
 
     def __iter__(self) -> Iterator:
@@ -290,7 +333,7 @@ class SimulatedExoSource:
 
 def _session_subject(subject, motion: PatientMotion | None):
     """The Subject of a session: ``subject`` (a Subject or a name), else the motion's, else
-    S1; refused when it differs from the motion's or is not a right arm (the one modelled)."""
+    S1; refused when it differs from the motion's or its arm side from the motion's."""
     motion_subject = getattr(motion, "subject", None)
     if subject is None:
         subject = motion_subject if motion_subject is not None else "S1"
@@ -298,12 +341,9 @@ def _session_subject(subject, motion: PatientMotion | None):
     if motion_subject is not None and getattr(motion_subject, "name", None) != subj.name:
         raise ValueError(f"simulated exoskeleton: subject {subj.name!r} is not the motion's subject "
                          f"{getattr(motion_subject, 'name', motion_subject)!r}")
-    if subj.arm_side != "right":
-        raise ValueError(f"simulated exoskeleton: only the right arm is modelled, subject "
+    if motion is not None and motion.arm_side != subj.arm_side:
+        raise ValueError(f"simulated exoskeleton: the motion moves the {motion.arm_side} arm, subject "
                          f"{subj.name!r} has arm_side {subj.arm_side!r}")
-    if motion is not None and getattr(motion, "arm_side", "right") != "right":
-        raise ValueError(f"simulated exoskeleton: only the right arm is modelled, the motion has arm_side "
-                         f"{motion.arm_side!r}")
     return subj
 
 
@@ -321,14 +361,18 @@ def shifted_markers(markers: dict, joints: dict, marker_shift: dict | None) -> d
 
 
 def motion_hip(motion: PatientMotion, subject) -> np.ndarray:
-    """The hip pivot (3,) m in R of a patient motion: its ``hip`` (the level's placement of
-    a scripted patient) or, without one, where the fitting posture puts the GH centre on
-    the motion's nominal shoulder (the trunk is upright there: a translation)."""
+    """The hip pivot (3,) m in R of a patient motion, as a right arm (a left arm's mirror
+    image): its ``hip`` (the level's placement of a scripted patient) or, without one,
+    where the fitting posture puts the GH centre on the motion's nominal shoulder (the
+    trunk is upright there: a translation)."""
     hip = getattr(motion, "hip", None)
+    left = subject.arm_side == "left"
     if hip is not None:
-        return np.asarray(hip, dtype=float).copy()
-    ref = hip_position(subject)
-    return ref + np.asarray(motion.nominal_shoulder, dtype=float) - rest_kinematics(subject, ref).shoulder[0]
+        return mirror_points(hip) if left else np.asarray(hip, dtype=float).copy()
+    right = subject.with_side("right")
+    ref = hip_position(right)
+    nominal = np.asarray(motion.nominal_shoulder, dtype=float)
+    return ref + (mirror_points(nominal) if left else nominal) - rest_kinematics(right, ref).shoulder[0]
 
 
 def path_centre_params(motion) -> dict[str, float]:
@@ -342,29 +386,31 @@ def path_centre_params(motion) -> dict[str, float]:
 
 def exercise_exo_source(subject="S1", profile: str = "paper", level="rectangle", seed: int = 0,
                         duration: float | None = None, samples: int | None = None,
-                        config: ExoSimConfig = ExoSimConfig()) -> SimulatedExoSource:
+                        config: ExoSimConfig = ExoSimConfig(), arm_side: str | None = None) -> SimulatedExoSource:
     """The scripted virtual patient (``tracking.sim.patient.make_patient_motion``: the
     behaviour profiles and levels of the cable-robot ``SimulatedSource``) playing an
     exercise in the exoskeleton. subject: name, TOML path or Subject; duration: s (default
     the profile's); seed: the patient's variation and the cameras' noise; samples, config:
-    as ``SimulatedExoSource``."""
+    as ``SimulatedExoSource``; arm_side: "right" or "left" (default the subject's)."""
     from tracking.sim.patient import make_patient_motion
 
-    subj = subject if isinstance(subject, Subject) else load_subject(subject)
+    subj = _subject_on_side(subject, arm_side)
     motion = make_patient_motion(subj, profile, level, seed, duration)
     return SimulatedExoSource(subject=subj, samples=samples, seed=seed, config=config, motion=motion)
 
 
 def dataset_exo_source(dataset: str = "COMB", subject="S1", seed: int = 0, samples: int | None = None,
                        duration: float | None = None, ideal_cameras: bool = False, marker_shift: dict | None = None,
-                       parallel_render: bool | None = None, windowed_render: bool = False) -> SimulatedExoSource:
+                       parallel_render: bool | None = None, windowed_render: bool = False,
+                       arm_side: str | None = None) -> SimulatedExoSource:
     """The virtual patient in the exoskeleton performing a movement dataset of Table 2
     (``SimulatedExoSource``). samples: encoder samples, or ``duration`` s of them at 66.6 Hz
     (default the dataset's length). ideal_cameras: noise-free cameras (the article's V-REP
     sensors, ``PERFECT_DEPTH`` / ``PERFECT_COLOR``) instead of the default noise models.
     marker_shift, parallel_render, windowed_render: as ``ExoSimConfig``; the datasets are the
     evaluation's, so they render whole images by default (its figures to the last digit;
-    windows give them to ~1e-4 relative: the renderer's float rounding of a sub-window)."""
+    windows give them to ~1e-4 relative: the renderer's float rounding of a sub-window).
+    arm_side: "right" or "left" (default the subject's)."""
     if samples is not None and duration is not None:
         raise ValueError("simulated exoskeleton: give samples or duration, not both")
     if duration is not None:
@@ -372,4 +418,10 @@ def dataset_exo_source(dataset: str = "COMB", subject="S1", seed: int = 0, sampl
     noise = {"depth_noise": PERFECT_DEPTH, "color_noise": PERFECT_COLOR} if ideal_cameras else {}
     config = ExoSimConfig(marker_shift=marker_shift, parallel_render=parallel_render,
                           windowed_render=windowed_render, **noise)
-    return SimulatedExoSource(dataset, subject, samples=samples, seed=seed, config=config)
+    return SimulatedExoSource(dataset, _subject_on_side(subject, arm_side), samples=samples, seed=seed, config=config)
+
+
+def _subject_on_side(subject, arm_side: str | None) -> Subject:
+    """``subject`` (a Subject, a name or a TOML path) with ``arm_side`` when given."""
+    subj = subject if isinstance(subject, Subject) else load_subject(subject)
+    return subj if arm_side is None else subj.with_side(arm_side)

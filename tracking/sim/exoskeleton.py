@@ -3,7 +3,9 @@ the cuff-constrained posture that follows the simulated arm.
 
 No kinematic table of the Armeo Spring is published; this chain is our own assumption,
 shaped after the device (Cortes et al. section 3.2.2: revolute joints with encoders and
-prismatic length adjustments). Right arm; base frame axes = robot frame axes (x right,
+prismatic length adjustments). Right arm as tabulated; the left arm's chain is its mirror
+image in the robot frame's sagittal plane (``mirror_chain``, ``tracking.geometry.mirror``:
+the same joint values give link frames M T M). Base frame axes = robot frame axes (x right,
 y forward, z up); at all joint values 0 the device is in its fitting posture (humerus
 hanging, elbow at 90 deg, forearm forward).
 
@@ -44,7 +46,8 @@ from pathlib import Path
 
 import numpy as np
 
-from tracking.geometry.exoskeleton_links import CAMERA_LINKS, UPPER_ARM_LINK, URDF
+from tracking.geometry.exoskeleton_links import CAMERA_LINKS, UPPER_ARM_LINK, urdf_path
+from tracking.geometry.mirror import mirror_points, mirror_revolute_axis
 from tracking.geometry.rotations import rot_axis, rot_x, rot_z, vee
 from tracking.geometry.se3 import inv_T, make_T
 
@@ -78,8 +81,22 @@ LINK_NAMES = ("l0",) + tuple(j.child for j in CHAIN)
 FREE = (0, 1, 2, 3, 5)  # joints solved by the cuff constraints
 FOREARM_LINK = "l7"
 
-_ORIGINS = tuple(make_T(np.eye(3), np.array(j.origin)) for j in CHAIN)  # joint origins in the parent
-_AXES = tuple(np.array(j.axis, float) for j in CHAIN)
+
+
+def mirror_chain(chain: tuple[Joint, ...]) -> tuple[Joint, ...]:
+    """The chain's mirror image in the sagittal plane: origins M o, revolute axes -M a,
+    prismatic axes M a (``tracking.geometry.mirror``)."""
+    def axis(j):
+        return mirror_revolute_axis(j.axis) if j.kind == "revolute" else mirror_points(j.axis)
+
+    return tuple(Joint(j.name, j.kind, j.parent, j.child, tuple(float(v) for v in mirror_points(j.origin)),
+                       tuple(float(v) + 0.0 for v in axis(j))) for j in chain)
+
+
+CHAINS = {"right": CHAIN, "left": mirror_chain(CHAIN)}
+# joint origins in the parent, axes, per arm side
+_ORIGINS = {side: tuple(make_T(np.eye(3), np.array(j.origin)) for j in c) for side, c in CHAINS.items()}
+_AXES = {side: tuple(np.array(j.axis, float) for j in c) for side, c in CHAINS.items()}
 
 BASE_OFFSET = np.array([0.015, -0.02, 0.22])  # base - GH centre in the fitting posture
 ELBOW_MISALIGN_UP = 0.012
@@ -88,21 +105,22 @@ UA_CUFF_FRACTION = 0.6
 FA_CUFF_FRACTION = 0.75
 
 
-def fk(q: np.ndarray, upto: str = "l9") -> dict[str, np.ndarray]:
+def fk(q: np.ndarray, upto: str = "l9", arm_side: str = "right") -> dict[str, np.ndarray]:
     """Forward kinematics in the base frame: link frames T_l^base (N, 4, 4) for every link
-    up to ``upto``, joint values q (N, 9) (rad / m)."""
+    up to ``upto``, joint values q (N, 9) (rad / m), of the ``arm_side`` chain."""
     q = np.atleast_2d(np.asarray(q, float))
     N = q.shape[0]
     T = {"l0": np.broadcast_to(np.eye(4), (N, 4, 4))}
-    for i, j in enumerate(CHAIN):
+    axes, origins = _AXES[arm_side], _ORIGINS[arm_side]
+    for i, j in enumerate(CHAINS[arm_side]):
         Jt = np.zeros((N, 4, 4))
         Jt[:, 3, 3] = 1.0
         if j.kind == "revolute":
-            Jt[:, :3, :3] = rot_axis(_AXES[i], q[:, i])
+            Jt[:, :3, :3] = rot_axis(axes[i], q[:, i])
         else:
             Jt[:, :3, :3] = np.eye(3)
-            Jt[:, :3, 3] = q[:, i, None] * _AXES[i]
-        T[j.child] = T[j.parent] @ _ORIGINS[i] @ Jt
+            Jt[:, :3, 3] = q[:, i, None] * axes[i]
+        T[j.child] = T[j.parent] @ origins[i] @ Jt
         if j.child == upto:
             break
     return T
@@ -112,7 +130,8 @@ def fk(q: np.ndarray, upto: str = "l9") -> dict[str, np.ndarray]:
 class ExoFit:
     """The exoskeleton fitted to one patient. base: (3,) base position in R, m.
     lengths: (ua_length, fa_length) m. T_ucuff_l5, T_fcuff_l7: cuff frames in their links.
-    T_cam_link_nominal / _true: camera mounts by design and as built (mount error)."""
+    T_cam_link_nominal / _true: camera mounts by design and as built (mount error).
+    arm_side: the chain (``CHAINS``) the links follow."""
 
     base: np.ndarray
     lengths: tuple[float, float]
@@ -120,6 +139,7 @@ class ExoFit:
     T_fcuff: np.ndarray
     T_cam_link_nominal: dict[str, np.ndarray]
     T_cam_link_true: dict[str, np.ndarray] = field(default_factory=dict)
+    arm_side: str = "right"
 
     @property
     def T_base(self) -> np.ndarray:
@@ -138,7 +158,7 @@ class ExoFit:
 
     def link_poses(self, q: np.ndarray, upto: str = "l9") -> dict[str, np.ndarray]:
         """Link frames in R (N, 4, 4)."""
-        return {k: self.T_base @ v for k, v in fk(q, upto).items()}
+        return {k: self.T_base @ v for k, v in fk(q, upto, self.arm_side).items()}
 
 
 def upper_cuff_human(kin, fraction: float = UA_CUFF_FRACTION, length: float | None = None) -> np.ndarray:
@@ -305,19 +325,28 @@ _VISUALS = {
 }
 
 
-def urdf_text() -> str:
-    """The URDF of the chain (base link l0 at the base frame; visual bars only)."""
+def link_visuals(arm_side: str = "right") -> dict[str, list]:
+    """The visual bars of each link ({link: [(kind, size, origin)]}): the table's, with the
+    origins mirrored for the left arm (a box is its own mirror image)."""
+    if arm_side == "right":
+        return _VISUALS
+    return {link: [(kind, size, tuple(float(v) + 0.0 for v in mirror_points(xyz))) for kind, size, xyz in vis]
+            for link, vis in _VISUALS.items()}
+
+
+def urdf_text(arm_side: str = "right") -> str:
+    """The URDF of the ``arm_side`` chain (base link l0 at the base frame; visual bars only)."""
     out = ['<?xml version="1.0"?>', '<robot name="armeo_like">',
            f'  <material name="grey"><color rgba="{_GREY}"/></material>']
     for link in LINK_NAMES:
         out.append(f'  <link name="{link}">')
         out.append('    <inertial><mass value="0.1"/><inertia ixx="1e-4" iyy="1e-4" izz="1e-4" ixy="0" ixz="0" iyz="0"/></inertial>')
-        for kind, size, xyz in _VISUALS[link]:
+        for kind, size, xyz in link_visuals(arm_side)[link]:
             out.append(f'    <visual><origin xyz="{xyz[0]} {xyz[1]} {xyz[2]}"/>'
                        f'<geometry><box size="{size[0]} {size[1]} {size[2]}"/></geometry>'
                        f'<material name="grey"/></visual>')
         out.append('  </link>')
-    for j in CHAIN:
+    for j in CHAINS[arm_side]:
         lim = '<limit lower="-3.2" upper="3.2" effort="10" velocity="10"/>' if j.kind == "revolute" \
             else '<limit lower="0" upper="0.6" effort="10" velocity="1"/>'
         out.append(f'  <joint name="{j.name}" type="{j.kind}"><parent link="{j.parent}"/><child link="{j.child}"/>'
@@ -327,8 +356,10 @@ def urdf_text() -> str:
     return "\n".join(out) + "\n"
 
 
-def write_urdf(path: Path = URDF) -> Path:
-    """Write the URDF asset (the shipped one is generated by this function)."""
+def write_urdf(path: Path | None = None, arm_side: str = "right") -> Path:
+    """Write the URDF asset of an arm side (the shipped ones are generated by this
+    function; default path ``urdf_path(arm_side)``)."""
+    path = urdf_path(arm_side) if path is None else Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(urdf_text())
+    path.write_text(urdf_text(arm_side))
     return path

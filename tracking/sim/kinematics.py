@@ -81,3 +81,21 @@ class PatientMotion(Protocol):
     def evaluate(self, t: np.ndarray) -> BodyKinematics: ...
 
     def cycles(self) -> list[Cycle]: ...
+
+
+def mirror_kinematics(kin: BodyKinematics) -> BodyKinematics:
+    """The sagittal mirror image (x -> -x in R, ``tracking.geometry.mirror``) of a body's
+    kinematics, the convention of a left body against its right one
+    (docs/virtual-patient.md): positions M p, thorax and girdle M R M, segment frames
+    M R diag(1, 1, -1); every angle equal. Its own inverse."""
+    from tracking.geometry.mirror import M, mirror_points, mirror_rotations
+
+    D = np.diag([1.0, 1.0, -1.0])
+    values = {f.name: getattr(kin, f.name) for f in fields(kin)}
+    for name in ("shoulder", "elbow", "wrist", "hand", "acromion"):
+        values[name] = mirror_points(values[name])
+    for name in ("trunk_rot", "scapula_rot"):
+        values[name] = mirror_rotations(values[name])
+    for name in ("upper_arm_rot", "forearm_rot", "hand_rot"):
+        values[name] = M @ values[name] @ D
+    return BodyKinematics(**values)

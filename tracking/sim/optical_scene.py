@@ -32,8 +32,8 @@ import numpy as np
 from tracking.geometry.camera import CameraIntrinsics
 from tracking.geometry.marker_geometry import DEFAULT_MARKER, MarkerGeometry
 from tracking.geometry.se3 import make_T, quat_from_R
-from tracking.geometry.exoskeleton_links import URDF
-from tracking.sim.exoskeleton import _GREY, _VISUALS, LINK_NAMES, ExoFit, write_urdf
+from tracking.geometry.exoskeleton_links import urdf_path
+from tracking.sim.exoskeleton import _GREY, _VISUALS, LINK_NAMES, ExoFit, link_visuals, write_urdf
 from tracking.sim.marker_mounts import ARM_RADIUS, create_marker_body, place_body
 
 SKIN = (0.86, 0.67, 0.56, 1.0)
@@ -106,12 +106,13 @@ def box_mesh(half_extents, max_cell: float = BAR_CELL):
 
 def body_part_poses(kin, subject) -> dict[str, np.ndarray]:
     """World poses (N, 4, 4) of the body's visual parts (``BODY_PARTS``) for BodyKinematics
-    kin (all samples, vectorised)."""
+    kin (all samples, vectorised); the trunk and head lie medial of the subject's arm side."""
     RT = kin.trunk_rot
+    side = subject.side_sign
     lateral = subject.sc_lateral + subject.clavicle_length
     RA, RF, RH = kin.upper_arm_rot, kin.forearm_rot, kin.hand_rot
-    off_trunk = np.array([lateral, -0.03, subject.trunk_length / 2])
-    off_head = np.array([-0.18, 0.0, 0.2])
+    off_trunk = np.array([side * lateral, -0.03, subject.trunk_length / 2])
+    off_head = np.array([-side * 0.18, 0.0, 0.2])
     return {
         "trunk": make_T(RT, kin.shoulder - RT @ off_trunk),
         "head": make_T(RT, kin.shoulder + RT @ off_head),
@@ -127,9 +128,10 @@ def exo_part_poses(fit: ExoFit, q: np.ndarray) -> dict[str, np.ndarray]:
     link's box visual) at joint values q (N, 9): link frames by the chain's forward
     kinematics (the URDF's, ``tests/test_exo_chain.py``) times the visual origin."""
     links = fit.link_poses(q)
+    visuals = link_visuals(fit.arm_side)
     out = {}
     for link in LINK_NAMES:
-        (kind, size, xyz), = _VISUALS[link]
+        (kind, size, xyz), = visuals[link]
         out[f"exo_{link}"] = links[link] @ make_T(np.eye(3), np.array(xyz))
     return out
 
@@ -330,9 +332,10 @@ class OpticalScene:
         import pybullet as p
 
         self.client = p.connect(p.DIRECT)
-        if not URDF.exists():
-            write_urdf()
-        self.exo = p.loadURDF(str(URDF), basePosition=list(fit.base), useFixedBase=True,
+        urdf = urdf_path(fit.arm_side)
+        if not urdf.exists():
+            write_urdf(arm_side=fit.arm_side)
+        self.exo = p.loadURDF(str(urdf), basePosition=list(fit.base), useFixedBase=True,
                               physicsClientId=self.client)
         self.n_joints = p.getNumJoints(self.exo, physicsClientId=self.client)
         self.body = _BodyVisuals(self.client, subject) if with_body else None

@@ -178,8 +178,6 @@ def open_simulated_exoskeleton(args: argparse.Namespace):
     of ``duration``, default the dataset's length); without, the scripted patient of subject
     or subject_file, profile, level or exercise, seed and duration plays the level
     ("exoskeleton"). Options the exoskeleton model cannot honour are refused."""
-    if getattr(args, "arm", None) == "left":
-        raise ValueError("--arm left: the simulated exoskeleton models the right arm only")
     if getattr(args, "sensor_file", None):
         raise ValueError("--sensor-file: applies to the end-effector device only (the exoskeleton's sensor "
                          "models are the simulation's ExoSimConfig depth_noise / color_noise)")
@@ -192,7 +190,8 @@ def open_simulated_exoskeleton(args: argparse.Namespace):
     subject = getattr(args, "subject_file", None) or getattr(args, "subject", "S1")
     dataset = getattr(args, "dataset", None)
     if dataset:
-        return open_simulated("exoskeleton-dataset", dataset, subject=subject, duration=duration, seed=seed)
+        return open_simulated("exoskeleton-dataset", dataset, subject=subject, duration=duration, seed=seed,
+                              arm_side=getattr(args, "arm", None))
     level = getattr(args, "level", None) or getattr(args, "exercise", None) or "rectangle"
     return open_simulated("exoskeleton", subject=subject, profile=getattr(args, "profile", "paper"), level=level,
-                          seed=seed, duration=duration)
+                          seed=seed, duration=duration, arm_side=getattr(args, "arm", None))

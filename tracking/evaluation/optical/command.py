@@ -52,7 +52,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
     add_motion_arguments(p, files=False)
     p.add_argument("--arm", choices=("right", "left"), default=None,
-                   help="--motion: only the trials of this arm (default: one session per arm the trials move)")
+                   help="--motion: only the trials of this arm (default: one session per arm the trials move); "
+                        "the full evaluation: the subject's arm in the exoskeleton (default right)")
     p.add_argument("--seed", type=int, default=0)
 
 
@@ -79,7 +80,12 @@ def run(args: argparse.Namespace) -> int:
                 bar.write(message, file=sys.stderr)
                 bar.update()
 
-            result = evaluate(Path(args.out), args.subject, args.seed, args.quick, log=log)
+            subject = args.subject
+            if args.arm is not None:
+                from tracking.body.subject import load_subject
+
+                subject = load_subject(args.subject, args.arm)
+            result = evaluate(Path(args.out), subject, args.seed, args.quick, log=log)
     text = M.to_json(result.as_dict())
     if args.json:
         Path(args.json).write_text(text)
