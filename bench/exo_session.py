@@ -15,14 +15,14 @@ import tempfile
 import time
 
 
-def exo_session_ratio(quick: bool) -> tuple[float, float]:
-    """(simulated s per wall s, per CPU s of this process) of one headless
-    exoskeleton session (paper profile, rectangle, S1, seed 0; 30 s of play, 10 s quick)."""
+def exo_session_ratio(quick: bool, arm: str = "right") -> tuple[float, float]:
+    """(simulated s per wall s, per CPU s of this process) of one headless exoskeleton
+    session of the ``arm`` (paper profile, rectangle, S1, seed 0; 30 s of play, 10 s quick)."""
     from game.app import PlayConfig, run_headless
 
     with tempfile.TemporaryDirectory() as tmp:
         cfg = PlayConfig(profile="paper", duration=10.0 if quick else 30.0, out=os.path.join(tmp, "s"),
-                         data_dir=os.path.join(tmp, "d"), headless=True, quiet=True,
+                         data_dir=os.path.join(tmp, "d"), headless=True, quiet=True, arm=arm,
                          extra={"device": "exoskeleton"})
         c0, t0 = time.process_time(), time.perf_counter()
         data, _ = run_headless(cfg)
@@ -32,5 +32,9 @@ def exo_session_ratio(quick: bool) -> tuple[float, float]:
 
 
 def bench_figures(quick: bool = False) -> dict:
-    ratio, ratio_cpu = exo_session_ratio(quick)
-    return {"exo_session_x_realtime": round(ratio, 2), "exo_session_x_realtime_cpu": round(ratio_cpu, 2)}
+    figures = {}
+    for arm, suffix in (("right", ""), ("left", "_left")):
+        ratio, ratio_cpu = exo_session_ratio(quick, arm)
+        figures[f"exo_session_x_realtime{suffix}"] = round(ratio, 2)
+        figures[f"exo_session_x_realtime{suffix}_cpu"] = round(ratio_cpu, 2)
+    return figures

@@ -250,10 +250,25 @@ class SimCamera:
 
     def render(self, client: int, T_cam: np.ndarray,
                window: tuple[int, int, int, int] | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """Render with the sensor's faults: RGB uint8 (H, W, 3), depth float32 (H, W) m;
-        ``window`` as ``render_true`` (the noise covers the whole image either way: the
-        same random stream)."""
+        """Render with the sensor's faults: RGB uint8 (H, W, 3), depth float32 (H, W) m.
+        ``window`` as ``render_true``: the faults are applied inside the window only (the
+        same random stream: the same draws, the unit noise images cropped; an empty window
+        draws them on one pixel), the rest reads nothing (white, depth 0) as an empty
+        scene would; only the window's border pixels (blur, flying-pixel filter) differ
+        from noise applied to the whole image."""
         rgb, z = self.render_true(client, T_cam, window)
         d, c = self._noise()
-        return (add_color_noise(rgb, self.color_noise, self.rng, c),
-                add_depth_noise(z, self.intr, self.depth_noise, self.rng, d))
+        if window is None:
+            return (add_color_noise(rgb, self.color_noise, self.rng, c),
+                    add_depth_noise(z, self.intr, self.depth_noise, self.rng, d))
+        u0, v0, u1, v1 = window
+        empty = u1 <= u0 or v1 <= v0
+        if empty:
+            u0, v0, u1, v1 = 0, 0, 1, 1
+        crop = (slice(v0, v1), slice(u0, u1))
+        rgb_w = add_color_noise(rgb[crop], self.color_noise, self.rng, c[crop])
+        z_w = add_depth_noise(z[crop], self.intr, self.depth_noise, self.rng, d[crop])
+        out_rgb, out_z = np.full_like(rgb, 255), np.zeros(z.shape, np.float32)
+        if not empty:
+            out_rgb[crop], out_z[crop] = rgb_w, z_w
+        return out_rgb, out_z
