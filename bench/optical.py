@@ -10,11 +10,29 @@ process where a second core is free (``can_render_in_parallel``); ``optical_rend
 says how many render processes it used (1 or 2).
 optical_x_realtime_serial: the same loop on one core (``parallel_render=False``). The
 ``_cpu`` variants divide by this process's CPU time instead, which stays meaningful on a
-machine shared with other jobs.
+machine shared with other jobs. ``optical_x_realtime_serial_left`` (and ``_cpu``): the
+serial loop with the left arm in the mirrored device.
 """
 from __future__ import annotations
 
 import time
+
+
+def _serial_loop(n: int, arm: str) -> tuple[float, float]:
+    """(wall s, CPU s) of the serial online loop over n encoder samples of COMB."""
+    from tracking.optical.tracker import make_optical_tracker
+    from tracking.sources.registry import open_simulated
+
+    c0, t0 = time.process_time(), time.perf_counter()
+    src = open_simulated("exoskeleton-dataset", "COMB", samples=n, seed=0, parallel_render=False,
+                         windowed_render=True, arm_side=arm)
+    trk = make_optical_tracker(src.info)
+    for s in src:
+        trk.push(s)
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    trk.close()
+    src.close()
+    return wall, cpu
 
 
 def bench_figures(quick: bool = False) -> dict:
@@ -56,7 +74,10 @@ def bench_figures(quick: bool = False) -> dict:
     trk.close()
     src.close()
     pairs = len(samples) // 3
+    left, left_cpu = _serial_loop(n, "left")
     return {"optical_frame_ms": round(1000 * track / pairs, 3), "optical_frame_ms_cpu": round(1000 * track_cpu / pairs, 3),
             "optical_x_realtime": round(duration / loop_default, 2), "optical_render_workers": workers,
             "optical_x_realtime_serial": round(duration / loop, 2),
-            "optical_x_realtime_serial_cpu": round(duration / loop_cpu, 2)}
+            "optical_x_realtime_serial_cpu": round(duration / loop_cpu, 2),
+            "optical_x_realtime_serial_left": round(duration / left, 2),
+            "optical_x_realtime_serial_left_cpu": round(duration / left_cpu, 2)}

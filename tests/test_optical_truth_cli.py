@@ -171,8 +171,10 @@ def test_simulate_publish_and_play_share_the_device_options():
         with pytest.raises(SystemExit):
             parse(module, "--out", "d", "--device", "cable")
     assert parse(cli_play, "--device", "exoskeleton").device == "exoskeleton"
-    with pytest.raises(ValueError, match="--arm left"):
-        open_simulated_exoskeleton(parse(cli, "--out", "d", "--device", "exoskeleton", "--arm", "left"))
+    left = open_simulated_exoskeleton(parse(cli, "--out", "d", "--device", "exoskeleton", "--arm", "left",
+                                            "--dataset", "SFE", "--duration", "0.5"))
+    assert left.info.arm_side == "left" and left.subject.arm_side == "left"  # the mirrored device
+    left.close()
     with pytest.raises(ValueError, match="--duration"):
         open_simulated_exoskeleton(parse(cli, "--out", "d", "--device", "exoskeleton", "--duration", "0"))
     with pytest.raises(ValueError, match="optical dataset 'XYZ'"):

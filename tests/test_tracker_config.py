@@ -88,7 +88,17 @@ def test_the_conventional_tracker_obeys_the_config_s_lost_timeout():
 def test_the_optical_tracker_takes_the_arm_side_from_the_config():
     from tracking.optical.tracker import ExoskeletonAngleTracker, OpticalTracker
 
-    exo = SourceInfo("exoskeleton", "right", {"exo": 66.6, "camera": 66.6}, exo_joints=("j0",), cameras=("r0", "r1"))
-    for cls in (OpticalTracker, ExoskeletonAngleTracker):
-        with pytest.raises(ValueError, match="arm_side 'left' is not supported"):
-            cls(exo, TrackerConfig(arm_side="left"))
+    from tracking.sim.exo_source import dataset_exo_source
+
+    src = dataset_exo_source("SFE", samples=2)  # a right-arm source's info
+    try:
+        for cls in (OpticalTracker, ExoskeletonAngleTracker):
+            # the config's side picks the device: the left arm's mirrored chain puts the second
+            # shoulder joint 5.5 cm to the left of the base (the right's: to the right)
+            for side, dx in (("left", -0.055), ("right", 0.055)):
+                trk = cls(src.info, TrackerConfig(arm_side=side))
+                T = trk.kin.link_poses(np.zeros(len(src.info.exo_joints)), ("l2",))["l2"]
+                assert trk.arm_side == side and T[0, 3] - src.design.exo_base[0] == pytest.approx(dx)
+                trk.close()
+    finally:
+        src.close()

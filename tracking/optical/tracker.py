@@ -135,9 +135,6 @@ def _check_info(info: SourceInfo, config: TrackerConfig, need_cameras: bool = Tr
         raise ValueError(f"optical tracker: source {info.name!r} is a {info.robot_kind!r} robot, expected an exoskeleton")
     if not info.exo_joints:
         raise ValueError(f"optical tracker: source {info.name!r} reports no exo_joints")
-    if config.arm_side not in ("right", "left"):  # a left arm's device is the right's mirror image
-        raise ValueError(f"optical tracker: source {info.name!r}: arm_side {config.arm_side!r}, expected "
-                         f"'right' or 'left'")
     if need_cameras and not {"r0", "r1"} <= set(info.cameras):
         raise ValueError(f"optical tracker: source {info.name!r} has cameras {info.cameras}, expected r0 and r1")
 
