@@ -130,7 +130,7 @@ class FrameEstimate:
     status1: str
 
 
-def _check_info(info: SourceInfo, config: TrackerConfig, need_cameras: bool = True) -> None:
+def _check_info(info: SourceInfo, need_cameras: bool = True) -> None:
     if info.robot_kind != "exoskeleton":
         raise ValueError(f"optical tracker: source {info.name!r} is a {info.robot_kind!r} robot, expected an exoskeleton")
     if not info.exo_joints:
@@ -182,7 +182,7 @@ class OpticalTracker:
                  sync: SyncMode | str = SyncMode.EXTRAPOLATE, calibration=None, keep_history: bool = False,
                  smoothing: bool | None = None):
         config = config if config is not None else TrackerConfig.from_source(info)
-        _check_info(info, config)
+        _check_info(info)
         if detector not in ALL_DETECTORS:
             raise ValueError(f"detector: expected one of {sorted(ALL_DETECTORS)}, got {detector!r}")
         # OpenCV's thread pool costs more CPU than it saves on 128x128 images and small ROIs
@@ -357,7 +357,7 @@ class ExoskeletonAngleTracker:
     def __init__(self, info: SourceInfo, config: TrackerConfig | None = None, calibration=None,
                  keep_history: bool = False):
         config = config if config is not None else TrackerConfig.from_source(info)
-        _check_info(info, config, need_cameras=False)
+        _check_info(info, need_cameras=False)
         self.info = info
         self.guard = StreamGuard(info, config)
         self.arm_side = config.arm_side
