@@ -7,7 +7,8 @@ import pytest
 from tracking.sim.analytic_motion import AnalyticMotion
 from tracking.rope_geometry import (PROXIMAL, WRIST, direction_from_tilt, elbow_from_cuffs, ends_from_ropes,
                                     outlet_positions, rope_measurements, tilt_angles)
-from tracking.sim.cable_robot import cuff_attachment_points, direction_change_times, oscillation_offsets, simulate_robot
+from tracking.sim.cable_robot import (cuff_attachment_points, direction_change_times, draw_swings, oscillation_offsets,
+                                      simulate_robot)
 from tracking.sim.sensor_config import SensorConfig
 
 IDEAL = SensorConfig.ideal().robot
@@ -101,7 +102,8 @@ def test_rope_oscillation_about_1_cm_at_2_hz_decaying():
     osc = IDEAL.oscillation
     amps, freqs = [], []
     for seed in range(10):
-        d = oscillation_offsets(t, np.array([2.0]), dirs, osc, np.random.default_rng(seed))
+        swings = draw_swings(t, np.array([2.0]), lambda idx: dirs[idx], osc, np.random.default_rng(seed))
+        d = oscillation_offsets(t, 0, swings, osc.decay_s)
         assert np.abs(d[t < 2.0]).max() == 0.0 and np.abs(d[:, :, 2]).max() < 1e-15  # perpendicular
         mag = np.linalg.norm(d[:, WRIST], axis=1)
         amps.append(mag.max())

@@ -41,12 +41,15 @@ def format_warning(message, category, filename, lineno, line=None) -> str:
 warnings.formatwarning = format_warning  # command lines and the game show torn recordings cleanly
 
 
-def write_table(path: str | Path, columns: Iterable[str], table: np.ndarray) -> None:
-    """Write ``table`` (rows, len(columns)) of floats under a line of column names,
-    every value by ``repr`` (exact round trip through ``read_table``)."""
+def write_table(path: str | Path, columns: Iterable[str], table: np.ndarray | Iterable[np.ndarray]) -> None:
+    """Write ``table`` (rows, len(columns)) of floats, or the blocks of rows of an iterable
+    of such tables one after the other (a long table never whole in memory), under a line
+    of column names, every value by ``repr`` (exact round trip through ``read_table``)."""
+    blocks = [table] if isinstance(table, np.ndarray) else table
     with open(path, "w", encoding="utf-8", newline="\n") as f:
         f.write(",".join(columns) + "\n")
-        f.writelines(",".join(map(repr, row)) + "\n" for row in np.asarray(table, dtype=float).tolist())
+        for block in blocks:
+            f.writelines(",".join(map(repr, row)) + "\n" for row in np.asarray(block, dtype=float).tolist())
 
 
 def read_table(path: str | Path, required: tuple[str, ...], optional: tuple[str, ...] = (),

@@ -213,35 +213,80 @@ def segment_speed(t: np.ndarray, R: np.ndarray) -> np.ndarray:
 CHUNK = 4096  # samples per evaluation of the motion at t -+ h (bounds the memory)
 
 
+@dataclass
+class ImuReadings:
+    """The IMU readings at times t (N,) s: gyr, acc (N, 3) with faults; gyr_true, acc_true
+    (N, 3) ideal; sensor_rot (N, 3, 3), sensor_pos (N, 3) m, the true sensor pose."""
+
+    t: np.ndarray
+    gyr: np.ndarray
+    acc: np.ndarray
+    gyr_true: np.ndarray
+    acc_true: np.ndarray
+    sensor_rot: np.ndarray
+    sensor_pos: np.ndarray
+
+
+class ImuStream:
+    """The IMU of one session simulated block by block in time order: ``readings`` of
+    consecutive blocks of sample times give, joined, exactly (bit for bit) the readings of
+    the whole session at once. Everything global to the session is fixed up front (the
+    fault realisation and the soft-tissue envelope, in ``trajectory``); the white noise
+    comes from one generator per sensor, drawn on block after block, which is the draw
+    of the whole session (a generator's draws do not depend on how they are split)."""
+
+    def __init__(self, trajectory: SensorTrajectory, seed: int):
+        self.trajectory = trajectory
+        cfg = trajectory.cfg
+        self._gyro_rng = fault_rng(seed, "imu.gyro_noise") if cfg.gyro_noise.enabled else None
+        self._acc_rng = fault_rng(seed, "imu.acc_noise") if cfg.acc_noise.enabled else None
+
+    def readings(self, t: np.ndarray, k0: BodyKinematics) -> ImuReadings:
+        """The readings at the next block of sample times t (N,) s (after the previous
+        block's), with ``k0`` the motion evaluated at t; the motion is evaluated at
+        t - h and t + h in chunks of CHUNK samples."""
+        traj, cfg = self.trajectory, self.trajectory.cfg
+        motion, real, h, n = traj.motion, traj.real, cfg.diff_step_s, len(t)
+        R0, p0 = traj.pose_from_kin(k0)
+        gyr_true, acc_true = np.empty((n, 3)), np.empty((n, 3))
+        for i in range(0, n, CHUNK):
+            sl = slice(i, min(i + CHUNK, n))
+            tc = t[sl]
+            k2 = motion.evaluate(np.concatenate([tc - h, tc + h]))
+            Rm, pm = traj.pose_from_kin(k2.select(slice(0, len(tc))))
+            Rp, pp = traj.pose_from_kin(k2.select(slice(len(tc), 2 * len(tc))))
+            gyr_true[sl] = angular_rate_central(Rm, Rp, h)
+            acc_true[sl] = specific_force(R0[sl], pm, p0[sl], pp, h)
+        gyr = gyr_true + real.gyro_bias
+        acc = acc_true.copy()
+        if self._gyro_rng is not None:
+            gyr += self._gyro_rng.normal(0.0, cfg.gyro_noise.std_rad_s, (n, 3))
+        if self._acc_rng is not None:
+            acc += self._acc_rng.normal(0.0, cfg.acc_noise.std_m_s2, (n, 3))
+        return ImuReadings(t, gyr, acc, gyr_true, acc_true, R0, p0)
+
+
+def sensor_trajectory(motion: PatientMotion, t: np.ndarray, arm_speed: np.ndarray, cfg: ImuConfig, arm_side: str,
+                      seed: int) -> SensorTrajectory:
+    """The session's true sensor motion: the drawn faults and, from the upper arm's angular
+    speed arm_speed (N,) rad/s at all the session's sample times t (N,) s
+    (``segment_speed``), the soft-tissue envelope."""
+    real = draw_imu_realisation(cfg, arm_side, seed)
+    env = soft_tissue_envelope(t, arm_speed, cfg.soft_tissue) if real.soft_on else None
+    return SensorTrajectory(motion, real, cfg, env)
+
+
 def simulate_imu(motion: PatientMotion, t: np.ndarray, cfg: ImuConfig, arm_side: str, seed: int,
                  kin: BodyKinematics | None = None) -> ImuData:
-    """Readings of the upper-arm IMU at times t (N,) s, vectorised: the motion is evaluated
-    at t (or ``kin``, the motion already evaluated at t) and, in chunks of CHUNK samples,
-    at t - h and t + h (t +- h must lie inside the motion's time range)."""
+    """Readings of the upper-arm IMU at times t (N,) s, the whole session at once: the
+    motion is evaluated at t (or ``kin``, the motion already evaluated at t) and, in chunks
+    of CHUNK samples, at t - h and t + h (t +- h must lie inside the motion's time range).
+    ``ImuStream`` gives the same readings block by block."""
     t = np.asarray(t, dtype=float)
-    n, h = len(t), cfg.diff_step_s
+    n = len(t)
     if n < 2 or not (np.diff(t) > 0).all():
         raise ValueError(f"simulate_imu: t: expected at least 2 increasing sample times, got {n}")
-    real = draw_imu_realisation(cfg, arm_side, seed)
     k0 = motion.evaluate(t) if kin is None else kin
-    env = None
-    if real.soft_on:
-        env = soft_tissue_envelope(t, segment_speed(t, k0.upper_arm_rot), cfg.soft_tissue)
-    traj = SensorTrajectory(motion, real, cfg, env)
-    R0, p0 = traj.pose_from_kin(k0)
-    gyr_true, acc_true = np.empty((n, 3)), np.empty((n, 3))
-    for i in range(0, n, CHUNK):
-        sl = slice(i, min(i + CHUNK, n))
-        tc = t[sl]
-        k2 = motion.evaluate(np.concatenate([tc - h, tc + h]))
-        Rm, pm = traj.pose_from_kin(k2.select(slice(0, len(tc))))
-        Rp, pp = traj.pose_from_kin(k2.select(slice(len(tc), 2 * len(tc))))
-        gyr_true[sl] = angular_rate_central(Rm, Rp, h)
-        acc_true[sl] = specific_force(R0[sl], pm, p0[sl], pp, h)
-    gyr = gyr_true + real.gyro_bias
-    acc = acc_true.copy()
-    if cfg.gyro_noise.enabled:
-        gyr += fault_rng(seed, "imu.gyro_noise").normal(0.0, cfg.gyro_noise.std_rad_s, (n, 3))
-    if cfg.acc_noise.enabled:
-        acc += fault_rng(seed, "imu.acc_noise").normal(0.0, cfg.acc_noise.std_m_s2, (n, 3))
-    return ImuData(t, gyr, acc, gyr_true, acc_true, R0, p0, k0, real, traj)
+    traj = sensor_trajectory(motion, t, segment_speed(t, k0.upper_arm_rot), cfg, arm_side, seed)
+    r = ImuStream(traj, seed).readings(t, k0)
+    return ImuData(t, r.gyr, r.acc, r.gyr_true, r.acc_true, r.sensor_rot, r.sensor_pos, k0, traj.real, traj)

@@ -368,9 +368,11 @@ class ScriptedPatient:
         [0, duration] (cached)."""
         if self._truth is None:
             t = np.arange(0.0, self.duration, 1.0 / TRUTH_RATE)
-            parts = [self.evaluate(t[i:i + 20000]) for i in range(0, len(t), 20000)]
-            disp = np.concatenate([np.linalg.norm(k.shoulder - self.nominal_shoulder, axis=1) for k in parts])
-            lam = np.concatenate([k.compensation for k in parts])
+            disp, lam = np.empty(len(t)), np.empty(len(t))
+            for i in range(0, len(t), 20000):  # block by block: the memory of one block's kinematics
+                k = self.evaluate(t[i:i + 20000])
+                disp[i:i + 20000] = np.linalg.norm(k.shoulder - self.nominal_shoulder, axis=1)
+                lam[i:i + 20000] = k.compensation
             self._truth = (t, disp, lam)
         return self._truth
 

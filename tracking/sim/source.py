@@ -1,13 +1,19 @@
 """The simulated sensor source: the virtual patient on the cable robot with an upper-arm IMU.
 
 ``SimulatedSource`` implements ``tracking.hal.SensorSource``. On construction it builds the
-patient's motion (``tracking.sim.patient.make_patient_motion``) and computes every sensor
-reading of the session at once, vectorised (``tracking.sim.imu``, ``tracking.sim.cable_robot``);
-iterating then yields ``ImuSample`` (100 Hz) and ``RobotSample`` (25 Hz) merged in time
-order. The same arguments (seed included) give identical samples.
+patient's motion (``tracking.sim.patient.make_patient_motion``) and makes one pass over the
+session for what is global to it (the true shoulder, the arm's speed for the soft-tissue
+envelope, the hand's path for the rope swings; compact arrays); iterating then simulates
+the sensors block by block (``BLOCK_S`` s at a time, vectorised: ``tracking.sim.imu.ImuStream``,
+``tracking.sim.cable_robot.RobotStream``) and yields ``ImuSample`` (100 Hz) and
+``RobotSample`` (25 Hz) merged in time order, so memory does not grow with the session's
+length. The blocks join bit for bit into the whole-session simulation (``arrays()``,
+``imu_data``, ``robot_data``, computed on request); the same arguments (seed included) give
+identical samples.
 
-Ground truth travels beside the samples in ``source.truth`` (``tracking.truth.end_effector.Truth``),
-never inside them. ``info.nominal_shoulder`` is what the robot measured at calibration (the
+Ground truth travels beside the samples in ``source.truth``
+(``tracking.truth.end_effector.StreamedTruth``: the true shoulder at the IMU times kept, the
+other fields computed again block by block when asked for), never inside them. ``info.nominal_shoulder`` is what the robot measured at calibration (the
 true nominal shoulder plus the calibration error of ``SensorConfig.calibration``), and
 ``info.params`` holds what the set-up knows: ``cuff_to_elbow_m`` (l_p of Eq. 13),
 ``imu_to_elbow_m`` (the configured sensor-to-elbow distance along the humerus),
@@ -31,12 +37,12 @@ import numpy as np
 
 from tracking.hal import ImuSample, RobotSample, Sample, SourceInfo, merge_in_time_order
 from tracking.sim.setup_measurement import configured_imu_position, measured_setup
-from tracking.sim.cable_robot import RobotData, simulate_robot
-from tracking.sim.imu import ImuData, simulate_imu
+from tracking.sim.cable_robot import RobotData, RobotStream, robot_outlets, rope_directions, simulate_robot
+from tracking.sim.imu import ImuData, ImuStream, segment_speed, sensor_trajectory, simulate_imu
 from tracking.sim.kinematics import PatientMotion
 from tracking.sim.sensor_config import SensorConfig, load_sensor_config
 from tracking.sim.truth import truth_from_kinematics
-from tracking.truth.end_effector import Truth
+from tracking.truth.end_effector import StreamedTruth, Truth
 
 
 @dataclass(frozen=True)
@@ -96,6 +102,14 @@ def _readonly(a: np.ndarray) -> np.ndarray:
     return a
 
 
+BLOCK_S = 60.0  # s of samples simulated at once: bounds the memory of a long session
+
+
+def blocks(n: int, size: int) -> Iterator[tuple[int, int]]:
+    """Consecutive index ranges [i0, i1) of size ``size`` (the last shorter) over n items."""
+    return ((i, min(i + size, n)) for i in range(0, n, size))
+
+
 class SimulatedSource:
     """The virtual patient's sensors as a SensorSource (robot kind "end-effector").
 
@@ -107,17 +121,21 @@ class SimulatedSource:
     sensors: a ``SensorConfig``, a sensor TOML path, or None (defaults).
     duration: s (default: the profile's); a shorter one ends the same session early. arm_side: "right"/"left" (default: the subject's).
     motion: a ready ``PatientMotion`` to use instead of building one (tests: AnalyticMotion).
+    block_s: s of samples simulated at once (memory against per-block overhead; the
+    samples do not depend on it).
     """
 
     def __init__(self, subject: Any = "S1", profile: str = "paper", level: Any = "rectangle", seed: int = 0,
                  sensors: SensorConfig | str | Path | None = None, duration: float | None = None,
-                 arm_side: str | None = None, motion: PatientMotion | None = None):
+                 arm_side: str | None = None, motion: PatientMotion | None = None, block_s: float = BLOCK_S):
         if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
             raise ValueError(f"SimulatedSource: seed: expected a non-negative integer, got {seed!r}")
         if arm_side is not None and arm_side not in ("right", "left"):
             raise ValueError(f"SimulatedSource: arm_side: expected 'right' or 'left', got {arm_side!r}")
         if duration is not None and not (isinstance(duration, (int, float)) and duration > 0.1):
             raise ValueError(f"SimulatedSource: duration: expected a number of seconds > 0.1, got {duration!r}")
+        if not (isinstance(block_s, (int, float)) and block_s > 0):
+            raise ValueError(f"SimulatedSource: block_s: expected a positive number of seconds, got {block_s!r}")
         if isinstance(sensors, SensorConfig):
             cfg = sensors.validate("SimulatedSource: sensors")
         else:
@@ -147,21 +165,20 @@ class SimulatedSource:
         t_robot = sample_times(total, cfg.robot.rate_hz, h)
         if len(t_imu) < 2 or len(t_robot) < 2:
             raise ValueError(f"SimulatedSource: duration {total} s is too short for any samples")
+        self._t_imu, self._t_robot = _readonly(t_imu), _readonly(t_robot)
+        self._block = max(2, int(round(block_s * cfg.imu.rate_hz)))  # IMU samples a block
 
-        imu: ImuData = simulate_imu(motion, t_imu, cfg.imu, side, self.sensor_seed)
-        # Robot times are usually a subset of the IMU times: reuse the evaluated motion there.
-        idx = np.searchsorted(t_imu, t_robot)
-        idx = np.clip(idx, 0, len(t_imu) - 1)
-        if np.array_equal(t_imu[idx], t_robot):
-            kin_r = imu.kin.select(idx)
-        else:
-            kin_r = motion.evaluate(t_robot)
-        robot: RobotData = simulate_robot(motion, t_robot, cfg.robot, side, self.sensor_seed, kin=kin_r)
-        self._imu, self._robot = imu, robot
+        shoulder, arm_length, arm_speed, hand_r = self._survey()
+        self._trajectory = sensor_trajectory(motion, t_imu, arm_speed, cfg.imu, side, self.sensor_seed)
+        outlets = robot_outlets(motion, cfg.robot, side)
+        self._robot_plan = RobotStream(
+            motion, t_robot, hand_r, lambda idx: rope_directions(motion.evaluate(t_robot[idx]), cfg.robot, outlets),
+            cfg.robot, side, self.sensor_seed)
+        self._whole: tuple[ImuData, RobotData] | None = None
 
         true_nominal = np.asarray(motion.nominal_shoulder, dtype=float)
         # the true l_A (the gleno-humeral joint is spherical: |elbow - shoulder| is constant)
-        l_a_true = float(np.median(np.linalg.norm(imu.kin.elbow - imu.kin.shoulder, axis=1)))
+        l_a_true = float(np.median(arm_length))
         nominal, l_a = measured_setup(true_nominal, l_a_true, cfg.calibration, self.sensor_seed)
         params = {
             "cuff_to_elbow_m": cfg.robot.cuff_to_elbow_m,
@@ -177,47 +194,104 @@ class SimulatedSource:
             name=f"simulated {subject_name}/{profile_name}/{level_name} seed {self.seed}",
             params=params, nominal_shoulder=tuple(float(v) for v in nominal),
         )
+        robot = self._robot_plan
         meta = {
             "subject": subject_name, "profile": profile_name, "level": level_name,
             "seed": self.seed, "sensor_seed": self.sensor_seed, "arm_side": side, "duration": total,
             "calibrated_nominal_shoulder": nominal.tolist(),
-            "imu": imu.realisation.to_dict(),
+            "imu": self._trajectory.real.to_dict(),
             "robot": {"outlets_m": robot.outlets.tolist(),
-                      "oscillation_events_s": robot.oscillation_events.tolist(),
-                      "slack_bursts": [[t0, rope] for t0, rope in robot.slack]},
+                      "oscillation_events_s": robot.events.tolist(),
+                      "slack_bursts": [[t0, rope] for t0, rope in robot.bursts]},
             "sensor_config": dataclasses.asdict(cfg),
         }
-        self.truth: Truth = truth_from_kinematics(imu.kin, imu.sensor_rot, motion.cycles(), true_nominal, meta,
-                                                         arm_side=motion.arm_side)
-        self._arrays = SimArrays(
-            _readonly(t_imu), _readonly(imu.gyr), _readonly(imu.acc), _readonly(t_robot),
-            _readonly(robot.wrist), _readonly(robot.proximal), _readonly(robot.elbow),
-            _readonly(robot.lengths), _readonly(robot.deflection))
+        self.truth = StreamedTruth(self._t_imu, _readonly(shoulder), motion.cycles(), true_nominal, meta,
+                                   self._truth_blocks)
         self._closed = False
 
-    # -- access ---------------------------------------------------------------------------
+    def _survey(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """One pass over the session, block by block, for what is global to it: at the IMU
+        times the true shoulder (N, 3) m, |elbow - shoulder| (N,) m and the upper arm's
+        angular speed (N,) rad/s (``segment_speed``, each block with one neighbour sample
+        either side, so the speeds are those of the whole session); at the robot times the
+        hand (M, 3) m."""
+        t, t_r, motion = self._t_imu, self._t_robot, self.motion
+        n = len(t)
+        shoulder, arm_length, speed, hand_r = np.empty((n, 3)), np.empty(n), np.empty(n), np.empty((len(t_r), 3))
+        idx = np.clip(np.searchsorted(t, t_r), 0, n - 1)
+        subset = bool(np.array_equal(t[idx], t_r))  # robot times among the IMU times: reuse the motion there
+        for i0, i1 in blocks(n, self._block):
+            e0, e1 = max(i0 - 1, 0), min(i1 + 1, n)
+            kin = motion.evaluate(t[e0:e1])
+            speed[i0:i1] = segment_speed(t[e0:e1], kin.upper_arm_rot)[i0 - e0:i1 - e0]
+            inner = kin.select(slice(i0 - e0, i1 - e0))
+            shoulder[i0:i1] = inner.shoulder
+            arm_length[i0:i1] = np.linalg.norm(inner.elbow - inner.shoulder, axis=1)
+            if subset:
+                j0, j1 = np.searchsorted(idx, [i0, i1])
+                hand_r[j0:j1] = inner.hand[idx[j0:j1] - i0]
+        if not subset:
+            for j0, j1 in blocks(len(t_r), self._block):
+                hand_r[j0:j1] = motion.evaluate(t_r[j0:j1]).hand
+        return shoulder, arm_length, speed, hand_r
+
+    def _truth_blocks(self) -> Iterator[Truth]:
+        """The session's truth block by block (``tracking.sim.truth.truth_from_kinematics``)."""
+        state = None
+        traj, side = self._trajectory, self.motion.arm_side
+        for i0, i1 in blocks(len(self._t_imu), self._block):
+            kin = self.motion.evaluate(self._t_imu[i0:i1])
+            block, state = truth_from_kinematics(kin, traj.pose_from_kin(kin)[0], [], self.truth.nominal_shoulder,
+                                                 arm_side=side, before=state)
+            yield block
+
+    # -- the whole session at once (tests, tools) -------------------------------------------
+    def _whole_session(self) -> tuple[ImuData, RobotData]:
+        if self._whole is None:
+            cfg, side = self.config, self.motion.arm_side
+            imu = simulate_imu(self.motion, self._t_imu, cfg.imu, side, self.sensor_seed)
+            idx = np.clip(np.searchsorted(self._t_imu, self._t_robot), 0, len(self._t_imu) - 1)
+            kin_r = imu.kin.select(idx) if np.array_equal(self._t_imu[idx], self._t_robot) else None
+            self._whole = imu, simulate_robot(self.motion, self._t_robot, cfg.robot, side, self.sensor_seed, kin=kin_r)
+        return self._whole
+
     def arrays(self) -> SimArrays:
-        """The session's raw sensor arrays (read-only views; no per-sample objects)."""
-        return self._arrays
+        """The session's raw sensor arrays, the whole session at once (read-only; memory
+        grows with the session: tests and short sessions)."""
+        imu, robot = self._whole_session()
+        return SimArrays(
+            self._t_imu, _readonly(imu.gyr), _readonly(imu.acc), self._t_robot,
+            _readonly(robot.wrist), _readonly(robot.proximal), _readonly(robot.elbow),
+            _readonly(robot.lengths), _readonly(robot.deflection))
 
     @property
     def imu_data(self) -> ImuData:
-        """The IMU simulation with its truth (ideal readings, sensor pose, realised faults)."""
-        return self._imu
+        """The IMU simulation of the whole session with its truth (ideal readings, sensor
+        pose, realised faults)."""
+        return self._whole_session()[0]
 
     @property
     def robot_data(self) -> RobotData:
-        """The cable-robot simulation with its truth (true cuffs, outlets, fault events)."""
-        return self._robot
+        """The cable-robot simulation of the whole session with its truth (true cuffs,
+        outlets, fault events)."""
+        return self._whole_session()[1]
 
+    # -- the stream ----------------------------------------------------------------------------
     def imu_samples(self) -> Iterator[ImuSample]:
-        a = self._arrays
-        return (ImuSample(t, g, f) for t, g, f in zip(a.t_imu.tolist(), a.gyr, a.acc))
+        stream = ImuStream(self._trajectory, self.sensor_seed)
+        for i0, i1 in blocks(len(self._t_imu), self._block):
+            t = self._t_imu[i0:i1]
+            r = stream.readings(t, self.motion.evaluate(t))
+            yield from (ImuSample(ti, g, f) for ti, g, f in zip(t.tolist(), r.gyr, r.acc))
 
     def robot_samples(self) -> Iterator[RobotSample]:
-        a = self._arrays
-        return (RobotSample(t, w, p, e, L, d) for t, w, p, e, L, d in
-                zip(a.t_robot.tolist(), a.wrist, a.proximal, a.elbow, a.rope_length, a.deflection))
+        stream = self._robot_plan.restarted()
+        size = max(2, int(round(self._block * self.config.robot.rate_hz / self.config.imu.rate_hz)))
+        for j0, j1 in blocks(len(self._t_robot), size):
+            t = self._t_robot[j0:j1]
+            r = stream.readings(t, self.motion.evaluate(t))
+            yield from (RobotSample(ti, w, p, e, L, d) for ti, w, p, e, L, d in
+                        zip(t.tolist(), r.wrist, r.proximal, r.elbow, r.lengths, r.deflection))
 
     def __iter__(self) -> Iterator[Sample]:
         if self._closed:

@@ -21,15 +21,23 @@ from tracking.sim.optical_movements import C_GS
 from tracking.truth.cycles import Cycle
 from tracking.truth.end_effector import Truth
 
-def matrix_to_quat(R: np.ndarray) -> np.ndarray:
+def matrix_to_quat(R: np.ndarray, before: tuple[np.ndarray, float] | None = None) -> tuple[np.ndarray, tuple]:
     """Quaternions (N, 4) [w, x, y, z] of rotation matrices (N, 3, 3), sign made continuous
-    along time (w >= 0 at the first sample)."""
+    along time (w >= 0 at the session's first sample), and the continuity state after
+    them: (the last unsigned quaternion, its sign). ``before``: that state after the
+    previous block of the session (None: R starts the session), so blocks give the
+    quaternions of the whole session at once."""
     q = quat_from_matrix(R)
-    if len(q):
-        flip = np.einsum("ij,ij->i", q[1:], q[:-1]) < 0
-        sign = np.concatenate([[1.0 if q[0, 0] >= 0 else -1.0], np.where(flip, -1.0, 1.0)])
-        q = q * np.cumprod(sign)[:, None]
-    return q
+    if not len(q):
+        return q, before
+    if before is None:
+        first = 1.0 if q[0, 0] >= 0 else -1.0
+    else:
+        q_last, sign_last = before
+        first = sign_last * (-1.0 if np.einsum("ij,ij->i", q[:1], q_last[None])[0] < 0 else 1.0)
+    flip = np.einsum("ij,ij->i", q[1:], q[:-1]) < 0
+    sign = np.cumprod(np.concatenate([[first], np.where(flip, -1.0, 1.0)]))
+    return q * sign[:, None], (q[-1], float(sign[-1]))
 
 
 # A left body is the mirror of a right one: scapula M S M, segment M A diag(1, 1, -1)
@@ -68,14 +76,19 @@ def elbow_angle(upper_arm_rot: np.ndarray, elbow: np.ndarray, wrist: np.ndarray)
 
 def truth_from_kinematics(kin: BodyKinematics, sensor_rot: np.ndarray, cycles: list[Cycle],
                           nominal_shoulder: np.ndarray, meta: dict | None = None,
-                          arm_side: str = "right") -> Truth:
-    """Truth at the times of ``kin`` (the true sensor orientation sensor_rot (N, 3, 3) at the same times)."""
-    return Truth(
+                          arm_side: str = "right", before: tuple | None = None) -> tuple[Truth, tuple]:
+    """Truth at the times of ``kin`` (the true sensor orientation sensor_rot (N, 3, 3) at the
+    same times), and the quaternions' continuity state after it (``matrix_to_quat``):
+    ``before`` the state after the previous block of the session, None at its start."""
+    upper, s_upper = matrix_to_quat(kin.upper_arm_rot, None if before is None else before[0])
+    sensor, s_sensor = matrix_to_quat(sensor_rot, None if before is None else before[1])
+    truth = Truth(
         t=np.asarray(kin.t, dtype=float), shoulder=kin.shoulder, elbow=kin.elbow, wrist=kin.wrist, hand=kin.hand,
-        upper_arm_quat=matrix_to_quat(kin.upper_arm_rot), sensor_quat=matrix_to_quat(sensor_rot),
+        upper_arm_quat=upper, sensor_quat=sensor,
         elbow_angle=elbow_angle(kin.upper_arm_rot, kin.elbow, kin.wrist),
         gh_angles=gh_angles_yxz(kin.scapula_rot, kin.upper_arm_rot, arm_side),
         trunk_angles=kin.trunk_angles, girdle_angles=kin.girdle_angles,
         compensation=kin.compensation, phase=kin.phase,
         cycles=list(cycles), nominal_shoulder=np.asarray(nominal_shoulder, dtype=float), meta=dict(meta or {}),
     )
+    return truth, (s_upper, s_sensor)

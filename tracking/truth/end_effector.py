@@ -19,6 +19,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Callable, Iterator
 
 import numpy as np
 
@@ -93,18 +94,74 @@ class Truth:
         return out
 
 
-def write_truth(truth: Truth, out_dir: str | Path) -> Path:
+SAMPLE_FIELDS: tuple[str, ...] = tuple(name for name, _ in _LAYOUT)
+
+
+class StreamedTruth:
+    """The truth of a long simulated session, kept compact: ``t`` (N,) s and ``shoulder``
+    (N, 3) m (what a game reads while it plays), the cycle table, the nominal shoulder and
+    the meta as in ``Truth``; every other sample field is computed again by the simulation
+    when asked for: ``blocks()`` gives the whole truth as consecutive ``Truth`` blocks in
+    time order (what ``write_truth`` writes, never whole in memory), a field such as
+    ``truth.elbow`` or ``interpolate`` joins them once into a ``Truth`` (cached; short
+    sessions, the evaluation). ``blocks`` is the simulation's generator of those blocks,
+    bit for bit the fields its whole-session truth holds."""
+
+    def __init__(self, t: np.ndarray, shoulder: np.ndarray, cycles: list[Cycle], nominal_shoulder: np.ndarray,
+                 meta: dict, blocks: Callable[[], Iterator[Truth]]):
+        self.t, self.shoulder = t, shoulder
+        self.cycles, self.nominal_shoulder, self.meta = list(cycles), np.asarray(nominal_shoulder, dtype=float), meta
+        self._blocks = blocks
+        self._whole: Truth | None = None
+
+    def blocks(self) -> Iterator[Truth]:
+        """The whole truth as consecutive blocks (``Truth`` each, cycles and meta empty)."""
+        return self._blocks()
+
+    def whole(self) -> Truth:
+        """The whole truth in memory (computed once, then kept)."""
+        if self._whole is None:
+            parts = list(self.blocks())
+            values = {name: np.concatenate([getattr(b, name) for b in parts]) for name in SAMPLE_FIELDS}
+            self._whole = Truth(**values, cycles=self.cycles, nominal_shoulder=self.nominal_shoulder, meta=self.meta)
+        return self._whole
+
+    @property
+    def shoulder_displacement(self) -> np.ndarray:
+        """(N,) m, distance of the true shoulder from the nominal one."""
+        return np.linalg.norm(self.shoulder - self.nominal_shoulder, axis=1)
+
+    def interpolate(self, t: np.ndarray, name: str) -> np.ndarray:
+        """``Truth.interpolate`` of the whole truth."""
+        return self.whole().interpolate(t, name)
+
+
+def _whole_field(name: str) -> property:
+    return property(lambda self: getattr(self.whole(), name), doc=f"``Truth.{name}`` of the whole truth.")
+
+
+for _name in SAMPLE_FIELDS:
+    if _name not in ("t", "shoulder"):
+        setattr(StreamedTruth, _name, _whole_field(_name))
+
+
+def write_truth(truth: Truth | StreamedTruth, out_dir: str | Path) -> Path:
     """Write DIR/truth/{samples.csv, cycles.csv, header.json} (the header last, atomically);
-    returns the truth folder."""
+    returns the truth folder. A ``StreamedTruth`` is written block by block."""
     folder = Path(out_dir) / TRUTH_DIR
     folder.mkdir(parents=True, exist_ok=True)
-    cols = [np.asarray(getattr(truth, name), dtype=float).reshape(len(truth.t), -1) for name, _ in _LAYOUT]
-    write_table(folder / "samples.csv", TRUTH_COLUMNS, np.concatenate(cols, axis=1))
+    blocks = truth.blocks() if isinstance(truth, StreamedTruth) else iter([truth])
+    write_table(folder / "samples.csv", TRUTH_COLUMNS, (_sample_table(b) for b in blocks))
     write_cycles(folder / "cycles.csv", truth.cycles)
     header = {"format": TRUTH_FORMAT, "version": TRUTH_VERSION, "columns": list(TRUTH_COLUMNS),
               "nominal_shoulder": truth.nominal_shoulder.tolist(), "meta": truth.meta}
     write_json_atomic(folder / "header.json", header, mode=SHARED)
     return folder
+
+
+def _sample_table(truth: Truth) -> np.ndarray:
+    cols = [np.asarray(getattr(truth, name), dtype=float).reshape(len(truth.t), -1) for name in SAMPLE_FIELDS]
+    return np.concatenate(cols, axis=1)
 
 
 def read_truth(out_dir: str | Path) -> Truth:

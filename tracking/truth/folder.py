@@ -5,16 +5,16 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Sequence
 
-from tracking.truth.end_effector import OPTICAL_TRUTH_DIR, TRUTH_DIR, Truth, read_truth, write_truth
+from tracking.truth.end_effector import OPTICAL_TRUTH_DIR, TRUTH_DIR, StreamedTruth, Truth, read_truth, write_truth
 from tracking.truth.optical import OpticalTruthArrays, OpticalTruthRecord, read_optical_truth, write_optical_truth
 
 
-def write_source_truth(truth: Truth | OpticalTruthArrays, out_dir: str | Path,
+def write_source_truth(truth: Truth | StreamedTruth | OpticalTruthArrays, out_dir: str | Path,
                        joint_names: Sequence[str] = ()) -> Path:
-    """Write either kind of truth beside a recording: a ``Truth`` to DIR/truth/, an optical
+    """Write either kind of truth beside a recording: a ``Truth`` (or a long simulation's ``StreamedTruth``) to DIR/truth/, an optical
     truth to DIR/optical_truth/ (a record with its own joint names and meta; the
     simulation's in-memory one with ``joint_names``, the source's ``SourceInfo.exo_joints``)."""
-    if isinstance(truth, Truth):
+    if isinstance(truth, (Truth, StreamedTruth)):
         return write_truth(truth, out_dir)
     if isinstance(truth, OpticalTruthRecord):
         return write_optical_truth(truth, out_dir, truth.joint_names, truth.meta)
