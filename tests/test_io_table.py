@@ -63,3 +63,31 @@ def test_a_torn_last_line_is_dropped_or_refused(clean):
     assert cols["a"].tobytes() == table[:49, 2].tobytes()
     with pytest.raises(ValueError, match=r"x\.csv:51: last line has no final newline"):
         read_table(path, COLS, torn="raise")
+
+
+def test_blocks_join_to_the_whole_file_and_defects_keep_their_line_numbers(clean, monkeypatch):
+    import tracking.io.table as table_module
+
+    path, table = clean
+    whole = read_table(path, COLS, integer=("seq",))
+    monkeypatch.setattr(table_module, "BLOCK_BYTES", 97)  # a few lines a block, cut mid-line
+    opened = table_module.TableFile(path, COLS, integer=("seq",))
+    blocks = list(opened.blocks())
+    assert opened.rows == 50 and len(blocks) > 10
+    assert [first for first, _ in blocks] == [2 + sum(len(c["seq"]) for _, c in blocks[:k]) for k in range(len(blocks))]
+    joined = read_table(path, COLS, integer=("seq",))
+    for k in COLS:
+        assert joined[k].tobytes() == whole[k].tobytes() == np.concatenate([c[k] for _, c in blocks]).tobytes()
+    lines = path.read_text().split("\n")[:-1]
+    first_of_third = blocks[2][0] - 1  # index into lines of the third block's first line
+    bad = lines[:first_of_third] + [lines[first_of_third - 2]] + lines[first_of_third + 1:]
+    path.write_text("\n".join(bad) + "\n")  # a repeated seq on a block's first line
+    given = []
+    with pytest.raises(ValueError, match=rf"x\.csv:{first_of_third + 1}: field 'seq': expected a sample number above"):
+        for _, cols in table_module.TableFile(path, COLS, integer=("seq",)).blocks():
+            given.append(cols)
+    assert sum(len(c["seq"]) for c in given) == first_of_third - 1  # the lines before it were given
+    lines[40] = lines[40].replace(lines[40].split(",")[3], "x", 1)
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(ValueError, match=r"x\.csv:41: field 'b': expected a number, got 'x'"):
+        read_table(path, COLS, integer=("seq",))

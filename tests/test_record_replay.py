@@ -187,7 +187,21 @@ def test_torn_camera_frame_is_dropped_with_a_warning(recording):
 def test_corrupt_csv_lines_raise_errors_naming_file_and_line(recording, lineno, new, match):
     _edit_line(recording / "imu.csv", lineno, new)
     with pytest.raises(ValueError, match=match):
-        ReplaySource(recording)
+        list(ReplaySource(recording))  # the streams are read as they are replayed
+
+
+def test_a_bad_line_deep_in_a_recording_stops_the_replay_there_after_everything_before_it(recording, monkeypatch):
+    import tracking.io.table as table_module
+
+    monkeypatch.setattr(table_module, "BLOCK_BYTES", 300)  # many blocks: the replay streams from disk
+    whole = [s for s in ReplaySource(recording) if isinstance(s, ImuSample)]
+    _edit_line(recording / "imu.csv", 80, "78,0.78,0,0,zero,0,0,9.81")
+    given = []
+    with pytest.raises(ValueError, match=r"imu\.csv:80: field 'gyr_z': expected a number, got 'zero'"):
+        for sample in ReplaySource(recording):
+            given.append(sample)
+    imu = [s for s in given if isinstance(s, ImuSample)]
+    assert len(imu) >= 70 and all(a.t == b.t and np.array_equal(a.gyr, b.gyr) for a, b in zip(imu, whole))
 
 
 def test_corrupt_robot_optional_group_and_camera_index(recording):
@@ -196,7 +210,7 @@ def test_corrupt_robot_optional_group_and_camera_index(recording):
     fields[11] = ""  # one rope length missing, the other present
     _edit_line(robot, 3, ",".join(fields))
     with pytest.raises(ValueError, match=r"robot\.csv:3: rope_length fields .*all numbers or all empty"):
-        ReplaySource(recording)
+        list(ReplaySource(recording))
 
 
 def test_camera_index_with_wrong_offset_is_an_error(recording):

@@ -9,11 +9,17 @@ up to ``FORMAT_VERSION`` and refuses newer ones with a clear error. Columns are 
 name, so columns or streams added later without a version change are ignored by older
 readers; a change of meaning, unit or layout of an existing column raises the version.
 
+Memory: the sensor streams are read from disk block by block as they are replayed
+(``tracking.io.table.TableFile``, a few MiB at a time), so a recording of any length
+replays in bounded memory; the camera index is read when the source is opened and the
+frames one at a time.
+
 Errors: a torn last line (no final newline, what a SIGKILL mid-write leaves) is dropped
-with a ``TornRecordingWarning`` (``tracking.io.table``); any other defect (bad header,
-unknown version, bad field, wrong field count, decreasing ``seq``, frame index past the
-data) raises ``ValueError`` naming the file, the line and what was expected. Everything is checked when the source
-is opened, so a game never stops half-way through a corrupt file.
+with a ``TornRecordingWarning`` when the source is opened (``tracking.io.table``); the
+header, the columns and the camera index are checked then too. A defect in a stream's
+lines (bad field, wrong field count, decreasing ``seq``) raises ``ValueError`` naming the
+file, the line and the field when the replay reaches its block, after every sample before
+it was given (so what was replayed so far is kept by whoever consumes it).
 """
 from __future__ import annotations
 
@@ -28,7 +34,7 @@ import numpy as np
 
 from tracking.hal import CameraFrame, ExoSample, ImuSample, RobotSample, Sample, SourceInfo, SourceTruth
 from tracking.io.header import read_format_header
-from tracking.io.table import TornRecordingWarning, read_table
+from tracking.io.table import TableFile, TornRecordingWarning, read_table
 from tracking.sources.recorder import (CAMERA_COLUMNS, FORMAT_NAME, FORMAT_VERSION, HEADER_FILE, IMU_COLUMNS,
                                        ROBOT_COLUMNS, ROBOT_OPTIONAL)
 from tracking.truth.folder import read_source_truth
@@ -65,7 +71,10 @@ def _file(root: Path, entry: dict, field: str, key: str) -> Path:
 
 
 class _Stream:
-    """One recorded stream, parsed and checked; yields (seq, sample)."""
+    """One recorded stream; yields (seq, sample). The sensor streams are read block by
+    block as they are replayed (``tracking.io.table.TableFile``: memory bounded whatever
+    the recording's length), the camera index whole when opened (one short line a frame;
+    the frames themselves are read one at a time from the data file)."""
 
     def __init__(self, root: Path, key: str, entry: dict, info: SourceInfo):
         self.key = key
@@ -73,28 +82,32 @@ class _Stream:
         self.name = str(entry.get("stream", key))
         self.path = _file(root, entry, "file", key)
         if self.kind == "ImuSample":
-            self.cols = read_table(self.path, IMU_COLUMNS, integer=("seq",))
+            self.table = TableFile(self.path, IMU_COLUMNS, integer=("seq",), stacklevel=4)
         elif self.kind == "RobotSample":
             opt = ROBOT_OPTIONAL["rope_length"] + ROBOT_OPTIONAL["deflection"]
-            self.cols = read_table(self.path, ROBOT_COLUMNS[:11], opt, integer=("seq",))
-            for group, names in ROBOT_OPTIONAL.items():
-                masks = np.stack([self.cols.get(n + "__empty", np.zeros(len(self.cols["seq"]), bool)) for n in names])
-                mixed = np.flatnonzero(masks.any(axis=0) & ~masks.all(axis=0))
-                if mixed.size:
-                    raise ValueError(f"{self.path}:{int(mixed[0]) + 2}: {group} fields {','.join(names)}: expected "
-                                     f"all numbers or all empty")
-                self.cols[group + "__none"] = masks[0]
+            self.table = TableFile(self.path, ROBOT_COLUMNS[:11], opt, integer=("seq",), stacklevel=4)
         elif self.kind == "ExoSample":
             names = tuple(entry.get("columns", ()))[2:]
             if not names:
                 raise ValueError(f"{root / HEADER_FILE}: streams[{key!r}].columns: expected seq,t and joint names")
             self.joint_names = names
-            self.cols = read_table(self.path, ("seq", "t") + names, integer=("seq",))
+            self.table = TableFile(self.path, ("seq", "t") + names, integer=("seq",), stacklevel=4)
         else:
             self.cols = read_table(self.path, CAMERA_COLUMNS, integer=("seq", "offset", "height", "width"))
             self.camera_id = str(entry.get("camera_id", key.split("_", 1)[-1]))
             self.data_path = _file(root, entry, "data_file", key)
             self._check_frames()
+
+    def _robot_groups(self, first_line: int, c: dict[str, np.ndarray]) -> None:
+        """Mark per line whether the rope lengths / deflections are absent (``<group>__none``);
+        a group half empty on a line is an error naming it."""
+        for group, names in ROBOT_OPTIONAL.items():
+            masks = np.stack([c.get(n + "__empty", np.zeros(len(c["seq"]), bool)) for n in names])
+            mixed = np.flatnonzero(masks.any(axis=0) & ~masks.all(axis=0))
+            if mixed.size:
+                raise ValueError(f"{self.path}:{int(mixed[0]) + first_line}: {group} fields {','.join(names)}: "
+                                 f"expected all numbers or all empty")
+            c[group + "__none"] = masks[0]
 
     def _check_frames(self) -> None:
         off = self.cols["offset"].astype(np.int64)
@@ -121,10 +134,16 @@ class _Stream:
         self.size = size[: len(self.cols["seq"])]
 
     def __len__(self) -> int:
-        return len(self.cols["seq"])
+        return len(self.cols["seq"]) if self.kind == "CameraFrame" else self.table.rows
 
     def __iter__(self) -> Iterator[tuple[int, Sample]]:
-        c = self.cols
+        if self.kind == "CameraFrame":
+            yield from self._frames()
+            return
+        for first_line, c in self.table.blocks():
+            yield from self._samples(first_line, c)
+
+    def _samples(self, first_line: int, c: dict[str, np.ndarray]) -> Iterator[tuple[int, Sample]]:
         seq = c["seq"].astype(np.int64).tolist()
         t = c["t"].tolist()
         name = self.name
@@ -134,6 +153,7 @@ class _Stream:
             for i in range(len(seq)):
                 yield seq[i], ImuSample(t[i], gyr[i].copy(), acc[i].copy(), stream=name)
         elif self.kind == "RobotSample":
+            self._robot_groups(first_line, c)
             pos = np.column_stack([c[n] for n in ROBOT_COLUMNS[2:11]]).reshape(-1, 3, 3)
             rope = np.column_stack([c[n] for n in ROBOT_OPTIONAL["rope_length"]])
             defl = np.column_stack([c[n] for n in ROBOT_OPTIONAL["deflection"]]).reshape(-1, 2, 2)
@@ -143,22 +163,27 @@ class _Stream:
                 yield seq[i], RobotSample(t[i], p[0], p[1], p[2],
                                           None if no_rope[i] else rope[i].copy(),
                                           None if no_defl[i] else defl[i].copy(), stream=name)
-        elif self.kind == "ExoSample":
+        else:
             joints = np.column_stack([c[n] for n in self.joint_names])
             for i in range(len(seq)):
                 yield seq[i], ExoSample(t[i], joints[i].copy(), stream=name)
-        else:
-            off = c["offset"].astype(np.int64).tolist()
-            h = c["height"].astype(np.int64).tolist()
-            w = c["width"].astype(np.int64).tolist()
-            with open(self.data_path, "rb") as f:
-                for i in range(len(seq)):
-                    f.seek(off[i])
-                    n_rgb = h[i] * w[i] * 3
-                    blob = f.read(n_rgb + h[i] * w[i] * 4)
-                    rgb = np.frombuffer(blob[:n_rgb], dtype=np.uint8).reshape(h[i], w[i], 3).copy()
-                    depth = np.frombuffer(blob[n_rgb:], dtype="<f4").reshape(h[i], w[i]).astype(np.float32)
-                    yield seq[i], CameraFrame(t[i], self.camera_id, rgb, depth, stream=name)
+
+    def _frames(self) -> Iterator[tuple[int, Sample]]:
+        c = self.cols
+        seq = c["seq"].astype(np.int64).tolist()
+        t = c["t"].tolist()
+        name = self.name
+        off = c["offset"].astype(np.int64).tolist()
+        h = c["height"].astype(np.int64).tolist()
+        w = c["width"].astype(np.int64).tolist()
+        with open(self.data_path, "rb") as f:
+            for i in range(len(seq)):
+                f.seek(off[i])
+                n_rgb = h[i] * w[i] * 3
+                blob = f.read(n_rgb + h[i] * w[i] * 4)
+                rgb = np.frombuffer(blob[:n_rgb], dtype=np.uint8).reshape(h[i], w[i], 3).copy()
+                depth = np.frombuffer(blob[n_rgb:], dtype="<f4").reshape(h[i], w[i]).astype(np.float32)
+                yield seq[i], CameraFrame(t[i], self.camera_id, rgb, depth, stream=name)
 
 
 class ReplaySource:
