@@ -7,6 +7,7 @@
     python main.py evaluate inertial --out DIR [--json FILE]
     python main.py evaluate optical --out DIR [--json FILE]
     python main.py evaluate optical --source replay DIR [--json FILE]
+    python main.py reprocess RECORDINGS_DIR --out DIR [--jobs N] [--scheduler ADDRESS]
     python main.py export c3d SESSION_DIR --out FILE.c3d
     python main.py export bids SESSION_DIR --out BIDS_ROOT [--subject ID]
     python main.py bench --json
@@ -29,6 +30,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "record": ("tracking.sources.cli_record", "record any sensor source to a folder"),
     "publish": ("tracking.sources.cli_publish", "publish the virtual patient's sensors as live LSL streams"),
     "evaluate": ("tracking.evaluation.cli", "regenerate the papers' tables and figures"),
+    "reprocess": ("tracking.evaluation.cohort", "run the tracker and the cycle judge over many recordings (Dask)"),
     "report": ("game.cli_report", "rebuild a session's report from its files"),
     "export": ("game.export.cli_export", "export a session to C3D or a BIDS motion dataset"),
     "bench": ("bench", "measure speed and memory; prints JSON figures"),
