@@ -24,6 +24,7 @@ BENCH_MODULES = {
     "exo-session": "bench.exo_session",
     "game": "bench.game",
     "sources": "bench.sources",
+    "batch": "bench.batch",
 }
 
 
