@@ -176,16 +176,9 @@ class SensorTrajectory:
 
 
 @dataclass
-class ImuData:
-    """Simulated IMU of one session at sample times t (N,), s.
-
-    gyr, acc: (N, 3) readings with faults (rad/s, m/s^2, sensor frame).
-    gyr_true, acc_true: (N, 3) ideal readings of the true sensor motion (no bias/noise;
-    soft tissue and misalignment are part of the sensor's true motion).
-    sensor_rot: (N, 3, 3) true sensor orientation in R. sensor_pos: (N, 3) m.
-    kin: the true body kinematics at t. realisation: the drawn fault values.
-    trajectory: the true sensor motion, evaluable at any time.
-    """
+class ImuReadings:
+    """The IMU readings at times t (N,) s: gyr, acc (N, 3) with faults; gyr_true, acc_true
+    (N, 3) ideal; sensor_rot (N, 3, 3), sensor_pos (N, 3) m, the true sensor pose."""
 
     t: np.ndarray
     gyr: np.ndarray
@@ -194,6 +187,19 @@ class ImuData:
     acc_true: np.ndarray
     sensor_rot: np.ndarray
     sensor_pos: np.ndarray
+
+
+@dataclass
+class ImuData(ImuReadings):
+    """Simulated IMU of one session at sample times t (N,), s: the readings
+    (``ImuReadings``: gyr, acc with faults, rad/s, m/s^2, sensor frame; gyr_true, acc_true
+    the ideal readings of the true sensor motion, no bias/noise, soft tissue and
+    misalignment being part of the sensor's true motion; sensor_rot (N, 3, 3) the true
+    sensor orientation in R, sensor_pos (N, 3) m), and kin: the true body kinematics at t;
+    realisation: the drawn fault values; trajectory: the true sensor motion, evaluable at
+    any time.
+    """
+
     kin: BodyKinematics
     realisation: ImuRealisation
     trajectory: SensorTrajectory
@@ -211,20 +217,6 @@ def segment_speed(t: np.ndarray, R: np.ndarray) -> np.ndarray:
 
 
 CHUNK = 4096  # samples per evaluation of the motion at t -+ h (bounds the memory)
-
-
-@dataclass
-class ImuReadings:
-    """The IMU readings at times t (N,) s: gyr, acc (N, 3) with faults; gyr_true, acc_true
-    (N, 3) ideal; sensor_rot (N, 3, 3), sensor_pos (N, 3) m, the true sensor pose."""
-
-    t: np.ndarray
-    gyr: np.ndarray
-    acc: np.ndarray
-    gyr_true: np.ndarray
-    acc_true: np.ndarray
-    sensor_rot: np.ndarray
-    sensor_pos: np.ndarray
 
 
 class ImuStream:
