@@ -203,6 +203,9 @@ def run(args: argparse.Namespace) -> int:
     if args.jobs is not None and args.jobs < 1:
         print(f"reprocess: --jobs: expected a positive number of workers, got {args.jobs}", file=sys.stderr)
         return 2
+    if args.serial and args.scheduler:
+        print("reprocess: --serial runs in this process: it takes no --scheduler", file=sys.stderr)
+        return 2
     try:
         recordings = find_recordings(args.paths)
     except ValueError as e:

@@ -10,8 +10,8 @@ the recording is kept in memory but the verdicts, so a recording of any length i
 reprocessed in bounded memory.
 
 The exercise path that segments the cycles: a simulated recording's own (the level and
-subject its truth names, as ``evaluate`` places them: ``sessions._session_path``); for a
-recording without truth the level ``level`` (default "rectangle") placed from the recorded
+subject its truth names, as ``evaluate`` places them:
+``tracking.evaluation.inertial.sessions.truth_exercise_path``); for a recording without truth the level ``level`` (default "rectangle") placed from the recorded
 nominal shoulder (``Level.path_from_shoulder``). A recording of recorded human motion (no
 path) is judged on its truth's repetitions.
 
@@ -72,11 +72,11 @@ class RecordingResult:
 
 def _cycle_path(truth, info, level: str | None):
     """The exercise path of the recording (module docstring), or NO_PATH."""
-    from tracking.evaluation.inertial.sessions import _session_path
+    from tracking.evaluation.inertial.sessions import truth_exercise_path
     from tracking.level import load_level
 
     if truth is not None and level is None:
-        return _session_path(truth, info)
+        return truth_exercise_path(truth, info)
     if info.nominal_shoulder is None:
         raise ValueError("the recording's source info has no nominal shoulder to place the exercise path from")
     side = -1.0 if info.arm_side == "left" else 1.0

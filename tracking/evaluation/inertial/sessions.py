@@ -61,7 +61,7 @@ class Session:
     t_open: float
 
 
-def _session_path(truth, info):
+def truth_exercise_path(truth, info):
     """The exercise path of a recorded session, as the simulation placed it: the level and
     subject named in the truth's meta (``tracking.truth.end_effector``)."""
     from tracking.level import load_level
@@ -139,7 +139,7 @@ def open_session(spec: SessionSpec) -> Session:
     if not samples:
         raise ValueError(f"evaluate inertial: the source gave no samples ({list(spec.source)})")
     if motion_path is None:
-        motion_path = _session_path(truth, src.info)
+        motion_path = truth_exercise_path(truth, src.info)
         name = str((truth.meta or {}).get("subject", path or kind))
     return Session(src.info, samples, truth, None if motion_path is NO_PATH else motion_path, name,
                    time.perf_counter() - t0)
