@@ -11,8 +11,9 @@ reprocessed in bounded memory.
 
 The exercise path that segments the cycles: a simulated recording's own (the level and
 subject its truth names, as ``evaluate`` places them:
-``tracking.evaluation.inertial.sessions.truth_exercise_path``); for a recording without truth the level ``level`` (default "rectangle") placed from the recorded
-nominal shoulder (``Level.path_from_shoulder``). A recording of recorded human motion (no
+``tracking.evaluation.inertial.sessions.truth_exercise_path``); for a recording without
+truth the level ``level`` (default "rectangle") placed from the recorded nominal shoulder
+(``Level.path_from_shoulder``). A recording of recorded human motion (no
 path) is judged on its truth's repetitions.
 
 The result depends on the recording and the arguments only (no clock, no randomness), so
