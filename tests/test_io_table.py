@@ -91,3 +91,10 @@ def test_blocks_join_to_the_whole_file_and_defects_keep_their_line_numbers(clean
     path.write_text("\n".join(lines) + "\n")
     with pytest.raises(ValueError, match=r"x\.csv:41: field 'b': expected a number, got 'x'"):
         read_table(path, COLS, integer=("seq",))
+
+
+def test_crlf_line_ends_read_as_lf(tmp_path):
+    path = tmp_path / "w.csv"
+    path.write_bytes(b"t,status,v\r\n0.5,ok,\r\n1.0,lost,2.5\r\n")  # what the csv module writes
+    cols = read_table(path, ("t",), optional=("v",), text=("status",))
+    assert cols["t"].tolist() == [0.5, 1.0] and cols["status"].tolist() == ["ok", "lost"] and cols["v"][1] == 2.5

@@ -87,7 +87,7 @@ class TableFile:
                 raise ValueError(f"{path}:1: expected a line of column names, got an empty file")
             f.seek(0)
             head = f.readline()
-        self.names = _decode(path, head)[:-1].split(",")
+        self.names = _decode(path, head).rstrip("\r\n").split(",")
         wanted = required + optional + text
         missing = [c for c in wanted if c not in self.names]
         if missing:
@@ -124,10 +124,12 @@ class TableFile:
 
 
 def _decode(path: Path, data: bytes) -> str:
+    """UTF-8 text with CRLF line ends made LF (the csv module writes CRLF)."""
     try:
-        return data.decode("utf-8")
+        text = data.decode("utf-8")
     except UnicodeDecodeError as e:
         raise ValueError(f"{path}: not a text file ({e})") from None
+    return text.replace("\r\n", "\n") if "\r" in text else text
 
 
 def read_table(path: str | Path, required: tuple[str, ...], optional: tuple[str, ...] = (),
