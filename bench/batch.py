@@ -8,7 +8,8 @@
   simulated recordings of 120 s (``--quick``: 4 of 30 s) with as many workers as cores
   (a local Dask cluster, timed once it has started and its workers have imported the
   tracker), ``reprocess_x_realtime_1_worker`` the same with one worker, and
-  ``reprocess_scaling`` their ratio; ``reprocess_workers`` the core count used.
+  ``reprocess_scaling`` their ratio (each the best of two runs, taken alternately);
+  ``reprocess_workers`` the core count used.
 """
 from __future__ import annotations
 
@@ -76,8 +77,12 @@ def _reprocess(quick: bool) -> dict:
     cores = os.cpu_count() or 1
     with tempfile.TemporaryDirectory() as tmp:
         recordings = _recordings(Path(tmp), n, duration)
-        one = _reprocess_ratio(recordings, 1, Path(tmp))
-        many = _reprocess_ratio(recordings, cores, Path(tmp)) if cores > 1 else one
+        # alternately, twice each, the best of each: a change of the machine's load between
+        # two single runs would show as scaling (or its loss)
+        one, many = 0.0, 0.0
+        for k in range(2):
+            one = max(one, _reprocess_ratio(recordings, 1, Path(tmp) / f"{k}"))
+            many = max(many, _reprocess_ratio(recordings, cores, Path(tmp) / f"{k}")) if cores > 1 else one
     return {"reprocess_x_realtime": round(many, 1), "reprocess_x_realtime_1_worker": round(one, 1),
             "reprocess_scaling": round(many / one, 2), "reprocess_workers": cores}
 
