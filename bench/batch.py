@@ -63,7 +63,7 @@ def _reprocess_ratio(recordings: list[str], workers: int, out: Path) -> float:
     from tracking.evaluation.cohort import reprocess_cohort
 
     with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-                      silence_logs=logging.ERROR) as cluster:
+                      silence_logs=logging.CRITICAL) as cluster:
         address = cluster.scheduler_address
         reprocess_cohort(recordings[:workers], out / f"warm{workers}", scheduler=address)  # workers import the tracker
         cohort = reprocess_cohort(recordings, out / f"run{workers}", scheduler=address)

@@ -104,9 +104,10 @@ def run_dask(recordings: Sequence[str], method: str, level: str | None, jobs: in
 
     cluster = None
     if scheduler is None:
-        # quiet: the workers' shutdown notices are no news to the user (errors still show)
+        # quiet: the workers' shutdown notices and heartbeat failures while the cluster closes are
+        # no news to the user; a recording's own error is reported by this command
         cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True, dashboard_address=None,
-                               silence_logs=logging.ERROR)
+                               silence_logs=logging.CRITICAL)
         client = Client(cluster)
     else:
         client = Client(scheduler)
