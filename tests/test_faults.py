@@ -7,7 +7,7 @@ import pytest
 
 from tracking.hal import CameraFrame, ExoSample, ImuSample, RobotSample
 from tracking.rope_geometry import direction_from_tilt, elbow_from_cuffs
-from tracking.sources.faults import Fault, FaultySource, load_faults
+from tracking.sources.faults import Fault, FaultySource, dump_faults, load_faults
 from tracking.sources.synthetic import SyntheticSource, synthetic_info
 
 
@@ -47,6 +47,29 @@ def test_nan_and_inf_replace_the_measured_values_only_in_the_window():
         assert np.isinf(np.r_[s.wrist_cuff, s.proximal_cuff, s.elbow]).all() == (s.t < 0.5)
     assert sum(np.isnan(s.joints).all() for s in _of(out, ExoSample)) == 5
     assert sum(1 for _, k, kind in src.injected if kind == "nan" and k == "imu") == 50
+
+
+def test_absurd_values_and_bad_times_hit_only_the_window():
+    src = FaultySource(_src(), [Fault("absurd", "imu", 1.0, 1.5, value=1e300),
+                                Fault("bad_time", "robot", 2.0, 2.2, value=math.inf)])
+    timed = list(src.timed())
+    for _, s in timed:
+        if isinstance(s, ImuSample):
+            assert (np.r_[s.gyr, s.acc] == 1e300).all() == (1.0 <= s.t < 1.5)
+    robot = [(t_true, s) for t_true, s in timed if isinstance(s, RobotSample)]
+    assert [t_true for t_true, s in robot if s.t == math.inf] == [k / 25 for k in range(50, 55)]
+    assert all(s.t == t_true for t_true, s in robot if not 2.0 <= t_true < 2.2)
+    with pytest.raises(ValueError, match=r"absurd.*finite"):
+        Fault("absurd", value=math.nan)
+
+
+def test_a_dumped_fault_file_loads_back_to_the_same_faults(tmp_path):
+    faults = [Fault("stall", "imu", 2.0, 7.5, backlog=True), Fault("bad_time", "robot", 3.0, 3.1, 0.5, -math.inf),
+              Fault("absurd", "*", 1.0, 2.0, value=-1e300), Fault("rope_slack", "robot", 4.0, rope=0, value=0.08),
+              Fault("drop", probability=0.25)]
+    path = tmp_path / "faults.toml"
+    path.write_text(dump_faults(faults, seed=7))
+    assert load_faults(path) == (faults, 7)
 
 
 def test_duplicates_and_out_of_order_timestamps():

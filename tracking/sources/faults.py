@@ -12,6 +12,10 @@ time lies in [start, end)):
 - ``drop``: samples dropped with ``probability`` (1 = a burst of consecutive drops);
 - ``nan`` / ``inf``: values replaced by NaN / +inf with ``probability`` (IMU: gyr and acc;
   robot: cuff and elbow positions; exo: joints; camera: depth);
+- ``absurd``: the same values replaced by the finite ``value`` with ``probability`` (1e300:
+  a gyro reading no sensor gives, but that no finiteness check catches);
+- ``bad_time``: the sample time replaced by ``value`` with ``probability`` (inf, -inf,
+  nan or any absurd time; the sending time stays the true one);
 - ``duplicate``: the sample is sent twice (same time stamp, same values);
 - ``out_of_order``: the sample is sent after the next sample of its stream;
 - ``time_jump``: sample times shifted by ``value`` s (end = inf: the clock stays jumped);
@@ -33,8 +37,9 @@ A fault file (TOML) lists them::
 """
 from __future__ import annotations
 
+import json
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import asdict, dataclass, field, replace
 from enum import StrEnum
 from pathlib import Path
 from typing import Callable, Iterable, Iterator
@@ -58,6 +63,8 @@ class FaultKind(StrEnum):
     STALL = "stall"
     ROPE_SLACK = "rope_slack"
     MARKER_UNSEEN = "marker_unseen"
+    ABSURD = "absurd"
+    BAD_TIME = "bad_time"
 
 
 _ONLY = {FaultKind.ROPE_SLACK: RobotSample, FaultKind.MARKER_UNSEEN: CameraFrame}
@@ -81,8 +88,9 @@ def _valid_stream(name: object) -> bool:
 class Fault:
     """One fault over the true-time window [start, end) s of stream ``stream``.
 
-    probability: share of the window's samples hit (drop, nan, inf, duplicate,
-    out_of_order). value: the time_jump offset (s) or the rope_slack excess length (m).
+    probability: share of the window's samples hit (drop, nan, inf, absurd, bad_time,
+    duplicate, out_of_order). value: the time_jump offset (s), the rope_slack excess length
+    (m), the absurd value (the stream's unit) or the bad_time sample time (s).
     backlog: stall only: send the held samples when the stall ends. rope: rope_slack only."""
 
     kind: FaultKind
@@ -119,8 +127,12 @@ class Fault:
             raise ValueError(f"Fault(time_jump).value: expected a finite offset in s, got {self.value}")
         if self.kind is FaultKind.ROPE_SLACK:
             check_number(where, "value", self.value, 0.0, MAX_SLACK_M, unit="m")
+        elif self.kind is FaultKind.BAD_TIME:
+            # the bad time itself: inf, -inf and nan are what this fault is for
+            if not isinstance(self.value, (int, float)) or isinstance(self.value, bool):
+                raise field_error(where, "value", "a time in s (inf, -inf or nan too)", self.value)
         else:
-            check_number(where, "value", self.value)
+            check_number(where, "value", self.value)  # absurd too: finite (nan and inf are their own kinds)
 
     def applies(self, key: str, sample: Sample, t_true: float) -> bool:
         if self.stream not in ("*", key, sample.stream):
@@ -161,8 +173,32 @@ def load_faults(path: str | Path) -> tuple[list[Fault], int]:
     return faults, seed
 
 
+def _toml_value(v: object) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        return "nan" if math.isnan(v) else ("inf" if v > 0 else "-inf") if math.isinf(v) else repr(v)
+    if isinstance(v, int):
+        return str(v)
+    return json.dumps(str(v))  # a TOML basic string (JSON's escapes are TOML's)
+
+
+def dump_faults(faults: Iterable[Fault], seed: int = 0) -> str:
+    """The fault file (TOML) that ``load_faults`` reads back to ``faults`` and ``seed``:
+    every field of each fault, an open end omitted."""
+    lines = [f"seed = {int(seed)}"]
+    for f in faults:
+        lines.append("[[fault]]")
+        for name, v in asdict(f).items():
+            if name == "end" and v == math.inf:
+                continue
+            lines.append(f"{name} = {_toml_value(str(v) if name == 'kind' else v)}")
+    return "\n".join(lines) + "\n"
+
+
 def non_finite(sample: Sample, value: float) -> Sample:
-    """The sample with its measured values replaced by ``value`` (NaN or inf)."""
+    """The sample with its measured values replaced by ``value`` (NaN, inf, or an absurd
+    finite value)."""
     if isinstance(sample, ImuSample):
         return replace(sample, gyr=np.full(3, value), acc=np.full(3, value))
     if isinstance(sample, RobotSample):
@@ -236,6 +272,14 @@ def _inf(run: _Injection, i: int, f: Fault, key: str, t_true: float, s: Sample) 
     return non_finite(s, math.inf)
 
 
+def _absurd(run: _Injection, i: int, f: Fault, key: str, t_true: float, s: Sample) -> Sample | None:
+    return non_finite(s, f.value)
+
+
+def _bad_time(run: _Injection, i: int, f: Fault, key: str, t_true: float, s: Sample) -> Sample | None:
+    return replace(s, t=f.value)
+
+
 def _duplicate(run: _Injection, i: int, f: Fault, key: str, t_true: float, s: Sample) -> Sample | None:
     run.copies = 2
     return s
@@ -264,6 +308,7 @@ APPLY: dict[FaultKind, _Apply] = {
     FaultKind.DROP: _drop, FaultKind.STALL: _stall, FaultKind.NAN: _nan, FaultKind.INF: _inf,
     FaultKind.DUPLICATE: _duplicate, FaultKind.TIME_JUMP: _time_jump, FaultKind.ROPE_SLACK: _rope_slack,
     FaultKind.MARKER_UNSEEN: _marker_unseen, FaultKind.OUT_OF_ORDER: _out_of_order,
+    FaultKind.ABSURD: _absurd, FaultKind.BAD_TIME: _bad_time,
 }
 
 
