@@ -11,6 +11,7 @@
     python main.py export c3d SESSION_DIR --out FILE.c3d
     python main.py export bids SESSION_DIR --out BIDS_ROOT [--subject ID]
     python main.py bench --json
+    python main.py chaos --runs N --seed S [--out DIR] [--jobs J] [--json FILE] [--only K]
 
 Each subcommand lives in its subsystem's module, which provides ``add_arguments(parser)``
 and ``run(args) -> int``; heavy imports (pybullet, pygame) happen inside ``run`` so that
@@ -34,6 +35,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "report": ("game.cli_report", "rebuild a session's report from its files"),
     "export": ("game.export.cli_export", "export a session to C3D or a BIDS motion dataset"),
     "bench": ("bench", "measure speed and memory; prints JSON figures"),
+    "chaos": ("chaos.cli", "play N sessions under random fault schedules and check the invariants"),
 }
 
 

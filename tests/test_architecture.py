@@ -26,7 +26,7 @@ ROOT = Path(__file__).resolve().parent.parent
 # Units are also the nodes of the package graph checked for cycles (each module directly in
 # tracking/ a node of its own).
 #
-#             main, bench                        entry: may import everything
+#          main, bench, chaos                    entry: may import everything
 #            /           \
 #     evaluation         game                   game reaches an estimator only through
 #         |     \       /                       make_tracker (tracking/state.py)
@@ -44,7 +44,7 @@ LAYER_UNITS: dict[str, tuple[str, ...]] = {
     "sources": ("tracking.sources",),
     "evaluation": ("tracking.evaluation",),
     "game": ("game",),
-    "entry": ("main", "bench"),
+    "entry": ("main", "bench", "chaos"),
 }
 # which layers each layer may import (its own included); everything else is a violation
 MAY_IMPORT: dict[str, frozenset[str]] = {
@@ -57,7 +57,7 @@ MAY_IMPORT: dict[str, frozenset[str]] = {
     "entry": frozenset(LAYER_UNITS),
 }
 # what is read: these modules or packages at the repository root (tests/ is not)
-SCANNED = ("tracking", "game", "main", "bench")
+SCANNED = ("tracking", "game", "main", "bench", "chaos")
 MAX_LINES = 500
 # the seams' own modules, where the protocols are defined (and may inspect what they accept)
 PROTOCOL_MODULES = frozenset({"tracking.hal", "tracking.state"})

@@ -1,0 +1,185 @@
+"""chaos: play N headless sessions under random fault schedules and check the invariants.
+
+    python main.py chaos --runs N --seed S [--out DIR] [--jobs J] [--json FILE] [--only K ...]
+        [--lsl-every M] [--calm] [--keep failed|all] [--quiet]
+
+Run k of seed S has its own plan (``chaos.schedule``): a simulated session, or every M-th
+run (default 8, from run 0) a session over LSL loopback from the device emulator, in real
+time. Each plays in a process of its own (``chaos.execute``) and is judged by
+``chaos.invariants``. One line per run (run, kind, faults drawn, cycles judged/unjudged,
+wall time, ok or FAIL with the broken invariants), then a summary; progress on stderr;
+``--json FILE`` writes every run's plan and result. Exit status 0 when every run kept
+every invariant, 1 otherwise. ``--only K`` replays run K alone, as it ran among the others.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import shutil
+import statistics
+import sys
+import tempfile
+import time
+from concurrent.futures import ThreadPoolExecutor, as_completed
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--runs", type=int, default=20, metavar="N", help="number of runs (default 20)")
+    p.add_argument("--seed", type=int, default=0, metavar="S", help="chaos seed: every run's plan follows from it")
+    p.add_argument("--only", type=int, nargs="+", default=None, metavar="K",
+                   help="play only these runs (0-based), exactly as they run among the others; --runs is ignored")
+    p.add_argument("--out", metavar="DIR", default=None,
+                   help="folder for the runs' folders (default: a new temporary folder)")
+    p.add_argument("--jobs", type=int, default=2, metavar="J", help="runs played at the same time (default 2)")
+    p.add_argument("--json", metavar="FILE", default=None, help="write every run's plan and result as JSON")
+    p.add_argument("--lsl-every", type=int, default=8, metavar="M",
+                   help="every M-th run (from run 0) is live over LSL loopback with the device emulator, in real "
+                        "time (default 8; 0: none)")
+    p.add_argument("--calm", action="store_true",
+                   help="no faults and no device events: the baseline the schedules are judged against")
+    p.add_argument("--keep", choices=("failed", "all"), default="failed",
+                   help="run folders kept: of the failed runs only (default) or all")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+@dataclass
+class RunResult:
+    """One run as reported: its plan, what it left and the violations found."""
+
+    plan: object        # chaos.schedule.RunPlan
+    output: object      # chaos.execute.RunOutput
+    violations: list    # chaos.invariants.Violation
+
+    @property
+    def ok(self) -> bool:
+        return not self.violations
+
+
+def _check_args(args: argparse.Namespace) -> None:
+    if args.runs < 1:
+        raise ValueError(f"--runs: expected at least 1, got {args.runs}")
+    if args.seed < 0:
+        raise ValueError(f"--seed: expected a non-negative integer, got {args.seed}")
+    if args.jobs < 1:
+        raise ValueError(f"--jobs: expected at least 1, got {args.jobs}")
+    if args.lsl_every < 0:
+        raise ValueError(f"--lsl-every: expected 0 (no lsl runs) or more, got {args.lsl_every}")
+    if args.only is not None and any(k < 0 for k in args.only):
+        raise ValueError(f"--only: expected run indices 0 or more, got {args.only}")
+
+
+def play_one(plan, root: Path, keep: str) -> RunResult:
+    """Play and judge one run in ``root/run-K``; its folder goes unless kept."""
+    from chaos import execute, invariants
+
+    folder = root / f"run-{plan.index:04d}"
+    if folder.exists():
+        shutil.rmtree(folder)
+    try:
+        out = execute.run(plan, folder)
+    except Exception as exc:  # the harness itself failed: report it as the run's crash, go on
+        out = execute.RunOutput(plan.index, plan.kind, plan.play_s, None,
+                                f"chaos harness error: {type(exc).__name__}: {exc}", folder=str(folder),
+                                session_error=f"the run did not play ({type(exc).__name__}: {exc})")
+    result = RunResult(plan, out, invariants.check(out))
+    if result.ok and keep == "failed":
+        shutil.rmtree(folder, ignore_errors=True)
+    return result
+
+
+def run_line(r: RunResult) -> str:
+    """run k, kind, session, faults drawn, cycles judged/unjudged, time, verdict."""
+    from chaos.invariants import cycle_counts
+
+    p = r.plan
+    judged, unjudged = cycle_counts(r.output)
+    verdict = "ok" if r.ok else "FAIL " + "; ".join(str(v) for v in r.violations)
+    return (f"run {p.index:4d} {p.kind:3s} {p.level}/{p.subject}/{p.profile} {p.play_s:g}s: {p.describe()} | "
+            f"cycles {judged} judged, {unjudged} unjudged | {r.output.wall_s:.0f}s | {verdict}")
+
+
+def summary_lines(results: list[RunResult], seed: int, wall_s: float, jobs: int) -> list[str]:
+    n_ok = sum(r.ok for r in results)
+    kinds = {k: [r for r in results if r.plan.kind == k] for k in ("sim", "lsl")}
+    lines = [f"chaos: seed {seed}, {len(results)} runs ({len(kinds['sim'])} sim, {len(kinds['lsl'])} lsl): "
+             f"{n_ok} ok, {len(results) - n_ok} FAIL"]
+    by_invariant: dict[str, list[int]] = {}
+    for r in results:
+        for name in dict.fromkeys(v.invariant for v in r.violations):
+            by_invariant.setdefault(name, []).append(r.plan.index)
+    for name, runs in by_invariant.items():
+        shown = ", ".join(map(str, runs[:20])) + (", ..." if len(runs) > 20 else "")
+        lines.append(f"  {name}: {len(runs)} runs ({shown})")
+    for kind, rs in kinds.items():
+        if rs:
+            t = [r.output.wall_s for r in rs]
+            lines.append(f"  {kind} run wall time: median {statistics.median(t):.1f} s, max {max(t):.1f} s")
+    lines.append(f"  total {wall_s:.0f} s wall with {jobs} jobs")
+    if len(results) > n_ok:
+        lines.append(f"  reproduce one: python main.py chaos --seed {seed} --only K")
+    return lines
+
+
+def _json_value(v):
+    if isinstance(v, float) and not math.isfinite(v):
+        return str(v)  # "inf", "-inf", "nan": strict JSON has none
+    if isinstance(v, dict):
+        return {k: _json_value(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_json_value(x) for x in v]
+    return v
+
+
+def result_record(r: RunResult) -> dict:
+    from chaos.invariants import cycle_counts
+
+    judged, unjudged = cycle_counts(r.output)
+    o = r.output
+    return _json_value({
+        "index": r.plan.index, "kind": r.plan.kind, "ok": r.ok, "plan": asdict(r.plan),
+        "schedule": r.plan.describe(), "violations": [asdict(v) for v in r.violations],
+        "cycles_judged": judged, "cycles_unjudged": unjudged, "returncode": o.returncode, "timed_out": o.timed_out,
+        "complete": None if o.session is None else o.session.get("complete"),
+        "reason": None if o.session is None else o.session.get("reason"),
+        "duration_s": None if o.session is None else o.session.get("duration_s"),
+        "wall_s": o.wall_s, "notes": o.notes, "folder": o.folder if not r.ok or Path(o.folder).exists() else None,
+    })
+
+
+def run(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from chaos.schedule import draw_plan
+
+    _check_args(args)
+    indices = list(dict.fromkeys(args.only)) if args.only is not None else list(range(args.runs))
+    plans = [draw_plan(args.seed, k, args.lsl_every, calm=args.calm) for k in indices]
+    root = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix=f"chaos-{args.seed}-"))
+    root.mkdir(parents=True, exist_ok=True)
+    print(f"chaos: {len(plans)} runs of seed {args.seed} in {root}", flush=True)
+    start = time.monotonic()
+    results: list[RunResult] = []
+    bar = tqdm(total=len(plans), desc="chaos", unit="run", disable=args.quiet, file=sys.stderr, dynamic_ncols=True)
+    # lsl runs first: they are the long ones (real time), so the sim runs fill in around them
+    order = sorted(plans, key=lambda p: p.kind != "lsl")
+    with ThreadPoolExecutor(max_workers=args.jobs) as pool:
+        futures = [pool.submit(play_one, p, root, args.keep) for p in order]
+        for fut in as_completed(futures):
+            r = fut.result()
+            results.append(r)
+            bar.write(run_line(r), file=sys.stdout)
+            bar.set_postfix_str(f"{sum(not x.ok for x in results)} FAIL", refresh=False)
+            bar.update(1)
+    bar.close()
+    results.sort(key=lambda r: r.plan.index)
+    wall = time.monotonic() - start
+    lines = summary_lines(results, args.seed, wall, args.jobs)
+    print("\n".join(lines))
+    if args.json:
+        Path(args.json).write_text(json.dumps({"seed": args.seed, "lsl_every": args.lsl_every, "calm": args.calm,
+                                               "out": str(root), "wall_s": wall, "summary": lines,
+                                               "runs": [result_record(r) for r in results]}, indent=2) + "\n")
+    return 0 if all(r.ok for r in results) else 1
