@@ -33,7 +33,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="play only these runs (0-based), exactly as they run among the others; --runs is ignored")
     p.add_argument("--out", metavar="DIR", default=None,
                    help="folder for the runs' folders (default: a new temporary folder)")
-    p.add_argument("--jobs", type=int, default=2, metavar="J", help="runs played at the same time (default 2)")
+    p.add_argument("--jobs", type=int, default=2, metavar="J",
+                   help="sim runs played at the same time (default 2); up to J lsl runs play beside them")
     p.add_argument("--json", metavar="FILE", default=None, help="write every run's plan and result as JSON")
     p.add_argument("--lsl-every", type=int, default=8, metavar="M",
                    help="every M-th run (from run 0) is live over LSL loopback with the device emulator, in real "
@@ -98,7 +99,7 @@ def run_line(r: RunResult) -> str:
     judged, unjudged = cycle_counts(r.output)
     verdict = "ok" if r.ok else "FAIL " + "; ".join(str(v) for v in r.violations)
     return (f"run {p.index:4d} {p.kind:3s} {p.level}/{p.subject}/{p.profile} {p.play_s:g}s: {p.describe()} | "
-            f"cycles {judged} judged, {unjudged} unjudged | {r.output.wall_s:.0f}s | {verdict}")
+            f"cycles {judged} judged, {unjudged} unjudged | {r.output.wall_s:.0f}s ({r.output.cpu_s:.0f}s cpu) | {verdict}")
 
 
 def summary_lines(results: list[RunResult], seed: int, wall_s: float, jobs: int) -> list[str]:
@@ -116,7 +117,9 @@ def summary_lines(results: list[RunResult], seed: int, wall_s: float, jobs: int)
     for kind, rs in kinds.items():
         if rs:
             t = [r.output.wall_s for r in rs]
-            lines.append(f"  {kind} run wall time: median {statistics.median(t):.1f} s, max {max(t):.1f} s")
+            cpu = [r.output.cpu_s for r in rs]
+            lines.append(f"  {kind} run: wall time median {statistics.median(t):.1f} s, max {max(t):.1f} s; "
+                         f"game cpu time median {statistics.median(cpu):.1f} s")
     lines.append(f"  total {wall_s:.0f} s wall with {jobs} jobs")
     if len(results) > n_ok:
         lines.append(f"  reproduce one: python main.py chaos --seed {seed} --only K")
@@ -145,7 +148,7 @@ def result_record(r: RunResult) -> dict:
         "complete": None if o.session is None else o.session.get("complete"),
         "reason": None if o.session is None else o.session.get("reason"),
         "duration_s": None if o.session is None else o.session.get("duration_s"),
-        "wall_s": o.wall_s, "notes": o.notes, "folder": o.folder if not r.ok or Path(o.folder).exists() else None,
+        "wall_s": o.wall_s, "cpu_s": o.cpu_s, "notes": o.notes, "folder": o.folder if not r.ok or Path(o.folder).exists() else None,
     })
 
 
@@ -163,10 +166,10 @@ def run(args: argparse.Namespace) -> int:
     start = time.monotonic()
     results: list[RunResult] = []
     bar = tqdm(total=len(plans), desc="chaos", unit="run", disable=args.quiet, file=sys.stderr, dynamic_ncols=True)
-    # lsl runs first: they are the long ones (real time), so the sim runs fill in around them
-    order = sorted(plans, key=lambda p: p.kind != "lsl")
-    with ThreadPoolExecutor(max_workers=args.jobs) as pool:
-        futures = [pool.submit(play_one, p, root, args.keep) for p in order]
+    # lsl runs mostly wait on the real-time clock (a tenth of a core each): they play in
+    # lanes of their own beside the J sim runs, which use the cores
+    with ThreadPoolExecutor(max_workers=args.jobs) as sims, ThreadPoolExecutor(max_workers=args.jobs) as lives:
+        futures = [(lives if p.kind == "lsl" else sims).submit(play_one, p, root, args.keep) for p in plans]
         for fut in as_completed(futures):
             r = fut.result()
             results.append(r)

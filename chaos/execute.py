@@ -12,6 +12,7 @@ process (``device-1/``, ``device-2/``, ``foreign-1/``, ...).
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 import time
@@ -36,10 +37,12 @@ class RunOutput:
     none, ``session_error`` says why); device_label: an lsl run's truth label, the same for
     every cycle (the device plays one behaviour all session), None for sim runs, whose
     cycles carry ``truth_label`` in session.json; emulator_errors: an emulator process's
-    failure texts (a traceback, an exit it was not asked for); ended_in_outage: set when
-    the game ended while the device was off, stopped or replaced: (what happened, the
-    outage's planned length s); notes: what the run did (device events as they happened); wall_s: the run's
-    wall time."""
+    failure texts (a traceback, an exit it was not asked for); outages: the device
+    events that happened, (what happened, the outage's planned length s);
+    lasting_faults: the schedule's faults that break the device for good
+    (``RunPlan.lasting_faults``), the only ones a session may end for; notes: what the run
+    did (device events as they happened); wall_s: the run's wall time; cpu_s: the game
+    process's CPU time (user and system)."""
 
     index: int
     kind: str
@@ -51,9 +54,11 @@ class RunOutput:
     session_error: str | None = None
     device_label: str | None = None
     emulator_errors: list[str] = field(default_factory=list)
-    ended_in_outage: tuple[str, float] | None = None
+    outages: tuple[tuple[str, float], ...] = ()
+    lasting_faults: tuple[str, ...] = ()
     notes: list[str] = field(default_factory=list)
     wall_s: float = 0.0
+    cpu_s: float = 0.0
     folder: str = ""
 
 
@@ -99,22 +104,40 @@ def run_sim(plan: RunPlan, folder: Path, timeout_s: float = SIM_TIMEOUT_S) -> Ru
     with open(folder / "play.out", "w") as out, open(folder / "play.err", "w") as err:
         proc = subprocess.Popen(play_command(plan, folder), cwd=ROOT, env=child_env(), stdout=out, stderr=err,
                                 start_new_session=True)
-        timed_out = _wait(proc, timeout_s)
+        timed_out, cpu_s = wait_process(proc, timeout_s)
     session, why = read_session_file(folder / "game")
     return RunOutput(plan.index, plan.kind, plan.play_s, None if timed_out else proc.returncode,
-                     _tail(folder / "play.err"), timed_out, session, why, wall_s=time.monotonic() - t0,
-                     folder=str(folder))
+                     _tail(folder / "play.err"), timed_out, session, why, lasting_faults=plan.lasting_faults(),
+                     wall_s=time.monotonic() - t0, cpu_s=cpu_s, folder=str(folder))
 
 
-def _wait(proc: subprocess.Popen, timeout_s: float) -> bool:
-    """Wait for ``proc``; True when it had to be killed after ``timeout_s``."""
-    try:
-        proc.wait(timeout=timeout_s)
-        return False
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        proc.wait()
+
+def exited(proc: subprocess.Popen) -> bool:
+    """Whether ``proc`` has ended, without reaping it (``wait_process`` reaps it, for its
+    CPU time)."""
+    if proc.returncode is not None:
         return True
+    try:
+        return os.waitid(os.P_PID, proc.pid, os.WEXITED | os.WNOHANG | os.WNOWAIT) is not None
+    except ChildProcessError:
+        return True
+
+
+def wait_process(proc: subprocess.Popen, timeout_s: float) -> tuple[bool, float]:
+    """Wait for ``proc`` (killed after ``timeout_s`` wall s); (timed out, its CPU time s,
+    user and system). Reaped with ``os.wait4`` for the CPU time; ``proc.returncode`` is set."""
+    deadline = time.monotonic() + timeout_s
+    timed_out = False
+    while True:
+        pid, status, usage = os.wait4(proc.pid, 0 if timed_out else os.WNOHANG)
+        if pid:
+            proc.returncode = os.waitstatus_to_exitcode(status)
+            return timed_out, usage.ru_utime + usage.ru_stime
+        if time.monotonic() > deadline:
+            proc.kill()
+            timed_out = True
+        else:
+            time.sleep(0.05)
 
 
 class _LiveRun:
@@ -127,7 +150,7 @@ class _LiveRun:
         self.notes: list[str] = []
         self.game: subprocess.Popen | None = None
         self.t0: float | None = None
-        self.ended_in_outage: tuple[str, float] | None = None
+        self.outages: list[tuple[str, float]] = []
 
     def device(self, faults: bool = False, wait_s: float = 0.0) -> Emulator:
         n = sum(e.folder.name.startswith("device") for e in self.emulators) + 1
@@ -157,10 +180,10 @@ class _LiveRun:
         """Sleep up to ``seconds`` s; False when the game ended meanwhile."""
         end = time.monotonic() + seconds
         while time.monotonic() < end:
-            if self.game.poll() is not None:
+            if exited(self.game):
                 return False
             time.sleep(min(0.05, max(0.0, end - time.monotonic())))
-        return self.game.poll() is None
+        return not exited(self.game)
 
     def events(self, device: Emulator) -> None:
         for ev in self.plan.device_events:
@@ -182,10 +205,12 @@ class _LiveRun:
                 alive = self.sleep(ev.duration)
                 foreign.kill()
                 device = self.device() if alive else device
-            self.notes.append(f"{ev.kind} at {t:.1f} s for {ev.duration:.1f} s")
+            what = f"{ev.kind} at {t:.1f} s for {ev.duration:.1f} s"
+            self.notes.append(what)
             if not alive:
-                self.ended_in_outage = (f"the game ended {self.now() - t:.1f} s into a {ev.duration:.1f}-s "
-                                        f"device outage ({ev.describe()})", ev.duration)
+                what += f" (the game ended {self.now() - t:.1f} s into it)"
+            self.outages.append((what, ev.duration))
+            if not alive:
                 return
 
 
@@ -202,7 +227,7 @@ def run_lsl(plan: RunPlan, folder: Path, margin_s: float = LSL_MARGIN_S) -> RunO
     _write_schedule(plan, folder)
     live = _LiveRun(plan, folder)
     start = time.monotonic()
-    timed_out = False
+    timed_out, cpu_s = False, 0.0
     with open(folder / "play.out", "w") as out, open(folder / "play.err", "w") as err:
         live.game = subprocess.Popen(play_command(plan, folder, live.session), cwd=ROOT, env=child_env(),
                                      stdout=out, stderr=err, start_new_session=True)
@@ -214,7 +239,7 @@ def run_lsl(plan: RunPlan, folder: Path, margin_s: float = LSL_MARGIN_S) -> RunO
             else:
                 live.notes.append(f"the emulator did not start within {START_TIMEOUT_S:g} s")
             budget = plan.session_s + sum(e.duration for e in plan.device_events) + margin_s
-            timed_out = _wait(live.game, max(1.0, budget - (time.monotonic() - start)))
+            timed_out, cpu_s = wait_process(live.game, max(1.0, budget - (time.monotonic() - start)))
         finally:
             if live.game.poll() is None:
                 live.game.kill()
@@ -225,8 +250,8 @@ def run_lsl(plan: RunPlan, folder: Path, margin_s: float = LSL_MARGIN_S) -> RunO
     return RunOutput(plan.index, plan.kind, plan.play_s, None if timed_out else live.game.returncode,
                      _tail(folder / "play.err"), timed_out, session, why, device_label=device_label(folder),
                      emulator_errors=[x for e in live.emulators for x in emulator_errors(e)],
-                     ended_in_outage=live.ended_in_outage, notes=live.notes,
-                     wall_s=time.monotonic() - start, folder=str(folder))
+                     outages=tuple(live.outages), lasting_faults=plan.lasting_faults(), notes=live.notes,
+                     wall_s=time.monotonic() - start, cpu_s=cpu_s, folder=str(folder))
 
 
 def emulator_errors(emu: Emulator) -> list[str]:

@@ -1,7 +1,12 @@
 """The invariants every chaos run must keep, as pure functions over what the run left
 (``chaos.execute.RunOutput``): each returns the ``Violation``s it finds, none when it holds.
 
-- ``crash``: the game ended by itself (no hang, no signal) without a traceback on stderr;
+- ``crash``: the game ended by itself (no hang, no signal) without a traceback on stderr,
+  and with exit status 0 unless the schedule holds a fault that breaks the device for good
+  (a clock jumped by 1e9 s and never back): every other fault is one a session outlasts
+  (the sessions are shorter than the 120 s a stream may be lost), so a non-zero exit
+  ("error: array must not contain infs or NaNs") is the game giving up on it (a device
+  outage longer than ``MAX_OUTAGE_S`` may end it too);
 - ``record``: there is a session.json, of the session format;
 - ``verdicts``: no judged cycle (proper or compensatory) disagrees with the truth label
   of its cycle (proper or compensatory; transition cycles and cycles without a truth
@@ -12,8 +17,8 @@
 - ``exit_status``: the exit status says how the session ended: 0 for a complete one,
   non-zero for one cut short (issue 11: ``play`` exits non-zero when a fault ended it);
 - ``outage``: a live session outlasts every device outage shorter than the longest the
-  game waits for (``MAX_OUTAGE_S``, issue 11): it never ends while the device is off,
-  stopped or replaced for less than that;
+  game waits for (``MAX_OUTAGE_S``, issue 11): after the device was off, stopped or
+  replaced for less than that, the session still plays its whole length;
 - ``emulator``: no emulator process failed by itself (a traceback, an exit it was not
   asked for): a harness failure, reported so that no run passes on a dead device.
 """
@@ -46,9 +51,23 @@ def crash(out: RunOutput) -> list[Violation]:
     elif out.returncode is not None and out.returncode < 0:
         found.append(Violation("crash", f"the game died of signal {-out.returncode}"))
     if "Traceback (most recent call last)" in out.stderr:
-        last = [line for line in out.stderr.strip().splitlines() if line.strip()][-1]
-        found.append(Violation("crash", f"traceback: {last.strip()[:200]}"))
+        found.append(Violation("crash", f"traceback: {last_line(out.stderr)}"))
+    elif out.returncode is not None and out.returncode > 0 and not may_end(out):
+        found.append(Violation("crash", f"exit status {out.returncode} under faults it should outlast: "
+                                        f"{last_line(out.stderr)}"))
     return found
+
+
+def may_end(out: RunOutput) -> bool:
+    """Whether the run met a fault a session may end for: one that never ends, or a device
+    outage longer than the game waits for."""
+    return bool(out.lasting_faults) or any(length >= MAX_OUTAGE_S for _, length in out.outages)
+
+
+def last_line(text: str) -> str:
+    """The last non-empty line of a process's output (its error), shortened."""
+    lines = [line.strip() for line in text.splitlines() if line.strip()]
+    return lines[-1][:200] if lines else "(no output on stderr)"
 
 
 def record(out: RunOutput) -> list[Violation]:
@@ -118,11 +137,16 @@ def exit_status(out: RunOutput) -> list[Violation]:
 
 
 def outage(out: RunOutput) -> list[Violation]:
-    if out.ended_in_outage is None or out.ended_in_outage[1] >= MAX_OUTAGE_S:
+    s = out.session
+    if s is None or not out.outages or may_end(out):
         return []
-    what = out.ended_in_outage[0]
-    reason = (out.session or {}).get("reason")
-    return [Violation("outage", what + (f"; reason: {reason}" if reason else ""))]
+    played = s.get("duration_s") if isinstance(s.get("duration_s"), (int, float)) else 0.0
+    if s.get("complete") is not False and played >= out.planned_play_s - PLAY_TOLERANCE_S:
+        return []
+    how = f"complete: false ({s.get('reason')})" if s.get("complete") is False else \
+        f"{played:.1f} s of the planned {out.planned_play_s:g} s played"
+    return [Violation("outage", f"the session ended short, {how}, after device outages it must outlast: "
+                                + "; ".join(what for what, _ in out.outages))]
 
 
 def emulator(out: RunOutput) -> list[Violation]:

@@ -42,6 +42,7 @@ STREAMS = ("imu", "robot", "*")
 ABSURD_VALUES = (1e300, -1e300, 1e30, 1e9)          # in the stream's unit (rad/s, m/s^2, m)
 ABSURD_TIMES = (math.inf, -math.inf, math.nan, 1e300, -1e9)  # s
 ABSURD_JUMPS = (1e9, -1e9)                          # s
+BROKEN_CLOCK_S = 1e6  # a stream clock jumped this far for good is broken: the session may end for it
 
 
 class DeviceEventKind(StrEnum):
@@ -92,6 +93,13 @@ class RunPlan:
     def fault_file(self) -> str:
         """The schedule's sensor faults as a fault file (``--faults``)."""
         return dump_faults(self.faults, self.fault_seed)
+
+    def lasting_faults(self) -> tuple[str, ...]:
+        """The faults that break the device for good (a stream's clock jumped by more than
+        ``BROKEN_CLOCK_S`` and never back), the only ones a session may end for; a smaller
+        jump for good is a clock step (a clock synchronised anew) that a session outlasts."""
+        return tuple(describe_fault(f) for f in self.faults if f.kind is FaultKind.TIME_JUMP
+                     and math.isinf(f.end) and abs(f.value) >= BROKEN_CLOCK_S)
 
     def describe(self) -> str:
         """The schedule in one short line: "stall(imu 31.2+4.0s) restart(25.0+6.0s)"."""

@@ -65,17 +65,24 @@ def test_a_live_run_compares_every_cycle_with_the_devices_one_behaviour():
     (dict(returncode=0, session=None, session_error="no session.json in /x/game"), ["record"]),
     (dict(session={"format": "something else"}), ["record", "silent_end"]),
     (dict(emulator_errors=["device-1: traceback: OSError"]), ["emulator"]),
-    (dict(ended_in_outage=("the game ended 5.0 s into a 11.0-s device outage (restart(29.6+11.0s))", 11.0)),
-     ["outage"]),
 ])
 def test_each_failure_breaks_its_invariant(change, invariant):
     assert _broken(_sound(**change)) == invariant
 
 
-def test_an_outage_longer_than_the_game_waits_may_end_the_session():
-    out = _sound(ended_in_outage=("the game ended 120.5 s into a 130.0-s device outage", 130.0), returncode=3)
-    out.session.update(complete=False, reason="device lost for 120 s")
-    assert check(out) == []
+def test_a_live_session_outlasts_device_outages_shorter_than_the_game_waits():
+    outages = (("restart at 29.6 s for 11.0 s (the game ended 5.6 s into it)", 11.0),)
+    silent = _sound(outages=outages)
+    silent.session.update(duration_s=3.7)  # "complete" after 5 s of silence
+    assert _broken(silent) == ["outage", "silent_end"]
+    gave_up = _sound(outages=outages, returncode=2, stderr="error: calibration: the source ended after 34 s\n")
+    gave_up.session.update(complete=False, reason="the game stopped during calibration")
+    assert _broken(gave_up) == ["crash", "outage"]
+    assert "after device outages it must outlast: restart at 29.6 s" in str(check(gave_up)[1])
+    assert check(_sound(outages=outages)) == []  # waited, came back, played to the end
+    long = _sound(outages=(("restart at 20.0 s for 130.0 s", 130.0),), returncode=3)
+    long.session.update(complete=False, reason="device lost for 120 s")
+    assert check(long) == []  # an outage longer than the game waits may end it
 
 
 def test_a_session_cut_short_must_say_so_and_why():
@@ -83,21 +90,30 @@ def test_a_session_cut_short_must_say_so_and_why():
     short.session["duration_s"] = 3.7  # of 30 s planned, yet "complete"
     assert _broken(short) == ["silent_end"]
     assert "complete: true after 3.7 s of the planned 30 s of play" in str(check(short)[0])
-    short.session.update(complete=False, reason="device lost for 120 s: session ended")
-    assert _broken(replace(short, returncode=3)) == []
+    short.session.update(complete=False, reason="imu: clock 1e9 s ahead for 120 s: session ended")
+    lasting = ("time_jump(imu 4.5+infs 1e+09)",)
+    assert _broken(replace(short, returncode=3, lasting_faults=lasting)) == []
     short.session.update(reason="")
-    assert _broken(replace(short, returncode=3)) == ["silent_end"]
+    assert _broken(replace(short, returncode=3, lasting_faults=lasting)) == ["silent_end"]
     nearly = _sound()
     nearly.session["duration_s"] = 29.5  # within the tolerance of the play's end
     assert check(nearly) == []
 
 
 def test_the_exit_status_says_how_the_session_ended():
-    assert _broken(_sound(returncode=2)) == ["exit_status"]
-    cut = _sound()
-    cut.session.update(complete=False, reason="calibration not completed")
+    assert _broken(_sound(returncode=2)) == ["crash", "exit_status"]
+    cut = _sound(lasting_faults=("time_jump(robot 4.5+infs -1e+09)",))
+    cut.session.update(complete=False, reason="robot: no valid sample for 120 s")
     assert _broken(cut) == ["exit_status"]  # exit 0 for a session a fault ended
     assert check(replace(cut, returncode=2)) == []
+
+
+def test_giving_up_on_a_fault_the_session_should_outlast_is_a_crash():
+    gave_up = _sound(returncode=2, stderr="RuntimeWarning: overflow\nerror: array must not contain infs or NaNs\n")
+    gave_up.session.update(complete=False, reason="the game stopped during calibration")
+    assert [str(v) for v in check(gave_up)] == [
+        "crash: exit status 2 under faults it should outlast: error: array must not contain infs or NaNs"]
+    assert check(replace(gave_up, lasting_faults=("time_jump(imu 4.5+infs 1e+09)",))) == []
 
 
 def test_session_file_reading_says_why_there_is_none(tmp_path):

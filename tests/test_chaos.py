@@ -1,0 +1,45 @@
+"""The chaos test end to end (``python main.py chaos``): whole sessions in processes of their
+own, simulated and live over LSL loopback with the device emulator, judged by the
+invariants. Real time for the live runs, so marked slow (CI runs them)."""
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _chaos(tmp_path, *options):
+    out = tmp_path / "chaos.json"
+    proc = subprocess.run([sys.executable, "main.py", "chaos", "--out", str(tmp_path / "runs"), "--json", str(out),
+                           "--quiet", *options], cwd=ROOT, capture_output=True, text=True, timeout=900)
+    assert out.exists(), proc.stderr[-2000:]
+    return proc, json.loads(out.read_text())
+
+
+def _failures(data):
+    return [f"run {r['index']} ({r['kind']}, {r['schedule']}): " + "; ".join(
+        f"{v['invariant']}: {v['detail']}" for v in r["violations"]) for r in data["runs"] if not r["ok"]]
+
+
+@pytest.mark.slow
+def test_calm_runs_keep_every_invariant_and_judge_cycles_against_the_truth(tmp_path):
+    # no faults: the harness finds nothing wrong with sound sessions, and it did compare
+    # verdicts (a live run's device truth was read, the simulated one's labels were there)
+    proc, data = _chaos(tmp_path, "--calm", "--runs", "2", "--lsl-every", "2")
+    assert [r["kind"] for r in data["runs"]] == ["lsl", "sim"]
+    assert _failures(data) == [] and proc.returncode == 0, proc.stdout[-3000:]
+    assert all(r["cycles_judged"] >= 1 and r["complete"] is True for r in data["runs"]), data["runs"]
+    assert "2 runs (1 sim, 1 lsl): 2 ok, 0 FAIL" in proc.stdout
+
+
+@pytest.mark.slow
+def test_chaos_runs_keep_every_invariant(tmp_path):
+    # run 0 live (the emulator killed and restarted), runs 1-3 simulated under sensor faults
+    proc, data = _chaos(tmp_path, "--runs", "4", "--seed", "0", "--jobs", "2")
+    assert len(data["runs"]) == 4 and {r["kind"] for r in data["runs"]} == {"lsl", "sim"}
+    failures = _failures(data)
+    assert failures == [], "\n".join(failures)
+    assert proc.returncode == 0
