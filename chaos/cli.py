@@ -15,15 +15,17 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import shutil
-import statistics
 import sys
 import tempfile
 import time
 from concurrent.futures import ThreadPoolExecutor, as_completed
-from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from chaos.report import RunResult
+    from chaos.schedule import RunPlan
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -46,19 +48,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
-@dataclass
-class RunResult:
-    """One run as reported: its plan, what it left and the violations found."""
-
-    plan: object        # chaos.schedule.RunPlan
-    output: object      # chaos.execute.RunOutput
-    violations: list    # chaos.invariants.Violation
-
-    @property
-    def ok(self) -> bool:
-        return not self.violations
-
-
 def _check_args(args: argparse.Namespace) -> None:
     if args.runs < 1:
         raise ValueError(f"--runs: expected at least 1, got {args.runs}")
@@ -72,9 +61,10 @@ def _check_args(args: argparse.Namespace) -> None:
         raise ValueError(f"--only: expected run indices 0 or more, got {args.only}")
 
 
-def play_one(plan, root: Path, keep: str) -> RunResult:
+def play_one(plan: RunPlan, root: Path, keep: str) -> RunResult:
     """Play and judge one run in ``root/run-K``; its folder goes unless kept."""
     from chaos import execute, invariants
+    from chaos.report import RunResult
 
     folder = root / f"run-{plan.index:04d}"
     if folder.exists():
@@ -91,70 +81,10 @@ def play_one(plan, root: Path, keep: str) -> RunResult:
     return result
 
 
-def run_line(r: RunResult) -> str:
-    """run k, kind, session, faults drawn, cycles judged/unjudged, time, verdict."""
-    from chaos.invariants import cycle_counts
-
-    p = r.plan
-    judged, unjudged = cycle_counts(r.output)
-    verdict = "ok" if r.ok else "FAIL " + "; ".join(str(v) for v in r.violations)
-    return (f"run {p.index:4d} {p.kind:3s} {p.level}/{p.subject}/{p.profile} {p.play_s:g}s: {p.describe()} | "
-            f"cycles {judged} judged, {unjudged} unjudged | {r.output.wall_s:.0f}s ({r.output.cpu_s:.0f}s cpu) | {verdict}")
-
-
-def summary_lines(results: list[RunResult], seed: int, wall_s: float, jobs: int) -> list[str]:
-    n_ok = sum(r.ok for r in results)
-    kinds = {k: [r for r in results if r.plan.kind == k] for k in ("sim", "lsl")}
-    lines = [f"chaos: seed {seed}, {len(results)} runs ({len(kinds['sim'])} sim, {len(kinds['lsl'])} lsl): "
-             f"{n_ok} ok, {len(results) - n_ok} FAIL"]
-    by_invariant: dict[str, list[int]] = {}
-    for r in results:
-        for name in dict.fromkeys(v.invariant for v in r.violations):
-            by_invariant.setdefault(name, []).append(r.plan.index)
-    for name, runs in by_invariant.items():
-        shown = ", ".join(map(str, runs[:20])) + (", ..." if len(runs) > 20 else "")
-        lines.append(f"  {name}: {len(runs)} runs ({shown})")
-    for kind, rs in kinds.items():
-        if rs:
-            t = [r.output.wall_s for r in rs]
-            cpu = [r.output.cpu_s for r in rs]
-            lines.append(f"  {kind} run: wall time median {statistics.median(t):.1f} s, max {max(t):.1f} s; "
-                         f"game cpu time median {statistics.median(cpu):.1f} s")
-    lines.append(f"  total {wall_s:.0f} s wall with {jobs} jobs")
-    if len(results) > n_ok:
-        lines.append(f"  reproduce one: python main.py chaos --seed {seed} --only K")
-    return lines
-
-
-def _json_value(v):
-    if isinstance(v, float) and not math.isfinite(v):
-        return str(v)  # "inf", "-inf", "nan": strict JSON has none
-    if isinstance(v, dict):
-        return {k: _json_value(x) for k, x in v.items()}
-    if isinstance(v, (list, tuple)):
-        return [_json_value(x) for x in v]
-    return v
-
-
-def result_record(r: RunResult) -> dict:
-    from chaos.invariants import cycle_counts
-
-    judged, unjudged = cycle_counts(r.output)
-    o = r.output
-    return _json_value({
-        "index": r.plan.index, "kind": r.plan.kind, "ok": r.ok, "plan": asdict(r.plan),
-        "schedule": r.plan.describe(), "violations": [asdict(v) for v in r.violations],
-        "cycles_judged": judged, "cycles_unjudged": unjudged, "returncode": o.returncode, "timed_out": o.timed_out,
-        "complete": None if o.session is None else o.session.get("complete"),
-        "reason": None if o.session is None else o.session.get("reason"),
-        "duration_s": None if o.session is None else o.session.get("duration_s"),
-        "wall_s": o.wall_s, "cpu_s": o.cpu_s, "notes": o.notes, "folder": o.folder if not r.ok or Path(o.folder).exists() else None,
-    })
-
-
 def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
+    from chaos.report import result_record, run_line, summary_lines
     from chaos.schedule import draw_plan
 
     _check_args(args)
