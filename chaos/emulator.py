@@ -43,7 +43,7 @@ class Emulator:
         self.command = cmd
         self.started = threading.Event()
         self.t0: float | None = None
-        self.killed = False  # by the run (SIGKILL): its missing end is the run's doing
+        self.killed = False  # ended by the run (SIGKILL, or SIGTERM at the end): its exit is the run's doing
         self._stdout = open(self.folder / "publish.out", "w", encoding="utf-8")
         self._stderr = open(self.folder / "publish.err", "w", encoding="utf-8")
         self.proc = subprocess.Popen(cmd, cwd=ROOT, env=child_env(), stdout=subprocess.PIPE,
@@ -85,6 +85,7 @@ class Emulator:
         """End it cleanly if it still runs (SIGTERM: it sends session-end and writes
         publish.json), killing it after ``timeout_s``; close its files."""
         if self.alive():
+            self.killed = True  # (a SIGTERM before its handler is set ends it with -15)
             self.cont()
             self._signal(signal.SIGTERM)
             try:

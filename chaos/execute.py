@@ -33,7 +33,9 @@ START_TIMEOUT_S = 120.0     # wall s for the first emulator to start publishing
 @dataclass
 class RunOutput:
     """What one run left. returncode: the game's exit status (None: it did not end and was
-    killed after ``timed_out``); stderr: its tail; session: session.json's content (None:
+    killed after ``timed_out``); stderr: its tail; error_log: the tail of the session
+    folder's error.log, where the game keeps the traceback of an error that ended a session
+    ("" without one); session: session.json's content (None:
     none, ``session_error`` says why); device_label: an lsl run's truth label, the same for
     every cycle (the device plays one behaviour all session), None for sim runs, whose
     cycles carry ``truth_label`` in session.json; emulator_errors: an emulator process's
@@ -50,6 +52,7 @@ class RunOutput:
     returncode: int | None
     stderr: str
     timed_out: bool = False
+    error_log: str = ""
     session: dict | None = None
     session_error: str | None = None
     device_label: str | None = None
@@ -88,6 +91,9 @@ def read_session_file(game_dir: Path) -> tuple[dict | None, str | None]:
     return (data, None) if isinstance(data, dict) else (None, f"{path}: not a JSON object")
 
 
+ERROR_LOG = "error.log"  # the session folder's record of an error that ended the session (game.app)
+
+
 def _tail(path: Path) -> str:
     return path.read_text(encoding="utf-8", errors="replace")[-STDERR_TAIL:] if path.exists() else ""
 
@@ -107,7 +113,9 @@ def run_sim(plan: RunPlan, folder: Path, timeout_s: float = SIM_TIMEOUT_S) -> Ru
         timed_out, cpu_s = wait_process(proc, timeout_s)
     session, why = read_session_file(folder / "game")
     return RunOutput(plan.index, plan.kind, plan.play_s, None if timed_out else proc.returncode,
-                     _tail(folder / "play.err"), timed_out, session, why, lasting_faults=plan.lasting_faults(),
+                     _tail(folder / "play.err"), timed_out=timed_out, error_log=_tail(folder / "game" / ERROR_LOG),
+                     session=session, session_error=why,
+                     lasting_faults=plan.lasting_faults(),
                      wall_s=time.monotonic() - t0, cpu_s=cpu_s, folder=str(folder))
 
 
@@ -248,7 +256,9 @@ def run_lsl(plan: RunPlan, folder: Path, margin_s: float = LSL_MARGIN_S) -> RunO
                 emu.finish()
     session, why = read_session_file(folder / "game")
     return RunOutput(plan.index, plan.kind, plan.play_s, None if timed_out else live.game.returncode,
-                     _tail(folder / "play.err"), timed_out, session, why, device_label=device_label(folder),
+                     _tail(folder / "play.err"), timed_out=timed_out, error_log=_tail(folder / "game" / ERROR_LOG),
+                     session=session, session_error=why,
+                     device_label=device_label(folder),
                      emulator_errors=[x for e in live.emulators for x in emulator_errors(e)],
                      outages=tuple(live.outages), lasting_faults=plan.lasting_faults(), notes=live.notes,
                      wall_s=time.monotonic() - start, cpu_s=cpu_s, folder=str(folder))

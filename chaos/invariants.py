@@ -1,7 +1,8 @@
 """The invariants every chaos run must keep, as pure functions over what the run left
 (``chaos.execute.RunOutput``): each returns the ``Violation``s it finds, none when it holds.
 
-- ``crash``: the game ended by itself (no hang, no signal) without a traceback on stderr,
+- ``crash``: the game ended by itself (no hang, no signal) without a traceback on stderr
+  or in the session's error.log (where the game keeps an error that ended the session),
   and with exit status 0 unless the schedule holds a fault that breaks the device for good
   (a clock jumped by 1e9 s and never back): every other fault is one a session outlasts
   (the sessions are shorter than the 120 s a stream may be lost), so a non-zero exit
@@ -52,6 +53,8 @@ def crash(out: RunOutput) -> list[Violation]:
         found.append(Violation("crash", f"the game died of signal {-out.returncode}"))
     if "Traceback (most recent call last)" in out.stderr:
         found.append(Violation("crash", f"traceback: {last_line(out.stderr)}"))
+    elif "Traceback (most recent call last)" in out.error_log:
+        found.append(Violation("crash", f"an error ended the session: {last_line(out.error_log)}"))
     elif out.returncode is not None and out.returncode > 0 and not may_end(out):
         found.append(Violation("crash", f"exit status {out.returncode} under faults it should outlast: "
                                         f"{last_line(out.stderr)}"))

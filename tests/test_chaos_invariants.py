@@ -61,6 +61,8 @@ def test_a_live_run_compares_every_cycle_with_the_devices_one_behaviour():
     (dict(stderr="Traceback (most recent call last):\n  File ...\nIndexError: too many indices\n",
           returncode=1, session=None, session_error="no session.json in /x/game"), ["crash", "record"]),
     (dict(returncode=None, timed_out=True), ["crash"]),
+    (dict(error_log="Traceback (most recent call last):\n  ...\nIndexError: too many indices\n", returncode=4,
+          session=_session([], complete=False, reason="IndexError: too many indices")), ["crash"]),
     (dict(returncode=-11), ["crash"]),
     (dict(returncode=0, session=None, session_error="no session.json in /x/game"), ["record"]),
     (dict(session={"format": "something else"}), ["record", "silent_end"]),
