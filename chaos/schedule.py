@@ -168,8 +168,8 @@ def draw_fault(rng: np.random.Generator, kind: FaultKind, horizon_s: float) -> F
         start, end = _window(rng, horizon_s, 0.5, 12.0)
         return Fault(kind, stream, start, end, backlog=bool(rng.random() < 0.5))
     if kind is FaultKind.ROPE_SLACK:
-        start, end = _window(rng, horizon_s, 1.0, 8.0)
-        return Fault(kind, "robot", start, end, value=round(float(rng.uniform(0.03, 0.2)), 3),
+        start, end = _window(rng, horizon_s, 2.0, 15.0)
+        return Fault(kind, "robot", start, end, value=round(float(rng.uniform(0.03, 0.25)), 3),
                      rope=int(rng.choice((-1, 0, 1))))
     raise ValueError(f"chaos: no way to draw a fault of kind {kind!r} for an end-effector session")
 
