@@ -4,7 +4,8 @@ on live LSL streams from the device emulator (``chaos.emulator``) while the devi
 happen to it. What the run leaves is a ``RunOutput``, what ``chaos.invariants`` judges.
 
 Device events run in order: each starts at its time on the first emulator's clock or when
-the one before it has finished, whichever is later; the sensor faults go to the first
+the one before it has finished, whichever is later (a foreign device's time counts from
+when it publishes: an emulator takes seconds to start); the sensor faults go to the first
 emulator only (a restarted device is a sound one). A run's folder holds the fault file,
 the game's session folder (``game/``), its stdout/stderr, and one folder per emulator
 process (``device-1/``, ``device-2/``, ``foreign-1/``, ...).
@@ -193,6 +194,19 @@ class _LiveRun:
             time.sleep(min(0.05, max(0.0, end - time.monotonic())))
         return not exited(self.game)
 
+    def started(self, emu: Emulator) -> bool:
+        """Wait until ``emu`` publishes (up to ``START_TIMEOUT_S``); False when the game
+        ended meanwhile or ``emu`` did not start (noted)."""
+        end = time.monotonic() + START_TIMEOUT_S
+        while not emu.started.is_set():
+            if exited(self.game):
+                return False
+            if time.monotonic() > end or not emu.alive():
+                self.notes.append(f"{emu.folder.name} did not start within {START_TIMEOUT_S:g} s")
+                return not exited(self.game)
+            time.sleep(0.05)
+        return True
+
     def events(self, device: Emulator) -> None:
         for ev in self.plan.device_events:
             if not self.sleep(ev.t - self.now()):
@@ -210,7 +224,7 @@ class _LiveRun:
             else:
                 device.kill()
                 foreign = self.foreign()
-                alive = self.sleep(ev.duration)
+                alive = self.started(foreign) and self.sleep(ev.duration)  # its time counts from its start
                 foreign.kill()
                 device = self.device() if alive else device
             what = f"{ev.kind} at {t:.1f} s for {ev.duration:.1f} s"
