@@ -41,7 +41,8 @@ class RunOutput:
     every cycle (the device plays one behaviour all session), None for sim runs, whose
     cycles carry ``truth_label`` in session.json; emulator_errors: an emulator process's
     failure texts (a traceback, an exit it was not asked for); outages: the device
-    events that happened, (what happened, the outage's planned length s);
+    events that happened, (what happened, the outage's planned length s); states: (t s,
+    status) of every tracking state of tracking.csv (lsl runs);
     lasting_faults: the schedule's faults that break the device for good
     (``RunPlan.lasting_faults``), the only ones a session may end for; notes: what the run
     did (device events as they happened); wall_s: the run's wall time; cpu_s: the game
@@ -59,6 +60,7 @@ class RunOutput:
     device_label: str | None = None
     emulator_errors: list[str] = field(default_factory=list)
     outages: tuple[tuple[str, float], ...] = ()
+    states: tuple[tuple[float, str], ...] = ()
     lasting_faults: tuple[str, ...] = ()
     notes: list[str] = field(default_factory=list)
     wall_s: float = 0.0
@@ -274,8 +276,19 @@ def run_lsl(plan: RunPlan, folder: Path, margin_s: float = LSL_MARGIN_S) -> RunO
                      session=session, session_error=why,
                      device_label=device_label(folder),
                      emulator_errors=[x for e in live.emulators for x in emulator_errors(e)],
-                     outages=tuple(live.outages), lasting_faults=plan.lasting_faults(), notes=live.notes,
+                     outages=tuple(live.outages), states=tracking_states(folder / "game"), lasting_faults=plan.lasting_faults(), notes=live.notes,
                      wall_s=time.monotonic() - start, cpu_s=cpu_s, folder=str(folder))
+
+
+def tracking_states(game_dir: Path) -> tuple[tuple[float, str], ...]:
+    """(t s, status) of each row of the session's tracking.csv (none without a readable one)."""
+    from game.session import CSV_NAME, read_tracking_csv
+
+    try:
+        cols = read_tracking_csv(game_dir / CSV_NAME)
+    except (OSError, ValueError):
+        return ()
+    return tuple(zip(cols["t"].tolist(), cols["status"].tolist()))
 
 
 def emulator_errors(emu: Emulator) -> list[str]:

@@ -17,6 +17,11 @@
   ``reason``; a session cut short always gives a reason;
 - ``exit_status``: the exit status says how the session ended: 0 for a complete one,
   non-zero for one cut short (issue 11: ``play`` exits non-zero when a fault ended it);
+- ``foreign``: a live game never tracks or judges a foreign device's data: while a stream
+  is connected to an outlet other than the one it first connected to (the pinned device;
+  session.json's ``stream_events`` say who each connection is, ``identity``), every
+  tracking state is "lost" (after ``FOREIGN_GRACE_S``: the game waits for its device) and
+  no cycle is judged;
 - ``outage``: a live session outlasts every device outage shorter than the longest the
   game waits for (``MAX_OUTAGE_S``, issue 11): after the device was off, stopped or
   replaced for less than that, the session still plays its whole length;
@@ -25,6 +30,7 @@
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Callable
 
@@ -33,7 +39,9 @@ from chaos.execute import RunOutput
 FORMAT = "rehab-game-session/1"
 JUDGED = ("proper", "compensatory")
 MAX_OUTAGE_S = 120.0    # the longest device outage a live session waits through (issue 11's default)
-PLAY_TOLERANCE_S = 1.0  # play may end this much before the planned length and still be whole
+PLAY_TOLERANCE_S = 1.0
+FOREIGN_GRACE_S = 1.0   # s after a foreign connection a tracker may still track (its device's last samples)
+IDENTITY_FIELDS = ("name", "source_id", "hostname", "device_session")  # not uid: new on every restart  # play may end this much before the planned length and still be whole
 
 
 @dataclass(frozen=True)
@@ -139,6 +147,43 @@ def exit_status(out: RunOutput) -> list[Violation]:
     return []
 
 
+def foreign_periods(events: list[dict]) -> list[tuple[str, float, float, str]]:
+    """(stream, t_from, t_to s, who) for each time a stream was connected to another outlet
+    than the first one it connected to; ``events``: session.json's stream_events in their
+    order (a connection lasts until the stream's next event; the last one to +inf)."""
+    pinned: dict[str, tuple] = {}
+    open_: dict[str, tuple[float, str]] = {}
+    periods = []
+    for e in events:
+        stream, t = str(e.get("stream")), float(e.get("t", 0.0))
+        if stream in open_:
+            t0, who = open_.pop(stream)
+            periods.append((stream, t0, t, who))
+        ident = e.get("identity")
+        if e.get("status") == "ok" and isinstance(ident, dict):
+            key = tuple(ident.get(k) for k in IDENTITY_FIELDS)
+            if pinned.setdefault(stream, key) != key:
+                open_[stream] = (t, ", ".join(f"{k} {v}" for k, v, w in zip(IDENTITY_FIELDS, key, pinned[stream])
+                                              if v != w))
+    periods += [(stream, t0, math.inf, who) for stream, (t0, who) in open_.items()]
+    return periods
+
+
+def foreign(out: RunOutput) -> list[Violation]:
+    periods = foreign_periods((out.session or {}).get("stream_events") or [])
+    tracked: set[float] = set()
+    judged: set[int] = set()
+    for _, t0, t1, _ in periods:
+        tracked |= {t for t, status in out.states if t0 + FOREIGN_GRACE_S <= t < t1 and status != "lost"}
+        judged |= {c.get("index") for c in out.session.get("cycles") or [] if c.get("verdict") in JUDGED
+                   and min(t1, c.get("t_end", 0.0)) - max(t0, c.get("t_start", 0.0)) > 0.0}
+    if not (tracked or judged):
+        return []
+    whom = "; ".join(dict.fromkeys(f"{who} from {t0:.1f} s" for _, t0, _, who in periods))
+    return [Violation("foreign", f"tracked another device: {len(tracked)} states not lost, {len(judged)} cycles "
+                                 f"judged while connected to {whom}")]
+
+
 def outage(out: RunOutput) -> list[Violation]:
     s = out.session
     if s is None or not out.outages or may_end(out):
@@ -157,7 +202,7 @@ def emulator(out: RunOutput) -> list[Violation]:
 
 
 INVARIANTS: tuple[Callable[[RunOutput], list[Violation]], ...] = (crash, record, verdicts, silent_end, exit_status,
-                                                                   outage, emulator)
+                                                                   foreign, outage, emulator)
 
 
 def check(out: RunOutput) -> list[Violation]:

@@ -175,8 +175,10 @@ def draw_fault(rng: np.random.Generator, kind: FaultKind, horizon_s: float) -> F
 
 
 def draw_device_event(rng: np.random.Generator, kind: DeviceEventKind, horizon_s: float) -> DeviceEvent:
-    """One device event of ``kind`` at 5 s .. ``horizon_s`` s of the emulator's session."""
-    t = round(float(rng.uniform(5.0, max(horizon_s, 6.0))), 2)
+    """One device event of ``kind`` at 5 s .. ``horizon_s`` s of the emulator's session; a
+    foreign device comes in play (after the calibration), where its data would be judged."""
+    lo = CALIBRATION_S + 2.0 if kind is DeviceEventKind.FOREIGN else 5.0
+    t = round(float(rng.uniform(lo, max(horizon_s, lo + 1.0))), 2)
     lo, hi = {DeviceEventKind.RESTART: (1.0, 12.0), DeviceEventKind.STALL: (1.0, 12.0),
               DeviceEventKind.FOREIGN: (6.0, 15.0)}[kind]
     return DeviceEvent(kind, t, round(float(rng.uniform(lo, hi)), 2))

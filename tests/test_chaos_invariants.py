@@ -1,11 +1,12 @@
 """The chaos test's invariants on synthetic run outputs: a sound run keeps them all, and
 each way a run can go wrong breaks exactly the invariant that names it."""
+import math
 from dataclasses import replace
 
 import pytest
 
 from chaos.execute import RunOutput, device_label, emulator_errors, read_session_file
-from chaos.invariants import check, cycle_counts, misjudged
+from chaos.invariants import check, cycle_counts, foreign_periods, misjudged
 from tracking.truth.cycles import Cycle, write_cycles
 
 
@@ -155,3 +156,39 @@ def test_an_emulator_failing_by_itself_is_reported_but_not_one_the_run_killed(tm
     Emu.killed, Proc.returncode = True, -9
     Emu.stderr_text = lambda self: ""
     assert emulator_errors(Emu()) == []
+
+
+def _ident(session, source=None):
+    return {"name": "S-robot", "source_id": f"{source or 'S'}/robot", "hostname": "vm", "device_session": session,
+            "uid": session + "-uid"}
+
+
+def test_foreign_periods_are_the_connections_to_another_outlet_than_the_first():
+    events = [{"t": 0.0, "stream": "robot", "status": "ok", "identity": _ident("S")},
+              {"t": 10.0, "stream": "robot", "status": "lost"},
+              {"t": 15.0, "stream": "robot", "status": "ok", "identity": _ident("X")},
+              {"t": 22.0, "stream": "robot", "status": "lost"},
+              {"t": 30.0, "stream": "robot", "status": "ok", "identity": {**_ident("S"), "uid": "restarted"}},
+              {"t": 40.0, "stream": "robot", "status": "ok", "identity": _ident("S", source="S-foreign")}]
+    assert foreign_periods(events) == [("robot", 15.0, 22.0, "device_session X"),
+                                       ("robot", 40.0, math.inf, "source_id S-foreign/robot")]
+    assert foreign_periods([{"t": 0.0, "stream": "imu", "status": "ok"}]) == []  # no identities (replay, sim)
+
+
+def test_tracking_or_judging_a_foreign_devices_data_breaks_foreign():
+    events = [{"t": 0.0, "stream": "robot", "status": "ok", "identity": _ident("S")},
+              {"t": 30.0, "stream": "robot", "status": "ok", "identity": _ident("X")},
+              {"t": 45.0, "stream": "robot", "status": "lost"}]
+    session = _session([_cycle(1, "proper", None, t0=21.0), _cycle(2, "unjudged", None, t0=33.0)],
+                       duration_s=15.0)
+    session["stream_events"] = events
+    refused = [(20.0 + 0.5 * k, "ok") for k in range(20)] + [(30.0 + 0.5 * k, "lost") for k in range(30)]
+    out = RunOutput(0, "lsl", 15.0, 0, "", session=session, device_label="proper",
+                    states=tuple(refused[:22]) + ((31.2, "ok"),) + tuple(refused[22:]))
+    assert [str(v) for v in check(out)] == [
+        "foreign: tracked another device: 1 states not lost, 0 cycles judged while connected to "
+        "device_session X from 30.0 s"]
+    assert check(replace(out, states=tuple(refused))) == []  # waited for its device: lost throughout
+    session["cycles"][1]["verdict"] = "compensatory"  # a cycle judged on the foreign data: wrong, and foreign
+    assert [v.invariant for v in check(replace(out, states=tuple(refused)))] == ["verdicts", "foreign"]
+    assert "0 states not lost, 1 cycles judged" in str(check(replace(out, states=tuple(refused)))[1])
