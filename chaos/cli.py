@@ -36,7 +36,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", metavar="DIR", default=None,
                    help="folder for the runs' folders (default: a new temporary folder)")
     p.add_argument("--jobs", type=int, default=2, metavar="J",
-                   help="sim runs played at the same time (default 2); up to J lsl runs play beside them")
+                   help="sim runs played at the same time (default 2); up to J + 1 lsl runs play beside them")
     p.add_argument("--json", metavar="FILE", default=None, help="write every run's plan and result as JSON")
     p.add_argument("--lsl-every", type=int, default=8, metavar="M",
                    help="every M-th run (from run 0) is live over LSL loopback with the device emulator, in real "
@@ -96,9 +96,9 @@ def run(args: argparse.Namespace) -> int:
     start = time.monotonic()
     results: list[RunResult] = []
     bar = tqdm(total=len(plans), desc="chaos", unit="run", disable=args.quiet, file=sys.stderr, dynamic_ncols=True)
-    # lsl runs mostly wait on the real-time clock (a tenth of a core each): they play in
-    # lanes of their own beside the J sim runs, which use the cores
-    with ThreadPoolExecutor(max_workers=args.jobs) as sims, ThreadPoolExecutor(max_workers=args.jobs) as lives:
+    # lsl runs mostly wait on the real-time clock (the game and its emulators use a few
+    # tenths of a core): they play in J + 1 lanes of their own beside the J sim runs
+    with ThreadPoolExecutor(max_workers=args.jobs) as sims, ThreadPoolExecutor(max_workers=args.jobs + 1) as lives:
         futures = [(lives if p.kind == "lsl" else sims).submit(play_one, p, root, args.keep) for p in plans]
         for fut in as_completed(futures):
             r = fut.result()
