@@ -37,9 +37,14 @@ def test_calm_runs_keep_every_invariant_and_judge_cycles_against_the_truth(tmp_p
 
 @pytest.mark.slow
 def test_chaos_runs_keep_every_invariant(tmp_path):
-    # run 0 live (the emulator killed and restarted), runs 1-3 simulated under sensor faults
-    proc, data = _chaos(tmp_path, "--runs", "4", "--seed", "0", "--jobs", "2")
-    assert len(data["runs"]) == 4 and {r["kind"] for r in data["runs"]} == {"lsl", "sim"}
+    # the first three simulated runs of seed 0 under sensor faults, and its second live run,
+    # whose device stalls (SIGSTOP) for 6.9 s: the shortest device event in real time (a
+    # restart adds the emulator's start-up and the calibration again), so that CI's slow
+    # job stays near a minute; restarts and foreign devices (1-2.5 min each) are for the
+    # longer runs by hand (python main.py chaos --runs 200, docs/chaos.md)
+    proc, data = _chaos(tmp_path, "--seed", "0", "--only", "1", "2", "3", "8", "--jobs", "2")
+    assert [(r["index"], r["kind"]) for r in data["runs"]] == [(1, "sim"), (2, "sim"), (3, "sim"), (8, "lsl")]
+    assert "stall" in data["runs"][3]["schedule"]
     failures = _failures(data)
     assert failures == [], "\n".join(failures)
     assert proc.returncode == 0
