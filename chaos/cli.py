@@ -5,7 +5,7 @@
 
 Run k of seed S has its own plan (``chaos.schedule``): a simulated session, or every M-th
 run (default 8, from run 0) a session over LSL loopback from the device emulator, in real
-time. Each plays in a process of its own (``chaos.execute``) and is judged by
+time. Each plays in processes of its own (``chaos.execute``, ``chaos.live``) and is judged by
 ``chaos.invariants``. One line per run (run, kind, faults drawn, cycles judged/unjudged,
 wall time, ok or FAIL with the broken invariants), then a summary; progress on stderr;
 ``--json FILE`` writes every run's plan and result. Exit status 0 when every run kept
@@ -63,16 +63,19 @@ def _check_args(args: argparse.Namespace) -> None:
 
 def play_one(plan: RunPlan, root: Path, keep: str) -> RunResult:
     """Play and judge one run in ``root/run-K``; its folder goes unless kept."""
-    from chaos import execute, invariants
+    from chaos import invariants
+    from chaos.execute import run_sim
+    from chaos.live import run_lsl
+    from chaos.output import RunOutput
     from chaos.report import RunResult
 
     folder = root / f"run-{plan.index:04d}"
     if folder.exists():
         shutil.rmtree(folder)
     try:
-        out = execute.run(plan, folder)
+        out = run_lsl(plan, folder) if plan.kind == "lsl" else run_sim(plan, folder)
     except Exception as exc:  # the harness itself failed: report it as the run's crash, go on
-        out = execute.RunOutput(plan.index, plan.kind, plan.play_s, None,
+        out = RunOutput(plan.index, plan.kind, plan.play_s, None,
                                 f"chaos harness error: {type(exc).__name__}: {exc}", folder=str(folder),
                                 session_error=f"the run did not play ({type(exc).__name__}: {exc})")
     result = RunResult(plan, out, invariants.check(out))

@@ -13,6 +13,8 @@ import threading
 import time
 from pathlib import Path
 
+from chaos.processes import ROOT, child_env
+
 ROOT = Path(__file__).resolve().parent.parent
 START_DELAY_S = 0.2  # the emulator's session time 0 is local_clock() + 0.2 s after it says "started"
 

@@ -1,5 +1,5 @@
 """The invariants every chaos run must keep, as pure functions over what the run left
-(``chaos.execute.RunOutput``): each returns the ``Violation``s it finds, none when it holds.
+(``chaos.output.RunOutput``): each returns the ``Violation``s it finds, none when it holds.
 
 - ``crash``: the game ended by itself (no hang, no signal) without a traceback on stderr
   or in the session's error.log (where the game keeps an error that ended the session),
@@ -34,14 +34,14 @@ import math
 from dataclasses import dataclass
 from typing import Callable
 
-from chaos.execute import RunOutput
+from chaos.output import RunOutput
 
 FORMAT = "rehab-game-session/1"
 JUDGED = ("proper", "compensatory")
 MAX_OUTAGE_S = 120.0    # the longest device outage a live session waits through (issue 11's default)
-PLAY_TOLERANCE_S = 1.0
+PLAY_TOLERANCE_S = 1.0  # play may end this much before the planned length and still be whole
 FOREIGN_GRACE_S = 1.0   # s after a foreign connection a tracker may still track (its device's last samples)
-IDENTITY_FIELDS = ("name", "source_id", "hostname", "device_session")  # not uid: new on every restart  # play may end this much before the planned length and still be whole
+IDENTITY_FIELDS = ("name", "source_id", "hostname", "device_session")  # not uid: new on every restart
 
 
 @dataclass(frozen=True)

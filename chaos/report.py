@@ -6,7 +6,7 @@ import statistics
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-from chaos.execute import RunOutput
+from chaos.output import RunOutput
 from chaos.invariants import Violation, cycle_counts
 from chaos.schedule import RunPlan
 
@@ -79,5 +79,6 @@ def result_record(r: RunResult) -> dict:
         "complete": None if o.session is None else o.session.get("complete"),
         "reason": None if o.session is None else o.session.get("reason"),
         "duration_s": None if o.session is None else o.session.get("duration_s"),
-        "wall_s": o.wall_s, "cpu_s": o.cpu_s, "notes": o.notes, "folder": o.folder if not r.ok or Path(o.folder).exists() else None,
+        "wall_s": o.wall_s, "cpu_s": o.cpu_s, "notes": o.notes,
+        "folder": o.folder if Path(o.folder).exists() else None,  # removed: a passing run's, unless kept
     })

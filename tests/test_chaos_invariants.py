@@ -5,7 +5,8 @@ from dataclasses import replace
 
 import pytest
 
-from chaos.execute import RunOutput, device_label, emulator_errors, read_session_file
+from chaos.live import device_label, emulator_errors
+from chaos.output import RunOutput, read_session_file
 from chaos.invariants import check, cycle_counts, foreign_periods, misjudged
 from tracking.truth.cycles import Cycle, write_cycles
 

@@ -2,7 +2,7 @@
 invariant; the summary counts the runs by invariant; the JSON record is strict JSON."""
 import json
 
-from chaos.execute import RunOutput
+from chaos.output import RunOutput
 from chaos.invariants import check
 from chaos.report import RunResult, result_record, run_line, summary_lines
 from chaos.schedule import draw_plan
