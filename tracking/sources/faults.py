@@ -57,14 +57,14 @@ class FaultKind(StrEnum):
     DROP = "drop"
     NAN = "nan"
     INF = "inf"
+    ABSURD = "absurd"
+    BAD_TIME = "bad_time"
     DUPLICATE = "duplicate"
     OUT_OF_ORDER = "out_of_order"
     TIME_JUMP = "time_jump"
     STALL = "stall"
     ROPE_SLACK = "rope_slack"
     MARKER_UNSEEN = "marker_unseen"
-    ABSURD = "absurd"
-    BAD_TIME = "bad_time"
 
 
 _ONLY = {FaultKind.ROPE_SLACK: RobotSample, FaultKind.MARKER_UNSEEN: CameraFrame}
