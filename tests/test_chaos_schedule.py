@@ -93,3 +93,17 @@ def test_a_calm_run_is_the_same_session_without_faults():
 def test_a_negative_seed_or_index_is_refused():
     with pytest.raises(ValueError, match="non-negative"):
         draw_plan(-1, 0)
+
+
+def test_the_game_plays_the_plans_session_with_its_faults(tmp_path):
+    from chaos.execute import play_command
+
+    sim = draw_plan(2, 1)
+    cmd = play_command(sim, tmp_path)
+    options = dict(zip(cmd, cmd[1:]))
+    assert cmd[2:4] == ["play", "--headless"] and options["--exercise"] == sim.level
+    assert options["--profile"] == sim.profile and options["--seed"] == str(sim.patient_seed)
+    assert options["--faults"] == str(tmp_path / "faults.toml") and float(options["--duration"]) == sim.play_s
+    live = play_command(draw_plan(2, 0), tmp_path, session_id="chaos2-0-abc")
+    assert "--faults" not in live and "--profile" not in live  # the emulator injects, the device plays
+    assert live[live.index("--source") + 1] == "lsl" and live[live.index("--lsl-source-id") + 1] == "chaos2-0-abc"
