@@ -59,8 +59,9 @@ def test_absurd_values_and_bad_times_hit_only_the_window():
     robot = [(t_true, s) for t_true, s in timed if isinstance(s, RobotSample)]
     assert [t_true for t_true, s in robot if s.t == math.inf] == [k / 25 for k in range(50, 55)]
     assert all(s.t == t_true for t_true, s in robot if not 2.0 <= t_true < 2.2)
-    with pytest.raises(ValueError, match=r"absurd.*finite"):
-        Fault("absurd", value=math.nan)
+    with pytest.raises(ValueError, match=r"Fault\(absurd\): field 'value': expected a number, got nan"):
+        Fault("absurd", value=math.nan)  # nan and inf are faults of their own
+    assert math.isnan(Fault("bad_time", value=math.nan).value)  # a bad time may be anything
 
 
 def test_a_dumped_fault_file_loads_back_to_the_same_faults(tmp_path):
