@@ -30,16 +30,19 @@ class Emulator:
     """One ``python main.py publish`` process publishing ``session``'s streams.
 
     folder: its --out (truth, publish.json) and its stdout/stderr files; faults: a fault
-    file or None; wait: s to wait for receivers (0: start at once). ``t0`` is the
+    file or None; wait: s to wait for receivers (0: start at once); identity: publish's
+    options that make it another device under the same stream names (``--device-session
+    ID``, ``--source-id PREFIX``). ``t0`` is the
     monotonic time of its session time 0, once it said it started (``started``)."""
 
     def __init__(self, folder: Path, session: str, subject: str, profile: str, seed: int, level: str,
-                 duration_s: float, faults: Path | None = None, wait_s: float = 60.0):
+                 duration_s: float, faults: Path | None = None, wait_s: float = 60.0,
+                 identity: tuple[str, ...] = ()):
         self.folder = Path(folder)
         self.folder.mkdir(parents=True, exist_ok=True)
         cmd = [sys.executable, str(ROOT / "main.py"), "publish", "--subject", subject, "--profile", profile,
                "--seed", str(seed), "--level", level, "--duration", f"{duration_s:g}", "--out", str(self.folder),
-               "--session", session, "--wait", f"{wait_s:g}"]
+               "--session", session, "--wait", f"{wait_s:g}", *identity]
         if faults is not None:
             cmd += ["--faults", str(faults)]
         self.command = cmd

@@ -49,13 +49,13 @@ class _LiveRun:
         return emu
 
     def foreign(self) -> Emulator:
-        """A foreign device: another session id (so another source id and desc/rehab session),
-        another patient of the opposite behaviour, taking over when the device is gone."""
+        """A foreign device under the device's stream names (``foreign_identity``), another
+        patient of the opposite behaviour, taking over when the device is gone."""
         n = sum(e.folder.name.startswith("foreign") for e in self.emulators) + 1
         p = self.plan
         other = SUBJECTS[(SUBJECTS.index(p.subject) + 1) % len(SUBJECTS)]
-        emu = Emulator(self.folder / f"foreign-{n}", foreign_session(self.session), other, OPPOSITE[p.profile],
-                       p.patient_seed + 1, p.level, p.session_s + DEVICE_EXTRA_S, None, 0.0)
+        emu = Emulator(self.folder / f"foreign-{n}", self.session, other, OPPOSITE[p.profile], p.patient_seed + 1,
+                       p.level, p.session_s + DEVICE_EXTRA_S, None, 0.0, foreign_identity(self.session, p.index + n))
         self.emulators.append(emu)
         return emu
 
@@ -114,11 +114,15 @@ class _LiveRun:
                 return
 
 
-def foreign_session(session: str) -> str:
-    """The foreign device's session id: its stream names and source ids start with the
-    device's session id (``--lsl-source-id`` is a prefix), so the game's filter lets them
-    through and only the device's identity can tell them apart."""
-    return f"{session}-foreign"
+def foreign_identity(session: str, n: int) -> tuple[str, ...]:
+    """The publish options of a foreign device (``n``: the run's index plus the foreign
+    device's number, so that runs alternate): the stream names are the device's; for odd
+    ``n`` it announces another ``rehab/session`` under the device's source ids too, for even
+    ``n`` another source id that still starts with the device's session id (the game's
+    ``--lsl-source-id`` is a prefix and lets it through). Only the pinned identity tells
+    either from the device."""
+    other = f"{session}-foreign{n}"
+    return ("--device-session", other) if n % 2 else ("--source-id", other)
 
 
 def run_lsl(plan: RunPlan, folder: Path, margin_s: float = LSL_MARGIN_S) -> RunOutput:

@@ -107,3 +107,12 @@ def test_the_game_plays_the_plans_session_with_its_faults(tmp_path):
     live = play_command(draw_plan(2, 0), tmp_path, session_id="chaos2-0-abc")
     assert "--faults" not in live and "--profile" not in live  # the emulator injects, the device plays
     assert live[live.index("--source") + 1] == "lsl" and live[live.index("--lsl-source-id") + 1] == "chaos2-0-abc"
+
+
+def test_a_foreign_device_takes_the_devices_stream_names_and_only_its_identity_differs():
+    from chaos.live import foreign_identity
+
+    assert foreign_identity("chaos0-16-abc", 17) == ("--device-session", "chaos0-16-abc-foreign17")
+    # another source id, which the game's --lsl-source-id prefix still lets through
+    option, prefix = foreign_identity("chaos0-16-abc", 18)
+    assert option == "--source-id" and prefix.startswith("chaos0-16-abc")
