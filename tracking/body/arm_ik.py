@@ -12,7 +12,7 @@ Chain (see docs/virtual-patient.md):
 - SC joint at ``hip + R_T [0, 0, trunk_length]``;
 - shoulder girdle about the SC joint: ``R_S = R_T Rz(side*protraction) Ry(-side*elevation)``;
   GH centre at ``SC + R_S [side*clavicle_length, -clavicle_back, 0]``; acromion at
-  ``GH + R_S [side*acromion_lateral, 0, acromion_offset]``;
+  ``GH + R_S [side*acromion_lateral, acromion_forward, acromion_offset]``;
 - arm: two-link inverse kinematics GH -> elbow -> wrist with a swivel rule; segment frame
   A (x_A to the elbow, z_A the elbow flexion axis, y_A = z_A x x_A towards the forearm),
   forearm frame before pronation F0 = A Rz(elbow_flexion);
@@ -109,7 +109,8 @@ def girdle_points(subject, hip: np.ndarray, trunk_angles: np.ndarray, girdle_ang
     rs = girdle_rotation(rt, girdle_angles, side)
     sc = hip + apply(rt, np.array([side * subject.sc_lateral, 0.0, subject.trunk_length]))
     gh = sc + apply(rs, np.array([side * subject.clavicle_length, -subject.clavicle_back, 0.0]))
-    acromion = gh + apply(rs, np.array([side * subject.acromion_lateral, 0.0, subject.acromion_offset]))
+    acromion = gh + apply(rs, np.array([side * subject.acromion_lateral, subject.acromion_forward,
+                                        subject.acromion_offset]))
     return {"trunk_rot": rt, "scapula_rot": rs, "sc": sc, "shoulder": gh, "acromion": acromion}
 
 

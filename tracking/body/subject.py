@@ -60,7 +60,8 @@ RANGES: dict[str, tuple[float, float]] = {
     "clavicle_length": (0.08, 0.26),
     "clavicle_back": (0.0, 0.08),
     "acromion_offset": (0.01, 0.08),
-    "acromion_lateral": (0.0, 0.06),
+    "acromion_lateral": (-0.04, 0.06),
+    "acromion_forward": (-0.05, 0.05),
     "seat_height": (0.30, 0.75),
     "hip_above_seat": (0.03, 0.20),
 }
@@ -77,8 +78,10 @@ class Subject:
     trunk_length: hip joint centre height to SC joint height (upright).
     shoulder_breadth: bi-acromial breadth. sc_lateral: SC joint beside the midline.
     clavicle_length: SC joint to GH centre, lateral component. clavicle_back: GH centre
-    behind the SC joint. acromion_offset / acromion_lateral: acromion landmark above /
-    lateral of the GH centre. seat_height: seat surface above the floor.
+    behind the SC joint. acromion_offset / acromion_lateral / acromion_forward: acromion
+    landmark above / lateral of / in front of the GH centre in the upright posture (where
+    the shoulder marker sits; a recording's acromion cluster may sit medial of the GH
+    centre, ``tracking.sim.mocap.recorded_motion.RecordedMotion.subject``). seat_height: seat surface above the floor.
     hip_above_seat: hip joint centre above the seat surface.
     """
 
@@ -95,6 +98,7 @@ class Subject:
     clavicle_back: float = float("nan")
     acromion_offset: float = float("nan")
     acromion_lateral: float = float("nan")
+    acromion_forward: float = 0.0
     seat_height: float = float("nan")
     hip_above_seat: float = 0.09
 

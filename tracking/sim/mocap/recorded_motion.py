@@ -325,15 +325,23 @@ class RecordedMotion:
 
     @property
     def subject(self) -> Subject:
-        """The recorded person as a ``Subject`` (segment lengths: medians over the session)."""
+        """The recorded person as a ``Subject``: segment lengths the medians over the session;
+        the acromion (where the shoulder marker sits) relative to the GH centre as recorded in
+        the set-up posture (the lead-in rest, R axes). The exoskeleton is fitted and its
+        shoulder camera aimed with this Subject's body model: with the model's acromion
+        instead, a recording whose acromion cluster sits medial of the GH centre (ADL001: 2 cm
+        medial, the model 2.4 cm lateral) puts the marker out of the camera's view."""
         kin = self.evaluate(self._t[::10])
         upper = float(np.median(np.linalg.norm(kin.elbow - kin.shoulder, axis=1)))
         fore = float(np.median(np.linalg.norm(kin.wrist - kin.elbow, axis=1)))
         hand = float(np.median(np.linalg.norm(kin.hand - kin.wrist, axis=1)))
         height = self.options.height_m or float(np.clip((upper + fore) / (WINTER["upper_arm"] + WINTER["forearm"]),
                                                         1.2, 2.2))
+        acromion = kin.acromion[0] - kin.shoulder[0]  # the lead-in pose (t = 0)
         return Subject(name=self.options.subject_name, height=height, arm_side=self.arm_side,
-                       upper_arm_length=upper, forearm_length=fore, hand_length=float(np.clip(hand, 0.03, 0.15)))
+                       upper_arm_length=upper, forearm_length=fore, hand_length=float(np.clip(hand, 0.03, 0.15)),
+                       acromion_lateral=float(self.side_sign * acromion[0]), acromion_forward=float(acromion[1]),
+                       acromion_offset=float(acromion[2]))
 
     def summary(self) -> dict:
         labels = [c.label for c in self.cycles()]
