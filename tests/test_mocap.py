@@ -28,9 +28,11 @@ needs_data = pytest.mark.skipif(not UE_ADL.is_dir(), reason="../shared/data/ue_a
 CLUSTER = np.array([[0.02, 0.0, 0.0], [-0.02, 0.01, 0.0], [0.0, -0.02, 0.01], [0.0, 0.015, -0.02]])
 
 
-def _synthetic(tmp: Path, rate: float = 100.0, seconds: float = 4.0, side: str = "R") -> dict:
+def _synthetic(tmp: Path, rate: float = 100.0, seconds: float = 4.0, side: str = "R",
+               acromion=(0.0, 0.0, 0.045)) -> dict:
     """Write a static trial and one trial of a synthetic right arm (UE_ADL marker names,
-    Vicon CSV); return the true GH, elbow and wrist centres (F, 3) m of the trial."""
+    Vicon CSV), its acromion cluster centred ``acromion`` (m, lab) from the GH centre;
+    return the true GH, elbow and wrist centres (F, 3) m of the trial."""
     t = np.arange(int(seconds * rate)) / rate
     sc = np.array([0.02, -0.28, 0.40])             # sternoclavicular pivot of the girdle
     gh0 = np.array([0.18, -0.31, 0.36])
@@ -52,7 +54,7 @@ def _synthetic(tmp: Path, rate: float = 100.0, seconds: float = 4.0, side: str =
     def on(r, origin_t, origin0, x0):  # a static point x0 riding on a segment
         return origin_t + np.einsum("fij,j->fi", r, x0 - origin0)
 
-    acr_c = gh0 + [0.0, 0.0, 0.045]
+    acr_c = gh0 + np.asarray(acromion, float)
     centres = {"SHO": (r_girdle, gh, gh0, acr_c), "UAR": (r_humerus, gh, gh0, 0.5 * (gh0 + elbow0) + [0.04, 0, 0]),
                "LAR": (r_fore, elbow, elbow0, 0.5 * (elbow0 + wrist0) + [0.0, 0, 0.03]),
                "HAN": (r_fore, elbow, elbow0, hand0 + [0, 0, 0.02])}

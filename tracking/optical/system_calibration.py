@@ -7,7 +7,10 @@
   During a short calibration movement the GH centre is fixed both in m0 and in m1, so for
   the relative poses T_m1^m0(t) = (R_t, p_t): R_t c1 + p_t = c0 for all t; the stacked
   linear least-squares problem [R_t, -I] [c1; c0] = -p_t gives c0 (m0 frame) and c1 (m1
-  frame) (``functional_joint_centre``, the "pivot" or SCoRE-type fit).
+  frame) (``functional_joint_centre``, the "pivot" or SCoRE-type fit). Where the movement
+  rotates about one axis only (a forward reach: flexion), the centre's component along it
+  is undetermined; ``prior`` (the design values with their uncertainty) then fills it in
+  (Tikhonov), while the excited directions come from the data.
 
 The record of the calibrated transforms, ``OpticalCalibration``, is shared with the
 simulated device: ``tracking.geometry.optical_calibration``.
@@ -31,10 +34,13 @@ def camera_to_link(T_obj_cam: np.ndarray, T_obj_link: np.ndarray) -> np.ndarray:
     return T_obj_link @ inv_T(average_transforms(T_obj_cam))
 
 
-def functional_joint_centre(T_m1_m0: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+def functional_joint_centre(T_m1_m0: np.ndarray, prior: tuple[np.ndarray, np.ndarray] | None = None,
+                            prior_sd: float = 0.02, noise_sd: float = 0.001) -> tuple[np.ndarray, np.ndarray, float]:
     """Joint centre common to two segments from their relative poses T_m1^m0 (n, 4, 4):
-    (c0 in the m0 frame (3,), c1 in the m1 frame (3,), RMS residual m). Needs rotation
-    about at least two axes (raises otherwise)."""
+    (c0 in the m0 frame (3,), c1 in the m1 frame (3,), RMS residual m). Without ``prior``
+    it needs rotation about at least two axes (raises otherwise). prior: (c0, c1) design
+    values (m) with SD ``prior_sd`` (m) against a per-frame residual SD ``noise_sd`` (m):
+    minimises sum_t |R_t c1 + p_t - c0|^2 / noise_sd^2 + |c - prior|^2 / prior_sd^2."""
     T = np.asarray(T_m1_m0, float)
     n = len(T)
     A = np.zeros((n, 3, 6))
@@ -42,10 +48,15 @@ def functional_joint_centre(T_m1_m0: np.ndarray) -> tuple[np.ndarray, np.ndarray
     A[:, :, 3:] = -np.eye(3)
     b = -T[:, :3, 3]
     A2, b2 = A.reshape(-1, 6), b.reshape(-1)
-    sv = np.linalg.svd(A2, compute_uv=False)
-    if n < 3 or sv[-1] < 1e-3 * sv[0]:
-        raise ValueError("functional_joint_centre: the calibration movement does not rotate m1 about "
-                         "enough axes relative to m0 (ill-conditioned fit)")
-    x, *_ = np.linalg.lstsq(A2, b2, rcond=None)
+    if prior is None:
+        sv = np.linalg.svd(A2, compute_uv=False)
+        if n < 3 or sv[-1] < 1e-3 * sv[0]:
+            raise ValueError("functional_joint_centre: the calibration movement does not rotate m1 about "
+                             "enough axes relative to m0 (ill-conditioned fit)")
+        x, *_ = np.linalg.lstsq(A2, b2, rcond=None)
+    else:
+        w = (noise_sd / prior_sd) ** 2
+        x0 = np.concatenate([np.asarray(prior[1], float), np.asarray(prior[0], float)])  # unknowns (c1, c0)
+        x = np.linalg.solve(A2.T @ A2 + w * np.eye(6), A2.T @ b2 + w * x0)
     res = (A2 @ x - b2).reshape(n, 3)
     return x[3:], x[:3], float(np.sqrt(np.mean(np.sum(res ** 2, -1))))

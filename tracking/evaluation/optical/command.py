@@ -6,6 +6,7 @@
     python main.py evaluate optical --source replay DIR [--method default|paper|exoskeleton-angles]
         [--truth DIR] [--calibration FILE|sim] [--json FILE]
     python main.py evaluate optical --motion FILES_OR_DIR... [--arm left|right] [--json FILE]
+        [--gh-calibration functional|design] [--calibration-trials K]
 
 With ``--source replay DIR`` instead of ``--out``: one recording (``simulate --device
 exoskeleton``, ``record``, ``publish --device exoskeleton``) through the online tracker of
@@ -54,6 +55,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--arm", choices=("right", "left"), default=None,
                    help="--motion: only the trials of this arm (default: one session per arm the trials move); "
                         "the full evaluation: the subject's arm in the exoskeleton (default right)")
+    p.add_argument("--gh-calibration", choices=("functional", "design"), default="functional",
+                   help="--motion: the GH centre in m0: fitted functionally over the session's calibration part "
+                        "(default), or the design value of the body model")
+    p.add_argument("--calibration-trials", type=int, default=1, metavar="K",
+                   help="--motion: the calibration part is the session's first K trials (default 1)")
     p.add_argument("--seed", type=int, default=0)
 
 
@@ -106,7 +112,8 @@ def run_motion(args: argparse.Namespace) -> int:
         try:
             name = f"{motion_name(files)} {side}" + (" (mirrored to the right)" if side == "left" else "")
             print(f"evaluate optical --motion: {name}, {source.motion.duration:.0f} s", file=sys.stderr)
-            sessions.append(evaluate_session(source, name))
+            sessions.append(evaluate_session(source, name, gh_calibration=args.gh_calibration,
+                                             calibration_trials=args.calibration_trials))
         finally:
             source.close()
     text = M.to_json(as_json(sessions))

@@ -5,14 +5,78 @@ method runs over the same frames (``evaluate_methods``). Figures per session (ar
 trial and pooled, with the keys of ``evaluate optical --source``."""
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 
 import numpy as np
 
 from tracking.evaluation.optical.errors import pipeline_errors, rms
 from tracking.evaluation.optical.recording import RecordingResult, evaluate_methods
+from tracking.evaluation.optical.runs import calibrate_camera_mounts
 
 METHODS = ("default", "paper", "exoskeleton-angles")
+GH_CALIBRATIONS = ("functional", "design")
+
+
+@dataclass(frozen=True)
+class GhCalibrationReport:
+    """The session's calibration: method ("functional" or "design"), the camera mounts
+    errors (``MountError`` per camera: camera-to-link calibration on the fixture), the end of
+    its calibration part (s), the frames it fitted, the fit's RMS residual (mm), and the
+    error (mm) of the design and of the used T_G^m0 translation against the recording's
+    true one (for the report only; the fit never sees it)."""
+
+    method: str
+    mounts: dict
+    calibration_end_s: float
+    frames: int
+    fit_residual_mm: float
+    design_error_mm: float
+    error_mm: float
+
+
+def _true_gh_in_m0(truth) -> np.ndarray:
+    """The recording's GH centre in the m0 frame (3,) m: the median over the frames (it is
+    fixed in the acromion cluster that carries m0)."""
+    from tracking.geometry.se3 import inv_T
+
+    return np.median((inv_T(truth.markers["m0"]) @ truth.joints["G"])[:, :3, 3], axis=0)
+
+
+def session_gh_calibration(source, t_end: float):
+    """(OpticalCalibration, GhCalibrationReport): the source's design calibration with T_G^m0's
+    translation fitted functionally to the improved tracker's m0/m1 poses of the frames up to
+    ``t_end`` s where both markers were seen (module docstring)."""
+    from tracking.geometry.optical_calibration import OpticalCalibration
+    from tracking.geometry.se3 import inv_T
+    from tracking.optical.system_calibration import functional_joint_centre
+    from tracking.optical.tracker import GhInMarker1
+    from tracking.state import make_tracker
+
+    mounts, mount_errors = calibrate_camera_mounts(source)
+    design = OpticalCalibration.from_params(source.info.params).with_(T_cam_link=mounts)
+    tracker = make_tracker(source.info, method="default", keep_history=True, calibration=design)
+    samples = iter(source)
+    try:
+        for sample in samples:
+            if sample.t > t_end:
+                break
+            tracker.push(sample)
+    finally:
+        samples.close()
+        tracker.close()
+    H = [h for h in tracker.diagnostics() if h.status0 == "ok" and h.T_m1_E is not None]
+    if len(H) < 10:
+        raise ValueError(f"GH calibration: only {len(H)} frames in the first {t_end:.1f} s see both markers "
+                         f"(need 10): give more calibration trials")
+    rel = np.stack([inv_T(h.T_m0_E) @ h.T_m1_E for h in H])
+    c0, _, residual = functional_joint_centre(rel, prior=(design.T_G_m0[:3, 3], GhInMarker1(design).c))
+    T_G = design.T_G_m0.copy()
+    T_G[:3, 3] = c0
+    true = _true_gh_in_m0(source.truth)
+    report = GhCalibrationReport("functional", mount_errors, float(t_end), len(H), 1000 * residual,
+                                 1000 * float(np.linalg.norm(design.T_G_m0[:3, 3] - true)),
+                                 1000 * float(np.linalg.norm(c0 - true)))
+    return design.with_(T_G_m0=T_G), report
 
 
 @dataclass(frozen=True)
@@ -31,11 +95,13 @@ class TrialFigures:
 
 @dataclass(frozen=True)
 class MotionSession:
-    """One arm's session: its name, per method the recording figures and the per-trial ones."""
+    """One arm's session: its name, per method the recording figures and the per-trial ones,
+    and its GH-centre calibration."""
 
     name: str
     results: dict[str, RecordingResult]
     trials: dict[str, list[TrialFigures]]
+    gh_calibration: GhCalibrationReport
 
 
 def _trial_figures(history, truth, method: str) -> list[TrialFigures]:
@@ -50,12 +116,32 @@ def _trial_figures(history, truth, method: str) -> list[TrialFigures]:
     return out
 
 
-def evaluate_session(source, name: str, methods=METHODS) -> MotionSession:
-    """Every method over one recorded-motion exoskeleton source against its own truth."""
+def evaluate_session(source, name: str, methods=METHODS, gh_calibration: str = "functional",
+                     calibration_trials: int = 1) -> MotionSession:
+    """Every method over one recorded-motion exoskeleton source against its own truth, with
+    the GH centre calibrated over the first ``calibration_trials`` trials ("functional") or
+    the design values ("design")."""
+    if gh_calibration not in GH_CALIBRATIONS:
+        raise ValueError(f"gh_calibration: expected one of {GH_CALIBRATIONS}, got {gh_calibration!r}")
+    cycles = source.truth.cycles
+    if not 1 <= calibration_trials <= len(cycles):
+        raise ValueError(f"calibration_trials: expected 1..{len(cycles)} (the session's trials), "
+                         f"got {calibration_trials}")
+    calibration = None
+    if gh_calibration == "functional":
+        calibration, report = session_gh_calibration(source, cycles[calibration_trials - 1].t_end)
+    else:
+        from tracking.geometry.optical_calibration import OpticalCalibration
+
+        mounts, mount_errors = calibrate_camera_mounts(source)
+        calibration = OpticalCalibration.from_params(source.info.params).with_(T_cam_link=mounts)
+        error = 1000 * float(np.linalg.norm(calibration.T_G_m0[:3, 3] - _true_gh_in_m0(source.truth)))
+        report = GhCalibrationReport("design", mount_errors, 0.0, 0, float("nan"), error, error)
     histories: dict = {}
-    results = evaluate_methods(source, source.truth, methods, keep=histories, truth_meta=source.truth_meta())
+    results = evaluate_methods(source, source.truth, methods, calibration, keep=histories,
+                               truth_meta=source.truth_meta())
     trials = {m: _trial_figures(histories[m], source.truth, m) for m in methods}
-    return MotionSession(name, results, trials)
+    return MotionSession(name, results, trials, report)
 
 
 def pooled(sessions: list[MotionSession]) -> dict[str, dict]:
@@ -83,7 +169,9 @@ def pooled(sessions: list[MotionSession]) -> dict[str, dict]:
 
 def as_json(sessions: list[MotionSession]) -> dict:
     """The JSON of ``evaluate optical --motion``: per session (arm) and method the keys of
-    ``evaluate optical --source`` plus ``per_trial``; ``pooled`` per method."""
-    return {"sessions": {s.name: {m: {**r.as_dict(), "per_trial": [t.__dict__ for t in s.trials[m]]}
-                                  for m, r in s.results.items()} for s in sessions},
+    ``evaluate optical --source`` plus ``per_trial``, and the session's ``gh_calibration``;
+    ``pooled`` per method."""
+    return {"sessions": {s.name: {**{m: {**r.as_dict(), "per_trial": [t.__dict__ for t in s.trials[m]]}
+                                     for m, r in s.results.items()},
+                                  "gh_calibration": asdict(s.gh_calibration)} for s in sessions},
             "pooled": pooled(sessions)}

@@ -55,16 +55,15 @@ class Calibration:
     report: CalibrationReport
 
 
-def calibrate(subject, seed: int, quick: bool) -> Calibration:
-    """Camera-to-link calibration from a calibration object, then the functional GH-centre
-    fit of m1 relative to m0 over the CAL movement."""
+def calibrate_camera_mounts(src) -> tuple[dict, dict[str, MountError]]:
+    """Camera-to-link calibration of a simulated exoskeleton source from the calibration
+    object on its fixture (20 frames a camera): ({camera: T_r^l}, {camera: MountError}
+    against the as-built mounts)."""
     from tracking.geometry.se3 import inv_T
-    from tracking.optical.system_calibration import camera_to_link, functional_joint_centre
     from tracking.optical.markers import detect_marker_improved
-    from tracking.optical.tracker import make_optical_tracker
-    from tracking.sources.registry import calibration_object_frames, open_simulated
+    from tracking.optical.system_calibration import camera_to_link
+    from tracking.sources.registry import calibration_object_frames
 
-    src = open_simulated("exoskeleton-dataset", "CAL", subject, samples=200 if quick else None, seed=seed + 100)
     tr = src.truth
     mounts, errors = {}, {}
     for cam in CAMERAS:
@@ -78,6 +77,20 @@ def calibrate(subject, seed: int, quick: bool) -> Calibration:
             mount_error_mm=1000 * float(np.linalg.norm(err[:3, 3])),
             mount_error_deg=float(np.degrees(np.arccos(np.clip((np.trace(err[:3, :3]) - 1) / 2, -1, 1)))),
             design_mount_error_mm=1000 * float(np.linalg.norm(design[:3, 3])))
+    return mounts, errors
+
+
+def calibrate(subject, seed: int, quick: bool) -> Calibration:
+    """Camera-to-link calibration from a calibration object, then the functional GH-centre
+    fit of m1 relative to m0 over the CAL movement."""
+    from tracking.geometry.se3 import inv_T
+    from tracking.optical.system_calibration import functional_joint_centre
+    from tracking.optical.tracker import make_optical_tracker
+    from tracking.sources.registry import open_simulated
+
+    src = open_simulated("exoskeleton-dataset", "CAL", subject, samples=200 if quick else None, seed=seed + 100)
+    tr = src.truth
+    mounts, errors = calibrate_camera_mounts(src)
     cal = src.design.with_(T_cam_link=mounts)
     trk = make_optical_tracker(src.info, calibration=cal, keep_history=True)
     for s in src:
