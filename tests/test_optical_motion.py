@@ -63,3 +63,4 @@ def test_recorded_acromion_sets_the_subject_and_r0_sees_m0(tmp_path):
         assert seen[lead_in].all() and seen.mean() > 0.9
     finally:
         src.close()
+
