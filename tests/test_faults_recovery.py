@@ -151,26 +151,39 @@ def _run(source, method="default", config=None, **options):
     return tracker, [st for s in source if (st := tracker.push(s)) is not None]
 
 
-def test_imu_stall_of_5_s_keeps_the_heading_and_is_ok_again_at_once(sim40):
+@pytest.fixture(scope="module")
+def sim46():
+    from tracking.sim.source import SimulatedSource
+
+    return SimulatedSource("S1", "proper", seed=1, duration=46.0)
+
+
+def test_imu_stall_of_5_s_keeps_the_heading_and_is_ok_again_at_once(sim46):
     """Issue 6 acceptance: the status says so within 0.5 s of the silence and tracking
     resumes within 1 s of the return; here the heading is kept (re-anchored), so the state
     is OK with the first robot sample back, and its errors stay small."""
-    tr, states = _run(FaultySource(sim40, [Fault("stall", "imu", 22.0, 27.0)]), diagnostics=True)
+    tr, states = _run(FaultySource(sim46, [Fault("stall", "imu", 22.0, 27.0)]), diagnostics=True)
     assert any(s.status == "ok" for s in states if 20.0 <= s.t < 22.0)  # converged before the stall
     lost = [s.t for s in states if "imu_lost" in s.flags]
     assert lost and 22.0 < lost[0] <= 22.5
     assert not any(s.usable for s in states if 22.5 <= s.t < 27.0)  # nothing judged while blind
     back = [s for s in states if s.t >= 27.0 and "imu_lost" not in s.flags]
-    assert back[0].t <= 27.1 and back[0].status == "ok" and back[0].usable
+    assert back[0].t <= 27.1 and back[0].status == "ok" and back[0].shoulder is not None  # shown at once
     assert "heading_reestimating" in back[0].flags  # in the background
+    # judged again only once a heading window after the gap is accepted: the re-anchored
+    # shoulder is the one predicted from before the gap, which a lean in the gap would fool
+    reestimating = [s for s in back if "heading_reestimating" in s.flags]
+    assert not any(s.usable for s in reestimating)
+    again = [s for s in back if s.usable]
+    assert again and again[0].t > reestimating[0].t and "heading_reestimating" not in again[0].flags
     assert tr.gaps == [(pytest.approx(27.0, abs=0.02), pytest.approx(5.0, abs=0.02), "bridged")]
     after = [s for s in states if 27.0 <= s.t < 30.0]
     t = np.array([s.t for s in after])
-    err = M.position_error(np.array([s.shoulder for s in after]), sim40.truth.interpolate(t, "shoulder"))
+    err = M.position_error(np.array([s.shoulder for s in after]), sim46.truth.interpolate(t, "shoulder"))
     assert np.median(err) < 0.03
     d = tr.diag.arrays()
     m = (d["t"] >= 27.0) & (d["t"] < 30.0)
-    herr = M.angle_error(d["offset"][m], M.true_heading_offset(sim40.truth.interpolate(d["t"][m], "sensor_quat"),
+    herr = M.angle_error(d["offset"][m], M.true_heading_offset(sim46.truth.interpolate(d["t"][m], "sensor_quat"),
                                                                d["quat"][m]))
     assert np.degrees(np.median(herr)) < 6.0
 

@@ -42,7 +42,11 @@ FLAG_MESSAGES = {
 }
 DEVICE_LOST = "device_lost"  # a live device's streams all lost: the game waits for it (game.runner)
 # Flags that make an estimate untrustworthy: shown, but never judged (``usable`` is False).
-UNTRUSTED_FLAGS = frozenset({"imu_lost", "heading_uncertain", "foreign_device"})
+# heading_reestimating: after an IMU gap the orientation is re-anchored on the shoulder
+# predicted from the estimates before the gap, so until a new heading window is accepted
+# the shoulder says where it was expected, not where it is (a lean begun during the gap
+# would be judged proper).
+UNTRUSTED_FLAGS = frozenset({"imu_lost", "heading_uncertain", "foreign_device", "heading_reestimating"})
 
 
 @dataclass(frozen=True)

@@ -23,9 +23,11 @@ After an IMU gap (silent for more than ``lost_timeout_s``) the rule is:
   the heading estimate is kept and extrapolated with its drift rate; the orientation filter
   restarts (keeping its bias) re-anchored in the old frame I: inclination from the first
   accelerometer sample, heading from the robot's arm pose with the last shoulder estimate
-  (``tracking.inertial.reanchor``). Status is OK again with the first sample back; the
-  heading is re-estimated in the background (flag ``heading_reestimating`` until the next
-  accepted window, which absorbs the re-anchoring error: ``HeadingEstimator.rebase``);
+  (``tracking.inertial.reanchor``). Status is OK again with the first sample back (the
+  estimate is shown); the heading is re-estimated in the background (flag
+  ``heading_reestimating`` until the next accepted window, which absorbs the re-anchoring
+  error: ``HeadingEstimator.rebase``). Until then the state is not judged (the flag is
+  untrusted): the re-anchored shoulder is the one predicted from before the gap;
 - longer gaps, or no shoulder estimate to re-anchor with: the heading is estimated afresh
   (status CONVERGING, ``heading_reestimating``), as after a time jump.
 
