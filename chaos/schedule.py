@@ -43,6 +43,10 @@ ABSURD_VALUES = (1e300, -1e300, 1e30, 1e9)          # in the stream's unit (rad/
 ABSURD_TIMES = (math.inf, -math.inf, math.nan, 1e300, -1e9)  # s
 ABSURD_JUMPS = (1e9, -1e9)                          # s
 BROKEN_CLOCK_S = 1e6  # a stream clock jumped this far for good is broken: the session may end for it
+# one stream's clock stepped by more than this for good, the others' not: the IMU and the
+# robot are out of sync for the rest of the session and can no longer be paired sample by
+# sample (the heading estimation compares their accelerations), so the session may end for it
+STREAM_SKEW_S = 0.1
 
 
 class DeviceEventKind(StrEnum):
@@ -95,11 +99,13 @@ class RunPlan:
         return dump_faults(self.faults, self.fault_seed)
 
     def lasting_faults(self) -> tuple[str, ...]:
-        """The faults that break the device for good (a stream's clock jumped by more than
-        ``BROKEN_CLOCK_S`` and never back), the only ones a session may end for; a smaller
-        jump for good is a clock step (a clock synchronised anew) that a session outlasts."""
-        return tuple(describe_fault(f) for f in self.faults if f.kind is FaultKind.TIME_JUMP
-                     and math.isinf(f.end) and abs(f.value) >= BROKEN_CLOCK_S)
+        """The faults that break the device for good, the only ones a session may end for: a
+        clock jumped by more than ``BROKEN_CLOCK_S`` and never back, or one stream's clock
+        stepped by more than ``STREAM_SKEW_S`` for good (the streams out of sync from then on).
+        A step of every stream's clock together ("*": a clock synchronised anew) is one a
+        session outlasts."""
+        return tuple(describe_fault(f) for f in self.faults if f.kind is FaultKind.TIME_JUMP and math.isinf(f.end)
+                     and (abs(f.value) >= BROKEN_CLOCK_S or (f.stream != "*" and abs(f.value) > STREAM_SKEW_S)))
 
     def describe(self) -> str:
         """The schedule in one short line: "stall(imu 31.2+4.0s) restart(25.0+6.0s)"."""

@@ -70,16 +70,18 @@ def test_the_fault_file_of_a_plan_loads_back_to_its_faults(plans, tmp_path):
         assert dump_faults(faults, seed) == p.fault_file()  # (nan != nan: compare the texts)
 
 
-def test_only_a_clock_broken_for_good_is_a_fault_a_session_may_end_for():
+def test_only_a_clock_broken_or_out_of_sync_for_good_is_a_fault_a_session_may_end_for():
     from dataclasses import replace
 
     from tracking.sources.faults import Fault
 
     plan = replace(draw_plan(0, 1), faults=(Fault("time_jump", "robot", 40.0, value=-1e9),
                                             Fault("time_jump", "imu", 30.0, value=0.5),
+                                            Fault("time_jump", "imu", 35.0, value=0.05),   # within the skew
+                                            Fault("time_jump", "*", 25.0, value=1.5),      # every clock: outlasted
                                             Fault("time_jump", "imu", 10.0, 12.0, value=1e9),
                                             Fault("stall", "*", 20.0, 30.0)))
-    assert plan.lasting_faults() == ("time_jump(robot 40.0+infs -1e+09)",)
+    assert plan.lasting_faults() == ("time_jump(robot 40.0+infs -1e+09)", "time_jump(imu 30.0+infs 0.5)")
 
 
 def test_a_calm_run_is_the_same_session_without_faults():
