@@ -28,7 +28,8 @@ from tracking.rope_geometry import direction_from_tilt
 
 def cuff_distance(wrist_cuff: np.ndarray, proximal_cuff: np.ndarray) -> float:
     """Distance between the two cuffs, m (positions (3,) m in the robot frame)."""
-    dx, dy, dz = (float(w) - float(p) for w, p in zip(wrist_cuff, proximal_cuff))
+    (wx, wy, wz), (px, py, pz) = np.asarray(wrist_cuff, float).tolist(), np.asarray(proximal_cuff, float).tolist()
+    dx, dy, dz = wx - px, wy - py, wz - pz
     return math.sqrt(dx * dx + dy * dy + dz * dz)
 
 
@@ -134,12 +135,23 @@ def implied_shoulder(elbow: np.ndarray, x_A: np.ndarray, l_A: float) -> np.ndarr
 def line_prediction(t: np.ndarray, values: np.ndarray, t_eval: float) -> np.ndarray:
     """Eq. S2: per column of values (N, k), the least-squares line through its finite rows
     at times t (N,) s, evaluated at t_eval; NaN for a column with fewer than 2 finite rows."""
+    t = np.asarray(t, dtype=float)
+    values = np.asarray(values, dtype=float)
+    ok = np.isfinite(values)
+    if len(t) >= 2 and ok.all():  # every column at once (the common case, per robot sample)
+        n = len(t)
+        tt = t - t_eval
+        tm, vm = np.add.reduce(tt) / n, np.add.reduce(values, axis=0) / n  # = mean(), without its overhead
+        dt = tt - tm
+        var = float(dt @ dt)
+        slope = dt @ (values - vm) / var if var > 0 else np.zeros(values.shape[1])
+        return vm - slope * tm
     out = np.full(values.shape[1], np.nan)
     for j in range(values.shape[1]):
-        ok = np.isfinite(values[:, j])
-        if ok.sum() < 2:
+        okj = ok[:, j]
+        if okj.sum() < 2:
             continue
-        tt, v = t[ok] - t_eval, values[ok, j]
+        tt, v = t[okj] - t_eval, values[okj, j]
         tm, vm = tt.mean(), v.mean()
         var = float(np.sum((tt - tm) ** 2))
         slope = float(np.sum((tt - tm) * (v - vm))) / var if var > 0 else 0.0
@@ -149,10 +161,16 @@ def line_prediction(t: np.ndarray, values: np.ndarray, t_eval: float) -> np.ndar
 
 def rope_directions(deflection: np.ndarray | None) -> np.ndarray:
     """Unit directions (2, 3) outlet to cuff of the wrist and proximal ropes, from the
-    sample's deflection angles (2, 2) rad; straight down without them."""
+    sample's deflection angles (2, 2) rad (``tracking.rope_geometry.direction_from_tilt``,
+    in scalars: it runs per robot sample); straight down without them."""
     if deflection is None:
         return np.stack([DOWN, DOWN])
-    return direction_from_tilt(np.asarray(deflection, float))
+    rows = []
+    for alpha, beta in np.asarray(deflection, float).reshape(2, 2).tolist():
+        tx, ty = math.tan(alpha), math.tan(beta)
+        n = math.sqrt(tx * tx + ty * ty + 1.0)
+        rows.append((tx / n, ty / n, -1.0 / n))
+    return np.array(rows)
 
 
 def slack_signatures(wrist: np.ndarray, proximal: np.ndarray, elbow: np.ndarray, u: np.ndarray) -> np.ndarray:
@@ -162,13 +180,17 @@ def slack_signatures(wrist: np.ndarray, proximal: np.ndarray, elbow: np.ndarray,
     elbow: (3,) m as the robot reports them; u: (2, 3) rope directions (``rope_directions``).
     l_p = |e - P| is the robot's own, d = |P - W|, f = (P - W)/d:
     de/dP = I + (l_p/d)(I - f f^T), de/dW = -(l_p/d)(I - f f^T); dd/dP = f^T, dd/dW = -f^T."""
-    w, p, e = (np.asarray(v, float) for v in (wrist, proximal, elbow))
-    d = float(np.linalg.norm(p - w))
-    f, k = (p - w) / d, float(np.linalg.norm(e - p)) / d
-    perp = np.eye(3) - np.outer(f, f)
-    a_w = np.append(-k * perp @ u[0], -f @ u[0])
-    a_p = np.append(u[1] + k * perp @ u[1], f @ u[1])
-    return np.stack([a_w, a_p, a_w + a_p])
+    (wx, wy, wz), (px, py, pz), (ex, ey, ez) = (np.asarray(v, float).tolist() for v in (wrist, proximal, elbow))
+    fx, fy, fz = px - wx, py - wy, pz - wz
+    d = math.sqrt(fx * fx + fy * fy + fz * fz)
+    fx, fy, fz = fx / d, fy / d, fz / d
+    k = math.sqrt((ex - px) ** 2 + (ey - py) ** 2 + (ez - pz) ** 2) / d
+    (uwx, uwy, uwz), (upx, upy, upz) = np.asarray(u, float).tolist()
+    fw, fp = fx * uwx + fy * uwy + fz * uwz, fx * upx + fy * upy + fz * upz  # f . u
+    # (I - f f^T) u = u - f (f . u), per component (scalars: this runs per robot sample)
+    a_w = (-k * (uwx - fx * fw), -k * (uwy - fy * fw), -k * (uwz - fz * fw), -fw)
+    a_p = (upx + k * (upx - fx * fp), upy + k * (upy - fy * fp), upz + k * (upz - fz * fp), fp)
+    return np.array([a_w, a_p, [x + y for x, y in zip(a_w, a_p)]])
 
 
 def slack_scores(residual: np.ndarray, sigma: np.ndarray, signatures: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -177,14 +199,19 @@ def slack_scores(residual: np.ndarray, sigma: np.ndarray, signatures: np.ndarray
     distance's), weighted by its sd sigma (k,) m,
     and its score lambda_h (sd units; one-sided, slack only adds rope). NaN components of
     the residual (no heading) are left out."""
-    ok = np.isfinite(residual)
-    if not ok.any():
+    r, sd = np.asarray(residual, float).tolist(), np.asarray(sigma, float).tolist()
+    seen = [j for j, x in enumerate(r) if math.isfinite(x)]
+    if not seen:
         return np.zeros(len(signatures)), np.zeros(len(signatures))
-    y = residual[ok] / sigma[ok]
-    a = signatures[:, ok] / sigma[ok]
-    aa = np.maximum(np.sum(a * a, axis=1), 1e-12)
-    ay = a @ y
-    return ay / aa, ay / np.sqrt(aa)
+    y = [r[j] / sd[j] for j in seen]  # scalars: this runs per robot sample
+    excess, score = [], []
+    for row in np.asarray(signatures, float).tolist():
+        a = [row[j] / sd[j] for j in seen]
+        aa = max(sum(x * x for x in a), 1e-12)
+        ay = sum(x * z for x, z in zip(a, y))
+        excess.append(ay / aa)
+        score.append(ay / math.sqrt(aa))
+    return np.array(excess), np.array(score)
 
 
 @dataclass(frozen=True)
@@ -243,9 +270,12 @@ class ArmSlackDetector:
 
     def check(self, t: float, wrist, proximal, elbow, deflection, x_A, l_A: float) -> bool:
         p, st = self.params, self.st
-        if x_A is None or cuff_distance(wrist, proximal) < MIN_CUFF_DISTANCE_M:
-            return False  # no IMU; or no ropes: a source reporting one point (e.g. optical, BROAD)
-        s = np.append(implied_shoulder(elbow, x_A, l_A), cuff_distance(wrist, proximal))
+        if x_A is None:
+            return False  # no IMU
+        d = cuff_distance(wrist, proximal)
+        if d < MIN_CUFF_DISTANCE_M:
+            return False  # no ropes: a source reporting one point (e.g. optical, BROAD)
+        s = np.append(implied_shoulder(elbow, x_A, l_A), d)
         if st.episode_since is None and st.t and t - st.t[-1] > p.reference_s:
             self.reset()  # a gap of the streams (or a suspicious stretch), not slack: the reference is stale
             st = self.st
@@ -257,8 +287,9 @@ class ArmSlackDetector:
             sig = slack_signatures(wrist, proximal, elbow, rope_directions(deflection))
             st.excess, st.score = slack_scores(residual, st.sigma, sig)
             on = p.off_sd if st.episode_since is not None else p.on_sd
-            shift = st.excess * np.linalg.norm(sig[:, :3], axis=1)  # m the elbow moved (Eq. S6)
-            slack = bool(np.any((st.score >= on) & (shift >= p.min_elbow_shift_m)))
+            for eps, score, (ax, ay, az, _) in zip(st.excess.tolist(), st.score.tolist(), sig.tolist()):
+                shift = eps * math.sqrt(ax * ax + ay * ay + az * az)  # m the elbow moved (Eq. S6)
+                slack = slack or (score >= on and shift >= p.min_elbow_shift_m)
         if slack:
             if st.episode_since is None:
                 st.episode_since = t
