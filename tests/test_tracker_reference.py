@@ -44,3 +44,25 @@ def test_states_diagnostics_and_windows_are_the_reference_to_1e9(runs):
         else:
             assert new[key].shape == ref[key].shape, key
             np.testing.assert_allclose(new[key], ref[key], rtol=0, atol=1e-9, equal_nan=True, err_msg=key)
+
+
+def test_the_cached_zero_phase_lowpass_is_scipys_sosfiltfilt():
+    from scipy import signal
+
+    from tracking.inertial.joint_acceleration import butter_lowpass, lowpass
+
+    x = np.random.default_rng(4).normal(size=(300, 3)).cumsum(axis=0)
+    for n in (300, 40, 2):
+        sos = butter_lowpass(2.5, 100.0, 5)
+        want = signal.sosfiltfilt(sos, x[:n], axis=0, padlen=min(n - 1, 3 * (2 * len(sos) + 1)))
+        np.testing.assert_array_equal(lowpass(x[:n], 100.0, 2.5, 5, zero_phase=True), want)
+        np.testing.assert_array_equal(lowpass(x[:n, 0], 100.0, 2.5, 5, zero_phase=True), want[:, 0])
+
+
+def test_the_joint_specific_force_is_eq1_with_numpys_cross():
+    from tracking.inertial.joint_acceleration import joint_specific_force
+
+    rng = np.random.default_rng(5)
+    acc, gyr, gd, p_E = rng.normal(size=(50, 3)), rng.normal(size=(50, 3)), rng.normal(size=(50, 3)), rng.normal(size=3)
+    want = acc + np.cross(gyr, np.cross(gyr, p_E)) + np.cross(gd, p_E)
+    np.testing.assert_array_equal(joint_specific_force(acc, gyr, gd, p_E), want)

@@ -39,14 +39,41 @@ def lowpass(x: np.ndarray, fs_hz: float, cutoff_hz: float, order: int = 5, zero_
     edge value starts a transient) or zero-phase (``sosfiltfilt``)."""
     x = np.asarray(x, dtype=float)
     sos = butter_lowpass(float(cutoff_hz), float(fs_hz), int(order))
-    if zero_phase:
-        padlen = min(x.shape[0] - 1, 3 * (2 * len(sos) + 1))
-        return signal.sosfiltfilt(sos, x, axis=0, padlen=padlen)
     zi = _lowpass_zi(float(cutoff_hz), float(fs_hz), int(order))  # (n_sections, 2), unit-step steady state
+    if zero_phase:
+        return _sosfiltfilt(sos, zi, x, min(x.shape[0] - 1, 3 * (2 * len(sos) + 1)))
     x0 = x[: max(1, int(0.5 * fs_hz / cutoff_hz))].mean(axis=0)
     zi = zi[:, :, None] * x0[None, None, :] if x.ndim == 2 else zi * x0
     y, _ = signal.sosfilt(sos, x, axis=0, zi=zi)
     return y
+
+
+def _odd_extension(x: np.ndarray, n: int) -> np.ndarray:
+    """x (N, ...) extended by n samples at each end, point-symmetric about its end values
+    (``scipy.signal``'s "odd" padding)."""
+    if n < 1:
+        return x
+    return np.concatenate((2 * x[:1] - x[n:0:-1], x, 2 * x[-1:] - x[-2:-(n + 2):-1]), axis=0)
+
+
+def _sosfiltfilt(sos: np.ndarray, zi: np.ndarray, x: np.ndarray, padlen: int) -> np.ndarray:
+    """``scipy.signal.sosfiltfilt(sos, x, axis=0, padlen=padlen)`` step for step, with the
+    steady state zi (n_sections, 2) of ``sosfilt_zi`` given (cached: scipy designs it anew
+    every call, a quarter of a heading update)."""
+    ext = _odd_extension(x, padlen)
+    zi = zi.reshape((len(sos), 2) + (1,) * (x.ndim - 1))
+    y, _ = signal.sosfilt(sos, ext, axis=0, zi=zi * ext[:1])
+    y, _ = signal.sosfilt(sos, y[::-1], axis=0, zi=zi * y[-1:])
+    y = y[::-1]
+    return y[padlen:-padlen] if padlen > 0 else y
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b along the last axis (broadcast), component by component (``np.cross``'s
+    products and differences without its axis handling)."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
 
 
 @lru_cache(maxsize=64)
@@ -74,8 +101,8 @@ def joint_specific_force(acc: np.ndarray, gyr: np.ndarray, gyr_dot: np.ndarray, 
     a_E = a_A + [w]x^2 p_E + [w_dot]x p_E = a_A + w x (w x p_E) + w_dot x p_E.
     acc, gyr, gyr_dot: (N, 3); p_E: (3,) position of the joint relative to the sensor, m.
     """
-    p_E = np.broadcast_to(np.asarray(p_E, dtype=float), np.shape(acc))
-    return acc + np.cross(gyr, np.cross(gyr, p_E)) + np.cross(gyr_dot, p_E)
+    p_E = np.asarray(p_E, dtype=float)
+    return acc + _cross(gyr, _cross(gyr, p_E)) + _cross(gyr_dot, p_E)
 
 
 def joint_acceleration(quat_IA: np.ndarray, f_E: np.ndarray) -> np.ndarray:

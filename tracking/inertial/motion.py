@@ -68,6 +68,8 @@ def leaves_sphere(points: np.ndarray, diameter: float) -> bool:
     R = diameter / 2
     if float(np.max(np.linalg.norm(P - P.mean(axis=0), axis=1))) <= R:
         return False
+    if float(np.max(np.ptp(P, axis=0))) > diameter:  # D >= the extent along any axis
+        return True
     D = float(np.max(pdist(P)))
     if D / 2 > R:
         return True
