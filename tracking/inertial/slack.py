@@ -138,16 +138,18 @@ def line_prediction(t: np.ndarray, values: np.ndarray, t_eval: float) -> np.ndar
     t = np.asarray(t, dtype=float)
     values = np.asarray(values, dtype=float)
     ok = np.isfinite(values)
-    if len(t) >= 2 and ok.all():  # every column at once (the common case, per robot sample)
-        n = len(t)
+    full = ok.all(axis=0)  # columns without a gap go at once (per robot sample: every column, or z and d)
+    out = np.full(values.shape[1], np.nan)
+    n = len(t)
+    if n >= 2 and full.any():
+        v = values if full.all() else values[:, full]
         tt = t - t_eval
-        tm, vm = np.add.reduce(tt) / n, np.add.reduce(values, axis=0) / n  # = mean(), without its overhead
+        tm, vm = np.add.reduce(tt) / n, np.add.reduce(v, axis=0) / n  # = mean(), without its overhead
         dt = tt - tm
         var = float(dt @ dt)
-        slope = dt @ (values - vm) / var if var > 0 else np.zeros(values.shape[1])
-        return vm - slope * tm
-    out = np.full(values.shape[1], np.nan)
-    for j in range(values.shape[1]):
+        slope = dt @ (v - vm) / var if var > 0 else np.zeros(v.shape[1])
+        out[full] = vm - slope * tm
+    for j in np.flatnonzero(~full):
         okj = ok[:, j]
         if okj.sum() < 2:
             continue
@@ -206,9 +208,12 @@ def slack_scores(residual: np.ndarray, sigma: np.ndarray, signatures: np.ndarray
     y = [r[j] / sd[j] for j in seen]  # scalars: this runs per robot sample
     excess, score = [], []
     for row in np.asarray(signatures, float).tolist():
-        a = [row[j] / sd[j] for j in seen]
-        aa = max(sum(x * x for x in a), 1e-12)
-        ay = sum(x * z for x, z in zip(a, y))
+        aa = ay = 0.0
+        for j, yj in zip(seen, y):
+            a = row[j] / sd[j]
+            aa += a * a
+            ay += a * yj
+        aa = max(aa, 1e-12)
         excess.append(ay / aa)
         score.append(ay / math.sqrt(aa))
     return np.array(excess), np.array(score)
