@@ -74,9 +74,9 @@ def pose_scalar(delta: float, q_IS, q_SA=None) -> tuple[np.ndarray, tuple[float,
     path; numpy's small-array overhead would dominate): returns (q_RA (4,), x_A in R)."""
     import math
 
-    w, x, y, z = (float(v) for v in q_IS)
+    w, x, y, z = np.asarray(q_IS, dtype=float).tolist()
     if q_SA is not None:
-        a, b, c, d = (float(v) for v in q_SA)
+        a, b, c, d = np.asarray(q_SA, dtype=float).tolist()
         w, x, y, z = (w * a - x * b - y * c - z * d, w * b + x * a + y * d - z * c,
                       w * c - x * d + y * a + z * b, w * d + x * c - y * b + z * a)
     cz, sz = math.cos(0.5 * delta), math.sin(0.5 * delta)  # Eq. 9: [cz, 0, 0, sz]
@@ -90,7 +90,7 @@ def elbow_angle_scalar(x_A, x_C) -> float:
     import math
 
     ax, ay, az = x_A
-    cx, cy, cz = (float(v) for v in x_C)
+    cx, cy, cz = np.asarray(x_C, dtype=float).tolist()
     crx, cry, crz = ay * cz - az * cy, az * cx - ax * cz, ax * cy - ay * cx
     return math.atan2(math.sqrt(crx * crx + cry * cry + crz * crz), ax * cx + ay * cy + az * cz)
 

@@ -280,7 +280,7 @@ class ArmSlackDetector:
         d = cuff_distance(wrist, proximal)
         if d < MIN_CUFF_DISTANCE_M:
             return False  # no ropes: a source reporting one point (e.g. optical, BROAD)
-        s = np.append(implied_shoulder(elbow, x_A, l_A), d)
+        s = np.array([*implied_shoulder(elbow, x_A, l_A).tolist(), d])
         if st.episode_since is None and st.t and t - st.t[-1] > p.reference_s:
             self.reset()  # a gap of the streams (or a suspicious stretch), not slack: the reference is stale
             st = self.st
@@ -307,7 +307,7 @@ class ArmSlackDetector:
         if len(st.t) and t <= st.t[-1]:
             return False
         st.t.append(t)
-        st.s.append(s)
+        st.s.append(s.tolist())  # rows as lists: one np.array call makes the (n, 4) of Eq. S2
         while st.t[0] < t - p.reference_s:
             st.t.pop(0)
             st.s.pop(0)
