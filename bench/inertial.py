@@ -6,7 +6,11 @@
   ``heading_update_ms_default``: the same for the default (closed-form) update.
 - ``tracker_x_realtime``: the whole online default tracker (VQF per IMU sample, buffers,
   the heading updates, one TrackingState per robot sample) over pre-built samples of the
-  virtual patient: sensor seconds per wall-clock second.
+  virtual patient: sensor seconds per wall-clock second. ``tracker_us_per_imu_sample``,
+  ``tracker_us_per_robot_sample``: the same session's time per sample of each stream (the
+  stream guard included), and of the robot's the rope-slack test
+  (``tracker_slack_us_per_robot_sample``) and the heading updates amortised
+  (``tracker_heading_us_per_robot_sample``).
 """
 from __future__ import annotations
 
@@ -29,6 +33,43 @@ def _session(duration: float):
         return info, samples
 
 
+def _per_sample_us(info, samples) -> dict:
+    """Where a session's tracker time goes, us per sample (a second pass, each push timed):
+    the IMU samples, the robot samples, and of these the rope-slack test and the heading
+    updates (amortised over the robot samples)."""
+    from tracking.hal import ImuSample
+    from tracking.inertial.tracker import make_inertial_tracker
+
+    tr = make_inertial_tracker(info)
+    clock = time.perf_counter
+    spent = {"imu": 0.0, "robot": 0.0, "slack": 0.0, "heading": 0.0}
+
+    def timed(name: str, inner):
+        def call(*args):
+            t0 = clock()
+            out = inner(*args)
+            spent[name] += clock() - t0
+            return out
+        return call
+
+    tr.slack.check = timed("slack", tr.slack.check)  # instance attributes shadow the methods
+    tr._update_heading = timed("heading", tr._update_heading)
+    n_imu = 0
+    for s in samples:
+        t0 = clock()
+        tr.push(s)
+        if isinstance(s, ImuSample):
+            spent["imu"] += clock() - t0
+            n_imu += 1
+        else:
+            spent["robot"] += clock() - t0
+    n_rob = max(len(samples) - n_imu, 1)
+    return {"tracker_us_per_imu_sample": round(1e6 * spent["imu"] / max(n_imu, 1), 2),
+            "tracker_us_per_robot_sample": round(1e6 * spent["robot"] / n_rob, 2),
+            "tracker_slack_us_per_robot_sample": round(1e6 * spent["slack"] / n_rob, 2),
+            "tracker_heading_us_per_robot_sample": round(1e6 * spent["heading"] / n_rob, 2)}
+
+
 def bench_figures(quick: bool = False) -> dict:
     from tracking.inertial.heading import DEFAULT, PUBLISHED
     from tracking.inertial.tracker import InertialParams, make_inertial_tracker
@@ -45,6 +86,7 @@ def bench_figures(quick: bool = False) -> dict:
         push(s)
     wall = time.perf_counter() - t0
     figures["tracker_x_realtime"] = round(samples[-1].t / wall, 1)
+    figures.update(_per_sample_us(info, samples))
 
     # one heading update over a full window (data of the run above, 20 s + settling)
     for key, params in (("heading_update_ms", PUBLISHED), ("heading_update_ms_default", DEFAULT)):
