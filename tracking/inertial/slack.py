@@ -323,8 +323,14 @@ class ArmSlackDetector:
         st.since_scale += 1
         if st.since_scale >= p.scale_every and len(st.residuals) >= p.scale_every:
             r = np.array(st.residuals)
-            seen = np.isfinite(r).sum(axis=0) >= p.scale_every  # x, y: once the heading is known
-            for j in np.flatnonzero(seen):
+            finite = np.isfinite(r)
+            seen = finite.sum(axis=0) >= p.scale_every  # x, y: once the heading is known
+            full = finite.all(axis=0)  # columns without gaps: their medians at once
+            if full.any():
+                c = r[:, full]
+                med = np.median(c, axis=0)
+                st.sigma[full] = np.maximum(1.4826 * np.median(np.abs(c - med), axis=0), p.sigma_floor_m)
+            for j in np.flatnonzero(seen & ~full):
                 c = r[np.isfinite(r[:, j]), j]
                 st.sigma[j] = max(1.4826 * float(np.median(np.abs(c - np.median(c)))), p.sigma_floor_m)
             st.since_scale = 0
