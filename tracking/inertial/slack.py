@@ -132,32 +132,34 @@ def implied_shoulder(elbow: np.ndarray, x_A: np.ndarray, l_A: float) -> np.ndarr
     return np.asarray(elbow, float) - l_A * np.asarray(x_A, float)
 
 
+def _line_at_zero(tt: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """The least-squares lines through the columns of v (N, k) at times tt (N,), evaluated at
+    tt = 0 (every row finite)."""
+    n = len(tt)
+    tm, vm = np.add.reduce(tt) / n, np.add.reduce(v, axis=0) / n  # = mean(), without its overhead
+    dt = tt - tm
+    var = float(dt @ dt)
+    slope = dt @ (v - vm) / var if var > 0 else np.zeros(v.shape[1])
+    return vm - slope * tm
+
+
 def line_prediction(t: np.ndarray, values: np.ndarray, t_eval: float) -> np.ndarray:
     """Eq. S2: per column of values (N, k), the least-squares line through its finite rows
     at times t (N,) s, evaluated at t_eval; NaN for a column with fewer than 2 finite rows."""
     t = np.asarray(t, dtype=float)
     values = np.asarray(values, dtype=float)
     ok = np.isfinite(values)
-    full = ok.all(axis=0)  # columns without a gap go at once (per robot sample: every column, or z and d)
+    if len(t) >= 2 and ok.all():  # every column at once: the common case, per robot sample
+        return _line_at_zero(t - t_eval, values)
     out = np.full(values.shape[1], np.nan)
-    n = len(t)
-    if n >= 2 and full.any():
-        v = values if full.all() else values[:, full]
-        tt = t - t_eval
-        tm, vm = np.add.reduce(tt) / n, np.add.reduce(v, axis=0) / n  # = mean(), without its overhead
-        dt = tt - tm
-        var = float(dt @ dt)
-        slope = dt @ (v - vm) / var if var > 0 else np.zeros(v.shape[1])
-        out[full] = vm - slope * tm
+    full = ok.all(axis=0) if len(t) >= 2 else np.zeros(values.shape[1], dtype=bool)
+    if full.any():  # before the heading is known: z and the cuff distance together
+        out[full] = _line_at_zero(t - t_eval, values[:, full])
     for j in np.flatnonzero(~full):
         okj = ok[:, j]
         if okj.sum() < 2:
             continue
-        tt, v = t[okj] - t_eval, values[okj, j]
-        tm, vm = tt.mean(), v.mean()
-        var = float(np.sum((tt - tm) ** 2))
-        slope = float(np.sum((tt - tm) * (v - vm))) / var if var > 0 else 0.0
-        out[j] = vm - slope * tm
+        out[j] = _line_at_zero(t[okj] - t_eval, values[okj, j:j + 1])[0]
     return out
 
 
