@@ -231,8 +231,10 @@ class ArmSlackParams:
     slack episode; min_elbow_shift_m: m, least elbow displacement flagged (Eq. S6: slack that moves
     the elbow less spoils no shoulder estimate, and is lost in the shoulder's own motion); accept_after_s: an
     episode lasting this long is a lasting change (re-strapped cuff, a moved shoulder): the
-    reference restarts."""
+    reference restarts. enabled: False leaves the cuff-distance test alone (the published
+    method's, which has no IMU-robot comparison)."""
 
+    enabled: bool = True
     reference_s: float = 0.5
     extrapolate_s: float = 0.3
     min_reference: int = 6
@@ -353,5 +355,8 @@ class InertialSlack:
 
     def check(self, t: float, sample, x_A, l_A: float) -> bool:
         """sample: a ``tracking.hal.RobotSample``; x_A, l_A: as ``ArmSlackDetector.check``."""
+        cuff = self.cuff.check(t, sample.wrist_cuff, sample.proximal_cuff)
+        if not self.arm.params.enabled:
+            return cuff
         arm = self.arm.check(t, sample.wrist_cuff, sample.proximal_cuff, sample.elbow, sample.deflection, x_A, l_A)
-        return self.cuff.check(t, sample.wrist_cuff, sample.proximal_cuff) or arm
+        return cuff or arm

@@ -92,7 +92,8 @@ class InertialParams:
 
 DEFAULT_PARAMS = InertialParams(heading=DEFAULT)
 PUBLISHED_PARAMS = InertialParams(heading=PUBLISHED, rest=RestParams(follow_bias=False),
-                                  body=BodyCalibrationParams(enabled=False), lever=LeverArmParams(enabled=False))
+                                  body=BodyCalibrationParams(enabled=False), lever=LeverArmParams(enabled=False),
+                                  slack=ArmSlackParams(enabled=False))  # the paper's method: its cuff test alone
 
 
 @dataclass(frozen=True)
