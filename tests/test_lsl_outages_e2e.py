@@ -29,7 +29,9 @@ ROOT = Path(__file__).resolve().parent.parent
 ENV = {**os.environ, "PYTHONPATH": str(ROOT), "SDL_VIDEODRIVER": "dummy", "SDL_AUDIODRIVER": "dummy"}
 STALL = (27.0, 35.0)  # (after the calibration, ~20 s, and the play's lead-in)
 # (the inertial tracker re-estimates its heading for ~10 s after the outage: 21 s to judge again)
-KILL_AT, RESTART_PLAY_S, MAX_OUTAGE_S = 56.0, 12.0, 10.0
+# the device dies at KILL_AT: late enough after the outage for the heading to be re-estimated
+# (a re-anchored heading is not judged until a window after the gap is accepted, ~13 s)
+KILL_AT, RESTART_PLAY_S, MAX_OUTAGE_S = 70.0, 12.0, 10.0
 RESTART_AFTER_S = 5.0  # the device is back this long after it died (the intruder meanwhile)
 JUDGED = ("proper", "compensatory")
 
@@ -174,13 +176,14 @@ def test_a_foreign_outlet_taking_over_the_names_is_refused(scenario):
     # the LSL layer announced the intruder for what it is
     seen = [e["identity"] for e in _ok_events(data) if e["t"] == t_intruder][0]
     assert seen["device_session"] == "intruder" and seen["source_id"] == f"{scenario['session']}/imu"
-    pytest.importorskip("tracking.stream_guard", reason="the stream guard (issue 11, branch guard) refuses it")
     # the guard refused it: none of its (compensatory) data was judged, and the game said why
     during = [c for c in data["cycles"] if _overlap(c["t_start"], c["t_end"], t_intruder, t_back) > 0]
     assert all(c["verdict"] not in JUDGED for c in during), during
     assert all(c["verdict"] != "compensatory" for c in data["cycles"]), data["cycles"]
-    flagged = [r for r in scenario["rows"] if t_intruder <= float(r["t"]) < t_back and "different" in r["flags"]]
-    assert flagged or "different device" in scenario["stderr"]
+    # the stream guard refused the intruder's samples, and the game said so on stderr
+    refused = data["stream_guard"]["refused"]
+    assert any(counts.get("foreign_device", 0) > 0 for counts in refused.values()), data["stream_guard"]
+    assert "another device" in scenario["stderr"] or "different device" in scenario["stderr"]
 
 
 @pytest.mark.slow
