@@ -172,7 +172,20 @@ def test_results_screen_plots_the_trend_at_its_values(tmp_path):
         assert tuple(app.screen.get_at((x + 5, res.value_y(plot, acc) + 5)))[:3] == tuple(hud.YELLOW)
     assert res.trend_value(entries[2], "accuracy") is None
     assert res.entry_time({"created": "junk"}) is None
+    # words at the line ends: right of the newest session, in the series' colour
+    right = app.screen.subsurface(pygame.Rect(xs[-1] + 14, plot.top, panel.right - 8 - xs[-1] - 14, plot.height))
+    colours = {tuple(right.get_at((i, j))[:3]) for i in range(right.get_width()) for j in range(right.get_height())}
+    assert tuple(hud.GREEN) in colours and tuple(hud.YELLOW) in colours
     pygame.display.quit()
+
+
+def test_direct_labels_keep_their_order_and_never_overlap():
+    from game.scenes.results import spread_labels
+
+    assert spread_labels([100.0, 300.0], 24) == [100.0, 300.0]  # far apart: where the lines end
+    a, b = spread_labels([210.0, 200.0], 24)
+    assert a - b == pytest.approx(24) and (a + b) / 2 == pytest.approx(205.0)  # pushed apart both ways
+    assert spread_labels([], 24) == []
 
 
 

@@ -97,28 +97,58 @@ class ResultsScene(Scene):
             when = entry_time(h)
             for k, s in enumerate(("?", "") if when is None else (f"{when:%d.%m}", f"{when:%H:%M}")):
                 hud.text(surface, s, (x, plot.bottom + 6 + 20 * k), 20, hud.MUTED, "midtop")
+        ends = []  # (y, words, colour) of each series' last point: its direct label
+        values = {key: [trend_value(h, key) for h in hist] for key, *_r in TREND_SERIES}
         for key, colour, shape, ly in TREND_SERIES:
-            pts = [(x, v) for x, v in zip(xs, (trend_value(h, key) for h in hist)) if v is not None]
+            pts = [(x, v) for x, v in zip(xs, values[key]) if v is not None]
             screen = [(x, value_y(plot, v)) for x, v in pts]
             if len(screen) > 1:
                 pygame.draw.lines(surface, colour, False, screen, 3)
             for (x, y), (_x, v) in zip(screen, pts):
                 _marker(surface, shape, (x, y), colour)
-                hud.text(surface, f"{v:.0f}", (x, y - 10), 22, colour, "midbottom", bold=True)
+                # the value above its marker, below it where another series is higher there:
+                # the numbers of close lines do not cover each other
+                k = xs.index(x)
+                above = all(values[o][k] is None or values[o][k] <= v for o in values if o != key)
+                hud.text(surface, f"{v:.0f}", (x, y - 10 if above else y + 10), 22, colour,
+                         "midbottom" if above else "midtop", bold=True)
+            if screen:
+                ends.append((screen[-1][1], _(TREND_END_LABELS[key]), colour))
             # legend: the shape and the words, not the colour alone
             _marker(surface, shape, (rect.left + 24, rect.top + ly), colour)
             hud.text(surface, _(TREND_LABELS[key]), (rect.left + 40, rect.top + ly), 24, hud.TEXT, "midleft")
+        # words at the line ends too: which line is which never rests on colour or shape
+        label_x = xs[-1] + 14
+        for y, (_y, words, colour) in zip(spread_labels([e[0] for e in ends], 24), ends):
+            hud.fit_text(surface, words, (label_x, y - 12), rect.right - 8 - label_x, 22, colour, bold=True)
 
 
 TREND_SESSIONS = 10  # sessions shown, the latest
 TREND_LABELS = {"proper_share": N_("proper cycles %"), "accuracy": N_("path accuracy %")}
+# the direct labels at the lines' ends (short: they sit right of the newest session)
+TREND_END_LABELS = {"proper_share": N_("proper"), "accuracy": N_("accuracy")}
 # metric, colour, marker shape, legend row (px below the panel's top)
 TREND_SERIES = (("proper_share", hud.GREEN, "circle", 52), ("accuracy", hud.YELLOW, "square", 78))
 
 
 def trend_plot_rect(panel: pygame.Rect) -> pygame.Rect:
     """The plotting area inside the trend panel (room for the legend, axis labels, dates)."""
-    return pygame.Rect(panel.left + 70, panel.top + 120, panel.width - 100, panel.height - 180)
+    return pygame.Rect(panel.left + 70, panel.top + 120, panel.width - 190, panel.height - 180)
+
+
+def spread_labels(ys: list[float], gap: float) -> list[float]:
+    """Label positions (px) near ys, in the same order, at least gap apart (labels of
+    lines ending close together are pushed apart around their mean)."""
+    order = sorted(range(len(ys)), key=lambda i: ys[i])
+    out = [0.0] * len(ys)
+    prev = -float("inf")
+    for i in order:
+        out[i] = max(float(ys[i]), prev + gap)
+        prev = out[i]
+    if ys:  # keep the labels' mean at the lines' mean: pushed labels move both ways
+        shift = (sum(ys) - sum(out)) / len(ys)
+        out = [y + shift for y in out]
+    return out
 
 
 def value_y(plot: pygame.Rect, pct: float) -> int:
