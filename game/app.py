@@ -52,7 +52,7 @@ class PlayConfig:
     lang: str | None = None  # the language (game.i18n); None = the patient's setting
     large_text: bool = False  # large-text / high-contrast mode, besides the patient's setting
     fullscreen: bool = False
-    hand_smoothing_s: float | None = None  # s, each of the live patient's input lags (None: tracking.sim.live_patient.TAU_S)
+    hand_smoothing_s: float | None = None  # s, the live patient's hand lag (None: tracking.sim.hand_follower.LAG_S)
     extra: dict = field(default_factory=dict)  # further source options (lsl names, faults)
     overwrite: bool = False  # out may hold an earlier session, replaced
     overrides: dict = field(default_factory=dict)  # settings field -> value for this session only (--tolerance-cm)

@@ -68,8 +68,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--large-text", action="store_true", help="large text and high contrast (also a patient setting)")
     p.add_argument("--fullscreen", action="store_true", help="interactive: fullscreen (the window is resizable)")
     p.add_argument("--hand-smoothing", type=float, default=None, metavar="S",
-                   help="interactive: time constant of each of the three lags that smooth the mouse-driven hand "
-                        "(default 0.08 s: the hand trails the mouse by 0.29 s)")
+                   help="interactive: lag of the mouse-driven hand behind a steadily moving mouse (default 0.1 s; "
+                        "its acceleration and jerk stay bounded, so corners are rounded)")
     p.add_argument("--screenshot-every", type=float, default=10.0, metavar="S",
                    help="headless: a screenshot every S seconds of play (default 10)")
     from tracking.sources.select import add_device_argument, add_source_arguments

@@ -435,6 +435,18 @@ def draw_path_view(surface: pygame.Surface, proj: PathProjection, layer: pygame.
         pygame.draw.circle(surface, (0, 0, 0), h, 13, 2)
 
 
+HAND_DOT_SAMPLES = 2  # the hand dot: mean of the newest estimates (at 25 Hz: 0.02 s behind the newest)
+
+
+def hand_dot(points: np.ndarray | None) -> np.ndarray | None:
+    """Where the hand dot is drawn: the mean of the newest HAND_DOT_SAMPLES hand estimates
+    (points (N, 3) m, oldest first; None if none). The trail behind it is smoothed more
+    (``smooth_trail``), but the dot must follow the hand without the trail's lag."""
+    if points is None or not len(points):
+        return None
+    return np.mean(points[-HAND_DOT_SAMPLES:], axis=0)
+
+
 def smooth_trail(points: np.ndarray, n: int = 5) -> np.ndarray:
     """Moving average over n samples (display only: the cuffs' rope jitter is not the hand's)."""
     if points is None or len(points) < n:

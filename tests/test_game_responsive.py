@@ -35,9 +35,9 @@ def hand_lag(tmp_path, smoothing_s=None, lap_s=5.0, play_s=10.0) -> tuple[float,
             pointer.at = (int(px[0]), int(px[1]))
             app.clock.advance(FRAME_MS)
             app.frame()
-            trail = hud.smooth_trail(app.runner.exercise.trail())
-            if trail is not None and len(trail):
-                rec.append((t, *scene.proj.inverse(px), *trail[-1][:2]))
+            dot = hud.hand_dot(app.runner.exercise.trail())  # the hand dot as the play scene draws it
+            if dot is not None:
+                rec.append((t, *scene.proj.inverse(px), *dot[:2]))
     finally:
         app.close()
         pygame.display.quit()

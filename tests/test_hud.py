@@ -129,6 +129,8 @@ def test_path_projection_keeps_aspect_and_fits():
 def test_smooth_trail():
     pts = np.column_stack([np.arange(10.0), np.zeros(10)])
     assert np.allclose(hud.smooth_trail(pts, 5)[:, 0], np.arange(2.0, 8.0))
+    assert hud.hand_dot(pts)[0] == pytest.approx(8.5)  # the dot: the newest two, not the trail's lag
+    assert hud.hand_dot(None) is None and hud.hand_dot(pts[:0]) is None
 
 
 def test_status_bar_shows_tracking_problems(surface):

@@ -149,8 +149,8 @@ class PlayScene(Scene):
         length = play_length(runner)
         remaining = None if length is None else length - ex.elapsed()
         hud.draw_top_bar(surface, lay.top, _(level.title), cyc, ex.score, ex.elapsed(), ex.proper_share, remaining)
-        trail = hud.smooth_trail(ex.trail())
-        hand = None if trail is None or not len(trail) else trail[-1]
+        raw = ex.trail()
+        trail, hand = hud.smooth_trail(raw), hud.hand_dot(raw)
         hud.draw_path_view(surface, self.proj, self.path_layer, None if hand is None else hand[:2],
                            ex.target_point()[:2], None if trail is None else trail[:, :2])
         hud.draw_legend(surface, lay.path)

@@ -5,9 +5,10 @@ hardware and watch the biofeedback.
 ``LiveMotion`` is the scripted virtual patient (``tracking.sim.patient.ScriptedPatient``,
 profile ``proper``) whose hand target and compensation level come from the game's input
 instead of a script. The input (a target point on the table, a lean switch) arrives once
-per game step; it is smoothed by three cascaded first-order lags (time constant
-``TAU_S``: a hand does not jump) and interpolated by a quintic spline over the last
-seconds, so the motion is C2 and the sensor models may differentiate it.
+per game step; the hand follows it as an arm would (``tracking.sim.hand_follower``: a
+critically damped follower with a short lag and bounded speed, acceleration and jerk)
+and the motion is interpolated by a quintic spline over the last seconds, so it is C2
+and the sensor models may differentiate it.
 
 ``LivePatientSource`` is a SensorSource: it turns the motion into IMU (100 Hz) and cable
 robot (25 Hz) readings with the foundation's sensor models, a short chunk at a time, as
@@ -34,16 +35,14 @@ import numpy as np
 from scipy.interpolate import make_interp_spline
 
 from tracking.hal import ImuSample, RobotSample, SourceInfo, merge_in_time_order
+from tracking.sim.hand_follower import LAG_S, FollowerParams, at_rest, follow
 from tracking.sim.setup_measurement import configured_imu_position, measured_setup
 from tracking.sim.patient import ScriptedPatient
 from tracking.sim.profiles import get_profile
 
-# s, each of the three smoothing lags of the hand target (the default of --hand-smoothing):
-# the displayed hand trails the mouse by about 3 x TAU_S + 0.06 s (tracker, robot rate).
-# Shorter lags (0.05 s and less) let the mouse's sharp corners through as accelerations the
-# upper-arm IMU tracker does not follow: the shoulder estimate runs off by 20-60 cm
-TAU_S = 0.08
-MAX_SPEED = 0.8  # m/s, the hand target's fastest approach to the mouse: a jump becomes a reach
+# s, the hand's ramp-following lag behind the mouse (the default of --hand-smoothing); the
+# displayed hand trails the mouse by about this plus the robot's and display's delays
+TAU_S = LAG_S
 LEAN_TAU_S = 0.4  # s, the same for the compensation level
 SPLINE_S = 3.0  # s of input history in the interpolating spline
 CHUNK_S = 0.1  # s of sensor readings computed at a time (at most)
@@ -57,13 +56,13 @@ class LiveMotion(ScriptedPatient):
 
     def __init__(self, subject, level, seed: int = 0, smoothing_s: float = TAU_S):
         self.smoothing_s = float(smoothing_s)
+        self.follower = FollowerParams(lag_s=self.smoothing_s)
         self._ready = False  # the scripted time laws serve while the parent builds itself
         super().__init__(subject, get_profile("proper"), level, seed, duration=LONG)
         start = self.path.point_at(0.0)
         self._t_in = [0.0]
-        self._states = [np.concatenate([np.tile(start, 3), np.zeros(3)])]  # 3 hand lags, 3 lean lags
+        self._states = [np.concatenate([at_rest(start), np.zeros(3)])]  # hand follower (9), 3 lean lags
         self._target = start.copy()
-        self._reach = start.copy()  # the target as far as the hand can have followed it
         self._lean = 0.0
         self._spline = None
         self._spline_end = -np.inf
@@ -79,14 +78,9 @@ class LiveMotion(ScriptedPatient):
         if dt <= 0:
             return
         x = self._states[-1].copy()
-        step = self._target - self._reach
-        far = float(np.linalg.norm(step))
-        # a hand moves at most MAX_SPEED: the mouse jumping (or the pointer entering the
-        # table elsewhere) must not fling the arm, which no tracker could follow
-        self._reach = self._reach + (step if far <= MAX_SPEED * dt else step * (MAX_SPEED * dt / far))
-        for k in range(3):  # hand: three lags in cascade
-            src = self._reach if k == 0 else x[3 * (k - 1):3 * k]
-            x[3 * k:3 * k + 3] += (src - x[3 * k:3 * k + 3]) * min(1.0, dt / self.smoothing_s)
+        # the hand's speed, acceleration and jerk are bounded: the mouse's corners and jumps
+        # must not fling the arm, which no upper-arm IMU tracker could follow
+        x[0:9] = follow(x[0:9], self._target, dt, self.follower)
         a = min(1.0, dt / LEAN_TAU_S)
         x[9] += (self._lean - x[9]) * a
         x[10] += (x[9] - x[10]) * a
@@ -129,7 +123,7 @@ class LiveMotion(ScriptedPatient):
     def _hand_target(self, phase: np.ndarray) -> np.ndarray:
         if not self._ready:
             return super()._hand_target(phase)
-        return self._live(phase)[:, 6:9]
+        return self._live(phase)[:, 0:3]
 
     def displacement_target(self, t: np.ndarray, hand: np.ndarray, lam: np.ndarray) -> np.ndarray:
         if not self._ready:
