@@ -12,7 +12,7 @@ Positions in the robot frame R (m), times in s.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass, field, replace
 from typing import Callable
 
 import numpy as np
@@ -24,7 +24,9 @@ from game.feedback import ShoulderFeedback, allowed_time
 from game.settings import DEFAULT_CUFF_TO_PALM_M, PatientSettings
 from tracking.compensation import UNJUDGED, CycleJudge, CycleVerdict
 from tracking.hal import SourceInfo
+from tracking import reasons
 from tracking.paths import Path
+from tracking.reasons import Reason
 from tracking.state import TrackingState
 from tracking.tracker_config import measured_upper_arm_length
 
@@ -74,14 +76,17 @@ def palm_estimate(wrist_cuff: np.ndarray | None, elbow: np.ndarray | None, cuff_
     return w if n < 1e-6 else w + (cuff_to_palm / n) * u
 
 
-def unusable_cause(counts: dict[str, int]) -> str:
-    """" (why: ...)" naming the tracker flags present in at least half of a cycle's unusable
-    states (``counts``: flag -> states, "" -> all unusable states), or "" if none is."""
-    from tracking.state import FLAG_MESSAGES
-
+def unusable_cause(counts: dict[str, int]) -> Reason | None:
+    """The ``why`` reason naming the tracker flags present in at least half of a cycle's
+    unusable states (``counts``: flag -> states, "" -> all unusable states), or None."""
     n = counts.get("", 0)
-    common = [FLAG_MESSAGES.get(f, f) for f, k in sorted(counts.items()) if f and n and k >= 0.5 * n]
-    return f" (why: {'; '.join(common)})" if common else ""
+    common = tuple(f for f, k in sorted(counts.items()) if f and n and k >= 0.5 * n)
+    return Reason(reasons.UNUSABLE_WHY, {"flags": common}) if common else None
+
+
+def reason_text(codes: list[dict]) -> str:
+    """A cycle's reason (``CycleResult.reason_codes``) in the current language."""
+    return reasons.render([Reason(c["code"], c["params"]) for c in codes], translate=_, number=number)
 
 
 @dataclass
@@ -107,6 +112,7 @@ class CycleResult:
     truth_max_displacement_m: float | None = None
     longest_outside_s: float | None = None  # longest stretch outside, s (the time rule of reaching)
     sparc: float | None = None  # spectral arc length of the low-passed hand (the smoothness score's input)
+    reason_codes: list = field(default_factory=list)  # the reason as codes (tracking.reasons.Reason.to_dict)
 
     @property
     def proper(self) -> bool:
@@ -120,7 +126,7 @@ class CycleResult:
         against what is allowed; else it is the judge's reason."""
         word = _(word)
         if self.verdict == UNJUDGED:
-            return (_("{word} {n}: NOT JUDGED").format(word=word, n=self.index), self.reason)
+            return (_("{word} {n}: NOT JUDGED").format(word=word, n=self.index), self.reason_shown())
         far = (_("up to {value} cm").format(value=number(100 * self.max_displacement_m, 0))
                if math.isfinite(self.max_displacement_m) else "")
         if self.proper:
@@ -134,7 +140,12 @@ class CycleResult:
         if allowed_fraction is not None:
             return head, _("shoulder out {out} % of the cycle (allowed {allowed} %), {far}").format(
                 out=number(100 * self.fraction_outside, 0), allowed=number(100 * allowed_fraction, 0), far=far)
-        return head, self.reason
+        return head, self.reason_shown()
+
+    def reason_shown(self) -> str:
+        """The judge's reason in the current language (``reason``, English, where the codes
+        are missing: results read from older sessions)."""
+        return reason_text(self.reason_codes) if self.reason_codes else self.reason
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -304,12 +315,15 @@ class Exercise:
             # neither judged nor scored; the record keeps the reason
             acc = pace = smooth = math.nan
             points = 0
-        reason = v.reason
-        if verdict == UNJUDGED:
-            reason += unusable_cause(self._unusable)
+        why = list(v.reasons)
+        cause = unusable_cause(self._unusable) if verdict == UNJUDGED else None
+        if cause is not None:
+            why.append(cause)
+        reason = reasons.render(why)  # English, stable in session.json; the codes beside it
         self._unusable = {"": 0}
         result = CycleResult(
             index=len(self.results) + 1, t_start=t_start, t_end=t_end, verdict=verdict, reason=reason,
+            reason_codes=[r.to_dict() for r in why],
             time_outside_s=t_out, fraction_outside=frac, max_displacement_m=max_d, mean_path_distance_m=mean_d,
             accuracy=acc, pace=pace, normalized_jerk=nj, smoothness=smooth, points=points,
             longest_outside_s=v.longest_outside,

@@ -85,13 +85,15 @@ def test_bad_po_names_file_and_line(text, where):
 
 def required_messages() -> dict[str, str]:
     """Every text the game and the report may show: the marked ones, the tracker's flag
-    messages, the level titles."""
+    messages, the judge's reason templates, the level titles."""
     import tomllib
 
+    from tracking.reasons import TEMPLATES
     from tracking.state import FLAG_MESSAGES
 
     need = marked_messages(sorted((ROOT / "game").rglob("*.py")))
     need.update({m: "tracking/state.py FLAG_MESSAGES" for m in FLAG_MESSAGES.values()})
+    need.update({m: "tracking/reasons.py TEMPLATES" for m in TEMPLATES.values()})
     for f in sorted((ROOT / "levels").glob("*.toml")):
         need[tomllib.loads(f.read_text())["title"]] = str(f)
     return need
@@ -248,3 +250,36 @@ def test_every_text_of_the_report_passes_through_the_catalogue(pseudo, tmp_path,
     texts.extend(t.get_text() for t in fig.findobj(matplotlib.text.Text) if t.get_text())
     bad = untranslated(texts, data_words={"guest", "csv", "json"})
     assert not bad, f"report texts without the catalogue: {sorted(bad)}"
+
+
+def test_the_judges_reasons_are_shown_through_the_catalogue(pseudo):
+    """The judge (tracking) gives codes; the banner says them in the patient's language,
+    session.json keeps the English text beside the codes."""
+    from game.exercise import CycleResult, reason_text, unusable_cause
+    from tracking import reasons
+    from tracking.compensation import CompensationThresholds, judge_cycle
+
+    t = np.arange(0.0, 10.0, 0.04)
+    seen = np.where(t < 2.0, 0.02, np.nan)  # the shoulder estimate for 20 % of the cycle only
+    idle = (t > 8.0)
+    unjudged = judge_cycle(t, seen, CompensationThresholds(), idle=idle)
+    leaning = judge_cycle(t, np.where(t < 6.0, 0.2, 0.02), CompensationThresholds())
+    reaching = judge_cycle(t, np.where(t < 6.0, 0.2, 0.02), CompensationThresholds(), cyclic=False)
+    assert [r.code for r in unjudged.reasons] == [reasons.UNUSABLE, reasons.IDLE_LEFT_OUT]
+    assert unjudged.reason.startswith("shoulder estimate available for only 2")  # English, stable
+    why = unusable_cause({"": 10, "imu_lost": 9, "marker_m0_unseen": 2})
+    assert why.params["flags"] == ("imu_lost",)
+    shown = []
+    for v, extra in ((unjudged, [why]), (leaning, []), (reaching, [])):
+        codes = [r.to_dict() for r in (*v.reasons, *extra)]
+        shown.append(reason_text(codes))
+        res = CycleResult(index=1, t_start=0.0, t_end=10.0, verdict=v.verdict, reason=v.reason, time_outside_s=0.0,
+                          fraction_outside=v.fraction_outside, max_displacement_m=v.max_displacement, accuracy=0.5,
+                          mean_path_distance_m=0.0, pace=1.0, normalized_jerk=0.0, smoothness=1.0, points=0,
+                          reason_codes=codes)
+        shown.extend(res.banner())
+    assert len(shown) == 9 and all(shown)
+    bad = untranslated(shown, data_words=set())
+    assert not bad, f"reasons without the catalogue: {sorted(bad)}"
+    # the English rendering is what session.json keeps
+    assert reasons.render(leaning.reasons) == leaning.reason and "more than the allowed" in leaning.reason

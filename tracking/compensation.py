@@ -33,6 +33,8 @@ from typing import Any, Callable
 
 import numpy as np
 
+from tracking import reasons
+from tracking.reasons import Reason
 from tracking.state import UNTRUSTED_FLAGS
 
 PROPER = "proper"
@@ -73,11 +75,14 @@ class CycleVerdict:
     longest_outside: float
     max_displacement: float
     usable_fraction: float
-    reason: str
+    reason: str  # English (reasons.render of ``reasons``)
     idle_s: float = 0.0  # s of idle stretches in the cycle, left out of the judgement
+    reasons: tuple[Reason, ...] = ()  # the reason as codes (the game renders them in its language)
 
     def to_dict(self) -> dict:
-        return asdict(self)
+        d = asdict(self)
+        d["reasons"] = [r.to_dict() for r in self.reasons]
+        return d
 
 
 def sample_durations(t: np.ndarray, t_end: float | None = None) -> np.ndarray:
@@ -143,22 +148,24 @@ def judge_cycle(t: np.ndarray, displacement: np.ndarray, thresholds: Compensatio
     maxd = float(np.nanmax(disp)) if usable.any() else float("nan")
     r_cm = thresholds.radius * 100
     if usable_fraction < thresholds.min_usable or usable_t <= 0:
-        verdict, reason = UNJUDGED, f"shoulder estimate available for only {usable_fraction:.0%} of the cycle"
+        verdict, why = UNJUDGED, [Reason(reasons.UNUSABLE, {"usable_pct": 100 * usable_fraction})]
     elif cyclic:
         comp = frac > thresholds.fraction_outside
         verdict = COMPENSATORY if comp else PROPER
-        reason = (f"shoulder beyond {r_cm:.0f} cm for {frac:.0%} of the cycle "
-                  f"({'more' if comp else 'not more'} than the allowed {thresholds.fraction_outside:.0%}; "
-                  f"up to {maxd * 100:.1f} cm)")
+        why = [Reason(reasons.OUTSIDE_SHARE_OVER if comp else reasons.OUTSIDE_SHARE_WITHIN,
+                      {"radius_cm": r_cm, "outside_pct": 100 * frac,
+                       "allowed_pct": 100 * thresholds.fraction_outside, "max_cm": 100 * maxd})]
     else:
         comp = longest > thresholds.time_outside
         verdict = COMPENSATORY if comp else PROPER
-        reason = (f"shoulder beyond {r_cm:.0f} cm for {longest:.1f} s at a stretch "
-                  f"({'longer' if comp else 'not longer'} than the allowed {thresholds.time_outside:.1f} s; "
-                  f"up to {maxd * 100:.1f} cm)")
+        why = [Reason(reasons.OUTSIDE_STRETCH_OVER if comp else reasons.OUTSIDE_STRETCH_WITHIN,
+                      {"radius_cm": r_cm, "longest_s": longest, "allowed_s": thresholds.time_outside,
+                       "max_cm": 100 * maxd})]
     if idle_s > 0:
-        reason += f"; {idle_s:.0f} s idle left out"
-    return CycleVerdict(index, t0, t1, verdict, frac, time_out, longest, maxd, usable_fraction, reason, idle_s)
+        why.append(Reason(reasons.IDLE_LEFT_OUT, {"idle_s": idle_s}))
+    reason = reasons.render(why)
+    return CycleVerdict(index, t0, t1, verdict, frac, time_out, longest, maxd, usable_fraction, reason, idle_s,
+                        tuple(why))
 
 
 LAP = "lap"  # LapCounter: a whole lap forward ended
