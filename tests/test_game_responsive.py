@@ -1,5 +1,5 @@
 """Interactive play feels immediate: the mouse-driven hand on screen trails the mouse by
-the documented smoothing only (tracking.sim.live_patient.TAU_S, --hand-smoothing)."""
+the documented smoothing only (tracking.sim.hand_follower.LAG_S, --hand-smoothing)."""
 import numpy as np
 import pygame
 import pytest
@@ -51,8 +51,9 @@ def hand_lag(tmp_path, smoothing_s=None, lap_s=5.0, play_s=10.0) -> tuple[float,
 
 @pytest.mark.slow
 def test_hand_follows_the_mouse_within_the_documented_lag(tmp_path):
-    """Measured 0.29 s with the default 0.08-s lags (0.40 s with the former 0.12 s)."""
+    """Measured 0.11 s with the default 0.1-s follower lag (0.29 s with the former three
+    0.08-s lags and the five-sample dot; 0.07 s with --hand-smoothing 0.05)."""
     lag, residual = hand_lag(tmp_path)
-    assert lag <= 0.32 and residual < 0.03
-    slow_lag, _ = hand_lag(tmp_path / "slow", smoothing_s=0.12)  # the setting is what sets the lag
-    assert slow_lag > lag + 0.08
+    assert lag <= 0.15 and residual < 0.03
+    slow_lag, _ = hand_lag(tmp_path / "slow", smoothing_s=0.25)  # the setting is what sets the lag
+    assert slow_lag > lag + 0.1

@@ -209,9 +209,11 @@ def test_live_virtual_patient_follows_mouse_and_leans_with_shift(live_app):
     n_before = len(app.runner.exercise.results)
     assert n_before >= 1 and all(r.verdict == "proper" for r in app.runner.exercise.results)
     press_shift(app, True)
-    trace_with_mouse(app, 4.5)
-    assert app.runner.exercise.feedback.warning  # leaning: the shoulder left the tolerance for long
-    trace_with_mouse(app, 6.0)
+    warned = []
+    for _ in range(21):  # the lean's displacement depends on where the hand is on the path: watch it all
+        trace_with_mouse(app, 0.5)
+        warned.append(app.runner.exercise.feedback.warning)
+    assert any(warned)  # leaning: the shoulder left the tolerance for long
     press_shift(app, False)
     verdicts = [r.verdict for r in app.runner.exercise.results[n_before:]]
     assert "compensatory" in verdicts
