@@ -13,7 +13,7 @@ from typing import Iterator
 
 import numpy as np
 
-from tracking.hal import DeviceIdentity, LiveSource, Sample, SensorSource, StreamState, StreamStatus, live_source
+from tracking.hal import LiveSource, Sample, SensorSource, StreamState, StreamStatus, live_source
 from tracking.state import DEVICE_LOST, LOST, TrackingState
 from tracking.stream_guard import StreamGuard
 
@@ -76,8 +76,15 @@ class LiveFeed:
     its maximum outage). A live session cannot be played again (``live``: session.json is
     kept current).
 
-    Outages: while every stream is lost (or sent by another device than its first
-    outlet's, which the stream guard refuses) the device is out; each stream lost or back is
+    guard: the tracker's stream guard. The feed hands it the source's stream events (device
+    identities) as a poll brings them, before the samples they concern, and words its
+    notices from the guard's decision (``StreamGuard.observe``: the one pinning rule); the
+    guard checks every stamp against the source's clock (``LiveSource.now``,
+    ``StreamGuard.use_clock``), so a sample stamped far from it is refused, never taken
+    for a new clock.
+
+    Outages: while every stream is lost (or sent by another device than the pinned one,
+    which the stream guard refuses) the device is out; each stream lost or back is
     said on stderr ("device lost, reconnecting"; ``notify``), and ``outage_before(sample)``
     gives the first sample after an outage the time span the device was out (s, samples'
     clock), which the runner fills with unusable states so that the cycles of the gap are
@@ -85,14 +92,15 @@ class LiveFeed:
 
     live = True
 
-    def __init__(self, source: LiveSource, notify=None):
+    def __init__(self, source: LiveSource, guard: StreamGuard, notify=None):
         self.source = source
+        self.guard = guard
+        guard.use_clock(source.now)
         self.t_first: float | None = None
         self.exhausted = False
         self.notify = notify if notify is not None else _to_stderr
         self._seen = 0  # source.events read so far
         self._lost: set[str] = set()
-        self._pinned: dict[str, DeviceIdentity] = {}  # each stream's first outlet: the device
         self._out_since: float | None = None  # every stream lost since (s)
         self._gap: tuple[float, float] | None = None  # an outage over, for the next sample
 
@@ -114,15 +122,15 @@ class LiveFeed:
         events = self.source.events
         streams = set(self.source.health())
         for e in events[self._seen:]:
+            foreign = self.guard.observe(e)  # how the outlet differs from the pinned device
             if e.status is StreamState.LOST:
                 self._lost.add(e.stream)
                 self.notify(f"live: {e.stream} stream lost at {e.t:.1f} s: device lost, reconnecting")
                 if self._out_since is None and streams and self._lost >= streams:
                     self._out_since = e.t
-            elif e.status is StreamState.OK and e.identity is not None and \
-                    self._pinned.setdefault(e.stream, e.identity).differences(e.identity):
+            elif e.status is StreamState.OK and foreign:
                 self.notify(f"live: {e.stream} stream at {e.t:.1f} s from another device "
-                            f"({'; '.join(self._pinned[e.stream].differences(e.identity))}): waiting for the device")
+                            f"({'; '.join(foreign)}): waiting for the device")
             elif e.status is StreamState.OK and e.stream in self._lost:
                 self._lost.discard(e.stream)
                 who = "" if e.identity is None else \
@@ -167,4 +175,4 @@ def outage_states(t_start: float, t_end: float) -> list[TrackingState]:
 def feed_for(source: SensorSource, guard: StreamGuard) -> PacedFeed | LiveFeed:
     """A live source is polled, any other iterated (paced by the tracker's ``guard``)."""
     live = live_source(source)
-    return PacedFeed(source, guard) if live is None else LiveFeed(live)
+    return PacedFeed(source, guard) if live is None else LiveFeed(live, guard)

@@ -118,7 +118,6 @@ class SessionRunner:
         self.source_meta = dict(source_meta or {})
         self.truth = source.truth
         self.feed = feed_for(source, self.tracker.guard)
-        self._events_seen = 0  # the live streams' status events given to the guard
         self.state: TrackingState | None = None
         nominal = None if self.info.nominal_shoulder is None else np.asarray(self.info.nominal_shoulder)
         self.calibration = Calibration(nominal, arm_side=self.info.arm_side,
@@ -196,14 +195,13 @@ class SessionRunner:
         """Consume the samples up to game time t_game (s since the first sample), or, from
         a live source, what it has now; stop at the end of play."""
         self.t_game = t_game
-        for s in self.feed.take(t_game):
-            self._observe_streams()
+        for s in self.feed.take(t_game):  # a live feed gives the guard the streams' events first
             gap = self.feed.outage_before(s)
             for lost in [] if gap is None or self.state is None else outage_states(max(gap[0], self.state.t), gap[1]):
                 self._on_state(lost)
             st = self.tracker.push(s)
             if st is not None:
-                self._on_state(st)
+                self._on_state(self._retimed(st))
             if self._play_done():
                 break
         else:  # all that came: say which live streams were lost or recovered meanwhile
@@ -213,14 +211,13 @@ class SessionRunner:
                               stream=e["stream"])
             self._stream_events_sent = len(events)
 
-    def _observe_streams(self) -> None:
-        """Give the tracker's guard the live streams' new status events (device identities)
-        before the samples they concern: a poll records them as it takes the samples."""
-        events = self.feed.stream_events()
-        if len(events) > self._events_seen:
-            for e in events[self._events_seen:]:
-                self.tracker.guard.observe(e)
-            self._events_seen = len(events)
+    def _retimed(self, st: TrackingState) -> TrackingState:
+        """The state on the session's clock: after a clock jump the guard confirmed (the
+        tracker's states carry the new clock) its time less the jumps
+        (``StreamGuard.clock_shift``), so that calibration, play time, a level's duration,
+        the cycles and tracking.csv go on where they were instead of jumping with it."""
+        shift = self.tracker.guard.clock_shift
+        return st if shift == 0.0 else dataclasses.replace(st, t=st.t - shift)
 
     def _on_state(self, st: TrackingState) -> None:
         nominal = self.calibration.nominal

@@ -147,6 +147,9 @@ def test_live_polled_source_is_followed_without_blocking(tmp_path):
         def __init__(self):
             self.i = 0
 
+        def now(self):
+            return samples[min(self.i, len(samples)) - 1].t if self.i else samples[0].t
+
         def poll(self):
             out = samples[self.i:self.i + 7]  # whatever arrived since the last frame
             self.i += 7

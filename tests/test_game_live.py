@@ -198,6 +198,9 @@ class HealthSource:
         self._i, self._now = 0, self.samples[0].t
         self._lost = False
 
+    def now(self):
+        return self._now
+
     def poll(self):
         self._now += self.frame_s
         out = []

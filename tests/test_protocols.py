@@ -107,6 +107,9 @@ class _Live:
         self.events = [StreamStatus(0.0, "imu", StreamState.OK)]
         self.clock_offsets, self.origin = [(5.0, "imu", 0.25)], 4.0
 
+    def now(self):
+        return self.samples[max(self.i - 1, 0)].t
+
     def poll(self):
         out = self.samples[self.i:self.i + self.per_poll]
         self.i += len(out)

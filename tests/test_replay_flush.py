@@ -37,6 +37,9 @@ class _Silent:
     def __init__(self):
         self.calls = 0
 
+    def now(self):
+        return 0.02
+
     def poll(self):
         self.calls += 1
         if self.calls > 1:

@@ -105,7 +105,8 @@ def test_a_lasting_jump_restarts_the_clock_once_it_has_lasted_half_a_second():
     got = [g.admit(_imu(1000.0 + k / 100)) for k in range(60)]
     assert got[:50] == [Admission.REFUSE] * 50 and got[50] is Admission.RESTART
     assert got[51:] == [Admission.ACCEPT] * 9
-    assert g.clock_shift == pytest.approx(1000.5 - 0.99)
+    # the new clock's first stamp follows the old newest: the 0.5 s of confirmation stay time
+    assert g.clock_shift == pytest.approx(1000.0 - 0.99)
     assert "time_jump" in g.flags(1000.6) and g.silent("robot", 1000.6)  # the robot's old clock is forgotten
 
 
@@ -126,10 +127,13 @@ def _identity(source_id="dev-1", hostname="lab-pc", uid="u1", session="s1"):
 
 def test_the_first_device_is_pinned_and_another_is_refused_until_it_returns():
     g = _guard()
-    g.observe(StreamStatus(0.0, "imu", StreamState.OK, _identity()))
+    assert g.observe(StreamStatus(0.0, "imu", StreamState.OK, _identity())) == ()  # pinned
     assert g.admit(_imu(0.1)) is Admission.ACCEPT
-    g.observe(StreamStatus(1.0, "imu", StreamState.LOST))
-    g.observe(StreamStatus(2.0, "imu", StreamState.OK, _identity(source_id="intruder", hostname="laptop", uid="u9")))
+    assert g.observe(StreamStatus(1.0, "imu", StreamState.LOST)) == ()
+    # the decision, reported at once (the game words its notice from it)
+    assert g.observe(StreamStatus(2.0, "imu", StreamState.OK, _identity(source_id="intruder", hostname="laptop",
+                                                                         uid="u9"))) == \
+        ("source_id: 'dev-1' != 'intruder'", "hostname: 'lab-pc' != 'laptop'")
     assert g.admit(_imu(1.5)) is Admission.ACCEPT  # stamped before the reconnect: still the pinned outlet
     assert g.admit(_imu(2.0)) is Admission.REFUSE and g.admit(_imu(2.1)) is Admission.REFUSE
     assert g.admit(_robot(2.1)) is Admission.ACCEPT  # the other streams go on
@@ -137,11 +141,11 @@ def test_the_first_device_is_pinned_and_another_is_refused_until_it_returns():
     assert g.silent("imu", 2.1)
     st = TrackingState(2.1, None, None, None, flags=("foreign_device",), flag_details=g.details(["foreign_device"]))
     msg, = st.messages()
-    assert msg == ("different device: different device on imu: source_id: 'dev-1' != 'intruder'; "
+    assert msg == ("different device: imu: source_id: 'dev-1' != 'intruder'; "
                    "hostname: 'lab-pc' != 'laptop'")
     assert not st.usable
     # the pinned device restarts (a new outlet uid, same device): accepted again
-    g.observe(StreamStatus(3.0, "imu", StreamState.OK, _identity(uid="u2")))
+    assert g.observe(StreamStatus(3.0, "imu", StreamState.OK, _identity(uid="u2"))) == ()  # the same device
     assert g.admit(_imu(3.0)) is Admission.ACCEPT
     assert "foreign_device" not in g.flags(4.5)
     assert g.refused == {("imu", "foreign_device"): 2}

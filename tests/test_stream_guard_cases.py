@@ -181,16 +181,21 @@ def test_the_optical_tracker_says_which_stream_is_silent_and_judges_nothing_mean
 class _LiveWithReconnects:
     """A tracking.hal.LiveSource over samples, 0.1 s a poll; a poll that reaches an
     ``(t, stream, identity)`` of ``reconnects`` records its StreamStatus event first, as the
-    LSL layer does when a stream reconnects."""
+    LSL layer does when a stream reconnects. arrival: each sample's arrival time on the
+    local clock (``now``), s; default its stamp."""
 
     truth = None
     end_reason = None  # ends as a recording does, never for a fault
 
-    def __init__(self, info, samples, reconnects):
+    def __init__(self, info, samples, reconnects, arrival=None):
         self.info, self.samples, self.i = info, samples, 0
+        self.arrival = [s.t for s in samples] if arrival is None else list(arrival)
         self.reconnects = list(reconnects)
         self.events, self.clock_offsets, self.origin = [], [], 0.0
-        self._t = samples[0].t
+        self._t = self.arrival[0]
+
+    def now(self):
+        return self._t
 
     def poll(self):
         self._t += 0.1
@@ -198,7 +203,7 @@ class _LiveWithReconnects:
             t, stream, identity = self.reconnects.pop(0)
             self.events.append(StreamStatus(t, stream, StreamState.OK, identity))
         j = self.i
-        while j < len(self.samples) and self.samples[j].t <= self._t:
+        while j < len(self.samples) and self.arrival[j] <= self._t:
             j += 1
         out, self.i = self.samples[self.i:j], j
         return out
@@ -240,10 +245,110 @@ def test_a_foreign_outlet_on_the_robot_stream_is_refused_until_the_pinned_device
             states.append(r.state)
     taken = [s for s in states if 5.4 < s.t < 9.9]
     assert taken and all("foreign_device" in s.flags and "robot_lost" in s.flags and not s.usable for s in taken)
-    assert any("different device on robot: hostname: 'lab-pc' != 'visitor-laptop'" in m for m in taken[0].messages())
+    assert any("different device: robot: hostname: 'lab-pc' != 'visitor-laptop'" in m for m in taken[0].messages())
     assert all(s.elbow is None for s in taken)  # nothing of the foreign outlet is used
     after = [s for s in states if s.t > 11.5]
     assert after and not any("foreign_device" in s.flags or "robot_lost" in s.flags for s in after)
     data = r.close()
     assert data["stream_guard"]["refused"]["robot"]["foreign_device"] == pytest.approx(5.0 * 25, abs=2)
     assert data["stream_guard"]["pinned"]["robot"]["hostname"] == "lab-pc"
+
+
+# -- a clock that jumps for good: the game re-times, play goes on -------------------------------
+def test_a_recording_whose_clock_jumps_by_1e6_s_plays_its_full_duration_and_judges_after_the_jump(tmp_path):
+    """Before: the states carried the jumped clock, so a level of 30 s ended at the jump."""
+    from game.runner import SessionRunner
+    from game.settings import PatientSettings
+    from tests.test_game_fakes import ScriptedTracker, scripted
+    from tracking.hal import ListSource
+    from tracking.stream_guard import Admission
+
+    level_file = tmp_path / "reach30.toml"
+    level_file.write_text((__import__("tracking.level", fromlist=["LEVELS_DIR"]).LEVELS_DIR / "reaching.toml")
+                          .read_text().replace("duration = 120.0", "duration = 30.0"))
+    pattern = (0.03, 0.15) * 7  # proper, compensatory, ... (the scripted shoulder's truth)
+    source, scripted_tracker, level, t_play = scripted(str(level_file), displacements=pattern, cycle_s=3.0)
+    t_jump = t_play + 4.5 * 3.0  # in the middle of cycle 5, for good
+    jump = 1e6
+
+    def jumped(t):
+        return t + jump if t > t_jump else t
+
+    samples = [dataclasses.replace(s, t=jumped(s.t)) for s in source]
+    shoulders = {round(jumped(t), 4): v for t, v in scripted_tracker.shoulders.items()}
+
+    class Guarded(ScriptedTracker):  # a tracker that uses only what its guard admits
+        def push(self, s):
+            return None if self.guard.admit(s) is Admission.REFUSE else super().push(s)
+
+    tracker = Guarded(shoulders, scripted_tracker.converge_s, scripted_tracker.guard)
+    r = SessionRunner(ListSource(source.info, samples), PatientSettings(), level, tracker=tracker, hold_s=0.5)
+    t = 0.0
+    while not r.finished and t < 120.0:
+        t += 0.05
+        r.advance_to(t)
+    data = r.close()
+    assert not r.exhausted  # the level's time ended play, not the recording
+    assert data["duration_s"] == pytest.approx(30.0, abs=0.1)
+    assert data["stream_guard"]["clock_shift_s"] == pytest.approx(jump, abs=0.05)
+    after = [c for c in data["cycles"] if c["t_start"] > t_jump + 0.5]
+    assert len(after) >= 4 and all(c["t_end"] < t_play + 31.0 for c in after)  # on the session's clock
+    expected = {0: "proper", 1: "compensatory"}
+    assert [c["verdict"] for c in after] == [expected[(c["index"] - 1) % 2] for c in after]
+
+
+def test_a_live_clock_that_jumps_for_good_is_refused_by_the_local_clock_never_taken_for_a_new_one():
+    """Before: the live source's time now was not in the LiveSource protocol, so the guard
+    confirmed the jumped clock after 0.5 s and took it (clock_shift 1e6 s)."""
+    from game.runner import SessionRunner, UntilSourceEnds
+    from game.settings import PatientSettings
+    from tracking.level import load_level
+
+    info, samples, _ = synthetic_session(12.0, seed=2)
+    arrival = [s.t for s in samples]
+    # the robot's clock jumps for good; the IMU goes on, so the tracker goes on publishing
+    jumped = [dataclasses.replace(s, t=s.t + 1e6) if s.t > 6.0 and isinstance(s, RobotSample) else s
+              for s in samples]
+    tracker = make_tracker(info, None, "conventional")
+    src = _LiveWithReconnects(info, jumped, [], arrival=arrival)
+    r = SessionRunner(src, PatientSettings(), load_level("rectangle"), tracker=tracker, end=UntilSourceEnds())
+    states = []
+    t = 0.0
+    while not r.exhausted and t < 60.0:
+        t += 0.1
+        r.advance_to(t)
+        if r.state is not None and (not states or r.state is not states[-1]):
+            states.append(r.state)
+    g = tracker.guard
+    assert g.clock_shift == 0.0 and all(s.t < 13.0 for s in states)
+    n_after = sum(1 for s in samples if s.t > 6.0 and isinstance(s, RobotSample))
+    assert sum(n for (_, flag), n in g.refused.items() if flag == "time_jump") == n_after
+    late = [s for s in states if s.t > 6.5]
+    assert late and all("robot_lost" in s.flags and "time_jump" in s.flags for s in late)
+    assert "from the local clock" in dict(late[-1].flag_details)["time_jump"]
+
+
+def test_the_live_feed_words_its_device_notices_from_the_guards_decision():
+    """One pinning rule: the feed hands the guard each stream event as a poll brings it and
+    says "another device" exactly when the guard will refuse the stream."""
+    from game.feeds import LiveFeed
+
+    info, samples, _ = synthetic_session(3.0, seed=4)
+    device = DeviceIdentity("rehab-robot", "robot-7", "lab-pc", "sess-1", "uid-1")
+    foreign = dataclasses.replace(device, hostname="visitor-laptop", uid="uid-2")
+    src = _LiveWithReconnects(info, samples, [(0.0, "robot", device), (1.0, "robot", foreign),
+                                              (2.0, "robot", dataclasses.replace(device, uid="uid-3"))])
+    tracker = make_tracker(info, None, "conventional")
+    notices = []
+    feed = LiveFeed(src, tracker.guard, notify=notices.append)
+    taken = list(feed.take(0.0))
+    assert tracker.guard.summary()["pinned"]["robot"]["hostname"] == "lab-pc"  # before any sample was pushed
+    refused_foreign = []
+    while not feed.exhausted:
+        for s in taken:
+            tracker.push(s)
+        refused_foreign.append(tracker.guard.refused.get(("robot", "foreign_device"), 0))
+        taken = list(feed.take(0.0))
+    (notice,) = [n for n in notices if "another device" in n]
+    assert "at 1.0 s" in notice and "hostname: 'lab-pc' != 'visitor-laptop'" in notice
+    assert tracker.guard.refused[("robot", "foreign_device")] == pytest.approx(25, abs=2)

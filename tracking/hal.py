@@ -275,9 +275,11 @@ class LiveSource(SensorSource, Protocol):
     samples that may be released now (time order); ``ended`` once the session is over and
     every sample is out, ``end_reason`` why when it ended for a fault (the device lost
     longer than the maximum outage; None for a normal end); ``health`` the state of each stream key now; ``events`` every
-    change of a stream's state so far. Clocks, so that the streams' raw time stamps can
-    be recovered: ``origin`` the local clock (s) of the session's time 0 once known,
-    ``clock_offsets`` (local time s, stream key, offset s) of every time correction used
+    change of a stream's state so far. Clocks: ``now()`` the local clock's time now on the
+    samples' clock (s; the stream guard refuses a sample stamped far from it,
+    ``StreamGuard.use_clock``); so that the streams' raw time stamps can be recovered,
+    ``origin`` the local clock (s) of the session's time 0 once known, ``clock_offsets``
+    (local time s, stream key, offset s) of every time correction used
     (raw stamp = t + origin - offset)."""
 
     events: list[StreamStatus]
@@ -285,6 +287,8 @@ class LiveSource(SensorSource, Protocol):
 
     @property
     def origin(self) -> float | None: ...
+
+    def now(self) -> float: ...
 
     def poll(self) -> list[Sample]: ...
 

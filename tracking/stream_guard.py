@@ -8,7 +8,7 @@ uses it; what the guard refuses never reaches the estimator. Per stream (``hal.s
 1. **Device identity.** The first ``DeviceIdentity`` a live stream announces
    (``StreamStatus.identity``, given to ``observe``) is pinned; while the stream's current
    outlet differs from the pinned one (``DeviceIdentity.differences``) its samples are refused
-   (flag ``foreign_device``, detail "different device: ..."); they are accepted again when
+   (flag ``foreign_device``, detail "imu: source_id: ..."); they are accepted again when
    the pinned device returns. Identities are applied at their event's time, so a sample
    stamped before a reconnect still counts as the old outlet's.
 2. **Plausibility.** Shapes and ranges of the stream format (the ``*_MAX`` constants below,
@@ -21,8 +21,10 @@ uses it; what the guard refuses never reaches the estimator. Per stream (``hal.s
    stream), or that far behind its own stream's, is a jump: refused as a stray until the
    jumped clock has lasted 0.5 s of its own consistent time (``JumpConfirmation``), then
    accepted as the new clock: admission ``RESTART`` (the tracker forgets its time-dependent
-   state), the guard's clocks restart there and ``clock_shift`` grows by the jump (a paced
-   replay re-bases on it, so a jumped recording never stalls the others). With a local
+   state), the guard's clocks restart there and ``clock_shift`` grows by the jump (the new
+   clock's first stamp minus the old clock's newest: time on the shifted clock goes on
+   where it was). A paced replay re-bases on it, so a jumped recording never stalls the
+   others, and the game re-times the states by it, so play time goes on. With a local
    clock (``use_clock``: a live source's time now), a stamp more than ``time_jump_s`` from
    it either way is refused too, and never confirmed as a jump.
 
@@ -148,13 +150,15 @@ class JumpConfirmation:
     (a corrupt stamp, a short glitch: refuse it and carry on) or the first of a clock that
     jumped for good (a device restarted: start again from the new clock). ``jumped(t)`` for
     such a sample: True when the jump is confirmed (its samples have spanned ``confirm_s``,
-    0.5 s, of their own consistent time), False to refuse it. ``normal()`` for every other
-    sample; ``forget_after`` normal samples in between forget a pending jump."""
+    0.5 s, of their own consistent time; ``t_jumped`` is then the first stamp of the new
+    clock, s), False to refuse it. ``normal()`` for every other sample; ``forget_after``
+    normal samples in between forget a pending jump."""
 
     def __init__(self, jump_s: float = 5.0, confirm_s: float = 0.5, forget_after: int = 25):
         self.jump_s = float(jump_s)
         self.confirm_s = float(confirm_s)
         self.forget_after = int(forget_after)
+        self.t_jumped: float | None = None  # the first stamp of the last confirmed clock, s
         self.reset()
 
     def reset(self) -> None:
@@ -173,6 +177,7 @@ class JumpConfirmation:
             self._t_newest = max(self._t_newest, t)
         self._normal = 0
         if self._t_newest - self._t_first >= self.confirm_s:
+            self.t_jumped = self._t_first
             self.reset()
             return True
         return False
@@ -218,29 +223,37 @@ class StreamGuard:
         self._detail: dict[str, str] = {}  # flag -> what its latest occurrence was
         self._pinned: dict[str, DeviceIdentity] = {}
         self._pending: dict[str, list[tuple[float, DeviceIdentity]]] = {}  # identities not yet in force
-        self._foreign: dict[str, str] = {}  # stream -> "different device: ..." while refused
+        self._foreign: dict[str, str] = {}  # stream -> "imu: source_id: ..." while refused
 
     def use_clock(self, now: Callable[[], float] | None) -> None:
         """Check stamps against this local clock from now on (a live source's time now on
-        the samples' clock, s): a sample more than ``time_jump_s`` ahead of it or behind it
-        is refused (``time_jump``) and never taken for a new clock."""
+        the samples' clock, s: ``LiveSource.now``, given by the game's ``LiveFeed``): a
+        sample more than ``time_jump_s`` ahead of it or behind it is refused
+        (``time_jump``) and never taken for a new clock. Behind includes a sample the
+        consumer takes more than ``time_jump_s`` after it arrived: a game that far
+        behind real time judges nothing on stale samples (the recording keeps them)."""
         self.now = now
 
     # -- identity -------------------------------------------------------------------------
-    def observe(self, event: StreamStatus) -> None:
+    def observe(self, event: StreamStatus) -> tuple[str, ...]:
         """A live stream's status change (``LiveSource.events``, in order): an identity
-        comes into force for the stream's samples from ``event.t`` on."""
-        if event.identity is not None:
-            self._pending.setdefault(event.stream, []).append((event.t, event.identity))
+        comes into force for the stream's samples from ``event.t`` on. Returns the guard's
+        decision about it: how the announced outlet differs from the stream's pinned device
+        (``DeviceIdentity.differences``), empty for the pinned device (the first identity
+        of a stream is pinned here) and for an event without identity. The game words its
+        notices from this (``game.feeds.LiveFeed``): one pinning rule."""
+        if event.identity is None:
+            return ()
+        self._pending.setdefault(event.stream, []).append((event.t, event.identity))
+        return self._pinned.setdefault(event.stream, event.identity).differences(event.identity)
 
     def _apply_identities(self, stream: str, t: float) -> None:
         pending = self._pending[stream]
         while pending and not pending[0][0] > t:
             identity = pending.pop(0)[1]
-            pinned = self._pinned.setdefault(stream, identity)
-            diff = pinned.differences(identity)
+            diff = self._pinned[stream].differences(identity)  # pinned by ``observe``
             if diff:
-                self._foreign[stream] = f"different device on {stream}: " + "; ".join(diff)
+                self._foreign[stream] = f"{stream}: " + "; ".join(diff)
             else:
                 self._foreign.pop(stream, None)
         if not pending:
@@ -306,11 +319,15 @@ class StreamGuard:
         return Admission.REFUSE
 
     def _restart(self, stream: str, t: float, ref: float) -> None:
-        self.clock_shift += t - ref
+        # the jump happened between the old clock's newest stamp and the new clock's first: the
+        # new clock's first stamp is taken to follow the old newest at once, so that the time
+        # the confirmation took (0.5 s of refused samples) stays time on the shifted clock
+        jump = self._jump.t_jumped - ref
+        self.clock_shift += jump
         self._last = {stream: t}
         self._t_ref = t
         self._flag_until = {"time_jump": t + self.flag_hold_s}
-        self._detail = {"time_jump": f"{stream}: the clock jumped by {t - ref:+.3f} s (confirmed)"}
+        self._detail = {"time_jump": f"{stream}: the clock jumped by {jump:+.3f} s (confirmed)"}
 
     # -- what a tracker publishes -----------------------------------------------------------
     def hold(self, flag: str, t: float, detail: str | None = None) -> None:
@@ -340,7 +357,7 @@ class StreamGuard:
 
     def details(self, flags) -> tuple[tuple[str, str], ...]:
         """(flag, detail) for those of ``flags`` the guard set: what was refused, on which
-        stream ("imu: gyr = 1e+300 rad/s, expected ..."; "different device on imu: ...")."""
+        stream ("imu: gyr = 1e+300 rad/s, expected ..."; "imu: source_id: 'dev-1' != ...")."""
         out = []
         for f in flags:
             if f == "foreign_device" and self._foreign:

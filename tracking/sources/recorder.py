@@ -405,6 +405,9 @@ class LiveTeeSource(TeeSource):
     def health(self) -> dict[str, StreamState]:
         return self.live.health()
 
+    def now(self) -> float:
+        return self.live.now()
+
     def poll(self) -> list[Sample]:
         samples = self.live.poll()
         for sample in samples:
