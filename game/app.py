@@ -356,8 +356,8 @@ class GameApp:
         self.live_patient = None
         data = runner.close(reason)  # never raises for a file it cannot write: record_errors
         self.record_errors = list(runner.record_errors)
-        if runner.fault is not None:  # the source ended for a fault (a live device lost too long)
-            self.fault = runner.fault
+        if runner.fault is not None and self.fault is None:  # the source ended for a fault (a device lost too long)
+            self.fault = runner.fault  # (end_for_fault's reason, when given, already says it)
         out = runner.out_dir
         if self.game_events is not None:
             c = data["counts"]

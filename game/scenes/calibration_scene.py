@@ -15,6 +15,8 @@ from game.scenes.base import Scene, title
 MOVE_TYPICAL = "15-40"  # s
 # session.json's reason when the source ends before tracking converged
 CALIBRATION_NOT_COMPLETED = "calibration not completed: the source ended after {t:.0f} s before tracking converged"
+# ... and when it ended for a fault (a live device lost longer than its maximum outage): the device's reason
+CALIBRATION_FAULT = "calibration not completed after {t:.0f} s: {fault}"
 # ... and when tracking converged against an implausible set-up (game.calibration_phase)
 CALIBRATION_IMPLAUSIBLE = ("calibration implausible: {problem}; check the device's set-up (nominal shoulder, "
                            "arm side) and recalibrate")
@@ -56,7 +58,8 @@ class CalibrationScene(Scene):
         elif r.calibration.problem is not None:  # no cycle is judged against a wrong centre
             self.end_calibration(CALIBRATION_IMPLAUSIBLE.format(problem=r.calibration.problem))
         elif r.exhausted:
-            self.end_calibration(CALIBRATION_NOT_COMPLETED.format(t=r.t_game))
+            self.end_calibration(CALIBRATION_NOT_COMPLETED.format(t=r.t_game) if r.fault is None
+                                 else CALIBRATION_FAULT.format(t=r.t_game, fault=r.fault))
 
     def end_calibration(self, reason: str) -> None:
         """The calibration cannot complete: the session is kept with ``reason``, as every
