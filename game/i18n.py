@@ -89,6 +89,28 @@ def flag_message(flag: str) -> str:
     return _(FLAG_MESSAGES.get(flag, flag))
 
 
+# flags whose detail (``TrackingState.flag_details``) the HUD shows beside the message: the
+# stream guard's "different device" detail is data (stream key, the pinned and the seen
+# identity fields: "robot: hostname: 'lab-pc' != 'laptop'"), readable in every language;
+# the other details are English diagnostics, kept in session.json and tracking.csv
+DETAILED_FLAGS = ("foreign_device",)
+DETAIL_CHARS = 60  # the longest detail shown, so that the flags after it stay on the status bar
+
+
+def shortened(text: str, n: int) -> str:
+    """``text`` cut to n characters, ending in "..." when cut."""
+    return text if len(text) <= n else text[:max(n - 3, 0)] + "..."
+
+
+def flag_messages(state) -> list[str]:
+    """A ``TrackingState``'s flags as the HUD shows them, in the current language: each
+    flag's message, with its detail for ``DETAILED_FLAGS`` ("different device: robot:
+    hostname: 'lab-pc' != 'laptop'"), the detail shortened to ``DETAIL_CHARS``."""
+    details = dict(state.flag_details)
+    return [flag_message(f) + (f": {shortened(details[f], DETAIL_CHARS)}" if f in DETAILED_FLAGS and f in details
+                               else "") for f in state.flags]
+
+
 def status_word(status: str) -> str:
     """A ``TrackingState.status`` in the current language."""
     return _(STATUS_WORDS.get(status, status))

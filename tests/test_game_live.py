@@ -265,6 +265,50 @@ def test_a_lost_stream_shows_in_the_hud_and_in_session_json(tmp_path):
     assert data["stream_events"][-1]["t"] == pytest.approx(t_play + 2.0, abs=0.05)
 
 
+def test_the_hud_says_which_fields_of_a_different_device_differ_shortened_and_in_german(tmp_path, monkeypatch):
+    """Before: the status bar said "different device" and nothing of which device."""
+    import dataclasses
+
+    from game import i18n
+    from game.app import GameApp, PlayConfig
+    from game.scenes.play import PlayScene
+
+    source, tracker, level, t_play = scripted()
+    r = SessionRunner(source, PatientSettings(), level, tracker=tracker, hold_s=0.5)
+    t = 0.0
+    while r.exercise is None:
+        t += 0.05
+        r.advance_to(t)
+    shown: list[list[str]] = []
+    monkeypatch.setattr(hud, "draw_status", lambda surface, rect, messages: shown.append(list(messages)))
+    app = GameApp(PlayConfig(headless=True, view3d=False, out=str(tmp_path), data_dir=str(tmp_path / "d")))
+    try:
+        app.runner = r
+        scene = PlayScene(app)
+        detail = "robot: hostname: 'lab-pc' != 'visitor-laptop'"
+        r.state = dataclasses.replace(r.state, flags=("foreign_device", "robot_lost"),
+                                      flag_details=(("foreign_device", detail),))
+        scene.draw(app.screen)
+        assert shown[-1] == [f"different device: {detail}", "robot position lost"]
+        long = "robot: " + "; ".join(f"field{k}: 'pinned-{k}' != 'seen-{k}'" for k in range(4))
+        r.state = dataclasses.replace(r.state, flag_details=(("foreign_device", long),))
+        scene.draw(app.screen)
+        first = shown[-1][0]
+        assert first.startswith("different device: robot: field0: 'pinned-0'") and first.endswith("...")
+        assert len(first) == len("different device: ") + i18n.DETAIL_CHARS and shown[-1][1] == "robot position lost"
+        i18n.set_language("de")
+        try:
+            r.state = dataclasses.replace(r.state, flag_details=(("foreign_device", detail),))
+            scene.draw(app.screen)
+            assert shown[-1][0] == f"anderes Gerät: {detail}"
+        finally:
+            i18n.set_language("en")
+    finally:
+        app.runner = None
+        app.close()
+        pygame.display.quit()
+
+
 def test_sources_without_health_have_no_stream_events(tmp_path):
     source, tracker, level, _ = scripted()
     r = run_session(SessionRunner(source, PatientSettings(), level, tracker=tracker, hold_s=0.5))

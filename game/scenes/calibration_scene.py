@@ -6,7 +6,7 @@ from __future__ import annotations
 import pygame
 
 from game import hud
-from game.i18n import _, flag_message, number, status_word
+from game.i18n import _, flag_messages, number, status_word
 from game.scenes.base import Scene, title
 
 
@@ -118,6 +118,6 @@ class CalibrationScene(Scene):
                 state="" if b.upper_arm_converged else estimating, elbow=number(100 * b.sensor_to_elbow_m, 1),
                 lateral=number(100 * b.sensor_lateral_m, 1), observable="" if b.sensor_observable else estimating),
                 (140, 610), surface.get_width() - 180, 30, hud.MUTED)
-        messages = [] if st is None else [flag_message(f) for f in st.flags]
+        messages = [] if st is None else flag_messages(st)
         messages += [m for m in map(_, r.stream_problems()) if m not in messages]
         hud.draw_status(surface, pygame.Rect(0, surface.get_height() - 56, surface.get_width(), 56), messages)

@@ -15,7 +15,7 @@ import pygame
 from game import hud
 from game.runner import LevelEnd, PlayFor
 from tracking.io.atomic import PRIVATE
-from game.i18n import N_, _, flag_message, number
+from game.i18n import N_, _, flag_messages, number
 from game.scenes.base import Scene
 
 
@@ -171,7 +171,7 @@ class PlayScene(Scene):
         if self.live:
             hud.text(surface, _("mouse: hand   hold Shift: lean"), (lay.path.left + 420, lay.path.bottom - 40), 30,
                      hud.MUTED, "midleft")
-        messages = [] if st is None else [flag_message(f) for f in st.flags]
+        messages = [] if st is None else flag_messages(st)
         messages += [m for m in map(_, runner.stream_problems()) if m not in messages]  # live streams gone silent
         hud.draw_status(surface, lay.status, messages)
 
