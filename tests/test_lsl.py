@@ -455,3 +455,26 @@ def test_a_device_lost_longer_than_the_maximum_outage_ends_the_session_for_that_
     assert f"robot ('{session}-robot', source id '{session}/robot' on " in src.end_reason  # (it stops first)
     t_lost = [e.t for e in src.events if e.status == "lost"]
     assert len(t_lost) == 2 and all(0.8 <= t < 1.1 for t in t_lost)  # the outlets' end was seen at once
+
+
+@pytest.mark.slow
+def test_evaluate_over_lsl_reports_a_dead_device_as_a_fault_end_soon(monkeypatch, tmp_path, capsys):
+    """Before: evaluate waited the game's 120 s for a dead emulator, then evaluated what it had
+    as if the session had ended normally (end_reason never read)."""
+    import pylsl
+
+    import main
+    import tracking.truth.end_effector as truth_files
+
+    # the truth is not what is tested here: any truth with a level, so that samples are read
+    monkeypatch.setattr(truth_files, "read_truth", lambda path: type("T", (), {"meta": {"level": "rectangle"}})())
+    session = _session("evaldead")
+    dies = _publish_span(session, pylsl.local_clock() + 1.0, 0.0, 0.6)
+    rc = main.main(["evaluate", "inertial", "--source", "lsl", "--lsl-source-id", session, "--lsl-max-outage", "1",
+                    "--truth", str(tmp_path), "--out", str(tmp_path / "out"), "--quiet", "--jobs", "1"])
+    dies.join(10)
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2
+    assert err[-1].startswith("error: evaluate inertial --source lsl: the live session ended for a fault after ")
+    assert "device lost: no samples for 1 s (the maximum outage)" in err[-1]
+    assert not (tmp_path / "out" / "tables.md").exists()  # no figures from a cut session

@@ -27,7 +27,10 @@ SOURCE_KINDS = ("sim", "replay", "lsl")
 DEFAULT_DEVICE = "end-effector"
 
 
-def add_source_arguments(p: argparse.ArgumentParser, default: str = "sim", record_option: bool = True) -> None:
+def add_source_arguments(p: argparse.ArgumentParser, default: str = "sim", record_option: bool = True,
+                         max_outage_s: float = MAX_OUTAGE_S) -> None:
+    """The source options; max_outage_s: the default of ``--lsl-max-outage`` (a command
+    that nobody waits through an outage for, ``evaluate``, gives a shorter one)."""
     p.add_argument("--source", nargs="+", default=[default], metavar="KIND",
                    help="sensor source: sim (the virtual patient), replay PATH (a recording folder or an XDF file), "
                         f"lsl (live LSL streams); default {default}")
@@ -37,9 +40,9 @@ def add_source_arguments(p: argparse.ArgumentParser, default: str = "sim", recor
                    help="lsl: use only streams whose source id starts with PREFIX (the emulator's session id)")
     p.add_argument("--lsl-timeout", type=float, default=10.0, metavar="S",
                    help="lsl: seconds to wait for the streams (default 10)")
-    p.add_argument("--lsl-max-outage", type=float, default=MAX_OUTAGE_S, metavar="S",
+    p.add_argument("--lsl-max-outage", type=float, default=max_outage_s, metavar="S",
                    help=f"lsl: seconds a lost device may take to come back (the game waits, reconnecting) before "
-                        f"the session ends for a fault (default {MAX_OUTAGE_S:g})")
+                        f"the session ends for a fault (default {max_outage_s:g})")
     p.add_argument("--faults", metavar="FILE", default=None,
                    help="inject the sensor faults listed in FILE (TOML, see tracking/sources/faults.py)")
     if record_option:

@@ -68,7 +68,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
     from tracking.sources.select import add_motion_arguments, add_source_arguments
 
-    add_source_arguments(p, default="sim", record_option=False)
+    from tracking.evaluation.inertial.sessions import EVALUATE_MAX_OUTAGE_S
+
+    add_source_arguments(p, default="sim", record_option=False, max_outage_s=EVALUATE_MAX_OUTAGE_S)
     add_motion_arguments(p)
     p.add_argument("--arm", choices=("right", "left"), default=None,
                    help="--motion: only the trials of this arm (default: one session per arm the trials move)")
@@ -91,7 +93,7 @@ def session_specs(args: argparse.Namespace) -> list[SessionSpec]:
                        sensitivity=not args.no_sensitivity, faults=args.faults, truth=args.truth)
     if kind != "sim":
         return [replace(base, source=tuple(args.source), lsl_name=args.lsl_name, lsl_source_id=args.lsl_source_id,
-                        lsl_timeout=args.lsl_timeout)]
+                        lsl_timeout=args.lsl_timeout, lsl_max_outage=args.lsl_max_outage)]
     if args.motion:
         from tracking.sources.registry import motion_groups
 

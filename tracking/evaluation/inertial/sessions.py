@@ -15,7 +15,9 @@ class SessionSpec:
     ("replay", DIR), "lsl"); faults: fault file (``tracking.sources.faults``); truth: truth
     folder to compare with (live sources). For sim: subject (shipped name) or subject_file,
     sensor_file, seed, duration (s, None: the whole profile; other sources: cut to it), level,
-    profile. lsl_*: the stream to resolve. sensitivity: also run the section 4.3.3 variants;
+    profile. lsl_*: the stream to resolve, how long to wait for it and (lsl_max_outage, s)
+    for a lost device before the session ends for that fault (an error: no figures from a
+    cut session). sensitivity: also run the section 4.3.3 variants;
     variants: run only these trackers (None: all; the acceptance matrix runs the default).
     motion: recorded-motion marker files of one arm instead of the scripted patient
     (docs/real-motion.md), with motion_static, motion_map, arm, and lean_m (m) of added
@@ -33,6 +35,7 @@ class SessionSpec:
     lsl_name: str | None = None
     lsl_source_id: str | None = None
     lsl_timeout: float | None = None
+    lsl_max_outage: float | None = None
     sensitivity: bool = True
     motion: tuple[str, ...] = ()
     motion_static: str | None = None
@@ -43,6 +46,10 @@ class SessionSpec:
     profile: str = "paper"
     variants: tuple[str, ...] | None = None
 
+
+# s a lost live device may take to come back before an evaluation ends for that fault: nobody
+# swaps a battery during an evaluation, and its figures need the whole session (the game waits 120 s)
+EVALUATE_MAX_OUTAGE_S = 10.0
 
 NO_PATH = object()  # a session without an exercise path: its cycles are the truth's (recorded motion)
 
@@ -89,7 +96,8 @@ def _open_source(spec: SessionSpec, kind: str, path: str | None):
         return ReplaySource(path)
     from tracking.sources.lsl import LslSource
 
-    return LslSource(name=spec.lsl_name, source_id=spec.lsl_source_id, timeout=spec.lsl_timeout or 10.0)
+    return LslSource(name=spec.lsl_name, source_id=spec.lsl_source_id, timeout=spec.lsl_timeout or 10.0,
+                     max_outage=spec.lsl_max_outage or EVALUATE_MAX_OUTAGE_S)
 
 
 def open_session(spec: SessionSpec) -> Session:
@@ -125,6 +133,7 @@ def open_session(spec: SessionSpec) -> Session:
     if truth is None:
         raise ValueError(f"evaluate inertial --source {' '.join(spec.source)}: no truth to compare with "
                          "(a recording holds it in DIR/truth/; for live streams give --truth DIR)")
+    opened = src  # the live source itself, which says why it ended (faults wrap it)
     if spec.faults:
         from tracking.sources.faults import FaultySource, load_faults
 
@@ -132,10 +141,14 @@ def open_session(spec: SessionSpec) -> Session:
         src = FaultySource(src, faults, seed)
     try:
         samples = list(src)
+        fault = _fault_end(opened)
         if kind != "sim" and spec.duration is not None and samples:
             samples = [s for s in samples if s.t - samples[0].t <= spec.duration]
     finally:
         src.close()
+    if fault is not None:
+        raise ValueError(f"evaluate inertial --source {' '.join(spec.source)}: the live session ended for a fault "
+                         f"after {len(samples)} samples, no figures: {fault}")
     if not samples:
         raise ValueError(f"evaluate inertial: the source gave no samples ({list(spec.source)})")
     if motion_path is None:
@@ -143,6 +156,15 @@ def open_session(spec: SessionSpec) -> Session:
         name = str((truth.meta or {}).get("subject", path or kind))
     return Session(src.info, samples, truth, None if motion_path is NO_PATH else motion_path, name,
                    time.perf_counter() - t0)
+
+
+def _fault_end(src) -> str | None:
+    """Why a live source ended for a fault (``LiveSource.end_reason``), None for any other
+    end and for sources that are not live (a recording, a simulation, faults injected)."""
+    from tracking.hal import live_source
+
+    live = live_source(src)
+    return None if live is None else live.end_reason
 
 
 def motion_name(files) -> str:
