@@ -261,11 +261,11 @@ def test_a_recording_whose_clock_jumps_by_1e6_s_plays_its_full_duration_and_judg
     from game.settings import PatientSettings
     from tests.test_game_fakes import ScriptedTracker, scripted
     from tracking.hal import ListSource
+    from tracking.level import LEVELS_DIR
     from tracking.stream_guard import Admission
 
-    level_file = tmp_path / "reach30.toml"
-    level_file.write_text((__import__("tracking.level", fromlist=["LEVELS_DIR"]).LEVELS_DIR / "reaching.toml")
-                          .read_text().replace("duration = 120.0", "duration = 30.0"))
+    level_file = tmp_path / "reach30.toml"  # the reaching level, 30 s long
+    level_file.write_text((LEVELS_DIR / "reaching.toml").read_text().replace("duration = 120.0", "duration = 30.0"))
     pattern = (0.03, 0.15) * 7  # proper, compensatory, ... (the scripted shoulder's truth)
     source, scripted_tracker, level, t_play = scripted(str(level_file), displacements=pattern, cycle_s=3.0)
     t_jump = t_play + 4.5 * 3.0  # in the middle of cycle 5, for good
