@@ -85,7 +85,7 @@ class TrackingState:
     heading_offset: rad, estimated heading offset between IMU reference and robot frame.
     status: CONVERGING, OK, DEGRADED or LOST; flags: reasons (keys of FLAG_MESSAGES).
     flag_details: (flag, text) for flags that say more than their message (the stream guard's:
-    which stream, field and value was refused, "different device on imu: ...").
+    which stream, field and value was refused; "imu: source_id: ..." of a different device).
     body_calibration: the tracker's estimate of the lengths it uses, when it estimates them.
     """
 
