@@ -176,3 +176,27 @@ def test_with_a_local_clock_stamps_far_from_it_are_refused_and_never_a_new_clock
     assert g.refused == {("imu", "time_jump"): 80, ("robot", "time_jump"): 1}
     now[0] = 10.1
     assert g.admit(_imu(10.05)) is Admission.ACCEPT
+
+
+def test_a_forward_gap_no_longer_than_an_outage_keeps_the_clock_a_longer_one_shifts_it():
+    g = _guard()
+    for k in range(100):
+        g.admit(_imu(k / 100))
+    got = [g.admit(_imu(9.0 + k / 100)) for k in range(60)]  # 8 s without samples: may be an outage
+    assert Admission.RESTART in got and g.clock_shift == 0.0  # the tracker starts again, time passed
+    g.admit(_imu(9.6 + 1e6))
+    got = [g.admit(_imu(9.6 + 1e6 + k / 100)) for k in range(1, 60)]
+    assert Admission.RESTART in got and g.clock_shift == pytest.approx(1e6, abs=0.02)
+
+
+def test_with_a_local_clock_a_stamp_that_fits_it_after_an_outage_is_accepted_at_once():
+    """Before: 8 s of silence made the device's return a clock jump: 0.5 s refused, then a
+    restart (a live outage is no jump: the local clock says the time passed)."""
+    now = [0.0]
+    g = StreamGuard(INFO, TrackerConfig(), now=lambda: now[0])
+    for k in range(100):
+        now[0] = k / 100
+        assert g.admit(_imu(k / 100)) is Admission.ACCEPT
+    now[0] = 9.0
+    assert [g.admit(_imu(9.0 + k / 100)) for k in range(5)] == [Admission.ACCEPT] * 5
+    assert g.refused == {} and g.clock_shift == 0.0

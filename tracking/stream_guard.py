@@ -21,12 +21,15 @@ uses it; what the guard refuses never reaches the estimator. Per stream (``hal.s
    stream), or that far behind its own stream's, is a jump: refused as a stray until the
    jumped clock has lasted 0.5 s of its own consistent time (``JumpConfirmation``), then
    accepted as the new clock: admission ``RESTART`` (the tracker forgets its time-dependent
-   state), the guard's clocks restart there and ``clock_shift`` grows by the jump (the new
-   clock's first stamp minus the old clock's newest: time on the shifted clock goes on
-   where it was). A paced replay re-bases on it, so a jumped recording never stalls the
-   others, and the game re-times the states by it, so play time goes on. With a local
+   state), the guard's clocks restart there and, unless the jump is a forward gap of at
+   most ``MAX_OUTAGE_S`` (120 s: it may be an outage, time that passed), ``clock_shift``
+   grows by it (the new clock's first stamp minus the old clock's newest: time on the
+   shifted clock goes on where it was). A paced replay re-bases on it, so a jumped
+   recording never stalls the others, and the game re-times the states by it, so play
+   time goes on. With a local
    clock (``use_clock``: a live source's time now), a stamp more than ``time_jump_s`` from
-   it either way is refused too, and never confirmed as a jump.
+   it either way is refused too, and never confirmed as a jump; a stamp that fits it is
+   never a jump, whatever the gap before it (a live outage).
 
 Loss is judged on the accepted samples only: ``silent(stream, t)`` is True when the stream
 has had no accepted sample for more than ``TrackerConfig.lost_timeout_s`` (0.3 s) at time t
@@ -70,6 +73,11 @@ ENCODER_MAX = 2.0 * math.pi
 # RGB-D depth sensors read up to about 10 m; 0 or NaN means "no reading" (``hal``), negative
 # or infinite values are not depths.
 DEPTH_MAX_M = 10.0
+
+# s: the longest device outage a session waits through (the live default; a wireless IMU's
+# battery swap takes 10-60 s). A recording's forward gap up to this long may be an outage,
+# time that passed; a longer one, or any backward jump, can only be a clock that jumped.
+MAX_OUTAGE_S = 120.0
 
 LOSS_FLAGS = {"imu": "imu_lost", "robot": "robot_lost", "exo": "exo_lost", "camera": "camera_lost"}
 
@@ -273,13 +281,15 @@ class StreamGuard:
             return self._refuse(key, "invalid_sample", problem, t)
         if not math.isfinite(t):
             return self._refuse(key, "invalid_sample", f"{key}: time stamp {t!r}", t)
-        if self.now is not None:
-            ahead = t - self.now()
-            if abs(ahead) > self.time_jump_s:  # the local clock is the truth: never a new clock
-                return self._refuse(key, "time_jump", f"{key}: time {t:.3f} s, {ahead:+.3f} s from the local clock", t)
         own = self._last.get(key)
         ref = self._t_ref
-        if ref is not None:
+        if self.now is not None:
+            # the local clock is the truth: a stamp far from it is refused, never a new clock; one
+            # that fits it is no jump, however long the gap before it (an outage: time passed)
+            ahead = t - self.now()
+            if abs(ahead) > self.time_jump_s:
+                return self._refuse(key, "time_jump", f"{key}: time {t:.3f} s, {ahead:+.3f} s from the local clock", t)
+        elif ref is not None:
             if t - ref > self.time_jump_s or (own is not None and own - t > self.time_jump_s):
                 if not self._jump.jumped(t):
                     return self._refuse(key, "time_jump", f"{key}: time {t:.3f} s, the session clock at {ref:.3f} s", t)
@@ -321,9 +331,12 @@ class StreamGuard:
     def _restart(self, stream: str, t: float, ref: float) -> None:
         # the jump happened between the old clock's newest stamp and the new clock's first: the
         # new clock's first stamp is taken to follow the old newest at once, so that the time
-        # the confirmation took (0.5 s of refused samples) stays time on the shifted clock
+        # the confirmation took (0.5 s of refused samples) stays time on the shifted clock. A
+        # forward gap no longer than an outage may be one (the device out, time passed): the
+        # clock stays, the tracker still starts again
         jump = self._jump.t_jumped - ref
-        self.clock_shift += jump
+        if not 0.0 < jump <= MAX_OUTAGE_S:
+            self.clock_shift += jump
         self._last = {stream: t}
         self._t_ref = t
         self._flag_until = {"time_jump": t + self.flag_hold_s}

@@ -51,6 +51,7 @@ from tracking.sources import lsl_format as F
 from tracking.sources.lsl_inlets import (INFO_TIMEOUT_S, Connection, Inlet, StreamFilter, identity_of, open_inlets,
                                          resolve)
 from tracking.sources.lsl_lib import clock_offset, load_pylsl, lost_error
+from tracking.stream_guard import MAX_OUTAGE_S
 from tracking.sources.lsl_reconnect import Reconnector
 
 PROMISE_FRACTION = 0.9  # a stream at rate f that last sent t sends nothing before t + 0.9/f
@@ -78,7 +79,7 @@ class LslSource:
 
     def __init__(self, name: str | None = None, source_id: str | None = None, robot_kind: str | None = None,
                  arm_side: str | None = None, timeout: float = 10.0, max_wait: float = 0.1,
-                 max_outage: float | None = F.MAX_OUTAGE_S, poll_interval: float = 0.0005):
+                 max_outage: float | None = MAX_OUTAGE_S, poll_interval: float = 0.0005):
         if max_outage is not None and not (math.isfinite(max_outage) and max_outage > 0):
             raise ValueError(f"LSL: max outage: expected a positive number of seconds, got {max_outage!r}")
         self.pylsl = load_pylsl()

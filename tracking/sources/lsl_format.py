@@ -44,7 +44,6 @@ TYPE_EVENTS = "Markers"
 DATA_TYPES = (TYPE_IMU, TYPE_ROBOT, TYPE_EXO, TYPE_CAMERA)
 DEVICE_TYPES = {TYPE_ROBOT: "end-effector", TYPE_EXO: "exoskeleton"}  # stream type -> robot kind
 
-MAX_OUTAGE_S = 120.0  # s a receiver waits for a lost device (a wireless IMU's battery swap: 10-60 s) by default
 EVENT_START = "session-start"
 EVENT_END = "session-end"
 

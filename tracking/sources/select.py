@@ -20,8 +20,8 @@ import argparse
 from typing import Sequence
 
 from tracking.hal import ROBOT_KINDS
-from tracking.sources.lsl_format import MAX_OUTAGE_S
 from tracking.sources.registry import open_simulated
+from tracking.stream_guard import MAX_OUTAGE_S
 
 SOURCE_KINDS = ("sim", "replay", "lsl")
 DEFAULT_DEVICE = "end-effector"
