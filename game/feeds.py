@@ -129,7 +129,7 @@ class LiveFeed:
                 if self._out_since is None and streams and self._lost >= streams:
                     self._out_since = e.t
             elif e.status is StreamState.OK and foreign:
-                self.notify(f"live: {e.stream} stream at {e.t:.1f} s from another device "
+                self.notify(f"live: {e.stream} stream at {e.t:.1f} s from a different device "
                             f"({'; '.join(foreign)}): waiting for the device")
             elif e.status is StreamState.OK and e.stream in self._lost:
                 self._lost.discard(e.stream)

@@ -330,7 +330,7 @@ def test_a_live_clock_that_jumps_for_good_is_refused_by_the_local_clock_never_ta
 
 def test_the_live_feed_words_its_device_notices_from_the_guards_decision():
     """One pinning rule: the feed hands the guard each stream event as a poll brings it and
-    says "another device" exactly when the guard will refuse the stream."""
+    says "different device" exactly when the guard will refuse the stream."""
     from game.feeds import LiveFeed
 
     info, samples, _ = synthetic_session(3.0, seed=4)
@@ -349,6 +349,6 @@ def test_the_live_feed_words_its_device_notices_from_the_guards_decision():
             tracker.push(s)
         refused_foreign.append(tracker.guard.refused.get(("robot", "foreign_device"), 0))
         taken = list(feed.take(0.0))
-    (notice,) = [n for n in notices if "another device" in n]
+    (notice,) = [n for n in notices if "different device" in n]
     assert "at 1.0 s" in notice and "hostname: 'lab-pc' != 'visitor-laptop'" in notice
     assert tracker.guard.refused[("robot", "foreign_device")] == pytest.approx(25, abs=2)
