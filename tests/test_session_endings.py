@@ -16,6 +16,7 @@ from game.loop import ManualClock
 from game.runner import SessionRunner
 from game.settings import PatientSettings
 from test_game_fakes import scripted
+from test_stream_guard_cases import _LiveWithReconnects
 
 
 def saved(folder):
@@ -221,43 +222,15 @@ def test_headless_play_on_a_full_disk_keeps_and_counts_the_verdicts(tmp_path, ca
     assert [c["verdict"] for c in data["cycles"]] == ["proper"]  # judged before the disk filled: kept
 
 
-class _LiveEndingForAFault:
-    """A tracking.hal.LiveSource over samples, ``per_poll`` a poll, that ends for a fault
-    (``end_reason``) when they run out, as LslSource does after the maximum outage."""
+class _LiveEndingForAFault(_LiveWithReconnects):
+    """A live source over samples that ends for a fault (``end_reason``) when they run out,
+    as LslSource does after the maximum outage."""
 
-    truth = None
-    events: list = []
-    clock_offsets: list = []
-    origin = 0.0
     FAULT = "device lost: no samples for 120 s (the maximum outage) from robot ('rehab-robot', source id 'r-1')"
-
-    def __init__(self, source, per_poll=10):
-        self.info, self.samples, self.per_poll, self.i = source.info, list(source), per_poll, 0
-
-    def now(self):
-        return self.samples[max(self.i - 1, 0)].t
-
-    def poll(self):
-        out = self.samples[self.i:self.i + self.per_poll]
-        self.i += len(out)
-        return out
-
-    @property
-    def ended(self):
-        return self.i >= len(self.samples)
 
     @property
     def end_reason(self):
         return self.FAULT if self.ended else None
-
-    def health(self):
-        return {}
-
-    def __iter__(self):  # pragma: no cover - a live source is polled
-        raise AssertionError("iterated a live source")
-
-    def close(self):
-        pass
 
 
 def test_a_device_fault_during_calibration_says_the_device_reason_in_session_json_and_on_the_start_screen(tmp_path):
@@ -270,7 +243,7 @@ def test_a_device_fault_during_calibration_says_the_device_reason_in_session_jso
     try:
         source, tracker, level, _ = scripted()
         tracker.converge_s = 1e9  # tracking never converges
-        app.runner = SessionRunner(_LiveEndingForAFault(source), PatientSettings(), level, out_dir=tmp_path / "s",
+        app.runner = SessionRunner(_LiveEndingForAFault(source.info, list(source), []), PatientSettings(), level, out_dir=tmp_path / "s",
                                    tracker=tracker, hold_s=0.5)
         app.runner_t0_ms = app.loop.game_ms
         app.last_session_dir = tmp_path / "s"

@@ -222,6 +222,18 @@ class _LiveWithReconnects:
         pass
 
 
+def _play_live(runner, limit_s=60.0):
+    """Advance the runner 0.1 s a frame until its live source ends: every state it took."""
+    states = []
+    t = 0.0
+    while not runner.exhausted and t < limit_s:
+        t += 0.1
+        runner.advance_to(t)
+        if runner.state is not None and (not states or runner.state is not states[-1]):
+            states.append(runner.state)
+    return states
+
+
 def test_a_foreign_outlet_on_the_robot_stream_is_refused_until_the_pinned_device_returns():
     from game.runner import SessionRunner, UntilSourceEnds
     from game.settings import PatientSettings
@@ -236,13 +248,7 @@ def test_a_foreign_outlet_on_the_robot_stream_is_refused_until_the_pinned_device
     tracker = make_tracker(info, None, "conventional")
     r = SessionRunner(_LiveWithReconnects(info, samples, reconnects), PatientSettings(), load_level("rectangle"),
                       tracker=tracker, end=UntilSourceEnds())
-    states = []
-    t = 0.0
-    while not r.exhausted and t < 60.0:
-        t += 0.1
-        r.advance_to(t)
-        if r.state is not None and (not states or r.state is not states[-1]):
-            states.append(r.state)
+    states = _play_live(r)
     taken = [s for s in states if 5.4 < s.t < 9.9]
     assert taken and all("foreign_device" in s.flags and "robot_lost" in s.flags and not s.usable for s in taken)
     assert any("different device: robot: hostname: 'lab-pc' != 'visitor-laptop'" in m for m in taken[0].messages())
@@ -312,13 +318,7 @@ def test_a_live_clock_that_jumps_for_good_is_refused_by_the_local_clock_never_ta
     tracker = make_tracker(info, None, "conventional")
     src = _LiveWithReconnects(info, jumped, [], arrival=arrival)
     r = SessionRunner(src, PatientSettings(), load_level("rectangle"), tracker=tracker, end=UntilSourceEnds())
-    states = []
-    t = 0.0
-    while not r.exhausted and t < 60.0:
-        t += 0.1
-        r.advance_to(t)
-        if r.state is not None and (not states or r.state is not states[-1]):
-            states.append(r.state)
+    states = _play_live(r)
     g = tracker.guard
     assert g.clock_shift == 0.0 and all(s.t < 13.0 for s in states)
     n_after = sum(1 for s in samples if s.t > 6.0 and isinstance(s, RobotSample))
