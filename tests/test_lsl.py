@@ -215,7 +215,7 @@ def test_imu_stream_silent_is_marked_lost_and_recovers_and_the_tracker_says_so(t
     lost = [t for t, status in imu_events if status == "lost"]
     back = [t for t, status in imu_events if status == "ok" and t > 1.3]
     assert lost and 0.8 < lost[0] <= 1.3  # the source says so within 0.5 s of the silence
-    assert back and 1.6 <= back[0] <= 1.9  # and recovers by itself
+    assert back and 1.6 - 1e-9 <= back[0] <= 1.9  # and recovers by itself (event times are sums of steps)
     assert robot_during == 20  # the robot stream went on meanwhile
     # the 25-Hz robot stream's first sample comes at 0.04 s, after the IMU's: it waited, it was never lost
     robot_events = [(e.t, e.status) for e in src.events if e.stream == "robot"]
