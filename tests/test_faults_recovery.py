@@ -216,3 +216,20 @@ def test_rope_slack_bursts_are_rejected_for_the_elbow(sim40, method):
     err = M.position_error(np.array([s.elbow for s in clean if s.elbow is not None]),
                            sim40.truth.interpolate(t, "elbow"))
     assert np.median(err) < 0.02
+
+
+def test_imu_samples_refused_now_and_then_lose_no_rotation(sim46):
+    """A tenth of the IMU samples refused (NaN) for 15 s: the orientation filter steps a
+    fixed period per update, so the missed samples' rotation must be integrated, not lost;
+    lost, the heading drifts by a tenth of every turn and the shoulder with it (the chaos
+    test judged proper cycles compensatory so: python main.py chaos --seed 1 --only 38)."""
+    faulty = FaultySource(sim46, [Fault("nan", "imu", 24.0, 39.0, probability=0.1)])
+    _, states = _run(faulty)
+    _, clean = _run(sim46)
+
+    def shoulder_error(sts):
+        late = [s for s in sts if 33.0 <= s.t < 39.0 and s.shoulder is not None]
+        t = np.array([s.t for s in late])
+        return np.median(M.position_error(np.array([s.shoulder for s in late]), sim46.truth.interpolate(t, "shoulder")))
+
+    assert shoulder_error(states) < shoulder_error(clean) + 0.01  # within 1 cm of the undisturbed run

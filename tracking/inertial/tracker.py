@@ -268,6 +268,13 @@ class InertialTracker:
         st = self._st
         if st.t_imu is not None and t - st.t_imu > self.config.lost_timeout_s:
             self._after_imu_gap(t, t - st.t_imu, acc)
+        elif st.t_imu is not None:
+            # samples missed since the last one (refused by the guard, dropped on the way):
+            # the filter steps a fixed period per update, so their rotation is integrated at
+            # this sample's rate instead of lost (a tenth of the samples refused would lose a
+            # tenth of every turn: the heading, and with it the shoulder, off)
+            for _ in range(int(round((t - st.t_imu) * self.coeffs.fs_imu)) - 1):
+                self.orientation.update(gyr, acc)
         self.orientation.update(gyr, acc)
         q = self.orientation.get_quat()
         if st.rest.drift.active and st.t_imu is not None:
