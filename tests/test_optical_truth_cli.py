@@ -10,7 +10,12 @@ from tracking.evaluation import metrics as M
 from tracking.evaluation.optical import command
 from tracking.evaluation.optical.errors import match_times
 from tracking.evaluation.optical.recording import evaluate_recording, evaluate_source
+from tracking.sim.exo_source import ExoSimConfig
 from tracking.sources import cli_simulate as cli
+
+# a dataset is simulated and published with whole camera images (windowed rendering is for
+# online play only): the in-memory reference must render them the same way
+WHOLE_IMAGES = ExoSimConfig(windowed_render=False)
 
 SAMPLES = 60
 DURATION = SAMPLES / 66.6
@@ -43,7 +48,7 @@ def in_memory():
 
     out = {}
     for method in ("default", "exoskeleton-angles"):
-        src = SimulatedExoSource("COMB", "S1", samples=SAMPLES, seed=4)
+        src = SimulatedExoSource("COMB", "S1", samples=SAMPLES, seed=4, config=WHOLE_IMAGES)
         out[method] = evaluate_source(src, src.truth, method)
         src.close()
     return out
@@ -232,7 +237,7 @@ def test_live_exoskeleton_session_is_evaluated_against_the_emulators_truth(tmp_p
     # LSL time stamps carry (they move the encoder extrapolation)
     from tracking.sim.exo_source import SimulatedExoSource
 
-    src = SimulatedExoSource("SFE", "S1", samples=266, seed=0)
+    src = SimulatedExoSource("SFE", "S1", samples=266, seed=0, config=WHOLE_IMAGES)
     want = evaluate_source(src, src.truth, "default")
     src.close()
     assert got.estimates == want.estimates
