@@ -40,9 +40,10 @@ def N_(message: str) -> str:
     return message
 
 
-def number(value: float, decimals: int) -> str:
-    """``value`` with ``decimals`` decimals and the language's decimal sign (German: comma)."""
-    s = f"{value:.{decimals}f}"
+def number(value: float, decimals: int | None = None) -> str:
+    """``value`` with ``decimals`` decimals (None: as few as it needs, ``:g``) and the
+    language's decimal sign (German: comma)."""
+    s = f"{value:g}" if decimals is None else f"{value:.{decimals}f}"
     return s.replace(".", ",") if _language == "de" else s
 
 
@@ -109,6 +110,15 @@ def flag_messages(state) -> list[str]:
     details = dict(state.flag_details)
     return [flag_message(f) + (f": {shortened(details[f], DETAIL_CHARS)}" if f in DETAILED_FLAGS and f in details
                                else "") for f in state.flags]
+
+
+def error_text(exc: BaseException) -> str:
+    """An error as the screens show it: a refused file or field (``tracking.io.toml.TomlError``,
+    the settings' ``SettingsError``) in the current language from its code and parameters;
+    any other error as its own (English) text."""
+    from tracking.io.toml import TomlError, render
+
+    return render(exc.text, _, number) if isinstance(exc, TomlError) else str(exc)
 
 
 def status_word(status: str) -> str:

@@ -24,19 +24,21 @@ from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
-from game.i18n import LANGUAGES
+from game.i18n import LANGUAGES, error_text
 from tracking.hal import ARM_SIDES, ROBOT_KINDS, SourceInfo
 from tracking.io.atomic import write_text_atomic
 from tracking.io.table import TornRecordingWarning
-from tracking.io.toml import (check_choice, check_flag, check_known, check_number, check_text, field_error,
-                              read_toml)
+from tracking.io.toml import (TomlValueError, check_choice, check_flag, check_known, check_number, check_same,
+                              check_text, check_texts, read_toml)
 from tracking.tracker_config import TrackerConfig
 
 DIFFICULTY_MIN, DIFFICULTY_MAX = 1, 10
 
 
-class SettingsError(ValueError):
-    """A settings value or file is invalid; the message names the file and the field."""
+class SettingsError(TomlValueError):
+    """A settings value or file is invalid; the message names the file and the field, and
+    carries its ``text`` (``tracking.io.toml.Text``) for the screens' language
+    (``game.i18n.error_text``)."""
 
 
 class TornHistoryWarning(TornRecordingWarning):
@@ -130,8 +132,8 @@ def validate(values: dict[str, Any], where: str = "settings") -> PatientSettings
     SettingsError("<where>: field '<f>': ... allowed ...")."""
     try:
         check_known(where, values, [f.name for f in fields(PatientSettings)])
-    except ValueError as exc:
-        raise SettingsError(str(exc)) from None
+    except TomlValueError as exc:
+        raise SettingsError(exc.text) from None
     defaults = PatientSettings()
     out = {key: _check_field(key, value, where) for key, value in values.items()}
     merged = {**asdict(defaults), **out}
@@ -173,15 +175,12 @@ def _check_field(key: str, value: Any, where: str) -> Any:
         if key == "name":
             return check_text(where, key, value).strip()
         if key == "exercise_plan":
-            plan = [value] if isinstance(value, str) else value
-            if not isinstance(plan, (list, tuple)) or not plan or not all(isinstance(v, str) and v for v in plan):
-                raise field_error(where, key, "a non-empty list of level names", value)
-            return tuple(plan)
+            return check_texts(where, key, value)  # level names
         if key in BOOLEANS:
             return check_flag(where, key, value)
-    except ValueError as exc:
-        raise SettingsError(str(exc)) from None
-    raise SettingsError(f"{where}: unknown field {key!r}")  # pragma: no cover (guarded above)
+    except TomlValueError as exc:
+        raise SettingsError(exc.text) from None
+    raise AssertionError(f"settings field {key!r} has no check")  # pragma: no cover (validate checks the names)
 
 
 def with_value(settings: PatientSettings, key: str, value: Any, where: str = "settings") -> PatientSettings:
@@ -196,8 +195,10 @@ def safe_name(patient: str) -> str:
     ASCII letters, digits, '-' and '_' only (accents folded, everything else '-'), at most
     40 characters, plus an 8-hex hash of the full name, so that different names never share
     a folder and no name reaches outside the data folder ("../x" -> "x-<hash>")."""
-    if not isinstance(patient, str) or not patient.strip():
-        raise SettingsError("patient name: expected a non-empty text")
+    try:
+        check_text("patient", "name", patient)
+    except TomlValueError as exc:
+        raise SettingsError(exc.text) from None
     folded = unicodedata.normalize("NFKD", patient.strip()).encode("ascii", "ignore").decode()
     slug = re.sub(r"[^A-Za-z0-9_-]+", "-", folded).strip("-_").lower()[:40] or "patient"
     digest = hashlib.sha1(patient.strip().encode("utf-8")).hexdigest()[:8]
@@ -239,15 +240,14 @@ def load_file(path: str | os.PathLike, patient: str | None = None) -> PatientSet
     path = Path(path)
     try:
         raw = read_toml(path, "settings")
-    except ValueError as exc:
-        raise SettingsError(str(exc)) from None
-    if patient is not None:
-        patient = patient.strip()
-        stored = raw.get("name", patient)
-        if isinstance(stored, str) and stored.strip() != patient:
-            raise SettingsError(f"{path}: field 'name': the profile is patient {stored.strip()!r}, not {patient!r} "
-                                "(the patient asked for); correct the file's name or choose that patient")
-        raw = {**raw, "name": patient} if isinstance(stored, str) else raw
+        if patient is not None:
+            patient = patient.strip()
+            stored = raw.get("name", patient)
+            if isinstance(stored, str):
+                check_same(str(path), "name", stored.strip(), patient)
+                raw = {**raw, "name": patient}
+    except TomlValueError as exc:
+        raise SettingsError(exc.text) from None
     return validate(raw, where=str(path))
 
 
@@ -262,11 +262,11 @@ def save_file(settings: PatientSettings, path: str | os.PathLike) -> Path:
 def load_or_keep(path: str | os.PathLike, previous: PatientSettings,
                  patient: str | None = None) -> tuple[PatientSettings, str | None]:
     """(settings, None) when the file is valid (and, given ``patient``, is that patient's:
-    ``load_file``), else (previous, error message)."""
+    ``load_file``), else (previous, the error message in the current language)."""
     try:
         return load_file(path, patient), None
     except (SettingsError, OSError) as exc:
-        return previous, str(exc)
+        return previous, error_text(exc)
 
 
 @dataclass

@@ -85,15 +85,19 @@ def test_bad_po_names_file_and_line(text, where):
 
 def required_messages() -> dict[str, str]:
     """Every text the game and the report may show: the marked ones, the tracker's flag
-    messages, the judge's reason templates, the level titles."""
+    messages, the judge's reason templates, the refused files' templates and kinds, the
+    level titles."""
     import tomllib
 
+    from tracking.io import toml
     from tracking.reasons import TEMPLATES
     from tracking.state import FLAG_MESSAGES
 
     need = marked_messages(sorted((ROOT / "game").rglob("*.py")))
     need.update({m: "tracking/state.py FLAG_MESSAGES" for m in FLAG_MESSAGES.values()})
     need.update({m: "tracking/reasons.py TEMPLATES" for m in TEMPLATES.values()})
+    need.update({m: "tracking/io/toml.py TEMPLATES" for m in toml.TEMPLATES.values()})
+    need.update({m: "tracking/io/toml.py FILE_KINDS" for m in toml.FILE_KINDS})
     for f in sorted((ROOT / "levels").glob("*.toml")):
         need[tomllib.loads(f.read_text())["title"]] = str(f)
     return need
@@ -283,3 +287,61 @@ def test_the_judges_reasons_are_shown_through_the_catalogue(pseudo):
     assert not bad, f"reasons without the catalogue: {sorted(bad)}"
     # the English rendering is what session.json keeps
     assert reasons.render(leaning.reasons) == leaning.reason and "more than the allowed" in leaning.reason
+
+
+# -- refused settings files in the screens' language (codes + parameters from tracking/io) --
+BAD_SETTINGS = {  # settings.toml content -> the code of the refusal and of what was expected
+    "tolerance_m = 0.5\n": ("field", "number_outside"),
+    "tolerance_m = 'ten'\n": ("field", "number_limits"),
+    "difficulty = 2.5\n": ("field", "integer_limits"),
+    "arm_side = 'up'\n": ("field", "choice"),
+    "audio_muted = 1\n": ("field", "flag"),
+    "exercise_plan = []\n": ("field", "texts"),
+    "tolernce_m = 0.1\n": ("unknown_field", None),
+    "name = 'Bob'\n": ("not_the_one_asked", None),
+    "tolerance_m = \n": ("not_toml", None),
+}
+
+
+@pytest.mark.parametrize("content", list(BAD_SETTINGS))
+def test_a_refused_settings_file_carries_its_code_and_reads_translated(content, pseudo, tmp_path):
+    """tracking/io refuses with a code and parameters; the game renders them through the
+    catalogue: no word of the message but the file, the field and the value is English."""
+    from game.settings import SettingsError, load_file, load_or_keep, PatientSettings
+
+    path = tmp_path / "settings.toml"
+    path.write_text(content, encoding="utf-8")
+    with pytest.raises(SettingsError) as err:
+        load_file(path, patient="Anna")
+    code, expected = BAD_SETTINGS[content]
+    assert err.value.text.code == code
+    if expected:
+        assert err.value.text.params["expected"].code == expected
+        assert err.value.text.params["name"] == content.split(" ")[0]
+    keep = PatientSettings(name="Anna")
+    settings, message = load_or_keep(path, keep, "Anna")
+    assert settings is keep and message.startswith(OPEN) and str(path) in message
+    detail = {"tolerance_m", "tolernce_m", "difficulty", "arm_side", "audio_muted", "exercise_plan", "name",
+              "up", "right", "left", "ten", "Bob", "Anna", "true", "false"}
+    if code == "not_toml":  # the TOML parser's own words, kept in English as data
+        detail |= set(re.findall(r"[^\W\d_]{2,}", str(err.value.text.params["detail"])))
+    known = set(re.findall(r"[^\W\d_]{2,}", str(err.value.text.params.get("known", ""))))
+    assert not untranslated([message], data_words=detail | known), message
+
+
+def test_a_refused_settings_value_reads_in_german_with_the_decimal_comma(tmp_path):
+    from game.settings import PatientSettings, load_or_keep
+
+    path = tmp_path / "settings.toml"
+    path.write_text("tolerance_m = 0.5\n", encoding="utf-8")
+    i18n.set_language("de")
+    try:
+        _settings, message = load_or_keep(path, PatientSettings(), None)
+        _settings, missing = load_or_keep(tmp_path / "gone.toml", PatientSettings(), None)
+    finally:
+        i18n.set_language("en")
+    assert message == (f"{path}: Feld 'tolerance_m': erwartet eine Zahl in [0,02; 0,3] (der erlaubte Bereich), "
+                       "angegeben 0.5")
+    assert missing == f"{tmp_path / 'gone.toml'}: Einstellungs-Datei nicht gefunden"
+    _settings, english = load_or_keep(path, PatientSettings(), None)
+    assert english == f"{path}: field 'tolerance_m': expected a number in [0.02, 0.3] (the allowed range), got 0.5"

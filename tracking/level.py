@@ -51,7 +51,7 @@ import numpy as np
 from tracking.body.arm_ik import girdle_points
 from tracking.paths import CirclePath, FigureEightPath, Path, ReachingPath, RectanglePath
 from tracking.io.toml import (check_choice, check_known, check_number, check_table, check_text, check_vector,
-                              number_range, read_named_toml)
+                              expected_number, missing_field, read_named_toml)
 
 LEVELS_DIR = FsPath(__file__).resolve().parents[1] / "levels"
 KINDS = ("rectangle", "circle", "figure8", "reaching")
@@ -188,7 +188,7 @@ def _num(where: str, table: dict, key: str, prefix: str, lo: float, hi: float, d
     name = f"{prefix}{key}"
     if key not in table:
         if default is None:
-            raise ValueError(f"{where}: field '{name}': missing (expected a number {number_range(lo, hi)})")
+            raise missing_field(where, name, expected_number(lo, hi, integer=integer))
         return default
     return check_number(where, name, table[key], lo, hi, integer=integer)
 

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import pygame
 
 from game import hud
-from game.i18n import N_, _, number
+from game.i18n import N_, _, error_text, number
 from game.scenes.base import ENTER_KEYS, Button, Scene, edit_text, message, title
 from game.settings import BOOLEANS, CHOICES, NUMERIC_RANGES, SettingsError, load_or_keep, with_value
 
@@ -204,7 +204,7 @@ class SettingsScene(Scene):
         try:
             path = self.app.store.save(self.draft)
         except (SettingsError, OSError) as exc:
-            self.msg, self.msg_error = str(exc), True  # the stored file and app settings stay as they were
+            self.msg, self.msg_error = error_text(exc), True  # the stored file and app settings stay as they were
             return
         self.app.settings = self.draft
         self.msg, self.msg_error = _("saved {path}").format(path=path), False

@@ -11,7 +11,7 @@ from __future__ import annotations
 import pygame
 
 from game import hud
-from game.i18n import N_, _, number
+from game.i18n import N_, _, error_text, number
 from game.scenes.base import Button, Scene, edit_text, message, title
 from game.settings import PatientSettings, SettingsError, load_or_keep
 
@@ -66,7 +66,7 @@ class StartScene(Scene):
             settings = self.app.store.load(name)
             self.app.store.save(settings)
         except (SettingsError, OSError) as exc:
-            self.msg, self.msg_error = str(exc), True
+            self.msg, self.msg_error = error_text(exc), True
             return
         self.app.settings = settings
         if name not in self.patients:
@@ -100,7 +100,7 @@ class StartScene(Scene):
         try:
             load_level(name)
         except (ValueError, FileNotFoundError) as exc:
-            self.msg, self.msg_error = str(exc), True  # keep the previous level
+            self.msg, self.msg_error = error_text(exc), True  # keep the previous level
             return
         self.app.exercise_name = name
         self.msg = ""
@@ -114,7 +114,7 @@ class StartScene(Scene):
         try:
             self.app.level()  # a bad level file: say so at once
         except (ValueError, FileNotFoundError, OSError) as exc:
-            self.msg, self.msg_error = str(exc), True
+            self.msg, self.msg_error = error_text(exc), True
             return
 
         def calibrate():
