@@ -35,6 +35,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.ticker import MaxNLocator  # noqa: E402
 import numpy as np  # noqa: E402
 
 from tracking.io.atomic import remove_stale_temporaries, write_bytes_atomic, write_text_atomic  # noqa: E402
@@ -121,8 +122,10 @@ def plot_displacement(ax, data: dict, cols: dict) -> None:
     ax.set_xlabel(_("time [s]"))
     ax.set_ylabel(_("displacement [cm]"))
     ax.set_title(_("Shoulder displacement over time"))
-    ax.legend(handles=displacement_legend_handles(ax, data), loc="upper left", bbox_to_anchor=(1.01, 1.0),
-              fontsize=LEGEND_PT - 1, frameon=False, borderaxespad=0.0)
+    handles = displacement_legend_handles(ax, data)
+    # the page's right margin is ~36 characters away: longer labels wrap
+    ax.legend(handles=handles, labels=[textwrap.fill(h.get_label(), 36) for h in handles], loc="upper left",
+              bbox_to_anchor=(1.01, 1.0), fontsize=LEGEND_PT - 1, frameon=False, borderaxespad=0.0)
 
 
 def _verdict_patch(v: str, label: str, alpha: float) -> plt.Rectangle:
@@ -177,6 +180,7 @@ def plot_scores(ax_points, ax_quality, data: dict) -> None:
     ax_quality.set_xlim(min(idx) - 0.6, max(idx) + 0.6)
     ax_quality.set_ylabel(_("score 0..1"))
     ax_quality.set_xlabel(_("cycle"))
+    ax_quality.xaxis.set_major_locator(MaxNLocator(integer=True))  # cycles are counted: no "2.5"
     ax_quality.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=LEGEND_PT - 1, frameon=False,
                       borderaxespad=0.0)
 
@@ -287,11 +291,15 @@ def write_cycles_csv(path: str | os.PathLike, cycles: list[dict]) -> Path:
 
 
 def _table(ax, rows, col_labels=None, col_widths=None, fontsize=10, header_colour="#e8e8e8"):
+    """A table filling ``ax``; col_widths: shares of its width, None: each column as wide as
+    its longest text needs (the German words are longer), scaled together to the width."""
     ax.axis("off")
     t = ax.table(cellText=rows, colLabels=col_labels, bbox=[0, 0, 1, 1], cellLoc="left", colWidths=col_widths,
                  edges="horizontal")
     t.auto_set_font_size(False)
     t.set_fontsize(fontsize)
+    if col_widths is None:
+        t.auto_set_column_width(list(range(len(rows[0]))))
     if col_labels is not None:
         for j in range(len(col_labels)):
             t[0, j].set_facecolor(header_colour)
@@ -370,10 +378,15 @@ def build_report(folder: str | os.PathLike) -> list[Path]:
 
 
 
+NBSP = "\u00a0"  # a space textwrap does not break at
+
+
 def _page_header(fig, data: dict) -> None:
     """Title and the summary lines (wrapped to the page width, at most four lines)."""
     fig.text(0.05, 0.975, _("Training session report"), fontsize=18, weight="bold", va="top")
-    lines = [w for line in summary_lines(data) for w in textwrap.wrap(line, 112)][:4]
+    # wrapped only between the line's groups (four spaces apart), never inside one ("difficulty 5 -> 4")
+    lines = [w.replace(NBSP, " ") for line in summary_lines(data)
+             for w in textwrap.wrap("    ".join(g.replace(" ", NBSP) for g in line.split("    ")), 112)][:4]
     for i, line in enumerate(lines):
         fig.text(0.05, 0.947 - 0.016 * i, line, fontsize=9, va="top")
 
@@ -399,20 +412,20 @@ def summary_page(data: dict, cols: dict):
     fig = plt.figure(figsize=(8.27, 11.69), dpi=100)
     _page_header(fig, data)
     ax_res = fig.add_axes([0.05, 0.655, 0.42, 0.22])
-    _table(ax_res, results_table(data), [_("Result"), _("Value")], [0.66, 0.34], fontsize=9.5)
+    _table(ax_res, results_table(data), [_("Result"), _("Value")], fontsize=9.5)
     truth = truth_table(data)
-    x_r = 0.53
+    x_r, y_text, notes = 0.53, 0.875, []
     if truth is not None:
         fig.text(x_r, 0.875, _("Simulation: verdicts per truth label"), fontsize=10, weight="bold", va="top")
         labels, rows = truth
-        ax_tr = fig.add_axes([x_r, 0.85 - 0.026 * (len(rows) + 1), 0.43, 0.026 * (len(rows) + 1)])
-        _table(ax_tr, rows, labels, [0.34, 0.15, 0.13, 0.25, 0.13], fontsize=8.5)
+        ax_tr = fig.add_axes([x_r - 0.02, 0.85 - 0.026 * (len(rows) + 1), 0.47, 0.026 * (len(rows) + 1)])
+        _table(ax_tr, rows, labels, fontsize=8.5)
+        y_text = 0.83 - 0.026 * (len(rows) + 1)
         line = agreement_line(data)
-        if line:
-            fig.text(x_r, 0.83 - 0.026 * (len(rows) + 1), "\n".join(textwrap.wrap(line, 52)), fontsize=9,
-                     va="top")
-    fig.text(x_r, 0.66, _("Per-cycle records: report/{csv}\nand session.json").format(csv=CYCLES_CSV), fontsize=9,
-             va="bottom", color="#444")
+        notes = textwrap.wrap(line, 52) + [""] if line else []
+    # one text, so that the lines stack however many the language wraps the agreement into
+    notes += textwrap.wrap(_("Per-cycle records: report/{csv} and session.json").format(csv=CYCLES_CSV), 52)
+    fig.text(x_r, y_text, "\n".join(notes), fontsize=9, va="top", color="#222")
     ax1 = fig.add_axes([0.10, 0.40, 0.36, 0.215])
     plot_top_view(ax1, data, cols, legend_below=False)
     ax1.set_title(_("Shoulder from above (relative to nominal)"), fontsize=10)

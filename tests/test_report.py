@@ -49,3 +49,55 @@ def test_summary_lines_name_counts(session_dir):
     lines = summary_lines(read_session(session_dir))
     assert "cycles 3" in lines[1] and "compensatory 1" in lines[1]
     assert "Eve" in lines[0]
+
+
+def _fits_page(fig) -> list[str]:
+    """What of a drawn page does not fit: texts outside the page, table texts wider than
+    their cell, page texts and legends overlapping each other."""
+    fig.canvas.draw()
+    r = fig.canvas.get_renderer()
+    page = fig.bbox
+    bad, boxes = [], []
+    for t in fig.texts:
+        if t.get_text().strip():
+            boxes.append((t.get_text()[:30], t.get_window_extent(r)))
+    for ax in fig.axes:
+        if ax.get_legend() is not None:
+            boxes.append((f"legend of {ax.get_title()!r}", ax.get_legend().get_window_extent(r)))
+        for table in ax.tables:
+            for cell in table.get_celld().values():
+                text, box = cell.get_text(), cell.get_window_extent(r)
+                if text.get_text() and text.get_window_extent(r).x1 > box.x1 + 1:
+                    bad.append(f"table text {text.get_text()!r} wider than its cell")
+    for name, box in boxes:
+        if box.x0 < page.x0 - 1 or box.x1 > page.x1 + 1:
+            bad.append(f"{name!r} runs off the page")
+    for i, (a, ba) in enumerate(boxes):
+        for b, bb in boxes[i + 1:]:
+            if ba.overlaps(bb):
+                bad.append(f"{a!r} overlaps {b!r}")
+    return bad
+
+
+@pytest.mark.parametrize("lang", ["en", "de"])
+def test_the_summary_page_fits_in_both_languages(session_dir, lang):
+    """The German words are longer: the truth table's columns, the agreement note, the
+    header's groups and the displacement legend must still fit the page without overlap."""
+    import matplotlib.pyplot as plt
+
+    from game import i18n
+    from game.report import summary_page
+    from game.session import CSV_NAME, read_session, read_tracking_csv
+
+    data = read_session(session_dir)
+    labels = ["proper", "compensatory", "transition"]
+    data["cycles"] = [{**c, "truth_label": labels[i % 3]} for i, c in enumerate(data["cycles"])]
+    data["counts"] = {**data["counts"], "agreement": {"judged_against_truth": 2, "correct": 2}}
+    data["difficulty"] = {"before": 5, "after": 4}
+    i18n.set_language(lang)
+    try:
+        fig = summary_page(data, read_tracking_csv(session_dir / CSV_NAME))
+        assert _fits_page(fig) == []
+        plt.close(fig)
+    finally:
+        i18n.set_language("en")
