@@ -26,7 +26,7 @@ from typing import Any
 
 from game.i18n import LANGUAGES, error_text
 from tracking.hal import ARM_SIDES, ROBOT_KINDS, SourceInfo
-from tracking.io.atomic import write_text_atomic
+from tracking.io.atomic import PRIVATE, write_text_atomic
 from tracking.io.table import TornRecordingWarning
 from tracking.io.toml import (TomlValueError, check_choice, check_flag, check_known, check_number, check_same,
                               check_text, check_texts, read_toml)
@@ -334,7 +334,10 @@ class SettingsStore:
         return out
 
     def append_history(self, patient: str, summary: dict) -> None:
+        """One line more in the patient's history.jsonl, a new file private to the user
+        (mode 0600 before the umask, as every patient file: ``tracking.io.atomic.PRIVATE``)."""
         path = self.history_path(patient)
         path.parent.mkdir(parents=True, exist_ok=True)
-        with open(path, "a", encoding="utf-8") as fh:
+        fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, PRIVATE)
+        with open(fd, "a", encoding="utf-8") as fh:
             fh.write(json.dumps(summary, sort_keys=True) + "\n")

@@ -118,6 +118,8 @@ def test_store_lists_patients_and_history(tmp_path):
     store.append_history("Zoe", {"score": 10})
     store.append_history("Zoe", {"score": 12})
     assert [h["score"] for h in store.history("Zoe")] == [10, 12]
+    # patient data like the session files: readable by the user only
+    assert store.history_path("Zoe").stat().st_mode & 0o077 == 0
 
 
 def test_thresholds_for_the_judge():
