@@ -13,6 +13,7 @@ FPS = 60
 IDLE_FPS = 15  # a still scene (start, settings, results, pause): redrawn less often, little CPU
 NO_DISPLAY = "no display: use --headless"
 HEADLESS_DRIVERS = ("dummy", "offscreen")
+EXIT_INTERRUPTED = 130  # Ctrl+C: the shells' 128 + SIGINT
 
 
 def display_problem(env=None, driver: str | None = None) -> str | None:
@@ -68,6 +69,12 @@ def run_interactive(config) -> int:
         while app.running:
             app.frame()
             tick.tick(FPS if app.scene.animated else IDLE_FPS)
+    except KeyboardInterrupt:  # Ctrl+C (the invisible window's notice says so): keep the session, no traceback
+        kept = app.runner is not None
+        app.abandon("interrupted (Ctrl+C)")
+        print("play: interrupted (Ctrl+C)" + (f"; the session was kept as cut short ({app.last_session_dir})"
+                                             if kept else ""), file=sys.stderr)
+        return EXIT_INTERRUPTED
     except pygame.error as exc:  # the video system failed (the display lost): keep the session
         app.abandon(f"display lost ({exc})")
         print(f"play: display lost ({exc}); the session was kept as cut short", file=sys.stderr)

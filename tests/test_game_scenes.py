@@ -369,3 +369,26 @@ def test_results_on_a_fresh_launch_show_the_patients_latest_session(tmp_path, mo
     finally:
         app.close()
         pygame.display.quit()
+
+
+def test_ctrl_c_in_interactive_play_ends_without_a_traceback(tmp_path, monkeypatch, capsys):
+    """The invisible window's notice says "stop it with Ctrl+C": the game ends with one line
+    and exit status 130 (was: a KeyboardInterrupt traceback); a running session is kept as
+    cut short by ``GameApp.abandon``, as when the display is lost."""
+    from game import interactive
+    from game.app import GameApp
+
+    frames = {"n": 0}
+    real = GameApp.frame
+
+    def frame(self):
+        frames["n"] += 1
+        if frames["n"] == 2:
+            raise KeyboardInterrupt
+        return real(self)
+
+    monkeypatch.setattr(GameApp, "frame", frame)
+    pygame.display.init()
+    cfg = PlayConfig(data_dir=str(tmp_path / "d"), view3d=False)
+    assert interactive.run_interactive(cfg) == interactive.EXIT_INTERRUPTED
+    assert capsys.readouterr().err.strip().endswith("play: interrupted (Ctrl+C)")
