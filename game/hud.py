@@ -455,9 +455,15 @@ def smooth_trail(points: np.ndarray, n: int = 5) -> np.ndarray:
     return (c[n:] - c[:-n]) / n
 
 
-def draw_legend(surface: pygame.Surface, rect: pygame.Rect) -> None:
+def draw_legend(surface: pygame.Surface, rect: pygame.Rect, hint: str | None = None) -> pygame.Rect:
+    """The path panel's legend along its bottom (ring, hand), then ``hint`` (the live
+    patient's keys) after it, shrunk to what is left of the panel's width: the words'
+    lengths differ by language and text size. Returns the rect of the last text drawn."""
     y = rect.bottom - 40
     pygame.draw.circle(surface, YELLOW, (rect.left + 30, y), 12, 4)
     r = text(surface, _("follow the ring"), (rect.left + 50, y), 30, MUTED, "midleft")
     pygame.draw.circle(surface, HAND, (r.right + 30, y), 10)
-    text(surface, _("your hand"), (r.right + 48, y), 30, MUTED, "midleft")
+    r = text(surface, _("your hand"), (r.right + 48, y), 30, MUTED, "midleft")
+    if hint:
+        r = fit_text(surface, hint, (r.right + 40, y), rect.right - 24 - (r.right + 40), 30, MUTED, "midleft")
+    return r

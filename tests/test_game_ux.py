@@ -188,3 +188,22 @@ def test_interactive_play_under_an_invisible_driver_says_so():
     assert "without a visible window" in invisible_notice({"SDL_VIDEODRIVER": "offscreen"})
     assert invisible_notice({"SDL_VIDEODRIVER": "x11", "DISPLAY": ":0"}) is None
     assert invisible_notice({"DISPLAY": ":0"}) is None
+
+
+@pytest.mark.parametrize("lang, large", [("en", False), ("de", False), ("de", True)])
+def test_the_live_patients_key_hint_stays_inside_the_path_panel(lang, large):
+    """Seen under Xvfb in German large text: "Umschalt halten: lehnen" ran past the path
+    panel into the readout. The hint follows the legend and shrinks to the panel."""
+    from game import i18n
+
+    pygame.font.init()
+    surface = pygame.Surface((1280, 720))
+    rect = hud.layout((1280, 720)).path
+    i18n.set_language(lang)
+    hud.set_style(large)
+    try:
+        last = hud.draw_legend(surface, rect, i18n._("mouse: hand   hold Shift: lean"))
+    finally:
+        hud.set_style(False)
+        i18n.set_language("en")
+    assert rect.left < last.left and last.right <= rect.right - 20

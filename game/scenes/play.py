@@ -153,7 +153,7 @@ class PlayScene(Scene):
         trail, hand = hud.smooth_trail(raw), hud.hand_dot(raw)
         hud.draw_path_view(surface, self.proj, self.path_layer, None if hand is None else hand[:2],
                            ex.target_point()[:2], None if trail is None else trail[:, :2])
-        hud.draw_legend(surface, lay.path)
+        hud.draw_legend(surface, lay.path, _("mouse: hand   hold Shift: lean") if self.live else None)
         view = self.app.get_view3d()
         if view is not None:
             img = view.surface(st, ex, runner.calibration.nominal, fresh=self.app.config.headless)
@@ -168,9 +168,6 @@ class PlayScene(Scene):
             head, detail = (shown.banner(N_("Cycle"), allowed_fraction=st_.fraction_outside) if ex.cyclic
                             else shown.banner(N_("Reach"), allowed_s=st_.time_outside_s))
             hud.draw_banner(surface, lay.banner, head, detail, shown.verdict != "compensatory")
-        if self.live:
-            hud.text(surface, _("mouse: hand   hold Shift: lean"), (lay.path.left + 420, lay.path.bottom - 40), 30,
-                     hud.MUTED, "midleft")
         messages = [] if st is None else flag_messages(st)
         messages += [m for m in map(_, runner.stream_problems()) if m not in messages]  # live streams gone silent
         hud.draw_status(surface, lay.status, messages)
