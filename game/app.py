@@ -20,6 +20,7 @@ from game.audio import AudioFeedback, SilentPlayer, open_player
 from game.i18n import _, language, set_language
 from game.loop import Clock, FixedStepLoop, ManualClock, MonotonicClock
 from game.player_input import PlayerInput, PygameInput
+from game.window import ScaledWindow
 from game.endings import fault_reason
 from game.session import CSV_NAME, JSON_NAME, writable_folder
 from game.settings import PatientSettings, SettingsError, SettingsStore, default_data_dir, with_value
@@ -63,16 +64,23 @@ class GameApp:
     def __init__(self, config: PlayConfig, clock: Clock | None = None, surface: pygame.Surface | None = None,
                  player_input: PlayerInput | None = None):
         self.config = config
-        self.input = player_input or PygameInput()  # pointer and lean key, read each step
         if config.headless:
             os.environ["SDL_VIDEODRIVER"] = "dummy"
             os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
         pygame.display.init()
         pygame.font.init()
+        self.window: ScaledWindow | None = None  # a visible window of any size, the scenes' canvas scaled into it
         if surface is None:
-            surface = pygame.display.set_mode(config.size, window_flags(config))
+            flags = window_flags(config)
+            if flags:
+                self.window = ScaledWindow(config.size, flags)
+                surface = self.window.canvas
+            else:
+                surface = pygame.display.set_mode(config.size)
             pygame.display.set_caption(_("Rehabilitation training game"))
         self.screen = surface
+        # pointer (in canvas pixels) and lean key, read each step
+        self.input = player_input or PygameInput(None if self.window is None else self.window.to_canvas)
         self.clock = clock or (ManualClock() if config.headless else MonotonicClock())
         self.loop = FixedStepLoop(self.clock, STEP_MS)
         self.store = SettingsStore(Path(config.data_dir) if config.data_dir else default_data_dir())
@@ -124,6 +132,8 @@ class GameApp:
         A still scene (not ``animated``) is drawn only after an event or a scene change:
         an idle start screen or pause costs next to no CPU."""
         events = pygame.event.get()
+        if self.window is not None:
+            events = [self.window.event(e) for e in events]  # mouse positions in canvas pixels
         for event in events:
             if event.type == pygame.QUIT:
                 self.quit()
@@ -139,7 +149,10 @@ class GameApp:
 
         steps = self.loop.frame(self.scene.update, draw)
         if drawn:
-            pygame.display.flip()
+            if self.window is not None:
+                self.window.present()
+            else:
+                pygame.display.flip()
         return steps
 
     def quit(self) -> None:
@@ -389,11 +402,12 @@ class GameApp:
 
 
 def window_flags(config: PlayConfig) -> int:
-    """The window: its content drawn at ``config.size`` and scaled to the window, which the
-    user may resize (or fullscreen); mouse positions come back in the drawn size."""
+    """The window's flags: resizable (or fullscreen), its content drawn at ``config.size``
+    and scaled into it (``game.window.ScaledWindow``); 0: an invisible surface of the drawn
+    size, nothing to scale."""
     if config.headless or pygame.display.get_driver() in ("dummy", "offscreen"):
-        return 0  # nothing to scale on an invisible surface
-    return pygame.SCALED | (pygame.FULLSCREEN if config.fullscreen else pygame.RESIZABLE)
+        return 0
+    return pygame.FULLSCREEN if config.fullscreen else pygame.RESIZABLE
 
 
 def fresh_folder(path: Path, marker: str = "header.json") -> Path:

@@ -9,14 +9,14 @@ step leaves nothing to stick.
 """
 from __future__ import annotations
 
-from typing import Protocol
+from typing import Callable, Protocol
 
 import pygame
 
 
 class PlayerInput(Protocol):
-    """The player's input now: ``pointer`` the pointer in window pixels (None when it is
-    outside the window), ``lean`` whether the lean key (Shift) is held."""
+    """The player's input now: ``pointer`` the pointer in the pixels the scenes draw in
+    (None when it is outside the window), ``lean`` whether the lean key (Shift) is held."""
 
     def pointer(self) -> tuple[int, int] | None: ...
 
@@ -24,10 +24,17 @@ class PlayerInput(Protocol):
 
 
 class PygameInput:
-    """The input state of the pygame window."""
+    """The input state of the pygame window; to_canvas: window pixels -> the pixels the
+    scenes draw in (``game.window.ScaledWindow.to_canvas``), None: the same."""
+
+    def __init__(self, to_canvas: Callable[[tuple[int, int]], tuple[int, int]] | None = None):
+        self.to_canvas = to_canvas
 
     def pointer(self) -> tuple[int, int] | None:
-        return pygame.mouse.get_pos() if pygame.mouse.get_focused() else None
+        if not pygame.mouse.get_focused():
+            return None
+        pos = pygame.mouse.get_pos()
+        return pos if self.to_canvas is None else self.to_canvas(pos)
 
     def lean(self) -> bool:
         return bool(pygame.key.get_mods() & pygame.KMOD_SHIFT)

@@ -207,3 +207,44 @@ def test_the_live_patients_key_hint_stays_inside_the_path_panel(lang, large):
         hud.set_style(False)
         i18n.set_language("en")
     assert rect.left < last.left and last.right <= rect.right - 20
+
+
+@pytest.mark.parametrize("window", [(800, 700), (1500, 600), (1280, 720), (2560, 1440), (1919, 1080)])
+def test_a_window_of_any_size_shows_the_whole_picture_and_maps_the_mouse_back(window):
+    """SDL's own scaling (pygame.SCALED) scales by whole factors: under Xvfb a window
+    resized to 800x700 showed the 1280x720 picture cropped. The letterbox keeps the whole
+    picture and its aspect inside the window; a window position maps back to the pixel drawn there."""
+    from game.window import letterbox, to_canvas
+
+    canvas = (1280, 720)
+    box = letterbox(window, canvas)
+    assert pygame.Rect((0, 0), window).contains(box)
+    assert abs(box.width / box.height - 16 / 9) < 0.01
+    assert box.width == window[0] or box.height == window[1]  # as large as the window allows
+    for u, v in ((0, 0), (640, 360), (1279, 719), (100, 600)):  # canvas pixel -> window -> back
+        wx = box.left + (u + 0.5) * box.width / canvas[0]
+        wy = box.top + (v + 0.5) * box.height / canvas[1]
+        assert to_canvas((int(wx), int(wy)), window, canvas) in {(u + du, v + dv) for du in (-1, 0) for dv in (-1, 0)}
+
+
+def test_the_scaled_window_presents_the_canvas_scaled_into_a_smaller_window():
+    """What the window shows after a resize: the canvas's corners at the letterbox's corners."""
+    from game.window import ScaledWindow, letterbox
+
+    pygame.display.init()
+    win = ScaledWindow((1280, 720), 0)
+    win.canvas.fill((0, 0, 255))
+    pygame.draw.rect(win.canvas, (255, 255, 0), (0, 0, 1280, 720), 40)
+    win.window = pygame.display.set_mode((800, 700))  # what a VIDEORESIZE hands over
+    win.present()
+    box = letterbox((800, 700), (1280, 720))
+    shown = win.window
+
+    def colour(xy):  # smoothscale blends neighbours a little
+        return tuple(round(c / 32) * 32 for c in shown.get_at(xy)[:3])
+
+    assert colour((box.left + 3, box.top + 3)) == (256, 256, 0)  # the canvas's corner, not cropped
+    assert colour((box.right - 4, box.bottom - 4)) == (256, 256, 0)
+    assert colour(box.center) == (0, 0, 256)
+    assert colour((400, max(box.top - 5, 0))) == (0, 0, 0)  # the bar above
+    pygame.display.quit()
