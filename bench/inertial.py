@@ -6,7 +6,9 @@
   ``heading_update_ms_default``: the same for the default (closed-form) update.
 - ``tracker_x_realtime``: the whole online default tracker (VQF per IMU sample, buffers,
   the heading updates, one TrackingState per robot sample) over pre-built samples of the
-  virtual patient: sensor seconds per wall-clock second. ``tracker_us_per_imu_sample``,
+  virtual patient: sensor seconds per wall-clock second, best of three runs (one with
+  ``--quick``); ``tracker_x_realtime_cpu``: the same in the process's CPU time (on a shared
+  machine the wall clock counts other jobs' time too). ``tracker_us_per_imu_sample``,
   ``tracker_us_per_robot_sample``: the same session's time per sample of each stream (the
   stream guard included), and of the robot's the rope-slack test
   (``tracker_slack_us_per_robot_sample``) and the heading updates amortised
@@ -78,14 +80,18 @@ def bench_figures(quick: bool = False) -> dict:
     info, samples = _session(duration)
     figures = {}
 
-    # the whole tracker, online
-    tr = make_inertial_tracker(info)
-    t0 = time.perf_counter()
-    push = tr.push
-    for s in samples:
-        push(s)
-    wall = time.perf_counter() - t0
+    # the whole tracker, online: best of three (the machine is shared), wall and CPU time
+    wall = cpu = float("inf")
+    for _ in range(1 if quick else 3):
+        tr = make_inertial_tracker(info)
+        t0, c0 = time.perf_counter(), time.process_time()
+        push = tr.push
+        for s in samples:
+            push(s)
+        wall = min(wall, time.perf_counter() - t0)
+        cpu = min(cpu, time.process_time() - c0)
     figures["tracker_x_realtime"] = round(samples[-1].t / wall, 1)
+    figures["tracker_x_realtime_cpu"] = round(samples[-1].t / cpu, 1)
     figures.update(_per_sample_us(info, samples))
 
     # one heading update over a full window (data of the run above, 20 s + settling)
