@@ -29,14 +29,14 @@ def _arm(t: float, shoulder=np.zeros(3)):
 
 def _slack(p, w, defl, eps_w: float, eps_p: float, l_p: float = L_P):
     """The robot's reading with excess rope eps (m) on each rope: cuffs moved along the rope."""
-    u = rope_directions(defl)
+    u = np.array(rope_directions(defl))
     w2, p2 = w + eps_w * u[0], p + eps_p * u[1]
     return w2, p2, elbow_from_cuffs(w2, p2, l_p)
 
 
 def test_signatures_are_the_first_order_effect_of_excess_rope_on_eq13():
     x_A, e, p, w, defl = _arm(0.7)
-    sig = slack_signatures(w, p, e, rope_directions(defl))
+    sig = np.array(slack_signatures(w, p, e, rope_directions(defl)))
     eps = 1e-4
     for row, (ew, ep) in enumerate(((eps, 0.0), (0.0, eps), (eps, eps))):
         w2, p2, e2 = _slack(p, w, defl, ew, ep)
@@ -56,7 +56,7 @@ def test_a_source_reporting_one_point_has_no_ropes_to_go_slack():
 
 def test_scores_recover_the_excess_and_pick_the_rope():
     x_A, e, p, w, defl = _arm(1.3)
-    sig = slack_signatures(w, p, e, rope_directions(defl))
+    sig = np.array(slack_signatures(w, p, e, rope_directions(defl)))
     sigma = np.full(4, 0.005)
     for h, eps in ((0, 0.10), (1, 0.04), (2, 0.04)):  # the wrist rope moves the elbow least
         excess, score = slack_scores(eps * sig[h], sigma, sig)

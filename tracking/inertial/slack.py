@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from operator import mul
 
 import numpy as np
 
@@ -28,7 +29,7 @@ from tracking.rope_geometry import direction_from_tilt
 
 def cuff_distance(wrist_cuff: np.ndarray, proximal_cuff: np.ndarray) -> float:
     """Distance between the two cuffs, m (positions (3,) m in the robot frame)."""
-    (wx, wy, wz), (px, py, pz) = np.asarray(wrist_cuff, float).tolist(), np.asarray(proximal_cuff, float).tolist()
+    (wx, wy, wz), (px, py, pz) = _floats(wrist_cuff), _floats(proximal_cuff)
     dx, dy, dz = wx - px, wy - py, wz - pz
     return math.sqrt(dx * dx + dy * dy + dz * dz)
 
@@ -84,7 +85,6 @@ class RopeSlackDetector:
 # ----------------------------------------------------------------------------- IMU and robot
 
 
-DOWN = np.array([0.0, 0.0, -1.0])
 SLACK_BRIDGE_S = 2.0  # s: a slack burst up to this long is bridged in the heading window, a longer one is a gap
 
 
@@ -125,91 +125,102 @@ HYPOTHESES = ("wrist", "proximal", "both")  # the slack signatures' order
 MIN_CUFF_DISTANCE_M = 0.01  # cuffs closer than this: the source reports no rope geometry
 
 
-def implied_shoulder(elbow: np.ndarray, x_A: np.ndarray, l_A: float) -> np.ndarray:
-    """Eq. S1 (= Eq. 12): the shoulder (3,) m that the robot's elbow (3,) m and the IMU's
-    unit upper-arm axis x_A (3,) in R imply, l_A m the upper-arm length. Components of x_A
-    that are NaN (no heading yet: x and y) stay NaN."""
-    return np.asarray(elbow, float) - l_A * np.asarray(x_A, float)
+def implied_shoulder(elbow: np.ndarray, x_A: np.ndarray, l_A: float) -> list[float]:
+    """Eq. S1 (= Eq. 12): the shoulder [x, y, z] m that the robot's elbow (3,) m and the
+    IMU's unit upper-arm axis x_A (3,) in R imply, l_A m the upper-arm length. Components of
+    x_A that are NaN (no heading yet: x and y) stay NaN. (Scalars: this runs per robot
+    sample.)"""
+    (ex, ey, ez), (ax, ay, az) = _floats(elbow), _floats(x_A)
+    return [ex - l_A * ax, ey - l_A * ay, ez - l_A * az]
 
 
-def _line_at_zero(tt: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """The least-squares lines through the columns of v (N, k) at times tt (N,), evaluated at
-    tt = 0 (every row finite)."""
+def _floats(v) -> list[float]:
+    """A small vector as Python floats (an ndarray's ``tolist``, a sequence as it is)."""
+    return v.tolist() if isinstance(v, np.ndarray) else list(v)
+
+
+def _lines_at_zero(tt: list[float], columns: list) -> list[float]:
+    """The least-squares lines through each of ``columns`` (value sequences as long as tt,
+    >= 2, every value finite) at times tt, evaluated at tt = 0: mean(v) - slope mean(tt),
+    slope = sum(dt v) / sum(dt^2) with dt = tt - mean(tt) (sum(dt) = 0). Scalars, the times'
+    part once for every column: 0.5 s of 25-Hz rows per robot sample."""
     n = len(tt)
-    tm, vm = np.add.reduce(tt) / n, np.add.reduce(v, axis=0) / n  # = mean(), without its overhead
-    dt = tt - tm
-    var = float(dt @ dt)
-    slope = dt @ (v - vm) / var if var > 0 else np.zeros(v.shape[1])
-    return vm - slope * tm
-
-
-def line_prediction(t: np.ndarray, values: np.ndarray, t_eval: float) -> np.ndarray:
-    """Eq. S2: per column of values (N, k), the least-squares line through its finite rows
-    at times t (N,) s, evaluated at t_eval; NaN for a column with fewer than 2 finite rows."""
-    t = np.asarray(t, dtype=float)
-    values = np.asarray(values, dtype=float)
-    ok = np.isfinite(values)
-    if len(t) >= 2 and ok.all():  # every column at once: the common case, per robot sample
-        return _line_at_zero(t - t_eval, values)
-    out = np.full(values.shape[1], np.nan)
-    full = ok.all(axis=0) if len(t) >= 2 else np.zeros(values.shape[1], dtype=bool)
-    if full.any():  # before the heading is known: z and the cuff distance together
-        out[full] = _line_at_zero(t - t_eval, values[:, full])
-    for j in np.flatnonzero(~full):
-        okj = ok[:, j]
-        if okj.sum() < 2:
-            continue
-        out[j] = _line_at_zero(t[okj] - t_eval, values[okj, j:j + 1])[0]
+    tm = sum(tt) / n
+    dt = [x - tm for x in tt]
+    var = sum(map(mul, dt, dt))
+    sdt = sum(dt)
+    out = []
+    for v in columns:
+        vm = sum(v) / n
+        out.append(vm - (sum(map(mul, dt, v)) - vm * sdt) / var * tm if var > 0 else vm)
     return out
 
 
-def rope_directions(deflection: np.ndarray | None) -> np.ndarray:
-    """Unit directions (2, 3) outlet to cuff of the wrist and proximal ropes, from the
+def line_prediction(t, values, t_eval: float) -> list[float]:
+    """Eq. S2: per column of values (N rows of k; a list of rows or an (N, k) array), the
+    least-squares line through its finite rows at times t (N,) s, evaluated at t_eval; NaN
+    for a column with fewer than 2 finite rows."""
+    tt = [x - t_eval for x in _floats(t)]
+    columns = list(zip(*_floats(values)))
+    full = [j for j, col in enumerate(columns) if math.isfinite(sum(col))] if len(tt) >= 2 else []
+    out = [math.nan] * len(columns)
+    for j, v in zip(full, _lines_at_zero(tt, [columns[j] for j in full]) if full else ()):
+        out[j] = v  # every row finite: the common case, per robot sample
+    for j in set(range(len(columns))) - set(full):  # before the heading is known: x, y NaN
+        ok = [i for i, x in enumerate(columns[j]) if math.isfinite(x)]
+        if len(ok) >= 2:
+            out[j] = _lines_at_zero([tt[i] for i in ok], [[columns[j][i] for i in ok]])[0]
+    return out
+
+
+def rope_directions(deflection: np.ndarray | None) -> list[tuple[float, float, float]]:
+    """Unit directions (2 x 3) outlet to cuff of the wrist and proximal ropes, from the
     sample's deflection angles (2, 2) rad (``tracking.rope_geometry.direction_from_tilt``,
     in scalars: it runs per robot sample); straight down without them."""
     if deflection is None:
-        return np.stack([DOWN, DOWN])
+        return [(0.0, 0.0, -1.0), (0.0, 0.0, -1.0)]
     rows = []
     for alpha, beta in np.asarray(deflection, float).reshape(2, 2).tolist():
         tx, ty = math.tan(alpha), math.tan(beta)
         n = math.sqrt(tx * tx + ty * ty + 1.0)
         rows.append((tx / n, ty / n, -1.0 / n))
-    return np.array(rows)
+    return rows
 
 
-def slack_signatures(wrist: np.ndarray, proximal: np.ndarray, elbow: np.ndarray, u: np.ndarray) -> np.ndarray:
+def slack_signatures(wrist: np.ndarray, proximal: np.ndarray, elbow: np.ndarray, u) -> list[tuple[float, ...]]:
     """Eq. S3: how the robot's elbow (Eq. 13) and the cuff distance move per metre of excess
-    rope, (3, 4) (elbow x, y, z, cuff distance): rows wrist rope, proximal rope, both by the
-    same excess (``HYPOTHESES``). wrist, proximal,
-    elbow: (3,) m as the robot reports them; u: (2, 3) rope directions (``rope_directions``).
+    rope, 3 rows of 4 (elbow x, y, z, cuff distance): rows wrist rope, proximal rope, both by
+    the same excess (``HYPOTHESES``). wrist, proximal,
+    elbow: (3,) m as the robot reports them; u: 2 x 3 rope directions (``rope_directions``).
     l_p = |e - P| is the robot's own, d = |P - W|, f = (P - W)/d:
     de/dP = I + (l_p/d)(I - f f^T), de/dW = -(l_p/d)(I - f f^T); dd/dP = f^T, dd/dW = -f^T."""
-    (wx, wy, wz), (px, py, pz), (ex, ey, ez) = (np.asarray(v, float).tolist() for v in (wrist, proximal, elbow))
+    (wx, wy, wz), (px, py, pz), (ex, ey, ez) = (_floats(v) for v in (wrist, proximal, elbow))
     fx, fy, fz = px - wx, py - wy, pz - wz
     d = math.sqrt(fx * fx + fy * fy + fz * fz)
     fx, fy, fz = fx / d, fy / d, fz / d
     k = math.sqrt((ex - px) ** 2 + (ey - py) ** 2 + (ez - pz) ** 2) / d
-    (uwx, uwy, uwz), (upx, upy, upz) = np.asarray(u, float).tolist()
+    (uwx, uwy, uwz), (upx, upy, upz) = _floats(u) if isinstance(u, np.ndarray) else u
     fw, fp = fx * uwx + fy * uwy + fz * uwz, fx * upx + fy * upy + fz * upz  # f . u
     # (I - f f^T) u = u - f (f . u), per component (scalars: this runs per robot sample)
     a_w = (-k * (uwx - fx * fw), -k * (uwy - fy * fw), -k * (uwz - fz * fw), -fw)
     a_p = (upx + k * (upx - fx * fp), upy + k * (upy - fy * fp), upz + k * (upz - fz * fp), fp)
-    return np.array([a_w, a_p, [x + y for x, y in zip(a_w, a_p)]])
+    return [a_w, a_p, tuple(x + y for x, y in zip(a_w, a_p))]
 
 
-def slack_scores(residual: np.ndarray, sigma: np.ndarray, signatures: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Eq. S4-S5: per hypothesis (rows of signatures (H, k) m/m), the excess eps_h (m) that
+def slack_scores(residual, sigma, signatures) -> tuple[list[float], list[float]]:
+    """Eq. S4-S5: per hypothesis (rows of signatures, H x k, m/m), the excess eps_h (m) that
     explains the residual (k,) m best (the implied shoulder's x, y, z and the cuff
     distance's), weighted by its sd sigma (k,) m,
     and its score lambda_h (sd units; one-sided, slack only adds rope). NaN components of
     the residual (no heading) are left out."""
-    r, sd = np.asarray(residual, float).tolist(), np.asarray(sigma, float).tolist()
+    r, sd = _floats(residual), _floats(sigma)
+    rows = _floats(signatures) if isinstance(signatures, np.ndarray) else signatures
     seen = [j for j, x in enumerate(r) if math.isfinite(x)]
     if not seen:
-        return np.zeros(len(signatures)), np.zeros(len(signatures))
+        return [0.0] * len(rows), [0.0] * len(rows)
     y = [r[j] / sd[j] for j in seen]  # scalars: this runs per robot sample
     excess, score = [], []
-    for row in np.asarray(signatures, float).tolist():
+    for row in rows:
         aa = ay = 0.0
         for j, yj in zip(seen, y):
             a = row[j] / sd[j]
@@ -218,7 +229,7 @@ def slack_scores(residual: np.ndarray, sigma: np.ndarray, signatures: np.ndarray
         aa = max(aa, 1e-12)
         excess.append(ay / aa)
         score.append(ay / math.sqrt(aa))
-    return np.array(excess), np.array(score)
+    return excess, score
 
 
 @dataclass(frozen=True)
@@ -249,9 +260,10 @@ class ArmSlackParams:
 
 @dataclass
 class ArmSlackState:
-    """The reference: clean implied shoulders (t (n,), s (n, 3)), the clean residuals
-    behind the sd, the sd (3,) m, the running episode's start (None: none) and the last
-    test's excess (m) and score per hypothesis."""
+    """The reference: clean implied shoulders with their cuff distances (t: n times s, s: n
+    rows [x, y, z, d] m; lists: the line of Eq. S2 is fitted in scalars), the clean residuals
+    behind the sd (rows of 4, m), the sd (4,) m, the running episode's start (None: none)
+    and the last test's excess (m) and score per hypothesis (3 each)."""
 
     t: list = field(default_factory=list)
     s: list = field(default_factory=list)
@@ -259,8 +271,8 @@ class ArmSlackState:
     sigma: np.ndarray | None = None
     since_scale: int = 0
     episode_since: float | None = None
-    excess: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    score: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    excess: list = field(default_factory=lambda: [0.0] * 3)
+    score: list = field(default_factory=lambda: [0.0] * 3)
 
 
 class ArmSlackDetector:
@@ -284,7 +296,8 @@ class ArmSlackDetector:
         d = cuff_distance(wrist, proximal)
         if d < MIN_CUFF_DISTANCE_M:
             return False  # no ropes: a source reporting one point (e.g. optical, BROAD)
-        s = np.array([*implied_shoulder(elbow, x_A, l_A).tolist(), d])
+        s = implied_shoulder(elbow, x_A, l_A)
+        s.append(d)
         if st.episode_since is None and st.t and t - st.t[-1] > p.reference_s:
             self.reset()  # a gap of the streams (or a suspicious stretch), not slack: the reference is stale
             st = self.st
@@ -292,11 +305,11 @@ class ArmSlackDetector:
         residual = None
         if len(st.t) >= p.min_reference:
             t_ref = min(t, st.t[-1] + p.extrapolate_s)
-            residual = s - line_prediction(np.array(st.t), np.array(st.s), t_ref)
+            residual = [a - b for a, b in zip(s, line_prediction(st.t, st.s, t_ref))]
             sig = slack_signatures(wrist, proximal, elbow, rope_directions(deflection))
             st.excess, st.score = slack_scores(residual, st.sigma, sig)
             on = p.off_sd if st.episode_since is not None else p.on_sd
-            for eps, score, (ax, ay, az, _) in zip(st.excess.tolist(), st.score.tolist(), sig.tolist()):
+            for eps, score, (ax, ay, az, _) in zip(st.excess, st.score, sig):
                 shift = eps * math.sqrt(ax * ax + ay * ay + az * az)  # m the elbow moved (Eq. S6)
                 slack = slack or (score >= on and shift >= p.min_elbow_shift_m)
         if slack:
@@ -311,7 +324,7 @@ class ArmSlackDetector:
         if len(st.t) and t <= st.t[-1]:
             return False
         st.t.append(t)
-        st.s.append(s.tolist())  # rows as lists: one np.array call makes the (n, 4) of Eq. S2
+        st.s.append(s)
         while st.t[0] < t - p.reference_s:
             st.t.pop(0)
             st.s.pop(0)
@@ -319,7 +332,7 @@ class ArmSlackDetector:
             self._scale(residual)
         return False
 
-    def _scale(self, residual: np.ndarray) -> None:
+    def _scale(self, residual: list[float]) -> None:
         p, st = self.params, self.st
         st.residuals.append(residual)
         if len(st.residuals) > p.scale_history:
