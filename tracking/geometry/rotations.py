@@ -263,5 +263,8 @@ def quat_yaw(q) -> np.ndarray:
 
 
 def wrap_angle(a):
-    """Angle(s) rad wrapped into [-pi, pi)."""
+    """Angle(s) rad wrapped into [-pi, pi) (a Python float for a float: the trackers wrap
+    one per sample; Python's float modulo is numpy's, the same number)."""
+    if type(a) is float:
+        return (a + math.pi) % (2 * math.pi) - math.pi
     return (np.asarray(a, dtype=float) + np.pi) % (2 * np.pi) - np.pi

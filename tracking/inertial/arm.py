@@ -6,6 +6,8 @@ All functions broadcast over leading axes.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from tracking.geometry.rotations import quat_from_yaw, quat_mul, quat_rotate
@@ -69,12 +71,10 @@ def segment_quat_from_axes(x_A: np.ndarray, x_C: np.ndarray) -> np.ndarray | Non
     return quat_from_matrix(np.column_stack([x, y, z]))
 
 
-def pose_scalar(delta: float, q_IS, q_SA=None) -> tuple[np.ndarray, tuple[float, float, float]]:
+def pose_floats(delta: float, q_IS, q_SA=None) -> tuple[tuple[float, float, float, float], tuple[float, float, float]]:
     """Eq. 9-10 and x_A for ONE sample with Python floats (the tracker's per-sample hot
-    path; numpy's small-array overhead would dominate): returns (q_RA (4,), x_A in R)."""
-    import math
-
-    w, x, y, z = np.asarray(q_IS, dtype=float).tolist()
+    path; numpy's small-array overhead would dominate): returns (q_RA [w, x, y, z], x_A in R)."""
+    w, x, y, z = q_IS.tolist() if isinstance(q_IS, np.ndarray) else q_IS
     if q_SA is not None:
         a, b, c, d = np.asarray(q_SA, dtype=float).tolist()
         w, x, y, z = (w * a - x * b - y * c - z * d, w * b + x * a + y * d - z * c,
@@ -82,23 +82,25 @@ def pose_scalar(delta: float, q_IS, q_SA=None) -> tuple[np.ndarray, tuple[float,
     cz, sz = math.cos(0.5 * delta), math.sin(0.5 * delta)  # Eq. 9: [cz, 0, 0, sz]
     qw, qx, qy, qz = cz * w - sz * z, cz * x - sz * y, cz * y + sz * x, cz * z + sz * w  # Eq. 10
     x_A = (1.0 - 2.0 * (qy * qy + qz * qz), 2.0 * (qx * qy + qw * qz), 2.0 * (qx * qz - qw * qy))
-    return np.array([qw, qx, qy, qz]), x_A
+    return (qw, qx, qy, qz), x_A
+
+
+def pose_scalar(delta: float, q_IS, q_SA=None) -> tuple[np.ndarray, tuple[float, float, float]]:
+    """``pose_floats`` with q_RA as a (4,) array."""
+    q, x_A = pose_floats(delta, q_IS, q_SA)
+    return np.array(q), x_A
 
 
 def elbow_angle_scalar(x_A, x_C) -> float:
     """Eq. 11 for one sample with Python floats (x_C need not be normalised)."""
-    import math
-
     ax, ay, az = x_A
-    cx, cy, cz = np.asarray(x_C, dtype=float).tolist()
+    cx, cy, cz = x_C.tolist() if isinstance(x_C, np.ndarray) else x_C
     crx, cry, crz = ay * cz - az * cy, az * cx - ax * cz, ax * cy - ay * cx
     return math.atan2(math.sqrt(crx * crx + cry * cry + crz * crz), ax * cx + ay * cy + az * cz)
 
 
-def axis_in_R(delta: float | None, q_IS, q_SA=None) -> np.ndarray:
-    """x_A (3,) in R for one sample (Eq. 9-10); without a heading (delta None) only its
+def axis_in_R(delta: float | None, q_IS, q_SA=None) -> tuple[float, float, float]:
+    """x_A in R for one sample (Eq. 9-10), floats; without a heading (delta None) only its
     vertical component is known (the 6-D filter's inclination): x and y are NaN."""
-    x_A = np.array(pose_scalar(0.0 if delta is None else delta, q_IS, q_SA)[1])
-    if delta is None:
-        x_A[:2] = np.nan
-    return x_A
+    x_A = pose_floats(0.0 if delta is None else delta, q_IS, q_SA)[1]
+    return (math.nan, math.nan, x_A[2]) if delta is None else x_A

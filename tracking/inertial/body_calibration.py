@@ -128,11 +128,11 @@ class UpperArmLengthEstimator:
         """One state: elbow (3,) m and the unit humerus axis x_A (3 floats) in R."""
         if not self.active:
             return
-        d = elbow - self.nominal
+        d0, d1, d2 = (elbow - self.nominal).tolist()
         x, y, z = float(x_A[0]), float(x_A[1]), float(x_A[2])
-        proj = float(d[0]) * x + float(d[1]) * y + float(d[2]) * z  # Eq. 14
+        proj = d0 * x + d1 * y + d2 * z  # Eq. 14
         l_k = self.length_m
-        sx, sy, sz = float(d[0]) - l_k * x, float(d[1]) - l_k * y, float(d[2]) - l_k * z  # shoulder - n
+        sx, sy, sz = d0 - l_k * x, d1 - l_k * y, d2 - l_k * z  # shoulder - n
         self.st.window_length.append(proj)
         self.st.window_displacement.append(math.sqrt(sx * sx + sy * sy + sz * sz))
 

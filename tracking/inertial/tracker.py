@@ -233,6 +233,7 @@ class InertialTracker:
         self.windows: list[WindowResult] = []
         self.heading_uncertainty: float | None = None  # rad, of the latest state's offset (None: undefined)
         self._st = InertialState.empty(self.coeffs)
+        self._pose_cache: tuple | None = None  # (delta, quat, arm.pose_floats of them)
 
     @property
     def gaps(self) -> list[tuple[float, float, str]]:
@@ -294,8 +295,7 @@ class InertialTracker:
         t = s.t
         st = self._st
         fresh = st.quat is not None and t - st.t_imu <= self.config.lost_timeout_s  # the IMU's x_A for the slack test
-        slack = self.slack is not None and self.slack.check(
-            t, s, arm.axis_in_R(self._offset(t), st.quat, self.quat_SA) if fresh else None, self.body.length_m)
+        slack = self.slack is not None and self.slack.check(t, s, self._axis(t) if fresh else None, self.body.length_m)
         gap = st.t_good is not None and t - st.t_good > self.config.lost_timeout_s
         bridged = gap and bridgeable(t, st.t_good, st.robot.last_t, self.config.lost_timeout_s)
         st.t_rob = t
@@ -389,6 +389,22 @@ class InertialTracker:
         plus the bias drift C."""
         return self._st.rest.offset(self.heading.offset(t))
 
+    def _pose(self, delta: float) -> tuple[tuple[float, ...], tuple[float, float, float]]:
+        """Eq. 9-10 for the newest quaternion at the heading offset delta (rad), floats
+        (``arm.pose_floats``); the slack test and the state of one robot sample ask for the
+        same, computed once."""
+        c = self._pose_cache
+        if c is not None and c[0] == delta and c[1] is self._st.quat:
+            return c[2]
+        out = arm.pose_floats(delta, self._st.quat, self.quat_SA)
+        self._pose_cache = (delta, self._st.quat, out)
+        return out
+
+    def _axis(self, t: float) -> tuple[float, float, float]:
+        """x_A in R now for the slack test (``arm.axis_in_R``: x and y NaN without a heading)."""
+        delta = self._offset(t)
+        return arm.axis_in_R(None, self._st.quat, self.quat_SA) if delta is None else self._pose(delta)[1]
+
     def _publish(self, t: float, s: RobotSample | None, slack: bool = False) -> TrackingState:
         st = self._st
         flags = []
@@ -409,15 +425,17 @@ class InertialTracker:
         flags += st.rest.flags(sigma, self.params.rest)
         q_RA = x_A = shoulder = angle = None
         if delta is not None and not imu_lost and st.quat is not None:
-            q_RA, x_A = arm.pose_scalar(delta, st.quat, self.quat_SA)  # Eq. 9-10
+            q, x_A = self._pose(delta)  # Eq. 9-10
+            q_RA = np.array(q)
         elbow = hand = None
         if s is not None and not slack:
             elbow = s.elbow
             hand = s.wrist_cuff
             if x_A is not None:
                 l_A = self.body.length_m
-                shoulder = np.array([elbow[0] - x_A[0] * l_A, elbow[1] - x_A[1] * l_A, elbow[2] - x_A[2] * l_A])  # Eq. 12
-                angle = arm.elbow_angle_scalar(x_A, s.wrist_cuff - s.proximal_cuff)  # Eq. 11
+                (ex, ey, ez), (wx, wy, wz), (px, py, pz) = elbow.tolist(), hand.tolist(), s.proximal_cuff.tolist()
+                shoulder = np.array([ex - x_A[0] * l_A, ey - x_A[1] * l_A, ez - x_A[2] * l_A])  # Eq. 12
+                angle = arm.elbow_angle_scalar(x_A, (wx - px, wy - py, wz - pz))  # Eq. 11
         if shoulder is not None and self.heading.converged:
             self.body.add(elbow, x_A)
             self._n_est += 1
