@@ -109,6 +109,17 @@ def _ok3(v, limit: float) -> bool:
     return abs(x) <= limit and abs(y) <= limit and abs(z) <= limit
 
 
+def _ok_within(v, shapes: tuple[tuple[int, ...], ...], lo: float, hi: float) -> bool:
+    """``v`` is an ndarray of one of ``shapes`` with every value in [lo, hi] (the fast path
+    of the rope lengths and deflections: plain float comparisons, False for NaN and inf)."""
+    if type(v) is not np.ndarray or v.shape not in shapes:
+        return False
+    for x in v.ravel().tolist():
+        if not lo <= x <= hi:
+            return False
+    return True
+
+
 def sample_problem(sample: Sample, stream: str, n_joints: int | None = None) -> str | None:
     """None when the sample's values are plausible for its stream format, else a text naming
     the stream, the field, the value and the range. n_joints: ExoSample.joints length
@@ -119,8 +130,11 @@ def sample_problem(sample: Sample, stream: str, n_joints: int | None = None) -> 
         return (_vec_problem(stream, "gyr", sample.gyr, 3, GYRO_MAX_RAD_S, "rad/s")
                 or _vec_problem(stream, "acc", sample.acc, 3, ACC_MAX_M_S2, "m/s^2"))
     if isinstance(sample, RobotSample):
+        rope, defl = sample.rope_length, sample.deflection
         if (_ok3(sample.wrist_cuff, POSITION_MAX_M) and _ok3(sample.proximal_cuff, POSITION_MAX_M)
-                and _ok3(sample.elbow, POSITION_MAX_M) and sample.rope_length is None and sample.deflection is None):
+                and _ok3(sample.elbow, POSITION_MAX_M)
+                and (rope is None or _ok_within(rope, ((2,),), 0.0, ROPE_LENGTH_MAX_M))
+                and (defl is None or _ok_within(defl, ((2, 2), (4,)), -DEFLECTION_MAX_RAD, DEFLECTION_MAX_RAD))):
             return None
         p = (_vec_problem(stream, "wrist_cuff", sample.wrist_cuff, 3, POSITION_MAX_M, "m")
              or _vec_problem(stream, "proximal_cuff", sample.proximal_cuff, 3, POSITION_MAX_M, "m")
