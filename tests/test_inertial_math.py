@@ -158,3 +158,28 @@ def test_scalar_pose_equals_the_vectorised_equations():
         assert np.allclose(x_A, arm.segment_axis(ref), atol=1e-12)
         x_C = np.array([0.3, -0.4, 0.2])
         assert arm.elbow_angle_scalar(x_A, x_C) == pytest.approx(float(arm.elbow_angle(np.array(x_A), x_C)))
+
+
+def test_the_direct_sos_filter_is_scipys_sosfilt():
+    from scipy import signal
+
+    from tracking.inertial.joint_acceleration import butter_lowpass, sosfilt0
+
+    sos = butter_lowpass(0.5, 25.0, 5)
+    zi = signal.sosfilt_zi(sos)
+    x = np.random.default_rng(7).normal(size=(200, 3)).cumsum(axis=0)
+    np.testing.assert_array_equal(sosfilt0(sos, x, zi[:, :, None] * x[0]),
+                                  signal.sosfilt(sos, x, axis=0, zi=zi[:, :, None] * x[0])[0])
+    np.testing.assert_array_equal(sosfilt0(sos, x[::-1, 1], zi * x[-1, 1]),
+                                  signal.sosfilt(sos, x[::-1, 1], axis=0, zi=zi * x[-1, 1])[0])
+
+
+def test_detrend_columns_is_scipys_detrend():
+    from scipy import signal
+
+    from tracking.inertial.joint_acceleration import detrend_columns
+
+    x = np.random.default_rng(8).normal(size=(150, 4)) + np.linspace(0.0, 3.0, 150)[:, None]
+    for kind in ("linear", "constant"):
+        np.testing.assert_allclose(detrend_columns(x, kind), signal.detrend(x, axis=0, type=kind), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(detrend_columns(x[:2], "linear"), 0.0, atol=1e-12)  # two points: on their line

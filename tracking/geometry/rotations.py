@@ -174,6 +174,15 @@ def quat_conj(q) -> np.ndarray:
     return q * np.array([1.0, -1.0, -1.0, -1.0])
 
 
+def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b of arrays (..., 3) along the last axis (broadcast), component by component:
+    ``np.cross``'s products and differences (the same numbers) without its axis handling,
+    which costs more than the products on the heading windows' arrays."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
 def quat_rotate(q, v) -> np.ndarray:
     """q (x) v (x) q*: vectors v (..., 3) rotated by unit quaternions q (..., 4), broadcasting;
     equal to quat_to_matrix(q) @ v."""
@@ -181,8 +190,8 @@ def quat_rotate(q, v) -> np.ndarray:
     v = np.asarray(v, dtype=float)
     w = q[..., :1]
     u = q[..., 1:]
-    t = 2.0 * np.cross(u, v)
-    return v + w * t + np.cross(u, t)
+    t = 2.0 * cross3(u, v)
+    return v + w * t + cross3(u, t)
 
 
 _I3 = np.eye(3)

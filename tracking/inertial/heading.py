@@ -25,10 +25,9 @@ from dataclasses import dataclass, replace
 from enum import StrEnum
 
 import numpy as np
-from scipy.signal import detrend as scipy_detrend
 
 from tracking.geometry.rotations import wrap_angle
-from tracking.inertial.joint_acceleration import group_delay
+from tracking.inertial.joint_acceleration import detrend_columns, group_delay
 from tracking.inertial.motion import moving_subwindows
 
 TWO_PI = 2.0 * math.pi
@@ -358,8 +357,8 @@ class HeadingEstimator:
         tw, a, r = t[sel], a_I[sel], p_R[sel]
         if p.detrend != Detrend.NONE:
             kind = "constant" if p.detrend == Detrend.MEAN else "linear"  # scipy's names
-            a = scipy_detrend(a, axis=0, type=kind)
-            r = scipy_detrend(r, axis=0, type=kind)
+            a = detrend_columns(a, kind)
+            r = detrend_columns(r, kind)
         # reference time: the excitation-weighted centre of the window
         w = np.linalg.norm(a[:, :2], axis=1) * np.linalg.norm(r[:, :2], axis=1)
         t_ref = float(np.dot(w, tw) / w.sum()) if w.sum() > 0 else float(tw.mean())

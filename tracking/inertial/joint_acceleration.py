@@ -15,7 +15,12 @@ from functools import lru_cache
 import numpy as np
 from scipy import signal
 
-from tracking.geometry.rotations import quat_rotate
+from tracking.geometry.rotations import cross3, quat_rotate
+
+try:  # scipy's compiled second-order-section filter, without sosfilt's checks and axis moves
+    from scipy.signal._sosfilt import _sosfilt
+except ImportError:  # a scipy that moved it: the public function, same numbers
+    _sosfilt = None
 
 GRAVITY = 9.81  # m/s^2, Eq. 2
 
@@ -44,8 +49,38 @@ def lowpass(x: np.ndarray, fs_hz: float, cutoff_hz: float, order: int = 5, zero_
         return _sosfiltfilt(sos, zi, x, min(x.shape[0] - 1, 3 * (2 * len(sos) + 1)))
     x0 = x[: max(1, int(0.5 * fs_hz / cutoff_hz))].mean(axis=0)
     zi = zi[:, :, None] * x0[None, None, :] if x.ndim == 2 else zi * x0
-    y, _ = signal.sosfilt(sos, x, axis=0, zi=zi)
-    return y
+    return sosfilt0(sos, x, zi)
+
+
+def sosfilt0(sos: np.ndarray, x: np.ndarray, zi: np.ndarray) -> np.ndarray:
+    """``scipy.signal.sosfilt(sos, x, axis=0, zi=zi)[0]`` (the same numbers: scipy's compiled
+    filter), without the checks and axis moves that cost more than the filtering of a
+    heading window. x (N,) or (N, k); zi (n_sections, 2) or (n_sections, 2, k)."""
+    if _sosfilt is None or x.ndim > 2 or x.dtype != np.float64 or sos.dtype != np.float64:
+        return signal.sosfilt(sos, x, axis=0, zi=zi)[0]
+    y = np.array(x.T if x.ndim == 2 else x[None, :], dtype=float, order="C")  # (k, N), filtered in place
+    z = np.array(np.moveaxis(zi, 2, 0) if x.ndim == 2 else zi[None], dtype=float, order="C")  # (k, n_sections, 2)
+    _sosfilt(np.ascontiguousarray(sos), y, z)
+    return y.T if x.ndim == 2 else y[0]
+
+
+def detrend_columns(x: np.ndarray, kind: str = "linear") -> np.ndarray:
+    """``scipy.signal.detrend(x, axis=0, type=kind)`` ("constant" or "linear") for x (N,
+    k), N >= 2: the mean or the least-squares line of each column removed. The line's
+    design matrix is scipy's; its pseudo-inverse is cached per N (a heading window's length
+    recurs), so a window costs two small products instead of a least-squares solve."""
+    if kind == "constant":
+        return x - np.mean(x, axis=0, keepdims=True)
+    A, P = _line_basis(len(x))
+    return x - A @ (P @ x)
+
+
+@lru_cache(maxsize=64)
+def _line_basis(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """scipy's detrend design matrix (n, 2), columns [1..n] / n and ones, and its pseudo-inverse."""
+    A = np.ones((n, 2))
+    A[:, 0] = np.arange(1, n + 1, dtype=float) / n
+    return A, np.linalg.pinv(A)
 
 
 def _odd_extension(x: np.ndarray, n: int) -> np.ndarray:
@@ -62,18 +97,10 @@ def _sosfiltfilt(sos: np.ndarray, zi: np.ndarray, x: np.ndarray, padlen: int) ->
     every call, a quarter of a heading update)."""
     ext = _odd_extension(x, padlen)
     zi = zi.reshape((len(sos), 2) + (1,) * (x.ndim - 1))
-    y, _ = signal.sosfilt(sos, ext, axis=0, zi=zi * ext[:1])
-    y, _ = signal.sosfilt(sos, y[::-1], axis=0, zi=zi * y[-1:])
+    y = sosfilt0(sos, ext, zi * ext[:1])
+    y = sosfilt0(sos, y[::-1], zi * y[-1:])
     y = y[::-1]
     return y[padlen:-padlen] if padlen > 0 else y
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a x b along the last axis (broadcast), component by component (``np.cross``'s
-    products and differences without its axis handling)."""
-    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
-    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
 
 
 @lru_cache(maxsize=64)
@@ -102,7 +129,7 @@ def joint_specific_force(acc: np.ndarray, gyr: np.ndarray, gyr_dot: np.ndarray, 
     acc, gyr, gyr_dot: (N, 3); p_E: (3,) position of the joint relative to the sensor, m.
     """
     p_E = np.asarray(p_E, dtype=float)
-    return acc + _cross(gyr, _cross(gyr, p_E)) + _cross(gyr_dot, p_E)
+    return acc + cross3(gyr, cross3(gyr, p_E)) + cross3(gyr_dot, p_E)
 
 
 def joint_acceleration(quat_IA: np.ndarray, f_E: np.ndarray) -> np.ndarray:

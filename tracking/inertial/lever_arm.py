@@ -34,10 +34,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.signal import detrend as scipy_detrend
 
-from tracking.geometry.rotations import quat_rotate
-from tracking.inertial.joint_acceleration import GRAVITY
+from tracking.geometry.rotations import cross3, quat_rotate
+from tracking.inertial.joint_acceleration import GRAVITY, detrend_columns
 
 
 def joint_acceleration_basis(quat_IA: np.ndarray, acc: np.ndarray, gyr: np.ndarray,
@@ -52,7 +51,7 @@ def joint_acceleration_basis(quat_IA: np.ndarray, acc: np.ndarray, gyr: np.ndarr
         e = np.zeros(3)
         e[k] = 1.0
         e = np.broadcast_to(e, acc.shape)
-        G[:, :, k] = quat_rotate(quat_IA, np.cross(gyr, np.cross(gyr, e)) + np.cross(gyr_dot, e))
+        G[:, :, k] = quat_rotate(quat_IA, cross3(gyr, cross3(gyr, e)) + cross3(gyr_dot, e))
     return a0, G
 
 
@@ -176,7 +175,7 @@ class LeverArmEstimator:
         n = int(np.count_nonzero(sel))
         if n < 8:
             return False
-        x = scipy_detrend(np.concatenate([basis[sel], pdd[sel]], axis=1), axis=0, type="linear")
+        x = detrend_columns(np.concatenate([basis[sel], pdd[sel]], axis=1), "linear")
         return self.update(tr[sel], x[:, :3], x[:, 3:12].reshape(n, 3, 3), x[:, 12:], estimate + rate * (tr[sel] - t_ref))
 
     def summary(self) -> dict:
