@@ -164,3 +164,21 @@ def test_the_game_leaves_cycles_spoiled_by_slack_unjudged_and_says_why(tmp_path)
     assert spoiled and all(c["verdict"] == "unjudged" and "(why: robot rope slack)" in c["reason"] for c in spoiled)
     judged = [c for c in cycles if c["verdict"] != "unjudged" and c["truth_label"] in ("proper", "compensatory")]
     assert len(judged) >= 4 and all(c["verdict"] == c["truth_label"] for c in judged)
+
+
+def test_no_score_exceeds_the_normalised_residual():
+    from tracking.inertial.slack import could_score
+
+    x_A, e, p, w, defl = _arm(0.9)
+    sig = slack_signatures(w, p, e, rope_directions(defl))
+    sigma = np.array([0.004, 0.006, 0.003, 0.005])
+    rng = np.random.default_rng(2)
+    for _ in range(200):
+        r = rng.normal(size=4) * sigma * rng.uniform(0.5, 8.0)
+        if rng.uniform() < 0.3:
+            r[:2] = np.nan  # no heading yet
+        _, score = slack_scores(r, sigma, sig)
+        for on in (3.0, 5.0):
+            if max(score) >= on:
+                assert could_score(r, sigma, on)
+    assert not could_score([0.0, 0.0, 0.01, 0.0], sigma, 5.0) and could_score([0.0, 0.0, 0.02, 0.0], sigma, 5.0)

@@ -232,6 +232,18 @@ def slack_scores(residual, sigma, signatures) -> tuple[list[float], list[float]]
     return excess, score
 
 
+def could_score(residual, sigma, on: float) -> bool:
+    """Whether any hypothesis can score ``on`` (sd units) on this residual (k,) m with sds
+    sigma (k,) m: every score of Eq. S5 is a unit vector's dot product with y = residual /
+    sigma, so none exceeds |y| (Cauchy-Schwarz); a residual smaller than that in norm (the
+    common case) needs no scores. NaN components (no heading) are left out, as there."""
+    yy = 0.0
+    for r, sd in zip(_floats(residual), _floats(sigma)):
+        if math.isfinite(r):
+            yy += (r / sd) ** 2
+    return yy >= on * on * (1.0 - 1e-9)  # the margin: the scores' own rounding
+
+
 @dataclass(frozen=True)
 class ArmSlackParams:
     """reference_s: s of clean implied shoulders behind the reference line (Eq. S2);
@@ -263,7 +275,8 @@ class ArmSlackState:
     """The reference: clean implied shoulders with their cuff distances (t: n times s, s: n
     rows [x, y, z, d] m; lists: the line of Eq. S2 is fitted in scalars), the clean residuals
     behind the sd (rows of 4, m), the sd (4,) m, the running episode's start (None: none)
-    and the last test's excess (m) and score per hypothesis (3 each)."""
+    and the excess (m) and score per hypothesis (3 each) of the last test whose residual
+    could score (``could_score``)."""
 
     t: list = field(default_factory=list)
     s: list = field(default_factory=list)
@@ -306,12 +319,13 @@ class ArmSlackDetector:
         if len(st.t) >= p.min_reference:
             t_ref = min(t, st.t[-1] + p.extrapolate_s)
             residual = [a - b for a, b in zip(s, line_prediction(st.t, st.s, t_ref))]
-            sig = slack_signatures(wrist, proximal, elbow, rope_directions(deflection))
-            st.excess, st.score = slack_scores(residual, st.sigma, sig)
             on = p.off_sd if st.episode_since is not None else p.on_sd
-            for eps, score, (ax, ay, az, _) in zip(st.excess, st.score, sig):
-                shift = eps * math.sqrt(ax * ax + ay * ay + az * az)  # m the elbow moved (Eq. S6)
-                slack = slack or (score >= on and shift >= p.min_elbow_shift_m)
+            if could_score(residual, st.sigma, on):
+                sig = slack_signatures(wrist, proximal, elbow, rope_directions(deflection))
+                st.excess, st.score = slack_scores(residual, st.sigma, sig)
+                for eps, score, (ax, ay, az, _) in zip(st.excess, st.score, sig):
+                    shift = eps * math.sqrt(ax * ax + ay * ay + az * az)  # m the elbow moved (Eq. S6)
+                    slack = slack or (score >= on and shift >= p.min_elbow_shift_m)
         if slack:
             if st.episode_since is None:
                 st.episode_since = t
