@@ -228,3 +228,27 @@ def test_stream_state_and_sync_mode_keep_their_strings():
 def test_an_unknown_sync_mode_is_refused(exo):
     with pytest.raises(ValueError, match=r"sync: expected one of \['hold', 'extrapolate'\], got 'later'"):
         make_tracker(exo.info, sync="later")
+
+
+def test_a_state_published_in_one_step_is_the_dataclass_state():
+    import dataclasses
+    import pickle
+
+    from tracking.state import OK, TrackingState
+
+    values = dict(t=1.5, shoulder=np.array([0.1, 0.2, 0.3]), elbow=np.zeros(3), hand=np.ones(3),
+                  nominal_shoulder=None, upper_arm_quat=np.array([1.0, 0.0, 0.0, 0.0]), elbow_angle=0.4,
+                  gh_angles=None, heading_offset=-0.2, status=OK, flags=("at_rest",), flag_details=(),
+                  convergence=1.0, body_calibration=None)
+    fast, slow = TrackingState.publish(**values), TrackingState(**values)
+    assert type(fast) is TrackingState and vars(fast).keys() == vars(slow).keys()
+    for f in dataclasses.fields(TrackingState):
+        assert getattr(fast, f.name) is getattr(slow, f.name)
+    assert fast.usable and fast.shoulder_displacement is None
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        fast.t = 2.0
+    assert dataclasses.replace(fast, t=3.0).t == 3.0 and pickle.loads(pickle.dumps(fast)).elbow_angle == 0.4
+    with pytest.raises(TypeError, match="missing \\['gh_angles'\\]"):
+        TrackingState.publish(**{k: v for k, v in values.items() if k != "gh_angles"})
+    with pytest.raises(TypeError, match="unknown \\['heading'\\]"):
+        TrackingState.publish(**values, heading=0.0)

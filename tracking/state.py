@@ -7,7 +7,7 @@ Ground truth, when a simulation has it, travels beside the state, never inside i
 from __future__ import annotations
 
 import importlib
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Protocol
 
 import numpy as np
@@ -104,6 +104,19 @@ class TrackingState:
     convergence: float = 0.0  # 0..1 progress towards OK, for the calibration scene
     body_calibration: BodyCalibration | None = None
 
+    @classmethod
+    def publish(cls, **fields) -> "TrackingState":
+        """``TrackingState(**fields)`` with every field given by name, built in one step: the
+        frozen dataclass sets its 14 fields one ``object.__setattr__`` at a time, which costs
+        more than the rest of a state's construction at a tracker's 25-100 states a second.
+        Unknown or missing names raise TypeError, as the constructor would."""
+        if fields.keys() != _STATE_FIELDS:
+            missing, unknown = sorted(_STATE_FIELDS - fields.keys()), sorted(fields.keys() - _STATE_FIELDS)
+            raise TypeError(f"TrackingState.publish: every field by name, missing {missing}, unknown {unknown}")
+        out = object.__new__(cls)
+        out.__dict__.update(fields)
+        return out
+
     @property
     def shoulder_displacement(self) -> float | None:
         """Distance of the estimated shoulder from the nominal position, m."""
@@ -121,6 +134,9 @@ class TrackingState:
         ("invalid sensor sample rejected: imu: gyr = 1e+300 rad/s, expected ...")."""
         details = dict(self.flag_details)
         return [FLAG_MESSAGES.get(f, f) + (f": {details[f]}" if f in details else "") for f in self.flags]
+
+
+_STATE_FIELDS = frozenset(f.name for f in fields(TrackingState))
 
 
 class Tracker(Protocol):

@@ -449,11 +449,10 @@ class InertialTracker:
             status = OK
         else:
             status = CONVERGING
-        out = TrackingState(t=t, shoulder=shoulder, elbow=elbow, hand=hand, nominal_shoulder=self.nominal_shoulder,
-                            upper_arm_quat=q_RA, elbow_angle=angle, heading_offset=delta, status=status,
-                            flags=tuple(flags), flag_details=self.guard.details(flags),
-                            convergence=self.heading.convergence,
-                            body_calibration=self.body_calibration)
+        out = TrackingState.publish(t=t, shoulder=shoulder, elbow=elbow, hand=hand, nominal_shoulder=self.nominal_shoulder,
+                                    upper_arm_quat=q_RA, elbow_angle=angle, gh_angles=None, heading_offset=delta,
+                                    status=status, flags=tuple(flags), flag_details=self.guard.details(flags),
+                                    convergence=self.heading.convergence, body_calibration=self.body_calibration)
         self.state = out
         st.t_pub = t
         if self.diag is not None:
