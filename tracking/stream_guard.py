@@ -125,8 +125,12 @@ def sample_problem(sample: Sample, stream: str, n_joints: int | None = None) -> 
     the stream, the field, the value and the range. n_joints: ExoSample.joints length
     (the source's ``exo_joints``), None for any."""
     if isinstance(sample, ImuSample):
-        if _ok3(sample.gyr, GYRO_MAX_RAD_S) and _ok3(sample.acc, ACC_MAX_M_S2):
-            return None
+        g, a = sample.gyr, sample.acc
+        if type(g) is np.ndarray and type(a) is np.ndarray and g.shape == a.shape == (3,):
+            (gx, gy, gz), (ax, ay, az) = g.tolist(), a.tolist()  # the fast path, inline: every IMU sample
+            if (abs(gx) <= GYRO_MAX_RAD_S and abs(gy) <= GYRO_MAX_RAD_S and abs(gz) <= GYRO_MAX_RAD_S
+                    and abs(ax) <= ACC_MAX_M_S2 and abs(ay) <= ACC_MAX_M_S2 and abs(az) <= ACC_MAX_M_S2):
+                return None
         return (_vec_problem(stream, "gyr", sample.gyr, 3, GYRO_MAX_RAD_S, "rad/s")
                 or _vec_problem(stream, "acc", sample.acc, 3, ACC_MAX_M_S2, "m/s^2"))
     if isinstance(sample, RobotSample):
@@ -284,7 +288,7 @@ class StreamGuard:
     # -- admission ------------------------------------------------------------------------
     def admit(self, sample: Sample) -> Admission:
         """Decide about one sample (call once per sample, in arrival order)."""
-        key = stream_key(sample)
+        key = sample.stream if type(sample) is not CameraFrame else stream_key(sample)
         t = sample.t
         if key in self._pending and t == t:
             self._apply_identities(key, t)

@@ -267,24 +267,32 @@ class InertialTracker:
 
     def _push_imu(self, t: float, gyr: np.ndarray, acc: np.ndarray) -> TrackingState | None:
         st = self._st
-        if st.t_imu is not None and t - st.t_imu > self.config.lost_timeout_s:
-            self._after_imu_gap(t, t - st.t_imu, acc)
-        elif st.t_imu is not None:
-            # samples missed since the last one (refused by the guard, dropped on the way):
-            # the filter steps a fixed period per update, so their rotation is integrated at
-            # this sample's rate instead of lost (a tenth of the samples refused would lose a
-            # tenth of every turn: the heading, and with it the shoulder, off)
-            for _ in range(int(round((t - st.t_imu) * self.coeffs.fs_imu)) - 1):
-                self.orientation.update(gyr, acc)
-        self.orientation.update(gyr, acc)
-        q = self.orientation.get_quat()
-        if st.rest.drift.active and st.t_imu is not None:
-            st.rest.drift.update(t - st.t_imu, q, self.orientation.bias)
-        i = st.imu.append_row(t)
-        st.imu.data["gyr"][i] = gyr
-        st.imu.data["acc"][i] = acc
-        st.imu.data["quat"][i] = q
-        st.imu.data["drift"][i] = st.rest.drift.value
+        last = st.t_imu
+        orientation = self.orientation
+        if last is not None:
+            if t - last > self.config.lost_timeout_s:
+                self._after_imu_gap(t, t - last, acc)
+            else:
+                # samples missed since the last one (refused by the guard, dropped on the way):
+                # the filter steps a fixed period per update, so their rotation is integrated at
+                # this sample's rate instead of lost (a tenth of the samples refused would lose a
+                # tenth of every turn: the heading, and with it the shoulder, off)
+                missed = round((t - last) * self.coeffs.fs_imu) - 1
+                while missed > 0:
+                    orientation.update(gyr, acc)
+                    missed -= 1
+        orientation.update(gyr, acc)
+        q = orientation.get_quat()
+        drift = st.rest.drift
+        if drift.active and last is not None:
+            drift.update(t - last, q, orientation.bias)
+        buf = st.imu
+        i = buf.append_row(t)
+        data = buf.data
+        data["gyr"][i] = gyr
+        data["acc"][i] = acc
+        data["quat"][i] = q
+        data["drift"][i] = drift.value
         st.quat = q
         st.t_imu = t
         if st.t_rob is not None and self.guard.silent("robot", t) and t - st.t_pub >= self.coeffs.publish_period_s:
