@@ -78,11 +78,13 @@ def arm_at_rest(gyr: np.ndarray, elbow: np.ndarray, params: RestParams, resting:
     if len(gyr) < 2 or len(elbow) < 2:
         return False
     k = params.release if resting else 1.0
-    rms = math.sqrt(float(np.mean(np.sum(gyr * gyr, axis=1))))
+    # sums / counts: np.mean's arithmetic without its wrapper (this runs every 0.2 s)
+    rms = math.sqrt(float(np.add.reduce(np.add.reduce(gyr * gyr, axis=1))) / len(gyr))
     if rms >= k * math.radians(params.gyr_dps):
         return False
     h = len(elbow) // 2
-    moved = float(np.linalg.norm(elbow[h:].mean(axis=0) - elbow[:h].mean(axis=0)))
+    (x1, y1, z1), (x0, y0, z0) = (np.add.reduce(elbow[h:]) / (len(elbow) - h)).tolist(), (np.add.reduce(elbow[:h]) / h).tolist()
+    moved = math.sqrt((x1 - x0) ** 2 + (y1 - y0) ** 2 + (z1 - z0) ** 2)
     return moved < k * params.elbow_speed * 0.5 * params.window_s
 
 
