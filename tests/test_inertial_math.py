@@ -183,3 +183,17 @@ def test_detrend_columns_is_scipys_detrend():
     for kind in ("linear", "constant"):
         np.testing.assert_allclose(detrend_columns(x, kind), signal.detrend(x, axis=0, type=kind), rtol=0, atol=1e-12)
     np.testing.assert_allclose(detrend_columns(x[:2], "linear"), 0.0, atol=1e-12)  # two points: on their line
+
+
+def test_gradient0_is_numpys_gradient():
+    from tracking.inertial.joint_acceleration import gradient0
+
+    rng = np.random.default_rng(9)
+    f = rng.normal(size=(40, 3)).cumsum(axis=0)
+    t_jittered = np.cumsum(rng.uniform(0.03, 0.05, size=40))
+    for spacing in (0.01, t_jittered, np.arange(40) * 0.04):  # the last: equal steps, numpy's scalar case
+        np.testing.assert_array_equal(gradient0(f, spacing), np.gradient(f, spacing, axis=0))
+        np.testing.assert_array_equal(gradient0(f[:, 0], spacing), np.gradient(f[:, 0], spacing))
+    np.testing.assert_array_equal(gradient0(f[:2], 0.01), np.gradient(f[:2], 0.01, axis=0))
+    with pytest.raises(ValueError, match="at least 2"):
+        gradient0(f[:1], 0.01)

@@ -119,7 +119,37 @@ def angular_acceleration(gyr: np.ndarray, fs_hz: float, cutoff_hz: float = 2.5, 
     ``cutoff_hz`` (so it stays in phase with the specific force of Eq. 1), then central
     differences. gyr (N, 3) rad/s sampled at fs_hz -> (N, 3) rad/s^2."""
     w = lowpass(gyr, fs_hz, cutoff_hz, order, zero_phase=True)
-    return np.gradient(w, 1.0 / fs_hz, axis=0)
+    return gradient0(w, 1.0 / fs_hz)
+
+
+def gradient0(f: np.ndarray, spacing) -> np.ndarray:
+    """``np.gradient(f, spacing, axis=0)`` (central differences, one-sided at the ends) with
+    numpy's arithmetic, the same numbers, without its argument handling (a tenth of a heading
+    window's cost). f (N, ...) with N >= 2; spacing: the sample period (s) or the times (N,)
+    (equal steps are taken as one period, as numpy does)."""
+    f = np.asarray(f, dtype=float)
+    if len(f) < 2:
+        raise ValueError(f"gradient0: at least 2 samples are required, got {len(f)}")
+    dx = spacing
+    if np.ndim(spacing) == 1:
+        dx = np.diff(np.asarray(spacing, dtype=float))
+        if (dx == dx[0]).all():
+            dx = dx[0]
+    out = np.empty_like(f)
+    if np.ndim(dx) == 0:
+        out[1:-1] = (f[2:] - f[:-2]) / (2. * dx)
+        d0 = dn = dx
+    else:
+        dx1, dx2 = dx[:-1], dx[1:]
+        shape = (-1,) + (1,) * (f.ndim - 1)
+        a = (-(dx2) / (dx1 * (dx1 + dx2))).reshape(shape)
+        b = ((dx2 - dx1) / (dx1 * dx2)).reshape(shape)
+        c = (dx1 / (dx2 * (dx1 + dx2))).reshape(shape)
+        out[1:-1] = a * f[:-2] + b * f[1:-1] + c * f[2:]
+        d0, dn = dx[0], dx[-1]
+    out[0] = (f[1] - f[0]) / d0
+    out[-1] = (f[-1] - f[-2]) / dn
+    return out
 
 
 def joint_specific_force(acc: np.ndarray, gyr: np.ndarray, gyr_dot: np.ndarray, p_E: np.ndarray) -> np.ndarray:
@@ -144,5 +174,4 @@ def second_derivative(t: np.ndarray, p: np.ndarray) -> np.ndarray:
     """Second time derivative of positions p (N, 3) sampled at times t (N,), by central
     differences on the actual time vector (the robot's samples need not be equidistant)."""
     t = np.asarray(t, dtype=float)
-    v = np.gradient(p, t, axis=0)
-    return np.gradient(v, t, axis=0)
+    return gradient0(gradient0(p, t), t)
