@@ -182,3 +182,12 @@ def test_no_score_exceeds_the_normalised_residual():
             if max(score) >= on:
                 assert could_score(r, sigma, on)
     assert not could_score([0.0, 0.0, 0.01, 0.0], sigma, 5.0) and could_score([0.0, 0.0, 0.02, 0.0], sigma, 5.0)
+
+
+def test_the_detectors_median_is_numpys():
+    from tracking.inertial.slack import median
+
+    rng = np.random.default_rng(3)
+    for n in (1, 2, 7, 124, 125):
+        v = rng.normal(size=n) * 0.01
+        assert median(v.tolist()) == np.median(v)

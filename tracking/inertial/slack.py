@@ -34,6 +34,15 @@ def cuff_distance(wrist_cuff: np.ndarray, proximal_cuff: np.ndarray) -> float:
     return math.sqrt(dx * dx + dy * dy + dz * dz)
 
 
+def median(values: list[float]) -> float:
+    """The median of finite floats (np.median's value: the middle one, or the mean of the
+    two middle ones), in Python: the detectors' robust scales take it of 125 values every 25
+    robot samples, where numpy's wrapper costs more than the sorting."""
+    v = sorted(values)
+    h = len(v) // 2
+    return v[h] if len(v) % 2 else (v[h - 1] + v[h]) / 2.0
+
+
 class RopeSlackDetector:
     """``check(t, wrist_cuff, proximal_cuff)`` -> True when the sample is slack (reject it)."""
 
@@ -62,9 +71,9 @@ class RopeSlackDetector:
         self._n += 1
         self._since += 1
         if self._n >= self.min_samples and (self.median is None or self._since >= self.every):
-            d = self._d[:min(self._n, len(self._d))]
-            self.median = float(np.median(d))
-            sigma = 1.4826 * float(np.median(np.abs(d - self.median)))
+            d = self._d[:min(self._n, len(self._d))].tolist()
+            self.median = median(d)
+            sigma = 1.4826 * median([abs(x - self.median) for x in d])
             self.threshold = max(self.tolerance_m, self.n_sigma * sigma)
             self._since = 0
 
@@ -162,10 +171,12 @@ def line_prediction(t, values, t_eval: float) -> list[float]:
     for a column with fewer than 2 finite rows."""
     tt = [x - t_eval for x in _floats(t)]
     columns = list(zip(*_floats(values)))
+    if len(tt) >= 2 and math.isfinite(sum(map(sum, columns))):
+        return _lines_at_zero(tt, columns)  # every row finite: the common case, per robot sample
     full = [j for j, col in enumerate(columns) if math.isfinite(sum(col))] if len(tt) >= 2 else []
     out = [math.nan] * len(columns)
     for j, v in zip(full, _lines_at_zero(tt, [columns[j] for j in full]) if full else ()):
-        out[j] = v  # every row finite: the common case, per robot sample
+        out[j] = v
     for j in set(range(len(columns))) - set(full):  # before the heading is known: x, y NaN
         ok = [i for i, x in enumerate(columns[j]) if math.isfinite(x)]
         if len(ok) >= 2:
@@ -353,17 +364,11 @@ class ArmSlackDetector:
             st.residuals.pop(0)
         st.since_scale += 1
         if st.since_scale >= p.scale_every and len(st.residuals) >= p.scale_every:
-            r = np.array(st.residuals)
-            finite = np.isfinite(r)
-            seen = finite.sum(axis=0) >= p.scale_every  # x, y: once the heading is known
-            full = finite.all(axis=0)  # columns without gaps: their medians at once
-            if full.any():
-                c = r[:, full]
-                med = np.median(c, axis=0)
-                st.sigma[full] = np.maximum(1.4826 * np.median(np.abs(c - med), axis=0), p.sigma_floor_m)
-            for j in np.flatnonzero(seen & ~full):
-                c = r[np.isfinite(r[:, j]), j]
-                st.sigma[j] = max(1.4826 * float(np.median(np.abs(c - np.median(c)))), p.sigma_floor_m)
+            for j, column in enumerate(zip(*st.residuals)):
+                c = [x for x in column if math.isfinite(x)]
+                if len(c) >= p.scale_every:  # x, y: once the heading is known
+                    m = median(c)
+                    st.sigma[j] = max(1.4826 * median([abs(x - m) for x in c]), p.sigma_floor_m)
             st.since_scale = 0
 
 
