@@ -10,7 +10,8 @@
   ``--quick``); ``tracker_x_realtime_cpu``: the same in the process's CPU time (on a shared
   machine the wall clock counts other jobs' time too). ``tracker_us_per_imu_sample``,
   ``tracker_us_per_robot_sample``: the same session's time per sample of each stream (the
-  stream guard included), and of the robot's the rope-slack test
+  stream guard included; the IMU samples' VQF updates run in one batch at the next robot
+  sample, so they count there), and of the robot's the rope-slack test
   (``tracker_slack_us_per_robot_sample``) and the heading updates amortised
   (``tracker_heading_us_per_robot_sample``).
 """

@@ -197,3 +197,35 @@ def test_gradient0_is_numpys_gradient():
     np.testing.assert_array_equal(gradient0(f[:2], 0.01), np.gradient(f[:2], 0.01, axis=0))
     with pytest.raises(ValueError, match="at least 2"):
         gradient0(f[:1], 0.01)
+
+
+def test_rows_appended_at_once_are_those_appended_one_by_one():
+    one, many = (SampleBuffer(10, {"v": (2,)}) for _ in range(2))
+    t = np.arange(47) * 0.01
+    for k in range(47):
+        one.data["v"][one.append_row(t[k])] = [k, -k]
+    for lo, hi in ((0, 3), (3, 12), (12, 13), (13, 23), (23, 33), (33, 43), (43, 47)):
+        many.data["v"][many.append_rows(t[lo:hi])] = np.column_stack([np.arange(lo, hi), -np.arange(lo, hi)])
+        assert len(many) == min(hi, 10)
+    for t0 in (0.0, 0.4, 0.455):
+        (ta, va), (tb, vb) = one.since(t0), many.since(t0)
+        np.testing.assert_array_equal(ta, tb)
+        np.testing.assert_array_equal(va["v"], vb["v"])
+    with pytest.raises(ValueError, match="capacity 10"):
+        many.append_rows(np.zeros(11))
+
+
+def test_the_orientation_batch_is_one_update_at_a_time():
+    from tracking.inertial.orientation import OrientationFilter
+
+    rng = np.random.default_rng(11)
+    gyr = rng.normal(scale=0.5, size=(300, 3))
+    acc = rng.normal(scale=0.5, size=(300, 3)) + [0.0, 0.0, 9.81]
+    one, many = OrientationFilter(100.0), OrientationFilter(100.0)
+    q1 = []
+    for g, a in zip(gyr, acc):
+        one.update(g, a)
+        q1.append((one.get_quat(), one.bias))
+    batches = [many.update_batch(gyr[k:k + 7], acc[k:k + 7]) for k in range(0, 300, 7)]
+    np.testing.assert_array_equal(np.concatenate([q for q, _ in batches]), [q for q, _ in q1])
+    np.testing.assert_array_equal(np.concatenate([b for _, b in batches]), [b for _, b in q1])

@@ -43,6 +43,27 @@ class SampleBuffer:
             self.start = self.n - self.capacity
         return i
 
+    def append_rows(self, t: np.ndarray) -> slice:
+        """Reserve the next len(t) rows (at most ``capacity``) for times t and return their
+        slice (write fields there): what len(t) ``append_row`` calls leave, in one step."""
+        k = len(t)
+        if k > self.capacity:
+            raise ValueError(f"SampleBuffer: {k} rows at once, capacity {self.capacity}")
+        if self.n + k > len(self.t):
+            keep = self.capacity - k  # with the k new rows, the newest ``capacity``
+            lo = self.n - keep
+            self.t[:keep] = self.t[lo:self.n]
+            for arr in self.data.values():
+                arr[:keep] = arr[lo:self.n]
+            self.n = keep
+            self.start = 0
+        i = self.n
+        self.t[i:i + k] = t
+        self.n += k
+        if self.n - self.start > self.capacity:
+            self.start = self.n - self.capacity
+        return slice(i, i + k)
+
     @property
     def last_t(self) -> float | None:
         return float(self.t[self.n - 1]) if self.n > self.start else None

@@ -33,6 +33,12 @@ class OrientationFilter:
         self.update = self._vqf.update  # (gyr (3,), acc (3,)) -> None; hot path, no wrapper
         self.get_quat = self._vqf.getQuat6D
 
+    def update_batch(self, gyr: np.ndarray, acc: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``update`` for each row of gyr, acc (N, 3) in turn, in one call (VQF's updateBatch:
+        the same numbers): the quaternion (N, 4) and the bias estimate (N, 3) after each."""
+        out = self._vqf.updateBatch(np.ascontiguousarray(gyr, dtype=float), np.ascontiguousarray(acc, dtype=float))
+        return out["quat6D"], out["bias"]
+
     @property
     def quat(self) -> np.ndarray:
         return self._vqf.getQuat6D()

@@ -3,7 +3,8 @@
 Every sample passes the session's stream guard first (``tracking.stream_guard``:
 plausibility, time stamps, device identity, stream loss); the tracker sees only what it
 admits. Per IMU sample (100 Hz): one VQF 6-D update, append gyroscope, accelerometer and
-quaternion to a ring buffer. Per robot sample (25 Hz): append the elbow to a ring
+quaternion to a ring buffer (queued, and run in one VQF batch when anything reads them: the
+next robot sample, a state, a gap; the same numbers). Per robot sample (25 Hz): append the elbow to a ring
 buffer, and publish one ``TrackingState`` (Eq. 9-12 with the heading offset valid at that
 moment). Every ``step_s`` (5 s) the heading estimator processes the window in one
 vectorised batch (Eq. 1-8). So the tracker publishes at the robot's rate; while the robot
@@ -234,6 +235,7 @@ class InertialTracker:
         self.heading_uncertainty: float | None = None  # rad, of the latest state's offset (None: undefined)
         self._st = InertialState.empty(self.coeffs)
         self._pose_cache: tuple | None = None  # (delta, quat, arm.pose_floats of them)
+        self._imu_queue: list[tuple] = []  # admitted IMU samples not yet processed: (t, gyr, acc, dt or None, missed)
 
     @property
     def gaps(self) -> list[tuple[float, float, str]]:
@@ -259,6 +261,7 @@ class InertialTracker:
     def _restart(self) -> None:
         """Forget everything time-dependent (a confirmed clock jump): the state, the
         orientation (its bias kept), the slack detector's reference, the heading."""
+        self._process_imu()  # the samples of the old clock first
         self._st = InertialState.empty(self.coeffs, reestimating=True)
         self.orientation.reset(keep_bias=True)
         if self.slack is not None:
@@ -266,40 +269,64 @@ class InertialTracker:
         self.heading.reset()
 
     def _push_imu(self, t: float, gyr: np.ndarray, acc: np.ndarray) -> TrackingState | None:
+        """Queue an admitted IMU sample (``_process_imu`` runs the queue when anything reads
+        the orientation or the buffers: the next robot sample, a state, a gap)."""
         st = self._st
         last = st.t_imu
-        orientation = self.orientation
+        missed = 0
         if last is not None:
             if t - last > self.config.lost_timeout_s:
+                self._process_imu()
                 self._after_imu_gap(t, t - last, acc)
             else:
                 # samples missed since the last one (refused by the guard, dropped on the way):
                 # the filter steps a fixed period per update, so their rotation is integrated at
                 # this sample's rate instead of lost (a tenth of the samples refused would lose a
                 # tenth of every turn: the heading, and with it the shoulder, off)
-                missed = round((t - last) * self.coeffs.fs_imu) - 1
-                while missed > 0:
-                    orientation.update(gyr, acc)
-                    missed -= 1
-        orientation.update(gyr, acc)
-        q = orientation.get_quat()
-        drift = st.rest.drift
-        if drift.active and last is not None:
-            drift.update(t - last, q, orientation.bias)
-        buf = st.imu
-        i = buf.append_row(t)
-        data = buf.data
-        data["gyr"][i] = gyr
-        data["acc"][i] = acc
-        data["quat"][i] = q
-        data["drift"][i] = drift.value
-        st.quat = q
+                missed = max(round((t - last) * self.coeffs.fs_imu) - 1, 0)
+        self._imu_queue.append((t, gyr, acc, None if last is None else t - last, missed))
         st.t_imu = t
         if st.t_rob is not None and self.guard.silent("robot", t) and t - st.t_pub >= self.coeffs.publish_period_s:
+            self._process_imu()
             return self._publish(t, None)
         return None
 
+    def _process_imu(self) -> None:
+        """The queued IMU samples through the orientation filter in one VQF batch (the same
+        numbers as one update at a time; a missed sample's rotation is integrated with the
+        next sample's values), the bias drift C integrated per sample, and all into the
+        buffer. A game frame brings a few samples: the per-sample Python around VQF's update
+        (its quaternion, four row writes) is what this saves."""
+        queue = self._imu_queue
+        if not queue:
+            return
+        self._imu_queue = []
+        st = self._st
+        gyr = np.array([x[1] for x in queue], dtype=float)
+        acc = np.array([x[2] for x in queue], dtype=float)
+        if any(x[4] for x in queue):
+            repeat = [x[4] + 1 for x in queue]
+            quats, bias = self.orientation.update_batch(np.repeat(gyr, repeat, axis=0), np.repeat(acc, repeat, axis=0))
+            last = np.cumsum(repeat) - 1  # each sample's own update comes after its missed ones
+            quats, bias = quats[last], bias[last]
+        else:
+            quats, bias = self.orientation.update_batch(gyr, acc)
+        drift = st.rest.drift
+        if drift.active:
+            values = [drift.value if x[3] is None else drift.update(x[3], q, b) for x, q, b in zip(queue, quats, bias)]
+        else:
+            values = drift.value
+        buf = st.imu
+        rows = buf.append_rows([x[0] for x in queue])
+        data = buf.data
+        data["gyr"][rows] = gyr
+        data["acc"][rows] = acc
+        data["quat"][rows] = quats
+        data["drift"][rows] = values
+        st.quat = quats[-1]
+
     def _push_robot(self, s: RobotSample) -> TrackingState | None:
+        self._process_imu()
         t = s.t
         st = self._st
         fresh = st.quat is not None and t - st.t_imu <= self.config.lost_timeout_s  # the IMU's x_A for the slack test
@@ -368,6 +395,7 @@ class InertialTracker:
         """``tracking.inertial.window.window_signals`` of the last ``span_s`` (default: the heading
         window and its settling) with the applied lever arm, or the basis of Eq. 18."""
         hp = self.params.heading
+        self._process_imu()
         return window_signals(self._st.imu, self._st.robot, t_now - (span_s or hp.window_s + hp.settle_s),
                               self._st.signals_from, None if basis else self.lever.applied,
                               self.coeffs.fs_imu, self.coeffs.fs_robot, hp)
@@ -476,7 +504,8 @@ class InertialTracker:
         return self.diag
 
     def close(self) -> None:
-        """Nothing to release (pure computation)."""
+        """Nothing to release (pure computation); the queued IMU samples are processed."""
+        self._process_imu()
 
 
 def make_inertial_tracker(info: SourceInfo, config: TrackerConfig | None = None, *,
