@@ -26,16 +26,21 @@ class SampleBuffer:
     def clear(self) -> None:
         self.n = self.start = 0
 
-    def append_row(self, t: float) -> int:
-        """Reserve the next row for time t and return its index (write fields there)."""
-        if self.n == len(self.t):
-            keep = self.capacity
+    def _make_room(self, k: int) -> None:
+        """Move the newest rows to the front when k more would not fit: with the k new
+        ones, the newest ``capacity`` stay."""
+        if self.n + k > len(self.t):
+            keep = self.capacity - k
             lo = self.n - keep
             self.t[:keep] = self.t[lo:self.n]
             for arr in self.data.values():
                 arr[:keep] = arr[lo:self.n]
             self.n = keep
             self.start = 0
+
+    def append_row(self, t: float) -> int:
+        """Reserve the next row for time t and return its index (write fields there)."""
+        self._make_room(1)
         i = self.n
         self.t[i] = t
         self.n += 1
@@ -49,14 +54,7 @@ class SampleBuffer:
         k = len(t)
         if k > self.capacity:
             raise ValueError(f"SampleBuffer: {k} rows at once, capacity {self.capacity}")
-        if self.n + k > len(self.t):
-            keep = self.capacity - k  # with the k new rows, the newest ``capacity``
-            lo = self.n - keep
-            self.t[:keep] = self.t[lo:self.n]
-            for arr in self.data.values():
-                arr[:keep] = arr[lo:self.n]
-            self.n = keep
-            self.start = 0
+        self._make_room(k)
         i = self.n
         self.t[i:i + k] = t
         self.n += k
