@@ -52,6 +52,7 @@ from tracking.inertial import arm
 from tracking.inertial.body_calibration import BodyCalibrationParams, UpperArmLengthEstimator, published_calibration
 from tracking.inertial.buffer import SampleBuffer
 from tracking.inertial.heading import DEFAULT, PUBLISHED, HeadingEstimator, HeadingParams, Verdict, WindowResult
+from tracking.inertial.imu_batch import process_imu
 from tracking.inertial.lever_arm import LeverArmEstimator, LeverArmParams
 from tracking.inertial.orientation import OrientationFilter
 from tracking.inertial.reanchor import predict_shoulder, reanchored_quat, upper_arm_axis
@@ -292,38 +293,10 @@ class InertialTracker:
         return None
 
     def _process_imu(self) -> None:
-        """The queued IMU samples through the orientation filter in one VQF batch (the same
-        numbers as one update at a time; a missed sample's rotation is integrated with the
-        next sample's values), the bias drift C integrated per sample, and all into the
-        buffer. A game frame brings a few samples: the per-sample Python around VQF's update
-        (its quaternion, four row writes) is what this saves."""
-        queue = self._imu_queue
-        if not queue:
-            return
-        self._imu_queue = []
-        st = self._st
-        gyr = np.array([x[1] for x in queue], dtype=float)
-        acc = np.array([x[2] for x in queue], dtype=float)
-        if any(x[4] for x in queue):
-            repeat = [x[4] + 1 for x in queue]
-            quats, bias = self.orientation.update_batch(np.repeat(gyr, repeat, axis=0), np.repeat(acc, repeat, axis=0))
-            last = np.cumsum(repeat) - 1  # each sample's own update comes after its missed ones
-            quats, bias = quats[last], bias[last]
-        else:
-            quats, bias = self.orientation.update_batch(gyr, acc)
-        drift = st.rest.drift
-        if drift.active:
-            values = [drift.value if x[3] is None else drift.update(x[3], q, b) for x, q, b in zip(queue, quats, bias)]
-        else:
-            values = drift.value
-        buf = st.imu
-        rows = buf.append_rows([x[0] for x in queue])
-        data = buf.data
-        data["gyr"][rows] = gyr
-        data["acc"][rows] = acc
-        data["quat"][rows] = quats
-        data["drift"][rows] = values
-        st.quat = quats[-1]
+        """The queued IMU samples into the orientation and the buffer (``imu_batch.process_imu``)."""
+        if self._imu_queue:
+            queue, self._imu_queue = self._imu_queue, []
+            self._st.quat = process_imu(queue, self.orientation, self._st.rest.drift, self._st.imu)
 
     def _push_robot(self, s: RobotSample) -> TrackingState | None:
         self._process_imu()
