@@ -15,6 +15,8 @@ import json
 import numpy as np
 import pytest
 
+from conftest import without_report
+
 pytestmark = pytest.mark.slow
 
 
@@ -29,7 +31,8 @@ def session(tmp_path_factory):
     cli_play.add_arguments(p)
     args = p.parse_args(["--headless", "--device", "exoskeleton", "--exercise", "rectangle", "--profile", "demo",
                          "--subject", "S1", "--out", str(out), "--no-3d", "--screenshot-every", "1000"])
-    assert cli_play.run(args) == 0
+    with without_report():  # no test here looks at the report
+        assert cli_play.run(args) == 0
     from game.session import read_tracking_csv
 
     return json.loads((out / "session.json").read_text()), read_tracking_csv(out / "tracking.csv")

@@ -124,7 +124,7 @@ def test_short_compensatory_session(compensatory):
 
 
 @pytest.mark.slow
-def test_short_proper_session(tmp_path, capsys):
+def test_short_proper_session(tmp_path, capsys, no_report):
     out, data = play(tmp_path, profile="proper", duration=30, extra=["--no-3d"])
     captured = capsys.readouterr()
     assert "play:" in captured.err and "%|" in captured.err  # the progress bar, once the play's end is known
@@ -164,7 +164,7 @@ def test_bad_patient_file_is_an_error_naming_file_and_field(tmp_path, capsys):
 
 
 @pytest.mark.slow
-def test_paper_session(tmp_path):
+def test_paper_session(tmp_path, no_report):
     out, data = play(tmp_path, profile="paper")
     check_verdicts(data)
     c = data["counts"]
@@ -175,7 +175,7 @@ def test_paper_session(tmp_path):
 @pytest.mark.slow
 @pytest.mark.parametrize("exercise", ["circle", "figure8"])
 @pytest.mark.parametrize("profile", ["proper", "compensatory"])
-def test_closed_paths(tmp_path, exercise, profile):
+def test_closed_paths(tmp_path, exercise, profile, no_report):
     out, data = play(tmp_path, exercise=exercise, profile=profile, every=2)
     check_verdicts(data)
     assert data["counts"]["cycles"] >= 4  # the 120-s profiles, minus the tracker's convergence
@@ -184,7 +184,7 @@ def test_closed_paths(tmp_path, exercise, profile):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("profile", ["proper", "compensatory"])
-def test_reaching_with_its_time_rule(tmp_path, profile):
+def test_reaching_with_its_time_rule(tmp_path, profile, no_report):
     """Each reach is judged by the time rule (outside longer than 1 s at a stretch) and the
     verdict equals the truth label of every reach: the profile keeps the true shoulder
     beyond 13 cm for > 3 s of every compensatory reach and beyond 7 cm for < 0.5 s of every
@@ -202,7 +202,7 @@ def test_reaching_with_its_time_rule(tmp_path, profile):
 
 
 @pytest.mark.slow
-def test_headless_replay_of_a_recording(compensatory, tmp_path):
+def test_headless_replay_of_a_recording(compensatory, tmp_path, no_report):
     """With a recording as source the game just follows it (no truth, no scripted length)."""
     first, _, rec = compensatory
     assert (rec / "header.json").exists()
@@ -219,7 +219,7 @@ def test_headless_replay_of_a_recording(compensatory, tmp_path):
 
 
 @pytest.mark.slow
-def test_demo_session_warns_by_sound_in_its_compensatory_part_only(tmp_path):
+def test_demo_session_warns_by_sound_in_its_compensatory_part_only(tmp_path, no_report):
     out, data = play(tmp_path, profile="demo", extra=["--no-3d"], every=100)
     check_verdicts(data)
     warnings = [c["t"] for c in check_audio(data)]
