@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import main
+from conftest import without_report
 from game.session import read_tracking_csv
 from tracking.hal import ImuSample
 from tracking.sources.replay import ReplaySource
@@ -24,9 +25,10 @@ def demo(tmp_path_factory):
     root = tmp_path_factory.mktemp("export")
     SettingsStore(root / "data").save(PatientSettings(name=PATIENT))
     out = root / "session"
-    assert main.main(["play", "--headless", "--no-3d", "--profile", "demo", "--duration", "30", "--screenshot-every",
-                      "1000", "--data-dir", str(root / "data"), "--patient", PATIENT, "--record",
-                      str(root / "sensors"), "--out", str(out)]) == 0
+    with without_report():  # the exports read the session files and the recording, never the report
+        assert main.main(["play", "--headless", "--no-3d", "--profile", "demo", "--duration", "30",
+                          "--screenshot-every", "1000", "--data-dir", str(root / "data"), "--patient", PATIENT,
+                          "--record", str(root / "sensors"), "--out", str(out)]) == 0
     return root, out, json.loads((out / "session.json").read_text())
 
 

@@ -13,6 +13,7 @@ import numpy as np
 import pygame
 import pytest
 
+from conftest import without_report
 from game import i18n
 from game.i18n import compile_mo, marked_messages, parse_po
 
@@ -233,7 +234,8 @@ def test_every_text_of_the_report_passes_through_the_catalogue(pseudo, tmp_path,
     from game import report
     from game.app import PlayConfig, run_headless
 
-    run_headless(PlayConfig(profile="demo", duration=45.0, out=str(tmp_path / "s"), view3d=False, lang="de"))
+    with without_report():  # built below, its texts collected
+        run_headless(PlayConfig(profile="demo", duration=45.0, out=str(tmp_path / "s"), view3d=False, lang="de"))
     texts = []
     real = report.save_figure
 
