@@ -81,7 +81,7 @@ def test_start_label_is_on_the_outer_side_clear_of_the_hand(outer):
 
 # -- 5. screenshot names --------------------------------------------------------------------
 @pytest.mark.slow
-def test_screenshot_names_carry_the_cycle_and_the_session_time(tmp_path):
+def test_screenshot_names_carry_the_cycle_and_the_session_time(tmp_path, no_report):
     import json
 
     import main

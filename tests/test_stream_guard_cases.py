@@ -35,7 +35,7 @@ def test_the_hand_trail_keeps_its_shape_when_the_hand_is_gone_for_longer_than_th
 
 
 @pytest.mark.slow
-def test_a_robot_sending_nan_for_3_s_does_not_crash_a_headless_session(tmp_path):
+def test_a_robot_sending_nan_for_3_s_does_not_crash_a_headless_session(tmp_path, no_report):
     import main
 
     faults = tmp_path / "faults.toml"

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import main
+from conftest import without_report
 from tracking.hal import stream_key
 from tracking.sources import lsl_format as F
 from tracking.sources.replay import ReplaySource
@@ -105,8 +106,9 @@ def test_xdf_replay_yields_the_csv_recordings_samples_exactly(recordings):
 
 
 def _play(source: list[str], out) -> dict:
-    assert main.main(["play", "--headless", "--no-3d", "--screenshot-every", "1000", "--source", *source,
-                      "--out", str(out)]) == 0
+    with without_report():  # the tests compare the sessions' verdicts, never their reports
+        assert main.main(["play", "--headless", "--no-3d", "--screenshot-every", "1000", "--source", *source,
+                          "--out", str(out)]) == 0
     return json.loads((out / "session.json").read_text())
 
 
