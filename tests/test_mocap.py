@@ -14,6 +14,7 @@ from scipy.spatial.transform import Rotation
 from tests.conftest import SHARED
 from tracking.sim.mocap.marker_map import choose_marker_map, load_marker_map
 from tracking.sim.mocap.recorded_motion import MotionOptions, load_recorded_motion
+from tracking.sim.mocap.rest_blend import ROOTS, SEGMENTS, rigid_blend
 from tracking.sim.mocap.trials import load_trials, score_centre
 from tracking.sim.mocap.segments import bridge, rigid_fit
 from tracking.sim.mocap.trajectories import (MarkerTrajectories, read_c3d, read_trajectories, read_trc,
@@ -182,6 +183,48 @@ def test_score_finds_the_common_centre_of_two_moving_segments():
     assert excitation > 0.1
 
 
+def _chain_pose(turns: dict[str, Rotation]) -> dict:
+    """A pose of the arm chain (girdle, upper arm, forearm, hand) with each segment turned
+    by ``turns[segment]`` (world frame) about its origin, from a fixed set of points."""
+    base = {"acromion": [0.18, -0.3, 0.4], "other_acromion": [-0.18, -0.3, 0.4], "sternum": [0.0, -0.25, 0.33],
+            "scap_x": [0.28, -0.3, 0.4], "scap_y": [0.18, -0.2, 0.4], "gh": [0.17, -0.31, 0.36],
+            "elbow": [0.17, -0.26, 0.07], "lep": [0.2, -0.26, 0.07], "mep": [0.14, -0.26, 0.07],
+            "wrist": [0.17, -0.01, 0.07], "spr": [0.15, -0.01, 0.075], "spu": [0.19, -0.01, 0.065],
+            "hand": [0.17, 0.07, 0.07], "hand_x": [0.17, 0.17, 0.07], "hand_y": [0.07, 0.07, 0.07]}
+    base = {k: np.array(v) for k, v in base.items()}
+    out = {k: base[k] for k in ROOTS}
+    total = Rotation.identity()
+    for (origin, points), name in zip(SEGMENTS, ("girdle", "upper_arm", "forearm", "hand")):
+        total = turns.get(name, Rotation.identity()) * total
+        for k in points:  # each point keeps its offset from the origin in the segment's own frame
+            out[k] = out[origin] + total.apply(base[k] - base[origin])
+    return out
+
+
+def test_a_rest_turns_each_segment_rigidly_from_one_pose_to_the_next():
+    a = _chain_pose({"girdle": Rotation.from_rotvec([0.05, 0.0, 0.1]), "upper_arm": Rotation.from_rotvec([-1.2, 0.2, 0.3])})
+    b = _chain_pose({"girdle": Rotation.from_rotvec([-0.05, 0.1, 0.0]), "upper_arm": Rotation.from_rotvec([0.1, 0.0, -0.4]),
+                     "forearm": Rotation.from_rotvec([0.9, 0.0, 0.0]), "hand": Rotation.from_rotvec([0.0, 0.5, 0.2])})
+    b = {k: v + [0.01, 0.02, -0.01] for k, v in b.items()}  # the trunk moved too
+    rest = rigid_blend(a, b, 101)
+    for k in a:
+        np.testing.assert_allclose(rest[k][0], a[k], atol=1e-12)
+        np.testing.assert_allclose(rest[k][-1], b[k], atol=1e-12)
+    for origin, points in SEGMENTS:  # lengths from the origin and between the segment's points kept
+        for i, p in enumerate(points):
+            np.testing.assert_allclose(np.linalg.norm(rest[p] - rest[origin], axis=1), np.linalg.norm(a[p] - a[origin]), atol=1e-12)
+            for q in points[i + 1:]:
+                np.testing.assert_allclose(np.linalg.norm(rest[p] - rest[q], axis=1), np.linalg.norm(a[p] - a[q]), atol=1e-12)
+    # half way (s = 0.5 of minimum jerk at the middle frame): the upper arm turned half its angle
+    def angle(u, v):
+        return np.arccos(np.clip(u @ v / np.linalg.norm(u) / np.linalg.norm(v), -1, 1))
+    ua, ub, um = (x["elbow"] - x["gh"] for x in (a, b, {k: v[50] for k, v in rest.items()}))
+    assert angle(ua, ub) > 1.0
+    assert angle(ua, um) == pytest.approx(0.5 * angle(ua, ub), abs=0.02)
+    with pytest.raises(ValueError, match=r"channels \['thumb'\] are neither a root nor on a segment"):
+        rigid_blend({**a, "thumb": a["hand"]}, {**b, "thumb": b["hand"]}, 10)
+
+
 # ----------------------------------------------------------------------------- the motion
 
 def test_motion_from_a_synthetic_arm_gives_its_joint_centres(tmp_path):
@@ -259,6 +302,12 @@ def test_shipped_subject_gives_plausible_segments_for_each_arm():
         fore = np.linalg.norm(kin.wrist - kin.elbow, axis=1)
         # the authors measured 325 mm acromion-epicondyle; the GH centre lies below the acromion
         assert 0.26 < np.median(upper) < 0.33 and np.std(upper) < 0.01
+        # the rests between trials keep the upper arm's length (a linear blend of every point
+        # shortened it by 3 cm mid-rest)
+        in_trials = np.zeros(len(kin.t), bool)
+        for t0, t1 in motion.trial_spans:
+            in_trials |= (kin.t >= t0) & (kin.t < t1)
+        assert upper[~in_trials].min() > upper[in_trials].min() - 0.002
         assert 0.22 < np.median(fore) < 0.27 and np.std(fore) < 0.01
         assert all(c.label == "proper" and c.fraction_outside == 0.0 for c in motion.cycles())
     with pytest.raises(ValueError, match="different arms"):

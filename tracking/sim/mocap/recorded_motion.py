@@ -1,8 +1,9 @@
 """Recorded arm motion as the virtual patient's ``PatientMotion`` (docs/real-motion.md).
 
 Trials of one arm (marker files of one layout, ``marker_map``) play in sequence: a lead-in
-rest holding the first pose, each trial, a rest between trials blending the last pose into
-the next first one (minimum jerk), a rest at the end. Every quantity is built from
+rest holding the first pose, each trial, a rest between trials carrying the last pose into
+the next first one segment by segment (minimum jerk, rigid: ``rest_blend``), a rest at the
+end. Every quantity is built from
 landmark trajectories:
 
 - GH centre: a functional fit over all trials (SCoRE, Ehrig et al. 2006, J Biomech
@@ -47,6 +48,7 @@ from tracking.body import arm_ik
 from tracking.body.subject import WINTER, Subject
 from tracking.sim.kinematics import BodyKinematics
 from tracking.truth.cycles import Cycle
+from tracking.sim.mocap.rest_blend import rigid_blend
 from tracking.sim.mocap.trials import Trials, fit_gh, lab_to_robot, load_trials, trial_channels
 
 # channels: points (lab, then R) from which evaluate() builds the kinematics
@@ -156,12 +158,6 @@ def _minimum_rotation(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 # ----------------------------------------------------------------------------- the motion
 
-def _blend(a: dict, b: dict, n: int) -> dict:
-    """n frames from the pose a (channel -> (3,)) to the pose b, minimum jerk."""
-    s = minimum_jerk(np.linspace(0.0, 1.0, n))[:, None]
-    return {k: a[k] + s * (b[k] - a[k]) for k in CHANNELS}
-
-
 def _hold(a: dict, n: int) -> dict:
     return {k: np.repeat(a[k][None], n, axis=0) for k in CHANNELS}
 
@@ -239,7 +235,7 @@ class RecordedMotion:
             last = {key: c[key][-1] for key in CHANNELS}
             if k + 1 < len(per_trial):
                 nxt = {key: per_trial[k + 1][key][0] for key in CHANNELS}
-                pieces.append(_blend(last, nxt, n_rest))
+                pieces.append(rigid_blend(last, nxt, n_rest))
                 n_gap = n_rest
             else:
                 pieces.append(_hold(last, n_tail))
