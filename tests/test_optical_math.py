@@ -133,3 +133,14 @@ def test_pybullet_quaternion_conversion_matches_scipy():
         assert np.allclose(so3_exp(so3_log(r.as_matrix())), r.as_matrix(), atol=1e-9)
         q = quat_from_R(r.as_matrix())
         assert np.allclose(Rotation.from_quat(q, scalar_first=True).as_matrix(), r.as_matrix(), atol=1e-9)
+
+
+def test_encoder_extrapolation_follows_a_revolute_joint_across_pi():
+    from tracking.optical.tracker import extrapolated_joints
+
+    # joint 0 turns +0.02 rad per 15 ms through pi (read as 3.13 then -3.1332); joint 1 is a
+    # length (m), joint 2 turns the other way through -pi
+    q0 = np.array([3.13, 0.297, -3.13])
+    q1 = np.array([3.15 - 2 * np.pi, 0.298, -3.15 + 2 * np.pi])
+    q = extrapolated_joints(0.0, q0, 0.015, q1, 0.0225)
+    np.testing.assert_allclose(q, q1 + np.array([0.01, 0.0005, -0.01]), atol=1e-12)

@@ -49,6 +49,7 @@ import numpy as np
 from tracking.geometry.camera import CameraIntrinsics
 from tracking.geometry.exoskeleton_links import CAMERA_LINKS, HAND_LINK, UPPER_ARM_LINK, urdf_path
 from tracking.geometry.optical_calibration import OpticalCalibration
+from tracking.geometry.rotations import wrap_angle
 from tracking.geometry.se3 import quat_from_R
 from tracking.hal import CameraFrame, ExoSample, Sample, SourceInfo, stream_key
 from tracking.optical.exo_kinematics import ExoKinematics
@@ -139,6 +140,16 @@ def _check_info(info: SourceInfo, need_cameras: bool = True) -> None:
         raise ValueError(f"optical tracker: source {info.name!r} has cameras {info.cameras}, expected r0 and r1")
 
 
+def extrapolated_joints(t0: float, q0: np.ndarray, t1: float, q1: np.ndarray, t: float) -> np.ndarray:
+    """Joint values (J,) at t s on the line through the encoder samples q0 at t0 and q1 at t1
+    (rad or m). A revolute joint read as an angle in [-pi, pi) jumps by 2 pi where it crosses
+    pi, so its rate is the wrapped difference (a prismatic joint's difference, metres, is far
+    below pi and unchanged); the straight difference extrapolated such a crossing by ~3 rad."""
+    d = q1 - q0
+    d = np.where(np.abs(d) > np.pi, wrap_angle(d), d)  # (only there: elsewhere d to the last bit)
+    return q1 + d * (t - t1) / (t1 - t0)
+
+
 class _ExoJoints:
     """The last two encoder samples; joint values at any time by hold or extrapolation."""
 
@@ -164,7 +175,7 @@ class _ExoJoints:
         if self.sync is SyncMode.HOLD or len(self.hist) < 2:
             return q1
         t0, q0 = self.hist[0]
-        return q1 + (q1 - q0) * (t - t1) / (t1 - t0)
+        return extrapolated_joints(t0, q0, t1, q1, t)
 
 
 class OpticalTracker:
