@@ -64,3 +64,37 @@ def test_recorded_acromion_sets_the_subject_and_r0_sees_m0(tmp_path):
     finally:
         src.close()
 
+
+
+@pytest.mark.slow
+def test_session_calibration_fits_the_recorded_gh_centre_in_m0(tmp_path):
+    # end to end: the synthetic arm rendered in the exoskeleton, the camera mounts calibrated
+    # on the fixture, then the GH centre fitted to the improved tracker's m0/m1 poses; the
+    # truth (the GH centre in the true m0 frame, fixed in the girdle) only checks the result
+    from dataclasses import replace
+
+    from tracking.evaluation.optical.motion import session_gh_calibration
+    from tracking.geometry.optical_calibration import OpticalCalibration
+    from tracking.geometry.se3 import inv_T
+    from tracking.sim.mocap.sources import recorded_exoskeleton_source
+
+    truth = _synthetic(tmp_path, acromion=np.array([-0.03, 0.01, 0.045]), seconds=3.0)
+    opts = MotionOptions(cutoff_hz=15.0, lead_in_s=1.0, tail_s=0.5)
+    src = recorded_exoskeleton_source([truth["folder"] / "S01FR1.csv"], options=opts)
+    # the body model's T_G^m0 is 2-3 cm off a recorded person's (docs/real-motion.md); this
+    # synthetic girdle is neutral, so the design is put 15 mm off for the fit to correct
+    design = OpticalCalibration.from_params(src.info.params)
+    T_G = design.T_G_m0.copy()
+    T_G[:3, 3] += [0.009, -0.006, 0.01]
+    src.info = replace(src.info, params={**src.info.params, **design.with_(T_G_m0=T_G).to_params()})
+    try:
+        cal, report = session_gh_calibration(src, src.truth.cycles[0].t_end)
+        gh_in_m0 = (inv_T(src.truth.markers["m0"]) @ src.truth.joints["G"])[:, :3, 3]
+    finally:
+        src.close()
+    assert np.ptp(gh_in_m0, axis=0).max() < 1e-6  # fixed in m0: one true value
+    error = np.linalg.norm(cal.T_G_m0[:3, 3] - gh_in_m0[0])
+    assert report.design_error_mm == pytest.approx(1e3 * np.linalg.norm(T_G[:3, 3] - gh_in_m0[0]), rel=1e-6)
+    assert report.frames > 100 and report.design_error_mm > 14 and error < 1.5e-3
+    assert report.error_mm == pytest.approx(1e3 * error, rel=1e-6)
+    assert all(m.mount_error_mm < 0.5 for m in report.mounts.values())
