@@ -66,6 +66,15 @@ def test_recorded_acromion_sets_the_subject_and_r0_sees_m0(tmp_path):
 
 
 
+def test_a_recorded_acromion_far_medial_of_the_gh_centre_is_accepted(tmp_path):
+    # ADL001's left acromion cluster sits 4.0 cm medial of its functional GH centre; the
+    # Subject's range once stopped at 4 cm and refused the left arm's session
+    offset = np.array([-0.05, 0.0, 0.04])
+    truth = _synthetic(tmp_path, acromion=offset)
+    s = load_recorded_motion([truth["folder"] / "S01FR1.csv"], options=MotionOptions(cutoff_hz=15.0)).subject
+    assert s.acromion_lateral == pytest.approx(-0.05, abs=3e-3)
+
+
 @pytest.mark.slow
 def test_session_calibration_fits_the_recorded_gh_centre_in_m0(tmp_path):
     # end to end: the synthetic arm rendered in the exoskeleton, the camera mounts calibrated

@@ -60,7 +60,7 @@ RANGES: dict[str, tuple[float, float]] = {
     "clavicle_length": (0.08, 0.26),
     "clavicle_back": (0.0, 0.08),
     "acromion_offset": (0.01, 0.08),
-    "acromion_lateral": (-0.04, 0.06),
+    "acromion_lateral": (-0.06, 0.06),  # a recording's acromion cluster: ADL001 right 2.1, left 4.0 cm medial
     "acromion_forward": (-0.05, 0.05),
     "seat_height": (0.30, 0.75),
     "hip_above_seat": (0.03, 0.20),
