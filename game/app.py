@@ -434,14 +434,16 @@ def _progress_bar_class():
     return Bar
 
 
-def run_headless(config: PlayConfig, max_game_s: float = 7200.0) -> tuple[dict, Path]:
+def run_headless(config: PlayConfig, open_ended_s: float = 7200.0) -> tuple[dict, Path]:
     """Play one whole session without a screen, as fast as possible; returns (session.json
-    content, session folder). A session that an error ends is kept as cut short
+    content, session folder). The session stops, kept, at its planned end plus a margin
+    (``overrun_limit_s``; ``open_ended_s`` of game time when it has no set length). A
+    session that an error ends is kept as cut short
     (``GameApp.fail``); the files that could not be written are listed under the returned
     content's ``not_written`` (``GameApp.finish_session``). A progress bar of the session
     time goes to stderr unless ``config.quiet``."""
     from game.scenes.calibration_scene import CalibrationScene
-    from game.scenes.play import play_length
+    from game.scenes.play import overrun_limit_s, play_length
 
     live = bool(config.source) and config.source[0] == "lsl"
     # a live source comes in real time: its game clock is the wall clock (the screenshots'
@@ -468,24 +470,26 @@ def run_headless(config: PlayConfig, max_game_s: float = 7200.0) -> tuple[dict, 
         bar.set_postfix_str(runner.phase, refresh=False)
         bar.update(runner.t_game - bar.n)
 
+    def overrun() -> bool:
+        runner = app.runner
+        return runner is not None and runner.t_game >= overrun_limit_s(runner, open_ended_s)
+
     try:
         if live:
             import time
 
             app.loop.reset_timing()
-            t_end = time.monotonic() + max_game_s
-            while app.last_session is None and time.monotonic() < t_end:
+            while app.last_session is None and not overrun():
                 if app.loop.frame(lambda dt: app.scene.update(dt)) == 0:
                     progress()
                     time.sleep(0.002)
         else:
-            steps_max = int(max_game_s * 1000 / STEP_MS)
-            for k in range(steps_max):
+            k = 0
+            while app.last_session is None and not overrun():
                 app.loop.run_steps(1, app.scene.update)  # the scene may change within a step
-                if app.last_session is not None:
-                    break
                 if k % 100 == 0:
                     progress()
+                k += 1
     except Exception as exc:  # a tracker or device error, the disk full: the session is kept, cut short
         app.fail(exc)
     except KeyboardInterrupt:  # Ctrl+C: kept too, and said so

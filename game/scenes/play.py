@@ -184,6 +184,22 @@ def play_length(runner) -> float | None:
     return None
 
 
+OVERRUN_MARGIN = 0.1  # of the planned play, the time a session may run past it before it is stopped
+OVERRUN_MIN_S = 60.0  # s, the least such margin (the last cycle, the session's finish)
+
+
+def overrun_limit_s(runner, open_ended_s: float) -> float:
+    """The game time, s, past which a headless session is stopped as overrun: the planned
+    end (calibration plus the play's set length, ``play_length``) with a margin of
+    ``OVERRUN_MARGIN`` of the length (at least ``OVERRUN_MIN_S``), so the bound follows the
+    session however long it is planned; ``open_ended_s`` while the plan is not known
+    (calibration) or play has no set length (the level's cycles, the source's end)."""
+    length = play_length(runner)
+    if runner.t_play is None or length is None:
+        return float(open_ended_s)
+    return float(runner.t_play + length + max(OVERRUN_MIN_S, OVERRUN_MARGIN * length))
+
+
 def session_time(runner) -> float:
     """The session's current time, s on the samples' clock (the clock of the cycles'
     ``t_start``/``t_end``): the last TrackingState's time, before any state the game
