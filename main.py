@@ -14,8 +14,10 @@
     python main.py chaos --runs N --seed S [--out DIR] [--jobs J] [--json FILE] [--only K]
 
 Each subcommand lives in its subsystem's module, which provides ``add_arguments(parser)``
-and ``run(args) -> int``; heavy imports (pybullet, pygame) happen inside ``run`` so that
-``--help`` stays fast.
+and ``run(args) -> int``. Only the module of the command given is imported (each pulls in
+its subsystem: scipy, the trackers, the simulation), so a command starts without the
+others' imports and ``--help`` lists the commands without importing any; heavy imports
+(pybullet, pygame) happen inside ``run``.
 """
 from __future__ import annotations
 
@@ -39,13 +41,25 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
 }
 
 
-def build_parser() -> argparse.ArgumentParser:
+def command_of(argv: list[str]) -> str | None:
+    """The subcommand argv asks for (its first word, the top level having no option but
+    --help), or None."""
+    return argv[0] if argv and argv[0] in SUBCOMMANDS else None
+
+
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The command line; ``command``'s module is imported and its options added, the other
+    subcommands are listed by name and help only (default: every module, as for a full
+    listing of options)."""
     parser = argparse.ArgumentParser(
         prog="main.py",
         description="Training game with biofeedback for upper-limb rehabilitation robots.",
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name, (module_name, help_text) in SUBCOMMANDS.items():
+        if command is not None and name != command:
+            sub.add_parser(name, help=help_text, description=help_text)  # never parsed: command is another
+            continue
         module = importlib.import_module(module_name)
         p = sub.add_parser(name, help=help_text, description=(module.__doc__ or help_text).strip().splitlines()[0])
         module.add_arguments(p)
@@ -62,7 +76,8 @@ def main(argv: list[str] | None = None) -> int:
         from game.cli_play import default_args
         argv = default_args()
         print("main.py: no command given, running: main.py " + " ".join(argv), file=sys.stderr)
-    parser = build_parser()
+    # an empty name when no command is given: the listing imports no subcommand module
+    parser = build_parser(command_of(argv) or "")
     args, unknown = parser.parse_known_args(argv)
     if unknown:
         # Name the subcommand's own usage, not the top-level one.
