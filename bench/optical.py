@@ -6,7 +6,7 @@ optical_x_realtime: the whole online loop at 66.6 Hz (simulation of the patient 
 exoskeleton, TinyRenderer images of both cameras with their noise, tracking), simulated
 seconds per wall-clock second, as an online session's source runs (images rendered in the
 windows around the markers, ``ExoSimConfig.windowed_render``): r1 rendered in a second
-process where a second core is free (``can_render_in_parallel``); ``optical_render_workers``
+process where a second core is free (``can_fork_worker``); ``optical_render_workers``
 says how many render processes it used (1 or 2).
 optical_x_realtime_serial: the same loop on one core (``parallel_render=False``). The
 ``_cpu`` variants divide by this process's CPU time instead, which stays meaningful on a
@@ -37,7 +37,7 @@ def _serial_loop(n: int, arm: str) -> tuple[float, float]:
 
 def bench_figures(quick: bool = False) -> dict:
     from tracking.optical.tracker import make_optical_tracker
-    from tracking.sim.exo_render_worker import can_render_in_parallel
+    from tracking.sim.fork_worker import can_fork_worker
     from tracking.sources.registry import open_simulated
 
     n = 100 if quick else 1000  # 15 s of session, so that the start-up (fit, scenes) does not dominate
@@ -65,7 +65,7 @@ def bench_figures(quick: bool = False) -> dict:
     src.close()
     duration = n / 66.6
     t2 = time.perf_counter()
-    workers = 2 if can_render_in_parallel() else 1
+    workers = 2 if can_fork_worker() else 1
     src = open_simulated("exoskeleton-dataset", "COMB", samples=n, seed=0, windowed_render=True)
     trk = make_optical_tracker(src.info)
     for s in src:

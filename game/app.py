@@ -424,7 +424,7 @@ def fresh_folder(path: Path, marker: str = "header.json") -> Path:
 def _progress_bar_class():
     """tqdm without its monitor thread (which even a disabled bar starts): a second thread
     would keep the simulated exoskeleton from forking its render worker
-    (``tracking.sim.exo_render_worker.can_render_in_parallel``); the bar is refreshed by
+    (``tracking.sim.fork_worker.can_fork_worker``); the bar is refreshed by
     ``progress`` often enough not to need it."""
     from tqdm import tqdm
 

@@ -110,12 +110,12 @@ def test_parallel_rendering_gives_the_same_stream():
 
 
 def test_render_worker_is_forked_only_where_it_is_safe_and_useful():
-    from tracking.sim.exo_render_worker import can_render_in_parallel
+    from tracking.sim.fork_worker import can_fork_worker
 
-    assert can_render_in_parallel(cpus=2, python_threads=1, daemon=False)
-    assert not can_render_in_parallel(cpus=1, python_threads=1, daemon=False)
-    assert not can_render_in_parallel(cpus=4, python_threads=3, daemon=False)  # e.g. an LSL resolver running
-    assert not can_render_in_parallel(cpus=4, python_threads=1, daemon=True)  # a pool worker may not fork
+    assert can_fork_worker(cpus=2, python_threads=1, daemon=False)
+    assert not can_fork_worker(cpus=1, python_threads=1, daemon=False)
+    assert not can_fork_worker(cpus=4, python_threads=3, daemon=False)  # e.g. an LSL resolver running
+    assert not can_fork_worker(cpus=4, python_threads=1, daemon=True)  # a pool worker may not fork
 
 
 def _failing_render(camera_id, frame, exit_code=None):

@@ -3,30 +3,12 @@ source's own process renders the other: the two TinyRenderer images of a frame i
 parallel (TinyRenderer is ~60 % of the optical loop). The child renders from a copy of the
 session's ``ExoRenderer`` (fork: no pickling; ``in_forked_process`` drops the parent's
 PyBullet clients), with the camera's own noise stream, so its images are those of serial
-rendering (tested).
+rendering (tested). Whether to fork at all: ``tracking.sim.fork_worker.can_fork_worker``.
 """
 from __future__ import annotations
 
 from tracking.sim.exo_renderer import ExoRenderer
-
-
-def can_render_in_parallel(cpus: int | None = None, python_threads: int | None = None,
-                           daemon: bool | None = None) -> bool:
-    """Whether a render worker should be forked: at least two CPUs usable by this process,
-    only the main Python thread running (forking beside other threads can copy their locks
-    held) and not inside a daemonic process (which may not have children). The arguments
-    default to this process's own figures."""
-    import multiprocessing as mp
-    import os
-    import threading
-
-    if cpus is None:
-        cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
-    if python_threads is None:
-        python_threads = threading.active_count()
-    if daemon is None:
-        daemon = mp.current_process().daemon
-    return cpus >= 2 and python_threads == 1 and not daemon and "fork" in mp.get_all_start_methods()
+from tracking.sim.fork_worker import reset_inherited_signals, stop_process
 
 
 class RenderWorker:
@@ -77,23 +59,14 @@ class RenderWorker:
         if self.frames is not None:
             self.frames.close()
             self.frames = None
-        if self.process.is_alive():
-            self.process.terminate()
-        self.process.join(timeout=1.0)
-        if self.process.is_alive():
-            self.process.kill()
-            self.process.join(timeout=5)
+        stop_process(self.process)
 
 
 def _render_worker(renderer: ExoRenderer, camera_id: str, n: int, sink, parent_end) -> None:
     """The child: frames 0..n-1 of ``camera_id`` into ``sink``, or the traceback of a failure."""
-    import signal
     import traceback
 
-    # the parent's signal handlers are inherited by the fork: pygame (SDL) turns SIGTERM into
-    # a quit event, so the worker would ignore ``terminate()`` and block the parent's exit
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C goes to the parent, which stops us
+    reset_inherited_signals()  # pygame's SIGTERM handler would make it ignore ``terminate()``
 
     parent_end.close()  # only the parent reads
     renderer = renderer.in_forked_process()

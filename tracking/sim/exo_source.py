@@ -58,7 +58,8 @@ from tracking.geometry.optical_calibration import OpticalCalibration
 from tracking.geometry.se3 import inv_T
 from tracking.hal import CameraFrame, ExoSample, SourceInfo
 from tracking.sim.cameras import PERFECT_COLOR, PERFECT_DEPTH, ColorNoise, DepthNoise
-from tracking.sim.exo_render_worker import RenderWorker, can_render_in_parallel
+from tracking.sim.exo_render_worker import RenderWorker
+from tracking.sim.fork_worker import can_fork_worker
 from tracking.sim.exo_renderer import CAMERAS, ExoRenderer
 from tracking.sim.exoskeleton import JOINT_NAMES, ExoFit, fit_exoskeleton, follow_arm, quantise
 from tracking.sim.kinematics import BodyKinematics, PatientMotion, mirror_kinematics
@@ -160,7 +161,7 @@ class ExoSimConfig:
     {"m0" or "m1": (3,) m} shift of a marker on the body, in the GH CS (m0) or elbow CS
     (m1), applied to the rendered marker (section 3.5's drift). parallel_render: render r1
     in a forked worker process while this one renders r0 (the same images as serial
-    rendering, tested); None decides per iteration with ``can_render_in_parallel``: on where
+    rendering, tested); None decides per iteration with ``can_fork_worker``: on where
     a second core is free for it and forking is safe. render_timeout_s: s a render worker
     may stay silent before it is stopped and reported. windowed_render: render each image
     only around the markers (``tracking.sim.exo_renderer.marker_windows``; the trackers'
@@ -304,7 +305,7 @@ class SimulatedExoSource:
         tr, renderer = self.truth, self.renderer
         n = len(tr.t_exo)
         renderer.restart_noise()
-        parallel = can_render_in_parallel() if self.config.parallel_render is None else self.config.parallel_render
+        parallel = can_fork_worker() if self.config.parallel_render is None else self.config.parallel_render
         worker = RenderWorker(renderer, "r1", n, self.config.render_timeout_s) if parallel else None
         if worker is not None:
             self._workers.add(worker)
