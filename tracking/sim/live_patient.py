@@ -11,8 +11,12 @@ and the motion is interpolated by a quintic spline over the last seconds, so it 
 and the sensor models may differentiate it.
 
 ``LivePatientSource`` is a SensorSource: it turns the motion into IMU (100 Hz) and cable
-robot (25 Hz) readings with the foundation's sensor models, a short chunk at a time, as
-the game asks for samples. Beyond the newest input the target is held. Its ``truth``
+robot (25 Hz) readings with the foundation's sensor models, a short chunk at a time
+(``LiveChunk``): each input is followed by the chunks that take the readings past its time
+(what a consumer at that time holds back), so the readings depend on the input sequence
+only, not on when they are read; the same source serves in a worker process
+(``tracking.sim.live_patient_worker``) with the same readings. Beyond the newest input the
+target is held. Its ``truth``
 (``LiveTruth``) grows with the readings: the true shoulder at the IMU times and the true
 nominal shoulder; there is no scripted cycle table (the player decides the laps), so a
 consumer labels the cycles it finds from the true displacement (``tracking.truth.cycles.
@@ -28,6 +32,8 @@ Robot frame R, metres, seconds.
 """
 from __future__ import annotations
 
+from collections import deque
+from dataclasses import dataclass
 from dataclasses import replace as dc_replace
 from typing import Iterator
 
@@ -172,6 +178,37 @@ class LiveTruth:
         self._n = n
 
 
+@dataclass(frozen=True)
+class LiveChunk:
+    """The readings of one chunk, as arrays: IMU times t_imu (N,) s with gyr (N, 3) rad/s,
+    acc (N, 3) m/s^2 (sensor frame) and the true shoulder (N, 3) m in R; robot times t_robot
+    (M,) s with wrist, proximal, elbow (M, 3) m in R, lengths (M, 2) m, deflection (M, 2, 2) rad."""
+
+    t_imu: np.ndarray
+    gyr: np.ndarray
+    acc: np.ndarray
+    shoulder: np.ndarray
+    t_robot: np.ndarray
+    wrist: np.ndarray
+    proximal: np.ndarray
+    elbow: np.ndarray
+    lengths: np.ndarray
+    deflection: np.ndarray
+
+    @property
+    def t_last(self) -> float:
+        """s, the time of its last reading (-inf when it has none)."""
+        return max(self.t_imu[-1] if len(self.t_imu) else -np.inf, self.t_robot[-1] if len(self.t_robot) else -np.inf)
+
+
+def chunk_samples(chunk: LiveChunk) -> list:
+    """The chunk's readings as samples, in time order (IMU before robot at equal times)."""
+    imu = [ImuSample(t, g, a) for t, g, a in zip(chunk.t_imu.tolist(), chunk.gyr, chunk.acc)]
+    rob = [RobotSample(t, w, p, e, L, d) for t, w, p, e, L, d in
+           zip(chunk.t_robot.tolist(), chunk.wrist, chunk.proximal, chunk.elbow, chunk.lengths, chunk.deflection)]
+    return list(merge_in_time_order(imu, rob))
+
+
 class LivePatientSource:
     """The live virtual patient's sensors (robot kind "end-effector")."""
 
@@ -207,49 +244,65 @@ class LivePatientSource:
                     **setup_geometry(self.motion, self.cfg)},
             nominal_shoulder=tuple(float(v) for v in nominal))
         self._closed = False
+        self._t0, self._k_imu, self._k_rob = 0.0, 1, 1  # the next chunk's start (s) and first reading numbers
+        self._t_last = -np.inf  # s, the newest reading computed
+        self._pending: deque[LiveChunk] = deque()  # computed, not yet taken
 
     @property
     def path(self):
         return self.motion.path
 
     def push_input(self, t: float, target: np.ndarray | None, lean: bool) -> None:
+        """The game's input at source time t s (``LiveMotion.push_input``), then the chunks
+        that take the readings past t."""
         self.motion.push_input(t, target, lean)
+        while self._t_last <= t and not self._closed:
+            self._pending.append(self._next_chunk())
 
-    def _chunks(self) -> Iterator:
+    def take_chunks(self) -> list[LiveChunk]:
+        """The chunks computed since the last call (in order)."""
+        out = list(self._pending)
+        self._pending.clear()
+        return out
+
+    def _next_chunk(self) -> LiveChunk:
         from tracking.sim.cable_robot import simulate_robot
         from tracking.sim.imu import simulate_imu
 
         cfg = self.cfg
         side = self.motion.arm_side
         fi, fr = cfg.imu.rate_hz, cfg.robot.rate_hz
-        k_imu, k_rob = 1, 1
-        t0 = 0.0
-        while not self._closed:
-            # up to the newest input, but at least MIN_CHUNK_S (the spline extrapolates that far)
-            t1 = min(t0 + CHUNK_S, max(self.motion.t_input, t0 + MIN_CHUNK_S))
-            ti = np.arange(k_imu, int(np.floor(t1 * fi + 1e-9)) + 1) / fi
-            tr = np.arange(k_rob, int(np.floor(t1 * fr + 1e-9)) + 1) / fr
-            k_imu += len(ti)
-            k_rob += len(tr)
-            streams = []
-            if len(ti):
-                imu = simulate_imu(self.motion, ti, cfg.imu, side, self.sensor_seed)
-                self.truth.extend(ti, imu.kin.shoulder)
-                streams.append([ImuSample(t, g, a) for t, g, a in zip(ti.tolist(), imu.gyr, imu.acc)])
-            if len(tr):
-                kin = None
-                if len(ti):  # robot times are IMU times: reuse the motion evaluated there
-                    idx = np.clip(np.searchsorted(ti, tr - 1e-9), 0, len(ti) - 1)
-                    if np.allclose(ti[idx], tr, atol=1e-9):
-                        kin = imu.kin.select(idx)
-                rob = simulate_robot(self.motion, tr, cfg.robot, side, self.sensor_seed, kin=kin)
-                streams.append([RobotSample(t, w, p, e, L, d) for t, w, p, e, L, d in
-                                zip(tr.tolist(), rob.wrist, rob.proximal, rob.elbow, rob.lengths, rob.deflection)])
-            yield from merge_in_time_order(*streams)
-            t0 = t1
+        t0 = self._t0
+        # up to the newest input, but at least MIN_CHUNK_S (the spline extrapolates that far)
+        t1 = min(t0 + CHUNK_S, max(self.motion.t_input, t0 + MIN_CHUNK_S))
+        ti = np.arange(self._k_imu, int(np.floor(t1 * fi + 1e-9)) + 1) / fi
+        tr = np.arange(self._k_rob, int(np.floor(t1 * fr + 1e-9)) + 1) / fr
+        self._k_imu += len(ti)
+        self._k_rob += len(tr)
+        self._t0 = t1
+        gyr = acc = shoulder = np.empty((0, 3))
+        kin = None
+        if len(ti):
+            imu = simulate_imu(self.motion, ti, cfg.imu, side, self.sensor_seed)
+            self.truth.extend(ti, imu.kin.shoulder)
+            gyr, acc, shoulder = imu.gyr, imu.acc, imu.kin.shoulder
+            idx = np.clip(np.searchsorted(ti, tr - 1e-9), 0, len(ti) - 1)
+            if len(tr) and np.allclose(ti[idx], tr, atol=1e-9):  # robot times are IMU times: reuse the motion there
+                kin = imu.kin.select(idx)
+        if len(tr):
+            rob = simulate_robot(self.motion, tr, cfg.robot, side, self.sensor_seed, kin=kin)
+            robot = (rob.wrist, rob.proximal, rob.elbow, rob.lengths, rob.deflection)
+        else:
+            robot = (np.empty((0, 3)),) * 3 + (np.empty((0, 2)), np.empty((0, 2, 2)))
+        chunk = LiveChunk(ti, gyr, acc, shoulder, tr, *robot)
+        self._t_last = max(self._t_last, chunk.t_last)
+        return chunk
 
     def __iter__(self) -> Iterator:
-        return self._chunks()
+        while not self._closed:
+            if not self._pending:  # read past the inputs: the next chunk now (the target held)
+                self._pending.append(self._next_chunk())
+            yield from chunk_samples(self._pending.popleft())
 
     def close(self) -> None:
         self._closed = True
