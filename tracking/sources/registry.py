@@ -15,7 +15,8 @@ simulator and PyBullet load only when a simulated source is asked for.
   paper's Table 2 (``dataset_exo_source(dataset, subject, seed, samples | duration,
   ideal_cameras, marker_shift, parallel_render)``);
 - "live-patient": the mouse-driven patient on the cable robot
-  (``LivePatientSource(subject, level, seed, arm_side)``, with ``push_input``);
+  (``open_live_patient(subject, level, seed, arm_side, smoothing_s)``, with ``push_input``:
+  its sensor models in a worker process where one may be forked, a ``LiveSource`` then);
 - "end-effector-motion", "exoskeleton-motion": recorded human motion (marker files) on the
   cable robot or in the exoskeleton (``tracking.sim.mocap.sources``: files, static,
   marker_map, arm_side, seed, options as ``MotionOptions`` fields).
@@ -31,7 +32,7 @@ SIMULATED_SOURCES: dict[str, str] = {
     "end-effector": "tracking.sim.source:SimulatedSource",
     "exoskeleton": "tracking.sim.exo_source:exercise_exo_source",
     "exoskeleton-dataset": "tracking.sim.exo_source:dataset_exo_source",
-    "live-patient": "tracking.sim.live_patient:LivePatientSource",
+    "live-patient": "tracking.sim.live_patient_worker:open_live_patient",
     "end-effector-motion": "tracking.sim.mocap.sources:recorded_end_effector_source",
     "exoskeleton-motion": "tracking.sim.mocap.sources:recorded_exoskeleton_source",
 }
