@@ -8,7 +8,13 @@
   samples arrive, the game does not compute them).
 - ``game_frame_ms_median`` and ``game_view3d_render_ms_median`` beside it;
   ``game_frame_ms_p99_live_patient``: the same with the mouse-driven virtual patient,
-  whose sensor models run inside the game's frames.
+  whose sensor models run in a worker process beside the game
+  (``tracking.sim.live_patient_worker``, inline where none may be forked:
+  ``game_live_patient_worker`` says which).
+- ``game_audio``: "mixer" when the frames were measured with the sound on (pygame.mixer
+  opened on SDL's dummy audio driver, the cues synthesised and played as in a session),
+  else why it was silent; ``game_frame_ms_p99`` and ``headless_session_x_realtime`` are
+  meant with the sound on (issue 14).
 - ``headless_session_x_realtime``: simulated seconds (calibration + play) of a headless
   session per wall-clock second, everything included (virtual patient, tracker, game,
   screenshots, session files and report).
@@ -20,14 +26,16 @@ import tempfile
 import time
 
 
-def _frame_times(n_frames: int, live: bool = False) -> tuple[list[float], list[float], str | None]:
-    """Frame times (ms) of the play scene; live: the mouse-driven virtual patient as source
-    (its sensor models run in the game's process), else the scripted one."""
+def _frame_times(n_frames: int, live: bool = False) -> tuple[list[float], list[float], str | None, dict]:
+    """Frame times (ms) of the play scene, the 3-D view's render times (ms), its mode and
+    what ran beside (audio, the live patient's worker); live: the mouse-driven virtual
+    patient as source, else the scripted one."""
     os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
     os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
     import pygame
 
     from game.app import GameApp, PlayConfig
+    from game.audio import MixerPlayer
     from game.loop import MonotonicClock
     from game.scenes.calibration_scene import CalibrationScene
 
@@ -53,10 +61,13 @@ def _frame_times(n_frames: int, live: bool = False) -> tuple[list[float], list[f
                 time.sleep(delay)
         render = list(app.view3d.render_ms) if app.view3d is not None else []
         mode = app.view3d.mode if app.view3d is not None else None
+        player = app.audio_player()
+        beside = {"audio": "mixer" if isinstance(player, MixerPlayer) else player.reason,
+                  "worker": None if app.live_patient is None else app.live_patient.process is not None}
         app.runner.close()
         app.close()
         pygame.display.quit()
-    return times, render, mode
+    return times, render, mode, beside
 
 
 def _headless_ratio(quick: bool) -> float:
@@ -75,13 +86,15 @@ def _headless_ratio(quick: bool) -> float:
 def bench_figures(quick: bool = False) -> dict:
     import numpy as np
 
-    times, render, mode = _frame_times(240 if quick else 900)
-    live, _, _ = _frame_times(240 if quick else 600, live=True)
+    times, render, mode, beside = _frame_times(240 if quick else 900)
+    live, _, _, live_beside = _frame_times(240 if quick else 600, live=True)
     return {
         "game_frame_ms_p99": round(float(np.percentile(times, 99)), 2),
         "game_frame_ms_median": round(float(np.median(times)), 2),
         "game_frame_ms_p99_live_patient": round(float(np.percentile(live, 99)), 2),
         "game_view3d_render_ms_median": round(float(np.median(render)), 2) if render else None,
         "game_view3d_mode": mode,
+        "game_audio": beside["audio"],
+        "game_live_patient_worker": live_beside["worker"],
         "headless_session_x_realtime": round(_headless_ratio(quick), 1),
     }
