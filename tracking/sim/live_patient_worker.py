@@ -43,7 +43,7 @@ from tracking.sim.fork_worker import can_fork_worker, reset_inherited_signals, s
 from tracking.sim.live_patient import TAU_S, LivePatientSource, LiveTruth, chunk_samples
 
 MAX_LAG_S = 0.025  # s the readings may trail the newest input before poll waits for the child
-STALL_S = 1.0  # s of silence of an awaited child before its streams are reported lost
+STALL_S = 3.0  # s of silence of an awaited child before its streams are lost (load starves it for ~1 s)
 MAX_UNANSWERED = 200  # inputs (~170 B each) in the command pipe at most: within its 64 KiB buffer
 STREAMS = ("imu", "robot")
 
