@@ -290,7 +290,7 @@ class GameApp:
 
     def start_session(self) -> None:
         """Open the source, make the tracker and the runner (calibration starts)."""
-        from game.runner import LevelEnd, PlayFor, SessionRunner, UntilSourceEnds
+        from game.runner import LevelEnd, PlayFor, SessionRunner, UntilSourceEnds, UpToSourceEnd
         from game.sources import open_game_source
 
         level = self.level()
@@ -325,6 +325,8 @@ class GameApp:
             end = UntilSourceEnds()  # the scripted virtual patient's whole session
         else:
             end = LevelEnd()
+        if meta["kind"] == "replay":
+            end = UpToSourceEnd(end)  # a replay plays what was recorded: its end is planned (docs/game.md)
         self.runner = SessionRunner(source, settings, level, out_dir=out, source_meta=meta,
                                     path_centre=opened.path_centre, end=end, game_events=self.game_events)
         self.live_patient = opened.live_patient

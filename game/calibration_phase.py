@@ -19,6 +19,13 @@ the path away from the hand and no cycle ever completes). On a mismatch ``step``
 "implausible" and ``problem`` says why: the therapist recalibrates (checks the device's
 set-up) instead of playing.
 
+Calibration waits for tracking to converge up to ``MAX_CALIBRATION_S`` (hold and move,
+device outages not counted: a live session waits through those on its own bound): faulty
+or missing samples while the patient moves (NaN, a stall, rope slack) delay the
+convergence (80-90 s instead of 20-40 s in the chaos runs of seed 1), and a patient keeps
+moving meanwhile, with the screen saying that tracking takes longer than usual. Past the
+bound ``step`` becomes "expired": the session ends, calibration not completed.
+
 Times in s, positions in m (robot frame).
 """
 from __future__ import annotations
@@ -27,9 +34,16 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from tracking.state import OK, TrackingState
+from tracking.state import DEVICE_LOST, OK, TrackingState
 
 HOLD_S = 3.0
+# s a calibration may take (hold and move; device outages not counted) before the game gives up.
+# Calm simulated sessions converge 13-37 s after the hold, under dense faults in calibration
+# (NaN, stalls, slack for 10-40 s) after up to 90 s (chaos seed 1); 3 min is as long as a
+# therapist lets a patient keep moving before checking the set-up
+MAX_CALIBRATION_S = 180.0
+# s of calibration after which the screen says that tracking takes longer than usual
+LONGER_THAN_USUAL_S = 45.0
 # the estimated shoulder after convergence against the nominal one, m: the simulated
 # patients, compensating or leaning while they calibrate, stay within 0.22 m (S1, S3, S5
 # (S3 both arms), all four levels, profiles proper / compensatory / static-lean, seed 1;
@@ -72,22 +86,29 @@ class Calibration:
     nominal_from_device: np.ndarray | None
     hold_s: float = HOLD_S
     arm_side: str = "right"  # the device's (SourceInfo.arm_side)
-    step: str = "hold"  # "hold" -> "move" -> "done", or "implausible" (``problem`` says why)
+    step: str = "hold"  # "hold" -> "move" -> "done", "implausible" (``problem`` says why) or "expired"
+    max_s: float = MAX_CALIBRATION_S
     problem: str | None = None
     t_start: float | None = None
     nominal: np.ndarray | None = None
     progress: float = 0.0
     t_move: float | None = None  # when step 2 ("move") began, s
     t_last: float | None = None
+    outage_s: float = 0.0  # s of the calibration the device was out (states flagged device_lost)
     _samples: list = field(default_factory=list)
     _lateral: list = field(default_factory=list)  # elbow x - shoulder x, m, per state
 
     def update(self, state: TrackingState) -> None:
-        if self.step in ("done", "implausible"):
+        if self.step in ("done", "implausible", "expired"):
             return
         if self.t_start is None:
             self.t_start = state.t
+        if DEVICE_LOST in state.flags and self.t_last is not None:
+            self.outage_s += max(0.0, state.t - self.t_last)
         self.t_last = state.t
+        if self.elapsed_s > self.max_s:
+            self.step = "expired"
+            return
         if state.shoulder is not None and state.elbow is not None and state.status != "lost":
             self._lateral.append(float(state.elbow[0] - state.shoulder[0]))
         if self.step == "hold":
@@ -114,6 +135,20 @@ class Calibration:
         problems = [p for p in (shoulder_mismatch(state.shoulder, self.nominal),
                                 side_mismatch(np.asarray(self._lateral), self.arm_side)) if p]
         return "; ".join(problems) or None
+
+    @property
+    def elapsed_s(self) -> float:
+        """Seconds of calibration so far, device outages not counted (0 before the first state)."""
+        return 0.0 if self.t_start is None else self.t_last - self.t_start - self.outage_s
+
+    @property
+    def expired(self) -> bool:
+        """Tracking did not converge within ``max_s``: the calibration gives up."""
+        return self.step == "expired"
+
+    @property
+    def longer_than_usual(self) -> bool:
+        return self.elapsed_s > LONGER_THAN_USUAL_S
 
     @property
     def moving_s(self) -> float:

@@ -26,6 +26,7 @@ from game.calibration_phase import Calibration
 from game.events import GameEventSink
 from game.exercise import CycleResult, Exercise, arm_length_estimate, session_path
 from game.feeds import feed_for, outage_states
+from game.i18n import _, number
 from game.settings import resolve_device_values
 from tracking.hal import HasTruth, StreamState
 from tracking.state import DEVICE_LOST, FLAG_MESSAGES, Tracker, TrackingState, make_tracker
@@ -50,11 +51,23 @@ STOPPED_AFTER_CYCLE = "the game stopped during play, after cycle"
 # -- how play ends ------------------------------------------------------------------------
 
 class PlayEnd(Protocol):
-    """When play ends. ``open_ended``: the player sees no cycle count or time left."""
+    """When play ends. ``open_ended``: the player sees no cycle count or time left.
+    ``short_of_plan``: why play ending now, with the source out of samples before
+    ``done``, falls short of what was planned (session.json's ``reason``, ``complete:
+    false``), or None when the source's end is a planned end of play."""
 
     open_ended: bool
 
     def done(self, exercise: Exercise) -> bool: ...
+
+    def short_of_plan(self, exercise: Exercise) -> str | None: ...
+
+
+def source_ended_reason(played_s: float, planned_s: float) -> str:
+    """session.json's reason for a source that ran out after ``played_s`` of the planned
+    ``planned_s`` s of play, in the session's language."""
+    return _("the source ended after {played} s of the planned {planned} s of play").format(
+        played=number(played_s, 1), planned=number(planned_s, 1))
 
 
 class LevelEnd:
@@ -64,6 +77,15 @@ class LevelEnd:
 
     def done(self, exercise: Exercise) -> bool:
         return exercise.finished()
+
+    def short_of_plan(self, exercise: Exercise) -> str | None:
+        level = exercise.level
+        if level.duration is None and level.cycles is None:
+            return None  # an endless level plans no end
+        if level.duration is not None:
+            return source_ended_reason(exercise.elapsed(), level.duration)
+        return _("the source ended after {played} s of play, after {done} of the level's {cycles} cycles").format(
+            played=number(exercise.elapsed(), 1), done=len(exercise.results), cycles=level.cycles)
 
 
 @dataclass(frozen=True)
@@ -76,6 +98,9 @@ class PlayFor:
     def done(self, exercise: Exercise) -> bool:
         return exercise.elapsed() >= self.seconds
 
+    def short_of_plan(self, exercise: Exercise) -> str | None:
+        return source_ended_reason(exercise.elapsed(), self.seconds)
+
 
 class UntilSourceEnds:
     """Play goes on until the source has no more samples (a scripted virtual patient's
@@ -85,6 +110,28 @@ class UntilSourceEnds:
 
     def done(self, exercise: Exercise) -> bool:
         return False
+
+    def short_of_plan(self, exercise: Exercise) -> str | None:
+        return None
+
+
+@dataclass(frozen=True)
+class UpToSourceEnd:
+    """Play ends with ``end`` or with the source, whichever comes first, and both are
+    planned: a replay plays what was recorded, so a recording shorter than the play
+    length asked for ends play as planned (docs/game.md)."""
+
+    end: PlayEnd
+
+    @property
+    def open_ended(self) -> bool:
+        return self.end.open_ended
+
+    def done(self, exercise: Exercise) -> bool:
+        return self.end.done(exercise)
+
+    def short_of_plan(self, exercise: Exercise) -> str | None:
+        return None
 
 
 # -- the session ----------------------------------------------------------------------------
@@ -338,11 +385,13 @@ class SessionRunner:
         return data
 
     def calibration_record(self) -> dict:
-        """How far the calibration got: step ("hold", "move", "done"), progress 0..1,
-        s spent holding still / moving (step 2), the last tracker status."""
+        """How far the calibration got: step ("hold", "move", "done", "implausible",
+        "expired"), progress 0..1, s spent holding still / moving (step 2), s of calibration
+        without device outages and its bound, the last tracker status."""
         c = self.calibration
         held = 0.0 if c.t_start is None else ((c.t_move if c.t_move is not None else c.t_last) - c.t_start)
         return {"step": c.step, "progress": float(c.progress), "hold_s": float(held), "move_s": float(c.moving_s),
+                "elapsed_s": float(c.elapsed_s), "max_s": float(c.max_s),
                 "states": c.t_start is not None, "problem": c.problem,
                 "nominal_from_device": c.nominal_from_device is not None,
                 "last_status": None if self.state is None else self.state.status}
@@ -373,11 +422,14 @@ class SessionRunner:
     def close(self, reason: str | None = None) -> dict:
         """Write session.json (and flush tracking.csv); returns the summary. reason: how
         the session was cut short (``complete: false``), None when it ended normally;
-        a live source that ended for a fault (the device lost too long) gives its own.
+        a live source that ended for a fault (the device lost too long) gives its own, and
+        a source that ran out before the planned play (``PlayEnd.short_of_plan``) says so.
         Never raises for a file that cannot be written (a full disk): what was judged is
         in the summary returned, and ``record_errors`` says which file was not written."""
         if reason is None:
             reason = self.fault
+        if reason is None and self.exhausted and self.exercise is not None and not self._play_done():
+            reason = self.end.short_of_plan(self.exercise)  # the source ran out before the planned play
         data = self.summary(complete=reason is None, reason=reason)
         if self.log is not None:
             try:

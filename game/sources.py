@@ -19,9 +19,15 @@ patient exists for the cable robot only: interactive exoskeleton play shows the 
 patient.
 
 The simulated session lasts the play time plus the calibration allowance of its device
-(``CALIBRATION_ALLOWANCE_S``: the calibration before play; the inertial tracker holds
-still, then moves until the heading has converged; the optical tracker is ready after the
-hold).
+(``CALIBRATION_ALLOWANCES_S``). The cable robot's is the longest calibration the game waits
+for (``game.calibration_phase.MAX_CALIBRATION_S``) and a margin, so that its session never
+runs out before the planned play, however long faults keep the inertial tracker from
+converging (the calibration gives up first, and says so): its samples are made as they are
+taken, so the unused rest costs only the session's survey (0.15 s of CPU for 150 s more).
+The exoskeleton's is 8 s (its optical tracker is ready after the 3-s hold): its session
+simulates all of its kinematics up front (0.06 s of CPU per simulated second), so it is not
+lengthened for faults; a source that runs out before the planned play ends the session
+``complete: false`` with the reason (``game.runner.PlayEnd.short_of_plan``).
 """
 from __future__ import annotations
 
@@ -31,10 +37,12 @@ from typing import Protocol
 
 import numpy as np
 
+from game.calibration_phase import MAX_CALIBRATION_S
 from tracking.hal import HasTruth
 
-CALIBRATION_ALLOWANCE_S = 75.0
-# s of simulated session before play, per simulated device
+# s of simulated session before play, per simulated device: the cable robot's the longest
+# calibration and a margin for the state that starts play (0.01-0.04 s: 5 s is ample)
+CALIBRATION_ALLOWANCE_S = MAX_CALIBRATION_S + 5.0
 CALIBRATION_ALLOWANCES_S = {"end-effector": CALIBRATION_ALLOWANCE_S, "exoskeleton": 8.0}
 
 

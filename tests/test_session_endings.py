@@ -5,6 +5,7 @@ still be written, whatever was judged kept, a one-line error and a non-zero exit
 import errno
 import json
 
+import numpy as np
 import pygame
 import pytest
 
@@ -258,6 +259,63 @@ def test_a_device_fault_during_calibration_says_the_device_reason_in_session_jso
         data = saved(tmp_path / "s")
         assert data["complete"] is False and data["reason"] == app.scene.msg
         assert app.fault == data["reason"] and session_exit_status(app.last_session) == EXIT_SESSION_FAULT
+    finally:
+        app.close()
+        pygame.display.quit()
+
+
+def test_calibration_gives_up_after_its_bound_not_counting_device_outages():
+    """Faults in calibration delay the convergence (chaos seed 1 run 47: 88 s): calibration
+    waits, up to ``max_s`` of calibration time without the device's outages."""
+    from game.calibration_phase import MAX_CALIBRATION_S, Calibration
+    from tracking.state import CONVERGING, DEVICE_LOST, LOST, TrackingState
+
+    def state(t, lost=False):
+        return TrackingState(t, None if lost else np.zeros(3), None, None, status=LOST if lost else CONVERGING,
+                             flags=(DEVICE_LOST,) if lost else ())
+
+    cal = Calibration(np.zeros(3), max_s=20.0)
+    for t in np.arange(0.0, 15.0, 0.04):
+        cal.update(state(t))
+    for t in np.arange(15.0, 75.0, 0.04):  # the device out for 60 s: not counted
+        cal.update(state(t, lost=True))
+    for t in np.arange(75.0, 79.9, 0.04):
+        cal.update(state(t))
+    assert cal.step == "move" and not cal.expired and cal.elapsed_s == pytest.approx(19.9, abs=0.1)
+    cal.update(state(80.2))
+    assert cal.expired and cal.step == "expired"
+    assert MAX_CALIBRATION_S >= 120.0  # longer than the slowest calibration under chaos faults (88 s)
+
+
+def test_a_calibration_past_its_bound_ends_the_session_saying_so_and_the_screen_says_it_waits(tmp_path, monkeypatch):
+    from game import hud
+    from game.scenes import calibration_scene
+    from game.scenes.calibration_scene import CalibrationScene
+    from game.scenes.start import StartScene
+
+    app = GameApp(PlayConfig(out=str(tmp_path / "s"), data_dir=str(tmp_path / "d"), view3d=False), clock=ManualClock())
+    try:
+        source, tracker, level, _ = scripted()
+        tracker.converge_s = 1e9  # tracking never converges
+        r = SessionRunner(source, PatientSettings(), level, out_dir=tmp_path / "s", tracker=tracker, hold_s=0.5)
+        r.calibration.max_s = 6.0
+        app.runner, app.runner_t0_ms, app.last_session_dir = r, app.loop.game_ms, tmp_path / "s"
+        app.set_scene(CalibrationScene(app))
+        monkeypatch.setattr("game.calibration_phase.LONGER_THAN_USUAL_S", 2.0)
+        drawn = []
+        monkeypatch.setattr(hud, "fit_text", lambda surface, text, *a, **k: drawn.append(text))
+        r.advance_to(4.0)
+        app.scene.draw(app.screen)
+        assert any(t.startswith("tracking takes longer than usual (3 s): keep moving; the calibration gives up "
+                                "after 6 s") for t in drawn), drawn
+        r.advance_to(7.0)
+        app.scene.update(0)
+        assert isinstance(app.scene, StartScene) and app.scene.msg_error
+        assert app.scene.msg == calibration_scene.CALIBRATION_EXPIRED.format(max=6.0)
+        data = saved(tmp_path / "s")
+        assert data["complete"] is False and data["reason"] == "calibration not completed: tracking did not " \
+                                                              "converge within 6 s"
+        assert data["calibration"]["step"] == "expired" and session_exit_status(app.last_session) == EXIT_SESSION_FAULT
     finally:
         app.close()
         pygame.display.quit()

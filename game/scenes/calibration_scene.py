@@ -17,6 +17,8 @@ MOVE_TYPICAL = "15-40"  # s
 CALIBRATION_NOT_COMPLETED = "calibration not completed: the source ended after {t:.0f} s before tracking converged"
 # ... and when it ended for a fault (a live device lost longer than its maximum outage): the device's reason
 CALIBRATION_FAULT = "calibration not completed after {t:.0f} s: {fault}"
+# ... and when tracking did not converge within the calibration's bound (game.calibration_phase)
+CALIBRATION_EXPIRED = "calibration not completed: tracking did not converge within {max:.0f} s"
 # ... and when tracking converged against an implausible set-up (game.calibration_phase)
 CALIBRATION_IMPLAUSIBLE = ("calibration implausible: {problem}; check the device's set-up (nominal shoulder, "
                            "arm side) and recalibrate")
@@ -57,6 +59,8 @@ class CalibrationScene(Scene):
                                         _("preparing the game ...")))
         elif r.calibration.problem is not None:  # no cycle is judged against a wrong centre
             self.end_calibration(CALIBRATION_IMPLAUSIBLE.format(problem=r.calibration.problem))
+        elif r.calibration.expired:
+            self.end_calibration(CALIBRATION_EXPIRED.format(max=r.calibration.max_s))
         elif r.exhausted:
             self.end_calibration(CALIBRATION_NOT_COMPLETED.format(t=r.t_game) if r.fault is None
                                  else CALIBRATION_FAULT.format(t=r.t_game, fault=r.fault))
@@ -100,7 +104,13 @@ class CalibrationScene(Scene):
         if self.app.live_patient is not None:
             hud.fit_text(surface, _("(the virtual patient moves by itself while tracking converges)"), (140, 420),
                          surface.get_width() - 180, 32, hud.MUTED)
-        if cal.step == "move":
+        if cal.step == "move" and cal.longer_than_usual:
+            # faulty or missing samples delay the convergence: the patient keeps moving, up to the bound
+            hud.fit_text(surface, _("tracking takes longer than usual ({moving} s): keep moving; the calibration "
+                                    "gives up after {max} s").format(moving=number(cal.moving_s, 0),
+                                                                      max=number(cal.max_s, 0)),
+                         (140, 460), surface.get_width() - 180, 32, hud.YELLOW)
+        elif cal.step == "move":
             # the tracker's own progress may sit at 0 % for a while: show that time passes
             hud.fit_text(surface, _("moving for {moving} s  (tracking is usually ready after {typical} s)").format(
                 moving=number(cal.moving_s, 0), typical=MOVE_TYPICAL), (140, 460), surface.get_width() - 180, 32,
