@@ -35,10 +35,10 @@ from dataclasses import dataclass
 from typing import Callable
 
 from chaos.output import RunOutput
+from tracking.stream_guard import MAX_OUTAGE_S  # the longest device outage a live session waits through
 
 FORMAT = "rehab-game-session/1"
 JUDGED = ("proper", "compensatory")
-MAX_OUTAGE_S = 120.0    # the longest device outage a live session waits through (issue 11's default)
 PLAY_TOLERANCE_S = 1.0  # play may end this much before the planned length and still be whole
 FOREIGN_GRACE_S = 1.0   # s after a foreign connection a tracker may still track (its device's last samples)
 IDENTITY_FIELDS = ("name", "source_id", "hostname", "device_session")  # not uid: new on every restart

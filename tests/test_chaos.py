@@ -36,9 +36,6 @@ def test_calm_runs_keep_every_invariant_and_judge_cycles_against_the_truth(tmp_p
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=False, reason="issue 11: the stream guard (1e300 gyro, time jumps) and the live outage "
-                                        "handling (a 6.9-s device stall ends the session) are not on main yet; "
-                                        "remove this mark when they are")
 def test_chaos_runs_keep_every_invariant(tmp_path):
     # the first three simulated runs of seed 0 under sensor faults, and its second live run,
     # whose device stalls (SIGSTOP) for 6.9 s: the shortest device event in real time (a
