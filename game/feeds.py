@@ -14,7 +14,7 @@ from typing import Iterator
 import numpy as np
 
 from tracking.hal import LiveSource, Sample, SensorSource, StreamState, StreamStatus, live_source
-from tracking.state import DEVICE_LOST, LOST, TrackingState
+from tracking.state import DEVICE_LOST, LOST, STREAM_REFUSED, TrackingState
 from tracking.stream_guard import StreamGuard
 
 
@@ -55,6 +55,11 @@ class PacedFeed:
             yield s
 
     end_reason = None  # a file or a simulation that runs out ends normally
+
+    def clock_now(self, t_game: float) -> float | None:
+        """Game time ``t_game`` on the samples' clock (the guard's, with its clock jumps), s;
+        None before the first sample."""
+        return None if self.t_first is None else self.t_first + t_game + self.guard.clock_shift
 
     def stream_events(self) -> list[StreamStatus]:
         return []
@@ -118,6 +123,10 @@ class LiveFeed:
     def end_reason(self) -> str | None:
         return self.source.end_reason
 
+    def clock_now(self, t_game: float) -> float:
+        """The live source's time now on the samples' clock, s (``LiveSource.now``)."""
+        return self.source.now()
+
     def _follow_events(self) -> None:
         events = self.source.events
         streams = set(self.source.health())
@@ -170,6 +179,14 @@ def outage_states(t_start: float, t_end: float) -> list[TrackingState]:
     before t_end (s): what the game knew while the device was out."""
     return [TrackingState(float(t), None, None, None, status=LOST, flags=(DEVICE_LOST,))
             for t in np.arange(t_start, t_end, OUTAGE_STATE_S)]
+
+
+def refused_state(t: float, refused: dict[str, str]) -> TrackingState:
+    """The state at t (s) while every sample of the streams left is refused (``refused``:
+    stream -> why, ``StreamGuard.refusing``): no estimate, untrusted (``stream_refused``:
+    shown, never judged), the detail naming each stream and why."""
+    return TrackingState(float(t), None, None, None, status=LOST, flags=(STREAM_REFUSED,),
+                         flag_details=((STREAM_REFUSED, "; ".join(refused.values())),))
 
 
 def feed_for(source: SensorSource, guard: StreamGuard) -> PacedFeed | LiveFeed:

@@ -93,8 +93,11 @@ def flag_message(flag: str) -> str:
 # flags whose detail (``TrackingState.flag_details``) the HUD shows beside the message: the
 # stream guard's "different device" detail is data (stream key, the pinned and the seen
 # identity fields: "robot: hostname: 'lab-pc' != 'laptop'"), readable in every language;
-# the other details are English diagnostics, kept in session.json and tracking.csv
-DETAILED_FLAGS = ("foreign_device",)
+# "stream refused" shows which stream and why ("imu: time 9.100 s, +60.000 s from the local
+# clock": the stream key first, then the guard's English diagnostic), since the therapist
+# must know which sensor to check; the other details are English diagnostics, kept in
+# session.json and tracking.csv
+DETAILED_FLAGS = ("foreign_device", "stream_refused")
 DETAIL_CHARS = 60  # the longest detail shown, so that the flags after it stay on the status bar
 
 

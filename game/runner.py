@@ -25,11 +25,11 @@ from game import session as sess
 from game.calibration_phase import Calibration
 from game.events import GameEventSink
 from game.exercise import CycleResult, Exercise, arm_length_estimate, session_path
-from game.feeds import feed_for, outage_states
+from game.feeds import feed_for, outage_states, refused_state
 from game.i18n import _, number
 from game.settings import resolve_device_values
 from tracking.hal import HasTruth, StreamState
-from tracking.state import DEVICE_LOST, FLAG_MESSAGES, Tracker, TrackingState, make_tracker
+from tracking.state import DEVICE_LOST, FLAG_MESSAGES, STREAM_REFUSED, Tracker, TrackingState, make_tracker
 from tracking.truth.cycles import rule_cycle
 
 
@@ -242,7 +242,9 @@ class SessionRunner:
         """Consume the samples up to game time t_game (s since the first sample), or, from
         a live source, what it has now; stop at the end of play."""
         self.t_game = t_game
+        took = False
         for s in self.feed.take(t_game):  # a live feed gives the guard the streams' events first
+            took = True
             gap = self.feed.outage_before(s)
             for lost in [] if gap is None or self.state is None else outage_states(max(gap[0], self.state.t), gap[1]):
                 self._on_state(lost)
@@ -252,11 +254,30 @@ class SessionRunner:
             if self._play_done():
                 break
         else:  # all that came: say which live streams were lost or recovered meanwhile
+            if took:
+                self._say_refused(t_game)
             events = self.stream_events()
             for e in events[self._stream_events_sent:]:
                 self._publish("stream-lost" if e["status"] == "lost" else "stream-recovered", e["t"],
                               stream=e["stream"])
             self._stream_events_sent = len(events)
+
+    def _say_refused(self, t_game: float) -> None:
+        """Samples came but the tracker has published nothing for longer than a stream's
+        lost timeout because the guard refused every one of them (absurd stamps or values
+        on every stream left): publish a ``stream_refused`` state now (``refused_state``),
+        so that the HUD says which stream is refused and why instead of showing the last
+        state, and nothing is judged meanwhile."""
+        guard = self.tracker.guard
+        t = self.feed.clock_now(t_game)
+        if t is None:
+            return
+        refused = guard.refusing(t)
+        t -= guard.clock_shift  # the session's clock (``_retimed``)
+        last = self.state
+        if refused and (last is None or t - last.t > guard.lost_timeout_s
+                        or (STREAM_REFUSED in last.flags and t > last.t)):  # then one a game step
+            self._on_state(refused_state(t, refused))
 
     def _retimed(self, st: TrackingState) -> TrackingState:
         """The state on the session's clock: after a clock jump the guard confirmed (the

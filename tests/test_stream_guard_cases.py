@@ -260,6 +260,52 @@ def test_a_foreign_outlet_on_the_robot_stream_is_refused_until_the_pinned_device
     assert data["stream_guard"]["pinned"]["robot"]["hostname"] == "lab-pc"
 
 
+# -- every stamp of every live stream refused: a "stream refused" state, never judged ----------
+def test_a_live_stream_whose_every_stamp_is_refused_shows_stream_refused_and_is_never_judged():
+    """Before: from 6 s on every stamp was 60 s ahead of the local clock, so the guard refused
+    all of them, the tracker published nothing, and the HUD kept the last (OK) state."""
+    from game.i18n import flag_messages
+    from game.runner import SessionRunner, UntilSourceEnds
+    from game.settings import PatientSettings
+    from tracking.level import load_level
+    from tracking.state import STREAM_REFUSED
+
+    info, samples, _ = synthetic_session(16.0, seed=4)
+    arrival = [s.t for s in samples]
+    bad = [dataclasses.replace(s, t=s.t + 60.0) if 6.0 <= s.t < 11.0 else s for s in samples]
+    tracker = make_tracker(info, None, "conventional")
+    r = SessionRunner(_LiveWithReconnects(info, bad, [], arrival), PatientSettings(), load_level("rectangle"),
+                      tracker=tracker, end=UntilSourceEnds())
+    states = _play_live(r)
+    before = [s for s in states if 5.0 < s.t < 6.0]
+    assert before and all(STREAM_REFUSED not in s.flags for s in before)
+    during = [s for s in states if 6.5 < s.t < 11.0]
+    assert len(during) >= 40  # one a game frame (0.1 s), from the lost timeout on
+    assert all(s.flags == (STREAM_REFUSED,) and not s.usable and s.shoulder is None for s in during)
+    shown = flag_messages(during[-1])
+    assert len(shown) == 1 and shown[0].startswith("sensor stream refused, not judged: ")
+    assert "from the local clock" in shown[0] and ("imu:" in shown[0] or "robot:" in shown[0])
+    assert {"imu", "robot"} <= {d.split(":")[0] for d in dict(during[-1].flag_details)[STREAM_REFUSED].split("; ")}
+    after = [s for s in states if s.t > 11.5]
+    assert after and not any(STREAM_REFUSED in s.flags for s in after)  # the stamps fit again: tracked
+    assert all(b.t > a.t for a, b in zip(states, states[1:]))  # one clock, the refused states on it
+
+
+def test_stream_refused_is_untrusted_and_in_german():
+    from game.i18n import flag_messages, set_language
+    from game.feeds import refused_state
+    from tracking.state import STREAM_REFUSED, UNTRUSTED_FLAGS
+
+    assert STREAM_REFUSED in UNTRUSTED_FLAGS
+    st = refused_state(3.0, {"imu": "imu: time 63.000 s, +60.000 s from the local clock"})
+    set_language("de")
+    try:
+        (shown,) = flag_messages(st)
+        assert shown.startswith("Sensordaten verworfen, nicht gewertet: imu: time 63.000 s")
+    finally:
+        set_language("en")
+
+
 # -- a clock that jumps for good: the game re-times, play goes on -------------------------------
 def test_a_recording_whose_clock_jumps_by_1e6_s_plays_its_full_duration_and_judges_after_the_jump(tmp_path):
     """Before: the states carried the jumped clock, so a level of 30 s ended at the jump."""

@@ -39,6 +39,7 @@ FLAG_MESSAGES = {
     "low_excitation": "little arm motion: heading held",
     "heading_uncertain": "heading uncertain after a long rest: not judged",
     "foreign_device": "different device",
+    "stream_refused": "sensor stream refused, not judged",
 }
 DEVICE_LOST = "device_lost"  # a live device's streams all lost: the game waits for it (game.runner)
 # Flags that make an estimate untrustworthy: shown, but never judged (``usable`` is False).
@@ -46,7 +47,11 @@ DEVICE_LOST = "device_lost"  # a live device's streams all lost: the game waits 
 # predicted from the estimates before the gap, so until a new heading window is accepted
 # the shoulder says where it was expected, not where it is (a lean begun during the gap
 # would be judged proper).
-UNTRUSTED_FLAGS = frozenset({"imu_lost", "heading_uncertain", "foreign_device", "heading_reestimating"})
+# stream_refused: every sample of the streams left is refused (absurd stamps or values): no
+# estimate at all, the state says why (``game.runner``)
+STREAM_REFUSED = "stream_refused"
+UNTRUSTED_FLAGS = frozenset({"imu_lost", "heading_uncertain", "foreign_device", "heading_reestimating",
+                             STREAM_REFUSED})
 
 
 @dataclass(frozen=True)

@@ -250,6 +250,7 @@ class StreamGuard:
         self._pinned: dict[str, DeviceIdentity] = {}
         self._pending: dict[str, list[tuple[float, DeviceIdentity]]] = {}  # identities not yet in force
         self._foreign: dict[str, str] = {}  # stream -> "imu: source_id: ..." while refused
+        self._refusing: dict[str, str] = {}  # stream -> why its newest sample was refused (until one is accepted)
 
     def use_clock(self, now: Callable[[], float] | None) -> None:
         """Check stamps against this local clock from now on (a live source's time now on
@@ -319,6 +320,8 @@ class StreamGuard:
         self._last[key] = t
         if ref is None or t > ref:
             self._t_ref = t
+        if key in self._refusing:
+            del self._refusing[key]
         return Admission.ACCEPT
 
     def time_plausible(self, sample: Sample) -> bool:
@@ -342,6 +345,7 @@ class StreamGuard:
             at = t
         self._flag_until[flag] = at + self.flag_hold_s
         self._detail[flag] = detail
+        self._refusing[stream] = detail
         k = (stream, flag)
         self.refused[k] = self.refused.get(k, 0) + 1
         return Admission.REFUSE
@@ -357,6 +361,7 @@ class StreamGuard:
             self.clock_shift += jump
         self._last = {stream: t}
         self._t_ref = t
+        self._refusing.pop(stream, None)
         self._flag_until = {"time_jump": t + self.flag_hold_s}
         self._detail = {"time_jump": f"{stream}: the clock jumped by {jump:+.3f} s (confirmed)"}
 
@@ -377,6 +382,13 @@ class StreamGuard:
         none at all)."""
         last = self._last.get(stream)
         return last is None or t - last > self.lost_timeout_s
+
+    def refusing(self, t: float) -> dict[str, str]:
+        """The streams silent at t (``silent``) whose newest sample was refused: stream ->
+        why ("imu: time 9.1 s, +60.0 s from the local clock"). A tracker publishes nothing
+        when all its streams are such, so the game says so (``game.runner``: the
+        ``stream_refused`` state) instead of showing the last state as if it were now."""
+        return {k: why for k, why in self._refusing.items() if self.silent(k, t)}
 
     def flags(self, t: float) -> list[str]:
         """The guard's flags on at session time t: refusals of the last ``flag_hold_s``, and
