@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from tracking.compensation import (COMPENSATORY, PROPER, UNJUDGED, CompensationThresholds, CycleJudge, CycleSegmenter,
-                                   judge_cycle, longest_run)
+                                   judge_cycle, longest_run, possible_longest_run)
 from tracking.state import CONVERGING, OK, TrackingState
 
 NOM = np.array([0.0, -0.2, 1.0])
@@ -53,6 +53,30 @@ def test_missing_estimates_do_not_count_and_too_few_give_unjudged():
     assert v.fraction_outside == pytest.approx(0.6, abs=0.02)
     d[t > 2.0] = np.nan
     assert judge_cycle(t, d, CompensationThresholds(), t_start=0.0, t_end=5.0).verdict == UNJUDGED
+
+
+def test_a_stretch_outside_cut_by_a_loss_of_the_estimate_is_not_judged_proper():
+    """Chaos seed 2 run 13 (reaching): the shoulder was outside from the cycle's start, rope
+    slack took the estimate 1.0 s later; before, the cycle was judged proper ("1.0 s at a
+    stretch, not longer than the allowed 1.0 s") while the truth was compensatory."""
+    t = np.arange(0, 3.0, 0.04)
+    th = CompensationThresholds(time_outside=1.0)
+    d = _disp(t, [(0.0, 3.0)])
+    d[t >= 0.96] = np.nan  # 0.96 s seen outside, then no estimate: may have gone on
+    d[t >= 1.5] = 0.04  # (the estimate back, inside)
+    v = judge_cycle(t, d, th, cyclic=False)
+    assert v.usable_fraction > 0.5 and v.longest_outside == pytest.approx(0.96, abs=0.01)
+    assert v.verdict == UNJUDGED and v.reason.startswith("shoulder beyond 10 cm for 1.0 s at a stretch, then no "
+                                                         "estimate for 0.6 s: the stretch may have been longer")
+    d[(t >= 0.96) & (t < 1.5)] = 0.04  # seen inside instead: proper
+    assert judge_cycle(t, d, th, cyclic=False).verdict == PROPER
+    d = _disp(t, [(0.0, 0.4)])
+    d[(t >= 0.4) & (t < 0.8)] = np.nan  # a short loss after a short stretch: 0.8 s at most, proper
+    assert judge_cycle(t, d, th, cyclic=False).verdict == PROPER
+    out = np.array([0, 1, 0, 0, 0, 1, 0], dtype=bool)
+    unknown = np.array([0, 0, 1, 1, 0, 0, 1], dtype=bool)
+    assert possible_longest_run(out, unknown, np.full(7, 0.5)) == pytest.approx(1.5)  # 1 + 2, 3: one run
+    assert possible_longest_run(np.zeros(7, bool), unknown, np.full(7, 0.5)) == 0.0
 
 
 def test_longest_run():

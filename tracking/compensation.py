@@ -23,7 +23,10 @@ The rule: a cycle is compensatory when the estimated shoulder is farther than
 the cycle; for non-cyclic exercises, when it stays outside longer than ``time_outside``
 (1 s) at a stretch. Thresholds come from ``CompensationThresholds``, which the game's
 settings embed. Only samples whose state is ``usable`` count; a cycle with less than
-``min_usable`` of its time usable gets the verdict "unjudged".
+``min_usable`` of its time usable gets the verdict "unjudged", and so does a non-cyclic one
+whose stretch outside ran into a loss of the estimate (slack, a lost stream) that may have
+carried it past ``time_outside`` (``possible_longest_run``): what the judge could not see
+never makes a cycle proper.
 """
 from __future__ import annotations
 
@@ -107,6 +110,22 @@ def longest_run(mask: np.ndarray, dt: np.ndarray) -> float:
     return float(np.max(c[ends] - c[starts]))
 
 
+def possible_longest_run(outside: np.ndarray, unknown: np.ndarray, dt: np.ndarray) -> float:
+    """Longest duration (s) a stretch of ``outside`` samples may have lasted: each run of
+    them joined with the ``unknown`` samples (no usable estimate) next to it, since where the
+    estimate was lost the shoulder may have stayed outside. outside, unknown (N,) bool
+    (disjoint), dt (N,) s; 0 without outside samples."""
+    maybe = np.asarray(outside, bool) | np.asarray(unknown, bool)
+    if not np.any(outside):
+        return 0.0
+    m = np.concatenate([[False], maybe, [False]]).astype(np.int8)
+    starts, ends = np.flatnonzero(np.diff(m) == 1), np.flatnonzero(np.diff(m) == -1)
+    c = np.concatenate([[0.0], np.cumsum(dt)])
+    n_out = np.concatenate([[0], np.cumsum(np.asarray(outside, int))])
+    seen = n_out[ends] - n_out[starts] > 0  # runs with an outside sample in them
+    return float(np.max((c[ends] - c[starts])[seen]))
+
+
 def idle_mask(t: np.ndarray, progress: np.ndarray, idle_s: float, idle_progress: float) -> np.ndarray:
     """Samples in idle stretches: from a sample, the forward progress (running maximum of
     ``progress``, laps) takes longer than ``idle_s`` (s) to grow by ``idle_progress``.
@@ -157,10 +176,17 @@ def judge_cycle(t: np.ndarray, displacement: np.ndarray, thresholds: Compensatio
                        "allowed_pct": 100 * thresholds.fraction_outside, "max_cm": 100 * maxd})]
     else:
         comp = longest > thresholds.time_outside
-        verdict = COMPENSATORY if comp else PROPER
-        why = [Reason(reasons.OUTSIDE_STRETCH_OVER if comp else reasons.OUTSIDE_STRETCH_WITHIN,
-                      {"radius_cm": r_cm, "longest_s": longest, "allowed_s": thresholds.time_outside,
-                       "max_cm": 100 * maxd})]
+        # a stretch outside that ran into a loss of the estimate may have gone on: not proper
+        possible = longest if comp else possible_longest_run(outside, ~usable & (dt > 0), dt)
+        verdict = COMPENSATORY if comp else PROPER if possible <= thresholds.time_outside else UNJUDGED
+        if verdict == UNJUDGED:
+            why = [Reason(reasons.OUTSIDE_STRETCH_CUT, {"radius_cm": r_cm, "longest_s": longest,
+                                                         "lost_s": possible - longest,
+                                                         "allowed_s": thresholds.time_outside})]
+        else:
+            why = [Reason(reasons.OUTSIDE_STRETCH_OVER if comp else reasons.OUTSIDE_STRETCH_WITHIN,
+                          {"radius_cm": r_cm, "longest_s": longest, "allowed_s": thresholds.time_outside,
+                           "max_cm": 100 * maxd})]
     if idle_s > 0:
         why.append(Reason(reasons.IDLE_LEFT_OUT, {"idle_s": idle_s}))
     reason = reasons.render(why)

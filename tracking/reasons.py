@@ -18,6 +18,7 @@ OUTSIDE_SHARE_OVER = "outside_share_over"  # cyclic rule: beyond the radius too 
 OUTSIDE_SHARE_WITHIN = "outside_share_within"
 OUTSIDE_STRETCH_OVER = "outside_stretch_over"  # reaching rule: too long a stretch beyond it
 OUTSIDE_STRETCH_WITHIN = "outside_stretch_within"
+OUTSIDE_STRETCH_CUT = "outside_stretch_cut"  # reaching rule: a stretch beyond it ran into a loss of the estimate
 IDLE_LEFT_OUT = "idle_left_out"  # idle stretches were not judged
 
 # code -> English template (also the catalogue's msgid): placeholders are the parameters
@@ -32,11 +33,13 @@ TEMPLATES: dict[str, str] = {
                           "(longer than the allowed {allowed_s} s; up to {max_cm} cm)",
     OUTSIDE_STRETCH_WITHIN: "shoulder beyond {radius_cm} cm for {longest_s} s at a stretch "
                             "(not longer than the allowed {allowed_s} s; up to {max_cm} cm)",
+    OUTSIDE_STRETCH_CUT: "shoulder beyond {radius_cm} cm for {longest_s} s at a stretch, then no estimate for "
+                         "{lost_s} s: the stretch may have been longer than the allowed {allowed_s} s",
     IDLE_LEFT_OUT: "{idle_s} s idle left out",
 }
 # decimals of each numeric parameter as shown
 DECIMALS: dict[str, int] = {"usable_pct": 0, "radius_cm": 0, "outside_pct": 0, "allowed_pct": 0, "max_cm": 1,
-                            "longest_s": 1, "allowed_s": 1, "idle_s": 0}
+                            "longest_s": 1, "allowed_s": 1, "idle_s": 0, "lost_s": 1}
 
 
 @dataclass(frozen=True)
