@@ -19,8 +19,10 @@ the path away from the hand and no cycle ever completes). On a mismatch ``step``
 "implausible" and ``problem`` says why: the therapist recalibrates (checks the device's
 set-up) instead of playing.
 
-Calibration waits for tracking to converge up to ``MAX_CALIBRATION_S`` (hold and move,
-device outages not counted: a live session waits through those on its own bound): faulty
+Calibration waits for tracking to converge up to ``MAX_CALIBRATION_S`` of tracking time
+(hold and move; time without tracking not counted: lost states, as while a live device is
+out or its streams are refused, and gaps between states, as while it is silent; a live
+session waits through outages on its own bound): faulty
 or missing samples while the patient moves (NaN, a stall, rope slack) delay the
 convergence (80-90 s instead of 20-40 s in the chaos runs of seed 1), and a patient keeps
 moving meanwhile, with the screen saying that tracking takes longer than usual. Past the
@@ -34,16 +36,18 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from tracking.state import DEVICE_LOST, OK, TrackingState
+from tracking.state import LOST, OK, TrackingState
 
 HOLD_S = 3.0
-# s a calibration may take (hold and move; device outages not counted) before the game gives up.
+# s of tracking a calibration may take (hold and move) before the game gives up.
 # Calm simulated sessions converge 13-37 s after the hold, under dense faults in calibration
 # (NaN, stalls, slack for 10-40 s) after up to 90 s (chaos seed 1); 3 min is as long as a
 # therapist lets a patient keep moving before checking the set-up
 MAX_CALIBRATION_S = 180.0
 # s of calibration after which the screen says that tracking takes longer than usual
 LONGER_THAN_USUAL_S = 45.0
+# s between two states beyond which the time between them is no tracking (a silent source)
+TRACKING_GAP_S = 0.5
 # the estimated shoulder after convergence against the nominal one, m: the simulated
 # patients, compensating or leaning while they calibrate, stay within 0.22 m (S1, S3, S5
 # (S3 both arms), all four levels, profiles proper / compensatory / static-lean, seed 1;
@@ -94,7 +98,7 @@ class Calibration:
     progress: float = 0.0
     t_move: float | None = None  # when step 2 ("move") began, s
     t_last: float | None = None
-    outage_s: float = 0.0  # s of the calibration the device was out (states flagged device_lost)
+    untracked_s: float = 0.0  # s of the calibration without tracking (lost states, gaps between states)
     _samples: list = field(default_factory=list)
     _lateral: list = field(default_factory=list)  # elbow x - shoulder x, m, per state
 
@@ -103,8 +107,8 @@ class Calibration:
             return
         if self.t_start is None:
             self.t_start = state.t
-        if DEVICE_LOST in state.flags and self.t_last is not None:
-            self.outage_s += max(0.0, state.t - self.t_last)
+        if self.t_last is not None and (state.status == LOST or state.t - self.t_last > TRACKING_GAP_S):
+            self.untracked_s += max(0.0, state.t - self.t_last)
         self.t_last = state.t
         if self.elapsed_s > self.max_s:
             self.step = "expired"
@@ -138,8 +142,8 @@ class Calibration:
 
     @property
     def elapsed_s(self) -> float:
-        """Seconds of calibration so far, device outages not counted (0 before the first state)."""
-        return 0.0 if self.t_start is None else self.t_last - self.t_start - self.outage_s
+        """Seconds of calibration with tracking so far (0 before the first state)."""
+        return 0.0 if self.t_start is None else self.t_last - self.t_start - self.untracked_s
 
     @property
     def expired(self) -> bool:

@@ -264,9 +264,11 @@ def test_a_device_fault_during_calibration_says_the_device_reason_in_session_jso
         pygame.display.quit()
 
 
-def test_calibration_gives_up_after_its_bound_not_counting_device_outages():
+def test_calibration_gives_up_after_its_bound_of_tracking_time():
     """Faults in calibration delay the convergence (chaos seed 1 run 47: 88 s): calibration
-    waits, up to ``max_s`` of calibration time without the device's outages."""
+    waits, up to ``max_s`` of tracking time: not while the device is out, its streams refused
+    or silent (chaos seed 2 run 88: a device out for 30 s, then a foreign one refused, counted
+    before, ended the calibration after 123 s of tracking)."""
     from game.calibration_phase import MAX_CALIBRATION_S, Calibration
     from tracking.state import CONVERGING, DEVICE_LOST, LOST, TrackingState
 
@@ -277,12 +279,14 @@ def test_calibration_gives_up_after_its_bound_not_counting_device_outages():
     cal = Calibration(np.zeros(3), max_s=20.0)
     for t in np.arange(0.0, 15.0, 0.04):
         cal.update(state(t))
-    for t in np.arange(15.0, 75.0, 0.04):  # the device out for 60 s: not counted
+    for t in np.arange(15.0, 75.0, 0.04):  # the device out for 60 s (lost states): not counted
         cal.update(state(t, lost=True))
-    for t in np.arange(75.0, 79.9, 0.04):
+    for t in np.arange(75.0, 77.0, 0.04):
+        cal.update(state(t))
+    for t in np.arange(107.0, 109.9, 0.04):  # after 30 s without any state: not counted
         cal.update(state(t))
     assert cal.step == "move" and not cal.expired and cal.elapsed_s == pytest.approx(19.9, abs=0.1)
-    cal.update(state(80.2))
+    cal.update(state(110.2))
     assert cal.expired and cal.step == "expired"
     assert MAX_CALIBRATION_S >= 120.0  # longer than the slowest calibration under chaos faults (88 s)
 
