@@ -325,8 +325,11 @@ class GameApp:
             end = UntilSourceEnds()  # the scripted virtual patient's whole session
         else:
             end = LevelEnd()
-        if meta["kind"] == "replay":
-            end = UpToSourceEnd(end)  # a replay plays what was recorded: its end is planned (docs/game.md)
+        if meta["kind"] in ("replay", "lsl"):
+            # a replay plays what was recorded, a live device ends its session by its session-end
+            # marker (as the player may end play): both ends are planned (docs/game.md); a live
+            # device lost too long ends for a fault (LiveSource.end_reason)
+            end = UpToSourceEnd(end)
         self.runner = SessionRunner(source, settings, level, out_dir=out, source_meta=meta,
                                     path_centre=opened.path_centre, end=end, game_events=self.game_events)
         self.live_patient = opened.live_patient

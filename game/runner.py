@@ -119,7 +119,10 @@ class UntilSourceEnds:
 class UpToSourceEnd:
     """Play ends with ``end`` or with the source, whichever comes first, and both are
     planned: a replay plays what was recorded, so a recording shorter than the play
-    length asked for ends play as planned (docs/game.md)."""
+    length asked for ends play as planned; a live device ends its session by its
+    session-end marker, as the player may end play (docs/game.md). A live device lost
+    longer than its maximum outage ends the session for that fault all the same
+    (``SessionRunner.fault``)."""
 
     end: PlayEnd
 
