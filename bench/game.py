@@ -71,7 +71,8 @@ def _frame_times(n_frames: int, live: bool = False) -> tuple[list[float], list[f
 
 
 def _headless_ratio(quick: bool) -> float:
-    from game.app import PlayConfig, run_headless
+    from game.app import PlayConfig
+    from game.headless import run_headless
 
     with tempfile.TemporaryDirectory() as tmp:
         cfg = PlayConfig(profile="proper" if quick else "paper", duration=30.0 if quick else None,

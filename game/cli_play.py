@@ -125,7 +125,7 @@ def run(args: argparse.Namespace) -> int:
         os.environ["SDL_VIDEODRIVER"] = "dummy"
         os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
         os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
-        from game.app import run_headless
+        from game.headless import run_headless
         from game.endings import fault_line, session_exit_status
 
         data, folder = run_headless(config)

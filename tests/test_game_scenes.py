@@ -349,7 +349,7 @@ def test_starting_a_session_never_freezes_the_window(app):
 def test_results_on_a_fresh_launch_show_the_patients_latest_session(tmp_path, monkeypatch):
     """R right after starting the game: the patient's last kept session, not "no session"."""
     from game import hud
-    from game.app import run_headless
+    from game.headless import run_headless
     from game.scenes.start import StartScene
 
     first, folder = run_headless(PlayConfig(profile="proper", duration=6.0, data_dir=str(tmp_path / "d"),

@@ -29,7 +29,8 @@ def test_without_a_plan_the_open_ended_bound_holds():
 @pytest.mark.slow
 def test_a_headless_session_that_does_not_end_is_stopped_at_the_bound(tmp_path, monkeypatch):
     """Play that never says it is done (a stuck end rule) stops at the bound, kept."""
-    from game.app import PlayConfig, run_headless
+    from game.app import PlayConfig
+    from game.headless import run_headless
 
     monkeypatch.setattr(PlayFor, "done", lambda self, exercise: False)
     monkeypatch.setattr(play, "OVERRUN_MARGIN", -1.0)

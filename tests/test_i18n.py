@@ -232,7 +232,8 @@ def test_every_text_of_every_scene_passes_through_the_catalogue(pseudo, tmp_path
 
 def test_every_text_of_the_report_passes_through_the_catalogue(pseudo, tmp_path, monkeypatch):
     from game import report
-    from game.app import PlayConfig, run_headless
+    from game.app import PlayConfig
+    from game.headless import run_headless
 
     with without_report():  # built below, its texts collected
         run_headless(PlayConfig(profile="demo", duration=45.0, out=str(tmp_path / "s"), view3d=False, lang="de"))
