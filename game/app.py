@@ -139,6 +139,8 @@ class GameApp:
                 self.quit()
                 continue
             self.scene.handle(event)
+        if not self.running:  # closed in this frame: no scene steps on (a busy scene would open play
+            return 0          # on the session just kept and closed)
         drawn = False
 
         def draw() -> None:

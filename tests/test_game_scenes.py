@@ -334,6 +334,23 @@ def test_interactive_entry_point_quits_on_window_close(tmp_path):
     assert run_interactive(cfg) == 0
 
 
+def test_window_closed_while_busy_ends_there(app):
+    """The window closed while a busy scene's work is done but its next scene not yet shown:
+    the frame stops at the close (before, the busy scene went on to build the play scene on
+    the session just kept and closed: AttributeError on its runner)."""
+    from game.scenes.busy import BusyScene
+
+    made = []
+    busy = BusyScene(app, lambda: None, lambda: made.append(1) or pytest.fail("next scene built after close"), "busy")
+    busy._thread.join()
+    app.set_scene(busy)
+    assert app.frame() == 0  # the loop's timing starts
+    app.clock.advance(50)  # steps are due in the next frame
+    pygame.event.post(pygame.event.Event(pygame.QUIT))
+    assert app.frame() == 0
+    assert not app.running and not made and app.scene is busy
+
+
 def test_starting_a_session_never_freezes_the_window(app):
     """Opening the source and building the session take seconds: the window goes on drawing
     (every frame under 0.2 s) and the session's clock starts only when calibration does."""
