@@ -15,6 +15,8 @@ from tracking.state import FLAG_MESSAGES
 
 # the tracker as it was: no rest handling, no windows from small movements
 UNAWARE = InertialParams(heading=DEFAULT.with_(still_motion_acc=math.inf), rest=RestParams(follow_bias=False))
+# the rest rule from the IMU alone: the offset held, no heading reference from the robot
+IMU_ONLY = InertialParams(rest=RestParams(hinge=None))
 
 
 def test_rest_detection_from_the_gyroscope_and_the_robot():
@@ -63,7 +65,7 @@ def _run(profile, subject, seed, params):
 @pytest.mark.slow
 def test_the_heading_is_held_through_a_rest_and_the_drift_line_restarts_after_it(subject, seed):
     prof = rest_profile(60.0, before_s=40.0, after_s=30.0)  # rest 40-100 s
-    tr, states, d, err, true = _run(prof, subject, seed, DEFAULT_PARAMS)
+    tr, states, d, err, true = _run(prof, subject, seed, IMU_ONLY)
     rest = (d["t"] > 42) & (d["t"] < 99)
     assert d["rest"][rest].mean() > 0.9
     assert all("at_rest" in s.flags for s in states if 45 < s.t < 98)
@@ -83,6 +85,24 @@ def test_the_heading_is_held_through_a_rest_and_the_drift_line_restarts_after_it
 
 
 @pytest.mark.slow
+def test_at_rest_the_robot_s_elbow_hinge_keeps_the_heading_where_the_imu_alone_drifts():
+    prof = rest_profile(60.0, before_s=60.0, after_s=30.0)  # rest 60-120 s
+    worse = 0
+    for subject, seed in (("S2", 0), ("S4", 1)):  # held from the IMU alone: 8.6 and 8.2 deg off
+        tr, states, d, err, true = _run(prof, subject, seed, DEFAULT_PARAMS)
+        _, _, _, err0, _ = _run(prof, subject, seed, IMU_ONLY)
+        rest = (d["t"] > 60) & (d["t"] < 120)
+        assert err[rest].max() < 3.5 and np.median(err[rest]) < 2.5
+        worse += err0[rest].max() > err[rest].max() + 3.0
+        held = rest & (d["t"] > 65)
+        assert np.ptp(np.rad2deg(np.unwrap(d["offset"][held]))) > 0.5  # followed, not held
+        assert np.degrees(d["sigma"][held]).max() < 2.0  # and trusted: it is measured
+        back = (d["t"] > 130) & (d["t"] < 150)
+        assert err[back].max() < 4.0
+    assert worse == 2
+
+
+@pytest.mark.slow
 def test_five_minutes_of_small_movements_keep_the_heading_right():
     for subject, seed in (("S1", 0), ("S3", 1)):
         _, states, d, err, _ = _run(fidget_profile(300.0), subject, seed, DEFAULT_PARAMS)
@@ -94,7 +114,8 @@ def test_five_minutes_of_small_movements_keep_the_heading_right():
 
 
 def test_a_heading_not_trusted_any_more_is_flagged_and_not_usable():
-    params = InertialParams(rest=RestParams(trust_deg=1.15))  # trusted for part of the rest only (rest 40-100 s)
+    # held from the IMU alone, trusted for part of the rest only (rest 40-100 s)
+    params = InertialParams(rest=RestParams(trust_deg=1.15, hinge=None))
     _, states, d, _, _ = _run(rest_profile(60.0, before_s=40.0, after_s=30.0), "S1", 0, params)
     flagged = [s for s in states if "heading_uncertain" in s.flags]
     assert flagged and all(not s.usable for s in flagged)

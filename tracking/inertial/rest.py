@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from tracking.geometry.rotations import wrap_angle
+from tracking.inertial.hinge import HingeParams, HingeReference, hinge_axis_in_I
 
 
 @dataclass(frozen=True)
@@ -50,6 +51,9 @@ class RestParams:
     of VQF's bias estimate into the prediction from the first rest on (``BiasDrift``) and
     extrapolate the line through stillness beyond the heading's ``max_extrapolation_s``;
     False: the line alone (the published method).
+    hinge: the heading reference from the robot at rest (``tracking.inertial.hinge``):
+    once learned, the offset at rest follows the elbow hinge instead of being held (with
+    ``follow_bias`` only); None: never.
     """
 
     gyr_dps: float = 5.0
@@ -62,6 +66,7 @@ class RestParams:
     trust_deg: float = 5.0
     bias_settle_s: float = 3.0
     follow_bias: bool = True
+    hinge: HingeParams | None = HingeParams()
 
     def __post_init__(self) -> None:
         for name in ("gyr_dps", "elbow_speed", "window_s", "release", "sigma0_deg", "sigma_rate_dps", "sigma_hold_dps",
@@ -88,12 +93,13 @@ def arm_at_rest(gyr: np.ndarray, elbow: np.ndarray, params: RestParams, resting:
     return moved < k * params.elbow_speed * 0.5 * params.window_s
 
 
-def heading_sigma(params: RestParams, unheld_s: float, held_deg: float) -> float:
-    """The heading's uncertainty (rad) since the last accepted window: sigma0, plus
-    sigma_rate x the time the offset was predicted (``unheld_s``), plus what it grew while
-    held at rest (``held_deg``, deg: ``held_growth``); linear, as a rate error integrates
-    linearly."""
-    return math.radians(params.sigma0_deg + params.sigma_rate_dps * max(unheld_s, 0.0) + max(held_deg, 0.0))
+def heading_sigma(params: RestParams, unheld_s: float, held_deg: float, fix_deg: float | None = None) -> float:
+    """The heading's uncertainty (rad) since the last fix: ``fix_deg`` (deg; None: sigma0,
+    an accepted window), plus sigma_rate x the time the offset was predicted
+    (``unheld_s``), plus what it grew while held at rest (``held_deg``, deg:
+    ``held_growth``); linear, as a rate error integrates linearly."""
+    fix = params.sigma0_deg if fix_deg is None else fix_deg
+    return math.radians(fix + params.sigma_rate_dps * max(unheld_s, 0.0) + max(held_deg, 0.0))
 
 
 def held_growth(params: RestParams, dt: float, bias_sigma: float) -> float:
@@ -165,7 +171,8 @@ class RestState:
     drift started; hold_delta: the offset held (rad) from VQF's first rest detection in a
     rest to its end, else None; hold_s: s of VQF's rest detection in the hold;
     held_since_fit: s held since the last accepted window, held_deg: what the uncertainty
-    grew (deg, ``held_growth``) meanwhile; still: the last heading
+    grew (deg, ``held_growth``) meanwhile (while the hinge reference holds it, its own
+    uncertainty instead: ``hinge``, ``fix_deg``); still: the last heading
     update found no motion; resting: the arm was at rest at the last state; rest_total: s
     at rest or still so far, rest_at_fit: its value at the last accepted window, and
     t_accepted: that window's time."""
@@ -182,6 +189,8 @@ class RestState:
     rest_at_fit: float = 0.0
     t_accepted: float | None = None
     t_checked: float = -math.inf  # s, the last rest test
+    hinge: HingeReference | None = None  # the robot's heading reference (``RestParams.hinge``)
+    fix_deg: float | None = None  # deg, the uncertainty at the last fix (None: an accepted window's)
 
     def offset(self, line: float | None) -> float | None:
         """The offset to apply (rad): held, else the line's plus the bias drift C."""
@@ -197,9 +206,12 @@ class RestState:
         return out
 
     def sigma(self, t: float, params: RestParams) -> float:
-        """The offset's uncertainty now (rad, ``heading_sigma``)."""
+        """The offset's uncertainty now (rad): the hinge reference's while it holds the
+        offset, else ``heading_sigma`` since the last fix."""
+        if self.hinge is not None and self.hinge.active:
+            return self.hinge.sigma
         since = t - self.t_accepted if self.t_accepted is not None else 0.0
-        return heading_sigma(params, since - self.held_since_fit, self.held_deg)
+        return heading_sigma(params, since - self.held_since_fit, self.held_deg, self.fix_deg)
 
     def after_window(self, res, heading, bias: np.ndarray, params: RestParams) -> bool:
         """After a heading update (``res``: its WindowResult). Returns True when the bias
@@ -214,16 +226,23 @@ class RestState:
             if params.follow_bias and not self.drift.active and heading.converged:
                 self.fit_bias = (res.t, np.array(bias, dtype=float))
             self.t_accepted, self.held_since_fit, self.held_deg, self.rest_at_fit = res.t, 0.0, 0.0, self.rest_total
+            self.fix_deg = None
             heading.extension_s = 0.0
         return dropped
 
-    def observe(self, t: float, dt: float, imu, robot, orientation, heading, params: RestParams) -> None:
+    def observe(self, t: float, dt: float, imu, robot, orientation, heading, params: RestParams,
+                forearm: np.ndarray | None = None, quat_IS: np.ndarray | None = None,
+                quat_SA: np.ndarray | None = None) -> None:
         """One state at t, dt s after the last: is the arm at rest (``arm_at_rest`` over the
         last window of the tracker's ``imu`` and ``robot`` buffers; a slack sample's elbow is
         there, extrapolated)? While it rests or the heading sees no motion the time extends
         the drift line, the first such moment once converged starts the bias drift C
         (back-filled into the IMU buffer from the last fit on), and from VQF's first rest
-        detection (``orientation.rest``) the offset is held until the rest ends."""
+        detection (``orientation.rest``) the offset is held until the rest ends; once the
+        hinge reference has learned (``hinge_step``), from the rest's start it follows the
+        robot's forearm instead. forearm: (3,) m, R, wrist cuff minus proximal cuff of this
+        state's robot sample (None: no valid sample); quat_IS: the 6-D orientation now (None:
+        the IMU is lost); quat_SA: the sensor alignment."""
         if not t - RECHECK_S < self.t_checked <= t:  # the test looks at 2 s: every 0.2 s will do
             self.t_checked = t
             _, i = imu.since(t - params.window_s)
@@ -232,6 +251,9 @@ class RestState:
         rest = self.resting
         if self.hold_delta is not None and not rest:
             self.end_hold(t, heading, orientation.bias, params)
+        if params.follow_bias and params.hinge is not None and heading.converged:
+            z_I = None if forearm is None or quat_IS is None else hinge_axis_in_I(quat_IS, quat_SA)
+            self.hinge_step(t, dt, rest, forearm, z_I, orientation, heading, params)
         if not (rest or self.still):
             return
         bias, vqf_rest = orientation.bias, orientation.rest
@@ -242,7 +264,10 @@ class RestState:
             ti, rows = imu.since(self.fit_bias[0])
             rows["drift"][:] = self.drift.start(ti, rows["quat"], self.fit_bias[1], bias)
         heading.extension_s = self.rest_total - self.rest_at_fit
-        if rest and self.hold_delta is None and vqf_rest and heading.converged:
+        if self.hinge is not None and self.hinge.active:
+            if vqf_rest:
+                self.hold_s += dt
+        elif rest and self.hold_delta is None and vqf_rest and heading.converged:
             self.hold_delta, self.hold_s = self.offset(heading.offset(t)), 0.0  # VQF estimates the bias
         elif self.hold_delta is not None:
             if vqf_rest:
@@ -259,3 +284,31 @@ class RestState:
         if settled and self.drift.active:
             self.drift.bias_ref = np.array(bias, dtype=float)
         self.hold_delta = None
+        if self.hinge is not None and self.hinge.active:  # the hinge's estimate is the fix the line restarts from
+            self.t_accepted, self.held_since_fit, self.held_deg = t, 0.0, 0.0
+            self.fix_deg = math.degrees(self.hinge.sigma)
+            self.hinge.stop()
+
+    def hinge_step(self, t: float, dt: float, rest: bool, forearm, z_I, orientation, heading,
+                   params: RestParams) -> None:
+        """The hinge reference (``tracking.inertial.hinge``), the heading converged: in
+        motion with a trusted offset it learns k; from the rest's start (once learned) it
+        holds the offset at its filtered estimate, measured on each valid robot sample.
+        forearm: (3,) R, and z_I: the hinge axis in I (``hinge_axis_in_I``), or None;
+        orientation: the 6-D filter (its bias uncertainty drives the filter's random walk)."""
+        if self.hinge is None:
+            self.hinge = HingeReference(params.hinge)
+        ref = self.hinge
+        if not rest:
+            if z_I is not None and not self.still and self.sigma(t, params) <= math.radians(params.hinge.learn_sigma_deg):
+                ref.learn(dt, forearm, z_I, self.offset(heading.offset(t)))
+            return
+        if not ref.active:
+            if not (ref.ready and z_I is not None):
+                return
+            prior = self.offset(heading.offset(t))
+            ref.start(prior, self.sigma(t, params))
+            self.hold_delta, self.hold_s = prior, 0.0
+        if z_I is not None:
+            ref.update(dt, forearm, z_I, orientation.bias_sigma)
+        self.hold_delta = ref.delta

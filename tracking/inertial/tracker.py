@@ -427,8 +427,9 @@ class InertialTracker:
         if st.reestimating:
             flags.append("heading_reestimating")
         if st.t_imu is not None:
+            forearm = None if s is None or slack else s.wrist_cuff - s.proximal_cuff  # the hinge reference's
             st.rest.observe(t, min(max(t - st.t_pub, 0.0), 1.0), st.imu, st.robot, self.orientation, self.heading,
-                            self.params.rest)
+                            self.params.rest, forearm, None if imu_lost else st.quat, self.quat_SA)
         delta = self._offset(t)
         self.heading_uncertainty = sigma = None if delta is None else st.rest.sigma(t, self.params.rest)
         flags += st.rest.flags(sigma, self.params.rest)

@@ -1,0 +1,197 @@
+"""A heading reference from the robot while the arm rests: the elbow hinge.
+
+While the arm rests the heading offset delta has no excitation (no accelerations to
+compare), and the IMU alone cannot tell a slow true turn of the resting arm from gyroscope
+bias. The robot can: it measures the forearm axis x_C (unit, R, proximal to wrist cuff),
+the IMU measures the upper arm's orientation up to heading, q_IA, and the elbow is a hinge
+whose flexion axis z_A is fixed in the upper arm. The forearm lies in the plane normal to
+the hinge axis, up to a constant angle gamma (the carrying angle and the sensor's mounting
+misalignment about it):
+
+    h(delta) = x_C . Rz(delta) z_I = k,    z_I = R(q_IS) z_S,  k = sin(gamma)   (Eq. H1)
+
+with z_S the flexion axis in sensor coordinates (the sensor axes are the segment's:
+z_S = [0, 0, 1], else q_SA z_A). Written out (c: x_C, z: z_I),
+
+    h(delta) = P cos delta + Q sin delta + K,
+    P = c_x z_x + c_y z_y,  Q = c_y z_x - c_x z_y,  K = c_z z_z                 (Eq. H2)
+
+so with rho = hypot(P, Q) and phi = atan2(Q, P) the solutions are
+
+    delta = phi +- acos((k - K) / rho)                                          (Eq. H3)
+
+(the one nearer the offset predicted is taken: the two lie about 180 deg apart while the
+forearm and the hinge axis are nearly horizontal). Observable when the slope
+
+    g = |dh/ddelta| = sqrt(rho^2 - (k - K)^2)                                    (Eq. H4)
+
+is large: a measurement error e of x_C (rad, along the hinge axis) moves delta by e / g.
+g = |horizontal part of x_C| |horizontal part of z_I| |sin| of the angle between them; on a
+table-top robot the forearm lies nearly horizontal and the hinge axis of the hanging upper
+arm too, so g ~ 0.8; g -> 0 when the hinge axis turns vertical (upper arm abducted to the
+horizontal, forearm forward) or the forearm points up, and delta is then not observable
+from the hinge (the tracker falls back to the held offset, ``tracking.inertial.rest``).
+
+k is not known a priori (the carrying angle of a real elbow is 5-15 deg); it is learned
+while the heading is trusted in motion: the mean of h(delta_applied) (Eq. H1 read forwards),
+``HingeReference.learn``. A wrong k biases the reference by beta = (k_true - k_hat) / g,
+constant through a rest (a fixed posture). So at rest the offset is filtered with the state
+[delta, beta]: delta a random walk at the gyroscope-bias uncertainty, beta constant with the
+uncertainty of the learned k, measurements z = delta + beta + noise (Eq. H3); the prior is
+the offset predicted when the rest began and its uncertainty. The hinge then tracks
+every change of delta during the rest (a slow true turn, VQF's bias estimate moving),
+and the absolute level is the uncertainty-weighted mix of the prediction and the learned k.
+
+Frames: R robot, I the 6-D filter's reference (z up), S sensor, A upper arm. Angles rad.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from tracking.geometry.rotations import wrap_angle
+
+
+@dataclass(frozen=True)
+class HingeParams:
+    """The hinge reference (docs/inertial.md, "A heading reference from the robot at rest").
+
+    min_slope: the least slope g (Eq. H4) for a measurement: below it the hinge says too
+    little about the heading. learn_tau_s: s, the time constant of k's running mean
+    (postures change); learn_sigma_deg: deg, learn only while the offset's uncertainty is
+    below this; learn_min_s: s of learning before the reference is used. motion_sigma_deg:
+    deg, the heading's error in motion, which k inherits; correlation_s: s over which that
+    error is correlated (the heading window), so k's uncertainty is motion_sigma x
+    sqrt(correlation_s / learned s), at least ``floor_deg``. noise_deg: deg, the sd of one
+    measurement (Eq. H3 at the robot's rate: cuff noise, soft tissue); q_dps: deg/s, the
+    random walk of delta at rest (the gyroscope-bias error; at least VQF's own bias
+    uncertainty).
+    """
+
+    min_slope: float = 0.5
+    learn_tau_s: float = 120.0
+    learn_sigma_deg: float = 2.0
+    learn_min_s: float = 10.0
+    motion_sigma_deg: float = 2.0
+    correlation_s: float = 20.0
+    floor_deg: float = 0.5
+    noise_deg: float = 3.0
+    q_dps: float = 0.05
+
+    def __post_init__(self) -> None:
+        for f in ("min_slope", "learn_tau_s", "learn_sigma_deg", "learn_min_s", "motion_sigma_deg",
+                  "correlation_s", "floor_deg", "noise_deg", "q_dps"):
+            v = getattr(self, f)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
+                raise ValueError(f"HingeParams.{f}: expected a non-negative number, got {v!r}")
+
+
+def hinge_axis_in_I(quat_IS, quat_SA=None) -> tuple[float, float, float]:
+    """z_I: the elbow's flexion axis z_A in frame I for one sensor orientation q_IS
+    [w, x, y, z] (S to I); the sensor axes are the segment's unless ``quat_SA`` (A to S)."""
+    w, x, y, z = np.asarray(quat_IS, dtype=float).tolist()
+    if quat_SA is not None:
+        a, b, c, d = np.asarray(quat_SA, dtype=float).tolist()
+        w, x, y, z = (w * a - x * b - y * c - z * d, w * b + x * a + y * d - z * c,
+                      w * c - x * d + y * a + z * b, w * d + x * c - y * b + z * a)
+    return 2.0 * (x * z + w * y), 2.0 * (y * z - w * x), 1.0 - 2.0 * (x * x + y * y)  # third column of R(q)
+
+
+def hinge_residual(forearm_R, z_I, delta: float) -> float:
+    """h(delta) of Eq. H1-H2: x_C . Rz(delta) z_I (forearm_R need not be unit)."""
+    cx, cy, cz = _unit(forearm_R)
+    zx, zy, zz = z_I
+    c, s = math.cos(delta), math.sin(delta)
+    return (cx * zx + cy * zy) * c + (cy * zx - cx * zy) * s + cz * zz
+
+
+def hinge_heading(forearm_R, z_I, k: float, near: float) -> tuple[float, float]:
+    """Eq. H3-H4: the offset delta (rad, the solution nearer ``near``) with x_C . Rz(delta)
+    z_I = k, and the slope g. Returns (nan, g) when no delta satisfies it (|k - K| > rho)."""
+    cx, cy, cz = _unit(forearm_R)
+    zx, zy, zz = z_I
+    P, Q, K = cx * zx + cy * zy, cy * zx - cx * zy, cz * zz  # Eq. H2
+    rho = math.hypot(P, Q)
+    r = k - K
+    if rho < 1e-9 or abs(r) > rho:
+        return math.nan, 0.0
+    phi, a = math.atan2(Q, P), math.acos(r / rho)
+    d1, d2 = float(wrap_angle(phi + a - near)), float(wrap_angle(phi - a - near))
+    return near + (d1 if abs(d1) <= abs(d2) else d2), math.sqrt(max(rho * rho - r * r, 0.0))
+
+
+def _unit(v) -> tuple[float, float, float]:
+    x, y, z = np.asarray(v, dtype=float).tolist()
+    n = math.sqrt(x * x + y * y + z * z)
+    return (x / n, y / n, z / n) if n > 0 else (math.nan, math.nan, math.nan)
+
+
+class HingeReference:
+    """k learned in motion (``learn``), and at rest the filter of [delta, beta] on the
+    hinge's measurements (``start``, ``update``; docstring of the module). ``delta`` (rad)
+    and ``sigma`` (rad, sd of delta) are the filter's while ``active``."""
+
+    def __init__(self, params: HingeParams = HingeParams()):
+        self.p = params
+        self.k = 0.0
+        self.learned_s = 0.0  # s of learning, with the running mean's forgetting
+        self.active = False
+        self.x = np.zeros(2)  # [delta, beta], rad
+        self.P = np.zeros((2, 2))
+
+    @property
+    def ready(self) -> bool:
+        return self.learned_s >= self.p.learn_min_s
+
+    def learn(self, dt: float, forearm_R, z_I, delta: float) -> None:
+        """One trusted state in motion dt s after the last: k's running mean of Eq. H1 at
+        the offset applied (only where the slope is >= min_slope, as at rest)."""
+        if hinge_heading(forearm_R, z_I, 0.0, delta)[1] < self.p.min_slope:
+            return
+        h = hinge_residual(forearm_R, z_I, delta)
+        if not math.isfinite(h):
+            return
+        self.learned_s = self.learned_s * math.exp(-dt / self.p.learn_tau_s) + dt
+        self.k += (dt / max(self.learned_s, 1e-9)) * (h - self.k)
+
+    def beta_sigma(self) -> float:
+        """The uncertainty (rad) of the learned k, in heading: the heading's error in motion
+        averaged over the independent stretches of learning."""
+        p = self.p
+        s = p.motion_sigma_deg * math.sqrt(p.correlation_s / max(self.learned_s, p.correlation_s))
+        return math.radians(math.hypot(s, p.floor_deg))
+
+    def start(self, delta: float, sigma: float) -> None:
+        """The rest begins with the offset ``delta`` predicted, sd ``sigma`` (rad)."""
+        self.active = True
+        self.x = np.array([delta, 0.0])
+        self.P = np.diag([sigma * sigma, self.beta_sigma() ** 2])
+
+    def update(self, dt: float, forearm_R, z_I, bias_sigma: float) -> None:
+        """One robot sample at rest dt s after the last: predict (delta's random walk at
+        max(q_dps, VQF's bias uncertainty ``bias_sigma`` rad/s)), then the measurement of
+        Eq. H3 when observable."""
+        q = max(math.radians(self.p.q_dps), bias_sigma)
+        self.P[0, 0] += q * q * dt
+        z, g = hinge_heading(forearm_R, z_I, self.k, float(self.x[0] + self.x[1]))
+        if not (g >= self.p.min_slope and math.isfinite(z)):
+            return
+        H = np.array([1.0, 1.0])
+        r = math.radians(self.p.noise_deg) ** 2
+        S = float(H @ self.P @ H) + r
+        gain = self.P @ H / S
+        self.x = self.x + gain * float(wrap_angle(z - self.x[0] - self.x[1]))
+        self.P = self.P - np.outer(gain, H @ self.P)
+
+    @property
+    def delta(self) -> float:
+        return float(wrap_angle(self.x[0]))
+
+    @property
+    def sigma(self) -> float:
+        return math.sqrt(max(float(self.P[0, 0]), 0.0))
+
+    def stop(self) -> None:
+        self.active = False
