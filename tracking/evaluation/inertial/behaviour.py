@@ -13,6 +13,7 @@ the simulation's truth:
   still stretch (rest / fidget), and the same for the profile without it (``rest:0``,
   the same time after the first proper minute);
 - ``still_heading_err_deg``: largest heading error during the still stretch;
+  ``at_rest_heading_err_deg``: the same over its states the tracker flags ``at_rest``;
 - ``still_disp_err_cm``: the shown displacement |S - S_nom| against the true one during
   the still stretch (95th percentile and largest);
 - ``verdicts``, ``matched`` (truth cycles with a verdict whose middle falls in them),
@@ -81,7 +82,11 @@ def run_session(spec: dict) -> dict:
         out["after_err_cm"] = 100 * float(np.median(err[sel])) if sel.any() else math.nan
     if still:
         sel = (t >= still[0]) & (t < still[1])
-        out["still_heading_err_deg"] = float(np.nanmax(head_err[(d["t"] >= still[0]) & (d["t"] < still[1])]))
+        in_still = (d["t"] >= still[0]) & (d["t"] < still[1])
+        out["still_heading_err_deg"] = float(np.nanmax(head_err[in_still]))
+        # from the tracker's rest detection on (the first ~2 s of the stretch carry the
+        # heading's error in motion, before the rest is seen)
+        out["at_rest_heading_err_deg"] = float(np.nanmax(head_err[in_still & d["rest"]])) if (in_still & d["rest"]).any() else math.nan
         shown = np.linalg.norm(sh[sel] - nominal, axis=1)
         true = np.linalg.norm(sh_true[sel] - truth.nominal_shoulder, axis=1)
         diff = np.abs(shown - true)
@@ -132,7 +137,7 @@ def main(argv: list[str] | None = None) -> int:
                "unjudged": sum(x["unjudged"] for x in r),
                "all_truth_cycles_matched": sum(x["matched"] == x["truth_cycles"] for x in r),
                "extra": sum(x["extra"] for x in r)}
-        for key in ("after_err_cm", "still_heading_err_deg"):
+        for key in ("after_err_cm", "still_heading_err_deg", "at_rest_heading_err_deg"):
             if key in r[0]:
                 v = np.array([x[key] for x in r])
                 agg[key] = {"median": float(np.nanmedian(v)), "max": float(np.nanmax(v))}
