@@ -15,7 +15,7 @@ import pygame
 import pytest
 
 from game import hud
-from game.runner import SessionRunner
+from game.runner import SessionRunner, UntilSourceEnds
 from game.settings import DEFAULT_CUFF_TO_PALM_M, PatientSettings
 from tracking.hal import StreamState, StreamStatus, live_source
 from test_game_fakes import scripted
@@ -151,8 +151,9 @@ def test_cycles_without_tracking_are_neither_judged_nor_scored(tmp_path):
     source, tracker, level, t_play = scripted(displacements=(0.03, 0.15, 0.03, 0.15))
     # the IMU is lost for the whole second cycle (the compensatory one)
     lost = (t_play + 4.6 + 0.2, t_play + 2 * 4.6 - 0.2)
+    # the scripted source is four cycles long by design: its end is the session's planned end
     r = SessionRunner(source, PatientSettings(), level, out_dir=tmp_path, tracker=UnseenTracker(tracker, *lost),
-                      hold_s=0.5)
+                      hold_s=0.5, end=UntilSourceEnds())
     run_session(r)
     data = r.close()
     verdicts = [c["verdict"] for c in data["cycles"]]
