@@ -132,7 +132,7 @@ def test_a_failing_worker_ends_the_source_naming_the_error(monkeypatch, capsys):
 
     source = LivePatientSource("S1", "rectangle", seed=2)
     monkeypatch.setattr(LivePatientSource, "push_input", broken)  # inherited by the fork
-    patient = LivePatientProcess(source)
+    patient = LivePatientProcess(source, worker=True)
     try:
         polled(patient, 1.0, until=lambda out: patient.ended)
         assert patient.ended and "sensor model exploded" in patient.end_reason
@@ -173,10 +173,18 @@ def test_the_game_goes_on_when_its_live_patients_worker_dies(tmp_path):
 
     from test_game_scenes import make_app, start_play, trace_with_mouse
 
+    import threading
+
+    from tracking.sim.fork_worker import can_fork_worker
+
+    if not can_fork_worker():  # the game forks only from a process with one thread (.ci/run runs this file alone)
+        pytest.skip("the game forks its worker only in a process with one thread; this one has "
+                    + ", ".join(t.name for t in threading.enumerate()) + " (run this file in a process of its own)")
     app = make_app(tmp_path, scripted=False)
     try:
         start_play(app)
-        assert isinstance(app.live_patient, LivePatientProcess)  # the game forked the worker
+        assert isinstance(app.live_patient, LivePatientProcess)
+        assert app.live_patient.process is not None  # the game forked the worker
         trace_with_mouse(app, 6.0)
         patient = app.live_patient
         t_death = app.runner.state.t
