@@ -24,9 +24,10 @@ whether one is live is asked in one place, ``live_source``.
 from __future__ import annotations
 
 import heapq
+import time
 from dataclasses import asdict, dataclass, field
 from enum import StrEnum
-from typing import Iterable, Iterator, Literal, Protocol, Union, runtime_checkable
+from typing import Callable, Iterable, Iterator, Literal, Protocol, Union, runtime_checkable
 
 import numpy as np
 
@@ -307,6 +308,18 @@ def live_source(source: SensorSource) -> LiveSource | None:
     are iterated). Sources are composed at run time (``--faults``, ``--record``), so this
     is the one place that asks."""
     return source if isinstance(source, LiveSource) else None
+
+
+def polled_samples(source: LiveSource, interval_s: float, closed: Callable[[], bool]) -> Iterator[Sample]:
+    """A live source iterated: the samples each ``poll`` releases, sleeping ``interval_s``
+    between empty polls, until the source has ended or ``closed()`` (the source's own close)."""
+    while not closed():
+        out = source.poll()
+        yield from out
+        if not out:
+            if source.ended:
+                return
+            time.sleep(interval_s)
 
 
 def merge_in_time_order(*streams: Iterable[Sample]) -> Iterator[Sample]:

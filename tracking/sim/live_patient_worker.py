@@ -38,7 +38,7 @@ from collections import deque
 
 import numpy as np
 
-from tracking.hal import StreamState, StreamStatus
+from tracking.hal import StreamState, StreamStatus, polled_samples
 from tracking.sim.fork_worker import can_fork_worker, reset_inherited_signals, stop_process
 from tracking.sim.live_patient import TAU_S, LivePatientSource, LiveTruth, chunk_samples
 
@@ -205,13 +205,7 @@ class LivePatientProcess:
     # -- SensorSource ----------------------------------------------------------------------
     def __iter__(self):
         """The readings as they come (each input pushed brings them), until the source ends."""
-        while not self._closed:
-            out = self.poll()
-            yield from out
-            if not out:
-                if self.ended:
-                    return
-                time.sleep(0.002)
+        return polled_samples(self, 0.002, lambda: self._closed)
 
     def close(self) -> None:
         """End the child (EOF on its commands; SIGTERM, then SIGKILL after 1 s)."""

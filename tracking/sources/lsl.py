@@ -42,11 +42,10 @@ iteration blocks until samples are ready; ``poll()`` never blocks.
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import replace
 from typing import Iterator
 
-from tracking.hal import Sample, StreamState, StreamStatus
+from tracking.hal import Sample, StreamState, StreamStatus, polled_samples
 from tracking.sources import lsl_format as F
 from tracking.sources.lsl_inlets import (INFO_TIMEOUT_S, Connection, Inlet, StreamFilter, identity_of, open_inlets,
                                          resolve)
@@ -330,13 +329,7 @@ class LslSource:
         return self._end_reason
 
     def __iter__(self) -> Iterator[Sample]:
-        while not self._closed:
-            out = self.poll()
-            yield from out
-            if not out:
-                if self.ended:
-                    return
-                time.sleep(self.poll_interval)
+        return polled_samples(self, self.poll_interval, lambda: self._closed)
 
     def close(self) -> None:
         if self._closed:
