@@ -50,8 +50,9 @@ def run_headless(config: PlayConfig, open_ended_s: float = 7200.0) -> tuple[dict
     except OSError as exc:  # the disk full, a folder not writable, as the session starts: one line, no traceback
         raise ValueError(f"the session could not start: {fault_reason(exc)}") from None
     app.set_scene(CalibrationScene(app))
-    bar = _progress_bar_class()(desc="play", unit="s", disable=config.quiet, leave=False, dynamic_ncols=True,
-               bar_format="{desc}: {n:.0f}{unit} {postfix} [{elapsed}, {rate_fmt}]")
+    # the phase is the postfix (tqdm writes it after a comma): "session: 28s, calibration [...]"
+    bar = _progress_bar_class()(desc="session", unit="s", disable=config.quiet, leave=False, dynamic_ncols=True,
+               bar_format="{desc}: {n:.0f}{unit}{postfix} [{elapsed}, {rate_fmt}]")
 
     def progress() -> None:
         runner = app.runner
@@ -60,7 +61,7 @@ def run_headless(config: PlayConfig, open_ended_s: float = 7200.0) -> tuple[dict
         length = play_length(runner)
         if runner.t_play is not None and length is not None and bar.total is None:
             bar.total = runner.t_play + length  # now the end is known: a bar
-            bar.bar_format = "{desc}: {percentage:3.0f}%|{bar}| {n:.0f}/{total:.0f}{unit} {postfix} [{elapsed}<{remaining}]"
+            bar.bar_format = "{desc}: {percentage:3.0f}%|{bar}| {n:.0f}/{total:.0f}{unit}{postfix} [{elapsed}<{remaining}]"
         bar.set_postfix_str(runner.phase, refresh=False)
         bar.update(runner.t_game - bar.n)
 

@@ -127,7 +127,8 @@ def test_short_compensatory_session(compensatory):
 def test_short_proper_session(tmp_path, capsys, no_report):
     out, data = play(tmp_path, profile="proper", duration=30, extra=["--no-3d"])
     captured = capsys.readouterr()
-    assert "play:" in captured.err and "%|" in captured.err  # the progress bar, once the play's end is known
+    # the progress bar, once the play's end is known, with the phase after the seconds
+    assert "session:" in captured.err and "%|" in captured.err and "s, play [" in captured.err
     assert captured.out.strip().endswith(f"-> {out}; verdict = truth in {data['counts']['agreement']['correct']}/"
                                          f"{data['counts']['agreement']['judged_against_truth']}")
     check_verdicts(data)
