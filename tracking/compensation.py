@@ -2,21 +2,8 @@
 (Passon et al. 2020, section 3.4 and 4.3.5).
 
 Cycles are segmented from the hand's progress along the exercise path, measured by the
-robot's wrist cuff (never the simulation's truth): the progress (phase in [0, 1)) is
-unwrapped online (``LapCounter``). For the non-cyclic reaching exercise a cycle (one reach,
-out and back) ends when the hand is back near the start after having gone out.
-
-What counts as a cycle (closed paths): one whole lap forward, from passing a whole number
-of the progress to passing the next. Interruptions are not cycles and need not be made up:
-
-- going back past the lap's start (``back_tol``, a tenth of a lap) abandons the lap; laps
-  the wrong way are not counted, and the stretch from where the hand turned forward again
-  to the next boundary is no lap either (the next lap starts there);
-- stops, fidgeting on the spot and a hand parked anywhere (at the start too): a stretch of
-  ``idle_s`` (3 s) or more with less than ``idle_progress`` (3 % of a lap) of forward
-  progress is idle. A lap with idle stretches is still one cycle, judged on its moving
-  time only (``CycleVerdict.idle_s`` says how much was left out); an idle stretch on its
-  own never makes a cycle.
+robot's wrist cuff (never the simulation's truth): ``tracking.segmentation``, which says
+what counts as a cycle and what as an interruption.
 
 The rule: a cycle is compensatory when the estimated shoulder is farther than
 ``radius`` (10 cm) from the nominal position for more than ``fraction_outside`` (20 %) of
@@ -38,7 +25,11 @@ import numpy as np
 
 from tracking import reasons
 from tracking.reasons import Reason
+from tracking.segmentation import LAP, RESTART, CycleSegmenter, LapCounter, PathProgress, idle_mask
 from tracking.state import UNTRUSTED_FLAGS
+
+__all__ = ["PROPER", "COMPENSATORY", "UNJUDGED", "CompensationThresholds", "CycleVerdict", "CycleJudge",
+           "judge_cycle", "LAP", "RESTART", "CycleSegmenter", "LapCounter", "PathProgress", "idle_mask"]
 
 PROPER = "proper"
 COMPENSATORY = "compensatory"
@@ -126,21 +117,6 @@ def possible_longest_run(outside: np.ndarray, unknown: np.ndarray, dt: np.ndarra
     return float(np.max((c[ends] - c[starts])[seen]))
 
 
-def idle_mask(t: np.ndarray, progress: np.ndarray, idle_s: float, idle_progress: float) -> np.ndarray:
-    """Samples in idle stretches: from a sample, the forward progress (running maximum of
-    ``progress``, laps) takes longer than ``idle_s`` (s) to grow by ``idle_progress``.
-    t, progress (N,); returns (N,) bool."""
-    t = np.asarray(t, dtype=float)
-    front = np.maximum.accumulate(np.asarray(progress, dtype=float))
-    j = np.searchsorted(front, front + idle_progress, side="left")  # first sample that far ahead
-    t_next = np.where(j < len(t), t[np.minimum(j, len(t) - 1)], t[-1] if len(t) else 0.0)
-    starts = t_next - t > idle_s
-    count = np.zeros(len(t) + 1, dtype=int)
-    np.add.at(count, np.flatnonzero(starts), 1)
-    np.add.at(count, j[starts], -1)
-    return np.cumsum(count[:-1]) > 0
-
-
 def judge_cycle(t: np.ndarray, displacement: np.ndarray, thresholds: CompensationThresholds, cyclic: bool = True,
                 index: int = 0, t_start: float | None = None, t_end: float | None = None,
                 idle: np.ndarray | None = None) -> CycleVerdict:
@@ -192,165 +168,6 @@ def judge_cycle(t: np.ndarray, displacement: np.ndarray, thresholds: Compensatio
     reason = reasons.render(why)
     return CycleVerdict(index, t0, t1, verdict, frac, time_out, longest, maxd, usable_fraction, reason, idle_s,
                         tuple(why))
-
-
-LAP = "lap"  # LapCounter: a whole lap forward ended
-RESTART = "restart"  # LapCounter: the stretch since the last boundary is no lap (see the module docstring)
-
-
-class LapCounter:
-    """Whole laps from the continuous progress (laps, unwrapped) along a closed path: the
-    rule of the module docstring. ``push(t, progress)`` returns LAP, RESTART or None.
-
-    start_tol: laps; starting this little before a boundary counts as at it. back_tol:
-    laps back past the lap's start that abandon it (inf: never). min_cycle_s: least s between two
-    boundaries (noise at a boundary cannot end a lap twice).
-    """
-
-    def __init__(self, min_cycle_s: float = 1.0, start_tol: float = 0.02, back_tol: float = 0.1):
-        self.min_cycle_s = float(min_cycle_s)
-        self.start_tol, self.back_tol = float(start_tol), float(back_tol)
-        self.reset()
-
-    def reset(self) -> None:
-        self._done: int | None = None  # the boundary the lap in progress started from
-        self._low = 0.0  # lowest progress since then
-        self._t_boundary = 0.0
-
-    def begin(self, t: float, boundary: int) -> None:
-        """Start counting at time t from ``boundary``: the first stretch counts as a whole
-        lap from wherever the hand was (the game's lead-in)."""
-        self._done = int(boundary)
-        self._low = float(boundary)
-        self._t_boundary = t
-
-    def push(self, t: float, progress: float) -> str | None:
-        if self._done is None:
-            self.begin(t, int(math.floor(progress + self.start_tol)))
-            return None
-        self._low = min(self._low, progress)
-        if progress < self._done - self.back_tol:  # back past the lap's start: no lap
-            self._done = int(math.floor(progress + self.start_tol))
-            self._low = progress
-            self._t_boundary = t
-            return RESTART
-        if progress >= self._done + 1 and t - self._t_boundary >= self.min_cycle_s:
-            whole = self._low <= self._done + self.start_tol
-            self._done = int(math.floor(progress))
-            self._low = float(self._done)  # the next lap starts at the boundary passed
-            self._t_boundary = t
-            return LAP if whole else RESTART
-        return None
-
-
-class CycleSegmenter:
-    """Online cycle boundaries from the progress (phase in [0, 1)) along the path.
-
-    cyclic: the phase is unwrapped (steps wrapped into [-0.5, 0.5)) and counted by a
-    ``LapCounter``. Non-cyclic (reaching, phase 0 at the start, 0.5 at the target): a cycle
-    ends when the phase falls below ``home`` after having exceeded ``out``.
-    ``push(t, phase)`` returns LAP when a cycle ended, RESTART when the stretch since the
-    last boundary is no cycle (cyclic only), else None.
-    """
-
-    def __init__(self, cyclic: bool = True, home: float = 0.08, out: float = 0.35, min_cycle_s: float = 1.0):
-        self.cyclic = cyclic
-        self.home, self.out = home, out
-        self.min_cycle_s = min_cycle_s
-        self.laps = LapCounter(min_cycle_s)
-        self.reset()
-
-    def reset(self) -> None:
-        self._last: float | None = None
-        self._cum = 0.0
-        self._went_out = False
-        self._t_boundary: float | None = None
-        self.laps.reset()
-
-    @property
-    def progress(self) -> float:
-        """The unwrapped progress so far, laps (cyclic)."""
-        return self._cum
-
-    def push(self, t: float, phase: float) -> str | None:
-        if not math.isfinite(phase):
-            return None
-        if self._t_boundary is None:
-            self._t_boundary = t
-        if self.cyclic:
-            if self._last is None:
-                self._cum = (phase + 0.5) % 1.0 - 0.5  # start near 0 (just before or after it)
-                self._last = phase
-                self.laps.begin(t, 0)
-                return None
-            self._cum += (phase - self._last + 0.5) % 1.0 - 0.5
-            self._last = phase
-            return self.laps.push(t, self._cum)
-        self._last = phase
-        if phase > self.out:
-            self._went_out = True
-        elif self._went_out and phase < self.home and t - self._t_boundary >= self.min_cycle_s:
-            self._went_out = False
-            self._t_boundary = t
-            return LAP
-        return None
-
-
-class PathProgress:
-    """Continuous progress (cycles, unwrapped) of measured hand points along a path.
-
-    The path (``point_at(phase)``, ``cyclic``; reaching: ``n_targets`` cycles per period) is
-    sampled densely once; each new point is matched to the nearest path sample within a
-    window around the previous match that reaches further forward than back, so crossings
-    (figure eight) and out-and-back strokes (reaching) keep their phase. When the local
-    match is poor (> ``reacquire_m``) and a far better one exists elsewhere, it re-acquires
-    globally (closed paths only; a reaching session starts at home with the first target). Horizontal distances (the path is horizontal). ``__call__(point) -> phase``.
-    """
-
-    def __init__(self, path, samples_per_cycle: int = 256, back: float = 0.05, ahead: float = 0.25,
-                 reacquire_m: float = 0.08, tie_m: float = 0.01):
-        self.cyclic = bool(getattr(path, "cyclic", True))
-        period = int(getattr(path, "n_targets", 1)) if not self.cyclic else 1
-        self.n = int(samples_per_cycle)
-        self.total = self.n * period
-        self.points = np.asarray(path.point_at(np.arange(self.total) / self.n), dtype=float)[:, :2]
-        self.back, self.ahead = int(round(back * self.n)), int(round(ahead * self.n))
-        self.reacquire_m = reacquire_m
-        self.tie_m = tie_m
-        self._idx: int | None = None
-        self._cum = 0.0
-
-    def reset(self) -> None:
-        self._idx = None
-        self._cum = 0.0
-
-    def __call__(self, point) -> float:
-        q = np.asarray(point, dtype=float).reshape(-1)[:2]
-        if self._idx is None:
-            if not self.cyclic:  # a reaching session starts at home with the first target
-                self._idx = 0
-                self._cum = 0.0
-                return self._cum
-            # the nearest sample; among near-ties (a crossing) the earliest phase
-            d = np.sqrt(np.sum((self.points - q) ** 2, axis=1))
-            self._idx = int(np.flatnonzero(d <= d.min() + 0.01)[0])
-            self._cum = self._idx / self.n
-            return self._cum
-        cand = (self._idx + np.arange(-self.back, self.ahead + 1)) % self.total
-        d = np.sqrt(np.sum((self.points[cand] - q) ** 2, axis=1))
-        # the most forward of the near-best matches: where strokes overlap (out and back),
-        # the motion goes on in phase
-        k = int(np.flatnonzero(d <= d.min() + self.tie_m)[-1])
-        new = int(cand[k])
-        if self.cyclic and d[k] > self.reacquire_m:  # (reaching: the strokes all meet at home)
-            dg = np.sqrt(np.sum((self.points - q) ** 2, axis=1))
-            g = int(np.argmin(dg))
-            if dg[g] < 0.5 * d[k]:
-                new = g
-        step = (new - self._idx + self.total // 2) % self.total - self.total // 2
-        self._idx = new
-        self._cum += step / self.n
-        return self._cum
 
 
 class CycleJudge:
