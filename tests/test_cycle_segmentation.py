@@ -22,8 +22,9 @@ def _run(phase_of_t, t_end, disp_of_t=lambda t: 0.03, flags_of_t=lambda t: (), d
     judge = CycleJudge(CompensationThresholds(), PATH, hand_offset=0.0)
     rng = np.random.default_rng(0)
     for t in np.arange(0.0, t_end, dt):
-        p = PATH.point_at(np.array([phase_of_t(t)]))[0] + rng.normal(0, 0.002, 3)
-        judge.push(_state(t, disp_of_t(t), flags_of_t(t)), p)
+        ph = phase_of_t(t)
+        p = PATH.point_at(np.array([ph]))[0] + rng.normal(0, 0.002, 3) if np.isfinite(ph) else None
+        judge.push(_state(t, disp_of_t(t), flags_of_t(t)), p)  # (None: no hand seen, state.hand is None)
     return judge.verdicts
 
 
@@ -99,12 +100,84 @@ def test_lap_counter_events():
     assert lc.push(14.0, 2.0) == LAP
 
 
+def test_the_lead_in_is_no_cycle_and_a_hand_parked_at_the_start_has_none():
+    T = 4.6
+    # play begins with the hand 0.4 laps along: the 0.6 lap to the first boundary is no cycle
+    judge = CycleJudge(CompensationThresholds(), PATH, hand_offset=0.0)
+    seen = []
+    for t in np.arange(0.0, 2.6 * T, 0.04):
+        judge.push(_state(t, 0.03), PATH.point_at(np.array([0.4 + t / T]))[0])
+        seen.append((t, judge.warming_up))
+    assert [round(v.t_start / T, 1) for v in judge.verdicts] == [0.6, 1.6]
+    flips = [b[0] for a, b in zip(seen, seen[1:]) if a[1] != b[1]]
+    assert seen[0][1] and len(flips) == 1 and 0.4 * T < flips[0] < 0.7 * T  # warming up until the boundary
+    # parked at the start for 20 s, then two laps: two cycles, the first one with the wait left out
+    v = _run(lambda t: 0.003 if t < 20 else 0.003 + (t - 20) / T, 20 + 2 * T + 0.3)
+    assert len(v) == 2 and v[0].t_start == 0.0 and v[0].idle_s == pytest.approx(20.0, abs=3.5)
+    lc = LapCounter()
+    lc.push(0.0, 0.5)
+    assert lc.lead_in and lc.push(3.0, 1.0) == RESTART and not lc.lead_in
+
+
+def test_a_rest_mid_lap_with_an_outage_in_it_is_one_cycle_with_the_rest_left_out():
+    """60 s parked half way round a lap, the robot's hand position lost for 2 s in the
+    middle of it: still one cycle, the whole rest idle (an unknown progress between idle
+    samples was once enough to switch the idle rule off for the whole cycle)."""
+    T = 4.6
+
+    def phase(t):  # 1.5 laps, 60 s parked (hand unseen 20-22 s into it), 1.5 laps
+        if t < 1.5 * T:
+            return t / T
+        if t < 1.5 * T + 60:
+            return np.nan if 20 < t - 1.5 * T < 22 else 1.5
+        return 1.5 + (t - 1.5 * T - 60) / T
+
+    v = _run(phase, 3 * T + 60.5, lambda t: 0.15 if 1.5 * T + 2 < t < 1.5 * T + 58 else 0.03)
+    assert [x.verdict for x in v] == [PROPER] * 3
+    assert v[1].t_end - v[1].t_start == pytest.approx(T + 60, abs=0.3)
+    assert v[1].idle_s == pytest.approx(60.0, abs=1.0) and v[1].fraction_outside == 0.0
+
+
+def test_an_idle_stretch_is_no_cycle():
+    # parked at the start for two minutes: no cycle, the hand still at the start
+    assert _run(lambda t: 0.003, 120.0) == []
+    # a minute parked half way round, then the session ends: no cycle either
+    assert _run(lambda t: 0.5, 60.0) == []
+    judge = CycleJudge(CompensationThresholds(), PATH, hand_offset=0.0)
+    for t in np.arange(0.0, 60.0, 0.04):
+        judge.push(_state(t, 0.03), PATH.point_at(np.array([0.5]))[0])
+    assert judge.warming_up and judge.verdicts == []  # begun half way round: still the lead-in
+
+
+def test_a_reach_begun_at_home_is_cycle_1_one_begun_out_is_the_lead_in():
+    from tracking.paths import ReachingPath
+
+    path = ReachingPath([0.0, 0.4, 0.8], 0.13)
+    T = 3.0
+    for p0, first in ((0.11, 0.0), (0.3, 0.7 * T)):  # 1 cm from home; 9 cm out towards the target
+        judge = CycleJudge(CompensationThresholds(time_outside=1.0), path, hand_offset=0.0)
+        assert float(np.linalg.norm(path.point_at(np.array([p0]))[0] - path.point_at(np.zeros(1))[0])) == \
+            pytest.approx(0.01 if p0 < 0.2 else 0.089, abs=0.003)
+        for t in np.arange(0.0, 3.0 * T + 0.3, 0.02):
+            judge.push(_state(t, 0.03), path.point_at(np.array([p0 + t / T]))[0])
+        # (the hand is within 1 cm of home from phase 0.89 on: the most forward match, the next reach's start)
+        assert judge.verdicts[0].t_start == pytest.approx(first, abs=0.5)
+        assert len(judge.verdicts) == (3 if p0 < 0.2 else 2)
+
+
 def test_idle_mask_marks_stretches_without_forward_progress():
     t = np.arange(0.0, 20.0, 0.1)
     prog = np.where(t < 5, t / 5, np.where(t < 15, 1.0, 1.0 + (t - 15) / 5))
     m = idle_mask(t, prog, idle_s=3.0, idle_progress=0.03)
     assert not m[t < 4.8].any() and m[(t > 5.1) & (t < 14.8)].all() and not m[t > 15.2].any()
     assert not idle_mask(t, prog, idle_s=12.0, idle_progress=0.03).any()
+    # unknown progress (no hand seen) inside the stop is idle, in the motion it is not
+    gaps = prog.copy()
+    gaps[(t > 9.0) & (t < 10.0)] = np.nan
+    gaps[(t > 2.0) & (t < 2.5)] = np.nan
+    g = idle_mask(t, gaps, idle_s=3.0, idle_progress=0.03)
+    assert np.array_equal(g[~np.isnan(gaps)], m[~np.isnan(gaps)])
+    assert g[(t > 9.0) & (t < 10.0)].all() and not g[(t > 2.0) & (t < 2.5)].any()
 
 
 def test_a_long_idle_cycle_does_not_switch_the_warning_off():
@@ -116,8 +189,9 @@ def test_a_long_idle_cycle_does_not_switch_the_warning_off():
     from tracking.compensation import CycleVerdict
     from tracking.level import load_level
 
-    class Judge:  # a lead-in, then a 323-s cycle with 320 s idle, then a 400-s one without
+    class Judge:  # no lead-in, a 2-s cycle, a 323-s cycle with 320 s idle, then a 400-s one without
         spans = iter([(0.0, 2.0, 0.0), (2.0, 325.0, 320.0), (325.0, 725.0, 0.0)])
+        warming_up = False
 
         def push(self, state, wrist=None):
             if state.t not in (2.0, 325.0, 725.0):

@@ -2,8 +2,10 @@
 (Passon et al. 2020, section 3.4 and 4.3.5).
 
 Cycles are segmented from the hand's progress along the exercise path, measured by the
-robot's wrist cuff (never the simulation's truth): ``tracking.segmentation``, which says
-what counts as a cycle and what as an interruption.
+robot's wrist cuff (never the simulation's truth): ``tracking.segmentation`` says what
+counts as a cycle and what as an interruption (the lead-in, going back, stops and rests,
+outages). The judge judges the cycles only, each on its moving time: its idle stretches are
+left out (``CycleVerdict.idle_s`` says how long).
 
 The rule: a cycle is compensatory when the estimated shoulder is farther than
 ``radius`` (10 cm) from the nominal position for more than ``fraction_outside`` (20 %) of
@@ -183,7 +185,12 @@ class CycleJudge:
     (``LapCounter``: the module docstring's cycles and interruptions); or give ``progress``
     (a callable points (N, 3) -> phase in [0, 1)) and ``cyclic`` (``CycleSegmenter``).
     Samples of idle stretches (``idle_s`` s with less than ``idle_progress`` laps of
-    forward progress) are left out of the cycle's judgement.
+    forward progress; following a path, shares of its length) are left out of the cycle's
+    judgement. start_m: m; judging begun with the point this near the path's start
+    (horizontally; reaching: home) begins at it and the first lap is cycle 1; begun farther,
+    the stretch to the first boundary is the lead-in (``warming_up``). The palm estimate of
+    a hand parked at the start is a few cm off it; 5 cm is about the level's path band, 4 %
+    of the rectangle's lap.
     ``verdicts`` lists all verdicts so far; ``time_outside_now`` is the current stretch
     outside the tolerance (s), for the biofeedback indicator.
 
@@ -196,19 +203,22 @@ class CycleJudge:
     def __init__(self, thresholds: CompensationThresholds | None = None, path: Any = None, *,
                  progress: Callable | None = None, cyclic: bool | None = None, min_cycle_s: float = 1.0,
                  accept_converging: bool = True, hand_offset: float = 0.10, idle_s: float = 3.0,
-                 idle_progress: float = 0.03):
+                 idle_progress: float = 0.03, start_m: float = 0.05):
         self.accept_converging = bool(accept_converging)
         self.idle_s, self.idle_progress = float(idle_s), float(idle_progress)
         self.thresholds = thresholds if thresholds is not None else CompensationThresholds()
         self.hand_offset = float(hand_offset)
         self.min_cycle_s = float(min_cycle_s)
         self.cyclic = bool(getattr(path, "cyclic", True) if cyclic is None else cyclic)
+        self.start_m = float(start_m)
         self._follow: PathProgress | None = None
+        self._start_point: np.ndarray | None = None
         if progress is None:
             if path is None:
                 raise ValueError("CycleJudge: give a path (with point_at() or progress()) or a progress callable")
             if hasattr(path, "point_at"):
                 self._follow = PathProgress(path)
+                self._start_point = np.asarray(path.point_at(np.zeros(1)), dtype=float).reshape(3)
             else:
                 progress = path.progress
         self._progress = progress
@@ -218,9 +228,10 @@ class CycleJudge:
         self.verdicts: list[CycleVerdict] = []
         self._t: list[float] = []
         self._d: list[float] = []
-        self._p: list[float] = []  # progress (laps) per sample, NaN where unknown
+        self._p: list[float] = []  # progress (laps; following a path: of its length) per sample, NaN where unknown
         self._t_start: float | None = None
         self._out_since: float | None = None
+        self._begun = False  # the lap counter has its first point
         self.time_outside_now = 0.0
 
     def push(self, state, wrist=None) -> CycleVerdict | None:
@@ -249,7 +260,13 @@ class CycleJudge:
                     point = point + axis * (self.hand_offset / n)
             if self._follow is not None:
                 p = self._follow(point)
-                event = self.laps.push(t, p)
+                if self._begun:
+                    event = self.laps.push(t, p)
+                else:
+                    self._begun = True
+                    near = float(np.hypot(*(point[:2] - self._start_point[:2]))) <= self.start_m
+                    self.laps.begin(t, p, at_start=near)
+                p = self._follow.along  # (the idle rule measures the distance travelled along the path)
             else:
                 event = self.segmenter.push(t, float(self._progress(point.reshape(1, 3))[0]))
                 p = self.segmenter.progress if self.cyclic else math.nan
@@ -267,12 +284,16 @@ class CycleJudge:
         self._p.append(p)
         return None
 
+    @property
+    def warming_up(self) -> bool:
+        """True during the lead-in: from wherever the hand was when judging began to the
+        first cycle boundary, a partial lap and no cycle (none when the hand began at a
+        boundary: parked at the start, its first lap is a whole one)."""
+        return self.laps.lead_in if self._follow is not None else self.segmenter.lead_in
+
     def _judge(self, t_end: float | None) -> CycleVerdict:
         t = np.array(self._t)
-        prog = np.array(self._p)
-        idle = None
-        if np.all(np.isfinite(prog)):
-            idle = idle_mask(t, prog, self.idle_s, self.idle_progress)
+        idle = idle_mask(t, np.array(self._p), self.idle_s, self.idle_progress)
         v = judge_cycle(t, np.array(self._d), self.thresholds, self.cyclic, index=len(self.verdicts),
                         t_start=self._t_start, t_end=t_end, idle=idle)
         self.verdicts.append(v)
