@@ -76,6 +76,11 @@ def palm_estimate(wrist_cuff: np.ndarray | None, elbow: np.ndarray | None, cuff_
     return w if n < 1e-6 else w + (cuff_to_palm / n) * u
 
 
+def moving_time(v: CycleVerdict) -> float:
+    """A cycle's moving time, s: its length without the idle stretches (``CycleVerdict.idle_s``)."""
+    return float(v.t_end) - float(v.t_start) - float(v.idle_s)
+
+
 def unusable_cause(counts: dict[str, int]) -> Reason | None:
     """The ``why`` reason naming the tracker flags present in at least half of a cycle's
     unusable states (``counts``: flag -> states, "" -> all unusable states), or None."""
@@ -113,6 +118,7 @@ class CycleResult:
     longest_outside_s: float | None = None  # longest stretch outside, s (the time rule of reaching)
     sparc: float | None = None  # spectral arc length of the low-passed hand (the smoothness score's input)
     reason_codes: list = field(default_factory=list)  # the reason as codes (tracking.reasons.Reason.to_dict)
+    idle_s: float = 0.0  # s of idle stretches in the cycle (left out of verdict and pace): moving time = t_end - t_start - idle_s
 
     @property
     def proper(self) -> bool:
@@ -190,7 +196,6 @@ class Exercise:
         self.nj_reference = scoring.normalized_jerk(ideal_t, ideal)
         self.sparc_reference = scoring.trajectory_sparc(ideal_t, ideal)
         self.last_state: TrackingState | None = None
-        self._lead_in = True
         self._unusable: dict[str, int] = {"": 0}  # this cycle's unusable states, by flag ("" = all)
         self.next_target = 0  # reaching: the target of the next reach (after the last one reached)
         self._reached: int | None = None
@@ -218,14 +223,15 @@ class Exercise:
 
     @property
     def warming_up(self) -> bool:
-        """True during the lead-in (from wherever the hand was to the first cycle
-        boundary: neither scored nor counted)."""
-        return self._lead_in
+        """True during the judge's lead-in (``CycleJudge.warming_up``: from wherever the
+        hand was to the first cycle boundary, neither judged, scored nor counted; none when
+        the hand was parked at the start)."""
+        return self.judge.warming_up
 
     @property
     def cycle_number(self) -> int:
         """The cycle in progress: 0 during the lead-in, then 1, 2, ..."""
-        return 0 if self._lead_in else len(self.results) + 1
+        return 0 if self.warming_up else len(self.results) + 1
 
     def elapsed(self) -> float:
         return 0.0 if self.t0 is None else self.t_now - self.t0
@@ -274,19 +280,16 @@ class Exercise:
         if not state.usable:
             for f in ("",) + (tuple(state.flags or ()) or (f"tracker {state.status}",)):
                 self._unusable[f] = self._unusable.get(f, 0) + 1
+        warming_up = self.judge.warming_up
         v = self.judge.push(state, wrist=palm)
-        if v is None:
-            return []
-        if self._lead_in:
-            # the judge's first cycle runs from wherever the hand was when play began
-            # to the first cycle boundary: a lead-in, neither scored nor counted
-            self._lead_in = False
-            self.cycle_start = float(v.t_end)
+        if warming_up and not self.judge.warming_up:  # the lead-in ended: the first cycle starts
+            self.cycle_start = float(state.t)
+            self._unusable = {"": 0}  # the lead-in's unusable states are no cycle's
+            self.feedback.new_cycle()
             if self._reached is not None:
                 self.next_target = (self._reached + 1) % self.path.n_targets
                 self._reached = None
-            return []
-        return [self._complete(v)]
+        return [] if v is None else [self._complete(v)]
 
     def _track_target(self, palm: np.ndarray) -> None:
         """Reaching: remember which target the hand went out to (beyond half the radius)."""
@@ -306,7 +309,9 @@ class Exercise:
             spa = scoring.trajectory_sparc(t[i0:i1], hand)
         else:
             mean_d, acc, nj, spa = math.nan, 0.0, math.nan, math.nan
-        pace = scoring.pace_score(t_end - t_start, self.target_cycle_s)  # reaching: s per reach
+        # over the moving time (reaching: s per reach): the idle stretches the verdict leaves
+        # out are no pace either, a rest mid-lap does not make a proper lap slow
+        pace = scoring.pace_score(moving_time(v), self.target_cycle_s)
         smooth = scoring.smoothness_score(spa, self.sparc_reference)
         proper = verdict != "compensatory"
         points = scoring.cycle_points(acc, pace, smooth, proper)
@@ -326,7 +331,7 @@ class Exercise:
             reason_codes=[r.to_dict() for r in why],
             time_outside_s=t_out, fraction_outside=frac, max_displacement_m=max_d, mean_path_distance_m=mean_d,
             accuracy=acc, pace=pace, normalized_jerk=nj, smoothness=smooth, points=points,
-            longest_outside_s=v.longest_outside,
+            longest_outside_s=v.longest_outside, idle_s=float(v.idle_s),
             sparc=None if not math.isfinite(spa) else spa)
         self.results.append(result)
         self._banner_until = self.t_now + BANNER_S

@@ -50,7 +50,7 @@ PDF_NAME = "report.pdf"
 CYCLES_CSV = "cycles.csv"
 CYCLE_COLUMNS = ("index", "t_start", "t_end", "verdict", "reason", "time_outside_s", "fraction_outside",
                  "max_displacement_m", "mean_path_distance_m", "accuracy", "pace", "normalized_jerk", "sparc", "smoothness",
-                 "points", "longest_outside_s", "truth_label", "truth_fraction_outside", "truth_max_displacement_m")
+                 "points", "longest_outside_s", "idle_s", "truth_label", "truth_fraction_outside", "truth_max_displacement_m")
 
 
 # what each verdict looks like besides its colour: marker (top view), hatching (shading, bars)

@@ -165,6 +165,62 @@ def test_a_reach_begun_at_home_is_cycle_1_one_begun_out_is_the_lead_in():
         assert len(judge.verdicts) == (3 if p0 < 0.2 else 2)
 
 
+def _uniform(path, phase):
+    """The point at ``phase`` (laps) of a hand going round the rectangle's corners at a
+    constant speed (the path's own timing stops at every corner)."""
+    c = path.corners()
+    edges = np.linalg.norm(np.roll(c, -1, axis=0) - c, axis=1)
+    s = (phase % 1.0) * edges.sum()
+    k = min(int(np.searchsorted(np.cumsum(edges), s, side="right")), 3)
+    u = (s - np.concatenate([[0.0], np.cumsum(edges)])[k]) / edges[k]
+    return c[k] + u * (c[(k + 1) % 4] - c[k])
+
+
+def _hand_state(t, point, disp=0.03):
+    sh = NOM + np.array([disp, 0.0, 0.0])
+    return TrackingState(t=t, shoulder=sh, elbow=None, hand=point, nominal_shoulder=NOM, status=OK)
+
+
+def test_pace_and_the_cycle_time_count_the_moving_time_only():
+    """The game with its judge: a hand parked at the start for 20 s, then three laps at the
+    level's pace, the second with a 60-s rest half way; then a lap at half the pace without
+    a stop, all at a constant speed. The waits are no pace (pace ~1, idle_s the wait); the
+    slow lap is (pace 0: twice the target time)."""
+    from game.exercise import Exercise, moving_time, session_path
+    from game.settings import PatientSettings
+    from tracking.level import load_level
+
+    level = load_level("rectangle")
+    path = session_path(level, NOM, "right")
+    ex = Exercise(level, path, PatientSettings(cuff_to_palm_m=0.0))
+    T = ex.target_cycle_s
+    slow = 2.0 * T
+
+    def phase(t):
+        if t < 20:
+            return 0.0
+        u = t - 20
+        if u < 1.5 * T:
+            return u / T
+        if u < 1.5 * T + 60:
+            return 1.5
+        u -= 60
+        return u / T if u < 3 * T else 3 + (u - 3 * T) / slow
+
+    results, warm = [], []
+    for t in np.arange(0.0, 20 + 3 * T + 60 + slow + 0.3, 0.04):
+        results += ex.update(_hand_state(t, _uniform(path, phase(t))))
+        warm.append(ex.warming_up)
+    assert not any(warm)  # parked at the start: no lead-in, the first lap is cycle 1
+    assert [r.index for r in results] == [1, 2, 3, 4] and all(r.verdict == PROPER for r in results)
+    assert [round(r.idle_s) for r in results[:3]] == [pytest.approx(20, abs=1), pytest.approx(60, abs=1), 0]
+    assert all(r.pace > 0.9 for r in results[:3]) and results[3].pace < 0.05 and results[3].idle_s == 0.0
+    assert results[1].t_end - results[1].t_start == pytest.approx(T + 60, abs=0.3)  # the record keeps the span
+    from tracking.compensation import CycleVerdict
+    v = CycleVerdict(0, 10.0, 80.0, PROPER, 0.0, 0.0, 0.0, 0.03, 1.0, "", 60.0)
+    assert moving_time(v) == pytest.approx(10.0)
+
+
 def test_idle_mask_marks_stretches_without_forward_progress():
     t = np.arange(0.0, 20.0, 0.1)
     prog = np.where(t < 5, t / 5, np.where(t < 15, 1.0, 1.0 + (t - 15) / 5))

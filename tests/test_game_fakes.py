@@ -18,8 +18,10 @@ def scripted(level_name="rectangle", displacements=(0.03, 0.15, 0.03), cycle_s=4
     position by ``displacements[k]`` for ``outside_share`` of cycle k (in its middle).
 
     The hand runs along the level's path (centred as ``game.exercise.session_path``
-    places it for NOMINAL); tracking converges at phase 0.1 of the lead-in cycle, so the
-    judge's first boundary (the end of the lead-in) comes 0.9 cycles later."""
+    places it for NOMINAL); tracking converges at phase 0.1 of the cycle before cycle 0, so
+    on a closed path (11.6 cm past the rectangle's start) the judge's first boundary, the
+    end of the lead-in, comes 0.9 cycles later. Reaching: phase 0.1 of a reach is 1 cm from
+    home (minimum jerk), the hand is at the start and that first reach is a whole one."""
     from game.exercise import session_path
 
     level = load_level(level_name)

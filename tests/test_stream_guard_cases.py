@@ -345,8 +345,10 @@ def test_a_recording_whose_clock_jumps_by_1e6_s_plays_its_full_duration_and_judg
     assert data["stream_guard"]["clock_shift_s"] == pytest.approx(jump, abs=0.05)
     after = [c for c in data["cycles"] if c["t_start"] > t_jump + 0.5]
     assert len(after) >= 4 and all(c["t_end"] < t_play + 31.0 for c in after)  # on the session's clock
-    expected = {0: "proper", 1: "compensatory"}
-    assert [c["verdict"] for c in after] == [expected[(c["index"] - 1) % 2] for c in after]
+    # each verdict is the scripted truth of the reach it covers (found by its middle on the
+    # session's clock: the reach k of the pattern began at t_play + 3 k)
+    truth = [pattern[int(((c["t_start"] + c["t_end"]) / 2 - t_play) // 3.0)] for c in after]
+    assert [c["verdict"] for c in after] == ["proper" if d < 0.1 else "compensatory" for d in truth]
 
 
 def test_a_live_clock_that_jumps_for_good_is_refused_by_the_local_clock_never_taken_for_a_new_one():
