@@ -5,9 +5,10 @@ tolerance. The indicator's strong warning (orange background) is on while the sh
 is outside and has been so, without a break, for longer than the allowed time ("if that
 condition is fulfilled for longer than a short user-defined duration", Sec. 3.4). For
 cyclic exercises the allowed time is the allowed fraction times the expected cycle
-duration ("a percentage of the current cycle duration", Sec. 3.4: the previous cycle's
-duration, at first the level's target); for non-cyclic ones it is the therapist's allowed
-time. The time outside summed over the current cycle is kept for the display.
+duration ("a percentage of the current cycle duration", Sec. 3.4): the game takes the
+level's target cycle time at the session's difficulty, one number a session, never the last
+cycle's length (a cycle with a long rest in it once set "warning after 64.6 s"); for
+non-cyclic ones it is the therapist's allowed time. The time outside summed over the current cycle is kept for the display.
 
 This is the display rule only; the verdict of a cycle is the compensation judge's
 (``tracking.compensation``). Times in s, distances in m.
