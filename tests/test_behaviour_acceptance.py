@@ -78,3 +78,11 @@ def test_the_live_patient_s_gyroscope_measures_every_rotation_of_its_truth_under
     measured = 0.5 * (np.linalg.norm(gyr[:-1], axis=1) + np.linalg.norm(gyr[1:], axis=1))
     bounds = np.cumsum([len(c[0]) for c in chunks])[:-1] - 1
     assert np.rad2deg(np.abs(implied - measured)[bounds]).mean() < 1.0  # (about 30 deg/s now)
+
+
+def test_a_verdict_is_matched_by_the_middle_of_its_moving_time():
+    from tracking.evaluation.inertial.behaviour import moving_middle
+
+    assert moving_middle(10.0, 20.0, None) == 15.0
+    assert moving_middle(56.0, 125.0, (60.0, 120.0)) == pytest.approx(120.5)  # 4 s before the rest, 5 s after
+    assert moving_middle(0.0, 10.0, (60.0, 120.0)) == 5.0 and moving_middle(130.0, 134.0, (60.0, 120.0)) == 132.0

@@ -16,7 +16,10 @@ the simulation's truth:
   ``at_rest_heading_err_deg``: the same over its states the tracker flags ``at_rest``;
 - ``still_disp_err_cm``: the shown displacement |S - S_nom| against the true one during
   the still stretch (95th percentile and largest);
-- ``verdicts``, ``matched`` (truth cycles with a verdict whose middle falls in them),
+- ``verdicts``, ``matched`` (truth cycles with a verdict the middle of whose moving time,
+  the still stretch left out, falls in them: a rest next to a boundary belongs to either
+  lap within the judge's ~0.3 s of boundary timing, the judge's lap and the truth's lap
+  with the rest in it are the same cycle),
   ``extra`` (verdicts in no truth cycle: the lead-in from wherever the hand started, a
   partial lap) and ``truth_cycles`` (``reverse``: eight expected).
 """
@@ -43,6 +46,16 @@ def _still_stretch(profile) -> tuple[float, float] | None:
             return t, t + s.duration
         t += s.duration
     return None
+
+
+def moving_middle(t_start: float, t_end: float, still: tuple[float, float] | None) -> float:
+    """The middle (s) of [t_start, t_end] s with the still stretch (start, end) s left out."""
+    if still is None:
+        return 0.5 * (t_start + t_end)
+    first = max(0.0, min(t_end, still[0]) - t_start)  # moving before the still stretch
+    second_from = max(t_start, still[1])
+    half = 0.5 * (first + max(0.0, t_end - second_from))
+    return t_start + half if half <= first else second_from + (half - first)
 
 
 def run_session(spec: dict) -> dict:
@@ -93,7 +106,7 @@ def run_session(spec: dict) -> dict:
         out["still_disp_err_cm"] = [100 * float(np.nanpercentile(diff, 95)), 100 * float(np.nanmax(diff))]
         out["still_unusable"] = float(np.mean(~np.array([states[i].usable for i in np.flatnonzero(sel)])))
     cycles = truth.cycles
-    mid = np.array([(v.t_start + v.t_end) / 2 for v in judge.verdicts])
+    mid = np.array([moving_middle(v.t_start, v.t_end, still) for v in judge.verdicts])
     labels = M.labels_at(mid, cycles)
     index = M.cycle_index_at(mid, cycles)
     out["verdicts"] = len(judge.verdicts)
