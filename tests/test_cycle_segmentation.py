@@ -147,6 +147,7 @@ def test_an_idle_stretch_is_no_cycle():
     for t in np.arange(0.0, 60.0, 0.04):
         judge.push(_state(t, 0.03), PATH.point_at(np.array([0.5]))[0])
     assert judge.warming_up and judge.verdicts == []  # begun half way round: still the lead-in
+    assert judge.finish(60.0) is None  # (nor is it one at the end)
 
 
 def test_a_reach_begun_at_home_is_cycle_1_one_begun_out_is_the_lead_in():

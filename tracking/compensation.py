@@ -305,8 +305,9 @@ class CycleJudge:
         return state.shoulder is not None and state.status != "lost" and UNTRUSTED_FLAGS.isdisjoint(state.flags)
 
     def finish(self, t_end: float | None = None) -> CycleVerdict | None:
-        """Judge the incomplete last cycle (e.g. at the end of a non-cyclic session)."""
-        if len(self._t) < 2:
+        """Judge the incomplete last cycle (e.g. at the end of a non-cyclic session); the
+        lead-in is none."""
+        if len(self._t) < 2 or self.warming_up:
             return None
         v = self._judge(t_end)
         self._t, self._d, self._p = [], [], []
