@@ -181,3 +181,80 @@ def test_path_progress_follows_crossings_and_out_and_back_strokes(kind):
     ends = [v.t_end for k, p in enumerate(pts) if (v := judge.push(_state(t[k], 0.02), p)) is not None]
     assert len(ends) in (9, 10) and np.allclose(ends[:9], 4.0 * np.arange(1, 10),
                                                   atol=0.7 if kind == "reaching" else 0.4)  # home within 1 cm
+
+
+# -- the estimate's uncertainty: a verdict it could turn is not given ---------------------------
+
+def _hover(t, level, share, inside=0.04):
+    """Displacement (m): ``level`` for the first ``share`` of the cycle, ``inside`` after."""
+    return np.where(t < t[0] + share * (t[-1] - t[0] + (t[1] - t[0])), level, inside)
+
+
+@pytest.mark.parametrize("level,expected", [(0.115, COMPENSATORY), (0.105, UNJUDGED), (0.095, UNJUDGED),
+                                            (0.085, PROPER)])
+def test_a_shoulder_hovering_within_the_uncertainty_of_the_tolerance_is_not_judged(level, expected):
+    """Half a cycle at ``level``: beyond 10 cm +- 1 cm the verdict holds for any error of the
+    estimate within 1 cm; within it, the plain rule's verdict would be the error's."""
+    t = np.arange(0, 5.0, 0.04)
+    th = CompensationThresholds(uncertainty=0.01)
+    v = judge_cycle(t, _hover(t, level, 0.5), th, t_start=0.0, t_end=5.0)
+    assert v.verdict == expected
+    assert v.fraction_outside == pytest.approx(0.5 if level > 0.10 else 0.0, abs=0.01)  # at the radius itself
+    if expected == UNJUDGED:
+        assert v.reasons[0].code == "near_tolerance_share"
+        low, high = (0, 50) if level > 0.10 else (0, 50)
+        assert v.reason.startswith(f"shoulder beyond 10 cm for {50 if level > 0.10 else 0}% of the cycle, "
+                                   f"{low}-{high}% within the estimate's uncertainty of 1.0 cm (allowed 20%)")
+    plain = judge_cycle(t, _hover(t, level, 0.5), CompensationThresholds(uncertainty=0.0), t_start=0.0, t_end=5.0)
+    assert plain.verdict == (COMPENSATORY if level > 0.10 else PROPER)  # uncertainty 0: the paper's rule as it is
+
+
+@pytest.mark.parametrize("level,expected", [(0.115, COMPENSATORY), (0.105, UNJUDGED), (0.095, UNJUDGED),
+                                            (0.085, PROPER)])
+def test_the_reaching_rule_leaves_a_stretch_near_the_tolerance_unjudged(level, expected):
+    t = np.arange(0, 4.0, 0.04)
+    th = CompensationThresholds(time_outside=1.0, uncertainty=0.01)
+    d = np.where((t >= 1.0) & (t < 2.5), level, 0.04)  # 1.5 s at a stretch at ``level``
+    v = judge_cycle(t, d, th, cyclic=False)
+    assert v.verdict == expected
+    if expected == UNJUDGED:
+        assert v.reasons[0].code == "near_tolerance_stretch"
+        assert "0.0-1.5 s within the estimate's uncertainty of 1.0 cm (allowed 1.0 s)" in v.reason
+
+
+def test_a_given_verdict_holds_for_every_shoulder_error_within_the_uncertainty():
+    """The guarantee, on random shoulder paths near the tolerance: the estimate is the true
+    shoulder plus a constant error of norm <= u (any direction; the nominal shoulder with
+    another), so the estimated displacement is within u of the true one (triangle
+    inequality); whenever the judge gives a verdict, the paper's plain rule on the true
+    shoulder gives the same, and with u = 0 the judge is the plain rule on the estimate."""
+    rng = np.random.default_rng(7)
+    u = 0.01
+    t = np.arange(0, 5.0, 0.04)
+    th, plain = CompensationThresholds(uncertainty=u), CompensationThresholds(uncertainty=0.0)
+    judged = unjudged = 0
+    for _ in range(300):
+        nominal = np.array([0.2, -0.2, 1.0])
+        # a lean of 7-13 cm forward with a ramp, a little sway: often within 1 cm of 10 cm
+        lean = rng.uniform(0.07, 0.13) * np.clip(np.sin(np.pi * t / 5.0) * rng.uniform(1.0, 3.0), 0, 1)
+        true = nominal + np.stack([0.01 * np.sin(t * rng.uniform(0.5, 3)), lean, 0.005 * np.cos(t)], axis=-1)
+        e_sh, e_nom = (x / np.linalg.norm(x) * rng.uniform(0, u / 2) for x in rng.normal(size=(2, 3)))
+        d_est = np.linalg.norm(true + e_sh - (nominal + e_nom), axis=1)
+        d_true = np.linalg.norm(true - nominal, axis=1)
+        assert np.all(np.abs(d_est - d_true) <= u + 1e-12)
+        for cyclic in (True, False):
+            v = judge_cycle(t, d_est, th, cyclic=cyclic, t_start=0.0, t_end=5.0)
+            truth = judge_cycle(t, d_true, plain, cyclic=cyclic, t_start=0.0, t_end=5.0).verdict
+            if v.verdict == UNJUDGED:
+                unjudged += 1
+            else:
+                judged += 1
+                assert v.verdict == truth
+            assert judge_cycle(t, d_est, plain, cyclic=cyclic).verdict in (PROPER, COMPENSATORY)
+    assert judged > 300 and unjudged > 30  # the paths do test both sides
+
+
+def test_the_uncertainty_is_checked():
+    with pytest.raises(ValueError, match="CompensationThresholds.uncertainty"):
+        CompensationThresholds(uncertainty=-0.01)
+    assert CompensationThresholds().uncertainty == 0.01

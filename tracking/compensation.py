@@ -16,6 +16,13 @@ settings embed. Only samples whose state is ``usable`` count; a cycle with less 
 whose stretch outside ran into a loss of the estimate (slack, a lost stream) that may have
 carried it past ``time_outside`` (``possible_longest_run``): what the judge could not see
 never makes a cycle proper.
+
+What the estimate cannot decide is not decided either: the estimated displacement is within
+``uncertainty`` (1 cm) of the true one for the bias that dominates a cycle (the calibrated
+nominal shoulder, the heading), so a cycle gets a verdict only when the rule gives it for
+every displacement error in +-``uncertainty`` (``verdict_within``; the rule is monotone in
+that error, so its two ends decide); a cycle the shoulder spends near the tolerance, such
+that the verdict turns within that band, is "unjudged" with the range it could have had.
 """
 from __future__ import annotations
 
@@ -41,16 +48,23 @@ UNJUDGED = "unjudged"
 @dataclass(frozen=True)
 class CompensationThresholds:
     """The therapist's thresholds. radius: m; fraction_outside: 0..1 of a cycle;
-    time_outside: s (non-cyclic exercises); min_usable: 0..1 of a cycle with estimates."""
+    time_outside: s (non-cyclic exercises); min_usable: 0..1 of a cycle with estimates.
+    uncertainty: m, not the therapist's but the estimate's: how far the estimated
+    displacement may be off the true one over a cycle (module docstring; 0: the plain rule).
+    1 cm: twice the 95th percentile of the default inertial tracker's per-cycle displacement
+    error (median over a cycle) on the simulated subjects S1-S3, S5 (0.35-0.48 cm), about
+    S4's (1.1 cm; docs/inertial.md, "Compensation detection"); the nominal shoulder's set-up
+    error alone is 0.5 cm RMS in the default sensor model."""
 
     radius: float = 0.10
     fraction_outside: float = 0.20
     time_outside: float = 1.0
     min_usable: float = 0.5
+    uncertainty: float = 0.01
 
     def __post_init__(self) -> None:
         checks = (("radius", 0.005, 1.0), ("fraction_outside", 0.0, 1.0), ("time_outside", 0.0, 600.0),
-                  ("min_usable", 0.0, 1.0))
+                  ("min_usable", 0.0, 1.0), ("uncertainty", 0.0, 0.1))
         for name, lo, hi in checks:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not lo <= v <= hi:
@@ -119,12 +133,28 @@ def possible_longest_run(outside: np.ndarray, unknown: np.ndarray, dt: np.ndarra
     return float(np.max((c[ends] - c[starts])[seen]))
 
 
+def verdict_within(compensatory_at: Callable[[float], bool | None], radius: float, uncertainty: float) -> str:
+    """The rule's verdict if it is the same for every error e in [-uncertainty, uncertainty]
+    (m) of the estimated displacement: a true displacement d - e beyond ``radius`` is the
+    estimate d beyond radius + e, and the rule is monotone in the radius (a larger one never
+    finds more outside), so its two ends decide. compensatory_at(r): the rule with radius r
+    (m): True compensatory, False proper, None undecided (a stretch cut by a loss).
+    COMPENSATORY when compensatory at radius + uncertainty, PROPER when proper at
+    radius - uncertainty (not below 0), else UNJUDGED."""
+    if compensatory_at(radius + uncertainty) is True:
+        return COMPENSATORY
+    if compensatory_at(max(radius - uncertainty, 0.0)) is False:
+        return PROPER
+    return UNJUDGED
+
+
 def judge_cycle(t: np.ndarray, displacement: np.ndarray, thresholds: CompensationThresholds, cyclic: bool = True,
                 index: int = 0, t_start: float | None = None, t_end: float | None = None,
                 idle: np.ndarray | None = None) -> CycleVerdict:
     """The rule on one cycle. t (N,) s; displacement (N,) m of the estimated shoulder from
     the nominal one, NaN where no usable estimate exists; idle (N,) bool: samples of idle
-    stretches (``idle_mask``), left out (None: none)."""
+    stretches (``idle_mask``), left out (None: none). A verdict the estimate's
+    ``thresholds.uncertainty`` could turn is not given (``verdict_within``)."""
     t = np.asarray(t, dtype=float)
     disp = np.asarray(displacement, dtype=float)
     t0 = float(t[0]) if t_start is None and len(t) else float(t_start or 0.0)
@@ -138,31 +168,56 @@ def judge_cycle(t: np.ndarray, displacement: np.ndarray, thresholds: Compensatio
     total = float(dt.sum())
     usable_t = float(dt[usable].sum())
     usable_fraction = usable_t / total if total > 0 else 0.0
-    outside = usable & (np.where(usable, disp, 0.0) > thresholds.radius)
+    seen = np.where(usable, disp, 0.0)
+    unknown = ~usable & (dt > 0)
+
+    def outside_at(r: float) -> np.ndarray:
+        return usable & (seen > r)
+
+    def share_at(r: float) -> float:
+        return float(dt[outside_at(r)].sum()) / usable_t if usable_t > 0 else 0.0
+
+    def stretch_at(r: float) -> bool | None:  # the non-cyclic rule with radius r
+        out = outside_at(r)
+        if longest_run(out, dt) > thresholds.time_outside:
+            return True
+        return False if possible_longest_run(out, unknown, dt) <= thresholds.time_outside else None
+
+    r, u = thresholds.radius, thresholds.uncertainty
+    outside = outside_at(r)
     time_out = float(dt[outside].sum())
     frac = time_out / usable_t if usable_t > 0 else 0.0
     longest = longest_run(outside, dt)
     maxd = float(np.nanmax(disp)) if usable.any() else float("nan")
-    r_cm = thresholds.radius * 100
+    r_cm, u_cm = r * 100, u * 100
     if usable_fraction < thresholds.min_usable or usable_t <= 0:
         verdict, why = UNJUDGED, [Reason(reasons.UNUSABLE, {"usable_pct": 100 * usable_fraction})]
     elif cyclic:
-        comp = frac > thresholds.fraction_outside
-        verdict = COMPENSATORY if comp else PROPER
-        why = [Reason(reasons.OUTSIDE_SHARE_OVER if comp else reasons.OUTSIDE_SHARE_WITHIN,
-                      {"radius_cm": r_cm, "outside_pct": 100 * frac,
-                       "allowed_pct": 100 * thresholds.fraction_outside, "max_cm": 100 * maxd})]
-    else:
-        comp = longest > thresholds.time_outside
-        # a stretch outside that ran into a loss of the estimate may have gone on: not proper
-        possible = longest if comp else possible_longest_run(outside, ~usable & (dt > 0), dt)
-        verdict = COMPENSATORY if comp else PROPER if possible <= thresholds.time_outside else UNJUDGED
+        verdict = verdict_within(lambda x: share_at(x) > thresholds.fraction_outside, r, u)
         if verdict == UNJUDGED:
-            why = [Reason(reasons.OUTSIDE_STRETCH_CUT, {"radius_cm": r_cm, "longest_s": longest,
-                                                         "lost_s": possible - longest,
-                                                         "allowed_s": thresholds.time_outside})]
+            why = [Reason(reasons.NEAR_TOLERANCE_SHARE,
+                          {"radius_cm": r_cm, "outside_pct": 100 * frac, "low_pct": 100 * share_at(r + u),
+                           "high_pct": 100 * share_at(max(r - u, 0.0)), "uncertainty_cm": u_cm,
+                           "allowed_pct": 100 * thresholds.fraction_outside})]
         else:
-            why = [Reason(reasons.OUTSIDE_STRETCH_OVER if comp else reasons.OUTSIDE_STRETCH_WITHIN,
+            comp = verdict == COMPENSATORY
+            why = [Reason(reasons.OUTSIDE_SHARE_OVER if comp else reasons.OUTSIDE_SHARE_WITHIN,
+                          {"radius_cm": r_cm, "outside_pct": 100 * frac,
+                           "allowed_pct": 100 * thresholds.fraction_outside, "max_cm": 100 * maxd})]
+    else:
+        # a stretch outside that ran into a loss of the estimate may have gone on: not proper
+        verdict = verdict_within(stretch_at, r, u)
+        if verdict == UNJUDGED and stretch_at(r) is None:
+            why = [Reason(reasons.OUTSIDE_STRETCH_CUT, {"radius_cm": r_cm, "longest_s": longest,
+                                                         "lost_s": possible_longest_run(outside, unknown, dt) - longest,
+                                                         "allowed_s": thresholds.time_outside})]
+        elif verdict == UNJUDGED:
+            why = [Reason(reasons.NEAR_TOLERANCE_STRETCH,
+                          {"radius_cm": r_cm, "longest_s": longest, "low_s": longest_run(outside_at(r + u), dt),
+                           "high_s": possible_longest_run(outside_at(max(r - u, 0.0)), unknown, dt),
+                           "uncertainty_cm": u_cm, "allowed_s": thresholds.time_outside})]
+        else:
+            why = [Reason(reasons.OUTSIDE_STRETCH_OVER if verdict == COMPENSATORY else reasons.OUTSIDE_STRETCH_WITHIN,
                           {"radius_cm": r_cm, "longest_s": longest, "allowed_s": thresholds.time_outside,
                            "max_cm": 100 * maxd})]
     if idle_s > 0:

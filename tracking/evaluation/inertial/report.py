@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from tracking import reasons
 from tracking.evaluation import metrics as M
 from tracking.evaluation import reference as ref
 from tracking.evaluation.inertial.runs import SubjectResult
@@ -101,6 +102,29 @@ def percentile_table(summary: Summary) -> Table:
     return Table(["method", "movement", "shoulder p95 cm", "elbow p95 deg", "heading p95 deg"], rows)
 
 
+def unjudged_reasons(results: list[SubjectResult], variant: str = "default") -> str:
+    """Why the variant left labelled cycles without a verdict, as "N why, ...": the first
+    reason code of each unjudged verdict matched to a labelled truth cycle, and "no verdict"
+    for a labelled cycle no verdict covers (the counts add up to ``_confusion``'s unjudged)."""
+    from collections import Counter
+
+    from tracking.compensation import UNJUDGED
+
+    names = {reasons.UNUSABLE: "too little usable estimate (e.g. before the first heading estimate)",
+             reasons.OUTSIDE_STRETCH_CUT: "a stretch outside cut by a loss of the estimate",
+             reasons.NEAR_TOLERANCE_SHARE: "too close to the tolerance for the estimate's uncertainty",
+             reasons.NEAR_TOLERANCE_STRETCH: "too close to the tolerance for the estimate's uncertainty"}
+    n: Counter = Counter()
+    for r in results:
+        truth = [c for c in r.cycles if c.label in LABELS]
+        verdicts = r.variants[variant].verdicts
+        pairs = M.match_cycles(verdicts, truth)
+        n["no verdict"] += len(truth) - len(pairs)
+        n.update(names.get(verdicts[k].reasons[0].code, verdicts[k].reasons[0].code)
+                 for _, k in pairs if verdicts[k].verdict == UNJUDGED and verdicts[k].reasons)
+    return ", ".join(f"{k} {why}" for why, k in n.most_common() if k) or "none"
+
+
 def markdown(results: list[SubjectResult], summary: Summary) -> str:
     """tables.md: every table with its title and notes."""
     md = ["# Inertial-robotic tracking on the virtual patient (paper profile)\n",
@@ -118,8 +142,8 @@ def markdown(results: list[SubjectResult], summary: Summary) -> str:
     md.append(heading_table(summary).markdown())
     md.append("## Table 3: compensation detection, confusion per subject (default tracker)\n")
     md.append(confusion_table(summary).markdown())
-    md.append(f"\nCycles judged: {summary.headline.cycles}; labelled cycles without a verdict (before the first "
-              f"heading estimate): {summary.details.unjudged_cycles}.\n")
+    md.append(f"\nCycles judged: {summary.headline.cycles}; labelled cycles without a verdict: "
+              f"{summary.details.unjudged_cycles} ({unjudged_reasons(results)}).\n")
     md.append("\nThe same rule on the published variant and on the conventional method:\n\n")
     md.append(other_confusion_table(summary).markdown())
     md.append("\n## Convergence (s of motion before the first converged heading)\n")
