@@ -73,3 +73,20 @@ def test_evaluate_inertial_on_the_shipped_subjects_real_motion(tmp_path):
     assert d["confusion"]["proper"]["compensatory"] == 0  # the subject does not compensate
     assert d["cycles"] >= 20
     assert "ADL001 left" in (tmp_path / "ev" / "tables.md").read_text()
+
+
+@pytest.mark.slow
+@pytest.mark.acceptance
+@pytest.mark.skipif(not UE_ADL.is_dir(), reason="../shared/data/ue_adl is not here")
+def test_with_added_lean_every_judged_cycle_is_right(tmp_path):
+    """Issue 13: 12 cm of added trunk lean on half the trials; every judged cycle right, the
+    leaned trials that hover at the tolerance unjudged with that reason (docs/real-motion.md)."""
+    r = _run("evaluate", "inertial", "--motion", str(UE_ADL), "--lean-cm", "12", "--out", str(tmp_path / "ev"),
+             "--json", str(tmp_path / "ev.json"), "--no-sensitivity", "--quiet")
+    assert r.returncode == 0, r.stderr
+    d = json.loads((tmp_path / "ev.json").read_text())
+    for arm, f in d["per_subject"].items():
+        c = f["confusion"]
+        assert c["proper"]["compensatory"] == 0 and c["compensatory"]["proper"] == 0, arm
+        assert c["compensatory"]["compensatory"] >= 3, arm  # the clearly leaned trials are caught
+    assert "too close to the tolerance" in (tmp_path / "ev" / "tables.md").read_text()
