@@ -17,12 +17,7 @@ whose stretch outside ran into a loss of the estimate (slack, a lost stream) tha
 carried it past ``time_outside`` (``possible_longest_run``): what the judge could not see
 never makes a cycle proper.
 
-What the estimate cannot decide is not decided either: the estimated displacement is within
-``uncertainty`` (1 cm) of the true one for the bias that dominates a cycle (the calibrated
-nominal shoulder, the heading), so a cycle gets a verdict only when the rule gives it for
-every displacement error in +-``uncertainty`` (``verdict_within``; the rule is monotone in
-that error, so its two ends decide); a cycle the shoulder spends near the tolerance, such
-that the verdict turns within that band, is "unjudged" with the range it could have had.
+A verdict the estimate's ``uncertainty`` (1 cm) could turn is not given: ``tracking.verdict_band``.
 """
 from __future__ import annotations
 
@@ -36,6 +31,7 @@ from tracking import reasons
 from tracking.reasons import Reason
 from tracking.segmentation import LAP, RESTART, CycleSegmenter, LapCounter, PathProgress, idle_mask
 from tracking.state import UNTRUSTED_FLAGS
+from tracking.verdict_band import near_share_reason, near_stretch_reason, verdict_within
 
 __all__ = ["PROPER", "COMPENSATORY", "UNJUDGED", "CompensationThresholds", "CycleVerdict", "CycleJudge",
            "judge_cycle", "LAP", "RESTART", "CycleSegmenter", "LapCounter", "PathProgress", "idle_mask"]
@@ -49,12 +45,9 @@ UNJUDGED = "unjudged"
 class CompensationThresholds:
     """The therapist's thresholds. radius: m; fraction_outside: 0..1 of a cycle;
     time_outside: s (non-cyclic exercises); min_usable: 0..1 of a cycle with estimates.
-    uncertainty: m, not the therapist's but the estimate's: how far the estimated
-    displacement may be off the true one over a cycle (module docstring; 0: the plain rule).
-    1 cm: twice the 95th percentile of the default inertial tracker's per-cycle displacement
-    error (median over a cycle) on the simulated subjects S1-S3, S5 (0.35-0.48 cm), about
-    S4's (1.1 cm; docs/inertial.md, "Compensation detection"); the nominal shoulder's set-up
-    error alone is 0.5 cm RMS in the default sensor model."""
+    uncertainty: m, the estimate's (not the therapist's): its displacement error over a cycle
+    (``tracking.verdict_band``; 0: the plain rule). 1 cm: twice the 95th percentile of the
+    default tracker's per-cycle error on S1-S3, S5, about S4's (docs/inertial.md)."""
 
     radius: float = 0.10
     fraction_outside: float = 0.20
@@ -133,28 +126,13 @@ def possible_longest_run(outside: np.ndarray, unknown: np.ndarray, dt: np.ndarra
     return float(np.max((c[ends] - c[starts])[seen]))
 
 
-def verdict_within(compensatory_at: Callable[[float], bool | None], radius: float, uncertainty: float) -> str:
-    """The rule's verdict if it is the same for every error e in [-uncertainty, uncertainty]
-    (m) of the estimated displacement: a true displacement d - e beyond ``radius`` is the
-    estimate d beyond radius + e, and the rule is monotone in the radius (a larger one never
-    finds more outside), so its two ends decide. compensatory_at(r): the rule with radius r
-    (m): True compensatory, False proper, None undecided (a stretch cut by a loss).
-    COMPENSATORY when compensatory at radius + uncertainty, PROPER when proper at
-    radius - uncertainty (not below 0), else UNJUDGED."""
-    if compensatory_at(radius + uncertainty) is True:
-        return COMPENSATORY
-    if compensatory_at(max(radius - uncertainty, 0.0)) is False:
-        return PROPER
-    return UNJUDGED
-
-
 def judge_cycle(t: np.ndarray, displacement: np.ndarray, thresholds: CompensationThresholds, cyclic: bool = True,
                 index: int = 0, t_start: float | None = None, t_end: float | None = None,
                 idle: np.ndarray | None = None) -> CycleVerdict:
     """The rule on one cycle. t (N,) s; displacement (N,) m of the estimated shoulder from
     the nominal one, NaN where no usable estimate exists; idle (N,) bool: samples of idle
     stretches (``idle_mask``), left out (None: none). A verdict the estimate's
-    ``thresholds.uncertainty`` could turn is not given (``verdict_within``)."""
+    ``thresholds.uncertainty`` could turn is not given (``tracking.verdict_band``)."""
     t = np.asarray(t, dtype=float)
     disp = np.asarray(displacement, dtype=float)
     t0 = float(t[0]) if t_start is None and len(t) else float(t_start or 0.0)
@@ -189,37 +167,29 @@ def judge_cycle(t: np.ndarray, displacement: np.ndarray, thresholds: Compensatio
     frac = time_out / usable_t if usable_t > 0 else 0.0
     longest = longest_run(outside, dt)
     maxd = float(np.nanmax(disp)) if usable.any() else float("nan")
-    r_cm, u_cm = r * 100, u * 100
     if usable_fraction < thresholds.min_usable or usable_t <= 0:
-        verdict, why = UNJUDGED, [Reason(reasons.UNUSABLE, {"usable_pct": 100 * usable_fraction})]
+        comp, why = None, [Reason(reasons.UNUSABLE, {"usable_pct": 100 * usable_fraction})]
     elif cyclic:
-        verdict = verdict_within(lambda x: share_at(x) > thresholds.fraction_outside, r, u)
-        if verdict == UNJUDGED:
-            why = [Reason(reasons.NEAR_TOLERANCE_SHARE,
-                          {"radius_cm": r_cm, "outside_pct": 100 * frac, "low_pct": 100 * share_at(r + u),
-                           "high_pct": 100 * share_at(max(r - u, 0.0)), "uncertainty_cm": u_cm,
-                           "allowed_pct": 100 * thresholds.fraction_outside})]
-        else:
-            comp = verdict == COMPENSATORY
-            why = [Reason(reasons.OUTSIDE_SHARE_OVER if comp else reasons.OUTSIDE_SHARE_WITHIN,
-                          {"radius_cm": r_cm, "outside_pct": 100 * frac,
-                           "allowed_pct": 100 * thresholds.fraction_outside, "max_cm": 100 * maxd})]
+        comp = verdict_within(lambda x: share_at(x) > thresholds.fraction_outside, r, u)
+        why = [near_share_reason(share_at, r, u, thresholds.fraction_outside) if comp is None else
+               Reason(reasons.OUTSIDE_SHARE_OVER if comp else reasons.OUTSIDE_SHARE_WITHIN,
+                      {"radius_cm": r * 100, "outside_pct": 100 * frac,
+                       "allowed_pct": 100 * thresholds.fraction_outside, "max_cm": 100 * maxd})]
     else:
         # a stretch outside that ran into a loss of the estimate may have gone on: not proper
-        verdict = verdict_within(stretch_at, r, u)
-        if verdict == UNJUDGED and stretch_at(r) is None:
-            why = [Reason(reasons.OUTSIDE_STRETCH_CUT, {"radius_cm": r_cm, "longest_s": longest,
-                                                         "lost_s": possible_longest_run(outside, unknown, dt) - longest,
+        comp = verdict_within(stretch_at, r, u)
+        possible = lambda x: possible_longest_run(outside_at(x), unknown, dt)
+        if comp is None and stretch_at(r) is None:
+            why = [Reason(reasons.OUTSIDE_STRETCH_CUT, {"radius_cm": r * 100, "longest_s": longest,
+                                                         "lost_s": possible(r) - longest,
                                                          "allowed_s": thresholds.time_outside})]
-        elif verdict == UNJUDGED:
-            why = [Reason(reasons.NEAR_TOLERANCE_STRETCH,
-                          {"radius_cm": r_cm, "longest_s": longest, "low_s": longest_run(outside_at(r + u), dt),
-                           "high_s": possible_longest_run(outside_at(max(r - u, 0.0)), unknown, dt),
-                           "uncertainty_cm": u_cm, "allowed_s": thresholds.time_outside})]
         else:
-            why = [Reason(reasons.OUTSIDE_STRETCH_OVER if verdict == COMPENSATORY else reasons.OUTSIDE_STRETCH_WITHIN,
-                          {"radius_cm": r_cm, "longest_s": longest, "allowed_s": thresholds.time_outside,
+            why = [near_stretch_reason(lambda x: longest_run(outside_at(x), dt), possible, r, u, thresholds.time_outside)
+                   if comp is None else
+                   Reason(reasons.OUTSIDE_STRETCH_OVER if comp else reasons.OUTSIDE_STRETCH_WITHIN,
+                          {"radius_cm": r * 100, "longest_s": longest, "allowed_s": thresholds.time_outside,
                            "max_cm": 100 * maxd})]
+    verdict = UNJUDGED if comp is None else COMPENSATORY if comp else PROPER
     if idle_s > 0:
         why.append(Reason(reasons.IDLE_LEFT_OUT, {"idle_s": idle_s}))
     reason = reasons.render(why)
