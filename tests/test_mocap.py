@@ -30,10 +30,11 @@ CLUSTER = np.array([[0.02, 0.0, 0.0], [-0.02, 0.01, 0.0], [0.0, -0.02, 0.01], [0
 
 
 def _synthetic(tmp: Path, rate: float = 100.0, seconds: float = 4.0, side: str = "R",
-               acromion=(0.0, 0.0, 0.045)) -> dict:
+               acromion=(0.0, 0.0, 0.045), slide_m: float = 0.0) -> dict:
     """Write a static trial and one trial of a synthetic right arm (UE_ADL marker names,
-    Vicon CSV), its acromion cluster centred ``acromion`` (m, lab) from the GH centre;
-    return the true GH, elbow and wrist centres (F, 3) m of the trial."""
+    Vicon CSV), its acromion cluster centred ``acromion`` (m, lab) from the GH centre, its
+    upper-arm cluster sliding along the humerus by up to ``slide_m`` (skin motion); return
+    the true GH, elbow and wrist centres (F, 3) m of the trial."""
     t = np.arange(int(seconds * rate)) / rate
     sc = np.array([0.02, -0.28, 0.40])             # sternoclavicular pivot of the girdle
     gh0 = np.array([0.18, -0.31, 0.36])
@@ -55,6 +56,9 @@ def _synthetic(tmp: Path, rate: float = 100.0, seconds: float = 4.0, side: str =
     def on(r, origin_t, origin0, x0):  # a static point x0 riding on a segment
         return origin_t + np.einsum("fij,j->fi", r, x0 - origin0)
 
+    axis0 = (elbow0 - gh0) / np.linalg.norm(elbow0 - gh0)
+    slide = slide_m * np.sin(1.7 * w)[:, None] * np.einsum("fij,j->fi", r_humerus, axis0)
+
     acr_c = gh0 + np.asarray(acromion, float)
     centres = {"SHO": (r_girdle, gh, gh0, acr_c), "UAR": (r_humerus, gh, gh0, 0.5 * (gh0 + elbow0) + [0.04, 0, 0]),
                "LAR": (r_fore, elbow, elbow0, 0.5 * (elbow0 + wrist0) + [0.0, 0, 0.03]),
@@ -63,7 +67,7 @@ def _synthetic(tmp: Path, rate: float = 100.0, seconds: float = 4.0, side: str =
     for seg, (r, o_t, o0, c0) in centres.items():
         for k, off in enumerate(CLUSTER):
             names.append(f"{side}{seg}{k + 1}")
-            trial.append(on(r, o_t, o0, c0 + off))
+            trial.append(on(r, o_t, o0, c0 + off) + (slide if seg == "UAR" else 0.0))
             static.append(np.repeat((c0 + off)[None], 5, 0))
     other = gh0 * [-1, 1, 1] + [0, 0, 0.045]
     for k, off in enumerate(CLUSTER):
@@ -154,6 +158,21 @@ def test_rigid_fit_recovers_known_poses_with_markers_missing():
     assert seen.tolist() == [i != 5 for i in range(20)]
     np.testing.assert_allclose(r[seen], rot[seen], atol=1e-12)
     np.testing.assert_allclose(q[seen], p[seen], atol=1e-12)
+
+
+def test_rigid_fit_about_a_pivot_carries_the_pivot_and_recovers_the_rotation():
+    rng = np.random.default_rng(3)
+    rot = Rotation.random(20, random_state=4).as_matrix()
+    pivot0 = np.array([0.01, -0.02, 0.15])
+    pivot = rng.normal(size=(20, 3))
+    pts = np.einsum("fij,mj->fmi", rot, CLUSTER - pivot0) + pivot[:, None]
+    r, q, seen = rigid_fit(CLUSTER, pts, (pivot0, pivot))
+    np.testing.assert_allclose(r, rot, atol=1e-12)
+    np.testing.assert_allclose(np.einsum("fij,j->fi", r, pivot0) + q, pivot, atol=1e-12)
+    # markers sliding on the skin: the pivot is still carried exactly, the rotation is the best one about it
+    r2, q2, _ = rigid_fit(CLUSTER, pts + rng.normal(scale=0.002, size=pts.shape), (pivot0, pivot))
+    np.testing.assert_allclose(np.einsum("fij,j->fi", r2, pivot0) + q2, pivot, atol=1e-12)
+    assert np.degrees(Rotation.from_matrix(np.swapaxes(r2, 1, 2) @ rot).magnitude()).max() < 10.0
 
 
 def test_short_gaps_are_bridged_and_long_ones_refused_naming_the_frames():
@@ -248,6 +267,27 @@ def test_motion_from_a_synthetic_arm_gives_its_joint_centres(tmp_path):
     assert [c.label for c in motion.cycles()] == ["proper"]
 
 
+def test_a_rigid_humerus_keeps_its_length_where_the_upper_arm_cluster_slides(tmp_path):
+    truth = _synthetic(tmp_path, slide_m=0.008)
+    inner = slice(20, -20)
+    true_length = np.linalg.norm(truth["elbow"] - truth["gh"], axis=1)[inner]
+    lengths, elbow_error = {}, {}
+    for rigid in (True, False):
+        motion = load_recorded_motion([truth["folder"] / "S01FR1.csv"],
+                                      options=MotionOptions(cutoff_hz=15.0, rigid_humerus=rigid))
+        kin = motion.evaluate(motion.trial_spans[0][0] + truth["t"][inner])
+        lengths[rigid] = np.linalg.norm(kin.elbow - kin.shoulder, axis=1)
+        # the elbow's distance from the (unmoved) wrist: invariant to the lab-to-robot frame
+        elbow_error[rigid] = np.abs(np.linalg.norm(kin.wrist - kin.elbow, axis=1)
+                                    - np.linalg.norm(truth["wrist"] - truth["elbow"], axis=1)[inner])
+    # the rigid humerus is as long in every frame as the skin clusters on the median (within the GH fit's
+    # error: SCoRE sees the sliding cluster too, 2 mm here); the skin clusters' one slides
+    np.testing.assert_allclose(lengths[True], true_length, atol=3e-3)
+    assert np.ptp(lengths[True]) < 1e-3 and np.ptp(lengths[False]) > 0.012
+    rms = {k: float(np.sqrt(np.mean(v ** 2))) for k, v in elbow_error.items()}
+    assert elbow_error[True].max() < 3e-3 and rms[True] < 0.6 * rms[False]  # measured 1.2 mm against 2.0 mm
+
+
 def test_added_lean_moves_the_shoulder_by_its_size_keeps_the_hand_and_labels_the_trial(tmp_path):
     truth = _synthetic(tmp_path)
     f = truth["folder"] / "S01FR1.csv"
@@ -308,6 +348,10 @@ def test_shipped_subject_gives_plausible_segments_for_each_arm():
         for t0, t1 in motion.trial_spans:
             in_trials |= (kin.t >= t0) & (kin.t < t1)
         assert upper[~in_trials].min() > upper[in_trials].min() - 0.002
+        # a rigid humerus in each trial (the skin clusters' GH-elbow distance moves by 6-17 mm)
+        for t0, t1 in motion.trial_spans:
+            inner = (kin.t >= t0 + 0.2) & (kin.t < t1 - 0.2)  # away from the low-pass filter's reach into the rests
+            assert np.ptp(upper[inner]) < 0.002
         assert 0.22 < np.median(fore) < 0.27 and np.std(fore) < 0.01
         assert all(c.label == "proper" and c.fraction_outside == 0.0 for c in motion.cycles())
     with pytest.raises(ValueError, match="different arms"):

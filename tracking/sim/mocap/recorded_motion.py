@@ -73,6 +73,8 @@ class MotionOptions:
     arm, reflected in the patient's midsagittal plane (x -> -x in R; e.g. a left arm in the
     right-arm exoskeleton). subject_name, height_m: the ``Subject`` the exoskeleton is fitted
     to (segment lengths from the recording; height default: from them by Winter's fractions).
+    rigid_humerus: the upper arm one rigid body turning about the GH centre
+    (``trial_channels``), else each landmark on its own skin cluster.
     """
 
     lead_in_s: float = 4.0
@@ -90,6 +92,7 @@ class MotionOptions:
     mirror: bool = False
     subject_name: str = "recorded"
     height_m: float | None = None
+    rigid_humerus: bool = True
 
     def __post_init__(self) -> None:
         for name in ("lead_in_s", "rest_s", "tail_s", "lean_m"):
@@ -199,7 +202,7 @@ class RecordedMotion:
         rate = trials.trials[0].rate_hz
         gh_static, self.gh_method = fit_gh(trials, opts.max_gap_s)
         m = lab_to_robot(trials.static, trials.markers, trials.marker_map.up_axis)
-        lab = [trial_channels(t, trials, gh_static, opts.max_gap_s) for t in trials.trials]
+        lab = [trial_channels(t, trials, gh_static, opts.max_gap_s, opts.rigid_humerus) for t in trials.trials]
         origin = np.mean(lab[0]["gh"][:10], axis=0)
         self.nominal_shoulder = np.asarray(opts.nominal_shoulder if opts.nominal_shoulder is not None
                                            else (0.056 * self.side_sign, -0.19, 0.92), dtype=float)
@@ -215,7 +218,7 @@ class RecordedMotion:
                 lean[k] = np.minimum(minimum_jerk(tau / opts.lean_ramp), minimum_jerk((1.0 - tau) / opts.lean_ramp))
                 per_trial[k] = add_lean(c, lean[k], opts, self.nominal_shoulder)
         # the static pose's thorax frame in R: the identity by definition (module docstring)
-        st = trial_channels(trials.static, trials, gh_static, opts.max_gap_s)
+        st = trial_channels(trials.static, trials, gh_static, opts.max_gap_s, opts.rigid_humerus)
         self._trunk_static = np.eye(3)
         self._trunk_static = self._trunk({k: np.nanmean(to_r(st[k]), axis=0)[None] for k in CHANNELS})[0]
         pieces, comp, phase, spans = [], [], [], []

@@ -18,11 +18,16 @@ from scipy.interpolate import CubicSpline
 from tracking.sim.mocap.trajectories import MarkerTrajectories
 
 
-def rigid_fit(model: np.ndarray, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def rigid_fit(model: np.ndarray, points: np.ndarray, pivot: tuple[np.ndarray, np.ndarray] | None = None
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Per frame, the rigid motion from ``model`` (M, 3) to ``points`` (F, M, 3; NaN = unseen).
 
-    Returns R (F, 3, 3), p (F, 3) with points ~= R model + p, and seen (F,) bool: three or
-    more markers seen (elsewhere R, p are NaN)."""
+    pivot: (x_static (3,), x (F, 3)): a point the motion must carry exactly from its
+    static-trial position to its trajectory (a joint centre known from another segment);
+    the rotation is then the least-squares one about it (Kabsch with the centroids replaced
+    by the pivot: a segment that turns about the joint). Returns R (F, 3, 3), p (F, 3) with
+    points ~= R model + p, and seen (F,) bool: three or more markers seen (elsewhere R, p
+    are NaN)."""
     model = np.asarray(model, dtype=float)
     pts = np.asarray(points, dtype=float)
     w = np.all(np.isfinite(pts), axis=-1).astype(float)  # (F, M)
@@ -30,8 +35,12 @@ def rigid_fit(model: np.ndarray, points: np.ndarray) -> tuple[np.ndarray, np.nda
     seen = n >= 3
     safe = np.where(w[..., None] > 0, pts, 0.0)
     nn = np.maximum(n, 1.0)[:, None]
-    c_pts = (w[..., None] * safe).sum(axis=1) / nn
-    c_mod = (w @ model) / nn
+    if pivot is None:
+        c_pts = (w[..., None] * safe).sum(axis=1) / nn
+        c_mod = (w @ model) / nn
+    else:
+        c_mod = np.broadcast_to(np.asarray(pivot[0], dtype=float), (len(pts), 3))
+        c_pts = np.asarray(pivot[1], dtype=float)
     a = (model[None] - c_mod[:, None]) * w[..., None]
     b = (safe - c_pts[:, None]) * w[..., None]
     h = np.einsum("fmi,fmj->fij", a, b)  # sum over markers of model x point^T
@@ -78,15 +87,17 @@ def bridge(values: np.ndarray, seen: np.ndarray, rate_hz: float, max_gap_s: floa
 
 
 def cluster_pose(trial: MarkerTrajectories, static: MarkerTrajectories, markers: tuple[str, ...],
-                 max_gap_s: float, what: str) -> tuple[np.ndarray, np.ndarray]:
+                 max_gap_s: float, what: str, pivot: tuple[np.ndarray, np.ndarray] | None = None
+                 ) -> tuple[np.ndarray, np.ndarray]:
     """The cluster's pose (F, 3, 3), (F, 3) in every frame of ``trial``, relative to
-    ``static`` (the static trial's mean marker positions), gaps bridged."""
+    ``static`` (the static trial's mean marker positions), gaps bridged; with ``pivot``
+    (``rigid_fit``) the pose that turns about that point."""
     model = np.nanmean(np.stack([static.marker(m) for m in markers], axis=1), axis=0)
     if not np.all(np.isfinite(model)):
         bad = [m for m, row in zip(markers, model) if not np.all(np.isfinite(row))]
         raise ValueError(f"{static.source}: static trial: markers {bad} of the {what} are never seen")
     pts = np.stack([trial.marker(m) for m in markers], axis=1)
-    rot, p, seen = rigid_fit(model, pts)
+    rot, p, seen = rigid_fit(model, pts, pivot)
     for i, j in gaps(seen):
         if i == 0 or j == len(seen) or (j - i) / trial.rate_hz > max_gap_s:
             unseen = [m for k, m in enumerate(markers) if not np.isfinite(pts[i:j, k]).all()]

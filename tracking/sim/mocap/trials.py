@@ -113,24 +113,49 @@ def lab_to_robot(static: MarkerTrajectories, sm: SideMap, up_axis: str) -> np.nd
 
 
 def trial_channels(trial: MarkerTrajectories, tr: Trials, gh_in_acromion: np.ndarray,
-                   max_gap_s: float) -> dict[str, np.ndarray]:
-    """Every channel (F, 3) of one trial, laboratory frame, m (module docstring)."""
-    sm, static = tr.markers, tr.static
+                   max_gap_s: float, rigid_humerus: bool = True) -> dict[str, np.ndarray]:
+    """Every channel (F, 3) of one trial, laboratory frame, m (module docstring).
 
-    def pose(cluster: str):
-        return cluster_pose(trial, static, sm.clusters[cluster], max_gap_s, f"{cluster} cluster")
+    rigid_humerus: the upper arm is one rigid body per trial that turns about the GH centre
+    (fixed in the acromion cluster): its rotation is the least-squares one about the GH
+    centre of the upper-arm cluster and of the upper-arm landmarks the trial records
+    (``rigid_fit`` with a pivot); the epicondyles ride on it, moved along the humerus so
+    that the GH-elbow distance is, in every frame, the trial's median of the distance the
+    skin clusters give (``humerus_length``: the static trial's own differs by up to 1.6 cm,
+    the clusters sitting differently on a hanging arm). False: each landmark rides on its
+    own skin cluster, and the humerus' length moves with the clusters' skin motion (ADL001:
+    6-17 mm within a trial). (The forearm is not made rigid about the elbow: its cluster
+    turns with pronation about the ulna, not about the elbow centre, and would swing the
+    wrist by 15-19 mm.)"""
+    sm, static = tr.markers, tr.static
+    carried = {lm.marker for lm in sm.landmarks.values() if lm.cluster == "upper_arm"} if rigid_humerus else set()
+
+    def pose(cluster: str, pivot=None):
+        markers = tuple(sm.clusters[cluster])
+        if pivot is not None:
+            markers += tuple(sorted(m for m in carried if m in trial.names))
+        return cluster_pose(trial, static, markers, max_gap_s, f"{cluster} cluster", pivot)
 
     def centroid(cluster: str) -> np.ndarray:
         return np.nanmean(np.stack([static.marker(m) for m in sm.clusters[cluster]]), axis=(0, 1))
 
     def landmark(name: str, poses: dict) -> np.ndarray:
         lm = sm.landmarks[name]
-        if lm.marker in trial.names and np.isfinite(trial.marker(lm.marker)).all():
+        if lm.marker not in carried and lm.marker in trial.names and np.isfinite(trial.marker(lm.marker)).all():
             return trial.marker(lm.marker)
         rot, p = poses[lm.cluster]
         return apply_pose(rot, p, static_point(static, lm.marker))
 
     poses = {c: pose(c) for c in sm.clusters}
+    if rigid_humerus:  # the humerus about the GH centre the acromion cluster carries
+        gh = apply_pose(*poses["acromion"], gh_in_acromion)
+        lep0, mep0 = (static_point(static, sm.landmarks[k].marker) for k in ("lateral_epicondyle", "medial_epicondyle"))
+        skin_elbow = 0.5 * (landmark("lateral_epicondyle", poses) + landmark("medial_epicondyle", poses))
+        rot_h, p_h = pose("upper_arm", (gh_in_acromion, gh))
+        axis = 0.5 * (lep0 + mep0) - gh_in_acromion
+        shift = humerus_length(gh, skin_elbow) - np.linalg.norm(axis)
+        p_h = p_h + shift * np.einsum("fij,j->fi", rot_h, axis / np.linalg.norm(axis))  # along the humerus
+        poses["upper_arm"] = (rot_h, p_h)
     ch = {k: landmark(k, poses) for k in ("lateral_epicondyle", "medial_epicondyle", "radial_styloid", "ulnar_styloid")}
     out = {"lep": ch["lateral_epicondyle"], "mep": ch["medial_epicondyle"],
            "spr": ch["radial_styloid"], "spu": ch["ulnar_styloid"]}
@@ -160,6 +185,12 @@ def trial_channels(trial: MarkerTrajectories, tr: Trials, gh_in_acromion: np.nda
     out["sternum"] = bridge(sternum, np.isfinite(sternum).all(axis=1), trial.rate_hz, max_gap_s,
                             f"{trial.source}: marker {sm.markers['sternum']}")
     return out
+
+
+def humerus_length(gh: np.ndarray, elbow: np.ndarray) -> float:
+    """The rigid humerus' length in one trial (m): the median over its frames of the GH-elbow
+    distance of the skin clusters (gh, elbow: (F, 3))."""
+    return float(np.median(np.linalg.norm(elbow - gh, axis=1)))
 
 
 def fit_gh(tr: Trials, max_gap_s: float) -> tuple[np.ndarray, str]:
