@@ -202,6 +202,27 @@ def test_lost_acromion_marker_is_held_briefly_then_the_gh_centre_comes_from_m1(r
     trk.close()
 
 
+def test_a_lost_acromion_marker_keeps_its_orientation_and_moves_with_the_gh_centre_m1_carries(run):
+    """While m0 is out of view the acromion keeps moving (reaching across: 4-5 cm): the
+    bridged m0 keeps its last orientation, placed so that its GH centre is the one m1 carries."""
+    from scipy.spatial.transform import Rotation
+
+    from tracking.geometry.se3 import make_T
+
+    src, _ = run
+    trk = make_tracker(src.info, keep_history=True)
+    last = make_T(Rotation.from_rotvec([0.1, -0.2, 0.3]).as_matrix(), np.array([0.05, -0.2, 0.95]))
+    trk.last_m0 = last
+    trk.gh_in_m1.c = np.array([0.01, 0.2, -0.03])
+    T_m1 = make_T(Rotation.from_rotvec([-0.4, 0.1, 0.2]).as_matrix(), np.array([0.1, -0.1, 0.8]))
+    bridged = trk._bridged_m0(T_m1)
+    np.testing.assert_allclose(bridged[:3, :3], last[:3, :3], atol=1e-15)
+    gh_from_m1 = T_m1[:3, :3] @ trk.gh_in_m1.c + T_m1[:3, 3]
+    np.testing.assert_allclose((bridged @ trk.cal.T_G_m0)[:3, 3], gh_from_m1, atol=1e-12)
+    np.testing.assert_array_equal(trk._bridged_m0(None), last)  # no m1 either: the last pose held
+    trk.close()
+
+
 def test_no_marker_seen_gives_no_shoulder(run):
     from tracking.state import LOST
 

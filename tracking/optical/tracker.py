@@ -17,7 +17,9 @@ patient's forearm length along the exoskeleton's forearm; the game adds the sour
 reading + 90 deg (its zero is the fitting posture), gh_angles (YXZ).
 
 A marker not seen (flag ``marker_m0_unseen`` / ``marker_m1_unseen``, status DEGRADED):
-m0 -> its last pose is held for at most ``M0_HOLD_S`` (0.25 s, ~16 frames); after
+m0 -> its last orientation is held for at most ``M0_HOLD_S`` (0.25 s, ~16 frames), placed
+so that its GH centre is the one m1 carries (``GhInMarker1``; the last pose itself when m1
+is not seen either); after
 that the GH centre comes from m1 alone (the GH centre is a fixed point of the humerus, so
 fixed in m1's frame: ``GhInMarker1``) and there are no GH angles (they are referred to the
 acromion); a held pose is never used longer, because a shoulder that leaves r0's view is
@@ -313,7 +315,7 @@ class OpticalTracker:
             self.last_m0, self.last_m0_t = T_m0, t
         else:
             flags.add("marker_m0_unseen")
-            T_m0 = self.last_m0 if t - self.last_m0_t <= M0_HOLD_S else None
+            T_m0 = self._bridged_m0(T_m1) if t - self.last_m0_t <= M0_HOLD_S else None
         if T_m1 is None:
             flags.add("marker_m1_unseen")
         if T_m0 is not None:
@@ -348,6 +350,16 @@ class OpticalTracker:
                              upper_arm_quat=quat_from_R(arm_segment_rot(T_arm[:3, :3], self.arm_side)),
                              elbow_angle=elbow_angle, gh_angles=gh, status=status, flags=tuple(sorted(flags)),
                              flag_details=self.guard.details(flags), convergence=1.0)
+
+    def _bridged_m0(self, T_m1: np.ndarray | None) -> np.ndarray:
+        """m0's pose in E (4, 4) for a frame that did not see it (within ``M0_HOLD_S`` of the
+        last that did): its last orientation, moved so that its GH centre is the one m1
+        carries (``GhInMarker1``), since the acromion keeps moving while it is out of view
+        (reaching across: 4-5 cm forward); without m1, the last pose held."""
+        T = self.last_m0.copy()
+        if T_m1 is not None:
+            T[:3, 3] = self.gh_in_m1.gh_centre(T_m1) - T[:3, :3] @ self.cal.T_G_m0[:3, 3]
+        return T
 
     def _record(self, *args) -> None:
         if self.keep_history:
