@@ -214,8 +214,10 @@ class OpticalTracker:
         self.pending: dict[str, tuple[float, MarkerPose]] = {}
         if smoothing is None:
             smoothing = detector != "paper"
-        # r0 is fixed to the base and the acromion moves slowly: stronger smoothing there
-        self.smoothers = {"r0": PoseAlphaBeta(alpha=0.15, beta=0.02), "r1": PoseAlphaBeta(alpha=0.3)} if smoothing else None
+        # r0 is fixed to the base and the acromion moves slowly: stronger smoothing there; the
+        # gains rise with the marker's speed (recorded arms move it 4-5x faster than the datasets)
+        self.smoothers = {"r0": PoseAlphaBeta(alpha=0.15, beta=0.02, alpha_fast=0.4),
+                          "r1": PoseAlphaBeta(alpha=0.3, beta=0.04, alpha_fast=0.5)} if smoothing else None
         self.half_period = 0.5 / info.rates.get("camera", 66.6)
         self.last_m0: np.ndarray | None = None
         self.last_m0_t = -np.inf
@@ -247,12 +249,8 @@ class OpticalTracker:
         if not isinstance(sample, CameraFrame) or sample.camera_id not in ("r0", "r1"):
             return None
         pose = self.detect(sample.rgb, sample.depth, self.intr)
-        if self.smoothers is not None:
-            f = self.smoothers[sample.camera_id]
-            if pose.T is None:
-                f.reset()
-            else:
-                pose.T = f.update(sample.t, pose.T)
+        if self.smoothers is not None and pose.T is not None:  # a gap resets the filter at its next update
+            pose.T = self.smoothers[sample.camera_id].update(sample.t, pose.T)
         self.pending[sample.camera_id] = (sample.t, pose)
         if len(self.pending) < 2:
             return self._lost_streams(sample.t)
