@@ -181,12 +181,15 @@ def outage_states(t_start: float, t_end: float) -> list[TrackingState]:
             for t in np.arange(t_start, t_end, OUTAGE_STATE_S)]
 
 
-def refused_state(t: float, refused: dict[str, str]) -> TrackingState:
+def refused_state(t: float, refused: dict[str, str], identity: tuple[tuple[str, str], ...] = ()) -> TrackingState:
     """The state at t (s) while every sample of the streams left is refused (``refused``:
     stream -> why, ``StreamGuard.refusing``): no estimate, untrusted (``stream_refused``:
-    shown, never judged), the detail naming each stream and why."""
-    return TrackingState(float(t), None, None, None, status=LOST, flags=(STREAM_REFUSED,),
-                         flag_details=((STREAM_REFUSED, "; ".join(refused.values())),))
+    shown, never judged), the detail naming each stream and why; with the guard's identity
+    flags and details (``StreamGuard.identity_flags``: ``foreign_device`` while an outlet is
+    not the pinned device, so that the state says a different device is refused)."""
+    details = ((STREAM_REFUSED, "; ".join(refused.values())),) + tuple(identity)
+    return TrackingState(float(t), None, None, None, status=LOST, flags=tuple(f for f, _ in details),
+                         flag_details=details)
 
 
 def feed_for(source: SensorSource, guard: StreamGuard) -> PacedFeed | LiveFeed:

@@ -280,7 +280,7 @@ class SessionRunner:
         last = self.state
         if refused and (last is None or t - last.t > guard.lost_timeout_s
                         or (STREAM_REFUSED in last.flags and t > last.t)):  # then one a game step
-            self._on_state(refused_state(t, refused))
+            self._on_state(refused_state(t, refused, guard.identity_flags()))
 
     def _retimed(self, st: TrackingState) -> TrackingState:
         """The state on the session's clock: after a clock jump the guard confirmed (the

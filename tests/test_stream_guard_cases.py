@@ -260,6 +260,36 @@ def test_a_foreign_outlet_on_the_robot_stream_is_refused_until_the_pinned_device
     assert data["stream_guard"]["pinned"]["robot"]["hostname"] == "lab-pc"
 
 
+def test_while_a_foreign_outlet_takes_every_stream_the_refused_state_says_foreign_device():
+    """Before: the stream_refused state carried the detail "imu: source_id ..." but not the
+    foreign_device flag, so nothing flagged said that a different device was refused."""
+    from game.runner import SessionRunner, UntilSourceEnds
+    from game.settings import PatientSettings
+    from tracking.level import load_level
+    from tracking.state import STREAM_REFUSED
+
+    info, samples, _ = synthetic_session(16.0, seed=4)
+    robot = DeviceIdentity("rehab-robot", "robot-7", "lab-pc", "sess-1", "uid-1")
+    imu = dataclasses.replace(robot, name="rehab-imu", source_id="imu-7")
+    reconnects = [(0.0, "robot", robot), (0.0, "imu", imu),
+                  (5.0, "robot", dataclasses.replace(robot, source_id="robot-9", uid="uid-2")),
+                  (5.0, "imu", dataclasses.replace(imu, source_id="imu-9", uid="uid-3")),
+                  (10.0, "robot", dataclasses.replace(robot, uid="uid-4")), (10.0, "imu", dataclasses.replace(imu, uid="uid-5"))]
+    tracker = make_tracker(info, None, "conventional")
+    r = SessionRunner(_LiveWithReconnects(info, samples, reconnects), PatientSettings(), load_level("rectangle"),
+                      tracker=tracker, end=UntilSourceEnds())
+    states = _play_live(r)
+    refused = [s for s in states if 5.5 < s.t < 9.9 and STREAM_REFUSED in s.flags]
+    assert len(refused) >= 30  # one a game frame (0.1 s)
+    for s in refused:
+        assert "foreign_device" in s.flags and not s.usable and s.elbow is None
+        detail = dict(s.flag_details)["foreign_device"]
+        assert "source_id: 'robot-7' != 'robot-9'" in detail and "source_id: 'imu-7' != 'imu-9'" in detail
+    assert any("different device: " in m for m in refused[-1].messages())
+    after = [s for s in states if s.t > 11.5]
+    assert after and not any("foreign_device" in s.flags or STREAM_REFUSED in s.flags for s in after)
+
+
 # -- every stamp of every live stream refused: a "stream refused" state, never judged ----------
 def test_a_live_stream_whose_every_stamp_is_refused_shows_stream_refused_and_is_never_judged():
     """Before: from 6 s on every stamp was 60 s ahead of the local clock, so the guard refused

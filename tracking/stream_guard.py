@@ -394,20 +394,21 @@ class StreamGuard:
         """The guard's flags on at session time t: refusals of the last ``flag_hold_s``, and
         ``foreign_device`` while a stream's outlet is not the pinned device."""
         out = [name for name, until in self._flag_until.items() if t <= until]
-        if self._foreign and "foreign_device" not in out:
-            out.append("foreign_device")
+        out += [f for f, _ in self.identity_flags() if f not in out]
         return out
+
+    def identity_flags(self) -> tuple[tuple[str, str], ...]:
+        """(flag, detail) of the device identity: ``foreign_device`` with "imu: source_id:
+        'dev-1' != ..." while a stream's outlet is not the pinned device, else none. Also
+        what a state carries while every stream is refused (``game.feeds.refused_state``)."""
+        return (("foreign_device", "; ".join(self._foreign.values())),) if self._foreign else ()
 
     def details(self, flags) -> tuple[tuple[str, str], ...]:
         """(flag, detail) for those of ``flags`` the guard set: what was refused, on which
         stream ("imu: gyr = 1e+300 rad/s, expected ..."; "imu: source_id: 'dev-1' != ...")."""
-        out = []
-        for f in flags:
-            if f == "foreign_device" and self._foreign:
-                out.append((f, "; ".join(self._foreign.values())))
-            elif f in self._detail:
-                out.append((f, self._detail[f]))
-        return tuple(out)
+        identity = dict(self.identity_flags())
+        return tuple((f, identity[f] if f in identity else self._detail[f]) for f in flags
+                     if f in identity or f in self._detail)
 
     def summary(self) -> dict:
         """What the guard refused and pinned, for the session record: refused
