@@ -81,15 +81,16 @@ def test_bridge_joins_the_elbows_before_and_after_a_burst():
     np.testing.assert_allclose(out, [[0, 0, 0], [0.1, 0, -0.05], [0.2, 0, -0.1]])
 
 
-def _run(bursts, shoulder_velocity=np.zeros(3), heading=True, noise=0.0, seed=0, t_end=12.0):
-    """The detector over a synthetic session at 25 Hz; bursts: [(t0, t1, eps_w, eps_p)].
-    Returns times and flags."""
+def _run(bursts, shoulder_velocity=np.zeros(3), heading=True, noise=0.0, seed=0, t_end=12.0, shoulder_path=None):
+    """The detector over a synthetic session at 25 Hz; bursts: [(t0, t1, eps_w, eps_p)];
+    the shoulder at shoulder_velocity t, plus shoulder_path(t) (m) if given. Returns times
+    and flags."""
     rng = np.random.default_rng(seed)
     det = ArmSlackDetector(ArmSlackParams())
     ts = np.arange(0.0, t_end, 0.04)
     flags = []
     for t in ts:
-        x_A, e, p, w, defl = _arm(t, shoulder_velocity * t)
+        x_A, e, p, w, defl = _arm(t, shoulder_velocity * t + (0.0 if shoulder_path is None else shoulder_path(t)))
         ew = sum(b[2] for b in bursts if b[0] <= t < b[1])
         ep = sum(b[3] for b in bursts if b[0] <= t < b[1])
         w, p, e = _slack(p, w, defl, ew, ep)
@@ -118,11 +119,28 @@ def test_an_arm_moving_with_its_shoulder_is_not_slack():
     assert not flags.any()
 
 
-def test_a_lasting_change_is_accepted_after_the_episode_limit():
+def _drop(t: float, t0: float = 4.0, depth: float = 0.045, length: float = 0.5) -> np.ndarray:
+    """A shoulder that sinks by depth m in length s from t0 s (a smooth cosine ramp)."""
+    w = min(max((t - t0) / length, 0.0), 1.0)
+    return np.array([0.0, 0.0, -depth * (1.0 - np.cos(np.pi * w)) / 2.0])
+
+
+def test_a_moved_shoulder_that_the_imu_agrees_with_is_accepted_after_the_episode_limit():
+    # the shoulder sinks 4.5 cm in 0.5 s and stays; the elbow moves with it continuously
     p = ArmSlackParams()
-    t, flags = _run([(4.0, 12.0, 0.05, 0.05)])
-    assert flags[(t >= 4.0) & (t < 4.0 + p.accept_after_s - 0.1)].all()
-    assert not flags[t >= 4.0 + p.accept_after_s + 0.1].any()
+    t, flags = _run([], shoulder_path=_drop, noise=0.002)
+    assert not flags[t < 4.0].any()
+    assert not flags[t >= 4.0 + p.accept_after_s + 0.6].any()
+
+
+@pytest.mark.parametrize("heading", [True, False])
+def test_long_slack_stays_flagged_until_the_rope_is_taut(heading):
+    # 10 cm on both ropes for 10 s (longer than the episode limit): the elbow jumps while the
+    # IMU's upper arm does not turn, and jumps back when the rope is taut (chaos seed 2 run 182)
+    t, flags = _run([(3.0, 13.0, 0.10, 0.10)], heading=heading, noise=0.002, t_end=18.0)
+    burst = (t >= 3.0) & (t < 13.0)
+    assert flags[burst].all()
+    assert not flags[(t < 3.0) | (t >= 13.2)].any()
 
 
 @pytest.mark.slow

@@ -248,11 +248,33 @@ def could_score(residual, sigma, on: float) -> bool:
     sigma (k,) m: every score of Eq. S5 is a unit vector's dot product with y = residual /
     sigma, so none exceeds |y| (Cauchy-Schwarz); a residual smaller than that in norm (the
     common case) needs no scores. NaN components (no heading) are left out, as there."""
-    yy = 0.0
+    return weighted_norm2(residual, sigma) >= on * on * (1.0 - 1e-9)  # the margin: the scores' own rounding
+
+
+def weighted_norm2(residual, sigma) -> float:
+    """|residual / sigma|^2 over the finite components (residual (k,) m, sigma (k,) m)."""
+    out = 0.0
     for r, sd in zip(_floats(residual), _floats(sigma)):
         if math.isfinite(r):
-            yy += (r / sd) ** 2
-    return yy >= on * on * (1.0 - 1e-9)  # the margin: the scores' own rounding
+            out += (r / sd) ** 2
+    return out
+
+
+def stepped(t: float, residual, last: tuple | None, step_m: float, step_s: float) -> bool:
+    """Eq. S7: whether the implied shoulder's residual (4,) m at t s (its x, y, z; NaN
+    components left out) jumped by at least step_m m from the last tested sample's
+    (``last``: (time s, residual), None: none) within step_s s. A shoulder (trunk and
+    girdle) moves continuously (< 0.3 m/s: at most ~1 cm between 25-Hz samples, and the
+    line of Eq. S2 takes out its velocity); excess rope moves the robot's elbow within a
+    sample while the IMU's upper arm does not turn accordingly. Without a recent last
+    sample the onset is unknown: counted as a step (slack, never taken for a moved shoulder)."""
+    if last is None or not 0.0 < t - last[0] <= step_s:
+        return True
+    jump = 0.0
+    for a, b in zip(_floats(residual)[:3], _floats(last[1])[:3]):
+        if math.isfinite(a - b):
+            jump += (a - b) ** 2
+    return jump >= step_m * step_m
 
 
 @dataclass(frozen=True)
@@ -263,9 +285,13 @@ class ArmSlackParams:
     residual component; scale_history, scale_every: clean residuals behind the robust sd
     (1.4826 MAD), recomputed every so many; on_sd / off_sd: score that starts / keeps a
     slack episode; min_elbow_shift_m: m, least elbow displacement flagged (Eq. S6: slack that moves
-    the elbow less spoils no shoulder estimate, and is lost in the shoulder's own motion); accept_after_s: an
-    episode lasting this long is a lasting change (re-strapped cuff, a moved shoulder): the
-    reference restarts. enabled: False leaves the cuff-distance test alone (the published
+    the elbow less spoils no shoulder estimate, and is lost in the shoulder's own motion);
+    step_m, step_s: an episode whose implied shoulder jumped by at least step_m m against the
+    sample at most step_s s before it (Eq. S7: the robot's elbow moved faster than a shoulder
+    can while the IMU's upper arm did not turn accordingly) is slack for as long as it lasts;
+    accept_after_s: an episode without such a step (the implied shoulder moved continuously:
+    the IMU turned with the elbow) lasting this long is a lasting change (a moved shoulder):
+    the reference restarts. enabled: False leaves the cuff-distance test alone (the published
     method's, which has no IMU-robot comparison)."""
 
     enabled: bool = True
@@ -278,6 +304,8 @@ class ArmSlackParams:
     on_sd: float = 5.0
     off_sd: float = 3.0
     min_elbow_shift_m: float = 0.02
+    step_m: float = 0.02
+    step_s: float = 0.12
     accept_after_s: float = 2.0
 
 
@@ -285,9 +313,11 @@ class ArmSlackParams:
 class ArmSlackState:
     """The reference: clean implied shoulders with their cuff distances (t: n times s, s: n
     rows [x, y, z, d] m; lists: the line of Eq. S2 is fitted in scalars), the clean residuals
-    behind the sd (rows of 4, m), the sd (4,) m, the running episode's start (None: none)
-    and the excess (m) and score per hypothesis (3 each) of the last test whose residual
-    could score (``could_score``)."""
+    behind the sd (rows of 4, m), the sd (4,) m, the running episode's start (None: none),
+    its offset (the residual (4,) m of its first sample when it began with a step, Eq. S7;
+    None: no step), the last tested sample's time s and residual (4,) m, and the excess (m)
+    and score per hypothesis (3 each) of the last test whose residual could score
+    (``could_score``)."""
 
     t: list = field(default_factory=list)
     s: list = field(default_factory=list)
@@ -295,6 +325,8 @@ class ArmSlackState:
     sigma: np.ndarray | None = None
     since_scale: int = 0
     episode_since: float | None = None
+    offset: list | None = None
+    last: tuple | None = None
     excess: list = field(default_factory=lambda: [0.0] * 3)
     score: list = field(default_factory=lambda: [0.0] * 3)
 
@@ -337,15 +369,39 @@ class ArmSlackDetector:
                 for eps, score, (ax, ay, az, _) in zip(st.excess, st.score, sig):
                     shift = eps * math.sqrt(ax * ax + ay * ay + az * az)  # m the elbow moved (Eq. S6)
                     slack = slack or (score >= on and shift >= p.min_elbow_shift_m)
+        last, st.last = st.last, None if residual is None else (t, residual)
+        if st.offset is not None:
+            # a step episode (Eq. S7): slack until the rope is taut, which a residual nearer
+            # to 0 than to the offset says (Eq. S8); meanwhile the reference follows the
+            # shoulder under the slack, the implied one less the offset
+            if residual is None or weighted_norm2([a - b for a, b in zip(residual, st.offset)], st.sigma) \
+                    < weighted_norm2(residual, st.sigma):
+                self._add(t, [a - b for a, b in zip(s, st.offset)])
+                self.flagged += 1
+                return True
+            self.reset()  # taut again: the reference restarts from the clean samples
+            st, slack, residual = self.st, False, None
         if slack:
             if st.episode_since is None:
                 st.episode_since = t
+                if stepped(t, residual, last, p.step_m, p.step_s):
+                    st.offset = residual
+                    self.flagged += 1
+                    return True
             if t - st.episode_since < p.accept_after_s:
                 self.flagged += 1
                 return True
-            self.reset()  # a lasting change: restart from here
+            self.reset()  # a lasting change that the IMU agrees with (no step): restart from here
             return False
-        st.episode_since = None
+        st.episode_since = st.offset = None
+        if self._add(t, s) and residual is not None:
+            self._scale(residual)
+        return False
+
+    def _add(self, t: float, s: list[float]) -> bool:
+        """Add the implied shoulder and cuff distance s (4,) m at t s to the reference
+        (False: not newer than its newest)."""
+        p, st = self.params, self.st
         if len(st.t) and t <= st.t[-1]:
             return False
         st.t.append(t)
@@ -353,9 +409,7 @@ class ArmSlackDetector:
         while st.t[0] < t - p.reference_s:
             st.t.pop(0)
             st.s.pop(0)
-        if residual is not None:
-            self._scale(residual)
-        return False
+        return True
 
     def _scale(self, residual: list[float]) -> None:
         p, st = self.params, self.st
