@@ -41,7 +41,7 @@ def test_signatures_are_the_first_order_effect_of_excess_rope_on_eq13():
     for row, (ew, ep) in enumerate(((eps, 0.0), (0.0, eps), (eps, eps))):
         w2, p2, e2 = _slack(p, w, defl, ew, ep)
         d2 = np.linalg.norm(p2 - w2) - np.linalg.norm(p - w)
-        np.testing.assert_allclose(sig[row], np.append(e2 - e, d2) / eps, atol=2e-3)
+        np.testing.assert_allclose(sig[row], np.concatenate([e2 - e, [d2], w2 - w]) / eps, atol=2e-3)
     # the proximal rope moves the elbow more than the excess, the wrist rope a fraction l_p/d of it
     assert np.linalg.norm(sig[1, :3]) > 1.0 > 0.5 > np.linalg.norm(sig[0, :3])
 
@@ -57,14 +57,14 @@ def test_a_source_reporting_one_point_has_no_ropes_to_go_slack():
 def test_scores_recover_the_excess_and_pick_the_rope():
     x_A, e, p, w, defl = _arm(1.3)
     sig = np.array(slack_signatures(w, p, e, rope_directions(defl)))
-    sigma = np.full(4, 0.005)
+    sigma = np.full(7, 0.005)
     for h, eps in ((0, 0.10), (1, 0.04), (2, 0.04)):  # the wrist rope moves the elbow least
         excess, score = slack_scores(eps * sig[h], sigma, sig)
         assert excess[h] == pytest.approx(eps, rel=1e-9)
         assert score[h] == pytest.approx(np.max(score)) and score[h] > 5
     excess, score = slack_scores(-0.04 * sig[2], sigma, sig)  # the rope shorter than taut: not slack
     assert score[2] < 0
-    z_only = np.array([np.nan, np.nan, -0.04, 0.0])  # no heading yet: the vertical part alone
+    z_only = np.array([np.nan, np.nan, -0.04, 0.0, np.nan, np.nan, np.nan])  # no heading, no hand line: z alone
     excess, score = slack_scores(z_only, sigma, sig)
     assert np.isfinite(score).all() and score[2] > 5
 
@@ -104,9 +104,10 @@ def _run(bursts, shoulder_velocity=np.zeros(3), heading=True, noise=0.0, seed=0,
 
 
 @pytest.mark.parametrize("heading", [True, False])
-@pytest.mark.parametrize("eps_w, eps_p", [(0.05, 0.05), (0.0, 0.03), (0.12, 0.0)])
+@pytest.mark.parametrize("eps_w, eps_p", [(0.05, 0.05), (0.0, 0.03), (0.12, 0.0), (0.03, 0.0)])
 def test_a_rope_that_goes_slack_while_the_imu_shows_the_rotation_is_flagged(heading, eps_w, eps_p):
     # the IMU rotates with the arm throughout; during [4, 4.6) s the robot's elbow does not follow
+    # (3 cm on the wrist rope moves the elbow 1 cm: the wrist cuff's jump of 3 cm tells it)
     t, flags = _run([(4.0, 4.6, eps_w, eps_p)], heading=heading, noise=0.002)
     burst = (t >= 4.0) & (t < 4.6)
     assert flags[burst].mean() >= 0.9
@@ -189,17 +190,18 @@ def test_no_score_exceeds_the_normalised_residual():
 
     x_A, e, p, w, defl = _arm(0.9)
     sig = slack_signatures(w, p, e, rope_directions(defl))
-    sigma = np.array([0.004, 0.006, 0.003, 0.005])
+    sigma = np.array([0.004, 0.006, 0.003, 0.005, 0.004, 0.004, 0.006])
     rng = np.random.default_rng(2)
     for _ in range(200):
-        r = rng.normal(size=4) * sigma * rng.uniform(0.5, 8.0)
+        r = rng.normal(size=7) * sigma * rng.uniform(0.5, 8.0)
         if rng.uniform() < 0.3:
             r[:2] = np.nan  # no heading yet
         _, score = slack_scores(r, sigma, sig)
         for on in (3.0, 5.0):
             if max(score) >= on:
                 assert could_score(r, sigma, on)
-    assert not could_score([0.0, 0.0, 0.01, 0.0], sigma, 5.0) and could_score([0.0, 0.0, 0.02, 0.0], sigma, 5.0)
+    assert not could_score([0.0, 0.0, 0.01, 0.0, 0.0, 0.0, 0.0], sigma, 5.0)
+    assert could_score([0.0, 0.0, 0.02, 0.0, 0.0, 0.0, 0.0], sigma, 5.0)
 
 
 def test_the_detectors_median_is_numpys():

@@ -199,12 +199,13 @@ def rope_directions(deflection: np.ndarray | None) -> list[tuple[float, float, f
 
 
 def slack_signatures(wrist: np.ndarray, proximal: np.ndarray, elbow: np.ndarray, u) -> list[tuple[float, ...]]:
-    """Eq. S3: how the robot's elbow (Eq. 13) and the cuff distance move per metre of excess
-    rope, 3 rows of 4 (elbow x, y, z, cuff distance): rows wrist rope, proximal rope, both by
-    the same excess (``HYPOTHESES``). wrist, proximal,
-    elbow: (3,) m as the robot reports them; u: 2 x 3 rope directions (``rope_directions``).
-    l_p = |e - P| is the robot's own, d = |P - W|, f = (P - W)/d:
-    de/dP = I + (l_p/d)(I - f f^T), de/dW = -(l_p/d)(I - f f^T); dd/dP = f^T, dd/dW = -f^T."""
+    """Eq. S3: how the robot's elbow (Eq. 13), the cuff distance and the wrist cuff move per
+    metre of excess rope, 3 rows of 7 (elbow x, y, z, cuff distance, wrist cuff x, y, z):
+    rows wrist rope, proximal rope, both by the same excess (``HYPOTHESES``). wrist,
+    proximal, elbow: (3,) m as the robot reports them; u: 2 x 3 rope directions
+    (``rope_directions``). l_p = |e - P| is the robot's own, d = |P - W|, f = (P - W)/d:
+    de/dP = I + (l_p/d)(I - f f^T), de/dW = -(l_p/d)(I - f f^T); dd/dP = f^T, dd/dW = -f^T;
+    dW/dW = I (the wrist cuff moves by the whole excess along its rope), dW/dP = 0."""
     (wx, wy, wz), (px, py, pz), (ex, ey, ez) = (_floats(v) for v in (wrist, proximal, elbow))
     fx, fy, fz = px - wx, py - wy, pz - wz
     d = math.sqrt(fx * fx + fy * fy + fz * fz)
@@ -213,15 +214,15 @@ def slack_signatures(wrist: np.ndarray, proximal: np.ndarray, elbow: np.ndarray,
     (uwx, uwy, uwz), (upx, upy, upz) = _floats(u) if isinstance(u, np.ndarray) else u
     fw, fp = fx * uwx + fy * uwy + fz * uwz, fx * upx + fy * upy + fz * upz  # f . u
     # (I - f f^T) u = u - f (f . u), per component (scalars: this runs per robot sample)
-    a_w = (-k * (uwx - fx * fw), -k * (uwy - fy * fw), -k * (uwz - fz * fw), -fw)
-    a_p = (upx + k * (upx - fx * fp), upy + k * (upy - fy * fp), upz + k * (upz - fz * fp), fp)
+    a_w = (-k * (uwx - fx * fw), -k * (uwy - fy * fw), -k * (uwz - fz * fw), -fw, uwx, uwy, uwz)
+    a_p = (upx + k * (upx - fx * fp), upy + k * (upy - fy * fp), upz + k * (upz - fz * fp), fp, 0.0, 0.0, 0.0)
     return [a_w, a_p, tuple(x + y for x, y in zip(a_w, a_p))]
 
 
 def slack_scores(residual, sigma, signatures) -> tuple[list[float], list[float]]:
     """Eq. S4-S5: per hypothesis (rows of signatures, H x k, m/m), the excess eps_h (m) that
-    explains the residual (k,) m best (the implied shoulder's x, y, z and the cuff
-    distance's), weighted by its sd sigma (k,) m,
+    explains the residual (k,) m best (the implied shoulder's x, y, z, the cuff distance's
+    and the wrist cuff's x, y, z), weighted by its sd sigma (k,) m,
     and its score lambda_h (sd units; one-sided, slack only adds rope). NaN components of
     the residual (no heading) are left out."""
     r, sd = _floats(residual), _floats(sigma)
@@ -251,6 +252,24 @@ def could_score(residual, sigma, on: float) -> bool:
     return weighted_norm2(residual, sigma) >= on * on * (1.0 - 1e-9)  # the margin: the scores' own rounding
 
 
+def reference_prediction(t_ref: list[float], rows: list, t: float, p: "ArmSlackParams") -> list[float]:
+    """Eq. S2 at t s from the reference (times t_ref s, rows [x, y, z, d, wx, wy, wz] m):
+    the implied shoulder and the cuff distance on the line through the whole reference
+    (``reference_s``), evaluated at most ``extrapolate_s`` past its newest time; the wrist
+    cuff on the line through its last ``hand_reference_s``, NaN when t is further past it
+    (a hand is not extrapolated far)."""
+    newest = t_ref[-1]
+    out = line_prediction(t_ref, [r[:4] for r in rows], min(t, newest + p.extrapolate_s))
+    if t - newest > p.hand_reference_s:
+        return out + [math.nan] * 3
+    k = len(t_ref) - 1
+    while k > 0 and t_ref[k - 1] >= newest - p.hand_reference_s:
+        k -= 1
+    if len(t_ref) - k < 2:
+        return out + [math.nan] * 3
+    return out + line_prediction(t_ref[k:], [r[4:] for r in rows[k:]], t)
+
+
 def weighted_norm2(residual, sigma) -> float:
     """|residual / sigma|^2 over the finite components (residual (k,) m, sigma (k,) m)."""
     out = 0.0
@@ -261,10 +280,10 @@ def weighted_norm2(residual, sigma) -> float:
 
 
 def stepped(t: float, residual, last: tuple | None, step_m: float, step_s: float) -> bool:
-    """Eq. S7: whether the implied shoulder's residual (4,) m at t s (its x, y, z; NaN
-    components left out) jumped by at least step_m m from the last tested sample's
-    (``last``: (time s, residual), None: none) within step_s s. A shoulder (trunk and
-    girdle) moves continuously (< 0.3 m/s: at most ~1 cm between 25-Hz samples, and the
+    """Eq. S7: whether the implied shoulder's residual (its x, y, z of the residual (7,) m
+    at t s; NaN components left out) jumped by at least step_m m from the last tested
+    sample's (``last``: (time s, residual), None: none) within step_s s. A shoulder (trunk
+    and girdle) moves continuously (< 0.3 m/s: at most ~1 cm between 25-Hz samples, and the
     line of Eq. S2 takes out its velocity); excess rope moves the robot's elbow within a
     sample while the IMU's upper arm does not turn accordingly. Without a recent last
     sample the onset is unknown: counted as a step (slack, never taken for a moved shoulder)."""
@@ -277,10 +296,27 @@ def stepped(t: float, residual, last: tuple | None, step_m: float, step_s: float
     return jump >= step_m * step_m
 
 
+def cuff_stepped(t: float, residual, last: tuple | None, u_wrist, step_m: float, step_s: float) -> bool:
+    """Eq. S9: whether the wrist cuff's residual (components 4-6 of the residual (7,) m at
+    t s, against its short line) moved by at least step_m m along its rope's direction
+    u_wrist (3,) (outlet to cuff: excess rope moves the cuff away from the outlet) since the
+    last tested sample's (``last``: (time s, residual); None or older than step_s s: no).
+    A hand moves continuously, the cuff's line takes out its velocity, and a rope's own
+    oscillation moves the cuff across the rope, not along it. (Slack on the wrist rope
+    moves the elbow only l_p/d of its excess, a third: 3 cm of it only 1 cm, below what
+    Eq. S7 and S6 resolve, but the cuff the whole 3 cm.)"""
+    if last is None or not 0.0 < t - last[0] <= step_s:
+        return False
+    along = sum((a - b) * u for a, b, u in zip(_floats(residual)[4:], _floats(last[1])[4:], _floats(u_wrist)))
+    return math.isfinite(along) and along >= step_m
+
+
 @dataclass(frozen=True)
 class ArmSlackParams:
     """reference_s: s of clean implied shoulders behind the reference line (Eq. S2);
     extrapolate_s: s the line goes past the newest clean sample (then it is held);
+    hand_reference_s: s of the wrist cuff's own line (the hand moves fast: a short one, and
+    none further than this past its newest sample);
     min_reference: clean samples needed before testing; sigma_floor_m: m, least sd of a
     residual component; scale_history, scale_every: clean residuals behind the robust sd
     (1.4826 MAD), recomputed every so many; on_sd / off_sd: score that starts / keeps a
@@ -306,16 +342,18 @@ class ArmSlackParams:
     min_elbow_shift_m: float = 0.02
     step_m: float = 0.02
     step_s: float = 0.12
+    hand_reference_s: float = 0.1
     accept_after_s: float = 2.0
 
 
 @dataclass
 class ArmSlackState:
-    """The reference: clean implied shoulders with their cuff distances (t: n times s, s: n
-    rows [x, y, z, d] m; lists: the line of Eq. S2 is fitted in scalars), the clean residuals
-    behind the sd (rows of 4, m), the sd (4,) m, the running episode's start (None: none),
-    its offset (the residual (4,) m of its first sample when it began with a step, Eq. S7;
-    None: no step), the last tested sample's time s and residual (4,) m, and the excess (m)
+    """The reference: clean implied shoulders with their cuff distances and wrist cuffs (t: n
+    times s, s: n rows [x, y, z, d, wx, wy, wz] m; lists: the line of Eq. S2 is fitted in
+    scalars), the clean residuals behind the sd (rows of 7, m), the sd (7,) m, the running
+    episode's start (None: none), its offset (the residual (7,) m of its first sample when it
+    began with a step, Eq. S7; None: no step), the last tested sample's time s and residual
+    (7,) m, and the excess (m)
     and score per hypothesis (3 each) of the last test whose residual could score
     (``could_score``)."""
 
@@ -339,7 +377,7 @@ class ArmSlackDetector:
 
     def __init__(self, params: ArmSlackParams = ArmSlackParams()):
         self.params = params
-        self.st = ArmSlackState(sigma=np.full(4, params.sigma_floor_m * 3))
+        self.st = ArmSlackState(sigma=np.full(7, params.sigma_floor_m * 3))
         self.flagged = 0
 
     def reset(self) -> None:
@@ -354,20 +392,30 @@ class ArmSlackDetector:
             return False  # no ropes: a source reporting one point (e.g. optical, BROAD)
         s = implied_shoulder(elbow, x_A, l_A)
         s.append(d)
+        s += _floats(wrist)
         if st.episode_since is None and st.t and t - st.t[-1] > p.reference_s:
             self.reset()  # a gap of the streams (or a suspicious stretch), not slack: the reference is stale
             st = self.st
-        slack = False
+        slack = cuff_step = False
         residual = None
         if len(st.t) >= p.min_reference:
-            t_ref = min(t, st.t[-1] + p.extrapolate_s)
-            residual = [a - b for a, b in zip(s, line_prediction(st.t, st.s, t_ref))]
+            residual = [a - b for a, b in zip(s, reference_prediction(st.t, st.s, t, p))]
+            # the wrist cuff's short line sees only its fast changes: it takes part in a step
+            # episode and when the cuff itself stepped along its rope (Eq. S9), not in slack
+            # that builds up gradually
+            u = rope_directions(deflection)
+            cuff_step = cuff_stepped(t, residual, st.last, u[0], p.step_m, p.step_s)
+            with_cuff = st.offset is not None or cuff_step
+            tested = residual if with_cuff else residual[:4] + [math.nan] * 3
             on = p.off_sd if st.episode_since is not None else p.on_sd
-            if could_score(residual, st.sigma, on):
-                sig = slack_signatures(wrist, proximal, elbow, rope_directions(deflection))
-                st.excess, st.score = slack_scores(residual, st.sigma, sig)
-                for eps, score, (ax, ay, az, _) in zip(st.excess, st.score, sig):
-                    shift = eps * math.sqrt(ax * ax + ay * ay + az * az)  # m the elbow moved (Eq. S6)
+            if could_score(tested, st.sigma, on):
+                sig = slack_signatures(wrist, proximal, elbow, u)
+                st.excess, st.score = slack_scores(tested, st.sigma, sig)
+                for eps, score, (ax, ay, az, _, wx, wy, wz) in zip(st.excess, st.score, sig):
+                    # m the elbow moved, or the wrist cuff (the hand the game follows) where
+                    # it was tested (Eq. S6)
+                    moved = max(ax * ax + ay * ay + az * az, wx * wx + wy * wy + wz * wz if with_cuff else 0.0)
+                    shift = eps * math.sqrt(moved)
                     slack = slack or (score >= on and shift >= p.min_elbow_shift_m)
         last, st.last = st.last, None if residual is None else (t, residual)
         if st.offset is not None:
@@ -384,7 +432,7 @@ class ArmSlackDetector:
         if slack:
             if st.episode_since is None:
                 st.episode_since = t
-                if stepped(t, residual, last, p.step_m, p.step_s):
+                if cuff_step or stepped(t, residual, last, p.step_m, p.step_s):
                     st.offset = residual
                     self.flagged += 1
                     return True
