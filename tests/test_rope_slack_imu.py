@@ -211,3 +211,25 @@ def test_the_detectors_median_is_numpys():
     for n in (1, 2, 7, 124, 125):
         v = rng.normal(size=n) * 0.01
         assert median(v.tolist()) == np.median(v)
+
+
+@pytest.mark.slow
+def test_a_long_burst_is_rejected_to_its_end_and_a_robot_backlog_is_not_taken_for_slack():
+    """A simulated session: the robot stalls for 10.9 s and then sends its backlog (chaos seed
+    2 run 21: the backlog's elbows were compared with the IMU's x_A of 11 s later, taken for a
+    step of slack and rejected to the session's end), then 15 cm of slack on both ropes for
+    10 s (chaos runs 63, 133, 196: accepted as a lasting change after 2 s before)."""
+    from tracking.sim.source import SimulatedSource
+    from tracking.sources.faults import Fault, FaultySource
+    from tracking.inertial.tracker import make_inertial_tracker
+
+    sim = SimulatedSource("S4", "demo", seed=0, duration=60.0)
+    faults = [Fault("stall", "robot", 12.5, 23.4, backlog=True), Fault("rope_slack", "robot", 36.0, 46.0, value=0.15)]
+    src = FaultySource(sim, faults, seed=1)
+    tracker = make_inertial_tracker(src.info)
+    states = [st for s in src if (st := tracker.push(s)) is not None]
+    t = np.array([s.t for s in states])
+    rejected = np.array([s.elbow is None and "rope_slack" in s.flags for s in states])
+    assert rejected[(t >= 36.0) & (t < 46.0)].all()
+    after = (t >= 46.1) | ((t >= 25.0) & (t < 36.0))
+    assert after.sum() > 300 and rejected[after].mean() < 0.02

@@ -302,7 +302,9 @@ class InertialTracker:
         self._process_imu()
         t = s.t
         st = self._st
-        fresh = st.quat is not None and t - st.t_imu <= self.config.lost_timeout_s  # the IMU's x_A for the slack test
+        # the IMU's x_A for the slack test: of the robot sample's moment (a robot backlog after
+        # a stall lags the IMU by seconds, and its elbows against today's x_A are no test)
+        fresh = st.quat is not None and abs(t - st.t_imu) <= self.config.lost_timeout_s
         slack = self.slack is not None and self.slack.check(t, s, self._axis(t) if fresh else None, self.body.length_m)
         gap = st.t_good is not None and t - st.t_good > self.config.lost_timeout_s
         bridged = gap and bridgeable(t, st.t_good, st.robot.last_t, self.config.lost_timeout_s)
