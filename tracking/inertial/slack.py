@@ -351,8 +351,8 @@ class ArmSlackState:
     """The reference: clean implied shoulders with their cuff distances and wrist cuffs (t: n
     times s, s: n rows [x, y, z, d, wx, wy, wz] m; lists: the line of Eq. S2 is fitted in
     scalars), the clean residuals behind the sd (rows of 7, m), the sd (7,) m, the running
-    episode's start (None: none), its offset (the residual (7,) m of its first sample when it
-    began with a step, Eq. S7; None: no step), the last tested sample's time s and residual
+    episode's start (None: none), its slack (hypothesis index, excess m) fitted to its first
+    sample when it began with a step (Eq. S7; None: no step), the last tested sample's time s and residual
     (7,) m, and the excess (m)
     and score per hypothesis (3 each) of the last test whose residual could score
     (``could_score``)."""
@@ -363,7 +363,7 @@ class ArmSlackState:
     sigma: np.ndarray | None = None
     since_scale: int = 0
     episode_since: float | None = None
-    offset: list | None = None
+    offset: tuple | None = None
     last: tuple | None = None
     excess: list = field(default_factory=lambda: [0.0] * 3)
     score: list = field(default_factory=lambda: [0.0] * 3)
@@ -420,11 +420,13 @@ class ArmSlackDetector:
         last, st.last = st.last, None if residual is None else (t, residual)
         if st.offset is not None:
             # a step episode (Eq. S7): slack until the rope is taut, which a residual nearer
-            # to 0 than to the offset says (Eq. S8); meanwhile the reference follows the
-            # shoulder under the slack, the implied one less the offset
-            if residual is None or weighted_norm2([a - b for a, b in zip(residual, st.offset)], st.sigma) \
+            # to 0 than to the slack's effect says (Eq. S8); meanwhile the reference follows
+            # the shoulder under the slack, the implied one less that effect
+            h, eps = st.offset
+            o = [eps * a for a in slack_signatures(wrist, proximal, elbow, rope_directions(deflection))[h]]
+            if residual is None or weighted_norm2([a - b for a, b in zip(residual, o)], st.sigma) \
                     < weighted_norm2(residual, st.sigma):
-                self._add(t, [a - b for a, b in zip(s, st.offset)])
+                self._add(t, [a - b for a, b in zip(s, o)])
                 self.flagged += 1
                 return True
             self.reset()  # taut again: the reference restarts from the clean samples
@@ -433,7 +435,11 @@ class ArmSlackDetector:
             if st.episode_since is None:
                 st.episode_since = t
                 if cuff_step or stepped(t, residual, last, p.step_m, p.step_s):
-                    st.offset = residual
+                    # the rope(s) and excess (m) that explain the step best, the wrist cuff's
+                    # components included (a step: its short line is fresh): what the slack is
+                    excess, score = slack_scores(residual, st.sigma, sig)
+                    h = max(range(len(score)), key=score.__getitem__)
+                    st.offset = (h, excess[h])
                     self.flagged += 1
                     return True
             if t - st.episode_since < p.accept_after_s:
