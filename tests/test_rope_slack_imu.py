@@ -144,6 +144,15 @@ def test_long_slack_stays_flagged_until_the_rope_is_taut(heading):
     assert not flags[(t < 3.0) | (t >= 13.2)].any()
 
 
+@pytest.mark.parametrize("eps_w, eps_p", [(0.0, 0.15), (0.15, 0.0), (0.15, 0.15)])
+def test_a_rope_taut_again_after_slack_the_reference_took_in_is_not_slack(eps_w, eps_p):
+    # slack from the start (the reference is built on it, as after a gap of the streams):
+    # the rope going taut at 6 s is a step that no slack explains (Eq. S10), so the taut
+    # samples are used (chaos seed 2 run 59: a step episode to the session's end before)
+    t, flags = _run([(0.0, 6.0, eps_w, eps_p)], noise=0.002, t_end=10.0)
+    assert not flags[t >= 6.0].any()
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("subject, seed, size, ropes", [("S2", 3, 0.08, "both"), ("S4", 1, 0.20, "both"),
                                                          ("S5", 2, 0.05, "proximal")])

@@ -316,7 +316,8 @@ class ArmSlackParams:
     """reference_s: s of clean implied shoulders behind the reference line (Eq. S2);
     extrapolate_s: s the line goes past the newest clean sample (then it is held);
     hand_reference_s: s of the wrist cuff's own line (the hand moves fast: a short one, and
-    none further than this past its newest sample);
+    none further than this past its newest sample); max_unexplained: the share of a step's
+    sd-weighted square that the best slack may leave unexplained (Eq. S10; more: no slack);
     min_reference: clean samples needed before testing; sigma_floor_m: m, least sd of a
     residual component; scale_history, scale_every: clean residuals behind the robust sd
     (1.4826 MAD), recomputed every so many; on_sd / off_sd: score that starts / keeps a
@@ -343,6 +344,7 @@ class ArmSlackParams:
     step_m: float = 0.02
     step_s: float = 0.12
     hand_reference_s: float = 0.1
+    max_unexplained: float = 0.5
     accept_after_s: float = 2.0
 
 
@@ -439,6 +441,14 @@ class ArmSlackDetector:
                     # components included (a step: its short line is fresh): what the slack is
                     excess, score = slack_scores(residual, st.sigma, sig)
                     h = max(range(len(score)), key=score.__getitem__)
+                    o = [excess[h] * a for a in sig[h]]
+                    if weighted_norm2([a - b for a, b in zip(residual, o)], st.sigma) \
+                            > p.max_unexplained * weighted_norm2(residual, st.sigma):
+                        # no slack explains the step (Eq. S10): a rope taut again after slack
+                        # that the reference took in (after a gap of the streams), not slack
+                        self.reset()
+                        self._add(t, s)
+                        return False
                     st.offset = (h, excess[h])
                     self.flagged += 1
                     return True
