@@ -6,8 +6,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tracking.inertial.slack import (ArmSlackDetector, ArmSlackParams, bridge, line_prediction, rope_directions,
-                                     slack_scores, slack_signatures)
+from tracking.inertial.slack import (ArmSlackDetector, ArmSlackParams, line_prediction, rope_directions, slack_scores,
+                                     slack_signatures)
+from tracking.inertial.slack_bridge import bridge
 from tracking.rope_geometry import elbow_from_cuffs, normalize, tilt_angles
 
 L_A, L_P, D_PW = 0.30, 0.07, 0.20

@@ -57,7 +57,8 @@ from tracking.inertial.lever_arm import LeverArmEstimator, LeverArmParams
 from tracking.inertial.orientation import OrientationFilter
 from tracking.inertial.reanchor import predict_shoulder, reanchored_quat, upper_arm_axis
 from tracking.inertial.rest import RestParams, RestState
-from tracking.inertial.slack import ArmSlackParams, InertialSlack, append_stand_in, bridge_burst, bridgeable
+from tracking.inertial.slack import ArmSlackParams, InertialSlack
+from tracking.inertial.slack_bridge import append_stand_in, bridge_burst, bridgeable
 from tracking.inertial.window import window_signals
 from tracking.state import CONVERGING, DEGRADED, OK, TrackingState
 from tracking.stream_guard import Admission, StreamGuard
