@@ -44,6 +44,20 @@ def test_the_time_rule_for_non_cyclic_exercises():
     assert judge_cycle(t, _disp(t, [(0.4, 1.2), (2.0, 2.8), (4.0, 4.8)]), th).verdict == COMPENSATORY
 
 
+def test_a_reach_shorter_than_the_allowed_time_with_time_outside_is_unjudged():
+    """Chaos run 182: a 1.0-s reach wholly inside a lean of many seconds was judged proper,
+    since no stretch in it could be longer than the allowed 1.0 s."""
+    th = CompensationThresholds(time_outside=1.0)
+    t = np.arange(3.0, 3.8, 0.04)  # a 0.8-s cycle
+    v = judge_cycle(t, _disp(t, [(3.0, 3.8)]), th, cyclic=False, t_start=3.0, t_end=3.8)
+    assert v.verdict == UNJUDGED and "too short" in v.reason and "0.8 s" in v.reason
+    assert judge_cycle(t, _disp(t, [(3.4, 3.6)]), th, cyclic=False, t_start=3.0, t_end=3.8).verdict == UNJUDGED
+    # never outside: proper however short; as long as allowed and longer: the rule as before
+    assert judge_cycle(t, _disp(t, []), th, cyclic=False, t_start=3.0, t_end=3.8).verdict == PROPER
+    t = np.arange(3.0, 4.6, 0.04)
+    assert judge_cycle(t, _disp(t, [(3.0, 3.6)]), th, cyclic=False, t_start=3.0, t_end=4.6).verdict == PROPER
+
+
 def test_missing_estimates_do_not_count_and_too_few_give_unjudged():
     t = np.arange(0, 5.0, 0.04)
     d = _disp(t, [(0.0, 1.5)])

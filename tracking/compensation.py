@@ -179,7 +179,14 @@ def judge_cycle(t: np.ndarray, displacement: np.ndarray, thresholds: Compensatio
         # a stretch outside that ran into a loss of the estimate may have gone on: not proper
         comp = verdict_within(stretch_at, r, u)
         possible = lambda x: possible_longest_run(outside_at(x), unknown, dt)
-        if comp is None and stretch_at(r) is None:
+        moving_s = float(dt.sum())
+        if comp is False and moving_s <= thresholds.time_outside and longest > 0:
+            # no stretch in a cycle this short can be longer than allowed, so "proper" would
+            # only say the cycle was short: a lean that began before it may have gone on
+            comp, why = None, [Reason(reasons.OUTSIDE_CYCLE_SHORT, {"radius_cm": r * 100, "longest_s": longest,
+                                                                     "cycle_s": moving_s,
+                                                                     "allowed_s": thresholds.time_outside})]
+        elif comp is None and stretch_at(r) is None:
             why = [Reason(reasons.OUTSIDE_STRETCH_CUT, {"radius_cm": r * 100, "longest_s": longest,
                                                          "lost_s": possible(r) - longest,
                                                          "allowed_s": thresholds.time_outside})]

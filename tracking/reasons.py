@@ -20,6 +20,7 @@ OUTSIDE_STRETCH_OVER = "outside_stretch_over"  # reaching rule: too long a stret
 OUTSIDE_STRETCH_WITHIN = "outside_stretch_within"
 OUTSIDE_STRETCH_CUT = "outside_stretch_cut"  # reaching rule: a stretch beyond it ran into a loss of the estimate
 IDLE_LEFT_OUT = "idle_left_out"  # idle stretches were not judged
+OUTSIDE_CYCLE_SHORT = "outside_cycle_short"  # reaching rule: a cycle too short for it, with time outside
 NEAR_TOLERANCE_SHARE = "near_tolerance_share"  # cyclic rule: the estimate's uncertainty could turn the verdict
 NEAR_TOLERANCE_STRETCH = "near_tolerance_stretch"  # reaching rule: the same
 
@@ -38,6 +39,8 @@ TEMPLATES: dict[str, str] = {
     OUTSIDE_STRETCH_CUT: "shoulder beyond {radius_cm} cm for {longest_s} s at a stretch, then no estimate for "
                          "{lost_s} s: the stretch may have been longer than the allowed {allowed_s} s",
     IDLE_LEFT_OUT: "{idle_s} s idle left out",
+    OUTSIDE_CYCLE_SHORT: "shoulder beyond {radius_cm} cm for {longest_s} s of a cycle of only {cycle_s} s: "
+                         "too short to tell a stretch longer than the allowed {allowed_s} s",
     NEAR_TOLERANCE_SHARE: "shoulder beyond {radius_cm} cm for {outside_pct}% of the cycle, "
                           "{low_pct}-{high_pct}% within the estimate's uncertainty of {uncertainty_cm} cm "
                           "(allowed {allowed_pct}%): too close to the tolerance to judge",
@@ -48,7 +51,7 @@ TEMPLATES: dict[str, str] = {
 # decimals of each numeric parameter as shown
 DECIMALS: dict[str, int] = {"usable_pct": 0, "radius_cm": 0, "outside_pct": 0, "allowed_pct": 0, "max_cm": 1,
                             "longest_s": 1, "allowed_s": 1, "idle_s": 0, "lost_s": 1, "low_pct": 0, "high_pct": 0,
-                            "uncertainty_cm": 1, "low_s": 1, "high_s": 1}
+                            "uncertainty_cm": 1, "low_s": 1, "high_s": 1, "cycle_s": 1}
 
 
 @dataclass(frozen=True)
