@@ -37,39 +37,34 @@ def test_fidget_and_wrong_way_laps_over_subjects_and_seeds():
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="issue 15, the Xvfb test's failure: the live patient revises the motion's "
-                                       "recent past when new input arrives (the spline through the last seconds is "
-                                       "refitted, and samples are made up to 50 ms beyond the newest input), so under "
-                                       "load (the game's time slower than the mouse, the pointer read per frame) its "
-                                       "truth turns at chunk boundaries by rotations its gyroscope never measured: the "
-                                       "6-D frame runs 20-30 deg from the truth within seconds and proper laps are "
-                                       "judged compensatory. tracking/sim/live_patient.py (live17)")
 def test_the_live_patient_s_gyroscope_measures_every_rotation_of_its_truth_under_load():
-    import tracking.sim.imu as sim_imu
+    """Under load the game's time runs slower than the mouse, which is read once per frame:
+    the target jumps every 0.1 s. The truth's rotation between consecutive IMU samples must
+    be what its ideal gyroscope measures, at the chunk boundaries too (the truth already
+    emitted is never revised)."""
+    from tracking.sim.imu import ImuStream
     from tracking.sim.live_patient import LivePatientSource
 
     chunks = []
-    original = sim_imu.simulate_imu
+    original = ImuStream.readings
 
-    def recording(*args, **kwargs):
-        r = original(*args, **kwargs)
+    def recording(self, *args, **kwargs):
+        r = original(self, *args, **kwargs)
         chunks.append((np.array(r.t), np.array(r.sensor_rot), np.array(r.gyr_true)))
         return r
 
-    sim_imu.simulate_imu = recording
+    ImuStream.readings = recording
     try:
         src = LivePatientSource("S1", "rectangle", seed=0)
-        samples = iter(src)
         t, read, target = 0.0, -1.0, src.path.point_at(0.0)
         while t < 20.0:  # the game at half the wall clock's pace: a lap in 2.3 s, the pointer read every 0.1 s
             t += 0.01
             if t - read >= 0.1 - 1e-9:
                 target, read = src.path.point_at(t / 2.3), t
             src.push_input(t, target, False)
-            while next(samples).t < t:
-                pass
+            src.take_chunks()
     finally:
-        sim_imu.simulate_imu = original
+        ImuStream.readings = original
     tt = np.concatenate([c[0] for c in chunks])
     rot = np.concatenate([c[1] for c in chunks])
     gyr = np.concatenate([c[2] for c in chunks])
@@ -77,7 +72,8 @@ def test_the_live_patient_s_gyroscope_measures_every_rotation_of_its_truth_under
     implied = np.arccos(np.clip((np.trace(rel, axis1=1, axis2=2) - 1) / 2, -1, 1)) / np.diff(tt)
     measured = 0.5 * (np.linalg.norm(gyr[:-1], axis=1) + np.linalg.norm(gyr[1:], axis=1))
     bounds = np.cumsum([len(c[0]) for c in chunks])[:-1] - 1
-    assert np.rad2deg(np.abs(implied - measured)[bounds]).mean() < 1.0  # (about 30 deg/s now)
+    assert len(bounds) > 100
+    assert np.rad2deg(np.abs(implied - measured)[bounds]).mean() < 1.0  # (30 deg/s with the refitted spline)
 
 
 def test_a_verdict_is_matched_by_the_middle_of_its_moving_time():

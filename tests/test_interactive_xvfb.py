@@ -273,9 +273,6 @@ def test_a_session_played_with_the_mouse_in_a_real_window(played):
     assert len(history) == 1 and history[0]["complete"] is True and history[0]["cycles"] == len(cycles)
 
 
-@pytest.mark.xfail(strict=True, reason="issue 15, tracking half: in live play the shoulder estimate runs 5-15 cm "
-                                       "above the truth in proper laps (after the lean, after a rest), so some "
-                                       "proper laps are judged compensatory; remove this mark when it passes")
 def test_verdicts_of_the_session_played_in_a_real_window_agree_with_the_truth(played):
     cycles = played[0]["cycles"]
     judged = judged_against_truth(cycles)

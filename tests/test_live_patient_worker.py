@@ -27,18 +27,15 @@ def inputs(source, seconds: float, start: float = 0.0):
 
 
 def in_process(seconds: float):
-    """The in-process source read as a paced feed reads it: after each input, up to its time."""
+    """The in-process source read as a paced feed reads it: after each input, what it made."""
+    from tracking.sim.live_patient import chunk_samples
+
     src = LivePatientSource("S1", "rectangle", seed=2)
-    it, pending, out = iter(src), None, []
+    out = []
     for t, target, lean in inputs(src, seconds):
         src.push_input(t, target, lean)
-        while True:
-            s = pending if pending is not None else next(it)
-            if s.t > t:
-                pending = s
-                break
-            pending = None
-            out.append(s)
+        for chunk in src.take_chunks():
+            out += chunk_samples(chunk)
     return out, src.truth
 
 
@@ -49,6 +46,16 @@ def polled(patient, seconds: float, start: float = 0.0, until=None):
         out += patient.poll()
         if until is not None and until(out):
             break
+    return out
+
+
+def drained(patient, t_last: float, timeout_s: float = 20.0) -> list:
+    """What the worker still sends (polled as the game polls, between frames) until its
+    reading at t_last s is out."""
+    out, t_end = [], time.monotonic() + timeout_s
+    while not (out and out[-1].t >= t_last) and time.monotonic() < t_end and not patient.ended:
+        out += patient.poll()
+        time.sleep(0.005)
     return out
 
 
@@ -65,12 +72,12 @@ def test_the_worker_sends_the_in_process_readings_for_the_same_inputs():
     try:
         assert isinstance(patient, LivePatientProcess) and live_source(patient) is patient
         got = polled(patient, 4.0)
-        assert got[-1].t == pytest.approx(4.0)  # everything up to the newest input is out
+        got += drained(patient, expected[-1].t)  # poll waits only for a child far behind: the last come late
+        assert expected[-1].t >= 4.0 - 0.05  # readings up to the newest input less the source's shortest chunk
         assert_same(got, expected)
-        n = len(patient.truth.t)  # the truth of what came (a chunk past the input may be on its way)
-        assert n >= 400
-        np.testing.assert_array_equal(patient.truth.t, truth.t[:n])
-        np.testing.assert_array_equal(patient.truth.shoulder, truth.shoulder[:n])
+        assert len(truth.t) >= 396  # 100 Hz up to the last reading
+        np.testing.assert_array_equal(patient.truth.t, truth.t)  # the truth of what came: no reading past it
+        np.testing.assert_array_equal(patient.truth.shoulder, truth.shoulder)
         assert patient.health() == {"imu": StreamState.OK, "robot": StreamState.OK} and not patient.ended
         assert patient.info == LivePatientSource("S1", "rectangle", seed=2).info
     finally:
@@ -116,7 +123,7 @@ def test_a_stalled_worker_is_reported_lost_then_back_with_the_same_readings(monk
         while patient.health()["imu"] is StreamState.LOST and time.monotonic() < t_end:  # the game goes on
             got += patient.poll()
             time.sleep(0.01)
-        got += patient.poll()
+        got += drained(patient, expected[-1].t)
         assert patient.health()["imu"] is StreamState.OK
         assert [e.status for e in patient.events if e.stream == "imu"] == [StreamState.OK, StreamState.LOST,
                                                                            StreamState.OK]

@@ -233,18 +233,22 @@ class ImuStream:
         self._gyro_rng = fault_rng(seed, "imu.gyro_noise") if cfg.gyro_noise.enabled else None
         self._acc_rng = fault_rng(seed, "imu.acc_noise") if cfg.acc_noise.enabled else None
 
-    def readings(self, t: np.ndarray, k0: BodyKinematics) -> ImuReadings:
+    def readings(self, t: np.ndarray, k0: BodyKinematics, around: BodyKinematics | None = None) -> ImuReadings:
         """The readings at the next block of sample times t (N,) s (after the previous
         block's), with ``k0`` the motion evaluated at t; the motion is evaluated at
-        t - h and t + h in chunks of CHUNK samples."""
+        t - h and t + h in chunks of CHUNK samples (``around``: already evaluated there, at
+        the times t - h then t + h (2N,), N <= CHUNK: one evaluation for a short block)."""
         traj, cfg = self.trajectory, self.trajectory.cfg
         motion, real, h, n = traj.motion, traj.real, cfg.diff_step_s, len(t)
+        if around is not None and (n > CHUNK or len(around.t) != 2 * n):
+            raise ValueError(f"ImuStream.readings: around: expected the motion at {2 * n} times "
+                             f"(t - h, t + h; at most {2 * CHUNK}), got {len(around.t)}")
         R0, p0 = traj.pose_from_kin(k0)
         gyr_true, acc_true = np.empty((n, 3)), np.empty((n, 3))
         for i in range(0, n, CHUNK):
             sl = slice(i, min(i + CHUNK, n))
             tc = t[sl]
-            k2 = motion.evaluate(np.concatenate([tc - h, tc + h]))
+            k2 = around if around is not None else motion.evaluate(np.concatenate([tc - h, tc + h]))
             Rm, pm = traj.pose_from_kin(k2.select(slice(0, len(tc))))
             Rp, pp = traj.pose_from_kin(k2.select(slice(len(tc), 2 * len(tc))))
             gyr_true[sl] = angular_rate_central(Rm, Rp, h)

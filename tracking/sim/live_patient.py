@@ -6,22 +6,30 @@ hardware and watch the biofeedback.
 profile ``proper``) whose hand target and compensation level come from the game's input
 instead of a script. The input (a target point on the table, a lean switch) arrives once
 per game step; the hand follows it as an arm would (``tracking.sim.hand_follower``: a
-critically damped follower with a short lag and bounded speed, acceleration and jerk)
-and the motion is interpolated by a quintic spline over the last seconds, so it is C2
-and the sensor models may differentiate it.
+critically damped follower with a short lag and bounded speed, acceleration and jerk).
+Between two consecutive inputs the motion is the quintic Hermite segment through the
+follower's position, velocity and acceleration at both (``hermite_nodes``), so it is C2
+(the sensor models may differentiate it) and an input fixes the motion up to its time
+for good: a later input never changes what was already defined, and nothing is made past
+the newest input (an earlier version refitted a spline over the last seconds and
+extrapolated 50 ms past the newest input, so the truth of already-emitted times moved
+with each input and turned at chunk boundaries by rotations the gyroscope never measured).
 
 ``LivePatientSource`` is a SensorSource: it turns the motion into IMU (100 Hz) and cable
 robot (25 Hz) readings with the foundation's sensor models, a short chunk at a time
-(``LiveChunk``): each input is followed by the chunks that take the readings past its time
-(what a consumer at that time holds back), so the readings depend on the input sequence
-only, not on when they are read; the same source serves in a worker process
-(``tracking.sim.live_patient_worker``) with the same readings. Beyond the newest input the
-target is held. Its ``truth``
+(``LiveChunk``): each input is followed by the chunks of the readings it made final (up
+to its time less the IMU's differentiation step), so the readings are final when made
+and depend on the input sequence only, not on when they are read; the same source serves
+in a worker process (``tracking.sim.live_patient_worker``) with the same readings; one
+IMU and one robot noise stream run through the session. Iterated past the inputs, it
+holds the last input (``__iter__``). Its ``truth``
 (``LiveTruth``) grows with the readings: the true shoulder at the IMU times and the true
 nominal shoulder; there is no scripted cycle table (the player decides the laps), so a
 consumer labels the cycles it finds from the true displacement (``tracking.truth.cycles.
 rule_cycle``). The IMU has every default fault except soft-tissue
-motion (its envelope is a spline over the whole trajectory: too slow per chunk).
+motion (its envelope is a spline over the whole trajectory: too slow per chunk), the cable
+robot every one except the rope swings (their events come from the whole session's hand
+path, unknown ahead).
 
 What the set-up reports (``info.nominal_shoulder``, ``params["upper_arm_length_m"]``) is
 measured with the calibration errors of ``SensorConfig.calibration``, drawn exactly as
@@ -38,7 +46,6 @@ from dataclasses import replace as dc_replace
 from typing import Iterator
 
 import numpy as np
-from scipy.interpolate import make_interp_spline
 
 from tracking.hal import ImuSample, RobotSample, SourceInfo, merge_in_time_order
 from tracking.sim.hand_follower import LAG_S, FollowerParams, at_rest, follow
@@ -50,15 +57,18 @@ from tracking.sim.profiles import get_profile
 # displayed hand trails the mouse by about this plus the robot's and display's delays
 TAU_S = LAG_S
 LEAN_TAU_S = 0.4  # s, the same for the compensation level
-SPLINE_S = 3.0  # s of input history in the interpolating spline
-CHUNK_S = 0.1  # s of sensor readings computed at a time (at most)
-HOLD_S = 0.06  # s past the newest input the spline extrapolates
-MIN_CHUNK_S = 0.05  # s, the shortest chunk (per-chunk costs of the sensor models)
+KEEP_NODES = 256  # inputs kept (the readings ask for the motion since the input before the last)
+CHUNK_S = 0.1  # s of sensor readings computed at a time (at most), and the step of a held input
+# s, the shortest chunk: a chunk's cost is mostly per call (~2 ms, whatever its length), so
+# the readings wait for this much input; they trail the newest input by up to this plus a
+# game step, the hand's lag behind the mouse (TAU_S) comes on top: 0.14 s at most by default
+MIN_CHUNK_S = 0.03
 LONG = 7200.0  # s, the motion's nominal duration (the session ends when the game says so)
 
 
 class LiveMotion(ScriptedPatient):
-    """subject: ``Subject``; level: ``Level``. Inputs by ``push_input``."""
+    """subject: ``Subject``; level: ``Level``. Inputs by ``push_input``; the motion is
+    defined up to the newest input (``t_input``) and final there (held beyond it)."""
 
     def __init__(self, subject, level, seed: int = 0, smoothing_s: float = TAU_S):
         self.smoothing_s = float(smoothing_s)
@@ -68,14 +78,14 @@ class LiveMotion(ScriptedPatient):
         start = self.path.point_at(0.0)
         self._t_in = [0.0]
         self._states = [np.concatenate([at_rest(start), np.zeros(3)])]  # hand follower (9), 3 lean lags
+        self._nodes = None  # (times (K,), values, first and second derivatives (K, 4)): cache of the lists
         self._target = start.copy()
         self._lean = 0.0
-        self._spline = None
-        self._spline_end = -np.inf
         self._ready = True
 
     def push_input(self, t: float, target: np.ndarray | None, lean: bool) -> None:
-        """The game's input at time t s: hand target (3,) m in R (None: keep) and lean."""
+        """The game's input at time t s: hand target (3,) m in R (None: keep) and lean.
+        It fixes the motion over (previous input, t]; inputs not after the newest are ignored."""
         if target is not None:
             self._target = np.asarray(target, dtype=float)
         self._lean = 1.0 if lean else 0.0
@@ -93,28 +103,32 @@ class LiveMotion(ScriptedPatient):
         x[11] += (x[10] - x[11]) * a
         self._t_in.append(t)
         self._states.append(x)
-        keep = int(SPLINE_S / max(dt, 1e-3)) + 8
-        if len(self._t_in) > 4 * keep:
-            del self._t_in[:-keep], self._states[:-keep]
+        self._nodes = None
+        if len(self._t_in) > 2 * KEEP_NODES:  # the readings only ever ask for the newest span
+            del self._t_in[:-KEEP_NODES], self._states[:-KEEP_NODES]
 
-    def _ensure_spline(self) -> None:
-        if self._spline_end == self._t_in[-1]:
-            return
-        t = np.asarray(self._t_in[-int(SPLINE_S * 100) - 8:])
-        x = np.asarray(self._states[-len(t):])
-        if len(t) < 6:  # too short for a quintic: hold
-            t = np.concatenate([t[0] - 0.05 * np.arange(6 - len(t), 0, -1), t])
-            x = np.vstack([np.repeat(x[:1], 6 - len(x), axis=0), x])
-        self._spline = make_interp_spline(t, x, k=5)
-        self._spline_range = (t[0], t[-1])
-        self._spline_end = self._t_in[-1]
+    @property
+    def leaning(self) -> bool:
+        """Whether the newest input asked for the lean."""
+        return self._lean > 0.5
+
+    def _node_table(self) -> tuple:
+        if self._nodes is None:
+            x = np.asarray(self._states)
+            # hand: position, velocity, acceleration of the follower; lean: the last lag
+            # of the cascade and its derivatives, dx_k/dt = (x_{k-1} - x_k) / LEAN_TAU_S
+            d1_lean = (x[:, 10] - x[:, 11]) / LEAN_TAU_S
+            d2_lean = ((x[:, 9] - x[:, 10]) / LEAN_TAU_S - d1_lean) / LEAN_TAU_S
+            self._nodes = (np.asarray(self._t_in), np.column_stack([x[:, 0:3], x[:, 11]]),
+                           np.column_stack([x[:, 3:6], d1_lean]), np.column_stack([x[:, 6:9], d2_lean]))
+        return self._nodes
 
     def _live(self, t: np.ndarray) -> np.ndarray:
-        """Smoothed input at times t; up to HOLD_S past the newest input the spline is
-        extrapolated (smooth), beyond that held."""
-        self._ensure_spline()
-        lo, hi = self._spline_range
-        return self._spline(np.clip(t, lo, hi + HOLD_S))
+        """Hand target (N, 3) m and lean (N,) at times t (N,) s as columns (N, 4): between
+        consecutive inputs the quintic Hermite segment through both inputs' values and
+        first two derivatives (C2, fixed once the later input is in); held before the first
+        and after the newest input."""
+        return hermite_nodes(*self._node_table(), np.asarray(t, dtype=float))
 
     @property
     def t_input(self) -> float:
@@ -134,7 +148,7 @@ class LiveMotion(ScriptedPatient):
     def displacement_target(self, t: np.ndarray, hand: np.ndarray, lam: np.ndarray) -> np.ndarray:
         if not self._ready:
             return super().displacement_target(t, hand, lam)
-        lean = np.clip(self._live(t)[:, 11], 0.0, 1.0)
+        lean = np.clip(self._live(t)[:, 3], 0.0, 1.0)
         return super().displacement_target(t, hand, lean)
 
     def evaluate(self, t):
@@ -144,6 +158,28 @@ class LiveMotion(ScriptedPatient):
 
     def cycles(self):
         return []
+
+
+def hermite_nodes(t_nodes: np.ndarray, x: np.ndarray, dx: np.ndarray, ddx: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """The C2 piecewise quintic through nodes at times t_nodes (K,) s with values x (K, D),
+    first derivatives dx (K, D) /s and second derivatives ddx (K, D) /s^2, at times t (N,):
+    on [t_k, t_k+1] the quintic Hermite polynomial of both ends' values and derivatives
+    (so a segment depends on its two nodes only), held at the end values outside."""
+    if len(t_nodes) < 2:
+        return np.repeat(x[-1:], len(t), axis=0)
+    k = np.clip(np.searchsorted(t_nodes, t, side="right") - 1, 0, len(t_nodes) - 2)
+    h = (t_nodes[k + 1] - t_nodes[k])[:, None]
+    s = np.clip((t - t_nodes[k])[:, None] / h, 0.0, 1.0)
+    s2, s3 = s * s, s * s * s
+    s4, s5 = s3 * s, s3 * s2
+    h0 = 1.0 - 10.0 * s3 + 15.0 * s4 - 6.0 * s5  # the quintic Hermite basis on [0, 1]
+    h1 = s - 6.0 * s3 + 8.0 * s4 - 3.0 * s5
+    h2 = 0.5 * (s2 - 3.0 * s3 + 3.0 * s4 - s5)
+    h3 = 10.0 * s3 - 15.0 * s4 + 6.0 * s5
+    h4 = -4.0 * s3 + 7.0 * s4 - 3.0 * s5
+    h5 = 0.5 * (s3 - 2.0 * s4 + s5)
+    return (h0 * x[k] + h1 * h * dx[k] + h2 * h * h * ddx[k]
+            + h3 * x[k + 1] + h4 * h * dx[k + 1] + h5 * h * h * ddx[k + 1])
 
 
 class LiveTruth:
@@ -243,9 +279,23 @@ class LivePatientSource:
                     # the set-up geometry the robot knows: path centre, cuff-to-palm offset
                     **setup_geometry(self.motion, self.cfg)},
             nominal_shoulder=tuple(float(v) for v in nominal))
+        from tracking.sim.cable_robot import RobotStream
+        from tracking.sim.imu import ImuStream, SensorTrajectory, draw_imu_realisation
+
+        side = self.motion.arm_side
+        # one sensor stream each for the whole session, fed chunk after chunk: the white
+        # noise runs on (a stream restarted per chunk would repeat its first draws, a bias)
+        real = draw_imu_realisation(self.cfg.imu, side, self.sensor_seed)
+        self._imu = ImuStream(SensorTrajectory(self.motion, real, self.cfg.imu, None), self.sensor_seed)
+        # the robot's session-wide faults need the session's robot times: only its length
+        # (LONG) is known ahead, which draws the slack bursts; the rope swings come from the
+        # hand's path over the whole session, so the live patient goes without them
+        rob_cfg = dc_replace(self.cfg.robot, oscillation=dc_replace(self.cfg.robot.oscillation, enabled=False))
+        self._robot = RobotStream(self.motion, np.array([LONG]), np.zeros((1, 3)), None, rob_cfg, side,
+                                  self.sensor_seed)
         self._closed = False
-        self._t0, self._k_imu, self._k_rob = 0.0, 1, 1  # the next chunk's start (s) and first reading numbers
-        self._t_last = -np.inf  # s, the newest reading computed
+        self._k_imu, self._k_rob = 1, 1  # the next chunk's first reading numbers
+        self._t_done = 0.0  # s, the readings are made up to this time
         self._pending: deque[LiveChunk] = deque()  # computed, not yet taken
 
     @property
@@ -254,10 +304,15 @@ class LivePatientSource:
 
     def push_input(self, t: float, target: np.ndarray | None, lean: bool) -> None:
         """The game's input at source time t s (``LiveMotion.push_input``), then the chunks
-        that take the readings past t."""
+        of the readings it made final: those up to t less the IMU's differentiation step
+        (its readings differentiate the motion around their times)."""
         self.motion.push_input(t, target, lean)
-        while self._t_last <= t and not self._closed:
-            self._pending.append(self._next_chunk())
+        t_end = self.motion.t_input - self.cfg.imu.diff_step_s
+        while not self._closed:
+            chunk = self._next_chunk(t_end)
+            if chunk is None:
+                break
+            self._pending.append(chunk)
 
     def take_chunks(self) -> list[LiveChunk]:
         """The chunks computed since the last call (in order)."""
@@ -265,43 +320,46 @@ class LivePatientSource:
         self._pending.clear()
         return out
 
-    def _next_chunk(self) -> LiveChunk:
-        from tracking.sim.cable_robot import simulate_robot
-        from tracking.sim.imu import simulate_imu
-
-        cfg = self.cfg
-        side = self.motion.arm_side
-        fi, fr = cfg.imu.rate_hz, cfg.robot.rate_hz
-        t0 = self._t0
-        # up to the newest input, but at least MIN_CHUNK_S (the spline extrapolates that far)
-        t1 = min(t0 + CHUNK_S, max(self.motion.t_input, t0 + MIN_CHUNK_S))
+    def _next_chunk(self, t_end: float) -> LiveChunk | None:
+        """The readings after the last chunk's up to t_end s (at most CHUNK_S of them), or
+        None when none is due."""
+        fi, fr = self.cfg.imu.rate_hz, self.cfg.robot.rate_hz
+        if t_end < self._t_done + MIN_CHUNK_S - 1e-9:
+            return None
+        t1 = min(t_end, self._t_done + CHUNK_S)
         ti = np.arange(self._k_imu, int(np.floor(t1 * fi + 1e-9)) + 1) / fi
         tr = np.arange(self._k_rob, int(np.floor(t1 * fr + 1e-9)) + 1) / fr
+        self._t_done = t1
+        if not len(ti) and not len(tr):
+            return None
         self._k_imu += len(ti)
         self._k_rob += len(tr)
-        self._t0 = t1
         gyr = acc = shoulder = np.empty((0, 3))
         kin = None
         if len(ti):
-            imu = simulate_imu(self.motion, ti, cfg.imu, side, self.sensor_seed)
-            self.truth.extend(ti, imu.kin.shoulder)
-            gyr, acc, shoulder = imu.gyr, imu.acc, imu.kin.shoulder
+            h, n = self.cfg.imu.diff_step_s, len(ti)
+            k3 = self.motion.evaluate(np.concatenate([ti, ti - h, ti + h]))  # one evaluation: its cost is per call
+            k0 = k3.select(slice(0, n))
+            imu = self._imu.readings(ti, k0, around=k3.select(slice(n, 3 * n)))
+            self.truth.extend(ti, k0.shoulder)
+            gyr, acc, shoulder = imu.gyr, imu.acc, k0.shoulder
             idx = np.clip(np.searchsorted(ti, tr - 1e-9), 0, len(ti) - 1)
             if len(tr) and np.allclose(ti[idx], tr, atol=1e-9):  # robot times are IMU times: reuse the motion there
-                kin = imu.kin.select(idx)
+                kin = k0.select(idx)
         if len(tr):
-            rob = simulate_robot(self.motion, tr, cfg.robot, side, self.sensor_seed, kin=kin)
+            rob = self._robot.readings(tr, self.motion.evaluate(tr) if kin is None else kin)
             robot = (rob.wrist, rob.proximal, rob.elbow, rob.lengths, rob.deflection)
         else:
             robot = (np.empty((0, 3)),) * 3 + (np.empty((0, 2)), np.empty((0, 2, 2)))
-        chunk = LiveChunk(ti, gyr, acc, shoulder, tr, *robot)
-        self._t_last = max(self._t_last, chunk.t_last)
-        return chunk
+        return LiveChunk(ti, gyr, acc, shoulder, tr, *robot)
 
     def __iter__(self) -> Iterator:
+        """The readings; past the inputs (nothing pending) the last input is held for
+        CHUNK_S more (an input like the game's: later inputs must come after it)."""
         while not self._closed:
-            if not self._pending:  # read past the inputs: the next chunk now (the target held)
-                self._pending.append(self._next_chunk())
+            if not self._pending:
+                self.push_input(self.motion.t_input + CHUNK_S, None, self.motion.leaning)
+                continue
             yield from chunk_samples(self._pending.popleft())
 
     def close(self) -> None:

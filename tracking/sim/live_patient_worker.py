@@ -10,19 +10,21 @@ protocol, over two one-way pipes whose write ends one process each holds:
 
 - commands, parent to child: ``(t, target, lean)`` per game step (``push_input``'s
   arguments); EOF (the parent closed or died) ends the child;
-- readings, child to parent: after an input that needed readings past its time, the
-  number of inputs taken so far and the ``LiveChunk`` list computed (nothing when the last
-  chunk already reaches past it), or the traceback (str) of a failure; EOF (the child
+- readings, child to parent: after an input that made readings final, the number of
+  inputs taken so far and the ``LiveChunk`` list computed (nothing after an input that made
+  none: ``LivePatientSource.push_input``), or the traceback (str) of a failure; EOF (the child
   died) is a lost device. At most ``MAX_UNANSWERED`` inputs are in the command pipe (the
   rest wait in the parent), so the game never blocks on a full pipe.
 
 The child does what the in-process source does after each input, in the same order, so
 the readings are those of ``LivePatientSource`` for the same input sequence (tested); only
-their arrival is later. ``poll`` releases the readings up to the newest input time (as a
-paced feed would) and waits for the child only when it is more than ``MAX_LAG_S`` behind.
-A child silent for ``STALL_S`` while it is awaited is a stalled device: its streams are
-reported lost (``events``, ``health``), the inputs are kept and sent once it answers again
-(the readings are the same, late; the stream guard refuses those too stale to judge). A
+their arrival is later. ``poll`` releases the readings received up to the newest input
+time (as a paced feed would) and waits for the child only when it is more than
+``MAX_LAG_S`` behind: a child that keeps up but is a frame or two late under load costs
+the game's frame nothing (its readings are taken late). A child silent for ``STALL_S``
+while it is awaited is a stalled device: its streams are reported lost (``events``,
+``health``), the inputs are kept and sent once it answers again (the readings are the
+same, late; the stream guard refuses those too stale to judge). A
 child that exits or fails ends the source for that fault (``ended``, ``end_reason``) once
 what it sent is out. ``close`` ends the child: EOF, then SIGTERM and SIGKILL after 1 s.
 
@@ -42,7 +44,12 @@ from tracking.hal import StreamState, StreamStatus, polled_samples
 from tracking.sim.fork_worker import can_fork_worker, reset_inherited_signals, stop_process
 from tracking.sim.live_patient import TAU_S, LivePatientSource, LiveTruth, chunk_samples
 
-MAX_LAG_S = 0.025  # s the readings may trail the newest input before poll waits for the child
+# s the readings may trail the newest input before poll waits for the child: well past the
+# source's own trail (MIN_CHUNK_S and a step, 0.04 s), so that a game in real time never
+# waits for a child that keeps up (a frame or two late under load), and below the tracker's
+# lost timeout (0.3 s), so that a game faster than real time (tests) waits rather than
+# seeing its streams lost
+MAX_LAG_S = 0.2
 STALL_S = 3.0  # s of silence of an awaited child before its streams are lost (load starves it for ~1 s)
 MAX_UNANSWERED = 200  # inputs (~170 B each) in the command pipe at most: within its 64 KiB buffer
 STREAMS = ("imu", "robot")
@@ -64,7 +71,7 @@ class LivePatientProcess:
         self.clock_offsets: list[tuple[float, str, float]] = []
         self._now = 0.0
         self._ready: deque = deque()  # samples received, not yet released (t > now)
-        self._t_received = -np.inf  # s, the newest reading received
+        self._t_received = 0.0  # s, the newest reading received (none is due before the first, after 0)
         self._unsent: deque = deque()  # inputs held while the child is stalled
         self._sent = self._taken = 0  # inputs sent, inputs the child has taken (its last answer)
         self._closed = False
@@ -133,8 +140,8 @@ class LivePatientProcess:
         return dict(self._health)
 
     def poll(self) -> list:
-        """The readings up to the newest input time, waiting for the child only when it
-        is more than MAX_LAG_S behind (at most STALL_S, then its streams are lost)."""
+        """The readings received up to the newest input time, waiting for the child only
+        when it is more than MAX_LAG_S behind (at most STALL_S, then its streams are lost)."""
         if self._closed:
             return []
         self._receive(wait=False)
