@@ -197,9 +197,16 @@ class View3D:
             return
         ctx = mp.get_context("spawn")
         parent, child = ctx.Pipe()
-        self._proc = ctx.Process(target=_worker, args=(child,), daemon=True, name="view3d-render")
-        self._proc.start()
-        self._conn = parent
+        proc = ctx.Process(target=_worker, args=(child,), daemon=True, name="view3d-render")
+        try:
+            proc.start()
+        except BaseException:
+            parent.close()
+            child.close()
+            raise
+        # only a started process is kept: _stop_worker joins it (joining one that never
+        # started raises "can only join a started process", hiding why it did not start)
+        self._proc, self._conn = proc, parent
 
     def _stop_worker(self) -> None:
         if self._conn is not None:

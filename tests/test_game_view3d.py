@@ -36,14 +36,20 @@ def test_avatar_shoulder_follows_the_estimate():
         assert np.allclose(kin.hand[0], nominal + [0.1, 0.4, -0.15], atol=0.02)  # reachable: the palm gets there
 
 
-def test_inline_render_shows_avatar_and_ropes():
+def set_up_view(size, mode):
+    """A View3D of S1 at the rectangle, set up; and the placement."""
     pygame.display.init()
     level = load_level("rectangle")
     s = load_subject("S1")
     pl = level.place(s)
-    view = View3D((440, 314), mode="inline")
+    view = View3D(size, mode=mode)
+    view.setup(s, level, pl.path.centre, pl.nominal_shoulder, "end-effector")
+    return view, pl
+
+
+def test_inline_render_shows_avatar_and_ropes():
+    view, pl = set_up_view((440, 314), "inline")
     try:
-        view.setup(s, level, pl.path.centre, pl.nominal_shoulder, "end-effector")
         hand = pl.path.point_at(0.2)
         st = TrackingState(t=1.0, shoulder=pl.nominal_shoulder, elbow=hand - [0.05, 0.25, -0.05], hand=hand - [0, 0.08, 0],
                            nominal_shoulder=pl.nominal_shoulder, status=OK)
@@ -54,5 +60,21 @@ def test_inline_render_shows_avatar_and_ropes():
         rope = np.all(img < 45, axis=-1)  # the ropes drawn dark
         assert rope.sum() > 100
         assert view.render_ms and view.mode == "inline"
+    finally:
+        view.close()
+
+
+def test_a_render_process_that_cannot_start_says_why_and_the_view_renders_inline(monkeypatch):
+    """The worker's own error is reported (joining a process that never started used to
+    raise "can only join a started process" instead)."""
+    import multiprocessing.context
+
+    def refused(self):
+        raise OSError("no process for the renderer here")
+
+    monkeypatch.setattr(multiprocessing.context.SpawnProcess, "start", refused)
+    view, _ = set_up_view((160, 120), "process")
+    try:
+        assert view.mode == "inline" and "no process for the renderer here" in view.error
     finally:
         view.close()
