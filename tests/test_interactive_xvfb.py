@@ -152,10 +152,17 @@ class Player:
         x, y = self.proj(self.path.point_at(phase)[:2])
         self.d.xdo("mousemove", "--window", str(self.window), str(int(x)), str(int(y)))
 
-    def trace(self, laps: float, direction: int = 1, rate_hz: float = 25.0) -> None:
-        """Move the mouse ``laps`` laps along the path (direction -1: the wrong way)."""
-        t0, start = time.monotonic(), self.phase
-        while (t := time.monotonic() - t0) < abs(laps) * LAP_S:
+    def trace(self, laps: float, direction: int = 1, rate_hz: float = 25.0, until_cycles: int | None = None,
+              max_laps: float = 8.0) -> None:
+        """Move the mouse ``laps`` laps along the path (direction -1: the wrong way), then on
+        until the session has judged ``until_cycles`` cycles (if given; ``max_laps`` laps at
+        most): under load the game's time falls behind the mouse's, fewer laps count."""
+        t0, start, checked = time.monotonic(), self.phase, 0.0
+        while (t := time.monotonic() - t0) < abs(max_laps if until_cycles is not None else laps) * LAP_S:
+            if until_cycles is not None and t >= abs(laps) * LAP_S and t - checked >= 0.5:
+                checked = t
+                if self.cycles() >= until_cycles:
+                    break
             self.phase = start + direction * t / LAP_S
             self.move_to(self.phase)
             time.sleep(max(0.0, 1.0 / rate_hz - 0.004))
@@ -207,12 +214,12 @@ def played(tmp_path_factory):
     marks = {}
     try:
         p.start_and_calibrate()
-        p.trace(2.3)  # the warm-up to the first boundary and proper laps
+        p.trace(2.3, until_cycles=1)  # the warm-up to the first boundary and proper laps
         display.shot("03_play_proper")
         marks["lean"] = p.cycles()
         p.trace(0.1)
         display.xdo("keydown", "shift")  # lean with the trunk
-        p.trace(2.2)
+        p.trace(2.2, until_cycles=marks["lean"] + 2)  # a whole lap leaning
         display.shot("04_play_lean")
         marks["pause"] = p.cycles()
         p.key("p")  # pause with Shift still held ...
@@ -222,7 +229,7 @@ def played(tmp_path_factory):
         time.sleep(1.5)
         p.key("p")
         marks["resume"] = p.cycles()
-        p.trace(3.0)
+        p.trace(3.0, until_cycles=marks["resume"] + 2)  # a whole lap upright
         marks["rest"] = p.cycles()
         time.sleep(REST_S)  # the hand parked on the path
         display.shot("06_after_rest")
@@ -230,7 +237,7 @@ def played(tmp_path_factory):
         marks["reverse"] = p.cycles()
         p.trace(2.0, direction=-1)  # the wrong way
         marks["forward"] = p.cycles()
-        p.trace(3.2)
+        p.trace(3.2, until_cycles=8)
         display.shot("07_end")
         marks["end"] = p.cycles()
         display.close_window(p.window)
@@ -285,7 +292,7 @@ def test_killing_the_display_mid_session_keeps_the_cycles_judged(display, tmp_pa
     p = Player(display, tmp_path)
     try:
         p.start_and_calibrate()
-        p.trace(2.4)
+        p.trace(2.4, until_cycles=1)
         n = p.cycles()
         assert n >= 1
         display.kill()  # the X server goes away under the game
