@@ -7,7 +7,8 @@ TrackingState (``game.avatar``) and renders it with PyBullet's TinyRenderer; the
 projecting its 3-D points with the same camera matrices (``project``).
 
 Rendering takes several milliseconds and holds the interpreter, so by default it runs in
-a worker process (``mode="process"``): the game sends the pose, keeps drawing its frames,
+a worker process (``mode="process"``): the game sends what the avatar is posed from (the
+estimated shoulder, elbow and palm; the worker solves the pose), keeps drawing its frames,
 and shows the newest finished image; refreshes are limited to ``max_hz``. That keeps the
 game's own frames short whatever the renderer costs. ``mode="inline"`` renders in the
 game's process (fallback, and tests). Headless screenshots wait for a fresh image.
@@ -73,13 +74,15 @@ class Renderer:
         level = load_level(level_source)
         placement = scene_placement(subject, level, path_centre, hip, nominal)
         self.body = PatientBody(subject, placement, client=self.client)
+        # the avatar is posed here, beside the renderer: in the worker its inverse kinematics
+        # (a few ms) stay out of the game's frames
+        self.poser = AvatarPoser(subject, nominal)
         self.eye, self.target = list(map(float, eye)), list(map(float, target))
 
-    def render(self, pose: dict, w: int, h: int):
-        from types import SimpleNamespace
-
+    def render(self, aim: tuple, w: int, h: int):
+        """aim: (shoulder, elbow, palm), each (3,) m in R or None (``AvatarPoser.pose``)."""
         p = self.p
-        self.body.pose(SimpleNamespace(**pose), 0)
+        self.body.pose(self.poser.pose(*aim), 0)
         view = p.computeViewMatrix(self.eye, self.target, [0, 0, 1])
         proj = p.computeProjectionMatrixFOV(FOV_DEG, w / h, 0.05, 10.0)
         img = p.getCameraImage(w, h, view, proj, renderer=p.ER_TINY_RENDERER, shadow=0,
@@ -116,9 +119,9 @@ def _worker(conn) -> None:  # pragma: no cover (runs in the child process)
                 renderer = None
                 conn.send(("error", repr(exc)))
         elif kind == "render" and renderer is not None:
-            req, pose, w, h = msg[1]
+            req, aim, w, h = msg[1]
             t0 = time.perf_counter()
-            data = renderer.render(pose, w, h)
+            data = renderer.render(aim, w, h)
             try:
                 conn.send(("image", (req, w, h, *data, 1000 * (time.perf_counter() - t0))))
             except (BrokenPipeError, OSError):  # the game closed the view meanwhile
@@ -140,7 +143,7 @@ class View3D:
         self.mode = mode
         self.render_ms: list[float] = []
         self.key = None
-        self.poser = None
+        self.hip = None  # (3,) m in R, the avatar's seat (``AvatarPoser.hip``)
         self._renderer = None
         self._conn = None
         self._proc = None
@@ -163,7 +166,7 @@ class View3D:
         """Build body, table, suitcase and path for this session (again only when changed)."""
         nominal = np.asarray(nominal, dtype=float)
         key = (subject.name, subject.arm_side, level.source, tuple(np.round(path_centre, 4)), tuple(np.round(nominal, 4)))
-        self.poser = AvatarPoser(subject, nominal)
+        self.hip = AvatarPoser(subject, nominal).hip
         side = subject.side_sign
         self.outlets = outlet_positions(DEFAULT_OUTLET_WRIST_M, DEFAULT_OUTLET_PROXIMAL_M, nominal, subject.arm_side)
         self.target = 0.5 * (np.asarray(path_centre) + nominal)
@@ -173,7 +176,7 @@ class View3D:
         self.reset()
         if key == self.key:
             return
-        args = (subject, level.source or level.name, np.asarray(path_centre, dtype=float), self.poser.hip, nominal,
+        args = (subject, level.source or level.name, np.asarray(path_centre, dtype=float), self.hip, nominal,
                 self.eye, self.target)
         if self.mode == "process":
             try:
@@ -223,7 +226,9 @@ class View3D:
             self._proc = None
 
     # -- drawing ---------------------------------------------------------------------------
-    def _pose(self, state, exercise) -> dict:
+    def _aim(self, state, exercise) -> tuple:
+        """What the avatar is posed from (``Renderer.render``): the estimated shoulder
+        (when usable), elbow and palm."""
         palm = None if exercise is None else exercise.hand
         shoulder = elbow = None
         if state is not None:
@@ -232,10 +237,7 @@ class View3D:
                 shoulder = state.shoulder
             if palm is None:
                 palm = palm_estimate(state.hand, state.elbow, DEFAULT_CUFF_TO_PALM_M)
-        kin = self.poser.pose(shoulder, elbow, palm)
-        keys = ("trunk_angles", "girdle_angles", "elbow_flexion", "pronation", "wrist_angles", "scapula_rot",
-                "upper_arm_rot")
-        return {k: np.asarray(getattr(kin, k)) for k in keys}
+        return tuple(None if v is None else np.asarray(v, dtype=float) for v in (shoulder, elbow, palm))
 
     def _ropes(self, state) -> np.ndarray | None:
         if self.robot_kind != "end-effector" or state is None or state.hand is None or self.outlets is None:
@@ -260,7 +262,7 @@ class View3D:
         if self.mode == "inline":
             if fresh or self._image is None or now - self._last_request >= 1.0 / self.max_hz:
                 t0 = time.perf_counter()
-                rgb, view, proj = self._renderer.render(self._pose(state, exercise), w, h)
+                rgb, view, proj = self._renderer.render(self._aim(state, exercise), w, h)
                 self.render_ms.append(1000 * (time.perf_counter() - t0))
                 self._image = self._to_surface(rgb, w, h, view, proj, self._ropes(state))
                 self._last_request = now
@@ -269,7 +271,7 @@ class View3D:
             if fresh or (not self._in_flight and now - self._last_request >= 1.0 / self.max_hz):
                 self._req += 1
                 self._in_flight[self._req] = self._ropes(state)
-                self._conn.send(("render", (self._req, self._pose(state, exercise), w, h)))
+                self._conn.send(("render", (self._req, self._aim(state, exercise), w, h)))
                 self._last_request = now
                 if fresh:
                     while self._req in self._in_flight:
