@@ -34,6 +34,7 @@ Times: s on the samples' clock (the game time plus the first sample's time).
 """
 from __future__ import annotations
 
+import select
 import time
 import traceback
 from collections import deque
@@ -78,7 +79,7 @@ class LivePatientProcess:
         self._health = {k: StreamState.WAITING for k in STREAMS}
         self._end_reason: str | None = None
         self._dead = False
-        self._readings = self._commands = None
+        self._readings = self._commands = self._poller = None
 
     def _fork(self) -> None:
         import multiprocessing as mp
@@ -91,6 +92,13 @@ class LivePatientProcess:
         self.process.start()
         sink.close()  # the child holds the only write end of the readings, the parent of the commands
         inbox.close()
+        # Connection.poll builds a selector per call (~0.1 ms); the game polls every step
+        self._poller = select.poll()
+        self._poller.register(self._readings.fileno(), select.POLLIN)
+
+    def _readable(self, timeout_s: float) -> bool:
+        """Whether the readings pipe has something (a message or EOF) within timeout_s s."""
+        return bool(self._poller.poll(int(round(1000 * timeout_s))))
 
     # -- SteeredPatient --------------------------------------------------------------------
     def push_input(self, t: float, target: np.ndarray | None, lean: bool) -> None:
@@ -169,9 +177,9 @@ class LivePatientProcess:
             return False
         got = False
         try:
-            if wait and not self._readings.poll(0.05):
+            if wait and not self._readable(0.05):
                 return False
-            while self._readings.poll(0):
+            while self._readable(0):
                 item = self._readings.recv()
                 got = True
                 if isinstance(item, str):  # the child failed: its traceback
