@@ -126,8 +126,10 @@ class Player:
         self.proc = subprocess.Popen([sys.executable, "main.py", "play", "--patient", PATIENT, "--data-dir",
                                       str(self.data), "--out", str(self.out), "--no-3d", "--seed", "0"],
                                      cwd=ROOT, env=display.env, stdout=self.log, stderr=subprocess.STDOUT)
-        # the game's window (SDL sets _NET_WM_PID; this xdotool does not match SDL's UTF-8 title)
-        self.window = int(display.xdo("search", "--sync", "--pid", str(self.proc.pid)).split()[0])
+        # the game's window (SDL sets _NET_WM_PID; this xdotool does not match SDL's UTF-8 title),
+        # the mapped one: a window of the process found before it is shown may be a helper
+        # SDL destroys again (seen once at load 17: BadWindow at the first mouse move)
+        self.window = int(display.xdo("search", "--sync", "--onlyvisible", "--pid", str(self.proc.pid)).split()[0])
         # where the path is drawn: as the play scene fits it (the set-up's path centre)
         level = load_level("rectangle")
         patient = LivePatientSource("S1", level, seed=0)
@@ -274,7 +276,8 @@ def test_a_session_played_with_the_mouse_in_a_real_window(played):
 
     cols = read_tracking_csv(out / "tracking.csv")
     in_play = cols["cycle"] > 0
-    assert in_play.sum() > 1000 and np.isfinite(cols["truth_displacement"][in_play]).all()
+    # a row per tracker state (the robot's 25 Hz) through play, however slow the game ran
+    assert in_play.sum() > 20 * data["duration_s"] > 400 and np.isfinite(cols["truth_displacement"][in_play]).all()
     assert (out / "report" / "summary.png").exists()
     history = SettingsStore(data_dir).history(PATIENT)
     assert len(history) == 1 and history[0]["complete"] is True and history[0]["cycles"] == len(cycles)
