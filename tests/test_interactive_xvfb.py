@@ -126,16 +126,27 @@ class Player:
         self.proc = subprocess.Popen([sys.executable, "main.py", "play", "--patient", PATIENT, "--data-dir",
                                       str(self.data), "--out", str(self.out), "--no-3d", "--seed", "0"],
                                      cwd=ROOT, env=display.env, stdout=self.log, stderr=subprocess.STDOUT)
-        # the game's window (SDL sets _NET_WM_PID; this xdotool does not match SDL's UTF-8 title),
-        # the mapped one: a window of the process found before it is shown may be a helper
-        # SDL destroys again (seen once at load 17: BadWindow at the first mouse move)
-        self.window = int(display.xdo("search", "--sync", "--onlyvisible", "--pid", str(self.proc.pid)).split()[0])
+        self.window = self.find_window()
         # where the path is drawn: as the play scene fits it (the set-up's path centre)
         level = load_level("rectangle")
         patient = LivePatientSource("S1", level, seed=0)
         self.path = session_path(level, None, patient.info.arm_side, np.asarray(patient.path.centre))
         self.proj = hud.PathProjection.fit(hud.layout(hud.SIZE).path, self.path.polyline(256)[:, :2])
         self.phase = 0.0
+
+    def find_window(self, timeout_s: float = 120.0) -> int:
+        """The game's window (SDL sets _NET_WM_PID; this xdotool does not match SDL's UTF-8
+        title): the visible one that is still there half a second later (at load 17-30 the
+        first window found was one SDL destroyed again: BadWindow at the first mouse move)."""
+        t_end = time.monotonic() + timeout_s
+        while time.monotonic() < t_end:
+            found = self.d.xdo("search", "--sync", "--onlyvisible", "--pid", str(self.proc.pid)).split()
+            time.sleep(0.5)
+            if found and self.d.xdo("getwindowgeometry", found[-1], check=False) and \
+                    found[-1] in self.d.xdo("search", "--onlyvisible", "--pid", str(self.proc.pid), check=False).split():
+                return int(found[-1])
+            assert self.proc.poll() is None, f"the game ended ({self.proc.returncode}): see {self.log.name}"
+        raise AssertionError(f"no lasting window of the game in {timeout_s:.0f} s")
 
     def record(self) -> dict | None:
         try:
