@@ -106,7 +106,7 @@ def test_a_dead_worker_is_a_lost_device_that_ends_the_source(how):
 
 
 def test_a_stalled_worker_is_reported_lost_then_back_with_the_same_readings(monkeypatch):
-    monkeypatch.setattr(lpw, "STALL_S", 0.3)
+    monkeypatch.setattr(lpw, "STALL_S", 1.0)  # (a child starved for 0.3 s at load 20 looked stalled)
     expected, _ = in_process(3.0)
     patient = open_live_patient("S1", "rectangle", seed=2, worker=True)
     try:
