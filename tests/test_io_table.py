@@ -98,3 +98,23 @@ def test_crlf_line_ends_read_as_lf(tmp_path):
     path.write_bytes(b"t,status,v\r\n0.5,ok,\r\n1.0,lost,2.5\r\n")  # what the csv module writes
     cols = read_table(path, ("t",), optional=("v",), text=("status",))
     assert cols["t"].tolist() == [0.5, 1.0] and cols["status"].tolist() == ["ok", "lost"] and cols["v"][1] == 2.5
+
+
+def test_text_columns_and_empty_masks_join_across_blocks_and_own_their_memory(tmp_path, monkeypatch):
+    import tracking.io.table as table_module
+
+    rows = [f"{i / 10:.1f},{'ok' if i % 3 else 'degraded'},{'' if i % 4 == 0 else i * 0.5}" for i in range(60)]
+    path = tmp_path / "z.csv"
+    path.write_text("t,status,v\n" + "\n".join(rows) + "\n")
+    whole = read_table(path, ("t",), optional=("v",), text=("status",))
+    monkeypatch.setattr(table_module, "BLOCK_BYTES", 53)  # a few lines a block
+    joined = read_table(path, ("t",), optional=("v",), text=("status",))
+    for k in ("t", "v__empty", "status"):
+        assert joined[k].tolist() == whole[k].tolist()
+    assert np.array_equal(joined["v"], whole["v"], equal_nan=True)
+    assert joined["status"].tolist() == ["ok" if i % 3 else "degraded" for i in range(60)]
+    assert joined["v__empty"].tolist() == [i % 4 == 0 for i in range(60)]
+    # a block's text column is its own array, not a view keeping the block's every field alive
+    cols = _read_checked(path, "".join(r + "\n" for r in rows), ["t", "status", "v"], ("t",), ("v",), (),
+                         ("status",))
+    assert cols["status"].base is None

@@ -147,13 +147,15 @@ def read_table(path: str | Path, required: tuple[str, ...], optional: tuple[str,
     table = TableFile(path, required, optional, integer, text, torn, stacklevel=3)
     parts = [cols for _, cols in table.blocks()]
     out: dict[str, np.ndarray] = {}
+    # joined a column at a time, each block's part let go once joined: the peak is the
+    # table plus one column, not the table twice
     for name in required + optional:
-        out[name] = np.concatenate([c[name] for c in parts]) if parts else np.zeros(0)
         if any(name + "__empty" in c for c in parts):
-            out[name + "__empty"] = np.concatenate([c.get(name + "__empty", np.zeros(len(c[name]), bool))
-                                                    for c in parts])
+            out[name + "__empty"] = np.concatenate([c.pop(name + "__empty") if name + "__empty" in c
+                                                    else np.zeros(len(c[name]), bool) for c in parts])
+        out[name] = np.concatenate([c.pop(name) for c in parts]) if parts else np.zeros(0)
     for name in text:
-        out[name] = np.concatenate([c[name] for c in parts]) if parts else np.array([], dtype=str)
+        out[name] = np.concatenate([c.pop(name) for c in parts]) if parts else np.array([], dtype=str)
     return out
 
 
@@ -215,7 +217,8 @@ def _read_checked(path: Path, body: str, names: list[str], required: tuple[str, 
         shown = f" ({','.join(names)})" if n <= 12 else " (as the line of column names)"
         raise ValueError(f"{path}:{i + first_line}: expected {n} fields{shown}, got {lens[i]}")
     cells = np.array(rows, dtype=str).reshape(len(rows), n)
-    out: dict[str, np.ndarray] = {name: cells[:, names.index(name)] for name in text}
+    # copies: a view would keep the block's whole (rows, n) array of strings alive
+    out: dict[str, np.ndarray] = {name: cells[:, names.index(name)].copy() for name in text}
     for name in required + optional:
         col = cells[:, names.index(name)]
         empty = col == ""
