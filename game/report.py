@@ -59,6 +59,42 @@ VERDICT_HATCH = {"proper": "", "compensatory": "///", "unjudged": "..", None: ""
 VERDICT_WORDS = {"proper": N_("proper"), "compensatory": N_("compensatory"), "unjudged": N_("not judged")}
 TRUTH_WORDS = {"proper": N_("proper"), "compensatory": N_("compensatory"), "transition": N_("transition")}
 LEGEND_PT = 10  # legend text, pt: readable on paper and on screen
+# the tracking.csv columns the report reads (status: why a session without cycles has none)
+REPORT_COLUMNS = ("t", "status", "shoulder_x", "shoulder_y", "nominal_x", "nominal_y", "displacement",
+                  "truth_shoulder_x", "truth_shoulder_y", "truth_displacement")
+
+
+# samples a line is drawn with at most: a figure is ~1100 px wide, so a longer session's
+# line (3 h: 270 000 states) is drawn as its envelope, which looks the same at a fraction of
+# the memory and time; sessions up to ~13 min (25 states/s) are drawn sample for sample
+MAX_LINE_POINTS = 20000
+
+
+def envelope(t: np.ndarray, y: np.ndarray, max_points: int = MAX_LINE_POINTS) -> tuple[np.ndarray, np.ndarray]:
+    """(t, y) as they are when at most ``max_points`` long, else the samples a line drawn
+    through them shows: of each of ``max_points // 2`` consecutive runs of equal length, its
+    lowest and its highest sample in time order (the run's first sample as NaN where the
+    whole run is NaN: a gap stays a gap). A subset of the samples, never a new value."""
+    n = len(y)
+    if n <= max_points:
+        return t, y
+    runs = max_points // 2
+    k = -(-n // runs)  # samples a run (the last one shorter)
+    padded = np.full(runs * k, np.nan)
+    padded[:n] = y
+    block = padded.reshape(runs, k)
+    gap = np.isnan(block)
+    lo = np.where(gap, np.inf, block).argmin(axis=1)
+    hi = np.where(gap, -np.inf, block).argmax(axis=1)
+    start = np.arange(runs) * k
+    keep = np.column_stack([start + np.minimum(lo, hi), start + np.maximum(lo, hi)])
+    keep = np.unique(keep[keep < n])  # in time order; a run of one sample or a flat run: once
+    return t[keep], y[keep]
+
+
+def _thinned(xy: np.ndarray, max_points: int = MAX_LINE_POINTS) -> np.ndarray:
+    """Every k-th point of a path (N, 2) so that at most ``max_points`` are drawn."""
+    return xy[::max(1, -(-len(xy) // max_points))]
 
 
 def _cycle_of_samples(t: np.ndarray, cycles: list[dict]) -> list[str | None]:
@@ -79,6 +115,7 @@ def plot_top_view(ax, data: dict, cols: dict, legend_below: bool = True) -> None
     verdict = _cycle_of_samples(cols["t"], data["cycles"])
     if "truth_shoulder_x" in cols and np.isfinite(cols["truth_shoulder_x"]).any():
         truth = 100 * (np.column_stack([cols["truth_shoulder_x"], cols["truth_shoulder_y"]]) - nominal)
+        truth = _thinned(truth)
         ax.plot(truth[:, 0], truth[:, 1], color="#555555", lw=0.6, alpha=0.6, label=_("true shoulder (simulation)"))
     labels = {"proper": _("estimate, proper cycles (dots)"),
               "compensatory": _("estimate, compensatory cycles (crosses)"),
@@ -112,9 +149,9 @@ def plot_displacement(ax, data: dict, cols: dict) -> None:
     for c in labelled:  # the truth label of each cycle: a strip along the top edge
         ax.axvspan(c["t_start"], c["t_end"], ymin=0.95, ymax=1.0, color=TRUTH_COLOURS.get(c["truth_label"], "#888"),
                    lw=0)
-    ax.plot(cols["t"], 100 * cols["displacement"], lw=0.8, color="#1f4fbf", label=_("estimated"))
+    ax.plot(*envelope(cols["t"], 100 * cols["displacement"]), lw=0.8, color="#1f4fbf", label=_("estimated"))
     if "truth_displacement" in cols and np.isfinite(cols["truth_displacement"]).any():
-        ax.plot(cols["t"], 100 * cols["truth_displacement"], lw=0.6, color="#555", alpha=0.7,
+        ax.plot(*envelope(cols["t"], 100 * cols["truth_displacement"]), lw=0.6, color="#555", alpha=0.7,
                 label=_("true (simulation)"))
     ax.axhline(tol, color="#d00", ls="--", lw=1, label=_("tolerance {value} cm").format(value=number(tol, 0)))
     top = np.nanmax(100 * cols["displacement"]) if np.isfinite(cols["displacement"]).any() else tol
@@ -356,7 +393,7 @@ def build_report(folder: str | os.PathLike) -> list[Path]:
     csv_path = folder / CSV_NAME
     if not csv_path.exists():
         raise FileNotFoundError(f"{csv_path}: missing tracking-state CSV")
-    cols = read_tracking_csv(csv_path)
+    cols = read_tracking_csv(csv_path, REPORT_COLUMNS)  # what it draws: a 3-h session's states are 270 000
     out = folder / "report"
     out.mkdir(parents=True, exist_ok=True)
     remove_stale_temporaries(out)  # what a build killed mid-write left

@@ -102,14 +102,18 @@ def _fmt(v: Any) -> Any:
     return v
 
 
-def read_tracking_csv(path: str | os.PathLike) -> dict[str, np.ndarray]:
-    """Columns of tracking.csv (``CSV_COLUMNS``) as arrays: numbers as float with NaN for
-    empty cells, status and flags as str arrays. A torn last line (a crash) is dropped with
-    a warning; any other defect raises a ValueError naming the file, the line and the field
-    (``tracking.io.table.read_table``)."""
-    numbers = tuple(c for c in CSV_COLUMNS if c not in TEXT_COLUMNS)
-    cols = read_table(Path(path), (), optional=numbers, text=TEXT_COLUMNS)
-    return {name: cols[name] for name in CSV_COLUMNS}
+def read_tracking_csv(path: str | os.PathLike, columns: Iterable[str] = CSV_COLUMNS) -> dict[str, np.ndarray]:
+    """Columns of tracking.csv (``columns``, of ``CSV_COLUMNS``; all by default) as arrays:
+    numbers as float with NaN for empty cells, status and flags as str arrays. A torn last
+    line (a crash) is dropped with a warning; any other defect raises a ValueError naming
+    the file, the line and the field (``tracking.io.table.read_table``)."""
+    columns = tuple(columns)
+    unknown = sorted(set(columns) - set(CSV_COLUMNS))
+    if unknown:
+        raise ValueError(f"read_tracking_csv: no column(s) {unknown} in {CSV_NAME}; expected some of {CSV_COLUMNS}")
+    numbers = tuple(c for c in columns if c not in TEXT_COLUMNS)
+    cols = read_table(Path(path), (), optional=numbers, text=tuple(c for c in TEXT_COLUMNS if c in columns))
+    return {name: cols[name] for name in columns}
 
 
 def writable_folder(path: Path, what: str) -> Path:

@@ -101,3 +101,47 @@ def test_the_summary_page_fits_in_both_languages(session_dir, lang):
         plt.close(fig)
     finally:
         i18n.set_language("en")
+
+
+def test_a_long_line_is_drawn_as_its_envelope_a_short_one_as_it_is():
+    import numpy as np
+
+    from game.report import envelope
+
+    t = np.arange(50.0)
+    y = np.sin(t)
+    assert envelope(t, y, max_points=50)[0] is t  # short enough: every sample
+    rng = np.random.default_rng(1)
+    t = np.arange(100003) * 0.04
+    y = rng.normal(size=t.size)
+    y[5000:9000] = np.nan  # a gap longer than a run
+    y[777] = 40.0  # a spike
+    te, ye = envelope(t, y, max_points=1000)
+    assert len(te) <= 1000 and np.all(np.diff(te) > 0)  # fewer, in time order
+    idx = np.searchsorted(t, te)
+    assert np.array_equal(t[idx], te) and np.array_equal(y[idx], ye, equal_nan=True)  # samples, never new values
+    assert 40.0 in ye and np.nanmin(y) in ye  # the extremes shown
+    k = -(-t.size // 500)
+    for run in range(0, t.size, k):  # every run's lowest and highest sample kept
+        part = y[run:run + k]
+        if np.isfinite(part).any():
+            assert np.nanmin(part) in ye[(te >= t[run]) & (te <= t[min(run + k, t.size) - 1])]
+            assert np.nanmax(part) in ye[(te >= t[run]) & (te <= t[min(run + k, t.size) - 1])]
+    inside_gap = (te > t[5000 + k]) & (te < t[9000 - k])
+    assert inside_gap.any() and np.isnan(ye[inside_gap]).all()  # the gap stays a gap
+
+
+def test_the_report_reads_only_named_columns_and_refuses_unknown_ones(session_dir):
+    import numpy as np
+
+    from game.report import REPORT_COLUMNS
+    from game.session import CSV_NAME, read_tracking_csv
+
+    everything = read_tracking_csv(session_dir / CSV_NAME)
+    some = read_tracking_csv(session_dir / CSV_NAME, REPORT_COLUMNS)
+    assert tuple(some) == REPORT_COLUMNS
+    for k in REPORT_COLUMNS:
+        same = some[k] == everything[k] if k == "status" else np.array_equal(some[k], everything[k], equal_nan=True)
+        assert np.all(same), k
+    with pytest.raises(ValueError, match="no column.*'elbow_w'"):
+        read_tracking_csv(session_dir / CSV_NAME, ("t", "elbow_w"))
