@@ -24,6 +24,7 @@ from game.window import ScaledWindow
 from game.endings import fault_reason
 from game.session import CSV_NAME, JSON_NAME, writable_folder
 from game.settings import PatientSettings, SettingsError, SettingsStore, default_data_dir, with_value
+from tracking.io.memory import release_free_memory
 
 STEP_MS = 10
 
@@ -308,6 +309,7 @@ class GameApp:
             cfg = replace(cfg, extra={**cfg.extra, "record": str(fresh_folder(out / "sensors"))})
         opened = open_game_source(cfg, level)
         source, meta = opened.source, opened.meta
+        release_free_memory()  # a simulated source's survey of the whole session: freed, not yet given back
         (out / "screens").mkdir(parents=True, exist_ok=True)
         for old in (out / "screens").glob("*.png"):  # screenshots of the session --overwrite replaces
             old.unlink()
@@ -384,6 +386,7 @@ class GameApp:
             self.game_events.publish("game-end", None, cycles=c["cycles"], proper=c["proper"],
                                      compensatory=c["compensatory"], score=data["score"])
         if not self.record_errors:  # the report is built from the session files: only from complete ones
+            release_free_memory()  # what the session freed, before the report's peak
             try:
                 report.build_report(out)
             except Exception as exc:  # the session files are written; a report problem must not lose them
