@@ -23,9 +23,14 @@ def process_imu(queue: list[tuple], orientation: OrientationFilter, drift: BiasD
     period per update); the bias drift C per sample with its quaternion and bias (when the
     drift is active); gyr, acc, quaternion and C into ``buf``. Returns the newest quaternion
     (4,) [w, x, y, z], S to I."""
-    gyr = np.array([x[1] for x in queue], dtype=float)
-    acc = np.array([x[2] for x in queue], dtype=float)
-    if any(x[4] for x in queue):
+    rows = buf.append_rows([x[0] for x in queue])
+    data = buf.data
+    # the readings straight into their rows; VQF reads them there (contiguous rows of a
+    # C-ordered array: no copy on either side)
+    gyr, acc = data["gyr"][rows], data["acc"][rows]
+    gyr[:] = [x[1] for x in queue]
+    acc[:] = [x[2] for x in queue]
+    if any([x[4] for x in queue]):
         repeat = [x[4] + 1 for x in queue]
         quats, bias = orientation.update_batch(np.repeat(gyr, repeat, axis=0), np.repeat(acc, repeat, axis=0))
         last = np.cumsum(repeat) - 1  # each sample's own update comes after its missed ones
@@ -36,9 +41,6 @@ def process_imu(queue: list[tuple], orientation: OrientationFilter, drift: BiasD
         values = [drift.value if x[3] is None else drift.update(x[3], q, b) for x, q, b in zip(queue, quats, bias)]
     else:
         values = drift.value
-    rows = buf.append_rows([x[0] for x in queue])
-    buf.data["gyr"][rows] = gyr
-    buf.data["acc"][rows] = acc
-    buf.data["quat"][rows] = quats
-    buf.data["drift"][rows] = values
+    data["quat"][rows] = quats
+    data["drift"][rows] = values
     return quats[-1]
