@@ -216,11 +216,12 @@ def _read_checked(path: Path, body: str, names: list[str], required: tuple[str, 
         i = int(bad[0])
         shown = f" ({','.join(names)})" if n <= 12 else " (as the line of column names)"
         raise ValueError(f"{path}:{i + first_line}: expected {n} fields{shown}, got {lens[i]}")
-    cells = np.array(rows, dtype=str).reshape(len(rows), n)
-    # copies: a view would keep the block's whole (rows, n) array of strings alive
-    out: dict[str, np.ndarray] = {name: cells[:, names.index(name)].copy() for name in text}
+    # the fields by column, as str arrays only for the columns read (a view into one
+    # (rows, n) array would keep every field of the block alive)
+    fields = list(zip(*rows)) if rows else [()] * n
+    out: dict[str, np.ndarray] = {name: np.array(fields[names.index(name)], dtype=str) for name in text}
     for name in required + optional:
-        col = cells[:, names.index(name)]
+        col = np.array(fields[names.index(name)], dtype=str)
         empty = col == ""
         if empty.any():
             if name not in optional:
