@@ -309,7 +309,6 @@ class GameApp:
             cfg = replace(cfg, extra={**cfg.extra, "record": str(fresh_folder(out / "sensors"))})
         opened = open_game_source(cfg, level)
         source, meta = opened.source, opened.meta
-        release_free_memory()  # a simulated source's survey of the whole session: freed, not yet given back
         (out / "screens").mkdir(parents=True, exist_ok=True)
         for old in (out / "screens").glob("*.png"):  # screenshots of the session --overwrite replaces
             old.unlink()

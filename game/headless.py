@@ -13,6 +13,7 @@ import pygame
 from game.app import GameApp, PlayConfig
 from game.endings import fault_reason
 from game.loop import MonotonicClock
+from tracking.io.memory import release_free_memory
 
 
 def _progress_bar_class():
@@ -49,6 +50,10 @@ def run_headless(config: PlayConfig, open_ended_s: float = 7200.0) -> tuple[dict
         raise
     except OSError as exc:  # the disk full, a folder not writable, as the session starts: one line, no traceback
         raise ValueError(f"the session could not start: {fault_reason(exc)}") from None
+    # a simulated source's survey of the whole session: freed, not yet given back (here, not
+    # in start_session: a window's session opens in a thread beside the drawing, which the
+    # trim's heap lock would hold up)
+    release_free_memory()
     app.set_scene(CalibrationScene(app))
     # the phase is the postfix (tqdm writes it after a comma): "session: 28s, calibration [...]"
     bar = _progress_bar_class()(desc="session", unit="s", disable=config.quiet, leave=False, dynamic_ncols=True,
