@@ -43,7 +43,7 @@ def test_a_carrying_angle_is_learned_as_k_and_then_gives_the_heading():
     assert abs(wrong - 0.9) > math.radians(4.0)  # k = 0 is wrong by about carrying / g
     ref = HingeReference(HingeParams(learn_min_s=5.0))
     for _ in range(250):  # 10 s of trusted states at 25 Hz
-        ref.learn(0.04, x_C, z_I, 0.9)
+        ref.learn(0.04, x_C, z_I, 0.9, math.radians(1.5))
     assert ref.ready and ref.k == pytest.approx(math.sin(carrying), abs=1e-9)
     assert hinge_heading(x_C, z_I, ref.k, 0.9)[0] == pytest.approx(0.9, abs=1e-9)
 
@@ -55,7 +55,7 @@ def test_a_vertical_hinge_axis_says_nothing_about_the_heading():
     _, g = hinge_heading(np.array([0.0, 1.0, 0.0]), hinge_axis_in_I(q), 0.0, 0.5)
     assert g < 1e-9
     ref = HingeReference()
-    ref.learn(1.0, np.array([0.0, 1.0, 0.0]), hinge_axis_in_I(q), 0.5)
+    ref.learn(1.0, np.array([0.0, 1.0, 0.0]), hinge_axis_in_I(q), 0.5, math.radians(1.5))
     assert ref.learned_s == 0.0  # not learned from an unobservable pose
 
 
@@ -65,7 +65,7 @@ def test_at_rest_the_filter_tracks_the_offset_and_mixes_the_prediction_with_the_
     ref = HingeReference(p)
     x_C, q = arm(0.3, 0.1, 1.3)
     for _ in range(3000):  # two minutes of learning at the true offset
-        ref.learn(0.04, x_C, hinge_axis_in_I(q), 0.3)
+        ref.learn(0.04, x_C, hinge_axis_in_I(q), 0.3, math.radians(1.5))
     prior_err = math.radians(3.0)
     ref.start(0.3 + prior_err, math.radians(1.0))
     # the offset drifts at 0.05 deg/s for 60 s (the arm turns slowly, VQF's frame stays)
@@ -83,3 +83,23 @@ def test_at_rest_the_filter_tracks_the_offset_and_mixes_the_prediction_with_the_
     assert math.degrees(ref.sigma) < 1.0
     with pytest.raises(ValueError, match="HingeParams.noise_deg"):
         HingeParams(noise_deg=-1.0)
+
+
+def test_k_is_learned_with_the_weight_of_the_heading_s_uncertainty():
+    # 10 s at an offset 10 deg off while it is claimed 4 deg uncertain (early after
+    # convergence), then 10 s at the true offset, claimed 1.5 deg: the inverse-variance mean
+    x_C, q = arm(0.3, 0.1, 1.3)
+    z_I = hinge_axis_in_I(q)
+    p = HingeParams(learn_tau_s=1e9, floor_deg=0.0)  # no forgetting: the plain weighted mean
+    ref = HingeReference(p)
+    early, settled = math.radians(4.0), math.radians(1.5)
+    for _ in range(250):
+        ref.learn(0.04, x_C, z_I, 0.3 + math.radians(10.0), early)
+    for _ in range(250):
+        ref.learn(0.04, x_C, z_I, 0.3, settled)
+    bias = math.degrees(hinge_heading(x_C, z_I, ref.k, 0.3)[0] - 0.3)
+    w_early = early ** -2 / (early ** -2 + settled ** -2)
+    assert abs(bias) == pytest.approx(10.0 * w_early, rel=0.05)  # the 10 deg enter with weight 0.12
+    # its uncertainty: the errors correlated over correlation_s, sigma^2 = correlation_s / sum(dt / sigma^2)
+    info = 10.0 * (early ** -2 + settled ** -2)
+    assert ref.beta_sigma() == pytest.approx(math.sqrt(p.correlation_s / info), rel=1e-3)

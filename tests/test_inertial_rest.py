@@ -6,8 +6,10 @@ import numpy as np
 import pytest
 
 from tracking.evaluation import metrics as M
-from tracking.inertial.heading import DEFAULT
-from tracking.inertial.rest import BiasDrift, RestParams, arm_at_rest, heading_sigma, held_growth, vertical_in_sensor
+from tracking.inertial.heading import DEFAULT, Verdict, WindowResult
+from tracking.inertial.hinge import hinge_axis_in_I
+from tracking.inertial.rest import (BiasDrift, RestParams, RestState, arm_at_rest, heading_sigma, held_growth,
+                                    vertical_in_sensor)
 from tracking.inertial.tracker import DEFAULT_PARAMS, InertialParams, InertialTracker
 from tracking.sim.profiles import fidget_profile, rest_profile
 from tracking.sim.source import SimulatedSource
@@ -28,7 +30,7 @@ def test_rest_detection_from_the_gyroscope_and_the_robot():
     assert not arm_at_rest(gyr + np.deg2rad(8.0), elbow, p)  # turning at 8 deg/s
     moving = elbow + np.linspace(0, 0.1, 50)[:, None] * np.array([1.0, 0.0, 0.0])  # 5 cm/s
     assert not arm_at_rest(gyr, moving, p)
-    assert heading_sigma(p, 100.0, 3.0) == pytest.approx(math.radians(1.0 + 0.02 * 100 + 3.0))
+    assert heading_sigma(p, 100.0, 3.0) == pytest.approx(math.radians(p.sigma0_deg + 0.02 * 100 + 3.0))
     # held: the uncertainty grows at VQF's bias uncertainty, at least at sigma_hold_dps
     assert held_growth(p, 10.0, math.radians(0.04)) == pytest.approx(0.4)
     assert held_growth(p, 10.0, math.radians(0.001)) == pytest.approx(10.0 * p.sigma_hold_dps)
@@ -49,6 +51,57 @@ def test_bias_drift_integrates_the_vertical_part_of_the_bias_change():
     assert d.value == pytest.approx(0.025, rel=0.01)
     d.update(1.0, tilted, np.array([0.0, 0.0, 0.01]))  # the bias change is horizontal now
     assert d.value == pytest.approx(0.025, rel=0.01)
+
+
+class _Line:
+    """What RestState reads of the heading estimator: converged, its line's offset (rad)."""
+
+    converged = defined = True
+    extension_s = rate = 0.0
+
+    def __init__(self, delta: float):
+        self.delta = delta
+
+    def offset(self, t: float) -> float:
+        return self.delta
+
+
+class _Vqf:
+    bias_sigma = math.radians(0.01)  # rad/s
+
+
+def test_the_heading_s_uncertainty_is_larger_early_after_convergence():
+    p, st, line = RestParams(), RestState(), _Line(0.2)
+    st.after_window(WindowResult(20.0, Verdict.ACCEPTED, converged=True), line, np.zeros(3), p)
+    assert math.degrees(st.sigma(20.0, p)) == pytest.approx(p.sigma_early_deg)  # just converged
+    st.after_window(WindowResult(20.0 + p.early_s, Verdict.ACCEPTED, converged=True), line, np.zeros(3), p)
+    assert math.degrees(st.sigma(20.0 + p.early_s, p)) == pytest.approx(p.sigma0_deg)  # settled
+    assert p.sigma0_deg < p.sigma_early_deg
+
+
+def test_when_the_rest_is_detected_the_hinge_reference_rewinds_to_its_start():
+    from tests.test_inertial_hinge import arm  # the analytic arm on the table
+
+    p = RestParams()
+    x_C, q = arm(0.3, 0.1, 1.3)
+    z_I = hinge_axis_in_I(q)
+    errs = []
+    for rewind in (False, True):
+        st = RestState()
+        for k in range(1500):  # a minute of motion at the true offset, settled
+            t = 20.0 + 0.04 * k
+            st.t_accepted = t
+            st.hinge_step(t, 0.04, False, x_C, z_I, _Vqf(), _Line(0.3), p)
+        # the rest test's window: 2 s of still samples before the detection (else this one only)
+        st.recent.extend((t + 0.04 * j, x_C, z_I) for j in range(1 if rewind else 56, 57))
+        # detected with the line 3 deg off: the first state at rest
+        st.hinge_step(t + 2.24, 0.04, True, x_C, z_I, _Vqf(), _Line(0.3 + math.radians(3.0)), p)
+        errs.append(math.degrees(st.hold_delta - 0.3))
+        beta = st.hinge.beta_sigma()
+    # the filter's level: the prior's 3 deg enter with the share the prior is trusted with
+    mix = 3.0 * beta ** 2 / (beta ** 2 + math.radians(p.sigma0_deg) ** 2)
+    assert errs[1] == pytest.approx(mix, abs=0.35), (errs, mix)  # the window's samples took it there at once
+    assert errs[0] > errs[1] + 0.8  # one sample alone: still near the prior
 
 
 def _run(profile, subject, seed, params):
@@ -115,7 +168,7 @@ def test_five_minutes_of_small_movements_keep_the_heading_right():
 
 def test_a_heading_not_trusted_any_more_is_flagged_and_not_usable():
     # held from the IMU alone, trusted for part of the rest only (rest 40-100 s)
-    params = InertialParams(rest=RestParams(trust_deg=1.15, hinge=None))
+    params = InertialParams(rest=RestParams(trust_deg=1.15, sigma0_deg=1.0, sigma_early_deg=1.0, hinge=None))
     _, states, d, _, _ = _run(rest_profile(60.0, before_s=40.0, after_s=30.0), "S1", 0, params)
     flagged = [s for s in states if "heading_uncertain" in s.flags]
     assert flagged and all(not s.usable for s in flagged)

@@ -34,7 +34,9 @@ from the hinge (the tracker falls back to the held offset, ``tracking.inertial.r
 
 k is not known a priori (the carrying angle of a real elbow is 5-15 deg); it is learned
 while the heading is trusted in motion: the mean of h(delta_applied) (Eq. H1 read forwards),
-``HingeReference.learn``. A wrong k biases the reference by beta = (k_true - k_hat) / g,
+each state weighted by dt / sigma^2, sigma its heading's uncertainty (Eq. H5), so k's
+uncertainty in heading is sqrt(tau_c / sum(dt / sigma^2)) for errors correlated over tau_c
+(Eq. H6), ``HingeReference.learn``. A wrong k biases the reference by beta = (k_true - k_hat) / g,
 constant through a rest (a fixed posture). So at rest the offset is filtered with the state
 [delta, beta]: delta a random walk at the gyroscope-bias uncertainty, beta constant with the
 uncertainty of the learned k, measurements z = delta + beta + noise (Eq. H3); the prior is
@@ -61,10 +63,10 @@ class HingeParams:
     min_slope: the least slope g (Eq. H4) for a measurement: below it the hinge says too
     little about the heading. learn_tau_s: s, the time constant of k's running mean
     (postures change); learn_sigma_deg: deg, learn only while the offset's uncertainty is
-    below this; learn_min_s: s of learning before the reference is used. motion_sigma_deg:
-    deg, the heading's error in motion, which k inherits; correlation_s: s over which that
-    error is correlated (the heading window), so k's uncertainty is motion_sigma x
-    sqrt(correlation_s / learned s), at least ``floor_deg``. noise_deg: deg, the sd of one
+    below this; learn_min_s: s of learning before the reference is used. correlation_s: s
+    over which the heading's error in motion (which k inherits) is correlated (the heading
+    window), so k's uncertainty is that error x sqrt(correlation_s / learned s), at least
+    ``floor_deg``. noise_deg: deg, the sd of one
     measurement (Eq. H3 at the robot's rate: cuff noise, soft tissue); q_dps: deg/s, the
     random walk of delta at rest (the gyroscope-bias error; at least VQF's own bias
     uncertainty).
@@ -72,16 +74,15 @@ class HingeParams:
 
     min_slope: float = 0.5
     learn_tau_s: float = 120.0
-    learn_sigma_deg: float = 2.0
+    learn_sigma_deg: float = 5.0
     learn_min_s: float = 10.0
-    motion_sigma_deg: float = 2.0
-    correlation_s: float = 20.0
+    correlation_s: float = 40.0
     floor_deg: float = 0.5
     noise_deg: float = 3.0
     q_dps: float = 0.05
 
     def __post_init__(self) -> None:
-        for f in ("min_slope", "learn_tau_s", "learn_sigma_deg", "learn_min_s", "motion_sigma_deg",
+        for f in ("min_slope", "learn_tau_s", "learn_sigma_deg", "learn_min_s",
                   "correlation_s", "floor_deg", "noise_deg", "q_dps"):
             v = getattr(self, f)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
@@ -137,6 +138,7 @@ class HingeReference:
         self.p = params
         self.k = 0.0
         self.learned_s = 0.0  # s of learning, with the running mean's forgetting
+        self.info = 0.0  # s/rad^2: the learning's information, sum of dt / sigma^2 (same forgetting)
         self.active = False
         self.x = np.zeros(2)  # [delta, beta], rad
         self.P = np.zeros((2, 2))
@@ -145,23 +147,28 @@ class HingeReference:
     def ready(self) -> bool:
         return self.learned_s >= self.p.learn_min_s
 
-    def learn(self, dt: float, forearm_R, z_I, delta: float) -> None:
-        """One trusted state in motion dt s after the last: k's running mean of Eq. H1 at
-        the offset applied (only where the slope is >= min_slope, as at rest)."""
+    def learn(self, dt: float, forearm_R, z_I, delta: float, sigma: float) -> None:
+        """One trusted state in motion dt s after the last, at the offset applied ``delta``
+        with its uncertainty ``sigma`` (rad): k's running mean of Eq. H1 there, each state
+        weighted by dt / sigma^2 (Eq. H5; only where the slope is >= min_slope, as at rest)."""
         if hinge_heading(forearm_R, z_I, 0.0, delta)[1] < self.p.min_slope:
             return
         h = hinge_residual(forearm_R, z_I, delta)
-        if not math.isfinite(h):
+        if not math.isfinite(h) or not sigma > 0:
             return
-        self.learned_s = self.learned_s * math.exp(-dt / self.p.learn_tau_s) + dt
-        self.k += (dt / max(self.learned_s, 1e-9)) * (h - self.k)
+        fade = math.exp(-dt / self.p.learn_tau_s)
+        self.learned_s = self.learned_s * fade + dt
+        w = dt / (sigma * sigma)
+        self.info = self.info * fade + w
+        self.k += (w / self.info) * (h - self.k)
 
     def beta_sigma(self) -> float:
-        """The uncertainty (rad) of the learned k, in heading: the heading's error in motion
-        averaged over the independent stretches of learning."""
+        """The uncertainty (rad) of the learned k, in heading (Eq. H6): the states' errors,
+        correlated over correlation_s, averaged with the weights of ``learn``:
+        sigma_beta^2 = correlation_s / sum(dt / sigma^2), at least ``floor_deg``."""
         p = self.p
-        s = p.motion_sigma_deg * math.sqrt(p.correlation_s / max(self.learned_s, p.correlation_s))
-        return math.radians(math.hypot(s, p.floor_deg))
+        s = math.sqrt(p.correlation_s / max(self.info, 1e-12))
+        return math.hypot(s, math.radians(p.floor_deg))
 
     def start(self, delta: float, sigma: float) -> None:
         """The rest begins with the offset ``delta`` predicted, sd ``sigma`` (rad)."""

@@ -19,6 +19,7 @@ no longer trusted (docs/inertial.md, "Rest and low excitation").
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -37,7 +38,11 @@ class RestParams:
     that of its first half (means: the rope's oscillation averages out). Both hold: flag
     ``at_rest``; a rest ends when either exceeds ``release`` x its threshold (a breath or
     a twitch does not end it).
-    sigma0_deg: deg, the heading's uncertainty right after an accepted window;
+    sigma0_deg: deg, the heading's uncertainty right after an accepted window: the windows'
+    error in motion, calibrated against the simulation's truth (68 % of the states in motion
+    within it, docs/inertial.md); sigma_early_deg instead for the first ``early_s`` s after
+    the heading converged (the drift rate still from the short converging windows: the
+    error is 3-4 deg then);
     sigma_rate_dps: deg/s, its growth while no window is accepted and the offset is
     predicted (the drift rate's uncertainty) or held without VQF detecting rest;
     sigma_hold_dps: deg/s, the least growth while it is held at rest; it grows at VQF's
@@ -60,7 +65,9 @@ class RestParams:
     elbow_speed: float = 0.02
     window_s: float = 2.0
     release: float = 2.0
-    sigma0_deg: float = 1.0
+    sigma0_deg: float = 1.5
+    sigma_early_deg: float = 4.0
+    early_s: float = 20.0
     sigma_rate_dps: float = 0.02
     sigma_hold_dps: float = 0.005
     trust_deg: float = 5.0
@@ -69,8 +76,8 @@ class RestParams:
     hinge: HingeParams | None = HingeParams()
 
     def __post_init__(self) -> None:
-        for name in ("gyr_dps", "elbow_speed", "window_s", "release", "sigma0_deg", "sigma_rate_dps", "sigma_hold_dps",
-                     "trust_deg", "bias_settle_s"):
+        for name in ("gyr_dps", "elbow_speed", "window_s", "release", "sigma0_deg", "sigma_early_deg", "early_s",
+                     "sigma_rate_dps", "sigma_hold_dps", "trust_deg", "bias_settle_s"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
                 raise ValueError(f"RestParams.{name}: expected a non-negative number, got {v!r}")
@@ -191,6 +198,8 @@ class RestState:
     t_checked: float = -math.inf  # s, the last rest test
     hinge: HingeReference | None = None  # the robot's heading reference (``RestParams.hinge``)
     fix_deg: float | None = None  # deg, the uncertainty at the last fix (None: an accepted window's)
+    t_converged: float | None = None  # s, the heading's convergence (None: not converged)
+    recent: deque = field(default_factory=deque)  # (t s, forearm (3,) R, z_I (3,)), the last window_s + RECHECK_S
 
     def offset(self, line: float | None) -> float | None:
         """The offset to apply (rad): held, else the line's plus the bias drift C."""
@@ -222,11 +231,16 @@ class RestState:
         dropped = self.drift.active and not heading.converged
         if dropped:
             self.drift, self.fit_bias = BiasDrift(), None
+        if not heading.converged:
+            self.t_converged = None
+        elif self.t_converged is None:
+            self.t_converged = res.t
         if res.verdict == "accepted":
             if params.follow_bias and not self.drift.active and heading.converged:
                 self.fit_bias = (res.t, np.array(bias, dtype=float))
             self.t_accepted, self.held_since_fit, self.held_deg, self.rest_at_fit = res.t, 0.0, 0.0, self.rest_total
-            self.fix_deg = None
+            settled = self.t_converged is not None and res.t - self.t_converged >= params.early_s
+            self.fix_deg = None if settled else params.sigma_early_deg
             heading.extension_s = 0.0
         return dropped
 
@@ -253,6 +267,10 @@ class RestState:
             self.end_hold(t, heading, orientation.bias, params)
         if params.follow_bias and params.hinge is not None and heading.converged:
             z_I = None if forearm is None or quat_IS is None else hinge_axis_in_I(quat_IS, quat_SA)
+            if z_I is not None:  # what the rest test looked at: the hinge reference rewinds to it
+                self.recent.append((t, forearm, z_I))
+            while self.recent and self.recent[0][0] < t - params.window_s - RECHECK_S:
+                self.recent.popleft()
             self.hinge_step(t, dt, rest, forearm, z_I, orientation, heading, params)
         if not (rest or self.still):
             return
@@ -300,8 +318,9 @@ class RestState:
             self.hinge = HingeReference(params.hinge)
         ref = self.hinge
         if not rest:
-            if z_I is not None and not self.still and self.sigma(t, params) <= math.radians(params.hinge.learn_sigma_deg):
-                ref.learn(dt, forearm, z_I, self.offset(heading.offset(t)))
+            sigma = self.sigma(t, params)
+            if z_I is not None and not self.still and sigma <= math.radians(params.hinge.learn_sigma_deg):
+                ref.learn(dt, forearm, z_I, self.offset(heading.offset(t)), sigma)
             return
         if not ref.active:
             if not (ref.ready and z_I is not None):
@@ -309,6 +328,12 @@ class RestState:
             prior = self.offset(heading.offset(t))
             ref.start(prior, self.sigma(t, params))
             self.hold_delta, self.hold_s = prior, 0.0
-        if z_I is not None:
+            # the rest began a window (the rest test's) ago: its samples, this one included,
+            # measure the offset already (the arm was still then too)
+            t_prev = self.recent[0][0] if self.recent else t
+            for ts, fa, zi in self.recent:
+                ref.update(ts - t_prev, fa, zi, orientation.bias_sigma)
+                t_prev = ts
+        elif z_I is not None:
             ref.update(dt, forearm, z_I, orientation.bias_sigma)
         self.hold_delta = ref.delta
