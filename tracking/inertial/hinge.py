@@ -69,7 +69,9 @@ class HingeParams:
     ``floor_deg``. noise_deg: deg, the sd of one
     measurement (Eq. H3 at the robot's rate: cuff noise, soft tissue); q_dps: deg/s, the
     random walk of delta at rest (the gyroscope-bias error; at least VQF's own bias
-    uncertainty).
+    uncertainty). check_tau_s: s, the time constant over which the hinge's disagreement
+    with the offset in motion is averaged (Eq. H7; noise_deg / sqrt(2 x 25 Hz x 4 s) =
+    0.2 deg of noise left).
     """
 
     min_slope: float = 0.5
@@ -80,10 +82,11 @@ class HingeParams:
     floor_deg: float = 0.5
     noise_deg: float = 3.0
     q_dps: float = 0.05
+    check_tau_s: float = 4.0
 
     def __post_init__(self) -> None:
         for f in ("min_slope", "learn_tau_s", "learn_sigma_deg", "learn_min_s",
-                  "correlation_s", "floor_deg", "noise_deg", "q_dps"):
+                  "correlation_s", "floor_deg", "noise_deg", "q_dps", "check_tau_s"):
             v = getattr(self, f)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
                 raise ValueError(f"HingeParams.{f}: expected a non-negative number, got {v!r}")

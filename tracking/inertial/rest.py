@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from tracking.geometry.rotations import wrap_angle
-from tracking.inertial.hinge import HingeParams, HingeReference, hinge_axis_in_I
+from tracking.inertial.hinge import HingeParams, HingeReference, hinge_axis_in_I, hinge_heading
 
 
 @dataclass(frozen=True)
@@ -199,6 +199,7 @@ class RestState:
     hinge: HingeReference | None = None  # the robot's heading reference (``RestParams.hinge``)
     fix_deg: float | None = None  # deg, the uncertainty at the last fix (None: an accepted window's)
     t_converged: float | None = None  # s, the heading's convergence (None: not converged)
+    disagreement: float | None = None  # rad, the hinge's offset less the one applied, in motion (Eq. H7)
     recent: deque = field(default_factory=deque)  # (t s, forearm (3,) R, z_I (3,)), the last window_s + RECHECK_S
 
     def offset(self, line: float | None) -> float | None:
@@ -216,11 +217,16 @@ class RestState:
 
     def sigma(self, t: float, params: RestParams) -> float:
         """The offset's uncertainty now (rad): the hinge reference's while it holds the
-        offset, else ``heading_sigma`` since the last fix."""
+        offset, else ``heading_sigma`` since the last fix, at least the part of the hinge's
+        disagreement in motion that k's own uncertainty does not explain (Eq. H7)."""
         if self.hinge is not None and self.hinge.active:
             return self.hinge.sigma
         since = t - self.t_accepted if self.t_accepted is not None else 0.0
-        return heading_sigma(params, since - self.held_since_fit, self.held_deg, self.fix_deg)
+        sigma = heading_sigma(params, since - self.held_since_fit, self.held_deg, self.fix_deg)
+        if self.disagreement is None:
+            return sigma
+        unexplained = self.disagreement ** 2 - self.hinge.beta_sigma() ** 2
+        return math.sqrt(unexplained) if unexplained > sigma * sigma else sigma
 
     def after_window(self, res, heading, bias: np.ndarray, params: RestParams) -> bool:
         """After a heading update (``res``: its WindowResult). Returns True when the bias
@@ -232,7 +238,7 @@ class RestState:
         if dropped:
             self.drift, self.fit_bias = BiasDrift(), None
         if not heading.converged:
-            self.t_converged = None
+            self.t_converged = self.disagreement = None
         elif self.t_converged is None:
             self.t_converged = res.t
         if res.verdict == "accepted":
@@ -301,7 +307,7 @@ class RestState:
         heading.restart_line(t, float(wrap_angle(self.hold_delta - self.drift.value)), 0.0 if settled else None)
         if settled and self.drift.active:
             self.drift.bias_ref = np.array(bias, dtype=float)
-        self.hold_delta = None
+        self.hold_delta = self.disagreement = None  # (the line restarts where the hinge put it)
         if self.hinge is not None and self.hinge.active:  # the hinge's estimate is the fix the line restarts from
             self.t_accepted, self.held_since_fit, self.held_deg = t, 0.0, 0.0
             self.fix_deg = math.degrees(self.hinge.sigma)
@@ -319,8 +325,15 @@ class RestState:
         ref = self.hinge
         if not rest:
             sigma = self.sigma(t, params)
+            applied = self.offset(heading.offset(t))
             if z_I is not None and not self.still and sigma <= math.radians(params.hinge.learn_sigma_deg):
-                ref.learn(dt, forearm, z_I, self.offset(heading.offset(t)), sigma)
+                ref.learn(dt, forearm, z_I, applied, sigma)
+            if z_I is not None and ref.ready:  # Eq. H7: does the hinge agree with the offset applied?
+                z, g = hinge_heading(forearm, z_I, ref.k, applied)
+                if g >= params.hinge.min_slope and math.isfinite(z):
+                    d = float(wrap_angle(z - applied))
+                    prev = d if self.disagreement is None else self.disagreement
+                    self.disagreement = prev + min(dt / params.hinge.check_tau_s, 1.0) * (d - prev)
             return
         if not ref.active:
             if not (ref.ready and z_I is not None):

@@ -16,6 +16,9 @@ the simulation's truth:
   ``at_rest_heading_err_deg``: the same over its states the tracker flags ``at_rest``;
 - ``still_disp_err_cm``: the shown displacement |S - S_nom| against the true one during
   the still stretch (95th percentile and largest);
+- ``sigma_coverage``: the share of the converged states (status ok) whose heading error is
+  within the claimed uncertainty (``Diagnostics.sigma``), in motion and at rest (an honest
+  1-sigma covers about 68 %);
 - ``verdicts``, ``matched`` (truth cycles with a verdict the middle of whose moving time,
   the still stretch left out, falls in them: a rest next to a boundary belongs to either
   lap within the judge's ~0.3 s of boundary timing, the judge's lap and the truth's lap
@@ -89,6 +92,9 @@ def run_session(spec: dict) -> dict:
         truth.interpolate(d["t"], "sensor_quat"), d["quat"]))))
     still = _still_stretch(profile)
     out = {"profile": spec["profile"], "subject": spec["subject"], "seed": spec["seed"]}
+    covered = head_err <= np.rad2deg(d["sigma"])  # NaN sigma: not covered, and not counted below
+    out["sigma_coverage"] = {k: float(np.mean(covered[m])) if m.any() else math.nan
+                             for k, m in (("motion", ok & ~d["rest"]), ("rest", ok & d["rest"]))}
     after_from = still[1] if still else (60.0 if spec["profile"].startswith("rest") else None)
     if after_from is not None:
         sel = ok & (t >= after_from)
@@ -154,6 +160,8 @@ def main(argv: list[str] | None = None) -> int:
             if key in r[0]:
                 v = np.array([x[key] for x in r])
                 agg[key] = {"median": float(np.nanmedian(v)), "max": float(np.nanmax(v))}
+        agg["sigma_coverage_median"] = {k: float(np.nanmedian([x["sigma_coverage"][k] for x in r]))
+                                        for k in ("motion", "rest")}
         if "still_disp_err_cm" in r[0]:
             agg["still_disp_err_cm_p95_max"] = float(max(x["still_disp_err_cm"][0] for x in r))
             agg["still_disp_err_cm_max"] = float(max(x["still_disp_err_cm"][1] for x in r))
