@@ -221,12 +221,17 @@ class RestState:
         disagreement in motion that k's own uncertainty does not explain (Eq. H7)."""
         if self.hinge is not None and self.hinge.active:
             return self.hinge.sigma
-        since = t - self.t_accepted if self.t_accepted is not None else 0.0
-        sigma = heading_sigma(params, since - self.held_since_fit, self.held_deg, self.fix_deg)
+        sigma = self.calibrated_sigma(t, params)
         if self.disagreement is None:
             return sigma
         unexplained = self.disagreement ** 2 - self.hinge.beta_sigma() ** 2
         return math.sqrt(unexplained) if unexplained > sigma * sigma else sigma
+
+    def calibrated_sigma(self, t: float, params: RestParams) -> float:
+        """The offset's uncertainty (rad) from the calibration alone: ``heading_sigma`` since
+        the last fix (not raised by the hinge's disagreement: k learns with it)."""
+        since = t - self.t_accepted if self.t_accepted is not None else 0.0
+        return heading_sigma(params, since - self.held_since_fit, self.held_deg, self.fix_deg)
 
     def after_window(self, res, heading, bias: np.ndarray, params: RestParams) -> bool:
         """After a heading update (``res``: its WindowResult). Returns True when the bias
@@ -324,7 +329,9 @@ class RestState:
             self.hinge = HingeReference(params.hinge)
         ref = self.hinge
         if not rest:
-            sigma = self.sigma(t, params)
+            # k's weights: the calibration's (Eq. H5); the disagreement is with k itself, and
+            # weighting by it would lock in a k learned from a bad stretch
+            sigma = self.calibrated_sigma(t, params)
             applied = self.offset(heading.offset(t))
             if z_I is not None and not self.still and sigma <= math.radians(params.hinge.learn_sigma_deg):
                 ref.learn(dt, forearm, z_I, applied, sigma)
