@@ -235,6 +235,20 @@ def test_idle_mask_marks_stretches_without_forward_progress():
     g = idle_mask(t, gaps, idle_s=3.0, idle_progress=0.03)
     assert np.array_equal(g[~np.isnan(gaps)], m[~np.isnan(gaps)])
     assert g[(t > 9.0) & (t < 10.0)].all() and not g[(t > 2.0) & (t < 2.5)].any()
+    # an outage (no estimate either) longer than 0.5 s inside the stop is no idle, and the
+    # stop's sides are idle only where they are 3 s long on their own; 0.4 s of it is idle
+    for lo, hi, idle in ((9.0, 10.0, False), (9.0, 9.4, True)):
+        out = prog.copy()
+        gap = (t > lo) & (t < hi)
+        out[gap] = np.nan
+        o = idle_mask(t, out, idle_s=3.0, idle_progress=0.03, seen=~gap)
+        assert o[gap].all() == idle and o[gap].any() == idle
+        assert o[(t > 5.1) & (t < 5.8)].all()  # 5.1-9.0: longer than 3 s on its own
+    out = prog.copy()
+    gap = (t > 6.5) & (t < 13.0)
+    out[gap] = np.nan
+    o = idle_mask(t, out, idle_s=3.0, idle_progress=0.03, seen=~gap)
+    assert not o[(t > 5.1) & (t < 13.0)].any()  # 1.5 s and 2 s either side: too short on their own
 
 
 def test_a_long_idle_cycle_does_not_switch_the_warning_off():

@@ -325,7 +325,7 @@ class CycleJudge:
 
     def _judge(self, t_end: float | None) -> CycleVerdict:
         t = np.array(self._t)
-        idle = idle_mask(t, np.array(self._p), self.idle_s, self.idle_progress)
+        idle = idle_mask(t, np.array(self._p), self.idle_s, self.idle_progress, seen=np.isfinite(self._d))
         v = judge_cycle(t, np.array(self._d), self.thresholds, self.cyclic, index=len(self.verdicts),
                         t_start=self._t_start, t_end=t_end, idle=idle)
         self.verdicts.append(v)

@@ -25,7 +25,9 @@ cycles and need not be made up:
   counts laps of progress, and idling makes none);
 - an outage (no hand position: robot lost, refused samples): the progress is unknown
   there, the lap goes on from where the hand reappears; inside an idle stretch (idle on
-  both sides) it is idle too.
+  both sides) it is idle too, unless the shoulder estimate is lost with it for more than
+  0.5 s (the device lost): such an outage is never idle and no idle stretch spans it (what
+  the judge could not see stays unseen: the unusable rule decides).
 """
 from __future__ import annotations
 
@@ -37,11 +39,16 @@ LAP = "lap"  # LapCounter: a whole lap forward ended
 RESTART = "restart"  # LapCounter: the stretch since the last boundary is no lap (see the module docstring)
 
 
-def idle_mask(t: np.ndarray, progress: np.ndarray, idle_s: float, idle_progress: float) -> np.ndarray:
+def idle_mask(t: np.ndarray, progress: np.ndarray, idle_s: float, idle_progress: float,
+              seen: np.ndarray | None = None, max_outage_s: float = 0.5) -> np.ndarray:
     """Samples in idle stretches: from a sample, the forward progress (running maximum of
     ``progress``, laps) takes longer than ``idle_s`` (s) to grow by ``idle_progress``.
     Samples of unknown progress (NaN: no hand position) are idle when the nearest known
-    ones on both sides are. t, progress (N,); returns (N,) bool."""
+    ones on both sides are, except in an outage: a stretch longer than ``max_outage_s``
+    (s) without a usable estimate either (``seen`` (N,) bool False; None: all seen) is
+    never idle and no idle stretch spans it, since a device that stalls and resumes where
+    it stopped has made no progress over its outage, which is not the patient resting (a
+    cycle the judge could not see stays unseen). t, progress (N,); returns (N,) bool."""
     t = np.asarray(t, dtype=float)
     progress = np.asarray(progress, dtype=float)
     known = np.isfinite(progress)
@@ -49,22 +56,43 @@ def idle_mask(t: np.ndarray, progress: np.ndarray, idle_s: float, idle_progress:
     k = np.flatnonzero(known)
     if len(k) == 0:
         return out
-    tk = t[k]
-    front = np.maximum.accumulate(progress[k])
-    j = np.searchsorted(front, front + idle_progress, side="left")  # first sample that far ahead
-    t_next = np.where(j < len(tk), tk[np.minimum(j, len(tk) - 1)], tk[-1])
-    starts = t_next - tk > idle_s
-    count = np.zeros(len(tk) + 1, dtype=int)
-    np.add.at(count, np.flatnonzero(starts), 1)
-    np.add.at(count, j[starts], -1)
-    out[k] = np.cumsum(count[:-1]) > 0
+    unseen = np.zeros(len(t), bool) if seen is None else ~np.asarray(seen, bool)
+    outage = _long_runs(t, ~known & unseen, max_outage_s)
+    n_outage = np.concatenate([[0], np.cumsum(outage)])
+    breaks = np.flatnonzero(n_outage[k[1:]] - n_outage[k[:-1]] > 0) + 1  # an outage between two known samples
+    for run in np.split(np.arange(len(k)), breaks):
+        out[k[run]] = _idle_in_run(t[k[run]], progress[k[run]], idle_s, idle_progress)
     if len(k) < len(t):
         i = np.arange(len(t))
         prev = np.maximum.accumulate(np.where(known, i, -1))
         nxt = np.minimum.accumulate(np.where(known, i, len(t))[::-1])[::-1]
-        gap = ~known & (prev >= 0) & (nxt < len(t))
+        gap = ~known & ~outage & (prev >= 0) & (nxt < len(t))
         out[gap] = out[prev[gap]] & out[nxt[gap]]
     return out
+
+
+def _long_runs(t: np.ndarray, mask: np.ndarray, min_s: float) -> np.ndarray:
+    """The samples of runs of ``mask`` that span more than ``min_s`` (s): from the run's
+    first sample to the sample after its last (the session's last sample: to itself)."""
+    m = np.concatenate([[False], mask, [False]]).astype(np.int8)
+    starts, ends = np.flatnonzero(np.diff(m) == 1), np.flatnonzero(np.diff(m) == -1)
+    out = np.zeros(len(t), dtype=bool)
+    for a, b in zip(starts, ends):
+        if t[min(b, len(t) - 1)] - t[a] > min_s:
+            out[a:b] = True
+    return out
+
+
+def _idle_in_run(t: np.ndarray, progress: np.ndarray, idle_s: float, idle_progress: float) -> np.ndarray:
+    """idle_mask over known samples t, progress (M,) with no outage between them."""
+    front = np.maximum.accumulate(progress)
+    j = np.searchsorted(front, front + idle_progress, side="left")  # first sample that far ahead
+    t_next = np.where(j < len(t), t[np.minimum(j, len(t) - 1)], t[-1])
+    starts = t_next - t > idle_s
+    count = np.zeros(len(t) + 1, dtype=int)
+    np.add.at(count, np.flatnonzero(starts), 1)
+    np.add.at(count, j[starts], -1)
+    return np.cumsum(count[:-1]) > 0
 
 
 class LapCounter:
