@@ -415,8 +415,8 @@ def test_another_device_under_the_same_names_is_announced_and_the_pinned_one_tak
     session = _session("foreign")
     t0 = pylsl.local_clock() + 1.0
     first = _publish_span(session, t0, 0.0, 1.0)
-    foreign = _publish_span(session, t0, 1.3, 3.0, device_session="intruder", after=first)  # takes over the names
-    back = _publish_span(session, t0, 2.2, 3.2, end=True, late=True)  # the device comes back beside it
+    foreign = _publish_span(session, t0, 1.3, 4.0, device_session="intruder", after=first)  # takes over the names
+    back = _publish_span(session, t0, 3.2, 4.2, end=True, late=True)  # the device comes back beside it
     src = LslSource(source_id=session, timeout=10.0, max_outage=5.0)
     polls = _follow(src)
     foreign.join(10)
@@ -429,7 +429,7 @@ def test_another_device_under_the_same_names_is_announced_and_the_pinned_one_tak
         assert [i.device_session for i in ids] == [session, "intruder", session], ids
         assert ids[1].differences(ids[0]) == (f"device_session: 'intruder' != {session!r}",)
     # every sample is the one the device its stream's last event announced sent at that time
-    sent = {ds: {(s.stream, round(s.t, 6)): _value(s) for s in SyntheticSource(3.2, synthetic_info(), seed=_seed(d))}
+    sent = {ds: {(s.stream, round(s.t, 6)): _value(s) for s in SyntheticSource(4.2, synthetic_info(), seed=_seed(d))}
             for ds, d in ((session, None), ("intruder", "intruder"))}
     current, n_from = {}, {session: 0, "intruder": 0}
     for got, events in polls:
