@@ -123,8 +123,10 @@ def test_a_hinge_disagreeing_with_the_heading_in_motion_raises_its_uncertainty()
     # Eq. H7: what k's uncertainty leaves of the disagreement (k took in some of the 6 deg meanwhile)
     d = hinge_heading(x_C, z_I, st.hinge.k, 0.3 + math.radians(6.0))[0] - (0.3 + math.radians(6.0))
     unexplained = math.sqrt(d ** 2 - st.hinge.beta_sigma() ** 2)
-    assert st.sigma(t, p) == pytest.approx(unexplained, rel=0.1)
-    assert math.degrees(st.sigma(t, p)) > 4.0
+    assert st.sigma(t, p, checked=True) == pytest.approx(unexplained, rel=0.1)
+    assert math.degrees(st.sigma(t, p, checked=True)) > 4.0
+    # the check weights the rest filter's start only: the published uncertainty is the calibrated one
+    assert math.degrees(st.sigma(t, p)) == pytest.approx(p.sigma0_deg)
 
 
 def _run(profile, subject, seed, params):

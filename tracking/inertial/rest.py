@@ -215,14 +215,17 @@ class RestState:
             out.append("heading_uncertain")
         return out
 
-    def sigma(self, t: float, params: RestParams) -> float:
+    def sigma(self, t: float, params: RestParams, checked: bool = False) -> float:
         """The offset's uncertainty now (rad): the hinge reference's while it holds the
-        offset, else ``heading_sigma`` since the last fix, at least the part of the hinge's
-        disagreement in motion that k's own uncertainty does not explain (Eq. H7)."""
+        offset, else ``heading_sigma`` since the last fix; ``checked``: at least the part of
+        the hinge's disagreement in motion that k's own uncertainty does not explain (Eq.
+        H7). The check weights the rest filter's start only; it is not published nor flagged,
+        since on compensatory reaching it flagged 7 s of two reaches heading_uncertain
+        while the shoulder was 1.4 cm off (median), better than before the flag."""
         if self.hinge is not None and self.hinge.active:
             return self.hinge.sigma
         sigma = self.calibrated_sigma(t, params)
-        if self.disagreement is None:
+        if not checked or self.disagreement is None:
             return sigma
         unexplained = self.disagreement ** 2 - self.hinge.beta_sigma() ** 2
         return math.sqrt(unexplained) if unexplained > sigma * sigma else sigma
@@ -346,7 +349,7 @@ class RestState:
             if not (ref.ready and z_I is not None):
                 return
             prior = self.offset(heading.offset(t))
-            ref.start(prior, self.sigma(t, params))
+            ref.start(prior, self.sigma(t, params, checked=True))
             self.hold_delta, self.hold_s = prior, 0.0
             # the rest began a window (the rest test's) ago: its samples, this one included,
             # measure the offset already (the arm was still then too)
