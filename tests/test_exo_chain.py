@@ -5,8 +5,8 @@ import pytest
 
 from tracking.geometry.exoskeleton_links import URDF
 from tracking.optical.exo_kinematics import ExoKinematics
-from tracking.sim.exoskeleton import (CHAIN, ENCODER_COUNTS, JOINT_NAMES, fit_exoskeleton, fk, follow_arm, quantise,
-                                      upper_cuff_human, urdf_text)
+from tracking.sim.exoskeleton import (CHAIN, ENCODER_COUNTS, FREE, JOINT_NAMES, fit_exoskeleton, fk, follow_arm,
+                                      quantise, upper_cuff_human, urdf_text)
 from tracking.sim.optical_movements import movement, rest_kinematics
 from tracking.body.subject import load_subject
 
@@ -54,6 +54,27 @@ def test_posture_follows_the_arm_but_its_angles_are_not_the_patients(fitted):
     # the flexion encoder tracks the GH flexion but not exactly (misaligned axes, girdle motion)
     err = np.degrees(q[:, 2] - gh[:, 0])
     assert np.corrcoef(q[:, 2], gh[:, 0])[0, 1] > 0.95 and np.max(np.abs(err)) > 1.0
+
+
+@pytest.mark.slow  # ~10 s CPU: a few samples of this window need thousands of iterations
+def test_posture_of_a_smooth_arm_is_smooth_and_does_not_depend_on_the_start(fitted):
+    """COMB 14.5-17 s, 100 Hz: the arm's GH angles change by < 0.004 deg/sample^2 there;
+    the posture solved to convergence must be as smooth and the same whether it starts from
+    ``initial_guess`` or from the neighbouring sample's solution (as the camera frames'
+    solve starts from the encoders'), and satisfy the cuffs at least as well as a fixed 12
+    iterations (which left sh_abd1/sh_abd2 jumping by up to 7 deg/sample^2 here)."""
+    s, _, fit = fitted
+    t = np.arange(14.5, 17.0, 0.01)
+    kin, _ = movement(s, "COMB", t)
+    kin_later, _ = movement(s, "COMB", t + 0.004)
+    q, res = follow_arm(fit, kin)
+    _, res12 = follow_arm(fit, kin, iterations=12)
+    q_warm, _ = follow_arm(fit, kin_later, q_init=q)
+    q_cold, _ = follow_arm(fit, kin_later)
+    free = list(FREE)
+    assert np.max(np.abs(np.degrees(np.diff(q[:, free], 2, axis=0)))) < 0.1
+    assert np.max(np.abs(np.degrees(q_warm[:, free] - q_cold[:, free]))) < 0.05
+    assert np.all(res <= res12 + 1e-9)
 
 
 def test_encoders_are_quantised():

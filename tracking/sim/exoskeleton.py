@@ -33,7 +33,8 @@ of the forearm. Camera r0 sits on the base link l0 above the acromion marker, ca
 on link l5 (the paper's l8: the link near the elbow) 15 cm from the upper-arm marker.
 
 Posture (``follow_arm``): the five revolute joints sh_abd1..elbow minimise, per sample,
-the cuff residuals (Levenberg-Marquardt, vectorised over all samples): upper-arm cuff
+the cuff residuals (Levenberg-Marquardt, vectorised over all samples, each sample iterated
+to convergence so the posture is as smooth as the arm): upper-arm cuff
 position (perpendicular to the humerus stiff, 2 mm; along it the cuff slides, 10 mm),
 orientation (2 deg; roll about the humerus 3.5 deg, soft tissue), forearm cuff position
 (4 mm perpendicular, 30 mm sliding). fa_rot and wrist copy the patient's pronation and
@@ -265,37 +266,59 @@ def initial_guess(kin) -> np.ndarray:
     return np.stack([np.zeros_like(psi), psi, theta, roll, kin.elbow_flexion - np.pi / 2], -1)
 
 
-def follow_arm(fit: ExoFit, kin, iterations: int = 12, q_init: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+# Levenberg-Marquardt stopping rule of ``follow_arm``: a sample is solved when its accepted
+# step is below STEP_TOL_RAD on every joint (or its damping has grown past LAMBDA_MAX: no step
+# lowers the cost any more). The cuff problem keeps a residual (the device's axes are not the
+# patient's), so Gauss-Newton converges only linearly along the poorly determined split of
+# the two vertical joints: a fixed 12 iterations left sh_abd1/sh_abd2 up to ~1 deg short of
+# the minimum, by an amount that changed from sample to sample (jitter) and with the start
+# (the frames' solve, warm-started from the encoders', went further than the encoders').
+STEP_TOL_RAD = 1e-7
+LAMBDA_MAX = 1e8
+MAX_ITERATIONS = 3000
+
+
+def follow_arm(fit: ExoFit, kin, iterations: int = MAX_ITERATIONS,
+               q_init: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Exoskeleton posture (N, 9) that best satisfies the cuffs for the arm ``kin``
     (BodyKinematics), and the final weighted residual norms (N,). Levenberg-Marquardt,
-    vectorised over samples, forward-difference Jacobian."""
+    vectorised over samples, forward-difference Jacobian, from ``initial_guess`` (or the
+    free joints of ``q_init`` (N, 9)); each sample iterates until converged
+    (``STEP_TOL_RAD``), at most ``iterations`` times."""
     ucuff = upper_cuff_human(kin)
     fcuff = forearm_cuff_human(kin)
+    pronation, wrist = np.asarray(kin.pronation, float), np.asarray(kin.wrist_angles, float)[:, 0]
     N = len(kin.t)
     x = initial_guess(kin) if q_init is None else np.asarray(q_init, float)[:, list(FREE)].copy()
     lam = np.full(N, 1e-3)
 
-    def res(xx):
-        return cuff_residuals(fit, fit.q_full(xx, kin.pronation, kin.wrist_angles[:, 0]), ucuff, fcuff)
+    def res(xx, i):
+        return cuff_residuals(fit, fit.q_full(xx, pronation[i], wrist[i]), ucuff[i], fcuff[i])
 
-    r = res(x)
+    everyone = np.arange(N)
+    r = res(x, everyone)
     cost = np.sum(r ** 2, -1)
+    active = everyone
     h = 1e-6
     for _ in range(iterations):
-        J = np.stack([(res(x + h * np.eye(5)[k]) - r) / h for k in range(5)], -1)  # (N, 9, 5)
+        if active.size == 0:
+            break
+        xa, ra, la = x[active], r[active], lam[active]
+        J = np.stack([(res(xa + h * np.eye(5)[k], active) - ra) / h for k in range(5)], -1)  # (n, 10, 5)
         JtJ = np.einsum("nik,nil->nkl", J, J)
-        g = np.einsum("nik,ni->nk", J, r)
-        A = JtJ + lam[:, None, None] * (np.eye(5) + np.eye(5) * np.diagonal(JtJ, axis1=1, axis2=2)[:, None, :])
+        g = np.einsum("nik,ni->nk", J, ra)
+        A = JtJ + la[:, None, None] * (np.eye(5) + np.eye(5) * np.diagonal(JtJ, axis1=1, axis2=2)[:, None, :])
         dx = -np.linalg.solve(A, g[..., None])[..., 0]
-        x_new = x + dx
-        r_new = res(x_new)
+        r_new = res(xa + dx, active)
         c_new = np.sum(r_new ** 2, -1)
-        better = c_new < cost
-        x = np.where(better[:, None], x_new, x)
-        r = np.where(better[:, None], r_new, r)
-        cost = np.where(better, c_new, cost)
-        lam = np.where(better, lam * 0.3, lam * 10.0)
-    return fit.q_full(x, kin.pronation, kin.wrist_angles[:, 0]), np.sqrt(cost)
+        better = c_new < cost[active]
+        x[active] = np.where(better[:, None], xa + dx, xa)
+        r[active] = np.where(better[:, None], r_new, ra)
+        cost[active] = np.where(better, c_new, cost[active])
+        lam[active] = np.where(better, la * 0.3, la * 10.0)
+        solved = (better & (np.max(np.abs(dx), -1) < STEP_TOL_RAD)) | (lam[active] > LAMBDA_MAX)
+        active = active[~solved]
+    return fit.q_full(x, pronation, wrist), np.sqrt(cost)
 
 
 def quantise(q: np.ndarray) -> np.ndarray:
