@@ -273,7 +273,10 @@ def initial_guess(kin) -> np.ndarray:
 # the two vertical joints: a fixed 12 iterations left sh_abd1/sh_abd2 up to ~1 deg short of
 # the minimum, by an amount that changed from sample to sample (jitter) and with the start
 # (the frames' solve, warm-started from the encoders', went further than the encoders').
-STEP_TOL_RAD = 1e-7
+# 1e-5 rad (6e-4 deg) of step: the posture's jitter and the warm/cold start difference stay
+# far below what the cameras resolve (tests/test_exo_chain.py), at 1.8x real time for the
+# whole exoskeleton session where 1e-7 cost a fifth of it (bench exo_session, left 1.48).
+STEP_TOL_RAD = 1e-5
 LAMBDA_MAX = 1e8
 MAX_ITERATIONS = 3000
 
