@@ -35,6 +35,7 @@ FLAG_MESSAGES = {
     "time_jump": "sensor time jumped",
     "heading_reestimating": "re-estimating heading",
     "rope_slack": "robot rope slack",
+    "robot_backlog": "robot sample too late to pair with the IMU",
     "at_rest": "arm at rest: heading held",
     "low_excitation": "little arm motion: heading held",
     "heading_uncertain": "heading uncertain after a long rest: not judged",

@@ -16,7 +16,8 @@ DEGRADED with ``imu_lost`` / ``robot_lost`` when a stream has been silent for mo
 ``time_jump``, ``foreign_device``) are published as it sets them; a clock jump it confirms
 (verdict RESTART) restarts the tracker at the new clock. Robot samples with a slack rope
 (``tracking.inertial.slack``) are rejected (``rope_slack``: no elbow, no shoulder, status
-DEGRADED); the heading window bridges them.
+DEGRADED); the heading window bridges them. A robot sample gets the IMU orientation of its
+own time (``tracking.inertial.imu_history``; older than its history: ``robot_backlog``).
 
 After an IMU gap (silent for more than ``lost_timeout_s``) the rule is:
 
@@ -53,6 +54,7 @@ from tracking.inertial.body_calibration import BodyCalibrationParams, UpperArmLe
 from tracking.inertial.buffer import SampleBuffer
 from tracking.inertial.heading import DEFAULT, PUBLISHED, HeadingEstimator, HeadingParams, Verdict, WindowResult
 from tracking.inertial.imu_batch import process_imu
+from tracking.inertial.imu_history import orientation_of
 from tracking.inertial.lever_arm import LeverArmEstimator, LeverArmParams
 from tracking.inertial.orientation import OrientationFilter
 from tracking.inertial.reanchor import predict_shoulder, reanchored_quat, upper_arm_axis
@@ -145,16 +147,16 @@ class InertialCoefficients:
 class InertialState:
     """Everything time-dependent that a restart (a confirmed clock jump) forgets.
 
-    Times are s of the source clock, None before the first such sample. t_imu: newest IMU sample; t_rob: newest robot sample
-    (slack or not); t_good: newest robot sample that was not slack; t_pub: last published
-    state. next_update: time of the next heading update. quat: latest 6-D quaternion (S to
-    I). reestimating: the heading is
-    being estimated afresh or re-estimated after a gap. last_robot: the newest accepted
-    robot sample that was not slack. signals_from: heading windows use signals from this
-    time on (after a gap). gaps: the IMU gaps (time back, gap s, "bridged"|"restarted").
-    imu, robot: ring buffers of the heading window's signals (imu "drift": the bias drift C
-    at each sample, rad); estimates: the shoulder estimates behind the shoulder prior after
-    an IMU gap. rest: the rest bookkeeping (``tracking.inertial.rest.RestState``).
+    Times are s of the source clock, None before the first such sample. t_imu: newest IMU
+    sample; t_rob: newest robot sample (slack or not); t_good: newest robot sample that was
+    not slack; t_pub: last published state. next_update: time of the next heading update.
+    quat: latest 6-D quaternion (S to I). reestimating: the heading is being estimated
+    afresh or re-estimated after a gap. last_robot: the newest accepted robot sample that
+    was not slack. signals_from: heading windows use signals from this time on (after a
+    gap). gaps: the IMU gaps (time back, gap s, "bridged"|"restarted"). imu, robot: ring
+    buffers of the heading window's signals (imu "drift": the bias drift C per sample, rad;
+    "quat": the IMU history); estimates: the shoulder estimates behind the shoulder prior
+    after an IMU gap. rest: the rest bookkeeping (``tracking.inertial.rest.RestState``).
     """
 
     imu: SampleBuffer
@@ -290,7 +292,7 @@ class InertialTracker:
         st.t_imu = t
         if st.t_rob is not None and self.guard.silent("robot", t) and t - st.t_pub >= self.coeffs.publish_period_s:
             self._process_imu()
-            return self._publish(t, None)
+            return self._publish(t, None, self._st.quat)
         return None
 
     def _process_imu(self) -> None:
@@ -303,10 +305,11 @@ class InertialTracker:
         self._process_imu()
         t = s.t
         st = self._st
-        # the IMU's x_A for the slack test: of the robot sample's moment (a robot backlog after
-        # a stall lags the IMU by seconds, and its elbows against today's x_A are no test)
-        fresh = st.quat is not None and abs(t - st.t_imu) <= self.config.lost_timeout_s
-        slack = self.slack is not None and self.slack.check(t, s, self._axis(t) if fresh else None, self.body.length_m)
+        quat = None if st.quat is None else orientation_of(t, st.t_imu, st.quat, st.imu)
+        if quat is None and st.quat is not None:  # older than the IMU history: no shoulder
+            self.guard.hold("robot_backlog", t, f"robot: sample at {t:.2f} s, before the IMU's history")
+        fresh = quat is not None and t - st.t_imu <= self.config.lost_timeout_s
+        slack = self.slack is not None and self.slack.check(t, s, self._axis(t, quat) if fresh else None, self.body.length_m)
         gap = st.t_good is not None and t - st.t_good > self.config.lost_timeout_s
         bridged = gap and bridgeable(t, st.t_good, st.robot.last_t, self.config.lost_timeout_s)
         st.t_rob = t
@@ -314,7 +317,7 @@ class InertialTracker:
             self.guard.hold("rope_slack", t)
             if (not gap or bridged) and len(st.robot) >= 2:
                 append_stand_in(st.robot, t)  # keeps the heading window's sampling uniform
-            return self._publish(t, s, slack=True)
+            return self._publish(t, s, quat, slack=True)
         if bridged:
             bridge_burst(st.robot, st.t_good, st.last_robot.elbow, t, s.elbow)
         elif gap:
@@ -330,7 +333,7 @@ class InertialTracker:
             self._update_heading(t)
             while st.next_update <= t:
                 st.next_update += self.params.heading.step_s
-        return self._publish(t, s)
+        return self._publish(t, s, quat)
 
     def _after_imu_gap(self, t: float, gap: float, acc: np.ndarray) -> None:
         """The IMU is back after ``gap`` s: re-anchor the orientation and keep the heading
@@ -401,23 +404,23 @@ class InertialTracker:
         plus the bias drift C."""
         return self._st.rest.offset(self.heading.offset(t))
 
-    def _pose(self, delta: float) -> tuple[tuple[float, ...], tuple[float, float, float]]:
-        """Eq. 9-10 for the newest quaternion at the heading offset delta (rad), floats
-        (``arm.pose_floats``); the slack test and the state of one robot sample ask for the
-        same, computed once."""
+    def _pose(self, delta: float, quat: np.ndarray) -> tuple[tuple[float, ...], tuple[float, float, float]]:
+        """Eq. 9-10 for the 6-D quaternion quat (S to I) at the heading offset delta (rad), floats
+        (``arm.pose_floats``); the slack test and the state of a robot sample ask for it once."""
         c = self._pose_cache
-        if c is not None and c[0] == delta and c[1] is self._st.quat:
+        if c is not None and c[0] == delta and c[1] is quat:
             return c[2]
-        out = arm.pose_floats(delta, self._st.quat, self.quat_SA)
-        self._pose_cache = (delta, self._st.quat, out)
+        out = arm.pose_floats(delta, quat, self.quat_SA)
+        self._pose_cache = (delta, quat, out)
         return out
 
-    def _axis(self, t: float) -> tuple[float, float, float]:
-        """x_A in R now for the slack test (``arm.axis_in_R``: x and y NaN without a heading)."""
+    def _axis(self, t: float, quat: np.ndarray) -> tuple[float, float, float]:
+        """x_A in R at t (quat: of t) for the slack test (``arm.axis_in_R``: x, y NaN without a heading)."""
         delta = self._offset(t)
-        return arm.axis_in_R(None, self._st.quat, self.quat_SA) if delta is None else self._pose(delta)[1]
+        return arm.axis_in_R(None, quat, self.quat_SA) if delta is None else self._pose(delta, quat)[1]
 
-    def _publish(self, t: float, s: RobotSample | None, slack: bool = False) -> TrackingState:
+    def _publish(self, t: float, s: RobotSample | None, quat: np.ndarray | None, slack: bool = False) -> TrackingState:
+        # quat: the IMU orientation of t (a robot backlog after a stall lags the IMU by seconds)
         st = self._st
         flags = []
         imu_lost = self.guard.silent("imu", t)
@@ -437,8 +440,8 @@ class InertialTracker:
         self.heading_uncertainty = sigma = None if delta is None else st.rest.sigma(t, self.params.rest)
         flags += st.rest.flags(sigma, self.params.rest)
         q_RA = x_A = shoulder = angle = None
-        if delta is not None and not imu_lost and st.quat is not None:
-            q, x_A = self._pose(delta)  # Eq. 9-10
+        if delta is not None and not imu_lost and quat is not None:
+            q, x_A = self._pose(delta, quat)  # Eq. 9-10
             q_RA = np.array(q)
         elbow = hand = None
         if s is not None and not slack:
@@ -456,7 +459,7 @@ class InertialTracker:
                 i = st.estimates.append_row(t)
                 st.estimates.data["elbow"][i] = elbow
                 st.estimates.data["shoulder"][i] = shoulder
-        if imu_lost or robot_lost or slack:
+        if imu_lost or robot_lost or slack or (s is not None and st.quat is not None and quat is None):
             status = DEGRADED
         elif self.heading.converged:
             status = OK
@@ -470,7 +473,7 @@ class InertialTracker:
         st.t_pub = t
         if self.diag is not None:
             self.diag.t.append(t)
-            self.diag.quat.append(st.quat if st.quat is not None else np.full(4, np.nan))
+            self.diag.quat.append(quat if quat is not None else np.full(4, np.nan))
             self.diag.offset.append(np.nan if delta is None else delta)
             self.diag.sigma.append(np.nan if sigma is None else sigma)
             self.diag.rest.append("at_rest" in flags)
