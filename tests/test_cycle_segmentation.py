@@ -279,3 +279,27 @@ def test_a_long_idle_cycle_does_not_switch_the_warning_off():
         allowed.append(ex.feedback.allowed_s)
     nominal = settings.fraction_outside * ex.target_cycle_s
     assert allowed == pytest.approx([nominal] * 4)
+
+
+@pytest.mark.parametrize("first", [1, 2, 5])
+def test_reaches_to_targets_in_another_order_than_the_path_s_are_one_cycle_each(first):
+    """Judging begun at the patient's reach to target ``first`` (after calibration the
+    patient is at any reach; or a target skipped): the segmenter matched each reach on the
+    path's own next spoke, lagged by up to half a reach, caught up with a jump at the target
+    and cut a cycle there (chaos seed 2 run 182: a 1.0-s cycle inside a reach; here 2
+    reaches away a 17-s one). Every reach, out and back, is one cycle of its 3 s, ending at
+    home."""
+    from tracking.paths import ReachingPath
+
+    path = ReachingPath([0.0, 0.4, 0.8], 0.13)
+    T = 3.0
+    judge = CycleJudge(CompensationThresholds(), path, hand_offset=0.0)
+    rng = np.random.default_rng(first)
+    for t in np.arange(0.0, 8 * T + 0.3, 0.04):
+        judge.push(_state(t, 0.03), path.point_at(np.array([first + t / T]))[0] + rng.normal(0, 0.002, 3))
+    v = judge.verdicts
+    assert len(v) == 8
+    assert all(2.9 <= c.t_end - c.t_start <= 3.1 for c in v[1:])  # (the first ends as the hand nears home)
+    home = path.point_at(np.zeros(1))[0][:2]
+    ends = [path.point_at(np.array([first + c.t_end / T]))[0][:2] for c in v]
+    assert max(float(np.hypot(*(e - home))) for e in ends) < 0.03  # (the targets are 13 cm out)

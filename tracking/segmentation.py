@@ -4,7 +4,8 @@ Cycles are segmented from the hand's progress along the exercise path, measured 
 robot's wrist cuff (never the simulation's truth): the point is followed along the path
 continuously (``PathProgress``, laps unwrapped) and counted in laps (``LapCounter``). For
 the non-cyclic reaching exercise a cycle (one reach, out and back) ends when the hand is
-back near the start after having gone out.
+back near the start after having gone out; a reach is followed on whichever spoke the hand
+takes (the patient's target order, not the path's: ``PathProgress``).
 
 What counts as a cycle (closed paths): one whole lap forward, from passing a whole number
 of the progress (a *boundary*: the path's start) to passing the next. Interruptions are not
@@ -240,6 +241,9 @@ class PathProgress:
         seg = np.linalg.norm(np.roll(self.points, -1, axis=0) - self.points, axis=1).reshape(period, self.n)
         self._share = ((np.cumsum(seg, axis=1) - seg) / np.maximum(seg.sum(axis=1, keepdims=True), 1e-12)).reshape(-1)
         self.back, self.ahead = int(round(back * self.n)), int(round(ahead * self.n))
+        # reaching: every reach's spoke at each of its phases (period x n), matched whichever
+        # spoke the hand takes
+        self._spokes = self.points.reshape(period, self.n, 2).transpose(1, 0, 2) if not self.cyclic else None
         self.reacquire_m = reacquire_m
         self.tie_m = tie_m
         self._idx: int | None = None
@@ -271,6 +275,8 @@ class PathProgress:
             self._cum = self._idx / self.n
             return self._cum
         cand = (self._idx + np.arange(-self.back, self.ahead + 1)) % self.total
+        if self._spokes is not None:
+            return self._reach(q, cand)
         d = np.sqrt(np.sum((self.points[cand] - q) ** 2, axis=1))
         # the most forward of the near-best matches: where strokes overlap (out and back),
         # the motion goes on in phase
@@ -283,5 +289,20 @@ class PathProgress:
                 new = g
         step = (new - self._idx + self.total // 2) % self.total - self.total // 2
         self._idx = new
+        self._cum += step / self.n
+        return self._cum
+
+    def _reach(self, q: np.ndarray, cand: np.ndarray) -> float:
+        """Reaching: the window's phases matched on the spoke nearest the hand at each (the
+        strokes of all reaches meet at home, and the target a reach goes to is the
+        patient's: the session's order can be any, judging may begin at any reach and a
+        target may be skipped; matched on the path's own next spoke, a reach to another one
+        lags by up to half a reach and catches up with a jump at the target, where a cycle
+        boundary then falls). Progress counts reaches, out and back, whichever the target."""
+        j = cand % self.n  # the phases within a reach
+        d = np.sqrt(np.sum((self._spokes[j] - q) ** 2, axis=2)).min(axis=1)
+        k = int(np.flatnonzero(d <= d.min() + self.tie_m)[-1])  # the most forward near-best, as on a path
+        step = k - self.back
+        self._idx = int(cand[k])
         self._cum += step / self.n
         return self._cum
