@@ -82,10 +82,11 @@ def test_bridge_joins_the_elbows_before_and_after_a_burst():
     np.testing.assert_allclose(out, [[0, 0, 0], [0.1, 0, -0.05], [0.2, 0, -0.1]])
 
 
-def _run(bursts, shoulder_velocity=np.zeros(3), heading=True, noise=0.0, seed=0, t_end=12.0, shoulder_path=None):
+def _run(bursts, shoulder_velocity=np.zeros(3), heading=True, noise=0.0, seed=0, t_end=12.0, shoulder_path=None,
+         detector=False):
     """The detector over a synthetic session at 25 Hz; bursts: [(t0, t1, eps_w, eps_p)];
     the shoulder at shoulder_velocity t, plus shoulder_path(t) (m) if given. Returns times
-    and flags."""
+    and flags (and the detector, with ``detector``)."""
     rng = np.random.default_rng(seed)
     det = ArmSlackDetector(ArmSlackParams())
     ts = np.arange(0.0, t_end, 0.04)
@@ -101,7 +102,7 @@ def _run(bursts, shoulder_velocity=np.zeros(3), heading=True, noise=0.0, seed=0,
         if not heading:
             x[:2] = np.nan
         flags.append(det.check(t, w, p, e, defl, x, L_A))
-    return ts, np.array(flags)
+    return (ts, np.array(flags), det) if detector else (ts, np.array(flags))
 
 
 @pytest.mark.parametrize("heading", [True, False])
@@ -143,6 +144,30 @@ def test_long_slack_stays_flagged_until_the_rope_is_taut(heading):
     burst = (t >= 3.0) & (t < 13.0)
     assert flags[burst].all()
     assert not flags[(t < 3.0) | (t >= 13.2)].any()
+
+
+def test_a_step_episode_that_never_ends_is_released_at_its_cap_and_says_so():
+    # the proximal cuff re-strapped 4 cm further along its rope at 3 s, for good: a step that
+    # slack explains, but the rope is never "taut again"; before, the episode lasted to the
+    # streams' end (every cycle unjudged). A rope tensioned at its drive's force is not slack
+    # for minutes: past max_step_episode_s the reference restarts (the detector counts it)
+    p = ArmSlackParams()
+    t, flags, det = _run([(3.0, 60.0, 0.0, 0.04)], noise=0.002, t_end=60.0, detector=True)
+    assert flags[(t >= 3.0) & (t < 3.0 + p.max_step_episode_s - 0.1)].all()
+    assert not flags[t >= 3.0 + p.max_step_episode_s + 0.2].any()
+    assert det.released == [pytest.approx(3.0 + p.max_step_episode_s, abs=0.05)]
+
+    # the tracker's two tests together tell the stream guard (the state's flag)
+    from tracking.hal import RobotSample
+    from tracking.inertial.slack import InertialSlack
+
+    held = []
+    both = InertialSlack(0.015, p, hold=lambda flag, t, detail: held.append((flag, t)))
+    for k in range(len(t)):
+        x_A, e, pc, w, defl = _arm(t[k])
+        w, pc, e = _slack(pc, w, defl, 0.0, 0.04 if t[k] >= 3.0 else 0.0)
+        both.check(t[k], RobotSample(t[k], w, pc, e, None, defl), x_A, L_A)
+    assert held == [("slack_released", pytest.approx(3.0 + p.max_step_episode_s, abs=0.05))]
 
 
 @pytest.mark.parametrize("eps_w, eps_p", [(0.0, 0.15), (0.15, 0.0), (0.15, 0.15)])

@@ -36,6 +36,7 @@ FLAG_MESSAGES = {
     "heading_reestimating": "re-estimating heading",
     "rope_slack": "robot rope slack",
     "robot_backlog": "robot sample too late to pair with the IMU",
+    "slack_released": "long rope slack taken as a lasting change",
     "at_rest": "arm at rest: heading held",
     "low_excitation": "little arm motion: heading held",
     "heading_uncertain": "heading uncertain after a long rest: not judged",

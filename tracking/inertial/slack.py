@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from operator import mul
+from typing import Callable
 
 import numpy as np
 
@@ -291,7 +292,13 @@ class ArmSlackParams:
     can while the IMU's upper arm did not turn accordingly) is slack for as long as it lasts;
     accept_after_s: an episode without such a step (the implied shoulder moved continuously:
     the IMU turned with the elbow) lasting this long is a lasting change (a moved shoulder):
-    the reference restarts. enabled: False leaves the cuff-distance test alone (the published
+    the reference restarts. max_step_episode_s: a step episode lasting this long is released
+    (the reference restarts, ``ArmSlackDetector.released``): ropes tensioned by their drives
+    (6 N in the paper) are slack for a fraction of a second (the simulator's bursts: 0.5
+    s), a slack hold of the fault model lasts up to 15 s, so a step that the rope never
+    comes back from in 20 s is no slack but a lasting change slack happens to explain (a
+    cuff re-strapped, a sensor moved), and rejecting the robot to the streams' end would
+    leave every later cycle unjudged. enabled: False leaves the cuff-distance test alone (the published
     method's, which has no IMU-robot comparison)."""
 
     enabled: bool = True
@@ -309,6 +316,7 @@ class ArmSlackParams:
     hand_reference_s: float = 0.1
     max_unexplained: float = 0.5
     accept_after_s: float = 2.0
+    max_step_episode_s: float = 20.0
 
 
 @dataclass
@@ -344,6 +352,7 @@ class ArmSlackDetector:
         self.params = params
         self.st = ArmSlackState(sigma=np.full(7, params.sigma_floor_m * 3))
         self.flagged = 0
+        self.released: list[float] = []  # times s at which a step episode was released (max_step_episode_s)
 
     def reset(self) -> None:
         self.st = ArmSlackState(sigma=self.st.sigma)
@@ -387,6 +396,11 @@ class ArmSlackDetector:
             # a step episode (Eq. S7): slack until the rope is taut, which a residual nearer
             # to 0 than to the slack's effect says (Eq. S8); meanwhile the reference follows
             # the shoulder under the slack, the implied one less that effect
+            if t - st.episode_since >= p.max_step_episode_s:
+                self.released.append(t)  # no slack lasts this long: the reference restarts from here
+                self.reset()
+                self._add(t, s)
+                return False
             h, eps = st.offset
             o = [eps * a for a in slack_signatures(wrist, proximal, elbow, rope_directions(deflection))[h]]
             if residual is None or weighted_norm2([a - b for a, b in zip(residual, o)], st.sigma) \
@@ -456,11 +470,15 @@ class ArmSlackDetector:
 class InertialSlack:
     """Both tests of the inertial tracker: the cuff distance (``RopeSlackDetector``,
     tolerance_m) and the robot's elbow against the IMU's upper arm (``ArmSlackDetector``).
-    ``check(t, sample, x_A, l_A)`` -> True when the robot sample is slack."""
+    ``check(t, sample, x_A, l_A)`` -> True when the robot sample is slack. hold: called
+    (flag, t, detail) when a step episode is released (flag ``slack_released``; the stream
+    guard's ``hold``: the state says so), None: not told."""
 
-    def __init__(self, tolerance_m: float, params: ArmSlackParams = ArmSlackParams()):
+    def __init__(self, tolerance_m: float, params: ArmSlackParams = ArmSlackParams(),
+                 hold: Callable[[str, float, str], None] | None = None):
         self.cuff = RopeSlackDetector(tolerance_m)
         self.arm = ArmSlackDetector(params)
+        self._hold = hold
 
     def reset(self) -> None:
         self.cuff.reset()
@@ -472,4 +490,7 @@ class InertialSlack:
         if not self.arm.params.enabled:
             return cuff
         arm = self.arm.check(t, sample.wrist_cuff, sample.proximal_cuff, sample.elbow, sample.deflection, x_A, l_A)
+        if self._hold is not None and self.arm.released and self.arm.released[-1] == t:
+            self._hold("slack_released", t, f"robot: rope slack for {self.arm.params.max_step_episode_s:g} s "
+                                            f"without the rope seen taut: taken as a lasting change at {t:.2f} s")
         return cuff or arm

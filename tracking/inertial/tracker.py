@@ -223,8 +223,8 @@ class InertialTracker:
         cfg = self.config
         self.nominal_shoulder = None if cfg.nominal_shoulder is None else np.asarray(cfg.nominal_shoulder, dtype=float)
         self.quat_SA = None if params.quat_SA is None else np.asarray(params.quat_SA, dtype=float)
-        self.slack = None if cfg.slack_tolerance_m is None else InertialSlack(cfg.slack_tolerance_m, params.slack)
         self.guard = StreamGuard(info, cfg)
+        self.slack = None if cfg.slack_tolerance_m is None else InertialSlack(cfg.slack_tolerance_m, params.slack, self.guard.hold)
         self.orientation = OrientationFilter(self.coeffs.fs_imu, **self.coeffs.orientation)
         self.heading = HeadingEstimator(params.heading, self.coeffs.fs_robot)
         # the patient's geometry outlives restarts, like the orientation filter's bias
