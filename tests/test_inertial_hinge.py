@@ -103,3 +103,23 @@ def test_k_is_learned_with_the_weight_of_the_heading_s_uncertainty():
     # its uncertainty: the errors correlated over correlation_s, sigma^2 = correlation_s / sum(dt / sigma^2)
     info = 10.0 * (early ** -2 + settled ** -2)
     assert ref.beta_sigma() == pytest.approx(math.sqrt(p.correlation_s / info), rel=1e-3)
+
+
+def test_a_drift_predicted_at_a_wrong_rate_is_corrected_by_the_hinge():
+    # the offset stays at 0.3 through a minute's rest while the IMU's prediction drifts at
+    # 0.05 deg/s (the drift line's rate error): with the rate error a state of the filter the
+    # hinge's measurements take it out; without (rate_sigma 0), delta's random walk lags the
+    # ramp and beta takes in part of it
+    rng = np.random.default_rng(2)
+    x_C, q = arm(0.3, 0.1, 1.3)
+    errs = []
+    for rate_sigma in (0.0, math.radians(0.02)):
+        ref = HingeReference(HingeParams())
+        for _ in range(3000):
+            ref.learn(0.04, x_C, hinge_axis_in_I(q), 0.3, math.radians(1.2))
+        ref.start(0.3, math.radians(1.5), rate_sigma)
+        for _ in range(1500):
+            noisy = x_C + rng.normal(0, math.radians(3.0), 3)
+            ref.update(0.04, noisy, hinge_axis_in_I(q), math.radians(0.03), drift=math.radians(0.05) * 0.04)
+        errs.append(abs(math.degrees(ref.delta - 0.3)))
+    assert errs[0] > 0.5 and errs[1] < 0.2, errs  # measured 0.71 and 0.04 of the 3-deg ramp

@@ -70,6 +70,20 @@ class _Vqf:
     bias_sigma = math.radians(0.01)  # rad/s
 
 
+def _move(st, t0: float, n: int, x_C, z_I, line, p: RestParams) -> float:
+    """n states of motion at 25 Hz from t0 on, a window accepted every 4 s with its reference
+    time 10 s back (k learns from the states a window covers). Returns the last time."""
+    t = t0
+    for k in range(n):
+        t = t0 + 0.04 * k
+        st.t_accepted = t
+        st.hinge_step(t, 0.04, False, x_C, z_I, _Vqf(), line, p)
+        if k % 100 == 99:
+            st.after_window(WindowResult(t, Verdict.ACCEPTED, estimate=line.offset(t - 10.0), t_ref=t - 10.0,
+                                         converged=True), line, np.zeros(3), p)
+    return t
+
+
 def test_the_heading_s_uncertainty_is_larger_early_after_convergence():
     p, st, line = RestParams(), RestState(), _Line(0.2)
     st.after_window(WindowResult(20.0, Verdict.ACCEPTED, converged=True), line, np.zeros(3), p)
@@ -88,10 +102,7 @@ def test_when_the_rest_is_detected_the_hinge_reference_rewinds_to_its_start():
     errs = []
     for rewind in (False, True):
         st = RestState()
-        for k in range(1500):  # a minute of motion at the true offset, settled
-            t = 20.0 + 0.04 * k
-            st.t_accepted = t
-            st.hinge_step(t, 0.04, False, x_C, z_I, _Vqf(), _Line(0.3), p)
+        t = _move(st, 20.0, 1500, x_C, z_I, _Line(0.3), p)  # a minute of motion at the true offset, settled
         # the rest test's window: 2 s of still samples before the detection (else this one only)
         st.recent.extend((t + 0.04 * j, x_C, z_I) for j in range(1 if rewind else 56, 57))
         # detected with the line 3 deg off: the first state at rest
@@ -110,23 +121,48 @@ def test_a_hinge_disagreeing_with_the_heading_in_motion_raises_its_uncertainty()
     p = RestParams()
     x_C, q = arm(0.3, 0.1, 1.3)
     z_I = hinge_axis_in_I(q)
-    st, t = RestState(), 20.0
-    for k in range(1500):  # a minute of motion at the true offset: k learned, the hinge agrees
-        t = 20.0 + 0.04 * k
-        st.t_accepted = t
-        st.hinge_step(t, 0.04, False, x_C, z_I, _Vqf(), _Line(0.3), p)
+    st = RestState()
+    t = _move(st, 20.0, 1500, x_C, z_I, _Line(0.3), p)  # a minute of motion at the true offset: k learned, the hinge agrees
     assert math.degrees(st.sigma(t, p)) == pytest.approx(p.sigma0_deg)
     for k in range(250):  # 10 s with the windows' offset 6 deg off (and claimed 1.5 deg)
         t += 0.04
         st.t_accepted = t
         st.hinge_step(t, 0.04, False, x_C, z_I, _Vqf(), _Line(0.3 + math.radians(6.0)), p)
-    # Eq. H7: what k's uncertainty leaves of the disagreement (k took in some of the 6 deg meanwhile)
+    # Eq. H7: what k's uncertainty leaves of the disagreement (no window meanwhile: k did not learn)
     d = hinge_heading(x_C, z_I, st.hinge.k, 0.3 + math.radians(6.0))[0] - (0.3 + math.radians(6.0))
     unexplained = math.sqrt(d ** 2 - st.hinge.beta_sigma() ** 2)
     assert st.sigma(t, p, checked=True) == pytest.approx(unexplained, rel=0.1)
     assert math.degrees(st.sigma(t, p, checked=True)) > 4.0
     # the check weights the rest filter's start only: the published uncertainty is the calibrated one
     assert math.degrees(st.sigma(t, p)) == pytest.approx(p.sigma0_deg)
+
+
+def test_k_is_learned_from_the_windows_line_not_from_the_offset_extrapolated_then():
+    from tests.test_inertial_hinge import arm
+
+    class _Extrapolated(_Line):
+        """The line right where windows cover it (t <= t_fit), 3 deg off beyond (extrapolated)."""
+
+        t_fit = -math.inf
+
+        def offset(self, t: float) -> float:
+            return self.delta if t <= self.t_fit else self.delta + math.radians(3.0)
+
+    p = RestParams()
+    x_C, q = arm(0.3, 0.1, 1.3)
+    z_I = hinge_axis_in_I(q)
+    st, line = RestState(), _Extrapolated(0.3)
+    for k in range(1500):  # a minute of motion; every 4 s a window refers to 10 s back
+        t = 20.0 + 0.04 * k
+        st.hinge_step(t, 0.04, False, x_C, z_I, _Vqf(), line, p)
+        if k % 100 == 99:
+            line.t_fit = t - 10.0
+            st.after_window(WindowResult(t, Verdict.ACCEPTED, estimate=0.3, t_ref=t - 10.0, converged=True),
+                            line, np.zeros(3), p)
+    assert st.hinge.ready
+    # the hinge's level is the windows' (0.3), not the 3 deg the offset applied was off then
+    assert math.degrees(hinge_heading(x_C, z_I, st.hinge.k, 0.3)[0] - 0.3) == pytest.approx(0.0, abs=0.05)
+    assert all(ts > line.t_fit for ts, *_ in st.pending)  # the states no window covers yet wait
 
 
 def _run(profile, subject, seed, params):

@@ -33,14 +33,17 @@ horizontal, forearm forward) or the forearm points up, and delta is then not obs
 from the hinge (the tracker falls back to the held offset, ``tracking.inertial.rest``).
 
 k is not known a priori (the carrying angle of a real elbow is 5-15 deg); it is learned
-while the heading is trusted in motion: the mean of h(delta_applied) (Eq. H1 read forwards),
-each state weighted by dt / sigma^2, sigma its heading's uncertainty (Eq. H5), so k's
+in motion: the mean of h(delta) (Eq. H1 read forwards) at the drift line through the heading
+windows, interpolated to each state's time once a window covers it (not the offset applied
+then, extrapolated 12-15 s past the windows), each state weighted by dt / sigma^2, sigma
+the windows' error (Eq. H5), so k's
 uncertainty in heading is sqrt(tau_c / sum(dt / sigma^2)) for errors correlated over tau_c
 (Eq. H6), ``HingeReference.learn``. A wrong k biases the reference by beta = (k_true - k_hat) / g,
 constant through a rest (a fixed posture). So at rest the offset is filtered with the state
 [delta, beta]: delta a random walk at the gyroscope-bias uncertainty, beta constant with the
 uncertainty of the learned k, measurements z = delta + beta + noise (Eq. H3); the prior is
-the offset predicted when the rest began and its uncertainty. The hinge then tracks
+the offset predicted when the rest began and its uncertainty. delta is predicted by the
+IMU's own drift model (drift line + C) plus a rate error r, a third state. The hinge then tracks
 every change of delta during the rest (a slow true turn, VQF's bias estimate moving),
 and the absolute level is the uncertainty-weighted mix of the prediction and the learned k.
 
@@ -72,6 +75,19 @@ class HingeParams:
     uncertainty). check_tau_s: s, the time constant over which the hinge's disagreement
     with the offset in motion is averaged (Eq. H7; noise_deg / sqrt(2 x 25 Hz x 4 s) =
     0.2 deg of noise left).
+    window_sigma_deg: deg, the heading windows' error at their reference time (the line
+    through them interpolated there), which k's learning inherits (Eq. H5): its 68th
+    percentile against the simulation's truth, 1.2 deg, as small early after convergence
+    as later (seeds 0-1, S1..S5; the offset applied in motion, extrapolated 12-15 s past
+    the windows, 1.7-3.6 deg). learn_span_s: s, a window teaches k about the states at
+    most this long before its reference time (the window's length); learn_lag_s: s,
+    states wait at most learn_span_s + this for a window to cover them.
+    follow_drift: at rest delta follows the IMU's own prediction of the frame's drift
+    (the drift line plus C, ``tracking.inertial.rest``) instead of being held, with its
+    rate error r a third state of the filter, with the drift rate's uncertainty
+    (``RestParams.sigma_rate_dps``) at the rest's start: VQF's rest-bias estimate turns
+    the frame by degrees in a rest's first seconds, faster than delta's random walk lets
+    the hinge follow.
     """
 
     min_slope: float = 0.5
@@ -83,10 +99,15 @@ class HingeParams:
     noise_deg: float = 3.0
     q_dps: float = 0.05
     check_tau_s: float = 4.0
+    window_sigma_deg: float = 1.2
+    learn_span_s: float = 20.0
+    learn_lag_s: float = 20.0
+    follow_drift: bool = True
 
     def __post_init__(self) -> None:
         for f in ("min_slope", "learn_tau_s", "learn_sigma_deg", "learn_min_s",
-                  "correlation_s", "floor_deg", "noise_deg", "q_dps", "check_tau_s"):
+                  "correlation_s", "floor_deg", "noise_deg", "q_dps", "check_tau_s", "window_sigma_deg",
+                  "learn_span_s", "learn_lag_s"):
             v = getattr(self, f)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
                 raise ValueError(f"HingeParams.{f}: expected a non-negative number, got {v!r}")
@@ -143,8 +164,8 @@ class HingeReference:
         self.learned_s = 0.0  # s of learning, with the running mean's forgetting
         self.info = 0.0  # s/rad^2: the learning's information, sum of dt / sigma^2 (same forgetting)
         self.active = False
-        self.x = np.zeros(2)  # [delta, beta], rad
-        self.P = np.zeros((2, 2))
+        self.x = np.zeros(3)  # [delta rad, beta rad, r rad/s: the error of the drift predicted]
+        self.P = np.zeros((3, 3))
 
     @property
     def ready(self) -> bool:
@@ -173,22 +194,31 @@ class HingeReference:
         s = math.sqrt(p.correlation_s / max(self.info, 1e-12))
         return math.hypot(s, math.radians(p.floor_deg))
 
-    def start(self, delta: float, sigma: float) -> None:
-        """The rest begins with the offset ``delta`` predicted, sd ``sigma`` (rad)."""
+    def start(self, delta: float, sigma: float, rate_sigma: float = 0.0) -> None:
+        """The rest begins with the offset ``delta`` predicted, sd ``sigma`` (rad); the drift
+        predicted through it (``update``'s ``drift``) has a rate error of sd ``rate_sigma``
+        (rad/s; 0: none, the offset held)."""
         self.active = True
-        self.x = np.array([delta, 0.0])
-        self.P = np.diag([sigma * sigma, self.beta_sigma() ** 2])
+        self.x = np.array([delta, 0.0, 0.0])
+        self.P = np.diag([sigma * sigma, self.beta_sigma() ** 2, rate_sigma * rate_sigma])
 
-    def update(self, dt: float, forearm_R, z_I, bias_sigma: float) -> None:
-        """One robot sample at rest dt s after the last: predict (delta's random walk at
+    def update(self, dt: float, forearm_R, z_I, bias_sigma: float, drift: float = 0.0) -> None:
+        """One robot sample at rest dt s after the last: predict (delta moved by ``drift``,
+        rad, the IMU's own prediction of the frame's drift meanwhile, plus a random walk at
         max(q_dps, VQF's bias uncertainty ``bias_sigma`` rad/s)), then the measurement of
-        Eq. H3 when observable."""
+        Eq. H3 when observable (forearm_R None: none)."""
         q = max(math.radians(self.p.q_dps), bias_sigma)
-        self.P[0, 0] += q * q * dt
+        self.x[0] += drift + self.x[2] * dt
+        P = self.P  # F P F^T with F = [[1, 0, dt], [0, 1, 0], [0, 0, 1]]
+        P[0, :] += dt * P[2, :]
+        P[:, 0] += dt * P[:, 2]
+        P[0, 0] += q * q * dt
+        if forearm_R is None:
+            return
         z, g = hinge_heading(forearm_R, z_I, self.k, float(self.x[0] + self.x[1]))
         if not (g >= self.p.min_slope and math.isfinite(z)):
             return
-        H = np.array([1.0, 1.0])
+        H = np.array([1.0, 1.0, 0.0])
         r = math.radians(self.p.noise_deg) ** 2
         S = float(H @ self.P @ H) + r
         gain = self.P @ H / S

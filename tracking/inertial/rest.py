@@ -201,12 +201,19 @@ class RestState:
     t_converged: float | None = None  # s, the heading's convergence (None: not converged)
     disagreement: float | None = None  # rad, the hinge's offset less the one applied, in motion (Eq. H7)
     recent: deque = field(default_factory=deque)  # (t s, forearm (3,) R, z_I (3,)), the last window_s + RECHECK_S
+    predicted: float = 0.0  # rad, the line plus C at the hinge filter's last step
+    # (t s, dt s, forearm, z_I, C rad): states in motion, for k once a window covers them
+    pending: deque = field(default_factory=deque)
 
     def offset(self, line: float | None) -> float | None:
         """The offset to apply (rad): held, else the line's plus the bias drift C."""
         if self.hold_delta is not None or line is None or not self.drift.active:
             return self.hold_delta if self.hold_delta is not None else line
         return float(wrap_angle(line + self.drift.value))
+
+    def predicted_offset(self, line: float) -> float:
+        """The IMU's own prediction of the offset (rad), held or not: the line's plus C."""
+        return float(wrap_angle(line + self.drift.value)) if self.drift.active else line
 
     def flags(self, sigma: float | None, params: RestParams) -> list[str]:
         """The state's rest flags, given the offset's uncertainty ``sigma`` (rad or None)."""
@@ -247,8 +254,11 @@ class RestState:
             self.drift, self.fit_bias = BiasDrift(), None
         if not heading.converged:
             self.t_converged = self.disagreement = None
+            self.pending.clear()
         elif self.t_converged is None:
             self.t_converged = res.t
+        if res.verdict == "accepted" and heading.converged and self.hinge is not None and res.t_ref is not None:
+            self.learn_window(res, heading, params)
         if res.verdict == "accepted":
             if params.follow_bias and not self.drift.active and heading.converged:
                 self.fit_bias = (res.t, np.array(bias, dtype=float))
@@ -316,10 +326,28 @@ class RestState:
         if settled and self.drift.active:
             self.drift.bias_ref = np.array(bias, dtype=float)
         self.hold_delta = self.disagreement = None  # (the line restarts where the hinge put it)
+        self.pending.clear()  # the line restarts: the windows to come do not cover the states before
         if self.hinge is not None and self.hinge.active:  # the hinge's estimate is the fix the line restarts from
             self.t_accepted, self.held_since_fit, self.held_deg = t, 0.0, 0.0
             self.fix_deg = math.degrees(self.hinge.sigma)
             self.hinge.stop()
+
+    def learn_window(self, res, heading, params: RestParams) -> None:
+        """An accepted window (``res``, converged) with its reference time t_ref: k learns from
+        the states in motion up to t_ref (at most ``learn_span_s`` before it) at the drift
+        line just fitted through the windows, plus C (Eq. H5): the line interpolated between
+        its estimates, not extrapolated to the state's time as the offset applied then was
+        (by 12-15 s, the window's centre and the low-pass's delay: where the drift rate still
+        changes, as VQF's bias estimate settles, that is 2-3 deg off while the windows are
+        within 1 deg). Each weighted by the windows' error at their reference time
+        (``HingeParams.window_sigma_deg``: as small early after convergence as later)."""
+        hp = params.hinge
+        sigma = math.radians(hp.window_sigma_deg)
+        learn = sigma <= math.radians(hp.learn_sigma_deg)
+        while self.pending and self.pending[0][0] <= res.t_ref:
+            ts, dts, forearm, z_I, c = self.pending.popleft()
+            if learn and ts >= res.t_ref - hp.learn_span_s:
+                self.hinge.learn(dts, forearm, z_I, float(wrap_angle(heading.offset(ts) + c)), sigma)
 
     def hinge_step(self, t: float, dt: float, rest: bool, forearm, z_I, orientation, heading,
                    params: RestParams) -> None:
@@ -332,12 +360,11 @@ class RestState:
             self.hinge = HingeReference(params.hinge)
         ref = self.hinge
         if not rest:
-            # k's weights: the calibration's (Eq. H5); the disagreement is with k itself, and
-            # weighting by it would lock in a k learned from a bad stretch
-            sigma = self.calibrated_sigma(t, params)
             applied = self.offset(heading.offset(t))
-            if z_I is not None and not self.still and sigma <= math.radians(params.hinge.learn_sigma_deg):
-                ref.learn(dt, forearm, z_I, applied, sigma)
+            if z_I is not None and not self.still:  # k learns from it once a window covers it
+                self.pending.append((t, dt, forearm, z_I, self.drift.value if self.drift.active else 0.0))
+            while self.pending and self.pending[0][0] < t - params.hinge.learn_span_s - params.hinge.learn_lag_s:
+                self.pending.popleft()
             if z_I is not None and ref.ready:  # Eq. H7: does the hinge agree with the offset applied?
                 z, g = hinge_heading(forearm, z_I, ref.k, applied)
                 if g >= params.hinge.min_slope and math.isfinite(z):
@@ -349,7 +376,9 @@ class RestState:
             if not (ref.ready and z_I is not None):
                 return
             prior = self.offset(heading.offset(t))
-            ref.start(prior, self.sigma(t, params, checked=True))
+            self.predicted = self.predicted_offset(heading.offset(t))
+            rate_sigma = math.radians(params.sigma_rate_dps) if params.hinge.follow_drift else 0.0
+            ref.start(prior, self.sigma(t, params, checked=True), rate_sigma)
             self.hold_delta, self.hold_s = prior, 0.0
             # the rest began a window (the rest test's) ago: its samples, this one included,
             # measure the offset already (the arm was still then too)
@@ -357,6 +386,9 @@ class RestState:
             for ts, fa, zi in self.recent:
                 ref.update(ts - t_prev, fa, zi, orientation.bias_sigma)
                 t_prev = ts
-        elif z_I is not None:
-            ref.update(dt, forearm, z_I, orientation.bias_sigma)
+        else:
+            pred = self.predicted_offset(heading.offset(t))
+            drift = float(wrap_angle(pred - self.predicted)) if params.hinge.follow_drift else 0.0
+            self.predicted = pred
+            ref.update(dt, forearm if z_I is not None else None, z_I, orientation.bias_sigma, drift)
         self.hold_delta = ref.delta
