@@ -24,7 +24,8 @@ def test_rest_then_proper_laps_over_subjects_and_seeds(profile):
     after = np.median([r["after_err_cm"] for r in rows])
     assert after < np.median([r["after_err_cm"] for r in base]) + 0.5
     # the heading's claimed 1-sigma is honest: it covers about 68 % of the converged states
-    # (median of the sessions; 58-60 % in motion, 62-97 % at rest measured)
+    # (median of the sessions; 60-s rest: 58-60 % in motion, 76-96 % at rest measured, seeds
+    # 0-1 / 2-4; 300-s rest, seeds 0-1: 69 % and 86 %)
     for where in ("motion", "rest"):
         assert 0.5 < np.nanmedian([r["sigma_coverage"][where] for r in rows]) < 0.99
 
