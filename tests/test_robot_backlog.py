@@ -77,3 +77,38 @@ def test_a_robot_sample_older_than_the_imu_history_has_no_shoulder_and_says_why(
            for k, m in (("paired", paired), ("clean", clean))}
     assert len(err["paired"]) > 30 * 25 and len(err["clean"]) > 300
     assert np.max(err["paired"]) < max(1.5 * np.percentile(err["clean"], 99), 0.01)
+
+
+def test_a_robot_clock_stepped_back_gives_no_shoulder_of_the_wrong_moment():
+    """The robot's clock steps back 0.5 s from 40 s to 45 s while its samples keep coming on
+    time among the IMU's (chaos run 54, seed 2: the clock jump's samples were paired with the
+    IMU 0.5 s earlier and a proper cycle judged compensatory). Such a sample may show the
+    moment of its stamp or of its arrival: it gets either the shoulder of its arrival (within
+    the normal error of the truth then) or none and ``robot_backlog``, never the shoulder of
+    its stamp."""
+    import dataclasses
+
+    from tracking.hal import RobotSample
+    from tracking.inertial.tracker import make_inertial_tracker
+    from tracking.sim.analytic_arm import synthetic_session
+
+    info, samples, truth = synthetic_session(60.0, seed=3, gyro_noise=0.005, acc_noise=0.05, pos_noise=0.002)
+    shift = 0.5
+    fed = [dataclasses.replace(s, t=s.t - shift) if isinstance(s, RobotSample) and 40.0 <= s.t < 45.0 else s
+           for s in samples]
+    tracker = make_inertial_tracker(info)
+    pairs = [(s, st) for s in fed if (st := tracker.push(s)) is not None and isinstance(s, RobotSample)]
+    moved = [(s.t + shift, st) for s, st in pairs if 40.0 - shift <= s.t < 45.0 - shift]
+    clean = [(s.t, st) for s, st in pairs if 25.0 < s.t < 39.5 and st.shoulder is not None]
+    assert len(moved) > 50 and len(clean) > 300
+
+    def errors(rows):
+        t = np.array([t for t, _ in rows])
+        j = np.searchsorted(truth["t_robot"], t - 1e-9)
+        return M.position_error(np.array([st.shoulder for _, st in rows]), truth["shoulder"][j])
+
+    normal = np.percentile(errors(clean), 99)
+    with_shoulder = [(t, st) for t, st in moved if st.shoulder is not None]
+    assert all("robot_backlog" in st.flags for _, st in moved if st.shoulder is None)
+    if with_shoulder:
+        assert errors(with_shoulder).max() < max(1.5 * normal, 0.01)

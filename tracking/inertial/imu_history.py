@@ -40,8 +40,27 @@ def orientation_at(buf: SampleBuffer, t: float) -> np.ndarray | None:
     return nlerp(quat[i - 1], quat[i], (t - t0) / (t1 - t0) if t1 > t0 else 0.0)
 
 
-def orientation_of(t: float, t_newest: float, newest: np.ndarray, buf: SampleBuffer) -> np.ndarray | None:
+def orientation_of(t: float, t_newest: float, newest: np.ndarray, buf: SampleBuffer,
+                   max_lag_s: float, in_burst: bool) -> np.ndarray | None:
     """The orientation of a robot sample at t s: the IMU's newest one (``newest`` (4,), of
     t_newest s) when t is not before it (the robot on time: the common case, no search),
-    else ``orientation_at`` the buffer (None: t older than its history)."""
-    return newest if t >= t_newest else orientation_at(buf, t)
+    else ``orientation_at`` the buffer (None: t older than its history).
+
+    A sample more than max_lag_s (s) behind the IMU is a backlog only when it comes in a
+    burst (in_burst: no IMU sample since the robot's previous one, as a stall's held samples
+    are flushed). One that comes among the IMU's samples at that lag has a clock that
+    disagrees with the IMU's (the robot's clock stepped back; or it is a flush's first
+    sample): whether it shows the moment of its stamp or of its arrival is not known, and
+    either pairing may be seconds wrong, so it gets none."""
+    if t >= t_newest:
+        return newest
+    if t_newest - t > max_lag_s and not in_burst:
+        return None
+    return orientation_at(buf, t)
+
+
+def unpaired_detail(t: float, t_newest: float, buf: SampleBuffer) -> str:
+    """Why the robot sample at t s has no orientation (``orientation_of`` gave None)."""
+    if buf.n > buf.start and t >= buf.t[buf.start]:
+        return f"robot: sample at {t:.2f} s, {t_newest - t:.2f} s behind the IMU and not in a backlog: its moment is unknown"
+    return f"robot: sample at {t:.2f} s, before the IMU's history"

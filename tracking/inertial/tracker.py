@@ -3,10 +3,9 @@
 Every sample passes the session's stream guard first (``tracking.stream_guard``:
 plausibility, time stamps, device identity, stream loss); the tracker sees only what it
 admits. Per IMU sample (100 Hz): one VQF 6-D update, append gyroscope, accelerometer and
-quaternion to a ring buffer (queued, and run in one VQF batch when anything reads them: the
-next robot sample, a state, a gap; the same numbers). Per robot sample (25 Hz): append the elbow to a ring
-buffer, and publish one ``TrackingState`` (Eq. 9-12 with the heading offset valid at that
-moment). Every ``step_s`` (5 s) the heading estimator processes the window in one
+quaternion to a ring buffer (queued; one VQF batch when anything reads them, same numbers).
+Per robot sample (25 Hz): append the elbow to a ring buffer, publish one ``TrackingState``
+(Eq. 9-12 with the heading offset valid at that moment). Every ``step_s`` (5 s) the heading estimator processes the window in one
 vectorised batch (Eq. 1-8). So the tracker publishes at the robot's rate; while the robot
 stream is lost it publishes on IMU samples at the same rate (flag ``robot_lost``).
 
@@ -17,7 +16,8 @@ DEGRADED with ``imu_lost`` / ``robot_lost`` when a stream has been silent for mo
 (verdict RESTART) restarts the tracker at the new clock. Robot samples with a slack rope
 (``tracking.inertial.slack``) are rejected (``rope_slack``: no elbow, no shoulder, status
 DEGRADED); the heading window bridges them. A robot sample gets the IMU orientation of its
-own time (``tracking.inertial.imu_history``; older than its history: ``robot_backlog``).
+own time (``tracking.inertial.imu_history``; none, ``robot_backlog``: older than its history,
+or far behind the IMU outside a backlog's burst).
 
 After an IMU gap (silent for more than ``lost_timeout_s``) the rule is:
 
@@ -35,7 +35,6 @@ After an IMU gap (silent for more than ``lost_timeout_s``) the rule is:
 
 The heading offset is applied causally: a state at time t uses only the estimate computed
 from samples up to t (held, or extrapolated with the estimated drift rate in the default).
-
 Rest and low excitation (flags, the offset held, its uncertainty): ``tracking.inertial.rest``.
 
 The thresholds named above, the lengths l_A and p_E and the nominal shoulder are the
@@ -54,7 +53,7 @@ from tracking.inertial.body_calibration import BodyCalibrationParams, UpperArmLe
 from tracking.inertial.buffer import SampleBuffer
 from tracking.inertial.heading import DEFAULT, PUBLISHED, HeadingEstimator, HeadingParams, Verdict, WindowResult
 from tracking.inertial.imu_batch import process_imu
-from tracking.inertial.imu_history import orientation_of
+from tracking.inertial.imu_history import orientation_of, unpaired_detail
 from tracking.inertial.lever_arm import LeverArmEstimator, LeverArmParams
 from tracking.inertial.orientation import OrientationFilter
 from tracking.inertial.reanchor import predict_shoulder, reanchored_quat, upper_arm_axis
@@ -148,15 +147,16 @@ class InertialState:
     """Everything time-dependent that a restart (a confirmed clock jump) forgets.
 
     Times are s of the source clock, None before the first such sample. t_imu: newest IMU
-    sample; t_rob: newest robot sample (slack or not); t_good: newest robot sample that was
-    not slack; t_pub: last published state. next_update: time of the next heading update.
-    quat: latest 6-D quaternion (S to I). reestimating: the heading is being estimated
-    afresh or re-estimated after a gap. last_robot: the newest accepted robot sample that
-    was not slack. signals_from: heading windows use signals from this time on (after a
-    gap). gaps: the IMU gaps (time back, gap s, "bridged"|"restarted"). imu, robot: ring
-    buffers of the heading window's signals (imu "drift": the bias drift C per sample, rad;
-    "quat": the IMU history); estimates: the shoulder estimates behind the shoulder prior
-    after an IMU gap. rest: the rest bookkeeping (``tracking.inertial.rest.RestState``).
+    sample; t_rob: newest robot sample (slack or not); t_good: newest robot sample that was not
+    slack; t_imu_at_robot: t_imu when the previous robot sample came; t_pub: last published
+    state. next_update: time of the next heading update. quat: latest 6-D quaternion (S to I).
+    reestimating: the heading is being estimated afresh or re-estimated after a gap. last_robot:
+    the newest accepted robot sample that was not slack. signals_from: heading windows use
+    signals from this time on (after a gap). gaps: the IMU gaps (time back, gap s,
+    "bridged"|"restarted"). imu, robot: ring buffers of the heading window's signals (imu
+    "drift": the bias drift C per sample, rad; "quat": the IMU history); estimates: the shoulder
+    estimates behind the shoulder prior after an IMU gap. rest: the rest bookkeeping
+    (``tracking.inertial.rest.RestState``).
     """
 
     imu: SampleBuffer
@@ -165,6 +165,7 @@ class InertialState:
     t_imu: float | None = None
     t_rob: float | None = None
     t_good: float | None = None
+    t_imu_at_robot: float | None = None
     t_pub: float = -math.inf
     next_update: float | None = None
     quat: np.ndarray | None = None
@@ -303,11 +304,11 @@ class InertialTracker:
 
     def _push_robot(self, s: RobotSample) -> TrackingState | None:
         self._process_imu()
-        t = s.t
-        st = self._st
-        quat = None if st.quat is None else orientation_of(t, st.t_imu, st.quat, st.imu)
-        if quat is None and st.quat is not None:  # older than the IMU history: no shoulder
-            self.guard.hold("robot_backlog", t, f"robot: sample at {t:.2f} s, before the IMU's history")
+        t, st = s.t, self._st
+        burst, st.t_imu_at_robot = st.t_imu == st.t_imu_at_robot, st.t_imu
+        quat = None if st.quat is None else orientation_of(t, st.t_imu, st.quat, st.imu, self.config.lost_timeout_s, burst)
+        if quat is None and st.quat is not None:  # no orientation of its moment: no shoulder
+            self.guard.hold("robot_backlog", t, unpaired_detail(t, st.t_imu, st.imu))
         fresh = quat is not None and t - st.t_imu <= self.config.lost_timeout_s
         slack = self.slack is not None and self.slack.check(t, s, self._axis(t, quat) if fresh else None, self.body.length_m)
         gap = st.t_good is not None and t - st.t_good > self.config.lost_timeout_s
@@ -484,8 +485,7 @@ class InertialTracker:
         return self.diag
 
     def close(self) -> None:
-        """Nothing to release (pure computation); the queued IMU samples are processed."""
-        self._process_imu()
+        self._process_imu()  # nothing to release (pure computation); the queue is processed
 
 
 def make_inertial_tracker(info: SourceInfo, config: TrackerConfig | None = None, *,
