@@ -13,7 +13,6 @@
 """
 from __future__ import annotations
 
-import logging
 import os
 import subprocess
 import sys
@@ -58,12 +57,9 @@ def _recordings(folder: Path, n: int, duration: float) -> list[str]:
 
 
 def _reprocess_ratio(recordings: list[str], workers: int, out: Path) -> float:
-    from distributed import LocalCluster
+    from tracking.evaluation.cohort import local_cluster, reprocess_cohort
 
-    from tracking.evaluation.cohort import reprocess_cohort
-
-    with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-                      silence_logs=logging.CRITICAL) as cluster:
+    with local_cluster(workers) as cluster:
         address = cluster.scheduler_address
         reprocess_cohort(recordings[:workers], out / f"warm{workers}", scheduler=address)  # workers import the tracker
         cohort = reprocess_cohort(recordings, out / f"run{workers}", scheduler=address)

@@ -89,3 +89,18 @@ def test_two_dask_workers_write_the_same_bytes_as_one_by_one(cohort, tmp_path):
     for p in (tmp_path / "serial" / "recordings").glob("*.json"):
         assert p.read_bytes() == (tmp_path / "dask" / "recordings" / p.name).read_bytes()
     assert (tmp_path / "serial" / "cycles.csv").read_text().count("\n") > 10
+
+
+@pytest.mark.slow
+def test_the_local_clusters_workers_run_without_the_dashboards_monitoring():
+    import dask
+    from distributed import Client
+
+    from tracking.evaluation.cohort import LOCAL_CLUSTER_CONFIG, local_cluster
+
+    before = {k: dask.config.get(k) for k in LOCAL_CLUSTER_CONFIG}
+    with local_cluster(1) as cluster, Client(cluster) as client:
+        in_worker = client.run(lambda: {k: dask.config.get(k) for k in LOCAL_CLUSTER_CONFIG})
+        assert list(in_worker.values()) == [LOCAL_CLUSTER_CONFIG]
+        assert "stealing" not in cluster.scheduler.extensions  # the scheduler took it too
+    assert {k: dask.config.get(k) for k in LOCAL_CLUSTER_CONFIG} == before  # this process's config is untouched

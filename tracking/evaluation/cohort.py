@@ -95,19 +95,46 @@ def run_serial(recordings: Sequence[str], method: str, level: str | None) -> Ite
             yield i, Outcome(rec, None, error)
 
 
+# The monitoring a Dask cluster does for its interactive dashboard, off or slowed down in the
+# local cluster of reprocess: the workers' statistical profiler (a stack sample every 10 ms
+# of the task's thread), the event-loop health tick (20 ms), the system monitor (0.5 s), the
+# memory monitor (0.1 s) and work stealing (tasks are queued on the scheduler and handed out
+# as workers free up, so there is nothing to steal). Measured idle on two workers, they took
+# ~15 % of a core, which a worker on every core has to give up (docs/reprocess.md).
+LOCAL_CLUSTER_CONFIG: dict[str, object] = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "5s",
+    "distributed.worker.memory.monitor-interval": "1s",
+    "distributed.scheduler.work-stealing": False,
+}
+
+
+def local_cluster(jobs: int):
+    """A started local Dask cluster (``distributed.LocalCluster``; close it, or use it as a
+    context manager) of ``jobs`` single-threaded worker processes, no dashboard, its
+    monitoring reduced (``LOCAL_CLUSTER_CONFIG``, taken by the scheduler and the worker
+    processes as they start)."""
+    import dask
+    from distributed import LocalCluster
+
+    with dask.config.set(LOCAL_CLUSTER_CONFIG):
+        # quiet: the workers' shutdown notices and heartbeat failures while the cluster closes are
+        # no news to the user; a recording's own error is reported by this command
+        return LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True, dashboard_address=None,
+                            silence_logs=logging.CRITICAL)
+
+
 def run_dask(recordings: Sequence[str], method: str, level: str | None, jobs: int,
              scheduler: str | None) -> Iterator[tuple[int, Outcome]]:
     """(index, outcome) of each recording as it completes, on a local cluster of ``jobs``
     single-threaded worker processes or on the Dask scheduler at ``scheduler``; each task
     is retried once by Dask."""
-    from distributed import Client, LocalCluster, as_completed
+    from distributed import Client, as_completed
 
     cluster = None
     if scheduler is None:
-        # quiet: the workers' shutdown notices and heartbeat failures while the cluster closes are
-        # no news to the user; a recording's own error is reported by this command
-        cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True, dashboard_address=None,
-                               silence_logs=logging.CRITICAL)
+        cluster = local_cluster(jobs)
         client = Client(cluster)
     else:
         client = Client(scheduler)
