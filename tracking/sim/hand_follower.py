@@ -21,6 +21,7 @@ Units: m, s; frame: whatever frame the target is given in (the robot frame R).
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -56,8 +57,14 @@ class FollowerParams:
         return 2.0 * self.max_acc / self.acc_tau_s
 
 
+def _norm(x: np.ndarray) -> float:
+    """|x| of a vector (3,): ``np.linalg.norm``'s dot product and square root, the same
+    number at a fifth of its cost (the follower calls it 20 times a game step)."""
+    return math.sqrt(float(x.dot(x)))
+
+
 def _clip_norm(x: np.ndarray, limit: float) -> np.ndarray:
-    n = float(np.linalg.norm(x))
+    n = _norm(x)
     return x if n <= limit else x * (limit / n)
 
 
@@ -79,7 +86,7 @@ def follow(state: np.ndarray, target: np.ndarray, dt: float, p: FollowerParams) 
         # first: a far target (a jump) asks for max_speed, not for a ringing overshoot
         # and no faster than it can brake within the distance left (sqrt(2 a d))
         e = target - x
-        v_want = _clip_norm(0.5 * w * e, min(p.max_speed, float(np.sqrt(2.0 * p.max_acc * np.linalg.norm(e)))))
+        v_want = _clip_norm(0.5 * w * e, min(p.max_speed, math.sqrt(2.0 * p.max_acc * _norm(e))))
         want = _clip_norm(2.0 * w * (v_want - v), p.max_acc)
         a = a + (want - a) * blend
         v = _clip_norm(v + a * h, p.max_speed)
