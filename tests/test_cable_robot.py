@@ -163,3 +163,19 @@ def test_slack_bursts_are_a_poisson_process_in_time_order():
     gaps = np.diff([0.0] + [b[0] for b in long])
     assert np.mean(gaps) == pytest.approx(30.0, rel=0.2) and {b[1] for b in long} == {0, 1}
     assert slack_bursts(600.0, RopeSlackConfig(rate_per_min=0.0), fault_rng(7, "robot.slack")) == []
+
+
+def test_slack_of_short_windows_is_the_slack_of_the_whole_time_line():
+    # the live patient asks for the slack 0.03-0.1 s at a time: a window must get exactly
+    # what the whole session's time line has there, bursts straddling its ends included
+    from tracking.sim.cable_robot import slack_bursts, slack_excess
+    from tracking.sim.sensor_config import RopeSlackConfig, fault_rng
+
+    cfg = RopeSlackConfig(rate_per_min=6.0)
+    bursts = slack_bursts(600.0, cfg, fault_rng(3, "robot.slack"))
+    t = np.arange(1, 15001) / 25.0
+    whole = slack_excess(t, bursts, cfg)
+    assert np.count_nonzero(whole) > 100
+    for i0 in range(0, len(t), 3):  # windows of 3 samples (0.12 s)
+        assert np.array_equal(slack_excess(t[i0:i0 + 3], bursts, cfg), whole[i0:i0 + 3])
+    assert slack_excess(t[:0], bursts, cfg).shape == (0, 2)

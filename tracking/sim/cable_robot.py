@@ -132,9 +132,16 @@ def slack_bursts(duration: float, cfg, rng) -> list[tuple[float, int]]:
 
 def slack_excess(t: np.ndarray, bursts: list[tuple[float, int]], cfg) -> np.ndarray:
     """Excess measured rope length (N, 2) m of slack bursts: a raised cosine of peak
-    amplitude_m over duration_s from each burst's start."""
+    amplitude_m over duration_s from each burst's start. t: sorted."""
     out = np.zeros((len(t), 2))
+    if not len(t):
+        return out
+    first, last = float(t[0]), float(t[-1])
     for t0, rope in bursts:
+        # a burst before or after t touches none of it (what searchsorted would find): the
+        # live patient asks for 0.03-0.1 s at a time of a session's ~80 bursts
+        if t0 > last or t0 + cfg.duration_s <= first:
+            continue
         i0, i1 = np.searchsorted(t, [t0, t0 + cfg.duration_s])
         s = (t[i0:i1] - t0) / cfg.duration_s
         out[i0:i1, rope] += cfg.amplitude_m * 0.5 * (1.0 - np.cos(2 * np.pi * s))
