@@ -9,7 +9,7 @@ allows, else the source runs inline, in the caller's process, through the same c
 protocol, over two one-way pipes whose write ends one process each holds:
 
 - commands, parent to child: ``(t, target, lean)`` per game step (``push_input``'s
-  arguments); EOF (the parent closed or died) ends the child;
+  arguments, the target as a tuple of floats or None); EOF (the parent closed or died) ends the child;
 - readings, child to parent: after an input that made readings final, the number of
   inputs taken so far and the ``LiveChunk`` list computed (nothing after an input that made
   none: ``LivePatientSource.push_input``), or the traceback (str) of a failure; EOF (the child
@@ -52,7 +52,7 @@ from tracking.sim.live_patient import TAU_S, LivePatientSource, LiveTruth, chunk
 # seeing its streams lost
 MAX_LAG_S = 0.2
 STALL_S = 3.0  # s of silence of an awaited child before its streams are lost (load starves it for ~1 s)
-MAX_UNANSWERED = 200  # inputs (~170 B each) in the command pipe at most: within its 64 KiB buffer
+MAX_UNANSWERED = 200  # inputs (~60 B each) in the command pipe at most: within its 64 KiB buffer
 STREAMS = ("imu", "robot")
 
 
@@ -115,7 +115,8 @@ class LivePatientProcess:
             self._source.push_input(float(t), target, bool(lean))
             self._take((0, self._source.take_chunks()))
             return
-        self._unsent.append((float(t), target, bool(lean)))
+        # the target as floats: a numpy array pickles at 4x the cost, every game step
+        self._unsent.append((float(t), None if target is None else tuple(target.tolist()), bool(lean)))
         self._send()
 
     def _send(self) -> None:
