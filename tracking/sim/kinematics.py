@@ -68,7 +68,12 @@ class BodyKinematics:
 
     def select(self, index) -> "BodyKinematics":
         """The same kinematics at a subset of samples (any numpy index along time)."""
-        return BodyKinematics(**{f.name: getattr(self, f.name)[index] for f in fields(self)})
+        # the field names once (dataclasses.fields costs more than the indexing on the live
+        # patient's chunks, which select three times each)
+        return BodyKinematics(**{name: getattr(self, name)[index] for name in _KINEMATICS_FIELDS})
+
+
+_KINEMATICS_FIELDS = tuple(f.name for f in fields(BodyKinematics))
 
 
 class PatientMotion(Protocol):
