@@ -68,13 +68,53 @@ def test_posture_of_a_smooth_arm_is_smooth_and_does_not_depend_on_the_start(fitt
     kin, _ = movement(s, "COMB", t)
     kin_later, _ = movement(s, "COMB", t + 0.004)
     q, res = follow_arm(fit, kin)
-    _, res12 = follow_arm(fit, kin, iterations=12)
+    with pytest.warns(RuntimeWarning, match="not converged in 12 iterations"):
+        _, res12 = follow_arm(fit, kin, iterations=12)
     q_warm, _ = follow_arm(fit, kin_later, q_init=q)
     q_cold, _ = follow_arm(fit, kin_later)
     free = list(FREE)
     assert np.max(np.abs(np.degrees(np.diff(q[:, free], 2, axis=0)))) < 0.1
     assert np.max(np.abs(np.degrees(q_warm[:, free] - q_cold[:, free]))) < 0.05
     assert np.all(res <= res12 + 1e-9)
+
+
+def test_a_large_residual_sample_is_solved_to_the_minimum_in_few_iterations(fitted):
+    """COMB at 15.72, 16.00, 16.01 s: the cuffs leave a weighted residual norm of ~8 and the
+    split of the two vertical joints is barely determined, where Gauss-Newton crawled and its
+    damping underflowed (1e-2 deg short after 3000 iterations). The solve must reach, within
+    40 iterations and without a not-converged warning, the minimum an independent optimiser
+    finds (scipy's BFGS on the cost of the same residuals, from the initial guess)."""
+    import warnings
+
+    from scipy.optimize import minimize
+
+    from tracking.sim.exoskeleton import cuff_residuals, forearm_cuff_human, initial_guess
+
+    s, _, fit = fitted
+    kin, _ = movement(s, "COMB", np.array([15.72, 16.0, 16.01]))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        q, res = follow_arm(fit, kin, iterations=40)
+    ucuff, fcuff, x0 = upper_cuff_human(kin), forearm_cuff_human(kin), initial_guess(kin)
+    free = list(FREE)
+    for n in range(len(kin.t)):
+        def cost(x, n=n):
+            qq = q[n:n + 1].copy()
+            qq[0, free] = x
+            r = cuff_residuals(fit, qq, ucuff[n:n + 1], fcuff[n:n + 1])[0]
+            return r @ r
+
+        ref = minimize(cost, x0[n], method="BFGS", options=dict(gtol=1e-10, maxiter=2000))
+        assert res[n] > 5.0  # a large-residual sample
+        assert res[n] ** 2 <= ref.fun + 1e-9
+        assert np.max(np.abs(np.degrees(q[n, free] - ref.x))) < 1e-3
+
+
+def test_a_sample_not_converged_is_reported(fitted):
+    s, _, fit = fitted
+    kin, _ = movement(s, "COMB", np.array([15.72, 16.0]))
+    with pytest.warns(RuntimeWarning, match="2 of 2 samples not converged in 2 iterations"):
+        follow_arm(fit, kin, iterations=2)
 
 
 def test_encoders_are_quantised():

@@ -33,7 +33,7 @@ of the forearm. Camera r0 sits on the base link l0 above the acromion marker, ca
 on link l5 (the paper's l8: the link near the elbow) 15 cm from the upper-arm marker.
 
 Posture (``follow_arm``): the five revolute joints sh_abd1..elbow minimise, per sample,
-the cuff residuals (Levenberg-Marquardt, vectorised over all samples, each sample iterated
+the cuff residuals (damped Newton, vectorised over all samples, each sample iterated
 to convergence so the posture is as smooth as the arm): upper-arm cuff
 position (perpendicular to the humerus stiff, 2 mm; along it the cuff slides, 10 mm),
 orientation (2 deg; roll about the humerus 3.5 deg, soft tissue), forearm cuff position
@@ -42,6 +42,7 @@ wrist flexion. Encoders: 4096 counts per turn; length scales read to 1 mm.
 """
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -266,28 +267,71 @@ def initial_guess(kin) -> np.ndarray:
     return np.stack([np.zeros_like(psi), psi, theta, roll, kin.elbow_flexion - np.pi / 2], -1)
 
 
-# Levenberg-Marquardt stopping rule of ``follow_arm``: a sample is solved when its accepted
-# step is below STEP_TOL_RAD on every joint (or its damping has grown past LAMBDA_MAX: no step
-# lowers the cost any more). The cuff problem keeps a residual (the device's axes are not the
-# patient's), so Gauss-Newton converges only linearly along the poorly determined split of
-# the two vertical joints: a fixed 12 iterations left sh_abd1/sh_abd2 up to ~1 deg short of
-# the minimum, by an amount that changed from sample to sample (jitter) and with the start
-# (the frames' solve, warm-started from the encoders', went further than the encoders').
-# 1e-5 rad (6e-4 deg) of step: the posture's jitter and the warm/cold start difference stay
-# far below what the cameras resolve (tests/test_exo_chain.py), at 1.8x real time for the
-# whole exoskeleton session where 1e-7 cost a fifth of it (bench exo_session, left 1.48).
+# ``follow_arm``'s solve. The cuff problem keeps a residual (the device's axes are not the
+# patient's: a weighted residual norm of 2-60), and along the poorly determined split of the two
+# vertical joints (smallest singular value of the weighted Jacobian 2-4 per rad against ~150) the
+# residual's own curvature, S = sum_i r_i d2r_i, nearly cancels J^T J: Gauss-Newton then
+# converges linearly at a rate near 1 (0.98 per iteration seen on the compensatory patient),
+# and its damping, divided by 3.3 at every accepted step with no floor, underflowed to 0 after
+# ~600 of them, so that the first rejected step could never raise it again (0 x 10): such a
+# sample sat at a fixed point 1e-4..1e-2 deg short of the minimum until the 3000-iteration cap
+# (seconds of CPU for one sample). The step is therefore Newton's, with the full Hessian
+# J^T J + S (Nocedal & Wright 2006, eq. 10.5; S from second differences of the residuals),
+# Levenberg-Marquardt-damped, wherever the damped Hessian is positive definite, else the
+# Gauss-Newton one (far from a minimum J^T J + S can be indefinite, and Newton's step then
+# heads for a saddle or another basin); the damping is kept within [LAMBDA_MIN, LAMBDA_MAX].
+# The gradient J^T r (forward differences, JAC_STEP_RAD) is the one of before, so the minimum
+# is the same; only the way there is shorter: 7-13 iterations median, at most 28, on COMB and
+# the compensatory patient (Gauss-Newton: 9-44 median, hundreds to the cap on some samples). A sample is solved when its accepted step is below STEP_TOL_RAD on
+# every joint (Newton's step measures the distance to the minimum; 1e-5 rad is 6e-4 deg, far
+# below what the cameras resolve and the encoders' 0.09-deg count) or its damping has grown
+# past LAMBDA_MAX (no step lowers the cost any more). MAX_ITERATIONS is a guard, 7x the worst
+# sample seen; a sample that reaches it is reported (a RuntimeWarning), never silently kept.
 STEP_TOL_RAD = 1e-5
-LAMBDA_MAX = 1e8
-MAX_ITERATIONS = 3000
+LAMBDA_MIN, LAMBDA_MAX = 1e-12, 1e8
+MAX_ITERATIONS = 200
+JAC_STEP_RAD = 1e-6  # forward differences of the Jacobian: the gradient, hence the minimum
+HESS_STEP_RAD = 1e-4  # second differences of S: the step only (roundoff ~1e-7 of S at this step)
+
+
+def residual_derivatives(res, x: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Jacobian J (n, m, k) of residuals r (n, m) at points x (n, k) (forward differences,
+    ``JAC_STEP_RAD``) and the second-order part of the cost's Hessian S = sum_i r_i d2r_i
+    (n, k, k) (second differences, ``HESS_STEP_RAD``), from one call of ``res`` over all the
+    perturbed points: ``res`` maps points (p n, k), perturbation-major, to residuals (p n, m)."""
+    n, k = x.shape
+    eye = np.eye(k)
+    a, b = np.triu_indices(k)
+    steps = np.concatenate([JAC_STEP_RAD * eye, HESS_STEP_RAD * eye, HESS_STEP_RAD * (eye[a] + eye[b])])
+    R = res((x[None] + steps[:, None]).reshape(-1, k)).reshape(len(steps), n, -1)
+    J = np.moveaxis((R[:k] - r) / JAC_STEP_RAD, 0, -1)
+    single = R[k:2 * k]
+    d2 = (R[2 * k:] - single[a] - single[b] + r) / HESS_STEP_RAD ** 2  # d2r / dx_a dx_b (pairs, n, m)
+    S = np.zeros((n, k, k))
+    S[:, a, b] = S[:, b, a] = np.einsum("pnm,nm->np", d2, r)
+    return J, S
+
+
+def damped_step(J: np.ndarray, S: np.ndarray, r: np.ndarray, lam: np.ndarray) -> np.ndarray:
+    """Step (n, k) of the damped Newton system (J^T J + S + lam (I + diag J^T J)) dx = -J^T r,
+    or of the Gauss-Newton one (without S) where that matrix is not positive definite."""
+    k = J.shape[-1]
+    JtJ = np.einsum("nik,nil->nkl", J, J)
+    g = np.einsum("nik,ni->nk", J, r)
+    damping = lam[:, None, None] * (np.eye(k) + np.eye(k) * np.diagonal(JtJ, axis1=1, axis2=2)[:, None, :])
+    A = JtJ + S + damping
+    newton = np.linalg.eigvalsh(A)[:, 0] > 0.0
+    A = np.where(newton[:, None, None], A, JtJ + damping)
+    return -np.linalg.solve(A, g[..., None])[..., 0]
 
 
 def follow_arm(fit: ExoFit, kin, iterations: int = MAX_ITERATIONS,
                q_init: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Exoskeleton posture (N, 9) that best satisfies the cuffs for the arm ``kin``
-    (BodyKinematics), and the final weighted residual norms (N,). Levenberg-Marquardt,
-    vectorised over samples, forward-difference Jacobian, from ``initial_guess`` (or the
-    free joints of ``q_init`` (N, 9)); each sample iterates until converged
-    (``STEP_TOL_RAD``), at most ``iterations`` times."""
+    (BodyKinematics), and the final weighted residual norms (N,). Damped Newton
+    (``damped_step``), vectorised over samples, from ``initial_guess`` (or the free joints
+    of ``q_init`` (N, 9)); each sample iterates until converged (``STEP_TOL_RAD``), at most
+    ``iterations`` times (a RuntimeWarning names the samples that were not)."""
     ucuff = upper_cuff_human(kin)
     fcuff = forearm_cuff_human(kin)
     pronation, wrist = np.asarray(kin.pronation, float), np.asarray(kin.wrist_angles, float)[:, 0]
@@ -302,25 +346,24 @@ def follow_arm(fit: ExoFit, kin, iterations: int = MAX_ITERATIONS,
     r = res(x, everyone)
     cost = np.sum(r ** 2, -1)
     active = everyone
-    h = 1e-6
     for _ in range(iterations):
         if active.size == 0:
             break
         xa, ra, la = x[active], r[active], lam[active]
-        J = np.stack([(res(xa + h * np.eye(5)[k], active) - ra) / h for k in range(5)], -1)  # (n, 10, 5)
-        JtJ = np.einsum("nik,nil->nkl", J, J)
-        g = np.einsum("nik,ni->nk", J, ra)
-        A = JtJ + la[:, None, None] * (np.eye(5) + np.eye(5) * np.diagonal(JtJ, axis1=1, axis2=2)[:, None, :])
-        dx = -np.linalg.solve(A, g[..., None])[..., 0]
+        J, S = residual_derivatives(lambda xs: res(xs, np.tile(active, len(xs) // active.size)), xa, ra)
+        dx = damped_step(J, S, ra, la)
         r_new = res(xa + dx, active)
         c_new = np.sum(r_new ** 2, -1)
         better = c_new < cost[active]
         x[active] = np.where(better[:, None], xa + dx, xa)
         r[active] = np.where(better[:, None], r_new, ra)
         cost[active] = np.where(better, c_new, cost[active])
-        lam[active] = np.where(better, la * 0.3, la * 10.0)
+        lam[active] = np.where(better, np.maximum(la * 0.3, LAMBDA_MIN), la * 10.0)
         solved = (better & (np.max(np.abs(dx), -1) < STEP_TOL_RAD)) | (lam[active] > LAMBDA_MAX)
         active = active[~solved]
+    if active.size:
+        warnings.warn(f"exoskeleton posture: {active.size} of {N} samples not converged in {iterations} "
+                      f"iterations (first at index {active[0]})", RuntimeWarning, stacklevel=2)
     return fit.q_full(x, pronation, wrist), np.sqrt(cost)
 
 
