@@ -45,17 +45,16 @@ def click(app, pos):
     app.frame()
 
 
-def wait_while_busy(app, limit_s=60.0) -> list[float]:
-    """Frames (10 ms of game time each) while the busy scene's work runs; returns the wall
-    time of each frame, s."""
+def wait_while_busy(app, limit_s=60.0) -> int:
+    """Frames (10 ms of game time each) while the busy scene's work runs (giving up after
+    ``limit_s`` of wall time); returns their count."""
     import time
 
-    frames, t_end = [], time.monotonic() + limit_s
+    frames, t_end = 0, time.monotonic() + limit_s
     while app.scene.name == "busy" and time.monotonic() < t_end:
-        t0 = time.perf_counter()
         app.clock.advance(10)
         app.frame()
-        frames.append(time.perf_counter() - t0)
+        frames += 1
         time.sleep(0.005)
     return frames
 
@@ -351,15 +350,41 @@ def test_window_closed_while_busy_ends_there(app):
     assert not app.running and not made and app.scene is busy
 
 
-def test_starting_a_session_never_freezes_the_window(app):
-    """Opening the source and building the session take seconds: the window goes on drawing
-    (every frame under 0.2 s) and the session's clock starts only when calibration does."""
+def test_starting_a_session_never_freezes_the_window(app, monkeypatch):
+    """Opening the source and building the session take seconds: while that work is held
+    in progress, every frame returns, takes the window's events and draws the progress
+    display anew (counted, not timed); the session's clock starts only when calibration
+    does."""
+    import threading
+
+    from game.scenes.busy import BusyScene
+
+    gate, real_start = threading.Event(), app.start_session
+
+    def held_start():  # the work stays in progress until the test has run its frames
+        assert gate.wait(60.0), "the test never released the session's start"
+        real_start()
+
+    monkeypatch.setattr(app, "start_session", held_start)
+    drawn = []
+    real_draw = BusyScene.draw
+    monkeypatch.setattr(BusyScene, "draw", lambda self, surface: drawn.append(self.elapsed_ms) or real_draw(self, surface))
     pygame.event.post(pygame.event.Event(pygame.KEYDOWN, key=pygame.K_KP_ENTER, unicode="", mod=0, scancode=0))
     app.frame()  # keypad Enter works like Enter
     assert app.scene.name == "busy"
-    frames = wait_while_busy(app)
+    busy, screens = app.scene, []
+    for i in range(8):
+        pygame.event.post(pygame.event.Event(pygame.MOUSEMOTION, pos=(100 + i, 100), rel=(1, 0), buttons=(0, 0, 0)))
+        app.clock.advance(200)
+        app.frame()
+        assert app.scene is busy and not busy.done  # the work is still running
+        assert not pygame.event.peek(pygame.MOUSEMOTION)  # the frame took the window's events
+        screens.append(pygame.image.tobytes(app.screen, "RGB"))
+    assert len(drawn) >= 9 and drawn[-8:] == sorted(drawn[-8:]) and len(set(drawn[-8:])) == 8
+    assert len(set(screens)) >= 4  # the progress display moves: the bar sweeps, the seconds count
+    gate.set()
+    wait_while_busy(app)
     assert app.scene.name == "calibration"
-    assert len(frames) >= 3 and max(frames) < 0.2, frames
     assert app.runner_time() <= 0.02  # the session's time did not run while busy (a step or two since)
 
 
