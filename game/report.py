@@ -7,7 +7,8 @@ Figures (into ``<session>/report/``):
   (and the true shoulder in simulation);
 - ``displacement.png``: shoulder displacement over time with the tolerance, each cycle
   shaded by its verdict (truth label marked in simulation);
-- ``scores.png``: points, path accuracy, pace and smoothness over the cycles;
+- ``scores.png``: points, path accuracy, pace and smoothness over the cycles (a long
+  session's in blocks of cycles: ``game.report_scores``);
 - ``summary.png``: one A4 page: the key numbers as tables (verdict counts, scores, and in
   simulation the verdicts against the truth labels), then the three plots;
 - ``report.pdf``: the summary page as PDF;
@@ -35,16 +36,16 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
-from matplotlib.ticker import MaxNLocator  # noqa: E402
 import numpy as np  # noqa: E402
 
 from tracking.io.atomic import remove_stale_temporaries, write_bytes_atomic, write_text_atomic  # noqa: E402
 from game.feedback import warning_delay_text  # noqa: E402
-from game.i18n import N_, _, number  # noqa: E402
+from game.i18n import _, number  # noqa: E402
+from game.report_scores import plot_scores  # noqa: E402
+from game.report_style import (TRUTH_COLOURS, TRUTH_WORDS, LEGEND_PT, VERDICT_COLOURS, VERDICT_HATCH,  # noqa: E402
+                               VERDICT_MARKERS, VERDICT_WORDS)
 from game.session import CSV_NAME, no_cycles_reason, read_session, read_tracking_csv  # noqa: E402
 
-VERDICT_COLOURS = {"proper": "#28a745", "compensatory": "#ff8c00", "unjudged": "#9e9e9e", None: "#888888"}
-TRUTH_COLOURS = {"proper": "#28a745", "compensatory": "#ff8c00", "transition": "#6f42c1"}
 FIGURES = ("shoulder_top_view.png", "displacement.png", "scores.png", "summary.png")
 PDF_NAME = "report.pdf"
 CYCLES_CSV = "cycles.csv"
@@ -53,12 +54,6 @@ CYCLE_COLUMNS = ("index", "t_start", "t_end", "verdict", "reason", "time_outside
                  "points", "longest_outside_s", "idle_s", "truth_label", "truth_fraction_outside", "truth_max_displacement_m")
 
 
-# what each verdict looks like besides its colour: marker (top view), hatching (shading, bars)
-VERDICT_MARKERS = {"proper": "o", "compensatory": "x", "unjudged": "s", None: "."}
-VERDICT_HATCH = {"proper": "", "compensatory": "///", "unjudged": "..", None: ""}
-VERDICT_WORDS = {"proper": N_("proper"), "compensatory": N_("compensatory"), "unjudged": N_("not judged")}
-TRUTH_WORDS = {"proper": N_("proper"), "compensatory": N_("compensatory"), "transition": N_("transition")}
-LEGEND_PT = 10  # legend text, pt: readable on paper and on screen
 # the tracking.csv columns the report reads (status: why a session without cycles has none)
 REPORT_COLUMNS = ("t", "status", "shoulder_x", "shoulder_y", "nominal_x", "nominal_y", "displacement",
                   "truth_shoulder_x", "truth_shoulder_y", "truth_displacement")
@@ -181,45 +176,6 @@ def displacement_legend_handles(ax, data: dict) -> list:
                               label=_("truth: {label} (top strip)").format(label=_(TRUTH_WORDS[lab])))
                 for lab in TRUTH_COLOURS if any(c.get("truth_label") == lab for c in cyc)]
     return handles
-
-
-def plot_scores(ax_points, ax_quality, data: dict) -> None:
-    """Two panels over the cycles, sharing the cycle axis: the points (bars; compensatory
-    hatched and marked with a cross above), then path accuracy, pace and smoothness 0..1
-    as lines with distinct markers and dash styles. Legends sit to the right."""
-    cyc = data["cycles"]
-    if not cyc:
-        for ax in (ax_points, ax_quality):
-            ax.axis("off")
-        ax_points.text(0.5, 0.5, _("no completed cycles"), ha="center", transform=ax_points.transAxes)
-        return
-    idx = [c["index"] for c in cyc]
-    for v in ("proper", "compensatory", "unjudged"):
-        of = [c for c in cyc if c["verdict"] == v]
-        if of:
-            ax_points.bar([c["index"] for c in of], [c["points"] for c in of], color=VERDICT_COLOURS[v], alpha=0.85,
-                          hatch=VERDICT_HATCH[v], edgecolor="#333333", lw=0.5,
-                          label=_("points, {verdict}").format(verdict=_(VERDICT_WORDS[v])))
-    comp = [c["index"] for c in cyc if c["verdict"] == "compensatory"]
-    if comp:
-        ax_points.plot(comp, [3] * len(comp), "x", color="black", ms=5, mew=1.2)
-    ax_points.set_ylim(0, 105)
-    ax_points.set_xlim(min(idx) - 0.6, max(idx) + 0.6)
-    ax_points.set_ylabel(_("points"))
-    ax_points.set_title(_("Scores per cycle"))
-    ax_points.tick_params(labelbottom=False)
-    ax_points.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=LEGEND_PT - 1, frameon=False,
-                     borderaxespad=0.0)
-    for key, label, style in (("accuracy", N_("path accuracy"), "-o"), ("pace", N_("pace"), "--s"),
-                              ("smoothness", N_("smoothness"), ":^")):
-        ax_quality.plot(idx, [_num(c.get(key)) for c in cyc], style, ms=4, lw=1.2, label=_(label))
-    ax_quality.set_ylim(0, 1.05)
-    ax_quality.set_xlim(min(idx) - 0.6, max(idx) + 0.6)
-    ax_quality.set_ylabel(_("score 0..1"))
-    ax_quality.set_xlabel(_("cycle"))
-    ax_quality.xaxis.set_major_locator(MaxNLocator(integer=True))  # cycles are counted: no "2.5"
-    ax_quality.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=LEGEND_PT - 1, frameon=False,
-                      borderaxespad=0.0)
 
 
 def _num(v) -> float:

@@ -79,10 +79,12 @@ def _fits_page(fig) -> list[str]:
     return bad
 
 
-@pytest.mark.parametrize("lang", ["en", "de"])
-def test_the_summary_page_fits_in_both_languages(session_dir, lang):
+@pytest.mark.parametrize("lang, n_cycles", [("en", None), ("de", None), ("de", 150)])
+def test_the_summary_page_fits_in_both_languages(session_dir, lang, n_cycles):
     """The German words are longer: the truth table's columns, the agreement note, the
-    header's groups and the displacement legend must still fit the page without overlap."""
+    header's groups and the displacement legend must still fit the page without overlap;
+    so must the scores in blocks of a long session's cycles (``n_cycles``: the session's
+    cycles repeated)."""
     import matplotlib.pyplot as plt
 
     from game import i18n
@@ -94,6 +96,9 @@ def test_the_summary_page_fits_in_both_languages(session_dir, lang):
     data["cycles"] = [{**c, "truth_label": labels[i % 3]} for i, c in enumerate(data["cycles"])]
     data["counts"] = {**data["counts"], "agreement": {"judged_against_truth": 2, "correct": 2}}
     data["difficulty"] = {"before": 5, "after": 4}
+    if n_cycles:
+        cyc = data["cycles"]
+        data["cycles"] = [{**cyc[i % len(cyc)], "index": i + 1} for i in range(n_cycles)]
     i18n.set_language(lang)
     try:
         fig = summary_page(data, read_tracking_csv(session_dir / CSV_NAME))
