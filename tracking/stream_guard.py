@@ -246,6 +246,7 @@ class StreamGuard:
         self._last: dict[str, float] = {}  # stream -> newest accepted time, s
         self._t_ref: float | None = None  # newest accepted time of any stream, s
         self._flag_until: dict[str, float] = {}  # flag -> session time until which it is on
+        self._on_until = -math.inf  # the latest of those times: no flag is on after it
         self._detail: dict[str, str] = {}  # flag -> what its latest occurrence was
         self._pinned: dict[str, DeviceIdentity] = {}
         self._pending: dict[str, list[tuple[float, DeviceIdentity]]] = {}  # identities not yet in force
@@ -343,7 +344,7 @@ class StreamGuard:
         at = ref if ref is not None else 0.0
         if flag != "time_jump" and math.isfinite(t) and t > at and (ref is None or t - ref <= self.time_jump_s):
             at = t
-        self._flag_until[flag] = at + self.flag_hold_s
+        self._hold_until(flag, at + self.flag_hold_s)
         self._detail[flag] = detail
         self._refusing[stream] = detail
         k = (stream, flag)
@@ -362,16 +363,23 @@ class StreamGuard:
         self._last = {stream: t}
         self._t_ref = t
         self._refusing.pop(stream, None)
-        self._flag_until = {"time_jump": t + self.flag_hold_s}
+        self._flag_until = {}
+        self._on_until = -math.inf
+        self._hold_until("time_jump", t + self.flag_hold_s)
         self._detail = {"time_jump": f"{stream}: the clock jumped by {jump:+.3f} s (confirmed)"}
 
     # -- what a tracker publishes -----------------------------------------------------------
     def hold(self, flag: str, t: float, detail: str | None = None) -> None:
         """Set a tracker's own flag (e.g. ``rope_slack``) for ``flag_hold_s`` from t: one
         hold rule for every flag."""
-        self._flag_until[flag] = t + self.flag_hold_s
+        self._hold_until(flag, t + self.flag_hold_s)
         if detail is not None:
             self._detail[flag] = detail
+
+    def _hold_until(self, flag: str, until: float) -> None:
+        self._flag_until[flag] = until
+        if until > self._on_until:
+            self._on_until = until
 
     def last(self, stream: str) -> float | None:
         """The newest accepted time of ``stream``, s (None before its first)."""
@@ -393,6 +401,8 @@ class StreamGuard:
     def flags(self, t: float) -> list[str]:
         """The guard's flags on at session time t: refusals of the last ``flag_hold_s``, and
         ``foreign_device`` while a stream's outlet is not the pinned device."""
+        if t > self._on_until and not self._foreign:
+            return []  # every state between refusals and holds: no flag to look up
         out = [name for name, until in self._flag_until.items() if t <= until]
         out += [f for f, _ in self.identity_flags() if f not in out]
         return out
@@ -406,6 +416,8 @@ class StreamGuard:
     def details(self, flags) -> tuple[tuple[str, str], ...]:
         """(flag, detail) for those of ``flags`` the guard set: what was refused, on which
         stream ("imu: gyr = 1e+300 rad/s, expected ..."; "imu: source_id: 'dev-1' != ...")."""
+        if not flags:
+            return ()
         identity = dict(self.identity_flags())
         return tuple((f, identity[f] if f in identity else self._detail[f]) for f in flags
                      if f in identity or f in self._detail)
