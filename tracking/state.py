@@ -121,7 +121,7 @@ class TrackingState:
             missing, unknown = sorted(_STATE_FIELDS - fields.keys()), sorted(fields.keys() - _STATE_FIELDS)
             raise TypeError(f"TrackingState.publish: every field by name, missing {missing}, unknown {unknown}")
         out = object.__new__(cls)
-        out.__dict__.update(fields)
+        object.__setattr__(out, "__dict__", fields)  # the call's own dict: nobody else holds it
         return out
 
     @property

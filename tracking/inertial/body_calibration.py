@@ -103,6 +103,7 @@ class UpperArmLengthEstimator:
         self.prior_m = float(prior_m)
         self.prior_sd_m = float(prior_sd_m)
         self.nominal = None if nominal_shoulder is None else np.asarray(nominal_shoulder, dtype=float)
+        self._nominal = None if self.nominal is None else self.nominal.tolist()
         w0 = 1.0 / self.prior_sd_m ** 2
         self.st = BodyCalibrationState(info=w0, weighted=self.prior_m * w0)
 
@@ -124,12 +125,14 @@ class UpperArmLengthEstimator:
     def converged(self) -> bool:
         return self.st.accepted > 0 and self.sd_m <= self.p.converged_sd_m
 
-    def add(self, elbow: np.ndarray, x_A) -> None:
-        """One state: elbow (3,) m and the unit humerus axis x_A (3 floats) in R."""
+    def add(self, elbow, x_A) -> None:
+        """One state: elbow (3,) m (an array or 3 floats) and the unit humerus axis x_A (3
+        floats) in R. (Floats: this runs per robot sample.)"""
         if not self.active:
             return
-        d0, d1, d2 = (elbow - self.nominal).tolist()
-        x, y, z = float(x_A[0]), float(x_A[1]), float(x_A[2])
+        (ex, ey, ez), (nx, ny, nz) = elbow.tolist() if isinstance(elbow, np.ndarray) else elbow, self._nominal
+        d0, d1, d2 = ex - nx, ey - ny, ez - nz
+        x, y, z = x_A
         proj = d0 * x + d1 * y + d2 * z  # Eq. 14
         l_k = self.length_m
         sx, sy, sz = d0 - l_k * x, d1 - l_k * y, d2 - l_k * z  # shoulder - n

@@ -454,7 +454,7 @@ class InertialTracker:
                 shoulder = np.array([ex - x_A[0] * l_A, ey - x_A[1] * l_A, ez - x_A[2] * l_A])  # Eq. 12
                 angle = arm.elbow_angle_scalar(x_A, (wx - px, wy - py, wz - pz))  # Eq. 11
         if shoulder is not None and self.heading.converged:
-            self.body.add(elbow, x_A)
+            self.body.add((ex, ey, ez), x_A)  # (the floats of Eq. 12's elbow)
             self._n_est += 1
             if self._n_est % 5 == 0:
                 i = st.estimates.append_row(t)
