@@ -13,10 +13,18 @@
   stream guard included; the IMU samples' VQF updates run in one batch at the next robot
   sample, so they count there), and of the robot's the rope-slack test
   (``tracker_slack_us_per_robot_sample``) and the heading updates amortised
-  (``tracker_heading_us_per_robot_sample``).
+  (``tracker_heading_us_per_robot_sample``). These are wall clock (a CPU clock costs ~4 us a
+  reading under load, more than what it would time); on a shared machine read instead
+  ``tracker_cpu_us_per_robot_sample``: the session's CPU time split by a sampling profile in
+  CPU time (SIGPROF every 0.5 ms; each sample goes to the innermost of the tracker's parts on
+  the stack: the stream guard, the IMU intake and batch, the rope-slack test with its x_A,
+  the rest test with the hinge reference, the heading updates, the state, the rest of the
+  robot sample's path), us of CPU per robot sample each (the IMU samples' own work included:
+  per robot sample is per 1/25 s of session).
 """
 from __future__ import annotations
 
+import sys
 import time
 
 import numpy as np
@@ -73,6 +81,50 @@ def _per_sample_us(info, samples) -> dict:
             "tracker_heading_us_per_robot_sample": round(1e6 * spent["heading"] / n_rob, 2)}
 
 
+def _cpu_split(info, samples) -> dict:
+    """``tracker_cpu_us_per_robot_sample``: {part: us of CPU per robot sample} of one run
+    (see the module docstring), from a SIGPROF sampling profile (POSIX; {} elsewhere)."""
+    import signal
+
+    from tracking.hal import RobotSample
+    from tracking.inertial.rest import RestState
+    from tracking.inertial.slack import InertialSlack
+    from tracking.inertial.tracker import InertialTracker, make_inertial_tracker
+    from tracking.stream_guard import StreamGuard
+
+    if sys.platform == "win32":  # no SIGPROF
+        return {}
+    T = InertialTracker
+    parts = {StreamGuard.admit.__code__: "guard", T._push_imu.__code__: "imu_intake",
+             T._process_imu.__code__: "imu_batch", InertialSlack.check.__code__: "slack",
+             T._axis.__code__: "slack", RestState.observe.__code__: "rest",
+             T._update_heading.__code__: "heading", T._publish.__code__: "state",
+             T.push.__code__: "other"}
+    counts = dict.fromkeys(parts.values(), 0)
+
+    def sample(signum, frame):
+        while frame is not None:
+            part = parts.get(frame.f_code)
+            if part is not None:
+                counts[part] += 1
+                return
+            frame = frame.f_back
+
+    tr = make_inertial_tracker(info)
+    old = signal.signal(signal.SIGPROF, sample)
+    signal.setitimer(signal.ITIMER_PROF, 5e-4, 5e-4)
+    c0 = time.process_time()
+    try:
+        for s in samples:
+            tr.push(s)
+    finally:
+        signal.setitimer(signal.ITIMER_PROF, 0.0, 0.0)
+        signal.signal(signal.SIGPROF, old)
+    cpu, total = time.process_time() - c0, max(sum(counts.values()), 1)
+    n_rob = max(sum(isinstance(s, RobotSample) for s in samples), 1)
+    return {k: round(1e6 * cpu * v / total / n_rob, 1) for k, v in counts.items()}
+
+
 def bench_figures(quick: bool = False) -> dict:
     from tracking.inertial.heading import DEFAULT, PUBLISHED
     from tracking.inertial.tracker import InertialParams, make_inertial_tracker
@@ -94,6 +146,7 @@ def bench_figures(quick: bool = False) -> dict:
     figures["tracker_x_realtime"] = round(samples[-1].t / wall, 1)
     figures["tracker_x_realtime_cpu"] = round(samples[-1].t / cpu, 1)
     figures.update(_per_sample_us(info, samples))
+    figures["tracker_cpu_us_per_robot_sample"] = _cpu_split(info, samples)
 
     # one heading update over a full window (data of the run above, 20 s + settling)
     for key, params in (("heading_update_ms", PUBLISHED), ("heading_update_ms_default", DEFAULT)):
