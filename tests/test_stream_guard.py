@@ -98,6 +98,21 @@ def test_bad_stamps_are_refused_and_flagged_on_the_session_clock():
     assert g.clock_shift == 0.0
 
 
+def test_flags_are_on_exactly_within_their_holds_whatever_their_order():
+    g = _guard()
+    assert g.flags(0.0) == [] and g.details([]) == ()
+    g.admit(_imu(0.0))
+    g.admit(_imu(0.01))
+    assert g.admit(_imu(0.005)) is Admission.REFUSE  # out of order: time_jump from 0.01 s to 1.01 s
+    g.hold("rope_slack", 0.5, "robot: cuff distance")  # a tracker's own flag, to 1.5 s
+    assert g.flags(1.0) == ["time_jump", "rope_slack"]
+    assert g.flags(1.2) == ["rope_slack"] and g.details(["rope_slack"]) == (("rope_slack", "robot: cuff distance"),)
+    assert g.flags(1.5) == ["rope_slack"] and g.flags(1.6) == [] and g.details(g.flags(1.6)) == ()
+    g.hold("rope_slack", 0.1)  # held again from an earlier time: to 1.1 s, not 1.5 s
+    assert g.flags(1.05) == ["rope_slack"] and g.flags(1.2) == []
+    assert g.flags(0.5) == ["time_jump", "rope_slack"]  # a state stamped before the newest holds
+
+
 def test_a_lasting_jump_restarts_the_clock_once_it_has_lasted_half_a_second():
     g = _guard()
     for k in range(100):
