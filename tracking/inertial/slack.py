@@ -24,6 +24,7 @@ from typing import Callable
 
 import numpy as np
 
+from tracking.inertial.slack_line import LINE_COLUMNS, ReferenceLine
 from tracking.rope_geometry import direction_from_tilt
 
 
@@ -216,22 +217,29 @@ def could_score(residual, sigma, on: float) -> bool:
     return weighted_norm2(residual, sigma) >= on * on * (1.0 - 1e-9)  # the margin: the scores' own rounding
 
 
-def reference_prediction(t_ref: list[float], rows: list, t: float, p: "ArmSlackParams") -> list[float]:
+def reference_prediction(ref: ReferenceLine, t: float, p: "ArmSlackParams") -> list[float]:
     """Eq. S2 at t s from the reference (times t_ref s, rows [x, y, z, d, wx, wy, wz] m):
     the implied shoulder and the cuff distance on the line through the whole reference
     (``reference_s``), evaluated at most ``extrapolate_s`` past its newest time; the wrist
     cuff on the line through its last ``hand_reference_s``, NaN when t is further past it
     (a hand is not extrapolated far)."""
+    t_ref, rows = ref.t, ref.s
     newest = t_ref[-1]
-    out = line_prediction(t_ref, [r[:4] for r in rows], min(t, newest + p.extrapolate_s))
+    t_eval = min(t, newest + p.extrapolate_s)
+    out = ref.line_at(t_eval)  # from the running sums (``slack_line``)
+    if out is None:  # a row with a NaN (no heading yet): the line from the rows, column by column
+        out = line_prediction(t_ref, [r[:LINE_COLUMNS] for r in rows], t_eval)
     if t - newest > p.hand_reference_s:
         return out + [math.nan] * 3
-    k = len(t_ref) - 1
-    while k > 0 and t_ref[k - 1] >= newest - p.hand_reference_s:
-        k -= 1
-    if len(t_ref) - k < 2:
-        return out + [math.nan] * 3
-    return out + line_prediction(t_ref[k:], [r[4:] for r in rows[k:]], t)
+    hand = ref.hand_line_at(t, p.hand_reference_s)
+    if hand is None:  # fewer than two rows there, or a non-finite one
+        k = len(t_ref) - 1
+        while k > 0 and t_ref[k - 1] >= newest - p.hand_reference_s:
+            k -= 1
+        if len(t_ref) - k < 2:
+            return out + [math.nan] * 3
+        hand = line_prediction(t_ref[k:], [r[LINE_COLUMNS:] for r in rows[k:]], t)
+    return out + hand
 
 
 def weighted_norm2(residual, sigma) -> float:
@@ -321,17 +329,16 @@ class ArmSlackParams:
 
 @dataclass
 class ArmSlackState:
-    """The reference: clean implied shoulders with their cuff distances and wrist cuffs (t: n
-    times s, s: n rows [x, y, z, d, wx, wy, wz] m; lists: the line of Eq. S2 is fitted in
-    scalars), the clean residuals behind the sd (rows of 7, m), the sd (7,) m, the running
+    """The reference: clean implied shoulders with their cuff distances and wrist cuffs (ref:
+    ``slack_line.ReferenceLine``, its t: n times s, s: n rows [x, y, z, d, wx, wy, wz] m, and
+    the running sums of Eq. S2's line), the clean residuals behind the sd (rows of 7, m), the sd (7,) m, the running
     episode's start (None: none), its slack (hypothesis index, excess m) fitted to its first
     sample when it began with a step (Eq. S7; None: no step), the last tested sample's time s and residual
     (7,) m, and the excess (m)
     and score per hypothesis (3 each) of the last test whose residual could score
     (``could_score``)."""
 
-    t: list = field(default_factory=list)
-    s: list = field(default_factory=list)
+    ref: ReferenceLine = field(default_factory=ReferenceLine)
     residuals: list = field(default_factory=list)
     sigma: np.ndarray | None = None
     since_scale: int = 0
@@ -367,13 +374,13 @@ class ArmSlackDetector:
         s = implied_shoulder(elbow, x_A, l_A)
         s.append(d)
         s += _floats(wrist)
-        if st.episode_since is None and st.t and t - st.t[-1] > p.reference_s:
+        if st.episode_since is None and st.ref.t and t - st.ref.t[-1] > p.reference_s:
             self.reset()  # a gap of the streams (or a suspicious stretch), not slack: the reference is stale
             st = self.st
         slack = cuff_step = False
         residual = None
-        if len(st.t) >= p.min_reference:
-            residual = [a - b for a, b in zip(s, reference_prediction(st.t, st.s, t, p))]
+        if len(st.ref) >= p.min_reference:
+            residual = [a - b for a, b in zip(s, reference_prediction(st.ref, t, p))]
             # the wrist cuff's short line sees only its fast changes: it takes part in a step
             # episode and when the cuff itself stepped along its rope (Eq. S9), not in slack
             # that builds up gradually
@@ -442,15 +449,7 @@ class ArmSlackDetector:
     def _add(self, t: float, s: list[float]) -> bool:
         """Add the implied shoulder and cuff distance s (4,) m at t s to the reference
         (False: not newer than its newest)."""
-        p, st = self.params, self.st
-        if len(st.t) and t <= st.t[-1]:
-            return False
-        st.t.append(t)
-        st.s.append(s)
-        while st.t[0] < t - p.reference_s:
-            st.t.pop(0)
-            st.s.pop(0)
-        return True
+        return self.st.ref.add(t, s, self.params.reference_s)
 
     def _scale(self, residual: list[float]) -> None:
         p, st = self.params, self.st
