@@ -236,6 +236,7 @@ def test_live_virtual_patient_follows_mouse_and_leans_with_shift(live_app):
     assert truth_d.max() > app.runner.settings.tolerance_m > np.median(truth_d[:200])
 
 
+@pytest.mark.slow  # a whole session played through the game
 def test_shift_released_during_pause_ends_the_lean(live_app):
     """The lean is the Shift key's state now: a release the pause scene received (the play
     scene never saw the key-up) leaves the patient upright after resuming."""

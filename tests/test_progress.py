@@ -123,6 +123,7 @@ def test_patient_report_has_a_page_per_session_and_a_progress_page(patient, caps
     assert png.shape[0] > png.shape[1] > 500
 
 
+@pytest.mark.slow  # a whole session played through the game
 def test_progress_figure_marks_both_sessions_dates_and_threshold_change(patient):
     from game.progress import date_label, patient_sessions, progress_figure
 

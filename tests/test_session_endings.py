@@ -110,6 +110,7 @@ class FailingTracker:
         return self.tracker.state
 
 
+@pytest.mark.slow  # a whole session played through the game
 def test_tracker_error_keeps_the_session_with_the_reason_and_the_traceback(app, tmp_path):
     runner = start_fake(app, tmp_path, lambda tr: FailingTracker(tr, after_s=12.0))
     with pytest.raises(ValueError) as err:
@@ -183,6 +184,7 @@ def fake_start(tracker_wrapper=None):
     (lambda tr: FailingTracker(tr, after_s=12.0), "error during play: ValueError: array must not contain infs"),
     (lambda tr: FailingTracker(tr, after_s=1.0), "error during calibration: ValueError"),
 ])
+@pytest.mark.slow  # headless play sessions through main
 def test_headless_play_ended_by_an_error_exits_non_zero_with_one_line(tmp_path, capsys, monkeypatch, wrapper,
                                                                       reason):
     """Through the command line, the scenes and run_headless: before, a traceback and no

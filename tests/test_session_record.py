@@ -132,6 +132,7 @@ def test_esc_during_calibration_keeps_the_session_as_cut_short_in_the_history(pa
     assert app.settings.difficulty == 5
 
 
+@pytest.mark.slow  # a whole session played through the game
 def test_a_lost_display_in_play_keeps_the_cycles_judged(patient_app, tmp_path):
     app = patient_app
     post_key(app, pygame.K_RETURN)
